@@ -1,0 +1,23 @@
+import os
+
+import numpy as np
+import pytest
+
+# Keep tests away from the user's real settings.
+os.environ.setdefault("PLANARLINES_CONFIG_DIR", "")
+
+
+@pytest.fixture(autouse=True)
+def _isolated_settings(tmp_path, monkeypatch):
+    cfg = tmp_path / "config"
+    cfg.mkdir()
+    monkeypatch.setenv("PLANARLINES_CONFIG_DIR", str(cfg))
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(cfg))
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    (tmp_path / "home").mkdir()
+    yield
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
