@@ -1,0 +1,79 @@
+"""Static equilibrium with vertical loads, E_static (paper Eq. 11).
+
+Convention (used everywhere in planarlines): at every free (unsupported) vertex i,
+
+    Σ_j w_ij (v_i − v_j) = (0, 0, p_i),
+
+with p_i > 0 a downward (gravity) load and w_ij > 0 compression, w_ij < 0 tension (Section 3.1).
+Supports carry no equilibrium condition.  A force density per edge is an auxiliary variable.
+With a sign constraint the variable is u_ij and w_ij = ±u_ij² (compression-only: +, tension-only:
+−), which keeps the constraint quadratic in the spirit of Tang et al. 2014.
+
+Loads come from an area load times the barycentric vertex area (a quarter of each incident
+quad), recomputed once per iteration from the current vertices and held fixed in the step, or
+are given per vertex.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Layout, Term
+
+
+class Equilibrium(Term):
+    def __init__(self, layout: Layout, mesh, free: np.ndarray, *, sign: int = 0,
+                 loads: np.ndarray | None = None, area_load: float | None = None,
+                 plan_area: bool = False, load_scale: float = 1.0, length_scale: float = 1.0):
+        super().__init__(name="static")
+        self.layout = layout
+        self.mesh = mesh
+        self.sign = int(sign)
+        self.free = np.asarray(free, np.int64)
+        self.area_load = area_load
+        self.plan_area = plan_area
+        self.load_scale = load_scale
+        self.length_scale = length_scale
+        n = mesh.n_vertices
+        self.row_of = -np.ones(n, np.int64)
+        self.row_of[self.free] = np.arange(self.free.size)
+        e = mesh.edges
+        # (vertex i, other j, edge e, sign of v_i - v_j) for both ends of every edge
+        vi = np.concatenate([e[:, 0], e[:, 1]])
+        vj = np.concatenate([e[:, 1], e[:, 0]])
+        ee = np.concatenate([np.arange(len(e)), np.arange(len(e))])
+        keep = self.row_of[vi] >= 0
+        self.vi, self.vj, self.ee = vi[keep], vj[keep], ee[keep]
+        r = 3 * self.row_of[self.vi][:, None] + np.arange(3)  # (k, 3)
+        self.n_residuals = 3 * self.free.size
+        self.rows = np.concatenate([r.ravel(), r.ravel(), r.ravel()])
+        self.cols = np.concatenate([
+            (3 * self.vi[:, None] + np.arange(3)).ravel(),
+            (3 * self.vj[:, None] + np.arange(3)).ravel(),
+            np.repeat(layout.off_force + self.ee, 3),
+        ])
+        self.loads = np.zeros(n) if loads is None else np.asarray(loads, np.float64).copy()
+
+    def forces(self, x: np.ndarray) -> np.ndarray:
+        u = self.layout.force(x)
+        return u if self.sign == 0 else self.sign * u * u
+
+    def update(self, x):
+        if self.area_load is not None:
+            v = self.layout.vertices(x)
+            areas = self.mesh.vertex_areas(v, plan=self.plan_area)  # scaled units
+            self.loads = self.area_load * areas * self.length_scale**2 / self.load_scale
+
+    def evaluate(self, x):
+        v = self.layout.vertices(x)
+        u = self.layout.force(x)
+        w = self.forces(x)
+        d = v[self.vi] - v[self.vj]  # (k, 3)
+        we = w[self.ee]
+        contrib = we[:, None] * d
+        res = np.zeros((self.free.size, 3))
+        np.add.at(res, self.row_of[self.vi], contrib)
+        res[:, 2] -= self.loads[self.free]
+        dwdu = np.ones_like(we) if self.sign == 0 else 2.0 * self.sign * u[self.ee]
+        vals = np.concatenate([np.repeat(we, 3), np.repeat(-we, 3), (dwdu[:, None] * d).ravel()])
+        return res.ravel(), vals
