@@ -295,6 +295,12 @@ class SolveOptions:
     tolerance: float = 1e-14  # stop when the relative decrease of the total energy is below this
     backend: str = "auto"
     max_retries: int = 6
+    # Continuation on the soft fairness term: its weight is multiplied by
+    # max(fair_floor, fair_decay ** k) in iteration k, so that fairness shapes the first steps
+    # and the constraints are then met to the paper's tolerances (a fixed penalty would leave
+    # them off by an amount proportional to λ5).  fair_decay = 1 keeps λ5 fixed.
+    fair_decay: float = 0.5
+    fair_floor: float = 0.01
 
     def __post_init__(self):
         if self.iterations < 0:
@@ -410,6 +416,7 @@ class _Assembly:
         v0 = mesh.vertices.copy()
         ground = _int_array(problem.ground, "ground", mesh.n_vertices)
         v0[ground, 2] = 0.0
+        self.v_start = v0
         self.center = v0.mean(axis=0)
         self.scale = mesh.mean_edge_length(v0)
         vs = (v0 - self.center) / self.scale
@@ -539,8 +546,8 @@ class _Assembly:
         self._keep_all = keep
         self.n_rows = self.row_offsets[-1]
         self.normal = _NormalEquations(rows_a[keep], cols_a[keep], self.n_rows, free_idx.size)
-        self._row_weight = np.concatenate([np.full(t.n_residuals, s) for t, s in zip(self.terms, self.sqrt_w, strict=True)])
-        self._entry_weight = np.concatenate([np.full(t.rows.size, s) for t, s in zip(self.terms, self.sqrt_w, strict=True)])[keep]
+        self._fair_factor = 1.0
+        self._set_weights(self.sqrt_w)
 
     def _initial_forces(self, st: Equilibrium, x: np.ndarray) -> np.ndarray:
         """Least-squares force densities for the initial geometry (Eq. 3)."""
@@ -554,8 +561,31 @@ class _Assembly:
         a = sp.csr_matrix((d.ravel(), (rows, cols)), shape=(3 * st.free.size, self.layout.n_force))
         b = np.zeros((st.free.size, 3))
         b[:, 2] = st.loads[st.free]
-        sol = spla.lsqr(a, b.ravel(), atol=1e-12, btol=1e-12, iter_lim=20000)[0]
-        return sol
+        rhs = b.ravel()
+        # the best constant force density first, then a damped correction around it: on a
+        # perturbed mesh the plain least-squares forces are noisy and a poor start
+        one = a @ np.ones(a.shape[1])
+        w_bar = float(one @ rhs / max(one @ one, 1e-300))
+        if st.sign != 0 and st.sign * w_bar <= 0:
+            w_bar = st.sign * 1.0
+        dw = spla.lsqr(a, rhs - w_bar * one, damp=0.1, atol=1e-12, btol=1e-12, iter_lim=20000)[0]
+        w = w_bar + dw
+        if st.sign != 0:
+            w = st.sign * np.maximum(st.sign * w, 1e-2 * abs(w_bar))
+        return w
+
+    def set_fair_factor(self, factor: float) -> bool:
+        """Scale the fairness weight by ``factor``; True when the weights changed."""
+        k = [i for i, t in enumerate(self.terms) if t.name == "fair"]
+        if not k or factor == self._fair_factor:
+            return False
+        self._fair_factor = factor
+        self._set_weights(np.where(np.array([t.name == "fair" for t in self.terms]), self.sqrt_w * np.sqrt(factor), self.sqrt_w))
+        return True
+
+    def _set_weights(self, sqrt_w: np.ndarray) -> None:
+        self._row_weight = np.concatenate([np.full(t.n_residuals, s) for t, s in zip(self.terms, sqrt_w, strict=True)])
+        self._entry_weight = np.concatenate([np.full(t.rows.size, s) for t, s in zip(self.terms, sqrt_w, strict=True)])[self._keep_all]
 
     def update(self, x: np.ndarray) -> None:
         for t in self.terms:
@@ -580,7 +610,11 @@ class _Assembly:
 
     def unscale(self, x: np.ndarray) -> dict:
         lay = self.layout
-        out = {"vertices": lay.vertices(x) * self.scale + self.center}
+        verts = lay.vertices(x) * self.scale + self.center
+        # fixed coordinates come back bit-identical, not through the scaling round trip
+        fixed = self.fixed_var[: 3 * lay.n_vertices].reshape(-1, 3)
+        verts[fixed] = self.v_start[fixed]
+        out = {"vertices": verts}
         out["face_normals"] = None
         if lay.n_face_normals:
             fn = lay.face_normals(x).copy()
@@ -629,6 +663,9 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
             raise InputError("the initial mesh gives non-finite energies (check coordinates, loads and forces)")
         while it < options.iterations:
             t0 = time.perf_counter()
+            if asm.set_fair_factor(max(options.fair_floor, options.fair_decay**it)):
+                r, energies, jv = asm.evaluate(x)
+                total = float(r @ r)
             g = asm.normal.gradient(jv, r)
             mu = options.damping
             accepted = False

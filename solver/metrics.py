@@ -1,0 +1,99 @@
+"""Quality figures of a result (paper Section 5.2), as plain functions.
+
+``face_planarity``      δ_f per quad: the distance between its two diagonals divided by their
+                        mean length (typical target 1e-4);
+``polyline_planarity``  δ_P per polyline: the largest distance of its vertices from the
+                        best-fit plane divided by the diameter of its bounding box (1e-3);
+``midline_angles``      the angle between the lines joining opposite edge midpoints (Fig. 16);
+``equilibrium_residual`` the force residual per vertex in the convention of Eq. (11);
+``distance_to_reference`` the distance from each vertex to a triangle mesh.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "distance_to_reference",
+    "equilibrium_residual",
+    "face_planarity",
+    "midline_angles",
+    "polyline_planarity",
+]
+
+
+def face_planarity(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """δ_f per quad: distance between the diagonals (as lines) over their mean length."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    d1 = v[f[:, 2]] - v[f[:, 0]]
+    d2 = v[f[:, 3]] - v[f[:, 1]]
+    c = np.cross(d1, d2)
+    cn = np.linalg.norm(c, axis=1)
+    w = v[f[:, 1]] - v[f[:, 0]]
+    mean_len = 0.5 * (np.linalg.norm(d1, axis=1) + np.linalg.norm(d2, axis=1))
+    dist = np.abs(np.einsum("ij,ij->i", w, c)) / np.maximum(cn, 1e-300)
+    return dist / np.maximum(mean_len, 1e-300)
+
+
+def _plane_fit_deviation(points: np.ndarray) -> tuple[float, np.ndarray, float]:
+    c = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
+    n = vt[-1]
+    return float(np.abs((points - c) @ n).max()), n, float(n @ c)
+
+
+def polyline_planarity(vertices: np.ndarray, polylines) -> np.ndarray:
+    """δ_P per polyline (each an index array): max distance to the best-fit plane / bbox diameter."""
+    v = np.asarray(vertices, np.float64)
+    out = np.zeros(len(polylines))
+    for k, idx in enumerate(polylines):
+        p = v[np.asarray(idx, np.int64)]
+        if len(p) < 4:
+            continue  # three points are always coplanar
+        dev, _, _ = _plane_fit_deviation(p)
+        diam = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+        out[k] = dev / max(diam, 1e-300)
+    return out
+
+
+def midline_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Angle in degrees, in [0, 90], between the two midlines of each quad (Fig. 16)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    m01 = 0.5 * (v[f[:, 0]] + v[f[:, 1]])
+    m12 = 0.5 * (v[f[:, 1]] + v[f[:, 2]])
+    m23 = 0.5 * (v[f[:, 2]] + v[f[:, 3]])
+    m30 = 0.5 * (v[f[:, 3]] + v[f[:, 0]])
+    a = m23 - m01
+    b = m30 - m12
+    cos = np.abs(np.einsum("ij,ij->i", a, b)) / np.maximum(
+        np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
+    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
+def equilibrium_residual(vertices, edges, forces, supports, loads) -> np.ndarray:
+    """Σ_j w_ij (v_i − v_j) − (0, 0, p_i) per vertex (zero rows at supports), shape (n, 3)."""
+    v = np.asarray(vertices, np.float64)
+    e = np.asarray(edges, np.int64)
+    w = np.asarray(forces, np.float64)
+    n = v.shape[0]
+    d = (v[e[:, 0]] - v[e[:, 1]]) * w[:, None]
+    res = np.zeros((n, 3))
+    for c in range(3):
+        res[:, c] = np.bincount(e[:, 0], weights=d[:, c], minlength=n) - np.bincount(e[:, 1], weights=d[:, c], minlength=n)
+    res[:, 2] -= np.asarray(loads, np.float64)
+    res[np.asarray(supports, np.int64)] = 0.0
+    return res
+
+
+def distance_to_reference(vertices: np.ndarray, ref_vertices: np.ndarray, ref_faces: np.ndarray) -> np.ndarray:
+    """Unsigned distance from every vertex to the triangle mesh (ref_vertices, ref_faces)."""
+    import igl
+
+    sq, _, _ = igl.point_mesh_squared_distance(
+        np.ascontiguousarray(vertices, np.float64),
+        np.ascontiguousarray(ref_vertices, np.float64),
+        np.ascontiguousarray(ref_faces, np.int64),
+    )
+    return np.sqrt(sq)

@@ -1,0 +1,147 @@
+"""Every term's Jacobian against central finite differences, on random meshes."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from solver.energies import (
+    Equilibrium,
+    FacePlanarity,
+    Fairness,
+    Handles,
+    Layout,
+    Orthogonality,
+    PolylinePlanarity,
+    Proximity,
+    ReferenceSurface,
+    TangentProximity,
+)
+from solver.optimize import plane_constraints
+
+from .meshes import grid, star
+
+
+def _jac(term, x):
+    r, vals = term.evaluate(x)
+    assert r.shape == (term.n_residuals,)
+    assert vals.shape == term.rows.shape == term.cols.shape
+    return sp.coo_matrix((vals, (term.rows, term.cols)), shape=(term.n_residuals, x.size)).toarray()
+
+
+def _fd(term, x, h=1e-6):
+    cols = []
+    for k in range(x.size):
+        e = np.zeros_like(x)
+        e[k] = h
+        cols.append((term.evaluate(x + e)[0] - term.evaluate(x - e)[0]) / (2 * h))
+    return np.stack(cols, axis=1)
+
+
+def _random_x(layout, mesh, rng):
+    x = rng.normal(size=layout.size)
+    x[: 3 * mesh.n_vertices] = (mesh.vertices + rng.normal(scale=0.1, size=mesh.vertices.shape)).ravel()
+    return x
+
+
+def _check(term, x):
+    term.update(x)
+    ja = _jac(term, x)
+    jf = _fd(term, x)
+    scale = max(1.0, np.abs(jf).max())
+    assert np.abs(ja - jf).max() < 1e-6 * scale
+    assert np.abs(ja).max() > 0  # the term does depend on the variables
+
+
+@pytest.fixture(params=["grid", "star"])
+def mesh(request):
+    return grid(4, 3, noise=0.1, seed=1) if request.param == "grid" else star(5, seed=2)
+
+
+def test_polyline_planarity_jacobian(mesh, rng):
+    planes = [pc.vertices for pc in plane_constraints(mesh, "U")] + [pc.vertices for pc in plane_constraints(mesh, "V", pieces=2)]
+    planes = [p for p in planes if len(p) >= 3]
+    lay = Layout(n_vertices=mesh.n_vertices, n_planes=len(planes))
+    _check(PolylinePlanarity(lay, planes), _random_x(lay, mesh, rng))
+
+
+def test_face_planarity_jacobian(mesh, rng):
+    lay = Layout(n_vertices=mesh.n_vertices, n_face_normals=mesh.n_faces)
+    _check(FacePlanarity(lay, mesh.faces), _random_x(lay, mesh, rng))
+
+
+def test_orthogonality_jacobian(mesh, rng):
+    lay = Layout(n_vertices=mesh.n_vertices)
+    _check(Orthogonality(lay, mesh.faces), _random_x(lay, mesh, rng))
+
+
+@pytest.mark.parametrize("sign", [0, 1, -1])
+def test_equilibrium_jacobian(mesh, rng, sign):
+    lay = Layout(n_vertices=mesh.n_vertices, n_force=mesh.edges.shape[0])
+    free = np.flatnonzero(~mesh.boundary_vertex_mask)
+    loads = rng.uniform(0.5, 1.5, mesh.n_vertices)
+    _check(Equilibrium(lay, mesh, free, sign=sign, loads=loads), _random_x(lay, mesh, rng))
+
+
+@pytest.mark.parametrize("plan", [False, True])
+def test_equilibrium_with_area_loads_differentiates_the_areas(mesh, rng, plan):
+    lay = Layout(n_vertices=mesh.n_vertices, n_force=mesh.edges.shape[0])
+    free = np.flatnonzero(~mesh.boundary_vertex_mask)
+    term = Equilibrium(lay, mesh, free, area_load=2.0, plan_area=plan)
+    x = _random_x(lay, mesh, rng)
+    term.update(x)
+    assert np.allclose(term.loads, 2.0 * mesh.vertex_areas(lay.vertices(x), plan=plan))
+    _check(term, x)
+
+
+def test_fairness_jacobian(mesh, rng):
+    lay = Layout(n_vertices=mesh.n_vertices)
+    term = Fairness(lay, mesh)
+    if mesh.grid_ij is None:
+        # interior vertices of valence != 4 (the centre among them) use the Laplacian (Eq. 13)
+        singular = (~mesh.boundary_vertex_mask) & (mesh.valence != 4)
+        assert singular[0] and term.n_singular == singular.sum()
+    _check(term, _random_x(lay, mesh, rng))
+
+
+def test_fairness_vanishes_on_a_plane_grid():
+    m = grid(5, 4)
+    lay = Layout(n_vertices=m.n_vertices)
+    r, _ = Fairness(lay, m).evaluate(m.vertices.ravel())
+    assert np.abs(r).max() < 1e-14
+
+
+def _reference():
+    k = 12
+    x, y = np.meshgrid(np.linspace(-1, 5, k), np.linspace(-1, 4, k), indexing="ij")
+    v = np.stack([x, y, 0.05 * x * y], -1).reshape(-1, 3)
+    a = (np.arange(k - 1)[:, None] * k + np.arange(k - 1)).ravel()
+    f = np.r_[np.c_[a, a + k, a + 1], np.c_[a + 1, a + k, a + k + 1]]
+    return ReferenceSurface(v, f)
+
+
+def test_proximity_jacobians(rng):
+    m = grid(4, 3, noise=0.1)
+    lay = Layout(n_vertices=m.n_vertices)
+    ref = _reference()
+    verts = np.arange(m.n_vertices)
+    x = _random_x(lay, m, rng)
+    for term in (Proximity(lay, ref, verts), TangentProximity(lay, ref, verts)):
+        _check(term, x)
+
+
+def test_proximity_closest_points_are_on_the_reference(rng):
+    m = grid(4, 3, noise=0.1)
+    lay = Layout(n_vertices=m.n_vertices)
+    ref = _reference()
+    term = TangentProximity(lay, ref, np.arange(m.n_vertices))
+    x = m.vertices.ravel().copy()
+    term.update(x)
+    # the reference is z = 0.05 x y: closest points satisfy it (on a fine mesh, to discretisation)
+    c = term.closest
+    assert np.abs(c[:, 2] - 0.05 * c[:, 0] * c[:, 1]).max() < 0.05
+
+
+def test_handles_jacobian(rng):
+    m = grid(4, 3)
+    lay = Layout(n_vertices=m.n_vertices)
+    _check(Handles(lay, np.array([0, 5]), rng.normal(size=(2, 3))), _random_x(lay, m, rng))

@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+
+from solver.errors import InputError
+from solver.mesh import QuadMesh
+
+from .meshes import grid, star
+
+
+def test_grid_families_are_rows_and_columns():
+    m = grid(6, 5)
+    u, v = m.families
+    assert (u.name, v.name) == ("U", "V")
+    assert len(u) == 5 and len(v) == 6
+    for pl in u.polylines:  # U-lines: j constant, i running
+        assert np.all(m.grid_ij[pl.vertices, 1] == pl.index)
+        assert np.array_equal(m.grid_ij[pl.vertices, 0], np.arange(6))
+    for pl in v.polylines:
+        assert np.all(m.grid_ij[pl.vertices, 0] == pl.index)
+
+
+def test_boundary_and_valence():
+    m = grid(4, 4)
+    assert m.boundary_vertex_mask.sum() == 12
+    assert np.all(m.valence[~m.boundary_vertex_mask] == 4)
+    loops = m.boundary_loops()
+    assert len(loops) == 1 and len(loops[0]) == 12
+
+
+def test_traced_families_without_grid_indices_match_grid():
+    g = grid(5, 4)
+    m = QuadMesh(g.vertices, g.faces)
+    lens = sorted(len(p) for f in m.families for p in f.polylines)
+    assert lens == sorted([5] * 4 + [4] * 5)
+    # every edge belongs to exactly one polyline
+    seen = []
+    for fam in m.families:
+        for pl in fam.polylines:
+            seen += [tuple(sorted(e)) for e in zip(pl.vertices[:-1], pl.vertices[1:], strict=True)]
+    assert len(seen) == len(set(seen)) == m.edges.shape[0]
+
+
+def test_trimmed_grid_polylines_run_through_concave_corners():
+    x, y = np.meshgrid(np.arange(5.0), np.arange(4.0), indexing="ij")
+    p = np.stack([x, y, 0 * x], -1)
+    mask = np.ones((5, 4), bool)
+    mask[0, 0] = False
+    m = QuadMesh.from_grid(p, mask)
+    u = m.families[0]
+    row1 = [pl for pl in u.polylines if pl.index == 1]
+    assert len(row1) == 1 and len(row1[0]) == 5
+
+
+@pytest.mark.parametrize("valence", [3, 5, 6])
+def test_polylines_end_at_a_singularity(valence):
+    m = star(valence)
+    centre = 0
+    assert not m.boundary_vertex_mask[centre] and m.valence[centre] == valence
+    assert not m.regular_mask[centre]
+    for fam in m.families:
+        for pl in fam.polylines:
+            assert centre not in pl.vertices[1:-1]
+    n_edges = sum(len(p) - (0 if p.closed else 1) for f in m.families for p in f.polylines)
+    assert n_edges == m.edges.shape[0]
+    assert any(p.closed for f in m.families for p in f.polylines)  # the boundary ring
+
+
+def test_closed_loops_on_a_cylinder():
+    ni, nj = 8, 4
+    t = np.linspace(0, 2 * np.pi, ni, endpoint=False)
+    verts = np.array([[np.cos(a), np.sin(a), z] for a in t for z in range(nj)], float)
+    faces = []
+    for i in range(ni):
+        for j in range(nj - 1):
+            a, b = i * nj + j, ((i + 1) % ni) * nj + j
+            faces.append([a, b, b + 1, a + 1])
+    m = QuadMesh(verts, np.array(faces))
+    closed = [pl for f in m.families for pl in f.polylines if pl.closed]
+    assert len(closed) == nj and all(len(pl) == ni for pl in closed)
+
+
+@pytest.mark.parametrize(
+    ("vertices", "faces", "message"),
+    [
+        (np.zeros((0, 3)), np.zeros((0, 4), int), "no vertices"),
+        (np.ones((4, 3)), np.zeros((0, 4), int), "no faces"),
+        (np.array([[0, 0, 0], [1, 0, 0], [1, 1, np.nan], [0, 1, 0]]), [[0, 1, 2, 3]], "non-finite"),
+        (np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0]]), [[0, 1, 2]], "quads"),
+        (np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]), [[0, 1, 2, 7]], "must lie in"),
+        (np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0], [0, 1, 0]]), [[0, 1, 2, 3]], "zero-length"),
+        (np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]), [[0, 1, 1, 3]], "repeats a vertex"),
+    ],
+)
+def test_bad_meshes_are_refused_with_a_clear_message(vertices, faces, message):
+    with pytest.raises(InputError, match=message):
+        QuadMesh(vertices, faces)
+
+
+def test_non_manifold_edge_is_refused():
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, -1, 0], [0, -1, 0], [1, 0, 1], [0, 0, 1]], float)
+    f = [[0, 1, 2, 3], [1, 0, 5, 4], [0, 1, 6, 7]]
+    with pytest.raises(InputError, match="non-manifold edge"):
+        QuadMesh(v, f)
+
+
+def test_vertex_areas_sum_to_total_area():
+    m = grid(5, 5, height=lambda x, y: 0.1 * x * y)
+    assert np.isclose(m.vertex_areas().sum(), m.face_areas().sum())
+    plan = m.vertex_areas(plan=True)
+    assert np.isclose(plan.sum(), 16.0)
