@@ -395,6 +395,10 @@ class _NormalEquations:
     def gradient(self, jv: np.ndarray, r: np.ndarray) -> np.ndarray:
         return np.bincount(self.j_cols, weights=jv * r[self.j_rows], minlength=self.n_cols)
 
+    def apply(self, jv: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """J δ."""
+        return np.bincount(self.j_rows, weights=jv * delta[self.j_cols], minlength=self.n_rows)
+
     def jacobian(self, jv: np.ndarray) -> sp.csr_matrix:
         return sp.csr_matrix((jv, (self.j_rows, self.j_cols)), shape=(self.n_rows, self.n_cols))
 
@@ -654,6 +658,7 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
     history: list[dict[str, float]] = []
     status, message = "max_iterations", ""
     it = 0
+    mu_next = options.damping
     try:
         asm.update(x)
         r, energies, jv = asm.evaluate(x)
@@ -667,9 +672,12 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
                 r, energies, jv = asm.evaluate(x)
                 total = float(r @ r)
             g = asm.normal.gradient(jv, r)
-            mu = options.damping
+            # Levenberg–Marquardt: start from the last accepted damping, relaxed tenfold toward
+            # the base value, so a problem that needs more damping does not pay a rejected
+            # factorisation every iteration
+            mu = mu_next
             accepted = False
-            for _ in range(options.max_retries + 1):
+            for attempt in range(options.max_retries + 1):
                 a_data = asm.normal.normal_matrix(jv, mu)
                 delta = solver.solve(a_data, -g)
                 if np.all(np.isfinite(delta)):
@@ -687,6 +695,10 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
                            f"{mu / 10:.1e}; the last accepted state is returned")
                 break
             it += 1
+            # gain ratio: relax the damping only when the linear model predicted the decrease well
+            predicted = -(2.0 * float(g @ delta) + float(np.sum(asm.normal.apply(jv, delta) ** 2)))
+            ratio = (total - t_new) / predicted if predicted > 0 else 0.0
+            mu_next = max(options.damping, mu / 10.0) if (attempt == 0 and ratio > 0.5) else mu
             step = float(np.linalg.norm(delta))
             x = x_new
             asm.update(x)

@@ -1,0 +1,160 @@
+"""``planarlines bench``: the optimiser on synthetic problems with the sizes of paper Table 2.
+
+Each case runs in its own process so that its peak memory (max RSS) is its own.  Reports V, F,
+variables, constraints, median seconds per iteration and the linear solver; a baseline
+(rebuilding JᵀJ with scipy and calling ``spsolve`` every iteration, as a straightforward
+implementation would) is timed on the smaller cases for comparison.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+# name: (grid ni, nj, description, weights, plane options)
+CASES = {
+    "fig8b": (30, 30, "Fig. 8(b): E_PP on one family, E_PQ, fairness, tangent proximity",
+              {"pp": 1, "pq": 1, "fair": 0.15, "prox_tan": 0.3}, {"every": 1}),
+    "fig23": (70, 30, "Fig. 23: every fifth polyline planar, E_PQ, fairness, tangent proximity",
+              {"pp": 1, "pq": 1, "fair": 0.1, "prox_tan": 0.1}, {"every": 5}),
+    "fig22": (79, 79, "Fig. 22: E_PP on one family, E_PQ, fairness, proximity",
+              {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1}, {"every": 1}),
+    "fig22x4": (158, 158, "four times Fig. 22",
+                {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1}, {"every": 1}),
+}
+QUALITY_CASES = {}
+
+
+def _surface(x, y):
+    return 2.0 * np.sin(0.15 * x) * np.cos(0.12 * y) + 0.01 * x * y
+
+
+def build_problem(name: str):
+    from solver.mesh import QuadMesh
+    from solver.optimize import Problem, Weights, plane_constraints
+
+    ni, nj, _, weights, popt = CASES[name]
+    rng = np.random.default_rng(0)
+    x, y = np.meshgrid(np.arange(ni, dtype=float), np.arange(nj, dtype=float), indexing="ij")
+    p = np.stack([x, y, _surface(x, y)], -1)
+    p += rng.normal(scale=0.03, size=p.shape)
+    mesh = QuadMesh.from_grid(p)
+    k = int(1.5 * max(ni, nj))
+    rx, ry = np.meshgrid(np.linspace(-1, ni, k), np.linspace(-1, nj, k), indexing="ij")
+    rv = np.stack([rx, ry, _surface(rx, ry)], -1).reshape(-1, 3)
+    a = (np.arange(k - 1)[:, None] * k + np.arange(k - 1)).ravel()
+    rf = np.r_[np.c_[a, a + k, a + 1], np.c_[a + 1, a + k, a + k + 1]]
+    planes = plane_constraints(mesh, "U", every=popt["every"], orientation="vertical")
+    return Problem(mesh=mesh, weights=Weights(**weights), planes=planes, reference=(rv, rf))
+
+
+def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
+    from solver.optimize import iter_solve
+
+    prob = build_problem(name)
+    t0 = time.perf_counter()
+    gen = iter_solve(prob, iterations=iterations, tolerance=0.0)
+    times = []
+    try:
+        while True:
+            p = next(gen)
+            times.append(p.seconds)
+    except StopIteration as stop:
+        res = stop.value
+    total = time.perf_counter() - t0
+    out = {
+        "name": name,
+        "description": CASES[name][2],
+        "V": prob.mesh.n_vertices,
+        "F": prob.mesh.n_faces,
+        "vars": res.n_variables,
+        "constraints": res.n_constraints,
+        "iterations": len(times),
+        "sec_per_iter": float(np.median(times)) if times else None,
+        "setup_sec": total - float(np.sum(times)),
+        "backend": res.backend,
+    }
+    if baseline:
+        out["baseline_sec_per_iter"] = _baseline(prob)
+        if out["sec_per_iter"]:
+            out["speedup_vs_baseline"] = out["baseline_sec_per_iter"] / out["sec_per_iter"]
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
+
+
+def _baseline(prob, repeats: int = 1) -> float:
+    """One Gauss–Newton iteration the straightforward way: J as a scipy matrix, JᵀJ rebuilt,
+    ``scipy.sparse.linalg.spsolve``."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from solver.optimize import _Assembly
+
+    asm = _Assembly(prob)
+    x = asm.x0.copy()
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        asm.update(x)
+        r, _, jv = asm.evaluate(x)
+        j = asm.normal.jacobian(jv)
+        a = (j.T @ j + 1e-6 * sp.identity(j.shape[1])).tocsc()
+        spla.spsolve(a, -(j.T @ r))
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts))
+
+
+def _child(name: str, iterations: int, baseline: bool) -> dict:
+    cmd = [sys.executable, "-c",
+           "import json,sys; from app.bench import run_case; "
+           f"print(json.dumps(run_case({name!r}, {iterations}, {baseline})))"]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        return {"name": name, "error": out.stderr.strip().splitlines()[-1] if out.stderr else "failed"}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def run(*, as_json: bool = False, cases=None, iterations: int = 5) -> int:
+    names = list(cases or CASES)
+    results = []
+    t0 = time.perf_counter()
+    for name in names:
+        results.append(_child(name, iterations, baseline=name in ("fig8b", "fig22")))
+        if not as_json:
+            _print_row(results[-1])
+    report = {"machine": _machine(), "cases": results}
+    big = {r["name"]: r for r in results if "sec_per_iter" in r}
+    if "fig22" in big and "fig22x4" in big:
+        r1, r2 = big["fig22"], big["fig22x4"]
+        report["scaling_exponent"] = float(np.log(r2["sec_per_iter"] / r1["sec_per_iter"]) / np.log(r2["V"] / r1["V"]))
+    report["seconds"] = time.perf_counter() - t0
+    if as_json:
+        print(json.dumps(report, indent=2))
+    else:
+        if "scaling_exponent" in report:
+            print(f"time per iteration grows as V^{report['scaling_exponent']:.2f} from fig22 to fig22x4")
+        print(f"machine: {report['machine']}; whole benchmark {report['seconds']:.1f} s")
+    return 0
+
+
+def _print_row(r: dict) -> None:
+    if "error" in r:
+        print(f"{r['name']:>8}: failed: {r['error']}")
+        return
+    extra = ""
+    if "baseline_sec_per_iter" in r:
+        extra = f"  baseline {r['baseline_sec_per_iter']:.3f} s ({r['speedup_vs_baseline']:.0f}x)"
+    print(f"{r['name']:>8}: V={r['V']:6d} F={r['F']:6d} vars={r['vars']:6d} cons={r['constraints']:6d}  "
+          f"{r['sec_per_iter']:.4f} s/iter (median of {r['iterations']}, {r['backend']})  "
+          f"peak {r['peak_rss_mib']:.0f} MiB{extra}")
+
+
+def _machine() -> str:
+    return f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}"
