@@ -677,7 +677,7 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
             # factorisation every iteration
             mu = mu_next
             accepted = False
-            for attempt in range(options.max_retries + 1):
+            for _ in range(options.max_retries + 1):
                 a_data = asm.normal.normal_matrix(jv, mu)
                 delta = solver.solve(a_data, -g)
                 if np.all(np.isfinite(delta)):
@@ -695,10 +695,9 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
                            f"{mu / 10:.1e}; the last accepted state is returned")
                 break
             it += 1
-            # gain ratio: relax the damping only when the linear model predicted the decrease well
-            predicted = -(2.0 * float(g @ delta) + float(np.sum(asm.normal.apply(jv, delta) ** 2)))
-            ratio = (total - t_new) / predicted if predicted > 0 else 0.0
-            mu_next = max(options.damping, mu / 10.0) if (attempt == 0 and ratio > 0.5) else mu
+            # Marquardt's rule: after a rejected step the damping rose tenfold; after an accepted
+            # one it relaxes tenfold toward the base value for the next iteration
+            mu_next = max(options.damping, mu / 10.0)
             step = float(np.linalg.norm(delta))
             x = x_new
             asm.update(x)
