@@ -29,7 +29,8 @@ CASES = {
     "fig22x4": (158, 158, "four times Fig. 22",
                 {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1}, {"every": 1}),
 }
-QUALITY_CASES = {}
+QUALITY_CASES: dict = {}
+ALL_CASES = list(CASES)
 
 
 def _surface(x, y):
