@@ -145,7 +145,7 @@ def register(name, add, run) -> None:
 
 def _load_plugins() -> None:
     # commands that live in their own modules register themselves on import
-    for mod in ("app.commands",):
+    for mod in ("app.commands", "app.funicular_cmd", "app.pp90_cmd", "app.gui_cmd"):
         try:
             __import__(mod)
         except ModuleNotFoundError as exc:

@@ -44,6 +44,7 @@ from .surface import TriangleSurface
 
 __all__ = [
     "DEFAULT_WEIGHTS",
+    "broken_mesh_message",
     "PlaneSpec",
     "RationalizeOptions",
     "RationalizeResult",
@@ -52,9 +53,11 @@ __all__ = [
     "rationalize",
 ]
 
-# Table 2, Fig. 8(b): λ1 = 1 (P), λ2 = 1 (PQ), λ5 = 0.15 (fairness), λ7 = 0.3 (tangent proximity);
-# a little closest-point proximity keeps vertices from sliding along the surface.
-DEFAULT_WEIGHTS = Weights(pp=1.0, pq=1.0, fair=0.15, prox=0.02, prox_tan=0.3)
+# After Table 2, Figs. 8(b, d): λ1 = 1 (P), λ2 = 5 (PQ), λ5 = 0.1 (fairness), λ7 = 0.3 (tangent
+# proximity); a little closest-point proximity keeps vertices from sliding along the surface.
+# Measured on the examples (edge length = diagonal / 40): δ_f max 2e-5 (dome) to 3e-4 (wave)
+# with these weights, against 7e-5 to 1e-3 with λ2 = 1, λ5 = 0.15.
+DEFAULT_WEIGHTS = Weights(pp=1.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,7 +91,7 @@ class PlaneSpec:
 @dataclass(frozen=True, kw_only=True)
 class RationalizeOptions:
     planes: PlaneSpec
-    edge_length: float | None = None  # default: bounding-box diagonal / 30
+    edge_length: float | None = None  # default: bounding-box diagonal / 40
     weights: Weights = DEFAULT_WEIGHTS
     plane_mode: str = "vertical"  # "vertical" keeps n_z = 0; "free" lets the planes tilt
     iterations: int = 10
@@ -154,7 +157,7 @@ def iter_rationalize(surface: TriangleSurface, options: RationalizeOptions
     opts = options
     times: dict[str, float] = {}
     diag = float(surface.bbox_diagonal)
-    h = opts.edge_length if opts.edge_length is not None else diag / 30.0
+    h = opts.edge_length if opts.edge_length is not None else diag / 40.0
 
     t = time.perf_counter()
     yield Stage("curvature", f"jet fitting (degree {opts.jet_degree}) on {surface.n_faces} triangles")
@@ -258,4 +261,21 @@ def _report(surface, mesh, result: Result, rem: RemeshResult, family: PlaneFamil
         "seconds": times,
     }
     rep.update(info)
+    rep["meets_tolerances"] = bool(rep["delta_f_max"] < 1e-3 and rep["delta_P_constrained_max"] < 1e-3
+                                   and rep["distance_mean_over_diagonal"] < 5e-3)
     return rep
+
+
+def broken_mesh_message(report: dict) -> str | None:
+    """Why a result is not a usable mesh (flipped or degenerate faces), naming the cause."""
+    bad = []
+    if report["flipped_faces"]:
+        bad.append(f"{report['flipped_faces']} flipped faces")
+    if report["degenerate_faces"]:
+        bad.append(f"{report['degenerate_faces']} degenerate faces")
+    if not bad:
+        return None
+    causes = [w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")]
+    why = (" — the planes are not a good family for this surface: " + causes[0]
+           + (f" (and {len(causes) - 1} more warnings)" if len(causes) > 1 else "")) if causes else ""
+    return "the optimised mesh has " + " and ".join(bad) + why + "; choose other planes on the quality map"

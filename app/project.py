@@ -1,0 +1,844 @@
+"""Project files: one versioned zip holding a :class:`~app.state.ProjectState`.
+
+Layout of a project file (schema 1)::
+
+    roof.plproj  (zip)
+    ├── project.json   {"format": "planarlines-project", "schema_version": 1, ...}
+    └── arrays.npz     the arrays, named by the references in project.json
+
+``project.json`` holds the scalars, the picks, weights, options, camera and solver history;
+every array-bearing field is either ``null`` or an object whose values name arrays in
+``arrays.npz`` (``"mesh": {"vertices": "mesh.vertices", "faces": "mesh.faces"}``).  The arrays
+are written as ``float64`` (geometry) and ``int64`` (indices) and come back bit-identical;
+floats in JSON are written with ``repr`` precision, so they round-trip exactly too.  Entries
+carry a fixed timestamp, so the same state always gives the same bytes.
+
+Older files are brought up to date by pure ``dict -> dict`` migrations registered in
+:data:`MIGRATIONS` (``MIGRATIONS[v]`` turns schema ``v`` into ``v + 1``); a file from a newer
+schema, a damaged zip or JSON, a missing array or an array of the wrong shape raises
+:class:`ProjectError` with a message naming the file and the problem.  Loading only reads.
+
+Saves are atomic: the file is written to a temporary file in the same folder, flushed to
+disk, then moved over the target with :func:`os.replace`, so a crash leaves either the old
+file or the new one, never half of one.  :class:`Autosaver` and :func:`find_recovery` keep a
+recent copy of unsaved work in ``$PLANARLINES_CONFIG_DIR/recovery`` and offer it after a crash.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import hashlib
+import io
+import json
+import math
+import os
+import stat
+import tempfile
+import uuid
+import zipfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .state import (
+    MODES,
+    PLANE_MODES,
+    WEIGHT_TERMS,
+    Camera,
+    Forces,
+    Loads,
+    MeshArrays,
+    Planes,
+    ProjectState,
+)
+
+__all__ = [
+    "FORMAT",
+    "MIGRATIONS",
+    "PROJECT_SUFFIX",
+    "SCHEMA_VERSION",
+    "Autosaver",
+    "ProjectError",
+    "Recovery",
+    "config_dir",
+    "find_recovery",
+    "load_project",
+    "migrate",
+    "read_raw",
+    "save_project",
+    "write_raw",
+]
+
+FORMAT = "planarlines-project"
+SCHEMA_VERSION = 1
+PROJECT_SUFFIX = ".plproj"
+AUTOSAVE_SUFFIX = ".autosave"
+
+_JSON_NAME = "project.json"
+_ARRAYS_NAME = "arrays.npz"
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)  # fixed, so identical states give identical files
+
+
+class ProjectError(Exception):
+    """A project file cannot be read or written; the message names the file and the problem."""
+
+
+# --------------------------------------------------------------------------------------------
+# Raw files: (document, arrays) <-> zip bytes
+# --------------------------------------------------------------------------------------------
+
+
+def _npz_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
+    """An ``.npz`` archive (what ``np.savez_compressed`` writes) with fixed entry timestamps."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as npz:
+        for name, array in arrays.items():
+            info = zipfile.ZipInfo(name + ".npy", date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with npz.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asarray(array), allow_pickle=False)
+    return buffer.getvalue()
+
+
+def write_raw(
+    path: str | os.PathLike, document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]
+) -> Path:
+    """Write a project zip from a JSON document and named arrays, atomically.
+
+    The lower layer of :func:`save_project`; also used to write golden files of old schemas.
+    """
+    try:
+        text = json.dumps(document, indent=1, sort_keys=False, allow_nan=True)
+    except (TypeError, ValueError) as exc:
+        raise ProjectError(
+            f"cannot save {os.fspath(path)}: the project holds data that JSON cannot store ({exc})"
+        ) from exc
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        info = zipfile.ZipInfo(_JSON_NAME, date_time=_ZIP_DATE)
+        info.compress_type = zipfile.ZIP_DEFLATED
+        archive.writestr(info, text.encode("utf-8"))
+        info = zipfile.ZipInfo(_ARRAYS_NAME, date_time=_ZIP_DATE)
+        info.compress_type = zipfile.ZIP_STORED  # its members are compressed already
+        archive.writestr(info, _npz_bytes(arrays))
+    return _atomic_write(Path(path), buffer.getvalue())
+
+
+def _atomic_write(path: Path, data: bytes) -> Path:
+    path = Path(os.path.abspath(path))
+    folder = path.parent
+    if not folder.is_dir():
+        raise ProjectError(f"cannot save {path}: the folder {folder} does not exist")
+    try:
+        mode = stat.S_IMODE(path.stat().st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise ProjectError(f"cannot save {path}: {exc.strerror or exc}") from exc
+    try:
+        with os.fdopen(fd, "wb") as tmp:
+            tmp.write(data)
+            tmp.flush()
+            os.fsync(tmp.fileno())
+        os.chmod(tmp_name, mode)
+        os.replace(tmp_name, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp_name)
+        raise ProjectError(f"cannot save {path}: {exc.strerror or exc}") from exc
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp_name)
+        raise
+    # Make the rename itself durable (POSIX); harmless where directories cannot be opened.
+    with contextlib.suppress(OSError, AttributeError):
+        dir_fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    return path
+
+
+def read_raw(path: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read a project zip into its JSON document and its arrays, checking only the envelope.
+
+    Raises
+    ------
+    ProjectError
+        The file is missing, not a zip, damaged, or has no readable ``project.json``.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ProjectError(f"{where}: no such file") from None
+    except IsADirectoryError:
+        raise ProjectError(f"{where}: is a folder, not a project file") from None
+    except OSError as exc:
+        raise ProjectError(f"{where}: cannot be read ({exc.strerror or exc})") from exc
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+    except zipfile.BadZipFile:
+        raise ProjectError(
+            f"{where}: not a planarlines project (not a zip archive, or a damaged one)"
+        ) from None
+    with archive:
+        names = set(archive.namelist())
+        if _JSON_NAME not in names:
+            raise ProjectError(f"{where}: not a planarlines project (no {_JSON_NAME} inside)")
+        json_bytes = _read_member(archive, _JSON_NAME, where)
+        try:
+            document = json.loads(json_bytes.decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ProjectError(
+                f"{where}: {_JSON_NAME} is damaged (not UTF-8 text at byte {exc.start})"
+            ) from None
+        except json.JSONDecodeError as exc:
+            raise ProjectError(
+                f"{where}: {_JSON_NAME} is damaged ({exc.msg} at line {exc.lineno}, column {exc.colno})"
+            ) from None
+        if not isinstance(document, dict):
+            raise ProjectError(
+                f"{where}: {_JSON_NAME} is damaged (expected an object, got {type(document).__name__})"
+            )
+        arrays: dict[str, np.ndarray] = {}
+        if _ARRAYS_NAME in names:
+            arrays = _read_npz(_read_member(archive, _ARRAYS_NAME, where), where)
+    return document, arrays
+
+
+def _read_member(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
+    try:
+        return archive.read(name)
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError) as exc:
+        raise ProjectError(f"{where}: {name} is damaged ({exc})") from None
+    except Exception as exc:  # zlib.error and friends from a corrupted deflate stream
+        raise ProjectError(f"{where}: {name} is damaged ({exc})") from None
+
+
+def _read_npz(data: bytes, where: str) -> dict[str, np.ndarray]:
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+            return {name: npz[name] for name in npz.files}
+    except ValueError as exc:
+        raise ProjectError(f"{where}: {_ARRAYS_NAME} is damaged or holds objects ({exc})") from None
+    except Exception as exc:  # BadZipFile, EOFError, zlib.error, OSError ...
+        raise ProjectError(f"{where}: {_ARRAYS_NAME} is damaged ({exc})") from None
+
+
+# --------------------------------------------------------------------------------------------
+# Migrations: pure dict -> dict steps, {"project": document, "arrays": {name: array}}
+# --------------------------------------------------------------------------------------------
+
+Migration = Callable[[dict[str, Any]], dict[str, Any]]
+MIGRATIONS: dict[int, Migration] = {}
+
+
+def register_migration(from_version: int) -> Callable[[Migration], Migration]:
+    """Register ``step`` as the migration from schema ``from_version`` to ``from_version + 1``."""
+
+    def decorate(step: Migration) -> Migration:
+        if from_version in MIGRATIONS:
+            raise RuntimeError(f"a migration from schema {from_version} is registered already")
+        MIGRATIONS[from_version] = step
+        return step
+
+    return decorate
+
+
+def schema_of(document: Mapping[str, Any]) -> int:
+    """The schema version a document declares (schema 0 called the key ``"version"``)."""
+    version = document.get("schema_version", document.get("version"))
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ValueError(f"the schema version is missing or not a whole number ({version!r})")
+    return version
+
+
+def migrate(raw: dict[str, Any]) -> dict[str, Any]:
+    """Bring ``{"project": document, "arrays": arrays}`` up to :data:`SCHEMA_VERSION`.
+
+    Each step is pure: it returns new dicts and leaves its input (and the arrays) unchanged.
+    """
+    version = schema_of(raw["project"])
+    if version > SCHEMA_VERSION:
+        raise ValueError(
+            f"made by a newer planarlines (schema {version}); this one reads up to {SCHEMA_VERSION}"
+        )
+    if version < 0:
+        raise ValueError(f"unknown schema version {version}")
+    while version < SCHEMA_VERSION:
+        raw = MIGRATIONS[version](raw)
+        new_version = schema_of(raw["project"])
+        if new_version != version + 1:  # a broken migration is a programming error
+            raise RuntimeError(f"the migration from schema {version} produced schema {new_version}")
+        version = new_version
+    return raw
+
+
+# Schema 0, the layout before this one (P+PQ only):
+#   {"format": "planarlines-project", "version": 0, "name": ...,
+#    "planes": [{"d": metres, "theta_deg": degrees}, ...],
+#    "lambdas": [lambda_1, ..., lambda_7]          (the columns of Table 2, by position),
+#    "iterations": int, "damping": float, "vertical_planes": bool,
+#    "edge_length": float | null, "n_planes": int,
+#    "camera": [position, focal_point, view_up] | null}
+#   arrays.npz: surface_vertices, surface_faces, and optionally quad_vertices, quad_faces, fixed.
+_V0_ARRAYS = {
+    "surface_vertices": "surface.vertices",
+    "surface_faces": "surface.faces",
+    "quad_vertices": "mesh.vertices",
+    "quad_faces": "mesh.faces",
+    "fixed": "fixed",
+}
+
+
+@register_migration(0)
+def _migrate_v0_to_v1(raw: dict[str, Any]) -> dict[str, Any]:
+    old = raw["project"]
+    arrays = {_V0_ARRAYS.get(name, name): array for name, array in raw["arrays"].items()}
+    lambdas = list(old.get("lambdas", []))
+    if len(lambdas) > len(WEIGHT_TERMS):
+        raise ValueError(
+            f"'lambdas' has {len(lambdas)} entries, schema 0 had at most {len(WEIGHT_TERMS)}"
+        )
+    camera = old.get("camera")
+    has_mesh = "mesh.vertices" in arrays
+    document = {
+        "format": FORMAT,
+        "schema_version": 1,
+        "generator": old.get("generator", "planarlines (schema 0)"),
+        "name": old.get("name", "Untitled"),
+        "surface": {"vertices": "surface.vertices", "faces": "surface.faces"}
+        if "surface.vertices" in arrays
+        else None,
+        "picks": [
+            [plane["d"], math.radians(plane["theta_deg"])] for plane in old.get("planes", [])
+        ],
+        "plane_family": None,
+        "general_planes": None,
+        "weights": dict(zip(WEIGHT_TERMS, lambdas, strict=False)),
+        "options": {
+            "iterations": old.get("iterations", 10),
+            "damping": old.get("damping", 1e-6),
+            "plane_mode": "vertical" if old.get("vertical_planes", True) else "free",
+            "edge_length": old.get("edge_length"),
+            "n_planes": old.get("n_planes", 12),
+            "mode": "pq",
+        },
+        "mesh": {"vertices": "mesh.vertices", "faces": "mesh.faces", "grid_ij": None}
+        if has_mesh
+        else None,
+        "fixed": "fixed" if "fixed" in arrays else None,
+        "handles": None,
+        "supports": None,
+        "loads": None,
+        "forces": None,
+        "camera": None
+        if camera is None
+        else {"position": camera[0], "focal_point": camera[1], "view_up": camera[2]},
+        "history": [],
+    }
+    return {"project": document, "arrays": arrays}
+
+
+# --------------------------------------------------------------------------------------------
+# State <-> (document, arrays)
+# --------------------------------------------------------------------------------------------
+
+
+def _generator() -> str:
+    try:
+        from importlib.metadata import version
+
+        return f"planarlines {version('planarlines')}"
+    except Exception:  # not installed (running from a source tree)
+        return "planarlines"
+
+
+def _to_json(value):
+    """JSON-compatible data: numpy scalars to Python numbers (a solver report may hold them)."""
+    if isinstance(value, Mapping):
+        return {str(k): _to_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_to_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _to_json(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def state_to_raw(state: ProjectState) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The schema-:data:`SCHEMA_VERSION` document and arrays of ``state``."""
+    arrays: dict[str, np.ndarray] = {}
+
+    def put(name: str, array: np.ndarray | None) -> str | None:
+        if array is None:
+            return None
+        arrays[name] = array
+        return name
+
+    def mesh(prefix: str, record: MeshArrays | None):
+        if record is None:
+            return None
+        return {
+            "vertices": put(f"{prefix}.vertices", record.vertices),
+            "faces": put(f"{prefix}.faces", record.faces),
+            "grid_ij": put(f"{prefix}.grid_ij", record.grid_ij),
+        }
+
+    def planes(prefix: str, record: Planes | None):
+        if record is None:
+            return None
+        return {
+            "normals": put(f"{prefix}.normals", record.normals),
+            "offsets": put(f"{prefix}.offsets", record.offsets),
+        }
+
+    handles = None
+    if state.handles:
+        indices = np.fromiter(state.handles.keys(), dtype=np.int64, count=len(state.handles))
+        targets = np.stack([state.handles[int(i)] for i in indices]).astype(np.float64)
+        handles = {
+            "indices": put("handles.indices", indices),
+            "targets": put("handles.targets", targets),
+        }
+    camera = state.camera
+    document = {
+        "format": FORMAT,
+        "schema_version": SCHEMA_VERSION,
+        "generator": _generator(),
+        "name": state.name,
+        "surface": mesh("surface", state.surface),
+        "picks": [[d, theta] for d, theta in state.picks],
+        "plane_family": planes("plane_family", state.plane_family),
+        "general_planes": planes("general_planes", state.general_planes),
+        "weights": dict(state.weights),
+        "options": _to_json(state.options),
+        "mesh": mesh("mesh", state.mesh),
+        "fixed": put("fixed", state.fixed),
+        "handles": handles,
+        "supports": put("supports", state.supports),
+        "loads": None
+        if state.loads is None
+        else {
+            "indices": put("loads.indices", state.loads.indices),
+            "values": put("loads.values", state.loads.values),
+        },
+        "forces": None
+        if state.forces is None
+        else {
+            "edges": put("forces.edges", state.forces.edges),
+            "w": put("forces.w", state.forces.w),
+        },
+        "camera": None
+        if camera is None
+        else {
+            "position": list(camera.position),
+            "focal_point": list(camera.focal_point),
+            "view_up": list(camera.view_up),
+        },
+        "history": _to_json(state.history),
+    }
+    return document, arrays
+
+
+class _Reader:
+    """Typed access to a schema-1 document; every failure names the field or the array."""
+
+    def __init__(self, document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]):
+        self.document = document
+        self.arrays = arrays
+
+    def array(self, ref, what: str, dtype: str, tail: tuple[int | None, ...]) -> np.ndarray:
+        if not isinstance(ref, str):
+            raise ValueError(f"'{what}' must name an array in {_ARRAYS_NAME}, got {ref!r}")
+        if ref not in self.arrays:
+            raise ValueError(f"the array '{ref}' ({what}) is missing from {_ARRAYS_NAME}")
+        array = self.arrays[ref]
+        if array.dtype != np.dtype(dtype):
+            raise ValueError(
+                f"the array '{ref}' ({what}) has dtype {array.dtype}, expected {dtype}"
+            )
+        ok = array.ndim == 1 + len(tail) and all(
+            t is None or s == t for s, t in zip(array.shape[1:], tail, strict=True)
+        )
+        if not ok:
+            want = ", ".join(["k", *("k" if t is None else str(t) for t in tail)])
+            raise ValueError(
+                f"the array '{ref}' ({what}) has shape {array.shape}, expected ({want})"
+            )
+        if array.dtype.kind == "f" and not np.isfinite(array).all():
+            raise ValueError(f"the array '{ref}' ({what}) holds non-finite numbers")
+        return array
+
+    def section(self, key: str) -> Mapping[str, Any] | None:
+        value = self.document.get(key)
+        if value is not None and not isinstance(value, Mapping):
+            raise ValueError(f"'{key}' must be an object or null, got {type(value).__name__}")
+        return value
+
+    def mesh(self, key: str, corners: int | None) -> MeshArrays | None:
+        section = self.section(key)
+        if section is None:
+            return None
+        vertices = self.array(section.get("vertices"), f"{key} vertices", "float64", (3,))
+        faces = self.array(section.get("faces"), f"{key} faces", "int64", (corners,))
+        if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+            raise ValueError(
+                f"{key} faces refer to vertex {int(faces.max())} but there are {len(vertices)} vertices"
+            )
+        grid = section.get("grid_ij")
+        grid = None if grid is None else self.array(grid, f"{key} grid_ij", "int64", (2,))
+        if grid is not None and len(grid) != len(vertices):
+            raise ValueError(f"{key} grid_ij has {len(grid)} rows for {len(vertices)} vertices")
+        return MeshArrays(vertices, faces, grid)
+
+    def planes(self, key: str) -> Planes | None:
+        section = self.section(key)
+        if section is None:
+            return None
+        normals = self.array(section.get("normals"), f"{key} normals", "float64", (3,))
+        offsets = self.array(section.get("offsets"), f"{key} offsets", "float64", ())
+        if len(normals) != len(offsets):
+            raise ValueError(f"{key} has {len(normals)} normals but {len(offsets)} offsets")
+        return Planes(normals, offsets)
+
+    def indices(self, key: str) -> np.ndarray:
+        ref = self.document.get(key)
+        if ref is None:
+            return np.zeros(0, dtype=np.int64)
+        return self.array(ref, key, "int64", ())
+
+
+def _number(value, what: str, *, integer: bool = False) -> float | int:
+    kinds = (int,) if integer else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds) or not math.isfinite(value):
+        raise ValueError(
+            f"{what} must be a finite {'whole number' if integer else 'number'}, got {value!r}"
+        )
+    return value
+
+
+def _check_options(options) -> dict[str, Any]:
+    if not isinstance(options, Mapping):
+        raise ValueError(f"'options' must be an object, got {type(options).__name__}")
+    options = dict(options)
+    if (
+        "iterations" in options
+        and _number(options["iterations"], "options.iterations", integer=True) < 1
+    ):
+        raise ValueError(f"options.iterations must be at least 1, got {options['iterations']}")
+    if "damping" in options and _number(options["damping"], "options.damping") < 0:
+        raise ValueError(f"options.damping must not be negative, got {options['damping']}")
+    if "n_planes" in options and _number(options["n_planes"], "options.n_planes", integer=True) < 1:
+        raise ValueError(f"options.n_planes must be at least 1, got {options['n_planes']}")
+    if (
+        options.get("edge_length") is not None
+        and _number(options["edge_length"], "options.edge_length") <= 0
+    ):
+        raise ValueError(f"options.edge_length must be positive, got {options['edge_length']}")
+    if "plane_mode" in options and options["plane_mode"] not in PLANE_MODES:
+        raise ValueError(
+            f"options.plane_mode must be one of {', '.join(PLANE_MODES)}, got {options['plane_mode']!r}"
+        )
+    if "mode" in options and options["mode"] not in MODES:
+        raise ValueError(f"options.mode must be one of {', '.join(MODES)}, got {options['mode']!r}")
+    return options
+
+
+def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> ProjectState:
+    """Build a :class:`ProjectState` from a schema-:data:`SCHEMA_VERSION` document and arrays.
+
+    Raises
+    ------
+    ValueError
+        Naming the field or array that is missing, of the wrong type, shape or dtype, or out
+        of range.  :func:`load_project` adds the file name and raises :class:`ProjectError`.
+    """
+    read = _Reader(document, arrays)
+    name = document.get("name", "Untitled")
+    if not isinstance(name, str):
+        raise ValueError(f"'name' must be text, got {name!r}")
+    picks_raw = document.get("picks", [])
+    if not isinstance(picks_raw, list):
+        raise ValueError("'picks' must be a list of [d, theta] pairs")
+    picks = []
+    for k, pick in enumerate(picks_raw):
+        if not isinstance(pick, list) or len(pick) != 2:
+            raise ValueError(f"pick {k} must be a [d, theta] pair, got {pick!r}")
+        picks.append(
+            (float(_number(pick[0], f"pick {k} d")), float(_number(pick[1], f"pick {k} theta")))
+        )
+    weights_raw = document.get("weights", {})
+    if not isinstance(weights_raw, Mapping):
+        raise ValueError("'weights' must be an object of term: lambda")
+    weights = {}
+    for term, value in weights_raw.items():
+        if _number(value, f"weight '{term}'") < 0:
+            raise ValueError(f"weight '{term}' must not be negative, got {value}")
+        weights[term] = float(value)
+
+    surface = read.mesh("surface", 3)
+    mesh = read.mesh("mesh", 4)
+    # Vertex sets refer to the quad mesh when there is one, else to the reference surface.
+    target = mesh if mesh is not None else surface
+    n_vertices = 0 if target is None else len(target.vertices)
+    what_target = "quad mesh" if mesh is not None else "reference surface"
+
+    def in_range(indices: np.ndarray, what: str) -> np.ndarray:
+        if indices.size and (indices.min() < 0 or indices.max() >= n_vertices):
+            bad = int(indices.max() if indices.max() >= n_vertices else indices.min())
+            raise ValueError(
+                f"{what} refer to vertex {bad}, but the {what_target} has {n_vertices} vertices"
+            )
+        return indices
+
+    fixed = in_range(read.indices("fixed"), "fixed vertices")
+    supports = in_range(read.indices("supports"), "supports")
+    handles = {}
+    section = read.section("handles")
+    if section is not None:
+        indices = in_range(
+            read.array(section.get("indices"), "handle indices", "int64", ()), "handles"
+        )
+        targets = read.array(section.get("targets"), "handle targets", "float64", (3,))
+        if len(indices) != len(targets):
+            raise ValueError(f"{len(indices)} handle indices but {len(targets)} handle targets")
+        handles = {int(i): t for i, t in zip(indices, targets, strict=True)}
+    loads = None
+    section = read.section("loads")
+    if section is not None:
+        indices = in_range(read.array(section.get("indices"), "load indices", "int64", ()), "loads")
+        values = read.array(section.get("values"), "load values", "float64", ())
+        if len(indices) != len(values):
+            raise ValueError(f"{len(indices)} load indices but {len(values)} load values")
+        loads = Loads(indices, values)
+    forces = None
+    section = read.section("forces")
+    if section is not None:
+        edges = read.array(section.get("edges"), "force edges", "int64", (2,))
+        in_range(edges.reshape(-1), "force edges")
+        w = read.array(section.get("w"), "force densities", "float64", ())
+        if len(edges) != len(w):
+            raise ValueError(f"{len(edges)} force edges but {len(w)} force densities")
+        forces = Forces(edges, w)
+    camera = None
+    section = read.section("camera")
+    if section is not None:
+        try:
+            camera = Camera(section["position"], section["focal_point"], section["view_up"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"'camera' needs position, focal_point and view_up ({exc})") from None
+    history = document.get("history", [])
+    if not isinstance(history, list) or not all(isinstance(h, Mapping) for h in history):
+        raise ValueError("'history' must be a list of solver reports")
+
+    return ProjectState(
+        name=name,
+        surface=surface,
+        picks=picks,
+        plane_family=read.planes("plane_family"),
+        general_planes=read.planes("general_planes"),
+        weights=weights,
+        options=_check_options(document.get("options", {})),
+        mesh=mesh,
+        fixed=fixed,
+        handles=handles,
+        supports=supports,
+        loads=loads,
+        forces=forces,
+        camera=camera,
+        history=copy.deepcopy(history),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Public entry points
+# --------------------------------------------------------------------------------------------
+
+
+def save_project(
+    path: str | os.PathLike, state: ProjectState, *, extra: Mapping[str, Any] | None = None
+) -> Path:
+    """Save ``state`` to ``path`` atomically and return the absolute path written.
+
+    ``extra`` adds top-level keys to ``project.json`` (the autosave records its origin there);
+    readers ignore keys they do not know.
+
+    Raises
+    ------
+    ProjectError
+        The folder does not exist or cannot be written, or the history holds data JSON cannot
+        store.  The previous file, if any, is left as it was.
+    """
+    document, arrays = state_to_raw(state)
+    if extra:
+        document.update({k: v for k, v in extra.items() if k not in document})
+    return write_raw(path, document, arrays)
+
+
+def load_project(path: str | os.PathLike) -> ProjectState:
+    """Read the project at ``path`` (any schema up to :data:`SCHEMA_VERSION`); the file is only read.
+
+    Raises
+    ------
+    ProjectError
+        The file is missing, damaged, not a planarlines project, from a newer schema, or holds
+        a missing or malformed array or field; the message names the file and the problem.
+    """
+    where = str(path)
+    document, arrays = read_raw(path)
+    fmt = document.get("format")
+    if fmt != FORMAT:
+        raise ProjectError(
+            f"{where}: not a planarlines project (format {fmt!r}, expected {FORMAT!r})"
+        )
+    try:
+        raw = migrate({"project": document, "arrays": arrays})
+        return raw_to_state(raw["project"], raw["arrays"])
+    except (ValueError, KeyError, TypeError) as exc:
+        message = str(exc) if not isinstance(exc, KeyError) else f"the field {exc} is missing"
+        raise ProjectError(f"{where}: {message}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# Autosave and recovery
+# --------------------------------------------------------------------------------------------
+
+
+def config_dir() -> Path:
+    """planarlines' configuration folder: ``$PLANARLINES_CONFIG_DIR``, else the XDG default."""
+    configured = os.environ.get("PLANARLINES_CONFIG_DIR")
+    if configured:
+        return Path(configured)
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    return Path(base) / "planarlines"
+
+
+def recovery_dir() -> Path:
+    """Where autosaves live: ``<config_dir>/recovery``."""
+    return config_dir() / "recovery"
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """An autosave left behind by a session that did not close cleanly.
+
+    ``original`` is the project file it belongs to (None for a project never saved) and
+    ``saved_at`` when the autosave was written.  Open ``path`` with :func:`load_project`.
+    """
+
+    path: Path
+    name: str
+    original: Path | None
+    saved_at: datetime
+
+
+class Autosaver:
+    """Keeps a recent copy of a project in the recovery folder.
+
+    The window calls :meth:`save` from a timer while there are unsaved changes, and
+    :meth:`discard` after a successful save or a clean close.  An autosave of a saved project
+    is named after it (``roof-<hash>.autosave``), so one project has one autosave; an
+    untitled project gets a name unique to this session.
+
+    Parameters
+    ----------
+    project_path : path, optional
+        The project file the work belongs to; change it with :meth:`set_project_path`.
+    folder : path, optional
+        Where to write; :func:`recovery_dir` by default.
+    """
+
+    def __init__(
+        self,
+        project_path: str | os.PathLike | None = None,
+        *,
+        folder: str | os.PathLike | None = None,
+    ):
+        self._folder = Path(folder) if folder is not None else None
+        self._session = uuid.uuid4().hex[:8]
+        self._project_path: Path | None = None
+        self.set_project_path(project_path)
+
+    @property
+    def folder(self) -> Path:
+        return self._folder if self._folder is not None else recovery_dir()
+
+    @property
+    def project_path(self) -> Path | None:
+        return self._project_path
+
+    @property
+    def path(self) -> Path:
+        """The autosave file this autosaver writes."""
+        if self._project_path is None:
+            return self.folder / f"untitled-{self._session}{AUTOSAVE_SUFFIX}"
+        digest = hashlib.sha1(str(self._project_path).encode("utf-8")).hexdigest()[:8]
+        return self.folder / f"{self._project_path.stem}-{digest}{AUTOSAVE_SUFFIX}"
+
+    def set_project_path(self, project_path: str | os.PathLike | None) -> None:
+        """Follow a Save As: later autosaves belong to ``project_path`` (the old one is removed)."""
+        new = None if project_path is None else Path(os.path.abspath(project_path))
+        if new != self._project_path:
+            self.discard()
+        self._project_path = new
+
+    def save(self, state: ProjectState) -> Path:
+        """Write the autosave now and return its path."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        extra = {
+            "autosave": {
+                "original": None if self._project_path is None else str(self._project_path),
+                "saved_at": datetime.now(timezone.utc).isoformat(),
+            }
+        }
+        return save_project(self.path, state, extra=extra)
+
+    def discard(self) -> None:
+        """Remove this autosave (after a successful save or a clean close)."""
+        with contextlib.suppress(FileNotFoundError):
+            self.path.unlink()
+
+
+def find_recovery(
+    project_path: str | os.PathLike | None = None, *, folder: str | os.PathLike | None = None
+) -> list[Recovery]:
+    """Autosaves worth offering after a crash, newest first.
+
+    An autosave is offered when its project was never saved, no longer exists, or was last
+    saved before the autosave was written.  With ``project_path``, only that project's
+    autosaves are returned.  Unreadable autosaves are skipped.
+    """
+    folder = Path(folder) if folder is not None else recovery_dir()
+    wanted = None if project_path is None else Path(os.path.abspath(project_path))
+    found = []
+    for path in sorted(folder.glob(f"*{AUTOSAVE_SUFFIX}")):
+        try:
+            document, _ = read_raw(path)
+            info = document["autosave"]
+            saved_at = datetime.fromisoformat(info["saved_at"])
+            original = None if info.get("original") is None else Path(info["original"])
+            name = str(document.get("name", path.stem))
+        except (ProjectError, KeyError, TypeError, ValueError):
+            continue
+        if wanted is not None and original != wanted:
+            continue
+        if original is not None and original.exists():
+            if original.stat().st_mtime >= saved_at.timestamp():
+                continue  # the project was saved after this autosave
+        found.append(Recovery(path=path, name=name, original=original, saved_at=saved_at))
+    found.sort(key=lambda r: r.saved_at, reverse=True)
+    return found

@@ -1,0 +1,348 @@
+"""The application's model: everything a project holds, as plain data.
+
+A :class:`ProjectState` is what the main window edits and what :mod:`app.project` saves.  It
+holds numpy arrays (``float64`` geometry, ``int64`` indices) inside small frozen records, so a
+record handed to the solver thread or to the 3D view cannot change under it; the window
+replaces records instead of mutating them.  Arrays are copied and coerced on construction.
+
+Angles: a pick ``(d, theta)`` is a vertical plane at signed distance ``d`` [m] from the
+surface's barycentre whose trace on the ground makes the angle ``theta`` [rad] with the x
+axis, ``theta`` in ``[0, pi)`` (paper Sec. 2.2.1).  Degrees appear only in widgets.
+
+Equality (``==``) of states and records is exact: arrays compare by dtype, shape and bytes,
+so a save/load round trip is checked bit for bit.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "DEFAULT_OPTIONS",
+    "DEFAULT_WEIGHTS",
+    "MODES",
+    "PLANE_MODES",
+    "WEIGHT_TERMS",
+    "Camera",
+    "Forces",
+    "Loads",
+    "MeshArrays",
+    "Planes",
+    "ProjectState",
+    "arrays_identical",
+    "plain",
+]
+
+# Energy terms of Eq. (16) (and Table 2's lambda_7, the tangent-plane proximity of Eq. 15),
+# named as solver/energies names them.
+WEIGHT_TERMS: tuple[str, ...] = ("pp", "pq", "orth", "static", "fair", "prox", "prox_tan")
+
+# Fig. 8(b)'s row of Table 2: a P+PQ rationalisation.
+DEFAULT_WEIGHTS: dict[str, float] = {
+    "pp": 1.0,
+    "pq": 1.0,
+    "orth": 0.0,
+    "static": 0.0,
+    "fair": 0.15,
+    "prox": 0.0,
+    "prox_tan": 0.3,
+}
+
+MODES: tuple[str, ...] = ("pq", "funicular", "pp90")
+PLANE_MODES: tuple[str, ...] = ("vertical", "free", "horizontal")
+
+DEFAULT_OPTIONS: dict[str, Any] = {
+    "iterations": 10,
+    "damping": 1e-6,  # Sec. 5.2: Levenberg-Marquardt with a fixed damping of 1e-6
+    "plane_mode": "vertical",
+    "edge_length": None,  # None: the remesher picks a spacing from the surface size
+    "n_planes": 12,
+    "mode": "pq",
+}
+
+
+def arrays_identical(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """True when both are None or both have the same dtype, shape and bytes (NaNs included)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def _float_array(value, shape_tail: tuple[int, ...], what: str) -> np.ndarray:
+    arr = np.array(value, dtype=np.float64, copy=True)
+    if arr.size == 0 and arr.ndim < 1 + len(shape_tail):
+        arr = arr.reshape((0, *shape_tail))
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+        want = ", ".join(["k", *map(str, shape_tail)])
+        raise ValueError(f"{what} must have shape ({want}), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{what} hold non-finite numbers")
+    return arr
+
+
+def _index_array(value, shape_tail: tuple[int, ...], what: str) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.size == 0:
+        arr = arr.reshape((0, *shape_tail)) if arr.ndim < 1 + len(shape_tail) else arr
+        arr = arr.astype(np.int64)
+    if arr.dtype.kind not in "iu":
+        raise ValueError(f"{what} must be integer indices, got dtype {arr.dtype}")
+    arr = np.array(arr, dtype=np.int64, copy=True)
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+        want = ", ".join(["k", *map(str, shape_tail)])
+        raise ValueError(f"{what} must have shape ({want}), got {arr.shape}")
+    return arr
+
+
+def _records_equal(a, b) -> bool:
+    if type(a) is not type(b):
+        return NotImplemented
+    for f in fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if not (isinstance(x, np.ndarray) and isinstance(y, np.ndarray)):
+                return False
+            if not arrays_identical(x, y):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+@dataclass(frozen=True, eq=False)
+class MeshArrays:
+    """A polygon mesh as arrays: vertices ``(n, 3) float64``, faces ``(m, k) int64``.
+
+    ``k`` is 3 for the reference surface and 4 for the quad mesh.  ``grid_ij`` ``(n, 2) int64``
+    holds the grid index of every vertex when the mesh came from a grid (solver/mesh.py).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    grid_ij: np.ndarray | None = None
+
+    def __post_init__(self):
+        v = _float_array(self.vertices, (3,), "mesh vertices")
+        f = np.asarray(self.faces)
+        if f.ndim != 2 or f.shape[1] < 3:
+            raise ValueError(f"mesh faces must have shape (m, k) with k >= 3, got {f.shape}")
+        f = _index_array(f, (f.shape[1],), "mesh faces")
+        if f.size and (f.min() < 0 or f.max() >= len(v)):
+            raise ValueError(f"mesh faces refer to vertex {int(f.max())} of {len(v)} vertices")
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "faces", f)
+        if self.grid_ij is not None:
+            g = _index_array(self.grid_ij, (2,), "mesh grid_ij")
+            if len(g) != len(v):
+                raise ValueError(f"mesh grid_ij has {len(g)} rows for {len(v)} vertices")
+            object.__setattr__(self, "grid_ij", g)
+
+    __eq__ = _records_equal
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Planes:
+    """Planes ``n · x = offset``: unit ``normals (k, 3) float64`` and ``offsets (k,) float64``."""
+
+    normals: np.ndarray
+    offsets: np.ndarray
+
+    def __post_init__(self):
+        n = _float_array(self.normals, (3,), "plane normals")
+        d = _float_array(self.offsets, (), "plane offsets")
+        if len(n) != len(d):
+            raise ValueError(f"{len(n)} plane normals but {len(d)} offsets")
+        object.__setattr__(self, "normals", n)
+        object.__setattr__(self, "offsets", d)
+
+    def __len__(self) -> int:
+        return int(self.offsets.shape[0])
+
+    __eq__ = _records_equal
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Loads:
+    """Vertical vertex loads ``p_i`` (> 0 downward, Eq. 11): ``indices (k,)``, ``values (k,)``."""
+
+    indices: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self):
+        i = _index_array(self.indices, (), "load indices")
+        p = _float_array(self.values, (), "load values")
+        if len(i) != len(p):
+            raise ValueError(f"{len(i)} load indices but {len(p)} load values")
+        object.__setattr__(self, "indices", i)
+        object.__setattr__(self, "values", p)
+
+    __eq__ = _records_equal
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Forces:
+    """Force densities ``w`` per edge (Eq. 2; w > 0 compression): ``edges (e, 2)``, ``w (e,)``."""
+
+    edges: np.ndarray
+    w: np.ndarray
+
+    def __post_init__(self):
+        e = _index_array(self.edges, (2,), "force edges")
+        w = _float_array(self.w, (), "force densities")
+        if len(e) != len(w):
+            raise ValueError(f"{len(e)} force edges but {len(w)} force densities")
+        object.__setattr__(self, "edges", e)
+        object.__setattr__(self, "w", w)
+
+    __eq__ = _records_equal
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A 3D view: camera position, focal point and view-up vector (pyvista's camera_position)."""
+
+    position: tuple[float, float, float]
+    focal_point: tuple[float, float, float]
+    view_up: tuple[float, float, float]
+
+    def __post_init__(self):
+        for name in ("position", "focal_point", "view_up"):
+            value = tuple(float(c) for c in getattr(self, name))
+            if len(value) != 3 or not all(math.isfinite(c) for c in value):
+                raise ValueError(f"camera {name} must be 3 finite numbers, got {value}")
+            object.__setattr__(self, name, value)
+
+
+def _handle_target(index, target) -> np.ndarray:
+    t = np.array(target, dtype=np.float64, copy=True)
+    if t.shape != (3,) or not np.isfinite(t).all():
+        raise ValueError(f"handle {index}: target must be 3 finite numbers, got {target!r}")
+    return t
+
+
+def plain(value):
+    """``value`` as JSON-like Python data: numpy scalars and arrays become floats, ints, lists."""
+    if isinstance(value, Mapping):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+def _empty_indices() -> np.ndarray:
+    return np.zeros(0, dtype=np.int64)
+
+
+@dataclass(eq=False)
+class ProjectState:
+    """Everything a planarlines project holds (what File › Save writes).
+
+    Attributes
+    ----------
+    name : str
+    surface : MeshArrays or None
+        The designer's reference surface, triangles ``(m, 3)``.
+    picks : list of (d, theta)
+        Planes picked on the (d, theta) quality map (Sec. 2.2.1), theta in radians.
+    plane_family : Planes or None
+        The family interpolated through the picks (or chosen otherwise), in order.
+    general_planes : Planes or None
+        Planes given directly by normal and offset (non-vertical, sun directions, Fig. 22).
+    weights : dict of str to float
+        lambda per energy term of Eq. (16), keyed as :data:`WEIGHT_TERMS`; 0 switches a term off.
+    options : dict
+        ``iterations``, ``damping``, ``plane_mode`` (``"vertical" | "free" | "horizontal"``),
+        ``edge_length`` (float or None), ``n_planes``, ``mode`` (``"pq" | "funicular" | "pp90"``).
+    mesh : MeshArrays or None
+        The quad mesh ``(m, 4)`` (remeshed or optimised).
+    fixed : (k,) int64
+        Fixed vertex indices of the quad mesh (pink in the editor, Figs. 19-20).
+    handles : dict of int to (3,) float64
+        Handle vertices and the targets they are pulled to (yellow).
+    supports : (k,) int64
+        Supported vertices (Sec. 3: no equilibrium condition there).
+    loads : Loads or None
+    forces : Forces or None
+    camera : Camera or None
+    history : list of dict
+        Solver reports (JSON-compatible dicts), oldest first.
+    """
+
+    name: str = "Untitled"
+    surface: MeshArrays | None = None
+    picks: list[tuple[float, float]] = field(default_factory=list)
+    plane_family: Planes | None = None
+    general_planes: Planes | None = None
+    weights: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_WEIGHTS))
+    options: dict[str, Any] = field(default_factory=lambda: dict(DEFAULT_OPTIONS))
+    mesh: MeshArrays | None = None
+    fixed: np.ndarray = field(default_factory=_empty_indices)
+    handles: dict[int, np.ndarray] = field(default_factory=dict)
+    supports: np.ndarray = field(default_factory=_empty_indices)
+    loads: Loads | None = None
+    forces: Forces | None = None
+    camera: Camera | None = None
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+    def __post_init__(self):
+        self.name = str(self.name)
+        self.picks = [(float(d), float(t)) for d, t in self.picks]
+        self.weights = {str(k): float(v) for k, v in self.weights.items()}
+        self.options = plain({**DEFAULT_OPTIONS, **dict(self.options)})
+        self.fixed = _index_array(self.fixed, (), "fixed vertices")
+        self.supports = _index_array(self.supports, (), "supports")
+        self.handles = {int(i): _handle_target(i, t) for i, t in self.handles.items()}
+        self.history = [plain(report) for report in self.history]
+
+    def copy(self) -> ProjectState:
+        """A deep copy (arrays included), e.g. for an undo snapshot."""
+        return copy.deepcopy(self)
+
+    def __eq__(self, other):
+        if not isinstance(other, ProjectState):
+            return NotImplemented
+        for f in fields(self):
+            x, y = getattr(self, f.name), getattr(other, f.name)
+            if f.name == "handles":
+                if x.keys() != y.keys() or not all(arrays_identical(x[k], y[k]) for k in x):
+                    return False
+            elif isinstance(x, np.ndarray):
+                if not arrays_identical(x, y):
+                    return False
+            elif f.name in ("weights", "options", "history", "picks"):
+                if not _same_plain(x, y):
+                    return False
+            elif x != y:
+                return False
+        return True
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _same_plain(a, b) -> bool:
+    """Exact equality of JSON-like data, treating NaN as equal to NaN and 0.0 != -0.0."""
+    if isinstance(a, float) and isinstance(b, float):
+        return a.hex() == b.hex() if not (math.isnan(a) and math.isnan(b)) else True
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        return a.keys() == b.keys() and all(_same_plain(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same_plain(x, y) for x, y in zip(a, b, strict=True))
+    return type(a) is type(b) and a == b

@@ -1,0 +1,272 @@
+"""Reading and writing reference surfaces (issue 3, step 1).
+
+:func:`load_surface` reads OBJ, PLY, STL, OFF and VTK/VTP files into a validated
+:class:`solver.surface.TriangleSurface`: polygons are fan-triangulated, the exactly repeated
+vertices of STL files are merged, and every problem (a missing file, an unknown extension, a
+garbled file, no faces, and everything the validator finds) is an
+:class:`solver.errors.InputError` whose message starts with the file name.
+
+OBJ and OFF are parsed here (small, predictable formats; VTK's OBJ reader splits vertices at
+texture seams, which would cut the surface apart); PLY, STL, VTK and VTP go through
+``pyvista.read``.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+import warnings
+
+import numpy as np
+
+from solver.errors import InputError
+from solver.surface import TriangleSurface, fan_triangulate_flat
+
+__all__ = ["SURFACE_EXTENSIONS", "load_surface", "save_surface"]
+
+SURFACE_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".vtk", ".vtp")
+
+
+class _Garbled(Exception):
+    """Raised by the parsers; turned into an InputError naming the file."""
+
+
+# ---------------------------------------------------------------------------- parsers
+def _parse_obj(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    coords: list[list[str]] = []
+    conn: list[int] = []
+    sizes: list[int] = []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line[0] == "#":
+            continue
+        tag, _, rest = line.partition(" ")
+        if tag == "v":
+            parts = rest.split()
+            if len(parts) < 3:
+                raise _Garbled(f"line {lineno}: a vertex needs three coordinates: {raw!r}")
+            coords.append(parts[:3])
+        elif tag == "f":
+            parts = rest.split()
+            try:
+                idx = [int(p.split("/", 1)[0]) for p in parts]
+            except ValueError:
+                raise _Garbled(f"line {lineno}: bad face indices: {raw!r}") from None
+            if 0 in idx:
+                raise _Garbled(f"line {lineno}: face index 0 (OBJ counts from 1): {raw!r}")
+            nv = len(coords)
+            # OBJ indices are 1-based; negative ones count back from the latest vertex
+            idx = [i - 1 if i > 0 else nv + i for i in idx]
+            if any(i < 0 for i in idx):
+                raise _Garbled(f"line {lineno}: face index before the first vertex: {raw!r}")
+            conn.extend(idx)
+            sizes.append(len(idx))
+        # vt, vn, l, g, o, s, usemtl, mtllib ... carry no geometry of the surface
+    try:
+        vertices = np.array(coords, dtype=np.float64).reshape(-1, 3)
+    except ValueError as exc:
+        raise _Garbled(f"a vertex coordinate is not a number ({exc})") from None
+    offsets = np.concatenate([[0], np.cumsum(np.asarray(sizes, np.int64))]).astype(np.int64)
+    return vertices, np.asarray(conn, np.int64), offsets
+
+
+def _parse_off(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    tokens: list[str] = []
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if line:
+            tokens.append(line)
+    if not tokens:
+        raise _Garbled("the file is empty")
+    header = tokens[0].split()
+    kind = header[0]
+    if not kind.endswith("OFF"):
+        raise _Garbled(f"not an OFF file (first word {kind!r}, expected 'OFF')")
+    if kind not in ("OFF", "COFF", "NOFF", "CNOFF"):
+        raise _Garbled(f"unsupported OFF variant {kind!r}")
+    rest = header[1:]
+    body = tokens[1:]
+    if not rest:
+        if not body:
+            raise _Garbled("the vertex and face counts are missing")
+        rest = body[0].split()
+        body = body[1:]
+    try:
+        nv, nf = int(rest[0]), int(rest[1])
+    except (ValueError, IndexError):
+        raise _Garbled(f"bad counts line {' '.join(rest)!r}") from None
+    if nv < 0 or nf < 0 or len(body) < nv + nf:
+        raise _Garbled(f"the header announces {nv} vertices and {nf} faces, the file is shorter")
+    try:
+        vertices = np.array([ln.split()[:3] for ln in body[:nv]], dtype=np.float64).reshape(-1, 3)
+    except ValueError:
+        raise _Garbled("a vertex line does not hold three numbers") from None
+    conn: list[int] = []
+    sizes: list[int] = []
+    for k, ln in enumerate(body[nv : nv + nf]):
+        parts = ln.split()
+        try:
+            count = int(parts[0])
+            idx = [int(p) for p in parts[1 : 1 + count]]
+        except (ValueError, IndexError):
+            raise _Garbled(f"face {k}: bad line {ln!r}") from None
+        if len(idx) != count:
+            raise _Garbled(f"face {k}: announces {count} vertices, lists {len(idx)}")
+        conn.extend(idx)
+        sizes.append(count)
+    offsets = np.concatenate([[0], np.cumsum(np.asarray(sizes, np.int64))]).astype(np.int64)
+    return vertices, np.asarray(conn, np.int64), offsets
+
+
+def _read_with_pyvista(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkObject
+
+    previous = vtkObject.GetGlobalWarningDisplay()
+    try:
+        # VTK readers report failure by printing and returning empty data: silence them and
+        # judge the result instead
+        vtkObject.GlobalWarningDisplayOff()
+        with warnings.catch_warnings(), pv.vtk_verbosity("off"):
+            warnings.simplefilter("ignore")
+            mesh = pv.read(str(path))
+    except Exception as exc:  # the reader gave up: the file is garbled
+        raise _Garbled(f"unreadable ({exc})") from None
+    finally:
+        vtkObject.SetGlobalWarningDisplay(previous)
+    if isinstance(mesh, pv.MultiBlock):
+        mesh = mesh.combine()
+    if not isinstance(mesh, pv.PolyData):
+        mesh = mesh.extract_surface()
+    if mesh.n_points == 0:
+        raise _Garbled("unreadable, or it holds no points")
+    if mesh.n_strips:
+        mesh = mesh.triangulate()
+    polys = mesh.GetPolys()
+    conn = np.asarray(pv.convert_array(polys.GetConnectivityArray()), dtype=np.int64)
+    offsets = np.asarray(pv.convert_array(polys.GetOffsetsArray()), dtype=np.int64)
+    if offsets.size == 0:
+        offsets = np.zeros(1, np.int64)
+    return np.asarray(mesh.points, dtype=np.float64), conn, offsets
+
+
+def _merge_duplicate_vertices(vertices: np.ndarray, conn: np.ndarray):
+    """Merge exactly equal vertices, keeping them in order of first appearance."""
+    _, first, inverse = np.unique(vertices, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return vertices[first[order]], rank[inverse.ravel()][conn]
+
+
+# ---------------------------------------------------------------------------- public API
+def load_surface(path) -> TriangleSurface:
+    """Read and validate a reference surface (issue 3, step 1).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        An ``.obj``, ``.ply``, ``.stl``, ``.off``, ``.vtk`` or ``.vtp`` file.
+
+    Returns
+    -------
+    TriangleSurface
+        Named after the file; polygons fan-triangulated; for STL, exactly repeated vertices
+        merged (STL stores every triangle's corners separately).
+
+    Raises
+    ------
+    InputError
+        With the file name in the message: the file is missing, has an unknown extension,
+        cannot be parsed, has no faces, or fails validation (see
+        :class:`solver.surface.TriangleSurface`).
+    """
+    p = pathlib.Path(path)
+    label = p.name or str(p)
+    ext = p.suffix.lower()
+    if ext not in SURFACE_EXTENSIONS:
+        raise InputError(
+            f"{label}: unknown surface format {ext or '(no extension)'!r}; "
+            f"use one of {', '.join(SURFACE_EXTENSIONS)}"
+        )
+    if not p.exists():
+        raise InputError(f"{label}: no such file ({p})")
+    if not p.is_file():
+        raise InputError(f"{label}: not a file ({p})")
+    try:
+        if ext in (".obj", ".off"):
+            try:
+                text = p.read_text(encoding="utf-8")
+            except UnicodeDecodeError:
+                raise _Garbled("not a text file") from None
+            vertices, conn, offsets = (_parse_obj if ext == ".obj" else _parse_off)(text)
+        else:
+            vertices, conn, offsets = _read_with_pyvista(p)
+        if offsets.size <= 1:
+            raise InputError(f"{label}: the file has no faces")
+        if ext == ".stl":
+            vertices, conn = _merge_duplicate_vertices(vertices, conn)
+        try:
+            faces, _ = fan_triangulate_flat(conn, offsets)
+        except InputError as exc:
+            raise InputError(f"{label}: {exc}") from None
+        return TriangleSurface(vertices, faces, name=label)
+    except _Garbled as exc:
+        raise InputError(f"{label}: cannot read the {ext[1:].upper()} file: {exc}") from None
+    except OSError as exc:
+        raise InputError(f"{label}: cannot read the file: {exc.strerror or exc}") from None
+
+
+def save_surface(path, surface: TriangleSurface, *, float_format: str = "%.17g") -> None:
+    """Write a surface as OBJ, OFF, PLY, STL, VTK or VTP (chosen by the extension).
+
+    OBJ and OFF are text written with ``float_format`` (the default round-trips float64
+    exactly); the others are binary files written by pyvista (STL stores float32).  The file
+    is written to a temporary name first and then moved into place.
+
+    Raises
+    ------
+    InputError
+        For an unknown extension or a directory that cannot be written.
+    """
+    p = pathlib.Path(path)
+    ext = p.suffix.lower()
+    if ext not in SURFACE_EXTENSIONS:
+        raise InputError(
+            f"{p.name}: unknown surface format {ext or '(no extension)'!r}; "
+            f"use one of {', '.join(SURFACE_EXTENSIONS)}"
+        )
+    v = surface.vertices
+    f = surface.faces
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", suffix=ext, dir=p.parent)
+    except OSError as exc:
+        raise InputError(f"{p.name}: cannot write into {p.parent}: {exc.strerror or exc}") from None
+    os.close(fd)
+    tmp = pathlib.Path(tmp_name)
+    try:
+        if ext == ".obj":
+            fmt = f"v {float_format} {float_format} {float_format}"
+            with tmp.open("w", encoding="ascii") as fh:
+                fh.write(
+                    f"# {surface.name}: {surface.n_vertices} vertices, {surface.n_faces} triangles\n"
+                )
+                np.savetxt(fh, v, fmt=fmt)
+                np.savetxt(fh, f + 1, fmt="f %d %d %d")
+        elif ext == ".off":
+            with tmp.open("w", encoding="ascii") as fh:
+                fh.write(f"OFF\n{surface.n_vertices} {surface.n_faces} 0\n")
+                np.savetxt(fh, v, fmt=f"{float_format} {float_format} {float_format}")
+                np.savetxt(fh, f, fmt="3 %d %d %d")
+        else:
+            import pyvista as pv
+
+            cells = np.column_stack([np.full(f.shape[0], 3, np.int64), f]).ravel()
+            pv.PolyData(np.array(v), cells).save(str(tmp))
+        os.replace(tmp, p)
+    except OSError as exc:
+        raise InputError(f"{p.name}: cannot write the file: {exc.strerror or exc}") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()

@@ -1,0 +1,41 @@
+"""Procedural reference surfaces for pipeline tests (none of them is a shipped example)."""
+
+import numpy as np
+
+from solver.surface import TriangleSurface
+
+
+def height_field_surface(f, *, half=(12.0, 9.0), n=70, ellipse=True, seed=0, name="procedural"):
+    """Triangulate z = f(x, y) over an ellipse (or rectangle) with a slightly jittered grid."""
+    rng = np.random.default_rng(seed)
+    ax, ay = half
+    x, y = np.meshgrid(np.linspace(-ax, ax, n), np.linspace(-ay, ay, n), indexing="ij")
+    h = 2 * ax / (n - 1)
+    x = x + rng.uniform(-0.15, 0.15, x.shape) * h
+    y = y + rng.uniform(-0.15, 0.15, y.shape) * h
+    inside = (x / ax) ** 2 + (y / ay) ** 2 <= 1.0 if ellipse else np.ones_like(x, bool)
+    idx = -np.ones(x.shape, np.int64)
+    idx[inside] = np.arange(inside.sum())
+    tris = []
+    for a, b, c in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
+        ia = idx[a[0]:n - 1 + a[0], a[1]:n - 1 + a[1]]
+        ib = idx[b[0]:n - 1 + b[0], b[1]:n - 1 + b[1]]
+        ic = idx[c[0]:n - 1 + c[0], c[1]:n - 1 + c[1]]
+        ok = (ia >= 0) & (ib >= 0) & (ic >= 0)
+        tris.append(np.stack([ia[ok], ib[ok], ic[ok]], 1))
+    faces = np.concatenate(tris)
+    v = np.stack([x[inside], y[inside], f(x[inside], y[inside])], 1)
+    return TriangleSurface(v, faces, name=name)
+
+
+def random_roof(seed):
+    """A smooth roof of random positive or negative curvature, with a gentle random wave."""
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(0.01, 0.03, 2) * rng.choice([-1, 1], 2)
+    c = rng.uniform(-0.004, 0.004)
+    amp, k, ph = rng.uniform(0.1, 0.3), rng.uniform(0.1, 0.2), rng.uniform(0, 2 * np.pi)
+
+    def f(x, y):
+        return 4.0 - a * x**2 - b * y**2 + c * x * y + amp * np.sin(k * x + ph)
+
+    return height_field_surface(f, seed=seed, name=f"random-roof-{seed}")
