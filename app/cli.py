@@ -190,5 +190,7 @@ def main(argv=None) -> int:
         return 1
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+if __name__ == "__main__":  # pragma: no cover - use the registry of the imported module
+    from app.cli import main as _main
+
+    sys.exit(_main())

@@ -34,21 +34,21 @@ def load_planes_file(path) -> dict:
     for k, it in enumerate(items):
         if not isinstance(it, dict):
             raise InputError(f"{p.name}: plane {k} is not an object")
+        if not ({"d", "theta"} <= set(it) or {"normal", "offset"} <= set(it)):
+            raise InputError(f"{p.name}: plane {k} needs either 'd' and 'theta' or 'normal' and 'offset'")
         try:
             if "d" in it and "theta" in it:
                 d, th = float(it["d"]), float(it["theta"])
                 if not (np.isfinite(d) and np.isfinite(th)):
                     raise ValueError
                 picks.append((d, np.radians(th)))
-            elif "normal" in it and "offset" in it:
+            else:
                 n = np.asarray(it["normal"], float).reshape(3)
                 o = float(it["offset"])
                 if not (np.isfinite(n).all() and np.isfinite(o)) or np.linalg.norm(n) == 0:
                     raise ValueError
                 normals.append(n)
                 offsets.append(o)
-            else:
-                raise InputError(f"{p.name}: plane {k} needs either 'd' and 'theta' or 'normal' and 'offset'")
         except (TypeError, ValueError):
             raise InputError(f"{p.name}: plane {k} has a missing, non-numeric or zero value: {it}") from None
     if picks and normals:

@@ -16,8 +16,7 @@ def save_heatmap_png(path, d, theta, values, *, family_d=None, family_theta=None
 
     fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
     vals = np.degrees(np.asarray(values, float))
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("#c8c8c8")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="#c8c8c8")
     th = np.degrees(np.asarray(theta, float))
     dd = np.asarray(d, float)
     im = ax.imshow(np.ma.masked_invalid(vals), origin="lower", aspect="auto", cmap=cmap, vmin=0, vmax=90,

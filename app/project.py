@@ -69,8 +69,13 @@ __all__ = [
     "find_recovery",
     "load_project",
     "migrate",
+    "raw_to_state",
     "read_raw",
+    "recovery_dir",
+    "register_migration",
     "save_project",
+    "schema_of",
+    "state_to_raw",
     "write_raw",
 ]
 

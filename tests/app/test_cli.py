@@ -61,7 +61,7 @@ def test_vertical_planes_only_every_third(quad_obj, tmp_path):
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, check=False)
+    return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True, check=False)
 
 
 @pytest.mark.parametrize(

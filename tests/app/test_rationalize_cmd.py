@@ -1,0 +1,108 @@
+"""``planarlines rationalize`` and ``planarlines example``: files, figures, refusals."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from app.cli import main
+from app.output import read_quad_mesh
+from resources import example_path
+
+
+def test_rationalize_with_picked_planes_writes_everything(tmp_path):
+    planes = tmp_path / "planes.json"
+    planes.write_text(json.dumps([{"d": -8, "theta": 0}, {"d": 8, "theta": 4}]))
+    out = tmp_path / "out"
+    code = main(["rationalize", str(example_path("saddle")), "--planes", str(planes), "--n-planes", "10",
+                 "--out", str(out)])
+    assert code == 0
+    for name in ("mesh.obj", "polylines.json", "report.json", "heatmap.png", "heatmap.npz"):
+        assert (out / name).stat().st_size > 0
+    mesh = read_quad_mesh(out / "mesh.obj")
+    report = json.loads((out / "report.json").read_text())
+    assert report["delta_f_max"] < 1e-3 and report["delta_P_max"]["U"] < 1e-3
+    assert report["distance_mean_over_diagonal"] < 5e-3
+    assert set(report["seconds"]) >= {"curvature", "quality_map", "planes", "remesh", "optimize"}
+    assert len(report["planes"]) == 10
+    fam = json.loads((out / "polylines.json").read_text())["families"]
+    u = fam[0]
+    assert u["name"] == "U"
+    planar = [pl for pl in u["polylines"] if "plane" in pl]
+    assert len(planar) == len(u["polylines"]) > 0
+    for pl in planar:
+        n = np.array(pl["plane"]["normal"])
+        assert abs(n[2]) < 1e-12  # vertical
+        assert np.abs(mesh.vertices[pl["vertices"]] @ n - pl["plane"]["offset"]).max() < 1e-2
+    hm = np.load(out / "heatmap.npz")
+    assert hm["values"].shape == (hm["theta"].size, hm["d"].size) == (180, 200)
+    assert np.all(np.isnan(hm["values"]) == hm["miss"])
+
+
+def test_auto_and_free_planes(tmp_path):
+    out = tmp_path / "out"
+    assert main(["rationalize", str(example_path("dome")), "--auto", "8", "--free-planes", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["plane_mode"] == "free" and "auto" in report
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True, check=False)
+
+
+@pytest.mark.parametrize(
+    ("planes_text", "needle"),
+    [
+        ("not json", "not valid JSON"),
+        ("[]", "non-empty list"),
+        ('[{"d": 1}]', "needs either"),
+        ('[{"d": "x", "theta": 3}]', "non-numeric"),
+        ('[{"d": 1, "theta": 3}, {"normal": [1, 0, 0], "offset": 2}]', "mixes"),
+    ],
+)
+def test_bad_planes_files(tmp_path, planes_text, needle):
+    planes = tmp_path / "planes.json"
+    planes.write_text(planes_text)
+    res = _run("rationalize", str(example_path("dome")), "--planes", str(planes), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    last = res.stderr.strip().splitlines()[-1]
+    assert needle in last and "Traceback" not in res.stderr
+
+
+def test_no_good_family_is_refused_with_the_reason(tmp_path):
+    res = _run("rationalize", str(example_path("lilium")), "--auto", "12", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    assert "asymptotic direction" in res.stderr.strip().splitlines()[-1]
+
+
+def test_a_bad_family_gives_no_broken_mesh(tmp_path):
+    planes = tmp_path / "planes.json"
+    planes.write_text(json.dumps([{"d": 0, "theta": 90}]))
+    out = tmp_path / "o"
+    res = _run("rationalize", str(example_path("mixed")), "--planes", str(planes), "--out", str(out))
+    assert res.returncode == 2
+    assert "flipped" in res.stderr and "asymptotic" in res.stderr
+    assert not (out / "mesh.obj").exists()
+    assert json.loads((out / "report.json").read_text())["status"] == "failed"
+
+
+def test_broken_surface_file(tmp_path):
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nf 1 2 3\n")
+    res = _run("rationalize", str(bad), "--auto", "5", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "bad.obj" in res.stderr
+
+
+def test_example_command_writes_a_screenshot(tmp_path):
+    out = tmp_path / "ex"
+    res = _run("example", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    png = out / "screenshot.png"
+    assert png.stat().st_size > 10000
+    import pyvista as pv
+
+    img = pv.read(str(png))
+    arr = np.asarray(img.point_data[img.point_data.keys()[0]])
+    assert arr.std() > 10  # not a blank image
