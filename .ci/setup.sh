@@ -45,7 +45,7 @@ case "$mode" in
     ;;
   test)
     .venv/bin/lint-imports
-    exec xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/python -m pytest "${@:2}"
+    exec xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python -m pytest "${@:2}"
     ;;
   *)
     echo "usage: bash .ci/setup.sh run|test" >&2; exit 2 ;;

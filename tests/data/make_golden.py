@@ -1,0 +1,122 @@
+"""Write the golden project files, one per schema version, into tests/data/.
+
+    .venv/bin/python tests/data/make_golden.py
+
+Only regenerate the file of the *current* schema, and only when its layout is meant to change
+together with a new migration: the files of past schemas are frozen records of what older
+versions of planarlines wrote, which is what the migration tests read.
+
+``project_v0.plproj``  schema 0 (written by hand here, as schema 0 laid it out)
+``project_v1.plproj``  schema 1 (written by :func:`app.project.save_project` from
+                       :func:`golden_state`)
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1]))
+
+from app.project import save_project, write_raw  # noqa: E402
+from app.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState  # noqa: E402
+
+
+def saddle_grid(ni: int, nj: int, *, c: float = 8.0):
+    """Grid points of the hyperbolic paraboloid z = (x^2 - y^2) / c over [-3, 3] x [-2, 2]."""
+    x, y = np.meshgrid(np.linspace(-3.0, 3.0, ni), np.linspace(-2.0, 2.0, nj), indexing="ij")
+    z = (x**2 - y**2) / c
+    return np.stack([x, y, z], axis=-1)
+
+
+def grid_quads(ni: int, nj: int) -> np.ndarray:
+    idx = np.arange(ni * nj, dtype=np.int64).reshape(ni, nj)
+    return np.stack(
+        [idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()],
+        axis=1,
+    )
+
+
+def grid_triangles(ni: int, nj: int) -> np.ndarray:
+    quads = grid_quads(ni, nj)
+    return np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]]).astype(np.int64)
+
+
+def golden_state() -> ProjectState:
+    """The state stored in project_v1.plproj: every field set, values easy to recognise."""
+    surface_points = saddle_grid(7, 5).reshape(-1, 3)
+    quad_points = saddle_grid(4, 3)
+    ij = np.stack(np.meshgrid(np.arange(4), np.arange(3), indexing="ij"), axis=-1).reshape(-1, 2)
+    thetas = np.deg2rad([30.0, 45.0, 60.0])
+    normals = np.stack([-np.sin(thetas), np.cos(thetas), np.zeros(3)], axis=1)
+    return ProjectState(
+        name="Golden saddle",
+        surface=MeshArrays(surface_points, grid_triangles(7, 5)),
+        picks=[(-1.25, float(thetas[0])), (0.5, float(thetas[2]))],
+        plane_family=Planes(normals, [-1.25, -0.375, 0.5]),
+        general_planes=Planes([[0.0, 0.0, 1.0]], [0.75]),
+        weights={
+            "pp": 1.0,
+            "pq": 5.0,
+            "orth": 0.0,
+            "static": 0.0,
+            "fair": 0.1,
+            "prox": 0.1,
+            "prox_tan": 0.0,
+        },
+        options={
+            "iterations": 12,
+            "damping": 1e-6,
+            "plane_mode": "free",
+            "edge_length": 0.8,
+            "n_planes": 3,
+            "mode": "funicular",
+        },
+        mesh=MeshArrays(quad_points.reshape(-1, 3), grid_quads(4, 3), grid_ij=ij),
+        fixed=[0, 3],
+        handles={5: [0.0, 0.0, 1.5], 7: [1.0, -0.5, 0.25]},
+        supports=[0, 2, 9, 11],
+        loads=Loads([4, 7], [1.5, 2.25]),
+        forces=Forces([[0, 1], [1, 2], [4, 5]], [0.5, -0.25, 1.0]),
+        camera=Camera((10.0, -12.0, 8.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
+        history=[{"iterations": 10, "energies": {"pp": 1e-5, "pq": 3.5e-6}, "seconds": 0.42}],
+    )
+
+
+def v0_document_and_arrays():
+    """Schema 0 as it was laid out: degrees, positional lambdas, flat options, short names."""
+    document = {
+        "format": "planarlines-project",
+        "version": 0,
+        "name": "Old saddle",
+        "planes": [{"d": -1.0, "theta_deg": 20.0}, {"d": 0.75, "theta_deg": 110.0}],
+        "lambdas": [1.0, 1.0, 0.0, 0.0, 0.15, 0.0, 0.3],
+        "iterations": 8,
+        "damping": 1e-5,
+        "vertical_planes": False,
+        "edge_length": 0.5,
+        "n_planes": 9,
+        "camera": [[5.0, 5.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    }
+    quad_points = saddle_grid(3, 3).reshape(-1, 3)
+    arrays = {
+        "surface_vertices": saddle_grid(5, 4).reshape(-1, 3),
+        "surface_faces": grid_triangles(5, 4),
+        "quad_vertices": quad_points,
+        "quad_faces": grid_quads(3, 3),
+        "fixed": np.array([0, 8], dtype=np.int64),
+    }
+    return document, arrays
+
+
+def main() -> None:
+    document, arrays = v0_document_and_arrays()
+    print(write_raw(HERE / "project_v0.plproj", document, arrays))
+    print(save_project(HERE / "project_v1.plproj", golden_state()))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,79 @@
+"""The live energy plot: its data, its log scale, and what it draws."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.widgets.conftest import grab_array, pixel
+from widgets.energy_plot import EnergyPlot, format_energy
+
+
+@pytest.fixture
+def plot(qtbot):
+    widget = EnergyPlot(
+        labels={"pp": "E_PP", "pq": "E_PQ"}, colors={"pp": "#0072b2", "pq": "#e69f00"}
+    )
+    qtbot.addWidget(widget)
+    widget.resize(520, 280)
+    widget.show()
+    qtbot.waitExposed(widget)
+    return widget
+
+
+def test_history_pads_terms_that_come_and_go(plot):
+    plot.add_iteration({"pp": 1.0, "pq": 0.5})
+    plot.add_iteration({"pp": 0.1})
+    plot.add_iteration({"pp": 0.01, "fair": 2.0})
+    history = plot.history()
+    assert history["iteration"].tolist() == [0.0, 1.0, 2.0]
+    assert history["pp"].tolist() == [1.0, 0.1, 0.01]
+    assert history["pq"][:1].tolist() == [0.5] and np.isnan(history["pq"][1:]).all()
+    assert np.isnan(history["fair"][:2]).all() and history["fair"][2] == 2.0
+    plot.clear()
+    assert plot.iteration_count() == 0 and list(plot.history()) == ["iteration"]
+
+
+def test_log_scale_places_decades_evenly(plot):
+    for k in range(5):
+        plot.add_iteration({"pp": 10.0 ** (-k)})
+    plot.set_target(None)
+    ys = [plot.data_to_pixel(0, 10.0 ** (-k)).y() for k in range(5)]
+    gaps = np.diff(ys)
+    assert (gaps > 0).all() and gaps == pytest.approx(np.full(4, gaps[0]))
+    xs = [plot.data_to_pixel(k, 1.0).x() for k in range(5)]
+    assert np.diff(xs) == pytest.approx(np.full(4, np.diff(xs)[0]))
+
+
+def test_lines_are_drawn_in_their_colours(plot):
+    for k in range(10):
+        plot.add_iteration({"pp": 3.0 * 0.3**k, "pq": 0.5 * 0.2**k, "zero": 0.0, "bad": math.nan})
+    image = grab_array(plot)
+    blue, orange = np.array([0, 114, 178]), np.array([230, 159, 0])
+    for k in (2, 5, 8):
+        assert (
+            np.abs(pixel(image, plot.data_to_pixel(k + 0.5, 3.0 * 0.3 ** (k + 0.5))) - blue).max()
+            <= 40
+        )
+        assert (
+            np.abs(pixel(image, plot.data_to_pixel(k + 0.5, 0.5 * 0.2 ** (k + 0.5))) - orange).max()
+            <= 40
+        )
+    background = pixel(image, plot.data_to_pixel(8.0, 1.0))
+    assert np.abs(background - blue).max() > 60 and np.abs(background - orange).max() > 60
+
+
+def test_empty_and_all_zero_plots_draw_a_message(plot):
+    image = grab_array(plot)
+    assert image.std() > 3  # frame and text
+    plot.add_iteration({"pp": 0.0})
+    with pytest.raises(ValueError):
+        plot.data_to_pixel(0, 1.0)
+    assert grab_array(plot).std() > 3
+
+
+def test_format_energy():
+    assert format_energy(3.2e-4) == "3.20e\u221204"
+    assert format_energy(0.0) == "0" and format_energy(math.nan) == "—"

@@ -1,0 +1,206 @@
+"""The 3D view: layers on any plotter, check boxes, vertex picking, drawing (needs Xvfb + GL)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, Qt
+
+from tests.widgets.conftest import grab_array, pixel
+
+pv = pytest.importorskip("pyvista")
+
+
+def sheet(n: int = 6, *, z: float = 0.0, shift: float = 0.0):
+    """An n x n grid of unit squares in the plane z, as (vertices, quads)."""
+    x, y = np.meshgrid(
+        np.arange(n, dtype=float) + shift, np.arange(n, dtype=float) + shift, indexing="ij"
+    )
+    vertices = np.stack([x, y, np.full_like(x, z)], axis=-1).reshape(-1, 3)
+    idx = np.arange(n * n).reshape(n, n)
+    quads = np.stack(
+        [idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()], 1
+    )
+    return vertices, quads
+
+
+def test_importing_widgets_needs_no_display_or_pyvistaqt():
+    code = (
+        "import sys, widgets.viewport, widgets.heatmap, widgets.weights, widgets.tables, widgets.energy_plot;"
+        "assert 'pyvistaqt' not in sys.modules, 'pyvistaqt imported';"
+        "assert 'solver' not in sys.modules and 'app' not in sys.modules"
+    )
+    env = {"PATH": "/usr/bin:/bin", "QT_QPA_PLATFORM": "offscreen"}
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def test_add_layer_works_on_an_off_screen_plotter():
+    from widgets.viewport import (
+        add_layer,
+        layer_visible,
+        polylines_polydata,
+        remove_layer,
+        set_layer_visible,
+    )
+
+    plotter = pv.Plotter(off_screen=True, window_size=(200, 150))
+    try:
+        vertices, quads = sheet(4)
+        actor = add_layer(plotter, "mesh", (vertices, quads), color="tan", show_edges=True)
+        mesh = actor.GetMapper().GetInput()
+        assert mesh.GetNumberOfPoints() == 16 and mesh.GetNumberOfCells() == 9
+        mixed = add_layer(plotter, "mixed", (vertices, [[0, 1, 5], [1, 2, 6, 5]]), visible=False)
+        assert mixed.GetMapper().GetInput().GetNumberOfCells() == 2 and not layer_visible(
+            plotter, "mixed"
+        )
+        lines = polylines_polydata(
+            [vertices[:4], vertices[4:8], vertices[8:9]], values=[1.0, 2.0, 3.0]
+        )
+        assert lines.n_lines == 2 and lines.cell_data["value"].tolist() == [1.0, 2.0]
+        add_layer(plotter, "lines", lines, line_width=3)
+        set_layer_visible(plotter, "mesh", False)
+        assert not layer_visible(plotter, "mesh")
+        add_layer(plotter, "mesh", (vertices + 1.0, quads))  # replaces, does not duplicate
+        assert list(plotter.actors).count("mesh") == 1
+        assert remove_layer(plotter, "lines") and not remove_layer(plotter, "lines")
+        image = plotter.screenshot(return_img=True)
+        assert image.std() > 5
+        with pytest.raises(ValueError, match="vertices"):
+            add_layer(plotter, "bad", (np.zeros((3, 2)), None))
+        with pytest.raises(TypeError):
+            add_layer(plotter, "bad", "not a mesh")
+    finally:
+        plotter.close()
+
+
+@pytest.fixture
+def viewport(qtbot):
+    from widgets.viewport import Viewport
+
+    widget = Viewport()
+    qtbot.addWidget(widget)
+    widget.resize(640, 480)
+    widget.show()
+    qtbot.waitExposed(widget)
+    yield widget
+    widget.shutdown()
+
+
+def _top_view(viewport, vertices):
+    viewport.view_top()
+    viewport.reset_camera()
+    viewport.plotter.camera.parallel_projection = True
+    viewport.render()
+
+
+def test_layer_check_boxes_toggle_layers_and_report(viewport, qtbot):
+    vertices, quads = sheet(5)
+    viewport.add_layer("mesh", (vertices, quads), label="Quad mesh", color="#c8b88a")
+    viewport.add_layer("points", (vertices, None), label="Vertices", point_size=8, visible=False)
+    assert viewport.layer_names() == ["mesh", "points"]
+    check = viewport.layer_check("mesh")
+    assert check.text() == "Quad mesh" and check.isChecked()
+    assert not viewport.layer_check("points").isChecked()
+    with qtbot.waitSignal(viewport.layerToggled, timeout=1000) as blocker:
+        qtbot.mouseClick(check, Qt.MouseButton.LeftButton, pos=QPoint(8, check.height() // 2))
+    assert blocker.args == ["mesh", False] and not viewport.is_layer_visible("mesh")
+    with qtbot.assertNotEmitted(viewport.layerToggled):
+        viewport.set_layer_visible("mesh", True)
+    assert check.isChecked() and viewport.is_layer_visible("mesh")
+    # replacing a hidden layer keeps it hidden
+    viewport.set_layer_visible("mesh", False)
+    viewport.add_layer("mesh", (vertices + 0.5, quads))
+    assert not viewport.is_layer_visible("mesh") and not check.isChecked()
+    viewport.remove_layer("points")
+    assert viewport.layer_names() == ["mesh"]
+
+
+def test_clicking_a_vertex_picks_it(viewport, qtbot):
+    vertices, quads = sheet(6)
+    viewport.add_layer("mesh", (vertices, quads), color="#c8b88a", show_edges=True)
+    _top_view(viewport, vertices)
+    viewport.set_pickable_points(vertices, layer="mesh")
+    viewport.set_picking_enabled(True)
+    interactor = viewport.plotter.interactor
+    for index in (0, 14, 35):
+        point = viewport.point_to_widget(vertices[index])
+        assert viewport.pick_vertex(point.x(), point.y()) == index
+        with qtbot.waitSignal(viewport.vertexPicked, timeout=2000) as blocker:
+            qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=point.toPoint())
+        assert blocker.args == [index]
+    # between vertices, further than the tolerance from any: nothing
+    a, b = viewport.point_to_widget(vertices[0]), viewport.point_to_widget(vertices[7])
+    spacing = abs(a.x() - b.x())
+    assert spacing > 2.5 * viewport.PICK_TOLERANCE
+    middle = (a + b) / 2
+    assert viewport.pick_vertex(middle.x(), middle.y()) == -1
+    viewport.set_picking_enabled(False)
+    with qtbot.assertNotEmitted(viewport.vertexPicked):
+        qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=a.toPoint())
+
+
+def test_vertices_hidden_behind_the_surface_are_not_picked(viewport):
+    front_v, front_q = sheet(6, z=1.0)
+    back_v, _ = sheet(6, z=-1.0, shift=0.5)  # its vertices project between the front ones
+    viewport.add_layer("front", (front_v, front_q), color="#c8b88a")
+    viewport.add_layer("back", (back_v, None), point_size=6, color="black")
+    viewport.view_top()
+    viewport.reset_camera()
+    viewport.render()
+    viewport.set_pickable_points(back_v, layer="front")
+    target = viewport.point_to_widget(back_v[14])
+    assert viewport.pick_vertex(target.x(), target.y()) == -1
+    viewport.set_layer_visible("front", False)
+    viewport.render()
+    assert viewport.pick_vertex(target.x(), target.y()) == 14
+
+
+def test_the_view_shows_the_mesh_over_the_background(viewport):
+    vertices, quads = sheet(6)
+    viewport.add_layer("mesh", (vertices, quads), color="#c03020")
+    _top_view(viewport, vertices)
+    viewport.render()
+    image = grab_array(viewport.plotter.interactor)
+    centre = pixel(image, viewport.point_to_widget(vertices.mean(axis=0)))
+    corner = pixel(image, (3, 3))
+    assert centre[0] > centre[1] + 40 and centre[0] > centre[2] + 40  # red, lit
+    assert abs(int(corner[0]) - int(corner[2])) < 40  # the grey-blue background
+    camera = viewport.camera()
+    viewport.set_camera(*camera)
+    assert np.allclose(viewport.camera(), camera)
+
+
+def test_dragging_a_handle_reports_its_position(viewport, qtbot):
+    from tests.widgets.conftest import send_mouse_move
+
+    vertices, quads = sheet(6)
+    viewport.add_layer("mesh", (vertices, quads), color="#c8b88a")
+    _top_view(viewport, vertices)
+    viewport.set_handles({14: vertices[14]}, radius=0.3)
+    viewport.render()
+    live, released = [], []
+    viewport.handleMoved.connect(lambda i, p: live.append((i, p)))
+    viewport.handleReleased.connect(lambda i, p: released.append((i, p)))
+    interactor = viewport.plotter.interactor
+    start = viewport.point_to_widget(vertices[14])
+    end = viewport.point_to_widget(vertices[14] + [1.0, 0.0, 0.0])
+    qtbot.mousePress(interactor, Qt.MouseButton.LeftButton, pos=start.toPoint())
+    for k in range(1, 5):
+        send_mouse_move(
+            interactor, start + (end - start) * (k / 4), buttons=Qt.MouseButton.LeftButton
+        )
+    qtbot.mouseRelease(interactor, Qt.MouseButton.LeftButton, pos=end.toPoint())
+    assert live and released and all(i == 14 for i, _ in live + released)
+    moved = released[-1][1]
+    # moved about one unit along +x in the view plane (z = 0 under a top view)
+    assert moved[0] - vertices[14][0] == pytest.approx(1.0, abs=0.1)
+    assert moved[1] == pytest.approx(vertices[14][1], abs=0.1)
+    assert np.allclose(viewport.handle_positions()[14], moved)
+    viewport.set_handles(None)
+    assert viewport.handle_positions() == {}

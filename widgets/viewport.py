@@ -1,0 +1,569 @@
+"""The 3D view: a pyvistaqt ``QtInteractor`` with toggleable layers and vertex picking.
+
+Scene content is added through :func:`add_layer`, a plain function that works the same on a
+``QtInteractor`` and on a ``pyvista.Plotter(off_screen=True)``, so batch screenshots and tests
+draw exactly what the window draws.  pyvistaqt (and with it an OpenGL context) is imported
+only when a :class:`Viewport` is built, so code that merely imports this module runs without a
+display.
+
+Vertex picking (the editing mode of Figs. 19-20: click vertices to fix or free them) projects
+the pickable points to the screen with the camera's matrix, keeps those within a few pixels of
+the click that are not hidden behind the picked surface, and reports the nearest.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from PySide6.QtCore import QEvent, QObject, QPointF, QSize, Qt, Signal
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QFrame,
+    QHBoxLayout,
+    QLabel,
+    QScrollArea,
+    QSizePolicy,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+__all__ = [
+    "Viewport",
+    "add_layer",
+    "layer_styles",
+    "layer_visible",
+    "polylines_polydata",
+    "project_points",
+    "remove_layer",
+    "set_layer_visible",
+    "to_polydata",
+]
+
+
+# ---------------------------------------------------------------------------------------------
+# Plain functions: work with any pyvista plotter, on screen or off
+# ---------------------------------------------------------------------------------------------
+
+
+def to_polydata(data):
+    """A ``pyvista`` dataset from a dataset, or from ``(vertices (n, 3), faces (m, k))`` arrays.
+
+    ``faces`` may also be a list of index lists of mixed sizes; ``faces=None`` gives a point
+    cloud.
+    """
+    import pyvista as pv
+
+    if isinstance(data, pv.DataSet):
+        return data
+    if isinstance(data, tuple) and len(data) == 2:
+        vertices, faces = data
+        vertices = np.asarray(vertices, dtype=np.float64)
+        if vertices.ndim != 2 or vertices.shape[1] != 3:
+            raise ValueError(f"vertices must have shape (n, 3), got {vertices.shape}")
+        if faces is None:
+            return pv.PolyData(vertices)
+        if isinstance(faces, np.ndarray) and faces.ndim == 2:
+            cells = (
+                np.hstack([np.full((len(faces), 1), faces.shape[1]), faces])
+                .astype(np.int64)
+                .ravel()
+            )
+        else:
+            cells = np.array([x for face in faces for x in (len(face), *face)], dtype=np.int64)
+        if cells.size and (cells.max() >= len(vertices)):
+            raise ValueError("faces refer to vertices that do not exist")
+        return pv.PolyData(vertices, faces=cells)
+    if isinstance(data, np.ndarray) and data.ndim == 2 and data.shape[1] == 3:
+        return pv.PolyData(np.asarray(data, dtype=np.float64))
+    raise TypeError(
+        f"cannot show {type(data).__name__}: give a pyvista dataset or (vertices, faces)"
+    )
+
+
+def polylines_polydata(polylines: Sequence[np.ndarray], *, values: Sequence[float] | None = None):
+    """One ``PolyData`` of line cells from a list of ``(n_i, 3)`` point arrays.
+
+    ``values`` (one per polyline) are stored as the cell array ``"value"`` for colouring each
+    polyline differently.
+    """
+    import pyvista as pv
+
+    points = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in polylines]
+    points = [p for p in points if len(p) >= 2]
+    if not points:
+        return pv.PolyData()
+    offsets = np.cumsum([0] + [len(p) for p in points[:-1]])
+    lines = np.concatenate(
+        [
+            np.concatenate([[len(p)], np.arange(len(p)) + o])
+            for p, o in zip(points, offsets, strict=True)
+        ]
+    ).astype(np.int64)
+    poly = pv.PolyData(np.vstack(points), lines=lines)
+    if values is not None:
+        kept = [
+            v
+            for p, v in zip(polylines, values, strict=True)
+            if len(np.asarray(p).reshape(-1, 3)) >= 2
+        ]
+        poly.cell_data["value"] = np.asarray(kept, dtype=np.float64)
+    return poly
+
+
+def add_layer(plotter, name: str, data, **style: Any):
+    """Show ``data`` (a pyvista dataset or ``(vertices, faces)``) as the layer ``name``.
+
+    Replaces an earlier layer of the same name; ``style`` goes to ``plotter.add_mesh``
+    (``color``, ``scalars``, ``cmap``, ``opacity``, ``show_edges``, ``line_width``,
+    ``pickable`` ...).  ``visible=False`` adds it hidden.  Returns the actor.
+    """
+    visible = style.pop("visible", True)
+    actor = plotter.add_mesh(to_polydata(data), name=name, **style)
+    actor.SetVisibility(bool(visible))
+    return actor
+
+
+def remove_layer(plotter, name: str) -> bool:
+    """Remove the layer ``name``; False when there was none."""
+    if name not in plotter.actors:
+        return False
+    plotter.remove_actor(name, render=False)
+    return True
+
+
+def set_layer_visible(plotter, name: str, visible: bool) -> None:
+    """Show or hide the layer ``name`` (KeyError when there is none)."""
+    plotter.actors[name].SetVisibility(bool(visible))
+
+
+def layer_visible(plotter, name: str) -> bool:
+    return bool(plotter.actors[name].GetVisibility())
+
+
+def project_points(renderer, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Display coordinates of world points, vectorised.
+
+    Returns
+    -------
+    xy : (n, 2) float64
+        VTK display coordinates (pixels, origin at the bottom left of the render window).
+    depth : (n,) float64
+        Distance in front of the camera along its view direction.
+    in_view : (n,) bool
+        Inside the view frustum.
+    """
+    width, height = renderer.GetSize()
+    origin_x, origin_y = renderer.GetOrigin()
+    camera = renderer.GetActiveCamera()
+    matrix = camera.GetCompositeProjectionTransformMatrix(width / max(height, 1), -1.0, 1.0)
+    m = np.array([[matrix.GetElement(i, j) for j in range(4)] for i in range(4)])
+    homogeneous = np.c_[points, np.ones(len(points))] @ m.T
+    w = homogeneous[:, 3]
+    safe_w = np.where(np.abs(w) > 1e-300, w, 1e-300)
+    ndc = homogeneous[:, :3] / safe_w[:, None]
+    xy = np.c_[
+        (ndc[:, 0] + 1.0) * 0.5 * width + origin_x, (ndc[:, 1] + 1.0) * 0.5 * height + origin_y
+    ]
+    direction = np.asarray(camera.GetDirectionOfProjection())
+    depth = (points - np.asarray(camera.GetPosition())) @ direction
+    in_view = (w > 0) & (np.abs(ndc) <= 1.0).all(axis=1)
+    return xy, depth, in_view
+
+
+# ---------------------------------------------------------------------------------------------
+# The widget
+# ---------------------------------------------------------------------------------------------
+
+
+class _ClickFilter(QObject):
+    """Turns a press and release without a drag on the 3D view into a click."""
+
+    def __init__(self, viewport: Viewport):
+        super().__init__(viewport)
+        self._viewport = viewport
+        self._press: QPointF | None = None
+
+    def eventFilter(self, watched, event):  # noqa: N802 - Qt override
+        kind = event.type()
+        if kind == QEvent.Type.MouseButtonPress and event.button() == Qt.MouseButton.LeftButton:
+            self._press = event.position()
+        elif kind == QEvent.Type.MouseButtonRelease and event.button() == Qt.MouseButton.LeftButton:
+            press, self._press = self._press, None
+            if press is not None:
+                moved = math.hypot(
+                    event.position().x() - press.x(), event.position().y() - press.y()
+                )
+                if moved <= self._viewport.CLICK_SLOP:
+                    self._viewport._on_interactor_clicked(event.position())
+        return False  # VTK still sees every event (rotate, zoom, pan)
+
+
+class Viewport(QWidget):
+    """A 3D view with a layer panel, camera buttons and vertex picking.
+
+    Parameters
+    ----------
+    show_layer_panel : bool
+        Show the check boxes that toggle the layers.
+
+    Signals
+    -------
+    layerToggled(str, bool)
+        A layer's check box was toggled by the user.
+    vertexPicked(int)
+        The index (into the points given to :meth:`set_pickable_points`) of the vertex
+        clicked while picking is enabled.
+    handleMoved(int, object)
+        ``(vertex index, (3,) float64 position)`` live while a handle sphere is dragged.
+    handleReleased(int, object)
+        The same once the drag ends.
+    """
+
+    layerToggled = Signal(str, bool)
+    vertexPicked = Signal(int)
+    handleMoved = Signal(int, object)
+    handleReleased = Signal(int, object)
+
+    CLICK_SLOP = 4.0
+    PICK_TOLERANCE = 12.0
+
+    def __init__(self, parent: QWidget | None = None, *, show_layer_panel: bool = True):
+        super().__init__(parent)
+        from pyvistaqt import QtInteractor  # needs a display: imported only here
+
+        self._plotter = QtInteractor(self, auto_update=False)
+        self._plotter.set_background("#f4f4f2", top="#d9dee4")
+        self._checks: dict[str, QCheckBox] = {}
+        self._pick_points: np.ndarray | None = None
+        self._pick_layer: str | None = None
+        self._picking = False
+        self._closed = False
+        self._handle_widgets: dict[int, Any] = {}
+
+        self._panel = QFrame()
+        self._panel.setObjectName("layerPanel")
+        self._panel.setFrameShape(QFrame.Shape.StyledPanel)
+        self._panel.setSizePolicy(QSizePolicy.Policy.Fixed, QSizePolicy.Policy.Expanding)
+        panel_layout = QVBoxLayout(self._panel)
+        panel_layout.setContentsMargins(8, 8, 8, 8)
+        panel_layout.setSpacing(4)
+        title = QLabel("Layers")
+        bold = title.font()
+        bold.setBold(True)
+        title.setFont(bold)
+        panel_layout.addWidget(title)
+        self._checks_box = QWidget()
+        self._checks_layout = QVBoxLayout(self._checks_box)
+        self._checks_layout.setContentsMargins(0, 0, 0, 0)
+        self._checks_layout.setSpacing(2)
+        self._checks_layout.addStretch(1)
+        scroll = QScrollArea()
+        scroll.setWidget(self._checks_box)
+        scroll.setWidgetResizable(True)
+        scroll.setFrameShape(QFrame.Shape.NoFrame)
+        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        panel_layout.addWidget(scroll, 1)
+        views = QHBoxLayout()
+        views.setSpacing(2)
+        for text, tip, slot in (
+            ("Top", "View from above (plan)", self.view_top),
+            ("Front", "View along +y (elevation)", self.view_front),
+            ("Iso", "Isometric view", self.view_isometric),
+            ("Fit", "Fit everything into the view", self.reset_camera),
+        ):
+            button = QToolButton()
+            button.setText(text)
+            button.setToolTip(tip)
+            button.clicked.connect(slot)
+            views.addWidget(button)
+        panel_layout.addLayout(views)
+        self._panel.setMinimumWidth(170)
+        self._panel.setVisible(show_layer_panel)
+
+        layout = QHBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(0)
+        layout.addWidget(self._plotter.interactor, 1)
+        layout.addWidget(self._panel)
+
+        self._click_filter = _ClickFilter(self)
+        self._plotter.interactor.installEventFilter(self._click_filter)
+
+    # ----------------------------------------------------------------------- API
+
+    @property
+    def plotter(self):
+        """The pyvistaqt ``QtInteractor`` (a pyvista plotter and a QWidget)."""
+        return self._plotter
+
+    def add_layer(
+        self, name: str, data, *, label: str | None = None, tooltip: str = "", **style: Any
+    ):
+        """Add or replace the layer ``name`` (see :func:`add_layer`) with a check box ``label``.
+
+        Replacing a layer keeps the visibility the user chose.  Returns the actor.  (``label``
+        names the check box; pass pyvista's legend label, if ever needed, through
+        :func:`add_layer` directly.)
+        """
+        if name in self._checks:
+            style.setdefault("visible", self._checks[name].isChecked())
+        actor = add_layer(self._plotter, name, data, **style)
+        check = self._checks.get(name)
+        if check is None:
+            check = QCheckBox(label or name)
+            check.setObjectName(f"layer_{name}")
+            check.toggled.connect(lambda on, layer=name: self._on_check_toggled(layer, on))
+            self._checks_layout.insertWidget(self._checks_layout.count() - 1, check)
+            self._checks[name] = check
+        elif label:
+            check.setText(label)
+        if tooltip:
+            check.setToolTip(tooltip)
+        blocked = check.blockSignals(True)
+        check.setChecked(bool(actor.GetVisibility()))
+        check.blockSignals(blocked)
+        self._plotter.render()
+        return actor
+
+    def remove_layer(self, name: str) -> None:
+        remove_layer(self._plotter, name)
+        check = self._checks.pop(name, None)
+        if check is not None:
+            check.setParent(None)
+            check.deleteLater()
+        self._plotter.render()
+
+    def layer_names(self) -> list[str]:
+        return list(self._checks)
+
+    def is_layer_visible(self, name: str) -> bool:
+        return layer_visible(self._plotter, name)
+
+    def set_layer_visible(self, name: str, visible: bool) -> None:
+        """Show or hide a layer and its check box; emits nothing."""
+        set_layer_visible(self._plotter, name, visible)
+        check = self._checks.get(name)
+        if check is not None:
+            blocked = check.blockSignals(True)
+            check.setChecked(bool(visible))
+            check.blockSignals(blocked)
+        self._plotter.render()
+
+    def layer_check(self, name: str) -> QCheckBox:
+        """The check box of a layer (for tests and for wiring shortcuts)."""
+        return self._checks[name]
+
+    def set_pickable_points(self, points, *, layer: str | None = None) -> None:
+        """The vertices a click can pick, ``(n, 3)``; ``layer`` is the surface that hides them."""
+        self._pick_points = (
+            None if points is None else np.array(points, dtype=np.float64).reshape(-1, 3)
+        )
+        self._pick_layer = layer
+
+    def set_picking_enabled(self, enabled: bool) -> None:
+        """Turn vertex picking on (editing mode) or off."""
+        self._picking = bool(enabled)
+        self._plotter.interactor.setCursor(
+            Qt.CursorShape.PointingHandCursor if self._picking else Qt.CursorShape.ArrowCursor
+        )
+
+    def picking_enabled(self) -> bool:
+        return self._picking
+
+    def point_to_widget(self, point) -> QPointF:
+        """Widget coordinates (of the 3D view) where a world point appears."""
+        xy, _, _ = project_points(
+            self._plotter.renderer, np.asarray(point, dtype=np.float64).reshape(1, 3)
+        )
+        return self._display_to_widget(xy[0])
+
+    def pick_vertex(self, x: float, y: float) -> int:
+        """Index of the visible pickable vertex nearest to widget position ``(x, y)``, or -1."""
+        if self._pick_points is None or len(self._pick_points) == 0:
+            return -1
+        renderer = self._plotter.renderer
+        xy, depth, in_view = project_points(renderer, self._pick_points)
+        ratio = self._ratio()
+        click = np.array([x * ratio, (self._plotter.interactor.height() - y) * ratio])
+        distance = np.hypot(*(xy - click).T) / ratio
+        candidates = np.flatnonzero(in_view & (distance <= self.PICK_TOLERANCE))
+        if candidates.size == 0:
+            return -1
+        hit = self._surface_depth(click)
+        if hit is not None:
+            span = float(np.ptp(self._pick_points, axis=0).max()) or 1.0
+            visible = depth[candidates] <= hit + 0.02 * span
+            if not visible.any():
+                return -1
+            candidates = candidates[visible]
+        return int(candidates[np.argmin(distance[candidates])])
+
+    def set_handles(
+        self, handles: Mapping[int, Sequence[float]] | None, *, radius: float | None = None
+    ) -> None:
+        """Show draggable yellow spheres at the handle vertices ``{index: (x, y, z)}``.
+
+        Dragging one (left button on the sphere) emits :attr:`handleMoved` live and
+        :attr:`handleReleased` at the end (Figs. 19-20: the solver follows the handle).
+        ``radius`` defaults to 1.5 % of the scene's diagonal.  ``None`` or ``{}`` removes them.
+        """
+        import vtk
+
+        for widget in self._handle_widgets.values():
+            widget.Off()
+            widget.RemoveAllObservers()
+        self._handle_widgets = {}
+        if handles:
+            if radius is None:
+                bounds = np.asarray(
+                    self._plotter.renderer.ComputeVisiblePropBounds(), dtype=np.float64
+                )
+                diagonal = (
+                    float(np.linalg.norm(bounds[1::2] - bounds[::2]))
+                    if np.isfinite(bounds).all()
+                    else 0.0
+                )
+                radius = 0.015 * diagonal if diagonal > 0 else 0.05
+            for index, position in handles.items():
+                widget = vtk.vtkSphereWidget()
+                widget.SetInteractor(self._plotter.iren.interactor)
+                widget.SetCurrentRenderer(self._plotter.renderer)
+                widget.SetRepresentationToSurface()
+                widget.GetSphereProperty().SetColor(1.0, 0.83, 0.0)
+                widget.GetSelectedSphereProperty().SetColor(1.0, 0.55, 0.0)
+                widget.SetThetaResolution(20)
+                widget.SetPhiResolution(14)
+                widget.SetRadius(float(radius))
+                widget.SetCenter(*np.asarray(position, dtype=np.float64).reshape(3))
+                widget.ScaleOff()  # the right button zooms the view, not the handle
+                widget.AddObserver(
+                    "InteractionEvent", lambda obj, _e, i=int(index): self._on_handle_moved(i, obj)
+                )
+                widget.AddObserver(
+                    "EndInteractionEvent",
+                    lambda obj, _e, i=int(index): self._on_handle_released(i, obj),
+                )
+                widget.On()
+                self._handle_widgets[int(index)] = widget
+        self._plotter.render()
+
+    def handle_positions(self) -> dict[int, np.ndarray]:
+        """Where the handle spheres are now."""
+        return {
+            i: np.array(w.GetCenter(), dtype=np.float64) for i, w in self._handle_widgets.items()
+        }
+
+    def camera(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """``(position, focal_point, view_up)``."""
+        position, focal, up = self._plotter.camera_position
+        return tuple(map(float, position)), tuple(map(float, focal)), tuple(map(float, up))
+
+    def set_camera(self, position, focal_point, view_up) -> None:
+        self._plotter.camera_position = [tuple(position), tuple(focal_point), tuple(view_up)]
+        self._plotter.render()
+
+    def reset_camera(self) -> None:
+        self._plotter.reset_camera()
+        self._plotter.render()
+
+    def view_top(self) -> None:
+        self._plotter.view_xy()
+        self._plotter.render()
+
+    def view_front(self) -> None:
+        self._plotter.view_xz()
+        self._plotter.render()
+
+    def view_isometric(self) -> None:
+        self._plotter.view_isometric()
+        self._plotter.render()
+
+    def render(self) -> None:
+        """Render now (normally the view renders itself when it changes)."""
+        self._plotter._render()
+
+    def shutdown(self) -> None:
+        """Release the render window (idempotent; also done on close)."""
+        if not self._closed:
+            self._closed = True
+            for widget in self._handle_widgets.values():
+                widget.Off()
+                widget.RemoveAllObservers()
+            self._handle_widgets = {}
+            self._plotter.interactor.removeEventFilter(self._click_filter)
+            self._plotter.close()
+
+    def sizeHint(self) -> QSize:  # noqa: N802 - Qt override
+        return QSize(720, 540)
+
+    def closeEvent(self, event):  # noqa: N802 - Qt override
+        self.shutdown()
+        super().closeEvent(event)
+
+    # ---------------------------------------------------------------- internals
+
+    def _ratio(self) -> float:
+        return float(self._plotter.interactor.devicePixelRatioF() or 1.0)
+
+    def _display_to_widget(self, xy) -> QPointF:
+        ratio = self._ratio()
+        return QPointF(xy[0] / ratio, self._plotter.interactor.height() - xy[1] / ratio)
+
+    def _surface_depth(self, click_display: np.ndarray) -> float | None:
+        """Depth of the first surface under the click (the pick layer, else any pickable)."""
+        import vtk
+
+        picker = vtk.vtkCellPicker()
+        picker.SetTolerance(1e-4)
+        if self._pick_layer is not None and self._pick_layer in self._plotter.actors:
+            actor = self._plotter.actors[self._pick_layer]
+            if not actor.GetVisibility():
+                return None  # a hidden surface hides nothing
+            picker.PickFromListOn()
+            picker.AddPickList(actor)
+        if not picker.Pick(
+            float(click_display[0]), float(click_display[1]), 0.0, self._plotter.renderer
+        ):
+            return None
+        camera = self._plotter.renderer.GetActiveCamera()
+        point = np.asarray(picker.GetPickPosition())
+        return float(
+            (point - np.asarray(camera.GetPosition()))
+            @ np.asarray(camera.GetDirectionOfProjection())
+        )
+
+    def _on_interactor_clicked(self, position: QPointF) -> None:
+        if not self._picking:
+            return
+        index = self.pick_vertex(position.x(), position.y())
+        if index >= 0:
+            self.vertexPicked.emit(index)
+
+    def _on_handle_moved(self, index: int, widget) -> None:
+        self.handleMoved.emit(index, np.array(widget.GetCenter(), dtype=np.float64))
+
+    def _on_handle_released(self, index: int, widget) -> None:
+        self.handleReleased.emit(index, np.array(widget.GetCenter(), dtype=np.float64))
+
+    def _on_check_toggled(self, name: str, on: bool) -> None:
+        if name in self._plotter.actors:
+            set_layer_visible(self._plotter, name, on)
+            self._plotter.render()
+        self.layerToggled.emit(name, on)
+
+
+def layer_styles() -> Mapping[str, dict]:
+    """Suggested styles for the layers of issue 4 (the app may override them)."""
+    return {
+        "surface": {"color": "#d8d2c4", "smooth_shading": True, "specular": 0.2},
+        "asymptotic": {"color": "#1f4e79", "line_width": 2.0},
+        "planes": {"color": "#4aa3df", "opacity": 0.25, "pickable": False},
+        "sections": {"color": "#c0392b", "line_width": 3.0},
+        "quad_mesh": {"show_edges": True, "edge_color": "#333333", "line_width": 1.0},
+        "fixed": {"color": "#ff69b4", "point_size": 14.0, "render_points_as_spheres": True},
+        "handles": {"color": "#ffd400", "point_size": 16.0, "render_points_as_spheres": True},
+    }
