@@ -29,8 +29,12 @@ CASES = {
     "fig22x4": (158, 158, "four times Fig. 22",
                 {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1}, {"every": 1}),
 }
-QUALITY_CASES: dict = {}
-ALL_CASES = list(CASES)
+# pipeline cases of issue 3: (grid points per side, description)
+PIPELINE_CASES = {
+    "quality20k": (101, "quality map 200 x 180 of a 20,000-triangle surface (jet fitting not included)"),
+    "rationalize100k": (225, "the whole rationalize command on a 100,000-triangle surface, --auto 40"),
+}
+ALL_CASES = list(CASES) + list(PIPELINE_CASES)
 
 
 def _surface(x, y):
@@ -54,6 +58,53 @@ def build_problem(name: str):
     rf = np.r_[np.c_[a, a + k, a + 1], np.c_[a + 1, a + k, a + k + 1]]
     planes = plane_constraints(mesh, "U", every=popt["every"], orientation="vertical")
     return Problem(mesh=mesh, weights=Weights(**weights), planes=planes, reference=(rv, rf))
+
+
+def _roof_surface(n: int):
+    """A 40 m x 30 m roof z = f(x, y) with positive and negative curvature, 2 (n-1)^2 triangles."""
+    from solver.surface import TriangleSurface
+
+    x, y = np.meshgrid(np.linspace(-20, 20, n), np.linspace(-15, 15, n), indexing="ij")
+    z = 6.0 - 0.012 * x**2 - 0.008 * y**2 + 0.6 * np.sin(0.25 * x)
+    v = np.stack([x, y, z], -1).reshape(-1, 3)
+    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)).ravel()
+    f = np.r_[np.c_[a, a + n, a + 1], np.c_[a + 1, a + n, a + n + 1]]
+    return TriangleSurface(v, f, name=f"roof{f.shape[0]}")
+
+
+def run_pipeline_case(name: str) -> dict:
+    import tempfile
+
+    n, desc = PIPELINE_CASES[name]
+    surf = _roof_surface(n)
+    out = {"name": name, "description": desc, "triangles": surf.n_faces}
+    if name == "quality20k":
+        from solver.curvature import jet_fit_curvature
+        from solver.quality import quality_map
+
+        curv = jet_fit_curvature(surf)
+        quality_map(surf, curv)  # warm-up
+        ts = []
+        for _ in range(5):
+            t = time.perf_counter()
+            quality_map(surf, curv, n_d=200, n_theta=180)
+            ts.append(time.perf_counter() - t)
+        out["seconds"] = float(np.median(ts))
+    else:
+        from app.commands import run_rationalize
+        from app.surface_io import save_surface
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "roof.obj")
+            save_surface(path, surf)
+            t = time.perf_counter()
+            rep = run_rationalize(path, out=os.path.join(tmp, "out"), auto=40, quiet=True)
+            out["seconds"] = time.perf_counter() - t
+        out["stages"] = rep["seconds"]
+        out["V"] = rep["V"]
+        out["delta_f_max"] = rep["delta_f_max"]
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return out
 
 
 def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
@@ -113,9 +164,10 @@ def _baseline(prob, repeats: int = 1) -> float:
 
 
 def _child(name: str, iterations: int, baseline: bool) -> dict:
+    call = f"run_pipeline_case({name!r})" if name in PIPELINE_CASES else f"run_case({name!r}, {iterations}, {baseline})"
     cmd = [sys.executable, "-c",
-           "import json,sys; from app.bench import run_case; "
-           f"print(json.dumps(run_case({name!r}, {iterations}, {baseline})))"]
+           "import json,sys; from app.bench import run_case, run_pipeline_case; "
+           f"print(json.dumps({call}))"]
     out = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         return {"name": name, "error": out.stderr.strip().splitlines()[-1] if out.stderr else "failed"}
@@ -123,7 +175,7 @@ def _child(name: str, iterations: int, baseline: bool) -> dict:
 
 
 def run(*, as_json: bool = False, cases=None, iterations: int = 5) -> int:
-    names = list(cases or CASES)
+    names = list(cases or ALL_CASES)
     results = []
     t0 = time.perf_counter()
     for name in names:
@@ -148,6 +200,11 @@ def run(*, as_json: bool = False, cases=None, iterations: int = 5) -> int:
 def _print_row(r: dict) -> None:
     if "error" in r:
         print(f"{r['name']:>8}: failed: {r['error']}")
+        return
+    if "triangles" in r:
+        extra = f", V={r['V']}, delta_f max {r['delta_f_max']:.1e}" if "V" in r else ""
+        print(f"{r['name']:>8}: {r['triangles']} triangles: {r['seconds']:.2f} s{extra}  peak {r['peak_rss_mib']:.0f} MiB"
+              f"  ({r['description']})")
         return
     extra = ""
     if "baseline_sec_per_iter" in r:
