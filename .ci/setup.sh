@@ -29,8 +29,13 @@ if [ ! -x .venv/bin/python ]; then
 fi
 stamp=.venv/.planarlines-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
-  .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e '.[test]'
+  echo "planarlines setup: installing the Python packages into .venv (log: .venv/pip-install.log)"
+  if ! { .venv/bin/python -m pip install --upgrade pip && .venv/bin/python -m pip install -e '.[test]'; } \
+        > .venv/pip-install.log 2>&1; then
+    tail -n 30 .venv/pip-install.log >&2
+    echo "planarlines setup: pip install failed (full log: .venv/pip-install.log)" >&2
+    exit 1
+  fi
   touch "$stamp"
 fi
 
