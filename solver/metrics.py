@@ -4,14 +4,19 @@
                         mean length (typical target 1e-4);
 ``polyline_planarity``  δ_P per polyline: the largest distance of its vertices from the
                         best-fit plane divided by the diameter of its bounding box (1e-3);
-``midline_angles``      the angle between the lines joining opposite edge midpoints (Fig. 16);
-``equilibrium_residual`` the force residual per vertex in the convention of Eq. (11);
+``midline_angles``      the angle between the lines joining opposite edge midpoints (Fig. 16),
+                        from :mod:`solver.angles`;
+``equilibrium_residual`` the force residual per vertex in the convention of Eq. (11), from
+                        :mod:`solver.forces`;
 ``distance_to_reference`` the distance from each vertex to a triangle mesh.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .angles import midline_angles
+from .forces import equilibrium_residual
 
 __all__ = [
     "distance_to_reference",
@@ -55,36 +60,6 @@ def polyline_planarity(vertices: np.ndarray, polylines) -> np.ndarray:
         diam = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
         out[k] = dev / max(diam, 1e-300)
     return out
-
-
-def midline_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Angle in degrees, in [0, 90], between the two midlines of each quad (Fig. 16)."""
-    v = np.asarray(vertices, np.float64)
-    f = np.asarray(faces, np.int64)
-    m01 = 0.5 * (v[f[:, 0]] + v[f[:, 1]])
-    m12 = 0.5 * (v[f[:, 1]] + v[f[:, 2]])
-    m23 = 0.5 * (v[f[:, 2]] + v[f[:, 3]])
-    m30 = 0.5 * (v[f[:, 3]] + v[f[:, 0]])
-    a = m23 - m01
-    b = m30 - m12
-    cos = np.abs(np.einsum("ij,ij->i", a, b)) / np.maximum(
-        np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
-    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
-
-
-def equilibrium_residual(vertices, edges, forces, supports, loads) -> np.ndarray:
-    """Σ_j w_ij (v_i − v_j) − (0, 0, p_i) per vertex (zero rows at supports), shape (n, 3)."""
-    v = np.asarray(vertices, np.float64)
-    e = np.asarray(edges, np.int64)
-    w = np.asarray(forces, np.float64)
-    n = v.shape[0]
-    d = (v[e[:, 0]] - v[e[:, 1]]) * w[:, None]
-    res = np.zeros((n, 3))
-    for c in range(3):
-        res[:, c] = np.bincount(e[:, 0], weights=d[:, c], minlength=n) - np.bincount(e[:, 1], weights=d[:, c], minlength=n)
-    res[:, 2] -= np.asarray(loads, np.float64)
-    res[np.asarray(supports, np.int64)] = 0.0
-    return res
 
 
 def distance_to_reference(vertices: np.ndarray, ref_vertices: np.ndarray, ref_faces: np.ndarray) -> np.ndarray:
