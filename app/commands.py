@@ -17,7 +17,8 @@ from solver.errors import InputError, SolverError
 
 def load_planes_file(path) -> dict:
     """PLANES.json: a list (or {"planes": [...]}) of {"d", "theta" (degrees)} vertical planes or
-    {"normal": [x, y, z], "offset": o} general planes; returns PlaneSpec keyword arguments."""
+    {"normal": [x, y, z], "offset": o} general planes, or {"sun": [...], "points": [...]} planes
+    parallel to sun directions (Fig. 22); returns PlaneSpec keyword arguments."""
     p = pathlib.Path(path)
     try:
         doc = json.loads(p.read_text(encoding="utf-8"))
@@ -27,6 +28,8 @@ def load_planes_file(path) -> dict:
         raise InputError(f"{p.name}: cannot read the file: {exc}") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"{p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    if isinstance(doc, dict) and "sun" in doc:
+        return _sun_planes(p.name, doc)
     items = doc.get("planes") if isinstance(doc, dict) else doc
     if not isinstance(items, list) or not items:
         raise InputError(f"{p.name}: expected a non-empty list of planes (or {{\"planes\": [...]}})")
@@ -56,6 +59,25 @@ def load_planes_file(path) -> dict:
     if picks:
         return {"picks": tuple(picks), "n_planes": doc.get("n_planes") if isinstance(doc, dict) else None}
     return {"normals": np.array(normals), "offsets": np.array(offsets)}
+
+
+def _sun_planes(label: str, doc: dict) -> dict:
+    """{"sun": [[dx, dy, dz], ...], "points": [[x, y, z], ...] (or one point), "axis": [ax, ay, 0]}:
+    planes that contain the light directions, so light passes between the beams (Fig. 22)."""
+    from solver.planes import family_parallel_to_directions
+
+    try:
+        dirs = np.asarray(doc["sun"], float).reshape(-1, 3)
+        pts = np.asarray(doc.get("points"), float)
+        axis = None if doc.get("axis") is None else np.asarray(doc["axis"], float).reshape(3)
+    except (TypeError, ValueError):
+        raise InputError(f"{label}: 'sun' must be a list of [x, y, z] directions and 'points' a list of points") from None
+    if doc.get("points") is None or pts.size not in (3, dirs.size):
+        raise InputError(f"{label}: give 'points': one point on each sun plane (or one point for all)")
+    if not (np.isfinite(dirs).all() and np.isfinite(pts).all()):
+        raise InputError(f"{label}: sun directions and points must be finite numbers")
+    fam = family_parallel_to_directions(dirs, pts, axis=axis)
+    return {"normals": fam.normals.copy(), "offsets": fam.offsets.copy()}
 
 
 def _add_rationalize(sub) -> None:

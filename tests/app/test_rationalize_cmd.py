@@ -106,3 +106,24 @@ def test_example_command_writes_a_screenshot(tmp_path):
     img = pv.read(str(png))
     arr = np.asarray(img.point_data[img.point_data.keys()[0]])
     assert arr.std() > 10  # not a blank image
+
+
+def test_planes_parallel_to_sun_directions(tmp_path):
+    # light from the east in the morning to the west in the evening, the beams' planes contain
+    # it and the north-south axis; the planes fan out upwards, so consecutive ones meet below
+    # the ground and the envelope condition holds
+    phi = np.radians(np.linspace(115, 65, 12))
+    dirs = np.stack([np.cos(phi), 0 * phi, -np.sin(phi)], 1)
+    points = np.stack([np.linspace(-11, 11, 12), np.zeros(12), np.zeros(12)], 1)
+    planes = tmp_path / "sun.json"
+    planes.write_text(json.dumps({"sun": dirs.tolist(), "points": points.tolist(), "axis": [0, 1, 0]}))
+    out = tmp_path / "out"
+    assert main(["rationalize", str(example_path("dome")), "--planes", str(planes), "--free-planes",
+                 "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["family"]["n_planes"] == 12 and not report["family"]["vertical"]
+    assert report["delta_P_constrained_max"] < 1e-3 and report["delta_f_max"] < 1e-3
+    # each planar polyline's plane still contains (nearly) its light direction
+    fam = json.loads((out / "polylines.json").read_text())["families"][0]
+    normals = np.array([pl["plane"]["normal"] for pl in fam["polylines"] if "plane" in pl])
+    assert np.abs(normals[:, 1]).max() < 0.05  # the north-south axis lies in every plane
