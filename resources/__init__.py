@@ -18,7 +18,7 @@ EXAMPLES_DIR = pathlib.Path(__file__).resolve().parent / "examples"
 EXAMPLES: dict[str, str] = {
     "dome": "spherical cap, 30 m across, 5 m high: positive Gaussian curvature",
     "saddle": "hyperbolic paraboloid over a 28 m square: negative Gaussian curvature",
-    "mixed": "two domes joined by a saddle, 36 x 24 m: positive and negative curvature",
+    "mixed": "two domes joined by a saddle (a translational surface), 36 x 24 m: positive and negative curvature",
     "wave": "waves on a barrel vault, 32 x 20 m: bands of positive and negative curvature",
     "lilium": "flowing roof with bumps, dips and saddles, about 35 m across "
     "(after the Lilium Tower, Fig. 8): complicated asymptotic curves",

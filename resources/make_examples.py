@@ -87,8 +87,14 @@ def saddle_height(x, y):
 
 
 def mixed_height(x, y):
-    """Two domes joined by a saddle over a 36 x 24 m rectangle."""
-    return 2.0 + 5.0 * _gauss(x, y, -8.0, 0.0, 6.5) + 5.0 * _gauss(x, y, 8.0, 0.0, 6.5)
+    """Two domes joined by a saddle over a 36 x 24 m rectangle.
+
+    A translational surface z = f(x) + g(y): f has two crests (at x = ±11 m) with a valley
+    between them, g is a barrel.  The crests are domes (K > 0), the valley is a saddle (K < 0),
+    and the x- and y-lines are conjugate everywhere, as for any translational surface.
+    """
+    s = x / 11.0
+    return 8.0 + 3.0 * (2.0 * s * s - s**4) - 0.015 * y * y
 
 
 def wave_height(x, y):

@@ -267,15 +267,22 @@ def _report(surface, mesh, result: Result, rem: RemeshResult, family: PlaneFamil
 
 
 def broken_mesh_message(report: dict) -> str | None:
-    """Why a result is not a usable mesh (flipped or degenerate faces), naming the cause."""
+    """Why a result is not a usable mesh, naming the cause, or None.
+
+    Flipped or degenerate faces always make it unusable; missing the tolerances does when the
+    plane family has asymptotic or envelope warnings (the planes, not the optimiser, are the
+    cause: the user should choose others).
+    """
     bad = []
+    causes = [w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")]
+    if not report.get("meets_tolerances", True) and causes:
+        bad.append(f"faces planar only to delta_f = {report['delta_f_max']:.1e} (target 1e-3)")
     if report["flipped_faces"]:
         bad.append(f"{report['flipped_faces']} flipped faces")
     if report["degenerate_faces"]:
         bad.append(f"{report['degenerate_faces']} degenerate faces")
     if not bad:
         return None
-    causes = [w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")]
     why = (" — the planes are not a good family for this surface: " + causes[0]
            + (f" (and {len(causes) - 1} more warnings)" if len(causes) > 1 else "")) if causes else ""
     return "the optimised mesh has " + " and ".join(bad) + why + "; choose other planes on the quality map"

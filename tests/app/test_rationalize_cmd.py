@@ -77,13 +77,17 @@ def test_no_good_family_is_refused_with_the_reason(tmp_path):
     assert "asymptotic direction" in res.stderr.strip().splitlines()[-1]
 
 
-def test_a_bad_family_gives_no_broken_mesh(tmp_path):
+@pytest.mark.parametrize(("name", "theta", "needle"), [("lilium", 5.6, "flipped"), ("saddle", 45, "delta_f")])
+def test_a_bad_family_gives_no_broken_mesh(tmp_path, name, theta, needle):
+    # lilium: a plane family near asymptotic directions folds faces; saddle at 45 degrees: the
+    # planes contain the asymptotic directions (the rulings), so no PQ mesh can follow them
     planes = tmp_path / "planes.json"
-    planes.write_text(json.dumps([{"d": 0, "theta": 90}]))
+    planes.write_text(json.dumps([{"d": 0, "theta": theta}]))
     out = tmp_path / "o"
-    res = _run("rationalize", str(example_path("mixed")), "--planes", str(planes), "--out", str(out))
+    res = _run("rationalize", str(example_path(name)), "--planes", str(planes), "--out", str(out))
     assert res.returncode == 2
-    assert "flipped" in res.stderr and "asymptotic" in res.stderr
+    last = res.stderr.strip().splitlines()[-1]
+    assert needle in last and "asymptotic" in last
     assert not (out / "mesh.obj").exists()
     assert json.loads((out / "report.json").read_text())["status"] == "failed"
 

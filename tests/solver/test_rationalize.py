@@ -28,7 +28,7 @@ def _check_targets(res):
         assert np.abs(v[pc.vertices] @ n - d).max() < 1e-3 * res.surface.bbox_diagonal
 
 
-@pytest.mark.parametrize("name", ["dome", "saddle", "wave"])
+@pytest.mark.parametrize("name", ["dome", "saddle", "mixed", "wave"])
 def test_shipped_examples_reach_the_targets_with_auto_planes(name):
     surface = load_surface(example_path(name))
     _check_targets(rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=14))))
