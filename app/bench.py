@@ -20,19 +20,45 @@ import numpy as np
 
 # name: (grid ni, nj, description, weights, plane options)
 CASES = {
-    "fig8b": (30, 30, "Fig. 8(b): E_PP on one family, E_PQ, fairness, tangent proximity",
-              {"pp": 1, "pq": 1, "fair": 0.15, "prox_tan": 0.3}, {"every": 1}),
-    "fig23": (70, 30, "Fig. 23: every fifth polyline planar, E_PQ, fairness, tangent proximity",
-              {"pp": 1, "pq": 1, "fair": 0.1, "prox_tan": 0.1}, {"every": 5}),
-    "fig22": (79, 79, "Fig. 22: E_PP on one family, E_PQ, fairness, proximity",
-              {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1}, {"every": 1}),
-    "fig22x4": (158, 158, "four times Fig. 22",
-                {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1}, {"every": 1}),
+    "fig8b": (
+        30,
+        30,
+        "Fig. 8(b): E_PP on one family, E_PQ, fairness, tangent proximity",
+        {"pp": 1, "pq": 1, "fair": 0.15, "prox_tan": 0.3},
+        {"every": 1},
+    ),
+    "fig23": (
+        70,
+        30,
+        "Fig. 23: every fifth polyline planar, E_PQ, fairness, tangent proximity",
+        {"pp": 1, "pq": 1, "fair": 0.1, "prox_tan": 0.1},
+        {"every": 5},
+    ),
+    "fig22": (
+        79,
+        79,
+        "Fig. 22: E_PP on one family, E_PQ, fairness, proximity",
+        {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1},
+        {"every": 1},
+    ),
+    "fig22x4": (
+        158,
+        158,
+        "four times Fig. 22",
+        {"pp": 1, "pq": 1, "fair": 0.1, "prox": 0.1},
+        {"every": 1},
+    ),
 }
 # pipeline cases of issue 3: (grid points per side, description)
 PIPELINE_CASES = {
-    "quality20k": (101, "quality map 200 x 180 of a 20,000-triangle surface (jet fitting not included)"),
-    "rationalize100k": (225, "the whole rationalize command on a 100,000-triangle surface, --auto 40"),
+    "quality20k": (
+        101,
+        "quality map 200 x 180 of a 20,000-triangle surface (jet fitting not included)",
+    ),
+    "rationalize100k": (
+        225,
+        "the whole rationalize command on a 100,000-triangle surface, --auto 40",
+    ),
 }
 ALL_CASES = list(CASES) + list(PIPELINE_CASES)
 
@@ -164,13 +190,23 @@ def _baseline(prob, repeats: int = 1) -> float:
 
 
 def _child(name: str, iterations: int, baseline: bool) -> dict:
-    call = f"run_pipeline_case({name!r})" if name in PIPELINE_CASES else f"run_case({name!r}, {iterations}, {baseline})"
-    cmd = [sys.executable, "-c",
-           "import json,sys; from app.bench import run_case, run_pipeline_case; "
-           f"print(json.dumps({call}))"]
+    call = (
+        f"run_pipeline_case({name!r})"
+        if name in PIPELINE_CASES
+        else f"run_case({name!r}, {iterations}, {baseline})"
+    )
+    cmd = [
+        sys.executable,
+        "-c",
+        "import json,sys; from app.bench import run_case, run_pipeline_case; "
+        f"print(json.dumps({call}))",
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if out.returncode != 0:
-        return {"name": name, "error": out.stderr.strip().splitlines()[-1] if out.stderr else "failed"}
+        return {
+            "name": name,
+            "error": out.stderr.strip().splitlines()[-1] if out.stderr else "failed",
+        }
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -186,13 +222,17 @@ def run(*, as_json: bool = False, cases=None, iterations: int = 5) -> int:
     big = {r["name"]: r for r in results if "sec_per_iter" in r}
     if "fig22" in big and "fig22x4" in big:
         r1, r2 = big["fig22"], big["fig22x4"]
-        report["scaling_exponent"] = float(np.log(r2["sec_per_iter"] / r1["sec_per_iter"]) / np.log(r2["V"] / r1["V"]))
+        report["scaling_exponent"] = float(
+            np.log(r2["sec_per_iter"] / r1["sec_per_iter"]) / np.log(r2["V"] / r1["V"])
+        )
     report["seconds"] = time.perf_counter() - t0
     if as_json:
         print(json.dumps(report, indent=2))
     else:
         if "scaling_exponent" in report:
-            print(f"time per iteration grows as V^{report['scaling_exponent']:.2f} from fig22 to fig22x4")
+            print(
+                f"time per iteration grows as V^{report['scaling_exponent']:.2f} from fig22 to fig22x4"
+            )
         print(f"machine: {report['machine']}; whole benchmark {report['seconds']:.1f} s")
     return 0
 
@@ -203,15 +243,19 @@ def _print_row(r: dict) -> None:
         return
     if "triangles" in r:
         extra = f", V={r['V']}, delta_f max {r['delta_f_max']:.1e}" if "V" in r else ""
-        print(f"{r['name']:>8}: {r['triangles']} triangles: {r['seconds']:.2f} s{extra}  peak {r['peak_rss_mib']:.0f} MiB"
-              f"  ({r['description']})")
+        print(
+            f"{r['name']:>8}: {r['triangles']} triangles: {r['seconds']:.2f} s{extra}  peak {r['peak_rss_mib']:.0f} MiB"
+            f"  ({r['description']})"
+        )
         return
     extra = ""
     if "baseline_sec_per_iter" in r:
         extra = f"  baseline {r['baseline_sec_per_iter']:.3f} s ({r['speedup_vs_baseline']:.0f}x)"
-    print(f"{r['name']:>8}: V={r['V']:6d} F={r['F']:6d} vars={r['vars']:6d} cons={r['constraints']:6d}  "
-          f"{r['sec_per_iter']:.4f} s/iter (median of {r['iterations']}, {r['backend']})  "
-          f"peak {r['peak_rss_mib']:.0f} MiB{extra}")
+    print(
+        f"{r['name']:>8}: V={r['V']:6d} F={r['F']:6d} vars={r['vars']:6d} cons={r['constraints']:6d}  "
+        f"{r['sec_per_iter']:.4f} s/iter (median of {r['iterations']}, {r['backend']})  "
+        f"peak {r['peak_rss_mib']:.0f} MiB{extra}"
+    )
 
 
 def _machine() -> str:

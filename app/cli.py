@@ -27,11 +27,15 @@ def _weights_arg(text: str) -> dict[str, float]:
     for part in filter(None, (p.strip() for p in text.split(","))):
         key, eq, val = part.partition("=")
         if not eq:
-            raise argparse.ArgumentTypeError(f"expected name=value pairs separated by commas, got {part!r}")
+            raise argparse.ArgumentTypeError(
+                f"expected name=value pairs separated by commas, got {part!r}"
+            )
         try:
             out[key.strip()] = float(val)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{key.strip()!r} needs a number, got {val!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"{key.strip()!r} needs a number, got {val!r}"
+            ) from None
     return out
 
 
@@ -39,18 +43,34 @@ def _add_optimize(sub) -> None:
     p = sub.add_parser("optimize", help="optimise a quad mesh under the constraints of Section 5")
     p.add_argument("mesh", help="quad mesh (.obj or .off)")
     p.add_argument("--out", required=True, help="folder for mesh.obj, polylines.json, report.json")
-    p.add_argument("--planar", choices=["U", "V", "both", "none"], default="U",
-                   help="which polyline families must be planar (default U)")
-    p.add_argument("--planes", choices=["free", "vertical", "horizontal"], default="free",
-                   help="orientation of the planes (default free)")
+    p.add_argument(
+        "--planar",
+        choices=["U", "V", "both", "none"],
+        default="U",
+        help="which polyline families must be planar (default U)",
+    )
+    p.add_argument(
+        "--planes",
+        choices=["free", "vertical", "horizontal"],
+        default="free",
+        help="orientation of the planes (default free)",
+    )
     p.add_argument("--every", type=int, default=1, help="only every N-th polyline planar (Fig. 23)")
-    p.add_argument("--pieces", type=int, default=1, help="split each planar polyline into K planar pieces")
+    p.add_argument(
+        "--pieces", type=int, default=1, help="split each planar polyline into K planar pieces"
+    )
     p.add_argument("--pq", action="store_true", help="planar faces (E_PQ)")
     p.add_argument("--orth", action="store_true", help="orthogonal parameter lines (E_orth)")
-    p.add_argument("--reference", help="reference surface for proximity (OBJ, PLY, STL, OFF, VTK, VTP)")
+    p.add_argument(
+        "--reference", help="reference surface for proximity (OBJ, PLY, STL, OFF, VTK, VTP)"
+    )
     p.add_argument("--fix-boundary", action="store_true", help="keep boundary vertices fixed")
-    p.add_argument("--weights", type=_weights_arg, default={},
-                   help="term weights, e.g. pp=1,pq=1,fair=0.1,prox_tan=0.3")
+    p.add_argument(
+        "--weights",
+        type=_weights_arg,
+        default={},
+        help="term weights, e.g. pp=1,pq=1,fair=0.1,prox_tan=0.3",
+    )
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--damping", type=float, default=1e-6)
 
@@ -58,7 +78,13 @@ def _add_optimize(sub) -> None:
 def _cmd_optimize(args) -> int:
     import numpy as np
 
-    from app.output import polylines_document, prepare_out_dir, read_quad_mesh, write_json, write_quad_obj
+    from app.output import (
+        polylines_document,
+        prepare_out_dir,
+        read_quad_mesh,
+        write_json,
+        write_quad_obj,
+    )
     from solver.metrics import distance_to_reference, face_planarity, polyline_planarity
     from solver.optimize import Problem, Weights, plane_constraints, solve
 
@@ -81,30 +107,55 @@ def _cmd_optimize(args) -> int:
     fams = {"U": ["U"], "V": ["V"], "both": ["U", "V"], "none": []}[args.planar]
     planes = ()
     for fam in fams:
-        planes += plane_constraints(mesh, fam, every=args.every, orientation=args.planes, pieces=args.pieces)
+        planes += plane_constraints(
+            mesh, fam, every=args.every, orientation=args.planes, pieces=args.pieces
+        )
     fixed = np.flatnonzero(mesh.boundary_vertex_mask) if args.fix_boundary else None
-    problem = Problem.create(mesh, weights=Weights.from_dict(weights), planes=planes, reference=reference, fixed=fixed)
+    problem = Problem.create(
+        mesh, weights=Weights.from_dict(weights), planes=planes, reference=reference, fixed=fixed
+    )
     t0 = time.perf_counter()
     res = solve(problem, iterations=args.iterations, damping=args.damping)
     seconds = time.perf_counter() - t0
     if res.status == "diverged":
         raise SolverError(res.message)
-    write_quad_obj(out / "mesh.obj", res.vertices, mesh.faces, header=f"planarlines {__version__} optimize")
-    write_json(out / "polylines.json", polylines_document(res.mesh, planes=res.planes, plane_normals=res.plane_normals,
-                                                          plane_offsets=res.plane_offsets), compact=True)
+    write_quad_obj(
+        out / "mesh.obj", res.vertices, mesh.faces, header=f"planarlines {__version__} optimize"
+    )
+    write_json(
+        out / "polylines.json",
+        polylines_document(
+            res.mesh,
+            planes=res.planes,
+            plane_normals=res.plane_normals,
+            plane_offsets=res.plane_offsets,
+        ),
+        compact=True,
+    )
     df = face_planarity(res.vertices, mesh.faces)
     report = {
         "command": "optimize",
         "input": os.fspath(args.mesh),
-        "V": mesh.n_vertices, "F": mesh.n_faces,
-        "variables": res.n_variables, "constraints": res.n_constraints,
+        "V": mesh.n_vertices,
+        "F": mesh.n_faces,
+        "variables": res.n_variables,
+        "constraints": res.n_constraints,
         "weights": Weights.from_dict(weights).as_dict(),
-        "iterations": res.iterations, "status": res.status, "message": res.message,
-        "backend": res.backend, "seconds": seconds,
-        "energies": res.energies, "history": list(res.history),
-        "delta_f_max": float(df.max()), "delta_f_mean": float(df.mean()),
-        "delta_P_max": {f.name: float(polyline_planarity(res.vertices, [pl.vertices for pl in f.polylines]).max())
-                        for f in res.mesh.families},
+        "iterations": res.iterations,
+        "status": res.status,
+        "message": res.message,
+        "backend": res.backend,
+        "seconds": seconds,
+        "energies": res.energies,
+        "history": list(res.history),
+        "delta_f_max": float(df.max()),
+        "delta_f_mean": float(df.mean()),
+        "delta_P_max": {
+            f.name: float(
+                polyline_planarity(res.vertices, [pl.vertices for pl in f.polylines]).max()
+            )
+            for f in res.mesh.families
+        },
     }
     if reference is not None:
         d = distance_to_reference(res.vertices, *reference)
@@ -117,7 +168,9 @@ def _cmd_optimize(args) -> int:
 
 
 def _add_bench(sub) -> None:
-    p = sub.add_parser("bench", help="benchmark the optimiser on problems of the paper's Table 2 sizes")
+    p = sub.add_parser(
+        "bench", help="benchmark the optimiser on problems of the paper's Table 2 sizes"
+    )
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--case", action="append", help="run only this case (repeatable)")
     p.add_argument("--iterations", type=int, default=5)
@@ -128,7 +181,9 @@ def _cmd_bench(args) -> int:
 
     unknown = set(args.case or []) - set(bench.ALL_CASES)
     if unknown:
-        raise InputError(f"unknown benchmark case {sorted(unknown)[0]!r}; known: {', '.join(bench.ALL_CASES)}")
+        raise InputError(
+            f"unknown benchmark case {sorted(unknown)[0]!r}; known: {', '.join(bench.ALL_CASES)}"
+        )
     return bench.run(as_json=args.json, cases=args.case, iterations=args.iterations)
 
 
@@ -155,8 +210,11 @@ def _load_plugins() -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     _load_plugins()
-    parser = _Parser(prog="planarlines", description="Quad meshes with planar parameter lines "
-                     "(P+PQ, P+F, PP+90) for gridshells, roofs and facades.")
+    parser = _Parser(
+        prog="planarlines",
+        description="Quad meshes with planar parameter lines "
+        "(P+PQ, P+F, PP+90) for gridshells, roofs and facades.",
+    )
     parser.add_argument("--version", action="version", version=f"planarlines {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     for add, _ in COMMANDS.values():
@@ -185,7 +243,11 @@ def main(argv=None) -> int:
     except Exception as exc:  # an internal failure: say so in one line, exit 1
         if os.environ.get("PLANARLINES_DEBUG"):
             raise
-        kind = "solver failure" if isinstance(exc, SolverError) else f"internal error ({type(exc).__name__})"
+        kind = (
+            "solver failure"
+            if isinstance(exc, SolverError)
+            else f"internal error ({type(exc).__name__})"
+        )
         print(f"planarlines: {kind}: {exc} (set PLANARLINES_DEBUG=1 for details)", file=sys.stderr)
         return 1
 

@@ -27,18 +27,22 @@ def load_planes_file(path) -> dict:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p.name}: cannot read the file: {exc}") from None
     except json.JSONDecodeError as exc:
-        raise InputError(f"{p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+        raise InputError(
+            f"{p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+        ) from None
     if isinstance(doc, dict) and "sun" in doc:
         return _sun_planes(p.name, doc)
     items = doc.get("planes") if isinstance(doc, dict) else doc
     if not isinstance(items, list) or not items:
-        raise InputError(f"{p.name}: expected a non-empty list of planes (or {{\"planes\": [...]}})")
+        raise InputError(f'{p.name}: expected a non-empty list of planes (or {{"planes": [...]}})')
     picks, normals, offsets = [], [], []
     for k, it in enumerate(items):
         if not isinstance(it, dict):
             raise InputError(f"{p.name}: plane {k} is not an object")
         if not ({"d", "theta"} <= set(it) or {"normal", "offset"} <= set(it)):
-            raise InputError(f"{p.name}: plane {k} needs either 'd' and 'theta' or 'normal' and 'offset'")
+            raise InputError(
+                f"{p.name}: plane {k} needs either 'd' and 'theta' or 'normal' and 'offset'"
+            )
         try:
             if "d" in it and "theta" in it:
                 d, th = float(it["d"]), float(it["theta"])
@@ -53,11 +57,18 @@ def load_planes_file(path) -> dict:
                 normals.append(n)
                 offsets.append(o)
         except (TypeError, ValueError):
-            raise InputError(f"{p.name}: plane {k} has a missing, non-numeric or zero value: {it}") from None
+            raise InputError(
+                f"{p.name}: plane {k} has a missing, non-numeric or zero value: {it}"
+            ) from None
     if picks and normals:
-        raise InputError(f"{p.name}: mixes (d, theta) picks and (normal, offset) planes; use one kind")
+        raise InputError(
+            f"{p.name}: mixes (d, theta) picks and (normal, offset) planes; use one kind"
+        )
     if picks:
-        return {"picks": tuple(picks), "n_planes": doc.get("n_planes") if isinstance(doc, dict) else None}
+        return {
+            "picks": tuple(picks),
+            "n_planes": doc.get("n_planes") if isinstance(doc, dict) else None,
+        }
     return {"normals": np.array(normals), "offsets": np.array(offsets)}
 
 
@@ -71,9 +82,13 @@ def _sun_planes(label: str, doc: dict) -> dict:
         pts = np.asarray(doc.get("points"), float)
         axis = None if doc.get("axis") is None else np.asarray(doc["axis"], float).reshape(3)
     except (TypeError, ValueError):
-        raise InputError(f"{label}: 'sun' must be a list of [x, y, z] directions and 'points' a list of points") from None
+        raise InputError(
+            f"{label}: 'sun' must be a list of [x, y, z] directions and 'points' a list of points"
+        ) from None
     if doc.get("points") is None or pts.size not in (3, dirs.size):
-        raise InputError(f"{label}: give 'points': one point on each sun plane (or one point for all)")
+        raise InputError(
+            f"{label}: give 'points': one point on each sun plane (or one point for all)"
+        )
     if not (np.isfinite(dirs).all() and np.isfinite(pts).all()):
         raise InputError(f"{label}: sun directions and points must be finite numbers")
     fam = family_parallel_to_directions(dirs, pts, axis=axis)
@@ -87,20 +102,46 @@ def _add_rationalize(sub) -> None:
     g.add_argument("--planes", help="PLANES.json with (d, theta) picks or (normal, offset) planes")
     g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")
     p.add_argument("--n-planes", type=int, help="interpolate the picks into this many planes")
-    p.add_argument("--edge-length", type=float, help="target edge length [m] (default: diagonal / 40)")
-    p.add_argument("--weights", type=cli._weights_arg, default={}, help="e.g. pp=1,pq=1,fair=0.15,prox_tan=0.3")
+    p.add_argument(
+        "--edge-length", type=float, help="target edge length [m] (default: diagonal / 40)"
+    )
+    p.add_argument(
+        "--weights", type=cli._weights_arg, default={}, help="e.g. pp=1,pq=1,fair=0.15,prox_tan=0.3"
+    )
     m = p.add_mutually_exclusive_group()
-    m.add_argument("--vertical-planes", dest="plane_mode", action="store_const", const="vertical",
-                   help="keep the planes vertical while optimising (default)")
-    m.add_argument("--free-planes", dest="plane_mode", action="store_const", const="free",
-                   help="let the planes tilt while optimising")
+    m.add_argument(
+        "--vertical-planes",
+        dest="plane_mode",
+        action="store_const",
+        const="vertical",
+        help="keep the planes vertical while optimising (default)",
+    )
+    m.add_argument(
+        "--free-planes",
+        dest="plane_mode",
+        action="store_const",
+        const="free",
+        help="let the planes tilt while optimising",
+    )
     p.set_defaults(plane_mode="vertical")
     p.add_argument("--iterations", type=int, default=10)
     p.add_argument("--out", required=True, help="folder for the results")
 
 
-def run_rationalize(surface_path, *, out, planes=None, auto=None, n_planes=None, edge_length=None,
-                    weights=None, plane_mode="vertical", iterations=10, screenshot=False, quiet=False) -> dict:
+def run_rationalize(
+    surface_path,
+    *,
+    out,
+    planes=None,
+    auto=None,
+    n_planes=None,
+    edge_length=None,
+    weights=None,
+    plane_mode="vertical",
+    iterations=10,
+    screenshot=False,
+    quiet=False,
+) -> dict:
     from app.figures import save_heatmap_png
     from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.surface_io import load_surface
@@ -122,14 +163,22 @@ def run_rationalize(surface_path, *, out, planes=None, auto=None, n_planes=None,
         spec_kw["n_planes"] = n_planes
     w = DEFAULT_WEIGHTS.as_dict()
     w.update(weights or {})
-    opts = RationalizeOptions(planes=PlaneSpec(**spec_kw), edge_length=edge_length, weights=Weights.from_dict(w),
-                              plane_mode=plane_mode, iterations=iterations)
+    opts = RationalizeOptions(
+        planes=PlaneSpec(**spec_kw),
+        edge_length=edge_length,
+        weights=Weights.from_dict(w),
+        plane_mode=plane_mode,
+        iterations=iterations,
+    )
     gen = iter_rationalize(surface, opts)
     try:
         while True:
             item = next(gen)
             if isinstance(item, Stage) and not quiet:
-                print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
+                print(
+                    f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}",
+                    file=sys.stderr,
+                )
     except StopIteration as stop:
         res = stop.value
     opt = res.optimized
@@ -139,16 +188,35 @@ def run_rationalize(surface_path, *, out, planes=None, auto=None, n_planes=None,
         for wmsg in res.warnings[:5]:
             print(f"planarlines: warning: {wmsg.message}", file=sys.stderr)
         if len(res.warnings) > 5:
-            print(f"planarlines: warning: ... and {len(res.warnings) - 5} more (see report.json)", file=sys.stderr)
+            print(
+                f"planarlines: warning: ... and {len(res.warnings) - 5} more (see report.json)",
+                file=sys.stderr,
+            )
     report = dict(res.report)
-    report.update({"command": "rationalize", "surface": os.fspath(surface_path), "reference_triangles": surface.n_faces,
-                   "plane_mode": plane_mode})
+    report.update(
+        {
+            "command": "rationalize",
+            "surface": os.fspath(surface_path),
+            "reference_triangles": surface.n_faces,
+            "plane_mode": plane_mode,
+        }
+    )
     q = res.quality
-    fam_d, fam_t = (res.family.d_theta(q.centroid) if res.family.vertical else (None, None))
+    fam_d, fam_t = res.family.d_theta(q.centroid) if res.family.vertical else (None, None)
     picks = np.asarray(spec_kw["picks"], float) if "picks" in spec_kw else None
-    save_heatmap_png(out / "heatmap.png", q.d, q.theta, q.values, family_d=fam_d, family_theta=fam_t, picks=picks,
-                     title=f"quality f(U) of vertical planes — {surface.name}")
-    np.savez_compressed(out / "heatmap.npz", d=q.d, theta=q.theta, values=q.values, miss=q.miss, centroid=q.centroid)
+    save_heatmap_png(
+        out / "heatmap.png",
+        q.d,
+        q.theta,
+        q.values,
+        family_d=fam_d,
+        family_theta=fam_t,
+        picks=picks,
+        title=f"quality f(U) of vertical planes — {surface.name}",
+    )
+    np.savez_compressed(
+        out / "heatmap.npz", d=q.d, theta=q.theta, values=q.values, miss=q.miss, centroid=q.centroid
+    )
     broken = broken_mesh_message(report)
     if broken:
         # no broken mesh is handed out: the report and the heatmap say what went wrong
@@ -159,9 +227,22 @@ def run_rationalize(surface_path, *, out, planes=None, auto=None, n_planes=None,
             (out / stale).unlink(missing_ok=True)
         raise InputError(broken)
     mesh = opt.mesh
-    write_quad_obj(out / "mesh.obj", opt.vertices, mesh.faces, header=f"planarlines {__version__} rationalize {surface.name}")
-    write_json(out / "polylines.json", polylines_document(mesh, planes=opt.planes, plane_normals=opt.plane_normals,
-                                                          plane_offsets=opt.plane_offsets), compact=True)
+    write_quad_obj(
+        out / "mesh.obj",
+        opt.vertices,
+        mesh.faces,
+        header=f"planarlines {__version__} rationalize {surface.name}",
+    )
+    write_json(
+        out / "polylines.json",
+        polylines_document(
+            mesh,
+            planes=opt.planes,
+            plane_normals=opt.plane_normals,
+            plane_offsets=opt.plane_offsets,
+        ),
+        compact=True,
+    )
     if screenshot:
         from app.scene import render_result_png
 
@@ -171,19 +252,32 @@ def run_rationalize(surface_path, *, out, planes=None, auto=None, n_planes=None,
     report["seconds_total"] = time.perf_counter() - t0
     write_json(out / "report.json", report)
     if not report["meets_tolerances"]:
-        print("planarlines: warning: the result misses a target (delta_f, delta_P < 1e-3, mean distance < 0.5 % "
-              "of the diagonal); see report.json", file=sys.stderr)
+        print(
+            "planarlines: warning: the result misses a target (delta_f, delta_P < 1e-3, mean distance < 0.5 % "
+            "of the diagonal); see report.json",
+            file=sys.stderr,
+        )
     if not quiet:
-        print(f"rationalize: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_f max {report['delta_f_max']:.1e}, "
-              f"delta_P max {report['delta_P_constrained_max']:.1e}, mean distance "
-              f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; results in {out}/")
+        print(
+            f"rationalize: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_f max {report['delta_f_max']:.1e}, "
+            f"delta_P max {report['delta_P_constrained_max']:.1e}, mean distance "
+            f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; results in {out}/"
+        )
     return report
 
 
 def _cmd_rationalize(args) -> int:
-    run_rationalize(args.surface, out=args.out, planes=args.planes, auto=args.auto, n_planes=args.n_planes,
-                    edge_length=args.edge_length, weights=args.weights, plane_mode=args.plane_mode,
-                    iterations=args.iterations)
+    run_rationalize(
+        args.surface,
+        out=args.out,
+        planes=args.planes,
+        auto=args.auto,
+        n_planes=args.n_planes,
+        edge_length=args.edge_length,
+        weights=args.weights,
+        plane_mode=args.plane_mode,
+        iterations=args.iterations,
+    )
     return 0
 
 
@@ -194,15 +288,31 @@ EXAMPLE_PLANES = {"dome": 14, "saddle": 16, "wave": 16, "mixed": 16, "lilium": 1
 def _add_example(sub) -> None:
     from resources import EXAMPLES
 
-    p = sub.add_parser("example", help="run the P+PQ pipeline on a built-in example (the README's main job)")
-    p.add_argument("--name", default=DEFAULT_EXAMPLE, choices=sorted(EXAMPLES), help=f"default {DEFAULT_EXAMPLE}")
-    p.add_argument("--out", default="planarlines-example", help="folder for the results (default planarlines-example)")
+    p = sub.add_parser(
+        "example", help="run the P+PQ pipeline on a built-in example (the README's main job)"
+    )
+    p.add_argument(
+        "--name",
+        default=DEFAULT_EXAMPLE,
+        choices=sorted(EXAMPLES),
+        help=f"default {DEFAULT_EXAMPLE}",
+    )
+    p.add_argument(
+        "--out",
+        default="planarlines-example",
+        help="folder for the results (default planarlines-example)",
+    )
 
 
 def _cmd_example(args) -> int:
     from resources import example_path
 
-    run_rationalize(example_path(args.name), out=args.out, auto=EXAMPLE_PLANES.get(args.name, 16), screenshot=True)
+    run_rationalize(
+        example_path(args.name),
+        out=args.out,
+        auto=EXAMPLE_PLANES.get(args.name, 16),
+        screenshot=True,
+    )
     print(f"example: see {args.out}/screenshot.png and {args.out}/heatmap.png")
     return 0
 

@@ -6,8 +6,17 @@ from __future__ import annotations
 import numpy as np
 
 
-def save_heatmap_png(path, d, theta, values, *, family_d=None, family_theta=None, picks=None,
-                     title="quality f(U) of vertical planes") -> None:
+def save_heatmap_png(
+    path,
+    d,
+    theta,
+    values,
+    *,
+    family_d=None,
+    family_theta=None,
+    picks=None,
+    title="quality f(U) of vertical planes",
+) -> None:
     """The (d, θ) map in degrees (grey where a plane misses the surface), planes marked."""
     import matplotlib
 
@@ -19,8 +28,15 @@ def save_heatmap_png(path, d, theta, values, *, family_d=None, family_theta=None
     cmap = plt.get_cmap("viridis").with_extremes(bad="#c8c8c8")
     th = np.degrees(np.asarray(theta, float))
     dd = np.asarray(d, float)
-    im = ax.imshow(np.ma.masked_invalid(vals), origin="lower", aspect="auto", cmap=cmap, vmin=0, vmax=90,
-                   extent=[dd[0], dd[-1], th[0], th[-1] + (th[1] - th[0] if th.size > 1 else 1)])
+    im = ax.imshow(
+        np.ma.masked_invalid(vals),
+        origin="lower",
+        aspect="auto",
+        cmap=cmap,
+        vmin=0,
+        vmax=90,
+        extent=[dd[0], dd[-1], th[0], th[-1] + (th[1] - th[0] if th.size > 1 else 1)],
+    )
     cb = fig.colorbar(im, ax=ax)
     cb.set_label("min angle α between conjugate directions [°]")
     if family_d is not None and len(family_d):
@@ -29,7 +45,9 @@ def save_heatmap_png(path, d, theta, values, *, family_d=None, family_theta=None
         ax.plot(fd, ft, "o", ms=4, mfc="white", mec="black", mew=0.8, label="chosen planes")
     if picks is not None and len(picks):
         pk = np.asarray(picks, float).reshape(-1, 2)
-        ax.plot(pk[:, 0], np.degrees(pk[:, 1]), "X", ms=9, mfc="#ff4d6d", mec="black", label="picked")
+        ax.plot(
+            pk[:, 0], np.degrees(pk[:, 1]), "X", ms=9, mfc="#ff4d6d", mec="black", label="picked"
+        )
     if (family_d is not None and len(family_d)) or (picks is not None and len(picks)):
         ax.legend(loc="upper right", framealpha=0.85)
     ax.set_xlabel("d [m] (signed distance to the surface's barycentre)")

@@ -22,8 +22,14 @@ import numpy as np
 from solver.errors import InputError
 from solver.mesh import QuadMesh
 
-__all__ = ["atomic_write_text", "prepare_out_dir", "read_quad_mesh", "polylines_document",
-           "write_json", "write_quad_obj"]
+__all__ = [
+    "atomic_write_text",
+    "prepare_out_dir",
+    "read_quad_mesh",
+    "polylines_document",
+    "write_json",
+    "write_quad_obj",
+]
 
 
 def prepare_out_dir(path) -> pathlib.Path:
@@ -92,7 +98,9 @@ def read_quad_mesh(path) -> QuadMesh:
     if not p.is_file():
         raise InputError(f"{label}: no such file ({p})")
     try:
-        v, conn, offsets = (_parse_obj if p.suffix.lower() == ".obj" else _parse_off)(p.read_text(encoding="utf-8"))
+        v, conn, offsets = (_parse_obj if p.suffix.lower() == ".obj" else _parse_off)(
+            p.read_text(encoding="utf-8")
+        )
     except _Garbled as exc:
         raise InputError(f"{label}: cannot read the file: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -102,15 +110,18 @@ def read_quad_mesh(path) -> QuadMesh:
         raise InputError(f"{label}: the file has no faces")
     if np.any(sizes != 4):
         k = int(np.flatnonzero(sizes != 4)[0])
-        raise InputError(f"{label}: face {k} has {int(sizes[k])} vertices; a quad mesh needs 4 per face")
+        raise InputError(
+            f"{label}: face {k} has {int(sizes[k])} vertices; a quad mesh needs 4 per face"
+        )
     try:
         return QuadMesh(v, conn.reshape(-1, 4))
     except InputError as exc:
         raise InputError(f"{label}: {exc}") from None
 
 
-def polylines_document(mesh: QuadMesh, *, planes=(), plane_normals=None, plane_offsets=None,
-                       families=("U", "V")) -> dict:
+def polylines_document(
+    mesh: QuadMesh, *, planes=(), plane_normals=None, plane_offsets=None, families=("U", "V")
+) -> dict:
     """The polylines.json document; every polyline that a plane constraint covers gets its plane.
 
     A polyline split into planar pieces is listed piece by piece, each with its plane.
@@ -138,8 +149,13 @@ def polylines_document(mesh: QuadMesh, *, planes=(), plane_normals=None, plane_o
                 entries.append(e)
             else:  # a piecewise-planar polyline: one entry per planar piece
                 for n, k in enumerate(pieces):
-                    entries.append({"vertices": planes[k].vertices.tolist(), "piece": n,
-                                    "plane": _plane(plane_normals[k], plane_offsets[k])})
+                    entries.append(
+                        {
+                            "vertices": planes[k].vertices.tolist(),
+                            "piece": n,
+                            "plane": _plane(plane_normals[k], plane_offsets[k]),
+                        }
+                    )
         out.append({"name": fam.name, "polylines": entries})
     return {"families": out}
 

@@ -45,11 +45,29 @@ def polylines_polydata(vertices, polylines):
     return pv.PolyData(np.concatenate(pts), lines=np.concatenate(lines))
 
 
-def build_reference(plotter, vertices, faces, *, scalars=None, scalar_name="", opacity=1.0, name="reference",
-                    cmap="coolwarm", clim=None):
+def build_reference(
+    plotter,
+    vertices,
+    faces,
+    *,
+    scalars=None,
+    scalar_name="",
+    opacity=1.0,
+    name="reference",
+    cmap="coolwarm",
+    clim=None,
+):
     mesh = tri_polydata(vertices, faces)
-    kw = {"color": "#d9d4c7"} if scalars is None else {"scalars": np.asarray(scalars), "cmap": cmap, "clim": clim,
-                                                       "scalar_bar_args": {"title": scalar_name}}
+    kw = (
+        {"color": "#d9d4c7"}
+        if scalars is None
+        else {
+            "scalars": np.asarray(scalars),
+            "cmap": cmap,
+            "clim": clim,
+            "scalar_bar_args": {"title": scalar_name},
+        }
+    )
     if scalars is not None:
         mesh.cell_data[scalar_name or "value"] = np.asarray(scalars)
         kw["scalars"] = scalar_name or "value"
@@ -60,17 +78,35 @@ def build_quad_mesh(plotter, vertices, faces, *, delta_f=None, name="quad mesh",
     mesh = quad_polydata(vertices, faces)
     if delta_f is not None:
         mesh.cell_data["log10 delta_f"] = np.log10(np.maximum(np.asarray(delta_f, float), 1e-12))
-        return plotter.add_mesh(mesh, scalars="log10 delta_f", cmap="magma_r", clim=(-6, -2), show_edges=show_edges,
-                                edge_color="#303030", line_width=1, name=name,
-                                scalar_bar_args={"title": "face planarity log10(delta_f)", "n_labels": 5, "fmt": "%.0f"})
-    return plotter.add_mesh(mesh, color="#e8e2d0", show_edges=show_edges, edge_color="#303030", name=name)
+        return plotter.add_mesh(
+            mesh,
+            scalars="log10 delta_f",
+            cmap="magma_r",
+            clim=(-6, -2),
+            show_edges=show_edges,
+            edge_color="#303030",
+            line_width=1,
+            name=name,
+            scalar_bar_args={
+                "title": "face planarity log10(delta_f)",
+                "n_labels": 5,
+                "fmt": "%.0f",
+            },
+        )
+    return plotter.add_mesh(
+        mesh, color="#e8e2d0", show_edges=show_edges, edge_color="#303030", name=name
+    )
 
 
-def build_polylines(plotter, vertices, polylines, *, color="#d7263d", width=4.0, name="planar polylines"):
+def build_polylines(
+    plotter, vertices, polylines, *, color="#d7263d", width=4.0, name="planar polylines"
+):
     pd = polylines_polydata(vertices, polylines)
     if pd.n_points == 0:
         return None
-    return plotter.add_mesh(pd, color=color, line_width=width, render_lines_as_tubes=True, name=name)
+    return plotter.add_mesh(
+        pd, color=color, line_width=width, render_lines_as_tubes=True, name=name
+    )
 
 
 def build_curves(plotter, curves, *, color="#2e86ab", width=2.0, name="curves"):
@@ -86,11 +122,17 @@ def build_curves(plotter, curves, *, color="#2e86ab", width=2.0, name="curves"):
         off += len(c)
     if not pts:
         return None
-    return plotter.add_mesh(pv.PolyData(np.concatenate(pts), lines=np.concatenate(lines)), color=color,
-                            line_width=width, name=name)
+    return plotter.add_mesh(
+        pv.PolyData(np.concatenate(pts), lines=np.concatenate(lines)),
+        color=color,
+        line_width=width,
+        name=name,
+    )
 
 
-def build_planes(plotter, normals, offsets, center, size, *, name="planes", opacity=0.12, color="#2e86ab"):
+def build_planes(
+    plotter, normals, offsets, center, size, *, name="planes", opacity=0.12, color="#2e86ab"
+):
     import pyvista as pv
 
     blocks = pv.MultiBlock()
@@ -116,11 +158,18 @@ def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None
     f = opt.mesh.faces
     pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     pl.set_background("#f4f2ee", top="#d6dde6")
-    build_reference(pl, surface.vertices - [0, 0, 0.02 * surface.bbox_diagonal], surface.faces, opacity=0.35)
+    build_reference(
+        pl, surface.vertices - [0, 0, 0.02 * surface.bbox_diagonal], surface.faces, opacity=0.35
+    )
     build_quad_mesh(pl, v, f, delta_f=face_planarity(v, f))
-    build_polylines(pl, v, [pc.vertices[np.argsort(_order_along(v[pc.vertices]))] for pc in opt.planes])
-    pl.add_text(f"{surface.name}: P+PQ mesh, {opt.mesh.n_vertices} vertices, {len(opt.planes)} planar beams",
-                font_size=12, color="#202020")
+    build_polylines(
+        pl, v, [pc.vertices[np.argsort(_order_along(v[pc.vertices]))] for pc in opt.planes]
+    )
+    pl.add_text(
+        f"{surface.name}: P+PQ mesh, {opt.mesh.n_vertices} vertices, {len(opt.planes)} planar beams",
+        font_size=12,
+        color="#202020",
+    )
     pl.view_isometric()
     pl.camera.zoom(1.2)
     pl.screenshot(str(path))

@@ -117,11 +117,16 @@ class _Cholmod:
         self._template = upper
 
     def solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
-        up = sp.csr_matrix((data, self._template.indices, self._template.indptr), shape=self._template.shape)
+        up = sp.csr_matrix(
+            (data, self._template.indices, self._template.indptr), shape=self._template.shape
+        )
         a = up.T.tocsc()  # lower triangle in CSC == upper in CSR; CHOLMOD reads the lower part
         if self._factor is None:
-            self._factor = self._mod.analyze(a, mode="supernodal", ordering_method="nesdis"
-                                             if hasattr(self._mod, "analyze") else "default")
+            self._factor = self._mod.analyze(
+                a,
+                mode="supernodal",
+                ordering_method="nesdis" if hasattr(self._mod, "analyze") else "default",
+            )
         self._factor.cholesky_inplace(a)
         return self._factor(b)
 
@@ -136,10 +141,13 @@ class _Scipy:
         self._template = upper
 
     def solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
-        up = sp.csr_matrix((data, self._template.indices, self._template.indptr), shape=self._template.shape)
+        up = sp.csr_matrix(
+            (data, self._template.indices, self._template.indptr), shape=self._template.shape
+        )
         full = (up + sp.triu(up, k=1).T).tocsc()
-        lu = spla.splu(full, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
+        lu = spla.splu(
+            full, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+        )
         return lu.solve(b)
 
     def free(self) -> None:
@@ -168,7 +176,9 @@ class SPDSolver:
         if choice == "auto":
             choice = available_backends()[0]
         if choice not in _BACKENDS:
-            raise ValueError(f"unknown linear solver backend {backend!r}; choose from {sorted(_BACKENDS)}")
+            raise ValueError(
+                f"unknown linear solver backend {backend!r}; choose from {sorted(_BACKENDS)}"
+            )
         if choice not in available_backends():
             raise ValueError(f"linear solver backend {choice!r} is not installed here")
         self._impl = _BACKENDS[choice](upper_pattern)

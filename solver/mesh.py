@@ -89,11 +89,17 @@ class QuadMesh:
         if f.min() < 0 or f.max() >= n:
             raise InputError(f"face indices must lie in [0, {n - 1}], found {f.min()}..{f.max()}")
         dup = (
-            (f[:, 0] == f[:, 1]) | (f[:, 0] == f[:, 2]) | (f[:, 0] == f[:, 3])
-            | (f[:, 1] == f[:, 2]) | (f[:, 1] == f[:, 3]) | (f[:, 2] == f[:, 3])
+            (f[:, 0] == f[:, 1])
+            | (f[:, 0] == f[:, 2])
+            | (f[:, 0] == f[:, 3])
+            | (f[:, 1] == f[:, 2])
+            | (f[:, 1] == f[:, 3])
+            | (f[:, 2] == f[:, 3])
         )
         if dup.any():
-            raise InputError(f"face {int(np.flatnonzero(dup)[0])} repeats a vertex (a degenerate quad)")
+            raise InputError(
+                f"face {int(np.flatnonzero(dup)[0])} repeats a vertex (a degenerate quad)"
+            )
         self.faces = f
         self.grid_ij = None if grid_ij is None else np.asarray(grid_ij, dtype=np.int64).copy()
         if self.grid_ij is not None and self.grid_ij.shape != (n, 2):
@@ -103,7 +109,9 @@ class QuadMesh:
         zero = lengths <= 1e-12 * max(1.0, float(np.abs(self.vertices).max()))
         if zero.any():
             a, b = self.edges[np.flatnonzero(zero)[0]]
-            raise InputError(f"{int(zero.sum())} zero-length edges (first between vertices {a} and {b})")
+            raise InputError(
+                f"{int(zero.sum())} zero-length edges (first between vertices {a} and {b})"
+            )
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -115,7 +123,9 @@ class QuadMesh:
         """
         pts = np.asarray(points, dtype=np.float64)
         if pts.ndim != 3 or pts.shape[2] != 3 or pts.shape[0] < 2 or pts.shape[1] < 2:
-            raise InputError(f"grid points must have shape (ni, nj, 3) with ni, nj >= 2, got {pts.shape}")
+            raise InputError(
+                f"grid points must have shape (ni, nj, 3) with ni, nj >= 2, got {pts.shape}"
+            )
         ni, nj = pts.shape[:2]
         m = np.ones((ni, nj), bool) if mask is None else np.asarray(mask, bool)
         if m.shape != (ni, nj):
@@ -171,8 +181,12 @@ class QuadMesh:
         self.valence = np.bincount(self.edges.ravel(), minlength=n)
         isolated = self.valence == 0
         if isolated.any():
-            raise InputError(f"{int(isolated.sum())} vertices belong to no face (first: {int(np.flatnonzero(isolated)[0])})")
-        self.regular_mask = np.where(self.boundary_vertex_mask, self.valence == 3, self.valence == 4)
+            raise InputError(
+                f"{int(isolated.sum())} vertices belong to no face (first: {int(np.flatnonzero(isolated)[0])})"
+            )
+        self.regular_mask = np.where(
+            self.boundary_vertex_mask, self.valence == 3, self.valence == 4
+        )
         # faces of each edge (-1 when boundary)
         order = np.argsort(he_edge, kind="stable")
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
@@ -185,7 +199,6 @@ class QuadMesh:
         self.families = self._trace_families()
 
     def _trace_families(self) -> tuple[PolylineFamily, PolylineFamily]:
-        n = self.vertices.shape[0]
         edges = self.edges
         ne = edges.shape[0]
         # vertex -> incident edges (CSR)
@@ -205,7 +218,7 @@ class QuadMesh:
                 u = int(b if a == v else a)
                 step = self.grid_ij[v] - self.grid_ij[u]
                 want = self.grid_ij[v] + step
-                for o in v_edges[vstart[v]:vstart[v + 1]]:
+                for o in v_edges[vstart[v] : vstart[v + 1]]:
                     w = int(edges[o, 1] if edges[o, 0] == v else edges[o, 0])
                     if (self.grid_ij[w] == want).all():
                         return int(o)
@@ -213,7 +226,8 @@ class QuadMesh:
             if not self.regular_mask[v]:
                 return -1
             cands = [
-                o for o in v_edges[vstart[v]:vstart[v + 1]]
+                o
+                for o in v_edges[vstart[v] : vstart[v + 1]]
                 if o != e and not (face_sets[o] & face_sets[e])
             ]
             return int(cands[0]) if len(cands) == 1 else -1
@@ -266,7 +280,9 @@ class QuadMesh:
                     idx = int(const[0])
                 polys.append(Polyline(arr, closed, idx))
             if self.grid_ij is not None:
-                polys.sort(key=lambda p: (p.index, int(self.grid_ij[p.vertices[0], 0 if k == 0 else 1])))
+                polys.sort(
+                    key=lambda p: (p.index, int(self.grid_ij[p.vertices[0], 0 if k == 0 else 1]))
+                )
             out.append(PolylineFamily(name, tuple(polys)))
         return out[0], out[1]
 
@@ -341,7 +357,9 @@ class QuadMesh:
             v = v.copy()
             v[:, 2] = 0.0
         a = self.face_areas(v)
-        return np.bincount(self.faces.ravel(), weights=np.repeat(a / 4.0, 4), minlength=self.n_vertices)
+        return np.bincount(
+            self.faces.ravel(), weights=np.repeat(a / 4.0, 4), minlength=self.n_vertices
+        )
 
     def triangulated(self) -> np.ndarray:
         """Faces split along the 0–2 diagonal, ``(2m, 3)``."""

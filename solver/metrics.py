@@ -62,7 +62,9 @@ def polyline_planarity(vertices: np.ndarray, polylines) -> np.ndarray:
     return out
 
 
-def distance_to_reference(vertices: np.ndarray, ref_vertices: np.ndarray, ref_faces: np.ndarray) -> np.ndarray:
+def distance_to_reference(
+    vertices: np.ndarray, ref_vertices: np.ndarray, ref_faces: np.ndarray
+) -> np.ndarray:
     """Unsigned distance from every vertex to the triangle mesh (ref_vertices, ref_faces)."""
     import igl
 

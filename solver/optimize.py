@@ -85,7 +85,9 @@ class Weights:
     def from_dict(cls, d: dict) -> "Weights":
         unknown = set(d) - set(TERM_NAMES)
         if unknown:
-            raise InputError(f"unknown weight {sorted(unknown)[0]!r}; known weights: {', '.join(TERM_NAMES)}")
+            raise InputError(
+                f"unknown weight {sorted(unknown)[0]!r}; known weights: {', '.join(TERM_NAMES)}"
+            )
         vals = {}
         for k, v in d.items():
             try:
@@ -147,9 +149,13 @@ def plane_constraints(
     """
     fam = {f.name: f for f in mesh.families}.get(family)
     if fam is None:
-        raise InputError(f"unknown polyline family {family!r}; this mesh has {[f.name for f in mesh.families]}")
+        raise InputError(
+            f"unknown polyline family {family!r}; this mesh has {[f.name for f in mesh.families]}"
+        )
     if orientation not in ORIENTATIONS:
-        raise InputError(f"unknown plane orientation {orientation!r}; choose from {', '.join(ORIENTATIONS)}")
+        raise InputError(
+            f"unknown plane orientation {orientation!r}; choose from {', '.join(ORIENTATIONS)}"
+        )
     if every < 1 or pieces < 1:
         raise InputError("'every' and 'pieces' must be at least 1")
     groups: dict[int, list] = {}
@@ -172,8 +178,15 @@ def plane_constraints(
         cuts = (split_at or {}).get(key)
         if pieces == 1 and not cuts:
             verts = np.unique(np.concatenate([p.vertices for p in pls]))
-            out.append(PlaneConstraint(vertices=verts, orientation=orientation, normal=n0,
-                                       family=family, index=int(key)))
+            out.append(
+                PlaneConstraint(
+                    vertices=verts,
+                    orientation=orientation,
+                    normal=n0,
+                    family=family,
+                    index=int(key),
+                )
+            )
             continue
         for pl in pls:
             v = pl.vertices
@@ -182,8 +195,15 @@ def plane_constraints(
             else:
                 b = np.unique(np.round(np.linspace(0, len(v) - 1, pieces + 1)).astype(int)).tolist()
             for p0, p1 in zip(b[:-1], b[1:], strict=True):
-                out.append(PlaneConstraint(vertices=v[p0:p1 + 1].copy(), orientation=orientation,
-                                           normal=n0, family=family, index=int(key)))
+                out.append(
+                    PlaneConstraint(
+                        vertices=v[p0 : p1 + 1].copy(),
+                        orientation=orientation,
+                        normal=n0,
+                        family=family,
+                        index=int(key),
+                    )
+                )
     return tuple(out)
 
 
@@ -237,7 +257,9 @@ class Problem:
         known = {f.name for f in dataclasses.fields(cls)} - {"mesh"}
         unknown = set(options) - known
         if unknown:
-            raise InputError(f"unknown option {sorted(unknown)[0]!r}; known options: {', '.join(sorted(known))}")
+            raise InputError(
+                f"unknown option {sorted(unknown)[0]!r}; known options: {', '.join(sorted(known))}"
+            )
         if isinstance(options.get("weights"), dict):
             options["weights"] = Weights.from_dict(options["weights"])
         return cls(mesh=mesh, **options)
@@ -251,21 +273,35 @@ class Problem:
         if all(getattr(w, k) == 0 for k in TERM_NAMES):
             raise InputError("all weights are zero: there is nothing to optimise")
         if self.force_sign not in (None, "compression", "tension"):
-            raise InputError(f"force_sign must be None, 'compression' or 'tension', got {self.force_sign!r}")
+            raise InputError(
+                f"force_sign must be None, 'compression' or 'tension', got {self.force_sign!r}"
+            )
         for pc in self.planes:
             if pc.orientation not in ORIENTATIONS:
                 raise InputError(f"unknown plane orientation {pc.orientation!r}")
             if len(pc.vertices) < 3:
-                raise InputError(f"a planar polyline needs at least 3 vertices (family {pc.family}, index {pc.index})")
+                raise InputError(
+                    f"a planar polyline needs at least 3 vertices (family {pc.family}, index {pc.index})"
+                )
             if pc.orientation == "fixed" and pc.normal is None:
                 raise InputError("a plane with orientation 'fixed' needs a normal")
         n = self.mesh.n_vertices
         for name in ("fixed", "ground", "handles", "supports"):
             _int_array(getattr(self, name), name, n)
         if self.handles is not None and len(np.atleast_1d(self.handles)):
-            t = None if self.handle_targets is None else np.asarray(self.handle_targets, float).reshape(-1, 3)
-            if t is None or t.shape[0] != len(np.atleast_1d(self.handles)) or not np.isfinite(t).all():
-                raise InputError("handle_targets must give one finite target (x, y, z) per handle vertex")
+            t = (
+                None
+                if self.handle_targets is None
+                else np.asarray(self.handle_targets, float).reshape(-1, 3)
+            )
+            if (
+                t is None
+                or t.shape[0] != len(np.atleast_1d(self.handles))
+                or not np.isfinite(t).all()
+            ):
+                raise InputError(
+                    "handle_targets must give one finite target (x, y, z) per handle vertex"
+                )
         if self.loads is not None:
             lo = np.asarray(self.loads, float)
             if lo.shape != (n,) or not np.isfinite(lo).all():
@@ -275,12 +311,20 @@ class Problem:
         if self.forces is not None:
             f = np.asarray(self.forces, float)
             if f.shape != (self.mesh.edges.shape[0],) or not np.isfinite(f).all():
-                raise InputError(f"forces must be {self.mesh.edges.shape[0]} finite numbers, one per edge")
+                raise InputError(
+                    f"forces must be {self.mesh.edges.shape[0]} finite numbers, one per edge"
+                )
         if self.reference is not None:
             rv, rf = self.reference
             rv = np.asarray(rv, float)
             rf = np.asarray(rf)
-            if rv.ndim != 2 or rv.shape[1] != 3 or rf.ndim != 2 or rf.shape[1] != 3 or rf.shape[0] == 0:
+            if (
+                rv.ndim != 2
+                or rv.shape[1] != 3
+                or rf.ndim != 2
+                or rf.shape[1] != 3
+                or rf.shape[0] == 0
+            ):
                 raise InputError("reference must be a triangle mesh (vertices (n,3), faces (m,3))")
             if not np.isfinite(rv).all():
                 raise InputError("the reference surface has non-finite coordinates")
@@ -374,7 +418,7 @@ class _NormalEquations:
         ua, inv = np.unique(akey, return_inverse=True)
         self.pair_a, self.pair_b = pa, pb
         self.pair_target = inv[: pa.size]
-        self.diag_target = inv[pa.size:]
+        self.diag_target = inv[pa.size :]
         # off-diagonal pairs (a != b in the same row but same column cannot happen after dedup)
         self.a_nnz = ua.size
         a_rows = ua // n_cols
@@ -497,10 +541,17 @@ class _Assembly:
             mean_load = float(np.abs(loads[free]).mean()) if free.size else 0.0
             self.load_scale = mean_load if mean_load > 0 else 1.0
             sign = {None: 0, "compression": 1, "tension": -1}[problem.force_sign]
-            st = Equilibrium(lay, mesh, free, sign=sign, loads=loads / self.load_scale,
-                             area_load=problem.area_load if problem.loads is None else None,
-                             plan_area=problem.plan_load, load_scale=self.load_scale,
-                             length_scale=self.scale)
+            st = Equilibrium(
+                lay,
+                mesh,
+                free,
+                sign=sign,
+                loads=loads / self.load_scale,
+                area_load=problem.area_load if problem.loads is None else None,
+                plan_area=problem.plan_load,
+                load_scale=self.load_scale,
+                length_scale=self.scale,
+            )
             if problem.forces is not None:
                 ws = np.asarray(problem.forces, float) * self.scale / self.load_scale
             else:
@@ -516,17 +567,23 @@ class _Assembly:
         self.reference = None
         if problem.reference is not None and (w.prox > 0 or w.prox_tan > 0):
             rv, rf = problem.reference
-            self.reference = ReferenceSurface((np.asarray(rv, float) - self.center) / self.scale, np.asarray(rf))
+            self.reference = ReferenceSurface(
+                (np.asarray(rv, float) - self.center) / self.scale, np.asarray(rf)
+            )
             if w.prox > 0:
                 terms.append((Proximity(lay, self.reference, movable), w.prox))
             if w.prox_tan > 0:
                 terms.append((TangentProximity(lay, self.reference, movable), w.prox_tan))
         if problem.handles is not None and len(np.atleast_1d(problem.handles)) and w.handle > 0:
             hv = np.asarray(problem.handles, np.int64).ravel()
-            ht = (np.asarray(problem.handle_targets, float).reshape(-1, 3) - self.center) / self.scale
+            ht = (
+                np.asarray(problem.handle_targets, float).reshape(-1, 3) - self.center
+            ) / self.scale
             terms.append((Handles(lay, hv, ht), w.handle))
         if not terms:
-            raise InputError("no energy term is active: give planes, faces, forces or a reference with non-zero weights")
+            raise InputError(
+                "no energy term is active: give planes, faces, forces or a reference with non-zero weights"
+            )
         self.terms = [t for t, _ in terms]
         self.sqrt_w = np.array([np.sqrt(wt) for _, wt in terms])
         self.x0 = x
@@ -584,12 +641,22 @@ class _Assembly:
         if not k or factor == self._fair_factor:
             return False
         self._fair_factor = factor
-        self._set_weights(np.where(np.array([t.name == "fair" for t in self.terms]), self.sqrt_w * np.sqrt(factor), self.sqrt_w))
+        self._set_weights(
+            np.where(
+                np.array([t.name == "fair" for t in self.terms]),
+                self.sqrt_w * np.sqrt(factor),
+                self.sqrt_w,
+            )
+        )
         return True
 
     def _set_weights(self, sqrt_w: np.ndarray) -> None:
-        self._row_weight = np.concatenate([np.full(t.n_residuals, s) for t, s in zip(self.terms, sqrt_w, strict=True)])
-        self._entry_weight = np.concatenate([np.full(t.rows.size, s) for t, s in zip(self.terms, sqrt_w, strict=True)])[self._keep_all]
+        self._row_weight = np.concatenate(
+            [np.full(t.n_residuals, s) for t, s in zip(self.terms, sqrt_w, strict=True)]
+        )
+        self._entry_weight = np.concatenate(
+            [np.full(t.rows.size, s) for t, s in zip(self.terms, sqrt_w, strict=True)]
+        )[self._keep_all]
 
     def update(self, x: np.ndarray) -> None:
         for t in self.terms:
@@ -626,8 +693,11 @@ class _Assembly:
         pn = lay.plane_normals(x).copy()
         nn = np.linalg.norm(pn, axis=1, keepdims=True) if pn.size else np.ones((0, 1))
         out["plane_normals"] = pn / np.maximum(nn, 1e-300)
-        out["plane_offsets"] = (lay.plane_offsets(x) * self.scale / nn.ravel() + out["plane_normals"] @ self.center
-                                if pn.size else np.zeros(0))
+        out["plane_offsets"] = (
+            lay.plane_offsets(x) * self.scale / nn.ravel() + out["plane_normals"] @ self.center
+            if pn.size
+            else np.zeros(0)
+        )
         out["forces"] = None
         out["loads"] = None
         if self.static is not None:
@@ -636,8 +706,9 @@ class _Assembly:
         return out
 
 
-def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
-               ) -> Generator[Progress, None, Result]:
+def iter_solve(
+    problem: Problem, *, options: SolveOptions | None = None, **kw
+) -> Generator[Progress, None, Result]:
     """Optimise ``problem``; yield a :class:`Progress` per accepted iteration, return a Result.
 
     Keyword arguments are :class:`SolveOptions` fields (``iterations``, ``damping``, ...).
@@ -665,7 +736,9 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
         history.append(energies)
         total = float(r @ r)
         if not np.isfinite(total):
-            raise InputError("the initial mesh gives non-finite energies (check coordinates, loads and forces)")
+            raise InputError(
+                "the initial mesh gives non-finite energies (check coordinates, loads and forces)"
+            )
         while it < options.iterations:
             t0 = time.perf_counter()
             if asm.set_fair_factor(max(options.fair_floor, options.fair_decay**it)):
@@ -691,8 +764,10 @@ def iter_solve(problem: Problem, *, options: SolveOptions | None = None, **kw
                 mu *= 10.0
             if not accepted:
                 status = "diverged"
-                message = (f"iteration {it + 1}: no step reduced the energy even with damping "
-                           f"{mu / 10:.1e}; the last accepted state is returned")
+                message = (
+                    f"iteration {it + 1}: no step reduced the energy even with damping "
+                    f"{mu / 10:.1e}; the last accepted state is returned"
+                )
                 break
             it += 1
             # Marquardt's rule: after a rejected step the damping rose tenfold; after an accepted

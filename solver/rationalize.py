@@ -79,7 +79,9 @@ class PlaneSpec:
     def __post_init__(self):
         given = [self.picks is not None, self.normals is not None, self.auto is not None]
         if sum(given) != 1:
-            raise InputError("give the planes in exactly one way: picks (d, theta), planes (normal, offset) or auto K")
+            raise InputError(
+                "give the planes in exactly one way: picks (d, theta), planes (normal, offset) or auto K"
+            )
         if self.picks is not None and len(self.picks) == 0:
             raise InputError("no planes were picked")
         if self.auto is not None and self.auto < 2:
@@ -104,7 +106,9 @@ class RationalizeOptions:
     def __post_init__(self):
         if self.plane_mode not in ("vertical", "free"):
             raise InputError(f"plane mode must be 'vertical' or 'free', got {self.plane_mode!r}")
-        if self.edge_length is not None and not (np.isfinite(self.edge_length) and self.edge_length > 0):
+        if self.edge_length is not None and not (
+            np.isfinite(self.edge_length) and self.edge_length > 0
+        ):
             raise InputError(f"the edge length must be a positive number, got {self.edge_length!r}")
         if self.iterations < 0:
             raise InputError("iterations must be >= 0")
@@ -134,9 +138,17 @@ def _choose_family(surface, curv, qmap, opts: RationalizeOptions, edge_length: f
     spec = opts.planes
     info: dict = {}
     if spec.auto is not None:
-        fam, rep = auto_vertical_family(surface, curv, qmap, spec.auto, min_alpha_deg=opts.min_alpha_deg)
-        info = {"auto": {"theta_deg": float(np.degrees(rep.theta)), "worst_alpha_deg": float(np.degrees(rep.worst_alpha)),
-                         "worst_location": rep.worst_location.tolist(), "varied": bool(rep.varied)}}
+        fam, rep = auto_vertical_family(
+            surface, curv, qmap, spec.auto, min_alpha_deg=opts.min_alpha_deg
+        )
+        info = {
+            "auto": {
+                "theta_deg": float(np.degrees(rep.theta)),
+                "worst_alpha_deg": float(np.degrees(rep.worst_alpha)),
+                "worst_location": rep.worst_location.tolist(),
+                "varied": bool(rep.varied),
+            }
+        }
         return fam, info
     if spec.normals is not None:
         fam = family_from_planes(spec.normals, spec.offsets, centroid=qmap.centroid)
@@ -146,13 +158,18 @@ def _choose_family(surface, curv, qmap, opts: RationalizeOptions, edge_length: f
     if n is None:
         n = spacing_for_edge_length(surface, picks, edge_length, centroid=qmap.centroid)
     n = max(int(n), len(np.unique(picks, axis=0)), 2)
-    d_span = surface_d_span(surface, float(picks[0, 1]), centroid=qmap.centroid) if len(picks) == 1 else None
+    d_span = (
+        surface_d_span(surface, float(picks[0, 1]), centroid=qmap.centroid)
+        if len(picks) == 1
+        else None
+    )
     fam = interpolate_vertical(picks, n, centroid=qmap.centroid, d_span=d_span)
     return fam, info
 
 
-def iter_rationalize(surface: TriangleSurface, options: RationalizeOptions
-                     ) -> Generator[Stage | Progress, None, RationalizeResult]:
+def iter_rationalize(
+    surface: TriangleSurface, options: RationalizeOptions
+) -> Generator[Stage | Progress, None, RationalizeResult]:
     """Run the P+PQ pipeline; yield stages and optimiser progress; return the result."""
     opts = options
     times: dict[str, float] = {}
@@ -160,7 +177,9 @@ def iter_rationalize(surface: TriangleSurface, options: RationalizeOptions
     h = opts.edge_length if opts.edge_length is not None else diag / 40.0
 
     t = time.perf_counter()
-    yield Stage("curvature", f"jet fitting (degree {opts.jet_degree}) on {surface.n_faces} triangles")
+    yield Stage(
+        "curvature", f"jet fitting (degree {opts.jet_degree}) on {surface.n_faces} triangles"
+    )
     curv = jet_fit_curvature(surface, degree=opts.jet_degree, rings=opts.jet_rings)
     times["curvature"] = time.perf_counter() - t
 
@@ -193,20 +212,41 @@ def iter_rationalize(surface: TriangleSurface, options: RationalizeOptions
         if len(verts) < 3:
             continue
         k = int(rem.plane_index[j])
-        planes.append(PlaneConstraint(vertices=verts, orientation=opts.plane_mode, normal=family.normals[k],
-                                      offset=float(family.offsets[k]), family="U", index=int(j)))
+        planes.append(
+            PlaneConstraint(
+                vertices=verts,
+                orientation=opts.plane_mode,
+                normal=family.normals[k],
+                offset=float(family.offsets[k]),
+                family="U",
+                index=int(j),
+            )
+        )
     planes = tuple(planes)
 
     t = time.perf_counter()
-    yield Stage("optimize", f"optimising {mesh.n_vertices} vertices, {len(planes)} planar polylines")
-    problem = Problem(mesh=mesh, weights=opts.weights, planes=planes, reference=(surface.vertices, surface.faces))
+    yield Stage(
+        "optimize", f"optimising {mesh.n_vertices} vertices, {len(planes)} planar polylines"
+    )
+    problem = Problem(
+        mesh=mesh, weights=opts.weights, planes=planes, reference=(surface.vertices, surface.faces)
+    )
     result = yield from iter_solve(problem, iterations=opts.iterations)
     times["optimize"] = time.perf_counter() - t
 
     report = _report(surface, mesh, result, rem, family, warnings, times, diag, h, info)
-    return RationalizeResult(surface=surface, curvature=curv, quality=qmap, family=family,
-                             warnings=warnings, field=cfield, remeshed=rem, optimized=result,
-                             planes=planes, report=report)
+    return RationalizeResult(
+        surface=surface,
+        curvature=curv,
+        quality=qmap,
+        family=family,
+        warnings=warnings,
+        field=cfield,
+        remeshed=rem,
+        optimized=result,
+        planes=planes,
+        report=report,
+    )
 
 
 def rationalize(surface: TriangleSurface, options: RationalizeOptions) -> RationalizeResult:
@@ -218,12 +258,24 @@ def rationalize(surface: TriangleSurface, options: RationalizeOptions) -> Ration
             return stop.value
 
 
-def _report(surface, mesh, result: Result, rem: RemeshResult, family: PlaneFamily, warnings, times,
-            diag, h, info) -> dict:
+def _report(
+    surface,
+    mesh,
+    result: Result,
+    rem: RemeshResult,
+    family: PlaneFamily,
+    warnings,
+    times,
+    diag,
+    h,
+    info,
+) -> dict:
     v = result.vertices
     df = face_planarity(v, mesh.faces)
     fams = {f.name: f for f in result.mesh.families}
-    dp = {name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for name, f in fams.items()}
+    dp = {
+        name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for name, f in fams.items()
+    }
     # the planar family is measured per plane (pieces of one section share it)
     dp_planes = polyline_planarity(v, [pc.vertices for pc in result.planes])
     dist = distance_to_reference(v, surface.vertices, surface.faces)
@@ -242,27 +294,45 @@ def _report(surface, mesh, result: Result, rem: RemeshResult, family: PlaneFamil
         "edge_length_target": h,
         "delta_f_max": float(df.max()),
         "delta_f_mean": float(df.mean()),
-        "delta_P_max": {"U": float(dp_planes.max()) if dp_planes.size else 0.0,
-                        "V": float(dp["V"].max()) if dp["V"].size else 0.0},
+        "delta_P_max": {
+            "U": float(dp_planes.max()) if dp_planes.size else 0.0,
+            "V": float(dp["V"].max()) if dp["V"].size else 0.0,
+        },
         "delta_P_constrained_max": float(dp_planes.max()) if dp_planes.size else 0.0,
         "distance_mean_over_diagonal": float(dist.mean() / diag),
         "distance_max_over_diagonal": float(dist.max() / diag),
         "flipped_faces": flipped,
         "degenerate_faces": degenerate,
-        "planes": [{"normal": n.tolist(), "offset": float(o)} for n, o in zip(result.plane_normals, result.plane_offsets, strict=True)],
+        "planes": [
+            {"normal": n.tolist(), "offset": float(o)}
+            for n, o in zip(result.plane_normals, result.plane_offsets, strict=True)
+        ],
         "family": {"n_planes": len(family), "vertical": bool(family.vertical)},
-        "warnings": [{"kind": w.kind, "message": w.message, "location": np.asarray(w.location).tolist(), "plane": int(w.plane)}
-                     for w in warnings],
+        "warnings": [
+            {
+                "kind": w.kind,
+                "message": w.message,
+                "location": np.asarray(w.location).tolist(),
+                "plane": int(w.plane),
+            }
+            for w in warnings
+        ],
         "iterations": result.iterations,
         "status": result.status,
         "energies": result.energies,
         "backend": result.backend,
-        "remesh": {"delta_f_max_before": float(rem.stats.planarity_max), "alignment_rms": float(rem.stats.alignment_rms)},
+        "remesh": {
+            "delta_f_max_before": float(rem.stats.planarity_max),
+            "alignment_rms": float(rem.stats.alignment_rms),
+        },
         "seconds": times,
     }
     rep.update(info)
-    rep["meets_tolerances"] = bool(rep["delta_f_max"] < 1e-3 and rep["delta_P_constrained_max"] < 1e-3
-                                   and rep["distance_mean_over_diagonal"] < 5e-3)
+    rep["meets_tolerances"] = bool(
+        rep["delta_f_max"] < 1e-3
+        and rep["delta_P_constrained_max"] < 1e-3
+        and rep["distance_mean_over_diagonal"] < 5e-3
+    )
     return rep
 
 
@@ -274,7 +344,9 @@ def broken_mesh_message(report: dict) -> str | None:
     cause: the user should choose others).
     """
     bad = []
-    causes = [w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")]
+    causes = [
+        w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")
+    ]
     if not report.get("meets_tolerances", True) and causes:
         bad.append(f"faces planar only to delta_f = {report['delta_f_max']:.1e} (target 1e-3)")
     if report["flipped_faces"]:
@@ -283,6 +355,18 @@ def broken_mesh_message(report: dict) -> str | None:
         bad.append(f"{report['degenerate_faces']} degenerate faces")
     if not bad:
         return None
-    why = (" — the planes are not a good family for this surface: " + causes[0]
-           + (f" (and {len(causes) - 1} more warnings)" if len(causes) > 1 else "")) if causes else ""
-    return "the optimised mesh has " + " and ".join(bad) + why + "; choose other planes on the quality map"
+    why = (
+        (
+            " — the planes are not a good family for this surface: "
+            + causes[0]
+            + (f" (and {len(causes) - 1} more warnings)" if len(causes) > 1 else "")
+        )
+        if causes
+        else ""
+    )
+    return (
+        "the optimised mesh has "
+        + " and ".join(bad)
+        + why
+        + "; choose other planes on the quality map"
+    )

@@ -23,6 +23,15 @@ from .polyline_planarity import PolylinePlanarity
 from .proximity import Proximity, ReferenceSurface, TangentProximity
 
 __all__ = [
-    "Equilibrium", "FacePlanarity", "Fairness", "Handles", "Layout", "Orthogonality",
-    "PolylinePlanarity", "Proximity", "ReferenceSurface", "TangentProximity", "Term",
+    "Equilibrium",
+    "FacePlanarity",
+    "Fairness",
+    "Handles",
+    "Layout",
+    "Orthogonality",
+    "PolylinePlanarity",
+    "Proximity",
+    "ReferenceSurface",
+    "TangentProximity",
+    "Term",
 ]

@@ -22,9 +22,19 @@ from .base import Layout, Term
 
 
 class Equilibrium(Term):
-    def __init__(self, layout: Layout, mesh, free: np.ndarray, *, sign: int = 0,
-                 loads: np.ndarray | None = None, area_load: float | None = None,
-                 plan_area: bool = False, load_scale: float = 1.0, length_scale: float = 1.0):
+    def __init__(
+        self,
+        layout: Layout,
+        mesh,
+        free: np.ndarray,
+        *,
+        sign: int = 0,
+        loads: np.ndarray | None = None,
+        area_load: float | None = None,
+        plan_area: bool = False,
+        load_scale: float = 1.0,
+        length_scale: float = 1.0,
+    ):
         super().__init__(name="static")
         self.layout = layout
         self.mesh = mesh
@@ -47,11 +57,13 @@ class Equilibrium(Term):
         r = 3 * self.row_of[self.vi][:, None] + np.arange(3)  # (k, 3)
         self.n_residuals = 3 * self.free.size
         self.rows = np.concatenate([r.ravel(), r.ravel(), r.ravel()])
-        self.cols = np.concatenate([
-            (3 * self.vi[:, None] + np.arange(3)).ravel(),
-            (3 * self.vj[:, None] + np.arange(3)).ravel(),
-            np.repeat(layout.off_force + self.ee, 3),
-        ])
+        self.cols = np.concatenate(
+            [
+                (3 * self.vi[:, None] + np.arange(3)).ravel(),
+                (3 * self.vj[:, None] + np.arange(3)).ravel(),
+                np.repeat(layout.off_force + self.ee, 3),
+            ]
+        )
         self.loads = np.zeros(n) if loads is None else np.asarray(loads, np.float64).copy()
         if area_load is not None:
             # loads follow the geometry: d p_i / d v enters the Jacobian (Newton, not lagged)
@@ -60,7 +72,7 @@ class Equilibrium(Term):
             corner_v = f.ravel()
             keep = self.row_of[corner_v] >= 0
             self.load_vertex = corner_v[keep]  # the loaded vertex i
-            self.load_face = vf[keep]          # a face around it
+            self.load_face = vf[keep]  # a face around it
             rr = 3 * self.row_of[self.load_vertex] + 2
             cc = 3 * f[self.load_face][:, :, None] + np.arange(3)  # (k, 4 corners, 3)
             self.rows = np.concatenate([self.rows, np.repeat(rr, 12)])

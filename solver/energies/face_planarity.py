@@ -24,10 +24,22 @@ class FacePlanarity(Term):
         self.n_residuals = ne + m
         r_e = np.arange(ne)
         cn = xyz_cols(layout.off_face_normals, self.face)
-        self.rows = np.concatenate([np.repeat(r_e, 3), np.repeat(r_e, 3), np.repeat(r_e, 3),
-                                    np.repeat(ne + np.arange(m), 3)])
-        self.cols = np.concatenate([xyz_cols(0, self.a).ravel(), xyz_cols(0, self.b).ravel(), cn.ravel(),
-                                    xyz_cols(layout.off_face_normals, np.arange(m)).ravel()])
+        self.rows = np.concatenate(
+            [
+                np.repeat(r_e, 3),
+                np.repeat(r_e, 3),
+                np.repeat(r_e, 3),
+                np.repeat(ne + np.arange(m), 3),
+            ]
+        )
+        self.cols = np.concatenate(
+            [
+                xyz_cols(0, self.a).ravel(),
+                xyz_cols(0, self.b).ravel(),
+                cn.ravel(),
+                xyz_cols(layout.off_face_normals, np.arange(m)).ravel(),
+            ]
+        )
 
     def evaluate(self, x):
         lay = self.layout
@@ -35,6 +47,8 @@ class FacePlanarity(Term):
         normals = lay.face_normals(x)
         n = normals[self.face]
         e = v[self.a] - v[self.b]
-        r = np.concatenate([np.einsum("ij,ij->i", n, e), np.einsum("ij,ij->i", normals, normals) - 1.0])
+        r = np.concatenate(
+            [np.einsum("ij,ij->i", n, e), np.einsum("ij,ij->i", normals, normals) - 1.0]
+        )
         vals = np.concatenate([n.ravel(), (-n).ravel(), e.ravel(), 2.0 * normals.ravel()])
         return r, vals

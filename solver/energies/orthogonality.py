@@ -28,5 +28,7 @@ class Orthogonality(Term):
         d1 = v[f[:, 2]] - v[f[:, 0]]
         d2 = v[f[:, 3]] - v[f[:, 1]]
         r = np.einsum("ij,ij->i", d1, d1) - np.einsum("ij,ij->i", d2, d2)
-        vals = np.concatenate([(2 * d1).ravel(), (-2 * d1).ravel(), (-2 * d2).ravel(), (2 * d2).ravel()])
+        vals = np.concatenate(
+            [(2 * d1).ravel(), (-2 * d1).ravel(), (-2 * d2).ravel(), (2 * d2).ravel()]
+        )
         return r, vals

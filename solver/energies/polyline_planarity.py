@@ -23,7 +23,11 @@ class PolylinePlanarity(Term):
         super().__init__(name="pp")
         self.layout = layout
         counts = np.array([len(v) for v in plane_vertices], np.int64)
-        self.vert = np.concatenate(plane_vertices).astype(np.int64) if len(plane_vertices) else np.zeros(0, np.int64)
+        self.vert = (
+            np.concatenate(plane_vertices).astype(np.int64)
+            if len(plane_vertices)
+            else np.zeros(0, np.int64)
+        )
         self.plane = np.repeat(np.arange(len(plane_vertices)), counts)
         k = self.vert.size
         p = len(plane_vertices)
@@ -46,6 +50,10 @@ class PolylinePlanarity(Term):
         normals = lay.plane_normals(x)
         n = normals[self.plane]
         d = lay.plane_offsets(x)[self.plane]
-        r = np.concatenate([np.einsum("ij,ij->i", n, v) - d, np.einsum("ij,ij->i", normals, normals) - 1.0])
-        vals = np.concatenate([n.ravel(), v.ravel(), -np.ones(self.vert.size), 2.0 * normals.ravel()])
+        r = np.concatenate(
+            [np.einsum("ij,ij->i", n, v) - d, np.einsum("ij,ij->i", normals, normals) - 1.0]
+        )
+        vals = np.concatenate(
+            [n.ravel(), v.ravel(), -np.ones(self.vert.size), 2.0 * normals.ravel()]
+        )
         return r, vals

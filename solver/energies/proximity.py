@@ -31,7 +31,9 @@ class ReferenceSurface:
 
     def closest_points(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(squared distances, closest points, normals at them) for ``points`` (k, 3)."""
-        sq, idx, c = self._tree.squared_distance(self.vertices, self.faces, np.ascontiguousarray(points))
+        sq, idx, c = self._tree.squared_distance(
+            self.vertices, self.faces, np.ascontiguousarray(points)
+        )
         return sq, c, self.face_normals[idx]
 
 
@@ -70,7 +72,9 @@ class TangentProximity(Term):
         self.normals = np.zeros((k, 3))
 
     def update(self, x):
-        _, self.closest, self.normals = self.reference.closest_points(self.layout.vertices(x)[self.vert])
+        _, self.closest, self.normals = self.reference.closest_points(
+            self.layout.vertices(x)[self.vert]
+        )
 
     def evaluate(self, x):
         d = self.layout.vertices(x)[self.vert] - self.closest

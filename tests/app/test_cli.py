@@ -53,7 +53,10 @@ def test_optimize_writes_the_three_files(quad_obj, tmp_path):
 
 def test_vertical_planes_only_every_third(quad_obj, tmp_path):
     out = tmp_path / "out"
-    assert main(["optimize", str(quad_obj), "--out", str(out), "--planes", "vertical", "--every", "3"]) == 0
+    assert (
+        main(["optimize", str(quad_obj), "--out", str(out), "--planes", "vertical", "--every", "3"])
+        == 0
+    )
     fam = json.loads((out / "polylines.json").read_text())["families"][0]
     with_plane = [pl for pl in fam["polylines"] if "plane" in pl]
     assert len(with_plane) == 4 and len(fam["polylines"]) == 12
@@ -61,7 +64,9 @@ def test_vertical_planes_only_every_third(quad_obj, tmp_path):
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "app", *args], capture_output=True, text=True, check=False
+    )
 
 
 @pytest.mark.parametrize(
@@ -69,7 +74,10 @@ def _run(*args):
     [
         (["optimize", "missing.obj", "--out", "x"], "no such file"),
         (["optimize", "{quad}", "--out", "x", "--weights", "pp=abc"], "needs a number"),
-        (["optimize", "{quad}", "--out", "x", "--weights", "pp=0,fair=0"], "no energy term is active"),
+        (
+            ["optimize", "{quad}", "--out", "x", "--weights", "pp=0,fair=0"],
+            "no energy term is active",
+        ),
         (["optimize", "{tri}", "--out", "x"], "needs 4 per face"),
         (["optimize", "{garbled}", "--out", "x"], "cannot read"),
         (["optimize"], "required"),

@@ -16,8 +16,18 @@ def test_rationalize_with_picked_planes_writes_everything(tmp_path):
     planes = tmp_path / "planes.json"
     planes.write_text(json.dumps([{"d": -8, "theta": 0}, {"d": 8, "theta": 4}]))
     out = tmp_path / "out"
-    code = main(["rationalize", str(example_path("saddle")), "--planes", str(planes), "--n-planes", "10",
-                 "--out", str(out)])
+    code = main(
+        [
+            "rationalize",
+            str(example_path("saddle")),
+            "--planes",
+            str(planes),
+            "--n-planes",
+            "10",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     for name in ("mesh.obj", "polylines.json", "report.json", "heatmap.png", "heatmap.npz"):
         assert (out / name).stat().st_size > 0
@@ -43,13 +53,28 @@ def test_rationalize_with_picked_planes_writes_everything(tmp_path):
 
 def test_auto_and_free_planes(tmp_path):
     out = tmp_path / "out"
-    assert main(["rationalize", str(example_path("dome")), "--auto", "8", "--free-planes", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "rationalize",
+                str(example_path("dome")),
+                "--auto",
+                "8",
+                "--free-planes",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     assert report["plane_mode"] == "free" and "auto" in report
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "app", *args], capture_output=True, text=True, check=False
+    )
 
 
 @pytest.mark.parametrize(
@@ -65,19 +90,30 @@ def _run(*args):
 def test_bad_planes_files(tmp_path, planes_text, needle):
     planes = tmp_path / "planes.json"
     planes.write_text(planes_text)
-    res = _run("rationalize", str(example_path("dome")), "--planes", str(planes), "--out", str(tmp_path / "o"))
+    res = _run(
+        "rationalize",
+        str(example_path("dome")),
+        "--planes",
+        str(planes),
+        "--out",
+        str(tmp_path / "o"),
+    )
     assert res.returncode == 2
     last = res.stderr.strip().splitlines()[-1]
     assert needle in last and "Traceback" not in res.stderr
 
 
 def test_no_good_family_is_refused_with_the_reason(tmp_path):
-    res = _run("rationalize", str(example_path("lilium")), "--auto", "12", "--out", str(tmp_path / "o"))
+    res = _run(
+        "rationalize", str(example_path("lilium")), "--auto", "12", "--out", str(tmp_path / "o")
+    )
     assert res.returncode == 2
     assert "asymptotic direction" in res.stderr.strip().splitlines()[-1]
 
 
-@pytest.mark.parametrize(("name", "theta", "needle"), [("lilium", 5.6, "flipped"), ("saddle", 45, "delta_f")])
+@pytest.mark.parametrize(
+    ("name", "theta", "needle"), [("lilium", 5.6, "flipped"), ("saddle", 45, "delta_f")]
+)
 def test_a_bad_family_gives_no_broken_mesh(tmp_path, name, theta, needle):
     # lilium: a plane family near asymptotic directions folds faces; saddle at 45 degrees: the
     # planes contain the asymptotic directions (the rulings), so no PQ mesh can follow them
@@ -120,10 +156,24 @@ def test_planes_parallel_to_sun_directions(tmp_path):
     dirs = np.stack([np.cos(phi), 0 * phi, -np.sin(phi)], 1)
     points = np.stack([np.linspace(-11, 11, 12), np.zeros(12), np.zeros(12)], 1)
     planes = tmp_path / "sun.json"
-    planes.write_text(json.dumps({"sun": dirs.tolist(), "points": points.tolist(), "axis": [0, 1, 0]}))
+    planes.write_text(
+        json.dumps({"sun": dirs.tolist(), "points": points.tolist(), "axis": [0, 1, 0]})
+    )
     out = tmp_path / "out"
-    assert main(["rationalize", str(example_path("dome")), "--planes", str(planes), "--free-planes",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "rationalize",
+                str(example_path("dome")),
+                "--planes",
+                str(planes),
+                "--free-planes",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     assert report["family"]["n_planes"] == 12 and not report["family"]["vertical"]
     assert report["delta_P_constrained_max"] < 1e-3 and report["delta_f_max"] < 1e-3

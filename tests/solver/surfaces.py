@@ -18,9 +18,9 @@ def height_field_surface(f, *, half=(12.0, 9.0), n=70, ellipse=True, seed=0, nam
     idx[inside] = np.arange(inside.sum())
     tris = []
     for a, b, c in (((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 1), (0, 1))):
-        ia = idx[a[0]:n - 1 + a[0], a[1]:n - 1 + a[1]]
-        ib = idx[b[0]:n - 1 + b[0], b[1]:n - 1 + b[1]]
-        ic = idx[c[0]:n - 1 + c[0], c[1]:n - 1 + c[1]]
+        ia = idx[a[0] : n - 1 + a[0], a[1] : n - 1 + a[1]]
+        ib = idx[b[0] : n - 1 + b[0], b[1] : n - 1 + b[1]]
+        ic = idx[c[0] : n - 1 + c[0], c[1] : n - 1 + c[1]]
         ok = (ia >= 0) & (ib >= 0) & (ic >= 0)
         tris.append(np.stack([ia[ok], ib[ok], ic[ok]], 1))
     faces = np.concatenate(tris)

@@ -39,7 +39,9 @@ def _fd(term, x, h=1e-6):
 
 def _random_x(layout, mesh, rng):
     x = rng.normal(size=layout.size)
-    x[: 3 * mesh.n_vertices] = (mesh.vertices + rng.normal(scale=0.1, size=mesh.vertices.shape)).ravel()
+    x[: 3 * mesh.n_vertices] = (
+        mesh.vertices + rng.normal(scale=0.1, size=mesh.vertices.shape)
+    ).ravel()
     return x
 
 
@@ -58,7 +60,9 @@ def mesh(request):
 
 
 def test_polyline_planarity_jacobian(mesh, rng):
-    planes = [pc.vertices for pc in plane_constraints(mesh, "U")] + [pc.vertices for pc in plane_constraints(mesh, "V", pieces=2)]
+    planes = [pc.vertices for pc in plane_constraints(mesh, "U")] + [
+        pc.vertices for pc in plane_constraints(mesh, "V", pieces=2)
+    ]
     planes = [p for p in planes if len(p) >= 3]
     lay = Layout(n_vertices=mesh.n_vertices, n_planes=len(planes))
     _check(PolylinePlanarity(lay, planes), _random_x(lay, mesh, rng))

@@ -88,7 +88,11 @@ def test_closed_loops_on_a_cylinder():
         (np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0]]), [[0, 1, 2]], "quads"),
         (np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]), [[0, 1, 2, 7]], "must lie in"),
         (np.array([[0, 0, 0], [1, 0, 0], [1, 0, 0], [0, 1, 0]]), [[0, 1, 2, 3]], "zero-length"),
-        (np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]), [[0, 1, 1, 3]], "repeats a vertex"),
+        (
+            np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]),
+            [[0, 1, 1, 3]],
+            "repeats a vertex",
+        ),
     ],
 )
 def test_bad_meshes_are_refused_with_a_clear_message(vertices, faces, message):
@@ -97,7 +101,10 @@ def test_bad_meshes_are_refused_with_a_clear_message(vertices, faces, message):
 
 
 def test_non_manifold_edge_is_refused():
-    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, -1, 0], [0, -1, 0], [1, 0, 1], [0, 0, 1]], float)
+    v = np.array(
+        [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1, -1, 0], [0, -1, 0], [1, 0, 1], [0, 0, 1]],
+        float,
+    )
     f = [[0, 1, 2, 3], [1, 0, 5, 4], [0, 1, 6, 7]]
     with pytest.raises(InputError, match="non-manifold edge"):
         QuadMesh(v, f)

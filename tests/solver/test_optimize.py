@@ -23,14 +23,18 @@ def translational(n=18, noise=0.05, seed=0):
 
 
 def family_deltas(res, name):
-    return polyline_planarity(res.vertices, [pl.vertices for pl in {f.name: f for f in res.mesh.families}[name].polylines])
+    return polyline_planarity(
+        res.vertices, [pl.vertices for pl in {f.name: f for f in res.mesh.families}[name].polylines]
+    )
 
 
 def test_translational_surface_becomes_pp_pq_within_ten_iterations():
     m = translational()
     assert face_planarity(m.vertices, m.faces).max() > 1e-2  # the start is far from planar
     planes = plane_constraints(m, "U") + plane_constraints(m, "V")
-    res = solve(Problem(mesh=m, weights=Weights(pp=1, pq=1, fair=0.1), planes=planes), iterations=10)
+    res = solve(
+        Problem(mesh=m, weights=Weights(pp=1, pq=1, fair=0.1), planes=planes), iterations=10
+    )
     assert res.status in ("max_iterations", "converged")
     assert res.iterations <= 10
     assert res.energies["pp"] < 1e-3 and res.energies["pq"] < 1e-3
@@ -58,10 +62,20 @@ def test_rows_made_planar_in_vertical_planes_near_the_reference():
     m = QuadMesh.from_grid(np.stack([x, y, f(x, y)], -1))
     ref = _height_reference(f)
     planes = plane_constraints(m, "U", orientation="vertical")
-    before = family_deltas(solve(Problem(mesh=m, weights=Weights(pp=1e-9, fair=1e-9), planes=planes), iterations=0), "U")
+    before = family_deltas(
+        solve(Problem(mesh=m, weights=Weights(pp=1e-9, fair=1e-9), planes=planes), iterations=0),
+        "U",
+    )
     assert before.max() > 1e-3
-    res = solve(Problem(mesh=m, weights=Weights(pp=1, fair=0.1, prox=0.1, prox_tan=1), planes=planes,
-                        reference=ref), iterations=10)
+    res = solve(
+        Problem(
+            mesh=m,
+            weights=Weights(pp=1, fair=0.1, prox=0.1, prox_tan=1),
+            planes=planes,
+            reference=ref,
+        ),
+        iterations=10,
+    )
     assert res.energies["pp"] < 1e-3
     assert family_deltas(res, "U").max() < 1e-3
     assert np.all(res.plane_normals[:, 2] == 0.0)  # vertical planes exactly
@@ -100,8 +114,15 @@ def test_paraboloid_under_plan_load_reaches_pq_and_equilibrium():
     inner = ~m0.boundary_vertex_mask
     v[inner] += rng.normal(scale=0.05, size=(inner.sum(), 3))
     m = m0.with_vertices(v)
-    prob = Problem(mesh=m, weights=Weights(pq=1, static=1, fair=0.01), supports=supports,
-                   fixed=supports, area_load=q, plan_load=True, force_sign="compression")
+    prob = Problem(
+        mesh=m,
+        weights=Weights(pq=1, static=1, fair=0.01),
+        supports=supports,
+        fixed=supports,
+        area_load=q,
+        plan_load=True,
+        force_sign="compression",
+    )
     res = solve(prob, iterations=10)
     assert res.energies["pq"] < 1e-3 and res.energies["static"] < 1e-3
     assert face_planarity(res.vertices, m.faces).max() < 1e-4
@@ -115,9 +136,18 @@ def test_paraboloid_under_plan_load_reaches_pq_and_equilibrium():
 def test_tension_only_cable_net_keeps_negative_forces():
     m = grid(7, 7, height=lambda x, y: 0.02 * (x - 3) ** 2 - 0.02 * (y - 3) ** 2)
     b = np.flatnonzero(m.boundary_vertex_mask)
-    res = solve(Problem(mesh=m, weights=Weights(static=1, fair=0.01), supports=b, fixed=b,
-                        loads=np.zeros(m.n_vertices), forces=-np.ones(m.edges.shape[0]),
-                        force_sign="tension"), iterations=10)
+    res = solve(
+        Problem(
+            mesh=m,
+            weights=Weights(static=1, fair=0.01),
+            supports=b,
+            fixed=b,
+            loads=np.zeros(m.n_vertices),
+            forces=-np.ones(m.edges.shape[0]),
+            force_sign="tension",
+        ),
+        iterations=10,
+    )
     assert np.all(res.forces < 0)
     r = equilibrium_residual(res.vertices, m.edges, res.forces, b, np.zeros(m.n_vertices))
     assert np.abs(r).max() < 1e-3 * np.abs(res.forces).mean()
@@ -141,8 +171,18 @@ def test_fixed_ground_and_handles():
     ground = np.flatnonzero(m.grid_ij[:, 1] == 0)
     handle = int(np.flatnonzero((m.grid_ij == [3, 3]).all(axis=1))[0])
     target = m.vertices[handle] + [0, 0, 1.0]
-    res = solve(Problem(mesh=m, weights=Weights(pp=1, fair=0.1, handle=1), planes=plane_constraints(m, "U"),
-                        fixed=fixed, ground=ground, handles=[handle], handle_targets=[target]), iterations=10)
+    res = solve(
+        Problem(
+            mesh=m,
+            weights=Weights(pp=1, fair=0.1, handle=1),
+            planes=plane_constraints(m, "U"),
+            fixed=fixed,
+            ground=ground,
+            handles=[handle],
+            handle_targets=[target],
+        ),
+        iterations=10,
+    )
     assert np.all(res.vertices[ground, 2] == 0.0)
     assert res.vertices[handle, 2] > m.vertices[handle, 2] + 0.5
     keep = np.setdiff1d(fixed, ground)
@@ -151,14 +191,25 @@ def test_fixed_ground_and_handles():
 
 def test_horizontal_and_given_normals():
     m = grid(6, 5, height=lambda x, y: 0.1 * x, noise=0.05)
-    res = solve(Problem(mesh=m, weights=Weights(pp=1, fair=0.05), planes=plane_constraints(m, "V", orientation="horizontal")),
-                iterations=10)
+    res = solve(
+        Problem(
+            mesh=m,
+            weights=Weights(pp=1, fair=0.05),
+            planes=plane_constraints(m, "V", orientation="horizontal"),
+        ),
+        iterations=10,
+    )
     assert np.allclose(np.abs(res.plane_normals[:, 2]), 1.0)
     for pc in res.planes:
         z = res.vertices[pc.vertices, 2]
         assert z.max() - z.min() < 1e-3
     n = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
-    res = solve(Problem(mesh=m, weights=Weights(pp=1, fair=0.05), planes=plane_constraints(m, "U", normals=[n])), iterations=10)
+    res = solve(
+        Problem(
+            mesh=m, weights=Weights(pp=1, fair=0.05), planes=plane_constraints(m, "U", normals=[n])
+        ),
+        iterations=10,
+    )
     assert np.allclose(res.plane_normals, n)
 
 
@@ -204,7 +255,21 @@ def test_a_divergent_step_is_rejected_and_reported(monkeypatch):
     ("options", "message"),
     [
         ({"colour": 1}, "unknown option 'colour'"),
-        ({"weights": {"pp": 0, "pq": 0, "orth": 0, "static": 0, "fair": 0, "prox": 0, "prox_tan": 0, "handle": 0}}, "all weights are zero"),
+        (
+            {
+                "weights": {
+                    "pp": 0,
+                    "pq": 0,
+                    "orth": 0,
+                    "static": 0,
+                    "fair": 0,
+                    "prox": 0,
+                    "prox_tan": 0,
+                    "handle": 0,
+                }
+            },
+            "all weights are zero",
+        ),
         ({"weights": {"planarity": 1}}, "unknown weight 'planarity'"),
         ({"weights": {"pq": -1}}, ">= 0"),
         ({"weights": {"prox": 1}}, "no reference surface"),

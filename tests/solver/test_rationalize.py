@@ -24,7 +24,9 @@ def _check_targets(res):
     assert np.isclose(face_planarity(v, res.optimized.mesh.faces).max(), rep["delta_f_max"])
     # the planar family stays vertical: each U-line lies in a vertical plane
     assert np.all(np.abs(res.optimized.plane_normals[:, 2]) < 1e-12)
-    for pc, n, d in zip(res.optimized.planes, res.optimized.plane_normals, res.optimized.plane_offsets, strict=True):
+    for pc, n, d in zip(
+        res.optimized.planes, res.optimized.plane_normals, res.optimized.plane_offsets, strict=True
+    ):
         assert np.abs(v[pc.vertices] @ n - d).max() < 1e-3 * res.surface.bbox_diagonal
 
 
