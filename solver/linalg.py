@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -113,7 +114,7 @@ class _Cholmod:
 
     def __init__(self, upper: sp.csr_matrix):
         self._mod = _cholmod_module()
-        self._factor = None
+        self._factor: Any = None
         self._template = upper
 
     def solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -181,8 +182,8 @@ class SPDSolver:
             )
         if choice not in available_backends():
             raise ValueError(f"linear solver backend {choice!r} is not installed here")
-        self._impl = _BACKENDS[choice](upper_pattern)
-        self._fallback = None
+        self._impl: Any = _BACKENDS[choice](upper_pattern)
+        self._fallback: _Scipy | None = None
         self._pattern = upper_pattern
         self.backend = choice
 

@@ -432,8 +432,8 @@ class _NormalEquations:
 
     def normal_matrix(self, jv: np.ndarray, damping: float) -> np.ndarray:
         prod = jv[self.pair_a] * jv[self.pair_b]
-        data = np.bincount(self.pair_target, weights=prod, minlength=self.a_nnz)
-        data[self.diag_target] += damping
+        data = np.bincount(self.pair_target, weights=prod, minlength=self.a_nnz).astype(np.float64)
+        data[self.diag_target] += float(damping)
         return data
 
     def gradient(self, jv: np.ndarray, r: np.ndarray) -> np.ndarray:

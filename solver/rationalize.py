@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Generator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 
 import numpy as np
 
@@ -131,7 +132,7 @@ class RationalizeResult:
     remeshed: RemeshResult
     optimized: Result
     planes: tuple[PlaneConstraint, ...]
-    report: dict = field(default_factory=dict)
+    report: dict = dc_field(default_factory=dict)
 
 
 def _choose_family(surface, curv, qmap, opts: RationalizeOptions, edge_length: float):
@@ -202,7 +203,7 @@ def iter_rationalize(
     times["remesh"] = time.perf_counter() - t
     mesh = rem.mesh
 
-    planes = []
+    constraints: list[PlaneConstraint] = []
     u_family = mesh.families[0]
     by_index: dict[int, list] = {}
     for pl in u_family.polylines:
@@ -212,7 +213,7 @@ def iter_rationalize(
         if len(verts) < 3:
             continue
         k = int(rem.plane_index[j])
-        planes.append(
+        constraints.append(
             PlaneConstraint(
                 vertices=verts,
                 orientation=opts.plane_mode,
@@ -222,7 +223,7 @@ def iter_rationalize(
                 index=int(j),
             )
         )
-    planes = tuple(planes)
+    planes = tuple(constraints)
 
     t = time.perf_counter()
     yield Stage(

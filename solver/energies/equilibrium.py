@@ -121,5 +121,6 @@ class Equilibrium(Term):
         # A = |d1 x d2| / 2: dA/dd1 = (d2 x ĉ)/2, dA/dd2 = (ĉ x d1)/2
         g1 = 0.5 * np.cross(d2, chat)
         g2 = 0.5 * np.cross(chat, d1)
+        assert self.area_load is not None  # only called with area loads
         factor = self.area_load * self.length_scale**2 / self.load_scale / 4.0
         return factor * np.stack([-g1, -g2, g1, g2], axis=1)

@@ -15,7 +15,7 @@ from .base import Layout, Term, xyz_cols
 
 def fairness_stencils(mesh, *, boundary_polylines: bool = True):
     """Return (centres, neighbour lists) as flat arrays: triples and Laplacian stencils."""
-    triples = []
+    runs: list[np.ndarray] = []
     for fam in mesh.families:
         for pl in fam.polylines:
             v = pl.vertices
@@ -26,8 +26,8 @@ def fairness_stencils(mesh, *, boundary_polylines: bool = True):
             t = np.stack([v[1:-1], v[:-2], v[2:]], axis=1)
             if not boundary_polylines:
                 t = t[~mesh.boundary_vertex_mask[t[:, 0]]]
-            triples.append(t)
-    triples = np.concatenate(triples) if triples else np.zeros((0, 3), np.int64)
+            runs.append(t)
+    triples = np.concatenate(runs) if runs else np.zeros((0, 3), np.int64)
     singular = np.flatnonzero(~mesh.boundary_vertex_mask & (mesh.valence != 4))
     return triples, singular
 
