@@ -6,9 +6,12 @@ and only the numeric factorisation is repeated.  Backends, best first:
 
 ``pardiso``  Intel MKL PARDISO through ``pypardiso`` (real SPD, upper triangle, phase 11 once,
              then phase 23 per solve);
-``cholmod``  ``sksparse.cholmod`` when installed (symbolic analysis reused with
-             ``cholesky_inplace``);
-``scipy``    SuperLU from scipy with a COLAMD ordering: works everywhere, slower.
+``scipy``    SuperLU from scipy (symmetric mode, minimum-degree ordering of AᵀA + A): works
+             everywhere, about 5 times slower at Fig. 22 size.
+
+CHOLMOD (scikit-sparse) was measured by an earlier probe at 1.0 s per iteration at Fig. 22 size
+against 0.4 s for PARDISO when both rebuild everything; with the analysis reused PARDISO is
+well under the target, so CHOLMOD is not used.
 """
 
 from __future__ import annotations
@@ -33,20 +36,10 @@ def _pardiso_class():
     return PyPardisoSolver
 
 
-def _cholmod_module():
-    try:
-        from sksparse import cholmod  # type: ignore[import-not-found]
-    except Exception:
-        return None
-    return cholmod
-
-
 def available_backends() -> list[str]:
     out = []
     if _pardiso_class() is not None:
         out.append("pardiso")
-    if _cholmod_module() is not None:
-        out.append("cholmod")
     out.append("scipy")
     return out
 
@@ -109,32 +102,6 @@ class _Pardiso:
             self._analysed = False
 
 
-class _Cholmod:
-    name = "cholmod"
-
-    def __init__(self, upper: sp.csr_matrix):
-        self._mod = _cholmod_module()
-        self._factor: Any = None
-        self._template = upper
-
-    def solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
-        up = sp.csr_matrix(
-            (data, self._template.indices, self._template.indptr), shape=self._template.shape
-        )
-        a = up.T.tocsc()  # lower triangle in CSC == upper in CSR; CHOLMOD reads the lower part
-        if self._factor is None:
-            self._factor = self._mod.analyze(
-                a,
-                mode="supernodal",
-                ordering_method="nesdis" if hasattr(self._mod, "analyze") else "default",
-            )
-        self._factor.cholesky_inplace(a)
-        return self._factor(b)
-
-    def free(self) -> None:
-        self._factor = None
-
-
 class _Scipy:
     name = "scipy"
 
@@ -155,7 +122,7 @@ class _Scipy:
         pass
 
 
-_BACKENDS = {"pardiso": _Pardiso, "cholmod": _Cholmod, "scipy": _Scipy}
+_BACKENDS = {"pardiso": _Pardiso, "scipy": _Scipy}
 
 
 class SPDSolver:
@@ -166,7 +133,7 @@ class SPDSolver:
     upper_pattern : scipy.sparse.csr_matrix
         The upper triangle (diagonal included) of ``A``, sorted indices; its ``data`` is ignored.
     backend : str, optional
-        ``"pardiso"``, ``"cholmod"``, ``"scipy"`` or ``"auto"`` (the best available; the
+        ``"pardiso"``, ``"scipy"`` or ``"auto"`` (the best available; the
         environment variable ``PLANARLINES_LINEAR_SOLVER`` overrides it).
     """
 

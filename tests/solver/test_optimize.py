@@ -12,6 +12,12 @@ from solver.optimize import Problem, Weights, iter_solve, plane_constraints, sol
 from .meshes import grid
 
 
+def optimize_backends():
+    from solver.linalg import available_backends
+
+    return available_backends()
+
+
 def translational(n=18, noise=0.05, seed=0):
     """z = f(x) + g(y): both families planar and all faces planar (a PP+PQ mesh), perturbed."""
     rng = np.random.default_rng(seed)
@@ -288,3 +294,20 @@ def test_unknown_solver_option_is_refused():
     prob = Problem(mesh=grid(4, 4), weights=Weights(fair=1))
     with pytest.raises(InputError, match="unknown solver option"):
         solve(prob, sweeps=3)
+
+
+@pytest.mark.parametrize("backend", optimize_backends())
+def test_every_linear_solver_backend_gives_the_same_result(backend):
+    m = translational(n=10)
+    prob = Problem(mesh=m, weights=Weights(pp=1, pq=1, fair=0.1), planes=plane_constraints(m, "U"))
+    ref = solve(prob, iterations=4, backend="scipy")
+    res = solve(prob, iterations=4, backend=backend)
+    assert res.backend == backend
+    assert np.abs(res.vertices - ref.vertices).max() < 1e-8
+
+
+def test_unknown_backend_is_refused():
+    from solver.linalg import SPDSolver
+
+    with pytest.raises(ValueError, match="unknown linear solver"):
+        SPDSolver(None, backend="magic")
