@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import pathlib
 import sys
@@ -19,17 +18,10 @@ def load_planes_file(path) -> dict:
     """PLANES.json: a list (or {"planes": [...]}) of {"d", "theta" (degrees)} vertical planes or
     {"normal": [x, y, z], "offset": o} general planes, or {"sun": [...], "points": [...]} planes
     parallel to sun directions (Fig. 22); returns PlaneSpec keyword arguments."""
+    from app.output import read_json
+
     p = pathlib.Path(path)
-    try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p.name}: no such file ({p})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p.name}: cannot read the file: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            f"{p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
-        ) from None
+    doc = read_json(p)
     if isinstance(doc, dict) and "sun" in doc:
         return _sun_planes(p.name, doc)
     items = doc.get("planes") if isinstance(doc, dict) else doc

@@ -61,6 +61,22 @@ def atomic_write_text(path, text: str) -> None:
         raise
 
 
+def read_json(path, what: str = "") -> object:
+    """Parse a JSON input file; every failure is an InputError naming the file and the place."""
+    p = pathlib.Path(path)
+    label = f"{what} {p.name}" if what else p.name
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{label}: no such file ({p})") from None
+    except IsADirectoryError:
+        raise InputError(f"{label}: is a folder, not a file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{label}: cannot read the file: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{label}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+
+
 def write_json(path, document, *, compact: bool = False) -> None:
     """Write JSON atomically; ``compact`` for large index lists (polylines.json)."""
     if compact:

@@ -62,7 +62,6 @@ includes a propagation that breaks down), 1 internal failure.
 
 from __future__ import annotations
 
-import json
 import os
 import pathlib
 import sys
@@ -72,6 +71,7 @@ from typing import Any
 import numpy as np
 
 from app import cli
+from app.output import read_json
 from solver import __version__
 from solver.errors import InputError
 
@@ -85,17 +85,7 @@ _OUTPUTS = ("mesh.obj", "polylines.json", "splines.json", "report.json")
 
 # ---------------------------------------------------------------------------------- input files
 def _read_json(path, what: str) -> Any:
-    p = pathlib.Path(path)
-    try:
-        return json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{what} {p.name}: no such file ({p})") from None
-    except IsADirectoryError:
-        raise InputError(f"{what} {p.name}: is a folder, not a file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{what} {p.name}: cannot read the file: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{what} {p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    return read_json(path, what)
 
 
 def _points(value, label: str, *, dims=(3,)) -> np.ndarray:
