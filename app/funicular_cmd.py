@@ -1,0 +1,502 @@
+"""Headless funicular commands (paper Section 3, issue 5): ``funicular`` and ``formfind``.
+
+Convention (everywhere in planarlines): at every free vertex i, Σ_j w_ij (v_i − v_j) = (0, 0, p_i)
+with p_i > 0 downward and w_ij > 0 compression, w_ij < 0 tension; supports carry no condition.
+
+``planarlines funicular SURFACE [--forces FORCES.json] --supports boundary|corners|FILE
+--load AREA_LOAD (--planes PLANES.json | --auto K) [--pq] --out DIR`` remeshes a funicular
+triangle mesh by a P+F (P+PQ+F) quad mesh (Section 3.2.3) and writes
+
+* ``mesh.obj`` the quad mesh, ``polylines.json`` its polylines with their planes;
+* ``forces.json`` ``{"edges": [[i, j, w], ...], "supports": [i, ...], "loads": [[i, p], ...]}``
+  (0-based indices into mesh.obj; loads of the free vertices);
+* ``airy.obj`` the Airy stress surface (x, y, φ) of the result (Eq. 4: the isotropic angle
+  across an edge is w_ij times its plan length), ``design_airy.obj`` the design's;
+* ``reciprocal.obj`` the force diagram M̄* (Section 3.2.1) as line elements: one vertex per
+  face of mesh.obj (``v x y 0``), one ``l a b`` per interior edge, whose vector is the edge's
+  horizontal force rotated by −90°;
+* ``report.json`` equilibrium residual (max and mean over the mean load), δ_P, δ_f, distance to
+  the design over its bounding-box diagonal, counts of compression and tension edges, and
+  whether each target of issue 5 is met.
+
+``planarlines formfind [PLAN] --out DIR`` form-finds a funicular surface by the force density
+method, either on a rectangle (``--kind vault|corners|cable-net --size LX LY --grid NX NY
+--load Q``) or on a plan mesh (OBJ; its z gives the support heights), and writes
+``surface.obj`` (triangulated, as ``funicular`` reads it), ``forces.json`` (the force-carrying
+edges; the triangulation's diagonals carry nothing) and ``report.json``.
+
+A FORCES.json given to ``funicular`` may list only some edges of the surface (the others carry
+no force); its ``loads``, when present, are the loads the design is checked against, and its
+``supports`` are used when ``--supports`` is not given.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+from app import cli
+from solver import __version__
+from solver.errors import InputError
+
+__all__ = ["read_forces_file", "read_supports_file", "run_formfind", "run_funicular",
+           "write_lines_obj"]
+
+TARGET = 1e-3
+
+
+# ---------------------------------------------------------------------------------- files
+def _read_json(path, what: str):
+    p = pathlib.Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p.name}: no such {what} file ({p})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p.name}: cannot read the {what} file: {exc}") from None
+    try:
+        return json.loads(text), text
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+
+
+def _index_map(surface):
+    """File vertex index -> surface vertex index (the loader drops unreferenced vertices)."""
+    src = np.asarray(surface.source_vertex_index, np.int64)
+    inv = -np.ones(int(src.max()) + 1 if src.size else 0, np.int64)
+    inv[src] = np.arange(src.size)
+    return inv
+
+
+def _map_indices(idx, inv, label: str, what: str) -> np.ndarray:
+    idx = np.asarray(idx, np.int64)
+    bad = (idx < 0) | (idx >= inv.size)
+    if bad.any():
+        k = int(np.flatnonzero(bad.ravel())[0])
+        raise InputError(f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, outside 0..{inv.size - 1}")
+    out = inv[idx]
+    if (out < 0).any():
+        k = int(np.flatnonzero((out < 0).ravel())[0])
+        raise InputError(f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, which belongs to no face")
+    return out
+
+
+def _int_list(items, label: str, what: str) -> np.ndarray:
+    if not isinstance(items, list):
+        raise InputError(f"{label}: {what} must be a list of vertex indices")
+    out = []
+    for k, it in enumerate(items):
+        if isinstance(it, bool) or not isinstance(it, (int, float)) or not float(it).is_integer():
+            raise InputError(f"{label}: {what} entry {k} is not a vertex index: {it!r}")
+        out.append(int(it))
+    return np.asarray(out, np.int64)
+
+
+def read_supports_file(path, surface) -> np.ndarray:
+    """Support vertex indices from a file: a JSON list, ``{"supports": [...]}`` (a FORCES.json
+    works) or whitespace-separated integers; 0-based indices into the surface file."""
+    p = pathlib.Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p.name}: no such supports file ({p})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p.name}: cannot read the supports file: {exc}") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError:
+        tokens = text.split()
+        try:
+            doc = [int(t) for t in tokens]
+        except ValueError:
+            bad = next(t for t in tokens if not t.lstrip("-").isdigit())
+            raise InputError(f"{p.name}: a supports file holds vertex indices (JSON or whitespace-separated); "
+                             f"found {bad!r}") from None
+    if isinstance(doc, dict):
+        if "supports" not in doc:
+            raise InputError(f"{p.name}: expected a list of vertex indices or {{\"supports\": [...]}}")
+        doc = doc["supports"]
+    idx = _int_list(doc, p.name, "supports")
+    if idx.size == 0:
+        raise InputError(f"{p.name}: the supports file lists no vertex")
+    return np.unique(_map_indices(idx, _index_map(surface), p.name, "supports"))
+
+
+def read_forces_file(path, surface) -> dict:
+    """Parse FORCES.json for ``surface``.
+
+    Returns a dict with ``w`` (per ``surface.edges``; absent edges 0), and optionally
+    ``supports`` (indices) and ``loads`` (per vertex, unlisted vertices 0).
+    """
+    from solver.forces import edge_lookup
+
+    p = pathlib.Path(path)
+    doc, _ = _read_json(p, "forces")
+    if not isinstance(doc, dict) or "edges" not in doc:
+        raise InputError(f"{p.name}: expected {{\"edges\": [[i, j, w], ...], \"supports\": [...], \"loads\": [[i, p], ...]}}")
+    items = doc["edges"]
+    if not isinstance(items, list) or not items:
+        raise InputError(f"{p.name}: 'edges' must be a non-empty list of [i, j, w]")
+    ij, w = [], []
+    for k, it in enumerate(items):
+        ok = isinstance(it, list) and len(it) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
+        if not ok or not float(it[0]).is_integer() or not float(it[1]).is_integer() or not np.isfinite(it[2]):
+            raise InputError(f"{p.name}: edge entry {k} must be [i, j, w] with vertex indices i, j and a finite w; got {it!r}")
+        ij.append((int(it[0]), int(it[1])))
+        w.append(float(it[2]))
+    inv = _index_map(surface)
+    ij = _map_indices(np.asarray(ij, np.int64), inv, p.name, "an edge")
+    n = surface.n_vertices
+    pos = edge_lookup(surface.edges, ij[:, 0], ij[:, 1], n)
+    if (pos < 0).any():
+        k = int(np.flatnonzero(pos < 0)[0])
+        a, b = items[k][0], items[k][1]
+        raise InputError(f"{p.name}: edge entry {k} ({a}-{b}) is not an edge of the surface")
+    if np.unique(pos).size != pos.size:
+        dup = np.flatnonzero(np.bincount(pos) > 1)[0]
+        raise InputError(f"{p.name}: the edge {int(surface.edges[dup, 0])}-{int(surface.edges[dup, 1])} is listed twice")
+    wf = np.zeros(surface.edges.shape[0])
+    wf[pos] = w
+    out = {"w": wf}
+    if "supports" in doc:
+        out["supports"] = np.unique(_map_indices(_int_list(doc["supports"], p.name, "supports"), inv, p.name, "supports"))
+    if "loads" in doc:
+        lo = doc["loads"]
+        if not isinstance(lo, list):
+            raise InputError(f"{p.name}: 'loads' must be a list of [i, p]")
+        loads = np.zeros(n)
+        for k, it in enumerate(lo):
+            ok = isinstance(it, list) and len(it) == 2 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
+            if not ok or not float(it[0]).is_integer() or not np.isfinite(it[1]):
+                raise InputError(f"{p.name}: load entry {k} must be [i, p] with a vertex index and a finite load; got {it!r}")
+            i = int(_map_indices(np.array([int(it[0])]), inv, p.name, "a load")[0])
+            loads[i] += float(it[1])
+        out["loads"] = loads
+    return out
+
+
+def write_lines_obj(path, vertices, lines, *, header: str = "") -> None:
+    """OBJ with vertices and 1-based line elements ``l a b`` (17 significant digits)."""
+    from app.output import atomic_write_text
+
+    out = [f"# {line}" for line in header.splitlines()] if header else []
+    out += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in np.asarray(vertices, np.float64)]
+    out += [f"l {int(a) + 1} {int(b) + 1}" for a, b in np.asarray(lines, np.int64)]
+    atomic_write_text(path, "\n".join(out) + "\n")
+
+
+def _forces_document(edges, w, supports, loads) -> dict:
+    supp = np.asarray(supports, np.int64)
+    free = np.setdiff1d(np.arange(len(loads)), supp)
+    return {
+        "convention": "sum_j w_ij (v_i - v_j) = (0, 0, p_i) at free vertices; p > 0 downward; w > 0 compression",
+        "edges": [[int(a), int(b), float(x)] for (a, b), x in zip(np.asarray(edges), np.asarray(w), strict=True)],
+        "supports": [int(i) for i in supp],
+        "loads": [[int(i), float(loads[i])] for i in free],
+    }
+
+
+def _supports_for(spec, surface, forces_doc, label_forces):
+    from solver.funicular import corner_vertices
+
+    if spec is None:
+        if forces_doc is not None and "supports" in forces_doc:
+            return forces_doc["supports"], f"{label_forces} supports"
+        raise InputError("give --supports boundary|corners|FILE (or a FORCES.json that lists the supports)")
+    if spec == "boundary":
+        return np.unique(np.concatenate(surface.boundary_loops)), "boundary"
+    if spec == "corners":
+        return corner_vertices(surface), "corners"
+    return read_supports_file(spec, surface), os.fspath(spec)
+
+
+# ---------------------------------------------------------------------------------- funicular
+def _add_funicular(sub) -> None:
+    p = sub.add_parser("funicular", help="P+F / P+PQ+F remeshing of a funicular surface (paper Section 3)")
+    p.add_argument("surface", help="funicular triangle mesh: OBJ, PLY, STL, OFF, VTK or VTP")
+    p.add_argument("--forces", help='FORCES.json {"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}')
+    p.add_argument("--supports", help="boundary, corners, or a file of vertex indices")
+    p.add_argument("--load", type=float, required=True, metavar="AREA_LOAD", help="load per unit area, positive downward")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--planes", help="PLANES.json with (d, theta) picks on the Airy surface or (normal, offset) planes")
+    g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")
+    p.add_argument("--n-planes", type=int, help="interpolate the picks into this many planes")
+    p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
+    p.add_argument("--edge-length", type=float, help="target edge length (default: diagonal / 30)")
+    p.add_argument("--surface-load", action="store_true",
+                   help="the area load acts on the surface area (default: on the top view, as formfind)")
+    p.add_argument("--force-sign", choices=["auto", "compression", "tension", "free"], default="auto",
+                   help="sign of the forces (default auto: the design's sign when it has one)")
+    p.add_argument("--free-supports", action="store_true", help="let the supports move (proximity only)")
+    p.add_argument("--weights", type=cli._weights_arg, default={}, help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3")
+    p.add_argument("--iterations", type=int, default=20, help="optimiser iterations of the quad mesh (default 20)")
+    p.add_argument("--airy-iterations", type=int, default=10,
+                   help="optimiser iterations of the remeshed Airy surface (default 10)")
+    p.add_argument("--out", required=True, help="folder for the results")
+
+
+def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes=None, auto=None, n_planes=None,
+                  pq=False, edge_length=None, surface_load=False, force_sign="auto", free_supports=False,
+                  weights=None, iterations=20, airy_iterations=10, quiet=False) -> dict:
+    from app.commands import load_planes_file
+    from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
+    from app.surface_io import load_surface
+    from solver.airy import airy_from_forces
+    from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS, iter_pf_remesh
+    from solver.optimize import Weights
+    from solver.rationalize import PlaneSpec, Stage
+    from solver.reciprocal import reciprocal_diagram
+
+    t0 = time.perf_counter()
+    if not np.isfinite(load) or load == 0:
+        raise InputError(f"--load must be a finite non-zero area load, got {load}")
+    if iterations < 0 or airy_iterations < 0:
+        raise InputError("--iterations and --airy-iterations must be >= 0")
+    surface = load_surface(surface_path)
+    fdoc = read_forces_file(forces, surface) if forces else None
+    supp, supp_source = _supports_for(supports, surface, fdoc, pathlib.Path(forces).name if forces else "")
+    spec_kw = load_planes_file(planes) if planes else {"auto": auto}
+    if n_planes is not None:
+        spec_kw["n_planes"] = n_planes
+    spec = PlaneSpec(**spec_kw)
+    base = (FUNICULAR_PQ_WEIGHTS if pq else FUNICULAR_WEIGHTS).as_dict()
+    base.update(weights or {})
+    wts = Weights.from_dict(base)
+    out = prepare_out_dir(out)
+    gen = iter_pf_remesh(surface, None if fdoc is None else fdoc["w"], supp, area_load=float(load), planes=spec,
+                         loads=None if fdoc is None else fdoc.get("loads"), plan_load=not surface_load,
+                         edge_length=edge_length, pq=pq, iterations=iterations,
+                         airy_iterations=airy_iterations, weights=wts,
+                         force_sign=force_sign, fix_supports=None if not free_supports else False)
+    try:
+        while True:
+            item = next(gen)
+            if isinstance(item, Stage) and not quiet:
+                print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
+    except StopIteration as stop:
+        res = stop.value
+    mesh = res.mesh
+    header = f"planarlines {__version__} funicular {surface.name}"
+    write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=header)
+    write_json(out / "polylines.json", polylines_document(mesh, planes=res.planes, plane_normals=res.plane_normals,
+                                                          plane_offsets=res.plane_offsets), compact=True)
+    write_json(out / "forces.json", _forces_document(mesh.edges, res.forces, res.supports, res.loads), compact=True)
+    airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
+    write_quad_obj(out / "airy.obj", airy.surface(mesh.vertices), mesh.faces,
+                   header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)")
+    design_airy = res.airy.airy.surface(surface.vertices)
+    from app.surface_io import save_surface
+    from solver.surface import TriangleSurface
+
+    save_surface(out / "design_airy.obj", TriangleSurface(design_airy, surface.faces, name="design Airy surface"))
+    rec = reciprocal_diagram(mesh.vertices, mesh.faces, res.forces, edges=mesh.edges, mode="plan")
+    write_lines_obj(out / "reciprocal.obj", rec.vertices, rec.edges,
+                    header=f"{header}\nreciprocal force diagram: vertex k = face k of mesh.obj, "
+                           "edges = horizontal forces rotated by -90 degrees")
+    report = dict(res.report)
+    targets = {
+        "equilibrium": report["equilibrium_max_over_mean_load"] < TARGET,
+        "delta_P": report["delta_P_max"] < TARGET,
+        "distance": report["distance_mean_over_diagonal"] < 0.01,
+    }
+    if pq:
+        targets["delta_f"] = report["delta_f_max"] < TARGET
+    if report["force_sign"] == "compression":
+        targets["compression_only"] = bool(np.all(res.forces > 0))
+    elif report["force_sign"] == "tension":
+        targets["tension_only"] = bool(np.all(res.forces < 0))
+    report.update({"command": "funicular", "surface": os.fspath(surface_path), "forces_file": forces,
+                   "supports_source": supp_source, "targets": targets, "targets_met": all(targets.values()),
+                   "reciprocal_closing_error": rec.max_closing_error, "airy_spread": airy.max_spread,
+                   "seconds_total": time.perf_counter() - t0})
+    write_json(out / "report.json", report)
+    for name, ok in targets.items():
+        if not ok:
+            print(f"planarlines: warning: the {name} target of issue 5 is not met (see report.json)", file=sys.stderr)
+    if not report["targets_met"]:
+        for note in report.get("notes", []):
+            print(f"planarlines: note: {note}", file=sys.stderr)
+    if not quiet:
+        print(f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} faces; equilibrium max "
+              f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
+              + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
+              + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges; results in {out}/")
+    return report
+
+
+def _cmd_funicular(args) -> int:
+    run_funicular(args.surface, out=args.out, load=args.load, forces=args.forces, supports=args.supports,
+                  planes=args.planes, auto=args.auto, n_planes=args.n_planes, pq=args.pq, edge_length=args.edge_length,
+                  surface_load=args.surface_load, force_sign=args.force_sign, free_supports=args.free_supports,
+                  weights=args.weights, iterations=args.iterations, airy_iterations=args.airy_iterations)
+    return 0
+
+
+# ---------------------------------------------------------------------------------- formfind
+KINDS = ("vault", "corners", "cable-net")
+
+
+def _add_formfind(sub) -> None:
+    p = sub.add_parser("formfind", help="form-find a funicular surface by the force density method")
+    p.add_argument("plan", nargs="?", help="plan mesh (OBJ, any polygons; z = support heights); "
+                                           "without it a rectangle of --kind")
+    p.add_argument("--kind", choices=KINDS, default="vault",
+                   help="on a rectangle: vault (boundary supported), corners (shell on its corners), cable-net")
+    p.add_argument("--size", type=float, nargs=2, default=[10.0, 8.0], metavar=("LX", "LY"))
+    p.add_argument("--grid", type=int, nargs=2, default=[20, 16], metavar=("NX", "NY"))
+    p.add_argument("--load", type=float, default=1.0, metavar="Q", help="load per unit plan area (not for cable nets)")
+    p.add_argument("--w", type=float, help="force density (default 1; cable net -1)")
+    p.add_argument("--boundary-w", type=float, help="force density of the boundary edges (corners: 4 w)")
+    p.add_argument("--rise", type=float, help="scale the force densities so the crown is this high")
+    p.add_argument("--height", type=float, default=1.0, help="cable net: corner heights of the saddle")
+    p.add_argument("--supports", help="plan: boundary (default), corners or FILE; cable net: corners or boundary")
+    p.add_argument("--out", required=True, help="folder for surface.obj, forces.json, report.json")
+
+
+def _read_plan(path):
+    from app.surface_io import _Garbled, _parse_obj
+
+    p = pathlib.Path(path)
+    if p.suffix.lower() != ".obj":
+        raise InputError(f"{p.name}: a plan must be an .obj file")
+    try:
+        v, conn, offsets = _parse_obj(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p.name}: no such file ({p})") from None
+    except _Garbled as exc:
+        raise InputError(f"{p.name}: cannot read the OBJ file: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p.name}: cannot read the file: {exc}") from None
+    if offsets.size <= 1:
+        raise InputError(f"{p.name}: the plan has no faces")
+    return v, conn, offsets
+
+
+def _plan_model(path, *, w, boundary_w, load, rise, supports):
+    """FDM on a plan mesh: constant force density, loads of the plan's barycentric areas."""
+    from solver.forces import polygon_halfedges, vertex_loads
+    from solver.formfind import fdm
+    from solver.funicular import corner_vertices
+    from solver.surface import TriangleSurface, fan_triangulate_flat
+
+    v, conn, offsets = _read_plan(path)
+    label = pathlib.Path(path).name
+    polys = [conn[offsets[k]:offsets[k + 1]] for k in range(offsets.size - 1)]
+    try:
+        tri, _ = fan_triangulate_flat(conn, offsets)
+        flat = TriangleSurface(v, tri, name=label)  # validates the plan (manifold, oriented, open)
+        he = polygon_halfedges(polys, v.shape[0])
+    except InputError as exc:
+        raise InputError(f"{label}: {exc}") from None
+    if flat.n_vertices != v.shape[0]:
+        raise InputError(f"{label}: {v.shape[0] - flat.n_vertices} vertices belong to no face")
+    edges = he.edges
+    boundary = np.zeros(edges.shape[0], bool)
+    boundary[he.edge[he.twin < 0]] = True
+    if supports in (None, "boundary"):
+        supp = np.unique(np.concatenate(flat.boundary_loops))
+    elif supports == "corners":
+        supp = corner_vertices(flat)
+    else:
+        supp = read_supports_file(supports, flat)
+    wv = 1.0 if w is None else float(w)
+    wd = np.full(edges.shape[0], wv)
+    if boundary_w is not None:
+        wd[boundary] = float(boundary_w)
+    loads = vertex_loads(v, polys, load, plan=True)
+    x = fdm(v, edges, supp, wd, loads)
+    if rise is not None:
+        x, wd = _scale_to_rise(x, wd, supp, rise)
+    return x, tri, edges, supp, wd, loads
+
+
+def _scale_to_rise(x, wd, supp, rise):
+    if not (np.isfinite(rise) and rise != 0):
+        raise InputError(f"--rise must be a finite non-zero number, got {rise}")
+    base = float(np.mean(x[supp, 2]))
+    top = float(np.max(np.abs(x[:, 2] - base)))
+    if top == 0:
+        raise InputError("the form-found surface is flat, so it cannot be scaled to a rise")
+    f = abs(rise) / top
+    y = x.copy()
+    y[:, 2] = base + (x[:, 2] - base) * f
+    return y, wd / f
+
+
+def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16), load=1.0, w=None,
+                 boundary_w=None, rise=None, height=1.0, supports=None, quiet=False) -> dict:
+    from app.output import prepare_out_dir, write_json
+    from app.surface_io import save_surface
+    from solver.forces import equilibrium_residual
+    from solver.formfind import cable_net, shell_on_corners, vault_on_rectangle
+    from solver.surface import TriangleSurface
+
+    t0 = time.perf_counter()
+    if not np.isfinite(load):
+        raise InputError(f"--load must be finite, got {load}")
+    if plan is not None:
+        x, tri, edges, supp, wd, loads = _plan_model(plan, w=w, boundary_w=boundary_w, load=load, rise=rise,
+                                                     supports=supports)
+        kind_used = "plan"
+    else:
+        nx, ny = (int(g) for g in grid)
+        lx, ly = (float(s) for s in size)
+        if kind == "vault":
+            model = vault_on_rectangle(nx, ny, lx, ly, area_load=load, w=1.0 if w is None else w, rise=rise)
+        elif kind == "corners":
+            model = shell_on_corners(nx, ny, lx, ly, area_load=load, w=1.0 if w is None else w,
+                                     boundary_w=4.0 if boundary_w is None else boundary_w / (1.0 if w is None else w),
+                                     rise=rise)
+        elif kind == "cable-net":
+            if supports not in (None, "corners", "boundary"):
+                raise InputError("a cable net takes --supports corners or boundary")
+            model = cable_net(nx, ny, lx, ly, supports=supports or "corners", height=height,
+                              w=-1.0 if w is None else w, boundary_w=boundary_w)
+        else:
+            raise InputError(f"unknown --kind {kind!r}; choose from {', '.join(KINDS)}")
+        mesh = model.mesh
+        x, tri, edges, supp, wd, loads = (mesh.vertices, mesh.triangulated(), mesh.edges, model.supports,
+                                          model.w, model.loads)
+        kind_used = kind
+    out = prepare_out_dir(out)
+    surface = TriangleSurface(x, tri, name=f"formfind {kind_used}")
+    save_surface(out / "surface.obj", surface)
+    write_json(out / "forces.json", _forces_document(edges, wd, supp, loads), compact=True)
+    res = equilibrium_residual(x, edges, wd, supp, loads)
+    free = np.setdiff1d(np.arange(x.shape[0]), supp)
+    ref = float(np.abs(loads[free]).mean()) if free.size else 0.0
+    norms = np.linalg.norm(res[free], axis=1)
+    ref_force = float(np.mean(np.abs(wd) * np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)))
+    denom = ref if ref > 0 else ref_force
+    report = {
+        "command": "formfind", "kind": kind_used, "plan": os.fspath(plan) if plan is not None else None,
+        "V": int(x.shape[0]), "triangles": int(tri.shape[0]), "E": int(edges.shape[0]),
+        "supports": int(np.asarray(supp).size), "area_load": float(load), "total_load": float(loads[free].sum()),
+        "equilibrium_max_over_mean_load" if ref > 0 else "equilibrium_max_over_mean_force": float(norms.max() / denom) if norms.size else 0.0,
+        "compression_edges": int((wd > 0).sum()), "tension_edges": int((wd < 0).sum()),
+        "force_density_range": [float(wd.min()), float(wd.max())],
+        "rise": float(np.ptp(x[:, 2])), "bbox_diagonal": surface.bbox_diagonal,
+        "seconds": time.perf_counter() - t0,
+    }
+    write_json(out / "report.json", report)
+    if not quiet:
+        print(f"formfind: {kind_used}, {x.shape[0]} vertices, {int(np.asarray(supp).size)} supports, rise "
+              f"{report['rise']:.3g}; results in {out}/")
+    return report
+
+
+def _cmd_formfind(args) -> int:
+    run_formfind(args.plan, out=args.out, kind=args.kind, size=args.size, grid=args.grid, load=args.load, w=args.w,
+                 boundary_w=args.boundary_w, rise=args.rise, height=args.height, supports=args.supports)
+    return 0
+
+
+cli.register("funicular", _add_funicular, _cmd_funicular)
+cli.register("formfind", _add_formfind, _cmd_formfind)

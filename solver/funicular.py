@@ -1,0 +1,940 @@
+"""Funicular meshes with planar parameter lines: P+F and P+PQ+F (paper Section 3.2.3, Figs. 11–14).
+
+Convention (used everywhere in planarlines): at every free (unsupported) vertex i,
+
+    Σ_j w_ij (v_i − v_j) = (0, 0, p_i),                                           (Eq. 3)
+
+with p_i > 0 a downward (gravity) load and w_ij > 0 compression, w_ij < 0 tension (Section 3.1).
+Supports carry no equilibrium condition.
+
+P+F remeshing (Section 3.2.3, Fig. 11(c)) of a funicular triangle mesh M (the *design*):
+
+1. force densities of M (given, or least squares for Eq. 3 — preferring one sign when the
+   loads allow it), refused with the worst vertices named when M cannot be balanced;
+2. the Airy stress surface Φ of M (Section 3.2.1, :mod:`solver.airy`), mapped by the affine
+   map (x, y, φ) → (x, y, s φ + a x + b y + c) that brings it closest to M.  The map keeps the
+   top view, vertical planes, planar faces and conjugacy, and scales the isotropic angles
+   (Eq. 4) by s, so Φ' stays a valid stress surface of the same forces divided by s; it only
+   makes lengths on Φ' comparable with lengths on M (the remeshing's edge length);
+3. P+PQ remeshing of Φ' along vertical planes — the whole pipeline of Section 2.2.1
+   (:func:`solver.rationalize.rationalize`), giving a PQ mesh Φ₁ whose U-lines lie in vertical
+   planes;
+4. Φ₁ projected vertically onto M: a polyline lies in a vertical plane on M exactly when it
+   does on Φ₁, so the projection M₁ is a P-mesh; the forces start from the isotropic angles of
+   Φ₁ (``forces_from_airy``, Eq. 4) divided by s, with a damped least-squares correction that
+   also gives the free boundary edges (which Φ does not see) their forces;
+5. optimisation of M₁ (Section 5): E_static (Eq. 11) with the area load (differentiated in the
+   Jacobian), planar polylines (vertical planes), fairness, proximity to M, and with ``pq``
+   planar faces (P+PQ+F, Fig. 13).
+
+Non-vertical planes (Fig. 11(d)): the plane parameter of the planes on M is carried to Φ' by
+the shared top view (its iso-lines on Φ' are the vertical projections of the planar sections
+of M), the conjugate field is computed on Φ' for those curves, Φ' is remeshed along it and
+optimised for planar faces; after the projection onto M the plane constraints are free.
+
+Self-Airy surfaces (Fig. 12): a paraboloid z = c − (x² + y²)/a under a load uniform over the
+plan is its own Airy surface up to scale, φ = −(q a² / 8) z + affine, so a grid of two families
+of vertical planes in orthogonal plan directions is a PP+PQ+F mesh; :func:`pp_pq_f_paraboloid`
+builds a perturbed such grid and optimises it back.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Generator
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.optimize
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .airy import AiryResult, airy_from_forces, forces_from_airy
+from .curvature import jet_fit_curvature
+from .errors import InputError, SolverError
+from .field import conjugate_field, plane_parameter
+from .forces import (
+    ForceResult,
+    equilibrium_residual,
+    force_densities,
+    require_equilibrium,
+    support_mask,
+    vertex_loads,
+)
+from .mesh import QuadMesh
+from .metrics import distance_to_reference, face_planarity, polyline_planarity
+from .optimize import PlaneConstraint, Problem, Progress, Result, Weights, iter_solve
+from .planes import PlaneFamily
+from .rationalize import (
+    DEFAULT_WEIGHTS,
+    PlaneSpec,
+    RationalizeOptions,
+    RationalizeResult,
+    Stage,
+    iter_rationalize,
+)
+from .remesh import remesh
+from .surface import TriangleSurface
+
+__all__ = [
+    "FUNICULAR_WEIGHTS",
+    "FUNICULAR_PQ_WEIGHTS",
+    "AirySurface",
+    "FunicularResult",
+    "airy_surface",
+    "corner_vertices",
+    "design_forces",
+    "funicular_report",
+    "iter_pf_remesh",
+    "map_supports",
+    "paraboloid_grid",
+    "pf_remesh",
+    "pp_pq_f_paraboloid",
+    "project_vertically",
+]
+
+# Table 2: Fig. 14(d), P+F: λ1 = 1, λ4 = 1, λ5 = 0.1, λ6 = 0.2, λ7 = 0.3, except λ4 = 5: on the
+# form-found vault of the tests (216 quad vertices, 10 iterations) the largest equilibrium
+# residual was 9e-4 of the mean load with λ4 = 1 and 2e-4 with λ4 = 5 (2e-4 with 20 as well);
+# Fig. 13(d), P+PQ+F: λ1 = 1, λ2 = 1, λ4 = 1, λ5 = 0.02, λ6 = 0.1, λ7 = 0.2 (raising λ2, λ4 to 5
+# did not lower δ_f on the paraboloid of the tests).
+FUNICULAR_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.1, prox=0.2, prox_tan=0.3)
+FUNICULAR_PQ_WEIGHTS = Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, prox_tan=0.2)
+
+# the PQ remeshing of the Airy surface for non-vertical planes: no planar polylines on Φ
+_AIRY_PQ_WEIGHTS = Weights(pp=0.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
+
+FORCE_SIGNS = ("auto", "compression", "tension", "free")
+
+
+# ---------------------------------------------------------------------------------- helpers
+def _equilibrium_matrix(v: np.ndarray, edges: np.ndarray, free: np.ndarray) -> sp.csr_matrix:
+    """A with (A w)[3 r + c] = Σ_j w_ij (v_i − v_j)_c at the r-th free vertex (Eq. 3)."""
+    n = v.shape[0]
+    row_of = -np.ones(n, np.int64)
+    row_of[free] = np.arange(free.size)
+    ne = edges.shape[0]
+    vi = np.concatenate([edges[:, 0], edges[:, 1]])
+    vj = np.concatenate([edges[:, 1], edges[:, 0]])
+    ee = np.concatenate([np.arange(ne), np.arange(ne)])
+    keep = row_of[vi] >= 0
+    vi, vj, ee = vi[keep], vj[keep], ee[keep]
+    rows = (3 * row_of[vi][:, None] + np.arange(3)).ravel()
+    cols = np.repeat(ee, 3)
+    data = (v[vi] - v[vj]).ravel()
+    return sp.csr_matrix((data, (rows, cols)), shape=(3 * free.size, ne))
+
+
+def _force_result(v, edges, w, supp: np.ndarray, loads: np.ndarray) -> ForceResult:
+    """A :class:`ForceResult` for given force densities (residual relative to the mean load)."""
+    res = equilibrium_residual(v, edges, w, supp, loads)
+    free = ~supp
+    ref = float(np.abs(loads[free]).mean()) if free.any() else 0.0
+    if not ref > 0.0:
+        raise InputError("the free vertices carry no load: a funicular design needs vertical loads")
+    norms = np.linalg.norm(res[free], axis=1)
+    return ForceResult(np.asarray(w, np.float64).copy(), res, float(norms.max()) / ref,
+                       float(norms.mean()) / ref, ref, supp.copy())
+
+
+def _sign_constrained(A: sp.csr_matrix, b: np.ndarray, w_ls: np.ndarray, sign: int) -> np.ndarray | None:
+    """Force densities of one sign that balance exactly, as close to ``w_ls`` as a segment allows.
+
+    A linear programme (HiGHS) finds the balanced ``sign · w ≥ τ`` with the largest margin
+    τ (an interior point of the feasible set, bounded by the median |w_ls|); the result is the
+    point of the segment from the least-squares ``w_ls`` (balanced too) to it, a tenth of the way
+    past the first point where every sign holds.  Both ends solve A w = b, so every point of the
+    segment does.  Returns None when no balanced forces of that sign exist.
+    (``force_densities(sign=...)`` solves the same problem by dense bounded least squares, which
+    took minutes for a thousand edges.)
+    """
+    # unit scales (lengths ~ 1, loads ~ 1) keep HiGHS's absolute tolerances relative
+    length = float(np.abs(A.data).mean()) if A.nnz else 1.0
+    load = float(np.abs(b).mean()) or 1.0
+    A = A * (1.0 / length)
+    b = b / load
+    to_unit = length / load
+    w_ls = w_ls * to_unit
+    ne = A.shape[1]
+    tau_max = float(np.median(np.abs(w_ls))) or 1.0
+    c = np.zeros(ne + 1)
+    c[-1] = -1.0
+    a_eq = sp.hstack([A * sign, sp.csr_matrix((A.shape[0], 1))], format="csr")
+    # τ − sign·w_e ≤ 0  (the variables are u = sign · w)
+    a_ub = sp.hstack([-sp.identity(ne, format="csr"), sp.csr_matrix(np.ones((ne, 1)))], format="csr")
+    bounds = [(0.0, None)] * ne + [(0.0, tau_max)]
+    lp = scipy.optimize.linprog(c, A_ub=a_ub, b_ub=np.zeros(ne), A_eq=a_eq, b_eq=b,
+                                bounds=bounds, method="highs")
+    if lp.status != 0 or lp.x is None:
+        return None
+    w_int = sign * lp.x[:ne]
+    bad = sign * w_ls < 0
+    if not bad.any():
+        return w_ls / to_unit
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = -sign * w_ls[bad] / (sign * (w_int[bad] - w_ls[bad]))
+    t = float(np.clip(np.nanmax(need), 0.0, 1.0))
+    t = t + 0.1 * (1.0 - t)
+    w = (1.0 - t) * w_ls + t * w_int
+    return np.where(sign * w < 0, 0.0, w) / to_unit
+
+
+# ---------------------------------------------------------------------------------- stage 1
+def design_forces(design: TriangleSurface, supports, loads, *, forces=None, sign: str = "auto",
+                  tol: float = 1e-3) -> tuple[ForceResult, str]:
+    """Force densities of the design's edges (``design.edges``) that balance its loads (Eq. 3).
+
+    Parameters
+    ----------
+    design : TriangleSurface
+    supports : int indices or (n,) bool mask
+    loads : (n,) vertical loads p_i, positive downward
+    forces : (E,) array_like, optional
+        Given force densities per ``design.edges``; only checked.
+    sign : "auto", "compression", "tension" or "free"
+        Without given forces: "free" is the minimum-norm least squares of
+        :func:`solver.forces.force_densities`; "compression"/"tension" require one sign
+        (refused when impossible); "auto" takes least squares and, when it mixes signs, the
+        majority sign if the loads allow it (a masonry vault gets a compression-only, hence
+        convex, Airy surface, Section 3.2.3).
+    tol : float
+        Largest admissible equilibrium residual relative to the mean load.
+
+    Returns
+    -------
+    (ForceResult, source) with source one of "given", "least squares", "compression",
+    "tension".
+
+    Raises
+    ------
+    InputError
+        When the design cannot be brought into equilibrium (naming the worst vertices, via
+        :func:`solver.forces.require_equilibrium`) or the requested sign is impossible.
+    """
+    if sign not in FORCE_SIGNS:
+        raise InputError(f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {sign!r}")
+    v = design.vertices
+    e = design.edges
+    n = design.n_vertices
+    supp = support_mask(supports, n)
+    if supp.all():
+        raise InputError("every vertex of the design is supported: there is nothing to balance")
+    p = np.asarray(loads, np.float64)
+    if p.shape != (n,) or not np.isfinite(p).all():
+        raise InputError(f"the design loads must be {n} finite numbers, one per vertex")
+    if forces is not None:
+        w = np.asarray(forces, np.float64)
+        if w.shape != (e.shape[0],) or not np.isfinite(w).all():
+            raise InputError(f"the design forces must be {e.shape[0]} finite numbers, one per edge")
+        fr = _force_result(v, e, w, supp, p)
+        require_equilibrium(fr, tol)
+        return fr, "given"
+    if not np.abs(p[~supp]).sum() > 0:
+        raise InputError("the free vertices carry no load: a funicular design needs vertical loads")
+    fr = force_densities(v, e, supp, p)
+    require_equilibrium(fr, tol)
+    w_ls = fr.w
+    if sign == "free":
+        return fr, "least squares"
+    lengths2 = np.sum((v[e[:, 0]] - v[e[:, 1]]) ** 2, axis=1)
+    if sign == "auto":
+        mass = w_ls * lengths2
+        if not (w_ls < 0).any() or not (w_ls > 0).any():
+            return fr, "least squares"
+        want = 1 if mass[mass > 0].sum() >= -mass[mass < 0].sum() else -1
+    else:
+        want = 1 if sign == "compression" else -1
+        if (want * w_ls >= 0).all():
+            return fr, sign
+    free = np.flatnonzero(~supp)
+    A = _equilibrium_matrix(v, e, free)
+    b = np.zeros(A.shape[0])
+    b[2::3] = p[free]
+    w_signed = _sign_constrained(A, b, w_ls, want)
+    name = "compression" if want > 0 else "tension"
+    if w_signed is None:
+        if sign == "auto":
+            return fr, "least squares"
+        raise InputError(f"no {name}-only force densities balance the loads of the design; "
+                         f"use force sign 'free' or 'auto'")
+    out = _force_result(v, e, w_signed, supp, p)
+    if out.max_residual > max(tol, 10 * fr.max_residual):
+        if sign == "auto":
+            return fr, "least squares"
+        require_equilibrium(out, tol)
+    return out, name
+
+
+# ---------------------------------------------------------------------------------- stage 2
+@dataclass(frozen=True, eq=False)
+class AirySurface:
+    """The design's Airy stress surface Φ, mapped affinely close to the design (Section 3.2.1).
+
+    ``surface`` has vertices (x, y, s φ + a x + b y + c) over the design's top view and the
+    design's triangles; ``coefficients`` = (s, a, b, c) minimise Σ (z_i − s φ_i − a x_i − b y_i
+    − c)²; forces read off ``surface`` by Eq. (4) are s times the design's.  ``fit_rms`` is the
+    root-mean-square height difference to the design (zero for a self-Airy surface).
+    """
+
+    surface: TriangleSurface
+    airy: AiryResult
+    coefficients: np.ndarray
+    fit_rms: float
+
+    @property
+    def scale(self) -> float:
+        return float(self.coefficients[0])
+
+
+def airy_surface(design: TriangleSurface, w, *, name: str = "airy") -> AirySurface:
+    """Φ of the design with force densities ``w`` (per ``design.edges``), fitted to the design."""
+    v = design.vertices
+    _check_top_view(v, design.faces, what="the design")
+    ai = airy_from_forces(v, design.faces, design.edges, w)
+    phi = ai.heights
+    if not np.ptp(phi) > 1e-12 * max(1.0, float(np.abs(phi).max())):
+        raise InputError("the Airy stress surface of the design is flat: its forces vanish")
+    A = np.column_stack([phi, v[:, 0], v[:, 1], np.ones(v.shape[0])])
+    coef, *_ = np.linalg.lstsq(A, v[:, 2], rcond=None)
+    if abs(coef[0]) < 1e-300:
+        raise SolverError("the Airy surface could not be scaled to the design")
+    z = A @ coef
+    pv = v.copy()
+    pv[:, 2] = z
+    surf = TriangleSurface(pv, design.faces, name=name)
+    return AirySurface(surf, ai, coef, float(np.sqrt(np.mean((z - v[:, 2]) ** 2))))
+
+
+def _check_top_view(v: np.ndarray, faces: np.ndarray, *, what: str) -> None:
+    """Refuse a mesh whose top view folds (its faces' plan orientations disagree)."""
+    a = v[faces[:, 1], :2] - v[faces[:, 0], :2]
+    b = v[faces[:, 2], :2] - v[faces[:, 0], :2]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    sgn = 1.0 if cross.sum() >= 0 else -1.0
+    scale = float(np.abs(cross).max())
+    bad = sgn * cross <= 1e-12 * scale
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            f"the top view of {what} folds over or is degenerate at {int(bad.sum())} faces "
+            f"(first: face {k}); a structure under vertical loads needs a top view without overlaps"
+        )
+
+
+# ---------------------------------------------------------------------------------- projection
+def project_vertically(points, surface: TriangleSurface) -> tuple[np.ndarray, np.ndarray]:
+    """Move points vertically onto the surface (the map Φ₁ → M₁ of Section 3.2.3).
+
+    The surface must be a graph over its top view.  Each point keeps its (x, y); its z is the
+    surface's height there, interpolated barycentrically in the triangle whose top view holds
+    the point (found with libigl's AABB on the flattened surface).  Points outside the top
+    view take the height at the nearest point of its boundary.
+
+    Returns
+    -------
+    (k, 3) projected points, (k,) bool mask of the points inside the top view.
+    """
+    import igl
+
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    v = surface.vertices
+    f = surface.faces
+    flat = np.ascontiguousarray(v.copy())
+    flat[:, 2] = 0.0
+    q = np.ascontiguousarray(p.copy())
+    q[:, 2] = 0.0
+    sq, fi, cp = igl.point_mesh_squared_distance(q, flat, np.ascontiguousarray(f))
+    fi = np.asarray(fi, np.int64)
+    cp = np.ascontiguousarray(cp, dtype=np.float64)
+    tri = f[fi]
+    bc = igl.barycentric_coordinates(cp, np.ascontiguousarray(flat[tri[:, 0]]),
+                                     np.ascontiguousarray(flat[tri[:, 1]]),
+                                     np.ascontiguousarray(flat[tri[:, 2]]))
+    out = p.copy()
+    out[:, 2] = np.einsum("ij,ij->i", bc, v[tri, 2])
+    tol = 1e-9 * surface.bbox_diagonal
+    return out, np.sqrt(np.maximum(sq, 0.0)) <= tol
+
+
+# ---------------------------------------------------------------------------------- supports
+def corner_vertices(surface: TriangleSurface, *, min_turn_deg: float = 40.0) -> np.ndarray:
+    """Boundary vertices where the top view of the boundary turns by at least ``min_turn_deg``."""
+    out = []
+    v = surface.vertices[:, :2]
+    for loop in surface.boundary_loops:
+        prev = v[loop] - v[np.roll(loop, 1)]
+        nxt = v[np.roll(loop, -1)] - v[loop]
+        cos = np.einsum("ij,ij->i", prev, nxt) / np.maximum(
+            np.linalg.norm(prev, axis=1) * np.linalg.norm(nxt, axis=1), 1e-300)
+        turn = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        out.append(loop[turn >= min_turn_deg])
+    corners = np.unique(np.concatenate(out)) if out else np.zeros(0, np.int64)
+    if corners.size == 0:
+        raise InputError(f"the boundary of {surface.name} has no corners (no turn of "
+                         f"{min_turn_deg:g}° or more); give the supports as a file")
+    return corners
+
+
+def _nearest_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index of and distance to the nearest 2D segment [a_s, b_s] for every point (chunked)."""
+    k = points.shape[0]
+    idx = np.zeros(k, np.int64)
+    dist = np.zeros(k)
+    d = b - a
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    step = max(1, 2_000_000 // max(a.shape[0], 1))
+    for lo in range(0, k, step):  # chunks bound the (points x segments) table, not a vertex loop
+        p = points[lo:lo + step]
+        rel = p[:, None, :] - a[None, :, :]
+        t = np.clip(np.einsum("psj,sj->ps", rel, d) / dd[None, :], 0.0, 1.0)
+        diff = rel - t[:, :, None] * d[None, :, :]
+        d2 = np.einsum("psj,psj->ps", diff, diff)
+        j = np.argmin(d2, axis=1)
+        idx[lo:lo + step] = j
+        dist[lo:lo + step] = np.sqrt(d2[np.arange(p.shape[0]), j])
+    return idx, dist
+
+
+def map_supports(design: TriangleSurface, supports, mesh: QuadMesh) -> tuple[np.ndarray, np.ndarray]:
+    """Carry the design's supports over to the remeshed quad mesh (in the top view).
+
+    A boundary vertex of ``mesh`` is supported when the design boundary edge nearest to it has
+    both ends supported (a supported boundary stays supported); every other design support
+    (an isolated point such as a corner, or an interior support) supports the ``mesh`` vertex
+    nearest to it.
+
+    Returns
+    -------
+    (sorted support indices of ``mesh``, plan distances from the isolated design supports to the
+    mesh vertices that replace them)
+    """
+    supp = support_mask(supports, design.n_vertices)
+    dv = design.vertices[:, :2]
+    mv = mesh.vertices[:, :2]
+    seg_a, seg_b = [], []
+    for loop in design.boundary_loops:
+        seg_a.append(loop)
+        seg_b.append(np.roll(loop, -1))
+    sa = np.concatenate(seg_a)
+    sb = np.concatenate(seg_b)
+    seg_supported = supp[sa] & supp[sb]
+    out = []
+    if seg_supported.any():
+        bnd = np.flatnonzero(mesh.boundary_vertex_mask)
+        j, _ = _nearest_segments(mv[bnd], dv[sa], dv[sb])
+        out.append(bnd[seg_supported[j]])
+    on_edge = np.zeros(design.n_vertices, bool)
+    on_edge[sa[seg_supported]] = True
+    on_edge[sb[seg_supported]] = True
+    isolated = np.flatnonzero(supp & ~on_edge)
+    offsets = np.zeros(0)
+    if isolated.size:
+        d2 = np.sum((mv[None, :, :] - dv[isolated][:, None, :]) ** 2, axis=2)
+        nearest = np.argmin(d2, axis=1)
+        offsets = np.sqrt(d2[np.arange(isolated.size), nearest])
+        out.append(nearest)
+    result = np.unique(np.concatenate(out)) if out else np.zeros(0, np.int64)
+    if result.size == 0:
+        raise InputError("none of the design's supports reaches the remeshed grid")
+    if result.size == mesh.n_vertices:
+        raise InputError("every vertex of the remeshed grid is supported: refine the edge length")
+    return result.astype(np.int64), offsets
+
+
+# ---------------------------------------------------------------------------------- forces
+def _initial_forces(mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """w0 plus the damped least-squares correction min ‖A(w0 + δ) − b‖² + μ²‖δ‖² (Eq. 3).
+
+    The Airy forces w0 leave the free boundary edges at zero (Φ does not see them) and the
+    vertical equilibrium of the projected mesh open; the correction fixes both as far as a small
+    change allows, so the optimiser starts near equilibrium.
+    """
+    v = mesh.vertices
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    A = _equilibrium_matrix(v, mesh.edges, free)
+    b = np.zeros(A.shape[0])
+    b[2::3] = loads[free]
+    col = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
+    scale = np.where(col > 0, 1.0 / np.maximum(col, 1e-300), 0.0)
+    As = A @ sp.diags(scale)
+    r = b - A @ w0
+    y = spla.lsqr(As, r, damp=0.05, atol=1e-12, btol=1e-12, iter_lim=20 * A.shape[1] + 100)[0]
+    return w0 + y * scale
+
+
+# ---------------------------------------------------------------------------------- the result
+@dataclass(frozen=True, eq=False)
+class FunicularResult:
+    """A P+F (or P+PQ+F) mesh with its forces (Section 3.2.3).
+
+    Attributes
+    ----------
+    mesh : the optimised quad mesh M₁.
+    forces : (E,) force densities per ``mesh.edges`` (w > 0 compression).
+    loads : (n,) vertex loads p_i of the area load at the optimised vertices.
+    supports : sorted support vertex indices.
+    planes, plane_normals, plane_offsets : the plane constraints and their planes n · x = o.
+    optimized : the optimiser's :class:`~solver.optimize.Result`.
+    design : the design surface M (None for :func:`pp_pq_f_paraboloid`).
+    design_forces : the design's force densities (per ``design.edges``) and their residual.
+    airy : the design's Airy surface Φ', fitted to the design.
+    airy_mesh : the remeshed Airy quad mesh Φ₁ (before the projection).
+    rationalized : the P+PQ run on Φ' (vertical planes), or None.
+    report : see :func:`funicular_report`.
+    """
+
+    mesh: QuadMesh
+    forces: np.ndarray
+    loads: np.ndarray
+    supports: np.ndarray
+    planes: tuple[PlaneConstraint, ...]
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
+    optimized: Result
+    design: TriangleSurface | None = None
+    design_forces: ForceResult | None = None
+    airy: AirySurface | None = None
+    airy_mesh: QuadMesh | None = None
+    rationalized: RationalizeResult | None = None
+    report: dict = field(default_factory=dict)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        return self.mesh.vertices
+
+
+def funicular_report(mesh: QuadMesh, forces, supports, loads, planes, *, reference=None,
+                     pq: bool = False) -> dict:
+    """The figures of issue 5 for a funicular quad mesh.
+
+    ``equilibrium_max_over_mean_load`` / ``..._mean_...``: ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖
+    over the free vertices, divided by their mean load; ``delta_P_max``: δ_P of the constrained
+    planes (and per family); ``delta_f_max`` (the target with ``pq``); distance to the
+    reference over its bounding-box diagonal; counts of compression (w > 0), tension (w < 0)
+    and zero edges, and of the edges between two supports (which carry nothing to a free
+    vertex).
+    """
+    v = mesh.vertices
+    w = np.asarray(forces, np.float64)
+    supp = np.asarray(supports, np.int64)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supp)
+    res = equilibrium_residual(v, mesh.edges, w, supp, loads)
+    mean_load = float(np.abs(loads[free]).mean()) if free.size else 0.0
+    norms = np.linalg.norm(res[free], axis=1)
+    ref = mean_load if mean_load > 0 else 1.0
+    df = face_planarity(v, mesh.faces)
+    dp = polyline_planarity(v, [pc.vertices for pc in planes]) if planes else np.zeros(0)
+    fams = {f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families}
+    supported = np.zeros(mesh.n_vertices, bool)
+    supported[supp] = True
+    inactive = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
+    rep = {
+        "V": mesh.n_vertices,
+        "F": mesh.n_faces,
+        "E": int(mesh.edges.shape[0]),
+        "supports": int(supp.size),
+        "mean_load": mean_load,
+        "total_load": float(np.asarray(loads, float)[free].sum()),
+        "equilibrium_max_over_mean_load": float(norms.max() / ref) if norms.size else 0.0,
+        "equilibrium_mean_over_mean_load": float(norms.mean() / ref) if norms.size else 0.0,
+        "delta_P_max": float(dp.max()) if dp.size else 0.0,
+        "delta_P_family_max": {k: float(a.max()) if a.size else 0.0 for k, a in fams.items()},
+        "delta_f_max": float(df.max()),
+        "delta_f_mean": float(df.mean()),
+        "pq": bool(pq),
+        "compression_edges": int((w > 0).sum()),
+        "tension_edges": int((w < 0).sum()),
+        "zero_edges": int((w == 0).sum()),
+        "compression_edges_active": int(((w > 0) & ~inactive).sum()),
+        "tension_edges_active": int(((w < 0) & ~inactive).sum()),
+        "edges_between_supports": int(inactive.sum()),
+        "force_density_range": [float(w.min()), float(w.max())],
+    }
+    if reference is not None:
+        rv, rf = reference
+        rv = np.asarray(rv, np.float64)
+        diag = float(np.linalg.norm(rv.max(axis=0) - rv.min(axis=0)))
+        d = distance_to_reference(v, rv, np.asarray(rf, np.int64))
+        rep["distance_mean_over_diagonal"] = float(d.mean() / diag)
+        rep["distance_max_over_diagonal"] = float(d.max() / diag)
+    return rep
+
+
+# ---------------------------------------------------------------------------------- P+F pipeline
+def _design_loads(design: TriangleSurface, area_load: float, plan_load: bool) -> np.ndarray:
+    return vertex_loads(design.vertices, design.faces, area_load, plan=plan_load)
+
+
+def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
+    if force_sign == "free":
+        return None
+    if force_sign in ("compression", "tension"):
+        return force_sign
+    if (w >= 0).all() and (w > 0).any():
+        return "compression"
+    if (w <= 0).all() and (w < 0).any():
+        return "tension"
+    return None
+
+
+def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
+                   loads=None, plan_load: bool = True, edge_length: float | None = None,
+                   pq: bool = False, iterations: int = 20, airy_iterations: int = 10,
+                   weights: Weights | None = None,
+                   force_sign: str = "auto", fix_supports: bool | None = None,
+                   equilibrium_tol: float = 1e-3) -> Generator[Stage | Progress, None, FunicularResult]:
+    """P+F remeshing of a funicular triangle mesh, as a generator (Section 3.2.3, Fig. 11).
+
+    Yields a :class:`~solver.rationalize.Stage` when a stage starts and every optimiser
+    :class:`~solver.optimize.Progress` (those of the Airy remeshing first), and returns a
+    :class:`FunicularResult`.  See :func:`pf_remesh` for the parameters.
+    """
+    t_start = time.perf_counter()
+    times: dict[str, float] = {}
+    if force_sign not in FORCE_SIGNS:
+        raise InputError(f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {force_sign!r}")
+    if not (np.isfinite(area_load) and area_load != 0):
+        raise InputError(f"the area load must be a finite non-zero number, got {area_load!r}")
+    if not isinstance(planes, PlaneSpec):
+        raise InputError("planes must be a PlaneSpec (picks, normals/offsets or auto)")
+    diag = float(design.bbox_diagonal)
+    h = float(edge_length) if edge_length is not None else diag / 30.0
+    if not (np.isfinite(h) and h > 0):
+        raise InputError(f"the edge length must be a positive number, got {edge_length!r}")
+
+    t = time.perf_counter()
+    yield Stage("forces", f"force densities of the design ({design.n_faces} triangles)")
+    p_design = _design_loads(design, area_load, plan_load) if loads is None else np.asarray(loads, np.float64)
+    fr, source = design_forces(design, supports, p_design, forces=forces,
+                               sign=force_sign,
+                               tol=equilibrium_tol)
+    times["forces"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    yield Stage("airy", "Airy stress surface of the design")
+    airy = airy_surface(design, fr.w)
+    phi_surf = airy.surface
+    s = airy.scale
+    times["airy"] = time.perf_counter() - t
+
+    vertical = planes.normals is None or bool(np.all(np.abs(
+        np.asarray(planes.normals, float).reshape(-1, 3)[:, 2]) <= 1e-12 * np.linalg.norm(
+        np.asarray(planes.normals, float).reshape(-1, 3), axis=1)))
+    rat = None
+    if vertical:
+        opts = RationalizeOptions(planes=planes, edge_length=h, weights=DEFAULT_WEIGHTS,
+                                  plane_mode="vertical", iterations=airy_iterations)
+        rat = yield from iter_rationalize(phi_surf, opts)
+        if rat.optimized.status == "diverged":
+            raise SolverError(f"the P+PQ remeshing of the Airy surface failed: {rat.optimized.message}")
+        q_mesh = rat.optimized.mesh
+        plane_list = [PlaneConstraint(vertices=pc.vertices, orientation="vertical", normal=nrm,
+                                      offset=float(off), family="U", index=pc.index)
+                      for pc, nrm, off in zip(rat.optimized.planes, rat.optimized.plane_normals,
+                                              rat.optimized.plane_offsets, strict=True)]
+        times.update({f"airy_{k}": v for k, v in rat.report["seconds"].items()})
+    else:
+        t = time.perf_counter()
+        q_mesh, plane_list = yield from _remesh_airy_general(design, phi_surf, planes, h, airy_iterations)
+        times["airy_remesh"] = time.perf_counter() - t
+    plane_tuple = tuple(plane_list)
+
+    t = time.perf_counter()
+    yield Stage("project", f"vertical projection of {q_mesh.n_vertices} vertices onto the design")
+    qv = q_mesh.vertices
+    w_airy = forces_from_airy(qv, q_mesh.faces, qv[:, 2], edges=q_mesh.edges) / s
+    m1v, _ = project_vertically(qv, design)
+    m1 = q_mesh.with_vertices(m1v)
+    supp1, support_offsets = map_supports(design, fr.supports, m1)
+    loads0 = area_load * m1.vertex_areas(plan=plan_load)
+    w0 = _initial_forces(m1, w_airy, supp1, loads0)
+    sign = _final_sign(force_sign, fr.w)
+    times["project"] = time.perf_counter() - t
+
+    if fix_supports is None:
+        fix_supports = vertical and not pq
+    t = time.perf_counter()
+    wts = weights if weights is not None else (FUNICULAR_PQ_WEIGHTS if pq else FUNICULAR_WEIGHTS)
+    if pq and wts.pq == 0:
+        wts = Weights(**{**wts.as_dict(), "pq": 1.0})
+    if not pq and weights is None:
+        wts = Weights(**{**wts.as_dict(), "pq": 0.0})
+    if wts.static == 0:
+        raise InputError("the static weight must be positive for a funicular mesh")
+    yield Stage("optimize", f"optimising {m1.n_vertices} vertices: E_static + P"
+                + (" + PQ" if pq else "") + " + fairness + proximity")
+    problem = Problem(mesh=m1, weights=wts, planes=plane_tuple, reference=(design.vertices, design.faces),
+                      fixed=supp1 if fix_supports else None, supports=supp1, area_load=float(area_load),
+                      plan_load=plan_load, forces=w0, force_sign=sign)
+    result = yield from iter_solve(problem, iterations=iterations)
+    times["optimize"] = time.perf_counter() - t
+    if result.status == "diverged":
+        raise SolverError(f"the P+F optimisation failed: {result.message}")
+    if result.forces is None:
+        raise SolverError("the optimiser returned no forces")
+    forces1 = result.forces
+    mesh = result.mesh
+    loads1 = area_load * mesh.vertex_areas(plan=plan_load)
+    report = funicular_report(mesh, forces1, supp1, loads1, result.planes,
+                              reference=(design.vertices, design.faces), pq=pq)
+    notes = []
+    design_boundary = np.unique(np.concatenate(design.boundary_loops))
+    if vertical and not fr.supports[design_boundary].all():
+        notes.append(
+            "the design has unsupported boundary vertices: with vertical planes a V-line that ends "
+            "at a free vertex carries no force (its only V-edge must have no component across the "
+            "U-plane there), and a U-line that ends at a free vertex needs V-edges with force; a "
+            "remeshed boundary that follows neither family (a staircase) therefore cannot be in "
+            "equilibrium exactly, and free edges must run along V-lines whose ends are supported")
+    report.update({
+        "notes": notes,
+        "force_sign": sign or "free",
+        "plan_load": bool(plan_load),
+        "area_load": float(area_load),
+        "edge_length_target": h,
+        "vertical_planes": bool(vertical),
+        "design": {
+            "V": design.n_vertices, "F": design.n_faces, "E": int(design.edges.shape[0]),
+            "forces": source,
+            "equilibrium_max_over_mean_load": fr.max_residual,
+            "equilibrium_mean_over_mean_load": fr.mean_residual,
+            "compression_edges": fr.n_compression, "tension_edges": fr.n_tension,
+            "supports": int(fr.supports.sum()),
+        },
+        "airy": {"scale": s, "fit_rms_over_diagonal": airy.fit_rms / diag,
+                 "closing_spread": float(airy.airy.max_spread)},
+        "airy_remesh": ({"delta_f_max": rat.report["delta_f_max"], "V": rat.report["V"],
+                         "family": rat.report["family"], "auto": rat.report.get("auto"),
+                         "warnings": rat.report["warnings"]} if rat is not None else
+                        {"delta_f_max": float(face_planarity(q_mesh.vertices, q_mesh.faces).max()),
+                         "V": q_mesh.n_vertices}),
+        "support_offset_max": float(support_offsets.max()) if support_offsets.size else 0.0,
+        "planes": [{"normal": nrm.tolist(), "offset": float(off)}
+                   for nrm, off in zip(result.plane_normals, result.plane_offsets, strict=True)],
+        "iterations": result.iterations,
+        "status": result.status,
+        "energies": result.energies,
+        "backend": result.backend,
+        "seconds": {**times, "total": time.perf_counter() - t_start},
+    })
+    return FunicularResult(mesh=mesh, forces=forces1, loads=loads1, supports=supp1,
+                           planes=result.planes, plane_normals=result.plane_normals,
+                           plane_offsets=result.plane_offsets, optimized=result, design=design,
+                           design_forces=fr, airy=airy, airy_mesh=q_mesh, rationalized=rat,
+                           report=report)
+
+
+def _remesh_airy_general(design: TriangleSurface, phi_surf: TriangleSurface, planes: PlaneSpec,
+                         h: float, iterations: int):
+    """Fig. 11(d): remesh Φ' along the conjugate field of the projected planar sections of M.
+
+    The plane parameter of the planes on M lives on the shared vertices, so on Φ' its iso-lines
+    are the vertical projections of M's planar sections; t1 follows them on Φ', t2 is conjugate
+    on Φ'.  The grid is optimised for planar faces with proximity to Φ' (no planar polylines on
+    Φ'); the planes become free plane constraints after the projection onto M.
+    """
+    if planes.normals is None or planes.offsets is None:
+        raise InputError("non-vertical planes need normals and offsets")
+    family = PlaneFamily(planes.normals, planes.offsets)
+    order = np.argsort(family.offsets)
+    nrm = family.normals[order]
+    off = family.offsets[order]
+    # consistently oriented normals (neighbours positive), so the fractional index is monotone
+    flip = np.concatenate([[1.0], np.sign(np.einsum("ij,ij->i", nrm[1:], nrm[:-1]))])
+    flip = np.cumprod(np.where(flip == 0, 1.0, flip))
+    nrm = nrm * flip[:, None]
+    off = off * flip
+    yield Stage("curvature", f"jet fitting on the Airy surface ({phi_surf.n_faces} triangles)")
+    curv = jet_fit_curvature(phi_surf)
+    yield Stage("remesh", "conjugate field of the projected plane sections on the Airy surface")
+    phi = plane_parameter(design, nrm, off)
+    cfield = conjugate_field(phi_surf, curv, phi)
+    rem = remesh(phi_surf, cfield, phi, planes=None, edge_length=h)
+    mesh = rem.mesh
+    yield Stage("optimize", f"planar faces of the remeshed Airy surface ({mesh.n_vertices} vertices)")
+    prob = Problem(mesh=mesh, weights=_AIRY_PQ_WEIGHTS, reference=(phi_surf.vertices, phi_surf.faces))
+    res = yield from iter_solve(prob, iterations=iterations)
+    if res.status == "diverged":
+        raise SolverError(f"the PQ remeshing of the Airy surface failed: {res.message}")
+    plane_list = []
+    by_index: dict[int, list] = {}
+    for pl in mesh.families[0].polylines:
+        by_index.setdefault(pl.index, []).append(pl.vertices)
+    for j, parts in sorted(by_index.items()):
+        verts = np.unique(np.concatenate(parts))
+        k = int(rem.plane_index[j])
+        if len(verts) < 3 or not 0 <= k < len(off):
+            continue
+        plane_list.append(PlaneConstraint(vertices=verts, orientation="free", normal=nrm[k],
+                                          offset=float(off[k]), family="U", index=int(j)))
+    return res.mesh, plane_list
+
+
+def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
+              loads=None, plan_load: bool = True, edge_length: float | None = None, pq: bool = False,
+              iterations: int = 20, airy_iterations: int = 10, weights: Weights | None = None,
+              force_sign: str = "auto",
+              fix_supports: bool | None = None, equilibrium_tol: float = 1e-3) -> FunicularResult:
+    """Remesh a funicular triangle mesh by a P+F (``pq``: P+PQ+F) quad mesh (Section 3.2.3).
+
+    Parameters
+    ----------
+    design : TriangleSurface
+        The funicular design M; its top view must not fold.
+    forces : (E,) array_like or None
+        Force densities per ``design.edges``; None computes them (:func:`design_forces`).
+    supports : int indices or (n,) bool mask of the design's supported vertices.
+    area_load : float, keyword-only
+        Load per unit area (positive downward) for the quad mesh, times its barycentric vertex
+        areas (of the top view with ``plan_load``), differentiated in the optimiser.
+    planes : PlaneSpec, keyword-only
+        (d, θ) picks, ``auto=K`` vertical planes, or normals/offsets; for picks and auto the
+        quality map is the Airy surface's (d about its centroid).  Non-vertical planes follow
+        Fig. 11(d).
+    loads : (n,) array_like, keyword-only, optional
+        The design's vertex loads for its equilibrium check (default: ``area_load`` × its
+        barycentric vertex areas).
+    plan_load : bool
+        Area load over the top view (default) or over the surface.
+    edge_length : float, optional
+        Target edge length (default: the design's bounding-box diagonal / 30).
+    pq : bool
+        Planar faces too (P+PQ+F, Fig. 13).
+    iterations : int
+        Optimiser iterations for M₁ (measured on a 48 × 32 vault remeshed to 689 vertices: the
+        worst vertex, next to a support, reached 7e-4 of the mean load after 10 iterations and
+        7e-5 after 20).
+    airy_iterations : int
+        Optimiser iterations for the PQ remeshing Φ₁ of the Airy surface.
+    weights : Weights, optional
+        λ of Eq. (16) for M₁ (default :data:`FUNICULAR_WEIGHTS` / :data:`FUNICULAR_PQ_WEIGHTS`).
+    force_sign : "auto", "compression", "tension" or "free"
+        Sign of the design forces (see :func:`design_forces`) and of the optimised ones ("auto":
+        the design's sign when it has one).
+    fix_supports : bool, optional
+        Keep the supports of M₁ where the projection put them.  By default only for vertical
+        planes without ``pq``; otherwise they move, held near the design by proximity only: a
+        face whose four corners are fixed supports (at a corner of the remeshed boundary) cannot
+        be made planar (measured: δ_f 1.9e-3 fixed against 3.8e-4 free on the paraboloid of the
+        tests, planes at 60°), and a polyline with four fixed supports off its tilted plane
+        cannot be made planar (δ_P 2.9e-3 fixed against 6e-5 free, vault, planes tilted 10°).
+    equilibrium_tol : float
+        Largest equilibrium residual of the design, relative to its mean load.
+
+    Returns
+    -------
+    FunicularResult
+
+    Raises
+    ------
+    InputError
+        For a design that cannot be balanced (naming the worst vertices), a folded top view,
+        bad planes or options.
+    SolverError
+        When an optimisation diverges.
+    """
+    gen = iter_pf_remesh(design, forces, supports, area_load=area_load, planes=planes, loads=loads,
+                         plan_load=plan_load, edge_length=edge_length, pq=pq, iterations=iterations,
+                         airy_iterations=airy_iterations, weights=weights, force_sign=force_sign,
+                         fix_supports=fix_supports,
+                         equilibrium_tol=equilibrium_tol)
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+
+
+# ---------------------------------------------------------------------------------- Fig. 12
+def paraboloid_grid(nx: int, ny: int, lx: float, ly: float, *, a: float, c: float = 0.0,
+                    angle: float = 0.0, perturb: float = 0.0, seed: int = 0) -> QuadMesh:
+    """A grid on the paraboloid z = c − (x² + y²)/a over a rectangle rotated by ``angle``.
+
+    The grid lines run in the plan directions ``angle`` and ``angle + 90°`` (conjugate on the
+    paraboloid, whose second form is a multiple of the plan metric), so the unperturbed grid is
+    a translational net: planar faces, both families in vertical planes.  ``perturb`` moves the
+    interior vertices in plan by a uniform random offset of up to that fraction of the spacing
+    and lifts them back onto the paraboloid (a non-planar, unbalanced start).
+    """
+    if int(nx) < 2 or int(ny) < 2:
+        raise InputError(f"the paraboloid grid needs at least 2 x 2 quads, got {nx} x {ny}")
+    if not (np.isfinite(a) and a != 0):
+        raise InputError(f"the paraboloid parameter a must be finite and non-zero, got {a}")
+    u = np.linspace(-0.5 * lx, 0.5 * lx, int(nx) + 1)
+    w = np.linspace(-0.5 * ly, 0.5 * ly, int(ny) + 1)
+    U, W = np.meshgrid(u, w, indexing="ij")
+    ca, sa = np.cos(angle), np.sin(angle)
+    X = ca * U - sa * W
+    Y = sa * U + ca * W
+    if perturb:
+        rng = np.random.default_rng(seed)
+        h = min(lx / nx, ly / ny)
+        d = rng.uniform(-perturb * h, perturb * h, size=(*X.shape, 2))
+        d[[0, -1], :] = 0.0
+        d[:, [0, -1]] = 0.0
+        X = X + d[..., 0]
+        Y = Y + d[..., 1]
+    Z = c - (X**2 + Y**2) / a
+    return QuadMesh.from_grid(np.stack([X, Y, Z], axis=2))
+
+
+def _paraboloid_reference(lx: float, ly: float, a: float, c: float, angle: float, n: int = 48):
+    u = np.linspace(-0.6 * lx, 0.6 * lx, n + 1)
+    w = np.linspace(-0.6 * ly, 0.6 * ly, n + 1)
+    U, W = np.meshgrid(u, w, indexing="ij")
+    X = np.cos(angle) * U - np.sin(angle) * W
+    Y = np.sin(angle) * U + np.cos(angle) * W
+    ref = QuadMesh.from_grid(np.stack([X, Y, c - (X**2 + Y**2) / a], axis=2))
+    return ref.vertices, ref.triangulated()
+
+
+def pp_pq_f_paraboloid(nx: int = 10, ny: int = 8, lx: float = 10.0, ly: float = 8.0, *,
+                       a: float = 12.0, c: float = 3.0, area_load: float = 1.0, angle: float = 0.0,
+                       perturb: float = 0.2, seed: int = 0, iterations: int = 20,
+                       weights: Weights | None = None) -> FunicularResult:
+    """PP+PQ+F mesh on the self-Airy paraboloid (Fig. 12), optimised from a perturbed grid.
+
+    Both families are constrained to vertical planes (E_PP), faces to be planar (E_PQ), the
+    mesh to be in equilibrium under ``area_load`` over the top view (E_static), close to the
+    exact paraboloid; the boundary is supported and fixed.  Forces start from least squares.
+    The exact solution family is known: any grid of lines in two orthogonal plan directions on
+    the paraboloid balances the plan load with φ = −(q a² / 8) z + affine as Airy surface.
+
+    Measured (20 iterations): from ``perturb`` = 0.25 of the spacing the 10 × 8 and 14 × 11 grids
+    reach equilibrium 3e-5, δ_P 5e-6, δ_f 3e-4; the 20 × 16 grid does from 0.1 but stalls at
+    1.4e-2 from 0.25 (a local minimum of the Gauss–Newton iteration, also with 40 iterations).
+    """
+    mesh = paraboloid_grid(nx, ny, lx, ly, a=a, c=c, angle=angle, perturb=perturb, seed=seed)
+    supports = np.flatnonzero(mesh.boundary_vertex_mask)
+    ref = _paraboloid_reference(lx, ly, a, c, angle)
+    planes = (tuple(_vertical_planes(mesh, "U")) + tuple(_vertical_planes(mesh, "V")))
+    wts = weights if weights is not None else Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02,
+                                                      prox=0.1, prox_tan=0.2)
+    problem = Problem(mesh=mesh, weights=wts, planes=planes, reference=ref, fixed=supports,
+                      supports=supports, area_load=float(area_load), plan_load=True,
+                      force_sign="compression" if area_load * a > 0 else "tension")
+    gen = iter_solve(problem, iterations=iterations)
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            result = stop.value
+            break
+    if result.status == "diverged" or result.forces is None:
+        raise SolverError(f"the PP+PQ+F optimisation failed: {result.message}")
+    out = result.mesh
+    loads = area_load * out.vertex_areas(plan=True)
+    report = funicular_report(out, result.forces, supports, loads, result.planes, reference=ref, pq=True)
+    report.update({"iterations": result.iterations, "status": result.status,
+                   "energies": result.energies, "force_sign": problem.force_sign})
+    return FunicularResult(mesh=out, forces=result.forces, loads=loads, supports=supports,
+                           planes=result.planes, plane_normals=result.plane_normals,
+                           plane_offsets=result.plane_offsets, optimized=result, report=report)
+
+
+def _vertical_planes(mesh: QuadMesh, family: str):
+    fam = {f.name: f for f in mesh.families}[family]
+    for pl in fam.polylines:
+        if len(pl.vertices) >= 3:
+            yield PlaneConstraint(vertices=pl.vertices, orientation="vertical", family=family,
+                                  index=pl.index)

@@ -1,0 +1,266 @@
+"""The headless funicular commands: ``formfind`` and ``funicular`` (issue 5)."""
+
+import json
+
+import numpy as np
+import pytest
+
+import app.funicular_cmd  # noqa: F401  (registers the commands until app.cli imports it)
+from app.cli import main
+from app.output import read_quad_mesh, write_quad_obj
+from app.surface_io import load_surface
+from solver.airy import isotropic_angles
+from solver.formfind import rectangular_grid
+
+TARGET = 1e-3
+
+
+def _read_obj(path):
+    v, lines, faces = [], [], []
+    for line in path.read_text().splitlines():
+        if not line or line.startswith("#"):
+            continue
+        tag, *rest = line.split()
+        if tag == "v":
+            v.append([float(x) for x in rest])
+        elif tag == "l":
+            lines.append([int(x) - 1 for x in rest])
+        elif tag == "f":
+            faces.append([int(x) - 1 for x in rest])
+    return np.array(v), np.array(lines, np.int64), np.array(faces, np.int64)
+
+
+def _forces(doc):
+    e = np.array([[a, b] for a, b, _ in doc["edges"]], np.int64)
+    w = np.array([x for _, _, x in doc["edges"]])
+    loads = dict((i, p) for i, p in doc["loads"])
+    return e, w, np.array(doc["supports"], np.int64), loads
+
+
+def _residual(v, e, w, supports, loads):
+    f = w[:, None] * (v[e[:, 0]] - v[e[:, 1]])
+    acc = np.zeros_like(v)
+    np.add.at(acc, e[:, 0], f)
+    np.add.at(acc, e[:, 1], -f)
+    free = np.setdiff1d(np.arange(len(v)), supports)
+    p = np.array([loads.get(int(i), 0.0) for i in free])
+    acc = acc[free]
+    acc[:, 2] -= p
+    return np.linalg.norm(acc, axis=1) / np.abs(p).mean()
+
+
+@pytest.fixture(scope="module")
+def vault_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("vault")
+    assert main(["formfind", "--kind", "vault", "--size", "12", "8", "--grid", "18", "12", "--rise", "3",
+                 "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def corners_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("corners")
+    assert main(["formfind", "--kind", "corners", "--size", "8", "8", "--grid", "10", "10", "--rise", "2",
+                 "--out", str(out)]) == 0
+    return out
+
+
+def test_formfind_writes_a_balanced_triangulated_surface(vault_dir):
+    surface = load_surface(vault_dir / "surface.obj")
+    doc = json.loads((vault_dir / "forces.json").read_text())
+    e, w, supports, loads = _forces(doc)
+    assert surface.n_vertices == 19 * 13 and surface.faces.shape == (2 * 18 * 12, 3)
+    assert _residual(surface.vertices, e, w, supports, loads).max() < 1e-10
+    assert (w > 0).all()  # a compression vault
+    report = json.loads((vault_dir / "report.json").read_text())
+    assert report["equilibrium_max_over_mean_load"] < 1e-10
+    assert report["rise"] == pytest.approx(3.0) and np.ptp(surface.vertices[:, 2]) == pytest.approx(3.0)
+    boundary = np.unique(np.concatenate(surface.boundary_loops))
+    assert np.array_equal(np.sort(supports), boundary)
+
+
+def test_funicular_on_a_form_found_vault_meets_the_targets(vault_dir, tmp_path):
+    out = tmp_path / "pf"
+    code = main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
+                 "--load", "1", "--auto", "12", "--out", str(out)])
+    assert code == 0
+    for name in ("mesh.obj", "polylines.json", "forces.json", "airy.obj", "reciprocal.obj", "report.json"):
+        assert (out / name).is_file(), name
+    mesh = read_quad_mesh(out / "mesh.obj")
+    v = mesh.vertices
+    doc = json.loads((out / "forces.json").read_text())
+    e, w, supports, loads = _forces(doc)
+    # the loads are the area load times the plan vertex areas of the result
+    plan_areas = mesh.vertex_areas(plan=True)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    assert np.allclose([loads[int(i)] for i in free], plan_areas[free])
+    assert _residual(v, e, w, supports, loads).max() < TARGET
+    assert (w > 0).all()  # compression only
+    report = json.loads((out / "report.json").read_text())
+    assert report["targets_met"] and report["delta_P_max"] < TARGET
+    assert report["distance_mean_over_diagonal"] < 0.01
+    assert report["tension_edges"] == 0 and report["compression_edges"] == len(w)
+    # polylines.json: the planar polylines lie in vertical planes
+    fams = json.loads((out / "polylines.json").read_text())["families"]
+    planar = [pl for pl in fams[0]["polylines"] if "plane" in pl]
+    assert len(planar) >= 8
+    for pl in planar:
+        n, o = np.array(pl["plane"]["normal"]), pl["plane"]["offset"]
+        assert abs(n[2]) < 1e-12
+        assert np.abs(v[pl["vertices"]] @ n - o).max() < TARGET * 15
+    # airy.obj is the stress surface: isotropic angles = w × plan length (Eq. 4)
+    av, _, af = _read_obj(out / "airy.obj")
+    assert np.allclose(av[:, :2], v[:, :2])
+    beta = isotropic_angles(av, af, av[:, 2], edges=e)
+    plan = np.linalg.norm(v[e[:, 1], :2] - v[e[:, 0], :2], axis=1)
+    assert np.array_equal(e, mesh.edges)  # forces.json lists the edges in mesh order
+    interior = ~mesh.boundary_edge_mask
+    assert np.all(beta[~interior] == 0)
+    assert np.allclose(beta[interior], (w * plan)[interior], rtol=0, atol=1e-2 * (w * plan).max())
+    # reciprocal.obj: one vertex per face, one line per interior edge, each as long as the
+    # horizontal force it stands for
+    rv, rl, _ = _read_obj(out / "reciprocal.obj")
+    assert rv.shape[0] == mesh.n_faces and rl.shape[0] == interior.sum()
+    lengths = np.sort(np.linalg.norm(rv[rl[:, 0]] - rv[rl[:, 1]], axis=1))
+    assert np.allclose(lengths, np.sort((w * plan)[interior]), rtol=0, atol=1e-2 * (w * plan).max())
+
+
+def test_formfind_shell_on_corners_and_funicular(corners_dir, tmp_path):
+    surface = load_surface(corners_dir / "surface.obj")
+    e, w, supports, loads = _forces(json.loads((corners_dir / "forces.json").read_text()))
+    assert supports.size == 4 and (w > 0).all()
+    assert _residual(surface.vertices, e, w, supports, loads).max() < 1e-10
+    out = tmp_path / "pf"
+    assert main(["funicular", str(corners_dir / "surface.obj"), "--forces", str(corners_dir / "forces.json"),
+                 "--supports", "corners", "--load", "1", "--planes", str(_planes(tmp_path)), "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["design"]["forces"] == "given" and report["design"]["equilibrium_max_over_mean_load"] < 1e-10
+    assert report["supports"] == 4
+    w1 = np.array([x for _, _, x in json.loads((out / "forces.json").read_text())["edges"]])
+    assert (w1 > 0).all() and report["targets"]["compression_only"]
+    assert report["distance_mean_over_diagonal"] < 0.01
+    assert report["notes"]  # the static obstruction of free edges is explained
+
+
+@pytest.mark.xfail(strict=True, reason="P+F with vertical planes cannot balance free edges that follow "
+                                       "neither polyline family (see the report's notes)")
+def test_funicular_shell_on_corners_equilibrium(corners_dir, tmp_path):
+    out = tmp_path / "pf"
+    main(["funicular", str(corners_dir / "surface.obj"), "--forces", str(corners_dir / "forces.json"),
+          "--load", "1", "--planes", str(_planes(tmp_path)), "--out", str(out)])
+    report = json.loads((out / "report.json").read_text())
+    assert report["equilibrium_max_over_mean_load"] < TARGET
+
+
+def _planes(tmp_path):
+    p = tmp_path / "planes.json"
+    p.write_text(json.dumps({"planes": [{"d": 0.0, "theta": 90.0}], "n_planes": 11}))
+    return p
+
+
+def test_formfind_on_a_plan_obj(tmp_path):
+    plan = rectangular_grid(8, 6, 8.0, 6.0)
+    path = tmp_path / "plan.obj"
+    write_quad_obj(path, plan.vertices, plan.faces)
+    out = tmp_path / "ff"
+    assert main(["formfind", str(path), "--supports", "corners", "--boundary-w", "6", "--load", "2",
+                 "--out", str(out)]) == 0
+    surface = load_surface(out / "surface.obj")
+    e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
+    assert supports.size == 4
+    assert _residual(surface.vertices, e, w, supports, loads).max() < 1e-10
+    # loads: 2 × the plan's barycentric vertex areas, as given to the form-finding
+    free = np.setdiff1d(np.arange(plan.n_vertices), supports)
+    assert np.allclose([loads[int(i)] for i in free], 2 * plan.vertex_areas(plan=True)[free])
+    assert np.sort(w)[-1] == 6.0 and (w == 1.0).sum() == (~plan.boundary_edge_mask).sum()
+
+
+def test_formfind_cable_net_is_in_tension(tmp_path):
+    out = tmp_path / "net"
+    assert main(["formfind", "--kind", "cable-net", "--grid", "8", "8", "--size", "6", "6", "--out", str(out)]) == 0
+    e, w, supports, _ = _forces(json.loads((out / "forces.json").read_text()))
+    assert (w < 0).all() and supports.size == 4
+    report = json.loads((out / "report.json").read_text())
+    assert report["equilibrium_max_over_mean_force"] < 1e-10 and report["tension_edges"] == len(w)
+
+
+# ---------------------------------------------------------------------------------- bad input
+def _fails(capsys, argv, *needles):
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    errors = [line for line in err if line.startswith("planarlines: error:")]
+    assert len(errors) == 1 and "Traceback" not in "\n".join(err)
+    for needle in needles:
+        assert needle in errors[0], errors[0]
+    return errors[0]
+
+
+def test_surface_not_in_equilibrium_is_refused_with_the_worst_vertices(corners_dir, tmp_path, capsys):
+    # without its forces file the corner shell is checked against the loads of its triangles,
+    # which its geometry cannot balance
+    msg = _fails(capsys, ["funicular", str(corners_dir / "surface.obj"), "--supports", "corners", "--load", "1",
+                          "--auto", "8", "--out", str(tmp_path / "x")], "equilibrium", "worst: vertex")
+    assert "of the mean load" in msg
+
+
+def test_bad_forces_files(vault_dir, tmp_path, capsys):
+    surface = str(vault_dir / "surface.obj")
+    base = ["funicular", surface, "--load", "1", "--auto", "8", "--supports", "boundary", "--out", str(tmp_path / "x")]
+    cases = {
+        "syntax.json": ('{"edges": [[0, 1, 1.0]', "not valid JSON"),
+        "shape.json": ('{"edges": [[0, 1]]}', "edge entry 0"),
+        "value.json": ('{"edges": [[0, 1, "a"]]}', "edge entry 0"),
+        "missing.json": ('{"edges": [[0, 100, 1.0]]}', "not an edge of the surface"),
+        "range.json": ('{"edges": [[0, 100000, 1.0]]}', "outside"),
+        "twice.json": ('{"edges": [[0, 1, 1.0], [1, 0, 2.0]]}', "listed twice"),
+        "kind.json": ('[1, 2, 3]', "expected"),
+    }
+    for name, (text, needle) in cases.items():
+        p = tmp_path / name
+        p.write_text(text)
+        _fails(capsys, base + ["--forces", str(p)], name, needle)
+    _fails(capsys, base + ["--forces", str(tmp_path / "nope.json")], "no such")
+    # valid JSON but forces that do not balance the loads
+    doc = json.loads((vault_dir / "forces.json").read_text())
+    for item in doc["edges"]:
+        item[2] *= 1.5
+    p = tmp_path / "scaled.json"
+    p.write_text(json.dumps(doc))
+    _fails(capsys, base + ["--forces", str(p)], "cannot be brought into equilibrium")
+
+
+def test_bad_supports_files(vault_dir, tmp_path, capsys):
+    base = ["funicular", str(vault_dir / "surface.obj"), "--load", "1", "--auto", "8", "--out", str(tmp_path / "x")]
+    cases = {
+        "words.txt": ("1 2 three", "three"),
+        "range.json": ("[0, 1, 99999]", "outside"),
+        "empty.json": ("[]", "lists no vertex"),
+        "float.json": ("[0, 1.5]", "not a vertex index"),
+        "object.json": ('{"fixed": [1]}', "supports"),
+    }
+    for name, (text, needle) in cases.items():
+        p = tmp_path / name
+        p.write_text(text)
+        _fails(capsys, base + ["--supports", str(p)], name, needle)
+    _fails(capsys, base, "--supports")  # neither --supports nor a forces file with supports
+    _fails(capsys, base + ["--supports", str(tmp_path / "none.txt")], "no such supports file")
+
+
+def test_supports_from_a_plain_text_file_and_bad_planes(vault_dir, tmp_path, capsys):
+    surface = load_surface(vault_dir / "surface.obj")
+    idx = np.unique(np.concatenate(surface.boundary_loops))
+    p = tmp_path / "supports.txt"
+    p.write_text(" ".join(str(i) for i in idx))
+    out = tmp_path / "pf"
+    assert main(["funicular", str(vault_dir / "surface.obj"), "--supports", str(p), "--load", "1", "--auto", "8",
+                 "--iterations", "3", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["design"]["supports"] == idx.size and report["design"]["forces"] == "compression"
+    bad = tmp_path / "planes.json"
+    bad.write_text('{"planes": [{"d": 0}]}')
+    _fails(capsys, ["funicular", str(vault_dir / "surface.obj"), "--supports", "boundary", "--load", "1",
+                    "--planes", str(bad), "--out", str(tmp_path / "y")], "planes.json")
+    _fails(capsys, ["funicular", str(vault_dir / "surface.obj"), "--supports", "boundary", "--load", "0",
+                    "--auto", "4", "--out", str(tmp_path / "y")], "--load")
+    _fails(capsys, ["formfind", str(tmp_path / "nope.obj"), "--out", str(tmp_path / "z")], "nope.obj")

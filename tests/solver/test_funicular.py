@@ -1,0 +1,265 @@
+"""P+F and P+PQ+F meshes (paper Section 3.2.3, Figs. 11–12): targets of issue 5.
+
+Convention: Σ_j w_ij (v_i − v_j) = (0, 0, p_i) at free vertices, p > 0 down, w > 0 compression.
+"""
+
+import numpy as np
+import pytest
+
+from solver.airy import airy_from_forces, forces_from_airy, isotropic_angles
+from solver.errors import InputError
+from solver.forces import edge_lookup, vertex_loads
+from solver.formfind import shell_on_corners, vault_on_rectangle
+from solver.funicular import (
+    airy_surface,
+    corner_vertices,
+    design_forces,
+    map_supports,
+    paraboloid_grid,
+    pf_remesh,
+    pp_pq_f_paraboloid,
+    project_vertically,
+)
+from solver.metrics import face_planarity, polyline_planarity
+from solver.rationalize import PlaneSpec
+from solver.surface import TriangleSurface
+
+TARGET = 1e-3
+
+
+def _residual(v, edges, w, supports, loads):
+    """Σ_j w_ij (v_i − v_j) − (0, 0, p_i) at the free vertices, written out independently."""
+    f = w[:, None] * (v[edges[:, 0]] - v[edges[:, 1]])
+    acc = np.zeros_like(v)
+    np.add.at(acc, edges[:, 0], f)
+    np.add.at(acc, edges[:, 1], -f)
+    acc[:, 2] -= loads
+    free = np.setdiff1d(np.arange(v.shape[0]), supports)
+    return np.linalg.norm(acc[free], axis=1) / np.abs(loads[free]).mean()
+
+
+def _triangulated(model):
+    m = model.mesh
+    return TriangleSurface(m.vertices, m.triangulated(), name="design")
+
+
+def _forces_on(design, model):
+    """The form-finding forces on the triangle mesh's edges (the diagonals carry nothing)."""
+    e = design.edges
+    idx = edge_lookup(model.mesh.edges, e[:, 0], e[:, 1], design.n_vertices)
+    return np.where(idx >= 0, model.w[np.maximum(idx, 0)], 0.0)
+
+
+@pytest.fixture(scope="module")
+def vault():
+    model = vault_on_rectangle(18, 12, 12.0, 8.0, rise=3.0)
+    return model, _triangulated(model)
+
+
+@pytest.fixture(scope="module")
+def paraboloid():
+    """A triangulated grid on z = c − (x² + y²)/a with its exact forces under a plan load q:
+    w = q a k / (4 h) on edges of length h in plan across spacing k (diagonals carry nothing)."""
+    nx, ny, lx, ly, a, c, q = 20, 16, 10.0, 8.0, 12.0, 3.0, 1.0
+    g = paraboloid_grid(nx, ny, lx, ly, a=a, c=c)
+    design = TriangleSurface(g.vertices, g.triangulated(), name="paraboloid")
+    v, e = design.vertices, design.edges
+    d = np.abs(v[e[:, 1], :2] - v[e[:, 0], :2])
+    hx, hy = lx / nx, ly / ny
+    w = np.where(d[:, 1] < 1e-12, q * a * hy / (4 * hx), np.where(d[:, 0] < 1e-12, q * a * hx / (4 * hy), 0.0))
+    supports = np.flatnonzero(g.boundary_vertex_mask)
+    loads = q * g.vertex_areas(plan=True)
+    return dict(design=design, w=w, supports=supports, loads=loads, a=a, q=q)
+
+
+# ---------------------------------------------------------------------------------- stages
+def test_design_forces_prefer_compression_and_balance_exactly(vault):
+    model, design = vault
+    loads = vertex_loads(design.vertices, design.faces, 1.0, plan=True)
+    fr, source = design_forces(design, model.supports, loads)
+    assert source == "compression"
+    assert fr.max_residual < 1e-9 and (fr.w >= 0).all()
+    # residual written out independently
+    assert _residual(design.vertices, design.edges, fr.w, model.supports, loads).max() < 1e-9
+    with pytest.raises(InputError, match="tension-only"):
+        design_forces(design, model.supports, loads, sign="tension")
+
+
+def test_design_not_in_equilibrium_names_the_worst_vertices():
+    # the corner shell balances its own (quad plan) loads, not those of its triangulation
+    model = shell_on_corners(8, 8, 8.0, 8.0, rise=2.0)
+    design = _triangulated(model)
+    loads = vertex_loads(design.vertices, design.faces, 1.0, plan=True)
+    with pytest.raises(InputError, match=r"cannot be brought into equilibrium.*worst: vertex \d+"):
+        design_forces(design, model.supports, loads)
+    fr, source = design_forces(design, model.supports, model.loads, forces=_forces_on(design, model))
+    assert source == "given" and fr.max_residual < 1e-9
+
+
+def test_paraboloid_is_self_airy(paraboloid):
+    """φ = −(q a² / 8) z + affine, so the fitted scale s (z ≈ s φ + ...) is −8 / (q a²)."""
+    p = paraboloid
+    airy = airy_surface(p["design"], p["w"])
+    assert airy.fit_rms < 1e-10 * p["design"].bbox_diagonal
+    assert airy.scale == pytest.approx(-8.0 / (p["q"] * p["a"] ** 2), rel=1e-9)
+    # Eq. (4) on the fitted surface: isotropic angles are s times the horizontal forces
+    s = airy.surface
+    beta = isotropic_angles(s.vertices, s.faces, s.vertices[:, 2], edges=s.edges)
+    plan = np.linalg.norm(s.vertices[s.edges[:, 1], :2] - s.vertices[s.edges[:, 0], :2], axis=1)
+    inner = np.abs(beta) > 0
+    assert np.allclose(beta[inner], airy.scale * p["w"][inner] * plan[inner], rtol=1e-8, atol=1e-12)
+
+
+def test_project_vertically_interpolates_in_the_top_view(paraboloid, rng):
+    design = paraboloid["design"]
+    pts = np.column_stack([rng.uniform(-4.9, 4.9, 200), rng.uniform(-3.9, 3.9, 200), rng.normal(size=200)])
+    out, inside = project_vertically(pts, design)
+    assert inside.all() and np.array_equal(out[:, :2], pts[:, :2])
+    exact = 3.0 - (pts[:, 0] ** 2 + pts[:, 1] ** 2) / 12.0
+    # linear interpolation of a quadratic on triangles of size h: error below h² max|∇²z| / 8
+    h2 = (10 / 20) ** 2 + (8 / 16) ** 2
+    assert np.abs(out[:, 2] - exact).max() < h2 * (2 / 12.0) / 4
+    assert np.all(out[:, 2] <= exact + 1e-12)  # chords lie below a concave surface
+    at_vertices, _ = project_vertically(design.vertices + [0, 0, 5.0], design)
+    assert np.allclose(at_vertices, design.vertices, atol=1e-12)
+    outside, inside = project_vertically([[20.0, 0.0, 0.0]], design)
+    assert not inside[0] and outside[0, 0] == 20.0
+
+
+def test_corners_and_supports_carry_over():
+    model = shell_on_corners(8, 8, 8.0, 8.0, rise=2.0)
+    design = _triangulated(model)
+    assert np.array_equal(corner_vertices(design), np.sort(model.supports))
+    grid = paraboloid_grid(6, 6, 7.0, 7.0, a=10.0)  # any quad mesh inside the plan
+    supp, offsets = map_supports(design, model.supports, grid)
+    assert supp.size == 4 and offsets.size == 4
+    corners = design.vertices[model.supports, :2]
+    nearest = np.sqrt(((grid.vertices[None, :, :2] - corners[:, None]) ** 2).sum(-1)).min(axis=1)
+    assert np.allclose(np.sort(offsets), np.sort(nearest))
+    # a supported boundary supports every boundary vertex of the grid near it
+    vault = vault_on_rectangle(8, 8, 8.0, 8.0)
+    vdesign = _triangulated(vault)
+    supp, offsets = map_supports(vdesign, vault.supports, grid)
+    assert np.array_equal(supp, np.flatnonzero(grid.boundary_vertex_mask)) and offsets.size == 0
+
+
+# ---------------------------------------------------------------------------------- P+F
+def test_pf_remesh_of_a_form_found_vault_reaches_the_targets(vault):
+    model, design = vault
+    res = pf_remesh(design, None, model.supports, area_load=1.0,
+                    planes=PlaneSpec(picks=((0.0, np.radians(30.0)),)), edge_length=design.bbox_diagonal / 25)
+    mesh, w = res.mesh, res.forces
+    rep = res.report
+    assert rep["design"]["forces"] == "compression" and rep["force_sign"] == "compression"
+    # equilibrium at every free vertex, with the loads of the area load on the final top view
+    loads = 1.0 * mesh.vertex_areas(plan=True)
+    assert np.allclose(loads, res.loads)
+    assert _residual(mesh.vertices, mesh.edges, w, res.supports, loads).max() < TARGET
+    assert rep["equilibrium_max_over_mean_load"] < TARGET
+    # planar polylines in vertical planes
+    dp = polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes])
+    assert dp.max() < TARGET and rep["delta_P_max"] == pytest.approx(dp.max())
+    assert np.abs(res.plane_normals[:, 2]).max() < 1e-12
+    # vertical planes may turn about the vertical while optimising; they stay near the pick
+    assert np.abs(np.degrees(np.arctan2(-res.plane_normals[:, 0], res.plane_normals[:, 1])) % 180 - 30).max() < 1.0
+    # a compression-only shell, close to the design
+    assert (w > 0).all() and rep["tension_edges"] == 0
+    assert rep["distance_mean_over_diagonal"] < 0.01
+    assert len(res.planes) >= 8 and mesh.n_vertices > 100
+
+
+def test_pf_remesh_starts_the_forces_from_the_airy_mesh(vault):
+    """Φ₁ has planar faces, so its isotropic angles (Eq. 4) divided by the scale s balance the
+    top view of its vertical projection M₁ at every interior vertex (Section 3.2.3)."""
+    model, design = vault
+    res = pf_remesh(design, None, model.supports, area_load=1.0, planes=PlaneSpec(auto=8),
+                    edge_length=design.bbox_diagonal / 20, iterations=4)
+    phi1 = res.airy_mesh
+    assert face_planarity(phi1.vertices, phi1.faces).max() < 1e-3
+    m1, inside = project_vertically(phi1.vertices, design)
+    assert inside.mean() > 0.9
+    w0 = forces_from_airy(phi1.vertices, phi1.faces, phi1.vertices[:, 2], edges=phi1.edges) / res.airy.scale
+    assert (w0[~phi1.boundary_edge_mask] > 0).all()  # a compression vault has a convex Φ
+    e = phi1.edges
+    f = w0[:, None] * (m1[e[:, 0], :2] - m1[e[:, 1], :2])
+    acc = np.zeros((m1.shape[0], 2))
+    np.add.at(acc, e[:, 0], f)
+    np.add.at(acc, e[:, 1], -f)
+    interior = ~phi1.boundary_vertex_mask
+    typical = np.abs(f).max()
+    assert np.abs(acc[interior]).max() < 1e-2 * typical
+    # and Φ of the final mesh reproduces w × plan length across every interior edge (Eq. 4)
+    mesh = res.mesh
+    airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
+    v = airy.surface(mesh.vertices)
+    beta = isotropic_angles(v, mesh.faces, v[:, 2], edges=mesh.edges)
+    inner = ~mesh.boundary_edge_mask
+    plan = np.linalg.norm(v[mesh.edges[:, 1], :2] - v[mesh.edges[:, 0], :2], axis=1)
+    assert np.allclose(beta[inner], (res.forces * plan)[inner], rtol=0, atol=1e-2 * np.abs(res.forces * plan).max())
+
+
+def test_pf_remesh_with_tilted_planes(vault):
+    """Fig. 11(d): non-vertical planes, conjugate field of the projected sections on Φ."""
+    model, design = vault
+    tilt = np.radians(10.0)
+    n = np.array([np.cos(tilt), 0.0, np.sin(tilt)])
+    spec = PlaneSpec(normals=np.tile(n, (13, 1)), offsets=np.linspace(-5.5, 5.5, 13))
+    res = pf_remesh(design, None, model.supports, area_load=1.0, planes=spec, iterations=20,
+                    edge_length=design.bbox_diagonal / 25)
+    rep = res.report
+    assert not rep["vertical_planes"]
+    assert rep["equilibrium_max_over_mean_load"] < TARGET
+    assert rep["delta_P_max"] < TARGET
+    # the planes of polylines that reach free vertices stay near the given tilt (a boundary
+    # polyline made only of supports may turn further)
+    reaches_free = np.array([not np.isin(pc.vertices, res.supports).all() for pc in res.planes])
+    assert reaches_free.sum() >= len(res.planes) - 2
+    assert np.abs(np.abs(res.plane_normals[reaches_free] @ n) - 1).max() < 1e-2
+    assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
+
+
+def test_pf_remesh_refuses_unbalanced_designs():
+    model = shell_on_corners(8, 8, 8.0, 8.0, rise=2.0)
+    design = _triangulated(model)
+    with pytest.raises(InputError, match="equilibrium"):
+        pf_remesh(design, None, model.supports, area_load=1.0, planes=PlaneSpec(auto=6))
+
+
+# ---------------------------------------------------------------------------------- P+PQ+F
+def test_p_pq_f_remeshing_of_the_self_airy_paraboloid(paraboloid):
+    """Fig. 12 pipeline: Φ ∝ the design, P+PQ remeshing, projection, E_static + P + PQ."""
+    p = paraboloid
+    res = pf_remesh(p["design"], p["w"], p["supports"], area_load=p["q"], loads=p["loads"],
+                    planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=13), pq=True, edge_length=0.7)
+    rep = res.report
+    mesh = res.mesh
+    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert rep["delta_P_max"] < TARGET
+    assert face_planarity(mesh.vertices, mesh.faces).max() < TARGET
+    assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
+    # the unconstrained family comes out nearly planar as well (both are on a self-Airy surface)
+    assert rep["delta_P_family_max"]["V"] < 1e-2
+
+
+def test_pp_pq_f_paraboloid_both_families_planar():
+    q, a = 1.0, 12.0
+    res = pp_pq_f_paraboloid(10, 8, 10.0, 8.0, a=a, c=3.0, area_load=q, angle=np.radians(20.0), perturb=0.25)
+    mesh = res.mesh
+    v = mesh.vertices
+    rep = res.report
+    for fam in mesh.families:
+        assert polyline_planarity(v, [pl.vertices for pl in fam.polylines]).max() < TARGET
+    assert face_planarity(v, mesh.faces).max() < TARGET
+    assert _residual(v, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert (res.forces > 0).all() and rep["distance_mean_over_diagonal"] < 1e-3
+    # planes vertical, the families in plan directions 20° and 110° (conjugate on the paraboloid)
+    assert np.abs(res.plane_normals[:, 2]).max() < 1e-12
+    # the start was really perturbed: neither faces nor lines were planar
+    start = paraboloid_grid(10, 8, 10.0, 8.0, a=a, c=3.0, angle=np.radians(20.0), perturb=0.25)
+    assert face_planarity(start.vertices, start.faces).max() > 1e-2
+    # self-Airy: the optimised mesh's Airy surface is −(q a² / 8) z + affine
+    airy = airy_from_forces(v, mesh.faces, mesh.edges, res.forces)
+    A = np.column_stack([v[:, 2], v[:, 0], v[:, 1], np.ones(len(v))])
+    coef, *_ = np.linalg.lstsq(A, airy.heights, rcond=None)
+    assert coef[0] == pytest.approx(-q * a * a / 8.0, rel=2e-2)
+    assert np.sqrt(np.mean((A @ coef - airy.heights) ** 2)) < 1e-2 * np.ptp(airy.heights)
