@@ -512,9 +512,14 @@ def force_densities(
 
 
 def _bounded(A, b, lo, hi):
-    """Bounded least squares; dense BVLS (exact active set) for small problems."""
+    """Bounded least squares; dense BVLS (exact active set) for small problems.
+
+    BVLS costs grow fast with the number of edges (measured: 10 s for 808 edges, 230 s for 1192
+    on the 2-core machines), so above about 250,000 matrix entries the sparse trust-region
+    reflective solver is used (3 s for the 808 edges).
+    """
     ne = A.shape[1]
-    if A.shape[0] * ne <= 4_000_000:
+    if A.shape[0] * ne <= 250_000:
         sol = scipy.optimize.lsq_linear(
             A.toarray(), b, bounds=(lo, hi), method="bvls", tol=1e-14, max_iter=20 * ne + 100
         )
