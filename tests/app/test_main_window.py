@@ -1,0 +1,337 @@
+"""The main window under Xvfb: picking planes with the mouse, solving on the worker thread,
+stopping, projects, bad input, editing in 3D, and responsiveness while a large problem solves.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QEvent, Qt, QTimer
+from PySide6.QtWidgets import QApplication, QCheckBox, QFileDialog, QMessageBox
+
+TIMEOUT = 90_000
+
+
+@pytest.fixture(autouse=True)
+def no_dialogs(monkeypatch):
+    """Message boxes are recorded, never shown (a test must not block on a dialog)."""
+    shown: list[tuple[str, str]] = []
+
+    def fake_open(box):
+        shown.append((box.windowTitle(), box.text()))
+
+    monkeypatch.setattr(QMessageBox, "open", fake_open)
+    monkeypatch.setattr(QMessageBox, "exec", lambda box: QMessageBox.StandardButton.Discard)
+    monkeypatch.setattr(QMessageBox, "question", lambda *a, **k: QMessageBox.StandardButton.No)
+    monkeypatch.setattr(QMessageBox, "information", lambda *a, **k: None)
+    for name in ("getOpenFileName", "getSaveFileName"):
+        monkeypatch.setattr(QFileDialog, name, lambda *a, **k: pytest.fail("a file dialog opened"))
+    return shown
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_windows(qapp):
+    before = {id(w) for w in QApplication.topLevelWidgets() if w.isVisible()}
+    yield
+    QApplication.processEvents()
+    QApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
+    leaked = [
+        w
+        for w in QApplication.topLevelWidgets()
+        if w.isVisible() and id(w) not in before and w.windowType() != Qt.WindowType.ToolTip
+    ]
+    for w in leaked:
+        w.close()
+    assert not leaked, f"windows left open: {[type(w).__name__ for w in leaked]}"
+
+
+def make_window(qtbot):
+    from app.main_window import MainWindow
+
+    window = MainWindow(autosave_ms=0)
+    qtbot.addWidget(window, before_close_func=lambda w: w.force_close())
+    window.resize(1600, 1000)
+    window.show()
+    qtbot.waitExposed(window)
+    return window
+
+
+@pytest.fixture
+def window(qtbot):
+    w = make_window(qtbot)
+    yield w
+    w.force_close()
+
+
+def open_example(qtbot, window, name="wave"):
+    with qtbot.waitSignal(window.controller.analysed, timeout=TIMEOUT):
+        assert window.controller.open_example(name)
+
+
+def click_plane(qtbot, window, d, theta_deg):
+    point = window.heatmap.data_to_pixel(d, math.radians(theta_deg)).toPoint()
+    qtbot.mouseClick(window.heatmap, Qt.MouseButton.LeftButton, pos=point)
+
+
+def run_and_wait(qtbot, window):
+    with qtbot.waitSignal(window.controller.solved, timeout=TIMEOUT) as solved:
+        qtbot.mouseClick(window.run_button, Qt.MouseButton.LeftButton)
+    return solved.args[0]
+
+
+def test_pick_planes_with_clicks_and_solve_on_the_worker(qtbot, window, no_dialogs):
+    open_example(qtbot, window)
+    assert window.heatmap.has_map()
+    click_plane(qtbot, window, -12.0, 88.0)
+    click_plane(qtbot, window, 12.0, 92.0)
+    picks = window.controller.state.picks
+    assert len(picks) == 2 and window.table.rowCount() == 2
+    # a click lands within a pixel of the plane asked for
+    assert np.allclose(sorted(p[0] for p in picks), [-12.0, 12.0], atol=0.3)
+    assert np.allclose(sorted(math.degrees(p[1]) for p in picks), [88.0, 92.0], atol=1.5)
+    family = window.heatmap.family()
+    assert family is not None and len(family[0]) == window.n_planes_box.value()
+    assert {"planes", "sections"} <= set(window.viewport.layer_names())
+
+    report = run_and_wait(qtbot, window)
+    assert report["delta_f_max"] < 1e-3 and report["delta_P_max"] < 1e-3
+    assert report["distance_mean_over_diagonal"] < 5e-3 and report["flipped_faces"] == 0
+    assert {"quad_mesh", "polylines"} <= set(window.viewport.layer_names())
+    assert window.energy_plot.iteration_count() == report["iterations"] + 1
+    assert f"{report['V']:,} vertices" in window.result_label.text()
+    assert window.run_button.isEnabled() and not window.stop_button.isEnabled()
+    assert not no_dialogs
+
+
+def test_stop_mid_run_leaves_a_consistent_window(qtbot, window):
+    c = window.controller
+    open_example(qtbot, window)
+    window.sliders.iterations_box.setValue(400)
+    window.edge_box.setValue(c.surface.bbox_diagonal / 60)
+    click_plane(qtbot, window, -14.0, 90.0)
+    click_plane(qtbot, window, 14.0, 90.0)
+    progress = []
+    c.runner.progress.connect(lambda kind, item: progress.append(item.iteration))
+    qtbot.mouseClick(window.run_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: len(progress) >= 2, timeout=TIMEOUT)
+    assert window.stop_button.isEnabled() and not window.run_button.isEnabled()
+    with qtbot.waitSignal(c.runStopped, timeout=TIMEOUT):
+        qtbot.mouseClick(window.stop_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: not c.runner.is_busy(), timeout=TIMEOUT)
+    assert window.run_button.isEnabled() and not window.stop_button.isEnabled()
+    mesh = c.state.mesh
+    assert mesh is not None and np.isfinite(mesh.vertices).all()
+    assert c.state.history[-1]["status"] == "cancelled"
+    assert c.state.history[-1]["iterations"] < 400
+    assert "Stopped after iteration" in window.statusBar().currentMessage()
+    # the view shows the state's mesh
+    shown = window.viewport.plotter.actors["quad_mesh"].GetMapper().GetInput()
+    assert shown.GetNumberOfPoints() == mesh.vertices.shape[0]
+
+
+def test_save_close_and_reopen_gives_the_identical_project(qtbot, tmp_path, no_dialogs):
+    first = make_window(qtbot)
+    open_example(qtbot, first, "dome")
+    click_plane(qtbot, first, -10.0, 30.0)
+    click_plane(qtbot, first, 10.0, 30.0)
+    run_and_wait(qtbot, first)
+    first.controller.toggle_fixed(5)
+    path = tmp_path / "dome.plproj"
+    assert first.controller.save(path)
+    assert not first.isWindowModified()
+    saved = first.controller.state.copy()
+    first.force_close()
+
+    second = make_window(qtbot)
+    try:
+        with qtbot.waitSignal(second.controller.analysed, timeout=TIMEOUT):
+            assert second.open_path(path)
+        assert second.controller.state == saved
+        assert second.table.rowCount() == 2
+        assert "quad_mesh" in second.viewport.layer_names()
+        assert str(path) in second.recent_files()[0]
+        assert not no_dialogs
+    finally:
+        second.force_close()
+
+
+def test_a_damaged_project_gets_a_message_not_a_crash(qtbot, window, tmp_path, no_dialogs):
+    open_example(qtbot, window, "dome")
+    before = window.controller.state.copy()
+    bad = tmp_path / "broken.plproj"
+    bad.write_bytes(b"\x00\x01 garbage")
+    assert not window.open_path(str(bad))
+    assert no_dialogs and no_dialogs[-1][0] == "Cannot open the project"
+    assert "broken.plproj" in no_dialogs[-1][1]
+    assert window.controller.state == before
+
+
+def test_bad_input_in_the_window_gets_dialogs(qtbot, window, tmp_path, no_dialogs):
+    broken = tmp_path / "broken.obj"
+    broken.write_text("v 0 0 0\nv 1 0 0\nf 1 2 9\n")
+    assert not window.open_path(str(broken))
+    assert no_dialogs[-1][0] == "Cannot open the surface" and "broken.obj" in no_dialogs[-1][1]
+
+    open_example(qtbot, window, "saddle")
+    click_plane(qtbot, window, -8.0, 0.0)
+    click_plane(qtbot, window, 8.0, 0.0)
+    picks = list(window.controller.state.picks)
+    # typed into the table: a plane 1 km away misses the surface
+    window.table.edit_cell(0, 0, "1000")
+    assert no_dialogs[-1][0] == "A plane misses the surface"
+    assert window.controller.state.picks == picks
+    assert window.table.item(0, 0).data(Qt.ItemDataRole.UserRole) == pytest.approx(picks[0][0])
+
+    # every weight switched off, one check box at a time
+    boxes = [
+        b for b in window.sliders.findChildren(QCheckBox) if b.objectName().startswith("weight_")
+    ]
+    visible = [b for b in boxes if not b.isHidden()]
+    assert len(visible) == 5
+    for box in visible:
+        box.setChecked(False)
+    assert no_dialogs[-1][0] == "Weights" and "All weights are zero" in no_dialogs[-1][1]
+    assert any(v > 0 for v in window.controller.state.weights.values())
+    assert window.isVisible()
+
+
+def test_undo_and_redo_from_the_menu(qtbot, window):
+    open_example(qtbot, window, "dome")
+    click_plane(qtbot, window, -10.0, 30.0)
+    click_plane(qtbot, window, 10.0, 30.0)
+    run_and_wait(qtbot, window)
+    mesh = window.controller.state.mesh
+    assert window.undo_action.isEnabled() and "Remesh" in window.undo_action.text()
+    window.undo_action.trigger()
+    assert window.controller.state.mesh is None
+    assert "quad_mesh" not in window.viewport.layer_names()
+    window.undo_action.trigger()
+    assert len(window.controller.state.picks) == 1 and window.table.rowCount() == 1
+    window.redo_action.trigger()
+    window.redo_action.trigger()
+    assert window.controller.state.mesh == mesh
+    assert "quad_mesh" in window.viewport.layer_names()
+
+
+def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
+    open_example(qtbot, window, "dome")
+    click_plane(qtbot, window, -10.0, 30.0)
+    click_plane(qtbot, window, 10.0, 30.0)
+    run_and_wait(qtbot, window)
+    window.viewport.view_top()
+    vertices = window.controller.state.mesh.vertices
+    target = int(np.argmin(np.linalg.norm(vertices[:, :2] - vertices[:, :2].mean(0), axis=1)))
+    pos = window.viewport.point_to_widget(vertices[target]).toPoint()
+    interactor = window.viewport.plotter.interactor
+    window.fix_action.trigger()
+    assert window.viewport.picking_enabled() and window.mode_label.text() == "Fix vertices"
+    qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)
+    assert window.controller.state.fixed.tolist() == [target]
+    assert "fixed" in window.viewport.layer_names()
+    qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)  # and free it again
+    assert window.controller.state.fixed.tolist() == []
+    window.handle_action.trigger()
+    qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)
+    assert list(window.controller.state.handles) == [target]
+    assert list(window.viewport.handle_positions()) == [target]
+
+
+def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
+    """Event-loop latency while a problem of about 6,000 vertices remeshes and solves.
+
+    A 10 ms timer measures how late the GUI thread serves it; issue 4 asks for < 100 ms,
+    the test's bound (250 ms) leaves room for a loaded machine and the figure is printed.
+    """
+    c = window.controller
+    open_example(qtbot, window, "wave")
+    window.sliders.iterations_box.setValue(3)
+    window.edge_box.setValue(c.surface.bbox_diagonal / 170)
+    window.n_planes_box.setValue(68)
+    click_plane(qtbot, window, -15.0, 90.0)
+    click_plane(qtbot, window, 15.0, 90.0)
+    assert len(c.state.picks) == 2
+    gaps: list[float] = []
+    last = [time.perf_counter()]
+
+    def tick():
+        now = time.perf_counter()
+        gaps.append(now - last[0])
+        last[0] = now
+
+    timer = QTimer()
+    timer.setInterval(10)
+    timer.timeout.connect(tick)
+    timer.start()
+    try:
+        report = run_and_wait(qtbot, window)
+    finally:
+        timer.stop()
+    assert report["V"] > 5000
+    worst = max(gaps) - 0.010
+    p99 = float(np.percentile(gaps, 99)) - 0.010
+    print(
+        f"\nevent-loop latency with V = {report['V']}: worst {1e3 * worst:.0f} ms, "
+        f"99th percentile {1e3 * p99:.0f} ms over {len(gaps)} ticks"
+    )
+    assert worst < 0.250
+
+
+def test_dragging_a_plane_on_the_map_previews_then_commits(qtbot, window):
+    from tests.widgets.conftest import send_mouse_move
+
+    c = window.controller
+    open_example(qtbot, window, "saddle")
+    click_plane(qtbot, window, -8.0, 10.0)
+    click_plane(qtbot, window, 8.0, 10.0)
+    steps = c.undo_stack.count()
+    start = window.heatmap.data_to_pixel(8.0, math.radians(10.0))
+    end = window.heatmap.data_to_pixel(8.0, math.radians(30.0))
+    qtbot.mousePress(window.heatmap, Qt.MouseButton.LeftButton, pos=start.toPoint())
+    for t in np.linspace(0.0, 1.0, 6)[1:]:
+        point = start + (end - start) * float(t)
+        send_mouse_move(window.heatmap, point, buttons=Qt.MouseButton.LeftButton)
+    # while dragging: the family on the map and the planes in 3D follow, nothing is committed
+    d, theta = window.heatmap.family()
+    assert math.degrees(theta.max()) == pytest.approx(30.0, abs=1.5)
+    assert c.undo_stack.count() == steps
+    assert math.degrees(max(p[1] for p in c.state.picks)) == pytest.approx(10.0, abs=1.5)
+    qtbot.mouseRelease(window.heatmap, Qt.MouseButton.LeftButton, pos=end.toPoint())
+    assert math.degrees(max(p[1] for p in c.state.picks)) == pytest.approx(30.0, abs=1.5)
+    assert c.undo_stack.count() == steps + 1
+    assert window.table.item(1, 1).text() in {
+        f"{x:.2f}" for x in np.degrees([p[1] for p in c.state.picks])
+    }
+    window.undo_action.trigger()
+    assert math.degrees(max(p[1] for p in c.state.picks)) == pytest.approx(10.0, abs=1.5)
+
+
+def test_run_action_and_settings_stay_in_the_config_dir(qtbot, window, tmp_path):
+    import os
+    from pathlib import Path
+
+    from PySide6.QtGui import QKeySequence
+
+    open_example(qtbot, window, "dome")
+    click_plane(qtbot, window, -10.0, 30.0)
+    click_plane(qtbot, window, 10.0, 30.0)
+    # (QTest key clicks do not reach Qt's shortcut map under pytest-xvfb; the keys are
+    # checked here as assigned, and were tried by hand under xvfb-run)
+    keys = {
+        a.shortcut().toString(): a
+        for a in (window.run_action, window.stop_action, window.remesh_action, window.fix_action)
+    }
+    assert set(keys) == {"F5", "Esc", "Shift+F5", "F"}
+    assert window.undo_action.shortcut() == QKeySequence(QKeySequence.StandardKey.Undo)
+    with qtbot.waitSignal(window.controller.solved, timeout=TIMEOUT):
+        keys["F5"].trigger()
+    assert window.controller.save(tmp_path / "dome.plproj")
+    config = Path(os.environ["PLANARLINES_CONFIG_DIR"])
+    ini = config / "planarlines.ini"
+    assert ini.exists() and "dome.plproj" in ini.read_text()
+    home = Path(os.environ["HOME"])
+    # no settings of ours under $HOME (Qt and matplotlib keep caches there, not settings)
+    assert not [p for p in home.rglob("*") if "planarlines" in str(p).lower()]
+    assert [a.data() for a in window.recent_menu.actions()] == [str(tmp_path / "dome.plproj")]
