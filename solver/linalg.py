@@ -57,6 +57,21 @@ class _Pardiso:
         self._ja = (upper.indices + 1).astype(np.int32)
         self._analysed = False
 
+    def _set_threads(self) -> None:
+        """One PARDISO thread below 100,000 unknowns (MKL's thread-local setting).
+
+        Measured on the 2-core machines: 31 ms against 66 ms per iteration at Fig. 8(b) size,
+        44 against 69 ms at Fig. 23 size, equal at Fig. 22 size; the threads only pay off for
+        larger systems.  ``PLANARLINES_PARDISO_THREADS`` overrides it (0 = MKL's default).
+        """
+        env = os.environ.get("PLANARLINES_PARDISO_THREADS")
+        threads = int(env) if env else (1 if self.n < 100_000 else 0)
+        fn = getattr(self._s.libmkl, "MKL_Set_Num_Threads_Local", None)
+        if fn is not None and threads > 0:
+            fn(ctypes.c_int(threads))
+        elif fn is not None:
+            fn(ctypes.c_int(0))
+
     def _call(self, phase: int, data: np.ndarray, b: np.ndarray) -> np.ndarray:
         s = self._s
         x = np.zeros_like(b)
@@ -88,6 +103,7 @@ class _Pardiso:
     def solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
         data = np.ascontiguousarray(data, dtype=np.float64)
         b = np.ascontiguousarray(b, dtype=np.float64)
+        self._set_threads()  # thread-local in MKL: set it in the thread that solves
         if not self._analysed:
             self._call(11, data, b)
             self._analysed = True
