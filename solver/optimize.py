@@ -741,13 +741,7 @@ def iter_solve(
             )
         while it < options.iterations:
             t0 = time.perf_counter()
-            if asm.set_fair_factor(max(options.fair_floor, options.fair_decay**it)):
-                r, energies, jv = asm.evaluate(x)
-                total = float(r @ r)
             g = asm.normal.gradient(jv, r)
-            # Levenberg–Marquardt: start from the last accepted damping, relaxed tenfold toward
-            # the base value, so a problem that needs more damping does not pay a rejected
-            # factorisation every iteration
             mu = mu_next
             accepted = False
             for _ in range(options.max_retries + 1):
@@ -774,7 +768,10 @@ def iter_solve(
             # one it relaxes tenfold toward the base value for the next iteration
             mu_next = max(options.damping, mu / 10.0)
             step = float(np.linalg.norm(delta))
+            decrease = (total - t_new) / max(total, 1e-300)  # both at this iteration's weights
             x = x_new
+            # the next iteration's fairness weight (continuation) before the one evaluation
+            asm.set_fair_factor(max(options.fair_floor, options.fair_decay**it))
             asm.update(x)
             r, energies, jv = asm.evaluate(x)
             new_total = float(r @ r)
@@ -788,7 +785,6 @@ def iter_solve(
                 damping=mu,
                 seconds=time.perf_counter() - t0,
             )
-            decrease = (total - t_new) / max(total, 1e-300)
             total = new_total
             if total < 1e-28 or (0 <= decrease < options.tolerance):
                 status = "converged"
