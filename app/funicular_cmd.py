@@ -41,6 +41,7 @@ import time
 import numpy as np
 
 from app import cli
+from app.output import read_json
 from solver import __version__
 from solver.errors import InputError
 
@@ -51,20 +52,6 @@ TARGET = 1e-3
 
 
 # ---------------------------------------------------------------------------------- files
-def _read_json(path, what: str):
-    p = pathlib.Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{p.name}: no such {what} file ({p})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p.name}: cannot read the {what} file: {exc}") from None
-    try:
-        return json.loads(text), text
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p.name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-
-
 def _index_map(surface):
     """File vertex index -> surface vertex index (the loader drops unreferenced vertices)."""
     src = np.asarray(surface.source_vertex_index, np.int64)
@@ -136,7 +123,7 @@ def read_forces_file(path, surface) -> dict:
     from solver.forces import edge_lookup
 
     p = pathlib.Path(path)
-    doc, _ = _read_json(p, "forces")
+    doc = read_json(p, "forces file")
     if not isinstance(doc, dict) or "edges" not in doc:
         raise InputError(f"{p.name}: expected {{\"edges\": [[i, j, w], ...], \"supports\": [...], \"loads\": [[i, p], ...]}}")
     items = doc["edges"]
