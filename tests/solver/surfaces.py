@@ -39,3 +39,30 @@ def random_roof(seed):
         return 4.0 - a * x**2 - b * y**2 + c * x * y + amp * np.sin(k * x + ph)
 
     return height_field_surface(f, seed=seed, name=f"random-roof-{seed}")
+
+
+def grid_surface(height, n, half=2.0, *, jitter=0.3, seed=0, hole=None):
+    """A jittered triangulated height field over [-half, half]^2, minus the triangles whose
+    barycentre falls in the box ``hole = (x0, x1, y0, y1)``."""
+    xs = np.linspace(-half, half, n)
+    x, y = np.meshgrid(xs, xs, indexing="ij")
+    rng = np.random.default_rng(seed)
+    step = xs[1] - xs[0]
+    interior = (np.abs(x) < half) & (np.abs(y) < half)
+    x = x + jitter * step * rng.uniform(-1, 1, x.shape) * interior
+    y = y + jitter * step * rng.uniform(-1, 1, y.shape) * interior
+    v = np.stack([x.ravel(), y.ravel(), height(x, y).ravel()], 1)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = (
+        idx[:-1, :-1].ravel(),
+        idx[1:, :-1].ravel(),
+        idx[1:, 1:].ravel(),
+        idx[:-1, 1:].ravel(),
+    )
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    if hole is not None:
+        bc = v[faces].mean(1)
+        x0, x1, y0, y1 = hole
+        inside = (bc[:, 0] > x0) & (bc[:, 0] < x1) & (bc[:, 1] > y0) & (bc[:, 1] < y1)
+        faces = faces[~inside]
+    return TriangleSurface(v, faces)

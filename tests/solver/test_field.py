@@ -13,27 +13,8 @@ from solver.field import (
     signed_plane_distances,
 )
 from solver.planes import PlaneFamily
-from solver.surface import TriangleSurface
 
-
-def grid_surface(height, n, half=2.0, *, jitter=0.3, seed=0):
-    """A jittered triangulated height field over [-half, half]^2."""
-    xs = np.linspace(-half, half, n)
-    x, y = np.meshgrid(xs, xs, indexing="ij")
-    rng = np.random.default_rng(seed)
-    step = xs[1] - xs[0]
-    interior = (np.abs(x) < half) & (np.abs(y) < half)
-    x = x + jitter * step * rng.uniform(-1, 1, x.shape) * interior
-    y = y + jitter * step * rng.uniform(-1, 1, y.shape) * interior
-    v = np.stack([x.ravel(), y.ravel(), height(x, y).ravel()], 1)
-    idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = (
-        idx[:-1, :-1].ravel(),
-        idx[1:, :-1].ravel(),
-        idx[1:, 1:].ravel(),
-        idx[:-1, 1:].ravel(),
-    )
-    return TriangleSurface(v, np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]))
+from .surfaces import grid_surface
 
 
 # translational surface z = f(x) + g(y): its x- and y-lines are conjugate
