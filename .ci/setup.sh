@@ -50,6 +50,7 @@ case "$mode" in
     ;;
   test)
     .venv/bin/lint-imports
+    .venv/bin/mypy
     exec xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python -m pytest "${@:2}"
     ;;
   *)

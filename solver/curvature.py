@@ -236,7 +236,7 @@ def _padded_neighbourhoods(surface: TriangleSurface, rings: int | None, radius: 
             (np.ones(rows.size, bool), (rows, cols)), shape=(m, surface.n_vertices)
         ).tocsr()
     else:
-        ring = surface.face_k_ring(rings)
+        ring = surface.face_k_ring(2 if rings is None else rings)
     ring.sum_duplicates()
     ring.sort_indices()
     counts = np.diff(ring.indptr)

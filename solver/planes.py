@@ -607,7 +607,7 @@ def check_family(
     alpha, face = alpha_for_planes(surface, curvature, family.normals, family.offsets)
     limit = np.radians(float(min_alpha_deg))
     centres = np.asarray(surface.barycenters)
-    for k in np.flatnonzero(np.isfinite(alpha) & (alpha < limit)):
+    for k in np.flatnonzero(np.isfinite(alpha) & (alpha < limit)).tolist():
         loc = centres[face[k]]
         warnings.append(
             FamilyWarning(
@@ -622,7 +622,7 @@ def check_family(
             )
         )
     c = np.asarray(surface.centroid, dtype=np.float64)
-    for k in np.flatnonzero(face < 0):
+    for k in np.flatnonzero(face < 0).tolist():
         n, o = family.normals[k], family.offsets[k]
         loc = c - (n @ c - o) * n
         warnings.append(
@@ -730,7 +730,7 @@ def _vary_theta(surface, qmap: QualityMap, theta_star: float, k: int, centroid: 
         normals = fam.normal_at(fam.fractional_index(samples))
         theta = np.arctan2(-normals[:, 0], normals[:, 1])
         d = ((samples - centroid) * normals).sum(axis=1)
-        v = qmap.value_at(d, theta)
+        v = np.atleast_1d(qmap.value_at(d, theta))
         v = np.sort(v[np.isfinite(v)])
         if v.size == 0:
             return -np.inf, -np.inf

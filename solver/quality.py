@@ -136,7 +136,7 @@ class QualityMap:
         normal = vertical_normal(float(theta))
         return normal, float(d) + float(normal @ self.centroid)
 
-    def value_at(self, d, theta) -> np.ndarray:
+    def value_at(self, d, theta) -> np.ndarray | float:
         """f at arbitrary (d, θ), bilinear on the grid, periodic in θ.
 
         The plane (d, θ + π) is the plane (−d, θ) with its normal reversed, so θ is reduced to
@@ -374,7 +374,7 @@ def quality_map(
 
     scale = _curvature_scale(curvature)
     coefficients = _angle_coefficients(curvature)
-    values = np.full(n_theta * n_d, np.inf)
+    values: np.ndarray = np.full(n_theta * n_d, np.inf)
     covered = np.zeros(n_theta * n_d, dtype=bool)
     chunk = max(1, _CHUNK_ENTRIES // max(m, 1))
     for start in range(0, n_theta, chunk):  # chunks of θ rows bound the memory

@@ -387,8 +387,8 @@ def _parabola_planes(c, cs, n_star, side, a0, a1, origin):
 
 
 def _closed_faces(m: int, n: int) -> np.ndarray:
-    a, b = np.meshgrid(np.arange(m - 1), np.arange(n), indexing="ij")
-    a, b = a.ravel(), b.ravel()
+    ga, gb = np.meshgrid(np.arange(m - 1), np.arange(n), indexing="ij")
+    a, b = ga.ravel(), gb.ravel()
     b1 = (b + 1) % n
     return np.stack([a * n + b, (a + 1) * n + b, (a + 1) * n + b1, a * n + b1], 1).astype(np.int64)
 
