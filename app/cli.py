@@ -237,6 +237,12 @@ def main(argv=None) -> int:
     except InputError as exc:
         print(f"planarlines: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output was piped into a program that stopped reading
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        except OSError:
+            pass
+        return 0
     except KeyboardInterrupt:
         print("planarlines: interrupted", file=sys.stderr)
         return 130

@@ -44,6 +44,9 @@ def available_backends() -> list[str]:
     return out
 
 
+_SMALL = 100_000  # unknowns: below, one thread and minimum-degree ordering
+
+
 class _Pardiso:
     """Real symmetric positive definite PARDISO with a reusable analysis (mtype 2)."""
 
@@ -51,7 +54,19 @@ class _Pardiso:
 
     def __init__(self, upper: sp.csr_matrix):
         cls = _pardiso_class()
-        self._s = cls(mtype=2)  # iparm[0] = 0: PARDISO's defaults (METIS ordering, 1-based)
+        self._s = cls(mtype=2)
+        # our own iparm (zeros are PARDISO's defaults): below _SMALL unknowns minimum-degree
+        # ordering instead of the default nested dissection.  Measured on the 2-core machines,
+        # the numeric factorisation then takes half the time: 6 against 12 ms at Fig. 8(b) size,
+        # 16 against 28 ms at Fig. 23 size, 0.11 against 0.18 s at Fig. 22 size.
+        iparm = self._s.iparm
+        iparm[:] = 0
+        iparm[0] = 1  # the values below are ours
+        # 0 minimum degree, 2 METIS nested dissection; METIS wins on large systems (0.84 against
+        # 0.92 s per iteration at 4 x Fig. 22 size, with two threads)
+        default_order = "0" if upper.shape[0] < _SMALL else "2"
+        iparm[1] = int(os.environ.get("PLANARLINES_PARDISO_ORDERING", default_order))
+        iparm[17] = -1  # report the number of non-zeros of the factor
         self.n = upper.shape[0]
         self._ia = (upper.indptr + 1).astype(np.int32)
         self._ja = (upper.indices + 1).astype(np.int32)
@@ -65,7 +80,7 @@ class _Pardiso:
         larger systems.  ``PLANARLINES_PARDISO_THREADS`` overrides it (0 = MKL's default).
         """
         env = os.environ.get("PLANARLINES_PARDISO_THREADS")
-        threads = int(env) if env else (1 if self.n < 100_000 else 0)
+        threads = int(env) if env else (1 if self.n < _SMALL else 0)
         fn = getattr(self._s.libmkl, "MKL_Set_Num_Threads_Local", None)
         if fn is not None and threads > 0:
             fn(ctypes.c_int(threads))
