@@ -1,11 +1,13 @@
-"""``planarlines gui [PROJECT | SURFACE] [--example NAME] [--screenshot PNG]``: the window.
+"""``planarlines gui [PROJECT | SURFACE] [--example NAME] [--mode MODE] [--screenshot PNG]``.
 
 With none of PROJECT, SURFACE or ``--example`` the window opens on the default example (so
 ``planarlines`` alone does the same).  With ``--screenshot`` the window runs the steps the
 project or example implies — the quality map, the planes (chosen automatically when none are
 stored), the remesh and the optimisation — saves a grab of the whole window and exits 0; an
 error exits non-zero with one line naming it (2 for bad input, 1 for a solver failure).
-No dialog opens in that mode.
+No dialog opens in that mode.  ``--mode funicular`` or ``--mode pp90`` opens the window in
+that design mode; with ``--screenshot`` it runs P+F on the default form-found vault, or edits
+the default Wunderlich surface (bottom boundary fixed, the top vertex pulled up), then grabs.
 
 The GUI needs a display: without one (no ``DISPLAY`` / ``WAYLAND_DISPLAY``, or Qt's
 ``offscreen`` platform, which cannot host the OpenGL 3D view) the command exits 2 with a
@@ -43,6 +45,13 @@ def add_parser(sub) -> None:
         "--screenshot",
         metavar="PNG",
         help="run the pipeline, save a picture of the window to PNG and exit",
+    )
+    p.add_argument(
+        "--mode",
+        choices=("pq", "funicular", "pp90"),
+        default="pq",
+        help="the design mode to open in (with --screenshot: funicular runs P+F on a "
+        "form-found vault, pp90 edits the default Wunderlich surface)",
     )
     p.add_argument(
         "--size",
@@ -112,6 +121,8 @@ def run(args) -> int:
     recovered = window.offer_recovery()
     if not recovered:
         _open_target(window, args)
+    if getattr(args, "mode", "pq") != "pq":
+        window.set_mode(args.mode)
     return int(app.exec())
 
 
@@ -151,6 +162,14 @@ class _ScreenshotRun:
             self.error = kind(f"{title.lower()}: {message}")
         self.app.exit(2 if isinstance(self.error, InputError) else 1)
 
+    def on_failed(self, message: str) -> None:
+        self.on_error("The solver failed", message)
+
+    def grab_soon(self, *_args) -> None:
+        from PySide6.QtCore import QTimer
+
+        QTimer.singleShot(250, self.grab)  # let the docks repaint first
+
     def on_timeout(self) -> None:
         self.error = SolverError(f"the pipeline did not finish within {SCREENSHOT_TIMEOUT_S:.0f} s")
         self.app.exit(1)
@@ -172,6 +191,8 @@ class _ScreenshotRun:
         if self.error is not None:
             return
         self.window.viewport.render()
+        for _panel, _dock, view in getattr(self.window, "mode_panels", {}).values():
+            view.render()
         self.app.processEvents()
         if not self.window.grab().save(str(self.path), "PNG"):
             self.error = InputError(f"{self.path}: the image could not be written")
@@ -190,9 +211,14 @@ def _screenshot(app, window, args, path: Path, size: tuple[int, int]) -> int:
         window.force_close()
         raise driver.error or InputError("cannot open the input")
 
+    mode = getattr(args, "mode", "pq")
+
     def start() -> None:
         if driver.error is None:
-            window.controller.run()
+            if mode == "pq":
+                window.controller.run()
+            else:
+                _start_mode(window, driver, mode)
 
     QTimer.singleShot(0, start)
     code = int(app.exec())
@@ -204,6 +230,26 @@ def _screenshot(app, window, args, path: Path, size: tuple[int, int]) -> int:
         raise SolverError(f"the window exited with code {code}")
     print(f"gui: saved {path} ({window.width()}x{window.height()})")
     return 0
+
+
+def _start_mode(window, driver: _ScreenshotRun, mode: str) -> None:
+    """--screenshot --mode funicular | pp90: run that mode's solver, grab when it is done."""
+    import numpy as np
+
+    window.set_mode(mode)
+    panel = window.mode_panel(mode)
+    panel.failed.connect(driver.on_failed)
+    if mode == "funicular":
+        panel.solved.connect(driver.grab_soon)
+        panel.run()
+    else:
+        panel.edited.connect(driver.grab_soon)
+        panel.fix_bottom()
+        v = panel.mesh.vertices
+        top = int(np.argmax(v[:, 2]))
+        panel.toggle_handle(top)
+        up = 0.15 * float(np.ptp(v[:, 2]))
+        panel.drag_handle(top, v[top] + np.array([0.0, 0.0, up]), live=False)
 
 
 cli.register("gui", add_parser, run)

@@ -14,6 +14,12 @@ the controller's :class:`~app.state.ProjectState`.  Dock widgets (rearrangeable)
 The 3D view in the middle shows the layers of :mod:`app.scene_gui`; in *Fix* mode a click
 fixes or frees a vertex (pink), in *Handle* mode it adds or removes a handle (yellow) that can
 be dragged while the solver follows (Figs. 19-20).
+
+The *Mode* box also offers the funicular mode (:mod:`app.funicular_mode`, Section 3) and the
+PP+90° mode (:mod:`app.pp90_mode`, Section 4).  Each brings its own 3D view (the central
+widget is a stack of views), a panel docked on the left and a dock of its result and
+energies on the right, and runs on a worker of its own; the P+PQ docks and tools are hidden
+while it is chosen and come back with P+PQ.
 """
 
 from __future__ import annotations
@@ -47,6 +53,7 @@ from PySide6.QtWidgets import (
     QScrollArea,
     QSpinBox,
     QSplitter,
+    QStackedWidget,
     QStyle,
     QToolBar,
     QToolButton,
@@ -87,6 +94,11 @@ ENERGY_COLORS = {
     "orth": "#56b4e9",
     "static": "#000000",
 }
+OTHER_KEYS = ("funicular", "pp90")
+OTHER_MODES = (
+    ("funicular", "P+F: funicular shells (forces, Airy surface)"),
+    ("pp90", "PP+90°: orthogonal planar lines (Wunderlich)"),
+)
 SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp)"
 PROJECT_FILTER = f"planarlines projects (*{PROJECT_SUFFIX})"
 MAX_RECENT = 8
@@ -174,7 +186,14 @@ class MainWindow(QMainWindow, View):
         # the layer check boxes live in a toolbar menu: the 3D view keeps the whole width
         self.viewport = Viewport(show_layer_panel=False)
         self.viewport.setObjectName("viewport")
-        self.setCentralWidget(self.viewport)
+        # the funicular and PP+90° modes draw into views of their own, made when first chosen
+        self.views = QStackedWidget()
+        self.views.setObjectName("views")
+        self.views.addWidget(self.viewport)
+        self.setCentralWidget(self.views)
+        self.mode_panels: dict = {}  # key -> (panel, dock, viewport) of the other modes
+        self._side_docks: dict = {}  # key -> the dock of a mode's result and energies
+        self._pq_docks_shown: list[bool] | None = None  # while another mode is chosen
         self._build_planes_dock()
         self._build_solver_dock()
         self._build_energy_dock()
@@ -267,14 +286,9 @@ class MainWindow(QMainWindow, View):
         self.mode_box.setObjectName("mode")
         for key, mode in MODES.items():
             self.mode_box.addItem(mode.label, key)
-        for key, label in (
-            ("funicular", "P+F: funicular (in progress)"),
-            ("pp90", "PP+90°: orthogonal planar lines (in progress)"),
-        ):
+        for key, label in OTHER_MODES:
             if key not in MODES:
                 self.mode_box.addItem(label, key)
-                item = self.mode_box.model().item(self.mode_box.count() - 1)
-                item.setEnabled(False)
         self.mode_box.setToolTip("The design mode: which constraints the mesh must meet")
         self.sliders = WeightSliders()
         self.sliders.setObjectName("weights")
@@ -310,6 +324,7 @@ class MainWindow(QMainWindow, View):
         self.result_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
 
         mode_form = QFormLayout()
+        self._mode_form = mode_form
         mode_form.addRow("Mode", self.mode_box)
         mode_form.addRow("Edge length", self.edge_box)
         buttons = QHBoxLayout()
@@ -529,10 +544,10 @@ class MainWindow(QMainWindow, View):
             self.tool_group.addAction(action)
         self.orbit_action.setChecked(True)
 
-        self.view_top_action = a("Top", self.viewport.view_top, shortcut="Ctrl+1")
-        self.view_front_action = a("Front", self.viewport.view_front, shortcut="Ctrl+2")
-        self.view_iso_action = a("Isometric", self.viewport.view_isometric, shortcut="Ctrl+3")
-        self.view_fit_action = a("Fit All", self.viewport.reset_camera, shortcut="Ctrl+0")
+        self.view_top_action = a("Top", self._on_view_top_triggered, shortcut="Ctrl+1")
+        self.view_front_action = a("Front", self._on_view_front_triggered, shortcut="Ctrl+2")
+        self.view_iso_action = a("Isometric", self._on_view_iso_triggered, shortcut="Ctrl+3")
+        self.view_fit_action = a("Fit All", self._on_view_fit_triggered, shortcut="Ctrl+0")
         self.shortcuts_action = a(
             "Keyboard Shortcuts",
             self._on_shortcuts_triggered,
@@ -616,7 +631,7 @@ class MainWindow(QMainWindow, View):
         bar.addSeparator()
         bar.addActions([self.run_action, self.stop_action])
         bar.addSeparator()
-        bar.addWidget(QLabel(" Tool: "))
+        self._tool_label_action = bar.addWidget(QLabel(" Tool: "))
         bar.addActions([self.orbit_action, self.fix_action, self.handle_action])
         bar.addSeparator()
         self.layers_button = QToolButton()
@@ -678,6 +693,7 @@ class MainWindow(QMainWindow, View):
         self.viewport.handleReleased.connect(self._on_viewport_handleReleased)
         self.viewport.layerToggled.connect(self._on_viewport_layerToggled)
         c.projectChanged.connect(self._on_controller_projectChanged)
+        self.mode_box.currentIndexChanged.connect(self._on_mode_currentIndexChanged)
 
     # ------------------------------------------------------------------ settings
 
@@ -780,6 +796,8 @@ class MainWindow(QMainWindow, View):
     def show_reference(self, vertices, faces, *, gaussian=None, alpha=None) -> None:
         self._reference = (vertices, faces, gaussian, alpha)
         self._draw_reference()
+        if "funicular" in self.mode_panels:
+            self.mode_panels["funicular"][0].set_surface(vertices, faces)
 
     def _draw_reference(self) -> None:
         if self._reference is None:
@@ -975,7 +993,8 @@ class MainWindow(QMainWindow, View):
         for term in self.sliders.terms():
             self.sliders.set_term_visible(term, term in terms)
         index = self.mode_box.findData(key)
-        if index >= 0:
+        if index >= 0 and self.current_mode() not in OTHER_KEYS:
+            # (a funicular / PP+90° panel stays chosen: the controller's mode is P+PQ's)
             blocked = self.mode_box.blockSignals(True)
             self.mode_box.setCurrentIndex(index)
             self.mode_box.blockSignals(blocked)
@@ -1461,9 +1480,131 @@ class MainWindow(QMainWindow, View):
 
     # ----------------------------------------------------------------- helpers
 
+    # ------------------------------------------------------------------ the modes
+
+    def current_mode(self) -> str:
+        return str(self.mode_box.currentData())
+
+    def set_mode(self, key: str) -> None:
+        """Switch the design mode: P+PQ (the controller), funicular or PP+90° (their panels)."""
+        index = self.mode_box.findData(key)
+        if index < 0:
+            raise ValueError(f"unknown mode {key!r}")
+        if index != self.mode_box.currentIndex():
+            self.mode_box.setCurrentIndex(index)  # -> _on_mode_currentIndexChanged
+        else:
+            self._apply_mode(key)
+
+    def mode_panel(self, key: str):
+        """The panel of a funicular / PP+90° mode (made on first use)."""
+        if key not in self.mode_panels:
+            if key == "funicular":
+                from .funicular_mode import FunicularPanel as cls
+
+                title = "Funicular (P+F)"
+            elif key == "pp90":
+                from .pp90_mode import PP90Panel as cls
+
+                title = "PP+90° (Wunderlich)"
+            else:
+                raise ValueError(f"mode {key!r} has no panel")
+            view = Viewport(show_layer_panel=True)
+            view.setObjectName(f"{key}_viewport")
+            self.views.addWidget(view)
+            panel = cls(view, parent=None)
+            if key == "funicular" and self._reference is not None:
+                panel.set_surface(self._reference[0], self._reference[1])
+            scroll = QScrollArea()
+            scroll.setWidget(panel)
+            scroll.setWidgetResizable(True)
+            scroll.setFrameShape(QFrame.Shape.NoFrame)
+            scroll.setMinimumWidth(340)
+            dock = self._dock(title, f"{key}Dock", scroll, Qt.DockWidgetArea.LeftDockWidgetArea)
+            self.tabifyDockWidget(self.planes_dock, dock)
+            side = self._dock(
+                f"{title}: result",
+                f"{key}SideDock",
+                panel.side_widget,
+                Qt.DockWidgetArea.RightDockWidgetArea,
+            )
+            self.tabifyDockWidget(self.energy_dock, side)
+            self._side_docks[key] = side
+            self.mode_panels[key] = (panel, dock, view)
+        return self.mode_panels[key][0]
+
+    def _apply_mode(self, key: str) -> None:
+        for other, (panel, dock, _view) in self.mode_panels.items():
+            if other != key:
+                panel.deactivate()
+                dock.hide()
+                self._side_docks[other].hide()
+        pq = key not in OTHER_KEYS
+        pq_docks = (self.planes_dock, self.energy_dock, self.warnings_dock)
+        if not pq and self._pq_docks_shown is None:
+            self._pq_docks_shown = [d.isVisible() for d in pq_docks]
+        if pq:
+            shown = self._pq_docks_shown or [True] * len(pq_docks)
+            self._pq_docks_shown = None
+            for dock, on in zip(pq_docks, shown, strict=True):
+                dock.setVisible(on)
+        else:
+            for dock in pq_docks:
+                dock.hide()
+        for widget in (self.sliders, self.run_button, self.stop_button, self.progress):
+            widget.setVisible(pq)
+        self._mode_form.setRowVisible(self.edge_box, pq)
+        for action in (
+            self.run_action,
+            self.remesh_action,
+            self.auto_action,
+            self.stop_action,
+            self.orbit_action,
+            self.fix_action,
+            self.handle_action,
+            self.clear_constraints_action,
+            self._tool_label_action,
+        ):
+            action.setVisible(pq)
+        if pq:
+            self.views.setCurrentWidget(self.viewport)
+            return
+        panel = self.mode_panel(key)
+        _panel, dock, view = self.mode_panels[key]
+        self.views.setCurrentWidget(view)
+        for d in (dock, self._side_docks[key]):
+            d.show()
+            d.raise_()
+        panel.activate()
+
+    def current_view(self) -> Viewport:
+        """The 3D view shown: P+PQ's, or the funicular / PP+90° mode's own."""
+        return self.views.currentWidget()
+
+    @Slot()
+    def _on_view_top_triggered(self) -> None:
+        self.current_view().view_top()
+
+    @Slot()
+    def _on_view_front_triggered(self) -> None:
+        self.current_view().view_front()
+
+    @Slot()
+    def _on_view_iso_triggered(self) -> None:
+        self.current_view().view_isometric()
+
+    @Slot()
+    def _on_view_fit_triggered(self) -> None:
+        self.current_view().reset_camera()
+
+    @Slot(int)
+    def _on_mode_currentIndexChanged(self, index: int) -> None:  # noqa: N802
+        self._apply_mode(str(self.mode_box.itemData(index)))
+
     def save_screenshot(self, path) -> bool:
         """Save a grab of the whole window (3D view included) as PNG."""
         self.viewport.render()
+        for _panel, _dock, view in self.mode_panels.values():
+            view.render()
         QApplication.processEvents()
         ok = self.grab().save(str(path), "PNG")
         if ok:
@@ -1534,6 +1675,9 @@ class MainWindow(QMainWindow, View):
         if self._message_box is not None:
             self._message_box.close()
         self.controller.close()
+        for panel, _dock, view in self.mode_panels.values():
+            panel.shutdown()
+            view.shutdown()
         self.viewport.shutdown()
         super().closeEvent(event)
 

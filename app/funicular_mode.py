@@ -1,0 +1,855 @@
+"""The funicular mode of the main window (issue 5, paper Section 3): P+F and P+PQ+F.
+
+The designer chooses a funicular design — a vault on a rectangle or a shell on its corners,
+form-found by the force density method (:mod:`solver.formfind`), or the surface loaded in the
+window — picks the supports on it (clicks, or the *Boundary* / *Corners* buttons), sets the
+area load with a slider, and runs P+F remeshing (Section 3.2.3, Fig. 11; with *P+PQ+F* also
+planar faces, Figs. 12-13) on a background :class:`~app.worker.Runner`.
+
+The result is shown as coloured edges — compression (w > 0) blue, tension (w < 0) red, the
+tube radius growing with |w| · length (the axial force) — and, in a small second view, the
+reciprocal force diagram M̄* (Section 3.2.1) or the Airy stress surface Φ (Eq. 4).  The λ
+sliders show the static term (Eq. 11); the energies of every iteration are plotted.
+
+The job (:func:`funicular_job`) is a module-level generator over plain arrays, so it pickles
+into the solver's child process; it returns a :class:`FunicularOutcome`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from PySide6.QtCore import Qt, Signal, Slot
+from PySide6.QtWidgets import (
+    QButtonGroup,
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLabel,
+    QPushButton,
+    QRadioButton,
+    QSlider,
+    QSpinBox,
+    QVBoxLayout,
+    QWidget,
+)
+
+from widgets.energy_plot import EnergyPlot
+from widgets.weights import WeightSliders
+
+from .worker import Failure, Runner
+
+__all__ = [
+    "DESIGNS",
+    "FunicularJob",
+    "FunicularOutcome",
+    "FunicularPanel",
+    "edge_force_style",
+    "form_find_design",
+    "funicular_job",
+]
+
+DESIGNS = (
+    ("vault", "Vault on a rectangle (form-found)"),
+    ("corners", "Shell on corners (form-found)"),
+    ("surface", "The loaded surface"),
+)
+COMPRESSION_COLOUR = "#2166ac"
+TENSION_COLOUR = "#d6604d"
+LOAD_STEPS = 100  # the load slider: 0.1 ... 10 kN/m² on a log scale
+LOAD_RANGE = (0.1, 10.0)
+LAYERS = ("fun_design", "fun_supports", "fun_compression", "fun_tension")
+
+
+# ------------------------------------------------------------------------------- the job
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FunicularJob:
+    """What a funicular run needs, as plain arrays (it pickles into the child process)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray  # triangles of the design surface
+    supports: np.ndarray
+    area_load: float
+    forces: np.ndarray | None = None  # per edge of the design, when known (form-found)
+    loads: np.ndarray | None = None  # per vertex, with the forces
+    pq: bool = False
+    n_planes: int = 8
+    iterations: int = 10
+    airy_iterations: int = 6
+    weights: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class FunicularOutcome:
+    """A P+F result for the window: the mesh, its forces, the force diagram and Φ.
+
+    ``forces`` (E,) per ``edges`` (w > 0 compression, Section 3.1); ``airy`` (n, 3) is the
+    Airy surface (x, y, Φ) on the mesh's faces; ``reciprocal_vertices`` / ``reciprocal_edges``
+    the force diagram M̄* (vertex k = face k); ``history`` the optimiser's energies.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+    forces: np.ndarray
+    supports: np.ndarray
+    loads: np.ndarray
+    airy: np.ndarray
+    reciprocal_vertices: np.ndarray
+    reciprocal_edges: np.ndarray
+    report: dict
+    history: tuple[dict, ...]
+
+
+def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
+    """Run P+F (or P+PQ+F) remeshing and derive the force diagram and the Airy surface.
+
+    Yields the :class:`~solver.rationalize.Stage` and :class:`~solver.optimize.Progress`
+    items of :func:`solver.funicular.iter_pf_remesh` (Section 3.2.3).
+    """
+    from solver.airy import airy_from_forces
+    from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS, iter_pf_remesh
+    from solver.optimize import Weights
+    from solver.rationalize import PlaneSpec, Stage
+    from solver.reciprocal import reciprocal_diagram
+    from solver.surface import TriangleSurface
+
+    design = TriangleSurface(
+        np.asarray(job.vertices, np.float64), np.asarray(job.faces, np.int64), name="design"
+    )
+    base = (FUNICULAR_PQ_WEIGHTS if job.pq else FUNICULAR_WEIGHTS).as_dict()
+    base.update({k: float(v) for k, v in job.weights.items() if k in base})
+    res = yield from iter_pf_remesh(
+        design,
+        job.forces,
+        np.asarray(job.supports, np.int64),
+        area_load=float(job.area_load),
+        loads=job.loads,
+        planes=PlaneSpec(auto=int(job.n_planes)),
+        pq=bool(job.pq),
+        iterations=int(job.iterations),
+        airy_iterations=int(job.airy_iterations),
+        weights=Weights.from_dict(base),
+    )
+    yield Stage("diagrams", "Reciprocal force diagram and Airy stress surface")
+    mesh = res.mesh
+    airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
+    rec = reciprocal_diagram(mesh.vertices, mesh.faces, res.forces, edges=mesh.edges, mode="plan")
+    return FunicularOutcome(
+        vertices=mesh.vertices.copy(),
+        faces=mesh.faces.copy(),
+        edges=mesh.edges.copy(),
+        forces=np.asarray(res.forces, np.float64).copy(),
+        supports=np.asarray(res.supports, np.int64).copy(),
+        loads=np.asarray(res.loads, np.float64).copy(),
+        airy=np.asarray(airy.surface(mesh.vertices), np.float64),
+        reciprocal_vertices=np.asarray(rec.vertices, np.float64),
+        reciprocal_edges=np.asarray(rec.edges, np.int64),
+        report=dict(res.report),
+        history=tuple(dict(h) for h in res.optimized.history),
+    )
+
+
+def form_find_design(
+    kind: str, *, nx: int, ny: int, lx: float, ly: float, rise: float, area_load: float = 1.0
+):
+    """A funicular design by the force density method (Section 3, :mod:`solver.formfind`).
+
+    Returns ``(vertices (n, 3), triangles (t, 3), supports (k,), forces, loads)``: the force
+    densities per edge of the triangulated design (``TriangleSurface(vertices,
+    triangles).edges``; the diagonals carry none) and the vertex loads it balances (Eq. 3).
+    Both scale linearly with the load.
+    """
+    from solver.forces import edge_lookup
+    from solver.formfind import shell_on_corners, vault_on_rectangle
+    from solver.surface import TriangleSurface
+
+    if kind == "vault":
+        model = vault_on_rectangle(nx, ny, lx, ly, area_load=area_load, rise=rise)
+    elif kind == "corners":
+        model = shell_on_corners(nx, ny, lx, ly, area_load=area_load, rise=rise)
+    else:
+        raise ValueError(f"unknown design kind {kind!r}")
+    mesh = model.mesh
+    tri = mesh.triangulated()
+    edges = TriangleSurface(mesh.vertices, tri, name=kind).edges
+    w = np.zeros(edges.shape[0])
+    idx = edge_lookup(edges, mesh.edges[:, 0], mesh.edges[:, 1], mesh.n_vertices)
+    w[idx] = model.w
+    loads = np.asarray(model.loads, np.float64).copy()
+    return mesh.vertices.copy(), tri, np.asarray(model.supports, np.int64), w, loads
+
+
+def edge_force_style(vertices, edges, forces, *, diagonal: float):
+    """Tube data of the force-carrying edges: compression and tension separately.
+
+    Returns ``{"compression": (segments (k, 2, 3), radii (k,)), "tension": ...}`` with the
+    radius proportional to |w| · length (the axial force), from 0.15 % to 0.8 % of the
+    bounding-box diagonal; edges with w = 0 carry no force and are left out.
+    """
+    v = np.asarray(vertices, np.float64)
+    e = np.asarray(edges, np.int64).reshape(-1, 2)
+    w = np.asarray(forces, np.float64).reshape(-1)
+    length = np.linalg.norm(v[e[:, 1]] - v[e[:, 0]], axis=1)
+    force = np.abs(w) * length
+    top = float(force.max()) if force.size and force.max() > 0 else 1.0
+    radius = diagonal * (0.0015 + 0.0065 * force / top)
+    out = {}
+    for name, mask in (("compression", w > 0), ("tension", w < 0)):
+        out[name] = (v[e[mask]], radius[mask])
+    return out
+
+
+def airy_display(airy) -> np.ndarray:
+    """The Airy surface (x, y, Φ) with Φ scaled for the view: its range becomes 40 % of the
+    plan's size (Φ is in force units, often thousands of times the plan's metres).  The
+    scaling is uniform, so the surface keeps its shape up to one vertical factor."""
+    p = np.asarray(airy, np.float64).copy()
+    plan = float(np.max(np.ptp(p[:, :2], axis=0))) if p.shape[0] else 0.0
+    span = float(np.ptp(p[:, 2])) if p.shape[0] else 0.0
+    if plan > 0 and span > 0:
+        p[:, 2] = (p[:, 2] - p[:, 2].min()) * (0.4 * plan / span)
+    return p
+
+
+def _tubes(segments: np.ndarray, radii: np.ndarray):
+    """One pyvista mesh of tubes, one per segment with its radius (None when empty)."""
+    import pyvista as pv
+
+    if segments.shape[0] == 0:
+        return None
+    pts = segments.reshape(-1, 3)
+    n = segments.shape[0]
+    cells = np.column_stack([np.full(n, 2), 2 * np.arange(n), 2 * np.arange(n) + 1]).ravel()
+    lines = pv.PolyData(pts, lines=cells)
+    lines.point_data["radius"] = np.repeat(radii, 2)
+    return lines.tube(scalars="radius", absolute=True, n_sides=8, capping=False)
+
+
+def _lines(points: np.ndarray, edges: np.ndarray):
+    import pyvista as pv
+
+    e = np.asarray(edges, np.int64).reshape(-1, 2)
+    cells = np.column_stack([np.full(e.shape[0], 2), e]).ravel()
+    return pv.PolyData(np.asarray(points, np.float64), lines=cells)
+
+
+def _tri_poly(vertices, faces):
+    import pyvista as pv
+
+    f = np.asarray(faces, np.int64)
+    cells = np.column_stack([np.full(f.shape[0], f.shape[1]), f]).ravel()
+    return pv.PolyData(np.asarray(vertices, np.float64), faces=cells)
+
+
+# ----------------------------------------------------------------------------- the panel
+
+
+class FunicularPanel(QWidget):
+    """The funicular mode's controls, drawing into the window's 3D ``viewport``.
+
+    Parameters
+    ----------
+    viewport : widgets.viewport.Viewport
+        The main 3D view (layers ``fun_*``; support picking).
+    runner : Runner, optional
+        The background worker (a process-isolated :class:`Runner` by default).
+
+    Signals
+    -------
+    solved(dict)
+        The report of a finished run.
+    failed(str)
+        The message of a run that failed.
+    """
+
+    solved = Signal(dict)
+    failed = Signal(str)
+
+    def __init__(
+        self,
+        viewport,
+        *,
+        runner: Runner | None = None,
+        isolation: str = "process",
+        parent: QWidget | None = None,
+    ):
+        super().__init__(parent)
+        self.setObjectName("funicularPanel")
+        self.viewport = viewport
+        self.runner = runner if runner is not None else Runner(self, isolation=isolation)
+        self.surface_vertices: np.ndarray | None = None  # the window's loaded surface
+        self.surface_faces: np.ndarray | None = None
+        self.design: tuple[np.ndarray, np.ndarray] | None = None
+        self.supports = np.zeros(0, np.int64)
+        self._found = None  # (forces, loads, load, supports) of a form-found design
+        self.outcome: FunicularOutcome | None = None
+        self.active = False
+        self._build()
+        self.runner.item.connect(self._on_runner_item)
+        self.runner.progress.connect(self._on_runner_progress)
+        self.runner.done.connect(self._on_runner_done)
+        self.runner.error.connect(self._on_runner_error)
+        self.runner.stopped.connect(self._on_runner_stopped)
+        self.runner.busyChanged.connect(self._on_runner_busyChanged)
+        self.viewport.vertexPicked.connect(self._on_viewport_vertexPicked)
+        self._set_running(False)
+
+    # --------------------------------------------------------------------- building
+
+    def _build(self) -> None:
+        self.design_box = QComboBox()
+        self.design_box.setObjectName("fun_design_kind")
+        for key, label in DESIGNS:
+            self.design_box.addItem(label, key)
+        self.nx_box, self.ny_box = QSpinBox(), QSpinBox()
+        for box, value in ((self.nx_box, 12), (self.ny_box, 8)):
+            box.setRange(2, 60)
+            box.setValue(value)
+        self.lx_box, self.ly_box, self.rise_box = (
+            QDoubleSpinBox(),
+            QDoubleSpinBox(),
+            QDoubleSpinBox(),
+        )
+        for box, value in ((self.lx_box, 12.0), (self.ly_box, 8.0), (self.rise_box, 3.0)):
+            box.setRange(0.5, 200.0)
+            box.setSuffix(" m")
+            box.setValue(value)
+        self.make_button = QPushButton("Make design")
+        self.make_button.setObjectName("fun_make")
+        self.make_button.setToolTip(
+            "Form-find the design by the force density method, or take the loaded surface"
+        )
+        design = QGroupBox("Design (funicular surface)")
+        form = QFormLayout(design)
+        form.addRow(self.design_box)
+        grid = QHBoxLayout()
+        grid.addWidget(QLabel("Grid"))
+        grid.addWidget(self.nx_box)
+        grid.addWidget(QLabel("×"))
+        grid.addWidget(self.ny_box)
+        form.addRow(grid)
+        size = QHBoxLayout()
+        size.addWidget(self.lx_box)
+        size.addWidget(QLabel("×"))
+        size.addWidget(self.ly_box)
+        form.addRow("Size", size)
+        form.addRow("Rise", self.rise_box)
+        form.addRow(self.make_button)
+
+        self.pick_check = QCheckBox("Pick supports in the 3D view")
+        self.pick_check.setObjectName("fun_pick")
+        self.pick_check.setToolTip("Click a vertex of the design to make it a support or free it")
+        self.boundary_button = QPushButton("Boundary")
+        self.corners_button = QPushButton("Corners")
+        self.clear_supports_button = QPushButton("Clear")
+        self.supports_label = QLabel("")
+        supports = QGroupBox("Supports")
+        sl = QVBoxLayout(supports)
+        sl.addWidget(self.pick_check)
+        row = QHBoxLayout()
+        row.addWidget(self.boundary_button)
+        row.addWidget(self.corners_button)
+        row.addWidget(self.clear_supports_button)
+        sl.addLayout(row)
+        sl.addWidget(self.supports_label)
+
+        self.load_slider = QSlider(Qt.Orientation.Horizontal)
+        self.load_slider.setObjectName("fun_load")
+        self.load_slider.setRange(0, LOAD_STEPS)
+        self.load_slider.setValue(self._load_to_slider(1.0))
+        self.load_label = QLabel("")
+        self.load_slider.setToolTip("The area load p (on the top view), a downward gravity load")
+        self.pq_check = QCheckBox("P+PQ+F: planar faces too")
+        self.pq_check.setObjectName("fun_pq")
+        self.planes_box = QSpinBox()
+        self.planes_box.setRange(3, 60)
+        self.planes_box.setValue(8)
+        self.iter_box = QSpinBox()
+        self.iter_box.setRange(1, 200)
+        self.iter_box.setValue(10)
+        run = QGroupBox("Run")
+        rf = QFormLayout(run)
+        lrow = QHBoxLayout()
+        lrow.addWidget(self.load_slider, 1)
+        lrow.addWidget(self.load_label)
+        rf.addRow("Area load", lrow)
+        rf.addRow("Vertical planes", self.planes_box)
+        rf.addRow("Iterations", self.iter_box)
+        rf.addRow(self.pq_check)
+
+        self.sliders = WeightSliders()
+        self.sliders.setObjectName("fun_weights")
+        for key in ("orth",):
+            self.sliders.set_term_visible(key, False)
+        self._show_default_weights()
+        from .pp90_mode import hide_solver_options
+
+        hide_solver_options(self.sliders)
+
+        self.run_button = QPushButton("Run P+F")
+        self.run_button.setObjectName("fun_run")
+        self.stop_button = QPushButton("Stop")
+        self.stop_button.setObjectName("fun_stop")
+        self.stage_label = QLabel("")
+        self.stage_label.setWordWrap(True)
+        self.result_label = QLabel("")
+        self.result_label.setObjectName("fun_results")
+        self.result_label.setWordWrap(True)
+        self.result_label.setTextFormat(Qt.TextFormat.RichText)
+        self.energy_plot = EnergyPlot()
+        self.energy_plot.setMinimumHeight(140)
+
+        self.diagram_group = QButtonGroup(self)
+        self.reciprocal_radio = QRadioButton("Force diagram M̄*")
+        self.airy_radio = QRadioButton("Airy surface Φ (height scaled)")
+        self.reciprocal_radio.setChecked(True)
+        self.diagram_group.addButton(self.reciprocal_radio)
+        self.diagram_group.addButton(self.airy_radio)
+        self.diagram_view = None  # a second small 3D view, made on the first result
+
+        buttons = QHBoxLayout()
+        buttons.addWidget(self.run_button, 2)
+        buttons.addWidget(self.stop_button, 1)
+        diagram_row = QHBoxLayout()
+        diagram_row.addWidget(self.reciprocal_radio)
+        diagram_row.addWidget(self.airy_radio)
+        diagram_row.addStretch(1)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(6, 4, 6, 6)
+        layout.addWidget(design)
+        layout.addWidget(supports)
+        layout.addWidget(run)
+        layout.addLayout(buttons)
+        layout.addWidget(self.stage_label)
+        layout.addWidget(self.sliders)
+        layout.addStretch(1)
+        # the result, the force diagram / Airy surface and the energies: a dock of their own
+        self.side_widget = QWidget()
+        self.side_widget.setObjectName("fun_side")
+        side = QVBoxLayout(self.side_widget)
+        side.setContentsMargins(6, 4, 6, 6)
+        side.addWidget(self.result_label)
+        side.addLayout(diagram_row)
+        self._diagram_box = QVBoxLayout()
+        side.addLayout(self._diagram_box, 3)
+        side.addWidget(self.energy_plot, 2)
+
+        self.make_button.clicked.connect(self._on_make_clicked)
+        self.boundary_button.clicked.connect(self._on_boundary_clicked)
+        self.corners_button.clicked.connect(self._on_corners_clicked)
+        self.clear_supports_button.clicked.connect(self._on_clear_supports_clicked)
+        self.pick_check.toggled.connect(self._on_pick_toggled)
+        self.load_slider.valueChanged.connect(self._on_load_valueChanged)
+        self.pq_check.toggled.connect(self._on_pq_toggled)
+        self.run_button.clicked.connect(self._on_run_clicked)
+        self.stop_button.clicked.connect(self._on_stop_clicked)
+        self.reciprocal_radio.toggled.connect(self._on_diagram_toggled)
+        self._on_load_valueChanged(self.load_slider.value())
+
+    def _show_default_weights(self) -> None:
+        from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS
+
+        base = (FUNICULAR_PQ_WEIGHTS if self.pq_check.isChecked() else FUNICULAR_WEIGHTS).as_dict()
+        self.sliders.set_weights({k: base.get(k, 0.0) for k in self.sliders.terms()})
+
+    # ------------------------------------------------------------------------- load
+
+    @staticmethod
+    def _load_to_slider(load: float) -> int:
+        lo, hi = np.log10(LOAD_RANGE)
+        return int(round((np.log10(load) - lo) / (hi - lo) * LOAD_STEPS))
+
+    @property
+    def area_load(self) -> float:
+        lo, hi = np.log10(LOAD_RANGE)
+        t = self.load_slider.value() / LOAD_STEPS
+        return float(10.0 ** (lo + t * (hi - lo)))
+
+    # ------------------------------------------------------------------------- API
+
+    def set_surface(self, vertices, faces) -> None:
+        """The surface loaded in the window (a candidate design)."""
+        self.surface_vertices = None if vertices is None else np.asarray(vertices, np.float64)
+        self.surface_faces = None if faces is None else np.asarray(faces, np.int64)
+
+    def activate(self) -> None:
+        """The mode was chosen: show its layers (a vault by default when there is no design)."""
+        first = not self.active and "fun_design" not in self.viewport.layer_names()
+        self.active = True
+        if self.design is None:
+            self.make_design()
+        self._show_design()
+        if self.outcome is not None:
+            self._show_outcome()
+        self.viewport.set_pickable_points(None if self.design is None else self.design[0])
+        self.viewport.set_picking_enabled(self.pick_check.isChecked())
+        if first:
+            self.viewport.view_isometric()
+            self.viewport.reset_camera()
+
+    def deactivate(self) -> None:
+        """Another mode was chosen: stop a run (the layers stay for when it comes back)."""
+        self.active = False
+        self.stop()
+
+    def make_design(self) -> bool:
+        """Form-find the chosen design (or take the loaded surface); supports by default."""
+        from solver.surface import TriangleSurface
+
+        kind = self.design_box.currentData()
+        if kind == "surface":
+            if self.surface_vertices is None:
+                self._message("No surface is loaded: open one, or form-find a design")
+                return False
+            v, f = self.surface_vertices, self.surface_faces
+            s = TriangleSurface(v, f, name="loaded")
+            self.design = (v, f)
+            self._found = None
+            self.supports = np.flatnonzero(s.boundary_vertex_mask)
+        else:
+            v, f, supports, w, loads = form_find_design(
+                kind,
+                nx=self.nx_box.value(),
+                ny=self.ny_box.value(),
+                lx=self.lx_box.value(),
+                ly=self.ly_box.value(),
+                rise=self.rise_box.value(),
+                area_load=self.area_load,
+            )
+            self.design, self.supports = (v, f), supports
+            self._found = (w, loads, self.area_load, supports.copy())
+        self.outcome = None
+        self._clear_result()
+        if self.active:
+            self._show_design()
+            self.viewport.set_pickable_points(self.design[0])
+            self.viewport.reset_camera()
+        return True
+
+    def set_supports(self, which: str) -> None:
+        """``"boundary"``, ``"corners"`` or ``"none"``."""
+        from solver.funicular import corner_vertices
+        from solver.surface import TriangleSurface
+
+        if self.design is None:
+            return
+        s = TriangleSurface(*self.design, name="design")
+        if which == "boundary":
+            self.supports = np.flatnonzero(s.boundary_vertex_mask)
+        elif which == "corners":
+            self.supports = np.asarray(corner_vertices(s), np.int64)
+        else:
+            self.supports = np.zeros(0, np.int64)
+        self._supports_changed()
+
+    def toggle_support(self, index: int) -> None:
+        if self.design is None or not 0 <= index < self.design[0].shape[0]:
+            return
+        if index in self.supports:
+            self.supports = self.supports[self.supports != index]
+        else:
+            self.supports = np.union1d(self.supports, [index]).astype(np.int64)
+        self._supports_changed()
+
+    def run(self) -> bool:
+        """Start P+F (P+PQ+F with the check box) on the worker."""
+        if self.design is None:
+            self._message("Make a design first")
+            return False
+        if self.supports.size < 2:
+            self._message("Pick at least two supports (or press Boundary / Corners)")
+            return False
+        weights = {k: v for k, v in self.sliders.weights().items()}
+        forces = loads = None
+        if self._found is not None and np.array_equal(self._found[3], self.supports):
+            # the form-found forces balance the load they were found with: scale them (Eq. 3)
+            w, p, load, _ = self._found
+            forces, loads = w * (self.area_load / load), p * (self.area_load / load)
+        job = FunicularJob(
+            vertices=self.design[0],
+            faces=self.design[1],
+            supports=self.supports,
+            area_load=self.area_load,
+            forces=forces,
+            loads=loads,
+            pq=self.pq_check.isChecked(),
+            n_planes=self.planes_box.value(),
+            iterations=self.iter_box.value(),
+            weights=weights,
+        )
+        self.energy_plot.clear()
+        self.result_label.setText("")
+        self.runner.start("funicular", _Job(job))
+        self._set_running(True)
+        return True
+
+    def stop(self) -> None:
+        if self.runner.is_busy():
+            self.runner.cancel()
+
+    def on_vertex_picked(self, index: int) -> None:
+        if self.pick_check.isChecked():
+            self.toggle_support(index)
+
+    def shutdown(self) -> None:
+        self.runner.shutdown()
+        if self.diagram_view is not None:
+            self.diagram_view.shutdown()
+
+    # --------------------------------------------------------------------- showing
+
+    def _message(self, text: str) -> None:
+        self.stage_label.setText(text)
+
+    def _supports_changed(self) -> None:
+        self.supports_label.setText(f"{self.supports.size} supports")
+        if self.active:
+            self._show_supports()
+
+    def _show_design(self) -> None:
+        if self.design is None:
+            return
+        v, f = self.design
+        self.viewport.add_layer(
+            "fun_design",
+            _tri_poly(v, f),
+            label="Funicular design",
+            color="#e8e2d4",
+            opacity=0.35 if self.outcome is not None else 1.0,
+            show_edges=True,
+            edge_color="#8a8a8a",
+            pickable=True,
+        )
+        self._show_supports()
+
+    def _show_supports(self) -> None:
+        import pyvista as pv
+
+        if self.design is None:
+            return
+        self.supports_label.setText(f"{self.supports.size} supports")
+        if self.supports.size == 0:
+            if "fun_supports" in self.viewport.layer_names():
+                self.viewport.remove_layer("fun_supports")
+            return
+        self.viewport.add_layer(
+            "fun_supports",
+            pv.PolyData(self.design[0][self.supports]),
+            label="Supports",
+            color="#1b1b1b",
+            point_size=13.0,
+            render_points_as_spheres=True,
+            pickable=False,
+        )
+
+    def _clear_result(self) -> None:
+        for name in ("fun_compression", "fun_tension"):
+            if name in self.viewport.layer_names():
+                self.viewport.remove_layer(name)
+        self.result_label.setText("")
+
+    def _show_outcome(self) -> None:
+        out = self.outcome
+        if out is None:
+            return
+        diag = float(np.linalg.norm(np.ptp(out.vertices, axis=0)))
+        tubes = edge_force_style(out.vertices, out.edges, out.forces, diagonal=diag)
+        for name, colour, label in (
+            ("compression", COMPRESSION_COLOUR, "Compression edges"),
+            ("tension", TENSION_COLOUR, "Tension edges"),
+        ):
+            data = _tubes(*tubes[name])
+            layer = f"fun_{name}"
+            if data is None:
+                if layer in self.viewport.layer_names():
+                    self.viewport.remove_layer(layer)
+                continue
+            self.viewport.add_layer(
+                layer, data, label=label, color=colour, pickable=False, smooth_shading=True
+            )
+        self._show_design()
+        self._show_diagram()
+
+    def _ensure_diagram_view(self):
+        if self.diagram_view is None:
+            from widgets.viewport import Viewport
+
+            self.diagram_view = Viewport(show_layer_panel=False)
+            self.diagram_view.setObjectName("fun_diagram_view")
+            self.diagram_view.setMinimumHeight(200)
+            self._diagram_box.addWidget(self.diagram_view)
+        return self.diagram_view
+
+    def _show_diagram(self) -> None:
+        out = self.outcome
+        if out is None:
+            return
+        view = self._ensure_diagram_view()
+        rec = _lines(out.reciprocal_vertices, out.reciprocal_edges)
+        view.add_layer(
+            "reciprocal",
+            rec,
+            label="Force diagram",
+            color="#2b2b2b",
+            line_width=2.0,
+            visible=self.reciprocal_radio.isChecked(),
+        )
+        airy = _tri_poly(airy_display(out.airy), out.faces)
+        airy.point_data["Φ"] = out.airy[:, 2]
+        view.add_layer(
+            "airy",
+            airy,
+            label="Airy surface",
+            scalars="Φ",
+            cmap="viridis",
+            show_edges=True,
+            edge_color="#404040",
+            show_scalar_bar=False,
+            visible=self.airy_radio.isChecked(),
+        )
+        if self.reciprocal_radio.isChecked():
+            view.view_top()
+        else:
+            view.view_isometric()
+        view.reset_camera()
+
+    def _show_report(self, report: dict) -> None:
+        def ok(flag: bool) -> str:
+            return "✔" if flag else "✘"
+
+        eq = report.get("equilibrium_max_over_mean_load", float("nan"))
+        dp = report.get("delta_P_max", float("nan"))
+        lines = [
+            f"<b>{report.get('V', 0)}</b> vertices, <b>{report.get('F', 0)}</b> faces, "
+            f"{report.get('supports', 0)} supports",
+            f"{ok(eq < 1e-3)} equilibrium max {eq:.1e} of the mean load",
+            f"{ok(dp < 1e-3)} δ_P max {dp:.1e}",
+        ]
+        if report.get("pq"):
+            df = report.get("delta_f_max", float("nan"))
+            lines.append(f"{ok(df < 1e-3)} δ_f max {df:.1e}")
+        dist = report.get("distance_mean_over_diagonal", float("nan"))
+        lines.append(f"{ok(dist < 0.01)} mean distance {100 * dist:.2f} % of the diagonal")
+        lines.append(
+            f"<span style='color:{COMPRESSION_COLOUR}'>{report.get('compression_edges', 0)} "
+            f"compression</span> / <span style='color:{TENSION_COLOUR}'>"
+            f"{report.get('tension_edges', 0)} tension</span> edges"
+        )
+        self.result_label.setText("<br>".join(lines))
+
+    def _set_running(self, running: bool) -> None:
+        self.run_button.setEnabled(not running)
+        self.stop_button.setEnabled(running)
+        self.make_button.setEnabled(not running)
+
+    # ------------------------------------------------------------------------ slots
+
+    @Slot()
+    def _on_make_clicked(self) -> None:
+        self.make_design()
+
+    @Slot()
+    def _on_boundary_clicked(self) -> None:
+        self.set_supports("boundary")
+
+    @Slot()
+    def _on_corners_clicked(self) -> None:
+        self.set_supports("corners")
+
+    @Slot()
+    def _on_clear_supports_clicked(self) -> None:
+        self.set_supports("none")
+
+    @Slot(bool)
+    def _on_pick_toggled(self, on: bool) -> None:
+        if self.active:
+            self.viewport.set_picking_enabled(on)
+
+    @Slot(int)
+    def _on_load_valueChanged(self, value: int) -> None:  # noqa: N802
+        self.load_label.setText(f"{self.area_load:.2f} kN/m²")
+
+    @Slot(bool)
+    def _on_pq_toggled(self, on: bool) -> None:
+        self.run_button.setText("Run P+PQ+F" if on else "Run P+F")
+        self._show_default_weights()
+
+    @Slot()
+    def _on_run_clicked(self) -> None:
+        self.run()
+
+    @Slot()
+    def _on_stop_clicked(self) -> None:
+        self.stop()
+
+    @Slot(bool)
+    def _on_diagram_toggled(self, on: bool) -> None:
+        if self.outcome is not None:
+            self._show_diagram()
+
+    @Slot(int)
+    def _on_viewport_vertexPicked(self, index: int) -> None:  # noqa: N802
+        self.on_vertex_picked(index)
+
+    @Slot(str, object)
+    def _on_runner_item(self, kind: str, item) -> None:
+        message = getattr(item, "message", None)
+        if message:
+            self.stage_label.setText(str(message))
+
+    @Slot(str, object)
+    def _on_runner_progress(self, kind: str, progress) -> None:
+        energies = getattr(progress, "energies", None)
+        if energies:
+            self.energy_plot.add_iteration(dict(energies))
+
+    @Slot(str, object)
+    def _on_runner_done(self, kind: str, result) -> None:
+        if not isinstance(result, FunicularOutcome):
+            return
+        self.outcome = result
+        self.stage_label.setText("")
+        self.energy_plot.clear()
+        for h in result.history:
+            self.energy_plot.add_iteration(h)
+        self._show_report(result.report)
+        if self.active:
+            self._show_outcome()
+        self.solved.emit(dict(result.report))
+
+    @Slot(str, object)
+    def _on_runner_error(self, kind: str, failure: Failure) -> None:
+        message = f"{type(failure.error).__name__}: {failure.error}"
+        from solver.errors import InputError, SolverError
+
+        if isinstance(failure.error, (InputError, SolverError)):
+            message = str(failure.error)
+        self.stage_label.setText("Failed: " + message)
+        self.failed.emit(message)
+
+    @Slot(str)
+    def _on_runner_stopped(self, kind: str) -> None:
+        self.stage_label.setText("Stopped")
+
+    @Slot(bool)
+    def _on_runner_busyChanged(self, busy: bool) -> None:  # noqa: N802
+        self._set_running(busy)
+
+
+class _Job:
+    """A picklable zero-argument job (functools.partial of a module function)."""
+
+    def __init__(self, job: FunicularJob):
+        self.job = job
+
+    def __call__(self):
+        return funicular_job(self.job)
