@@ -637,17 +637,11 @@ class _Assembly:
 
     def set_fair_factor(self, factor: float) -> bool:
         """Scale the fairness weight by ``factor``; True when the weights changed."""
-        k = [i for i, t in enumerate(self.terms) if t.name == "fair"]
-        if not k or factor == self._fair_factor:
+        is_fair = np.array([t.name == "fair" for t in self.terms])
+        if not is_fair.any() or factor == self._fair_factor:
             return False
         self._fair_factor = factor
-        self._set_weights(
-            np.where(
-                np.array([t.name == "fair" for t in self.terms]),
-                self.sqrt_w * np.sqrt(factor),
-                self.sqrt_w,
-            )
-        )
+        self._set_weights(np.where(is_fair, self.sqrt_w * np.sqrt(factor), self.sqrt_w))
         return True
 
     def _set_weights(self, sqrt_w: np.ndarray) -> None:

@@ -38,7 +38,7 @@ class Fairness(Term):
         self.layout = layout
         triples, singular = fairness_stencils(mesh, boundary_polylines=boundary_polylines)
         t = triples.shape[0]
-        rows = [np.repeat(3 * np.arange(t)[:, None] + np.arange(3), 1, axis=0).ravel()] * 3
+        rows = [(3 * np.arange(t)[:, None] + np.arange(3)).ravel()] * 3  # one per stencil entry
         cols = [xyz_cols(0, triples[:, k]).ravel() for k in range(3)]
         vals = [np.ones(3 * t), -0.5 * np.ones(3 * t), -0.5 * np.ones(3 * t)]
         # Laplacian rows at singular vertices
