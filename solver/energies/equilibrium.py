@@ -98,8 +98,11 @@ class Equilibrium(Term):
         d = v[self.vi] - v[self.vj]  # (k, 3)
         we = w[self.ee]
         contrib = we[:, None] * d
-        res = np.zeros((self.free.size, 3))
-        np.add.at(res, self.row_of[self.vi], contrib)
+        rows = self.row_of[self.vi]
+        res = np.stack(
+            [np.bincount(rows, weights=contrib[:, c], minlength=self.free.size) for c in range(3)],
+            1,
+        )
         res[:, 2] -= self.loads[self.free]
         dwdu = np.ones_like(we) if self.sign == 0 else 2.0 * self.sign * u[self.ee]
         vals = [np.repeat(we, 3), np.repeat(-we, 3), (dwdu[:, None] * d).ravel()]
