@@ -24,6 +24,7 @@ while it is chosen and come back with P+PQ.
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import time
@@ -74,6 +75,8 @@ from .state import Camera
 
 __all__ = ["MainWindow", "settings"]
 
+log = logging.getLogger(__name__)
+
 ENERGY_LABELS = {
     "pp": "E_PP  planar lines",
     "pq": "E_PQ  planar faces",
@@ -102,7 +105,12 @@ OTHER_MODES = (
 SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp)"
 PROJECT_FILTER = f"planarlines projects (*{PROJECT_SUFFIX})"
 MAX_RECENT = 8
-LIVE_RENDER_MS = 120  # live solver updates redraw the 3D view at most this often
+LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
+# On a software OpenGL (Mesa llvmpipe, 2 cores) 4x multisampling doubled the cost of a render
+# of the 6,000-vertex scene (measured: 100 ms against 45 ms without it, 58 ms with FXAA), and
+# the render runs on the GUI thread; there the view smooths its edges with FXAA instead, and
+# not at all while the solver runs.
+SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 COLOUR_MODES = (
     ("gaussian", "Gaussian curvature K"),
     ("alpha", "Conjugate angle α"),
@@ -172,6 +180,8 @@ class MainWindow(QMainWindow, View):
         self._warmed = False
         self._restored = False
         self._last_render = 0.0
+        self._software_gl = False
+        self._running = False
         self._render_timer = QTimer(self)
         self._render_timer.setSingleShot(True)
         self._render_timer.timeout.connect(self._on_render_timer_timeout)
@@ -907,7 +917,10 @@ class MainWindow(QMainWindow, View):
                 for name in ("planes", "field"):
                     if name in self.viewport.layer_names():
                         self.viewport.set_layer_visible(name, False)
-        self.viewport.render()
+        if self._running:
+            self._render_timer.start(0)  # after this turn of the event loop (see above)
+        else:
+            self.viewport.render()
 
     def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
         """Move the points of the shown mesh and polylines (a live solver iteration).
@@ -934,8 +947,9 @@ class MainWindow(QMainWindow, View):
                 lines.points = np.asarray(vertices, dtype=np.float64)[self._polyline_index]
                 lines.Modified()
         if render_now:
-            self._render_timer.stop()
-            self._on_render_timer_timeout()
+            # the next turn of the event loop: a live render may just have run, and two
+            # renders back to back would hold the window twice as long
+            self._render_timer.start(0)
         else:
             self._request_render()
         return True
@@ -948,6 +962,8 @@ class MainWindow(QMainWindow, View):
 
     @Slot()
     def _on_render_timer_timeout(self) -> None:  # noqa: N802
+        if self._closing:
+            return
         self._last_render = time.monotonic()
         self.viewport.render()
 
@@ -1011,9 +1027,13 @@ class MainWindow(QMainWindow, View):
             self.progress.setFormat("iteration %v of %m")
 
     def show_progress(self, iteration: int, iterations: int, energies) -> None:
-        self.progress.setRange(0, max(int(iterations), 1))
+        # (a range or format set again re-lays the solver dock out: 10 ms per iteration)
+        top = max(int(iterations), 1)
+        if self.progress.minimum() != 0 or self.progress.maximum() != top:
+            self.progress.setRange(0, top)
+        if self.progress.format() != "iteration %v of %m":
+            self.progress.setFormat("iteration %v of %m")
         self.progress.setValue(min(int(iteration), int(iterations)))
-        self.progress.setFormat("iteration %v of %m")
         self.energy_plot.add_iteration(_shown(energies), iteration=iteration)
 
     def clear_progress(self) -> None:
@@ -1087,6 +1107,9 @@ class MainWindow(QMainWindow, View):
         self.result_label.setText(html)
 
     def set_running(self, running: bool) -> None:
+        if running != self._running:
+            self._running = running
+            self._set_live_quality(running)
         self.run_action.setEnabled(not running)
         self.remesh_action.setEnabled(not running)
         self.run_button.setEnabled(not running)
@@ -1098,6 +1121,32 @@ class MainWindow(QMainWindow, View):
                 self.progress.setValue(0)
                 self.progress.setFormat("")
             self.stage_label.setText("")
+
+    def _set_live_quality(self, live: bool) -> None:
+        """While the solver runs, render the 3D view without anti-aliasing (software GL only).
+
+        Every live update renders on the GUI thread; without FXAA a render of the 6,000-vertex
+        scene costs 45 ms instead of 58 ms on llvmpipe.  When the run ends the smoothed view
+        comes back with one more render.
+        """
+        if not self._software_gl or self.viewport.plotter is None:
+            return
+        self.viewport.plotter.renderer.SetUseFXAA(not live)
+        if not live:
+            self._request_render()
+
+    def _detect_software_gl(self) -> None:
+        """Trade 4x multisampling for FXAA when the OpenGL is a software rasteriser."""
+        ren_win = self.viewport.plotter.ren_win
+        caps = ren_win.ReportCapabilities() or ""
+        renderer = next(
+            (line for line in caps.splitlines() if "renderer string" in line.lower()), ""
+        ).lower()
+        self._software_gl = any(name in renderer for name in SOFTWARE_GL)
+        if self._software_gl:
+            ren_win.SetMultiSamples(0)
+            self.viewport.plotter.renderer.SetUseFXAA(not self._running)
+            log.info("software OpenGL (%s): FXAA instead of multisampling", renderer.strip())
 
     def show_status(self, message: str) -> None:
         self.statusBar().showMessage(message, 15_000)
@@ -1598,6 +1647,7 @@ class MainWindow(QMainWindow, View):
 
     @Slot(int)
     def _on_mode_currentIndexChanged(self, index: int) -> None:  # noqa: N802
+        self.statusBar().clearMessage()  # it spoke of the mode left behind
         self._apply_mode(str(self.mode_box.itemData(index)))
 
     def save_screenshot(self, path) -> bool:
@@ -1660,6 +1710,7 @@ class MainWindow(QMainWindow, View):
             names.append(name)
         try:
             self.viewport.render()
+            self._detect_software_gl()  # (the OpenGL context exists after a render)
         finally:
             for name in names:
                 remove_layer(plotter, name)
@@ -1674,6 +1725,7 @@ class MainWindow(QMainWindow, View):
             self._save_settings()
         if self._message_box is not None:
             self._message_box.close()
+        self._render_timer.stop()
         self.controller.close()
         for panel, _dock, view in self.mode_panels.values():
             panel.shutdown()

@@ -242,11 +242,12 @@ def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
 def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
     """Event-loop latency while a problem of about 6,000 vertices remeshes and solves.
 
-    A 10 ms timer measures how late the GUI thread serves it and the figure is printed (issue 4
-    asks for < 100 ms; measured on the 2-core machines: 99th percentile about 100 ms, worst
-    130-170 ms on a quiet machine, 450 ms with other jobs on both cores).  Timing targets belong
-    in benchmarks, so the assertion here only catches a blocked event loop: with the solver on
-    the GUI thread, each remesh froze the window for 2.2 s.
+    A 10 ms timer measures how late the GUI thread serves it, up to the renders of the result,
+    and the figure is printed (issue 4 asks for < 100 ms; measured on the 2-core machines with
+    llvmpipe: worst 70-85 ms, 99th percentile 60-70 ms, against 100-300 ms with 4x
+    multisampling and a render per 120 ms).  Timing targets belong in benchmarks, so the
+    assertion here only catches a blocked event loop: with the solver on the GUI thread, each
+    remesh froze the window for 2.2 s.
     """
     c = window.controller
     open_example(qtbot, window, "wave")
@@ -270,6 +271,7 @@ def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
     timer.start()
     try:
         report = run_and_wait(qtbot, window)
+        qtbot.wait(400)  # the renders of the result (they run after `solved`) count too
     finally:
         timer.stop()
     assert report["V"] > 5000
@@ -281,6 +283,20 @@ def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
     )
     assert worst < 1.5
     assert len(gaps) > 50  # the timer kept firing throughout the run
+
+
+def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot, window):
+    renderer = window.viewport.plotter.renderer
+    ren_win = window.viewport.plotter.ren_win
+    caps = ren_win.ReportCapabilities().lower()
+    if not any(name in caps for name in ("llvmpipe", "softpipe", "swiftshader")):
+        pytest.skip("a hardware OpenGL keeps its multisampling")
+    qtbot.waitUntil(lambda: window._software_gl, timeout=5000)
+    assert ren_win.GetMultiSamples() == 0 and renderer.GetUseFXAA()
+    window.set_running(True)
+    assert not renderer.GetUseFXAA()  # the live updates render plain
+    window.set_running(False)
+    assert renderer.GetUseFXAA()
 
 
 def test_dragging_a_plane_on_the_map_previews_then_commits(qtbot, window):

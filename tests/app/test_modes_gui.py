@@ -71,7 +71,9 @@ def test_mode_box_switches_views_and_back(window):
     direction = (position - focal) / np.linalg.norm(position - focal)
     assert direction == pytest.approx([0.0, 0.0, 1.0], abs=1e-6)
     assert not window.fix_action.isVisible() and not window.run_action.isVisible()
+    window.show_status("Optimised (done, 3 iterations)")
     window.set_mode("pq")
+    assert window.statusBar().currentMessage() == ""  # no stale message of the other mode
     assert window.views.currentWidget() is window.viewport
     assert window.planes_dock.isVisible() and window.run_button.isVisible()
     assert window.fix_action.isVisible() and window.current_view() is window.viewport
