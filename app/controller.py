@@ -507,8 +507,9 @@ class Snapshot:
     stale: bool
     report: dict | None
 
-    def same_project(self, other: Snapshot) -> bool:
-        a = ProjectState(
+    def _project_part(self) -> ProjectState:
+        """The part of the snapshot that a project file holds (compared with ProjectState's ==)."""
+        return ProjectState(
             picks=list(self.picks),
             plane_family=self.plane_family,
             mesh=self.mesh,
@@ -518,17 +519,9 @@ class Snapshot:
             options=self.options,
             history=list(self.history),
         )
-        b = ProjectState(
-            picks=list(other.picks),
-            plane_family=other.plane_family,
-            mesh=other.mesh,
-            fixed=other.fixed,
-            handles=other.handles,
-            weights=other.weights,
-            options=other.options,
-            history=list(other.history),
-        )
-        return a == b
+
+    def same_project(self, other: Snapshot) -> bool:
+        return self._project_part() == other._project_part()
 
 
 def _planes_record(family: PlaneFamily | None) -> Planes | None:
