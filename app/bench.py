@@ -60,7 +60,9 @@ PIPELINE_CASES = {
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
     ),
 }
-ALL_CASES = list(CASES) + list(PIPELINE_CASES)
+# the window of issue 4 (app/bench_gui.py): needs a display
+GUI_CASES = {"gui6k": "event-loop latency while the window remeshes and solves ~6,000 V"}
+ALL_CASES = list(CASES) + list(PIPELINE_CASES) + list(GUI_CASES)
 
 
 def _surface(x, y):
@@ -190,15 +192,17 @@ def _baseline(prob, repeats: int = 1) -> float:
 
 
 def _child(name: str, iterations: int, baseline: bool) -> dict:
-    call = (
-        f"run_pipeline_case({name!r})"
-        if name in PIPELINE_CASES
-        else f"run_case({name!r}, {iterations}, {baseline})"
-    )
+    if name in GUI_CASES:
+        call = "run_gui_case()"
+    elif name in PIPELINE_CASES:
+        call = f"run_pipeline_case({name!r})"
+    else:
+        call = f"run_case({name!r}, {iterations}, {baseline})"
     cmd = [
         sys.executable,
         "-c",
         "import json,sys; from app.bench import run_case, run_pipeline_case; "
+        "from app.bench_gui import run_gui_case; "
         f"print(json.dumps({call}))",
     ]
     out = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -240,6 +244,15 @@ def run(*, as_json: bool = False, cases=None, iterations: int = 5) -> int:
 def _print_row(r: dict) -> None:
     if "error" in r:
         print(f"{r['name']:>8}: failed: {r['error']}")
+        return
+    if "worst_ms" in r:
+        runs = ", ".join(f"{x['worst_ms']:.0f}/{x['p99_ms']:.0f}" for x in r["runs"])
+        print(
+            f"{r['name']:>8}: V={r['V']:6d} event-loop latency worst {r['worst_ms']:.0f} ms, "
+            f"99th percentile {r['p99_ms']:.0f} ms (medians of {len(r['runs'])} runs: {runs}; "
+            f"target < 100 ms; {r['renderer'] or 'OpenGL unknown'}"
+            f"{', economy rendering' if r['economy'] else ''})"
+        )
         return
     if "triangles" in r:
         extra = f", V={r['V']}, delta_f max {r['delta_f_max']:.1e}" if "V" in r else ""

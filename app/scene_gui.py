@@ -305,8 +305,7 @@ def asymptotic_layer(first: Sequence[np.ndarray], second: Sequence[np.ndarray]):
         "clim": (0.0, 1.0),
         "show_scalar_bar": False,
         "line_width": 1.5,
-        "opacity": 0.7,
-        "pickable": False,
+        "pickable": False,  # opaque: a translucent layer costs a depth-sorting pass per render
     }
     return Layer("asymptotic", poly, style)
 

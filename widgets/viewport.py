@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from PySide6.QtCore import QEvent, QObject, QPointF, QSize, Qt, Signal
+from PySide6.QtCore import QEvent, QObject, QPointF, QSize, Qt, QTimer, Signal
 from PySide6.QtWidgets import (
     QCheckBox,
     QFrame,
@@ -144,6 +144,25 @@ def layer_visible(plotter, name: str) -> bool:
     return bool(plotter.actors[name].GetVisibility())
 
 
+# A software OpenGL (Mesa llvmpipe on 2 cores) renders on the CPU, on the GUI thread; there the
+# view renders in an economy profile, measured on the 6,000-vertex P+PQ scene at 663 x 924
+# pixels: 4x multisampling doubled the cost of a render (FXAA smooths the edges instead), the
+# five lights of pyvista's light kit cost about 8 ms over one headlight, and polylines drawn as
+# tubes about 12 ms over flat wide lines; all of it together 65 ms against 38 ms.
+SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
+
+
+def renderer_string(ren_win) -> str:
+    """The OpenGL renderer of a render window that has rendered ('' when unknown)."""
+    caps = ren_win.ReportCapabilities() or ""
+    line = next((x for x in caps.splitlines() if "renderer string" in x.lower()), "")
+    return line.split(":", 1)[-1].strip()
+
+
+def is_software_gl(renderer: str) -> bool:
+    return any(name in renderer.lower() for name in SOFTWARE_GL)
+
+
 def project_points(renderer, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Display coordinates of world points, vectorised.
 
@@ -243,6 +262,11 @@ class Viewport(QWidget):
         self._picking = False
         self._closed = False
         self._handle_widgets: dict[int, Any] = {}
+        self._economy = False  # the software-OpenGL profile (decided after the first render)
+        self._live = False
+        self._gl_checked = False
+        self.renderer_name = ""  # the OpenGL renderer string, after the first render
+        self._gl_observer = self._plotter.ren_win.AddObserver("EndEvent", self._on_first_render)
 
         self._panel = QFrame()
         self._panel.setObjectName("layerPanel")
@@ -311,6 +335,8 @@ class Viewport(QWidget):
         """
         if name in self._checks:
             style.setdefault("visible", self._checks[name].isChecked())
+        if self._economy:
+            style["render_lines_as_tubes"] = False
         actor = add_layer(self._plotter, name, data, **style)
         check = self._checks.get(name)
         if check is None:
@@ -486,6 +512,47 @@ class Viewport(QWidget):
         """Render now (normally the view renders itself when it changes)."""
         self._plotter._render()
 
+    # ------------------------------------------------------------ render quality
+
+    def software_gl(self) -> bool:
+        """True when the view renders with a software OpenGL (known after its first render)."""
+        return is_software_gl(self.renderer_name)
+
+    def economy(self) -> bool:
+        """True when the economy profile is on (see :meth:`set_economy`)."""
+        return self._economy
+
+    def set_economy(self, on: bool) -> None:
+        """Render cheaply: no multisampling (FXAA instead), one headlight, flat wide lines.
+
+        Switched on by itself after the first render when the OpenGL is a software
+        rasteriser (:data:`SOFTWARE_GL`): every render runs on the GUI thread, and these three
+        halve its cost there.  Layers added later follow the profile.
+        """
+        import pyvista as pv
+
+        self._economy = bool(on)
+        plotter = self._plotter
+        renderer = plotter.renderer
+        if on:
+            plotter.ren_win.SetMultiSamples(0)
+            plotter.remove_all_lights()
+            plotter.add_light(pv.Light(light_type="headlight"))
+            for actor in plotter.actors.values():
+                prop = actor.GetProperty() if hasattr(actor, "GetProperty") else None
+                if prop is not None and hasattr(prop, "SetRenderLinesAsTubes"):
+                    prop.SetRenderLinesAsTubes(False)
+        else:
+            plotter.remove_all_lights()
+            plotter.enable_lightkit()
+        renderer.SetUseFXAA(bool(on) and not self._live)
+
+    def set_live(self, live: bool) -> None:
+        """While a solver streams updates, drop the FXAA pass of the economy profile."""
+        self._live = bool(live)
+        if self._economy:
+            self._plotter.renderer.SetUseFXAA(not self._live)
+
     def shutdown(self) -> None:
         """Release the render window (idempotent; also done on close)."""
         if not self._closed:
@@ -535,6 +602,23 @@ class Viewport(QWidget):
             (point - np.asarray(camera.GetPosition()))
             @ np.asarray(camera.GetDirectionOfProjection())
         )
+
+    def _on_first_render(self, *_args) -> None:
+        """After the first render (the OpenGL context exists): choose the render profile."""
+        if self._gl_checked:
+            return
+        self._gl_checked = True
+        self._plotter.ren_win.RemoveObserver(self._gl_observer)
+        self.renderer_name = renderer_string(self._plotter.ren_win)
+        if is_software_gl(self.renderer_name):
+            # not inside the render that is ending: on the next turn of the event loop
+            QTimer.singleShot(0, self._on_software_gl_found)
+
+    def _on_software_gl_found(self) -> None:
+        if self._closed:
+            return
+        self.set_economy(True)
+        self._plotter.render()
 
     def _on_interactor_clicked(self, position: QPointF) -> None:
         if not self._picking:

@@ -204,3 +204,28 @@ def test_dragging_a_handle_reports_its_position(viewport, qtbot):
     assert np.allclose(viewport.handle_positions()[14], moved)
     viewport.set_handles(None)
     assert viewport.handle_positions() == {}
+
+
+def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
+    vertices, quads = sheet(5)
+    viewport.add_layer(
+        "lines", (vertices, None), render_lines_as_tubes=True, line_width=4, point_size=3
+    )
+    viewport.render()
+    assert viewport.renderer_name  # known after the first render
+    if not viewport.software_gl():
+        assert not viewport.economy()  # a hardware OpenGL keeps multisampling and the light kit
+        return
+    qtbot.waitUntil(viewport.economy, timeout=2000)
+    plotter = viewport.plotter
+    assert plotter.ren_win.GetMultiSamples() == 0 and plotter.renderer.GetUseFXAA()
+    assert plotter.renderer.GetLights().GetNumberOfItems() == 1
+    assert not plotter.actors["lines"].GetProperty().GetRenderLinesAsTubes()
+    later = viewport.add_layer("later", (vertices, quads), render_lines_as_tubes=True)
+    assert not later.GetProperty().GetRenderLinesAsTubes()
+    viewport.set_live(True)  # no FXAA while a solver streams updates
+    assert not plotter.renderer.GetUseFXAA()
+    viewport.set_live(False)
+    assert plotter.renderer.GetUseFXAA()
+    viewport.set_economy(False)
+    assert plotter.renderer.GetLights().GetNumberOfItems() > 1  # the light kit again
