@@ -32,6 +32,7 @@ PALETTE = (
     "#000000",
 )
 
+MAX_DECADES = 12  # the y axis spans at most this many powers of ten
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
@@ -163,6 +164,9 @@ class EnergyPlot(QWidget):
             hi = max(hi, math.ceil(math.log10(self._target)))
         if hi <= lo:
             hi = lo + 1
+        # a term that starts at round-off (1e-30) would squeeze the rest into a few pixels:
+        # show at most MAX_DECADES below the top and draw smaller values on the bottom axis
+        lo = max(lo, hi - MAX_DECADES)
         x_lo, x_hi = min(self._iterations), max(self._iterations)
         if x_hi <= x_lo:
             x_hi = x_lo + 1
@@ -176,7 +180,8 @@ class EnergyPlot(QWidget):
         x_lo, x_hi, lo, hi = ranges
         rect = self.plot_rect()
         px = rect.left() + (iteration - x_lo) / (x_hi - x_lo) * rect.width()
-        py = rect.bottom() - (math.log10(value) - lo) / (hi - lo) * rect.height()
+        exponent = max(math.log10(value), lo) if value > 0 else lo
+        py = rect.bottom() - (exponent - lo) / (hi - lo) * rect.height()
         return QPointF(px, py)
 
     # -------------------------------------------------------------------- paint

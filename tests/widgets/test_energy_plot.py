@@ -77,3 +77,15 @@ def test_empty_and_all_zero_plots_draw_a_message(plot):
 def test_format_energy():
     assert format_energy(3.2e-4) == "3.20e\u221204"
     assert format_energy(0.0) == "0" and format_energy(math.nan) == "—"
+
+
+def test_round_off_energies_do_not_squeeze_the_axis(plot):
+    plot.set_target(None)
+    plot.add_iteration({"pp": 1e-31, "pq": 1.0})  # a term that starts at round-off
+    for k in range(1, 4):
+        plot.add_iteration({"pp": 10.0 ** (-2 - k), "pq": 10.0 ** (-k)})
+    rect = plot.plot_rect()
+    decade = plot.data_to_pixel(0, 1e-3).y() - plot.data_to_pixel(0, 1e-2).y()
+    assert decade == pytest.approx(rect.height() / 12)  # at most 12 decades on the axis
+    # below the axis: drawn on the bottom edge, not outside the plot
+    assert plot.data_to_pixel(0, 1e-31).y() == pytest.approx(rect.bottom())
