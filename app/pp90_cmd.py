@@ -115,7 +115,7 @@ def _load_curve(path) -> tuple[np.ndarray, bool]:
 
 
 def _load_planes(path, option: str):
-    from solver.propagation import PlaneFamily
+    from solver.planes import PlaneFamily
 
     name = pathlib.Path(path).name
     doc = _read_json(path, option)

@@ -26,6 +26,7 @@ Planes are stored as unit normals ``n_k`` and offsets ``o_k``: plane k holds the
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -99,6 +100,105 @@ class PlaneFamily:
     def __len__(self) -> int:
         return int(self.offsets.size)
 
+    # -------------------------------------------------------------- constructors
+    @classmethod
+    def parallel(cls, normal, offsets) -> PlaneFamily:
+        """Parallel planes ``normal · x = offsets[k]`` (``normal`` is normalised first, and the
+        offsets are taken as distances along the unit normal)."""
+        n = np.asarray(normal, np.float64).reshape(3)
+        length = float(np.linalg.norm(n))
+        if length < 1e-12:
+            raise InputError("the normal of parallel planes must not be zero")
+        o = np.asarray(offsets, np.float64).reshape(-1)
+        return cls(np.tile(n / length, (o.size, 1)), o)
+
+    @classmethod
+    def pencil(cls, axis_point, axis_direction, angles, *, reference=None) -> PlaneFamily:
+        """Planes through a common axis (a pencil), plane ``k`` turned by ``angles[k]`` radians.
+
+        The normal of plane ``k`` is ``cos θ e1 + sin θ e2`` where ``e1`` is ``reference`` made
+        perpendicular to the axis (default: any perpendicular) and ``e2 = axis × e1``.
+        """
+        p = np.asarray(axis_point, np.float64).reshape(3)
+        a = np.asarray(axis_direction, np.float64).reshape(3)
+        la = float(np.linalg.norm(a))
+        if la < 1e-12:
+            raise InputError("the axis direction of a pencil must not be zero")
+        a = a / la
+        if reference is None:
+            reference = np.eye(3)[int(np.argmin(np.abs(a)))]
+        e1 = np.asarray(reference, np.float64).reshape(3)
+        e1 = e1 - (e1 @ a) * a
+        if np.linalg.norm(e1) < 1e-12:
+            raise InputError("the reference direction of a pencil must not be parallel to its axis")
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        th = np.asarray(angles, np.float64).reshape(-1)
+        normals = np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2
+        return cls(normals, normals @ p)
+
+    @classmethod
+    def through_points(cls, points, normals) -> PlaneFamily:
+        """Planes with the given normals through the given points (one each)."""
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        n = np.asarray(normals, np.float64).reshape(-1, 3)
+        if pts.shape != n.shape:
+            raise InputError(f"{pts.shape[0]} points but {n.shape[0]} normals")
+        norm = np.linalg.norm(n, axis=1, keepdims=True)
+        if (norm < 1e-12).any():
+            raise InputError("a plane normal is zero")
+        n = n / norm
+        return cls(n, np.einsum("ij,ij->i", n, pts))
+
+    @classmethod
+    def from_json(cls, data: Any) -> PlaneFamily:
+        """Build a family from JSON data, one of
+
+        - ``{"normals": [[x, y, z], …], "offsets": [d, …]}``
+        - ``{"planes": [{"normal": [...], "offset": d} | {"normal": [...], "point": [...]}, …]}``
+        - ``{"parallel": {"normal": [...], "offsets": [...]}}``
+        - ``{"pencil": {"point": [...], "direction": [...], "angles_deg": [...],
+          "reference": [...] (optional)}}``
+        """
+        if not isinstance(data, dict):
+            raise InputError("a plane family must be a JSON object")
+        try:
+            if "normals" in data:
+                return cls(np.asarray(data["normals"], float), np.asarray(data["offsets"], float))
+            if "planes" in data:
+                normals, offsets = [], []
+                for k, pl in enumerate(data["planes"]):
+                    n = np.asarray(pl["normal"], float).reshape(3)
+                    ln = float(np.linalg.norm(n))
+                    if ln < 1e-12:
+                        raise InputError(f"plane {k} has a zero normal")
+                    if "offset" in pl:
+                        normals.append(n)
+                        offsets.append(float(pl["offset"]))
+                    elif "point" in pl:
+                        normals.append(n)
+                        offsets.append(float(n @ np.asarray(pl["point"], float).reshape(3)))
+                    else:
+                        raise InputError(f"plane {k} needs an 'offset' or a 'point'")
+                return cls(np.asarray(normals), np.asarray(offsets))
+            if "parallel" in data:
+                d = data["parallel"]
+                return cls.parallel(d["normal"], d["offsets"])
+            if "pencil" in data:
+                d = data["pencil"]
+                return cls.pencil(
+                    d["point"], d["direction"], np.radians(np.asarray(d["angles_deg"], float)),
+                    reference=d.get("reference"),
+                )
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"malformed plane family: {exc!r}") from exc
+        raise InputError("a plane family needs 'normals'+'offsets', 'planes', 'parallel' or 'pencil'")
+
+    def to_json(self) -> dict[str, list]:
+        return {"normals": self.normals.tolist(), "offsets": self.offsets.tolist()}
+
     @classmethod
     def from_d_theta(cls, d, theta, *, centroid) -> PlaneFamily:
         """Vertical planes (d, θ) of the quality map, about ``centroid`` (Section 2.2.1)."""
@@ -112,7 +212,7 @@ class PlaneFamily:
         return self.normals[k].copy(), float(self.offsets[k])
 
     def signed_distances(self, points) -> np.ndarray:
-        """(k, N) signed distances ``n_j · x − o_j`` of the points to every plane."""
+        """(n_points, n_planes) signed distances ``n_j · x − o_j`` of the points to every plane."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         return p @ self.normals.T - self.offsets
 

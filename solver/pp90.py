@@ -52,7 +52,7 @@ from .optimize import (
     plane_constraints,
     solve,
 )
-from .propagation import PlaneFamily
+from .planes import PlaneFamily
 from .splines import SmoothNetwork, node_angles, smooth_network
 
 __all__ = [
@@ -255,7 +255,7 @@ def planes_from_families(mesh: QuadMesh, u_planes: PlaneFamily, v_planes: PlaneF
     def nearest(fam, planes: PlaneFamily):
         ks, dist = [], []
         for pl in fam.polylines:
-            d = np.abs(planes.signed_distances(v[pl.vertices])).max(axis=1)
+            d = np.abs(planes.signed_distances(v[pl.vertices])).max(axis=0)
             k = int(np.argmin(d))
             if mesh.grid_ij is not None and 0 <= pl.index < len(planes) and d[pl.index] <= d[k] + 1e-9 * size:
                 k = int(pl.index)

@@ -37,7 +37,7 @@ import numpy as np
 
 from .errors import InputError
 from .mesh import QuadMesh
-from .propagation import PlaneFamily
+from .planes import PlaneFamily
 
 __all__ = ["SmoothNetwork", "SplineCurve", "node_angles", "smooth_network"]
 
@@ -215,7 +215,7 @@ def _match_planes(mesh, polylines, planes: PlaneFamily | None, normals_v, size):
         if planes is None:
             n, o = _fit_plane(pts, normals_v[pl.vertices].mean(axis=0))
         else:
-            d = np.abs(planes.signed_distances(pts)).max(axis=1)
+            d = np.abs(planes.signed_distances(pts)).max(axis=0)
             k = int(np.argmin(d))
             if mesh.grid_ij is not None and 0 <= pl.index < len(planes) and d[pl.index] <= d[k] + 1e-9 * size:
                 k = int(pl.index)

@@ -60,7 +60,7 @@ from scipy.optimize import minimize_scalar
 from .angles import midline_angles
 from .errors import InputError
 from .mesh import QuadMesh
-from .propagation import PlaneFamily
+from .planes import PlaneFamily
 
 __all__ = [
     "WunderlichReport",
