@@ -106,3 +106,16 @@ def test_bench_json_structure(tmp_path):
     for key in ("F", "vars", "constraints", "sec_per_iter", "backend", "peak_rss_mib"):
         assert key in case
     assert case["vars"] > 5000
+
+
+def test_bench_gui_case_says_it_needs_a_display():
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    res = subprocess.run(
+        [sys.executable, "-m", "app", "bench", "--json", "--case", "gui6k"],
+        capture_output=True, text=True, env=env, check=False,
+    )
+    assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+    (case,) = json.loads(res.stdout)["cases"]
+    assert case == {"name": "gui6k", "error": "needs a display: run under xvfb-run -a"}
