@@ -25,6 +25,14 @@ method, either on a rectangle (``--kind vault|corners|cable-net --size LX LY --g
 ``surface.obj`` (triangulated, as ``funicular`` reads it), ``forces.json`` (the force-carrying
 edges; the triangulation's diagonals carry nothing) and ``report.json``.
 
+With ``--auto K`` (planes not given) the command picks the remeshing itself: for a surface
+supported at exactly four corners (free edges, ``--supports corners``) a boundary-conforming
+grid whose boundary rows are the free edges (paper Sec. 3.1, Fig. 9; U-planes in a pencil
+through the free edges' planes); with ``--pq`` vertical planes along the common conjugate net of
+the surface and its Airy surface when that net's lines are nearly parallel in plan (Fig. 13).
+Given planes on a shell with free edges give a staircase boundary that cannot be balanced; the
+report's ``notes`` explain it.
+
 A FORCES.json given to ``funicular`` may list only some edges of the surface (the others carry
 no force); its ``loads``, when present, are the loads the design is checked against, and its
 ``supports`` are used when ``--supports`` is not given.
@@ -236,7 +244,7 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.surface_io import load_surface
     from solver.airy import airy_from_forces
-    from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS, iter_pf_remesh
+    from solver.funicular import default_weights, iter_pf_remesh, uses_conforming_remesh
     from solver.optimize import Weights
     from solver.rationalize import PlaneSpec, Stage
     from solver.reciprocal import reciprocal_diagram
@@ -253,7 +261,9 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
     spec = PlaneSpec(**spec_kw)
-    base = (FUNICULAR_PQ_WEIGHTS if pq else FUNICULAR_WEIGHTS).as_dict()
+    # a design on four corner supports with --auto gets the boundary-conforming remesh (its free
+    # edges become boundary rows) and that route's default weights
+    base = default_weights(pq=pq, conforming=uses_conforming_remesh(surface, supp, spec)).as_dict()
     base.update(weights or {})
     wts = Weights.from_dict(base)
     out = prepare_out_dir(out)

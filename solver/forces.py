@@ -21,11 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .errors import InputError
+from .errors import InputError, SolverError
 
 __all__ = [
     "ForceResult",
@@ -444,7 +443,7 @@ def force_densities(
     column-scaled matrix), so when the equilibrium is not unique (self-stress states, edges
     between two supports) the solution with the least sum of squared column-weighted forces
     Σ (‖A_e‖ w_e)² is returned; ‖A_e‖ is about √2 × the edge length.  With ``sign`` the force
-    densities are bounded (``scipy.optimize.lsq_linear``) to ``w ≥ bound`` ("compression") or ``w ≤ −bound``
+    densities are bounded (exact bounded least squares by block principal pivoting) to ``w ≥ bound`` ("compression") or ``w ≤ −bound``
     ("tension").
 
     When all loads vanish (Eq. 2, prestressed nets), w = 0 balances trivially; the scale is then
@@ -505,36 +504,79 @@ def force_densities(
         if not ((w >= lo) & (w <= hi)).all():
             A_sys = A if row is None else sp.vstack([A, sp.csr_matrix(row[None, :])], format="csr")
             b_sys = b if row is None else np.concatenate([b, [rhs]])
-            w = _bounded(A_sys, b_sys, lo, hi)
+            w = _bounded(A_sys, b_sys, lo, hi, start=w)
 
     res = _residual(v, e, w, free, p)
     return _result(v, e, w, res, supp, p)
 
 
-def _bounded(A, b, lo, hi):
-    """Bounded least squares; dense BVLS (exact active set) for small problems.
+def _bounded(A, b, lo, hi, start=None):
+    """Bounded least squares min ‖A w − b‖² with lo ≤ w ≤ hi, one bound infinite.
 
-    BVLS costs grow fast with the number of edges (measured: 10 s for 808 edges, 230 s for 1192
-    on the 2-core machines), so above about 250,000 matrix entries the sparse trust-region
-    reflective solver is used (3 s for the 808 edges).
+    Substituting w = σ (β + u) (σ = ±1, β the finite bound) gives a non-negative least-squares
+    problem in u, solved exactly by block principal pivoting (Kim & Park 2011, with Júdice and
+    Pires' backup rule) on the sparse normal equations of the column-scaled matrix: each step
+    solves N_FF u_F = c_F for the passive set F (one sparse LU) and exchanges every variable
+    that breaks u ≥ 0 or the KKT sign of the gradient.  ``start`` (the unconstrained solution)
+    seeds the passive set.  It replaced dense BVLS / sparse trust-region reflective
+    ``scipy.optimize.lsq_linear`` (measured 10 s and 3 s for 808 edges, 230 s for 1192 with BVLS).
     """
-    ne = A.shape[1]
-    if A.shape[0] * ne <= 250_000:
-        sol = scipy.optimize.lsq_linear(
-            A.toarray(), b, bounds=(lo, hi), method="bvls", tol=1e-14, max_iter=20 * ne + 100
-        )
+    if np.isfinite(lo):
+        sigma, beta = 1.0, float(lo)
     else:
-        sol = scipy.optimize.lsq_linear(
-            A,
-            b,
-            bounds=(lo, hi),
-            method="trf",
-            lsq_solver="lsmr",
-            tol=1e-14,
-            lsmr_tol=1e-14,
-            max_iter=2000,
-        )
-    return np.clip(sol.x, lo, hi)
+        sigma, beta = -1.0, -float(hi)
+    ne = A.shape[1]
+    Au = (A * sigma).tocsc()
+    bu = b - Au @ np.full(ne, beta)
+    col = np.sqrt(np.asarray(Au.multiply(Au).sum(axis=0)).ravel())
+    live = col > 0
+    scale = np.where(live, 1.0 / np.where(live, col, 1.0), 0.0)
+    As = (Au @ sp.diags(scale)).tocsc()
+    N = (As.T @ As).tocsc()
+    c = As.T @ bu
+    # a tiny ridge keeps N_FF invertible along self-stress states (scaled columns: diag N = 1)
+    ridge = 1e-12
+    tol = 1e-12 * max(float(np.abs(c).max()), 1e-300)
+    passive = np.zeros(ne, bool)
+    if start is not None:
+        passive = (sigma * np.asarray(start, np.float64) - beta > 0) & live
+    x = np.zeros(ne)
+    y = np.zeros(ne)
+
+    def solve(passive):
+        x = np.zeros(ne)
+        f = np.flatnonzero(passive)
+        if f.size:
+            nff = N[f][:, f] + ridge * sp.identity(f.size, format="csc")
+            try:
+                x[f] = spla.splu(nff.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(c[f])
+            except RuntimeError as exc:  # pragma: no cover - singular factor
+                raise SolverError(f"the sign-constrained force densities failed: {exc}") from exc
+        y = N @ x - c
+        y[passive] = 0.0
+        return x, y
+
+    x, y = solve(passive)
+    best, backup = ne + 1, 3
+    for _ in range(10 * ne + 10):
+        bad = (passive & (x < -tol)) | (~passive & live & (y < -tol))
+        n_bad = int(bad.sum())
+        if n_bad == 0:
+            break
+        if n_bad < best:
+            best, backup = n_bad, 3
+            passive ^= bad
+        elif backup > 0:
+            backup -= 1
+            passive ^= bad
+        else:
+            k = int(np.flatnonzero(bad)[-1])
+            passive[k] = not passive[k]
+        x, y = solve(passive)
+    else:  # pragma: no cover - block principal pivoting terminates with the backup rule
+        raise SolverError("the sign-constrained force densities did not converge")
+    u = np.maximum(x, 0.0) * scale
+    return sigma * (beta + u)
 
 
 def _result(v, e, w, res, supp, p) -> ForceResult:

@@ -32,6 +32,20 @@ the shared top view (its iso-lines on Φ' are the vertical projections of the pl
 of M), the conjugate field is computed on Φ' for those curves, Φ' is remeshed along it and
 optimised for planar faces; after the projection onto M the plane constraints are free.
 
+Free edges (Section 3.1, Fig. 9): a design supported at exactly four boundary corners, with
+planes chosen automatically (``auto``), is remeshed boundary-conforming
+(:func:`_remesh_airy_conforming`, :mod:`solver.patch`): the U-planes are a pencil through the
+best-fit planes of two opposite free edges, the V-lines follow the conjugate direction on Φ',
+and the grid's boundary rows and columns are the four free edges, so every free boundary vertex
+sits on a force-carrying boundary polyline and the corners are the supports.  Given planes keep
+the field-aligned remesh, whose staircase boundary cannot balance (the report says why).
+
+P+PQ+F on a surface that is not self-Airy (Fig. 13): a mesh PQ on M whose Airy mesh is PQ on Φ
+follows a net conjugate for both second forms, the eigenvectors of H_Φ⁻¹ H_M of the top-view
+forms (:func:`common_conjugate_directions`; real where Φ is convex or concave).  With ``pq`` and
+``auto`` the vertical planes follow the more coherent of the two families when its plan lines
+are nearly parallel (:func:`common_conjugate_plane_angle`).
+
 Self-Airy surfaces (Fig. 12): a paraboloid z = c − (x² + y²)/a under a load uniform over the
 plan is its own Airy surface up to scale, φ = −(q a² / 8) z + affine, so a grid of two families
 of vertical planes in orthogonal plan directions is a PP+PQ+F mesh; :func:`pp_pq_f_paraboloid`
@@ -50,9 +64,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .airy import AiryResult, airy_from_forces, forces_from_airy
+from .conjugate import conjugate_angle
 from .curvature import jet_fit_curvature
 from .errors import InputError, SolverError
-from .field import conjugate_field, plane_parameter
+from .field import ConjugateField, conjugate_field, plane_parameter
 from .forces import (
     ForceResult,
     equilibrium_residual,
@@ -64,6 +79,7 @@ from .forces import (
 from .mesh import QuadMesh
 from .metrics import distance_to_reference, face_planarity, polyline_planarity
 from .optimize import PlaneConstraint, Problem, Progress, Result, Weights, iter_solve
+from .patch import arc_length_levels, boundary_sides, dirichlet_field, grid_in_coordinates
 from .planes import PlaneFamily
 from .rationalize import (
     DEFAULT_WEIGHTS,
@@ -73,19 +89,25 @@ from .rationalize import (
     Stage,
     iter_rationalize,
 )
-from .remesh import remesh
+from .remesh import remesh, solve_psi
 from .surface import TriangleSurface
 
 __all__ = [
-    "FUNICULAR_WEIGHTS",
+    "FUNICULAR_FREE_EDGE_WEIGHTS",
     "FUNICULAR_PQ_WEIGHTS",
+    "FUNICULAR_WEIGHTS",
     "AirySurface",
     "FunicularResult",
     "airy_surface",
+    "common_conjugate_directions",
+    "common_conjugate_plane_angle",
+    "corner_patch_sides",
     "corner_vertices",
+    "default_weights",
     "design_forces",
     "funicular_report",
     "iter_pf_remesh",
+    "uses_conforming_remesh",
     "map_supports",
     "paraboloid_grid",
     "pf_remesh",
@@ -100,9 +122,18 @@ __all__ = [
 # did not lower δ_f on the paraboloid of the tests).
 FUNICULAR_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.1, prox=0.2, prox_tan=0.3)
 FUNICULAR_PQ_WEIGHTS = Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, prox_tan=0.2)
+# the boundary-conforming remesh of a shell on four corners (free edges): the free boundary rows
+# must end planar *and* balanced with the corners fixed, which the fairness and proximity of
+# FUNICULAR_WEIGHTS hold off (measured on the 10 x 10 corner shell of the tests, 11 planes, 264
+# vertices, 20 + 20 iterations: equilibrium 6.4e-5, δ_P 6.1e-4 with FUNICULAR_WEIGHTS; 4.0e-4
+# and 1.9e-5 with these, which keep a margin on δ_P)
+FUNICULAR_FREE_EDGE_WEIGHTS = Weights(pp=5.0, pq=0.0, static=20.0, fair=0.001, prox=0.02, prox_tan=0.02)
 
 # the PQ remeshing of the Airy surface for non-vertical planes: no planar polylines on Φ
 _AIRY_PQ_WEIGHTS = Weights(pp=0.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
+_ALIGN = 100.0
+_MIN_COHERENCE = 0.9
+_SIGNED_BOUND = 0.1
 
 FORCE_SIGNS = ("auto", "compression", "tension", "free")
 
@@ -582,7 +613,8 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                    pq: bool = False, iterations: int = 20, airy_iterations: int = 10,
                    weights: Weights | None = None,
                    force_sign: str = "auto", fix_supports: bool | None = None,
-                   equilibrium_tol: float = 1e-3) -> Generator[Stage | Progress, None, FunicularResult]:
+                   equilibrium_tol: float = 1e-3, conforming: bool | None = None,
+                   ) -> Generator[Stage | Progress, None, FunicularResult]:
     """P+F remeshing of a funicular triangle mesh, as a generator (Section 3.2.3, Fig. 11).
 
     Yields a :class:`~solver.rationalize.Stage` when a stage starts and every optimiser
@@ -617,11 +649,54 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
     s = airy.scale
     times["airy"] = time.perf_counter() - t
 
-    vertical = planes.normals is None or bool(np.all(np.abs(
+    sides = corner_patch_sides(design, fr.supports)
+    if conforming is None:
+        conforming = sides is not None and planes.auto is not None
+    elif conforming and sides is None:
+        raise InputError("a boundary-conforming remesh needs a design with one boundary loop "
+                         "supported at exactly four corners")
+    vertical = not conforming and (planes.normals is None or bool(np.all(np.abs(
         np.asarray(planes.normals, float).reshape(-1, 3)[:, 2]) <= 1e-12 * np.linalg.norm(
-        np.asarray(planes.normals, float).reshape(-1, 3), axis=1)))
+        np.asarray(planes.normals, float).reshape(-1, 3), axis=1))))
     rat = None
-    if vertical:
+    conforming_info = None
+    common_info = None
+    curved = False
+    n_auto = planes.auto
+    if pq and n_auto is not None and not conforming:
+        # P+PQ+F: vertical planes along the common conjugate net of M and Φ (Fig. 13)
+        t = time.perf_counter()
+        yield Stage("curvature", "common conjugate directions of the design and its Airy surface")
+        theta, common_info = common_conjugate_plane_angle(design, phi_surf)
+        times["common_conjugate"] = time.perf_counter() - t
+        # parallel vertical planes can follow the family only where its plan lines are nearly
+        # parallel (measured: coherence 0.9999 on a rotated elliptic paraboloid, 0.64 on the
+        # form-found vault on a rectangle, whose common net turns by 45° into the corners);
+        # otherwise the grid follows the curved net.  Where H_M ∝ H_Φ everywhere (self-Airy)
+        # every Φ-conjugate net is M-conjugate and the usual remeshing of Φ applies.
+        common_info["used"] = bool(np.isfinite(theta) and max(common_info["coherence"]) >= _MIN_COHERENCE)
+        if not np.isfinite(theta):
+            common_info["route"] = "self-Airy: the Airy remeshing"
+        elif common_info["used"]:
+            common_info["route"] = "vertical planes"
+            planes = PlaneSpec(picks=((0.0, theta),), n_planes=n_auto)
+        else:
+            yield Stage("remesh", "grid along the common conjugate net (its lines curve in plan)")
+            q_mesh, plane_list, net_info = _remesh_common_net(design, phi_surf, n_auto, h)
+            common_info.update({"route": "curved", **net_info})
+            curved, vertical = True, False
+            times["airy_remesh"] = time.perf_counter() - t
+    if conforming:
+        t = time.perf_counter()
+        n_planes = planes.auto if planes.auto is not None else (planes.n_planes or 0)
+        if not n_planes:
+            n_planes = max(3, int(round(diag / (np.sqrt(2.0) * h))) + 1)
+        q_mesh, plane_list, conforming_info = yield from _remesh_airy_conforming(
+            design, phi_surf, sides, n_planes, h)
+        times["airy_remesh"] = time.perf_counter() - t
+    elif curved:
+        pass  # q_mesh and plane_list from the common conjugate net above
+    elif vertical:
         opts = RationalizeOptions(planes=planes, edge_length=h, weights=DEFAULT_WEIGHTS,
                                   plane_mode="vertical", iterations=airy_iterations)
         rat = yield from iter_rationalize(phi_surf, opts)
@@ -649,12 +724,18 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
     loads0 = area_load * m1.vertex_areas(plan=plan_load)
     w0 = _initial_forces(m1, w_airy, supp1, loads0)
     sign = _final_sign(force_sign, fr.w)
+    if conforming and sign is not None:
+        # the optimiser keeps the sign by w = ±u², which cannot leave u ≈ 0: start from the
+        # best balance of one sign bounded away from zero instead of clipping w0 there
+        # (measured, 10 x 10 corner shell, 11 planes: stuck at 3.2e-3 with an edge at w = 2e-7)
+        bound = _SIGNED_BOUND * float(np.median(np.abs(w0)))
+        w0 = force_densities(m1v, m1.edges, supp1, loads0, sign=sign, bound=bound).w
     times["project"] = time.perf_counter() - t
 
     if fix_supports is None:
-        fix_supports = vertical and not pq
+        fix_supports = (vertical and not pq) or bool(conforming)
     t = time.perf_counter()
-    wts = weights if weights is not None else (FUNICULAR_PQ_WEIGHTS if pq else FUNICULAR_WEIGHTS)
+    wts = weights if weights is not None else default_weights(pq=pq, conforming=bool(conforming))
     if pq and wts.pq == 0:
         wts = Weights(**{**wts.as_dict(), "pq": 1.0})
     if not pq and weights is None:
@@ -667,6 +748,24 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                       fixed=supp1 if fix_supports else None, supports=supp1, area_load=float(area_load),
                       plan_load=plan_load, forces=w0, force_sign=sign)
     result = yield from iter_solve(problem, iterations=iterations)
+    if (conforming or curved) and result.status != "diverged" and result.forces is not None and iterations > 0:
+        # continuation: fairness and proximity pull the mesh off the balanced planar state they
+        # compete with; a second pass with a tenth of them removes most of that bias (measured:
+        # 12 x 8 corner shell, 15 planes, equilibrium 1.3e-3 -> 5e-5 with the mean distance
+        # unchanged at 7e-4 of the diagonal; vault of the tests on the curved common net, 12
+        # planes, 100 iterations, δ_f 5.5e-3 -> 5.8e-4, equilibrium 5.6e-4 -> 1.4e-4)
+        yield Stage("optimize", "continuation with a tenth of the fairness and proximity")
+        soft = {**wts.as_dict()}
+        for key in ("fair", "prox", "prox_tan"):
+            soft[key] *= 0.1
+        polish = Problem(mesh=result.mesh, weights=Weights(**soft), planes=result.planes,
+                         reference=(design.vertices, design.faces),
+                         fixed=supp1 if fix_supports else None, supports=supp1,
+                         area_load=float(area_load), plan_load=plan_load, forces=result.forces,
+                         force_sign=sign)
+        second = yield from iter_solve(polish, iterations=iterations)
+        if second.status != "diverged" and second.forces is not None:
+            result = second
     times["optimize"] = time.perf_counter() - t
     if result.status == "diverged":
         raise SolverError(f"the P+F optimisation failed: {result.message}")
@@ -679,13 +778,22 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                               reference=(design.vertices, design.faces), pq=pq)
     notes = []
     design_boundary = np.unique(np.concatenate(design.boundary_loops))
-    if vertical and not fr.supports[design_boundary].all():
+    if conforming:
         notes.append(
-            "the design has unsupported boundary vertices: with vertical planes a V-line that ends "
-            "at a free vertex carries no force (its only V-edge must have no component across the "
-            "U-plane there), and a U-line that ends at a free vertex needs V-edges with force; a "
-            "remeshed boundary that follows neither family (a staircase) therefore cannot be in "
-            "equilibrium exactly, and free edges must run along V-lines whose ends are supported")
+            "the design is supported at four corners with free edges between them: the quad mesh was "
+            "built boundary-conforming, its boundary rows run along the free edges (U-lines in a "
+            "pencil of planes through the best-fit planes of two opposite free edges, V-lines "
+            "conjugate on the Airy surface), so every free boundary vertex lies on a force-carrying "
+            "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)")
+    elif not fr.supports[design_boundary].all():
+        notes.append(
+            "the design has unsupported boundary vertices and the given planes do not follow its "
+            "free edges: a V-line that ends at a free vertex carries no force there (its only V-edge "
+            "must have no component across the U-plane), and a U-line that ends at a free vertex "
+            "needs V-edges with force; a remeshed boundary that follows neither family (a staircase) "
+            "therefore cannot be in equilibrium exactly (Sec. 3.1: a free edge must be a "
+            "force-carrying mesh polyline, its ends supported).  For a design supported at four "
+            "corners, --auto K (planes not given) builds a boundary-conforming remesh instead")
     report.update({
         "notes": notes,
         "force_sign": sign or "free",
@@ -693,6 +801,8 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
         "area_load": float(area_load),
         "edge_length_target": h,
         "vertical_planes": bool(vertical),
+        "boundary_conforming": conforming_info,
+        "common_conjugate": common_info,
         "design": {
             "V": design.n_vertices, "F": design.n_faces, "E": int(design.edges.shape[0]),
             "forces": source,
@@ -770,11 +880,137 @@ def _remesh_airy_general(design: TriangleSurface, phi_surf: TriangleSurface, pla
     return res.mesh, plane_list
 
 
+# ---------------------------------------------------------------------------------- free edges
+def default_weights(*, pq: bool = False, conforming: bool = False) -> Weights:
+    """The λ of Eq. (16) used by :func:`pf_remesh` when none are given."""
+    if pq:
+        return FUNICULAR_PQ_WEIGHTS
+    return FUNICULAR_FREE_EDGE_WEIGHTS if conforming else FUNICULAR_WEIGHTS
+
+
+def uses_conforming_remesh(design: TriangleSurface, supports, planes: PlaneSpec) -> bool:
+    """Whether :func:`pf_remesh` picks the boundary-conforming remesh by default: planes chosen
+    automatically (``auto``) for a design supported at exactly four boundary corners."""
+    return planes.auto is not None and corner_patch_sides(design, supports) is not None
+
+
+def corner_patch_sides(design: TriangleSurface, supports) -> tuple[np.ndarray, ...] | None:
+    """The four sides of a design supported at exactly four boundary corners, else None.
+
+    Such a design has free edges between its corners (Section 3.1, Fig. 9); the sides are
+    returned with the pair of opposite sides that is closer to planar first (sides 0 and 2 become
+    the boundary U-lines of a boundary-conforming remesh).
+    """
+    supp = support_mask(supports, design.n_vertices)
+    idx = np.flatnonzero(supp)
+    loops = design.boundary_loops
+    if idx.size != 4 or len(loops) != 1 or not np.isin(idx, loops[0]).all():
+        return None
+    try:
+        sides = boundary_sides(design, idx)
+    except InputError:
+        return None
+    if min(len(sd) for sd in sides) < 3:
+        return None
+    dp = polyline_planarity(design.vertices, list(sides))
+    if max(dp[1], dp[3]) < max(dp[0], dp[2]):
+        sides = sides[1:] + sides[:1]
+    return sides
+
+
+def _side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, float]:
+    """Best-fit plane n · x = o of a side, oriented so that ``inside`` lies on its positive side."""
+    c = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - c)
+    n = vt[-1]
+    if (inside - c) @ n < 0:
+        n = -n
+    return n, float(n @ c)
+
+
+def _arc_fraction(points: np.ndarray) -> np.ndarray:
+    """Arc length along a polyline from 0 at its first point to 1 at its last."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    return s / s[-1]
+
+
+def _remesh_airy_conforming(design: TriangleSurface, phi_surf: TriangleSurface, sides, n_planes: int,
+                            h: float):
+    """A remesh of Φ' whose boundary rows are the design's free edges (Section 3.1, Fig. 11(d)).
+
+    The U-planes are the pencil through the best-fit planes P0, P2 of two opposite free edges
+    (sides 0 and 2): t = f0 / (f0 − f2) with the signed distances f0, f2, whose level sets are
+    the planes of the pencil, so on Φ' they are the vertical projections of planar sections of
+    M.  A harmonic correction makes t exactly 0 on side 0 and 1 on side 2.  The second
+    coordinate s is 0 on side 1, 1 on side 3, with level sets along the direction conjugate to
+    the t-lines on Φ' (so the Airy grid is close to PQ and the top view close to horizontal
+    equilibrium).  U-line k is the level t = a_k, V-line l the level s = b_l, spaced by arc
+    length along the sides; the rows k = 0 and K run along the free edges, so every free
+    boundary vertex sits on a force-carrying boundary polyline and the corners are the
+    supports.  Φ₁ is not optimised for planar faces before the projection: measured on the
+    corner shells of the tests, that pulled the first V-edges of the middle U-lines (where the
+    free edges pinch the plan) to a thousandth of their length and left the P+F optimisation
+    stuck at an equilibrium residual of 1.5e-2 (12 x 8 shell, 9 planes), against 1.2e-4 from
+    the unoptimised grid.
+    """
+    v = design.vertices
+    s0, s1, s2, s3 = sides
+    n0, o0 = _side_plane(v[s0], v[s2].mean(axis=0))
+    n2, o2 = _side_plane(v[s2], v[s0].mean(axis=0))
+    f0 = v @ n0 - o0
+    f2 = v @ n2 - o2
+    den = f0 + f2
+    if not (den > 1e-9 * design.bbox_diagonal).all():
+        raise InputError("the planes of two opposite free edges cross inside the design; "
+                         "give the planes or the supports as files")
+    t_pencil = f0 / den
+    yield Stage("remesh", "boundary-conforming coordinates: a pencil of planes through the free edges")
+    edge_fix = np.concatenate([s0, s2])
+    t = t_pencil + dirichlet_field(design, edge_fix, np.concatenate(
+        [-t_pencil[s0], 1.0 - t_pencil[s2]]))
+    yield Stage("curvature", f"jet fitting on the Airy surface ({phi_surf.n_faces} triangles)")
+    curv = jet_fit_curvature(phi_surf)
+    cfield = conjugate_field(phi_surf, curv, t)
+    # s is fixed on all four sides (by arc length along sides 0 and 2): harmonic-like
+    # coordinates grow like r^(π / 2θ) from a corner of angle θ < 90°, which would crowd the
+    # V-lines at the free edges' ends
+    fixed_s = np.concatenate([s1, s3, s0, s2])
+    vals_s = np.concatenate([np.zeros(s1.size), np.ones(s3.size),
+                             _arc_fraction(v[s0[::-1]])[::-1], _arc_fraction(v[s2])])
+    fixed_s, first = np.unique(fixed_s, return_index=True)
+    s = dirichlet_field(phi_surf, fixed_s, vals_s[first],
+                        directions=cfield.t2, weights=_ALIGN * np.sin(cfield.alpha) ** 2)
+    k_count = max(3, int(n_planes))
+    lengths = [float(np.linalg.norm(np.diff(v[sd], axis=0), axis=1).sum()) for sd in (s0, s2)]
+    l_count = max(3, int(round(0.5 * sum(lengths) / h)) + 1)
+    t_levels = arc_length_levels(v, s1, s3[::-1], t, k_count)
+    s_levels = np.linspace(0.0, 1.0, l_count)
+    grid = grid_in_coordinates(phi_surf, s, t, s_levels, t_levels)
+    pts = grid.points(phi_surf.vertices, phi_surf.faces)
+    # the corners are where two sides meet; s and t are only near 0 or 1 along a whole side
+    # there, so the lookup may slide along it: pin them to the supports
+    pv = phi_surf.vertices
+    pts[0, 0], pts[0, -1], pts[-1, 0], pts[-1, -1] = pv[s0[-1]], pv[s1[-1]], pv[s0[0]], pv[s2[-1]]
+    a = pts[1, 0, :2] - pts[0, 0, :2]
+    b = pts[0, 1, :2] - pts[0, 0, :2]
+    if a[0] * b[1] - a[1] * b[0] < 0:
+        pts = pts[::-1]
+    mesh = QuadMesh.from_grid(pts)
+    _check_top_view(mesh.vertices, mesh.triangulated(), what="the boundary-conforming grid")
+    plane_list = [PlaneConstraint(vertices=pl.vertices, orientation="free", family="U", index=int(pl.index))
+                  for pl in mesh.families[0].polylines if len(pl.vertices) >= 3]
+    info = {"U_lines": int(pts.shape[1]), "V_lines": int(pts.shape[0]), "grid_miss": grid.miss,
+            "side_planarity": [float(x) for x in polyline_planarity(v, [s0, s1, s2, s3])],
+            "pencil_normals": [n0.tolist(), n2.tolist()]}
+    return mesh, plane_list, info
+
+
 def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
               loads=None, plan_load: bool = True, edge_length: float | None = None, pq: bool = False,
               iterations: int = 20, airy_iterations: int = 10, weights: Weights | None = None,
               force_sign: str = "auto",
-              fix_supports: bool | None = None, equilibrium_tol: float = 1e-3) -> FunicularResult:
+              fix_supports: bool | None = None, equilibrium_tol: float = 1e-3,
+              conforming: bool | None = None) -> FunicularResult:
     """Remesh a funicular triangle mesh by a P+F (``pq``: P+PQ+F) quad mesh (Section 3.2.3).
 
     Parameters
@@ -820,6 +1056,15 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
         cannot be made planar (δ_P 2.9e-3 fixed against 6e-5 free, vault, planes tilted 10°).
     equilibrium_tol : float
         Largest equilibrium residual of the design, relative to its mean load.
+    conforming : bool, optional
+        Remesh boundary-conforming, with the free edges as boundary rows (Section 3.1; needs a
+        design supported at exactly four boundary corners).  By default when ``planes`` is
+        ``auto`` and the design is such a shell; the supports are then fixed, the optimisation
+        uses :data:`FUNICULAR_FREE_EDGE_WEIGHTS` (unless ``weights`` are given) and a second pass
+        with a tenth of the fairness and proximity.  With ``pq`` and ``auto`` (and no free
+        edges) the planes follow the common conjugate net of M and Φ (Fig. 13): parallel
+        vertical planes when its lines are nearly parallel in plan, otherwise a grid along the
+        curved net with free planes (and the same second pass).
 
     Returns
     -------
@@ -837,12 +1082,161 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
                          plan_load=plan_load, edge_length=edge_length, pq=pq, iterations=iterations,
                          airy_iterations=airy_iterations, weights=weights, force_sign=force_sign,
                          fix_supports=fix_supports,
-                         equilibrium_tol=equilibrium_tol)
+                         equilibrium_tol=equilibrium_tol, conforming=conforming)
     while True:
         try:
             next(gen)
         except StopIteration as stop:
             return stop.value
+
+
+# ---------------------------------------------------------------------------------- P+PQ+F
+def _plan_second_form(surface: TriangleSurface, curv) -> np.ndarray:
+    """(m, 2, 2) second form on plan vectors: S applied to the lifts (dx, dy, ∇z · d) (Eq. 1).
+
+    Conjugacy of two plan directions on the graph z(x, y) is d1ᵀ H d2 = 0 with H this form (the
+    top-view Hessian up to a positive factor per face).
+    """
+    n = curv.normals
+    nz = np.where(np.abs(n[:, 2]) > 1e-12, n[:, 2], 1e-12)
+    J = np.zeros((surface.n_faces, 3, 2))
+    J[:, 0, 0] = 1.0
+    J[:, 1, 1] = 1.0
+    J[:, 2, 0] = -n[:, 0] / nz
+    J[:, 2, 1] = -n[:, 1] / nz
+    return np.einsum("fai,fab,fbj->fij", J, curv.second_form, J)
+
+
+def common_conjugate_directions(design: TriangleSurface, airy: TriangleSurface
+                                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plan directions conjugate on the design M *and* on its Airy surface Φ, per face.
+
+    A quad mesh that is PQ on M and whose Airy mesh is PQ on Φ (P+PQ+F, Fig. 13) follows a net
+    conjugate for both second forms.  With the top-view forms H_M, H_Φ (Φ convex or concave,
+    i.e. H_Φ definite, as for a compression-only or tension-only structure) the two common
+    conjugate directions are the eigenvectors of H_Φ⁻¹ H_M (simultaneous diagonalisation;
+    d1ᵀ H_Φ d2 = d1ᵀ H_M d2 = 0).
+
+    Returns
+    -------
+    angles : (m, 2) plan angles in [0, π) of the two directions; column 0 is the one nearer to
+        the mean orientation of the cross (the same family on every face).
+    weight : (m,) face area × relative eigenvalue gap (0 where H_Φ is not definite, or where
+        H_M ∝ H_Φ and every Φ-conjugate net is M-conjugate, as on a self-Airy surface).
+    anisotropy : (m,) the relative eigenvalue gap |λ2 − λ1| / (|λ1| + |λ2|).
+    """
+    hm = _plan_second_form(design, jet_fit_curvature(design))
+    hp = _plan_second_form(airy, jet_fit_curvature(airy))
+    det = hp[:, 0, 0] * hp[:, 1, 1] - hp[:, 0, 1] ** 2
+    definite = det > 1e-12 * np.einsum("fii->f", hp) ** 2
+    sgn = np.sign(np.einsum("fii->f", hp))
+    hp = hp * np.where(sgn == 0, 1.0, sgn)[:, None, None]
+    safe = np.where(definite[:, None, None], hp, np.eye(2)[None])
+    lam, vec = np.linalg.eig(np.linalg.solve(safe, hm))
+    lam, vec = lam.real, vec.real
+    order = np.argsort(lam, axis=1)
+    lam = np.take_along_axis(lam, order, axis=1)
+    vec = np.take_along_axis(vec, order[:, None, :], axis=2)
+    angles = np.mod(np.arctan2(vec[:, 1, :], vec[:, 0, :]), np.pi)
+    gap = np.abs(lam[:, 1] - lam[:, 0]) / np.maximum(np.abs(lam).sum(axis=1), 1e-300)
+    weight = np.where(definite, design.face_areas * gap, 0.0)
+    # label the families by direction, not by eigenvalue: the order of the eigenvalues swaps
+    # between regions (on a vault the stronger curvature is across the nearer edge), the
+    # directions do not; the reference is the weighted mean of the cross (angles × 4)
+    z4 = (weight[:, None] * np.exp(4j * angles)).sum()
+    if abs(z4) > 0:
+        ref = np.angle(z4) / 4.0
+        dev = np.abs(np.mod(angles - ref + 0.5 * np.pi, np.pi) - 0.5 * np.pi)
+        swap = dev[:, 1] < dev[:, 0]
+        angles[swap] = angles[swap][:, ::-1]
+    return angles, weight, gap
+
+
+def _remesh_common_net(design: TriangleSurface, phi_surf: TriangleSurface, n_planes: int, h: float):
+    """Fig. 13: a grid along the common conjugate net of M and Φ' whose lines curve in plan.
+
+    The two families of :func:`common_conjugate_directions` are lifted into the design's faces
+    and oriented along their mean directions; each family's lines are the level sets of a
+    coordinate with unit growth across them (:func:`solver.remesh.solve_psi` with the roles of
+    t1 and t2 set by the family).  The grid points are looked up in the (p_V, p_U) image of the
+    design (:func:`solver.patch.grid_in_coordinates`); targets outside it are dropped.  The
+    U-lines get free planes fitted to them (the P constraint), the faces become planar in the
+    optimisation (PQ on M and, by the net's conjugacy on Φ', balanced).
+    """
+    angles, weight, _ = common_conjugate_directions(design, phi_surf)
+    n = design.face_normals
+    nz = np.where(np.abs(n[:, 2]) > 1e-12, n[:, 2], 1e-12)
+    grad = np.column_stack([-n[:, 0] / nz, -n[:, 1] / nz])
+    dirs = []
+    for k in range(2):
+        z = (weight * np.exp(2j * angles[:, k])).sum()
+        ref = np.angle(z) / 2.0
+        a = angles[:, k] + np.where(np.cos(angles[:, k] - ref) < 0, np.pi, 0.0)
+        d = np.column_stack([np.cos(a), np.sin(a), grad[:, 0] * np.cos(a) + grad[:, 1] * np.sin(a)])
+        dirs.append(d / np.linalg.norm(d, axis=1, keepdims=True))
+    alpha = conjugate_angle(dirs[0], dirs[1])
+    dummy = np.zeros_like(dirs[0])
+    p_u, _ = solve_psi(design, ConjugateField(t1=dirs[1], t2=dirs[0], alpha=alpha, phi_gradient=dummy))
+    p_v, _ = solve_psi(design, ConjugateField(t1=dirs[0], t2=dirs[1], alpha=alpha, phi_gradient=dummy))
+    k_count = max(3, int(n_planes))
+    t_levels = np.linspace(p_u.min(), p_u.max(), k_count + 2)[1:-1]
+    spacing = t_levels[1] - t_levels[0]
+    lo, hi = p_v.min(), p_v.max()
+    l_count = max(3, int(np.ceil((hi - lo) / h)))
+    s_levels = np.linspace(lo, hi, l_count + 2)[1:-1]
+    grid = grid_in_coordinates(design, p_v, p_u, s_levels, t_levels)
+    pts = grid.points(phi_surf.vertices, phi_surf.faces)
+    inside = grid.violation <= 1e-9
+
+    def _cross(o, a, b):
+        return ((a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1])
+                - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0]))
+
+    complete = inside[:-1, :-1] & inside[1:, :-1] & inside[1:, 1:] & inside[:-1, 1:]
+    area = _cross(pts[:-1, :-1, :2], pts[1:, :-1, :2], pts[1:, 1:, :2])
+    if (area[complete] < 0).sum() > (area[complete] > 0).sum():
+        pts, inside, complete = pts[::-1], inside[::-1], complete[::-1]
+    # cells whose top view folds (where the two coordinates lose their transversality) lose
+    # their corners
+    p00, p10, p11, p01 = pts[:-1, :-1, :2], pts[1:, :-1, :2], pts[1:, 1:, :2], pts[:-1, 1:, :2]
+    folded = (_cross(p00, p10, p11) <= 0) | (_cross(p00, p11, p01) <= 0)
+    folded |= (_cross(p10, p11, p01) <= 0) | (_cross(p10, p01, p00) <= 0)
+    folded &= complete
+    for dl, dk in ((0, 0), (1, 0), (1, 1), (0, 1)):
+        inside[dl:dl + folded.shape[0], dk:dk + folded.shape[1]] &= ~folded
+    mesh = QuadMesh.from_grid(pts, mask=inside)
+    _check_top_view(mesh.vertices, mesh.triangulated(), what="the common conjugate grid")
+    by_index: dict[int, list] = {}
+    for pl in mesh.families[0].polylines:
+        by_index.setdefault(int(pl.index), []).append(pl.vertices)
+    plane_list = [PlaneConstraint(vertices=np.unique(np.concatenate(parts)), orientation="free",
+                                  family="U", index=j)
+                  for j, parts in sorted(by_index.items()) if sum(len(p) for p in parts) >= 3]
+    info = {"U_levels": int(k_count), "V_levels": int(l_count), "U_spacing": float(spacing)}
+    return mesh, plane_list, info
+
+
+def common_conjugate_plane_angle(design: TriangleSurface, airy: TriangleSurface) -> tuple[float, dict]:
+    """The plan direction of vertical planes along the more coherent common conjugate family.
+
+    Each family's axial mean (doubled angles, weighted as in :func:`common_conjugate_directions`)
+    has a coherence R in [0, 1] (1: the family's lines are parallel in plan, so vertical planes
+    follow it exactly).  Returns (angle, info) with info holding both angles, coherences and the
+    mean anisotropy; the angle is None-like (nan) when the forms are proportional everywhere.
+    """
+    angles, weight, gap = common_conjugate_directions(design, airy)
+    total = float(weight.sum())
+    info: dict = {"mean_anisotropy": float(np.average(gap, weights=design.face_areas))}
+    if not total > 0:
+        info.update({"angle_deg": None, "coherence": [0.0, 0.0]})
+        return float("nan"), info
+    z = (weight[:, None] * np.exp(2j * angles)).sum(axis=0) / total
+    coherence = np.abs(z)
+    mean = np.mod(np.angle(z) / 2.0, np.pi)
+    k = int(np.argmax(coherence))
+    info.update({"family_angles_deg": np.degrees(mean).tolist(), "coherence": coherence.tolist(),
+                 "angle_deg": float(np.degrees(mean[k]))})
+    return float(mean[k]), info
 
 
 # ---------------------------------------------------------------------------------- Fig. 12

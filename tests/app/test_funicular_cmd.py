@@ -142,14 +142,44 @@ def test_formfind_shell_on_corners_and_funicular(corners_dir, tmp_path):
     assert report["notes"]  # the static obstruction of free edges is explained
 
 
-@pytest.mark.xfail(strict=True, reason="P+F with vertical planes cannot balance free edges that follow "
-                                       "neither polyline family (see the report's notes)")
 def test_funicular_shell_on_corners_equilibrium(corners_dir, tmp_path):
+    """Free edges (Sec. 3.1, Fig. 9): with --auto on four corner supports the remesh is
+    boundary-conforming, its boundary rows run along the free edges, and every free vertex,
+    boundary ones included, is balanced (residual recomputed here from the written files)."""
     out = tmp_path / "pf"
-    main(["funicular", str(corners_dir / "surface.obj"), "--forces", str(corners_dir / "forces.json"),
-          "--load", "1", "--planes", str(_planes(tmp_path)), "--out", str(out)])
+    assert main(["funicular", str(corners_dir / "surface.obj"), "--forces", str(corners_dir / "forces.json"),
+                 "--supports", "corners", "--load", "1", "--auto", "11", "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
-    assert report["equilibrium_max_over_mean_load"] < TARGET
+    mesh = read_quad_mesh(out / "mesh.obj")
+    v = mesh.vertices
+    e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
+    assert np.array_equal(e, mesh.edges)
+    # the four supports are the grid's corners, held at the design's corners
+    design = load_surface(corners_dir / "surface.obj")
+    design_supports = json.loads((corners_dir / "forces.json").read_text())["supports"]
+    assert supports.size == 4 and np.all(mesh.valence[supports] == 2)
+    assert np.allclose(np.sort(v[supports], axis=0), np.sort(design.vertices[design_supports], axis=0), atol=1e-12)
+    # every other boundary vertex is free and balanced: the free edges are boundary rows
+    free_boundary = np.setdiff1d(np.flatnonzero(mesh.boundary_vertex_mask), supports)
+    assert free_boundary.size > 20
+    res = _residual(v, e, w, supports, loads)
+    assert res.max() < TARGET
+    assert report["equilibrium_max_over_mean_load"] == pytest.approx(res.max(), rel=1e-6)
+    # boundary edges carry force (compression), as the free edges must (Sec. 3.1)
+    assert (w[mesh.boundary_edge_mask] > 0).all() and (w > 0).all()
+    # the planar polylines: every U-line, including the two boundary rows, in a (tilted) plane
+    fams = json.loads((out / "polylines.json").read_text())["families"]
+    planar = [pl for pl in fams[0]["polylines"] if "plane" in pl]
+    assert len(planar) == 11
+    tilted = 0
+    for pl in planar:
+        n, o = np.array(pl["plane"]["normal"]), pl["plane"]["offset"]
+        p = v[pl["vertices"]]
+        assert np.abs(p @ n - o).max() < TARGET * np.linalg.norm(p.max(0) - p.min(0))
+        tilted += abs(n[2]) > 0.1
+    assert tilted >= 8  # the pencil through the free edges' planes is not vertical
+    assert report["delta_P_max"] < TARGET and report["distance_mean_over_diagonal"] < 0.01
+    assert report["targets_met"] and report["boundary_conforming"]["U_lines"] == 11
 
 
 def _planes(tmp_path):
@@ -264,3 +294,42 @@ def test_supports_from_a_plain_text_file_and_bad_planes(vault_dir, tmp_path, cap
     _fails(capsys, ["funicular", str(vault_dir / "surface.obj"), "--supports", "boundary", "--load", "0",
                     "--auto", "4", "--out", str(tmp_path / "y")], "--load")
     _fails(capsys, ["formfind", str(tmp_path / "nope.obj"), "--out", str(tmp_path / "z")], "nope.obj")
+
+
+def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
+    """P+PQ+F (Fig. 13) through the command: an elliptic paraboloid z = c − u²/a − w²/b (axes
+    turned by 25°) carrying its plan load by an isotropic thrust, so Φ ∝ u² + w² is not an
+    affine image of z; --auto with --pq puts the planes along the common conjugate net."""
+    from app.surface_io import save_surface
+    from solver.mesh import QuadMesh
+    from solver.surface import TriangleSurface
+
+    ang, a, b, c = np.radians(25.0), 12.0, 24.0, 3.0
+    nu, nw, lu, lw = 20, 16, 10.0, 8.0
+    U, W = np.meshgrid(np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij")
+    X, Y = np.cos(ang) * U - np.sin(ang) * W, np.sin(ang) * U + np.cos(ang) * W
+    g = QuadMesh.from_grid(np.stack([X, Y, c - U**2 / a - W**2 / b], axis=2))
+    hu, hw = lu / nu, lw / nw
+    thrust = hu * hw / (2 * hu * hw / a + 2 * hu * hw / b)
+    d = g.vertices[g.edges[:, 1]] - g.vertices[g.edges[:, 0]]
+    along_u = np.abs(-d[:, 0] * np.sin(ang) + d[:, 1] * np.cos(ang)) < 1e-9
+    w = np.where(along_u, thrust * hw / hu, thrust * hu / hw)
+    supports = np.flatnonzero(g.boundary_vertex_mask)
+    loads = g.vertex_areas(plan=True)
+    assert _residual(g.vertices, g.edges, w, supports, dict(enumerate(loads))).max() < 1e-10
+    save_surface(tmp_path / "ellipse.obj", TriangleSurface(g.vertices, g.triangulated(), name="ellipse"))
+    free = np.setdiff1d(np.arange(g.n_vertices), supports)
+    (tmp_path / "forces.json").write_text(json.dumps({
+        "edges": [[int(i), int(j), float(x)] for (i, j), x in zip(g.edges, w, strict=True)],
+        "supports": supports.tolist(), "loads": [[int(i), float(loads[i])] for i in free]}))
+    out = tmp_path / "pf"
+    assert main(["funicular", str(tmp_path / "ellipse.obj"), "--forces", str(tmp_path / "forces.json"),
+                 "--load", "1", "--auto", "13", "--pq", "--edge-length", "0.7", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["airy"]["fit_rms_over_diagonal"] > 0.005  # not self-Airy
+    assert report["common_conjugate"]["used"]
+    mesh = read_quad_mesh(out / "mesh.obj")
+    e, w1, supp1, loads1 = _forces(json.loads((out / "forces.json").read_text()))
+    assert _residual(mesh.vertices, e, w1, supp1, loads1).max() < TARGET
+    assert report["delta_f_max"] < TARGET and report["delta_P_max"] < TARGET
+    assert report["targets_met"] and report["targets"]["delta_f"] and (w1 > 0).all()

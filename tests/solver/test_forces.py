@@ -281,3 +281,37 @@ def test_free_boundary_of_an_unloaded_net_is_asymptotic():
     v[k, 2] += 0.05
     bad = boundary_is_asymptotic(v, mesh.edges, loop)
     assert bad.deviation[3] > 1e-3 and not bad.planar
+
+
+def test_sign_constrained_fit_matches_bounded_least_squares_by_bvls():
+    """Block principal pivoting reaches the optimum of scipy's dense BVLS (the old method)."""
+    import scipy.optimize
+
+    m = vault_on_rectangle(5, 4, 5.0, 4.0)
+    mesh = m.mesh
+    wd = np.where(edge_direction(mesh) == 0, 2.0, -0.5)
+    v = fdm(mesh.vertices * [1, 1, 0], mesh.edges, m.supports, wd, m.loads)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), m.supports)
+    e = mesh.edges
+    # A written out independently: column k holds ±(v_i − v_j) at the free ends of edge k
+    A = np.zeros((3 * free.size, e.shape[0]))
+    row = {int(i): r for r, i in enumerate(free)}
+    for k, (i, j) in enumerate(e):
+        for a, b in ((i, j), (j, i)):
+            if int(a) in row:
+                A[3 * row[int(a)]:3 * row[int(a)] + 3, k] = v[a] - v[b]
+    b = np.zeros(A.shape[0])
+    b[2::3] = m.loads[free]
+    for sign, bounds in (("compression", (0.25, np.inf)), ("tension", (-np.inf, -0.25))):
+        bound = abs(bounds[0] if np.isfinite(bounds[0]) else bounds[1])
+        old = scipy.optimize.lsq_linear(A, b, bounds=bounds, method="bvls", tol=1e-14)
+        new = force_densities(v, e, m.supports, m.loads, sign=sign, bound=bound)
+        assert np.all(new.w >= bounds[0]) and np.all(new.w <= bounds[1])
+        r_old = np.linalg.norm(A @ old.x - b)
+        r_new = np.linalg.norm(A @ new.w - b)
+        assert r_old > 1e-2  # neither sign balances this structure alone
+        assert r_new == pytest.approx(r_old, rel=1e-9)
+        # the residual report is that of the returned force densities
+        res = equilibrium_residual(v, e, new.w, m.supports, m.loads)
+        np.testing.assert_allclose(new.residual, res, atol=1e-12)
+        assert new.max_residual == pytest.approx(np.linalg.norm(res[free], axis=1).max() / m.loads[free].mean())

@@ -12,6 +12,8 @@ from solver.forces import edge_lookup, vertex_loads
 from solver.formfind import shell_on_corners, vault_on_rectangle
 from solver.funicular import (
     airy_surface,
+    common_conjugate_directions,
+    corner_patch_sides,
     corner_vertices,
     design_forces,
     map_supports,
@@ -263,3 +265,120 @@ def test_pp_pq_f_paraboloid_both_families_planar():
     coef, *_ = np.linalg.lstsq(A, airy.heights, rcond=None)
     assert coef[0] == pytest.approx(-q * a * a / 8.0, rel=2e-2)
     assert np.sqrt(np.mean((A @ coef - airy.heights) ** 2)) < 1e-2 * np.ptp(airy.heights)
+
+
+# ---------------------------------------------------------------------------------- Fig. 13
+@pytest.fixture(scope="module")
+def elliptic():
+    """z = c − u²/a − w²/b over axes (u, w) turned by 25°, on a (u, w) grid with the isotropic
+    thrust T in both directions: wu·2hu²/a + ww·2hw²/b = q hu hw with wu hu / hw = ww hw / hu = T.
+    Its Airy surface is T (u² + w²)/2 + affine, not proportional to z since a ≠ b."""
+    ang, a, b, c, q = np.radians(25.0), 12.0, 24.0, 3.0, 1.0
+    nu, nw, lu, lw = 20, 16, 10.0, 8.0
+    U, W = np.meshgrid(np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij")
+    X, Y = np.cos(ang) * U - np.sin(ang) * W, np.sin(ang) * U + np.cos(ang) * W
+    from solver.mesh import QuadMesh
+
+    g = QuadMesh.from_grid(np.stack([X, Y, c - U**2 / a - W**2 / b], axis=2))
+    hu, hw = lu / nu, lw / nw
+    thrust = q * hu * hw / (2 * hu * hw / a + 2 * hu * hw / b)
+    design = TriangleSurface(g.vertices, g.triangulated(), name="elliptic")
+    v, e = design.vertices, design.edges
+    d = v[e[:, 1]] - v[e[:, 0]]
+    du = np.abs(d[:, 0] * np.cos(ang) + d[:, 1] * np.sin(ang))
+    dw = np.abs(-d[:, 0] * np.sin(ang) + d[:, 1] * np.cos(ang))
+    w = np.where(dw < 1e-9, thrust * hw / hu, np.where(du < 1e-9, thrust * hu / hw, 0.0))
+    return dict(design=design, w=w, supports=np.flatnonzero(g.boundary_vertex_mask),
+                loads=q * g.vertex_areas(plan=True), q=q, angle=25.0)
+
+
+def test_elliptic_paraboloid_is_balanced_and_not_self_airy(elliptic):
+    p = elliptic
+    d = p["design"]
+    assert _residual(d.vertices, d.edges, p["w"], p["supports"], p["loads"]).max() < 1e-10
+    airy = airy_surface(d, p["w"])
+    # the best affine image of Φ misses the design by 7 % of its rise: Φ is not ∝ z
+    assert airy.fit_rms > 0.05 * np.ptp(d.vertices[:, 2])
+    angles, weight, gap = common_conjugate_directions(d, airy.surface)
+    inner = weight > 0
+    assert inner.mean() > 0.9 and np.median(gap[inner]) > 0.2
+    # the common conjugate directions are the ellipse's axes, 25° and 115°
+    for k, target in ((0, 25.0), (1, 115.0)):
+        dev = np.abs((np.degrees(angles[inner, k]) - target + 90.0) % 180.0 - 90.0)
+        assert np.median(dev) < 1.0
+
+
+def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
+    """Fig. 13: with --auto and pq the vertical planes follow the common conjugate net of M and Φ;
+    planes that are conjugate on Φ only (60°) leave non-planar faces."""
+    p = elliptic
+    kw = dict(area_load=p["q"], loads=p["loads"], pq=True, edge_length=0.7)
+    res = pf_remesh(p["design"], p["w"], p["supports"], planes=PlaneSpec(auto=13), **kw)
+    rep = res.report
+    mesh = res.mesh
+    assert rep["common_conjugate"]["used"]
+    assert min(abs(rep["common_conjugate"]["angle_deg"] - t) for t in (25.0, 115.0)) < 1.0
+    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < TARGET
+    assert face_planarity(mesh.vertices, mesh.faces).max() < TARGET
+    assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
+    other = pf_remesh(p["design"], p["w"], p["supports"], planes=PlaneSpec(picks=((0.0, np.radians(60.0)),),
+                                                                           n_planes=13), **kw)
+    assert other.report["delta_f_max"] > 5e-3
+
+
+# ---------------------------------------------------------------------------------- free edges
+def test_shell_on_corners_is_remeshed_boundary_conforming():
+    """Sec. 3.1: the free edges become the boundary rows; every free vertex is balanced."""
+    model = shell_on_corners(10, 10, 8.0, 8.0, rise=2.0)
+    design = _triangulated(model)
+    sides = corner_patch_sides(design, model.supports)
+    assert sides is not None and all(s[0] in model.supports and s[-1] in model.supports for s in sides)
+    res = pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0, loads=model.loads,
+                    planes=PlaneSpec(auto=11))
+    mesh = res.mesh
+    assert res.report["boundary_conforming"] is not None
+    assert np.array_equal(np.sort(res.supports), np.sort(np.flatnonzero(mesh.valence == 2)))
+    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < TARGET
+    assert (res.forces > 0).all() and res.report["distance_mean_over_diagonal"] < 0.01
+    # the boundary of the remeshed Airy grid follows the design's free edges (plan distance to
+    # the boundary polygon, written out here); the optimisation then moves the free edges, as
+    # the area load on the result's own top view differs from the loads the design balances
+    phi1 = res.airy_mesh
+    bnd = phi1.vertices[phi1.boundary_vertex_mask, :2]
+    loop = design.boundary_loops[0]
+    a = design.vertices[loop, :2]
+    b = np.roll(a, -1, axis=0)
+    t = np.clip(np.einsum("psj,sj->ps", bnd[:, None] - a[None], b - a) / ((b - a) ** 2).sum(1), 0, 1)
+    gap = np.linalg.norm(bnd[:, None] - a[None] - t[..., None] * (b - a)[None], axis=2).min(axis=1)
+    assert gap.max() < 0.3 * design.bbox_diagonal / 30
+    # given vertical planes on the same design keep the staircase and say why
+    given = pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0, loads=model.loads,
+                      planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=11), iterations=3)
+    assert given.report["boundary_conforming"] is None and "staircase" in given.report["notes"][0]
+
+
+def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
+    """Fig. 13 on a surface that is not self-Airy and whose common conjugate net turns by 45°
+    into the corners (coherence well below 1), so no parallel vertical planes follow it: the grid
+    follows the curved net, its U-lines get free planes, and the optimisation (with its
+    continuation) reaches every target.  The raw grid is close to PQ on Φ (the net is conjugate
+    there); its lines are not planar (δ_P ≈ 5 % raw), which the optimisation fixes."""
+    model, design = vault
+    w = _forces_on(design, model)
+    airy = airy_surface(design, w)
+    assert airy.fit_rms > 0.1 * np.ptp(design.vertices[:, 2])  # not self-Airy
+    res = pf_remesh(design, w, model.supports, area_load=1.0, loads=model.loads, planes=PlaneSpec(auto=12),
+                    pq=True, iterations=100)
+    rep = res.report
+    assert rep["common_conjugate"]["route"] == "curved" and max(rep["common_conjugate"]["coherence"]) < 0.9
+    mesh = res.mesh
+    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < TARGET
+    assert face_planarity(mesh.vertices, mesh.faces).max() < TARGET
+    assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
+    phi1 = res.airy_mesh
+    assert face_planarity(phi1.vertices, phi1.faces).mean() < 5e-3
+    m1, _ = project_vertically(phi1.vertices, design)
+    assert polyline_planarity(m1, [pc.vertices for pc in res.planes]).max() > 1e-2
