@@ -20,6 +20,13 @@ Optimisations start from the project's current mesh (so fixed vertices stay wher
 designer saw them); a Run remeshes only when the mesh is stale.  Modes (P+PQ now, funicular
 and PP+90° later) are :class:`Mode` objects in :data:`MODES`: a mode says which weights it
 uses and builds the optimisation problem from the mesh.
+
+The funicular and PP+90° modes run in panels of their own (app/funicular_mode.py,
+app/pp90_mode.py); the controller keeps what they made in ``ProjectState.modes`` — each
+completed step of the designer's there arrives through :meth:`Controller.record_mode_state`
+as one undoable step — and which mode is chosen in ``options["mode"]``
+(:meth:`Controller.set_design_mode`), so undo, the dirty flag, autosave and project files
+cover them as they cover P+PQ.
 """
 
 from __future__ import annotations
@@ -53,7 +60,17 @@ from solver.planes import (
 from solver.surface import TriangleSurface
 
 from .project import Autosaver, ProjectError, load_project, save_project
-from .state import WEIGHT_TERMS, Camera, MeshArrays, Planes, ProjectState
+from .state import MODES as DESIGN_MODES
+from .state import (
+    PANEL_MODES,
+    WEIGHT_TERMS,
+    Camera,
+    MeshArrays,
+    Planes,
+    ProjectState,
+    mode_state,
+    same_mode_states,
+)
 from .undo import SnapshotCommand
 from .worker import Failure, Runner
 
@@ -86,6 +103,7 @@ PQ_WEIGHTS: dict[str, float] = {
     "prox_tan": 0.3,
 }
 DEFAULT_DIVISIONS = 40  # edge length = bounding-box diagonal / 40 unless set
+MODE_SWITCH_ID = 1  # the QUndoCommand id of a mode switch: switches in a row merge
 
 
 # ----------------------------------------------------------------------------- the view
@@ -185,6 +203,15 @@ class View:
         raise NotImplementedError
 
     def set_camera(self, camera: Camera | None) -> None:
+        raise NotImplementedError
+
+    def show_mode_states(self, modes: Mapping[str, dict]) -> None:
+        """Put the funicular / PP+90° panels in these states (a panel without an entry in
+        its initial state); a panel not made yet keeps its state until it is."""
+        raise NotImplementedError
+
+    def show_design_mode(self, key: str) -> None:
+        """Show the design mode ``key`` (``options["mode"]``) without recording a step."""
         raise NotImplementedError
 
 
@@ -506,6 +533,7 @@ class Snapshot:
     remeshed: Remeshed | None
     stale: bool
     report: dict | None
+    modes: dict = field(default_factory=dict)  # ProjectState.modes (its states are not mutated)
 
     def _project_part(self) -> ProjectState:
         """The part of the snapshot that a project file holds (compared with ProjectState's ==)."""
@@ -518,6 +546,7 @@ class Snapshot:
             weights=self.weights,
             options=self.options,
             history=list(self.history),
+            modes=self.modes,
         )
 
     def same_project(self, other: Snapshot) -> bool:
@@ -634,8 +663,14 @@ class Controller(QObject):
         return not self.undo_stack.isClean()
 
     def new_project(self) -> None:
-        """An empty project (no surface)."""
-        self._replace(ProjectState(weights=dict(self.mode.default_weights)), None)
+        """An empty project (no surface), in the mode chosen now, the panels in their
+        initial states."""
+        self._replace(
+            ProjectState(
+                weights=dict(self.mode.default_weights), options={"mode": self.design_mode}
+            ),
+            None,
+        )
 
     def open_surface(self, path) -> bool:
         """A new project on a surface file (OBJ, PLY, STL, OFF, VTK, VTP)."""
@@ -781,10 +816,12 @@ class Controller(QObject):
             self.autosaver.discard()
 
     def _state_for(self, surface: TriangleSurface, name: str) -> ProjectState:
+        """A new project on ``surface``: the mode chosen now stays, the panels start afresh."""
         return ProjectState(
             name=name,
             surface=MeshArrays(surface.vertices, surface.faces),
             weights=dict(self.mode.default_weights),
+            options={"mode": self.design_mode},
         )
 
     @staticmethod
@@ -1054,6 +1091,43 @@ class Controller(QObject):
         n = spacing_for_edge_length(self.surface, p, float(h), centroid=self.surface.centroid)
         self.set_options({"n_planes": max(int(n), 2)})
         self.view.show_options(dict(self.state.options))
+
+    # ------------------------------------------------------------- the panel modes
+
+    @property
+    def design_mode(self) -> str:
+        """The design mode chosen (``options["mode"]``): ``"pq"``, ``"funicular"`` or ``"pp90"``."""
+        return str(self.state.options.get("mode", "pq"))
+
+    def set_design_mode(self, key: str) -> None:
+        """The designer chose another mode (the window's mode box): one undoable step.
+
+        Switches in a row merge into one step, which disappears when they come back to
+        where they started, so looking at another mode and back leaves the project clean.
+        """
+        if key not in DESIGN_MODES:
+            raise ValueError(f"unknown mode {key!r} (known: {', '.join(DESIGN_MODES)})")
+        if key == self.design_mode:
+            return
+        labels = {"pq": "P+PQ", "funicular": "funicular", "pp90": "PP+90°"}
+        self._push_side_step(
+            f"Switch to the {labels[key]} mode", design_mode=key, merge=MODE_SWITCH_ID
+        )
+
+    def record_mode_state(self, key: str, state: Mapping[str, Any], text: str) -> bool:
+        """A panel mode's design changed (one completed step of the designer's): record it.
+
+        ``state`` is the panel's ``mode_state()``; it is copied.  The step is undoable
+        (undo gives the panel its previous state through :meth:`View.show_mode_states`),
+        makes the project dirty and is autosaved.  False when nothing changed.
+        """
+        if key not in PANEL_MODES:
+            raise ValueError(f"mode {key!r} has no panel (known: {', '.join(PANEL_MODES)})")
+        state = mode_state(state, f"modes.{key}")
+        if key in self.state.modes and same_mode_states(self.state.modes[key], state):
+            return False
+        self._push_side_step(text, modes={**self.state.modes, key: state})
+        return True
 
     # --------------------------------------------------------- fixed vertices, handles
 
@@ -1412,6 +1486,7 @@ class Controller(QObject):
             remeshed=self.remeshed,
             stale=self.stale,
             report=self.report,
+            modes=dict(s.modes),
         )
 
     def restore(self, snap: Snapshot) -> None:
@@ -1427,6 +1502,7 @@ class Controller(QObject):
         s.weights = dict(snap.weights)
         s.options = dict(snap.options)
         s.history = list(snap.history)
+        s.modes = dict(snap.modes)
         self.family = snap.family
         self.warnings = snap.warnings
         self.remeshed = snap.remeshed
@@ -1452,6 +1528,28 @@ class Controller(QObject):
         else:
             self._action = (text, self._action[1])
 
+    def _push_side_step(self, text: str, *, modes=None, design_mode=None, merge: int = -1):
+        """Record an edit of the panel modes' part of the project as one undoable step.
+
+        While a P+PQ step is open (a run), this step is taken relative to the project before
+        it, and that step's "before" takes the new value: undoing the run does not undo this
+        edit, and undoing this edit does not bring back half of the run.
+        """
+        base = self.snapshot() if self._action is None else self._action[1]
+        if modes is not None:
+            self.state.modes = modes
+        if design_mode is not None:
+            self.state.options = {**self.state.options, "mode": design_mode}
+        after = dataclasses.replace(
+            base,
+            modes=dict(self.state.modes),
+            options={**base.options, "mode": self.design_mode},
+        )
+        if self._action is not None:
+            self._action = (self._action[0], after)
+        if not base.same_project(after):
+            self.undo_stack.push(SnapshotCommand(self, text, base, after, merge_id=merge))
+
     def _end(self) -> None:
         if self._action is None:
             return
@@ -1471,6 +1569,8 @@ class Controller(QObject):
     def _show_all(self) -> None:
         self._show_title()
         self.view.show_mode(self.mode.key, self.mode.terms)
+        self.view.show_mode_states(dict(self.state.modes))
+        self.view.show_design_mode(self.design_mode)
         self.view.show_weights(dict(self.state.weights))
         self.view.show_options(dict(self.state.options))
         self._show_reference()
@@ -1548,8 +1648,8 @@ class Controller(QObject):
 
     def autosave(self) -> Path | None:
         """Write the autosave now when there are unsaved changes; its path (None when clean)."""
-        if not self.dirty or self.surface is None:
-            return None
+        if not self.dirty or (self.surface is None and not self.state.modes):
+            return None  # (a project with neither a surface nor a panel's design is empty)
         try:
             return self.autosaver.save(self.state)
         except (ProjectError, OSError) as exc:

@@ -13,6 +13,11 @@ sliders show the static term (Eq. 11); the energies of every iteration are plott
 
 The job (:func:`funicular_job`) is a module-level generator over plain arrays, so it pickles
 into the solver's child process; it returns a :class:`FunicularOutcome`.
+
+What the designer made here — the design and its parameters, supports, load, options, the
+result with its forces and report — is :meth:`FunicularPanel.mode_state` (the layout is in
+:mod:`app.mode_states`); the project saves it, and :meth:`FunicularPanel.set_mode_state`
+puts it back.  Each completed step emits ``stateChanged(undo text)``.
 """
 
 from __future__ import annotations
@@ -43,6 +48,9 @@ from PySide6.QtWidgets import (
 from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
 
+from . import mode_states
+from .state import mode_state
+from .undo import StepDebouncer
 from .worker import Failure, Runner
 
 __all__ = [
@@ -63,7 +71,7 @@ DESIGNS = (
 COMPRESSION_COLOUR = "#2166ac"
 TENSION_COLOUR = "#d6604d"
 LOAD_STEPS = 100  # the load slider: 0.1 ... 10 kN/m² on a log scale
-LOAD_RANGE = (0.1, 10.0)
+LOAD_RANGE = mode_states.LOAD_RANGE
 LAYERS = ("fun_design", "fun_supports", "fun_compression", "fun_tension")
 
 
@@ -269,10 +277,14 @@ class FunicularPanel(QWidget):
         The report of a finished run.
     failed(str)
         The message of a run that failed.
+    stateChanged(str)
+        A step of the designer's is complete (its undo text): :meth:`mode_state` changed.
     """
 
     solved = Signal(dict)
     failed = Signal(str)
+    stateChanged = Signal(str)
+    mode_key = "funicular"
 
     def __init__(
         self,
@@ -293,6 +305,9 @@ class FunicularPanel(QWidget):
         self._found = None  # (forces, loads, load, supports) of a form-found design
         self.outcome: FunicularOutcome | None = None
         self.active = False
+        self._run_text = "Run P+F"
+        self._steps = StepDebouncer(self)
+        self._steps.step.connect(self.stateChanged)
         self._build()
         self.runner.item.connect(self._on_runner_item)
         self.runner.progress.connect(self._on_runner_progress)
@@ -302,6 +317,7 @@ class FunicularPanel(QWidget):
         self.runner.busyChanged.connect(self._on_runner_busyChanged)
         self.viewport.vertexPicked.connect(self._on_viewport_vertexPicked)
         self._set_running(False)
+        self._initial_state = self.mode_state()
 
     # --------------------------------------------------------------------- building
 
@@ -312,7 +328,7 @@ class FunicularPanel(QWidget):
             self.design_box.addItem(label, key)
         self.nx_box, self.ny_box = QSpinBox(), QSpinBox()
         for box, value in ((self.nx_box, 12), (self.ny_box, 8)):
-            box.setRange(2, 60)
+            box.setRange(*mode_states.GRID_RANGE)
             box.setValue(value)
         self.lx_box, self.ly_box, self.rise_box = (
             QDoubleSpinBox(),
@@ -320,7 +336,7 @@ class FunicularPanel(QWidget):
             QDoubleSpinBox(),
         )
         for box, value in ((self.lx_box, 12.0), (self.ly_box, 8.0), (self.rise_box, 3.0)):
-            box.setRange(0.5, 200.0)
+            box.setRange(*mode_states.FUNICULAR_LENGTH_RANGE)
             box.setSuffix(" m")
             box.setValue(value)
         self.make_button = QPushButton("Make design")
@@ -371,10 +387,10 @@ class FunicularPanel(QWidget):
         self.pq_check = QCheckBox("P+PQ+F: planar faces too")
         self.pq_check.setObjectName("fun_pq")
         self.planes_box = QSpinBox()
-        self.planes_box.setRange(3, 60)
+        self.planes_box.setRange(*mode_states.FUNICULAR_PLANES)
         self.planes_box.setValue(8)
         self.iter_box = QSpinBox()
-        self.iter_box.setRange(1, 200)
+        self.iter_box.setRange(*mode_states.FUNICULAR_ITERATIONS)
         self.iter_box.setValue(10)
         run = QGroupBox("Run")
         rf = QFormLayout(run)
@@ -449,11 +465,18 @@ class FunicularPanel(QWidget):
         self.clear_supports_button.clicked.connect(self._on_clear_supports_clicked)
         self.pick_check.toggled.connect(self._on_pick_toggled)
         self.load_slider.valueChanged.connect(self._on_load_valueChanged)
+        self.load_slider.sliderReleased.connect(self._on_load_sliderReleased)
         self.pq_check.toggled.connect(self._on_pq_toggled)
+        self.design_box.currentIndexChanged.connect(self._on_design_parameter_changed)
+        for box in (self.nx_box, self.ny_box, self.lx_box, self.ly_box, self.rise_box):
+            box.valueChanged.connect(self._on_design_parameter_changed)
+        for box in (self.planes_box, self.iter_box):
+            box.valueChanged.connect(self._on_run_option_changed)
+        self.sliders.weightsChanged.connect(self._on_sliders_weightsChanged)
         self.run_button.clicked.connect(self._on_run_clicked)
         self.stop_button.clicked.connect(self._on_stop_clicked)
         self.reciprocal_radio.toggled.connect(self._on_diagram_toggled)
-        self._on_load_valueChanged(self.load_slider.value())
+        self._show_load()
 
     def _show_default_weights(self) -> None:
         from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS
@@ -486,7 +509,7 @@ class FunicularPanel(QWidget):
         first = not self.active and "fun_design" not in self.viewport.layer_names()
         self.active = True
         if self.design is None:
-            self.make_design()
+            self._make_design()  # a default design is no step of the designer's
         self._show_design()
         if self.outcome is not None:
             self._show_outcome()
@@ -503,6 +526,12 @@ class FunicularPanel(QWidget):
 
     def make_design(self) -> bool:
         """Form-find the chosen design (or take the loaded surface); supports by default."""
+        if not self._make_design():
+            return False
+        self._steps.changed("Make the design")
+        return True
+
+    def _make_design(self) -> bool:
         from solver.surface import TriangleSurface
 
         kind = self.design_box.currentData()
@@ -550,15 +579,22 @@ class FunicularPanel(QWidget):
         else:
             self.supports = np.zeros(0, np.int64)
         self._supports_changed()
+        self._steps.changed(
+            {"boundary": "Supports on the boundary", "corners": "Supports on the corners"}.get(
+                which, "Clear the supports"
+            )
+        )
 
     def toggle_support(self, index: int) -> None:
         if self.design is None or not 0 <= index < self.design[0].shape[0]:
             return
-        if index in self.supports:
+        was = index in self.supports
+        if was:
             self.supports = self.supports[self.supports != index]
         else:
             self.supports = np.union1d(self.supports, [index]).astype(np.int64)
         self._supports_changed()
+        self._steps.changed(f"{'Free' if was else 'Support'} vertex {index}")
 
     def run(self) -> bool:
         """Start P+F (P+PQ+F with the check box) on the worker."""
@@ -588,6 +624,7 @@ class FunicularPanel(QWidget):
         )
         self.energy_plot.clear()
         self.result_label.setText("")
+        self._run_text = "Run P+PQ+F" if job.pq else "Run P+F"
         self.runner.start("funicular", _Job(job))
         self._set_running(True)
         return True
@@ -604,6 +641,153 @@ class FunicularPanel(QWidget):
         self.runner.shutdown()
         if self.diagram_view is not None:
             self.diagram_view.shutdown()
+
+    # ------------------------------------------------------------ the saved state
+
+    def mode_state(self) -> dict:
+        """What the designer made here, as plain data and float64 / int64 arrays (copies).
+
+        The layout is :mod:`app.mode_states`' (funicular); :meth:`set_mode_state` puts it
+        back.  The 3D tools (support picking, which diagram is shown) are not part of it.
+        """
+        design = None
+        if self.design is not None:
+            design = {"vertices": self.design[0], "faces": self.design[1]}
+        found = None
+        if self._found is not None:
+            w, loads, load, supports = self._found
+            found = {"forces": w, "loads": loads, "area_load": float(load), "supports": supports}
+        out = self.outcome
+        outcome = None
+        if out is not None:
+            outcome = {
+                "vertices": out.vertices,
+                "faces": out.faces,
+                "edges": out.edges,
+                "forces": out.forces,
+                "supports": out.supports,
+                "loads": out.loads,
+                "airy": out.airy,
+                "reciprocal_vertices": out.reciprocal_vertices,
+                "reciprocal_edges": out.reciprocal_edges,
+                "report": dict(out.report),
+                "history": [dict(h) for h in out.history],
+            }
+        return mode_state(
+            {
+                "design_kind": str(self.design_box.currentData()),
+                "nx": self.nx_box.value(),
+                "ny": self.ny_box.value(),
+                "lx": self.lx_box.value(),
+                "ly": self.ly_box.value(),
+                "rise": self.rise_box.value(),
+                "area_load": self.area_load,
+                "n_planes": self.planes_box.value(),
+                "iterations": self.iter_box.value(),
+                "pq": self.pq_check.isChecked(),
+                "weights": self.sliders.weights(),
+                "design": design,
+                "supports": np.asarray(self.supports, np.int64),
+                "found": found,
+                "outcome": outcome,
+            },
+            "modes.funicular",
+        )
+
+    def set_mode_state(self, state: dict | None) -> None:
+        """Put the panel back as :meth:`mode_state` described it (None: as it started).
+
+        The widgets are set with their signals blocked, a run in progress is dropped, the
+        3D view is redrawn when the mode is shown, nothing is solved and no step is sent.
+        """
+        initial = state is None
+        state = mode_state(self._initial_state if initial else state, "modes.funicular")
+        with self._steps.suspended():
+            self.runner.invalidate()
+            widgets = (
+                self.design_box,
+                self.nx_box,
+                self.ny_box,
+                self.lx_box,
+                self.ly_box,
+                self.rise_box,
+                self.load_slider,
+                self.planes_box,
+                self.iter_box,
+                self.pq_check,
+            )
+            blocked = [w.blockSignals(True) for w in widgets]
+            try:
+                self.design_box.setCurrentIndex(
+                    max(self.design_box.findData(state["design_kind"]), 0)
+                )
+                for box, key in (
+                    (self.nx_box, "nx"),
+                    (self.ny_box, "ny"),
+                    (self.lx_box, "lx"),
+                    (self.ly_box, "ly"),
+                    (self.rise_box, "rise"),
+                    (self.planes_box, "n_planes"),
+                    (self.iter_box, "iterations"),
+                ):
+                    box.setValue(state[key])
+                self.load_slider.setValue(self._load_to_slider(float(state["area_load"])))
+                self.pq_check.setChecked(bool(state["pq"]))
+            finally:
+                for w, b in zip(widgets, blocked, strict=True):
+                    w.blockSignals(b)
+            self.run_button.setText("Run P+PQ+F" if self.pq_check.isChecked() else "Run P+F")
+            self._show_load()
+            terms = set(self.sliders.terms())
+            self.sliders.set_weights({k: v for k, v in state["weights"].items() if k in terms})
+            design = state["design"]
+            self.design = None if design is None else (design["vertices"], design["faces"])
+            self.supports = state["supports"]
+            found = state["found"]
+            self._found = (
+                None
+                if found is None
+                else (found["forces"], found["loads"], found["area_load"], found["supports"])
+            )
+            out = state["outcome"]
+            self.outcome = (
+                None
+                if out is None
+                else FunicularOutcome(
+                    **{k: out[k] for k in _OUTCOME_ARRAYS},
+                    report=dict(out["report"]),
+                    history=tuple(dict(h) for h in out["history"]),
+                )
+            )
+            self.stage_label.setText("")
+            self.supports_label.setText(f"{self.supports.size} supports")
+            self.energy_plot.clear()
+            self._clear_result()
+            if self.outcome is not None:
+                for h in self.outcome.history:
+                    self.energy_plot.add_iteration(h)
+                self._show_report(self.outcome.report)
+            elif self.diagram_view is not None:
+                for name in ("reciprocal", "airy"):
+                    if name in self.diagram_view.layer_names():
+                        self.diagram_view.remove_layer(name)
+            if self.active:
+                if self.design is None and initial:
+                    self._make_design()
+                if self.design is not None:
+                    self._show_design()
+                    self.viewport.set_pickable_points(self.design[0])
+                else:
+                    for name in LAYERS:
+                        if name in self.viewport.layer_names():
+                            self.viewport.remove_layer(name)
+                    self.viewport.set_pickable_points(None)
+                if self.outcome is not None:
+                    self._show_outcome()
+
+    def flush_step(self) -> None:
+        """Send a step still waiting for its burst of edits to end (before a save)."""
+        self._steps.flush()
 
     # --------------------------------------------------------------------- showing
 
@@ -774,14 +958,34 @@ class FunicularPanel(QWidget):
         if self.active:
             self.viewport.set_picking_enabled(on)
 
+    def _show_load(self) -> None:
+        self.load_label.setText(f"{self.area_load:.2f} kN/m²")
+
     @Slot(int)
     def _on_load_valueChanged(self, value: int) -> None:  # noqa: N802
-        self.load_label.setText(f"{self.area_load:.2f} kN/m²")
+        self._show_load()
+        if not self.load_slider.isSliderDown():  # keys, clicks, wheel: a burst of steps
+            self._steps.changed("Set the area load", debounce=True)
+
+    @Slot()
+    def _on_load_sliderReleased(self) -> None:  # noqa: N802
+        self._steps.changed("Set the area load")
 
     @Slot(bool)
     def _on_pq_toggled(self, on: bool) -> None:
         self.run_button.setText("Run P+PQ+F" if on else "Run P+F")
         self._show_default_weights()
+        self._steps.changed("P+PQ+F on" if on else "P+PQ+F off")
+
+    def _on_design_parameter_changed(self, *args) -> None:
+        self._steps.changed("Change the design parameters", debounce=True)
+
+    def _on_run_option_changed(self, *args) -> None:
+        self._steps.changed("Change the run options", debounce=True)
+
+    @Slot(dict)
+    def _on_sliders_weightsChanged(self, weights) -> None:  # noqa: N802
+        self._steps.changed("Change weights")
 
     @Slot()
     def _on_run_clicked(self) -> None:
@@ -824,6 +1028,7 @@ class FunicularPanel(QWidget):
         self._show_report(result.report)
         if self.active:
             self._show_outcome()
+        self._steps.changed(self._run_text)
         self.solved.emit(dict(result.report))
 
     @Slot(str, object)
@@ -843,6 +1048,19 @@ class FunicularPanel(QWidget):
     @Slot(bool)
     def _on_runner_busyChanged(self, busy: bool) -> None:  # noqa: N802
         self._set_running(busy)
+
+
+_OUTCOME_ARRAYS = (
+    "vertices",
+    "faces",
+    "edges",
+    "forces",
+    "supports",
+    "loads",
+    "airy",
+    "reciprocal_vertices",
+    "reciprocal_edges",
+)
 
 
 class _Job:

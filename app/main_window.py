@@ -19,7 +19,11 @@ The *Mode* box also offers the funicular mode (:mod:`app.funicular_mode`, Sectio
 PP+90° mode (:mod:`app.pp90_mode`, Section 4).  Each brings its own 3D view (the central
 widget is a stack of views), a panel docked on the left and a dock of its result and
 energies on the right, and runs on a worker of its own; the P+PQ docks and tools are hidden
-while it is chosen and come back with P+PQ.
+while it is chosen and come back with P+PQ.  What the designer makes in a panel is part of
+the project: each step the panel reports (``stateChanged``) goes to the controller as an
+undoable step (:meth:`~app.controller.Controller.record_mode_state`), and the controller
+hands the states back on undo, redo and open (:meth:`MainWindow.show_mode_states`); a panel
+not made yet gets its state when it is.  The mode chosen is a step too, and is saved.
 """
 
 from __future__ import annotations
@@ -71,7 +75,7 @@ from widgets.weights import WeightSliders
 from . import scene_gui
 from .controller import MODES, Controller, View, default_config_path
 from .project import PROJECT_SUFFIX, find_recovery
-from .state import Camera
+from .state import Camera, same_mode_states
 
 __all__ = ["MainWindow", "settings"]
 
@@ -204,6 +208,9 @@ class MainWindow(QMainWindow, View):
         self.mode_panels: dict = {}  # key -> (panel, dock, viewport) of the other modes
         self._side_docks: dict = {}  # key -> the dock of a mode's result and energies
         self._pq_docks_shown: list[bool] | None = None  # while another mode is chosen
+        # the state each panel shows (None: as it started), as given to it or reported by it
+        self._mode_states: dict[str, dict | None] = {}
+        self._pending_modes: dict[str, dict | None] = {}  # for panels not made yet
         self._build_planes_dock()
         self._build_solver_dock()
         self._build_energy_dock()
@@ -778,6 +785,7 @@ class MainWindow(QMainWindow, View):
 
     def _maybe_save(self) -> bool:
         """Before the project is replaced: ask to save unsaved changes; False to cancel."""
+        self.flush_mode_steps()
         if not self.controller.dirty or self.screenshot_mode:
             return True
         box = QMessageBox(
@@ -1014,6 +1022,32 @@ class MainWindow(QMainWindow, View):
             blocked = self.mode_box.blockSignals(True)
             self.mode_box.setCurrentIndex(index)
             self.mode_box.blockSignals(blocked)
+
+    def show_mode_states(self, modes) -> None:
+        for key in OTHER_KEYS:
+            state = modes.get(key)
+            if key not in self.mode_panels:
+                self._pending_modes[key] = state
+                continue
+            if same_mode_states(state, self._mode_states.get(key)):
+                continue  # the panel shows it already (undo of a step of another mode)
+            self.mode_panels[key][0].set_mode_state(state)
+            self._mode_states[key] = state
+
+    def show_design_mode(self, key: str) -> None:
+        index = self.mode_box.findData(key)
+        if index < 0 or index == self.mode_box.currentIndex():
+            return
+        blocked = self.mode_box.blockSignals(True)
+        self.mode_box.setCurrentIndex(index)
+        self.mode_box.blockSignals(blocked)
+        self.statusBar().clearMessage()
+        self._apply_mode(key)
+
+    def flush_mode_steps(self) -> None:
+        """Record the panels' steps still waiting for a burst of edits to end."""
+        for panel, _dock, _view in self.mode_panels.values():
+            panel.flush_step()
 
     def show_stage(self, message: str) -> None:
         self._busy_stage = message
@@ -1432,12 +1466,14 @@ class MainWindow(QMainWindow, View):
 
     @Slot()
     def _on_save_triggered(self) -> bool:
+        self.flush_mode_steps()
         if self.controller.path is None:
             return self._on_save_as_triggered()
         return self.controller.save()
 
     @Slot()
     def _on_save_as_triggered(self) -> bool:
+        self.flush_mode_steps()
         start = str(
             self.controller.path or Path.home() / f"{self.controller.state.name}{PROJECT_SUFFIX}"
         )
@@ -1563,6 +1599,11 @@ class MainWindow(QMainWindow, View):
             panel = cls(view, parent=None)
             if key == "funicular" and self._reference is not None:
                 panel.set_surface(self._reference[0], self._reference[1])
+            state = self._pending_modes.pop(key, None)
+            if state is not None:
+                panel.set_mode_state(state)
+            self._mode_states[key] = state
+            panel.stateChanged.connect(self._on_panel_stateChanged)
             scroll = QScrollArea()
             scroll.setWidget(panel)
             scroll.setWidgetResizable(True)
@@ -1648,7 +1689,17 @@ class MainWindow(QMainWindow, View):
     @Slot(int)
     def _on_mode_currentIndexChanged(self, index: int) -> None:  # noqa: N802
         self.statusBar().clearMessage()  # it spoke of the mode left behind
-        self._apply_mode(str(self.mode_box.itemData(index)))
+        key = str(self.mode_box.itemData(index))
+        self._apply_mode(key)
+        self.controller.set_design_mode(key)
+
+    @Slot(str)
+    def _on_panel_stateChanged(self, text: str) -> None:  # noqa: N802
+        panel = self.sender()
+        key = panel.mode_key
+        state = panel.mode_state()
+        self._mode_states[key] = state
+        self.controller.record_mode_state(key, state, text)
 
     def save_screenshot(self, path) -> bool:
         """Save a grab of the whole window (3D view included) as PNG."""

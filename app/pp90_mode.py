@@ -11,6 +11,12 @@ midline angles at 90° (Eqs. 8, 10, 12-13; Figs. 18-20) on a background
 The plane families are rendered as the supporting structure (Fig. 24(c,d)): every polyline
 becomes a planar beam, a strip in its own plane along the surface normal; the result panel
 shows δ_P per family, the midline-angle deviation and its histogram (Fig. 18(f)).
+
+What the designer made here — the base curve, the surface's parameters, the edit options,
+the fixed vertices, the handles and their targets, the edited mesh and its report — is
+:meth:`PP90Panel.mode_state` (the layout is in :mod:`app.mode_states`); the project saves
+it and :meth:`PP90Panel.set_mode_state` puts it back.  Each completed step emits
+``stateChanged(undo text)``; a handle drag is one step, when the edit after the release ends.
 """
 
 from __future__ import annotations
@@ -44,6 +50,9 @@ from PySide6.QtWidgets import (
 from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
 
+from . import mode_states
+from .state import mode_state
+from .undo import StepDebouncer
 from .worker import Failure, Runner
 
 __all__ = [
@@ -61,7 +70,7 @@ DEFAULT_CURVE = ((-10.0, 0.0), (-5.0, 4.0), (0.0, 5.0), (5.0, 3.5), (10.0, 0.0))
 DEFAULT_ORIGIN = (0.0, -6.0)
 DEFAULT_A = (-0.3, 1.0)
 SLIDER_STEPS = 200
-A_RANGE = (-1.0, 2.0)  # a0 and a1 slider range
+A_RANGE = mode_states.A_RANGE  # a0 and a1 slider range
 U_COLOUR = "#d55e00"
 V_COLOUR = "#0072b2"
 LAYERS = ("pp_mesh", "pp_u_beams", "pp_v_beams", "pp_fixed")
@@ -191,6 +200,13 @@ def _quad_poly(points, quads):
     return pv.PolyData(np.asarray(points, np.float64), faces=cells)
 
 
+def _coordinate_text(value: float) -> str:
+    """A table cell's text: short (``%g``) when that reads back as the same float, else
+    every digit, so the table holds the exact point (a saved curve comes back bit for bit)."""
+    text = f"{value:g}"
+    return text if float(text) == value else repr(float(value))
+
+
 def histogram_text(counts, edges, below: int) -> str:
     """The midline-angle histogram of Fig. 18(f) as rows of bars (rich text)."""
     counts = list(counts)
@@ -218,10 +234,14 @@ class PP90Panel(QWidget):
         The report of a finished (committed) edit.
     failed(str)
         A run or a preview that failed.
+    stateChanged(str)
+        A step of the designer's is complete (its undo text): :meth:`mode_state` changed.
     """
 
     edited = Signal(dict)
     failed = Signal(str)
+    stateChanged = Signal(str)
+    mode_key = "pp90"
 
     def __init__(
         self,
@@ -240,7 +260,12 @@ class PP90Panel(QWidget):
         self.fixed = np.zeros(0, np.int64)
         self.handles: dict[int, np.ndarray] = {}
         self.report: dict | None = None
+        self.history: tuple[dict, ...] = ()  # the energies of the edit that made the report
         self.active = False
+        self._curve = np.zeros((0, 2))  # the base curve the mesh was sampled from
+        self._run_text = "Run the edit"
+        self._steps = StepDebouncer(self)
+        self._steps.step.connect(self.stateChanged)
         self._ground: np.ndarray | None = None  # the pickable ground grid while drawing
         self._shown_vertices: np.ndarray | None = None
         self._building = True
@@ -254,6 +279,7 @@ class PP90Panel(QWidget):
         self.viewport.handleMoved.connect(self._on_viewport_handleMoved)
         self.viewport.handleReleased.connect(self._on_viewport_handleReleased)
         self.preview()
+        self._initial_state = self.mode_state()
 
     # --------------------------------------------------------------------- building
 
@@ -262,9 +288,15 @@ class PP90Panel(QWidget):
         s.setObjectName(name)
         s.setRange(0, SLIDER_STEPS)
         s.setProperty("range", (lo, hi))
-        s.setValue(int(round((value - lo) / (hi - lo) * SLIDER_STEPS)))
+        s.setValue(self.slider_position(s, value))
         s.valueChanged.connect(self._on_parameter_changed)
+        s.sliderReleased.connect(self._on_slider_released)
         return s
+
+    @staticmethod
+    def slider_position(slider: QSlider, value: float) -> int:
+        lo, hi = slider.property("range")
+        return int(round((value - lo) / (hi - lo) * SLIDER_STEPS))
 
     @staticmethod
     def slider_value(slider: QSlider) -> float:
@@ -293,13 +325,13 @@ class PP90Panel(QWidget):
         row.addWidget(self.closed_check)
         cl.addLayout(row)
 
-        self.origin_x = self._slider("pp_origin_x", -20.0, 20.0, DEFAULT_ORIGIN[0])
-        self.origin_y = self._slider("pp_origin_y", -20.0, 20.0, DEFAULT_ORIGIN[1])
+        self.origin_x = self._slider("pp_origin_x", *mode_states.ORIGIN_RANGE, DEFAULT_ORIGIN[0])
+        self.origin_y = self._slider("pp_origin_y", *mode_states.ORIGIN_RANGE, DEFAULT_ORIGIN[1])
         self.a0_slider = self._slider("pp_a0", *A_RANGE, DEFAULT_A[0])
         self.a1_slider = self._slider("pp_a1", *A_RANGE, DEFAULT_A[1])
         self.m_box, self.n_box = QSpinBox(), QSpinBox()
         for box, value in ((self.m_box, 10), (self.n_box, 21)):
-            box.setRange(3, 80)
+            box.setRange(*mode_states.PP90_SAMPLES)
             box.setValue(value)
             box.valueChanged.connect(self._on_parameter_changed)
         self.parameter_label = QLabel("")
@@ -351,7 +383,7 @@ class PP90Panel(QWidget):
         self.ground_check = QCheckBox("Ground boundary stays on z = 0")
         self.soft_check = QCheckBox("Soft orthogonality (Fig. 18(e))")
         self.iter_box = QSpinBox()
-        self.iter_box.setRange(1, 100)
+        self.iter_box.setRange(*mode_states.PP90_ITERATIONS)
         self.iter_box.setValue(10)
         self.run_button = QPushButton("Run edit")
         self.run_button.setObjectName("pp_run")
@@ -409,12 +441,17 @@ class PP90Panel(QWidget):
         self.fix_bottom_button.clicked.connect(self._on_fix_bottom_clicked)
         self.clear_button.clicked.connect(self._on_clear_clicked)
         self.run_button.clicked.connect(self._on_run_clicked)
+        self.horizontal_box.currentIndexChanged.connect(self._on_edit_option_changed)
+        self.ground_check.toggled.connect(self._on_edit_option_changed)
+        self.soft_check.toggled.connect(self._on_edit_option_changed)
+        self.iter_box.valueChanged.connect(self._on_iterations_valueChanged)
+        self.sliders.weightsChanged.connect(self._on_sliders_weightsChanged)
 
     def _append_row(self, x: float, y: float) -> None:
         r = self.curve_table.rowCount()
         self.curve_table.insertRow(r)
         for c, value in enumerate((x, y)):
-            self.curve_table.setItem(r, c, QTableWidgetItem(f"{value:g}"))
+            self.curve_table.setItem(r, c, QTableWidgetItem(_coordinate_text(value)))
 
     # ------------------------------------------------------------------------- API
 
@@ -430,12 +467,16 @@ class PP90Panel(QWidget):
         return np.asarray(rows, np.float64).reshape(-1, 2)
 
     def set_curve_points(self, points) -> None:
+        self._fill_curve_table(points)
+        self.preview()
+        self._steps.changed("Set the base curve")
+
+    def _fill_curve_table(self, points) -> None:
         blocked = self.curve_table.blockSignals(True)
         self.curve_table.setRowCount(0)
         for x, y in np.asarray(points, np.float64).reshape(-1, 2):
             self._append_row(float(x), float(y))
         self.curve_table.blockSignals(blocked)
-        self.preview()
 
     def parameters(self) -> dict:
         return {
@@ -469,7 +510,18 @@ class PP90Panel(QWidget):
             return False
         self.runner.invalidate()
         self.wunderlich, self.mesh = w, w.mesh
+        self._curve = pts.copy()
         self.fixed, self.handles, self.report = np.zeros(0, np.int64), {}, None
+        self.history = ()
+        self._show_parameters(p, w)
+        self.result_label.setText("")
+        self.energy_plot.clear()
+        if self.active:
+            self._show_mesh(self.mesh.vertices)
+            self._show_edits()
+        return True
+
+    def _show_parameters(self, p: dict, w) -> None:
         r = w.report
         self.parameter_label.setText(
             f"origin ({p['origin'][0]:.2f}, {p['origin'][1]:.2f}), a0 = {p['a0']:.3f}, "
@@ -477,12 +529,6 @@ class PP90Panel(QWidget):
             f"max {r.midline_deviation_max:.2f}°, mean {r.midline_deviation_mean:.2f}°"
             + ("".join(f"<br>⚠ {x}" for x in r.warnings))
         )
-        self.result_label.setText("")
-        self.energy_plot.clear()
-        if self.active:
-            self._show_mesh(self.mesh.vertices)
-            self._show_edits()
-        return True
 
     def activate(self) -> None:
         """The mode was chosen: show the mesh, its beams and the edits."""
@@ -505,21 +551,25 @@ class PP90Panel(QWidget):
         if self.mesh is None or not 0 <= index < self.mesh.n_vertices:
             return
         self.handles.pop(index, None)
-        if index in self.fixed:
+        was = index in self.fixed
+        if was:
             self.fixed = self.fixed[self.fixed != index]
         else:
             self.fixed = np.union1d(self.fixed, [index]).astype(np.int64)
         self._show_edits()
+        self._steps.changed(f"{'Free' if was else 'Fix'} vertex {index}")
 
     def toggle_handle(self, index: int) -> None:
         if self.mesh is None or not 0 <= index < self.mesh.n_vertices:
             return
         self.fixed = self.fixed[self.fixed != index]
-        if index in self.handles:
+        was = index in self.handles
+        if was:
             del self.handles[index]
         else:
             self.handles[index] = self.mesh.vertices[index].copy()
         self._show_edits()
+        self._steps.changed(f"{'Remove' if was else 'Add'} handle {index}")
 
     def fix_bottom(self) -> None:
         from solver.pp90 import bottom_boundary
@@ -531,10 +581,12 @@ class PP90Panel(QWidget):
         for i in bottom.tolist():
             self.handles.pop(int(i), None)
         self._show_edits()
+        self._steps.changed("Fix the bottom boundary")
 
     def clear_edits(self) -> None:
         self.fixed, self.handles = np.zeros(0, np.int64), {}
         self._show_edits()
+        self._steps.changed("Clear fixed vertices and handles")
 
     def on_vertex_picked(self, index: int) -> None:
         tool = self.tool_group.checkedId()
@@ -553,6 +605,7 @@ class PP90Panel(QWidget):
         if self.curve_table.rowCount() >= 2:
             self.preview()
         self._show_curve_points()
+        self._steps.changed("Add a base-curve point")
 
     def ground_grid(self) -> np.ndarray:
         """The points of z = 0 a click can pick while drawing: a grid around the curve, the
@@ -581,6 +634,8 @@ class PP90Panel(QWidget):
             return
         self.handles[index] = np.asarray(position, np.float64).reshape(3)
         self.run(live=live)
+        if not live:
+            self._run_text = f"Move handle {index}"  # one step when the edit ends
 
     def run(self, *, live: bool = False) -> bool:
         """Edit the current mesh on the worker (edit_pp90); a live run is not committed."""
@@ -601,10 +656,147 @@ class PP90Panel(QWidget):
             iterations=LIVE_ITERATIONS if live else self.iter_box.value(),
         )
         self.runner.start("live" if live else "edit", _Job(job))
+        if not live:
+            self._run_text = "Run the edit"
         return True
 
     def shutdown(self) -> None:
         self.runner.shutdown()
+
+    # ------------------------------------------------------------ the saved state
+
+    def mode_state(self) -> dict:
+        """What the designer made here, as plain data and float64 / int64 arrays (copies).
+
+        The layout is :mod:`app.mode_states`' (pp90); :meth:`set_mode_state` puts it back.
+        The base curve is the one the mesh was sampled from (a half-typed table row is not
+        part of the design); the 3D tool chosen is not part of it either.
+        """
+        p = self.parameters()
+        mesh = None
+        if self.mesh is not None:
+            mesh = {
+                "vertices": self.mesh.vertices,
+                "faces": self.mesh.faces,
+                "grid_ij": self.mesh.grid_ij,
+            }
+        keys = np.fromiter(self.handles.keys(), dtype=np.int64, count=len(self.handles))
+        targets = np.array([self.handles[int(k)] for k in keys], np.float64).reshape(-1, 3)
+        return mode_state(
+            {
+                "curve": self._curve,
+                "closed": p["closed"],
+                "origin": [float(c) for c in p["origin"]],
+                "a0": p["a0"],
+                "a1": p["a1"],
+                "m": p["m"],
+                "n": p["n"],
+                "horizontal_family": self.horizontal_box.currentData(),
+                "ground_boundary": self.ground_check.isChecked(),
+                "soft_orthogonality": self.soft_check.isChecked(),
+                "iterations": self.iter_box.value(),
+                "weights": self.sliders.weights(),
+                "mesh": mesh,
+                "fixed": np.asarray(self.fixed, np.int64),
+                "handle_indices": keys,
+                "handle_targets": targets,
+                "report": None if self.report is None else dict(self.report),
+                "history": [dict(h) for h in self.history],
+            },
+            "modes.pp90",
+        )
+
+    def set_mode_state(self, state: dict | None) -> None:
+        """Put the panel back as :meth:`mode_state` described it (None: as it started).
+
+        The widgets are set with their signals blocked, an edit in progress is dropped, the
+        3D view is redrawn when the mode is shown, nothing is solved and no step is sent.
+        """
+        from solver.errors import InputError
+        from solver.mesh import QuadMesh
+        from solver.wunderlich import wunderlich_mesh
+
+        state = mode_state(self._initial_state if state is None else state, "modes.pp90")
+        with self._steps.suspended():
+            self.runner.invalidate()
+            self._fill_curve_table(state["curve"])
+            sliders = (
+                (self.origin_x, state["origin"][0]),
+                (self.origin_y, state["origin"][1]),
+                (self.a0_slider, state["a0"]),
+                (self.a1_slider, state["a1"]),
+            )
+            widgets = [
+                *(s for s, _ in sliders),
+                self.m_box,
+                self.n_box,
+                self.closed_check,
+                self.horizontal_box,
+                self.ground_check,
+                self.soft_check,
+                self.iter_box,
+            ]
+            blocked = [w.blockSignals(True) for w in widgets]
+            try:
+                for slider, value in sliders:
+                    slider.setValue(self.slider_position(slider, float(value)))
+                self.m_box.setValue(int(state["m"]))
+                self.n_box.setValue(int(state["n"]))
+                self.closed_check.setChecked(bool(state["closed"]))
+                family = state["horizontal_family"]
+                index = next(
+                    k
+                    for k in range(self.horizontal_box.count())
+                    if self.horizontal_box.itemData(k) == family
+                )
+                self.horizontal_box.setCurrentIndex(index)
+                self.ground_check.setChecked(bool(state["ground_boundary"]))
+                self.soft_check.setChecked(bool(state["soft_orthogonality"]))
+                self.iter_box.setValue(int(state["iterations"]))
+            finally:
+                for w, b in zip(widgets, blocked, strict=True):
+                    w.blockSignals(b)
+            terms = set(self.sliders.terms())
+            self.sliders.set_weights({k: v for k, v in state["weights"].items() if k in terms})
+            self._curve = state["curve"]
+            p = self.parameters()
+            try:  # the surface's figures for the label (milliseconds); the mesh is the saved one
+                self.wunderlich = wunderlich_mesh(
+                    self._curve, p["origin"], p["a0"], p["a1"], p["m"], p["n"], closed=p["closed"]
+                )
+                self._show_parameters(p, self.wunderlich)
+            except (InputError, ValueError) as exc:
+                self.wunderlich = None
+                self.parameter_label.setText(f"<span style='color:#c00'>{exc}</span>")
+            mesh = state["mesh"]
+            self.mesh = (
+                None
+                if mesh is None
+                else QuadMesh(mesh["vertices"], mesh["faces"], grid_ij=mesh["grid_ij"])
+            )
+            self.fixed = state["fixed"]
+            self.handles = {
+                int(i): t
+                for i, t in zip(state["handle_indices"], state["handle_targets"], strict=True)
+            }
+            self.report = None if state["report"] is None else dict(state["report"])
+            self.history = tuple(dict(h) for h in state["history"])
+            self.energy_plot.clear()
+            for h in self.history:
+                self.energy_plot.add_iteration(h)
+            if self.report is not None:
+                self._show_report(self.report)
+            else:
+                self.result_label.setText("")
+            self.edit_label.setText(f"{self.fixed.size} fixed, {len(self.handles)} handles")
+            if self.active and self.mesh is not None:
+                self._show_mesh(self.mesh.vertices)
+                self._show_edits()
+                self._update_pickable()
+
+    def flush_step(self) -> None:
+        """Send a step still waiting for its burst of edits to end (before a save)."""
+        self._steps.flush()
 
     # --------------------------------------------------------------------- showing
 
@@ -691,6 +883,25 @@ class PP90Panel(QWidget):
 
     def _on_parameter_changed(self, *args) -> None:
         self.preview()
+        source = self.sender()
+        if isinstance(source, QSlider) and source.isSliderDown():
+            return  # a drag: one step at its release
+        self._steps.changed("Change the Wunderlich surface", debounce=True)
+
+    @Slot()
+    def _on_slider_released(self) -> None:
+        self._steps.changed("Change the Wunderlich surface")
+
+    def _on_edit_option_changed(self, *args) -> None:
+        self._steps.changed("Change the edit options")
+
+    @Slot(int)
+    def _on_iterations_valueChanged(self, value: int) -> None:  # noqa: N802
+        self._steps.changed("Change the edit options", debounce=True)
+
+    @Slot(dict)
+    def _on_sliders_weightsChanged(self, weights) -> None:  # noqa: N802
+        self._steps.changed("Change weights")
 
     @Slot(int)
     def _on_viewport_vertexPicked(self, index: int) -> None:  # noqa: N802
@@ -706,7 +917,8 @@ class PP90Panel(QWidget):
 
     @Slot(QTableWidgetItem)
     def _on_curve_itemChanged(self, item) -> None:  # noqa: N802
-        self.preview()
+        if self.preview():
+            self._steps.changed("Edit the base curve")
 
     @Slot()
     def _on_add_point_clicked(self) -> None:
@@ -716,10 +928,13 @@ class PP90Panel(QWidget):
         self._append_row(float(x), float(y))
         self.curve_table.blockSignals(blocked)
         self.preview()
+        self._steps.changed("Add a base-curve point")
 
     @Slot()
     def _on_new_curve_clicked(self) -> None:
+        blocked = self.curve_table.blockSignals(True)
         self.curve_table.setRowCount(0)
+        self.curve_table.blockSignals(blocked)
         self.draw_radio.setChecked(True)
         self._show_curve_points()
 
@@ -733,6 +948,7 @@ class PP90Panel(QWidget):
         for r in reversed(rows):
             self.curve_table.removeRow(r)
         self.preview()
+        self._steps.changed("Remove base-curve points")
 
     @Slot()
     def _on_fix_bottom_clicked(self) -> None:
@@ -830,6 +1046,7 @@ class PP90Panel(QWidget):
         for i in list(self.handles):
             self.handles[i] = self.mesh.vertices[i].copy()
         self.report = dict(result.report)
+        self.history = tuple(dict(h) for h in result.history)
         self.energy_plot.clear()
         for h in result.history:
             self.energy_plot.add_iteration(h)
@@ -837,6 +1054,7 @@ class PP90Panel(QWidget):
         if self.active:
             self._show_mesh(self.mesh.vertices)
             self._show_edits()
+        self._steps.changed(self._run_text)
         self.edited.emit(dict(self.report))
 
     @Slot(str, object)
@@ -850,6 +1068,8 @@ class PP90Panel(QWidget):
             else (f"{type(exc).__name__}: {exc}")
         )
         self.edit_label.setText(f"<span style='color:#c00'>{message}</span>")
+        if kind == "edit":  # a moved handle target stays, though its edit failed
+            self._steps.changed(self._run_text)
         self.failed.emit(message)
 
     @Slot(bool)

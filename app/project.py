@@ -8,7 +8,12 @@ Layout of a project file (schema 1)::
 
 ``project.json`` holds the scalars, the picks, weights, options, camera and solver history;
 every array-bearing field is either ``null`` or an object whose values name arrays in
-``arrays.npz`` (``"mesh": {"vertices": "mesh.vertices", "faces": "mesh.faces"}``).  The arrays
+``arrays.npz`` (``"mesh": {"vertices": "mesh.vertices", "faces": "mesh.faces"}``).
+``"modes"`` holds the states of the funicular and PP+90° panels (:mod:`app.mode_states`),
+free-form objects in which an array appears as ``{"$array": "modes.pp90.mesh.vertices"}``;
+a file without it (written before the panels were saved) has every panel in its initial
+state.  The key was added within schema 1: it is optional, and readers ignore keys they do
+not know, so files of either kind open in either version.  The arrays
 are written as ``float64`` (geometry) and ``int64`` (indices) and come back bit-identical;
 floats in JSON are written with ``repr`` precision, so they round-trip exactly too.  Entries
 carry a fixed timestamp, so the same state always gives the same bytes.
@@ -45,8 +50,10 @@ from typing import Any
 
 import numpy as np
 
+from .mode_states import check_mode_state
 from .state import (
     MODES,
+    PANEL_MODES,
     PLANE_MODES,
     WEIGHT_TERMS,
     Camera,
@@ -455,8 +462,67 @@ def state_to_raw(state: ProjectState) -> tuple[dict[str, Any], dict[str, np.ndar
             "view_up": list(camera.view_up),
         },
         "history": _to_json(state.history),
+        "modes": _modes_to_json(state.modes, arrays),
     }
     return document, arrays
+
+
+_ARRAY_REF = "$array"  # {"$array": name}: an array of arrays.npz inside a mode state
+
+
+def _modes_to_json(modes: Mapping[str, Any], arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The panels' states as JSON, their arrays put into ``arrays`` named by their key path."""
+
+    def encode(value, path: str):
+        if isinstance(value, np.ndarray):
+            if path in arrays:  # a key holding a dot could name the same path twice
+                raise ProjectError(f"cannot save: two arrays of the modes are named {path!r}")
+            arrays[path] = value
+            return {_ARRAY_REF: path}
+        if isinstance(value, Mapping):
+            return {str(k): encode(v, f"{path}.{k}") for k, v in value.items()}
+        return _to_json(value)
+
+    return {key: encode(state, f"modes.{key}") for key, state in modes.items()}
+
+
+def _modes_from_json(section, arrays: Mapping[str, np.ndarray]) -> dict[str, dict[str, Any]]:
+    """The panels' states of a document: array references resolved, each state checked."""
+    if section is None:
+        return {}
+    if not isinstance(section, Mapping):
+        raise ValueError(f"'modes' must be an object of mode: state, got {type(section).__name__}")
+
+    def decode(value, where: str):
+        if isinstance(value, Mapping):
+            if _ARRAY_REF in value:
+                ref = value[_ARRAY_REF]
+                if len(value) != 1 or not isinstance(ref, str):
+                    raise ValueError(f'{where} must be {{"{_ARRAY_REF}": name}}, got {value!r}')
+                if ref not in arrays:
+                    raise ValueError(f"the array '{ref}' ({where}) is missing from {_ARRAYS_NAME}")
+                array = arrays[ref]
+                if array.dtype not in (np.dtype(np.float64), np.dtype(np.int64)):
+                    raise ValueError(
+                        f"the array '{ref}' ({where}) has dtype {array.dtype}, "
+                        "expected float64 or int64"
+                    )
+                return array
+            return {str(k): decode(v, f"{where}.{k}") for k, v in value.items()}
+        if isinstance(value, list):
+            return [decode(v, f"{where}[{k}]") for k, v in enumerate(value)]
+        return value
+
+    modes = {}
+    for key, state in section.items():
+        if key not in PANEL_MODES:
+            raise ValueError(f"modes: unknown mode {key!r} (known: {', '.join(PANEL_MODES)})")
+        if not isinstance(state, Mapping):
+            raise ValueError(f"modes.{key} must be an object, got {type(state).__name__}")
+        decoded = decode(state, f"modes.{key}")
+        check_mode_state(key, decoded)
+        modes[key] = decoded
+    return modes
 
 
 class _Reader:
@@ -666,6 +732,7 @@ def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) 
         forces=forces,
         camera=camera,
         history=copy.deepcopy(history),
+        modes=_modes_from_json(document.get("modes"), arrays),
     )
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "DEFAULT_OPTIONS",
     "DEFAULT_WEIGHTS",
     "MODES",
+    "PANEL_MODES",
     "PLANE_MODES",
     "WEIGHT_TERMS",
     "Camera",
@@ -36,7 +37,9 @@ __all__ = [
     "Planes",
     "ProjectState",
     "arrays_identical",
+    "mode_state",
     "plain",
+    "same_mode_states",
 ]
 
 # Energy terms of Eq. (16) (and Table 2's lambda_7, the tangent-plane proximity of Eq. 15),
@@ -55,6 +58,9 @@ DEFAULT_WEIGHTS: dict[str, float] = {
 }
 
 MODES: tuple[str, ...] = ("pq", "funicular", "pp90")
+# The modes whose designs live in a panel of their own (app/funicular_mode.py, app/pp90_mode.py);
+# their states are ProjectState.modes[key].
+PANEL_MODES: tuple[str, ...] = ("funicular", "pp90")
 PLANE_MODES: tuple[str, ...] = ("vertical", "free", "horizontal")
 
 DEFAULT_OPTIONS: dict[str, Any] = {
@@ -247,6 +253,61 @@ def plain(value):
     return value
 
 
+def mode_state(value, what: str = "mode state"):
+    """A copy of a mode panel's state as JSON-like data with float64 / int64 arrays.
+
+    Mappings (string keys), lists, numbers, strings, booleans and None are kept as plain
+    Python data (numpy scalars become numbers); arrays are copied as ``float64`` (floats) or
+    ``int64`` (integers) and may appear as values of mappings only, not inside lists (a
+    project file names each array by its path of keys).
+
+    Raises
+    ------
+    ValueError
+        Naming the entry that is of an unsupported type or dtype.
+    """
+    if isinstance(value, Mapping):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise ValueError(f"{what}: keys must be text, got {key!r}")
+            out[key] = mode_state(item, f"{what}.{key}")
+        return out
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "f":
+            return np.array(value, dtype=np.float64, copy=True)
+        if value.dtype.kind in "iu":
+            return np.array(value, dtype=np.int64, copy=True)
+        raise ValueError(f"{what}: arrays must hold floats or integers, got dtype {value.dtype}")
+    if isinstance(value, list | tuple):
+        items = []
+        for k, item in enumerate(value):
+            if isinstance(item, np.ndarray):
+                raise ValueError(f"{what}[{k}]: arrays inside lists are not supported")
+            items.append(mode_state(item, f"{what}[{k}]"))
+        return items
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    raise ValueError(f"{what}: {type(value).__name__} cannot be stored in a project")
+
+
+def same_mode_states(a, b) -> bool:
+    """Exact equality of mode states: arrays by dtype, shape and bytes, floats bit for bit."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and arrays_identical(a, b)
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        return a.keys() == b.keys() and all(same_mode_states(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(same_mode_states(x, y) for x, y in zip(a, b, strict=True))
+    return _same_plain(a, b)
+
+
 def _empty_indices() -> np.ndarray:
     return np.zeros(0, dtype=np.int64)
 
@@ -284,6 +345,10 @@ class ProjectState:
     camera : Camera or None
     history : list of dict
         Solver reports (JSON-compatible dicts), oldest first.
+    modes : dict of str to dict
+        The designs of the panel modes (:data:`PANEL_MODES`), keyed by mode: what each
+        panel's ``mode_state()`` returned (see :func:`mode_state`).  A mode without an entry
+        is in its initial state.
     """
 
     name: str = "Untitled"
@@ -301,6 +366,7 @@ class ProjectState:
     forces: Forces | None = None
     camera: Camera | None = None
     history: list[dict[str, Any]] = field(default_factory=list)
+    modes: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self):
         self.name = str(self.name)
@@ -311,6 +377,14 @@ class ProjectState:
         self.supports = _index_array(self.supports, (), "supports")
         self.handles = {int(i): _handle_target(i, t) for i, t in self.handles.items()}
         self.history = [plain(report) for report in self.history]
+        modes = {}
+        for key, value in dict(self.modes).items():
+            if key not in PANEL_MODES:
+                raise ValueError(f"unknown mode {key!r} in modes (known: {', '.join(PANEL_MODES)})")
+            if not isinstance(value, Mapping):
+                raise ValueError(f"modes.{key} must be a mapping, got {type(value).__name__}")
+            modes[key] = mode_state(value, f"modes.{key}")
+        self.modes = modes
 
     def copy(self) -> ProjectState:
         """A deep copy (arrays included), e.g. for an undo snapshot."""
@@ -326,6 +400,9 @@ class ProjectState:
                     return False
             elif isinstance(x, np.ndarray):
                 if not arrays_identical(x, y):
+                    return False
+            elif f.name == "modes":
+                if not same_mode_states(x, y):
                     return False
             elif f.name in ("weights", "options", "history", "picks"):
                 if not _same_plain(x, y):

@@ -30,6 +30,8 @@ from app.state import ProjectState
 from app.worker import Runner
 from solver.optimize import Weights
 
+from .mode_samples import pp90_state
+
 TIMEOUT = 60_000
 
 
@@ -454,3 +456,116 @@ def test_exports_write_the_mesh_and_the_planar_polylines(qtbot, wave, view, tmp_
         n, o = np.array(p["plane"]["normal"]), p["plane"]["offset"]
         assert np.abs(v[p["vertices"]] @ n - o).max() < 1e-3 * c.surface.bbox_diagonal
     assert polyline_planarity(v, [p["vertices"] for p in with_planes]).max() < 1e-3
+
+
+# ---------------------------------------------------------------- the panel modes' states
+
+
+def _pp90_like_state(k: int) -> dict:
+    """A PP+90° state (app/mode_states.py's layout) with ``k`` fixed vertices."""
+    state = pp90_state(np.random.default_rng(k), fixed=range(k))
+    state["note"] = f"{k} fixed"  # an entry the check does not know is kept
+    return state
+
+
+def _shown_modes(view) -> dict:
+    return view.show_mode_states.call_args.args[0]
+
+
+def test_a_mode_step_is_undoable_and_makes_the_project_dirty(controller, view):
+    from app.state import same_mode_states
+
+    c = controller
+    assert not c.dirty
+    assert c.record_mode_state("pp90", _pp90_like_state(2), "Fix vertex 1")
+    assert c.dirty and c.undo_stack.undoText() == "Fix vertex 1"
+    # the same state again is no step
+    assert not c.record_mode_state("pp90", _pp90_like_state(2), "Fix vertex 1")
+    assert c.record_mode_state("pp90", _pp90_like_state(3), "Fix vertex 2")
+    assert c.undo_stack.count() == 2
+    c.undo()
+    assert same_mode_states(c.state.modes["pp90"], _pp90_like_state(2))
+    assert same_mode_states(_shown_modes(view)["pp90"], _pp90_like_state(2))
+    c.undo()
+    assert c.state.modes == {} and _shown_modes(view) == {} and not c.dirty
+    c.redo()
+    c.redo()
+    assert same_mode_states(c.state.modes["pp90"], _pp90_like_state(3))
+    with pytest.raises(ValueError, match="has no panel"):
+        c.record_mode_state("pq", {}, "x")
+    assert c.state.modes["pp90"]["note"] == "3 fixed"
+
+
+def test_the_state_recorded_is_a_copy(controller):
+    state = _pp90_like_state(2)
+    controller.record_mode_state("pp90", state, "Fix")
+    state["fixed"][0] = 99  # the panel changing its arrays later changes nothing recorded
+    assert controller.state.modes["pp90"]["fixed"].tolist() == [0, 1]
+
+
+def test_a_mode_step_during_an_open_step_stays_separate(controller):
+    """A panel step while a P+PQ step is open (a run) is not swallowed by it."""
+    c = controller
+    c._begin("Run")  # what run() does before the job starts
+    c.state.weights = {**c.state.weights, "pp": 3.0}
+    c.record_mode_state("funicular", {"supports": np.array([1, 2])}, "Toggle support")
+    c._end()  # the run ends
+    assert [c.undo_stack.text(k) for k in range(c.undo_stack.count())] == [
+        "Toggle support",
+        "Run",
+    ]
+    before = dict(c.undo_stack.command(0).before.weights)
+    c.undo()  # the run: its weights go, the support stays
+    assert c.state.weights == before and "funicular" in c.state.modes
+    c.undo()  # the support: the weights stay as they were before the run
+    assert c.state.modes == {} and c.state.weights == before
+    c.redo()
+    c.redo()
+    assert c.state.weights["pp"] == 3.0 and "funicular" in c.state.modes
+
+
+def test_mode_switches_merge_and_undo_shows_the_mode_again(controller, view):
+    c = controller
+    c.set_design_mode("funicular")
+    assert c.state.options["mode"] == "funicular" and c.dirty
+    c.set_design_mode("pp90")
+    assert c.undo_stack.count() == 1
+    assert c.undo_stack.undoText() == "Switch to the PP+90° mode"
+    c.set_design_mode("pq")
+    assert c.undo_stack.count() == 0 and not c.dirty
+    c.set_design_mode("pp90")
+    c.undo()
+    assert c.state.options["mode"] == "pq"
+    view.show_design_mode.assert_called_with("pq")
+    with pytest.raises(ValueError, match="unknown mode"):
+        c.set_design_mode("dome")
+
+
+def test_modes_are_saved_and_opening_restores_them_and_the_mode(controller, view, tmp_path):
+    c = controller
+    c.set_design_mode("pp90")
+    c.record_mode_state("pp90", _pp90_like_state(4), "Fix")
+    path = tmp_path / "modes.plproj"
+    assert c.save(path)
+    saved = c.state.copy()
+    c.new_project()  # the panels start afresh, in the mode chosen
+    assert c.state.modes == {} and c.state.options["mode"] == "pp90"
+    assert _shown_modes(view) == {}
+    view.show_design_mode.reset_mock()
+    c.set_design_mode("pq")
+    assert c.open_project(path)
+    assert c.state == saved and not c.dirty
+    mesh, saved_mesh = c.state.modes["pp90"]["mesh"], saved.modes["pp90"]["mesh"]
+    assert mesh["vertices"].tobytes() == saved_mesh["vertices"].tobytes()
+    view.show_design_mode.assert_called_with("pp90")
+    assert _shown_modes(view)["pp90"]["note"] == "4 fixed"
+
+
+def test_autosave_covers_the_panel_modes(controller):
+    """A funicular or PP+90° design needs no reference surface: it is autosaved anyway."""
+    c = controller
+    assert c.surface is None and c.autosave() is None
+    c.record_mode_state("pp90", _pp90_like_state(2), "Fix vertex 1")
+    path = c.autosave()
+    assert path is not None
+    assert load_project(path) == c.state

@@ -383,3 +383,232 @@ def test_airy_display_scales_phi_uniformly():
     # one vertical factor: the order and the ratios of height differences are kept
     ratio = (d[:, 2] - d[0, 2])[1:] / (p[:, 2] - p[0, 2])[1:]
     assert np.allclose(ratio, ratio[0])
+
+
+# ------------------------------------------------------- the modes in the project (undo, files)
+
+
+def _new_window(qtbot):
+    from app.main_window import MainWindow
+
+    w = MainWindow(autosave_ms=0, screenshot_mode=True)
+    qtbot.addWidget(w, before_close_func=lambda x: x.force_close())
+    w.resize(1400, 900)
+    w.show()
+    qtbot.waitExposed(w)
+    return w
+
+
+def _small_vault(qtbot, panel) -> None:
+    """A 5 × 4 vault (a P+F run of it takes a second or two)."""
+    panel.nx_box.setValue(5)
+    panel.ny_box.setValue(4)
+    panel.lx_box.setValue(6.0)
+    panel.ly_box.setValue(4.0)
+    panel.rise_box.setValue(2.0)
+    panel.planes_box.setValue(4)
+    panel.iter_box.setValue(4)
+    panel.make_button.click()
+
+
+def test_funicular_steps_undo_and_the_design_survives_save_and_reopen(qtbot, tmp_path):
+    from app.state import same_mode_states
+
+    first = _new_window(qtbot)
+    c = first.controller
+    first.set_mode("funicular")
+    assert c.state.options["mode"] == "funicular" and c.dirty
+    panel, _dock, view = first.mode_panels["funicular"]
+    _small_vault(qtbot, panel)
+    assert panel.design[0].shape == (30, 3)
+    assert c.undo_stack.undoText() == "Make the design"
+    assert same_mode_states(c.state.modes["funicular"], panel.mode_state())
+    boundary = panel.supports.copy()
+    # a step per support toggled; undo gives the panel its previous supports back
+    interior = int(np.setdiff1d(np.arange(30), boundary)[0])
+    panel.toggle_support(interior)
+    assert c.undo_stack.undoText() == f"Support vertex {interior}"
+    assert interior in panel.supports
+    c.undo()
+    assert np.array_equal(panel.supports, boundary)
+    assert "2 supports" not in panel.supports_label.text()
+    c.redo()
+    assert interior in panel.supports
+    panel.toggle_support(interior)  # free it again: the vault's form-found forces apply
+    # the load slider: a burst of key presses is one step, after the burst
+    steps = c.undo_stack.count()
+    with qtbot.waitSignal(panel.stateChanged, timeout=5_000) as blocker:
+        for _ in range(3):
+            panel.load_slider.setValue(panel.load_slider.value() + 1)
+    assert blocker.args == ["Set the area load"] and c.undo_stack.count() == steps + 1
+    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT):
+        assert panel.run()
+    assert c.undo_stack.undoText() == "Run P+F"
+    saved = panel.mode_state()
+    assert saved["outcome"] is not None and saved["outcome"]["forces"].size > 0
+    path = tmp_path / "vault.plproj"
+    assert c.save(path) and not c.dirty
+    first.force_close()
+
+    second = _new_window(qtbot)
+    try:
+        assert second.open_path(str(path))
+        # the project reopens in the funicular mode, its panel exactly as it was saved
+        assert second.current_mode() == "funicular"
+        assert not second.controller.dirty
+        again, _dock, view = second.mode_panels["funicular"]
+        state = again.mode_state()
+        assert same_mode_states(state, saved)
+        assert np.array_equal(state["supports"], saved["supports"])
+        assert state["area_load"] == saved["area_load"]
+        out, out0 = state["outcome"], saved["outcome"]
+        assert out["vertices"].tobytes() == out0["vertices"].tobytes()
+        assert out["forces"].tobytes() == out0["forces"].tobytes()
+        assert "fun_compression" in view.layer_names()
+        assert "equilibrium" in again.result_label.text()
+        # undo after opening has nothing to take back; a new toggle is a step again
+        assert second.controller.undo_stack.count() == 0
+        again.toggle_support(interior)
+        assert second.controller.dirty
+        second.controller.undo()
+        assert same_mode_states(again.mode_state(), saved)
+    finally:
+        second.force_close()
+
+
+def test_pp90_edits_undo_and_survive_save_and_reopen(qtbot, tmp_path):
+    from app.state import same_mode_states
+
+    first = _new_window(qtbot)
+    c = first.controller
+    first.set_mode("pp90")
+    panel = first.mode_panels["pp90"][0]
+    initial = panel.mode_state()
+    panel.fix_bottom()
+    assert c.undo_stack.undoText() == "Fix the bottom boundary"
+    fixed = panel.fixed.copy()
+    panel.toggle_fixed(fixed[0])
+    assert c.undo_stack.undoText() == f"Free vertex {fixed[0]}"
+    c.undo()
+    assert np.array_equal(panel.fixed, fixed)
+    v = panel.mesh.vertices.copy()
+    top = int(np.argmax(v[:, 2]))
+    panel.toggle_handle(top)
+    before_move = panel.mode_state()
+    with qtbot.waitSignal(panel.edited, timeout=TIMEOUT):
+        panel.drag_handle(top, v[top] + np.array([0.0, 0.0, 0.8]), live=False)
+    # the drag with its edit is one step
+    assert c.undo_stack.undoText() == f"Move handle {top}"
+    moved = panel.mode_state()
+    assert moved["mesh"]["vertices"][top, 2] > v[top, 2] + 0.4
+    c.undo()
+    assert same_mode_states(panel.mode_state(), before_move)
+    assert np.array_equal(panel.mesh.vertices, v) and panel.report is None
+    c.redo()
+    assert same_mode_states(panel.mode_state(), moved)
+    assert "midline-angle" in panel.result_label.text()
+    path = tmp_path / "pp90.plproj"
+    assert c.save(path)
+    first.force_close()
+
+    second = _new_window(qtbot)
+    try:
+        assert second.open_path(str(path))
+        assert second.current_mode() == "pp90"
+        again, _dock, view = second.mode_panels["pp90"]
+        assert same_mode_states(again.mode_state(), moved)
+        assert list(again.handles) == [top]
+        # the families traced again from the saved mesh are the edited mesh's
+        mesh = again.mesh
+        assert [[pl.vertices.tolist() for pl in fam.polylines] for fam in mesh.families] == [
+            [pl.vertices.tolist() for pl in fam.polylines] for fam in panel.mesh.families
+        ]
+        assert "pp_fixed" in view.layer_names()
+        # a new project puts the panel back as it started (the mode chosen stays)
+        second.controller.new_project()
+        assert same_mode_states(again.mode_state(), initial)
+        assert second.current_mode() == "pp90"
+    finally:
+        second.force_close()
+
+
+def test_a_state_for_a_panel_not_made_yet_waits_for_it(qtbot, tmp_path):
+    from app.project import save_project
+    from app.state import ProjectState, same_mode_states
+
+    maker = _new_window(qtbot)
+    maker.set_mode("pp90")
+    panel = maker.mode_panels["pp90"][0]
+    panel.a1_slider.setValue(panel.a1_slider.value() + 10)
+    panel.flush_step()
+    panel.toggle_fixed(3)
+    state = panel.mode_state()
+    maker.force_close()
+    path = save_project(tmp_path / "p.plproj", ProjectState(modes={"pp90": state}))
+
+    w = _new_window(qtbot)
+    try:
+        assert w.open_path(str(path))
+        assert w.current_mode() == "pq" and "pp90" not in w.mode_panels
+        w.set_mode("pp90")
+        assert same_mode_states(w.mode_panels["pp90"][0].mode_state(), state)
+    finally:
+        w.force_close()
+
+
+def test_mode_switches_are_one_step_that_undo_takes_back(window):
+    c = window.controller
+    assert not c.dirty
+    window.set_mode("funicular")
+    assert c.undo_stack.undoText() == "Switch to the funicular mode" and c.dirty
+    window.set_mode("pp90")
+    assert c.undo_stack.count() == 1 and c.state.options["mode"] == "pp90"
+    window.set_mode("pq")  # back where it started: no step, nothing unsaved
+    assert c.undo_stack.count() == 0 and not c.dirty
+    window.set_mode("pp90")
+    c.undo()
+    assert window.current_mode() == "pq" and c.state.options["mode"] == "pq"
+    assert window.views.currentWidget() is window.viewport
+    c.redo()
+    assert window.current_mode() == "pp90"
+
+
+def test_a_slider_drag_is_one_step_at_its_release(qtbot, window):
+    c = window.controller
+    window.set_mode("pp90")
+    panel = window.mode_panels["pp90"][0]
+    steps = c.undo_stack.count()
+    slider = panel.a1_slider
+    slider.setSliderDown(True)  # the mouse holds the handle
+    for _ in range(5):
+        slider.setValue(slider.value() + 2)
+    assert c.undo_stack.count() == steps  # the preview followed, no step yet
+    assert panel.wunderlich is not None
+    qtbot.wait(600)  # longer than the debounce: still nothing while the slider is held
+    assert c.undo_stack.count() == steps
+    slider.setSliderDown(False)  # released
+    assert c.undo_stack.count() == steps + 1
+    assert c.undo_stack.undoText() == "Change the Wunderlich surface"
+    assert c.state.modes["pp90"]["a1"] == panel.parameters()["a1"]
+    # a burst of spin-box edits is one step once it pauses
+    with qtbot.waitSignal(panel.stateChanged, timeout=5_000):
+        for value in (11, 12, 13):
+            panel.m_box.setValue(value)
+    assert c.undo_stack.count() == steps + 2 and c.state.modes["pp90"]["m"] == 13
+    c.undo()
+    assert panel.m_box.value() == 10 and panel.mesh.n_vertices == 10 * panel.n_box.value()
+
+
+def test_save_records_an_edit_still_waiting_for_its_burst_to_end(window, tmp_path):
+    from app.project import load_project
+
+    c = window.controller
+    path = tmp_path / "burst.plproj"
+    assert c.save(path)
+    window.set_mode("funicular")
+    panel = window.mode_panels["funicular"][0]
+    panel.iter_box.setValue(7)  # the debounce has not run out yet
+    assert panel._steps.pending()
+    assert window._on_save_triggered()  # File › Save
+    assert not panel._steps.pending() and not c.dirty
+    assert load_project(path).modes["funicular"]["iterations"] == 7

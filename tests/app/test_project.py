@@ -499,3 +499,187 @@ def test_two_untitled_sessions_do_not_overwrite_each_other():
     a.save(ProjectState(name="a"))
     b.save(ProjectState(name="b"))
     assert sorted(r.name for r in find_recovery()) == ["a", "b"]
+
+
+# ------------------------------------------------------------------------------------------
+# The panel modes' states (funicular, PP+90°) inside a project
+# ------------------------------------------------------------------------------------------
+
+
+def _with_modes(rng) -> ProjectState:
+    from .mode_samples import funicular_state, pp90_state
+
+    state = random_state(rng)
+    state.modes = {"funicular": funicular_state(rng), "pp90": pp90_state(rng)}
+    state.__post_init__()  # coerce, as construction does
+    return state
+
+
+def test_mode_states_round_trip_exactly(tmp_path, rng):
+    state = _with_modes(rng)
+    loaded = load_project(save_project(tmp_path / "modes.plproj", state))
+    assert loaded == state
+    pp = loaded.modes["pp90"]
+    assert pp["mesh"]["vertices"].dtype == np.float64 and pp["fixed"].dtype == np.int64
+    assert pp["mesh"]["vertices"].tobytes() == state.modes["pp90"]["mesh"]["vertices"].tobytes()
+    assert math.copysign(1.0, pp["mesh"]["vertices"][0, 0]) == -1.0
+    assert pp["a1"] == 0.1 + 0.2 and pp["horizontal_family"] == "V"
+    assert math.isnan(pp["history"][0]["orth"])
+    fun = loaded.modes["funicular"]
+    assert (
+        fun["outcome"]["forces"].tobytes()
+        == state.modes["funicular"]["outcome"]["forces"].tobytes()
+    )
+    assert fun["outcome"]["report"]["pq"] is False
+    # the arrays live in arrays.npz, named by their path; the JSON holds references
+    document, arrays = read_raw(tmp_path / "modes.plproj")
+    assert document["modes"]["pp90"]["fixed"] == {"$array": "modes.pp90.fixed"}
+    assert "modes.funicular.outcome.vertices" in arrays
+    # and the same state gives the same bytes
+    again = save_project(tmp_path / "again.plproj", state.copy())
+    assert again.read_bytes() == (tmp_path / "modes.plproj").read_bytes()
+
+
+def test_equality_sees_a_change_in_a_mode_state(rng):
+    state = _with_modes(rng)
+    other = state.copy()
+    assert other == state
+    other.modes["funicular"]["outcome"]["forces"][2] = np.nextafter(
+        other.modes["funicular"]["outcome"]["forces"][2], np.inf
+    )
+    assert other != state
+    other = state.copy()
+    other.modes["pp90"]["fixed"] = other.modes["pp90"]["fixed"].astype(np.float64)
+    assert other != state  # same numbers, another dtype
+    other = state.copy()
+    del other.modes["pp90"]
+    assert other != state
+
+
+def test_a_mode_state_must_be_plain_data():
+    with pytest.raises(ValueError, match="modes.pp90.x: arrays must hold floats or integers"):
+        ProjectState(modes={"pp90": {"x": np.array(["a"])}})
+    with pytest.raises(ValueError, match=r"modes.pp90.x\[0\]: arrays inside lists"):
+        ProjectState(modes={"pp90": {"x": [np.zeros(2)]}})
+    with pytest.raises(ValueError, match="unknown mode 'pq'"):
+        ProjectState(modes={"pq": {}})
+    with pytest.raises(ValueError, match="cannot be stored"):
+        ProjectState(modes={"funicular": {"x": object()}})
+
+
+def test_files_without_modes_still_load(tmp_path):
+    """Files written before the panels were saved (the golden file of schema 1, too)."""
+    golden = load_project(DATA / "project_v1.plproj")
+    assert golden.modes == {}
+    assert "modes" not in read_raw(DATA / "project_v1.plproj")[0]
+    good = save_project(tmp_path / "g.plproj", golden)
+    document = {k: v for k, v in _document_of(good).items() if k != "modes"}
+    old = _rewrite(good, tmp_path / "old.plproj", json_text=json.dumps(document))
+    assert load_project(old) == golden
+
+
+def damaged_mode_cases(good: Path, tmp: Path):
+    document = _document_of(good)
+    arrays = _arrays_of(good)
+    modes = document["modes"]
+
+    def with_modes(name, new_modes, new_arrays=None):
+        return _rewrite(
+            good,
+            tmp / f"{name}.plproj",
+            json_text=json.dumps({**document, "modes": new_modes}),
+            arrays=new_arrays,
+        )
+
+    def edit(mode, **entries):
+        return {**modes, mode: {**modes[mode], **entries}}
+
+    yield "not an object", with_modes("list", [1, 2]), "'modes' must be an object"
+    yield "unknown mode", with_modes("unknown", {**modes, "dome": {}}), "unknown mode 'dome'"
+    yield "state not an object", with_modes("str", {"pp90": "x"}), "modes.pp90 must be an object"
+    missing = {k: v for k, v in modes["pp90"].items() if k != "fixed"}
+    yield "missing entry", with_modes("missing", {"pp90": missing}), "modes.pp90.fixed is missing"
+    yield (
+        "out of range",
+        with_modes("range", edit("pp90", a0=7.5)),
+        "modes.pp90.a0 must be in [-1.0, 2.0], got 7.5",
+    )
+    yield (
+        "not a flag",
+        with_modes("flag", edit("funicular", pq="yes")),
+        "modes.funicular.pq must be true or false",
+    )
+    yield (
+        "bad choice",
+        with_modes("choice", edit("funicular", design_kind="dome")),
+        "modes.funicular.design_kind must be one of",
+    )
+    yield (
+        "bad reference",
+        with_modes("ref", edit("pp90", fixed={"$array": 3})),
+        'modes.pp90.fixed must be {"$array": name}',
+    )
+    yield (
+        "missing array",
+        with_modes("noarray", edit("pp90", fixed={"$array": "modes.pp90.nothing"})),
+        "the array 'modes.pp90.nothing' (modes.pp90.fixed) is missing",
+    )
+    yield (
+        "wrong dtype",
+        with_modes(
+            "dtype",
+            modes,
+            {**arrays, "modes.pp90.fixed": arrays["modes.pp90.fixed"].astype(np.int32)},
+        ),
+        "(modes.pp90.fixed) has dtype int32, expected float64 or int64",
+    )
+    yield (
+        "float indices",
+        with_modes(
+            "fidx",
+            modes,
+            {**arrays, "modes.pp90.fixed": arrays["modes.pp90.fixed"].astype(np.float64)},
+        ),
+        "modes.pp90.fixed must be an array of int64, got float64",
+    )
+    bad_supports = arrays["modes.funicular.supports"].copy()
+    bad_supports[-1] = 12
+    yield (
+        "support index",
+        with_modes("support", modes, {**arrays, "modes.funicular.supports": bad_supports}),
+        "modes.funicular.supports refer to vertex 12, but the design has 12 vertices",
+    )
+    yield (
+        "wrong shape",
+        with_modes(
+            "shape",
+            modes,
+            {**arrays, "modes.pp90.handle_targets": np.zeros((1, 2))},
+        ),
+        "modes.pp90.handle_targets has shape (1, 2), expected (k, 3)",
+    )
+    nan = arrays["modes.funicular.outcome.forces"].copy()
+    nan[0] = np.nan
+    yield (
+        "nan force",
+        with_modes("nan", modes, {**arrays, "modes.funicular.outcome.forces": nan}),
+        "modes.funicular.outcome.forces holds non-finite numbers",
+    )
+    yield (
+        "forces per edge",
+        with_modes("edges", modes, {**arrays, "modes.funicular.outcome.forces": np.zeros(4)}),
+        "modes.funicular.outcome.forces has 4 rows, expected 5",
+    )
+
+
+def test_damaged_mode_states_give_project_errors(tmp_path, rng):
+    good = save_project(tmp_path / "good.plproj", _with_modes(rng))
+    cases = list(damaged_mode_cases(good, tmp_path))
+    for label, path, expected in cases:
+        before = _fingerprint(path)
+        with pytest.raises(ProjectError) as info:
+            load_project(path)
+        message = str(info.value)
+        assert expected in message, f"{label}: {message}"
+        assert path.name in message, f"{label}: {message}"
+        assert _fingerprint(path) == before, label
