@@ -147,8 +147,8 @@ def layer_visible(plotter, name: str) -> bool:
 # A software OpenGL (Mesa llvmpipe on 2 cores) renders on the CPU, on the GUI thread; there the
 # view renders in an economy profile, measured on the 6,000-vertex P+PQ scene at 663 x 924
 # pixels: 4x multisampling doubled the cost of a render (FXAA smooths the edges instead), the
-# five lights of pyvista's light kit cost about 8 ms over one headlight, and polylines drawn as
-# tubes about 12 ms over flat wide lines; all of it together 65 ms against 38 ms.
+# five lights of pyvista's light kit cost about 8 ms over a headlight and a fill light, and
+# polylines drawn as tubes about 12 ms over flat wide lines; together 65 ms against 38 ms.
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 
 
@@ -523,7 +523,7 @@ class Viewport(QWidget):
         return self._economy
 
     def set_economy(self, on: bool) -> None:
-        """Render cheaply: no multisampling (FXAA instead), one headlight, flat wide lines.
+        """Render cheaply: no multisampling (FXAA instead), two lights, flat wide lines.
 
         Switched on by itself after the first render when the OpenGL is a software
         rasteriser (:data:`SOFTWARE_GL`): every render runs on the GUI thread, and these three
@@ -538,6 +538,10 @@ class Viewport(QWidget):
             plotter.ren_win.SetMultiSamples(0)
             plotter.remove_all_lights()
             plotter.add_light(pv.Light(light_type="headlight"))
+            # a fill light from above left keeps small spheres (fixed vertices) bright
+            plotter.add_light(
+                pv.Light(position=(-1.0, 1.0, 2.0), light_type="camera light", intensity=0.5)
+            )
             for actor in plotter.actors.values():
                 prop = actor.GetProperty() if hasattr(actor, "GetProperty") else None
                 if prop is not None and hasattr(prop, "SetRenderLinesAsTubes"):

@@ -219,7 +219,7 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
     qtbot.waitUntil(viewport.economy, timeout=2000)
     plotter = viewport.plotter
     assert plotter.ren_win.GetMultiSamples() == 0 and plotter.renderer.GetUseFXAA()
-    assert plotter.renderer.GetLights().GetNumberOfItems() == 1
+    assert plotter.renderer.GetLights().GetNumberOfItems() == 2  # headlight and fill
     assert not plotter.actors["lines"].GetProperty().GetRenderLinesAsTubes()
     later = viewport.add_layer("later", (vertices, quads), render_lines_as_tubes=True)
     assert not later.GetProperty().GetRenderLinesAsTubes()
@@ -228,4 +228,4 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
     viewport.set_live(False)
     assert plotter.renderer.GetUseFXAA()
     viewport.set_economy(False)
-    assert plotter.renderer.GetLights().GetNumberOfItems() > 1  # the light kit again
+    assert plotter.renderer.GetLights().GetNumberOfItems() > 2  # the light kit again
