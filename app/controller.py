@@ -1307,6 +1307,8 @@ class Controller(QObject):
         return True
 
     def _start_analysis(self) -> None:
+        if self.runner.is_shut_down():  # a job's last signal arrived after the window closed
+            return
         self.runner.start("analysis", functools.partial(analyse, self._job_surface))
 
     def _stop_for_edit(self) -> None:

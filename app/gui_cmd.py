@@ -6,8 +6,10 @@ project or example implies — the quality map, the planes (chosen automatically
 stored), the remesh and the optimisation — saves a grab of the whole window and exits 0; an
 error exits non-zero with one line naming it (2 for bad input, 1 for a solver failure).
 No dialog opens in that mode.  ``--mode funicular`` or ``--mode pp90`` opens the window in
-that design mode; with ``--screenshot`` it runs P+F on the default form-found vault, or edits
-the default Wunderlich surface (bottom boundary fixed, the top vertex pulled up), then grabs.
+that design mode (without ``--mode``, a project opens in the mode it was saved in); with
+``--screenshot`` it runs P+F on the panel's design (a form-found vault by default), or the
+project's PP+90° edit (by default: the Wunderlich surface with its bottom boundary fixed and
+the top vertex pulled up), then grabs.
 
 The GUI needs a display: without one (no ``DISPLAY`` / ``WAYLAND_DISPLAY``, or Qt's
 ``offscreen`` platform, which cannot host the OpenGL 3D view) the command exits 2 with a
@@ -49,9 +51,10 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--mode",
         choices=("pq", "funicular", "pp90"),
-        default="pq",
-        help="the design mode to open in (with --screenshot: funicular runs P+F on a "
-        "form-found vault, pp90 edits the default Wunderlich surface)",
+        default=None,
+        help="the design mode to open in (default: the project's, else pq; with --screenshot: "
+        "funicular runs P+F on the panel's design, a form-found vault by default, pp90 runs "
+        "the project's edit or edits the default Wunderlich surface)",
     )
     p.add_argument(
         "--size",
@@ -121,7 +124,7 @@ def run(args) -> int:
     recovered = window.offer_recovery()
     if not recovered:
         _open_target(window, args)
-    if getattr(args, "mode", "pq") != "pq":
+    if getattr(args, "mode", None):
         window.set_mode(args.mode)
     return int(app.exec())
 
@@ -211,7 +214,7 @@ def _screenshot(app, window, args, path: Path, size: tuple[int, int]) -> int:
         window.force_close()
         raise driver.error or InputError("cannot open the input")
 
-    mode = getattr(args, "mode", "pq")
+    mode = getattr(args, "mode", None) or window.controller.design_mode
 
     def start() -> None:
         if driver.error is None:
@@ -241,6 +244,9 @@ def _start_mode(window, driver: _ScreenshotRun, mode: str) -> None:
     panel.failed.connect(driver.on_failed)
     if mode == "funicular":
         panel.solved.connect(driver.grab_soon)
+        panel.run()
+    elif len(panel.fixed) or panel.handles:  # a project's edit: run it as it was saved
+        panel.edited.connect(driver.grab_soon)
         panel.run()
     else:
         panel.edited.connect(driver.grab_soon)

@@ -110,11 +110,7 @@ SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp)"
 PROJECT_FILTER = f"planarlines projects (*{PROJECT_SUFFIX})"
 MAX_RECENT = 8
 LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
-# On a software OpenGL (Mesa llvmpipe, 2 cores) 4x multisampling doubled the cost of a render
-# of the 6,000-vertex scene (measured: 100 ms against 45 ms without it, 58 ms with FXAA), and
-# the render runs on the GUI thread; there the view smooths its edges with FXAA instead, and
-# not at all while the solver runs.
-SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
+# (on a software OpenGL the 3D views render in an economy profile: widgets.viewport)
 COLOUR_MODES = (
     ("gaussian", "Gaussian curvature K"),
     ("alpha", "Conjugate angle α"),
@@ -184,7 +180,6 @@ class MainWindow(QMainWindow, View):
         self._warmed = False
         self._restored = False
         self._last_render = 0.0
-        self._software_gl = False
         self._running = False
         self._render_timer = QTimer(self)
         self._render_timer.setSingleShot(True)
@@ -208,6 +203,7 @@ class MainWindow(QMainWindow, View):
         self.mode_panels: dict = {}  # key -> (panel, dock, viewport) of the other modes
         self._side_docks: dict = {}  # key -> the dock of a mode's result and energies
         self._pq_docks_shown: list[bool] | None = None  # while another mode is chosen
+        self._solver_height: tuple[int, int] | None = None  # P+PQ's dock heights, meanwhile
         # the state each panel shows (None: as it started), as given to it or reported by it
         self._mode_states: dict[str, dict | None] = {}
         self._pending_modes: dict[str, dict | None] = {}  # for panels not made yet
@@ -1052,7 +1048,8 @@ class MainWindow(QMainWindow, View):
     def show_stage(self, message: str) -> None:
         self._busy_stage = message
         self.stage_label.setText(message)
-        self.statusBar().showMessage(message)
+        if self.current_mode() not in OTHER_KEYS:  # the other modes speak for themselves
+            self.statusBar().showMessage(message)
         if not message.startswith("Optimising"):
             self.progress.setRange(0, 0)  # busy
         else:
@@ -1157,30 +1154,16 @@ class MainWindow(QMainWindow, View):
             self.stage_label.setText("")
 
     def _set_live_quality(self, live: bool) -> None:
-        """While the solver runs, render the 3D view without anti-aliasing (software GL only).
+        """While the solver runs, the 3D view renders without FXAA (on a software OpenGL).
 
-        Every live update renders on the GUI thread; without FXAA a render of the 6,000-vertex
-        scene costs 45 ms instead of 58 ms on llvmpipe.  When the run ends the smoothed view
+        Every live update renders on the GUI thread; when the run ends the smoothed view
         comes back with one more render.
         """
-        if not self._software_gl or self.viewport.plotter is None:
+        if self.viewport.plotter is None:
             return
-        self.viewport.plotter.renderer.SetUseFXAA(not live)
-        if not live:
+        self.viewport.set_live(live)
+        if not live and self.viewport.economy():
             self._request_render()
-
-    def _detect_software_gl(self) -> None:
-        """Trade 4x multisampling for FXAA when the OpenGL is a software rasteriser."""
-        ren_win = self.viewport.plotter.ren_win
-        caps = ren_win.ReportCapabilities() or ""
-        renderer = next(
-            (line for line in caps.splitlines() if "renderer string" in line.lower()), ""
-        ).lower()
-        self._software_gl = any(name in renderer for name in SOFTWARE_GL)
-        if self._software_gl:
-            ren_win.SetMultiSamples(0)
-            self.viewport.plotter.renderer.SetUseFXAA(not self._running)
-            log.info("software OpenGL (%s): FXAA instead of multisampling", renderer.strip())
 
     def show_status(self, message: str) -> None:
         self.statusBar().showMessage(message, 15_000)
@@ -1657,6 +1640,13 @@ class MainWindow(QMainWindow, View):
             action.setVisible(pq)
         if pq:
             self.views.setCurrentWidget(self.viewport)
+            if self._solver_height is not None:  # the P+PQ controls are back: their room too
+                self.resizeDocks(
+                    [self.solver_dock, self.energy_dock],
+                    list(self._solver_height),
+                    Qt.Orientation.Vertical,
+                )
+                self._solver_height = None
             return
         panel = self.mode_panel(key)
         _panel, dock, view = self.mode_panels[key]
@@ -1665,6 +1655,16 @@ class MainWindow(QMainWindow, View):
             d.show()
             d.raise_()
         panel.activate()
+        # the solver dock holds only the mode box here: the mode's results get the height
+        side = self._side_docks[key]
+        if self._solver_height is None:
+            self._solver_height = (self.solver_dock.height(), self.energy_dock.height())
+        small = self.mode_box.sizeHint().height() + 40
+        self.resizeDocks(
+            [self.solver_dock, side],
+            [small, max(self.height() - small, 200)],
+            Qt.Orientation.Vertical,
+        )
 
     def current_view(self) -> Viewport:
         """The 3D view shown: P+PQ's, or the funicular / PP+90° mode's own."""
@@ -1760,8 +1760,7 @@ class MainWindow(QMainWindow, View):
             add_layer(plotter, name, layer.data, **style)
             names.append(name)
         try:
-            self.viewport.render()
-            self._detect_software_gl()  # (the OpenGL context exists after a render)
+            self.viewport.render()  # (after it, the view picks its render profile)
         finally:
             for name in names:
                 remove_layer(plotter, name)

@@ -365,6 +365,10 @@ class Runner(QObject):
         """A job runs or is queued, or a thread is still finishing."""
         return self._busy
 
+    def is_shut_down(self) -> bool:
+        """:meth:`shutdown` was called: the runner takes no more jobs."""
+        return self._shut
+
     def has_pending(self) -> bool:
         """A job runs or is queued (threads that are only finishing do not count)."""
         return self._current is not None or self._queued is not None

@@ -243,11 +243,11 @@ def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
     """Event-loop latency while a problem of about 6,000 vertices remeshes and solves.
 
     A 10 ms timer measures how late the GUI thread serves it, up to the renders of the result,
-    and the figure is printed (issue 4 asks for < 100 ms; measured on the 2-core machines with
-    llvmpipe: worst 70-85 ms, 99th percentile 60-70 ms, against 100-300 ms with 4x
-    multisampling and a render per 120 ms).  Timing targets belong in benchmarks, so the
-    assertion here only catches a blocked event loop: with the solver on the GUI thread, each
-    remesh froze the window for 2.2 s.
+    and the figure is printed.  Issue 4 asks for < 100 ms: that target is measured by
+    ``planarlines bench --case gui6k`` (median of three runs; on the 2-core machines with
+    llvmpipe and the economy rendering profile: worst 56-98 ms, 99th percentile 36-61 ms).
+    Timings belong in benchmarks, so the assertion here only catches a blocked event loop:
+    with the solver on the GUI thread, each remesh froze the window for 2.2 s.
     """
     c = window.controller
     open_example(qtbot, window, "wave")
@@ -291,7 +291,7 @@ def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot
     caps = ren_win.ReportCapabilities().lower()
     if not any(name in caps for name in ("llvmpipe", "softpipe", "swiftshader")):
         pytest.skip("a hardware OpenGL keeps its multisampling")
-    qtbot.waitUntil(lambda: window._software_gl, timeout=5000)
+    qtbot.waitUntil(window.viewport.economy, timeout=5000)
     assert ren_win.GetMultiSamples() == 0 and renderer.GetUseFXAA()
     window.set_running(True)
     assert not renderer.GetUseFXAA()  # the live updates render plain

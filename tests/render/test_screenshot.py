@@ -158,6 +158,23 @@ def test_gui_screenshot_of_a_saved_project(tmp_path):
     assert load_project(project) == state  # a screenshot run does not write the project
 
 
+def test_gui_screenshot_of_a_project_runs_in_its_saved_mode(tmp_path):
+    from PIL import Image
+
+    from app.project import save_project
+    from app.state import ProjectState
+
+    project = tmp_path / "pp90.plproj"
+    save_project(project, ProjectState(name="pp90", options={"mode": "pp90"}))
+    out = tmp_path / "pp90.png"
+    result = run_cli("gui", str(project), "--screenshot", str(out), "--size", "1600x1000")
+    assert result.returncode == 0, result.stderr
+    rgb = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    view = rgb[100:900, 530:930]  # the 3D view between the docks
+    r, g, b = view[..., 0], view[..., 1], view[..., 2]
+    assert np.sum((r - g > 100) & (b > 100)) > 300  # the pink fixed vertices of a PP+90° edit
+
+
 def test_gui_errors_exit_non_zero_with_one_line(tmp_path):
     broken = tmp_path / "broken.obj"
     broken.write_text("v 0 0 0\nf 1 2 3\n")
