@@ -628,7 +628,7 @@ class Controller(QObject):
         self.state = ProjectState()
         self.path: Path | None = None
         self.surface: TriangleSurface | None = None
-        self._job_surface: TriangleSurface | None = None  # a copy that pickles (no AABB)
+        self._job_surface: TriangleSurface | None = None  # a lean copy (no caches) for jobs
         self.analysis: Analysis | None = None
         self.family: PlaneFamily | None = None
         self.warnings: tuple[FamilyWarning, ...] = ()

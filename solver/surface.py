@@ -534,6 +534,13 @@ class TriangleSurface:
         tree.init(self.vertices, self.faces)
         return tree
 
+    def __getstate__(self) -> dict:
+        """Pickle without the AABB tree (a libigl object that does not pickle; rebuilt on use),
+        so a surface that has answered distance queries still goes to a worker process."""
+        state = dict(self.__dict__)
+        state.pop("_aabb", None)
+        return state
+
     def barycentric_coordinates(self, points, face_index) -> np.ndarray:
         """(k, 3) barycentric coordinates of points (projected) in the given faces."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)

@@ -293,3 +293,26 @@ def test_fan_triangulate_mixed_polygons_keeps_area_and_orientation():
 def test_fan_triangulate_refuses_short_polygons():
     with pytest.raises(InputError, match="polygon 1 has 2 vertices"):
         fan_triangulate([[0, 1, 2], [3, 4]])
+
+
+def test_a_surface_pickles_after_distance_queries():
+    import pickle
+
+    x, y = np.meshgrid(np.linspace(-1, 1, 6), np.linspace(-1, 1, 5), indexing="ij")
+    vertices = np.stack([x.ravel(), y.ravel(), (x**2 - y**2).ravel()], axis=1)
+    idx = np.arange(30).reshape(6, 5)
+    a, b, c, d = (
+        idx[:-1, :-1].ravel(),
+        idx[1:, :-1].ravel(),
+        idx[1:, 1:].ravel(),
+        idx[:-1, 1:].ravel(),
+    )
+    surface = TriangleSurface(
+        vertices, np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    )
+    query = np.array([[0.1, 0.2, 1.0], [-0.5, 0.4, -1.0]])
+    before = surface.closest_points(query)
+    again = pickle.loads(pickle.dumps(surface))  # the cached AABB tree stays behind
+    after = again.closest_points(query)
+    for x0, x1 in zip(before, after, strict=True):
+        assert np.array_equal(x0, x1)
