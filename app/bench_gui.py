@@ -21,6 +21,48 @@ import numpy as np
 RUNS = 3
 
 
+def _probe_class():
+    from PySide6.QtCore import QObject, QTimer, Slot
+
+    class LatencyProbe(QObject):
+        """While active (a ``with`` block), how late the GUI thread serves a 10 ms timer."""
+
+        def __init__(self, interval_ms: int = 10):
+            super().__init__()
+            self.interval = interval_ms / 1000.0
+            self.gaps: list[float] = []
+            self._timer = QTimer(self)
+            self._timer.setInterval(interval_ms)
+            self._timer.timeout.connect(self._on_timer_timeout)
+
+        def __enter__(self):
+            self.gaps = []
+            self._last = time.perf_counter()
+            self._timer.start()
+            return self
+
+        def __exit__(self, *exc):
+            self._timer.stop()
+            return False
+
+        @Slot()
+        def _on_timer_timeout(self) -> None:
+            now = time.perf_counter()
+            self.gaps.append(now - self._last)
+            self._last = now
+
+        def late_ms(self) -> np.ndarray:
+            """How late each tick came (beyond the interval), in ms."""
+            return 1e3 * (np.asarray(self.gaps, dtype=np.float64) - self.interval)
+
+    return LatencyProbe
+
+
+def latency_probe(interval_ms: int = 10):
+    """A :class:`LatencyProbe` (a QObject; Qt is imported only when one is made)."""
+    return _probe_class()(interval_ms)
+
+
 def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
@@ -73,32 +115,20 @@ def run_gui_case(runs: int = RUNS) -> dict:
             if k:  # a new family: the run remeshes again, as the first did
                 c.set_options({"n_planes": 68 + (k % 2)})
                 pause(300)
-            gaps: list[float] = []
-            last = [time.perf_counter()]
-
-            def tick(gaps=gaps, last=last):
-                now = time.perf_counter()
-                gaps.append(now - last[0])
-                last[0] = now
-
-            timer = QTimer()
-            timer.setInterval(10)
-            timer.timeout.connect(tick)
-            timer.start()
-            t0 = time.perf_counter()
-            window.run_button.click()
-            (report,) = wait_for(c.solved)
-            seconds = time.perf_counter() - t0
-            pause(400)  # the renders of the result count too
-            timer.stop()
-            late = np.asarray(gaps) - 0.010
+            with latency_probe() as probe:
+                t0 = time.perf_counter()
+                window.run_button.click()
+                (report,) = wait_for(c.solved)
+                seconds = time.perf_counter() - t0
+                pause(400)  # the renders of the result count too
+            late = probe.late_ms()
             rows.append(
                 {
                     "V": int(report["V"]),
                     "seconds": seconds,
-                    "worst_ms": 1e3 * float(late.max()),
-                    "p99_ms": 1e3 * float(np.percentile(late, 99)),
-                    "ticks": len(gaps),
+                    "worst_ms": float(late.max()),
+                    "p99_ms": float(np.percentile(late, 99)),
+                    "ticks": int(late.size),
                 }
             )
         view = window.viewport

@@ -5,11 +5,10 @@ stopping, projects, bad input, editing in 3D, and responsiveness while a large p
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QEvent, Qt, QTimer
+from PySide6.QtCore import QEvent, Qt
 from PySide6.QtWidgets import QApplication, QCheckBox, QFileDialog, QMessageBox
 
 TIMEOUT = 90_000
@@ -257,32 +256,19 @@ def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
     click_plane(qtbot, window, -15.0, 90.0)
     click_plane(qtbot, window, 15.0, 90.0)
     assert len(c.state.picks) == 2
-    gaps: list[float] = []
-    last = [time.perf_counter()]
+    from app.bench_gui import latency_probe
 
-    def tick():
-        now = time.perf_counter()
-        gaps.append(now - last[0])
-        last[0] = now
-
-    timer = QTimer()
-    timer.setInterval(10)
-    timer.timeout.connect(tick)
-    timer.start()
-    try:
+    with latency_probe() as probe:
         report = run_and_wait(qtbot, window)
         qtbot.wait(400)  # the renders of the result (they run after `solved`) count too
-    finally:
-        timer.stop()
     assert report["V"] > 5000
-    worst = max(gaps) - 0.010
-    p99 = float(np.percentile(gaps, 99)) - 0.010
+    late = probe.late_ms()
     print(
-        f"\nevent-loop latency with V = {report['V']}: worst {1e3 * worst:.0f} ms, "
-        f"99th percentile {1e3 * p99:.0f} ms over {len(gaps)} ticks"
+        f"\nevent-loop latency with V = {report['V']}: worst {late.max():.0f} ms, "
+        f"99th percentile {np.percentile(late, 99):.0f} ms over {late.size} ticks"
     )
-    assert worst < 1.5
-    assert len(gaps) > 50  # the timer kept firing throughout the run
+    assert late.max() < 1500
+    assert late.size > 50  # the timer kept firing throughout the run
 
 
 def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot, window):
