@@ -30,6 +30,12 @@ supported at exactly four corners (free edges, ``--supports corners``) a boundar
 grid whose boundary rows are the free edges (paper Sec. 3.1, Fig. 9; U-planes in a pencil
 through the free edges' planes); with ``--pq`` vertical planes along the common conjugate net of
 the surface and its Airy surface when that net's lines are nearly parallel in plan (Fig. 13).
+Otherwise K vertical planes follow a principal axis of the plan when it keeps the conjugate
+angle on the Airy surface within 5 % (in sin α) of the best direction's — on a supported
+four-sided plan (a vault on a rectangle) as a boundary-conforming grid whose boundary rows are
+the supported sides — and the edge length, unless given, is the plane spacing (square quads).
+The optimiser runs passes of ``--iterations`` until the targets are met or
+``--max-iterations`` (default 10 × ``--iterations``) are used; the report says how many.
 Given planes on a shell with free edges give a staircase boundary that cannot be balanced; the
 report's ``notes`` explain it.
 
@@ -224,14 +230,18 @@ def _add_funicular(sub) -> None:
     g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")
     p.add_argument("--n-planes", type=int, help="interpolate the picks into this many planes")
     p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
-    p.add_argument("--edge-length", type=float, help="target edge length (default: diagonal / 30)")
+    p.add_argument("--edge-length", type=float, help="target edge length (default with --auto: the plane spacing, else diagonal / 30)")
     p.add_argument("--surface-load", action="store_true",
                    help="the area load acts on the surface area (default: on the top view, as formfind)")
     p.add_argument("--force-sign", choices=["auto", "compression", "tension", "free"], default="auto",
                    help="sign of the forces (default auto: the design's sign when it has one)")
     p.add_argument("--free-supports", action="store_true", help="let the supports move (proximity only)")
     p.add_argument("--weights", type=cli._weights_arg, default={}, help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3")
-    p.add_argument("--iterations", type=int, default=20, help="optimiser iterations of the quad mesh (default 20)")
+    p.add_argument("--iterations", type=int, default=20,
+                   help="optimiser iterations of the quad mesh per pass (default 20); more passes run "
+                        "while the targets are not met, up to --max-iterations")
+    p.add_argument("--max-iterations", type=int, default=None,
+                   help="largest number of optimiser iterations in all (default 10 x --iterations)")
     p.add_argument("--airy-iterations", type=int, default=10,
                    help="optimiser iterations of the remeshed Airy surface (default 10)")
     p.add_argument("--out", required=True, help="folder for the results")
@@ -239,12 +249,18 @@ def _add_funicular(sub) -> None:
 
 def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes=None, auto=None, n_planes=None,
                   pq=False, edge_length=None, surface_load=False, force_sign="auto", free_supports=False,
-                  weights=None, iterations=20, airy_iterations=10, quiet=False) -> dict:
+                  weights=None, iterations=20, airy_iterations=10, max_iterations=None,
+                  quiet=False) -> dict:
     from app.commands import load_planes_file
     from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.surface_io import load_surface
     from solver.airy import airy_from_forces
-    from solver.funicular import default_weights, iter_pf_remesh, uses_conforming_remesh
+    from solver.funicular import (
+        default_weights,
+        iter_pf_remesh,
+        supported_patch_sides,
+        uses_conforming_remesh,
+    )
     from solver.optimize import Weights
     from solver.rationalize import PlaneSpec, Stage
     from solver.reciprocal import reciprocal_diagram
@@ -254,6 +270,8 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
         raise InputError(f"--load must be a finite non-zero area load, got {load}")
     if iterations < 0 or airy_iterations < 0:
         raise InputError("--iterations and --airy-iterations must be >= 0")
+    if max_iterations is not None and max_iterations < 0:
+        raise InputError("--max-iterations must be >= 0")
     surface = load_surface(surface_path)
     fdoc = read_forces_file(forces, surface) if forces else None
     supp, supp_source = _supports_for(supports, surface, fdoc, pathlib.Path(forces).name if forces else "")
@@ -261,16 +279,21 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
     spec = PlaneSpec(**spec_kw)
-    # a design on four corner supports with --auto gets the boundary-conforming remesh (its free
-    # edges become boundary rows) and that route's default weights
-    base = default_weights(pq=pq, conforming=uses_conforming_remesh(surface, supp, spec)).as_dict()
-    base.update(weights or {})
-    wts = Weights.from_dict(base)
+    # without --weights the pipeline takes its route's defaults (a shell on four corners and a
+    # supported four-sided plan with --auto get boundary-conforming grids and their own λ);
+    # given weights replace those of the same route
+    wts = None
+    if weights:
+        supported = (not pq and spec.auto is not None
+                     and supported_patch_sides(surface, supp, 0.0) is not None)
+        base = default_weights(pq=pq, conforming=uses_conforming_remesh(surface, supp, spec),
+                               supported=supported).as_dict()
+        wts = Weights.from_dict({**base, **weights})
     out = prepare_out_dir(out)
     gen = iter_pf_remesh(surface, None if fdoc is None else fdoc["w"], supp, area_load=float(load), planes=spec,
                          loads=None if fdoc is None else fdoc.get("loads"), plan_load=not surface_load,
                          edge_length=edge_length, pq=pq, iterations=iterations,
-                         airy_iterations=airy_iterations, weights=wts,
+                         airy_iterations=airy_iterations, weights=wts, max_iterations=max_iterations,
                          force_sign=force_sign, fix_supports=None if not free_supports else False)
     try:
         while True:
@@ -324,7 +347,8 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
         print(f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} faces; equilibrium max "
               f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
               + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
-              + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges; results in {out}/")
+              + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges"
+              + f" ({report['iterations']} iterations); results in {out}/")
     return report
 
 
@@ -332,7 +356,8 @@ def _cmd_funicular(args) -> int:
     run_funicular(args.surface, out=args.out, load=args.load, forces=args.forces, supports=args.supports,
                   planes=args.planes, auto=args.auto, n_planes=args.n_planes, pq=args.pq, edge_length=args.edge_length,
                   surface_load=args.surface_load, force_sign=args.force_sign, free_supports=args.free_supports,
-                  weights=args.weights, iterations=args.iterations, airy_iterations=args.airy_iterations)
+                  weights=args.weights, iterations=args.iterations, airy_iterations=args.airy_iterations,
+                  max_iterations=args.max_iterations)
     return 0
 
 

@@ -1,13 +1,17 @@
 """The funicular mode of the main window (issue 5, paper Section 3): P+F and P+PQ+F.
 
-The designer chooses a funicular design — a vault on a rectangle or a shell on its corners,
-form-found by the force density method (:mod:`solver.formfind`), or the surface loaded in the
-window — picks the supports on it (clicks, or the *Boundary* / *Corners* buttons), sets the
-area load with a slider, and runs P+F remeshing (Section 3.2.3, Fig. 11; with *P+PQ+F* also
-planar faces, Figs. 12-13) on a background :class:`~app.worker.Runner`.
+The designer chooses a funicular design — a vault on a rectangle, a shell on its corners or a
+prestressed cable net on its corners (Sec. 3.1, Fig. 9), form-found by the force density method
+(:mod:`solver.formfind`), or the surface loaded in the window — picks the supports on it
+(clicks, or the *Boundary* / *Corners* buttons), sets the area load with a slider, and runs
+P+F remeshing (Section 3.2.3, Fig. 11; with *P+PQ+F* also planar faces, Figs. 12-13) on a
+background :class:`~app.worker.Runner`.  A shell keeps its form under the load slider (its
+forces scale with the load); a cable net keeps its prestress and is form-found again under
+the new load, sagging in proportion to it (:data:`REFERENCE_LOAD`).
 
 The result is shown as coloured edges — compression (w > 0) blue, tension (w < 0) red, the
-tube radius growing with |w| · length (the axial force) — and, in a small second view, the
+tube radius growing with |w| · length (the axial force) — with the *Loads* layer (a downward
+arrow at every free vertex, its length ∝ p_i) and, in a small second view, the
 reciprocal force diagram M̄* (Section 3.2.1) or the Airy stress surface Φ (Eq. 4).  The λ
 sliders show the static term (Eq. 11); the energies of every iteration are plotted.
 
@@ -59,20 +63,30 @@ __all__ = [
     "FunicularOutcome",
     "FunicularPanel",
     "edge_force_style",
+    "design_default_weights",
     "form_find_design",
     "funicular_job",
+    "load_arrows",
 ]
 
 DESIGNS = (
     ("vault", "Vault on a rectangle (form-found)"),
     ("corners", "Shell on corners (form-found)"),
+    ("cable", "Cable net (prestressed, tension)"),
     ("surface", "The loaded surface"),
 )
+# the cable net (Sec. 3.1, Fig. 9): its prestress (the force density of its cables, the boundary
+# cables 4 times it) is fixed by the design — the one that sags it by the *rise* under
+# REFERENCE_LOAD — and the load slider loads that prestressed net, which is form-found again:
+# the sag grows in proportion to the load (z ∝ q / w).  A load of zero is not offered: P+F
+# balances vertical loads (E_static, Eq. 11), and with none the forces w = 0 balance trivially.
+REFERENCE_LOAD = 1.0
 COMPRESSION_COLOUR = "#2166ac"
 TENSION_COLOUR = "#d6604d"
 LOAD_STEPS = 100  # the load slider: 0.1 ... 10 kN/m² on a log scale
 LOAD_RANGE = mode_states.LOAD_RANGE
-LAYERS = ("fun_design", "fun_supports", "fun_compression", "fun_tension")
+LAYERS = ("fun_design", "fun_supports", "fun_compression", "fun_tension", "fun_loads")
+LOAD_COLOUR = "#2e7d32"
 
 
 # ------------------------------------------------------------------------------- the job
@@ -124,7 +138,7 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
     items of :func:`solver.funicular.iter_pf_remesh` (Section 3.2.3).
     """
     from solver.airy import airy_from_forces
-    from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS, iter_pf_remesh
+    from solver.funicular import iter_pf_remesh
     from solver.optimize import Weights
     from solver.rationalize import PlaneSpec, Stage
     from solver.reciprocal import reciprocal_diagram
@@ -133,12 +147,13 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
     design = TriangleSurface(
         np.asarray(job.vertices, np.float64), np.asarray(job.faces, np.int64), name="design"
     )
-    base = (FUNICULAR_PQ_WEIGHTS if job.pq else FUNICULAR_WEIGHTS).as_dict()
+    supports = np.asarray(job.supports, np.int64)
+    base = design_default_weights(design, supports, pq=bool(job.pq)).as_dict()
     base.update({k: float(v) for k, v in job.weights.items() if k in base})
     res = yield from iter_pf_remesh(
         design,
         job.forces,
-        np.asarray(job.supports, np.int64),
+        supports,
         area_load=float(job.area_load),
         loads=job.loads,
         planes=PlaneSpec(auto=int(job.n_planes)),
@@ -166,6 +181,18 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
     )
 
 
+def design_default_weights(design, supports, *, pq: bool):
+    """The λ the P+F pipeline takes by default for this design and supports
+    (:func:`solver.funicular.default_weights`): free edges (four corner supports) and a
+    supported four-sided boundary get the weights of their boundary-conforming grids."""
+    from solver.funicular import corner_patch_sides, default_weights, supported_patch_sides
+
+    supports = np.asarray(supports, np.int64)
+    free_edges = supports.size == 4 and corner_patch_sides(design, supports) is not None
+    supported = not free_edges and supported_patch_sides(design, supports, 0.0) is not None
+    return default_weights(pq=pq, conforming=free_edges, supported=supported)
+
+
 def form_find_design(
     kind: str, *, nx: int, ny: int, lx: float, ly: float, rise: float, area_load: float = 1.0
 ):
@@ -177,13 +204,24 @@ def form_find_design(
     Both scale linearly with the load.
     """
     from solver.forces import edge_lookup
-    from solver.formfind import shell_on_corners, vault_on_rectangle
+    from solver.formfind import cable_net, shell_on_corners, vault_on_rectangle
     from solver.surface import TriangleSurface
 
     if kind == "vault":
         model = vault_on_rectangle(nx, ny, lx, ly, area_load=area_load, rise=rise)
     elif kind == "corners":
         model = shell_on_corners(nx, ny, lx, ly, area_load=area_load, rise=rise)
+    elif kind == "cable":
+        # the prestress that sags the net by ``rise`` under REFERENCE_LOAD (z ∝ q / w, Eq. 3)
+        probe = cable_net(nx, ny, lx, ly, supports="corners", w=-1.0, area_load=REFERENCE_LOAD,
+                          support_height=_level_corners)
+        prestress = -float(np.abs(probe.mesh.vertices[:, 2]).max()) / rise
+        # four corners at one height: the prestress is fixed and the load sags the net (and
+        # its free boundary cables, in planes tilted outwards); a saddle's twisted boundary
+        # cables have planes that cut through the net, which the boundary-conforming remesh
+        # cannot follow
+        model = cable_net(nx, ny, lx, ly, supports="corners", w=prestress,
+                          area_load=area_load, support_height=_level_corners)
     else:
         raise ValueError(f"unknown design kind {kind!r}")
     mesh = model.mesh
@@ -194,6 +232,10 @@ def form_find_design(
     w[idx] = model.w
     loads = np.asarray(model.loads, np.float64).copy()
     return mesh.vertices.copy(), tri, np.asarray(model.supports, np.int64), w, loads
+
+
+def _level_corners(x, y):
+    return np.zeros_like(np.asarray(x, np.float64))
 
 
 def edge_force_style(vertices, edges, forces, *, diagonal: float):
@@ -214,6 +256,20 @@ def edge_force_style(vertices, edges, forces, *, diagonal: float):
     for name, mask in (("compression", w > 0), ("tension", w < 0)):
         out[name] = (v[e[mask]], radius[mask])
     return out
+
+
+def load_arrows(vertices, supports, loads, *, diagonal: float) -> np.ndarray:
+    """Segments (k, 2, 3) of the loads: one per free vertex, from the vertex upwards (where the
+    load is applied from, downward for p > 0), its length ∝ p_i, the largest 8 % of the
+    bounding-box diagonal; vertices with p_i = 0 get none."""
+    v = np.asarray(vertices, np.float64)
+    p = np.asarray(loads, np.float64).reshape(-1)
+    free = np.setdiff1d(np.arange(v.shape[0]), np.asarray(supports, np.int64))
+    free = free[p[free] != 0]
+    top = float(np.abs(p[free]).max()) if free.size else 1.0
+    tail = v[free].copy()
+    tail[:, 2] += 0.08 * diagonal * p[free] / top
+    return np.stack([tail, v[free]], axis=1)
 
 
 def airy_display(airy) -> np.ndarray:
@@ -240,6 +296,16 @@ def _tubes(segments: np.ndarray, radii: np.ndarray):
     lines = pv.PolyData(pts, lines=cells)
     lines.point_data["radius"] = np.repeat(radii, 2)
     return lines.tube(scalars="radius", absolute=True, n_sides=8, capping=False)
+
+
+def _arrow_glyphs(segments: np.ndarray):
+    """One arrow per segment (tail, head), scaled to its length (pyvista glyphs)."""
+    import pyvista as pv
+
+    tails = pv.PolyData(np.ascontiguousarray(segments[:, 0]))
+    tails["load"] = segments[:, 1] - segments[:, 0]
+    arrow = pv.Arrow(tip_length=0.3, tip_radius=0.09, shaft_radius=0.03)
+    return tails.glyph(orient="load", scale="load", factor=1.0, geom=arrow)
 
 
 def _lines(points: np.ndarray, edges: np.ndarray):
@@ -339,6 +405,10 @@ class FunicularPanel(QWidget):
             box.setRange(*mode_states.FUNICULAR_LENGTH_RANGE)
             box.setSuffix(" m")
             box.setValue(value)
+        self.rise_box.setToolTip(
+            "The height of a shell's crown above its supports; for the cable net, its sag under "
+            f"{REFERENCE_LOAD:g} kN/m² (which sets its prestress)"
+        )
         self.make_button = QPushButton("Make design")
         self.make_button.setObjectName("fun_make")
         self.make_button.setToolTip(
@@ -383,7 +453,10 @@ class FunicularPanel(QWidget):
         self.load_slider.setRange(0, LOAD_STEPS)
         self.load_slider.setValue(self._load_to_slider(1.0))
         self.load_label = QLabel("")
-        self.load_slider.setToolTip("The area load p (on the top view), a downward gravity load")
+        self.load_slider.setToolTip(
+            "The area load p (on the top view), a downward gravity load.  A shell keeps its form "
+            "(its forces scale with p); a cable net keeps its prestress and sags in proportion to p"
+        )
         self.pq_check = QCheckBox("P+PQ+F: planar faces too")
         self.pq_check.setObjectName("fun_pq")
         self.planes_box = QSpinBox()
@@ -392,6 +465,10 @@ class FunicularPanel(QWidget):
         self.iter_box = QSpinBox()
         self.iter_box.setRange(*mode_states.FUNICULAR_ITERATIONS)
         self.iter_box.setValue(10)
+        self.iter_box.setToolTip(
+            "Optimiser iterations per pass; more passes run while the targets are not met and "
+            "the passes still gain, up to ten times this in all"
+        )
         run = QGroupBox("Run")
         rf = QFormLayout(run)
         lrow = QHBoxLayout()
@@ -479,9 +556,16 @@ class FunicularPanel(QWidget):
         self._show_load()
 
     def _show_default_weights(self) -> None:
-        from solver.funicular import FUNICULAR_PQ_WEIGHTS, FUNICULAR_WEIGHTS
+        """The sliders show the λ the pipeline takes for this design and its supports."""
+        from solver.funicular import default_weights
+        from solver.surface import TriangleSurface
 
-        base = (FUNICULAR_PQ_WEIGHTS if self.pq_check.isChecked() else FUNICULAR_WEIGHTS).as_dict()
+        pq = self.pq_check.isChecked()
+        if self.design is None:
+            wts = default_weights(pq=pq)
+        else:
+            wts = design_default_weights(TriangleSurface(*self.design), self.supports, pq=pq)
+        base = wts.as_dict()
         self.sliders.set_weights({k: base.get(k, 0.0) for k in self.sliders.terms()})
 
     # ------------------------------------------------------------------------- load
@@ -557,6 +641,7 @@ class FunicularPanel(QWidget):
             self.design, self.supports = (v, f), supports
             self._found = (w, loads, self.area_load, supports.copy())
         self.outcome = None
+        self._show_default_weights()  # free edges have their own (set_weights emits nothing)
         self._clear_result()
         if self.active:
             self._show_design()
@@ -578,6 +663,7 @@ class FunicularPanel(QWidget):
             self.supports = np.asarray(corner_vertices(s), np.int64)
         else:
             self.supports = np.zeros(0, np.int64)
+        self._show_default_weights()  # corners (free edges) and boundaries have their own λ
         self._supports_changed()
         self._steps.changed(
             {"boundary": "Supports on the boundary", "corners": "Supports on the corners"}.get(
@@ -836,7 +922,7 @@ class FunicularPanel(QWidget):
         )
 
     def _clear_result(self) -> None:
-        for name in ("fun_compression", "fun_tension"):
+        for name in ("fun_compression", "fun_tension", "fun_loads"):
             if name in self.viewport.layer_names():
                 self.viewport.remove_layer(name)
         self.result_label.setText("")
@@ -860,6 +946,18 @@ class FunicularPanel(QWidget):
             self.viewport.add_layer(
                 layer, data, label=label, color=colour, pickable=False, smooth_shading=True
             )
+        arrows = load_arrows(out.vertices, out.supports, out.loads, diagonal=diag)
+        if arrows.shape[0]:
+            self.viewport.add_layer(
+                "fun_loads",
+                _arrow_glyphs(arrows),
+                label="Loads",
+                tooltip="The vertical load p_i at every free vertex (length ∝ p_i)",
+                color=LOAD_COLOUR,
+                pickable=False,
+            )
+        elif "fun_loads" in self.viewport.layer_names():
+            self.viewport.remove_layer("fun_loads")
         self._show_design()
         self._show_diagram()
 
@@ -914,7 +1012,7 @@ class FunicularPanel(QWidget):
         dp = report.get("delta_P_max", float("nan"))
         lines = [
             f"<b>{report.get('V', 0)}</b> vertices, <b>{report.get('F', 0)}</b> faces, "
-            f"{report.get('supports', 0)} supports",
+            f"{report.get('supports', 0)} supports, {report.get('iterations', 0)} iterations",
             f"{ok(eq < 1e-3)} equilibrium max {eq:.1e} of the mean load",
             f"{ok(dp < 1e-3)} δ_P max {dp:.1e}",
         ]
@@ -961,14 +1059,27 @@ class FunicularPanel(QWidget):
     def _show_load(self) -> None:
         self.load_label.setText(f"{self.area_load:.2f} kN/m²")
 
+    def _reload_prestressed_net(self) -> None:
+        """A cable net keeps its prestress: under a new load it is form-found again (it sags
+        in proportion to the load), where a shell's forces scale with the load instead."""
+        if (
+            self.design_box.currentData() == "cable"
+            and self._found is not None
+            and bool((self._found[0] <= 0).all())  # the design is a tension net
+            and not np.isclose(self._found[2], self.area_load)
+        ):
+            self._make_design()
+
     @Slot(int)
     def _on_load_valueChanged(self, value: int) -> None:  # noqa: N802
         self._show_load()
         if not self.load_slider.isSliderDown():  # keys, clicks, wheel: a burst of steps
+            self._reload_prestressed_net()
             self._steps.changed("Set the area load", debounce=True)
 
     @Slot()
     def _on_load_sliderReleased(self) -> None:  # noqa: N802
+        self._reload_prestressed_net()
         self._steps.changed("Set the area load")
 
     @Slot(bool)

@@ -13,7 +13,7 @@ exactly (a value outside a slider's range would come back clamped).
 
 Funicular (Section 3)::
 
-    design_kind "vault" | "corners" | "surface",  nx, ny (grid), lx, ly, rise [m],
+    design_kind "vault" | "corners" | "cable" | "surface",  nx, ny (grid), lx, ly, rise [m],
     area_load [kN/m²], n_planes, iterations, pq (P+PQ+F), weights {term: λ},
     design    null | {vertices (n, 3), faces (t, 3)}        the funicular design surface
     supports  (k,) int64                                     vertices of the design
@@ -55,7 +55,7 @@ __all__ = [
     "check_mode_state",
 ]
 
-FUNICULAR_DESIGNS = ("vault", "corners", "surface")
+FUNICULAR_DESIGNS = ("vault", "corners", "cable", "surface")
 GRID_RANGE = (2, 60)  # nx, ny
 FUNICULAR_LENGTH_RANGE = (0.5, 200.0)  # lx, ly, rise [m]
 LOAD_RANGE = (0.1, 10.0)  # the area load slider [kN/m²], logarithmic

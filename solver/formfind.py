@@ -243,8 +243,9 @@ def cable_net(
     w: float = -1.0,
     boundary_w: float | None = None,
     support_height: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    area_load: float = 0.0,
 ) -> FunicularModel:
-    """A prestressed cable net without external loads (Eq. 2, Fig. 9).
+    """A prestressed cable net, without external loads (Eq. 2, Fig. 9) or under a small one.
 
     Parameters
     ----------
@@ -261,6 +262,11 @@ def cable_net(
     support_height : callable (x, y) -> z, optional
         Replaces the saddle (for example a hyperbolic paraboloid (x² − y²)/c, whose regular grid
         with constant w is a PQ net in equilibrium).
+    area_load : float
+        A downward load per unit plan area (default 0: prestress only, Eq. 2) times the vertex
+        areas of the regular plan; with w < 0 the net sags under it by about q L² / (8 · 2|w|)
+        over a span L between cables one unit apart, so a small load on a stiff prestress keeps
+        the saddle.  The loads are returned in ``loads``.
     """
     if w == 0:
         raise InputError("a cable net needs non-zero force densities")
@@ -280,6 +286,9 @@ def cable_net(
 
     start = mesh.vertices.copy()
     start[idx, 2] = np.asarray(support_height(start[idx, 0], start[idx, 1]), np.float64)
+    if not np.isfinite(area_load):
+        raise InputError(f"the area load must be a finite number, got {area_load!r}")
     wd = _edge_w(mesh, w, bw)
-    v = fdm(start, mesh.edges, idx, wd, 0.0)
-    return FunicularModel(mesh.with_vertices(v), idx, wd, np.zeros(mesh.n_vertices))
+    loads = float(area_load) * mesh.vertex_areas(plan=True)
+    v = fdm(start, mesh.edges, idx, wd, loads)
+    return FunicularModel(mesh.with_vertices(v), idx, wd, loads)

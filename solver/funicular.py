@@ -32,6 +32,19 @@ the shared top view (its iso-lines on Φ' are the vertical projections of the pl
 of M), the conjugate field is computed on Φ' for those curves, Φ' is remeshed along it and
 optimised for planar faces; after the projection onto M the plane constraints are free.
 
+Automatic vertical planes (``auto``, Section 2.2.1 on Φ'): :func:`vertical_plane_choice` scores
+the plan directions by the smallest conjugate angle α on Φ' and takes a principal axis of the
+plan (:func:`plan_axes`) when it keeps sin α within 5 % of the best direction's — on a vault on a
+rectangle Φ' is nearly a paraboloid of revolution and every direction is as good, so a
+diagonal family would cut the rectangle into ragged strips.  A design supported along a
+four-sided boundary is then remeshed boundary-conforming with vertical planes
+(:func:`supported_patch_sides`): the grid's boundary rows are the supported sides, the U-planes
+a pencil of vertical planes through two opposite sides.  Unless given, the edge length is the
+plane spacing (square quads).
+
+The optimisation runs passes of ``iterations`` while the targets of issue 5 are not met and
+each pass still gains, up to ``max_iterations`` (10 × ``iterations`` by default).
+
 Free edges (Section 3.1, Fig. 9): a design supported at exactly four boundary corners, with
 planes chosen automatically (``auto``), is remeshed boundary-conforming
 (:func:`_remesh_airy_conforming`, :mod:`solver.patch`): the U-planes are a pencil through the
@@ -54,6 +67,7 @@ builds a perturbed such grid and optimises it back.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Generator
 from dataclasses import dataclass, field
@@ -80,7 +94,8 @@ from .mesh import QuadMesh
 from .metrics import distance_to_reference, face_planarity, polyline_planarity
 from .optimize import PlaneConstraint, Problem, Progress, Result, Weights, iter_solve
 from .patch import arc_length_levels, boundary_sides, dirichlet_field, grid_in_coordinates
-from .planes import PlaneFamily
+from .planes import PlaneFamily, surface_d_span
+from .quality import face_alpha, vertical_normal
 from .rationalize import (
     DEFAULT_WEIGHTS,
     PlaneSpec,
@@ -94,6 +109,7 @@ from .surface import TriangleSurface
 
 __all__ = [
     "FUNICULAR_FREE_EDGE_WEIGHTS",
+    "FUNICULAR_GRID_WEIGHTS",
     "FUNICULAR_PQ_WEIGHTS",
     "FUNICULAR_WEIGHTS",
     "AirySurface",
@@ -111,7 +127,10 @@ __all__ = [
     "map_supports",
     "paraboloid_grid",
     "pf_remesh",
+    "plan_axes",
     "pp_pq_f_paraboloid",
+    "supported_patch_sides",
+    "vertical_plane_choice",
     "project_vertically",
 ]
 
@@ -129,11 +148,24 @@ FUNICULAR_PQ_WEIGHTS = Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, 
 # and 1.9e-5 with these, which keep a margin on δ_P)
 FUNICULAR_FREE_EDGE_WEIGHTS = Weights(pp=5.0, pq=0.0, static=20.0, fair=0.001, prox=0.02, prox_tan=0.02)
 
+# the boundary-conforming grid on a supported boundary (a vault on a rectangle): the grid is
+# fair by construction, and the equilibrium of a P-mesh leaves the split of the load between
+# the two families open, which fairness decides by straightening the flatter family (measured on
+# the GUI's 12 x 8 vault, 8 planes, 10 + 10 iterations: with λ5 = 0.1 the force densities
+# across the planes fell from 2.2 to 0.26 against 3.0 along them, and the force diagram to a
+# strip 34 x 1.8; with λ5 = 0.01 they stay 2.3 and 2.1, as in the design, diagram 21 x 16)
+FUNICULAR_GRID_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.01, prox=0.2, prox_tan=0.3)
+
 # the PQ remeshing of the Airy surface for non-vertical planes: no planar polylines on Φ
 _AIRY_PQ_WEIGHTS = Weights(pp=0.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
 _ALIGN = 100.0
 _MIN_COHERENCE = 0.9
 _SIGNED_BOUND = 0.1
+# vertical planes along a plan axis are preferred while they keep sin α within 5 % of the best
+# direction's (measured on the form-found 12 x 8 vault: worst α 78° along the sides, 82° at 45°,
+# the difference being the jet fit's noise at the corners of Φ, a paraboloid on which every
+# direction is as good)
+_AXIS_SINE_RATIO = 0.95
 
 FORCE_SIGNS = ("auto", "compression", "tension", "free")
 
@@ -596,6 +628,26 @@ def _design_loads(design: TriangleSurface, area_load: float, plan_load: bool) ->
     return vertex_loads(design.vertices, design.faces, area_load, plan=plan_load)
 
 
+def _target_ratio(result: Result, supports: np.ndarray, area_load: float, plan_load: bool, pq: bool,
+                  tol: float) -> float:
+    """The worst of the targets of issue 5 as a ratio to its bound (below 1: all met): the
+    equilibrium residual over ``tol`` times the mean load, δ_P and with ``pq`` δ_f over 1e-3."""
+    mesh = result.mesh
+    loads = area_load * mesh.vertex_areas(plan=plan_load)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    if free.size == 0 or result.forces is None:
+        return 0.0
+    res = equilibrium_residual(mesh.vertices, mesh.edges, result.forces, supports, loads)
+    ref = float(np.abs(loads[free]).mean()) or 1.0
+    ratios = [float(np.linalg.norm(res[free], axis=1).max()) / ref / tol]
+    planes = [pc.vertices for pc in result.planes]
+    if planes:
+        ratios.append(float(polyline_planarity(mesh.vertices, planes).max()) / 1e-3)
+    if pq:
+        ratios.append(float(face_planarity(mesh.vertices, mesh.faces).max()) / 1e-3)
+    return max(ratios)
+
+
 def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
     if force_sign == "free":
         return None
@@ -614,6 +666,7 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                    weights: Weights | None = None,
                    force_sign: str = "auto", fix_supports: bool | None = None,
                    equilibrium_tol: float = 1e-3, conforming: bool | None = None,
+                   max_iterations: int | None = None,
                    ) -> Generator[Stage | Progress, None, FunicularResult]:
     """P+F remeshing of a funicular triangle mesh, as a generator (Section 3.2.3, Fig. 11).
 
@@ -650,11 +703,21 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
     times["airy"] = time.perf_counter() - t
 
     sides = corner_patch_sides(design, fr.supports)
+    plane_choice = None
+    auto_spec = None
+    supported = False  # boundary-conforming on a supported boundary (vertical planes)
+    if sides is None and planes.auto is not None and not pq and conforming is not False:
+        yield Stage("planes", "vertical planes: the plan's axes where they are as good")
+        auto_spec, plane_choice = vertical_plane_choice(design, phi_surf, planes.auto)
+        if auto_spec is not None:
+            sides = supported_patch_sides(design, fr.supports, np.radians(plane_choice["theta_deg"]))
+            supported = sides is not None
     if conforming is None:
         conforming = sides is not None and planes.auto is not None
     elif conforming and sides is None:
         raise InputError("a boundary-conforming remesh needs a design with one boundary loop "
                          "supported at exactly four corners")
+    free_edges = bool(conforming) and not supported
     vertical = not conforming and (planes.normals is None or bool(np.all(np.abs(
         np.asarray(planes.normals, float).reshape(-1, 3)[:, 2]) <= 1e-12 * np.linalg.norm(
         np.asarray(planes.normals, float).reshape(-1, 3), axis=1))))
@@ -680,6 +743,9 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
         elif common_info["used"]:
             common_info["route"] = "vertical planes"
             planes = PlaneSpec(picks=((0.0, theta),), n_planes=n_auto)
+            if edge_length is None:  # square quads: the edge length of the plane spacing
+                lo, hi = surface_d_span(phi_surf, theta)
+                h = (hi - lo) / n_auto
         else:
             yield Stage("remesh", "grid along the common conjugate net (its lines curve in plan)")
             q_mesh, plane_list, net_info = _remesh_common_net(design, phi_surf, n_auto, h)
@@ -687,16 +753,30 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
             curved, vertical = True, False
             times["airy_remesh"] = time.perf_counter() - t
     if conforming:
+        assert sides is not None  # refused above otherwise
         t = time.perf_counter()
         n_planes = planes.auto if planes.auto is not None else (planes.n_planes or 0)
         if not n_planes:
             n_planes = max(3, int(round(diag / (np.sqrt(2.0) * h))) + 1)
+        elif edge_length is None:
+            # square quads: V-edges as long as the U-lines' spacing along sides 1 and 3 (where
+            # the U-lines end)
+            ends = [float(np.linalg.norm(np.diff(design.vertices[sd], axis=0), axis=1).sum())
+                    for sd in (sides[1], sides[3])]
+            h = 0.5 * sum(ends) / (max(3, int(n_planes)) - 1)
         q_mesh, plane_list, conforming_info = yield from _remesh_airy_conforming(
-            design, phi_surf, sides, n_planes, h)
+            design, phi_surf, sides, n_planes, h, vertical=supported)
         times["airy_remesh"] = time.perf_counter() - t
     elif curved:
         pass  # q_mesh and plane_list from the common conjugate net above
     elif vertical:
+        if planes.auto is not None and not pq:
+            if plane_choice is None:
+                yield Stage("planes", "vertical planes: the plan's axes where they are as good")
+                auto_spec, plane_choice = vertical_plane_choice(design, phi_surf, planes.auto)
+            planes = auto_spec if auto_spec is not None else planes
+            if edge_length is None:  # square quads: the edge length of the plane spacing
+                h = plane_choice["spacing"]
         opts = RationalizeOptions(planes=planes, edge_length=h, weights=DEFAULT_WEIGHTS,
                                   plane_mode="vertical", iterations=airy_iterations)
         rat = yield from iter_rationalize(phi_surf, opts)
@@ -724,7 +804,7 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
     loads0 = area_load * m1.vertex_areas(plan=plan_load)
     w0 = _initial_forces(m1, w_airy, supp1, loads0)
     sign = _final_sign(force_sign, fr.w)
-    if conforming and sign is not None:
+    if free_edges and sign is not None:
         # the optimiser keeps the sign by w = ±u², which cannot leave u ≈ 0: start from the
         # best balance of one sign bounded away from zero instead of clipping w0 there
         # (measured, 10 x 10 corner shell, 11 planes: stuck at 3.2e-3 with an edge at w = 2e-7)
@@ -735,7 +815,8 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
     if fix_supports is None:
         fix_supports = (vertical and not pq) or bool(conforming)
     t = time.perf_counter()
-    wts = weights if weights is not None else default_weights(pq=pq, conforming=bool(conforming))
+    wts = weights if weights is not None else default_weights(pq=pq, conforming=free_edges,
+                                                              supported=supported)
     if pq and wts.pq == 0:
         wts = Weights(**{**wts.as_dict(), "pq": 1.0})
     if not pq and weights is None:
@@ -748,24 +829,44 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                       fixed=supp1 if fix_supports else None, supports=supp1, area_load=float(area_load),
                       plan_load=plan_load, forces=w0, force_sign=sign)
     result = yield from iter_solve(problem, iterations=iterations)
-    if (conforming or curved) and result.status != "diverged" and result.forces is not None and iterations > 0:
-        # continuation: fairness and proximity pull the mesh off the balanced planar state they
-        # compete with; a second pass with a tenth of them removes most of that bias (measured:
-        # 12 x 8 corner shell, 15 planes, equilibrium 1.3e-3 -> 5e-5 with the mean distance
-        # unchanged at 7e-4 of the diagonal; vault of the tests on the curved common net, 12
-        # planes, 100 iterations, δ_f 5.5e-3 -> 5.8e-4, equilibrium 5.6e-4 -> 1.4e-4)
-        yield Stage("optimize", "continuation with a tenth of the fairness and proximity")
-        soft = {**wts.as_dict()}
+    # continuation: fairness and proximity pull the mesh off the balanced planar state they
+    # compete with; on the boundary-conforming and curved grids a pass with a tenth of them
+    # removes most of that bias (measured: 12 x 8 corner shell, 15 planes, equilibrium 1.3e-3
+    # -> 5e-5 with the mean distance unchanged at 7e-4 of the diagonal; vault of the tests on
+    # the curved common net, 12 planes, 100 iterations, δ_f 5.5e-3 -> 5.8e-4, equilibrium 5.6e-4
+    # -> 1.4e-4).  Further passes of ``iterations`` run while the targets of issue 5 are not met
+    # and the passes still gain, up to ``max_iterations`` in all (measured: the 18 x 12 vault of the tests, --auto 12 --pq,
+    # stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after 20 + 20 iterations)
+    soft = {**wts.as_dict()}
+    if conforming or curved:
         for key in ("fair", "prox", "prox_tan"):
             soft[key] *= 0.1
+    cap = int(max_iterations) if max_iterations is not None else 10 * int(iterations)
+    used, passes = result.iterations, 1
+    history = tuple(result.history)
+    pending = bool(conforming or curved)  # the continuation pass is always run there
+    ratios = [_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
+    while (result.status != "diverged" and result.forces is not None and iterations > 0
+           and used < cap and (pending or ratios[-1] >= 1.0)):
+        # a pass that gains less than 3 % on the worst target stops the passes (a design
+        # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
+        if not pending and len(ratios) >= 2 and ratios[-1] > 0.97 * ratios[-2]:
+            break
+        yield Stage("optimize", "continuation with a tenth of the fairness and proximity"
+                    if conforming or curved else "continuation: the targets are not met yet")
         polish = Problem(mesh=result.mesh, weights=Weights(**soft), planes=result.planes,
                          reference=(design.vertices, design.faces),
                          fixed=supp1 if fix_supports else None, supports=supp1,
                          area_load=float(area_load), plan_load=plan_load, forces=result.forces,
                          force_sign=sign)
-        second = yield from iter_solve(polish, iterations=iterations)
-        if second.status != "diverged" and second.forces is not None:
-            result = second
+        second = yield from iter_solve(polish, iterations=min(int(iterations), cap - used))
+        if second.status == "diverged" or second.forces is None:
+            break
+        used, passes, pending = used + second.iterations, passes + 1, False
+        history = history + tuple(second.history)
+        result = second
+        ratios.append(_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
+    result = dataclasses.replace(result, history=history)
     times["optimize"] = time.perf_counter() - t
     if result.status == "diverged":
         raise SolverError(f"the P+F optimisation failed: {result.message}")
@@ -778,7 +879,13 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                               reference=(design.vertices, design.faces), pq=pq)
     notes = []
     design_boundary = np.unique(np.concatenate(design.boundary_loops))
-    if conforming:
+    if supported:
+        notes.append(
+            "the design is supported along its whole boundary, a four-sided plan: the quad mesh was "
+            "built boundary-conforming, its boundary rows on the supported sides, with vertical "
+            "planes parallel to (in a pencil through) two opposite sides — the plan's axis that keeps "
+            "the conjugate angle on the Airy surface as large as the best direction's")
+    elif conforming:
         notes.append(
             "the design is supported at four corners with free edges between them: the quad mesh was "
             "built boundary-conforming, its boundary rows run along the free edges (U-lines in a "
@@ -802,6 +909,7 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
         "edge_length_target": h,
         "vertical_planes": bool(vertical),
         "boundary_conforming": conforming_info,
+        "plane_choice": plane_choice,
         "common_conjugate": common_info,
         "design": {
             "V": design.n_vertices, "F": design.n_faces, "E": int(design.edges.shape[0]),
@@ -821,7 +929,9 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
         "support_offset_max": float(support_offsets.max()) if support_offsets.size else 0.0,
         "planes": [{"normal": nrm.tolist(), "offset": float(off)}
                    for nrm, off in zip(result.plane_normals, result.plane_offsets, strict=True)],
-        "iterations": result.iterations,
+        "iterations": used,
+        "optimizer_passes": passes,
+        "target_ratio_per_pass": ratios,
         "status": result.status,
         "energies": result.energies,
         "backend": result.backend,
@@ -832,6 +942,87 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                            plane_offsets=result.plane_offsets, optimized=result, design=design,
                            design_forces=fr, airy=airy, airy_mesh=q_mesh, rationalized=rat,
                            report=report)
+
+
+# ---------------------------------------------------------------------------------- auto planes
+def plan_axes(design: TriangleSurface) -> tuple[np.ndarray, float]:
+    """The principal plan directions of the design's boundary: (angles (2,) in [0, π), coherence).
+
+    Each boundary segment votes for its plan direction modulo 90° (the length-weighted mean of
+    4θ), so the sides of a rectangle give its axes exactly whatever their lengths; the coherence
+    in [0, 1] is 1 for a boundary made of two perpendicular directions only.  Below 0.5 (a
+    round plan) the axes of the top view's second moment are taken instead.  The first angle is
+    the direction of the plan's *shorter* extent (planes along it cut across the long side, so
+    their polylines span the short way, as the arches of a barrel vault).
+    """
+    xy = design.vertices[:, :2]
+    segs = [np.roll(loop, -1) for loop in design.boundary_loops]
+    a = np.concatenate(design.boundary_loops) if segs else np.zeros(0, np.int64)
+    b = np.concatenate(segs) if segs else np.zeros(0, np.int64)
+    d = xy[b] - xy[a]
+    length = np.linalg.norm(d, axis=1)
+    z = (length * np.exp(4j * np.arctan2(d[:, 1], d[:, 0]))).sum() if length.size else 0.0
+    coherence = float(abs(z) / length.sum()) if length.size and length.sum() > 0 else 0.0
+    if coherence >= 0.5:
+        first = float(np.angle(z) / 4.0)
+    else:
+        rel = xy - xy.mean(axis=0)
+        _, vecs = np.linalg.eigh(rel.T @ rel)
+        first = float(np.arctan2(vecs[1, 0], vecs[0, 0]))
+    angles = np.mod(np.array([first, first + 0.5 * np.pi]), np.pi)
+    angles[angles > np.pi * (1.0 - 1e-12)] = 0.0  # round-off below π is 0
+    rel = xy - xy.mean(axis=0)
+    extent = [float(np.ptp(rel @ np.array([np.cos(t), np.sin(t)]))) for t in angles]
+    if extent[1] < extent[0]:
+        angles = angles[::-1]
+    return angles, coherence
+
+
+def vertical_plane_choice(design: TriangleSurface, phi_surf: TriangleSurface, n_planes: int, *,
+                          curvature=None) -> tuple[PlaneSpec | None, dict]:
+    """K parallel vertical planes for the P+F remeshing of Φ', preferring the plan's axes.
+
+    The remeshing of Φ' needs planes whose sections keep the conjugate angle α on Φ' large
+    (Section 2.2.1); the score of a direction θ is the smallest α over all faces (parallel
+    planes across the plan meet every face).  On a funicular design the best direction is
+    often only marginally best — on a vault on a rectangle Φ' is close to a paraboloid of
+    revolution, where every direction scores 90° up to the jet fit's noise — and a diagonal
+    family then cuts a rectangle into ragged strips.  So a plan axis (:func:`plan_axes`) is
+    taken when it keeps sin α within 5 % of the best direction's (the one across the plan's
+    long side first); otherwise the choice is left to
+    :func:`solver.planes.auto_vertical_family` (returned spec None).  ``info["spacing"]`` is
+    the plane spacing, the edge length that gives square quads.
+
+    Returns
+    -------
+    (PlaneSpec of the K planes at the middles of K equal strips of the plan, or None; info)
+    """
+    k = int(n_planes)
+    curv = jet_fit_curvature(phi_surf) if curvature is None else curvature
+    axes, coherence = plan_axes(design)
+    grid = np.linspace(0.0, np.pi, 180, endpoint=False)
+    thetas = np.concatenate([axes, grid])
+    score = face_alpha(curv, vertical_normal(thetas)).min(axis=1)
+    best = int(np.argmax(score))
+    sine_best = np.sin(min(float(score[best]), 0.5 * np.pi))
+    good = [i for i in (0, 1) if np.sin(min(float(score[i]), 0.5 * np.pi)) >= _AXIS_SINE_RATIO * sine_best]
+    pick = good[0] if good else best
+    theta = float(thetas[pick])
+    lo, hi = surface_d_span(phi_surf, theta)
+    spacing = (hi - lo) / k
+    info = {
+        "theta_deg": float(np.degrees(theta)),
+        "worst_alpha_deg": float(np.degrees(score[pick])),
+        "best_theta_deg": float(np.degrees(thetas[best])),
+        "best_alpha_deg": float(np.degrees(score[best])),
+        "plan_axes_deg": np.degrees(axes).tolist(),
+        "plan_axes_coherence": coherence,
+        "along_plan_axis": bool(good),
+        "spacing": float(spacing),
+    }
+    if not good:
+        return None, info
+    return PlaneSpec(picks=((lo + 0.5 * spacing, theta),), n_planes=k), info
 
 
 def _remesh_airy_general(design: TriangleSurface, phi_surf: TriangleSurface, planes: PlaneSpec,
@@ -881,11 +1072,15 @@ def _remesh_airy_general(design: TriangleSurface, phi_surf: TriangleSurface, pla
 
 
 # ---------------------------------------------------------------------------------- free edges
-def default_weights(*, pq: bool = False, conforming: bool = False) -> Weights:
-    """The λ of Eq. (16) used by :func:`pf_remesh` when none are given."""
+def default_weights(*, pq: bool = False, conforming: bool = False, supported: bool = False) -> Weights:
+    """The λ of Eq. (16) used by :func:`pf_remesh` when none are given: ``conforming`` for the
+    boundary-conforming grid of a shell on four corners (free edges), ``supported`` for the one
+    of a design supported along a four-sided boundary."""
     if pq:
         return FUNICULAR_PQ_WEIGHTS
-    return FUNICULAR_FREE_EDGE_WEIGHTS if conforming else FUNICULAR_WEIGHTS
+    if conforming:
+        return FUNICULAR_FREE_EDGE_WEIGHTS
+    return FUNICULAR_GRID_WEIGHTS if supported else FUNICULAR_WEIGHTS
 
 
 def uses_conforming_remesh(design: TriangleSurface, supports, planes: PlaneSpec) -> bool:
@@ -934,8 +1129,52 @@ def _arc_fraction(points: np.ndarray) -> np.ndarray:
     return s / s[-1]
 
 
+def supported_patch_sides(design: TriangleSurface, supports, theta: float
+                          ) -> tuple[np.ndarray, ...] | None:
+    """The four sides of a design supported along its whole boundary with four plan corners.
+
+    Such a plan (a rectangle, a quadrilateral) is remeshed boundary-conforming with vertical
+    planes (:func:`_remesh_airy_conforming` with ``vertical``), its grid's boundary rows on the
+    supported sides.  Sides 0 and 2 are the opposite pair closer to the plane direction θ; None
+    when the boundary is not fully supported, not one loop or has not four corners (turns of 40°
+    or more).
+    """
+    supp = support_mask(supports, design.n_vertices)
+    loops = design.boundary_loops
+    if len(loops) != 1 or not supp[loops[0]].all():
+        return None
+    try:
+        corners = corner_vertices(design)
+        sides = boundary_sides(design, corners)
+    except InputError:
+        return None
+    if min(len(sd) for sd in sides) < 3:
+        return None
+    v = design.vertices[:, :2]
+    direction = np.array([np.cos(theta), np.sin(theta)])
+
+    def along(sd):
+        d = v[sd[-1]] - v[sd[0]]
+        return abs(float(d @ direction)) / max(float(np.linalg.norm(d)), 1e-300)
+
+    if along(sides[1]) + along(sides[3]) > along(sides[0]) + along(sides[2]):
+        sides = sides[1:] + sides[:1]
+    return sides
+
+
+def _vertical_side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, float]:
+    """The vertical plane n · x = o (n horizontal) best fitting a side's top view, ``inside``
+    on its positive side."""
+    c = points[:, :2].mean(axis=0)
+    _, _, vt = np.linalg.svd(points[:, :2] - c)
+    n = np.array([vt[-1, 0], vt[-1, 1], 0.0])
+    if (inside[:2] - c) @ n[:2] < 0:
+        n = -n
+    return n, float(n[:2] @ c)
+
+
 def _remesh_airy_conforming(design: TriangleSurface, phi_surf: TriangleSurface, sides, n_planes: int,
-                            h: float):
+                            h: float, *, vertical: bool = False):
     """A remesh of Φ' whose boundary rows are the design's free edges (Section 3.1, Fig. 11(d)).
 
     The U-planes are the pencil through the best-fit planes P0, P2 of two opposite free edges
@@ -952,11 +1191,16 @@ def _remesh_airy_conforming(design: TriangleSurface, phi_surf: TriangleSurface, 
     free edges pinch the plan) to a thousandth of their length and left the P+F optimisation
     stuck at an equilibrium residual of 1.5e-2 (12 x 8 shell, 9 planes), against 1.2e-4 from
     the unoptimised grid.
+
+    With ``vertical`` (a design supported along its whole boundary, :func:`supported_patch_sides`)
+    the pencil is of the vertical planes through the top views of sides 0 and 2 (parallel
+    planes for a rectangle), and the U-planes are kept vertical.
     """
     v = design.vertices
     s0, s1, s2, s3 = sides
-    n0, o0 = _side_plane(v[s0], v[s2].mean(axis=0))
-    n2, o2 = _side_plane(v[s2], v[s0].mean(axis=0))
+    side_plane = _vertical_side_plane if vertical else _side_plane
+    n0, o0 = side_plane(v[s0], v[s2].mean(axis=0))
+    n2, o2 = side_plane(v[s2], v[s0].mean(axis=0))
     f0 = v @ n0 - o0
     f2 = v @ n2 - o2
     den = f0 + f2
@@ -997,9 +1241,11 @@ def _remesh_airy_conforming(design: TriangleSurface, phi_surf: TriangleSurface, 
         pts = pts[::-1]
     mesh = QuadMesh.from_grid(pts)
     _check_top_view(mesh.vertices, mesh.triangulated(), what="the boundary-conforming grid")
-    plane_list = [PlaneConstraint(vertices=pl.vertices, orientation="free", family="U", index=int(pl.index))
+    plane_list = [PlaneConstraint(vertices=pl.vertices, orientation="vertical" if vertical else "free",
+                                  family="U", index=int(pl.index))
                   for pl in mesh.families[0].polylines if len(pl.vertices) >= 3]
     info = {"U_lines": int(pts.shape[1]), "V_lines": int(pts.shape[0]), "grid_miss": grid.miss,
+            "supported_boundary": bool(vertical),
             "side_planarity": [float(x) for x in polyline_planarity(v, [s0, s1, s2, s3])],
             "pencil_normals": [n0.tolist(), n2.tolist()]}
     return mesh, plane_list, info
@@ -1010,7 +1256,7 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
               iterations: int = 20, airy_iterations: int = 10, weights: Weights | None = None,
               force_sign: str = "auto",
               fix_supports: bool | None = None, equilibrium_tol: float = 1e-3,
-              conforming: bool | None = None) -> FunicularResult:
+              conforming: bool | None = None, max_iterations: int | None = None) -> FunicularResult:
     """Remesh a funicular triangle mesh by a P+F (``pq``: P+PQ+F) quad mesh (Section 3.2.3).
 
     Parameters
@@ -1033,11 +1279,15 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
     plan_load : bool
         Area load over the top view (default) or over the surface.
     edge_length : float, optional
-        Target edge length (default: the design's bounding-box diagonal / 30).
+        Target edge length (default: the spacing of the planes with ``auto`` on the vertical
+        and boundary-conforming routes, else the design's bounding-box diagonal / 30).
     pq : bool
         Planar faces too (P+PQ+F, Fig. 13).
     iterations : int
-        Optimiser iterations for M₁ (measured on a 48 × 32 vault remeshed to 689 vertices: the
+        Optimiser iterations for M₁ per pass; more passes follow while the targets (equilibrium
+        below ``equilibrium_tol`` of the mean load, δ_P and with ``pq`` δ_f below 1e-3) are not
+        met, up to ``max_iterations`` in all (default 10 × ``iterations``); the report gives
+        ``iterations`` used and ``optimizer_passes`` (measured on a 48 × 32 vault remeshed to 689 vertices: the
         worst vertex, next to a support, reached 7e-4 of the mean load after 10 iterations and
         7e-5 after 20).
     airy_iterations : int
@@ -1056,6 +1306,8 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
         cannot be made planar (δ_P 2.9e-3 fixed against 6e-5 free, vault, planes tilted 10°).
     equilibrium_tol : float
         Largest equilibrium residual of the design, relative to its mean load.
+    max_iterations : int, optional
+        Largest number of optimiser iterations in all passes (default 10 × ``iterations``).
     conforming : bool, optional
         Remesh boundary-conforming, with the free edges as boundary rows (Section 3.1; needs a
         design supported at exactly four boundary corners).  By default when ``planes`` is
@@ -1064,7 +1316,10 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
         with a tenth of the fairness and proximity.  With ``pq`` and ``auto`` (and no free
         edges) the planes follow the common conjugate net of M and Φ (Fig. 13): parallel
         vertical planes when its lines are nearly parallel in plan, otherwise a grid along the
-        curved net with free planes (and the same second pass).
+        curved net with free planes (and the same second pass).  Without ``pq``, with ``auto``,
+        a design supported along a four-sided boundary whose plan axis is a good plane
+        direction is remeshed boundary-conforming on its supported sides (vertical planes,
+        :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
 
     Returns
     -------
@@ -1082,7 +1337,8 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
                          plan_load=plan_load, edge_length=edge_length, pq=pq, iterations=iterations,
                          airy_iterations=airy_iterations, weights=weights, force_sign=force_sign,
                          fix_supports=fix_supports,
-                         equilibrium_tol=equilibrium_tol, conforming=conforming)
+                         equilibrium_tol=equilibrium_tol, conforming=conforming,
+                         max_iterations=max_iterations)
     while True:
         try:
             next(gen)

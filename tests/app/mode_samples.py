@@ -43,14 +43,14 @@ def pp90_state(rng, *, fixed=(0, 1, 2)) -> dict:
     }
 
 
-def funicular_state(rng) -> dict:
+def funicular_state(rng, *, design_kind: str = "vault") -> dict:
     """A funicular state with a design, form-found forces and a result."""
     n, t = 12, 10
     design = rng.normal(size=(n, 3))
     out_v = rng.normal(size=(9, 3))
     edges = np.array([[0, 1], [1, 2], [3, 4], [4, 5], [0, 3]], dtype=np.int64)
     return {
-        "design_kind": "vault",
+        "design_kind": design_kind,
         "nx": 5,
         "ny": 4,
         "lx": 6.0,

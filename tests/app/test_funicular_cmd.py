@@ -333,3 +333,34 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
     assert _residual(mesh.vertices, e, w1, supp1, loads1).max() < TARGET
     assert report["delta_f_max"] < TARGET and report["delta_P_max"] < TARGET
     assert report["targets_met"] and report["targets"]["delta_f"] and (w1 > 0).all()
+
+
+def test_funicular_pq_on_the_vault_meets_the_targets_with_the_default_iterations(vault_dir, tmp_path):
+    """20 iterations a pass stopped at equilibrium 1.0e-3 and δ_f 3.2e-3; passes now continue
+    until the targets are met (within 10 × 20 iterations), and the report says how many ran."""
+    out = tmp_path / "pq"
+    assert main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
+                 "--load", "1", "--auto", "12", "--pq", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["targets_met"]
+    assert report["delta_f_max"] < TARGET and report["equilibrium_max_over_mean_load"] < TARGET
+    assert 20 < report["iterations"] <= 200 and report["optimizer_passes"] >= 2
+    capped = tmp_path / "capped"
+    assert main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
+                 "--load", "1", "--auto", "12", "--pq", "--max-iterations", "20", "--out", str(capped)]) == 0
+    report = json.loads((capped / "report.json").read_text())
+    assert report["iterations"] <= 20 and not report["targets_met"]
+
+
+def test_funicular_auto_on_the_vault_follows_its_sides(vault_dir, tmp_path):
+    out = tmp_path / "pf"
+    assert main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
+                 "--load", "1", "--auto", "9", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    info = report["boundary_conforming"]
+    assert info["supported_boundary"] and info["U_lines"] == 9
+    assert report["V"] == info["U_lines"] * info["V_lines"] and report["targets_met"]
+    mesh = read_quad_mesh(out / "mesh.obj")
+    assert np.allclose(np.ptp(mesh.vertices[:, :2], axis=0), [12.0, 8.0])
+    for plane in report["planes"]:  # vertical, across the 12 m side
+        assert abs(plane["normal"][2]) < 1e-12 and abs(abs(plane["normal"][0]) - 1.0) < 1e-6

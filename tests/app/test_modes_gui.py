@@ -158,6 +158,120 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     assert "equilibrium" in panel.result_label.text()
 
 
+def _grid_is_clean(out) -> None:
+    """Every vertex has at least 2 neighbours, every face is a quad of the grid and the quads
+    cover the design's plan (the default vault and shells are boundary-conforming grids)."""
+    counts = np.bincount(out.edges.ravel(), minlength=out.vertices.shape[0])
+    assert counts.min() >= 2
+    rep = out.report
+    info = rep["boundary_conforming"]
+    assert rep["F"] == (info["U_lines"] - 1) * (info["V_lines"] - 1)
+    assert rep["V"] == info["U_lines"] * info["V_lines"]
+
+
+def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
+    window.set_mode("funicular")
+    panel, _dock, view = window.mode_panels["funicular"]
+    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
+        assert panel.run()
+    report = blocker.args[0]
+    out = panel.outcome
+    _grid_is_clean(out)
+    # the planes are parallel to the 8 m sides (normal along x), at the plan's axis
+    assert report["plane_choice"]["along_plan_axis"]
+    assert report["boundary_conforming"]["supported_boundary"]
+    assert report["boundary_conforming"]["U_lines"] == panel.planes_box.value()
+    for plane in report["planes"]:
+        assert abs(plane["normal"][1]) < 1e-3 and abs(plane["normal"][2]) < 1e-9  # vertical, across x
+    # the grid covers the 12 x 8 plan: its boundary lies on the rectangle
+    assert np.allclose(np.ptp(out.vertices[:, :2], axis=0), [12.0, 8.0])
+    # roughly square quads: the edge length of the plane spacing
+    lengths = np.linalg.norm(np.diff(out.vertices[out.edges][:, :, :2], axis=1)[:, 0], axis=1)
+    assert lengths.max() / lengths.min() < 2.0
+    # the force diagram spans two dimensions (it does not collapse onto a line)
+    rv = out.reciprocal_vertices[:, :2] - out.reciprocal_vertices[:, :2].mean(axis=0)
+    sv = np.linalg.svd(rv, compute_uv=False)
+    assert sv[1] > 0.2 * sv[0]
+    assert report["equilibrium_max_over_mean_load"] < 1e-3 and report["delta_P_max"] < 1e-3
+    assert report["distance_mean_over_diagonal"] < 0.01
+    assert report["tension_edges"] == 0
+    assert f"{report['iterations']} iterations" in panel.result_label.text()
+    # the loads layer: one segment per free vertex, length ∝ p_i
+    from app.funicular_mode import load_arrows
+
+    assert "fun_loads" in view.layer_names()
+    diag = float(np.linalg.norm(np.ptp(out.vertices, axis=0)))
+    arrows = load_arrows(out.vertices, out.supports, out.loads, diagonal=diag)
+    free = np.setdiff1d(np.arange(out.vertices.shape[0]), out.supports)
+    assert arrows.shape == (free.size, 2, 3)
+    length = arrows[:, 0, 2] - arrows[:, 1, 2]
+    assert np.allclose(length / length.max(), out.loads[free] / out.loads[free].max())
+    view.set_layer_visible("fun_loads", False)
+    assert not view.is_layer_visible("fun_loads")
+
+
+@pytest.mark.parametrize("kind", ["corners", "cable"])
+def test_funicular_free_edge_designs_balance_with_their_sign(qtbot, window, kind):
+    window.set_mode("funicular")
+    panel, _dock, view = window.mode_panels["funicular"]
+    panel.design_box.setCurrentIndex(panel.design_box.findData(kind))
+    assert panel.make_design()
+    from solver.funicular import FUNICULAR_FREE_EDGE_WEIGHTS
+
+    assert panel.sliders.weights()["static"] == pytest.approx(FUNICULAR_FREE_EDGE_WEIGHTS.static)
+    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
+        assert panel.run()
+    report = blocker.args[0]
+    out = panel.outcome
+    _grid_is_clean(out)
+    assert report["boundary_conforming"] and not report["boundary_conforming"]["supported_boundary"]
+    assert report["supports"] == 4
+    assert report["equilibrium_max_over_mean_load"] < 1e-3 and report["delta_P_max"] < 1e-3
+    assert report["distance_mean_over_diagonal"] < 0.01
+    if kind == "cable":  # all tension, drawn red; the report counts it
+        assert (out.forces < 0).all() and report["tension_edges"] == out.forces.size
+        assert "fun_tension" in view.layer_names() and "fun_compression" not in view.layer_names()
+        assert f"{out.forces.size} tension" in panel.result_label.text()
+    else:
+        assert (out.forces > 0).all() and report["compression_edges"] == out.forces.size
+
+
+def test_funicular_cable_net_keeps_its_prestress_under_the_load_slider(qtbot, window):
+    window.set_mode("funicular")
+    panel, _dock, _view = window.mode_panels["funicular"]
+    panel.design_box.setCurrentIndex(panel.design_box.findData("cable"))
+    assert panel.make_design()
+    v1 = panel.design[0].copy()
+    w1 = panel._found[0].copy()
+    assert (w1[w1 != 0] < 0).all()  # tension
+    assert -v1[:, 2].min() == pytest.approx(panel.rise_box.value())  # sag = rise at 1 kN/m²
+    panel.load_slider.setValue(panel._load_to_slider(2.0))  # not dragged: a key or a click
+    v2 = panel.design[0]
+    assert np.allclose(panel._found[0], w1)  # the prestress is kept
+    assert np.allclose(v2[:, 2], v1[:, 2] * panel.area_load / 1.0)  # the sag grows with the load
+
+
+def test_funicular_cable_net_state_survives_a_round_trip(qtbot, window):
+    from app.mode_states import check_mode_state
+
+    from .mode_samples import funicular_state
+
+    check_mode_state("funicular", funicular_state(np.random.default_rng(1), design_kind="cable"))
+    window.set_mode("funicular")
+    panel, _dock, _view = window.mode_panels["funicular"]
+    panel.design_box.setCurrentIndex(panel.design_box.findData("cable"))
+    panel.load_slider.setValue(panel._load_to_slider(0.5))
+    state = panel.mode_state()
+    check_mode_state("funicular", state)
+    panel.set_mode_state(None)
+    assert panel.design_box.currentData() == "vault"
+    panel.set_mode_state(state)
+    assert panel.design_box.currentData() == "cable"
+    assert panel.area_load == pytest.approx(state["area_load"])
+    assert np.array_equal(panel.design[0], state["design"]["vertices"])
+    assert np.array_equal(panel._found[0], state["found"]["forces"])
+
+
 def test_edge_force_style_separates_signs():
     from app.funicular_mode import edge_force_style
 
@@ -368,6 +482,7 @@ def test_gui_screenshot_of_a_mode(tmp_path, mode):
     r, g, b = view[..., 0], view[..., 1], view[..., 2]
     if mode == "funicular":  # the blue compression tubes (#2166ac, shaded)
         assert np.sum((b - r > 60) & (b > 90)) > 2000
+        assert np.sum((g - r > 40) & (g - b > 30)) > 300  # the green load arrows (#2e7d32)
     else:  # the pink fixed vertices (#ff4fa3) along the bottom boundary
         assert np.sum((r - g > 100) & (b > 100)) > 300
 

@@ -9,7 +9,7 @@ import pytest
 from solver.airy import airy_from_forces, forces_from_airy, isotropic_angles
 from solver.errors import InputError
 from solver.forces import edge_lookup, vertex_loads
-from solver.formfind import shell_on_corners, vault_on_rectangle
+from solver.formfind import cable_net, fdm, shell_on_corners, vault_on_rectangle
 from solver.funicular import (
     airy_surface,
     common_conjugate_directions,
@@ -19,8 +19,10 @@ from solver.funicular import (
     map_supports,
     paraboloid_grid,
     pf_remesh,
+    plan_axes,
     pp_pq_f_paraboloid,
     project_vertically,
+    vertical_plane_choice,
 )
 from solver.metrics import face_planarity, polyline_planarity
 from solver.rationalize import PlaneSpec
@@ -324,7 +326,7 @@ def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
     assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
     other = pf_remesh(p["design"], p["w"], p["supports"], planes=PlaneSpec(picks=((0.0, np.radians(60.0)),),
                                                                            n_planes=13), **kw)
-    assert other.report["delta_f_max"] > 5e-3
+    assert other.report["delta_f_max"] > 2 * TARGET  # more passes do not reach it (120 iterations)
 
 
 # ---------------------------------------------------------------------------------- free edges
@@ -370,8 +372,11 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
     airy = airy_surface(design, w)
     assert airy.fit_rms > 0.1 * np.ptp(design.vertices[:, 2])  # not self-Airy
     res = pf_remesh(design, w, model.supports, area_load=1.0, loads=model.loads, planes=PlaneSpec(auto=12),
-                    pq=True, iterations=100)
+                    pq=True)
     rep = res.report
+    # the default 20 iterations per pass stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after the
+    # continuation; further passes run until the targets are met, within 10 × 20 iterations
+    assert 40 < rep["iterations"] <= 200 and rep["optimizer_passes"] > 2
     assert rep["common_conjugate"]["route"] == "curved" and max(rep["common_conjugate"]["coherence"]) < 0.9
     mesh = res.mesh
     assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
@@ -382,3 +387,109 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
     assert face_planarity(phi1.vertices, phi1.faces).mean() < 5e-3
     m1, _ = project_vertically(phi1.vertices, design)
     assert polyline_planarity(m1, [pc.vertices for pc in res.planes]).max() > 1e-2
+
+
+def test_pf_remesh_stops_at_max_iterations(vault):
+    model, design = vault
+    w = _forces_on(design, model)
+    res = pf_remesh(design, w, model.supports, area_load=1.0, loads=model.loads, planes=PlaneSpec(auto=12),
+                    pq=True, iterations=20, max_iterations=20)
+    assert res.report["iterations"] <= 20 and res.report["optimizer_passes"] == 1
+    assert res.report["delta_f_max"] > TARGET  # one pass does not reach δ_f on this vault
+
+
+# ---------------------------------------------------------------------------------- auto planes
+@pytest.mark.parametrize("angle", [0.0, 20.0, 135.0])
+def test_plan_axes_of_a_rectangle(angle):
+    model = vault_on_rectangle(6, 4, 12.0, 8.0, rise=2.0)
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+    v = model.mesh.vertices @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    axes, coherence = plan_axes(TriangleSurface(v, model.mesh.triangulated()))
+    assert coherence == pytest.approx(1.0)
+    # the first axis is the direction of the shorter (8 m) extent: angle + 90°
+    assert np.degrees(axes[0]) == pytest.approx((angle + 90.0) % 180.0, abs=1e-9)
+    assert np.degrees(axes[1]) == pytest.approx(angle % 180.0, abs=1e-9)
+
+
+def _clean_grid(res):
+    """A boundary-conforming grid: U × V vertices, (U−1)(V−1) quads, no vertex with fewer than
+    two neighbours."""
+    mesh, info = res.mesh, res.report["boundary_conforming"]
+    assert mesh.n_vertices == info["U_lines"] * info["V_lines"]
+    assert mesh.n_faces == (info["U_lines"] - 1) * (info["V_lines"] - 1)
+    assert np.bincount(mesh.edges.ravel(), minlength=mesh.n_vertices).min() >= 2
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0])
+def test_auto_planes_on_a_vault_follow_its_sides(vault, angle):
+    """The vault's Airy surface is nearly a paraboloid of revolution, where every direction of
+    vertical planes is as good: the planes follow the plan's sides (across the long one), the
+    grid is boundary-conforming on the supported boundary with square-ish quads."""
+    model, design = vault
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+    rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    design = TriangleSurface(design.vertices @ rot, design.faces, name="design")
+    res = pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0,
+                    loads=model.loads, planes=PlaneSpec(auto=10))
+    rep = res.report
+    assert rep["plane_choice"]["along_plan_axis"] and rep["boundary_conforming"]["supported_boundary"]
+    _clean_grid(res)
+    assert rep["boundary_conforming"]["U_lines"] == 10
+    # vertical planes whose normals point along the long (12 m) side
+    long_side = np.array([c, s])
+    assert np.abs(res.plane_normals[:, 2]).max() < 1e-12
+    assert np.abs(res.plane_normals[:, :2] @ long_side).min() > 1 - 1e-6
+    # the grid covers the plan: its extent along the sides is the rectangle's
+    plan = res.mesh.vertices[:, :2] @ np.column_stack([long_side, [-s, c]])
+    assert np.allclose(np.ptp(plan, axis=0), [12.0, 8.0])
+    lengths = np.linalg.norm(np.diff(res.mesh.vertices[res.mesh.edges][:, :, :2], axis=1)[:, 0], axis=1)
+    assert lengths.max() / lengths.min() < 2.0
+    mesh = res.mesh
+    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert rep["delta_P_max"] < TARGET and rep["distance_mean_over_diagonal"] < 0.01
+    assert (res.forces >= 0).all() and rep["tension_edges"] == 0
+    # both families carry load (the force diagram does not collapse onto a line)
+    d = mesh.vertices[mesh.edges[:, 1], :2] - mesh.vertices[mesh.edges[:, 0], :2]
+    across = np.abs(d @ long_side) > np.abs(d @ np.array([-s, c]))
+    active = res.forces > 1e-9 * res.forces.max()
+    assert np.median(res.forces[across & active]) > 0.3 * np.median(res.forces[~across & active])
+
+
+def test_vertical_plane_choice_keeps_a_direction_that_is_clearly_better():
+    """On an elongated elliptic paraboloid the section directions are not all equal; a plan
+    axis is taken only when its worst conjugate angle is nearly the best one."""
+    model = vault_on_rectangle(12, 8, 12.0, 8.0, rise=2.0)
+    design = _triangulated(model)
+    w = _forces_on(design, model)
+    airy = airy_surface(design, w)
+    spec, info = vertical_plane_choice(design, airy.surface, 8)
+    assert spec is not None and info["along_plan_axis"]
+    assert np.sin(np.radians(info["worst_alpha_deg"])) >= 0.95 * np.sin(np.radians(info["best_alpha_deg"]))
+    assert info["spacing"] == pytest.approx(12.0 / 8, rel=1e-6)
+
+
+def test_cable_net_under_a_small_load_is_in_tension_and_balanced():
+    net = cable_net(8, 6, 8.0, 6.0, supports="corners", w=-10.0, area_load=0.5,
+                    support_height=lambda x, y: 0.0 * x)
+    v = net.mesh.vertices
+    assert (net.w < 0).all() and net.loads.sum() == pytest.approx(0.5 * 48.0)
+    assert _residual(v, net.mesh.edges, net.w, net.supports, net.loads).max() < 1e-10
+    assert v[:, 2].max() == pytest.approx(0.0) and v[:, 2].min() < 0  # it sags below the corners
+    # z ∝ q / w (Eq. 3 is linear in the free coordinates)
+    twice = fdm(v, net.mesh.edges, net.supports, net.w, 2.0 * net.loads)
+    assert np.allclose(twice[:, 2], 2.0 * v[:, 2])
+
+
+def test_pf_remesh_of_a_cable_net_on_corners_is_all_tension():
+    net = cable_net(10, 8, 10.0, 8.0, supports="corners", w=-3.0, area_load=1.0,
+                    support_height=lambda x, y: 0.0 * x)
+    design = _triangulated(net)
+    w = _forces_on(design, net)
+    res = pf_remesh(design, w, net.supports, area_load=1.0, loads=net.loads, planes=PlaneSpec(auto=8))
+    rep = res.report
+    _clean_grid(res)
+    assert rep["force_sign"] == "tension" and rep["supports"] == 4
+    mesh = res.mesh
+    assert (res.forces < 0).all() and rep["tension_edges"] == mesh.edges.shape[0]
+    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert rep["delta_P_max"] < TARGET and rep["distance_mean_over_diagonal"] < 0.01
