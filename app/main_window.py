@@ -822,27 +822,25 @@ class MainWindow(QMainWindow, View):
             vertices, faces, colour_by=colour_by, gaussian=gaussian, alpha=alpha
         )
         first = "reference" not in self.viewport.layer_names()
-        scene_gui.apply_layers(self.viewport, [layer])
+        self._show_layers([layer])
         if first:
             self.viewport.view_isometric()
             self.viewport.reset_camera()
 
     def clear_reference(self) -> None:
         self._reference = None
-        scene_gui.apply_layers(self.viewport, [], remove=("reference", "field", "asymptotic"))
+        self._show_layers([], remove=("reference", "field", "asymptotic"))
 
     def show_quality_map(self, d, theta, values) -> None:
         self.heatmap.set_map(d, theta, values)
 
     def show_asymptotic(self, first, second) -> None:
         layer = scene_gui.asymptotic_layer(first, second)
-        scene_gui.apply_layers(
-            self.viewport, [layer], remove=() if layer is not None else ("asymptotic",)
-        )
+        self._show_layers([layer], remove=() if layer is not None else ("asymptotic",))
 
     def clear_analysis(self) -> None:
         self.heatmap.clear_map()
-        scene_gui.apply_layers(self.viewport, [], remove=("asymptotic",))
+        self._show_layers([], remove=("asymptotic",))
 
     def show_picks(self, picks) -> None:
         self.heatmap.set_picks(picks)
@@ -858,19 +856,21 @@ class MainWindow(QMainWindow, View):
             scene_gui.sections_layer(vertices, faces, normals, offsets),
         ]
         remove = ("sections",) if layers[1] is None else ()
-        scene_gui.apply_layers(self.viewport, layers, remove=remove, render=not live)
         if live:
+            scene_gui.apply_layers(self.viewport, layers, remove=remove, render=False)
             self._request_render()
+        else:
+            self._show_layers(layers, remove=remove)
 
     def clear_family(self) -> None:
         self.heatmap.set_family(None)
-        scene_gui.apply_layers(self.viewport, [], remove=("planes", "sections", "field"))
+        self._show_layers([], remove=("planes", "sections", "field"))
 
     def show_field(self, centres, t1, t2, *, length: float) -> None:
         layer = scene_gui.field_layer(centres, t1, t2, length=length)
         if layer is not None and "field" not in self.viewport.layer_names():
             layer.style["visible"] = False  # glyphs on request: they crowd the view
-        scene_gui.apply_layers(self.viewport, [layer])
+        self._show_layers([layer])
 
     def show_warnings(self, warnings: list[dict]) -> None:
         self.warnings_list.clear()
@@ -898,7 +898,7 @@ class MainWindow(QMainWindow, View):
             self.warnings_list.addItem(item)
         layer = scene_gui.warnings_layer(self._warning_points)
         remove = ("warning_focus",) + (() if layer else ("warnings",))
-        scene_gui.apply_layers(self.viewport, [layer], remove=remove)
+        self._show_layers([layer], remove=remove)
 
     def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
         same = self._mesh_faces is not None and np.array_equal(self._mesh_faces, faces)
@@ -921,10 +921,7 @@ class MainWindow(QMainWindow, View):
                 for name in ("planes", "field"):
                     if name in self.viewport.layer_names():
                         self.viewport.set_layer_visible(name, False)
-        if self._running:
-            self._render_timer.start(0)  # after this turn of the event loop (see above)
-        else:
-            self.viewport.render()
+        self._render_soon()  # after this turn of the event loop (see above)
 
     def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
         """Move the points of the shown mesh and polylines (a live solver iteration).
@@ -958,6 +955,18 @@ class MainWindow(QMainWindow, View):
             self._request_render()
         return True
 
+    def _show_layers(self, layers, *, remove=()) -> None:
+        """Add, replace or remove layers of the 3D view; it renders once, after this turn of
+        the event loop (an edit updates several layers: each render of a large scene costs
+        tens of milliseconds on a software OpenGL, so they merge into one)."""
+        scene_gui.apply_layers(self.viewport, layers, remove=remove, render=False)
+        self._render_soon()
+
+    def _render_soon(self) -> None:
+        """Render after this turn of the event loop (requests in the same turn merge)."""
+        if not self._render_timer.isActive() or self._render_timer.remainingTime() > 0:
+            self._render_timer.start(0)
+
     def _request_render(self) -> None:
         """Render soon, at most every LIVE_RENDER_MS (renders of the live updates merge)."""
         if not self._render_timer.isActive():
@@ -973,12 +982,12 @@ class MainWindow(QMainWindow, View):
 
     def clear_mesh(self) -> None:
         self._mesh_faces = None
-        scene_gui.apply_layers(self.viewport, [], remove=("quad_mesh", "polylines", "fixed"))
+        self._show_layers([], remove=("quad_mesh", "polylines", "fixed"))
         self.show_handles({})
 
     def show_fixed(self, points) -> None:
         layer = scene_gui.fixed_layer(points)
-        scene_gui.apply_layers(self.viewport, [layer], remove=() if layer else ("fixed",))
+        self._show_layers([layer], remove=() if layer else ("fixed",))
 
     def show_handles(self, handles) -> None:
         handles = {int(k): np.asarray(v, float) for k, v in handles.items()}

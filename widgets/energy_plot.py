@@ -36,6 +36,19 @@ MAX_DECADES = 12  # the y axis spans at most this many powers of ten
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
+def _mapper(rect: QRectF, ranges):
+    """(iteration, value) -> widget point for the plot rectangle and the axis ranges."""
+    x_lo, x_hi, lo, hi = ranges
+    left, bottom, width, height = rect.left(), rect.bottom(), rect.width(), rect.height()
+    sx, sy = width / (x_hi - x_lo), height / (hi - lo)
+
+    def to_pixel(iteration: float, value: float) -> QPointF:
+        exponent = max(math.log10(value), lo) if value > 0 else lo
+        return QPointF(left + (iteration - x_lo) * sx, bottom - (exponent - lo) * sy)
+
+    return to_pixel
+
+
 def format_energy(value: float) -> str:
     """An energy for the legend: 3.2e-04 style, or 0 / — for zero and missing values."""
     if not math.isfinite(value):
@@ -177,12 +190,7 @@ class EnergyPlot(QWidget):
         ranges = self._ranges()
         if ranges is None:
             raise ValueError("the plot has no positive energies yet")
-        x_lo, x_hi, lo, hi = ranges
-        rect = self.plot_rect()
-        px = rect.left() + (iteration - x_lo) / (x_hi - x_lo) * rect.width()
-        exponent = max(math.log10(value), lo) if value > 0 else lo
-        py = rect.bottom() - (exponent - lo) / (hi - lo) * rect.height()
-        return QPointF(px, py)
+        return _mapper(self.plot_rect(), ranges)(iteration, value)
 
     # -------------------------------------------------------------------- paint
 
@@ -217,7 +225,7 @@ class EnergyPlot(QWidget):
             painter.drawText(rect, Qt.AlignmentFlag.AlignCenter, message)
             return
         x_lo, x_hi, lo, hi = ranges
-        to_pixel = self.data_to_pixel
+        to_pixel = _mapper(rect, ranges)  # (the rectangle and ranges once per paint)
 
         # decades: grid and labels (every other decade when crowded)
         every = max(1, math.ceil((hi - lo) / max(rect.height() / (1.6 * fm.height()), 1)))
