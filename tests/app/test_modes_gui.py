@@ -21,14 +21,7 @@ def no_dialogs(monkeypatch):
 
 @pytest.fixture
 def window(qtbot):
-    from app.main_window import MainWindow
-
-    w = MainWindow(autosave_ms=0, screenshot_mode=True)
-    qtbot.addWidget(w, before_close_func=lambda x: x.force_close())
-    w.resize(1400, 900)
-    w.show()
-    qtbot.waitExposed(w)
-    return w
+    return _new_window(qtbot)
 
 
 def _click_vertex(qtbot, view, point) -> None:

@@ -426,9 +426,8 @@ def _write(path: Path, data: bytes) -> Path:
     return path
 
 
-def test_damaged_files_give_project_errors_and_stay_untouched(good_file, tmp_path):
-    cases = list(damaged_cases(good_file, tmp_path))
-    assert len(cases) >= 18
+def _assert_refused(cases) -> None:
+    """Each damaged file gives a ProjectError naming it and the problem, and stays as it was."""
     for label, path, expected in cases:
         before = _fingerprint(path)
         with pytest.raises(ProjectError) as info:
@@ -437,6 +436,12 @@ def test_damaged_files_give_project_errors_and_stay_untouched(good_file, tmp_pat
         assert expected in message, f"{label}: {message}"
         assert path.name in message, f"{label}: {message}"
         assert _fingerprint(path) == before, label
+
+
+def test_damaged_files_give_project_errors_and_stay_untouched(good_file, tmp_path):
+    cases = list(damaged_cases(good_file, tmp_path))
+    assert len(cases) >= 18
+    _assert_refused(cases)
 
 
 def test_missing_file_and_folder(tmp_path):
@@ -675,11 +680,5 @@ def damaged_mode_cases(good: Path, tmp: Path):
 def test_damaged_mode_states_give_project_errors(tmp_path, rng):
     good = save_project(tmp_path / "good.plproj", _with_modes(rng))
     cases = list(damaged_mode_cases(good, tmp_path))
-    for label, path, expected in cases:
-        before = _fingerprint(path)
-        with pytest.raises(ProjectError) as info:
-            load_project(path)
-        message = str(info.value)
-        assert expected in message, f"{label}: {message}"
-        assert path.name in message, f"{label}: {message}"
-        assert _fingerprint(path) == before, label
+    assert cases
+    _assert_refused(cases)
