@@ -244,6 +244,11 @@ def plain(value):
         return plain(value.tolist())
     if isinstance(value, list | tuple):
         return [plain(v) for v in value]
+    return _python_scalar(value)
+
+
+def _python_scalar(value):
+    """A numpy scalar as the Python bool, int or float; anything else as it is."""
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, np.integer):
@@ -286,12 +291,7 @@ def mode_state(value, what: str = "mode state"):
                 raise ValueError(f"{what}[{k}]: arrays inside lists are not supported")
             items.append(mode_state(item, f"{what}[{k}]"))
         return items
-    if isinstance(value, np.bool_):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
+    value = _python_scalar(value)
     if value is None or isinstance(value, bool | int | float | str):
         return value
     raise ValueError(f"{what}: {type(value).__name__} cannot be stored in a project")
