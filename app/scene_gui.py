@@ -311,14 +311,15 @@ def asymptotic_layer(first: Sequence[np.ndarray], second: Sequence[np.ndarray]):
 
 
 def planes_layer(normals, offsets, points):
-    """Translucent rectangles of the chosen planes."""
+    """Translucent rectangles of the chosen planes (fainter when there are many: seen through
+    each other, 68 sheets at one opacity made a blue fog that hid the sections)."""
     corners = plane_patches(normals, offsets, points)
     k = corners.shape[0]
     faces = np.arange(4 * k, dtype=np.int64).reshape(k, 4)
     poly = _tri_polydata(corners.reshape(-1, 3), faces)
     style = {
         "color": "#4aa3df",
-        "opacity": 0.14,
+        "opacity": float(np.clip(2.0 / max(k, 1), 0.03, 0.14)),
         "pickable": False,
         "show_edges": True,
         "edge_color": "#2d6e9a",

@@ -523,10 +523,11 @@ class Viewport(QWidget):
         return self._economy
 
     def set_economy(self, on: bool) -> None:
-        """Render cheaply: no multisampling (FXAA instead), two lights, flat wide lines.
+        """Render cheaply: no multisampling (FXAA instead), two lights, flat wide lines, and
+        translucent layers blended without order-independent transparency.
 
         Switched on by itself after the first render when the OpenGL is a software
-        rasteriser (:data:`SOFTWARE_GL`): every render runs on the GUI thread, and these three
+        rasteriser (:data:`SOFTWARE_GL`): every render runs on the GUI thread, and these
         halve its cost there.  Layers added later follow the profile.
         """
         import pyvista as pv
@@ -550,6 +551,8 @@ class Viewport(QWidget):
             plotter.remove_all_lights()
             plotter.enable_lightkit()
         renderer.SetUseFXAA(bool(on) and not self._live)
+        # translucent layers (the planes) blend unsorted: the sorting pass cost 10 ms a render
+        renderer.SetUseOIT(not on)
 
     def set_live(self, live: bool) -> None:
         """While a solver streams updates, drop the FXAA pass of the economy profile."""

@@ -221,6 +221,7 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
     assert plotter.ren_win.GetMultiSamples() == 0 and plotter.renderer.GetUseFXAA()
     assert plotter.renderer.GetLights().GetNumberOfItems() == 2  # headlight and fill
     assert not plotter.actors["lines"].GetProperty().GetRenderLinesAsTubes()
+    assert not plotter.renderer.GetUseOIT()
     later = viewport.add_layer("later", (vertices, quads), render_lines_as_tubes=True)
     assert not later.GetProperty().GetRenderLinesAsTubes()
     viewport.set_live(True)  # no FXAA while a solver streams updates
@@ -229,3 +230,4 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
     assert plotter.renderer.GetUseFXAA()
     viewport.set_economy(False)
     assert plotter.renderer.GetLights().GetNumberOfItems() > 2  # the light kit again
+    assert plotter.renderer.GetUseOIT()
