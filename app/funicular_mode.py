@@ -349,6 +349,7 @@ class FunicularPanel(QWidget):
 
     solved = Signal(dict)
     failed = Signal(str)
+    runFailed = Signal(str)  # a run failed (the window shows a dialog; ``failed`` too)
     stateChanged = Signal(str)
     mode_key = "funicular"
 
@@ -1151,6 +1152,7 @@ class FunicularPanel(QWidget):
             message = str(failure.error)
         self.stage_label.setText("Failed: " + message)
         self.failed.emit(message)
+        self.runFailed.emit(message)
 
     @Slot(str)
     def _on_runner_stopped(self, kind: str) -> None:

@@ -1596,6 +1596,7 @@ class MainWindow(QMainWindow, View):
                 panel.set_mode_state(state)
             self._mode_states[key] = state
             panel.stateChanged.connect(self._on_panel_stateChanged)
+            panel.runFailed.connect(self._on_panel_runFailed)
             scroll = QScrollArea()
             scroll.setWidget(panel)
             scroll.setWidgetResizable(True)
@@ -1709,6 +1710,11 @@ class MainWindow(QMainWindow, View):
         state = panel.mode_state()
         self._mode_states[key] = state
         self.controller.record_mode_state(key, state, text)
+
+    @Slot(str)
+    def _on_panel_runFailed(self, message: str) -> None:  # noqa: N802
+        title = {"funicular": "The P+F run failed", "pp90": "The PP+90° edit failed"}
+        self.show_error(title.get(self.sender().mode_key, "The run failed"), message)
 
     def save_screenshot(self, path) -> bool:
         """Save a grab of the whole window (3D view included) as PNG."""

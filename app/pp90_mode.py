@@ -240,6 +240,7 @@ class PP90Panel(QWidget):
 
     edited = Signal(dict)
     failed = Signal(str)
+    runFailed = Signal(str)  # an edit run failed, not a live step (the window shows a dialog)
     stateChanged = Signal(str)
     mode_key = "pp90"
 
@@ -1071,6 +1072,8 @@ class PP90Panel(QWidget):
         if kind == "edit":  # a moved handle target stays, though its edit failed
             self._steps.changed(self._run_text)
         self.failed.emit(message)
+        if kind == "edit":
+            self.runFailed.emit(message)
 
     @Slot(bool)
     def _on_runner_busyChanged(self, busy: bool) -> None:  # noqa: N802

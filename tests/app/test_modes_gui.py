@@ -400,9 +400,11 @@ def test_funicular_loaded_surface_that_is_not_funicular_reports_where(qtbot, win
     panel.set_surface(v, faces)
     panel.design_box.setCurrentIndex(panel.design_box.findData("surface"))
     assert panel.make_design()
-    with qtbot.waitSignal(panel.failed, timeout=TIMEOUT) as blocker:
+    with qtbot.waitSignal(window.errorShown, timeout=TIMEOUT) as blocker:
         assert panel.run()
-    assert "equilibrium" in blocker.args[0] and "vertex" in blocker.args[0]
+    title, message = blocker.args
+    assert title == "The P+F run failed"  # a dialog (not in screenshot mode) and the status bar
+    assert "equilibrium" in message and "vertex" in message
     assert panel.outcome is None
 
 
