@@ -790,13 +790,13 @@ class Controller(QObject):
         planes = self._job_planes_for_state() or self.mode.plane_constraints(
             mesh, None, None, str(self.state.options.get("plane_mode", "vertical"))
         )
+        from solver.metrics import best_fit_plane
+
         normals, offsets = [], []
         for pc in planes:
-            p = mesh.vertices[pc.vertices]
-            c = p.mean(axis=0)
-            _, _, vt = np.linalg.svd(p - c, full_matrices=False)
-            normals.append(vt[-1])
-            offsets.append(float(vt[-1] @ c))
+            normal, offset, _ = best_fit_plane(mesh.vertices[pc.vertices])
+            normals.append(normal)
+            offsets.append(offset)
         document = polylines_document(
             mesh, planes=planes, plane_normals=np.array(normals), plane_offsets=np.array(offsets)
         )

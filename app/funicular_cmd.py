@@ -55,7 +55,7 @@ import time
 import numpy as np
 
 from app import cli
-from app.output import read_json
+from app.output import forces_document, read_json
 from solver import __version__
 from solver.errors import InputError
 
@@ -193,17 +193,6 @@ def write_lines_obj(path, vertices, lines, *, header: str = "") -> None:
     atomic_write_text(path, "\n".join(out) + "\n")
 
 
-def _forces_document(edges, w, supports, loads) -> dict:
-    supp = np.asarray(supports, np.int64)
-    free = np.setdiff1d(np.arange(len(loads)), supp)
-    return {
-        "convention": "sum_j w_ij (v_i - v_j) = (0, 0, p_i) at free vertices; p > 0 downward; w > 0 compression",
-        "edges": [[int(a), int(b), float(x)] for (a, b), x in zip(np.asarray(edges), np.asarray(w), strict=True)],
-        "supports": [int(i) for i in supp],
-        "loads": [[int(i), float(loads[i])] for i in free],
-    }
-
-
 def _supports_for(spec, surface, forces_doc, label_forces):
     from solver.funicular import corner_vertices
 
@@ -307,7 +296,7 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=header)
     write_json(out / "polylines.json", polylines_document(mesh, planes=res.planes, plane_normals=res.plane_normals,
                                                           plane_offsets=res.plane_offsets), compact=True)
-    write_json(out / "forces.json", _forces_document(mesh.edges, res.forces, res.supports, res.loads), compact=True)
+    write_json(out / "forces.json", forces_document(mesh.edges, res.forces, res.supports, res.loads), compact=True)
     airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
     write_quad_obj(out / "airy.obj", airy.surface(mesh.vertices), mesh.faces,
                    header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)")
@@ -490,7 +479,7 @@ def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16
     out = prepare_out_dir(out)
     surface = TriangleSurface(x, tri, name=f"formfind {kind_used}")
     save_surface(out / "surface.obj", surface)
-    write_json(out / "forces.json", _forces_document(edges, wd, supp, loads), compact=True)
+    write_json(out / "forces.json", forces_document(edges, wd, supp, loads), compact=True)
     res = equilibrium_residual(x, edges, wd, supp, loads)
     free = np.setdiff1d(np.arange(x.shape[0]), supp)
     ref = float(np.abs(loads[free]).mean()) if free.size else 0.0

@@ -731,6 +731,18 @@ class FunicularPanel(QWidget):
 
     # ------------------------------------------------------------ the saved state
 
+    def export_result(self):
+        """``(QuadMesh, forces document)`` of the last P+F result for File › Export, or None."""
+        from solver.mesh import QuadMesh
+
+        from .output import forces_document
+
+        out = self.outcome
+        if out is None:
+            return None
+        mesh = QuadMesh(out.vertices, out.faces)
+        return mesh, forces_document(out.edges, out.forces, out.supports, out.loads)
+
     def mode_state(self) -> dict:
         """What the designer made here, as plain data and float64 / int64 arrays (copies).
 

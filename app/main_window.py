@@ -482,6 +482,12 @@ class MainWindow(QMainWindow, View):
             self._on_export_json_triggered,
             tip="Export the planar polylines with their planes",
         )
+        self.export_forces_action = a(
+            "Forces (JSON)…",
+            self._on_export_forces_triggered,
+            tip="Export the funicular result's force densities, supports and loads",
+        )
+        self.export_forces_action.setVisible(False)  # the funicular mode's
         self.quit_action = a("&Quit", self.close, shortcut=QKeySequence.StandardKey.Quit)
 
         self.undo_action = a(
@@ -599,6 +605,7 @@ class MainWindow(QMainWindow, View):
                 self.export_view_action,
                 self.export_obj_action,
                 self.export_json_action,
+                self.export_forces_action,
             ]
         )
         file_menu.addSeparator()
@@ -1493,21 +1500,62 @@ class MainWindow(QMainWindow, View):
     def _on_export_view_triggered(self) -> None:
         path = self._ask_save_path("Save the 3D view", ".png", "PNG images (*.png)")
         if path:
-            self.viewport.render()
-            self.viewport.plotter.screenshot(path)
+            view = self.current_view()
+            view.render()
+            view.plotter.screenshot(path)
             self.show_status(f"Saved {path}")
 
     @Slot()
     def _on_export_obj_triggered(self) -> None:
         path = self._ask_save_path("Export the quad mesh", ".obj", "Wavefront OBJ (*.obj)")
         if path:
-            self.controller.export_mesh(path)
+            if self.current_mode() in OTHER_KEYS:
+                self.export_mode_result(path, "mesh")
+            else:
+                self.controller.export_mesh(path)
 
     @Slot()
     def _on_export_json_triggered(self) -> None:
         path = self._ask_save_path("Export the planar polylines", ".json", "JSON (*.json)")
         if path:
-            self.controller.export_polylines(path)
+            if self.current_mode() in OTHER_KEYS:
+                self.export_mode_result(path, "polylines")
+            else:
+                self.controller.export_polylines(path)
+
+    @Slot()
+    def _on_export_forces_triggered(self) -> None:
+        path = self._ask_save_path("Export the forces", ".json", "JSON (*.json)")
+        if path:
+            self.export_mode_result(path, "forces")
+
+    def export_mode_result(self, path, what: str) -> bool:
+        """File › Export in the funicular / PP+90° mode: its mesh (OBJ), its polylines with
+        their best-fit planes and δ_P (JSON) or, funicular, its forces (forces.json format)."""
+        from solver import __version__
+
+        from .output import fitted_polylines_document, write_json, write_quad_obj
+
+        key = self.current_mode()
+        result = self.mode_panel(key).export_result() if key in OTHER_KEYS else None
+        if result is None or (what == "forces" and result[1] is None):
+            hint = "press Run P+F" if key == "funicular" else "choose a design first"
+            self.show_error("Nothing to export", f"There is no result in this mode yet: {hint}.")
+            return False
+        mesh, forces = result
+        try:
+            if what == "mesh":
+                header = f"planarlines {__version__} {self.controller.state.name} ({key})"
+                write_quad_obj(path, mesh.vertices, mesh.faces, header=header)
+            elif what == "polylines":
+                write_json(path, fitted_polylines_document(mesh), compact=True)
+            else:
+                write_json(path, forces, compact=True)
+        except OSError as exc:
+            self.show_error(f"Cannot export the {what}", f"{path}: {exc.strerror or exc}")
+            return False
+        self.show_status(f"Exported the {what} to {path}")
+        return True
 
     @Slot()
     def _on_shortcuts_triggered(self) -> None:
@@ -1636,6 +1684,7 @@ class MainWindow(QMainWindow, View):
         for widget in (self.sliders, self.run_button, self.stop_button, self.progress):
             widget.setVisible(pq)
         self._mode_form.setRowVisible(self.edge_box, pq)
+        self.export_forces_action.setVisible(key == "funicular")
         for action in (
             self.run_action,
             self.remesh_action,

@@ -74,7 +74,9 @@ def read_json(path, what: str = "") -> object:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{label}: cannot read the file: {exc}") from None
     except json.JSONDecodeError as exc:
-        raise InputError(f"{label}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+        raise InputError(
+            f"{label}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+        ) from None
 
 
 def write_json(path, document, *, compact: bool = False) -> None:
@@ -177,6 +179,50 @@ def polylines_document(
                     )
         out.append({"name": fam.name, "polylines": entries})
     return {"families": out}
+
+
+def fitted_polylines_document(mesh: QuadMesh, *, families=("U", "V")) -> dict:
+    """polylines.json for a mesh without plane constraints (the result of a design mode): each
+    polyline with its best-fit plane and its δ_P (max distance to that plane over the
+    polyline's bounding-box diameter), so fabrication sees how planar each beam is."""
+    from solver.metrics import best_fit_plane, polyline_planarity
+
+    out = []
+    for fam in mesh.families:
+        if fam.name not in families:
+            continue
+        lines = [pl.vertices for pl in fam.polylines]
+        delta = polyline_planarity(mesh.vertices, lines)
+        entries = []
+        for pl, d in zip(fam.polylines, delta, strict=True):
+            normal, offset, _ = best_fit_plane(mesh.vertices[pl.vertices])
+            e = {"vertices": pl.vertices.tolist(), "plane": _plane(normal, offset)}
+            e["delta_P"] = float(d)
+            if pl.closed:
+                e["closed"] = True
+            entries.append(e)
+        out.append({"name": fam.name, "polylines": entries})
+    return {"families": out}
+
+
+FORCE_CONVENTION = (
+    "sum_j w_ij (v_i - v_j) = (0, 0, p_i) at free vertices; p > 0 downward; w > 0 compression"
+)
+
+
+def forces_document(edges, w, supports, loads) -> dict:
+    """forces.json: ``{"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}``."""
+    supp = np.asarray(supports, np.int64)
+    free = np.setdiff1d(np.arange(len(loads)), supp)
+    return {
+        "convention": FORCE_CONVENTION,
+        "edges": [
+            [int(a), int(b), float(x)]
+            for (a, b), x in zip(np.asarray(edges), np.asarray(w), strict=True)
+        ],
+        "supports": [int(i) for i in supp],
+        "loads": [[int(i), float(loads[i])] for i in free],
+    }
 
 
 def _plane(normal, offset) -> dict:

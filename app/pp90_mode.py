@@ -666,6 +666,10 @@ class PP90Panel(QWidget):
 
     # ------------------------------------------------------------ the saved state
 
+    def export_result(self):
+        """``(QuadMesh, None)`` of the mesh shown (previewed or edited) for File › Export."""
+        return None if self.mesh is None else (self.mesh, None)
+
     def mode_state(self) -> dict:
         """What the designer made here, as plain data and float64 / int64 arrays (copies).
 

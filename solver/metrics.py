@@ -48,6 +48,13 @@ def _plane_fit_deviation(points: np.ndarray) -> tuple[float, np.ndarray, float]:
     return float(np.abs((points - c) @ n).max()), n, float(n @ c)
 
 
+def best_fit_plane(points) -> tuple[np.ndarray, float, float]:
+    """The least-squares plane ``n · x = offset`` of points: (unit normal, offset, max distance)."""
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    dev, n, offset = _plane_fit_deviation(p)
+    return n, offset, dev
+
+
 def polyline_planarity(vertices: np.ndarray, polylines) -> np.ndarray:
     """δ_P per polyline (each an index array): max distance to the best-fit plane / bbox diameter."""
     v = np.asarray(vertices, np.float64)

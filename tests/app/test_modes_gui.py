@@ -722,3 +722,48 @@ def test_save_records_an_edit_still_waiting_for_its_burst_to_end(window, tmp_pat
     assert window._on_save_triggered()  # File › Save
     assert not panel._steps.pending() and not c.dirty
     assert load_project(path).modes["funicular"]["iterations"] == 7
+
+
+def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot, window, tmp_path):
+    import json
+
+    from app.output import read_quad_mesh
+    from solver.forces import equilibrium_residual
+
+    window.set_mode("funicular")
+    panel = window.mode_panels["funicular"][0]
+    assert window.export_forces_action.isVisible()
+    assert not window.export_mode_result(tmp_path / "none.json", "forces")  # nothing run yet
+    assert window.last_message[0] == "Nothing to export"
+    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT):
+        assert panel.run()
+    assert window.export_mode_result(tmp_path / "mesh.obj", "mesh")
+    assert window.export_mode_result(tmp_path / "forces.json", "forces")
+    assert window.export_mode_result(tmp_path / "polylines.json", "polylines")
+    mesh = read_quad_mesh(tmp_path / "mesh.obj")
+    assert np.array_equal(mesh.vertices, panel.outcome.vertices)
+    doc = json.loads((tmp_path / "forces.json").read_text())
+    edges = np.array([e[:2] for e in doc["edges"]], dtype=np.int64)
+    w = np.array([e[2] for e in doc["edges"]])
+    loads = np.zeros(mesh.n_vertices)
+    for i, p in doc["loads"]:
+        loads[i] = p
+    residual = equilibrium_residual(mesh.vertices, edges, w, np.array(doc["supports"]), loads)
+    assert np.linalg.norm(residual, axis=1).max() < 1e-3 * np.abs(loads[loads > 0]).mean()
+    polylines = json.loads((tmp_path / "polylines.json").read_text())
+    planar = min(  # the family in vertical planes (P+F)
+        polylines["families"], key=lambda fam: max(p["delta_P"] for p in fam["polylines"])
+    )
+    assert max(p["delta_P"] for p in planar["polylines"]) < 1e-3
+    assert all(abs(p["plane"]["normal"][2]) < 1e-3 for p in planar["polylines"])
+
+    window.set_mode("pp90")
+    assert not window.export_forces_action.isVisible()
+    pp90 = window.mode_panels["pp90"][0]
+    assert window.export_mode_result(tmp_path / "pp90.obj", "mesh")
+    assert window.export_mode_result(tmp_path / "pp90.json", "polylines")
+    assert np.allclose(read_quad_mesh(tmp_path / "pp90.obj").vertices, pp90.mesh.vertices)
+    families = json.loads((tmp_path / "pp90.json").read_text())["families"]
+    assert {f["name"] for f in families} == {"U", "V"}
+    for fam in families:  # a Wunderlich surface: both families planar (Eqs. 5-6)
+        assert max(p["delta_P"] for p in fam["polylines"]) < 1e-9
