@@ -24,19 +24,14 @@ from .conjugate import conjugate_angle
 from .curvature import jet_fit_curvature
 from .errors import InputError, SolverError
 from .field import ConjugateField, conjugate_field, plane_parameter
-from .forces import (
-    support_mask,
-)
+from .forces import support_mask
 from .mesh import QuadMesh
 from .metrics import polyline_planarity
 from .optimize import PlaneConstraint, Problem, Weights, iter_solve
 from .patch import arc_length_levels, boundary_sides, dirichlet_field, grid_in_coordinates
 from .planes import PlaneFamily, surface_d_span
 from .quality import face_alpha, vertical_normal
-from .rationalize import (
-    PlaneSpec,
-    Stage,
-)
+from .rationalize import PlaneSpec, Stage
 from .remesh import remesh, solve_psi
 from .surface import TriangleSurface
 
