@@ -75,32 +75,13 @@ from widgets.weights import WeightSliders
 from . import scene_gui
 from .controller import MODES, Controller, View, default_config_path
 from .project import PROJECT_SUFFIX, find_recovery
+from .scene_gui import ENERGY_COLORS, ENERGY_LABELS
 from .state import Camera, same_mode_states
 
 __all__ = ["MainWindow", "settings"]
 
 log = logging.getLogger(__name__)
 
-ENERGY_LABELS = {
-    "pp": "E_PP  planar lines",
-    "pq": "E_PQ  planar faces",
-    "orth": "E_orth",
-    "static": "E_static",
-    "fair": "E_fair  fairness",
-    "prox": "E_prox  closeness",
-    "prox_tan": "E_prox,tan  tangent",
-    "handle": "E_handle",
-}
-ENERGY_COLORS = {
-    "pp": "#d55e00",
-    "pq": "#0072b2",
-    "fair": "#009e73",
-    "prox": "#cc79a7",
-    "prox_tan": "#e69f00",
-    "handle": "#7f7f7f",
-    "orth": "#56b4e9",
-    "static": "#000000",
-}
 OTHER_KEYS = ("funicular", "pp90")
 OTHER_MODES = (
     ("funicular", "P+F: funicular shells (forces, Airy surface)"),

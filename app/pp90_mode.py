@@ -51,6 +51,7 @@ from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
 
 from . import mode_states
+from .scene_gui import ENERGY_COLORS, ENERGY_LABELS
 from .state import mode_state
 from .undo import StepDebouncer
 from .worker import Failure, Runner
@@ -417,7 +418,7 @@ class PP90Panel(QWidget):
         self.result_label.setObjectName("pp_results")
         self.result_label.setTextFormat(Qt.TextFormat.RichText)
         self.result_label.setWordWrap(True)
-        self.energy_plot = EnergyPlot()
+        self.energy_plot = EnergyPlot(labels=ENERGY_LABELS, colors=ENERGY_COLORS)
         self.energy_plot.setMinimumHeight(140)
 
         layout = QVBoxLayout(self)

@@ -113,6 +113,29 @@ _FONT_FILES = (
 )
 
 
+# the energy terms of Eq. (16) as the energy plots name and colour them
+ENERGY_LABELS = {
+    "pp": "E_PP  planar lines",
+    "pq": "E_PQ  planar faces",
+    "orth": "E_orth",
+    "static": "E_static",
+    "fair": "E_fair  fairness",
+    "prox": "E_prox  closeness",
+    "prox_tan": "E_prox,tan  tangent",
+    "handle": "E_handle",
+}
+ENERGY_COLORS = {
+    "pp": "#d55e00",
+    "pq": "#0072b2",
+    "fair": "#009e73",
+    "prox": "#cc79a7",
+    "prox_tan": "#e69f00",
+    "handle": "#7f7f7f",
+    "orth": "#56b4e9",
+    "static": "#000000",
+}
+
+
 @dataclass
 class Layer:
     """One 3D layer: ``name`` (see :data:`LAYER_ORDER`), a pyvista ``data`` set, its ``style``."""
