@@ -41,6 +41,8 @@ from typing import Any
 
 import numpy as np
 
+from .state import finite_number
+
 __all__ = [
     "A_RANGE",
     "FUNICULAR_DESIGNS",
@@ -84,11 +86,7 @@ class _Entries:
         return self.state[key]
 
     def number(self, key, lo=None, hi=None, *, integer: bool = False, positive: bool = False):
-        value = self.get(key)
-        kinds = (int,) if integer else (int, float)
-        if isinstance(value, bool) or not isinstance(value, kinds) or not math.isfinite(value):
-            kind = "whole number" if integer else "number"
-            raise ValueError(f"{self.where}.{key} must be a finite {kind}, got {value!r}")
+        value = finite_number(self.get(key), f"{self.where}.{key}", integer=integer)
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             raise ValueError(f"{self.where}.{key} must be in [{lo}, {hi}], got {value!r}")
         if positive and not value > 0:

@@ -62,6 +62,7 @@ from .state import (
     MeshArrays,
     Planes,
     ProjectState,
+    finite_number,
 )
 
 __all__ = [
@@ -593,31 +594,22 @@ class _Reader:
         return self.array(ref, key, "int64", ())
 
 
-def _number(value, what: str, *, integer: bool = False) -> float | int:
-    kinds = (int,) if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kinds) or not math.isfinite(value):
-        raise ValueError(
-            f"{what} must be a finite {'whole number' if integer else 'number'}, got {value!r}"
-        )
-    return value
-
-
 def _check_options(options) -> dict[str, Any]:
     if not isinstance(options, Mapping):
         raise ValueError(f"'options' must be an object, got {type(options).__name__}")
     options = dict(options)
     if (
         "iterations" in options
-        and _number(options["iterations"], "options.iterations", integer=True) < 1
+        and finite_number(options["iterations"], "options.iterations", integer=True) < 1
     ):
         raise ValueError(f"options.iterations must be at least 1, got {options['iterations']}")
-    if "damping" in options and _number(options["damping"], "options.damping") < 0:
+    if "damping" in options and finite_number(options["damping"], "options.damping") < 0:
         raise ValueError(f"options.damping must not be negative, got {options['damping']}")
-    if "n_planes" in options and _number(options["n_planes"], "options.n_planes", integer=True) < 1:
+    if "n_planes" in options and finite_number(options["n_planes"], "options.n_planes", integer=True) < 1:
         raise ValueError(f"options.n_planes must be at least 1, got {options['n_planes']}")
     if (
         options.get("edge_length") is not None
-        and _number(options["edge_length"], "options.edge_length") <= 0
+        and finite_number(options["edge_length"], "options.edge_length") <= 0
     ):
         raise ValueError(f"options.edge_length must be positive, got {options['edge_length']}")
     if "plane_mode" in options and options["plane_mode"] not in PLANE_MODES:
@@ -650,14 +642,14 @@ def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) 
         if not isinstance(pick, list) or len(pick) != 2:
             raise ValueError(f"pick {k} must be a [d, theta] pair, got {pick!r}")
         picks.append(
-            (float(_number(pick[0], f"pick {k} d")), float(_number(pick[1], f"pick {k} theta")))
+            (float(finite_number(pick[0], f"pick {k} d")), float(finite_number(pick[1], f"pick {k} theta")))
         )
     weights_raw = document.get("weights", {})
     if not isinstance(weights_raw, Mapping):
         raise ValueError("'weights' must be an object of term: lambda")
     weights = {}
     for term, value in weights_raw.items():
-        if _number(value, f"weight '{term}'") < 0:
+        if finite_number(value, f"weight '{term}'") < 0:
             raise ValueError(f"weight '{term}' must not be negative, got {value}")
         weights[term] = float(value)
 

@@ -37,6 +37,7 @@ __all__ = [
     "Planes",
     "ProjectState",
     "arrays_identical",
+    "finite_number",
     "mode_state",
     "plain",
     "same_mode_states",
@@ -78,6 +79,17 @@ def arrays_identical(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     if a is None or b is None:
         return a is None and b is None
     return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def finite_number(value, what: str, *, integer: bool = False) -> float | int:
+    """``value`` when it is a finite number (a whole one with ``integer``), else ValueError
+    naming ``what`` (the project file's and the panel states' checks)."""
+    kinds = (int,) if integer else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds) or not math.isfinite(value):
+        raise ValueError(
+            f"{what} must be a finite {'whole number' if integer else 'number'}, got {value!r}"
+        )
+    return value
 
 
 def _float_array(value, shape_tail: tuple[int, ...], what: str) -> np.ndarray:
