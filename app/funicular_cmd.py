@@ -244,13 +244,7 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.surface_io import load_surface
     from solver.airy import airy_from_forces
-    from solver.funicular import (
-        default_weights,
-        iter_pf_remesh,
-        supported_patch_sides,
-        uses_conforming_remesh,
-    )
-    from solver.optimize import Weights
+    from solver.funicular import iter_pf_remesh
     from solver.rationalize import PlaneSpec, Stage
     from solver.reciprocal import reciprocal_diagram
 
@@ -268,21 +262,15 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
     spec = PlaneSpec(**spec_kw)
-    # without --weights the pipeline takes its route's defaults (a shell on four corners and a
-    # supported four-sided plan with --auto get boundary-conforming grids and their own λ);
-    # given weights replace those of the same route
-    wts = None
-    if weights:
-        supported = (not pq and spec.auto is not None
-                     and supported_patch_sides(surface, supp, 0.0) is not None)
-        base = default_weights(pq=pq, conforming=uses_conforming_remesh(surface, supp, spec),
-                               supported=supported).as_dict()
-        wts = Weights.from_dict({**base, **weights})
+    # the pipeline takes its route's defaults (a shell on four corners and a supported
+    # four-sided plan with --auto get boundary-conforming grids and their own λ); --weights
+    # replaces those terms
     out = prepare_out_dir(out)
     gen = iter_pf_remesh(surface, None if fdoc is None else fdoc["w"], supp, area_load=float(load), planes=spec,
                          loads=None if fdoc is None else fdoc.get("loads"), plan_load=not surface_load,
                          edge_length=edge_length, pq=pq, iterations=iterations,
-                         airy_iterations=airy_iterations, weights=wts, max_iterations=max_iterations,
+                         airy_iterations=airy_iterations, weight_overrides=weights or None,
+                         max_iterations=max_iterations,
                          force_sign=force_sign, fix_supports=None if not free_supports else False)
     try:
         while True:

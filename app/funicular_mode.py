@@ -140,7 +140,6 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
     """
     from solver.airy import airy_from_forces
     from solver.funicular import iter_pf_remesh
-    from solver.optimize import Weights
     from solver.rationalize import PlaneSpec, Stage
     from solver.reciprocal import reciprocal_diagram
     from solver.surface import TriangleSurface
@@ -149,8 +148,10 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         np.asarray(job.vertices, np.float64), np.asarray(job.faces, np.int64), name="design"
     )
     supports = np.asarray(job.supports, np.int64)
-    base = design_default_weights(design, supports, pq=bool(job.pq)).as_dict()
-    base.update({k: float(v) for k, v in job.weights.items() if k in base})
+    # the sliders showed design_default_weights: the terms the designer changed replace the
+    # defaults of the route the pipeline takes (it knows the route only once Φ is built)
+    shown = design_default_weights(design, supports, pq=bool(job.pq)).as_dict()
+    changed = {k: float(v) for k, v in job.weights.items() if k in shown and v != shown[k]}
     res = yield from iter_pf_remesh(
         design,
         job.forces,
@@ -161,7 +162,7 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         pq=bool(job.pq),
         iterations=int(job.iterations),
         airy_iterations=int(job.airy_iterations),
-        weights=Weights.from_dict(base),
+        weight_overrides=changed,
     )
     yield Stage("diagrams", "Reciprocal force diagram and Airy stress surface")
     mesh = res.mesh

@@ -74,7 +74,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Generator
+from collections.abc import Generator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -636,6 +636,7 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                    force_sign: str = "auto", fix_supports: bool | None = None,
                    equilibrium_tol: float = 1e-3, conforming: bool | None = None,
                    max_iterations: int | None = None,
+                   weight_overrides: Mapping[str, float] | None = None,
                    ) -> Generator[Stage | Progress, None, FunicularResult]:
     """P+F remeshing of a funicular triangle mesh, as a generator (Section 3.2.3, Fig. 11).
 
@@ -786,6 +787,8 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
     t = time.perf_counter()
     wts = weights if weights is not None else default_weights(pq=pq, conforming=free_edges,
                                                               supported=supported)
+    if weight_overrides and weights is None:  # the route's defaults, some terms replaced
+        wts = Weights.from_dict({**wts.as_dict(), **{k: float(v) for k, v in weight_overrides.items()}})
     if pq and wts.pq == 0:
         wts = Weights(**{**wts.as_dict(), "pq": 1.0})
     if not pq and weights is None:
@@ -936,7 +939,8 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
               iterations: int = 20, airy_iterations: int = 10, weights: Weights | None = None,
               force_sign: str = "auto",
               fix_supports: bool | None = None, equilibrium_tol: float = 1e-3,
-              conforming: bool | None = None, max_iterations: int | None = None) -> FunicularResult:
+              conforming: bool | None = None, max_iterations: int | None = None,
+              weight_overrides: Mapping[str, float] | None = None) -> FunicularResult:
     """Remesh a funicular triangle mesh by a P+F (``pq``: P+PQ+F) quad mesh (Section 3.2.3).
 
     Parameters
@@ -973,7 +977,10 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
     airy_iterations : int
         Optimiser iterations for the PQ remeshing Φ₁ of the Airy surface.
     weights : Weights, optional
-        λ of Eq. (16) for M₁ (default :data:`FUNICULAR_WEIGHTS` / :data:`FUNICULAR_PQ_WEIGHTS`).
+        λ of Eq. (16) for M₁; by default those of the route taken (:func:`default_weights`).
+    weight_overrides : mapping of term to λ, optional
+        Without ``weights``: these terms replace the route's defaults (the route — free edges,
+        a supported boundary, field-aligned — is only known here, after Φ is built).
     force_sign : "auto", "compression", "tension" or "free"
         Sign of the design forces (see :func:`design_forces`) and of the optimised ones ("auto":
         the design's sign when it has one).
@@ -1018,7 +1025,7 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
                          airy_iterations=airy_iterations, weights=weights, force_sign=force_sign,
                          fix_supports=fix_supports,
                          equilibrium_tol=equilibrium_tol, conforming=conforming,
-                         max_iterations=max_iterations)
+                         max_iterations=max_iterations, weight_overrides=weight_overrides)
     while True:
         try:
             next(gen)

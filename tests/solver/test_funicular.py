@@ -493,3 +493,27 @@ def test_pf_remesh_of_a_cable_net_on_corners_is_all_tension():
     assert (res.forces < 0).all() and rep["tension_edges"] == mesh.edges.shape[0]
     assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
     assert rep["delta_P_max"] < TARGET and rep["distance_mean_over_diagonal"] < 0.01
+
+
+def test_weight_overrides_replace_only_their_terms_of_the_routes_defaults(monkeypatch):
+    import solver.funicular as fun
+
+    seen = []
+    real = fun.Problem
+
+    def recording_problem(*args, **kwargs):
+        seen.append(kwargs["weights"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fun, "Problem", recording_problem)
+    model = shell_on_corners(8, 8, 8.0, 8.0, rise=2.0)
+    design = _triangulated(model)
+    pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0, loads=model.loads,
+              planes=PlaneSpec(auto=7), iterations=1, max_iterations=1,
+              weight_overrides={"fair": 0.25})
+    route = fun.FUNICULAR_FREE_EDGE_WEIGHTS.as_dict()  # four corners: the free-edge route
+    used = seen[0].as_dict()
+    assert used["fair"] == 0.25
+    assert {k: v for k, v in used.items() if k != "fair"} == {
+        k: v for k, v in route.items() if k != "fair"
+    }
