@@ -135,7 +135,6 @@ __all__ = [
     "design_forces",
     "funicular_report",
     "iter_pf_remesh",
-    "uses_conforming_remesh",
     "map_supports",
     "paraboloid_grid",
     "pf_remesh",
@@ -926,12 +925,6 @@ def default_weights(*, pq: bool = False, conforming: bool = False, supported: bo
     if conforming:
         return FUNICULAR_FREE_EDGE_WEIGHTS
     return FUNICULAR_GRID_WEIGHTS if supported else FUNICULAR_WEIGHTS
-
-
-def uses_conforming_remesh(design: TriangleSurface, supports, planes: PlaneSpec) -> bool:
-    """Whether :func:`pf_remesh` picks the boundary-conforming remesh by default: planes chosen
-    automatically (``auto``) for a design supported at exactly four boundary corners."""
-    return planes.auto is not None and corner_patch_sides(design, supports) is not None
 
 
 def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
