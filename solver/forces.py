@@ -540,8 +540,6 @@ def _bounded(A, b, lo, hi, start=None):
     passive = np.zeros(ne, bool)
     if start is not None:
         passive = (sigma * np.asarray(start, np.float64) - beta > 0) & live
-    x = np.zeros(ne)
-    y = np.zeros(ne)
 
     def solve(passive):
         x = np.zeros(ne)
