@@ -70,8 +70,8 @@ def _surface(x, y):
 
 
 def build_problem(name: str):
-    from solver.mesh import QuadMesh
-    from solver.optimize import Problem, Weights, plane_constraints
+    from solver.core.mesh import QuadMesh
+    from solver.core.problem import Problem, Weights, plane_constraints
 
     ni, nj, _, weights, popt = CASES[name]
     rng = np.random.default_rng(0)
@@ -90,7 +90,7 @@ def build_problem(name: str):
 
 def _roof_surface(n: int):
     """A 40 m x 30 m roof z = f(x, y) with positive and negative curvature, 2 (n-1)^2 triangles."""
-    from solver.surface import TriangleSurface
+    from solver.core.surface import TriangleSurface
 
     x, y = np.meshgrid(np.linspace(-20, 20, n), np.linspace(-15, 15, n), indexing="ij")
     z = 6.0 - 0.012 * x**2 - 0.008 * y**2 + 0.6 * np.sin(0.25 * x)
@@ -107,8 +107,8 @@ def run_pipeline_case(name: str) -> dict:
     surf = _roof_surface(n)
     out = {"name": name, "description": desc, "triangles": surf.n_faces}
     if name == "quality20k":
-        from solver.curvature import jet_fit_curvature
-        from solver.quality import quality_map
+        from solver.pq.curvature import jet_fit_curvature
+        from solver.pq.quality import quality_map
 
         curv = jet_fit_curvature(surf)
         quality_map(surf, curv)  # warm-up
@@ -136,7 +136,7 @@ def run_pipeline_case(name: str) -> dict:
 
 
 def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
-    from solver.optimize import iter_solve
+    from solver.core.optimize import iter_solve
 
     prob = build_problem(name)
     t0 = time.perf_counter()
@@ -175,9 +175,9 @@ def _baseline(prob, repeats: int = 1) -> float:
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from solver.optimize import _Assembly
+    from solver.core.problem import Assembly
 
-    asm = _Assembly(prob)
+    asm = Assembly(prob)
     x = asm.x0.copy()
     ts = []
     for _ in range(repeats):

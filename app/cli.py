@@ -12,7 +12,7 @@ import sys
 import time
 
 from solver import __version__
-from solver.errors import InputError, SolverError
+from solver.core.errors import InputError, SolverError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -85,8 +85,9 @@ def _cmd_optimize(args) -> int:
         write_json,
         write_quad_obj,
     )
-    from solver.metrics import distance_to_reference, face_planarity, polyline_planarity
-    from solver.optimize import Problem, Weights, plane_constraints, solve
+    from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+    from solver.core.optimize import solve
+    from solver.core.problem import Problem, Weights, plane_constraints
 
     mesh = read_quad_mesh(args.mesh)
     out = prepare_out_dir(args.out)

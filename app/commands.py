@@ -11,7 +11,7 @@ import numpy as np
 
 from app import cli
 from solver import __version__
-from solver.errors import InputError, SolverError
+from solver.core.errors import InputError, SolverError
 
 
 def load_planes_file(path) -> dict:
@@ -67,7 +67,7 @@ def load_planes_file(path) -> dict:
 def _sun_planes(label: str, doc: dict) -> dict:
     """{"sun": [[dx, dy, dz], ...], "points": [[x, y, z], ...] (or one point), "axis": [ax, ay, 0]}:
     planes that contain the light directions, so light passes between the beams (Fig. 22)."""
-    from solver.planes import family_parallel_to_directions
+    from solver.core.planes import family_parallel_to_directions
 
     try:
         dirs = np.asarray(doc["sun"], float).reshape(-1, 3)
@@ -137,12 +137,12 @@ def run_rationalize(
     from app.figures import save_heatmap_png
     from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.surface_io import load_surface
-    from solver.optimize import Weights
-    from solver.rationalize import (
+    from solver.core.problem import Weights
+    from solver.core.stages import Stage
+    from solver.pq.pipeline import (
         DEFAULT_WEIGHTS,
         PlaneSpec,
         RationalizeOptions,
-        Stage,
         broken_mesh_message,
         iter_rationalize,
     )

@@ -44,24 +44,9 @@ import numpy as np
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
 from PySide6.QtGui import QUndoStack
 
-from solver.errors import InputError, SolverError
-from solver.mesh import QuadMesh
-from solver.metrics import distance_to_reference, face_planarity, polyline_planarity
-from solver.optimize import PlaneConstraint, Problem, Progress, Result, Weights, iter_solve
-from solver.planes import (
-    FamilyWarning,
-    PlaneFamily,
-    auto_vertical_family,
-    check_family,
-    interpolate_vertical,
-    spacing_for_edge_length,
-    surface_d_span,
-)
-from solver.surface import TriangleSurface
-
-from .project import Autosaver, ProjectError, load_project, save_project
-from .state import MODES as DESIGN_MODES
-from .state import (
+from app.project import Autosaver, ProjectError, load_project, save_project
+from app.state import MODES as DESIGN_MODES
+from app.state import (
     PANEL_MODES,
     WEIGHT_TERMS,
     Camera,
@@ -71,8 +56,22 @@ from .state import (
     mode_state,
     same_mode_states,
 )
-from .undo import SnapshotCommand
-from .worker import Failure, Runner
+from app.undo import SnapshotCommand
+from app.worker import Failure, Runner
+from solver.core.errors import InputError, SolverError
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+from solver.core.optimize import iter_solve
+from solver.core.planes import PlaneFamily, surface_d_span
+from solver.core.problem import PlaneConstraint, Problem, Progress, Result, Weights
+from solver.core.surface import TriangleSurface
+from solver.pq.plane_choice import (
+    FamilyWarning,
+    auto_vertical_family,
+    check_family,
+    interpolate_vertical,
+    spacing_for_edge_length,
+)
 
 __all__ = [
     "MODES",
@@ -425,9 +424,9 @@ def pq_report(surface: TriangleSurface, result: Result, planes, warnings=()) -> 
 
 def analyse(surface: TriangleSurface) -> Generator[Stage, None, Analysis]:
     """Curvature by jet fitting, the quality map and the asymptotic net (Sec. 2.2.1)."""
-    from solver.asymptotic import asymptotic_net
-    from solver.curvature import jet_fit_curvature
-    from solver.quality import quality_map
+    from solver.pq.asymptotic import asymptotic_net
+    from solver.pq.curvature import jet_fit_curvature
+    from solver.pq.quality import quality_map
 
     yield Stage("curvature", f"Curvature: jet fitting on {surface.n_faces:,} triangles")
     curvature = jet_fit_curvature(surface)
@@ -466,8 +465,8 @@ def run_pipeline(request: RunRequest, mode: Mode) -> Generator[Any, None, Solved
 
     Returns the :class:`Solved` optimisation, or None when the request does not optimise.
     """
-    from solver.field import conjugate_field, plane_parameter
-    from solver.remesh import remesh
+    from solver.pq.field import conjugate_field, plane_parameter
+    from solver.pq.remesh import remesh
 
     surface = request.surface
     analysis = request.analysis
@@ -674,7 +673,7 @@ class Controller(QObject):
 
     def open_surface(self, path) -> bool:
         """A new project on a surface file (OBJ, PLY, STL, OFF, VTK, VTP)."""
-        from .surface_io import load_surface
+        from app.surface_io import load_surface
 
         try:
             surface = load_surface(path)
@@ -686,10 +685,9 @@ class Controller(QObject):
 
     def open_example(self, name: str) -> bool:
         """A new project on a built-in example surface (resources/examples)."""
+        from app.commands import EXAMPLE_PLANES
+        from app.surface_io import load_surface
         from resources import example_path
-
-        from .commands import EXAMPLE_PLANES
-        from .surface_io import load_surface
 
         try:
             surface = load_surface(example_path(name))
@@ -759,9 +757,8 @@ class Controller(QObject):
 
     def export_mesh(self, path) -> bool:
         """Write the quad mesh as OBJ (File › Export › Mesh)."""
+        from app.output import write_quad_obj
         from solver import __version__
-
-        from .output import write_quad_obj
 
         if self.state.mesh is None:
             self.view.show_error("Nothing to export", "There is no quad mesh yet: press Run.")
@@ -781,7 +778,7 @@ class Controller(QObject):
 
     def export_polylines(self, path) -> bool:
         """Write the polylines with their (best-fit) planes as JSON (File › Export)."""
-        from .output import polylines_document, write_json
+        from app.output import polylines_document, write_json
 
         if self._quad is None:
             self.view.show_error("Nothing to export", "There is no quad mesh yet: press Run.")
@@ -790,7 +787,7 @@ class Controller(QObject):
         planes = self._job_planes_for_state() or self.mode.plane_constraints(
             mesh, None, None, str(self.state.options.get("plane_mode", "vertical"))
         )
-        from solver.metrics import best_fit_plane
+        from solver.core.metrics import best_fit_plane
 
         normals, offsets = [], []
         for pc in planes:
@@ -997,7 +994,7 @@ class Controller(QObject):
         self.field = None
         if self.family is None or self.analysis is None:
             return
-        from solver.field import conjugate_field, plane_parameter
+        from solver.pq.field import conjugate_field, plane_parameter
 
         try:
             phi = plane_parameter(self.surface, self.family.normals, self.family.offsets)
@@ -1672,6 +1669,6 @@ def _report_line(report: Mapping) -> str:
 
 def default_config_path() -> Path:
     """The ini file of the window's settings (recent files, geometry)."""
-    from .project import config_dir
+    from app.project import config_dir
 
     return config_dir() / "planarlines.ini"

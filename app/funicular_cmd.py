@@ -57,7 +57,7 @@ import numpy as np
 from app import cli
 from app.output import forces_document, read_json
 from solver import __version__
-from solver.errors import InputError
+from solver.core.errors import InputError
 
 __all__ = ["read_forces_file", "read_supports_file", "run_formfind", "run_funicular",
            "write_lines_obj"]
@@ -134,7 +134,7 @@ def read_forces_file(path, surface) -> dict:
     Returns a dict with ``w`` (per ``surface.edges``; absent edges 0), and optionally
     ``supports`` (indices) and ``loads`` (per vertex, unlisted vertices 0).
     """
-    from solver.forces import edge_lookup
+    from solver.funicular.forces import edge_lookup
 
     p = pathlib.Path(path)
     doc = read_json(p, "forces file")
@@ -194,7 +194,7 @@ def write_lines_obj(path, vertices, lines, *, header: str = "") -> None:
 
 
 def _supports_for(spec, surface, forces_doc, label_forces):
-    from solver.funicular import corner_vertices
+    from solver.funicular.routes import corner_vertices
 
     if spec is None:
         if forces_doc is not None and "supports" in forces_doc:
@@ -243,10 +243,11 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     from app.commands import load_planes_file
     from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.surface_io import load_surface
-    from solver.airy import airy_from_forces
-    from solver.funicular import iter_pf_remesh
-    from solver.rationalize import PlaneSpec, Stage
-    from solver.reciprocal import reciprocal_diagram
+    from solver.core.stages import Stage
+    from solver.funicular.airy import airy_from_forces
+    from solver.funicular.pipeline import iter_pf_remesh
+    from solver.funicular.reciprocal import reciprocal_diagram
+    from solver.pq.pipeline import PlaneSpec
 
     t0 = time.perf_counter()
     if not np.isfinite(load) or load == 0:
@@ -290,7 +291,7 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
                    header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)")
     design_airy = res.airy.airy.surface(surface.vertices)
     from app.surface_io import save_surface
-    from solver.surface import TriangleSurface
+    from solver.core.surface import TriangleSurface
 
     save_surface(out / "design_airy.obj", TriangleSurface(design_airy, surface.faces, name="design Airy surface"))
     rec = reciprocal_diagram(mesh.vertices, mesh.faces, res.forces, edges=mesh.edges, mode="plan")
@@ -380,10 +381,10 @@ def _read_plan(path):
 
 def _plan_model(path, *, w, boundary_w, load, rise, supports):
     """FDM on a plan mesh: constant force density, loads of the plan's barycentric areas."""
-    from solver.forces import polygon_halfedges, vertex_loads
-    from solver.formfind import fdm
-    from solver.funicular import corner_vertices
-    from solver.surface import TriangleSurface, fan_triangulate_flat
+    from solver.core.surface import TriangleSurface, fan_triangulate_flat
+    from solver.funicular.forces import polygon_halfedges, vertex_loads
+    from solver.funicular.formfind import fdm
+    from solver.funicular.routes import corner_vertices
 
     v, conn, offsets = _read_plan(path)
     label = pathlib.Path(path).name
@@ -433,9 +434,9 @@ def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16
                  boundary_w=None, rise=None, height=1.0, supports=None, quiet=False) -> dict:
     from app.output import prepare_out_dir, write_json
     from app.surface_io import save_surface
-    from solver.forces import equilibrium_residual
-    from solver.formfind import cable_net, shell_on_corners, vault_on_rectangle
-    from solver.surface import TriangleSurface
+    from solver.core.equilibrium import equilibrium_residual
+    from solver.core.surface import TriangleSurface
+    from solver.funicular.formfind import cable_net, shell_on_corners, vault_on_rectangle
 
     t0 = time.perf_counter()
     if not np.isfinite(load):

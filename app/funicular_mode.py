@@ -2,7 +2,7 @@
 
 The designer chooses a funicular design — a vault on a rectangle, a shell on its corners or a
 prestressed cable net on its corners (Sec. 3.1, Fig. 9), form-found by the force density method
-(:mod:`solver.formfind`), or the surface loaded in the window — picks the supports on it
+(:mod:`solver.funicular.formfind`), or the surface loaded in the window — picks the supports on it
 (clicks, or the *Boundary* / *Corners* buttons), sets the area load with a slider, and runs
 P+F remeshing (Section 3.2.3, Fig. 11; with *P+PQ+F* also planar faces, Figs. 12-13) on a
 background :class:`~app.worker.Runner`.  A shell keeps its form under the load slider (its
@@ -49,14 +49,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app import mode_states
+from app.scene_gui import ENERGY_COLORS, ENERGY_LABELS
+from app.state import mode_state
+from app.undo import StepDebouncer
+from app.worker import Failure, Runner
 from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
-
-from . import mode_states
-from .scene_gui import ENERGY_COLORS, ENERGY_LABELS
-from .state import mode_state
-from .undo import StepDebouncer
-from .worker import Failure, Runner
 
 __all__ = [
     "DESIGNS",
@@ -138,11 +137,12 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
     Yields the :class:`~solver.rationalize.Stage` and :class:`~solver.optimize.Progress`
     items of :func:`solver.funicular.iter_pf_remesh` (Section 3.2.3).
     """
-    from solver.airy import airy_from_forces
-    from solver.funicular import iter_pf_remesh
-    from solver.rationalize import PlaneSpec, Stage
-    from solver.reciprocal import reciprocal_diagram
-    from solver.surface import TriangleSurface
+    from solver.core.stages import Stage
+    from solver.core.surface import TriangleSurface
+    from solver.funicular.airy import airy_from_forces
+    from solver.funicular.pipeline import iter_pf_remesh
+    from solver.funicular.reciprocal import reciprocal_diagram
+    from solver.pq.pipeline import PlaneSpec
 
     design = TriangleSurface(
         np.asarray(job.vertices, np.float64), np.asarray(job.faces, np.int64), name="design"
@@ -187,7 +187,8 @@ def design_default_weights(design, supports, *, pq: bool):
     """The λ the P+F pipeline takes by default for this design and supports
     (:func:`solver.funicular.default_weights`): free edges (four corner supports) and a
     supported four-sided boundary get the weights of their boundary-conforming grids."""
-    from solver.funicular import corner_patch_sides, default_weights, supported_patch_sides
+    from solver.funicular.pipeline import default_weights
+    from solver.funicular.routes import corner_patch_sides, supported_patch_sides
 
     supports = np.asarray(supports, np.int64)
     free_edges = supports.size == 4 and corner_patch_sides(design, supports) is not None
@@ -198,16 +199,16 @@ def design_default_weights(design, supports, *, pq: bool):
 def form_find_design(
     kind: str, *, nx: int, ny: int, lx: float, ly: float, rise: float, area_load: float = 1.0
 ):
-    """A funicular design by the force density method (Section 3, :mod:`solver.formfind`).
+    """A funicular design by the force density method (Section 3, :mod:`solver.funicular.formfind`).
 
     Returns ``(vertices (n, 3), triangles (t, 3), supports (k,), forces, loads)``: the force
     densities per edge of the triangulated design (``TriangleSurface(vertices,
     triangles).edges``; the diagonals carry none) and the vertex loads it balances (Eq. 3).
     Both scale linearly with the load.
     """
-    from solver.forces import edge_lookup
-    from solver.formfind import cable_net, shell_on_corners, vault_on_rectangle
-    from solver.surface import TriangleSurface
+    from solver.core.surface import TriangleSurface
+    from solver.funicular.forces import edge_lookup
+    from solver.funicular.formfind import cable_net, shell_on_corners, vault_on_rectangle
 
     if kind == "vault":
         model = vault_on_rectangle(nx, ny, lx, ly, area_load=area_load, rise=rise)
@@ -487,7 +488,7 @@ class FunicularPanel(QWidget):
         for key in ("orth",):
             self.sliders.set_term_visible(key, False)
         self._show_default_weights()
-        from .pp90_mode import hide_solver_options
+        from app.pp90_mode import hide_solver_options
 
         hide_solver_options(self.sliders)
 
@@ -560,8 +561,8 @@ class FunicularPanel(QWidget):
 
     def _show_default_weights(self) -> None:
         """The sliders show the λ the pipeline takes for this design and its supports."""
-        from solver.funicular import default_weights
-        from solver.surface import TriangleSurface
+        from solver.core.surface import TriangleSurface
+        from solver.funicular.pipeline import default_weights
 
         pq = self.pq_check.isChecked()
         if self.design is None:
@@ -619,7 +620,7 @@ class FunicularPanel(QWidget):
         return True
 
     def _make_design(self) -> bool:
-        from solver.surface import TriangleSurface
+        from solver.core.surface import TriangleSurface
 
         kind = self.design_box.currentData()
         if kind == "surface":
@@ -654,8 +655,8 @@ class FunicularPanel(QWidget):
 
     def set_supports(self, which: str) -> None:
         """``"boundary"``, ``"corners"`` or ``"none"``."""
-        from solver.funicular import corner_vertices
-        from solver.surface import TriangleSurface
+        from solver.core.surface import TriangleSurface
+        from solver.funicular.routes import corner_vertices
 
         if self.design is None:
             return
@@ -735,9 +736,8 @@ class FunicularPanel(QWidget):
 
     def export_result(self):
         """``(QuadMesh, forces document)`` of the last P+F result for File › Export, or None."""
-        from solver.mesh import QuadMesh
-
-        from .output import forces_document
+        from app.output import forces_document
+        from solver.core.mesh import QuadMesh
 
         out = self.outcome
         if out is None:
@@ -1160,7 +1160,7 @@ class FunicularPanel(QWidget):
     @Slot(str, object)
     def _on_runner_error(self, kind: str, failure: Failure) -> None:
         message = f"{type(failure.error).__name__}: {failure.error}"
-        from solver.errors import InputError, SolverError
+        from solver.core.errors import InputError, SolverError
 
         if isinstance(failure.error, (InputError, SolverError)):
             message = str(failure.error)

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from app import cli
-from solver.errors import InputError, SolverError
+from solver.core.errors import InputError, SolverError
 
 __all__ = ["add_parser", "check_display", "run"]
 
@@ -115,7 +115,7 @@ def run(args) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0], *_qt_args()])
     app.setApplicationName("planarlines")
     app.setOrganizationName("planarlines")
-    from .main_window import MainWindow
+    from app.main_window import MainWindow
 
     window = MainWindow(screenshot_mode=screenshot is not None)
     if screenshot is not None:
@@ -134,7 +134,7 @@ def _qt_args() -> list[str]:
 
 
 def _open_target(window, args) -> bool:
-    from .commands import DEFAULT_EXAMPLE
+    from app.commands import DEFAULT_EXAMPLE
 
     if args.target:
         return window.open_path(args.target)

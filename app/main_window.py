@@ -66,17 +66,16 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app import scene_gui
+from app.controller import MODES, Controller, View, default_config_path
+from app.project import PROJECT_SUFFIX, find_recovery
+from app.scene_gui import ENERGY_COLORS, ENERGY_LABELS
+from app.state import Camera, same_mode_states
 from widgets.energy_plot import EnergyPlot
 from widgets.heatmap import QualityHeatmap
 from widgets.tables import PlaneTable
 from widgets.viewport import Viewport
 from widgets.weights import WeightSliders
-
-from . import scene_gui
-from .controller import MODES, Controller, View, default_config_path
-from .project import PROJECT_SUFFIX, find_recovery
-from .scene_gui import ENERGY_COLORS, ENERGY_LABELS
-from .state import Camera, same_mode_states
 
 __all__ = ["MainWindow", "settings"]
 
@@ -1513,9 +1512,8 @@ class MainWindow(QMainWindow, View):
     def export_mode_result(self, path, what: str) -> bool:
         """File › Export in the funicular / PP+90° mode: its mesh (OBJ), its polylines with
         their best-fit planes and δ_P (JSON) or, funicular, its forces (forces.json format)."""
+        from app.output import fitted_polylines_document, write_json, write_quad_obj
         from solver import __version__
-
-        from .output import fitted_polylines_document, write_json, write_quad_obj
 
         key = self.current_mode()
         result = self.mode_panel(key).export_result() if key in OTHER_KEYS else None
@@ -1605,11 +1603,11 @@ class MainWindow(QMainWindow, View):
         """The panel of a funicular / PP+90° mode (made on first use)."""
         if key not in self.mode_panels:
             if key == "funicular":
-                from .funicular_mode import FunicularPanel as cls
+                from app.funicular_mode import FunicularPanel as cls
 
                 title = "Funicular (P+F)"
             elif key == "pp90":
-                from .pp90_mode import PP90Panel as cls
+                from app.pp90_mode import PP90Panel as cls
 
                 title = "PP+90° (Wunderlich)"
             else:

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from .state import finite_number
+from app.state import finite_number
 
 __all__ = [
     "A_RANGE",

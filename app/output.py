@@ -19,8 +19,8 @@ import tempfile
 
 import numpy as np
 
-from solver.errors import InputError
-from solver.mesh import QuadMesh
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
 
 __all__ = [
     "atomic_write_text",
@@ -185,7 +185,7 @@ def fitted_polylines_document(mesh: QuadMesh, *, families=("U", "V")) -> dict:
     """polylines.json for a mesh without plane constraints (the result of a design mode): each
     polyline with its best-fit plane and its δ_P (max distance to that plane over the
     polyline's bounding-box diameter), so fabrication sees how planar each beam is."""
-    from solver.metrics import best_fit_plane, polyline_planarity
+    from solver.core.metrics import best_fit_plane, polyline_planarity
 
     out = []
     for fam in mesh.families:

@@ -19,7 +19,7 @@ Input files
 ``CURVE.json``: ``{"points": [[x, y, 0], ...], "closed": false}`` — the base curve in z = 0 (a
 cubic spline through the points; ``closed`` optional).
 
-``U.json``, ``V.json``: a plane family, any form :meth:`solver.propagation.PlaneFamily.from_json`
+``U.json``, ``V.json``: a plane family, any form :meth:`solver.pp90.propagation.PlaneFamily.from_json`
 reads: ``{"normals": [...], "offsets": [...]}``, ``{"planes": [{"normal", "offset"|"point"}]}``,
 ``{"parallel": {"normal", "offsets"}}`` or ``{"pencil": {"point", "direction", "angles_deg"}}``.
 
@@ -52,7 +52,7 @@ It gives a ``"target"`` position or an ``"offset"`` from where the vertex is.
 
 Outputs in ``--out DIR``: ``mesh.obj``; ``polylines.json`` (both families, every polyline with its
 plane, see :mod:`app.output`); ``splines.json`` (the smooth network of Fig. 25:
-:meth:`solver.splines.SmoothNetwork.to_json`); ``report.json`` (δ_P per family, midline-angle
+:meth:`solver.pp90.splines.SmoothNetwork.to_json`); ``report.json`` (δ_P per family, midline-angle
 deviation from 90° max and mean, the equal-diagonal residual, the angle histogram, the node
 crossing angles of the smooth network, and what the construction and the edit did).
 
@@ -73,7 +73,7 @@ import numpy as np
 from app import cli
 from app.output import read_json
 from solver import __version__
-from solver.errors import InputError
+from solver.core.errors import InputError
 
 __all__ = ["load_edits", "run_propagate", "run_wunderlich"]
 
@@ -115,7 +115,7 @@ def _load_curve(path) -> tuple[np.ndarray, bool]:
 
 
 def _load_planes(path, option: str):
-    from solver.planes import PlaneFamily
+    from solver.core.planes import PlaneFamily
 
     name = pathlib.Path(path).name
     doc = _read_json(path, option)
@@ -199,7 +199,7 @@ def load_edits(path, *, default_horizontal: str | None) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------- editing
 def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[Any, dict]:
     """Run :func:`solver.pp90.edit_pp90` with the edits; returns (PP90Result, report part)."""
-    from solver.pp90 import bottom_boundary, edit_pp90
+    from solver.pp90.edit import bottom_boundary, edit_pp90
 
     label = edits["_label"]
     n = mesh.n_vertices
@@ -282,7 +282,7 @@ def _write_outputs(out: pathlib.Path, command: str, mesh, planes, normals, offse
     report.update(report_body)
     report.update(quality)
     if network is not None:
-        from solver.splines import node_angles
+        from solver.pp90.splines import node_angles
 
         report["node_angles_deg"] = node_angles(network).tolist()
         report["spline_stats"] = splines["stats"]
@@ -293,7 +293,7 @@ def _write_outputs(out: pathlib.Path, command: str, mesh, planes, normals, offse
 
 
 def _finish(out, command: str, mesh, planes, normals, offsets, body: dict, edit_res, t0: float) -> dict:
-    from solver.pp90 import pp90_network, pp90_report
+    from solver.pp90.edit import pp90_network, pp90_report
 
     if edit_res is not None:
         network, quality = edit_res.network, edit_res.report
@@ -318,8 +318,8 @@ def _finish(out, command: str, mesh, planes, normals, offsets, body: dict, edit_
 def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, edit=None) -> dict:
     """The ``wunderlich`` command as a function; returns the report (see the module docstring)."""
     from app.output import prepare_out_dir
-    from solver.pp90 import planes_from_families
-    from solver.wunderlich import wunderlich_mesh
+    from solver.pp90.edit import planes_from_families
+    from solver.pp90.wunderlich import wunderlich_mesh
 
     t0 = time.perf_counter()
     points, closed = _load_curve(curve)
@@ -394,8 +394,8 @@ def _cmd_wunderlich(args) -> int:
 def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
     """The ``propagate`` command as a function; returns the report (see the module docstring)."""
     from app.output import prepare_out_dir, write_json
-    from solver.pp90 import planes_from_families
-    from solver.propagation import propagate
+    from solver.pp90.edit import planes_from_families
+    from solver.pp90.propagation import propagate
 
     t0 = time.perf_counter()
     up = _load_planes(u_planes, "--u-planes")

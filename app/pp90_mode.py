@@ -47,14 +47,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app import mode_states
+from app.scene_gui import ENERGY_COLORS, ENERGY_LABELS
+from app.state import mode_state
+from app.undo import StepDebouncer
+from app.worker import Failure, Runner
 from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
-
-from . import mode_states
-from .scene_gui import ENERGY_COLORS, ENERGY_LABELS
-from .state import mode_state
-from .undo import StepDebouncer
-from .worker import Failure, Runner
 
 __all__ = [
     "DEFAULT_CURVE",
@@ -109,8 +108,8 @@ class PP90Outcome:
 
 def pp90_job(job: PP90Job) -> Generator[Any, None, PP90Outcome]:
     """Edit under PP + E_orth + fairness (Section 4.2) as a generator job for the Runner."""
-    from solver.pp90 import edit_pp90
-    from solver.rationalize import Stage
+    from solver.core.stages import Stage
+    from solver.pp90.edit import edit_pp90
 
     yield Stage("edit", f"PP+90° edit: {job.mesh.n_vertices} vertices, {len(job.handles)} handles")
     res = edit_pp90(
@@ -409,7 +408,7 @@ class PP90Panel(QWidget):
         self.sliders.setObjectName("pp_weights")
         for key in ("pq", "static", "prox", "prox_tan"):
             self.sliders.set_term_visible(key, False)
-        from solver.pp90 import DEFAULT_WEIGHTS
+        from solver.pp90.edit import DEFAULT_WEIGHTS
 
         d = DEFAULT_WEIGHTS.as_dict()
         self.sliders.set_weights({k: d.get(k, 0.0) for k in self.sliders.terms()})
@@ -495,8 +494,8 @@ class PP90Panel(QWidget):
 
         The edits (fixed vertices, handles) belong to the old mesh and are dropped.
         """
-        from solver.errors import InputError
-        from solver.wunderlich import wunderlich_mesh
+        from solver.core.errors import InputError
+        from solver.pp90.wunderlich import wunderlich_mesh
 
         if self._building:
             return False
@@ -574,7 +573,7 @@ class PP90Panel(QWidget):
         self._steps.changed(f"{'Remove' if was else 'Add'} handle {index}")
 
     def fix_bottom(self) -> None:
-        from solver.pp90 import bottom_boundary
+        from solver.pp90.edit import bottom_boundary
 
         if self.mesh is None:
             return
@@ -718,9 +717,9 @@ class PP90Panel(QWidget):
         The widgets are set with their signals blocked, an edit in progress is dropped, the
         3D view is redrawn when the mode is shown, nothing is solved and no step is sent.
         """
-        from solver.errors import InputError
-        from solver.mesh import QuadMesh
-        from solver.wunderlich import wunderlich_mesh
+        from solver.core.errors import InputError
+        from solver.core.mesh import QuadMesh
+        from solver.pp90.wunderlich import wunderlich_mesh
 
         state = mode_state(self._initial_state if state is None else state, "modes.pp90")
         with self._steps.suspended():
@@ -1065,7 +1064,7 @@ class PP90Panel(QWidget):
 
     @Slot(str, object)
     def _on_runner_error(self, kind: str, failure: Failure) -> None:
-        from solver.errors import InputError, SolverError
+        from solver.core.errors import InputError, SolverError
 
         exc = failure.error
         message = (

@@ -50,8 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from .mode_states import check_mode_state
-from .state import (
+from app.mode_states import check_mode_state
+from app.state import (
     MODES,
     PANEL_MODES,
     PLANE_MODES,

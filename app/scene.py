@@ -151,7 +151,7 @@ def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None
     _headless_vtk()
     import pyvista as pv
 
-    from solver.metrics import face_planarity
+    from solver.core.metrics import face_planarity
 
     opt = result.optimized
     v = opt.vertices

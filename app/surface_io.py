@@ -1,10 +1,10 @@
 """Reading and writing reference surfaces (issue 3, step 1).
 
 :func:`load_surface` reads OBJ, PLY, STL, OFF and VTK/VTP files into a validated
-:class:`solver.surface.TriangleSurface`: polygons are fan-triangulated, the exactly repeated
+:class:`solver.core.surface.TriangleSurface`: polygons are fan-triangulated, the exactly repeated
 vertices of STL files are merged, and every problem (a missing file, an unknown extension, a
 garbled file, no faces, and everything the validator finds) is an
-:class:`solver.errors.InputError` whose message starts with the file name.
+:class:`solver.core.errors.InputError` whose message starts with the file name.
 
 OBJ and OFF are parsed here (small, predictable formats; VTK's OBJ reader splits vertices at
 texture seams, which would cut the surface apart); PLY, STL, VTK and VTP go through
@@ -20,8 +20,8 @@ import warnings
 
 import numpy as np
 
-from solver.errors import InputError
-from solver.surface import TriangleSurface, fan_triangulate_flat
+from solver.core.errors import InputError
+from solver.core.surface import TriangleSurface, fan_triangulate_flat
 
 __all__ = ["SURFACE_EXTENSIONS", "load_surface", "save_surface"]
 
@@ -180,7 +180,7 @@ def load_surface(path) -> TriangleSurface:
     InputError
         With the file name in the message: the file is missing, has an unknown extension,
         cannot be parsed, has no faces, or fails validation (see
-        :class:`solver.surface.TriangleSurface`).
+        :class:`solver.core.surface.TriangleSurface`).
     """
     p = pathlib.Path(path)
     label = p.name or str(p)

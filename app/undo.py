@@ -17,7 +17,7 @@ from PySide6.QtCore import QObject, QTimer, Signal, Slot
 from PySide6.QtGui import QUndoCommand
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .controller import Controller, Snapshot
+    from app.controller import Controller, Snapshot
 
 __all__ = ["STEP_DEBOUNCE_MS", "SnapshotCommand", "StepDebouncer"]
 

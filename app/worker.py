@@ -40,7 +40,7 @@ from typing import Any
 
 from PySide6.QtCore import QObject, QThread, Signal, Slot
 
-from solver.optimize import Progress
+from solver.core.problem import Progress
 
 __all__ = ["Failure", "Job", "Runner"]
 

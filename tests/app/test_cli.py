@@ -9,7 +9,7 @@ import pytest
 
 from app.cli import main
 from app.output import read_quad_mesh, write_quad_obj
-from solver.mesh import QuadMesh
+from solver.core.mesh import QuadMesh
 
 
 @pytest.fixture

@@ -28,9 +28,8 @@ from app.controller import (
 from app.project import find_recovery, load_project
 from app.state import ProjectState
 from app.worker import Runner
-from solver.optimize import Weights
-
-from .mode_samples import pp90_state
+from solver.core.problem import Weights
+from tests.app.mode_samples import pp90_state
 
 TIMEOUT = 60_000
 
@@ -191,7 +190,7 @@ def test_run_pipeline_yields_the_stages_in_order_and_meets_the_tolerances():
 def test_run_pipeline_without_planes_or_mesh_is_refused():
     from app.surface_io import load_surface
     from resources import example_path
-    from solver.errors import InputError
+    from solver.core.errors import InputError
 
     surface = load_surface(example_path("dome"))
     with pytest.raises(InputError, match="no planes"):
@@ -262,7 +261,7 @@ def test_run_commits_a_mesh_that_meets_the_tolerances_and_undo_takes_it_back(qtb
     mesh = c.state.mesh
     assert mesh is not None and mesh.faces.shape[1] == 4 and mesh.grid_ij is not None
     # the committed mesh is the one the report describes
-    from solver.metrics import face_planarity
+    from solver.core.metrics import face_planarity
 
     assert face_planarity(mesh.vertices, mesh.faces).max() == pytest.approx(report["delta_f_max"])
     assert c.state.history[-1]["status"] in ("converged", "max_iterations")
@@ -433,7 +432,7 @@ def test_exports_write_the_mesh_and_the_planar_polylines(qtbot, wave, view, tmp_
     import json
 
     from app.output import read_quad_mesh
-    from solver.metrics import polyline_planarity
+    from solver.core.metrics import polyline_planarity
 
     c = wave
     assert not c.export_mesh(tmp_path / "none.obj")  # nothing to export yet

@@ -9,8 +9,8 @@ import app.funicular_cmd  # noqa: F401  (registers the commands until app.cli im
 from app.cli import main
 from app.output import read_quad_mesh, write_quad_obj
 from app.surface_io import load_surface
-from solver.airy import isotropic_angles
-from solver.formfind import rectangular_grid
+from solver.funicular.airy import isotropic_angles
+from solver.funicular.formfind import rectangular_grid
 
 TARGET = 1e-3
 
@@ -301,8 +301,8 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
     turned by 25°) carrying its plan load by an isotropic thrust, so Φ ∝ u² + w² is not an
     affine image of z; --auto with --pq puts the planes along the common conjugate net."""
     from app.surface_io import save_surface
-    from solver.mesh import QuadMesh
-    from solver.surface import TriangleSurface
+    from solver.core.mesh import QuadMesh
+    from solver.core.surface import TriangleSurface
 
     ang, a, b, c = np.radians(25.0), 12.0, 24.0, 3.0
     nu, nw, lu, lw = 20, 16, 10.0, 8.0

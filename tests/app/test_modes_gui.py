@@ -209,7 +209,7 @@ def test_funicular_free_edge_designs_balance_with_their_sign(qtbot, window, kind
     panel, _dock, view = window.mode_panels["funicular"]
     panel.design_box.setCurrentIndex(panel.design_box.findData(kind))
     assert panel.make_design()
-    from solver.funicular import FUNICULAR_FREE_EDGE_WEIGHTS
+    from solver.funicular.pipeline import FUNICULAR_FREE_EDGE_WEIGHTS
 
     assert panel.sliders.weights()["static"] == pytest.approx(FUNICULAR_FREE_EDGE_WEIGHTS.static)
     with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
@@ -246,8 +246,7 @@ def test_funicular_cable_net_keeps_its_prestress_under_the_load_slider(qtbot, wi
 
 def test_funicular_cable_net_state_survives_a_round_trip(qtbot, window):
     from app.mode_states import check_mode_state
-
-    from .mode_samples import funicular_state
+    from tests.app.mode_samples import funicular_state
 
     check_mode_state("funicular", funicular_state(np.random.default_rng(1), design_kind="cable"))
     window.set_mode("funicular")
@@ -308,7 +307,7 @@ def test_pp90_preview_follows_sliders_and_table(window):
 
 def test_beam_strips_lie_in_the_polyline_planes():
     from app.pp90_mode import beam_strips, vertex_normals
-    from solver.wunderlich import wunderlich_mesh
+    from solver.pp90.wunderlich import wunderlich_mesh
 
     w = wunderlich_mesh(
         np.array([[-10.0, 0], [-5, 4], [0, 5], [5, 3.5], [10, 0]]), (0.0, -6.0), -0.3, 1.0, 8, 15
@@ -728,7 +727,7 @@ def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot,
     import json
 
     from app.output import read_quad_mesh
-    from solver.forces import equilibrium_residual
+    from solver.core.equilibrium import equilibrium_residual
 
     window.set_mode("funicular")
     panel = window.mode_panels["funicular"][0]

@@ -512,7 +512,7 @@ def test_two_untitled_sessions_do_not_overwrite_each_other():
 
 
 def _with_modes(rng) -> ProjectState:
-    from .mode_samples import funicular_state, pp90_state
+    from tests.app.mode_samples import funicular_state, pp90_state
 
     state = random_state(rng)
     state.modes = {"funicular": funicular_state(rng), "pp90": pp90_state(rng)}

@@ -6,9 +6,9 @@ from scipy.sparse.csgraph import connected_components
 
 from app.surface_io import SURFACE_EXTENSIONS, load_surface, save_surface
 from resources import EXAMPLE_CURVATURE, EXAMPLES, example_path
-from solver.curvature import jet_fit_curvature
-from solver.errors import InputError
-from solver.surface import TriangleSurface
+from solver.core.errors import InputError
+from solver.core.surface import TriangleSurface
+from solver.pq.curvature import jet_fit_curvature
 
 # a unit square split into a quad and two triangles, z = x y (a small open patch)
 SQUARE_VERTICES = np.array(

@@ -66,7 +66,7 @@ def render_scene(window_size=WINDOW_SIZE) -> np.ndarray:
     import pyvista as pv
 
     from app import scene_gui
-    from solver.metrics import face_planarity
+    from solver.core.metrics import face_planarity
 
     ref_v, ref_f, k = reference_surface()
     quad_v, quads, u_lines = quad_grid()

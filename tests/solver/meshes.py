@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from solver.mesh import QuadMesh
+from solver.core.mesh import QuadMesh
 
 
 def grid(ni=6, nj=5, *, noise=0.0, seed=0, height=None):

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from solver.surface import TriangleSurface
+from solver.core.surface import TriangleSurface
 
 
 def height_field_surface(f, *, half=(12.0, 9.0), n=70, ellipse=True, seed=0, name="procedural"):

@@ -3,10 +3,16 @@
 import numpy as np
 import pytest
 
-from solver.airy import airy_from_forces, face_planes, forces_from_airy, isotropic_angles
-from solver.errors import InputError
-from solver.forces import force_densities, polygon_halfedges, vertex_loads
-from solver.formfind import cable_net, fdm, rectangular_grid, shell_on_corners, vault_on_rectangle
+from solver.core.errors import InputError
+from solver.funicular.airy import airy_from_forces, face_planes, forces_from_airy, isotropic_angles
+from solver.funicular.forces import force_densities, polygon_halfedges, vertex_loads
+from solver.funicular.formfind import (
+    cable_net,
+    fdm,
+    rectangular_grid,
+    shell_on_corners,
+    vault_on_rectangle,
+)
 
 A_PAR, C_PAR, Q = 10.0, 2.0, 1.0
 

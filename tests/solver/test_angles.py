@@ -1,13 +1,13 @@
 import numpy as np
 import pytest
 
-from solver.angles import (
+from solver.core.angles import (
     angle_histogram,
     equal_diagonal_residual,
     midline_angles,
     midline_deviation_stats,
 )
-from solver.errors import InputError
+from solver.core.errors import InputError
 
 QUAD = np.array([[0, 1, 2, 3]])
 

@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from solver.asymptotic import asymptotic_net
-from solver.curvature import height_field_curvature
-from solver.errors import InputError
-
-from .test_quality import dome, height_field, saddle
+from solver.core.errors import InputError
+from solver.pq.asymptotic import asymptotic_net
+from solver.pq.curvature import height_field_curvature
+from tests.solver.test_quality import dome, height_field, saddle
 
 
 def _on_surface(points, f, tol):

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from solver.conjugate import conjugate_angle, conjugate_directions
-from solver.curvature import height_field_curvature, jet_fit_curvature
-from solver.errors import InputError
-from solver.surface import TriangleSurface, fan_triangulate
+from solver.core.errors import InputError
+from solver.core.surface import TriangleSurface, fan_triangulate
+from solver.pq.conjugate import conjugate_angle, conjugate_directions
+from solver.pq.curvature import height_field_curvature, jet_fit_curvature
 
 
 def translational(x, y):

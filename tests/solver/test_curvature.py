@@ -4,13 +4,9 @@ monkey saddle) and the exact height-field curvature."""
 import numpy as np
 import pytest
 
-from solver.curvature import (
-    SurfaceCurvature,
-    height_field_curvature,
-    jet_fit_curvature,
-)
-from solver.errors import InputError
-from solver.surface import TriangleSurface, fan_triangulate
+from solver.core.errors import InputError
+from solver.core.surface import TriangleSurface, fan_triangulate
+from solver.pq.curvature import SurfaceCurvature, height_field_curvature, jet_fit_curvature
 
 
 def jittered_grid(n, *, half=1.0, jitter=0.25, seed=7):

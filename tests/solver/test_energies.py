@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from solver.energies import (
+from solver.core.energies import (
     Equilibrium,
     FacePlanarity,
     Fairness,
@@ -16,9 +16,8 @@ from solver.energies import (
     ReferenceSurface,
     TangentProximity,
 )
-from solver.optimize import plane_constraints
-
-from .meshes import grid, star
+from solver.core.problem import plane_constraints
+from tests.solver.meshes import grid, star
 
 
 def _jac(term, x):

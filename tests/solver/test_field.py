@@ -3,18 +3,17 @@
 import numpy as np
 import pytest
 
-from solver.curvature import height_field_curvature
-from solver.errors import InputError
-from solver.field import (
+from solver.core.errors import InputError
+from solver.core.planes import PlaneFamily
+from solver.pq.curvature import height_field_curvature
+from solver.pq.field import (
     ConjugateField,
     conjugate_field,
     face_gradients,
     plane_parameter,
     signed_plane_distances,
 )
-from solver.planes import PlaneFamily
-
-from .surfaces import grid_surface
+from tests.solver.surfaces import grid_surface
 
 
 # translational surface z = f(x) + g(y): its x- and y-lines are conjugate

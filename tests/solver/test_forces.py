@@ -3,17 +3,23 @@
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.forces import (
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.errors import InputError
+from solver.funicular.forces import (
     boundary_is_asymptotic,
-    equilibrium_residual,
     force_densities,
     polygon_halfedges,
     require_equilibrium,
     star_planarity,
     vertex_loads,
 )
-from solver.formfind import cable_net, fdm, rectangular_grid, shell_on_corners, vault_on_rectangle
+from solver.funicular.formfind import (
+    cable_net,
+    fdm,
+    rectangular_grid,
+    shell_on_corners,
+    vault_on_rectangle,
+)
 
 A_PAR, C_PAR, Q = 10.0, 2.0, 1.5
 

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.forces import equilibrium_residual, vertex_loads
-from solver.formfind import (
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.errors import InputError
+from solver.funicular.forces import vertex_loads
+from solver.funicular.formfind import (
     cable_net,
     fdm,
     rectangular_grid,

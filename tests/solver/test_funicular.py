@@ -6,27 +6,24 @@ Convention: Σ_j w_ij (v_i − v_j) = (0, 0, p_i) at free vertices, p > 0 down, 
 import numpy as np
 import pytest
 
-from solver.airy import airy_from_forces, forces_from_airy, isotropic_angles
-from solver.errors import InputError
-from solver.forces import edge_lookup, vertex_loads
-from solver.formfind import cable_net, fdm, shell_on_corners, vault_on_rectangle
-from solver.funicular import (
-    airy_surface,
+from solver.core.errors import InputError
+from solver.core.metrics import face_planarity, polyline_planarity
+from solver.core.surface import TriangleSurface
+from solver.funicular.airy import airy_from_forces, airy_surface, forces_from_airy, isotropic_angles
+from solver.funicular.design import design_forces
+from solver.funicular.forces import edge_lookup, vertex_loads
+from solver.funicular.formfind import cable_net, fdm, shell_on_corners, vault_on_rectangle
+from solver.funicular.paraboloid import paraboloid_grid, pp_pq_f_paraboloid
+from solver.funicular.pipeline import pf_remesh
+from solver.funicular.projection import map_supports, project_vertically
+from solver.funicular.routes import (
     common_conjugate_directions,
     corner_patch_sides,
     corner_vertices,
-    design_forces,
-    map_supports,
-    paraboloid_grid,
-    pf_remesh,
     plan_axes,
-    pp_pq_f_paraboloid,
-    project_vertically,
     vertical_plane_choice,
 )
-from solver.metrics import face_planarity, polyline_planarity
-from solver.rationalize import PlaneSpec
-from solver.surface import TriangleSurface
+from solver.pq.pipeline import PlaneSpec
 
 TARGET = 1e-3
 
@@ -279,7 +276,7 @@ def elliptic():
     nu, nw, lu, lw = 20, 16, 10.0, 8.0
     U, W = np.meshgrid(np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij")
     X, Y = np.cos(ang) * U - np.sin(ang) * W, np.sin(ang) * U + np.cos(ang) * W
-    from solver.mesh import QuadMesh
+    from solver.core.mesh import QuadMesh
 
     g = QuadMesh.from_grid(np.stack([X, Y, c - U**2 / a - W**2 / b], axis=2))
     hu, hw = lu / nu, lw / nw
@@ -496,7 +493,7 @@ def test_pf_remesh_of_a_cable_net_on_corners_is_all_tension():
 
 
 def test_weight_overrides_replace_only_their_terms_of_the_routes_defaults(monkeypatch):
-    import solver.funicular as fun
+    import solver.funicular.pipeline as fun
 
     seen = []
     real = fun.Problem

@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.mesh import QuadMesh
-
-from .meshes import grid, star
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
+from tests.solver.meshes import grid, star
 
 
 def test_grid_families_are_rows_and_columns():

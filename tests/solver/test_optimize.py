@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from solver import optimize
-from solver.errors import InputError
-from solver.mesh import QuadMesh
-from solver.metrics import equilibrium_residual, face_planarity, polyline_planarity
-from solver.optimize import Problem, Weights, iter_solve, plane_constraints, solve
-
-from .meshes import grid
+from solver.core import optimize
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import equilibrium_residual, face_planarity, polyline_planarity
+from solver.core.optimize import iter_solve, solve
+from solver.core.problem import Problem, Weights, plane_constraints
+from tests.solver.meshes import grid
 
 
 def optimize_backends():
-    from solver.linalg import available_backends
+    from solver.core.linalg import available_backends
 
     return available_backends()
 
@@ -307,7 +307,7 @@ def test_every_linear_solver_backend_gives_the_same_result(backend):
 
 
 def test_unknown_backend_is_refused():
-    from solver.linalg import SPDSolver
+    from solver.core.linalg import SPDSolver
 
     with pytest.raises(ValueError, match="unknown linear solver"):
         SPDSolver(None, backend="magic")

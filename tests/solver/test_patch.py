@@ -1,12 +1,12 @@
-"""Four-sided patch grids (solver.patch) against closed forms on a flat square."""
+"""Four-sided patch grids (solver.funicular.patch) against closed forms on a flat square."""
 
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.formfind import rectangular_grid
-from solver.patch import boundary_sides, dirichlet_field, grid_in_coordinates
-from solver.surface import TriangleSurface
+from solver.core.errors import InputError
+from solver.core.surface import TriangleSurface
+from solver.funicular.formfind import rectangular_grid
+from solver.funicular.patch import boundary_sides, dirichlet_field, grid_in_coordinates
 
 
 @pytest.fixture

@@ -3,21 +3,23 @@
 import numpy as np
 import pytest
 
-from solver.curvature import height_field_curvature
-from solver.errors import InputError
-from solver.planes import (
+from solver.core.errors import InputError
+from solver.core.planes import (
     PlaneFamily,
-    auto_vertical_family,
-    check_family,
     family_from_planes,
     family_parallel_to_directions,
+    surface_d_span,
+    vertical_normal,
+)
+from solver.pq.curvature import height_field_curvature
+from solver.pq.plane_choice import (
+    auto_vertical_family,
+    check_family,
     interpolate_vertical,
     spacing_for_edge_length,
-    surface_d_span,
 )
-from solver.quality import face_alpha, quality_map, vertical_normal
-
-from .test_quality import dome, height_field, saddle
+from solver.pq.quality import face_alpha, quality_map
+from tests.solver.test_quality import dome, height_field, saddle
 
 ORIGIN = np.zeros(3)
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.mesh import QuadMesh
-from solver.pp90 import (
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
+from solver.pp90.edit import (
     SOFT_ORTHOGONALITY,
     bottom_boundary,
     edit_pp90,
@@ -14,8 +14,8 @@ from solver.pp90 import (
     pp90_network,
     pp90_report,
 )
-from solver.propagation import PlaneFamily, propagate
-from solver.wunderlich import wunderlich_mesh
+from solver.pp90.propagation import PlaneFamily, propagate
+from solver.pp90.wunderlich import wunderlich_mesh
 
 # a base curve about 20 m across, as in Fig. 15(f)
 ARCH = np.array([[-10.0, 0.0], [-5.0, 4.0], [0.0, 5.0], [5.0, 3.5], [10.0, 0.0]])

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from solver.angles import equal_diagonal_residual
-from solver.errors import InputError
-from solver.propagation import PlaneFamily, plane_lines, propagate
-from solver.wunderlich import wunderlich_mesh
+from solver.core.angles import equal_diagonal_residual
+from solver.core.errors import InputError
+from solver.pp90.propagation import PlaneFamily, plane_lines, propagate
+from solver.pp90.wunderlich import wunderlich_mesh
 
 
 def _sphere_net(n_phi=9, n_z=11, radius=5.0):
@@ -174,7 +174,7 @@ def test_bad_boundary_is_refused():
 def test_row_problem_objective_and_constraint_jacobian(rng):
     """The row's least-squares fairness equals the weighted second differences computed
     directly, and the equal-diagonal Jacobian matches central finite differences."""
-    from solver.propagation import _RowProblem
+    from solver.pp90.propagation import _RowProblem
 
     n = 6
     prev2 = rng.normal(size=(n, 3))

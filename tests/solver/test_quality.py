@@ -3,17 +3,12 @@
 import numpy as np
 import pytest
 
-from solver.conjugate import conjugate_angle, conjugate_directions
-from solver.curvature import SurfaceCurvature, height_field_curvature
-from solver.errors import InputError
-from solver.quality import (
-    alpha_for_planes,
-    conjugate_angle_closed_form,
-    face_alpha,
-    quality_map,
-    vertical_normal,
-)
-from solver.surface import TriangleSurface
+from solver.core.errors import InputError
+from solver.core.planes import vertical_normal
+from solver.core.surface import TriangleSurface
+from solver.pq.conjugate import conjugate_angle, conjugate_directions
+from solver.pq.curvature import SurfaceCurvature, height_field_curvature
+from solver.pq.quality import alpha_for_planes, conjugate_angle_closed_form, face_alpha, quality_map
 
 
 def height_field(f, n=31, half=1.0):
@@ -84,7 +79,7 @@ def test_flat_faces_put_no_constraint():
     )
     qmap = quality_map(surface, curv, n_d=20, n_theta=12)
     assert np.allclose(qmap.values[~qmap.miss], 0.5 * np.pi)
-    # the same convention as solver.conjugate: t2 orthogonal to t1 where S t1 = 0
+    # the same convention as solver.pq.conjugate: t2 orthogonal to t1 where S t1 = 0
     t1 = np.tile([1.0, 0.0, 0.0], (m, 1))
     t2 = conjugate_directions(curv.second_form, curv.normals, t1)
     np.testing.assert_allclose(conjugate_angle(t1, t2), 0.5 * np.pi)

@@ -5,11 +5,11 @@ import pytest
 
 from app.surface_io import load_surface
 from resources import example_path
-from solver.errors import InputError
-from solver.metrics import face_planarity
-from solver.rationalize import PlaneSpec, RationalizeOptions, Stage, iter_rationalize, rationalize
-
-from .surfaces import random_roof
+from solver.core.errors import InputError
+from solver.core.metrics import face_planarity
+from solver.core.stages import Stage
+from solver.pq.pipeline import PlaneSpec, RationalizeOptions, iter_rationalize, rationalize
+from tests.solver.surfaces import random_roof
 
 
 def _check_targets(res):

@@ -3,10 +3,21 @@
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.forces import equilibrium_residual, force_densities, polygon_halfedges
-from solver.formfind import cable_net, rectangular_grid, shell_on_corners, vault_on_rectangle
-from solver.reciprocal import accumulate, anet_deviation, reciprocal_diagram, spanning_tree
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.errors import InputError
+from solver.funicular.forces import force_densities, polygon_halfedges
+from solver.funicular.formfind import (
+    cable_net,
+    rectangular_grid,
+    shell_on_corners,
+    vault_on_rectangle,
+)
+from solver.funicular.reciprocal import (
+    accumulate,
+    anet_deviation,
+    reciprocal_diagram,
+    spanning_tree,
+)
 
 
 def rotate_minus_90(xy):

@@ -5,15 +5,14 @@ import time
 import numpy as np
 import pytest
 
-from solver.curvature import SurfaceCurvature, height_field_curvature, jet_fit_curvature
-from solver.errors import InputError
-from solver.field import conjugate_field, plane_parameter
-from solver.mesh import QuadMesh
-from solver.metrics import face_planarity
-from solver.planes import interpolate_vertical
-from solver.remesh import RemeshResult, remesh, solve_psi
-
-from .surfaces import grid_surface
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import face_planarity
+from solver.pq.curvature import SurfaceCurvature, height_field_curvature, jet_fit_curvature
+from solver.pq.field import conjugate_field, plane_parameter
+from solver.pq.plane_choice import interpolate_vertical
+from solver.pq.remesh import RemeshResult, remesh, solve_psi
+from tests.solver.surfaces import grid_surface
 
 
 # translational surface z = f(x) + g(y) (x- and y-lines conjugate, translation quads planar)

@@ -3,11 +3,11 @@ import json
 import numpy as np
 import pytest
 
-from solver.errors import InputError
-from solver.mesh import QuadMesh
-from solver.propagation import PlaneFamily, plane_lines
-from solver.splines import _orthogonal_tangents, node_angles, smooth_network
-from solver.wunderlich import wunderlich_mesh
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
+from solver.pp90.propagation import PlaneFamily, plane_lines
+from solver.pp90.splines import _orthogonal_tangents, node_angles, smooth_network
+from solver.pp90.wunderlich import wunderlich_mesh
 
 ARCH = np.array([[-10.0, 0.0], [-5.0, 4.0], [0.0, 5.0], [5.0, 3.5], [10.0, 0.0]])
 

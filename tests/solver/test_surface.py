@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import shortest_path
 
-from solver.errors import InputError
-from solver.surface import TriangleSurface, fan_triangulate, fan_triangulate_flat
+from solver.core.errors import InputError
+from solver.core.surface import TriangleSurface, fan_triangulate, fan_triangulate_flat
 
 
 def grid(nx=6, ny=5, height=None, *, size=1.0):

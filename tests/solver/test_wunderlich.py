@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from solver.angles import midline_angles
-from solver.errors import InputError
-from solver.wunderlich import base_curve, wunderlich_mesh, wunderlich_surface
+from solver.core.angles import midline_angles
+from solver.core.errors import InputError
+from solver.pp90.wunderlich import base_curve, wunderlich_mesh, wunderlich_surface
 
 # a base curve about 20 m across, as in Fig. 15(f)
 ARCH = np.array([[-10.0, 0.0], [-5.0, 4.0], [0.0, 5.0], [5.0, 3.5], [10.0, 0.0]])

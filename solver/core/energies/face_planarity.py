@@ -1,0 +1,54 @@
+"""Planar faces, E_PQ (paper Eq. 9).
+
+Every quad i has an auxiliary unit normal n_i; the residuals are n_i · (v_ij − v_ik) for its
+four edges (k = j + 1 mod 4) and n_i · n_i − 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver.core.energies.base import Layout, Term, xyz_cols
+
+
+class FacePlanarity(Term):
+    def __init__(self, layout: Layout, faces: np.ndarray):
+        super().__init__(name="pq")
+        self.layout = layout
+        f = np.asarray(faces, np.int64)
+        m = f.shape[0]
+        self.a = f.reshape(-1)  # edge start, face-major: (face, corner)
+        self.b = np.roll(f, -1, axis=1).reshape(-1)
+        self.face = np.repeat(np.arange(m), 4)
+        ne = 4 * m
+        self.n_residuals = ne + m
+        r_e = np.arange(ne)
+        cn = xyz_cols(layout.off_face_normals, self.face)
+        self.rows = np.concatenate(
+            [
+                np.repeat(r_e, 3),
+                np.repeat(r_e, 3),
+                np.repeat(r_e, 3),
+                np.repeat(ne + np.arange(m), 3),
+            ]
+        )
+        self.cols = np.concatenate(
+            [
+                xyz_cols(0, self.a).ravel(),
+                xyz_cols(0, self.b).ravel(),
+                cn.ravel(),
+                xyz_cols(layout.off_face_normals, np.arange(m)).ravel(),
+            ]
+        )
+
+    def evaluate(self, x):
+        lay = self.layout
+        v = lay.vertices(x)
+        normals = lay.face_normals(x)
+        n = normals[self.face]
+        e = v[self.a] - v[self.b]
+        r = np.concatenate(
+            [np.einsum("ij,ij->i", n, e), np.einsum("ij,ij->i", normals, normals) - 1.0]
+        )
+        vals = np.concatenate([n.ravel(), (-n).ravel(), e.ravel(), 2.0 * normals.ravel()])
+        return r, vals

@@ -1,0 +1,394 @@
+"""Quad meshes with two families of polylines (paper Section 2.1.1).
+
+A :class:`QuadMesh` holds vertices ``(n, 3) float64`` and faces ``(m, 4) int64`` and derives
+from them what the optimiser needs: the unique edges, the boundary, and the two families of
+discrete parameter lines.  A polyline runs *straight through* a regular vertex (interior
+valence 4, or boundary valence 3 along the boundary) and ends at the boundary, at a corner, or
+at a combinatorial singularity, so meshes with singular vertices are handled: their polylines
+end at the singularity and the fairness term uses the Laplacian there (Eq. 13).
+
+When a mesh comes from a grid (:meth:`QuadMesh.from_grid`) it also knows the grid index
+``(i, j)`` of every vertex; family ``"U"`` holds the lines ``j = const`` (running along ``i``,
+lying in the planes ``U_j`` of the paper) and family ``"V"`` the lines ``i = const``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.core.errors import InputError
+
+__all__ = ["Polyline", "PolylineFamily", "QuadMesh"]
+
+
+@dataclass(frozen=True, eq=False)
+class Polyline:
+    """An ordered run of vertex indices along one discrete parameter line.
+
+    ``index`` is the grid line index (``j`` for family U, ``i`` for family V) when the mesh
+    has grid indices, otherwise the polyline's position in its family.
+    """
+
+    vertices: np.ndarray
+    closed: bool = False
+    index: int = 0
+
+    def __len__(self) -> int:
+        return int(self.vertices.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class PolylineFamily:
+    name: str
+    polylines: tuple[Polyline, ...]
+
+    def __len__(self) -> int:
+        return len(self.polylines)
+
+
+def _as_vertices(vertices) -> np.ndarray:
+    v = np.array(vertices, dtype=np.float64, copy=True)
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise InputError(f"vertices must have shape (n, 3), got {v.shape}")
+    if v.shape[0] == 0:
+        raise InputError("the mesh has no vertices")
+    bad = ~np.isfinite(v).all(axis=1)
+    if bad.any():
+        raise InputError(
+            f"{int(bad.sum())} vertices have non-finite coordinates (first: vertex {int(np.flatnonzero(bad)[0])})"
+        )
+    return v
+
+
+class QuadMesh:
+    """A quad mesh with boundary, edges and its two polyline families.
+
+    Parameters
+    ----------
+    vertices : (n, 3) array_like of float
+    faces : (m, 4) array_like of int
+        Counter-clockwise quads.  Anything that is not a quad is refused.
+    grid_ij : (n, 2) array_like of int, optional
+        Grid indices of the vertices, when the mesh has grid combinatorics.
+    """
+
+    def __init__(self, vertices, faces, *, grid_ij=None):
+        self.vertices = _as_vertices(vertices)
+        f = np.asarray(faces)
+        if f.ndim != 2 or f.shape[0] == 0:
+            raise InputError("the mesh has no faces")
+        if f.shape[1] != 4:
+            raise InputError(f"faces must be quads (4 vertices each), got {f.shape[1]} per face")
+        if not np.issubdtype(f.dtype, np.integer):
+            if not np.all(np.equal(np.mod(f, 1), 0)):
+                raise InputError("face indices must be integers")
+        f = f.astype(np.int64)
+        n = self.vertices.shape[0]
+        if f.min() < 0 or f.max() >= n:
+            raise InputError(f"face indices must lie in [0, {n - 1}], found {f.min()}..{f.max()}")
+        dup = (
+            (f[:, 0] == f[:, 1])
+            | (f[:, 0] == f[:, 2])
+            | (f[:, 0] == f[:, 3])
+            | (f[:, 1] == f[:, 2])
+            | (f[:, 1] == f[:, 3])
+            | (f[:, 2] == f[:, 3])
+        )
+        if dup.any():
+            raise InputError(
+                f"face {int(np.flatnonzero(dup)[0])} repeats a vertex (a degenerate quad)"
+            )
+        self.faces = f
+        self.grid_ij = None if grid_ij is None else np.asarray(grid_ij, dtype=np.int64).copy()
+        if self.grid_ij is not None and self.grid_ij.shape != (n, 2):
+            raise InputError(f"grid_ij must have shape ({n}, 2)")
+        self._build_topology()
+        lengths = self.edge_lengths()
+        zero = lengths <= 1e-12 * max(1.0, float(np.abs(self.vertices).max()))
+        if zero.any():
+            a, b = self.edges[np.flatnonzero(zero)[0]]
+            raise InputError(
+                f"{int(zero.sum())} zero-length edges (first between vertices {a} and {b})"
+            )
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_grid(cls, points, mask=None) -> "QuadMesh":
+        """Build a mesh from grid points ``(ni, nj, 3)``; ``mask`` marks the points that exist.
+
+        A face ``(i, j)–(i+1, j)–(i+1, j+1)–(i, j+1)`` exists when its four corners do; points
+        that belong to no face are dropped.
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 3 or pts.shape[2] != 3 or pts.shape[0] < 2 or pts.shape[1] < 2:
+            raise InputError(
+                f"grid points must have shape (ni, nj, 3) with ni, nj >= 2, got {pts.shape}"
+            )
+        ni, nj = pts.shape[:2]
+        m = np.ones((ni, nj), bool) if mask is None else np.asarray(mask, bool)
+        if m.shape != (ni, nj):
+            raise InputError("mask must have the grid's shape")
+        fm = m[:-1, :-1] & m[1:, :-1] & m[1:, 1:] & m[:-1, 1:]
+        if not fm.any():
+            raise InputError("the grid has no complete face")
+        used = np.zeros((ni, nj), bool)
+        used[:-1, :-1] |= fm
+        used[1:, :-1] |= fm
+        used[1:, 1:] |= fm
+        used[:-1, 1:] |= fm
+        index = -np.ones((ni, nj), np.int64)
+        index[used] = np.arange(int(used.sum()))
+        ii, jj = np.nonzero(fm)
+        faces = np.stack(
+            [index[ii, jj], index[ii + 1, jj], index[ii + 1, jj + 1], index[ii, jj + 1]], axis=1
+        )
+        gi, gj = np.nonzero(used)
+        return cls(pts[used], faces, grid_ij=np.stack([gi, gj], axis=1))
+
+    # ------------------------------------------------------------------ topology
+    def _build_topology(self) -> None:
+        f = self.faces
+        m = f.shape[0]
+        n = self.vertices.shape[0]
+        he_from = f.reshape(-1)
+        he_to = np.roll(f, -1, axis=1).reshape(-1)
+        lo = np.minimum(he_from, he_to)
+        hi = np.maximum(he_from, he_to)
+        key = lo * n + hi
+        ukey, he_edge, counts = np.unique(key, return_inverse=True, return_counts=True)
+        if (counts > 2).any():
+            e = int(np.flatnonzero(counts > 2)[0])
+            raise InputError(
+                f"non-manifold edge between vertices {int(ukey[e] // n)} and {int(ukey[e] % n)} "
+                f"(shared by {int(counts[e])} faces)"
+            )
+        # orientation consistency: an interior edge must be traversed once in each direction
+        fwd = np.bincount(he_edge, weights=(he_from < he_to).astype(float), minlength=ukey.size)
+        inconsistent = (counts == 2) & (fwd != 1)
+        if inconsistent.any():
+            e = int(np.flatnonzero(inconsistent)[0])
+            raise InputError(
+                f"faces are not consistently oriented across the edge {int(ukey[e] // n)}-{int(ukey[e] % n)}"
+            )
+        self.edges = np.stack([ukey // n, ukey % n], axis=1).astype(np.int64)
+        self.face_edges = he_edge.reshape(m, 4).astype(np.int64)
+        self.edge_face_count = counts.astype(np.int64)
+        self.boundary_edge_mask = counts == 1
+        self.boundary_vertex_mask = np.zeros(n, bool)
+        self.boundary_vertex_mask[self.edges[self.boundary_edge_mask].ravel()] = True
+        self.valence = np.bincount(self.edges.ravel(), minlength=n)
+        isolated = self.valence == 0
+        if isolated.any():
+            raise InputError(
+                f"{int(isolated.sum())} vertices belong to no face (first: {int(np.flatnonzero(isolated)[0])})"
+            )
+        self.regular_mask = np.where(
+            self.boundary_vertex_mask, self.valence == 3, self.valence == 4
+        )
+        # faces of each edge (-1 when boundary)
+        order = np.argsort(he_edge, kind="stable")
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        ef = -np.ones((ukey.size, 2), np.int64)
+        face_of_he = np.repeat(np.arange(m), 4)
+        ef[:, 0] = face_of_he[order[starts]]
+        two = counts == 2
+        ef[two, 1] = face_of_he[order[starts[two] + 1]]
+        self.edge_faces = ef
+        self.families = self._trace_families()
+
+    def _trace_families(self) -> tuple[PolylineFamily, PolylineFamily]:
+        edges = self.edges
+        ne = edges.shape[0]
+        # vertex -> incident edges (CSR)
+        ends = edges.ravel()
+        eid = np.repeat(np.arange(ne), 2)
+        order = np.argsort(ends, kind="stable")
+        vstart = np.concatenate([[0], np.cumsum(self.valence)])
+        v_edges = eid[order]
+        face_sets = [set(r[r >= 0].tolist()) for r in self.edge_faces]
+
+        def continuation(e: int, v: int) -> int:
+            """The edge that continues edge ``e`` straight through vertex ``v``, or -1."""
+            if self.grid_ij is not None:
+                # grid meshes: continue in the same grid direction, also through the concave
+                # corners of a trimmed boundary
+                a, b = edges[e]
+                u = int(b if a == v else a)
+                step = self.grid_ij[v] - self.grid_ij[u]
+                want = self.grid_ij[v] + step
+                for o in v_edges[vstart[v] : vstart[v + 1]]:
+                    w = int(edges[o, 1] if edges[o, 0] == v else edges[o, 0])
+                    if (self.grid_ij[w] == want).all():
+                        return int(o)
+                return -1
+            if not self.regular_mask[v]:
+                return -1
+            cands = [
+                o
+                for o in v_edges[vstart[v] : vstart[v + 1]]
+                if o != e and not (face_sets[o] & face_sets[e])
+            ]
+            return int(cands[0]) if len(cands) == 1 else -1
+
+        visited = np.zeros(ne, bool)
+        lines: list[tuple[list[int], list[int], bool]] = []  # (vertices, edges, closed)
+
+        def walk(e0: int, v_start: int) -> tuple[list[int], list[int], bool]:
+            verts = [v_start]
+            es: list[int] = []
+            e, v = e0, v_start
+            while True:
+                visited[e] = True
+                es.append(e)
+                a, b = edges[e]
+                w = int(b if a == v else a)
+                verts.append(w)
+                nxt = continuation(e, w)
+                if nxt < 0:
+                    return verts, es, False
+                if visited[nxt]:
+                    return verts[:-1] if w == v_start else verts, es, w == v_start
+                e, v = nxt, w
+
+        # open polylines start at an edge end with no continuation
+        for e in range(ne):
+            if visited[e]:
+                continue
+            for v in edges[e]:
+                if continuation(e, int(v)) < 0:
+                    lines.append(walk(e, int(v)))
+                    break
+        for e in range(ne):  # what is left forms closed loops
+            if not visited[e]:
+                lines.append(walk(e, int(edges[e, 0])))
+
+        labels = self._edge_family_labels()
+        fam: list[list[tuple[list[int], bool]]] = [[], []]
+        for verts, es, closed in lines:
+            lab = int(np.round(np.mean(labels[es])))
+            fam[lab].append((verts, closed))
+        out = []
+        for k, name in enumerate(("U", "V")):
+            polys = []
+            for pos, (verts, closed) in enumerate(fam[k]):
+                arr = np.asarray(verts, np.int64)
+                idx = pos
+                if self.grid_ij is not None:
+                    const = self.grid_ij[arr, 1 if k == 0 else 0]
+                    idx = int(const[0])
+                polys.append(Polyline(arr, closed, idx))
+            if self.grid_ij is not None:
+                polys.sort(
+                    key=lambda p: (p.index, int(self.grid_ij[p.vertices[0], 0 if k == 0 else 1]))
+                )
+            out.append(PolylineFamily(name, tuple(polys)))
+        return out[0], out[1]
+
+    def _edge_family_labels(self) -> np.ndarray:
+        """0 for edges of family U, 1 for family V (majority vote around singularities)."""
+        ne = self.edges.shape[0]
+        if self.grid_ij is not None:
+            d = self.grid_ij[self.edges[:, 1]] - self.grid_ij[self.edges[:, 0]]
+            return (d[:, 0] == 0).astype(np.int64)  # i constant -> a V-line edge
+        m = self.faces.shape[0]
+        shift = -np.ones(m, np.int64)
+        label = -np.ones(ne, np.int64)
+        for seed in range(m):
+            if shift[seed] >= 0:
+                continue
+            shift[seed] = 0
+            stack = [seed]
+            while stack:
+                fi = stack.pop()
+                for k in range(4):
+                    e = self.face_edges[fi, k]
+                    lab = (k + shift[fi]) % 2
+                    if label[e] < 0:
+                        label[e] = lab
+                    for g in self.edge_faces[e]:
+                        if g >= 0 and shift[g] < 0:
+                            kk = int(np.flatnonzero(self.face_edges[g] == e)[0])
+                            shift[g] = (label[e] - kk) % 2
+                            stack.append(int(g))
+        return label
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+    def edge_lengths(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        v = self.vertices if vertices is None else vertices
+        return np.linalg.norm(v[self.edges[:, 1]] - v[self.edges[:, 0]], axis=1)
+
+    def mean_edge_length(self, vertices: np.ndarray | None = None) -> float:
+        return float(self.edge_lengths(vertices).mean())
+
+    def with_vertices(self, vertices) -> "QuadMesh":
+        """The same combinatorics with new vertex positions (topology is shared, not rebuilt)."""
+        new = object.__new__(QuadMesh)
+        new.__dict__.update(self.__dict__)
+        new.vertices = _as_vertices(vertices)
+        if new.vertices.shape != self.vertices.shape:
+            raise InputError("new vertices must have the same shape as the old ones")
+        return new
+
+    def face_areas(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        """Area of each quad, as half the norm of the cross product of its diagonals."""
+        v = self.vertices if vertices is None else vertices
+        f = self.faces
+        d1 = v[f[:, 2]] - v[f[:, 0]]
+        d2 = v[f[:, 3]] - v[f[:, 1]]
+        return 0.5 * np.linalg.norm(np.cross(d1, d2), axis=1)
+
+    def vertex_areas(self, vertices: np.ndarray | None = None, *, plan: bool = False) -> np.ndarray:
+        """Barycentric vertex areas: a quarter of each incident face's area.
+
+        With ``plan=True`` the areas of the faces' top views (projection to z = 0) are used.
+        """
+        v = self.vertices if vertices is None else vertices
+        if plan:
+            v = v.copy()
+            v[:, 2] = 0.0
+        a = self.face_areas(v)
+        return np.bincount(
+            self.faces.ravel(), weights=np.repeat(a / 4.0, 4), minlength=self.n_vertices
+        )
+
+    def triangulated(self) -> np.ndarray:
+        """Faces split along the 0–2 diagonal, ``(2m, 3)``."""
+        f = self.faces
+        return np.concatenate([f[:, [0, 1, 2]], f[:, [0, 2, 3]]], axis=0)
+
+    def boundary_loops(self) -> list[np.ndarray]:
+        """Boundary vertex loops, each in order."""
+        be = self.edges[self.boundary_edge_mask]
+        # orient boundary edges as they appear in their face
+        nxt: dict[int, int] = {}
+        f = self.faces
+        he_from = f.reshape(-1)
+        he_to = np.roll(f, -1, axis=1).reshape(-1)
+        bset = {(int(a), int(b)) for a, b in be}
+        for a, b in zip(he_from.tolist(), he_to.tolist(), strict=True):
+            if (min(a, b), max(a, b)) in bset:
+                nxt[a] = b
+        loops = []
+        seen: set[int] = set()
+        for s in list(nxt):
+            if s in seen:
+                continue
+            loop = [s]
+            seen.add(s)
+            c = nxt[s]
+            while c != s and c not in seen:
+                loop.append(c)
+                seen.add(c)
+                c = nxt.get(c, s)
+            loops.append(np.asarray(loop, np.int64))
+        return loops

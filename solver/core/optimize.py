@@ -1,0 +1,500 @@
+"""The constrained-mesh optimiser of paper Section 5.
+
+Regularised Gauss–Newton (Levenberg–Marquardt with a fixed small damping) after Tang et al.
+2014: every term contributes residuals r_t and a sparse Jacobian J_t, weighted by sqrt(λ_t)
+(Eq. 16), and each iteration solves
+
+    (JᵀJ + μ I) δ = −Jᵀ r,      μ = 1e-6 by default.
+
+Inside the solver the mesh is translated to its centroid and scaled to mean edge length 1; all
+results are scaled back.  The Jacobian's sparsity pattern is fixed for a problem, so the pattern
+of JᵀJ and the map from pairs of Jacobian entries to its entries are built once
+(:class:`_NormalEquations`) and the linear solver's symbolic analysis is reused.
+
+A step that produces non-finite values or raises the total energy is rejected; the damping is
+raised tenfold and the step retried a few times, and if that fails the run stops with status
+``"diverged"`` and the last accepted state (never the rejected one).
+
+Long work is a generator: :func:`iter_solve` yields a :class:`Progress` once per iteration and
+returns a :class:`Result`; close the generator to cancel; :func:`solve` is the plain wrapper.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Generator
+
+import numpy as np
+import scipy.sparse as sp
+
+from solver.core.energies import (
+    Equilibrium,
+    FacePlanarity,
+    Fairness,
+    Handles,
+    Layout,
+    Orthogonality,
+    PolylinePlanarity,
+    Proximity,
+    ReferenceSurface,
+    TangentProximity,
+    Term,
+)
+from solver.core.errors import InputError
+from solver.core.linalg import SPDSolver
+from solver.core.metrics import best_fit_plane
+from solver.core.problem import (
+    PlaneConstraint,
+    Problem,
+    Progress,
+    Result,
+    SolveOptions,
+    Weights,
+    checked_indices,
+    plane_constraints,
+)
+
+__all__ = [
+    "Assembly",
+    "PlaneConstraint",
+    "Problem",
+    "Progress",
+    "Result",
+    "SolveOptions",
+    "Weights",
+    "iter_solve",
+    "plane_constraints",
+    "solve",
+]
+
+
+# ---------------------------------------------------------------------------- internals
+class _NormalEquations:
+    """JᵀJ and Jᵀr with a pattern computed once (pairs of Jacobian entries sharing a row)."""
+
+    def __init__(self, rows: np.ndarray, cols: np.ndarray, n_rows: int, n_cols: int):
+        # deduplicate (row, col) pairs: raw entry -> unique entry
+        key = rows * n_cols + cols
+        ukey, self.dedup = np.unique(key, return_inverse=True)
+        self.nnz = ukey.size
+        self.j_rows = ukey // n_cols
+        self.j_cols = ukey % n_cols
+        self.n_rows, self.n_cols = n_rows, n_cols
+        # group the unique entries by row; all pairs (a <= b) within each row
+        counts = np.bincount(self.j_rows, minlength=n_rows)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        pa_list, pb_list = [], []
+        for k in np.unique(counts[counts > 0]):
+            rk = np.flatnonzero(counts == k)
+            base = starts[rk][:, None] + np.arange(k)  # (r, k) entry indices
+            ia, ib = np.triu_indices(k)
+            pa_list.append(base[:, ia].ravel())
+            pb_list.append(base[:, ib].ravel())
+        pa = np.concatenate(pa_list) if pa_list else np.zeros(0, np.int64)
+        pb = np.concatenate(pb_list) if pb_list else np.zeros(0, np.int64)
+        ca, cb = self.j_cols[pa], self.j_cols[pb]
+        lo, hi = np.minimum(ca, cb), np.maximum(ca, cb)
+        diag = np.arange(n_cols)
+        akey = np.concatenate([lo * n_cols + hi, diag * n_cols + diag])
+        ua, inv = np.unique(akey, return_inverse=True)
+        self.pair_a, self.pair_b = pa, pb
+        self.pair_target = inv[: pa.size]
+        self.diag_target = inv[pa.size :]
+        # off-diagonal pairs (a != b in the same row but same column cannot happen after dedup)
+        self.a_nnz = ua.size
+        a_rows = ua // n_cols
+        a_cols = ua % n_cols
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(a_rows, minlength=n_cols))])
+        self.upper = sp.csr_matrix((np.zeros(ua.size), a_cols, indptr), shape=(n_cols, n_cols))
+        self.upper.has_sorted_indices = True
+
+    def jacobian_values(self, raw_vals: np.ndarray) -> np.ndarray:
+        return np.bincount(self.dedup, weights=raw_vals, minlength=self.nnz)
+
+    def normal_matrix(self, jv: np.ndarray, damping: float) -> np.ndarray:
+        prod = jv[self.pair_a] * jv[self.pair_b]
+        data = np.bincount(self.pair_target, weights=prod, minlength=self.a_nnz).astype(np.float64)
+        data[self.diag_target] += float(damping)
+        return data
+
+    def gradient(self, jv: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return np.bincount(self.j_cols, weights=jv * r[self.j_rows], minlength=self.n_cols)
+
+    def apply(self, jv: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """J δ."""
+        return np.bincount(self.j_rows, weights=jv * delta[self.j_cols], minlength=self.n_rows)
+
+    def jacobian(self, jv: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((jv, (self.j_rows, self.j_cols)), shape=(self.n_rows, self.n_cols))
+
+
+class Assembly:
+    """Variables, terms and their fixed Jacobian pattern for one problem (scaled units)."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        mesh = problem.mesh
+        w = problem.weights
+        v0 = mesh.vertices.copy()
+        ground = checked_indices(problem.ground, "ground", mesh.n_vertices)
+        v0[ground, 2] = 0.0
+        self.v_start = v0
+        self.center = v0.mean(axis=0)
+        self.scale = mesh.mean_edge_length(v0)
+        vs = (v0 - self.center) / self.scale
+
+        use_pq = w.pq > 0
+        planes = problem.planes if w.pp > 0 else ()
+        use_static = w.static > 0
+        n_e = mesh.edges.shape[0] if use_static else 0
+        self.layout = lay = Layout(
+            n_vertices=mesh.n_vertices,
+            n_face_normals=mesh.n_faces if use_pq else 0,
+            n_planes=len(planes),
+            n_force=n_e,
+        )
+        x = np.zeros(lay.size)
+        x[: 3 * mesh.n_vertices] = vs.ravel()
+        fixed_var = np.zeros(lay.size, bool)
+        fixed_v = checked_indices(problem.fixed, "fixed", mesh.n_vertices)
+        fixed_var[(3 * fixed_v[:, None] + np.arange(3)).ravel()] = True
+        fixed_var[3 * ground + 2] = True
+
+        terms: list[tuple[Term, float]] = []
+        if planes:
+            pn = np.zeros((len(planes), 3))
+            po = np.zeros(len(planes))
+            for k, pc in enumerate(planes):
+                pts = vs[pc.vertices]
+                n, d, _ = best_fit_plane(pts)
+                if pc.normal is not None:
+                    n = np.asarray(pc.normal, float)
+                    n = n / np.linalg.norm(n)
+                if pc.orientation == "vertical":
+                    n = np.array([n[0], n[1], 0.0])
+                    if np.linalg.norm(n) < 1e-9:  # best fit plane horizontal: use the spread
+                        c = pts - pts.mean(axis=0)
+                        _, _, vt = np.linalg.svd(c[:, :2])
+                        n = np.array([vt[-1, 0], vt[-1, 1], 0.0])
+                    n /= np.linalg.norm(n)
+                elif pc.orientation == "horizontal":
+                    n = np.array([0.0, 0.0, 1.0])
+                d = float(np.mean(pts @ n))
+                if pc.offset is not None and pc.normal is not None:
+                    d = (float(pc.offset) - n @ self.center) / self.scale
+                pn[k], po[k] = n, d
+                base = lay.off_plane_normals + 3 * k
+                if pc.orientation == "vertical":
+                    fixed_var[base + 2] = True
+                elif pc.orientation == "horizontal":
+                    fixed_var[base : base + 2] = True
+                elif pc.orientation == "fixed":
+                    fixed_var[base : base + 3] = True
+            x[lay.off_plane_normals : lay.off_plane_offsets] = pn.ravel()
+            x[lay.off_plane_offsets : lay.off_force] = po
+            terms.append((PolylinePlanarity(lay, [pc.vertices for pc in planes]), w.pp))
+        self.planes = planes
+        if use_pq:
+            f = mesh.faces
+            fnrm = np.cross(vs[f[:, 2]] - vs[f[:, 0]], vs[f[:, 3]] - vs[f[:, 1]])
+            fnrm /= np.maximum(np.linalg.norm(fnrm, axis=1, keepdims=True), 1e-300)
+            x[lay.off_face_normals : lay.off_plane_normals] = fnrm.ravel()
+            terms.append((FacePlanarity(lay, f), w.pq))
+        if w.orth > 0:
+            terms.append((Orthogonality(lay, mesh.faces), w.orth))
+        self.static = None
+        self.load_scale = 1.0
+        if use_static:
+            supports = checked_indices(problem.supports, "supports", mesh.n_vertices)
+            free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+            loads = None if problem.loads is None else np.asarray(problem.loads, float)
+            if loads is None and problem.area_load is not None:
+                loads = problem.area_load * mesh.vertex_areas(v0, plan=problem.plan_load)
+            if loads is None:
+                loads = np.zeros(mesh.n_vertices)
+            mean_load = float(np.abs(loads[free]).mean()) if free.size else 0.0
+            self.load_scale = mean_load if mean_load > 0 else 1.0
+            sign = {None: 0, "compression": 1, "tension": -1}[problem.force_sign]
+            st = Equilibrium(
+                lay,
+                mesh,
+                free,
+                sign=sign,
+                loads=loads / self.load_scale,
+                area_load=problem.area_load if problem.loads is None else None,
+                plan_area=problem.plan_load,
+                load_scale=self.load_scale,
+                length_scale=self.scale,
+            )
+            if problem.forces is not None:
+                ws = np.asarray(problem.forces, float) * self.scale / self.load_scale
+            else:
+                ws = self._initial_forces(st, x)
+            if sign != 0:
+                ws = np.sqrt(np.maximum(sign * ws, 1e-4))
+            x[lay.off_force :] = ws
+            self.static = st
+            terms.append((st, w.static))
+        if w.fair > 0:
+            terms.append((Fairness(lay, mesh, boundary_polylines=problem.fair_boundary), w.fair))
+        movable = np.setdiff1d(np.arange(mesh.n_vertices), fixed_v)
+        self.reference = None
+        if problem.reference is not None and (w.prox > 0 or w.prox_tan > 0):
+            rv, rf = problem.reference
+            self.reference = ReferenceSurface(
+                (np.asarray(rv, float) - self.center) / self.scale, np.asarray(rf)
+            )
+            if w.prox > 0:
+                terms.append((Proximity(lay, self.reference, movable), w.prox))
+            if w.prox_tan > 0:
+                terms.append((TangentProximity(lay, self.reference, movable), w.prox_tan))
+        if problem.handles is not None and len(np.atleast_1d(problem.handles)) and w.handle > 0:
+            hv = np.asarray(problem.handles, np.int64).ravel()
+            ht = (
+                np.asarray(problem.handle_targets, float).reshape(-1, 3) - self.center
+            ) / self.scale
+            terms.append((Handles(lay, hv, ht), w.handle))
+        if not terms:
+            raise InputError(
+                "no energy term is active: give planes, faces, forces or a reference with non-zero weights"
+            )
+        self.terms = [t for t, _ in terms]
+        self.sqrt_w = np.array([np.sqrt(wt) for _, wt in terms])
+        self.x0 = x
+        self.fixed_var = fixed_var
+        free_idx = np.flatnonzero(~fixed_var)
+        if free_idx.size == 0:
+            raise InputError("every variable is fixed: there is nothing to optimise")
+        self.free_idx = free_idx
+        col_map = -np.ones(lay.size, np.int64)
+        col_map[free_idx] = np.arange(free_idx.size)
+        rows, cols, self._keep, self.row_offsets = [], [], [], [0]
+        for t in self.terms:
+            rows.append(t.rows + self.row_offsets[-1])
+            c = col_map[t.cols]
+            self._keep.append(c >= 0)
+            cols.append(c)
+            self.row_offsets.append(self.row_offsets[-1] + t.n_residuals)
+        rows_a = np.concatenate(rows)
+        cols_a = np.concatenate(cols)
+        keep = np.concatenate(self._keep)
+        self._keep_all = keep
+        self.n_rows = self.row_offsets[-1]
+        self.normal = _NormalEquations(rows_a[keep], cols_a[keep], self.n_rows, free_idx.size)
+        self._fair_factor = 1.0
+        self._set_weights(self.sqrt_w)
+
+    def _initial_forces(self, st: Equilibrium, x: np.ndarray) -> np.ndarray:
+        """Least-squares force densities for the initial geometry (Eq. 3)."""
+        import scipy.sparse.linalg as spla
+
+        st.update(x)
+        v = self.layout.vertices(x)
+        d = v[st.vi] - v[st.vj]
+        rows = (3 * st.row_of[st.vi][:, None] + np.arange(3)).ravel()
+        cols = np.repeat(st.ee, 3)
+        a = sp.csr_matrix((d.ravel(), (rows, cols)), shape=(3 * st.free.size, self.layout.n_force))
+        b = np.zeros((st.free.size, 3))
+        b[:, 2] = st.loads[st.free]
+        rhs = b.ravel()
+        # the best constant force density first, then a damped correction around it: on a
+        # perturbed mesh the plain least-squares forces are noisy and a poor start
+        one = a @ np.ones(a.shape[1])
+        w_bar = float(one @ rhs / max(one @ one, 1e-300))
+        if st.sign != 0 and st.sign * w_bar <= 0:
+            w_bar = st.sign * 1.0
+        dw = spla.lsqr(a, rhs - w_bar * one, damp=0.1, atol=1e-12, btol=1e-12, iter_lim=20000)[0]
+        w = w_bar + dw
+        if st.sign != 0:
+            w = st.sign * np.maximum(st.sign * w, 1e-2 * abs(w_bar))
+        return w
+
+    def set_fair_factor(self, factor: float) -> bool:
+        """Scale the fairness weight by ``factor``; True when the weights changed."""
+        is_fair = np.array([t.name == "fair" for t in self.terms])
+        if not is_fair.any() or factor == self._fair_factor:
+            return False
+        self._fair_factor = factor
+        self._set_weights(np.where(is_fair, self.sqrt_w * np.sqrt(factor), self.sqrt_w))
+        return True
+
+    def _set_weights(self, sqrt_w: np.ndarray) -> None:
+        self._row_weight = np.concatenate(
+            [np.full(t.n_residuals, s) for t, s in zip(self.terms, sqrt_w, strict=True)]
+        )
+        self._entry_weight = np.concatenate(
+            [np.full(t.rows.size, s) for t, s in zip(self.terms, sqrt_w, strict=True)]
+        )[self._keep_all]
+
+    def update(self, x: np.ndarray) -> None:
+        for t in self.terms:
+            t.update(x)
+
+    def evaluate(self, x: np.ndarray, *, jacobian: bool = True):
+        rs, vs = [], []
+        for t in self.terms:
+            r, v = t.evaluate(x)
+            rs.append(r)
+            vs.append(v)
+        r = np.concatenate(rs)
+        energies = {t.name: float(ri @ ri) for t, ri in zip(self.terms, rs, strict=True)}
+        rw = r * self._row_weight
+        if not jacobian:
+            return rw, energies, None
+        raw = np.concatenate(vs)[self._keep_all] * self._entry_weight
+        return rw, energies, self.normal.jacobian_values(raw)
+
+    def n_constraints(self) -> int:
+        return int(self.n_rows)
+
+    def unscale(self, x: np.ndarray) -> dict:
+        lay = self.layout
+        verts = lay.vertices(x) * self.scale + self.center
+        # fixed coordinates come back bit-identical, not through the scaling round trip
+        fixed = self.fixed_var[: 3 * lay.n_vertices].reshape(-1, 3)
+        verts[fixed] = self.v_start[fixed]
+        out = {"vertices": verts}
+        out["face_normals"] = None
+        if lay.n_face_normals:
+            fn = lay.face_normals(x).copy()
+            out["face_normals"] = fn / np.linalg.norm(fn, axis=1, keepdims=True)
+        pn = lay.plane_normals(x).copy()
+        nn = np.linalg.norm(pn, axis=1, keepdims=True) if pn.size else np.ones((0, 1))
+        out["plane_normals"] = pn / np.maximum(nn, 1e-300)
+        out["plane_offsets"] = (
+            lay.plane_offsets(x) * self.scale / nn.ravel() + out["plane_normals"] @ self.center
+            if pn.size
+            else np.zeros(0)
+        )
+        out["forces"] = None
+        out["loads"] = None
+        if self.static is not None:
+            out["forces"] = self.static.forces(x) * self.load_scale / self.scale
+            out["loads"] = self.static.loads * self.load_scale
+        return out
+
+
+def iter_solve(
+    problem: Problem, *, options: SolveOptions | None = None, **kw
+) -> Generator[Progress, None, Result]:
+    """Optimise ``problem``; yield a :class:`Progress` per accepted iteration, return a Result.
+
+    Keyword arguments are :class:`SolveOptions` fields (``iterations``, ``damping``, ...).
+    Closing the generator cancels the run between iterations.
+    """
+    if options is None:
+        try:
+            options = SolveOptions(**kw)
+        except TypeError as exc:
+            raise InputError(f"unknown solver option: {exc}") from None
+    elif kw:
+        options = dataclasses.replace(options, **kw)
+    t_start = time.perf_counter()
+    asm = Assembly(problem)
+    x = asm.x0.copy()
+    free = asm.free_idx
+    solver = SPDSolver(asm.normal.upper, backend=options.backend)
+    history: list[dict[str, float]] = []
+    status, message = "max_iterations", ""
+    it = 0
+    mu_next = options.damping
+    try:
+        asm.update(x)
+        r, energies, jv = asm.evaluate(x)
+        history.append(energies)
+        total = float(r @ r)
+        if not np.isfinite(total):
+            raise InputError(
+                "the initial mesh gives non-finite energies (check coordinates, loads and forces)"
+            )
+        while it < options.iterations:
+            t0 = time.perf_counter()
+            g = asm.normal.gradient(jv, r)
+            mu = mu_next
+            accepted = False
+            for _ in range(options.max_retries + 1):
+                a_data = asm.normal.normal_matrix(jv, mu)
+                delta = solver.solve(a_data, -g)
+                if np.all(np.isfinite(delta)):
+                    x_new = x.copy()
+                    x_new[free] += delta
+                    r_new, e_new, _ = asm.evaluate(x_new, jacobian=False)
+                    t_new = float(r_new @ r_new)
+                    if np.isfinite(t_new) and t_new <= total * (1 + 1e-10) + 1e-300:
+                        accepted = True
+                        break
+                mu *= 10.0
+            if not accepted:
+                status = "diverged"
+                message = (
+                    f"iteration {it + 1}: no step reduced the energy even with damping "
+                    f"{mu / 10:.1e}; the last accepted state is returned"
+                )
+                break
+            it += 1
+            # Marquardt's rule: after a rejected step the damping rose tenfold; after an accepted
+            # one it relaxes tenfold toward the base value for the next iteration
+            mu_next = max(options.damping, mu / 10.0)
+            step = float(np.linalg.norm(delta))
+            decrease = (total - t_new) / max(total, 1e-300)  # both at this iteration's weights
+            x = x_new
+            # the next iteration's fairness weight (continuation) before the one evaluation
+            asm.set_fair_factor(max(options.fair_floor, options.fair_decay**it))
+            asm.update(x)
+            r, energies, jv = asm.evaluate(x)
+            new_total = float(r @ r)
+            history.append(energies)
+            yield Progress(
+                iteration=it,
+                energies=dict(energies),
+                total=new_total,
+                vertices=asm.unscale(x)["vertices"],
+                step_norm=step,
+                damping=mu,
+                seconds=time.perf_counter() - t0,
+            )
+            total = new_total
+            if total < 1e-28 or (0 <= decrease < options.tolerance):
+                status = "converged"
+                message = f"converged after {it} iterations"
+                break
+        else:
+            message = f"stopped after {it} iterations"
+    except GeneratorExit:
+        solver.close()
+        raise
+    finally:
+        solver.close()
+    if status == "max_iterations" and not message:
+        message = f"stopped after {it} iterations"
+    out = asm.unscale(x)
+    return Result(
+        mesh=problem.mesh.with_vertices(out["vertices"]),
+        vertices=out["vertices"],
+        face_normals=out["face_normals"],
+        plane_normals=out["plane_normals"],
+        plane_offsets=out["plane_offsets"],
+        planes=asm.planes,
+        forces=out["forces"],
+        loads=out["loads"],
+        energies=history[-1],
+        history=tuple(history),
+        iterations=it,
+        status=status,
+        message=message,
+        backend=solver.backend,
+        seconds=time.perf_counter() - t_start,
+        n_variables=int(free.size),
+        n_constraints=asm.n_constraints(),
+    )
+
+
+def solve(problem: Problem, *, options: SolveOptions | None = None, **kw) -> Result:
+    """Run :func:`iter_solve` to the end and return its :class:`Result`."""
+    gen = iter_solve(problem, options=options, **kw)
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value

@@ -1,0 +1,358 @@
+"""The optimisation problem of paper Section 5: weights, plane constraints, results.
+
+A :class:`Problem` holds the quad mesh, the λ weights of Eq. (16) (:class:`Weights`), the
+planar polylines (:class:`PlaneConstraint`, built by :func:`plane_constraints`), fixed
+vertices, handles, supports and loads, and a reference surface; :mod:`solver.core.optimize`
+minimises its energy and returns a :class:`Result`, yielding a :class:`Progress` per iteration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.core.errors import InputError
+from solver.core.mesh import QuadMesh
+
+__all__ = [
+    "PlaneConstraint",
+    "Problem",
+    "Progress",
+    "Result",
+    "SolveOptions",
+    "Weights",
+    "plane_constraints",
+]
+
+TERM_NAMES = ("pp", "pq", "orth", "static", "fair", "prox", "prox_tan", "handle")
+ORIENTATIONS = ("free", "vertical", "horizontal", "fixed")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Weights:
+    """The λ of Eq. (16), one per term.
+
+    ``pp`` λ1 planar polylines (Eq. 8), ``pq`` λ2 planar faces (Eq. 9), ``orth`` λ3 equal
+    diagonals (Eq. 10), ``static`` λ4 equilibrium (Eq. 11), ``fair`` λ5 fairness (Eqs. 12–13,
+    an order of magnitude lower than the constraints), ``prox`` λ6 closest point (Eq. 14),
+    ``prox_tan`` λ7 tangent plane (Eq. 15), ``handle`` the pull of handle vertices.
+    """
+
+    pp: float = 1.0
+    pq: float = 0.0
+    orth: float = 0.0
+    static: float = 0.0
+    fair: float = 0.1
+    prox: float = 0.0
+    prox_tan: float = 0.0
+    handle: float = 1.0
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Weights":
+        unknown = set(d) - set(TERM_NAMES)
+        if unknown:
+            raise InputError(
+                f"unknown weight {sorted(unknown)[0]!r}; known weights: {', '.join(TERM_NAMES)}"
+            )
+        vals = {}
+        for k, v in d.items():
+            try:
+                f = float(v)
+            except (TypeError, ValueError):
+                raise InputError(f"weight {k!r} must be a number, got {v!r}") from None
+            if not np.isfinite(f) or f < 0:
+                raise InputError(f"weight {k!r} must be a finite number >= 0, got {v!r}")
+            vals[k] = f
+        return cls(**vals)
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlaneConstraint:
+    """A set of vertices that must lie in one plane (a polyline, a piece, or several).
+
+    ``orientation``: ``"free"``; ``"vertical"`` (n_z = 0); ``"horizontal"`` (n = ±e_z);
+    ``"fixed"`` (the given ``normal`` is kept, only the offset moves).  ``normal``/``offset``
+    are the initial plane (default: the best-fit plane of the vertices).
+    """
+
+    vertices: np.ndarray
+    orientation: str = "free"
+    normal: np.ndarray | None = None
+    offset: float | None = None
+    family: str = ""
+    index: int = 0
+
+
+def plane_constraints(
+    mesh: QuadMesh,
+    family: str = "U",
+    *,
+    every: int = 1,
+    start: int = 0,
+    orientation: str = "free",
+    normals: Sequence | np.ndarray | None = None,
+    pieces: int = 1,
+    split_at: dict[int, Sequence[int]] | None = None,
+    group_by_index: bool = True,
+) -> tuple[PlaneConstraint, ...]:
+    """Plane constraints for the polylines of one family.
+
+    Parameters
+    ----------
+    every, start : only polylines whose position ``k`` (their grid index when the mesh has one)
+        satisfies ``(k - start) % every == 0`` are planar (paper Fig. 23).
+    orientation : see :class:`PlaneConstraint`.
+    normals : optional ``(N, 3)`` given normals, one per selected polyline (orientation
+        ``"fixed"``); or one normal for all.
+    pieces : split every selected polyline into this many planar pieces of about equal vertex
+        count, sharing their joint vertices (piecewise-planar polylines, Figs. 8, 20(e)).
+    split_at : per polyline position, explicit positions along it where a new piece starts.
+    group_by_index : on grid meshes, polylines with the same grid index (pieces of one plane
+        section cut apart by the boundary) share one plane.
+    """
+    fam = {f.name: f for f in mesh.families}.get(family)
+    if fam is None:
+        raise InputError(
+            f"unknown polyline family {family!r}; this mesh has {[f.name for f in mesh.families]}"
+        )
+    if orientation not in ORIENTATIONS:
+        raise InputError(
+            f"unknown plane orientation {orientation!r}; choose from {', '.join(ORIENTATIONS)}"
+        )
+    if every < 1 or pieces < 1:
+        raise InputError("'every' and 'pieces' must be at least 1")
+    groups: dict[int, list] = {}
+    for pos, pl in enumerate(fam.polylines):
+        key = pl.index if (group_by_index and mesh.grid_ij is not None) else pos
+        groups.setdefault(key, []).append(pl)
+    keys = sorted(groups)
+    selected = [k for k in keys if (k - start) % every == 0]
+    if normals is not None:
+        nrm = np.asarray(normals, np.float64).reshape(-1, 3)
+        if nrm.shape[0] == 1:
+            nrm = np.repeat(nrm, len(selected), axis=0)
+        if nrm.shape[0] != len(selected):
+            raise InputError(f"{nrm.shape[0]} normals given for {len(selected)} planar polylines")
+        orientation = "fixed"
+    out = []
+    for s, key in enumerate(selected):
+        n0 = None if normals is None else nrm[s]
+        pls = groups[key]
+        cuts = (split_at or {}).get(key)
+        if pieces == 1 and not cuts:
+            verts = np.unique(np.concatenate([p.vertices for p in pls]))
+            out.append(
+                PlaneConstraint(
+                    vertices=verts,
+                    orientation=orientation,
+                    normal=n0,
+                    family=family,
+                    index=int(key),
+                )
+            )
+            continue
+        for pl in pls:
+            v = pl.vertices
+            if cuts:
+                b = sorted({0, *[int(c) for c in cuts if 0 < int(c) < len(v) - 1], len(v) - 1})
+            else:
+                b = np.unique(np.round(np.linspace(0, len(v) - 1, pieces + 1)).astype(int)).tolist()
+            for p0, p1 in zip(b[:-1], b[1:], strict=True):
+                out.append(
+                    PlaneConstraint(
+                        vertices=v[p0 : p1 + 1].copy(),
+                        orientation=orientation,
+                        normal=n0,
+                        family=family,
+                        index=int(key),
+                    )
+                )
+    return tuple(out)
+
+
+def checked_indices(a, name: str, n: int) -> np.ndarray:
+    arr = np.unique(np.asarray(a if a is not None else [], dtype=np.int64).ravel())
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise InputError(f"{name}: vertex indices must lie in [0, {n - 1}]")
+    return arr
+
+
+@dataclass(frozen=True, kw_only=True)
+class Problem:
+    """Everything that defines one optimisation run (paper Section 5).
+
+    Parameters
+    ----------
+    mesh : the quad mesh whose vertices are optimised.
+    weights : the λ of Eq. (16).
+    planes : plane constraints for E_PP (see :func:`plane_constraints`).
+    reference : ``(vertices, faces)`` of a triangle mesh for E_prox / E_prox_tan.
+    fixed : vertices that do not move.
+    ground : vertices kept on the ground plane z = 0 (their z is set to 0 and held).
+    handles, handle_targets : vertices pulled toward target positions.
+    supports : vertices without an equilibrium condition (E_static).
+    loads : per-vertex downward loads p_i, or ``area_load`` (per unit area, times the
+        barycentric vertex area; ``plan_load`` uses the top-view area).
+    forces : initial force densities per edge (``mesh.edges`` order); least squares when None.
+    force_sign : None, ``"compression"`` (w > 0) or ``"tension"`` (w < 0).
+    fair_boundary : second differences along boundary polylines too.
+    """
+
+    mesh: QuadMesh
+    weights: Weights = field(default_factory=Weights)
+    planes: tuple[PlaneConstraint, ...] = ()
+    reference: tuple[np.ndarray, np.ndarray] | None = None
+    fixed: np.ndarray | Sequence[int] | None = None
+    ground: np.ndarray | Sequence[int] | None = None
+    handles: np.ndarray | Sequence[int] | None = None
+    handle_targets: np.ndarray | None = None
+    supports: np.ndarray | Sequence[int] | None = None
+    loads: np.ndarray | None = None
+    area_load: float | None = None
+    plan_load: bool = False
+    forces: np.ndarray | None = None
+    force_sign: str | None = None
+    fair_boundary: bool = True
+
+    @classmethod
+    def create(cls, mesh: QuadMesh, **options) -> "Problem":
+        """Like the constructor, but unknown options become an :class:`InputError`."""
+        known = {f.name for f in dataclasses.fields(cls)} - {"mesh"}
+        unknown = set(options) - known
+        if unknown:
+            raise InputError(
+                f"unknown option {sorted(unknown)[0]!r}; known options: {', '.join(sorted(known))}"
+            )
+        if isinstance(options.get("weights"), dict):
+            options["weights"] = Weights.from_dict(options["weights"])
+        return cls(mesh=mesh, **options)
+
+    def __post_init__(self):
+        if not isinstance(self.mesh, QuadMesh):
+            raise InputError("the problem needs a QuadMesh")
+        w = self.weights
+        if not isinstance(w, Weights):
+            raise InputError("weights must be a Weights instance or a dict of term weights")
+        if all(getattr(w, k) == 0 for k in TERM_NAMES):
+            raise InputError("all weights are zero: there is nothing to optimise")
+        if self.force_sign not in (None, "compression", "tension"):
+            raise InputError(
+                f"force_sign must be None, 'compression' or 'tension', got {self.force_sign!r}"
+            )
+        for pc in self.planes:
+            if pc.orientation not in ORIENTATIONS:
+                raise InputError(f"unknown plane orientation {pc.orientation!r}")
+            if len(pc.vertices) < 3:
+                raise InputError(
+                    f"a planar polyline needs at least 3 vertices (family {pc.family}, index {pc.index})"
+                )
+            if pc.orientation == "fixed" and pc.normal is None:
+                raise InputError("a plane with orientation 'fixed' needs a normal")
+        n = self.mesh.n_vertices
+        for name in ("fixed", "ground", "handles", "supports"):
+            checked_indices(getattr(self, name), name, n)
+        if self.handles is not None and len(np.atleast_1d(self.handles)):
+            t = (
+                None
+                if self.handle_targets is None
+                else np.asarray(self.handle_targets, float).reshape(-1, 3)
+            )
+            if (
+                t is None
+                or t.shape[0] != len(np.atleast_1d(self.handles))
+                or not np.isfinite(t).all()
+            ):
+                raise InputError(
+                    "handle_targets must give one finite target (x, y, z) per handle vertex"
+                )
+        if self.loads is not None:
+            lo = np.asarray(self.loads, float)
+            if lo.shape != (n,) or not np.isfinite(lo).all():
+                raise InputError(f"loads must be {n} finite numbers, one per vertex")
+        if self.area_load is not None and not np.isfinite(self.area_load):
+            raise InputError("area_load must be finite")
+        if self.forces is not None:
+            f = np.asarray(self.forces, float)
+            if f.shape != (self.mesh.edges.shape[0],) or not np.isfinite(f).all():
+                raise InputError(
+                    f"forces must be {self.mesh.edges.shape[0]} finite numbers, one per edge"
+                )
+        if self.reference is not None:
+            rv, rf = self.reference
+            rv = np.asarray(rv, float)
+            rf = np.asarray(rf)
+            if (
+                rv.ndim != 2
+                or rv.shape[1] != 3
+                or rf.ndim != 2
+                or rf.shape[1] != 3
+                or rf.shape[0] == 0
+            ):
+                raise InputError("reference must be a triangle mesh (vertices (n,3), faces (m,3))")
+            if not np.isfinite(rv).all():
+                raise InputError("the reference surface has non-finite coordinates")
+        if (w.prox > 0 or w.prox_tan > 0) and self.reference is None:
+            raise InputError("proximity weights are set but no reference surface is given")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SolveOptions:
+    iterations: int = 10
+    damping: float = 1e-6
+    tolerance: float = 1e-14  # stop when the relative decrease of the total energy is below this
+    backend: str = "auto"
+    max_retries: int = 6
+    # Continuation on the soft fairness term: its weight is multiplied by
+    # max(fair_floor, fair_decay ** k) in iteration k, so that fairness shapes the first steps
+    # and the constraints are then met to the paper's tolerances (a fixed penalty would leave
+    # them off by an amount proportional to λ5).  fair_decay = 1 keeps λ5 fixed.
+    fair_decay: float = 0.5
+    fair_floor: float = 0.01
+
+    def __post_init__(self):
+        if self.iterations < 0:
+            raise InputError("iterations must be >= 0")
+        if not (self.damping > 0 and np.isfinite(self.damping)):
+            raise InputError("damping must be a positive number")
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One accepted iteration: energies per term (unweighted, at unit mean edge length)."""
+
+    iteration: int
+    energies: dict[str, float]
+    total: float
+    vertices: np.ndarray
+    step_norm: float
+    damping: float
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Result:
+    mesh: QuadMesh
+    vertices: np.ndarray
+    face_normals: np.ndarray | None
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
+    planes: tuple[PlaneConstraint, ...]
+    forces: np.ndarray | None
+    loads: np.ndarray | None
+    energies: dict[str, float]
+    history: tuple[dict[str, float], ...]
+    iterations: int
+    status: str  # "converged" | "max_iterations" | "cancelled" | "diverged"
+    message: str
+    backend: str
+    seconds: float
+    n_variables: int
+    n_constraints: int
+
+

@@ -1,0 +1,706 @@
+"""Funicular meshes with planar parameter lines: P+F and P+PQ+F (paper Section 3.2.3, Figs. 11–14).
+
+The remeshing routes of the Airy surface (automatic vertical planes, non-vertical planes,
+boundary-conforming grids, the net conjugate for both surfaces) are in :mod:`solver.funicular.routes`;
+this module holds the pipeline around them: the design's forces, Φ, the projection back onto
+the design, the optimisation and its report.
+
+Convention (used everywhere in planarlines): at every free (unsupported) vertex i,
+
+    Σ_j w_ij (v_i − v_j) = (0, 0, p_i),                                           (Eq. 3)
+
+with p_i > 0 a downward (gravity) load and w_ij > 0 compression, w_ij < 0 tension (Section 3.1).
+Supports carry no equilibrium condition.
+
+P+F remeshing (Section 3.2.3, Fig. 11(c)) of a funicular triangle mesh M (the *design*):
+
+1. force densities of M (given, or least squares for Eq. 3 — preferring one sign when the
+   loads allow it), refused with the worst vertices named when M cannot be balanced;
+2. the Airy stress surface Φ of M (Section 3.2.1, :mod:`solver.funicular.airy`), mapped by the affine
+   map (x, y, φ) → (x, y, s φ + a x + b y + c) that brings it closest to M.  The map keeps the
+   top view, vertical planes, planar faces and conjugacy, and scales the isotropic angles
+   (Eq. 4) by s, so Φ' stays a valid stress surface of the same forces divided by s; it only
+   makes lengths on Φ' comparable with lengths on M (the remeshing's edge length);
+3. P+PQ remeshing of Φ' along vertical planes — the whole pipeline of Section 2.2.1
+   (:func:`solver.rationalize.rationalize`), giving a PQ mesh Φ₁ whose U-lines lie in vertical
+   planes;
+4. Φ₁ projected vertically onto M: a polyline lies in a vertical plane on M exactly when it
+   does on Φ₁, so the projection M₁ is a P-mesh; the forces start from the isotropic angles of
+   Φ₁ (``forces_from_airy``, Eq. 4) divided by s, with a damped least-squares correction that
+   also gives the free boundary edges (which Φ does not see) their forces;
+5. optimisation of M₁ (Section 5): E_static (Eq. 11) with the area load (differentiated in the
+   Jacobian), planar polylines (vertical planes), fairness, proximity to M, and with ``pq``
+   planar faces (P+PQ+F, Fig. 13).
+
+Non-vertical planes (Fig. 11(d)): the plane parameter of the planes on M is carried to Φ' by
+the shared top view (its iso-lines on Φ' are the vertical projections of the planar sections
+of M), the conjugate field is computed on Φ' for those curves, Φ' is remeshed along it and
+optimised for planar faces; after the projection onto M the plane constraints are free.
+
+Automatic vertical planes (``auto``, Section 2.2.1 on Φ'): :func:`vertical_plane_choice` scores
+the plan directions by the smallest conjugate angle α on Φ' and takes a principal axis of the
+plan (:func:`plan_axes`) when it keeps sin α within 5 % of the best direction's — on a vault on a
+rectangle Φ' is nearly a paraboloid of revolution and every direction is as good, so a
+diagonal family would cut the rectangle into ragged strips.  A design supported along a
+four-sided boundary is then remeshed boundary-conforming with vertical planes
+(:func:`supported_patch_sides`): the grid's boundary rows are the supported sides, the U-planes
+a pencil of vertical planes through two opposite sides.  Unless given, the edge length is the
+plane spacing (square quads).
+
+The optimisation runs passes of ``iterations`` while the targets of issue 5 are not met and
+each pass still gains, up to ``max_iterations`` (10 × ``iterations`` by default).
+
+Free edges (Section 3.1, Fig. 9): a design supported at exactly four boundary corners, with
+planes chosen automatically (``auto``), is remeshed boundary-conforming
+(:func:`solver.funicular.routes.remesh_airy_conforming`, :mod:`solver.funicular.patch`): the U-planes are a pencil through the
+best-fit planes of two opposite free edges, the V-lines follow the conjugate direction on Φ',
+and the grid's boundary rows and columns are the four free edges, so every free boundary vertex
+sits on a force-carrying boundary polyline and the corners are the supports.  Given planes keep
+the field-aligned remesh, whose staircase boundary cannot balance (the report says why).
+
+P+PQ+F on a surface that is not self-Airy (Fig. 13): a mesh PQ on M whose Airy mesh is PQ on Φ
+follows a net conjugate for both second forms, the eigenvectors of H_Φ⁻¹ H_M of the top-view
+forms (:func:`common_conjugate_directions`; real where Φ is convex or concave).  With ``pq`` and
+``auto`` the vertical planes follow the more coherent of the two families when its plan lines
+are nearly parallel (:func:`common_conjugate_plane_angle`).
+
+Self-Airy surfaces (Fig. 12): a paraboloid z = c − (x² + y²)/a under a load uniform over the
+plan is its own Airy surface up to scale, φ = −(q a² / 8) z + affine, so a grid of two families
+of vertical planes in orthogonal plan directions is a PP+PQ+F mesh; :func:`pp_pq_f_paraboloid`
+builds a perturbed such grid and optimises it back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Generator, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.errors import InputError, SolverError
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+from solver.core.optimize import iter_solve
+from solver.core.planes import surface_d_span
+from solver.core.problem import PlaneConstraint, Problem, Progress, Result, Weights
+from solver.core.stages import Stage
+from solver.core.surface import TriangleSurface
+from solver.funicular.airy import AirySurface, airy_surface, forces_from_airy
+from solver.funicular.design import FORCE_SIGNS, design_forces
+from solver.funicular.forces import ForceResult, equilibrium_matrix, force_densities, vertex_loads
+from solver.funicular.projection import map_supports, project_vertically
+from solver.funicular.routes import (
+    common_conjugate_plane_angle,
+    corner_patch_sides,
+    remesh_airy_conforming,
+    remesh_airy_general,
+    remesh_common_net,
+    supported_patch_sides,
+    vertical_plane_choice,
+)
+from solver.pq.pipeline import (
+    DEFAULT_WEIGHTS,
+    PlaneSpec,
+    RationalizeOptions,
+    RationalizeResult,
+    iter_rationalize,
+)
+
+__all__ = [
+    "FUNICULAR_FREE_EDGE_WEIGHTS",
+    "FUNICULAR_GRID_WEIGHTS",
+    "FUNICULAR_PQ_WEIGHTS",
+    "FUNICULAR_WEIGHTS",
+    "FunicularResult",
+    "default_weights",
+    "funicular_report",
+    "iter_pf_remesh",
+    "pf_remesh",
+]
+
+# Table 2: Fig. 14(d), P+F: λ1 = 1, λ4 = 1, λ5 = 0.1, λ6 = 0.2, λ7 = 0.3, except λ4 = 5: on the
+# form-found vault of the tests (216 quad vertices, 10 iterations) the largest equilibrium
+# residual was 9e-4 of the mean load with λ4 = 1 and 2e-4 with λ4 = 5 (2e-4 with 20 as well);
+# Fig. 13(d), P+PQ+F: λ1 = 1, λ2 = 1, λ4 = 1, λ5 = 0.02, λ6 = 0.1, λ7 = 0.2 (raising λ2, λ4 to 5
+# did not lower δ_f on the paraboloid of the tests).
+FUNICULAR_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.1, prox=0.2, prox_tan=0.3)
+FUNICULAR_PQ_WEIGHTS = Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, prox_tan=0.2)
+# the boundary-conforming remesh of a shell on four corners (free edges): the free boundary rows
+# must end planar *and* balanced with the corners fixed, which the fairness and proximity of
+# FUNICULAR_WEIGHTS hold off (measured on the 10 x 10 corner shell of the tests, 11 planes, 264
+# vertices, 20 + 20 iterations: equilibrium 6.4e-5, δ_P 6.1e-4 with FUNICULAR_WEIGHTS; 4.0e-4
+# and 1.9e-5 with these, which keep a margin on δ_P)
+FUNICULAR_FREE_EDGE_WEIGHTS = Weights(pp=5.0, pq=0.0, static=20.0, fair=0.001, prox=0.02, prox_tan=0.02)
+
+# the boundary-conforming grid on a supported boundary (a vault on a rectangle): the grid is
+# fair by construction, and the equilibrium of a P-mesh leaves the split of the load between
+# the two families open, which fairness decides by straightening the flatter family (measured on
+# the GUI's 12 x 8 vault, 8 planes, 10 + 10 iterations: with λ5 = 0.1 the force densities
+# across the planes fell from 2.2 to 0.26 against 3.0 along them, and the force diagram to a
+# strip 34 x 1.8; with λ5 = 0.01 they stay 2.3 and 2.1, as in the design, diagram 21 x 16)
+FUNICULAR_GRID_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.01, prox=0.2, prox_tan=0.3)
+
+_MIN_COHERENCE = 0.9
+_SIGNED_BOUND = 0.1
+
+
+
+# ---------------------------------------------------------------------------------- forces
+def _initial_forces(mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """w0 plus the damped least-squares correction min ‖A(w0 + δ) − b‖² + μ²‖δ‖² (Eq. 3).
+
+    The Airy forces w0 leave the free boundary edges at zero (Φ does not see them) and the
+    vertical equilibrium of the projected mesh open; the correction fixes both as far as a small
+    change allows, so the optimiser starts near equilibrium.
+    """
+    v = mesh.vertices
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    A = equilibrium_matrix(v, mesh.edges, free)
+    b = np.zeros(A.shape[0])
+    b[2::3] = loads[free]
+    col = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
+    scale = np.where(col > 0, 1.0 / np.maximum(col, 1e-300), 0.0)
+    As = A @ sp.diags(scale)
+    r = b - A @ w0
+    y = spla.lsqr(As, r, damp=0.05, atol=1e-12, btol=1e-12, iter_lim=20 * A.shape[1] + 100)[0]
+    return w0 + y * scale
+
+
+# ---------------------------------------------------------------------------------- the result
+@dataclass(frozen=True, eq=False)
+class FunicularResult:
+    """A P+F (or P+PQ+F) mesh with its forces (Section 3.2.3).
+
+    Attributes
+    ----------
+    mesh : the optimised quad mesh M₁.
+    forces : (E,) force densities per ``mesh.edges`` (w > 0 compression).
+    loads : (n,) vertex loads p_i of the area load at the optimised vertices.
+    supports : sorted support vertex indices.
+    planes, plane_normals, plane_offsets : the plane constraints and their planes n · x = o.
+    optimized : the optimiser's :class:`~solver.optimize.Result`.
+    design : the design surface M (None for :func:`pp_pq_f_paraboloid`).
+    design_forces : the design's force densities (per ``design.edges``) and their residual.
+    airy : the design's Airy surface Φ', fitted to the design.
+    airy_mesh : the remeshed Airy quad mesh Φ₁ (before the projection).
+    rationalized : the P+PQ run on Φ' (vertical planes), or None.
+    report : see :func:`funicular_report`.
+    """
+
+    mesh: QuadMesh
+    forces: np.ndarray
+    loads: np.ndarray
+    supports: np.ndarray
+    planes: tuple[PlaneConstraint, ...]
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
+    optimized: Result
+    design: TriangleSurface | None = None
+    design_forces: ForceResult | None = None
+    airy: AirySurface | None = None
+    airy_mesh: QuadMesh | None = None
+    rationalized: RationalizeResult | None = None
+    report: dict = field(default_factory=dict)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        return self.mesh.vertices
+
+
+def funicular_report(mesh: QuadMesh, forces, supports, loads, planes, *, reference=None,
+                     pq: bool = False) -> dict:
+    """The figures of issue 5 for a funicular quad mesh.
+
+    ``equilibrium_max_over_mean_load`` / ``..._mean_...``: ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖
+    over the free vertices, divided by their mean load; ``delta_P_max``: δ_P of the constrained
+    planes (and per family); ``delta_f_max`` (the target with ``pq``); distance to the
+    reference over its bounding-box diagonal; counts of compression (w > 0), tension (w < 0)
+    and zero edges, and of the edges between two supports (which carry nothing to a free
+    vertex).
+    """
+    v = mesh.vertices
+    w = np.asarray(forces, np.float64)
+    supp = np.asarray(supports, np.int64)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supp)
+    res = equilibrium_residual(v, mesh.edges, w, supp, loads)
+    mean_load = float(np.abs(loads[free]).mean()) if free.size else 0.0
+    norms = np.linalg.norm(res[free], axis=1)
+    ref = mean_load if mean_load > 0 else 1.0
+    df = face_planarity(v, mesh.faces)
+    dp = polyline_planarity(v, [pc.vertices for pc in planes]) if planes else np.zeros(0)
+    fams = {f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families}
+    supported = np.zeros(mesh.n_vertices, bool)
+    supported[supp] = True
+    inactive = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
+    rep = {
+        "V": mesh.n_vertices,
+        "F": mesh.n_faces,
+        "E": int(mesh.edges.shape[0]),
+        "supports": int(supp.size),
+        "mean_load": mean_load,
+        "total_load": float(np.asarray(loads, float)[free].sum()),
+        "equilibrium_max_over_mean_load": float(norms.max() / ref) if norms.size else 0.0,
+        "equilibrium_mean_over_mean_load": float(norms.mean() / ref) if norms.size else 0.0,
+        "delta_P_max": float(dp.max()) if dp.size else 0.0,
+        "delta_P_family_max": {k: float(a.max()) if a.size else 0.0 for k, a in fams.items()},
+        "delta_f_max": float(df.max()),
+        "delta_f_mean": float(df.mean()),
+        "pq": bool(pq),
+        "compression_edges": int((w > 0).sum()),
+        "tension_edges": int((w < 0).sum()),
+        "zero_edges": int((w == 0).sum()),
+        "compression_edges_active": int(((w > 0) & ~inactive).sum()),
+        "tension_edges_active": int(((w < 0) & ~inactive).sum()),
+        "edges_between_supports": int(inactive.sum()),
+        "force_density_range": [float(w.min()), float(w.max())],
+    }
+    if reference is not None:
+        rv, rf = reference
+        rv = np.asarray(rv, np.float64)
+        diag = float(np.linalg.norm(rv.max(axis=0) - rv.min(axis=0)))
+        d = distance_to_reference(v, rv, np.asarray(rf, np.int64))
+        rep["distance_mean_over_diagonal"] = float(d.mean() / diag)
+        rep["distance_max_over_diagonal"] = float(d.max() / diag)
+    return rep
+
+
+# ---------------------------------------------------------------------------------- P+F pipeline
+def _design_loads(design: TriangleSurface, area_load: float, plan_load: bool) -> np.ndarray:
+    return vertex_loads(design.vertices, design.faces, area_load, plan=plan_load)
+
+
+def _target_ratio(result: Result, supports: np.ndarray, area_load: float, plan_load: bool, pq: bool,
+                  tol: float) -> float:
+    """The worst of the targets of issue 5 as a ratio to its bound (below 1: all met): the
+    equilibrium residual over ``tol`` times the mean load, δ_P and with ``pq`` δ_f over 1e-3."""
+    mesh = result.mesh
+    loads = area_load * mesh.vertex_areas(plan=plan_load)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    if free.size == 0 or result.forces is None:
+        return 0.0
+    res = equilibrium_residual(mesh.vertices, mesh.edges, result.forces, supports, loads)
+    ref = float(np.abs(loads[free]).mean()) or 1.0
+    ratios = [float(np.linalg.norm(res[free], axis=1).max()) / ref / tol]
+    planes = [pc.vertices for pc in result.planes]
+    if planes:
+        ratios.append(float(polyline_planarity(mesh.vertices, planes).max()) / 1e-3)
+    if pq:
+        ratios.append(float(face_planarity(mesh.vertices, mesh.faces).max()) / 1e-3)
+    return max(ratios)
+
+
+def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
+    if force_sign == "free":
+        return None
+    if force_sign in ("compression", "tension"):
+        return force_sign
+    if (w >= 0).all() and (w > 0).any():
+        return "compression"
+    if (w <= 0).all() and (w < 0).any():
+        return "tension"
+    return None
+
+
+def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
+                   loads=None, plan_load: bool = True, edge_length: float | None = None,
+                   pq: bool = False, iterations: int = 20, airy_iterations: int = 10,
+                   weights: Weights | None = None,
+                   force_sign: str = "auto", fix_supports: bool | None = None,
+                   equilibrium_tol: float = 1e-3, conforming: bool | None = None,
+                   max_iterations: int | None = None,
+                   weight_overrides: Mapping[str, float] | None = None,
+                   ) -> Generator[Stage | Progress, None, FunicularResult]:
+    """P+F remeshing of a funicular triangle mesh, as a generator (Section 3.2.3, Fig. 11).
+
+    Yields a :class:`~solver.rationalize.Stage` when a stage starts and every optimiser
+    :class:`~solver.optimize.Progress` (those of the Airy remeshing first), and returns a
+    :class:`FunicularResult`.  See :func:`pf_remesh` for the parameters.
+    """
+    t_start = time.perf_counter()
+    times: dict[str, float] = {}
+    if force_sign not in FORCE_SIGNS:
+        raise InputError(f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {force_sign!r}")
+    if not (np.isfinite(area_load) and area_load != 0):
+        raise InputError(f"the area load must be a finite non-zero number, got {area_load!r}")
+    if not isinstance(planes, PlaneSpec):
+        raise InputError("planes must be a PlaneSpec (picks, normals/offsets or auto)")
+    diag = float(design.bbox_diagonal)
+    h = float(edge_length) if edge_length is not None else diag / 30.0
+    if not (np.isfinite(h) and h > 0):
+        raise InputError(f"the edge length must be a positive number, got {edge_length!r}")
+
+    t = time.perf_counter()
+    yield Stage("forces", f"force densities of the design ({design.n_faces} triangles)")
+    p_design = _design_loads(design, area_load, plan_load) if loads is None else np.asarray(loads, np.float64)
+    fr, source = design_forces(design, supports, p_design, forces=forces,
+                               sign=force_sign,
+                               tol=equilibrium_tol)
+    times["forces"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    yield Stage("airy", "Airy stress surface of the design")
+    airy = airy_surface(design, fr.w)
+    phi_surf = airy.surface
+    s = airy.scale
+    times["airy"] = time.perf_counter() - t
+
+    sides = corner_patch_sides(design, fr.supports)
+    plane_choice = None
+    auto_spec = None
+    supported = False  # boundary-conforming on a supported boundary (vertical planes)
+    if sides is None and planes.auto is not None and not pq and conforming is not False:
+        yield Stage("planes", "vertical planes: the plan's axes where they are as good")
+        auto_spec, plane_choice = vertical_plane_choice(design, phi_surf, planes.auto)
+        if auto_spec is not None:
+            sides = supported_patch_sides(design, fr.supports, np.radians(plane_choice["theta_deg"]))
+            supported = sides is not None
+    if conforming is None:
+        conforming = sides is not None and planes.auto is not None
+    elif conforming and sides is None:
+        raise InputError("a boundary-conforming remesh needs a design with one boundary loop "
+                         "supported at exactly four corners")
+    free_edges = bool(conforming) and not supported
+    vertical = not conforming and (planes.normals is None or bool(np.all(np.abs(
+        np.asarray(planes.normals, float).reshape(-1, 3)[:, 2]) <= 1e-12 * np.linalg.norm(
+        np.asarray(planes.normals, float).reshape(-1, 3), axis=1))))
+    rat = None
+    conforming_info = None
+    common_info = None
+    curved = False
+    n_auto = planes.auto
+    if pq and n_auto is not None and not conforming:
+        # P+PQ+F: vertical planes along the common conjugate net of M and Φ (Fig. 13)
+        t = time.perf_counter()
+        yield Stage("curvature", "common conjugate directions of the design and its Airy surface")
+        theta, common_info = common_conjugate_plane_angle(design, phi_surf)
+        times["common_conjugate"] = time.perf_counter() - t
+        # parallel vertical planes can follow the family only where its plan lines are nearly
+        # parallel (measured: coherence 0.9999 on a rotated elliptic paraboloid, 0.64 on the
+        # form-found vault on a rectangle, whose common net turns by 45° into the corners);
+        # otherwise the grid follows the curved net.  Where H_M ∝ H_Φ everywhere (self-Airy)
+        # every Φ-conjugate net is M-conjugate and the usual remeshing of Φ applies.
+        common_info["used"] = bool(np.isfinite(theta) and max(common_info["coherence"]) >= _MIN_COHERENCE)
+        if not np.isfinite(theta):
+            common_info["route"] = "self-Airy: the Airy remeshing"
+        elif common_info["used"]:
+            common_info["route"] = "vertical planes"
+            planes = PlaneSpec(picks=((0.0, theta),), n_planes=n_auto)
+            if edge_length is None:  # square quads: the edge length of the plane spacing
+                lo, hi = surface_d_span(phi_surf, theta)
+                h = (hi - lo) / n_auto
+        else:
+            yield Stage("remesh", "grid along the common conjugate net (its lines curve in plan)")
+            q_mesh, plane_list, net_info = remesh_common_net(design, phi_surf, n_auto, h)
+            common_info.update({"route": "curved", **net_info})
+            curved, vertical = True, False
+            times["airy_remesh"] = time.perf_counter() - t
+    if conforming:
+        assert sides is not None  # refused above otherwise
+        t = time.perf_counter()
+        n_planes = planes.auto if planes.auto is not None else (planes.n_planes or 0)
+        if not n_planes:
+            n_planes = max(3, int(round(diag / (np.sqrt(2.0) * h))) + 1)
+        elif edge_length is None:
+            # square quads: V-edges as long as the U-lines' spacing along sides 1 and 3 (where
+            # the U-lines end)
+            ends = [float(np.linalg.norm(np.diff(design.vertices[sd], axis=0), axis=1).sum())
+                    for sd in (sides[1], sides[3])]
+            h = 0.5 * sum(ends) / (max(3, int(n_planes)) - 1)
+        q_mesh, plane_list, conforming_info = yield from remesh_airy_conforming(
+            design, phi_surf, sides, n_planes, h, vertical=supported)
+        times["airy_remesh"] = time.perf_counter() - t
+    elif curved:
+        pass  # q_mesh and plane_list from the common conjugate net above
+    elif vertical:
+        if planes.auto is not None and not pq:
+            if plane_choice is None:
+                yield Stage("planes", "vertical planes: the plan's axes where they are as good")
+                auto_spec, plane_choice = vertical_plane_choice(design, phi_surf, planes.auto)
+            planes = auto_spec if auto_spec is not None else planes
+            if edge_length is None:  # square quads: the edge length of the plane spacing
+                h = plane_choice["spacing"]
+        opts = RationalizeOptions(planes=planes, edge_length=h, weights=DEFAULT_WEIGHTS,
+                                  plane_mode="vertical", iterations=airy_iterations)
+        rat = yield from iter_rationalize(phi_surf, opts)
+        if rat.optimized.status == "diverged":
+            raise SolverError(f"the P+PQ remeshing of the Airy surface failed: {rat.optimized.message}")
+        q_mesh = rat.optimized.mesh
+        plane_list = [PlaneConstraint(vertices=pc.vertices, orientation="vertical", normal=nrm,
+                                      offset=float(off), family="U", index=pc.index)
+                      for pc, nrm, off in zip(rat.optimized.planes, rat.optimized.plane_normals,
+                                              rat.optimized.plane_offsets, strict=True)]
+        times.update({f"airy_{k}": v for k, v in rat.report["seconds"].items()})
+    else:
+        t = time.perf_counter()
+        q_mesh, plane_list = yield from remesh_airy_general(design, phi_surf, planes, h, airy_iterations)
+        times["airy_remesh"] = time.perf_counter() - t
+    plane_tuple = tuple(plane_list)
+
+    t = time.perf_counter()
+    yield Stage("project", f"vertical projection of {q_mesh.n_vertices} vertices onto the design")
+    qv = q_mesh.vertices
+    w_airy = forces_from_airy(qv, q_mesh.faces, qv[:, 2], edges=q_mesh.edges) / s
+    m1v, _ = project_vertically(qv, design)
+    m1 = q_mesh.with_vertices(m1v)
+    supp1, support_offsets = map_supports(design, fr.supports, m1)
+    loads0 = area_load * m1.vertex_areas(plan=plan_load)
+    w0 = _initial_forces(m1, w_airy, supp1, loads0)
+    sign = _final_sign(force_sign, fr.w)
+    if free_edges and sign is not None:
+        # the optimiser keeps the sign by w = ±u², which cannot leave u ≈ 0: start from the
+        # best balance of one sign bounded away from zero instead of clipping w0 there
+        # (measured, 10 x 10 corner shell, 11 planes: stuck at 3.2e-3 with an edge at w = 2e-7)
+        bound = _SIGNED_BOUND * float(np.median(np.abs(w0)))
+        w0 = force_densities(m1v, m1.edges, supp1, loads0, sign=sign, bound=bound).w
+    times["project"] = time.perf_counter() - t
+
+    if fix_supports is None:
+        fix_supports = (vertical and not pq) or bool(conforming)
+    t = time.perf_counter()
+    wts = weights if weights is not None else default_weights(pq=pq, conforming=free_edges,
+                                                              supported=supported)
+    if weight_overrides and weights is None:  # the route's defaults, some terms replaced
+        wts = Weights.from_dict({**wts.as_dict(), **{k: float(v) for k, v in weight_overrides.items()}})
+    if pq and wts.pq == 0:
+        wts = Weights(**{**wts.as_dict(), "pq": 1.0})
+    if not pq and weights is None:
+        wts = Weights(**{**wts.as_dict(), "pq": 0.0})
+    if wts.static == 0:
+        raise InputError("the static weight must be positive for a funicular mesh")
+    yield Stage("optimize", f"optimising {m1.n_vertices} vertices: E_static + P"
+                + (" + PQ" if pq else "") + " + fairness + proximity")
+    problem = Problem(mesh=m1, weights=wts, planes=plane_tuple, reference=(design.vertices, design.faces),
+                      fixed=supp1 if fix_supports else None, supports=supp1, area_load=float(area_load),
+                      plan_load=plan_load, forces=w0, force_sign=sign)
+    result = yield from iter_solve(problem, iterations=iterations)
+    # continuation: fairness and proximity pull the mesh off the balanced planar state they
+    # compete with; on the boundary-conforming and curved grids a pass with a tenth of them
+    # removes most of that bias (measured: 12 x 8 corner shell, 15 planes, equilibrium 1.3e-3
+    # -> 5e-5 with the mean distance unchanged at 7e-4 of the diagonal; vault of the tests on
+    # the curved common net, 12 planes, 100 iterations, δ_f 5.5e-3 -> 5.8e-4, equilibrium 5.6e-4
+    # -> 1.4e-4).  Further passes of ``iterations`` run while the targets of issue 5 are not met
+    # and the passes still gain, up to ``max_iterations`` in all (measured: the 18 x 12 vault of the tests, --auto 12 --pq,
+    # stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after 20 + 20 iterations)
+    soft = {**wts.as_dict()}
+    if conforming or curved:
+        for key in ("fair", "prox", "prox_tan"):
+            soft[key] *= 0.1
+    cap = int(max_iterations) if max_iterations is not None else 10 * int(iterations)
+    used, passes = result.iterations, 1
+    history = tuple(result.history)
+    pending = bool(conforming or curved)  # the continuation pass is always run there
+    ratios = [_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
+    while (result.status != "diverged" and result.forces is not None and iterations > 0
+           and used < cap and (pending or ratios[-1] >= 1.0)):
+        # a pass that gains less than 3 % on the worst target stops the passes (a design
+        # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
+        if not pending and len(ratios) >= 2 and ratios[-1] > 0.97 * ratios[-2]:
+            break
+        yield Stage("optimize", "continuation with a tenth of the fairness and proximity"
+                    if conforming or curved else "continuation: the targets are not met yet")
+        polish = Problem(mesh=result.mesh, weights=Weights(**soft), planes=result.planes,
+                         reference=(design.vertices, design.faces),
+                         fixed=supp1 if fix_supports else None, supports=supp1,
+                         area_load=float(area_load), plan_load=plan_load, forces=result.forces,
+                         force_sign=sign)
+        second = yield from iter_solve(polish, iterations=min(int(iterations), cap - used))
+        if second.status == "diverged" or second.forces is None:
+            break
+        used, passes, pending = used + second.iterations, passes + 1, False
+        history = history + tuple(second.history)
+        result = second
+        ratios.append(_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
+    result = dataclasses.replace(result, history=history)
+    times["optimize"] = time.perf_counter() - t
+    if result.status == "diverged":
+        raise SolverError(f"the P+F optimisation failed: {result.message}")
+    if result.forces is None:
+        raise SolverError("the optimiser returned no forces")
+    forces1 = result.forces
+    mesh = result.mesh
+    loads1 = area_load * mesh.vertex_areas(plan=plan_load)
+    report = funicular_report(mesh, forces1, supp1, loads1, result.planes,
+                              reference=(design.vertices, design.faces), pq=pq)
+    notes = []
+    design_boundary = np.unique(np.concatenate(design.boundary_loops))
+    if supported:
+        notes.append(
+            "the design is supported along its whole boundary, a four-sided plan: the quad mesh was "
+            "built boundary-conforming, its boundary rows on the supported sides, with vertical "
+            "planes parallel to (in a pencil through) two opposite sides — the plan's axis that keeps "
+            "the conjugate angle on the Airy surface as large as the best direction's")
+    elif conforming:
+        notes.append(
+            "the design is supported at four corners with free edges between them: the quad mesh was "
+            "built boundary-conforming, its boundary rows run along the free edges (U-lines in a "
+            "pencil of planes through the best-fit planes of two opposite free edges, V-lines "
+            "conjugate on the Airy surface), so every free boundary vertex lies on a force-carrying "
+            "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)")
+    elif not fr.supports[design_boundary].all():
+        notes.append(
+            "the design has unsupported boundary vertices and the given planes do not follow its "
+            "free edges: a V-line that ends at a free vertex carries no force there (its only V-edge "
+            "must have no component across the U-plane), and a U-line that ends at a free vertex "
+            "needs V-edges with force; a remeshed boundary that follows neither family (a staircase) "
+            "therefore cannot be in equilibrium exactly (Sec. 3.1: a free edge must be a "
+            "force-carrying mesh polyline, its ends supported).  For a design supported at four "
+            "corners, --auto K (planes not given) builds a boundary-conforming remesh instead")
+    report.update({
+        "notes": notes,
+        "force_sign": sign or "free",
+        "plan_load": bool(plan_load),
+        "area_load": float(area_load),
+        "edge_length_target": h,
+        "vertical_planes": bool(vertical),
+        "boundary_conforming": conforming_info,
+        "plane_choice": plane_choice,
+        "common_conjugate": common_info,
+        "design": {
+            "V": design.n_vertices, "F": design.n_faces, "E": int(design.edges.shape[0]),
+            "forces": source,
+            "equilibrium_max_over_mean_load": fr.max_residual,
+            "equilibrium_mean_over_mean_load": fr.mean_residual,
+            "compression_edges": fr.n_compression, "tension_edges": fr.n_tension,
+            "supports": int(fr.supports.sum()),
+        },
+        "airy": {"scale": s, "fit_rms_over_diagonal": airy.fit_rms / diag,
+                 "closing_spread": float(airy.airy.max_spread)},
+        "airy_remesh": ({"delta_f_max": rat.report["delta_f_max"], "V": rat.report["V"],
+                         "family": rat.report["family"], "auto": rat.report.get("auto"),
+                         "warnings": rat.report["warnings"]} if rat is not None else
+                        {"delta_f_max": float(face_planarity(q_mesh.vertices, q_mesh.faces).max()),
+                         "V": q_mesh.n_vertices}),
+        "support_offset_max": float(support_offsets.max()) if support_offsets.size else 0.0,
+        "planes": [{"normal": nrm.tolist(), "offset": float(off)}
+                   for nrm, off in zip(result.plane_normals, result.plane_offsets, strict=True)],
+        "iterations": used,
+        "optimizer_passes": passes,
+        "target_ratio_per_pass": ratios,
+        "status": result.status,
+        "energies": result.energies,
+        "backend": result.backend,
+        "seconds": {**times, "total": time.perf_counter() - t_start},
+    })
+    return FunicularResult(mesh=mesh, forces=forces1, loads=loads1, supports=supp1,
+                           planes=result.planes, plane_normals=result.plane_normals,
+                           plane_offsets=result.plane_offsets, optimized=result, design=design,
+                           design_forces=fr, airy=airy, airy_mesh=q_mesh, rationalized=rat,
+                           report=report)
+
+
+# ---------------------------------------------------------------------------------- free edges
+def default_weights(*, pq: bool = False, conforming: bool = False, supported: bool = False) -> Weights:
+    """The λ of Eq. (16) used by :func:`pf_remesh` when none are given: ``conforming`` for the
+    boundary-conforming grid of a shell on four corners (free edges), ``supported`` for the one
+    of a design supported along a four-sided boundary."""
+    if pq:
+        return FUNICULAR_PQ_WEIGHTS
+    if conforming:
+        return FUNICULAR_FREE_EDGE_WEIGHTS
+    return FUNICULAR_GRID_WEIGHTS if supported else FUNICULAR_WEIGHTS
+
+
+def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
+              loads=None, plan_load: bool = True, edge_length: float | None = None, pq: bool = False,
+              iterations: int = 20, airy_iterations: int = 10, weights: Weights | None = None,
+              force_sign: str = "auto",
+              fix_supports: bool | None = None, equilibrium_tol: float = 1e-3,
+              conforming: bool | None = None, max_iterations: int | None = None,
+              weight_overrides: Mapping[str, float] | None = None) -> FunicularResult:
+    """Remesh a funicular triangle mesh by a P+F (``pq``: P+PQ+F) quad mesh (Section 3.2.3).
+
+    Parameters
+    ----------
+    design : TriangleSurface
+        The funicular design M; its top view must not fold.
+    forces : (E,) array_like or None
+        Force densities per ``design.edges``; None computes them (:func:`design_forces`).
+    supports : int indices or (n,) bool mask of the design's supported vertices.
+    area_load : float, keyword-only
+        Load per unit area (positive downward) for the quad mesh, times its barycentric vertex
+        areas (of the top view with ``plan_load``), differentiated in the optimiser.
+    planes : PlaneSpec, keyword-only
+        (d, θ) picks, ``auto=K`` vertical planes, or normals/offsets; for picks and auto the
+        quality map is the Airy surface's (d about its centroid).  Non-vertical planes follow
+        Fig. 11(d).
+    loads : (n,) array_like, keyword-only, optional
+        The design's vertex loads for its equilibrium check (default: ``area_load`` × its
+        barycentric vertex areas).
+    plan_load : bool
+        Area load over the top view (default) or over the surface.
+    edge_length : float, optional
+        Target edge length (default: the spacing of the planes with ``auto`` on the vertical
+        and boundary-conforming routes, else the design's bounding-box diagonal / 30).
+    pq : bool
+        Planar faces too (P+PQ+F, Fig. 13).
+    iterations : int
+        Optimiser iterations for M₁ per pass; more passes follow while the targets (equilibrium
+        below ``equilibrium_tol`` of the mean load, δ_P and with ``pq`` δ_f below 1e-3) are not
+        met, up to ``max_iterations`` in all (default 10 × ``iterations``); the report gives
+        ``iterations`` used and ``optimizer_passes`` (measured on a 48 × 32 vault remeshed to 689 vertices: the
+        worst vertex, next to a support, reached 7e-4 of the mean load after 10 iterations and
+        7e-5 after 20).
+    airy_iterations : int
+        Optimiser iterations for the PQ remeshing Φ₁ of the Airy surface.
+    weights : Weights, optional
+        λ of Eq. (16) for M₁; by default those of the route taken (:func:`default_weights`).
+    weight_overrides : mapping of term to λ, optional
+        Without ``weights``: these terms replace the route's defaults (the route — free edges,
+        a supported boundary, field-aligned — is only known here, after Φ is built).
+    force_sign : "auto", "compression", "tension" or "free"
+        Sign of the design forces (see :func:`design_forces`) and of the optimised ones ("auto":
+        the design's sign when it has one).
+    fix_supports : bool, optional
+        Keep the supports of M₁ where the projection put them.  By default only for vertical
+        planes without ``pq``; otherwise they move, held near the design by proximity only: a
+        face whose four corners are fixed supports (at a corner of the remeshed boundary) cannot
+        be made planar (measured: δ_f 1.9e-3 fixed against 3.8e-4 free on the paraboloid of the
+        tests, planes at 60°), and a polyline with four fixed supports off its tilted plane
+        cannot be made planar (δ_P 2.9e-3 fixed against 6e-5 free, vault, planes tilted 10°).
+    equilibrium_tol : float
+        Largest equilibrium residual of the design, relative to its mean load.
+    max_iterations : int, optional
+        Largest number of optimiser iterations in all passes (default 10 × ``iterations``).
+    conforming : bool, optional
+        Remesh boundary-conforming, with the free edges as boundary rows (Section 3.1; needs a
+        design supported at exactly four boundary corners).  By default when ``planes`` is
+        ``auto`` and the design is such a shell; the supports are then fixed, the optimisation
+        uses :data:`FUNICULAR_FREE_EDGE_WEIGHTS` (unless ``weights`` are given) and a second pass
+        with a tenth of the fairness and proximity.  With ``pq`` and ``auto`` (and no free
+        edges) the planes follow the common conjugate net of M and Φ (Fig. 13): parallel
+        vertical planes when its lines are nearly parallel in plan, otherwise a grid along the
+        curved net with free planes (and the same second pass).  Without ``pq``, with ``auto``,
+        a design supported along a four-sided boundary whose plan axis is a good plane
+        direction is remeshed boundary-conforming on its supported sides (vertical planes,
+        :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
+
+    Returns
+    -------
+    FunicularResult
+
+    Raises
+    ------
+    InputError
+        For a design that cannot be balanced (naming the worst vertices), a folded top view,
+        bad planes or options.
+    SolverError
+        When an optimisation diverges.
+    """
+    gen = iter_pf_remesh(design, forces, supports, area_load=area_load, planes=planes, loads=loads,
+                         plan_load=plan_load, edge_length=edge_length, pq=pq, iterations=iterations,
+                         airy_iterations=airy_iterations, weights=weights, force_sign=force_sign,
+                         fix_supports=fix_supports,
+                         equilibrium_tol=equilibrium_tol, conforming=conforming,
+                         max_iterations=max_iterations, weight_overrides=weight_overrides)
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
+
+
