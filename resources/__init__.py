@@ -2,16 +2,24 @@
 
 :data:`EXAMPLES` maps each example's name to a short description; :data:`EXAMPLE_CURVATURE`
 says which sign of Gaussian curvature it has ("positive", "negative" or "mixed");
-:func:`example_path` gives the OBJ file.
+:func:`example_path` gives the OBJ file; :data:`DEFAULT_EXAMPLE` is the one opened by default and
+:data:`EXAMPLE_PLANES` the number of planes ``planarlines example`` chooses for each.
 """
 
 from __future__ import annotations
 
 import pathlib
 
-from solver.errors import InputError
+from solver.core.errors import InputError
 
-__all__ = ["EXAMPLES", "EXAMPLE_CURVATURE", "EXAMPLES_DIR", "example_path"]
+__all__ = [
+    "DEFAULT_EXAMPLE",
+    "EXAMPLES",
+    "EXAMPLES_DIR",
+    "EXAMPLE_CURVATURE",
+    "EXAMPLE_PLANES",
+    "example_path",
+]
 
 EXAMPLES_DIR = pathlib.Path(__file__).resolve().parent / "examples"
 
@@ -23,6 +31,10 @@ EXAMPLES: dict[str, str] = {
     "lilium": "flowing roof with bumps, dips and saddles, about 35 m across "
     "(after the Lilium Tower, Fig. 8): complicated asymptotic curves",
 }
+
+# the example the window and `planarlines example` open, and how many planes `example` chooses
+DEFAULT_EXAMPLE = "wave"
+EXAMPLE_PLANES: dict[str, int] = {"dome": 14, "saddle": 16, "wave": 16, "mixed": 16, "lilium": 16}
 
 EXAMPLE_CURVATURE: dict[str, str] = {
     "dome": "positive",

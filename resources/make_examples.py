@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import Delaunay
 
-from solver.surface import TriangleSurface
+from solver.core.surface import TriangleSurface
 
 EXAMPLES_DIR = pathlib.Path(__file__).resolve().parent / "examples"
 

@@ -15,7 +15,7 @@ from PySide6.QtCore import QPointF, QRectF, QSize, Qt
 from PySide6.QtGui import QColor, QFont, QFontMetricsF, QPainter, QPainterPath, QPen
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-from .heatmap import format_number
+from widgets.heatmap import format_number
 
 __all__ = ["PALETTE", "EnergyPlot", "format_energy"]
 

@@ -15,7 +15,7 @@ from unittest.mock import MagicMock
 import numpy as np
 import pytest
 
-from app.controller import (
+from app.gui.pq.controller import (
     MODES,
     Analysis,
     Controller,
@@ -25,9 +25,10 @@ from app.controller import (
     View,
     run_pipeline,
 )
-from app.project import find_recovery, load_project
-from app.state import ProjectState
-from app.worker import Runner
+from app.gui.worker import Runner
+from app.project.autosave import find_recovery
+from app.project.files import load_project
+from app.project.state import ProjectState
 from solver.core.problem import Weights
 from tests.app.mode_samples import pp90_state
 
@@ -157,7 +158,7 @@ def test_runner_shutdown_interrupts_and_waits(qtbot):
 
 
 def test_run_pipeline_yields_the_stages_in_order_and_meets_the_tolerances():
-    from app.surface_io import load_surface
+    from app.io.surfaces import load_surface
     from resources import example_path
 
     surface = load_surface(example_path("dome"))
@@ -188,7 +189,7 @@ def test_run_pipeline_yields_the_stages_in_order_and_meets_the_tolerances():
 
 
 def test_run_pipeline_without_planes_or_mesh_is_refused():
-    from app.surface_io import load_surface
+    from app.io.surfaces import load_surface
     from resources import example_path
     from solver.core.errors import InputError
 
@@ -431,7 +432,7 @@ def test_free_planes_may_tilt(qtbot, wave, view):
 def test_exports_write_the_mesh_and_the_planar_polylines(qtbot, wave, view, tmp_path):
     import json
 
-    from app.output import read_quad_mesh
+    from app.io.results import read_quad_mesh
     from solver.core.metrics import polyline_planarity
 
     c = wave
@@ -472,7 +473,7 @@ def _shown_modes(view) -> dict:
 
 
 def test_a_mode_step_is_undoable_and_makes_the_project_dirty(controller, view):
-    from app.state import same_mode_states
+    from app.project.state import same_mode_states
 
     c = controller
     assert not c.dirty

@@ -5,10 +5,9 @@ import json
 import numpy as np
 import pytest
 
-import app.funicular_cmd  # noqa: F401  (registers the commands until app.cli imports it)
-from app.cli import main
-from app.output import read_quad_mesh, write_quad_obj
-from app.surface_io import load_surface
+from app.main import main
+from app.io.results import read_quad_mesh, write_quad_obj
+from app.io.surfaces import load_surface
 from solver.funicular.airy import isotropic_angles
 from solver.funicular.formfind import rectangular_grid
 
@@ -300,7 +299,7 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
     """P+PQ+F (Fig. 13) through the command: an elliptic paraboloid z = c − u²/a − w²/b (axes
     turned by 25°) carrying its plan load by an isotropic thrust, so Φ ∝ u² + w² is not an
     affine image of z; --auto with --pq puts the planes along the common conjugate net."""
-    from app.surface_io import save_surface
+    from app.io.surfaces import save_surface
     from solver.core.mesh import QuadMesh
     from solver.core.surface import TriangleSurface
 

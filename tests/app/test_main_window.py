@@ -48,7 +48,7 @@ def no_leaked_windows(qapp):
 
 
 def make_window(qtbot):
-    from app.main_window import MainWindow
+    from app.gui.window import MainWindow
 
     window = MainWindow(autosave_ms=0)
     qtbot.addWidget(window, before_close_func=lambda w: w.force_close())
@@ -256,7 +256,7 @@ def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
     click_plane(qtbot, window, -15.0, 90.0)
     click_plane(qtbot, window, 15.0, 90.0)
     assert len(c.state.picks) == 2
-    from app.bench_gui import latency_probe
+    from app.gui.bench import latency_probe
 
     with latency_probe() as probe:
         report = run_and_wait(qtbot, window)

@@ -39,8 +39,8 @@ def _click_vertex(qtbot, view, point) -> None:
 
 
 def test_mode_box_switches_views_and_back(window):
-    from app.funicular_mode import FunicularPanel
-    from app.pp90_mode import PP90Panel
+    from app.gui.funicular.panel import FunicularPanel
+    from app.gui.pp90.panel import PP90Panel
 
     box = window.mode_box
     keys = [box.itemData(i) for i in range(box.count())]
@@ -112,7 +112,7 @@ def test_load_slider_is_logarithmic(window):
 
 
 def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
-    from app.funicular_mode import FunicularOutcome
+    from app.gui.funicular.panel import FunicularOutcome
 
     window.set_mode("funicular")
     panel, _dock, view = window.mode_panels["funicular"]
@@ -129,7 +129,7 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     assert "fun_compression" in view.layer_names()
     assert "fun_tension" not in view.layer_names()
     # the tubes: one per compression edge, their radius grows with the axial force
-    from app.funicular_mode import edge_force_style
+    from app.gui.funicular.panel import edge_force_style
 
     diag = float(np.linalg.norm(np.ptp(out.vertices, axis=0)))
     tubes = edge_force_style(out.vertices, out.edges, out.forces, diagonal=diag)
@@ -190,7 +190,7 @@ def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
     assert report["tension_edges"] == 0
     assert f"{report['iterations']} iterations" in panel.result_label.text()
     # the loads layer: one segment per free vertex, length ∝ p_i
-    from app.funicular_mode import load_arrows
+    from app.gui.funicular.panel import load_arrows
 
     assert "fun_loads" in view.layer_names()
     diag = float(np.linalg.norm(np.ptp(out.vertices, axis=0)))
@@ -245,7 +245,7 @@ def test_funicular_cable_net_keeps_its_prestress_under_the_load_slider(qtbot, wi
 
 
 def test_funicular_cable_net_state_survives_a_round_trip(qtbot, window):
-    from app.mode_states import check_mode_state
+    from app.project.mode_states import check_mode_state
     from tests.app.mode_samples import funicular_state
 
     check_mode_state("funicular", funicular_state(np.random.default_rng(1), design_kind="cable"))
@@ -265,7 +265,7 @@ def test_funicular_cable_net_state_survives_a_round_trip(qtbot, window):
 
 
 def test_edge_force_style_separates_signs():
-    from app.funicular_mode import edge_force_style
+    from app.gui.funicular.panel import edge_force_style
 
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, 0, 1.0]])
     e = np.array([[0, 1], [1, 2], [0, 3]])
@@ -306,7 +306,7 @@ def test_pp90_preview_follows_sliders_and_table(window):
 
 
 def test_beam_strips_lie_in_the_polyline_planes():
-    from app.pp90_mode import beam_strips, vertex_normals
+    from app.gui.pp90.panel import beam_strips, vertex_normals
     from solver.pp90.wunderlich import wunderlich_mesh
 
     w = wunderlich_mesh(
@@ -427,7 +427,7 @@ def test_pp90_live_drag_previews_without_committing(qtbot, window):
 
 
 def test_pp90_draw_base_curve_by_clicking_the_ground(qtbot, window):
-    from app.pp90_mode import GROUND_STEPS
+    from app.gui.pp90.panel import GROUND_STEPS
 
     window.set_mode("pp90")
     panel, _dock, view = window.mode_panels["pp90"]
@@ -482,7 +482,7 @@ def test_gui_screenshot_of_a_mode(tmp_path, mode):
 
 
 def test_airy_display_scales_phi_uniformly():
-    from app.funicular_mode import airy_display
+    from app.gui.funicular.panel import airy_display
 
     rng = np.random.default_rng(3)
     p = np.column_stack([rng.uniform(0, 10, 30), rng.uniform(0, 5, 30), rng.uniform(-4e3, 2e3, 30)])
@@ -498,7 +498,7 @@ def test_airy_display_scales_phi_uniformly():
 
 
 def _new_window(qtbot):
-    from app.main_window import MainWindow
+    from app.gui.window import MainWindow
 
     w = MainWindow(autosave_ms=0, screenshot_mode=True)
     qtbot.addWidget(w, before_close_func=lambda x: x.force_close())
@@ -521,7 +521,7 @@ def _small_vault(qtbot, panel) -> None:
 
 
 def test_funicular_steps_undo_and_the_design_survives_save_and_reopen(qtbot, tmp_path):
-    from app.state import same_mode_states
+    from app.project.state import same_mode_states
 
     first = _new_window(qtbot)
     c = first.controller
@@ -586,7 +586,7 @@ def test_funicular_steps_undo_and_the_design_survives_save_and_reopen(qtbot, tmp
 
 
 def test_pp90_edits_undo_and_survive_save_and_reopen(qtbot, tmp_path):
-    from app.state import same_mode_states
+    from app.project.state import same_mode_states
 
     first = _new_window(qtbot)
     c = first.controller
@@ -642,8 +642,8 @@ def test_pp90_edits_undo_and_survive_save_and_reopen(qtbot, tmp_path):
 
 
 def test_a_state_for_a_panel_not_made_yet_waits_for_it(qtbot, tmp_path):
-    from app.project import save_project
-    from app.state import ProjectState, same_mode_states
+    from app.project.files import save_project
+    from app.project.state import ProjectState, same_mode_states
 
     maker = _new_window(qtbot)
     maker.set_mode("pp90")
@@ -709,7 +709,7 @@ def test_a_slider_drag_is_one_step_at_its_release(qtbot, window):
 
 
 def test_save_records_an_edit_still_waiting_for_its_burst_to_end(window, tmp_path):
-    from app.project import load_project
+    from app.project.files import load_project
 
     c = window.controller
     path = tmp_path / "burst.plproj"
@@ -726,7 +726,7 @@ def test_save_records_an_edit_still_waiting_for_its_burst_to_end(window, tmp_pat
 def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot, window, tmp_path):
     import json
 
-    from app.output import read_quad_mesh
+    from app.io.results import read_quad_mesh
     from solver.core.equilibrium import equilibrium_residual
 
     window.set_mode("funicular")

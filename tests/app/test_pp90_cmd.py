@@ -5,9 +5,8 @@ import json
 import numpy as np
 import pytest
 
-import app.pp90_cmd  # noqa: F401  (registers the commands until app.cli imports it)
-from app.cli import main
-from app.output import read_quad_mesh
+from app.main import main
+from app.io.results import read_quad_mesh
 
 ARCH = [[-10.0, 0.0, 0.0], [-5.0, 4.0, 0.0], [0.0, 5.0, 0.0], [5.0, 3.5, 0.0], [10.0, 0.0, 0.0]]
 M, N = 8, 15

@@ -15,13 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app import project as project_module
-from app.project import (
+from app.project import files as project_module
+from app.project.autosave import Autosaver, find_recovery
+from app.project.files import (
     MIGRATIONS,
     SCHEMA_VERSION,
-    Autosaver,
     ProjectError,
-    find_recovery,
     load_project,
     migrate,
     read_raw,
@@ -29,7 +28,7 @@ from app.project import (
     state_to_raw,
     write_raw,
 )
-from app.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState
+from app.project.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from app.cli import main
-from app.output import read_quad_mesh
+from app.main import main
+from app.io.results import read_quad_mesh
 from resources import example_path
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import connected_components
 
-from app.surface_io import SURFACE_EXTENSIONS, load_surface, save_surface
+from app.io.surfaces import SURFACE_EXTENSIONS, load_surface, save_surface
 from resources import EXAMPLE_CURVATURE, EXAMPLES, example_path
 from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface

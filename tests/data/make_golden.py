@@ -21,8 +21,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from app.project import save_project, write_raw  # noqa: E402
-from app.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState  # noqa: E402
+from app.project.files import save_project, write_raw  # noqa: E402
+from app.project.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState  # noqa: E402
 
 
 def saddle_grid(ni: int, nj: int, *, c: float = 8.0):

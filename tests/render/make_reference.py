@@ -65,7 +65,8 @@ def render_scene(window_size=WINDOW_SIZE) -> np.ndarray:
     """The fixed scene as an ``(h, w, 3) uint8`` image, rendered off screen."""
     import pyvista as pv
 
-    from app import scene_gui
+    from app.scene import layers as scene_gui
+    from app.scene import render as scene_render
     from solver.core.metrics import face_planarity
 
     ref_v, ref_f, k = reference_surface()
@@ -83,7 +84,7 @@ def render_scene(window_size=WINDOW_SIZE) -> np.ndarray:
             scene_gui.polylines_layer(quad_v, u_lines, plane_of=range(len(u_lines))),
             scene_gui.fixed_layer(quad_v[[0, 80]]),
         ]
-        scene_gui.apply_layers(plotter, layers)
+        scene_render.apply_layers(plotter, layers)
         plotter.camera_position = [(24.0, -30.0, 22.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)]
         return np.asarray(plotter.screenshot(return_img=True))[..., :3].copy()
     finally:

@@ -39,7 +39,7 @@ def test_the_fixed_scene_matches_the_stored_image():
 
 
 def test_a_changed_scene_does_not_match(monkeypatch):
-    from app import scene_gui
+    from app.scene import layers as scene_gui
 
     monkeypatch.setattr(scene_gui, "DELTA_F_RANGE", (-7.0, -1.0))
     error = pv.compare_images(render_scene(), reference_image())
@@ -70,7 +70,7 @@ def quiet_dialogs(monkeypatch):
 
 
 def test_every_dock_and_the_3d_view_show_content(qtbot, quiet_dialogs):
-    from app.main_window import MainWindow
+    from app.gui.window import MainWindow
     from tests.widgets.conftest import image_array
 
     window = MainWindow(autosave_ms=0)
@@ -138,9 +138,9 @@ def test_gui_screenshot_runs_the_pipeline_and_saves_the_window(tmp_path):
 
 
 def test_gui_screenshot_of_a_saved_project(tmp_path):
-    from app.project import load_project, save_project
-    from app.state import MeshArrays, ProjectState
-    from app.surface_io import load_surface
+    from app.io.surfaces import load_surface
+    from app.project.files import load_project, save_project
+    from app.project.state import MeshArrays, ProjectState
     from resources import example_path
 
     surface = load_surface(example_path("saddle"))
@@ -161,8 +161,8 @@ def test_gui_screenshot_of_a_saved_project(tmp_path):
 def test_gui_screenshot_of_a_project_runs_in_its_saved_mode(tmp_path):
     from PIL import Image
 
-    from app.project import save_project
-    from app.state import ProjectState
+    from app.project.files import save_project
+    from app.project.state import ProjectState
 
     project = tmp_path / "pp90.plproj"
     save_project(project, ProjectState(name="pp90", options={"mode": "pp90"}))

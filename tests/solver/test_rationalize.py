@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from app.surface_io import load_surface
+from app.io.surfaces import load_surface
 from resources import example_path
 from solver.core.errors import InputError
 from solver.core.metrics import face_planarity

@@ -41,7 +41,7 @@ def test_importing_widgets_needs_no_display_or_pyvistaqt():
 
 
 def test_add_layer_works_on_an_off_screen_plotter():
-    from widgets.viewport import (
+    from widgets.plotting import (
         add_layer,
         layer_visible,
         polylines_polydata,

@@ -3,7 +3,7 @@
 Every step the designer takes — editing planes, fixing a vertex, adding or moving a handle,
 changing weights or options, a solver run — is recorded by the controller as a
 :class:`SnapshotCommand` holding the undoable part of the project before and after the step
-(:class:`app.controller.Snapshot`: records are immutable, so a snapshot shares their arrays
+(:class:`app.gui.pq.controller.Snapshot`: records are immutable, so a snapshot shares their arrays
 instead of copying them).  A run is one step from the press of Run to its end, so undo takes
 back the whole run.
 """
@@ -17,7 +17,7 @@ from PySide6.QtCore import QObject, QTimer, Signal, Slot
 from PySide6.QtGui import QUndoCommand
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.controller import Controller, Snapshot
+    from app.gui.pq.controller import Controller, Snapshot
 
 __all__ = ["STEP_DEBOUNCE_MS", "SnapshotCommand", "StepDebouncer"]
 

@@ -13,13 +13,12 @@ texture seams, which would cut the surface apart); PLY, STL, VTK and VTP go thro
 
 from __future__ import annotations
 
-import os
 import pathlib
-import tempfile
 import warnings
 
 import numpy as np
 
+from app.io.atomic import replacing
 from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface, fan_triangulate_flat
 
@@ -240,33 +239,27 @@ def save_surface(path, surface: TriangleSurface, *, float_format: str = "%.17g")
     v = surface.vertices
     f = surface.faces
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", suffix=ext, dir=p.parent)
-    except OSError as exc:
-        raise InputError(f"{p.name}: cannot write into {p.parent}: {exc.strerror or exc}") from None
-    os.close(fd)
-    tmp = pathlib.Path(tmp_name)
-    try:
-        if ext == ".obj":
-            fmt = f"v {float_format} {float_format} {float_format}"
-            with tmp.open("w", encoding="ascii") as fh:
-                fh.write(
-                    f"# {surface.name}: {surface.n_vertices} vertices, {surface.n_faces} triangles\n"
-                )
-                np.savetxt(fh, v, fmt=fmt)
-                np.savetxt(fh, f + 1, fmt="f %d %d %d")
-        elif ext == ".off":
-            with tmp.open("w", encoding="ascii") as fh:
-                fh.write(f"OFF\n{surface.n_vertices} {surface.n_faces} 0\n")
-                np.savetxt(fh, v, fmt=f"{float_format} {float_format} {float_format}")
-                np.savetxt(fh, f, fmt="3 %d %d %d")
-        else:
-            import pyvista as pv
+        with replacing(p) as tmp:
+            if ext == ".obj":
+                fmt = f"v {float_format} {float_format} {float_format}"
+                with tmp.open("w", encoding="ascii") as fh:
+                    fh.write(
+                        f"# {surface.name}: {surface.n_vertices} vertices, "
+                        f"{surface.n_faces} triangles\n"
+                    )
+                    np.savetxt(fh, v, fmt=fmt)
+                    np.savetxt(fh, f + 1, fmt="f %d %d %d")
+            elif ext == ".off":
+                with tmp.open("w", encoding="ascii") as fh:
+                    fh.write(f"OFF\n{surface.n_vertices} {surface.n_faces} 0\n")
+                    np.savetxt(fh, v, fmt=f"{float_format} {float_format} {float_format}")
+                    np.savetxt(fh, f, fmt="3 %d %d %d")
+            else:
+                import pyvista as pv
 
-            cells = np.column_stack([np.full(f.shape[0], 3, np.int64), f]).ravel()
-            pv.PolyData(np.array(v), cells).save(str(tmp))
-        os.replace(tmp, p)
+                cells = np.column_stack([np.full(f.shape[0], 3, np.int64), f]).ravel()
+                pv.PolyData(np.array(v), cells).save(str(tmp))
+    except FileNotFoundError:
+        raise InputError(f"{p.name}: cannot write into {p.parent}: the folder does not exist") from None
     except OSError as exc:
         raise InputError(f"{p.name}: cannot write the file: {exc.strerror or exc}") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()

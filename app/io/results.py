@@ -13,17 +13,15 @@ planar (points x of the plane satisfy normal · x = offset).
 from __future__ import annotations
 
 import json
-import os
 import pathlib
-import tempfile
 
 import numpy as np
 
+from app.io.atomic import atomic_write
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 
 __all__ = [
-    "atomic_write_text",
     "prepare_out_dir",
     "read_quad_mesh",
     "polylines_document",
@@ -41,24 +39,6 @@ def prepare_out_dir(path) -> pathlib.Path:
     except OSError as exc:
         raise InputError(f"--out {out}: cannot create the folder: {exc.strerror or exc}") from None
     return out
-
-
-def atomic_write_text(path, text: str) -> None:
-    path = pathlib.Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def read_json(path, what: str = "") -> object:
@@ -85,7 +65,7 @@ def write_json(path, document, *, compact: bool = False) -> None:
         text = json.dumps(document, separators=(",", ":"), default=_json_default)
     else:
         text = json.dumps(document, indent=2, default=_json_default)
-    atomic_write_text(path, text + "\n")
+    atomic_write(path, text + "\n")
 
 
 def _json_default(o):
@@ -105,12 +85,12 @@ def write_quad_obj(path, vertices: np.ndarray, faces: np.ndarray, *, header: str
     lines = [f"# {line}" for line in header.splitlines()] if header else []
     lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in np.asarray(vertices, np.float64)]
     lines += ["f " + " ".join(str(int(i) + 1) for i in f) for f in np.asarray(faces, np.int64)]
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    atomic_write(path, "\n".join(lines) + "\n")
 
 
 def read_quad_mesh(path) -> QuadMesh:
     """Read a quad mesh from OBJ or OFF (every face must be a quad)."""
-    from app.surface_io import _Garbled, _parse_obj, _parse_off
+    from app.io.surfaces import _Garbled, _parse_obj, _parse_off
 
     p = pathlib.Path(path)
     label = p.name

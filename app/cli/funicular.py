@@ -46,7 +46,6 @@ no force); its ``loads``, when present, are the loads the design is checked agai
 
 from __future__ import annotations
 
-import json
 import os
 import pathlib
 import sys
@@ -54,8 +53,9 @@ import time
 
 import numpy as np
 
-from app import cli
-from app.output import forces_document, read_json
+from app.cli.args import weights_arg
+from app.io.forces_files import read_forces_file, read_supports_file, write_lines_obj
+from app.io.results import forces_document
 from solver import __version__
 from solver.core.errors import InputError
 
@@ -63,134 +63,6 @@ __all__ = ["read_forces_file", "read_supports_file", "run_formfind", "run_funicu
            "write_lines_obj"]
 
 TARGET = 1e-3
-
-
-# ---------------------------------------------------------------------------------- files
-def _index_map(surface):
-    """File vertex index -> surface vertex index (the loader drops unreferenced vertices)."""
-    src = np.asarray(surface.source_vertex_index, np.int64)
-    inv = -np.ones(int(src.max()) + 1 if src.size else 0, np.int64)
-    inv[src] = np.arange(src.size)
-    return inv
-
-
-def _map_indices(idx, inv, label: str, what: str) -> np.ndarray:
-    idx = np.asarray(idx, np.int64)
-    bad = (idx < 0) | (idx >= inv.size)
-    if bad.any():
-        k = int(np.flatnonzero(bad.ravel())[0])
-        raise InputError(f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, outside 0..{inv.size - 1}")
-    out = inv[idx]
-    if (out < 0).any():
-        k = int(np.flatnonzero((out < 0).ravel())[0])
-        raise InputError(f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, which belongs to no face")
-    return out
-
-
-def _int_list(items, label: str, what: str) -> np.ndarray:
-    if not isinstance(items, list):
-        raise InputError(f"{label}: {what} must be a list of vertex indices")
-    out = []
-    for k, it in enumerate(items):
-        if isinstance(it, bool) or not isinstance(it, (int, float)) or not float(it).is_integer():
-            raise InputError(f"{label}: {what} entry {k} is not a vertex index: {it!r}")
-        out.append(int(it))
-    return np.asarray(out, np.int64)
-
-
-def read_supports_file(path, surface) -> np.ndarray:
-    """Support vertex indices from a file: a JSON list, ``{"supports": [...]}`` (a FORCES.json
-    works) or whitespace-separated integers; 0-based indices into the surface file."""
-    p = pathlib.Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{p.name}: no such supports file ({p})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p.name}: cannot read the supports file: {exc}") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError:
-        tokens = text.split()
-        try:
-            doc = [int(t) for t in tokens]
-        except ValueError:
-            bad = next(t for t in tokens if not t.lstrip("-").isdigit())
-            raise InputError(f"{p.name}: a supports file holds vertex indices (JSON or whitespace-separated); "
-                             f"found {bad!r}") from None
-    if isinstance(doc, dict):
-        if "supports" not in doc:
-            raise InputError(f"{p.name}: expected a list of vertex indices or {{\"supports\": [...]}}")
-        doc = doc["supports"]
-    idx = _int_list(doc, p.name, "supports")
-    if idx.size == 0:
-        raise InputError(f"{p.name}: the supports file lists no vertex")
-    return np.unique(_map_indices(idx, _index_map(surface), p.name, "supports"))
-
-
-def read_forces_file(path, surface) -> dict:
-    """Parse FORCES.json for ``surface``.
-
-    Returns a dict with ``w`` (per ``surface.edges``; absent edges 0), and optionally
-    ``supports`` (indices) and ``loads`` (per vertex, unlisted vertices 0).
-    """
-    from solver.funicular.forces import edge_lookup
-
-    p = pathlib.Path(path)
-    doc = read_json(p, "forces file")
-    if not isinstance(doc, dict) or "edges" not in doc:
-        raise InputError(f"{p.name}: expected {{\"edges\": [[i, j, w], ...], \"supports\": [...], \"loads\": [[i, p], ...]}}")
-    items = doc["edges"]
-    if not isinstance(items, list) or not items:
-        raise InputError(f"{p.name}: 'edges' must be a non-empty list of [i, j, w]")
-    ij, w = [], []
-    for k, it in enumerate(items):
-        ok = isinstance(it, list) and len(it) == 3 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
-        if not ok or not float(it[0]).is_integer() or not float(it[1]).is_integer() or not np.isfinite(it[2]):
-            raise InputError(f"{p.name}: edge entry {k} must be [i, j, w] with vertex indices i, j and a finite w; got {it!r}")
-        ij.append((int(it[0]), int(it[1])))
-        w.append(float(it[2]))
-    inv = _index_map(surface)
-    ij = _map_indices(np.asarray(ij, np.int64), inv, p.name, "an edge")
-    n = surface.n_vertices
-    pos = edge_lookup(surface.edges, ij[:, 0], ij[:, 1], n)
-    if (pos < 0).any():
-        k = int(np.flatnonzero(pos < 0)[0])
-        a, b = items[k][0], items[k][1]
-        raise InputError(f"{p.name}: edge entry {k} ({a}-{b}) is not an edge of the surface")
-    if np.unique(pos).size != pos.size:
-        dup = np.flatnonzero(np.bincount(pos) > 1)[0]
-        raise InputError(f"{p.name}: the edge {int(surface.edges[dup, 0])}-{int(surface.edges[dup, 1])} is listed twice")
-    wf = np.zeros(surface.edges.shape[0])
-    wf[pos] = w
-    out = {"w": wf}
-    if "supports" in doc:
-        out["supports"] = np.unique(_map_indices(_int_list(doc["supports"], p.name, "supports"), inv, p.name, "supports"))
-    if "loads" in doc:
-        lo = doc["loads"]
-        if not isinstance(lo, list):
-            raise InputError(f"{p.name}: 'loads' must be a list of [i, p]")
-        loads = np.zeros(n)
-        for k, it in enumerate(lo):
-            ok = isinstance(it, list) and len(it) == 2 and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
-            if not ok or not float(it[0]).is_integer() or not np.isfinite(it[1]):
-                raise InputError(f"{p.name}: load entry {k} must be [i, p] with a vertex index and a finite load; got {it!r}")
-            i = int(_map_indices(np.array([int(it[0])]), inv, p.name, "a load")[0])
-            loads[i] += float(it[1])
-        out["loads"] = loads
-    return out
-
-
-def write_lines_obj(path, vertices, lines, *, header: str = "") -> None:
-    """OBJ with vertices and 1-based line elements ``l a b`` (17 significant digits)."""
-    from app.output import atomic_write_text
-
-    out = [f"# {line}" for line in header.splitlines()] if header else []
-    out += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in np.asarray(vertices, np.float64)]
-    out += [f"l {int(a) + 1} {int(b) + 1}" for a, b in np.asarray(lines, np.int64)]
-    atomic_write_text(path, "\n".join(out) + "\n")
 
 
 def _supports_for(spec, surface, forces_doc, label_forces):
@@ -208,7 +80,7 @@ def _supports_for(spec, surface, forces_doc, label_forces):
 
 
 # ---------------------------------------------------------------------------------- funicular
-def _add_funicular(sub) -> None:
+def add_funicular(sub) -> None:
     p = sub.add_parser("funicular", help="P+F / P+PQ+F remeshing of a funicular surface (paper Section 3)")
     p.add_argument("surface", help="funicular triangle mesh: OBJ, PLY, STL, OFF, VTK or VTP")
     p.add_argument("--forces", help='FORCES.json {"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}')
@@ -225,7 +97,7 @@ def _add_funicular(sub) -> None:
     p.add_argument("--force-sign", choices=["auto", "compression", "tension", "free"], default="auto",
                    help="sign of the forces (default auto: the design's sign when it has one)")
     p.add_argument("--free-supports", action="store_true", help="let the supports move (proximity only)")
-    p.add_argument("--weights", type=cli._weights_arg, default={}, help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3")
+    p.add_argument("--weights", type=weights_arg, default={}, help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3")
     p.add_argument("--iterations", type=int, default=20,
                    help="optimiser iterations of the quad mesh per pass (default 20); more passes run "
                         "while the targets are not met, up to --max-iterations")
@@ -240,9 +112,9 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
                   pq=False, edge_length=None, surface_load=False, force_sign="auto", free_supports=False,
                   weights=None, iterations=20, airy_iterations=10, max_iterations=None,
                   quiet=False) -> dict:
-    from app.commands import load_planes_file
-    from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
-    from app.surface_io import load_surface
+    from app.io.planes_file import load_planes_file
+    from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
+    from app.io.surfaces import load_surface
     from solver.core.stages import Stage
     from solver.funicular.airy import airy_from_forces
     from solver.funicular.pipeline import iter_pf_remesh
@@ -290,7 +162,7 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     write_quad_obj(out / "airy.obj", airy.surface(mesh.vertices), mesh.faces,
                    header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)")
     design_airy = res.airy.airy.surface(surface.vertices)
-    from app.surface_io import save_surface
+    from app.io.surfaces import save_surface
     from solver.core.surface import TriangleSurface
 
     save_surface(out / "design_airy.obj", TriangleSurface(design_airy, surface.faces, name="design Airy surface"))
@@ -330,7 +202,7 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     return report
 
 
-def _cmd_funicular(args) -> int:
+def cmd_funicular(args) -> int:
     run_funicular(args.surface, out=args.out, load=args.load, forces=args.forces, supports=args.supports,
                   planes=args.planes, auto=args.auto, n_planes=args.n_planes, pq=args.pq, edge_length=args.edge_length,
                   surface_load=args.surface_load, force_sign=args.force_sign, free_supports=args.free_supports,
@@ -343,7 +215,7 @@ def _cmd_funicular(args) -> int:
 KINDS = ("vault", "corners", "cable-net")
 
 
-def _add_formfind(sub) -> None:
+def add_formfind(sub) -> None:
     p = sub.add_parser("formfind", help="form-find a funicular surface by the force density method")
     p.add_argument("plan", nargs="?", help="plan mesh (OBJ, any polygons; z = support heights); "
                                            "without it a rectangle of --kind")
@@ -361,7 +233,7 @@ def _add_formfind(sub) -> None:
 
 
 def _read_plan(path):
-    from app.surface_io import _Garbled, _parse_obj
+    from app.io.surfaces import _Garbled, _parse_obj
 
     p = pathlib.Path(path)
     if p.suffix.lower() != ".obj":
@@ -432,8 +304,8 @@ def _scale_to_rise(x, wd, supp, rise):
 
 def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16), load=1.0, w=None,
                  boundary_w=None, rise=None, height=1.0, supports=None, quiet=False) -> dict:
-    from app.output import prepare_out_dir, write_json
-    from app.surface_io import save_surface
+    from app.io.results import prepare_out_dir, write_json
+    from app.io.surfaces import save_surface
     from solver.core.equilibrium import equilibrium_residual
     from solver.core.surface import TriangleSurface
     from solver.funicular.formfind import cable_net, shell_on_corners, vault_on_rectangle
@@ -492,11 +364,7 @@ def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16
     return report
 
 
-def _cmd_formfind(args) -> int:
+def cmd_formfind(args) -> int:
     run_formfind(args.plan, out=args.out, kind=args.kind, size=args.size, grid=args.grid, load=args.load, w=args.w,
                  boundary_w=args.boundary_w, rise=args.rise, height=args.height, supports=args.supports)
     return 0
-
-
-cli.register("funicular", _add_funicular, _cmd_funicular)
-cli.register("formfind", _add_formfind, _cmd_formfind)

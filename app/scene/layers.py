@@ -1,9 +1,10 @@
 """The window's 3D layers as plain data, for the on-screen view and off-screen renders alike.
 
 Each ``*_layer`` function turns arrays into a :class:`Layer` (a name, a pyvista dataset and
-its style); :func:`apply_layers` adds layers to a :class:`widgets.viewport.Viewport` (with a
-check box each) or to any pyvista plotter, such as ``pyvista.Plotter(off_screen=True)``, so
-tests and batch screenshots draw what the window draws (STYLE.md, the GUI).
+its style); :func:`app.scene.render.apply_layers` adds layers to the window's
+:class:`~widgets.viewport.Viewport` (with a check box each) or to any pyvista plotter, such as
+``pyvista.Plotter(off_screen=True)``, so tests and batch screenshots draw what the window
+draws.
 
 The geometry helpers are vectorised numpy: :func:`plane_sections` cuts a triangle mesh with
 planes (the intersection curves of the chosen planes U_j with the reference surface,
@@ -14,7 +15,7 @@ line glyphs.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,8 +24,6 @@ import numpy as np
 __all__ = [
     "LAYER_ORDER",
     "Layer",
-    "apply_layers",
-    "deferred_render",
     "asymptotic_layer",
     "field_layer",
     "field_segments",
@@ -104,7 +103,7 @@ BAR_TITLES: dict[str, tuple[str, ...]] = {
     "quad_mesh": (DELTA_F_TITLE,),
 }
 
-_FONT_FILES = (
+FONT_FILES = (
     "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
     "/usr/share/fonts/dejavu/DejaVuSans.ttf",
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
@@ -276,7 +275,7 @@ def _tri_polydata(vertices, faces):
 
 
 def _lines_polydata(curves: Sequence[np.ndarray], values=None):
-    from widgets.viewport import polylines_polydata
+    from widgets.plotting import polylines_polydata
 
     return polylines_polydata(list(curves), values=values)
 
@@ -459,120 +458,3 @@ def warnings_layer(locations, *, selected: int = -1):
         "pickable": False,
     }
     return Layer("warnings", pv.PolyData(p), style)
-
-
-# ------------------------------------------------------------------------------- applying
-
-
-def _font_file() -> str | None:
-    import os
-
-    return next((f for f in _FONT_FILES if os.path.exists(f)), None)
-
-
-def _style_scalar_bar(plotter, layer: Layer, visible: bool) -> None:
-    """Show or hide a layer's colour bar; give it a font with Greek letters and subscripts."""
-    title = layer.style.get("scalar_bar_args", {}).get("title")
-    if not title or title not in plotter.scalar_bars.keys():
-        return
-    bar = plotter.scalar_bars[title]
-    bar.SetVisibility(bool(visible))
-    font = _font_file()
-    if font is not None:
-        import vtk
-
-        for prop in (bar.GetTitleTextProperty(), bar.GetLabelTextProperty()):
-            prop.SetFontFamily(vtk.VTK_FONT_FILE)
-            prop.SetFontFile(font)
-
-
-def scalar_bar_title(style: Mapping) -> str | None:
-    """The colour bar a layer's style asks for (None when it has none)."""
-    if style.get("show_scalar_bar") is False or "scalars" not in style:
-        return None
-    return style.get("scalar_bar_args", {}).get("title")
-
-
-def apply_layers(
-    target, layers: Sequence[Layer | None], *, remove: Sequence[str] = (), render: bool = True
-) -> None:
-    """Add or replace ``layers`` on a :class:`~widgets.viewport.Viewport` or a pyvista plotter.
-
-    ``None`` entries are skipped; ``remove`` names layers to take away (a layer that has no
-    content any more).  On a Viewport each new layer gets a labelled check box, and a
-    replaced layer keeps the visibility the user chose.  The scene is rendered once at the
-    end (``render=False`` leaves it to the caller, who may merge several updates).
-    """
-    from widgets.viewport import Viewport
-
-    is_viewport = isinstance(target, Viewport)
-    plotter = target.plotter if is_viewport else target
-    with deferred_render(plotter):
-        changed = _apply(target, plotter, is_viewport, layers, remove)
-    if render and changed:
-        plotter.render()
-
-
-class deferred_render:
-    """Within the block the plotter does not render (the Viewport renders after every layer
-    change, pyvista on some of its own); the caller renders once afterwards.  On a software
-    OpenGL a render of a large scene takes tens of milliseconds, so this keeps an update of
-    several layers to one render of the GUI thread."""
-
-    def __init__(self, plotter):
-        self._plotter = plotter
-
-    def __enter__(self):
-        self._outer = "render" in self._plotter.__dict__  # nested: the outer block restores
-        if not self._outer:
-            self._plotter.render = _no_render
-        return self
-
-    def __exit__(self, *exc):
-        if not self._outer:
-            del self._plotter.render  # the class's method again
-        return False
-
-
-def _no_render(*args, **kwargs) -> None:
-    return None
-
-
-def _apply(target, plotter, is_viewport: bool, layers, remove) -> bool:
-    """Remove and add the layers; True when the scene changed."""
-    from widgets.viewport import add_layer, remove_layer
-
-    changed = False
-    for name in remove:
-        for title in BAR_TITLES.get(name, ()):
-            if title in plotter.scalar_bars.keys():
-                plotter.remove_scalar_bar(title, render=False)
-        if is_viewport:
-            if name in target.layer_names():
-                target.remove_layer(name)
-                changed = True
-        else:
-            changed |= remove_layer(plotter, name)
-    for layer in layers:
-        if layer is None:
-            continue
-        changed = True
-        keep = scalar_bar_title(layer.style)
-        for title in BAR_TITLES.get(layer.name, ()):
-            if title != keep and title in plotter.scalar_bars.keys():
-                plotter.remove_scalar_bar(title, render=False)
-        style = dict(layer.style)
-        if is_viewport and layer.name not in target.layer_names():
-            actor = target.add_layer(
-                layer.name, layer.data, label=layer.label, tooltip=layer.tooltip, **style
-            )
-        else:
-            if is_viewport:  # replace the actor without a render per layer; keep the choice
-                style["visible"] = target.layer_check(layer.name).isChecked()
-            actor = add_layer(plotter, layer.name, layer.data, **style)
-        if layer.offset_back:
-            mapper = actor.GetMapper()
-            mapper.SetResolveCoincidentTopologyToPolygonOffset()
-            mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(2.0, 4.0)
-        _style_scalar_bar(plotter, layer, bool(actor.GetVisibility()))
-    return changed

@@ -1,8 +1,8 @@
 """What the funicular and PP+90° panels save: the layout of their states, and its checks.
 
-A panel's ``mode_state()`` (:class:`app.funicular_mode.FunicularPanel`,
-:class:`app.pp90_mode.PP90Panel`) returns a dict of JSON-like values and ``float64`` /
-``int64`` arrays (:func:`app.state.mode_state`); the project keeps it in
+A panel's ``mode_state()`` (:class:`app.gui.funicular.panel.FunicularPanel`,
+:class:`app.gui.pp90.panel.PP90Panel`) returns a dict of JSON-like values and ``float64`` /
+``int64`` arrays (:func:`app.project.state.mode_state`); the project keeps it in
 ``ProjectState.modes[key]`` and :mod:`app.project` saves it.  This module holds no Qt: it
 says which entries a state has and checks a state read from a file, so a damaged one is
 refused with a message naming the entry (``modes.funicular.supports refer to vertex 99, but
@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from app.state import finite_number
+from app.project.state import finite_number
 
 __all__ = [
     "A_RANGE",

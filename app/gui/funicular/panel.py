@@ -20,7 +20,7 @@ into the solver's child process; it returns a :class:`FunicularOutcome`.
 
 What the designer made here — the design and its parameters, supports, load, options, the
 result with its forces and report — is :meth:`FunicularPanel.mode_state` (the layout is in
-:mod:`app.mode_states`); the project saves it, and :meth:`FunicularPanel.set_mode_state`
+:mod:`app.project.mode_states`); the project saves it, and :meth:`FunicularPanel.set_mode_state`
 puts it back.  Each completed step emits ``stateChanged(undo text)``.
 """
 
@@ -49,11 +49,11 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app import mode_states
-from app.scene_gui import ENERGY_COLORS, ENERGY_LABELS
-from app.state import mode_state
-from app.undo import StepDebouncer
-from app.worker import Failure, Runner
+from app.gui.history import StepDebouncer
+from app.gui.worker import Failure, Runner
+from app.project import mode_states
+from app.project.state import mode_state
+from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
 
@@ -488,7 +488,7 @@ class FunicularPanel(QWidget):
         for key in ("orth",):
             self.sliders.set_term_visible(key, False)
         self._show_default_weights()
-        from app.pp90_mode import hide_solver_options
+        from app.gui.pp90.panel import hide_solver_options
 
         hide_solver_options(self.sliders)
 
@@ -736,7 +736,7 @@ class FunicularPanel(QWidget):
 
     def export_result(self):
         """``(QuadMesh, forces document)`` of the last P+F result for File › Export, or None."""
-        from app.output import forces_document
+        from app.io.results import forces_document
         from solver.core.mesh import QuadMesh
 
         out = self.outcome
@@ -748,7 +748,7 @@ class FunicularPanel(QWidget):
     def mode_state(self) -> dict:
         """What the designer made here, as plain data and float64 / int64 arrays (copies).
 
-        The layout is :mod:`app.mode_states`' (funicular); :meth:`set_mode_state` puts it
+        The layout is :mod:`app.project.mode_states`' (funicular); :meth:`set_mode_state` puts it
         back.  The 3D tools (support picking, which diagram is shown) are not part of it.
         """
         design = None

@@ -70,130 +70,13 @@ from typing import Any
 
 import numpy as np
 
-from app import cli
-from app.output import read_json
+from app.io.pp90_files import load_boundary, load_curve, load_edits, load_planes
 from solver import __version__
 from solver.core.errors import InputError
 
 __all__ = ["load_edits", "run_propagate", "run_wunderlich"]
 
-_EDIT_KEYS = ("fixed", "fix_boundary", "ground", "handles", "horizontal", "soft_orthogonality",
-              "piecewise", "weights", "iterations")
-_FIX_BOUNDARY = ("given", "bottom", "all", "none")
 _OUTPUTS = ("mesh.obj", "polylines.json", "splines.json", "report.json")
-
-
-# ---------------------------------------------------------------------------------- input files
-def _read_json(path, what: str) -> Any:
-    return read_json(path, what)
-
-
-def _points(value, label: str, *, dims=(3,)) -> np.ndarray:
-    try:
-        p = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError(f"{label}: the points must be a list of [x, y, z] numbers") from None
-    if p.ndim != 2 or p.shape[1] not in dims or p.shape[0] == 0:
-        raise InputError(f"{label}: the points must be a non-empty list of [x, y, z], got shape {p.shape}")
-    if not np.isfinite(p).all():
-        k = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
-        raise InputError(f"{label}: point {k} is not finite")
-    return p
-
-
-def _load_curve(path) -> tuple[np.ndarray, bool]:
-    name = pathlib.Path(path).name
-    doc = _read_json(path, "--curve")
-    if isinstance(doc, list):
-        doc = {"points": doc}
-    if not isinstance(doc, dict) or "points" not in doc:
-        raise InputError(f"--curve {name}: expected {{\"points\": [[x, y, 0], ...]}}")
-    closed = doc.get("closed", False)
-    if not isinstance(closed, bool):
-        raise InputError(f"--curve {name}: 'closed' must be true or false")
-    return _points(doc["points"], f"--curve {name}", dims=(2, 3)), closed
-
-
-def _load_planes(path, option: str):
-    from solver.core.planes import PlaneFamily
-
-    name = pathlib.Path(path).name
-    doc = _read_json(path, option)
-    try:
-        return PlaneFamily.from_json(doc)
-    except InputError as exc:
-        raise InputError(f"{option} {name}: {exc}") from None
-
-
-def _load_boundary(path) -> tuple[np.ndarray, np.ndarray | None]:
-    name = pathlib.Path(path).name
-    doc = _read_json(path, "--boundary")
-    if isinstance(doc, list):
-        doc = {"points": doc}
-    if not isinstance(doc, dict) or "points" not in doc:
-        raise InputError(f"--boundary {name}: expected {{\"points\": [[x, y, z], ...]}}")
-    first = doc.get("first_v")
-    if first is not None:
-        try:
-            first = np.asarray(first, np.float64)
-        except (TypeError, ValueError):
-            raise InputError(f"--boundary {name}: 'first_v' must be [x, y, z] or a list of them") from None
-    return _points(doc["points"], f"--boundary {name}"), first
-
-
-def load_edits(path, *, default_horizontal: str | None) -> dict[str, Any]:
-    """Read and check EDITS.json (see the module docstring); returns the normalised dict with
-    every key present."""
-    name = pathlib.Path(path).name
-    label = f"--edit {name}"
-    doc = _read_json(path, "--edit")
-    if not isinstance(doc, dict):
-        raise InputError(f"{label}: expected a JSON object with keys such as 'fixed' and 'handles'")
-    unknown = sorted(set(doc) - set(_EDIT_KEYS))
-    if unknown:
-        raise InputError(f"{label}: unknown key {unknown[0]!r}; known keys: {', '.join(_EDIT_KEYS)}")
-    out: dict[str, Any] = {
-        "fixed": doc.get("fixed", []),
-        "fix_boundary": doc.get("fix_boundary", "given"),
-        "ground": doc.get("ground", False),
-        "handles": doc.get("handles", []),
-        "horizontal": doc.get("horizontal", default_horizontal),
-        "soft_orthogonality": doc.get("soft_orthogonality", False),
-        "piecewise": doc.get("piecewise"),
-        "weights": doc.get("weights", {}),
-        "iterations": doc.get("iterations", 10),
-    }
-    if out["fix_boundary"] is None:
-        out["fix_boundary"] = "none"
-    if out["fix_boundary"] not in _FIX_BOUNDARY:
-        raise InputError(f"{label}: 'fix_boundary' must be one of {', '.join(_FIX_BOUNDARY)}, "
-                         f"got {out['fix_boundary']!r}")
-    if not isinstance(out["fixed"], list) or not all(isinstance(k, int) and not isinstance(k, bool)
-                                                      for k in out["fixed"]):
-        raise InputError(f"{label}: 'fixed' must be a list of vertex indices (integers)")
-    for key in ("ground", "soft_orthogonality"):
-        if not isinstance(out[key], bool):
-            raise InputError(f"{label}: '{key}' must be true or false")
-    if out["horizontal"] not in (None, "U", "V"):
-        raise InputError(f"{label}: 'horizontal' must be \"U\", \"V\" or null, got {out['horizontal']!r}")
-    if not isinstance(out["weights"], dict):
-        raise InputError(f"{label}: 'weights' must be an object such as {{\"fair\": 0.05}}")
-    it = out["iterations"]
-    if not isinstance(it, int) or isinstance(it, bool) or it < 1:
-        raise InputError(f"{label}: 'iterations' must be a whole number >= 1, got {it!r}")
-    pw = out["piecewise"]
-    if pw is not None and not (isinstance(pw, dict) and set(pw) == {"family", "pieces"}):
-        raise InputError(f"{label}: 'piecewise' must be {{\"family\": \"U\" or \"V\", \"pieces\": K}}")
-    if not isinstance(out["handles"], list):
-        raise InputError(f"{label}: 'handles' must be a list of {{\"vertex\" or \"grid\", \"target\" or \"offset\"}}")
-    for k, h in enumerate(out["handles"]):
-        if not isinstance(h, dict) or len({"vertex", "grid"} & set(h)) != 1 or len({"target", "offset"} & set(h)) != 1:
-            raise InputError(f"{label}: handle {k} needs one of 'vertex'/'grid' and one of 'target'/'offset'")
-        extra = set(h) - {"vertex", "grid", "target", "offset"}
-        if extra:
-            raise InputError(f"{label}: handle {k} has an unknown key {sorted(extra)[0]!r}")
-    out["_label"] = label
-    return out
 
 
 # ---------------------------------------------------------------------------------- editing
@@ -266,7 +149,7 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
 # ---------------------------------------------------------------------------------- outputs
 def _write_outputs(out: pathlib.Path, command: str, mesh, planes, normals, offsets, network,
                    report_body: dict, pp90) -> dict:
-    from app.output import polylines_document, write_json, write_quad_obj
+    from app.io.results import polylines_document, write_json, write_quad_obj
 
     write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=f"planarlines {__version__} {command}")
     write_json(out / "polylines.json", polylines_document(mesh, planes=planes, plane_normals=normals,
@@ -317,12 +200,12 @@ def _finish(out, command: str, mesh, planes, normals, offsets, body: dict, edit_
 # ---------------------------------------------------------------------------------- wunderlich
 def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, edit=None) -> dict:
     """The ``wunderlich`` command as a function; returns the report (see the module docstring)."""
-    from app.output import prepare_out_dir
+    from app.io.results import prepare_out_dir
     from solver.pp90.edit import planes_from_families
     from solver.pp90.wunderlich import wunderlich_mesh
 
     t0 = time.perf_counter()
-    points, closed = _load_curve(curve)
+    points, closed = load_curve(curve)
     m, n = samples
     out = prepare_out_dir(out)
     try:
@@ -368,7 +251,7 @@ def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, e
     return _finish(out, "wunderlich", mesh, planes, normals, offsets, body, edit_res, t0)
 
 
-def _add_wunderlich(sub) -> None:
+def add_wunderlich(sub) -> None:
     p = sub.add_parser("wunderlich", help="PP+90° mesh sampled from a Wunderlich surface (paper Section 4.1)")
     p.add_argument("--curve", required=True, help='CURVE.json: {"points": [[x, y, 0], ...], "closed": false}')
     p.add_argument("--origin", required=True, nargs=2, type=float, metavar=("X", "Y"),
@@ -384,7 +267,7 @@ def _add_wunderlich(sub) -> None:
     p.add_argument("--out", required=True, help="folder for mesh.obj, polylines.json, splines.json, report.json")
 
 
-def _cmd_wunderlich(args) -> int:
+def cmd_wunderlich(args) -> int:
     run_wunderlich(args.curve, origin=args.origin, a0=args.a0, a1=args.a1, samples=args.samples, out=args.out,
                    u_max=args.u_max, side=args.side, edit=args.edit)
     return 0
@@ -393,14 +276,14 @@ def _cmd_wunderlich(args) -> int:
 # ---------------------------------------------------------------------------------- propagate
 def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
     """The ``propagate`` command as a function; returns the report (see the module docstring)."""
-    from app.output import prepare_out_dir, write_json
+    from app.io.results import prepare_out_dir, write_json
     from solver.pp90.edit import planes_from_families
     from solver.pp90.propagation import propagate
 
     t0 = time.perf_counter()
-    up = _load_planes(u_planes, "--u-planes")
-    vp = _load_planes(v_planes, "--v-planes")
-    bnd, first = _load_boundary(boundary)
+    up = load_planes(u_planes, "--u-planes")
+    vp = load_planes(v_planes, "--v-planes")
+    bnd, first = load_boundary(boundary)
     edits = load_edits(edit, default_horizontal=None) if edit else None
     out = prepare_out_dir(out)
     bname = pathlib.Path(boundary).name
@@ -449,7 +332,7 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
     return _finish(out, "propagate", mesh, planes, normals, offsets, body, edit_res, t0)
 
 
-def _add_propagate(sub) -> None:
+def add_propagate(sub) -> None:
     p = sub.add_parser("propagate", help="PP+90° mesh by propagation from a boundary polyline (paper Section 4.2.1)")
     p.add_argument("--u-planes", required=True, help="U.json: the planes U_0, U_1, ... of the rows")
     p.add_argument("--v-planes", required=True, help="V.json: the planes V_0, V_1, ... across")
@@ -458,10 +341,6 @@ def _add_propagate(sub) -> None:
     p.add_argument("--out", required=True, help="folder for mesh.obj, polylines.json, splines.json, report.json")
 
 
-def _cmd_propagate(args) -> int:
+def cmd_propagate(args) -> int:
     run_propagate(args.u_planes, args.v_planes, args.boundary, out=args.out, edit=args.edit)
     return 0
-
-
-cli.register("wunderlich", _add_wunderlich, _cmd_wunderlich)
-cli.register("propagate", _add_propagate, _cmd_propagate)

@@ -3,91 +3,18 @@
 from __future__ import annotations
 
 import os
-import pathlib
 import sys
 import time
 
 import numpy as np
 
-from app import cli
+from app.cli.args import weights_arg
+from app.io.planes_file import load_planes_file
 from solver import __version__
 from solver.core.errors import InputError, SolverError
 
 
-def load_planes_file(path) -> dict:
-    """PLANES.json: a list (or {"planes": [...]}) of {"d", "theta" (degrees)} vertical planes or
-    {"normal": [x, y, z], "offset": o} general planes, or {"sun": [...], "points": [...]} planes
-    parallel to sun directions (Fig. 22); returns PlaneSpec keyword arguments."""
-    from app.output import read_json
-
-    p = pathlib.Path(path)
-    doc = read_json(p)
-    if isinstance(doc, dict) and "sun" in doc:
-        return _sun_planes(p.name, doc)
-    items = doc.get("planes") if isinstance(doc, dict) else doc
-    if not isinstance(items, list) or not items:
-        raise InputError(f'{p.name}: expected a non-empty list of planes (or {{"planes": [...]}})')
-    picks, normals, offsets = [], [], []
-    for k, it in enumerate(items):
-        if not isinstance(it, dict):
-            raise InputError(f"{p.name}: plane {k} is not an object")
-        if not ({"d", "theta"} <= set(it) or {"normal", "offset"} <= set(it)):
-            raise InputError(
-                f"{p.name}: plane {k} needs either 'd' and 'theta' or 'normal' and 'offset'"
-            )
-        try:
-            if "d" in it and "theta" in it:
-                d, th = float(it["d"]), float(it["theta"])
-                if not (np.isfinite(d) and np.isfinite(th)):
-                    raise ValueError
-                picks.append((d, np.radians(th)))
-            else:
-                n = np.asarray(it["normal"], float).reshape(3)
-                o = float(it["offset"])
-                if not (np.isfinite(n).all() and np.isfinite(o)) or np.linalg.norm(n) == 0:
-                    raise ValueError
-                normals.append(n)
-                offsets.append(o)
-        except (TypeError, ValueError):
-            raise InputError(
-                f"{p.name}: plane {k} has a missing, non-numeric or zero value: {it}"
-            ) from None
-    if picks and normals:
-        raise InputError(
-            f"{p.name}: mixes (d, theta) picks and (normal, offset) planes; use one kind"
-        )
-    if picks:
-        return {
-            "picks": tuple(picks),
-            "n_planes": doc.get("n_planes") if isinstance(doc, dict) else None,
-        }
-    return {"normals": np.array(normals), "offsets": np.array(offsets)}
-
-
-def _sun_planes(label: str, doc: dict) -> dict:
-    """{"sun": [[dx, dy, dz], ...], "points": [[x, y, z], ...] (or one point), "axis": [ax, ay, 0]}:
-    planes that contain the light directions, so light passes between the beams (Fig. 22)."""
-    from solver.core.planes import family_parallel_to_directions
-
-    try:
-        dirs = np.asarray(doc["sun"], float).reshape(-1, 3)
-        pts = np.asarray(doc.get("points"), float)
-        axis = None if doc.get("axis") is None else np.asarray(doc["axis"], float).reshape(3)
-    except (TypeError, ValueError):
-        raise InputError(
-            f"{label}: 'sun' must be a list of [x, y, z] directions and 'points' a list of points"
-        ) from None
-    if doc.get("points") is None or pts.size not in (3, dirs.size):
-        raise InputError(
-            f"{label}: give 'points': one point on each sun plane (or one point for all)"
-        )
-    if not (np.isfinite(dirs).all() and np.isfinite(pts).all()):
-        raise InputError(f"{label}: sun directions and points must be finite numbers")
-    fam = family_parallel_to_directions(dirs, pts, axis=axis)
-    return {"normals": fam.normals.copy(), "offsets": fam.offsets.copy()}
-
-
-def _add_rationalize(sub) -> None:
+def add_rationalize(sub) -> None:
     p = sub.add_parser("rationalize", help="P+PQ rationalisation of a surface (paper Section 2)")
     p.add_argument("surface", help="reference surface: OBJ, PLY, STL, OFF, VTK or VTP")
     g = p.add_mutually_exclusive_group(required=True)
@@ -98,7 +25,7 @@ def _add_rationalize(sub) -> None:
         "--edge-length", type=float, help="target edge length [m] (default: diagonal / 40)"
     )
     p.add_argument(
-        "--weights", type=cli._weights_arg, default={}, help="e.g. pp=1,pq=1,fair=0.15,prox_tan=0.3"
+        "--weights", type=weights_arg, default={}, help="e.g. pp=1,pq=1,fair=0.15,prox_tan=0.3"
     )
     m = p.add_mutually_exclusive_group()
     m.add_argument(
@@ -134,9 +61,9 @@ def run_rationalize(
     screenshot=False,
     quiet=False,
 ) -> dict:
-    from app.figures import save_heatmap_png
-    from app.output import polylines_document, prepare_out_dir, write_json, write_quad_obj
-    from app.surface_io import load_surface
+    from app.io.figures import save_heatmap_png
+    from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
+    from app.io.surfaces import load_surface
     from solver.core.problem import Weights
     from solver.core.stages import Stage
     from solver.pq.pipeline import (
@@ -236,7 +163,7 @@ def run_rationalize(
         compact=True,
     )
     if screenshot:
-        from app.scene import render_result_png
+        from app.scene.render import render_result_png
 
         t = time.perf_counter()
         render_result_png(out / "screenshot.png", surface=surface, result=res)
@@ -258,7 +185,7 @@ def run_rationalize(
     return report
 
 
-def _cmd_rationalize(args) -> int:
+def cmd_rationalize(args) -> int:
     run_rationalize(
         args.surface,
         out=args.out,
@@ -273,12 +200,8 @@ def _cmd_rationalize(args) -> int:
     return 0
 
 
-DEFAULT_EXAMPLE = "wave"
-EXAMPLE_PLANES = {"dome": 14, "saddle": 16, "wave": 16, "mixed": 16, "lilium": 16}
-
-
-def _add_example(sub) -> None:
-    from resources import EXAMPLES
+def add_example(sub) -> None:
+    from resources import DEFAULT_EXAMPLE, EXAMPLES
 
     p = sub.add_parser(
         "example", help="run the P+PQ pipeline on a built-in example (the README's main job)"
@@ -296,8 +219,8 @@ def _add_example(sub) -> None:
     )
 
 
-def _cmd_example(args) -> int:
-    from resources import example_path
+def cmd_example(args) -> int:
+    from resources import EXAMPLE_PLANES, example_path
 
     run_rationalize(
         example_path(args.name),
@@ -307,7 +230,3 @@ def _cmd_example(args) -> int:
     )
     print(f"example: see {args.out}/screenshot.png and {args.out}/heatmap.png")
     return 0
-
-
-cli.register("rationalize", _add_rationalize, _cmd_rationalize)
-cli.register("example", _add_example, _cmd_example)

@@ -1,8 +1,8 @@
 """The planarlines main window (issue 4): plane picker, 3D view, solver panel, warnings.
 
-The window is the :class:`~app.controller.View` of a :class:`~app.controller.Controller`:
+The window is the :class:`~app.gui.pq.controller.View` of a :class:`~app.gui.pq.controller.Controller`:
 it shows what the controller hands it and forwards the designer's edits; all state lives in
-the controller's :class:`~app.state.ProjectState`.  Dock widgets (rearrangeable):
+the controller's :class:`~app.project.state.ProjectState`.  Dock widgets (rearrangeable):
 
 * **Planes** — the (d, θ) quality heatmap with the plane picker and the table of picks
   (Sec. 2.2.1, Fig. 7(c)), the number of planes in the interpolated family;
@@ -15,13 +15,13 @@ The 3D view in the middle shows the layers of :mod:`app.scene_gui`; in *Fix* mod
 fixes or frees a vertex (pink), in *Handle* mode it adds or removes a handle (yellow) that can
 be dragged while the solver follows (Figs. 19-20).
 
-The *Mode* box also offers the funicular mode (:mod:`app.funicular_mode`, Section 3) and the
-PP+90° mode (:mod:`app.pp90_mode`, Section 4).  Each brings its own 3D view (the central
+The *Mode* box also offers the funicular mode (:mod:`app.gui.funicular.panel`, Section 3) and the
+PP+90° mode (:mod:`app.gui.pp90.panel`, Section 4).  Each brings its own 3D view (the central
 widget is a stack of views), a panel docked on the left and a dock of its result and
 energies on the right, and runs on a worker of its own; the P+PQ docks and tools are hidden
 while it is chosen and come back with P+PQ.  What the designer makes in a panel is part of
 the project: each step the panel reports (``stateChanged``) goes to the controller as an
-undoable step (:meth:`~app.controller.Controller.record_mode_state`), and the controller
+undoable step (:meth:`~app.gui.pq.controller.Controller.record_mode_state`), and the controller
 hands the states back on undo, redo and open (:meth:`MainWindow.show_mode_states`); a panel
 not made yet gets its state when it is.  The mode chosen is a step too, and is saved.
 """
@@ -66,11 +66,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app import scene_gui
-from app.controller import MODES, Controller, View, default_config_path
-from app.project import PROJECT_SUFFIX, find_recovery
-from app.scene_gui import ENERGY_COLORS, ENERGY_LABELS
-from app.state import Camera, same_mode_states
+from app.gui.pq.controller import MODES, Controller, View, default_config_path
+from app.project.autosave import find_recovery
+from app.project.files import PROJECT_SUFFIX
+from app.project.state import Camera, same_mode_states
+from app.scene import layers as scene_gui
+from app.scene import render as scene_render
+from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.heatmap import QualityHeatmap
 from widgets.tables import PlaneTable
@@ -844,7 +846,7 @@ class MainWindow(QMainWindow, View):
         ]
         remove = ("sections",) if layers[1] is None else ()
         if live:
-            scene_gui.apply_layers(self.viewport, layers, remove=remove, render=False)
+            scene_render.apply_layers(self.viewport, layers, remove=remove, render=False)
             self._request_render()
         else:
             self._show_layers(layers, remove=remove)
@@ -899,8 +901,8 @@ class MainWindow(QMainWindow, View):
         kept = [np.asarray(p, dtype=np.int64) for p in polylines if len(p) >= 2]
         self._polyline_index = np.concatenate(kept) if kept else np.zeros(0, np.int64)
         first = "quad_mesh" not in self.viewport.layer_names()
-        with scene_gui.deferred_render(self.viewport.plotter):
-            scene_gui.apply_layers(
+        with scene_render.deferred_render(self.viewport.plotter):
+            scene_render.apply_layers(
                 self.viewport, layers, remove=("polylines",) if layers[1] is None else ()
             )
             if first:
@@ -946,7 +948,7 @@ class MainWindow(QMainWindow, View):
         """Add, replace or remove layers of the 3D view; it renders once, after this turn of
         the event loop (an edit updates several layers: each render of a large scene costs
         tens of milliseconds on a software OpenGL, so they merge into one)."""
-        scene_gui.apply_layers(self.viewport, layers, remove=remove, render=False)
+        scene_render.apply_layers(self.viewport, layers, remove=remove, render=False)
         self._render_soon()
 
     def _render_soon(self) -> None:
@@ -1395,7 +1397,7 @@ class MainWindow(QMainWindow, View):
         if focus is not None:
             focus.name = "warning_focus"
             focus.style.update(point_size=24.0, color="#ffb000")
-            scene_gui.apply_layers(self.viewport, [focus])
+            scene_render.apply_layers(self.viewport, [focus])
             self.viewport.set_layer_visible("warning_focus", True)
 
     @Slot(str)
@@ -1512,7 +1514,7 @@ class MainWindow(QMainWindow, View):
     def export_mode_result(self, path, what: str) -> bool:
         """File › Export in the funicular / PP+90° mode: its mesh (OBJ), its polylines with
         their best-fit planes and δ_P (JSON) or, funicular, its forces (forces.json format)."""
-        from app.output import fitted_polylines_document, write_json, write_quad_obj
+        from app.io.results import fitted_polylines_document, write_json, write_quad_obj
         from solver import __version__
 
         key = self.current_mode()
@@ -1603,11 +1605,11 @@ class MainWindow(QMainWindow, View):
         """The panel of a funicular / PP+90° mode (made on first use)."""
         if key not in self.mode_panels:
             if key == "funicular":
-                from app.funicular_mode import FunicularPanel as cls
+                from app.gui.funicular.panel import FunicularPanel as cls
 
                 title = "Funicular (P+F)"
             elif key == "pp90":
-                from app.pp90_mode import PP90Panel as cls
+                from app.gui.pp90.panel import PP90Panel as cls
 
                 title = "PP+90° (Wunderlich)"
             else:
@@ -1832,7 +1834,7 @@ class MainWindow(QMainWindow, View):
         self.close()
 
 
-def _main_for_debugging() -> int:  # pragma: no cover - `python -m app.main_window`
+def _main_for_debugging() -> int:  # pragma: no cover - `python -m app.gui.window`
     app = QApplication.instance() or QApplication(sys.argv)
     window = MainWindow()
     window.controller.open_example("wave")

@@ -14,7 +14,7 @@ shows δ_P per family, the midline-angle deviation and its histogram (Fig. 18(f)
 
 What the designer made here — the base curve, the surface's parameters, the edit options,
 the fixed vertices, the handles and their targets, the edited mesh and its report — is
-:meth:`PP90Panel.mode_state` (the layout is in :mod:`app.mode_states`); the project saves
+:meth:`PP90Panel.mode_state` (the layout is in :mod:`app.project.mode_states`); the project saves
 it and :meth:`PP90Panel.set_mode_state` puts it back.  Each completed step emits
 ``stateChanged(undo text)``; a handle drag is one step, when the edit after the release ends.
 """
@@ -47,11 +47,11 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app import mode_states
-from app.scene_gui import ENERGY_COLORS, ENERGY_LABELS
-from app.state import mode_state
-from app.undo import StepDebouncer
-from app.worker import Failure, Runner
+from app.gui.history import StepDebouncer
+from app.gui.worker import Failure, Runner
+from app.project import mode_states
+from app.project.state import mode_state
+from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.weights import WeightSliders
 
@@ -673,7 +673,7 @@ class PP90Panel(QWidget):
     def mode_state(self) -> dict:
         """What the designer made here, as plain data and float64 / int64 arrays (copies).
 
-        The layout is :mod:`app.mode_states`' (pp90); :meth:`set_mode_state` puts it back.
+        The layout is :mod:`app.project.mode_states`' (pp90); :meth:`set_mode_state` puts it back.
         The base curve is the one the mesh was sampled from (a half-typed table row is not
         part of the design); the 3D tool chosen is not part of it either.
         """

@@ -1,4 +1,4 @@
-"""The window's controller: holds the :class:`~app.state.ProjectState`, runs the stages.
+"""The window's controller: holds the :class:`~app.project.state.ProjectState`, runs the stages.
 
 The controller owns the model (the project state and what is derived from it: the surface,
 its curvature, quality map and asymptotic net, the plane family and its warnings, the
@@ -44,9 +44,12 @@ import numpy as np
 from PySide6.QtCore import QObject, QTimer, Signal, Slot
 from PySide6.QtGui import QUndoStack
 
-from app.project import Autosaver, ProjectError, load_project, save_project
-from app.state import MODES as DESIGN_MODES
-from app.state import (
+from app.gui.history import SnapshotCommand
+from app.gui.worker import Failure, Runner
+from app.project.autosave import Autosaver
+from app.project.files import ProjectError, load_project, save_project
+from app.project.state import MODES as DESIGN_MODES
+from app.project.state import (
     PANEL_MODES,
     WEIGHT_TERMS,
     Camera,
@@ -56,8 +59,6 @@ from app.state import (
     mode_state,
     same_mode_states,
 )
-from app.undo import SnapshotCommand
-from app.worker import Failure, Runner
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
@@ -673,7 +674,7 @@ class Controller(QObject):
 
     def open_surface(self, path) -> bool:
         """A new project on a surface file (OBJ, PLY, STL, OFF, VTK, VTP)."""
-        from app.surface_io import load_surface
+        from app.io.surfaces import load_surface
 
         try:
             surface = load_surface(path)
@@ -685,9 +686,8 @@ class Controller(QObject):
 
     def open_example(self, name: str) -> bool:
         """A new project on a built-in example surface (resources/examples)."""
-        from app.commands import EXAMPLE_PLANES
-        from app.surface_io import load_surface
-        from resources import example_path
+        from app.io.surfaces import load_surface
+        from resources import EXAMPLE_PLANES, example_path
 
         try:
             surface = load_surface(example_path(name))
@@ -757,7 +757,7 @@ class Controller(QObject):
 
     def export_mesh(self, path) -> bool:
         """Write the quad mesh as OBJ (File › Export › Mesh)."""
-        from app.output import write_quad_obj
+        from app.io.results import write_quad_obj
         from solver import __version__
 
         if self.state.mesh is None:
@@ -778,7 +778,7 @@ class Controller(QObject):
 
     def export_polylines(self, path) -> bool:
         """Write the polylines with their (best-fit) planes as JSON (File › Export)."""
-        from app.output import polylines_document, write_json
+        from app.io.results import polylines_document, write_json
 
         if self._quad is None:
             self.view.show_error("Nothing to export", "There is no quad mesh yet: press Run.")
@@ -1669,6 +1669,6 @@ def _report_line(report: Mapping) -> str:
 
 def default_config_path() -> Path:
     """The ini file of the window's settings (recent files, geometry)."""
-    from app.project import config_dir
+    from app.project.autosave import config_dir
 
     return config_dir() / "planarlines.ini"

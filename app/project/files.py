@@ -1,4 +1,4 @@
-"""Project files: one versioned zip holding a :class:`~app.state.ProjectState`.
+"""Project files: one versioned zip holding a :class:`~app.project.state.ProjectState`.
 
 Layout of a project file (schema 1)::
 
@@ -9,7 +9,7 @@ Layout of a project file (schema 1)::
 ``project.json`` holds the scalars, the picks, weights, options, camera and solver history;
 every array-bearing field is either ``null`` or an object whose values name arrays in
 ``arrays.npz`` (``"mesh": {"vertices": "mesh.vertices", "faces": "mesh.faces"}``).
-``"modes"`` holds the states of the funicular and PP+90° panels (:mod:`app.mode_states`),
+``"modes"`` holds the states of the funicular and PP+90° panels (:mod:`app.project.mode_states`),
 free-form objects in which an array appears as ``{"$array": "modes.pp90.mesh.vertices"}``;
 a file without it (written before the panels were saved) has every panel in its initial
 state.  The key was added within schema 1: it is optional, and readers ignore keys they do
@@ -23,35 +23,27 @@ Older files are brought up to date by pure ``dict -> dict`` migrations registere
 schema, a damaged zip or JSON, a missing array or an array of the wrong shape raises
 :class:`ProjectError` with a message naming the file and the problem.  Loading only reads.
 
-Saves are atomic: the file is written to a temporary file in the same folder, flushed to
-disk, then moved over the target with :func:`os.replace`, so a crash leaves either the old
-file or the new one, never half of one.  :class:`Autosaver` and :func:`find_recovery` keep a
-recent copy of unsaved work in ``$PLANARLINES_CONFIG_DIR/recovery`` and offer it after a crash.
+Saves are atomic (:mod:`app.io.atomic`): a crash leaves either the old file or the new one,
+never half of one.  Autosave and recovery are in :mod:`app.project.autosave`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
-import hashlib
 import io
 import json
 import math
 import os
-import stat
-import tempfile
-import uuid
 import zipfile
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from app.mode_states import check_mode_state
-from app.state import (
+from app.io.atomic import atomic_write
+from app.project.mode_states import check_mode_state
+from app.project.state import (
     MODES,
     PANEL_MODES,
     PLANE_MODES,
@@ -70,16 +62,11 @@ __all__ = [
     "MIGRATIONS",
     "PROJECT_SUFFIX",
     "SCHEMA_VERSION",
-    "Autosaver",
     "ProjectError",
-    "Recovery",
-    "config_dir",
-    "find_recovery",
     "load_project",
     "migrate",
     "raw_to_state",
     "read_raw",
-    "recovery_dir",
     "register_migration",
     "save_project",
     "schema_of",
@@ -90,7 +77,6 @@ __all__ = [
 FORMAT = "planarlines-project"
 SCHEMA_VERSION = 1
 PROJECT_SUFFIX = ".plproj"
-AUTOSAVE_SUFFIX = ".autosave"
 
 _JSON_NAME = "project.json"
 _ARRAYS_NAME = "arrays.npz"
@@ -144,42 +130,12 @@ def write_raw(
 
 def _atomic_write(path: Path, data: bytes) -> Path:
     path = Path(os.path.abspath(path))
-    folder = path.parent
-    if not folder.is_dir():
-        raise ProjectError(f"cannot save {path}: the folder {folder} does not exist")
+    if not path.parent.is_dir():
+        raise ProjectError(f"cannot save {path}: the folder {path.parent} does not exist")
     try:
-        mode = stat.S_IMODE(path.stat().st_mode)
-    except FileNotFoundError:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        return atomic_write(path, data)
     except OSError as exc:
         raise ProjectError(f"cannot save {path}: {exc.strerror or exc}") from exc
-    try:
-        with os.fdopen(fd, "wb") as tmp:
-            tmp.write(data)
-            tmp.flush()
-            os.fsync(tmp.fileno())
-        os.chmod(tmp_name, mode)
-        os.replace(tmp_name, path)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp_name)
-        raise ProjectError(f"cannot save {path}: {exc.strerror or exc}") from exc
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp_name)
-        raise
-    # Make the rename itself durable (POSIX); harmless where directories cannot be opened.
-    with contextlib.suppress(OSError, AttributeError):
-        dir_fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    return path
 
 
 def read_raw(path: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -775,134 +731,3 @@ def load_project(path: str | os.PathLike) -> ProjectState:
     except (ValueError, KeyError, TypeError) as exc:
         message = str(exc) if not isinstance(exc, KeyError) else f"the field {exc} is missing"
         raise ProjectError(f"{where}: {message}") from None
-
-
-# --------------------------------------------------------------------------------------------
-# Autosave and recovery
-# --------------------------------------------------------------------------------------------
-
-
-def config_dir() -> Path:
-    """planarlines' configuration folder: ``$PLANARLINES_CONFIG_DIR``, else the XDG default."""
-    configured = os.environ.get("PLANARLINES_CONFIG_DIR")
-    if configured:
-        return Path(configured)
-    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
-    return Path(base) / "planarlines"
-
-
-def recovery_dir() -> Path:
-    """Where autosaves live: ``<config_dir>/recovery``."""
-    return config_dir() / "recovery"
-
-
-@dataclass(frozen=True)
-class Recovery:
-    """An autosave left behind by a session that did not close cleanly.
-
-    ``original`` is the project file it belongs to (None for a project never saved) and
-    ``saved_at`` when the autosave was written.  Open ``path`` with :func:`load_project`.
-    """
-
-    path: Path
-    name: str
-    original: Path | None
-    saved_at: datetime
-
-
-class Autosaver:
-    """Keeps a recent copy of a project in the recovery folder.
-
-    The window calls :meth:`save` from a timer while there are unsaved changes, and
-    :meth:`discard` after a successful save or a clean close.  An autosave of a saved project
-    is named after it (``roof-<hash>.autosave``), so one project has one autosave; an
-    untitled project gets a name unique to this session.
-
-    Parameters
-    ----------
-    project_path : path, optional
-        The project file the work belongs to; change it with :meth:`set_project_path`.
-    folder : path, optional
-        Where to write; :func:`recovery_dir` by default.
-    """
-
-    def __init__(
-        self,
-        project_path: str | os.PathLike | None = None,
-        *,
-        folder: str | os.PathLike | None = None,
-    ):
-        self._folder = Path(folder) if folder is not None else None
-        self._session = uuid.uuid4().hex[:8]
-        self._project_path: Path | None = None
-        self.set_project_path(project_path)
-
-    @property
-    def folder(self) -> Path:
-        return self._folder if self._folder is not None else recovery_dir()
-
-    @property
-    def project_path(self) -> Path | None:
-        return self._project_path
-
-    @property
-    def path(self) -> Path:
-        """The autosave file this autosaver writes."""
-        if self._project_path is None:
-            return self.folder / f"untitled-{self._session}{AUTOSAVE_SUFFIX}"
-        digest = hashlib.sha1(str(self._project_path).encode("utf-8")).hexdigest()[:8]
-        return self.folder / f"{self._project_path.stem}-{digest}{AUTOSAVE_SUFFIX}"
-
-    def set_project_path(self, project_path: str | os.PathLike | None) -> None:
-        """Follow a Save As: later autosaves belong to ``project_path`` (the old one is removed)."""
-        new = None if project_path is None else Path(os.path.abspath(project_path))
-        if new != self._project_path:
-            self.discard()
-        self._project_path = new
-
-    def save(self, state: ProjectState) -> Path:
-        """Write the autosave now and return its path."""
-        self.folder.mkdir(parents=True, exist_ok=True)
-        extra = {
-            "autosave": {
-                "original": None if self._project_path is None else str(self._project_path),
-                "saved_at": datetime.now(timezone.utc).isoformat(),
-            }
-        }
-        return save_project(self.path, state, extra=extra)
-
-    def discard(self) -> None:
-        """Remove this autosave (after a successful save or a clean close)."""
-        with contextlib.suppress(FileNotFoundError):
-            self.path.unlink()
-
-
-def find_recovery(
-    project_path: str | os.PathLike | None = None, *, folder: str | os.PathLike | None = None
-) -> list[Recovery]:
-    """Autosaves worth offering after a crash, newest first.
-
-    An autosave is offered when its project was never saved, no longer exists, or was last
-    saved before the autosave was written.  With ``project_path``, only that project's
-    autosaves are returned.  Unreadable autosaves are skipped.
-    """
-    folder = Path(folder) if folder is not None else recovery_dir()
-    wanted = None if project_path is None else Path(os.path.abspath(project_path))
-    found = []
-    for path in sorted(folder.glob(f"*{AUTOSAVE_SUFFIX}")):
-        try:
-            document, _ = read_raw(path)
-            info = document["autosave"]
-            saved_at = datetime.fromisoformat(info["saved_at"])
-            original = None if info.get("original") is None else Path(info["original"])
-            name = str(document.get("name", path.stem))
-        except (ProjectError, KeyError, TypeError, ValueError):
-            continue
-        if wanted is not None and original != wanted:
-            continue
-        if original is not None and original.exists():
-            if original.stat().st_mtime >= saved_at.timestamp():
-                continue  # the project was saved after this autosave
-        found.append(Recovery(path=path, name=name, original=original, saved_at=saved_at))
-    found.sort(key=lambda r: r.saved_at, reverse=True)
-    return found

@@ -24,7 +24,6 @@ import re
 import sys
 from pathlib import Path
 
-from app import cli
 from solver.core.errors import InputError, SolverError
 
 __all__ = ["add_parser", "check_display", "run"]
@@ -115,7 +114,7 @@ def run(args) -> int:
     app = QApplication.instance() or QApplication([sys.argv[0], *_qt_args()])
     app.setApplicationName("planarlines")
     app.setOrganizationName("planarlines")
-    from app.main_window import MainWindow
+    from app.gui.window import MainWindow
 
     window = MainWindow(screenshot_mode=screenshot is not None)
     if screenshot is not None:
@@ -134,7 +133,7 @@ def _qt_args() -> list[str]:
 
 
 def _open_target(window, args) -> bool:
-    from app.commands import DEFAULT_EXAMPLE
+    from resources import DEFAULT_EXAMPLE
 
     if args.target:
         return window.open_path(args.target)
@@ -256,6 +255,3 @@ def _start_mode(window, driver: _ScreenshotRun, mode: str) -> None:
         panel.toggle_handle(top)
         up = 0.15 * float(np.ptp(v[:, 2]))
         panel.drag_handle(top, v[top] + np.array([0.0, 0.0, up]), live=False)
-
-
-cli.register("gui", add_parser, run)

@@ -74,7 +74,7 @@ def run_gui_case(runs: int = RUNS) -> dict:
     from PySide6.QtCore import QEventLoop, QTimer
     from PySide6.QtWidgets import QApplication
 
-    from app.main_window import MainWindow
+    from app.gui.window import MainWindow
 
     app = QApplication.instance() or QApplication(sys.argv[:1])
     window = MainWindow(autosave_ms=0, screenshot_mode=True)
@@ -145,3 +145,9 @@ def run_gui_case(runs: int = RUNS) -> dict:
     finally:
         window.force_close()
         app.processEvents()
+
+
+if __name__ == "__main__":  # `python -m app.gui.bench`: one JSON row, as planarlines bench reads it
+    import json
+
+    print(json.dumps(run_gui_case()))

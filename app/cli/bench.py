@@ -18,6 +18,8 @@ import time
 
 import numpy as np
 
+from solver.core.errors import InputError
+
 # name: (grid ni, nj, description, weights, plane options)
 CASES = {
     "fig8b": (
@@ -60,7 +62,7 @@ PIPELINE_CASES = {
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
     ),
 }
-# the window of issue 4 (app/bench_gui.py): needs a display
+# the window's case (app.gui.bench, run as its own program): needs a display
 GUI_CASES = {"gui6k": "event-loop latency while the window remeshes and solves ~6,000 V"}
 ALL_CASES = list(CASES) + list(PIPELINE_CASES) + list(GUI_CASES)
 
@@ -119,8 +121,8 @@ def run_pipeline_case(name: str) -> dict:
             ts.append(time.perf_counter() - t)
         out["seconds"] = float(np.median(ts))
     else:
-        from app.commands import run_rationalize
-        from app.surface_io import save_surface
+        from app.cli.rationalize import run_rationalize
+        from app.io.surfaces import save_surface
 
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "roof.obj")
@@ -175,7 +177,7 @@ def _baseline(prob, repeats: int = 1) -> float:
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from solver.core.problem import Assembly
+    from solver.core.optimize import Assembly
 
     asm = Assembly(prob)
     x = asm.x0.copy()
@@ -192,19 +194,20 @@ def _baseline(prob, repeats: int = 1) -> float:
 
 
 def _child(name: str, iterations: int, baseline: bool) -> dict:
-    if name in GUI_CASES:
-        call = "run_gui_case()"
-    elif name in PIPELINE_CASES:
-        call = f"run_pipeline_case({name!r})"
+    """Run one case in a fresh interpreter (its peak memory is its own); its JSON row."""
+    if name in GUI_CASES:  # the window's case runs in its own program, which loads Qt
+        cmd = [sys.executable, "-m", "app.gui.bench"]
     else:
-        call = f"run_case({name!r}, {iterations}, {baseline})"
-    cmd = [
-        sys.executable,
-        "-c",
-        "import json,sys; from app.bench import run_case, run_pipeline_case; "
-        "from app.bench_gui import run_gui_case; "
-        f"print(json.dumps({call}))",
-    ]
+        call = (
+            f"run_pipeline_case({name!r})"
+            if name in PIPELINE_CASES
+            else f"run_case({name!r}, {iterations}, {baseline})"
+        )
+        cmd = [
+            sys.executable,
+            "-c",
+            f"import json; from app.cli.bench import run_case, run_pipeline_case; print(json.dumps({call}))",
+        ]
     out = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if out.returncode != 0:
         return {
@@ -273,3 +276,21 @@ def _print_row(r: dict) -> None:
 
 def _machine() -> str:
     return f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}"
+
+
+def add_bench(sub) -> None:
+    p = sub.add_parser(
+        "bench", help="benchmark the optimiser on problems of the paper's Table 2 sizes"
+    )
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--case", action="append", help="run only this case (repeatable)")
+    p.add_argument("--iterations", type=int, default=5)
+
+
+def cmd_bench(args) -> int:
+    unknown = set(args.case or []) - set(ALL_CASES)
+    if unknown:
+        raise InputError(
+            f"unknown benchmark case {sorted(unknown)[0]!r}; known: {', '.join(ALL_CASES)}"
+        )
+    return run(as_json=args.json, cases=args.case, iterations=args.iterations)

@@ -30,7 +30,6 @@ so they are delivered as queued calls in the GUI thread.
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 import traceback
@@ -40,6 +39,7 @@ from typing import Any
 
 from PySide6.QtCore import QObject, QThread, Signal, Slot
 
+from app.jobs.child import process_context, run_in_child
 from solver.core.problem import Progress
 
 __all__ = ["Failure", "Job", "Runner"]
@@ -53,59 +53,6 @@ class Failure:
 
     error: BaseException
     traceback: str
-
-
-def _child_main(job: Job, conn, cancel) -> None:
-    """Run ``job`` in a child process, sending ``(kind, payload)`` messages back over ``conn``.
-
-    ``cancel`` (a multiprocessing Event) is checked between items, like the thread worker.
-    The child runs at a lower priority than the window, which renders on the same cores.
-    """
-    try:
-        if hasattr(os, "nice"):
-            os.nice(CHILD_NICENESS)
-        gen = job()
-        while True:
-            if cancel.is_set():
-                gen.close()
-                conn.send(("cancelled", None))
-                return
-            try:
-                item = next(gen)
-            except StopIteration as stop:
-                conn.send(("done", stop.value))
-                return
-            conn.send(("item", item))
-    except Exception as exc:  # sent to the parent, which shows a dialog
-        text = traceback.format_exc()
-        try:
-            conn.send(("error", (exc, text)))
-        except Exception:  # the exception itself does not pickle: send its text
-            conn.send(("error", (RuntimeError(f"{type(exc).__name__}: {exc}"), text)))
-    finally:
-        conn.close()
-
-
-_CONTEXT = None
-CHILD_NICENESS = 10
-
-
-def process_context():
-    """The multiprocessing context of the solver processes (forkserver where there is one).
-
-    A fork server starts once from a fresh interpreter that has imported the solver, then
-    forks a child per job in milliseconds, without copying the GUI process (whose Qt and GL
-    state must not be forked).
-    """
-    global _CONTEXT
-    if _CONTEXT is None:
-        import multiprocessing as mp
-
-        methods = mp.get_all_start_methods()
-        _CONTEXT = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-        if "forkserver" in methods:
-            _CONTEXT.set_forkserver_preload(["numpy", "scipy.sparse", "app.controller"])
-    return _CONTEXT
 
 
 class _Worker(QObject):
@@ -233,7 +180,7 @@ class _Worker(QObject):
         receiver, sender = ctx.Pipe(duplex=False)
         stop = ctx.Event()
         child = ctx.Process(
-            target=_child_main, args=(self._job, sender, stop), name=f"planarlines-job-{g}"
+            target=run_in_child, args=(self._job, sender, stop), name=f"planarlines-job-{g}"
         )
         child.daemon = True
         child.start()
