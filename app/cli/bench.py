@@ -139,17 +139,13 @@ def run_pipeline_case(name: str) -> dict:
 
 def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
     from solver.core.optimize import iter_solve
+    from solver.core.stages import drain
 
     prob = build_problem(name)
     t0 = time.perf_counter()
     gen = iter_solve(prob, iterations=iterations, tolerance=0.0)
-    times = []
-    try:
-        while True:
-            p = next(gen)
-            times.append(p.seconds)
-    except StopIteration as stop:
-        res = stop.value
+    times: list[float] = []
+    res = drain(gen, lambda p: times.append(p.seconds))
     total = time.perf_counter() - t0
     out = {
         "name": name,

@@ -115,9 +115,9 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     from app.io.planes_file import load_planes_file
     from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.io.surfaces import load_surface
-    from solver.core.stages import Stage
+    from solver.core.stages import Stage, drain
     from solver.funicular.airy import airy_from_forces
-    from solver.funicular.pipeline import iter_pf_remesh
+    from solver.funicular.pipeline import FunicularOptions, iter_pf_remesh
     from solver.funicular.reciprocal import reciprocal_diagram
     from solver.pq.pipeline import PlaneSpec
 
@@ -139,19 +139,31 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
     # four-sided plan with --auto get boundary-conforming grids and their own λ); --weights
     # replaces those terms
     out = prepare_out_dir(out)
-    gen = iter_pf_remesh(surface, None if fdoc is None else fdoc["w"], supp, area_load=float(load), planes=spec,
-                         loads=None if fdoc is None else fdoc.get("loads"), plan_load=not surface_load,
-                         edge_length=edge_length, pq=pq, iterations=iterations,
-                         airy_iterations=airy_iterations, weight_overrides=weights or None,
-                         max_iterations=max_iterations,
-                         force_sign=force_sign, fix_supports=None if not free_supports else False)
-    try:
-        while True:
-            item = next(gen)
-            if isinstance(item, Stage) and not quiet:
-                print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
-    except StopIteration as stop:
-        res = stop.value
+    options = FunicularOptions(
+        area_load=float(load),
+        planes=spec,
+        plan_load=not surface_load,
+        edge_length=edge_length,
+        pq=pq,
+        iterations=iterations,
+        airy_iterations=airy_iterations,
+        weight_overrides=weights or None,
+        max_iterations=max_iterations,
+        force_sign=force_sign,
+        fix_supports=None if not free_supports else False,
+    )
+    gen = iter_pf_remesh(
+        surface,
+        None if fdoc is None else fdoc["w"],
+        supp,
+        options,
+        loads=None if fdoc is None else fdoc.get("loads"),
+    )
+    def show(item) -> None:
+        if isinstance(item, Stage) and not quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
+
+    res = drain(gen, show)
     mesh = res.mesh
     header = f"planarlines {__version__} funicular {surface.name}"
     write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=header)
@@ -255,7 +267,7 @@ def _plan_model(path, *, w, boundary_w, load, rise, supports):
     """FDM on a plan mesh: constant force density, loads of the plan's barycentric areas."""
     from solver.core.surface import TriangleSurface, fan_triangulate_flat
     from solver.funicular.forces import polygon_halfedges, vertex_loads
-    from solver.funicular.formfind import fdm
+    from solver.funicular.formfind import fdm, scaled_to_rise
     from solver.funicular.routes import corner_vertices
 
     v, conn, offsets = _read_plan(path)
@@ -285,21 +297,8 @@ def _plan_model(path, *, w, boundary_w, load, rise, supports):
     loads = vertex_loads(v, polys, load, plan=True)
     x = fdm(v, edges, supp, wd, loads)
     if rise is not None:
-        x, wd = _scale_to_rise(x, wd, supp, rise)
+        x, wd = scaled_to_rise(x, wd, supp, rise)
     return x, tri, edges, supp, wd, loads
-
-
-def _scale_to_rise(x, wd, supp, rise):
-    if not (np.isfinite(rise) and rise != 0):
-        raise InputError(f"--rise must be a finite non-zero number, got {rise}")
-    base = float(np.mean(x[supp, 2]))
-    top = float(np.max(np.abs(x[:, 2] - base)))
-    if top == 0:
-        raise InputError("the form-found surface is flat, so it cannot be scaled to a rise")
-    f = abs(rise) / top
-    y = x.copy()
-    y[:, 2] = base + (x[:, 2] - base) * f
-    return y, wd / f
 
 
 def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16), load=1.0, w=None,

@@ -11,7 +11,7 @@ import numpy as np
 from app.cli.args import weights_arg
 from app.io.planes_file import load_planes_file
 from solver import __version__
-from solver.core.errors import InputError, SolverError
+from solver.core.errors import InputError
 
 
 def add_rationalize(sub) -> None:
@@ -65,7 +65,7 @@ def run_rationalize(
     from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.io.surfaces import load_surface
     from solver.core.problem import Weights
-    from solver.core.stages import Stage
+    from solver.core.stages import Stage, drain
     from solver.pq.pipeline import (
         DEFAULT_WEIGHTS,
         PlaneSpec,
@@ -89,20 +89,13 @@ def run_rationalize(
         plane_mode=plane_mode,
         iterations=iterations,
     )
-    gen = iter_rationalize(surface, opts)
-    try:
-        while True:
-            item = next(gen)
-            if isinstance(item, Stage) and not quiet:
-                print(
-                    f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}",
-                    file=sys.stderr,
-                )
-    except StopIteration as stop:
-        res = stop.value
+
+    def show(item) -> None:
+        if isinstance(item, Stage) and not quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
+
+    res = drain(iter_rationalize(surface, opts), show)
     opt = res.optimized
-    if opt.status == "diverged":
-        raise SolverError(opt.message)
     if not quiet:
         for wmsg in res.warnings[:5]:
             print(f"planarlines: warning: {wmsg.message}", file=sys.stderr)

@@ -80,7 +80,8 @@ def run_gui_case(runs: int = RUNS) -> dict:
     window = MainWindow(autosave_ms=0, screenshot_mode=True)
     window.resize(1600, 1000)
     window.show()
-    c = window.controller
+    c = window.pq
+    panel = window.mode("pq").view
 
     def wait_for(signal, timeout_s: float = 300.0):
         loop = QEventLoop()
@@ -106,7 +107,7 @@ def run_gui_case(runs: int = RUNS) -> dict:
     try:
         c.open_example("wave")
         wait_for(c.analysed)
-        window.sliders.iterations_box.setValue(3)
+        panel.sliders.iterations_box.setValue(3)
         c.set_options({"edge_length": c.surface.bbox_diagonal / 170, "n_planes": 68})
         c.set_picks([(-15.0, math.radians(90.0)), (15.0, math.radians(90.0))])
         pause(300)
@@ -117,7 +118,7 @@ def run_gui_case(runs: int = RUNS) -> dict:
                 pause(300)
             with latency_probe() as probe:
                 t0 = time.perf_counter()
-                window.run_button.click()
+                panel.run_button.click()
                 (report,) = wait_for(c.solved)
                 seconds = time.perf_counter() - t0
                 pause(400)  # the renders of the result count too

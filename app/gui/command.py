@@ -137,7 +137,7 @@ def _open_target(window, args) -> bool:
 
     if args.target:
         return window.open_path(args.target)
-    return window.controller.open_example(args.example or DEFAULT_EXAMPLE)
+    return window.session.open_example(args.example or DEFAULT_EXAMPLE)
 
 
 class _ScreenshotRun:
@@ -149,7 +149,7 @@ class _ScreenshotRun:
         self.app, self.window, self.path = app, window, path
         self.error: Exception | None = None
         self.solved = False
-        c = window.controller
+        c = window.pq
         c.solved.connect(self.on_solved)
         c.analysed.connect(self.on_analysed)
         window.errorShown.connect(self.on_error)
@@ -186,15 +186,14 @@ class _ScreenshotRun:
     def maybe_grab(self) -> None:
         from PySide6.QtCore import QTimer
 
-        if self.solved and self.window.controller.analysis is not None and self.error is None:
+        if self.solved and self.window.pq.analysis is not None and self.error is None:
             QTimer.singleShot(250, self.grab)  # let the docks repaint first
 
     def grab(self) -> None:
         if self.error is not None:
             return
-        self.window.viewport.render()
-        for _panel, _dock, view in getattr(self.window, "mode_panels", {}).values():
-            view.render()
+        for host in self.window.hosts.values():
+            host.viewport.render()
         self.app.processEvents()
         if not self.window.grab().save(str(self.path), "PNG"):
             self.error = InputError(f"{self.path}: the image could not be written")
@@ -213,12 +212,12 @@ def _screenshot(app, window, args, path: Path, size: tuple[int, int]) -> int:
         window.force_close()
         raise driver.error or InputError("cannot open the input")
 
-    mode = getattr(args, "mode", None) or window.controller.design_mode
+    mode = getattr(args, "mode", None) or window.session.design_mode
 
     def start() -> None:
         if driver.error is None:
             if mode == "pq":
-                window.controller.run()
+                window.pq.run()
             else:
                 _start_mode(window, driver, mode)
 
@@ -239,19 +238,19 @@ def _start_mode(window, driver: _ScreenshotRun, mode: str) -> None:
     import numpy as np
 
     window.set_mode(mode)
-    panel = window.mode_panel(mode)
-    panel.failed.connect(driver.on_failed)
+    controller = window.mode(mode).controller
+    controller.failed.connect(driver.on_failed)
     if mode == "funicular":
-        panel.solved.connect(driver.grab_soon)
-        panel.run()
-    elif len(panel.fixed) or panel.handles:  # a project's edit: run it as it was saved
-        panel.edited.connect(driver.grab_soon)
-        panel.run()
+        controller.solved.connect(driver.grab_soon)
+        controller.run()
+    elif len(controller.fixed) or controller.handles:  # a project's edit: run it as it was saved
+        controller.edited.connect(driver.grab_soon)
+        controller.run()
     else:
-        panel.edited.connect(driver.grab_soon)
-        panel.fix_bottom()
-        v = panel.mesh.vertices
+        controller.edited.connect(driver.grab_soon)
+        controller.fix_bottom()
+        v = controller.mesh.vertices
         top = int(np.argmax(v[:, 2]))
-        panel.toggle_handle(top)
+        controller.toggle_handle(top)
         up = 0.15 * float(np.ptp(v[:, 2]))
-        panel.drag_handle(top, v[top] + np.array([0.0, 0.0, up]), live=False)
+        controller.drag_handle(top, v[top] + np.array([0.0, 0.0, up]), live=False)

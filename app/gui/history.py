@@ -1,11 +1,11 @@
 """Undo and redo of project edits: one ``QUndoCommand`` per step, as before/after snapshots.
 
-Every step the designer takes — editing planes, fixing a vertex, adding or moving a handle,
-changing weights or options, a solver run — is recorded by the controller as a
-:class:`SnapshotCommand` holding the undoable part of the project before and after the step
-(:class:`app.gui.pq.controller.Snapshot`: records are immutable, so a snapshot shares their arrays
-instead of copying them).  A run is one step from the press of Run to its end, so undo takes
-back the whole run.
+Every step the designer takes in any mode — editing planes, fixing a vertex, adding or moving
+a handle, changing weights or options, a solver run, a support picked — is recorded by the
+:class:`~app.gui.session.Session` as a :class:`SnapshotCommand` holding the undoable part of
+the project before and after the step (:class:`app.gui.session.Snapshot`: records are
+immutable, so a snapshot shares their arrays instead of copying them).  A run is one step from
+the press of Run to its end, so undo takes back the whole run.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from PySide6.QtCore import QObject, QTimer, Signal, Slot
 from PySide6.QtGui import QUndoCommand
 
 if TYPE_CHECKING:  # pragma: no cover
-    from app.gui.pq.controller import Controller, Snapshot
+    from app.gui.session import Session, Snapshot
 
 __all__ = ["STEP_DEBOUNCE_MS", "SnapshotCommand", "StepDebouncer"]
 
@@ -36,7 +36,7 @@ class SnapshotCommand(QUndoCommand):
 
     def __init__(
         self,
-        controller: Controller,
+        session: Session,
         text: str,
         before: Snapshot,
         after: Snapshot,
@@ -44,7 +44,7 @@ class SnapshotCommand(QUndoCommand):
         merge_id: int = -1,
     ):
         super().__init__(text)
-        self._controller = controller
+        self._session = session
         self.before = before
         self.after = after
         self._pushed = False
@@ -66,10 +66,10 @@ class SnapshotCommand(QUndoCommand):
         if not self._pushed:
             self._pushed = True
             return
-        self._controller.restore(self.after)
+        self._session.restore(self.after)
 
     def undo(self) -> None:
-        self._controller.restore(self.before)
+        self._session.restore(self.before)
 
 
 class StepDebouncer(QObject):

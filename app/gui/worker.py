@@ -33,19 +33,14 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from collections.abc import Callable, Generator
 from dataclasses import dataclass
-from typing import Any
 
 from PySide6.QtCore import QObject, QThread, Signal, Slot
 
-from app.jobs.child import process_context, run_in_child
+from app.jobs.child import Job, process_context, run_in_child
 from solver.core.problem import Progress
 
 __all__ = ["Failure", "Job", "Runner"]
-
-Job = Callable[[], Generator[Any, None, Any]]
-
 
 @dataclass(frozen=True)
 class Failure:

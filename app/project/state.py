@@ -23,10 +23,14 @@ from typing import Any
 
 import numpy as np
 
+from solver.pq.pipeline import DEFAULT_WEIGHTS as PQ_DEFAULT_WEIGHTS
+
 __all__ = [
     "DEFAULT_OPTIONS",
     "DEFAULT_WEIGHTS",
     "MODES",
+    "MODE_INFO",
+    "ModeInfo",
     "PANEL_MODES",
     "PLANE_MODES",
     "WEIGHT_TERMS",
@@ -44,23 +48,33 @@ __all__ = [
 ]
 
 # Energy terms of Eq. (16) (and Table 2's lambda_7, the tangent-plane proximity of Eq. 15),
-# named as solver/energies names them.
+# named as solver/core/energies names them.
 WEIGHT_TERMS: tuple[str, ...] = ("pp", "pq", "orth", "static", "fair", "prox", "prox_tan")
 
-# Fig. 8(b)'s row of Table 2: a P+PQ rationalisation.
+# A new project's weights: the P+PQ route's, defined once in the solver.
 DEFAULT_WEIGHTS: dict[str, float] = {
-    "pp": 1.0,
-    "pq": 1.0,
-    "orth": 0.0,
-    "static": 0.0,
-    "fair": 0.15,
-    "prox": 0.0,
-    "prox_tan": 0.3,
+    k: float(v) for k, v in PQ_DEFAULT_WEIGHTS.as_dict().items() if k in WEIGHT_TERMS
 }
 
-MODES: tuple[str, ...] = ("pq", "funicular", "pp90")
-# The modes whose designs live in a panel of their own (app/funicular_mode.py, app/pp90_mode.py);
-# their states are ProjectState.modes[key].
+
+@dataclass(frozen=True)
+class ModeInfo:
+    """A design mode of the window: its key (``options["mode"]``), its name and a short one."""
+
+    key: str
+    label: str
+    short: str
+
+
+# The one list of the design modes, in the order the window offers them.
+MODE_INFO: tuple[ModeInfo, ...] = (
+    ModeInfo("pq", "P+PQ: planar lines and planar quads", "P+PQ"),
+    ModeInfo("funicular", "P+F: funicular shells (forces, Airy surface)", "funicular"),
+    ModeInfo("pp90", "PP+90°: orthogonal planar lines (Wunderlich)", "PP+90°"),
+)
+MODES: tuple[str, ...] = tuple(m.key for m in MODE_INFO)
+# The modes whose designs the project holds in ProjectState.modes[key] (P+PQ's are the
+# project's own fields); their layouts are in app/project/mode_states.py.
 PANEL_MODES: tuple[str, ...] = ("funicular", "pp90")
 PLANE_MODES: tuple[str, ...] = ("vertical", "free", "horizontal")
 

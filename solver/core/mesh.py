@@ -279,10 +279,9 @@ class QuadMesh:
                     const = self.grid_ij[arr, 1 if k == 0 else 0]
                     idx = int(const[0])
                 polys.append(Polyline(arr, closed, idx))
-            if self.grid_ij is not None:
-                polys.sort(
-                    key=lambda p: (p.index, int(self.grid_ij[p.vertices[0], 0 if k == 0 else 1]))
-                )
+            grid = self.grid_ij
+            if grid is not None:
+                polys.sort(key=lambda p: (p.index, int(grid[p.vertices[0], 0 if k == 0 else 1])))
             out.append(PolylineFamily(name, tuple(polys)))
         return out[0], out[1]
 

@@ -54,6 +54,7 @@ from solver.core.problem import (
     checked_indices,
     plane_constraints,
 )
+from solver.core.stages import drain
 
 __all__ = [
     "Assembly",
@@ -492,9 +493,4 @@ def iter_solve(
 
 def solve(problem: Problem, *, options: SolveOptions | None = None, **kw) -> Result:
     """Run :func:`iter_solve` to the end and return its :class:`Result`."""
-    gen = iter_solve(problem, options=options, **kw)
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
+    return drain(iter_solve(problem, options=options, **kw))

@@ -13,7 +13,7 @@ from collections.abc import Callable, Generator
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-__all__ = ["Stage", "drain"]
+__all__ = ["Stage", "drain", "passing"]
 
 T = TypeVar("T")
 
@@ -36,3 +36,18 @@ def drain(gen: Generator[Any, Any, T], on_item: Callable[[Any], None] | None = N
             return stop.value
         if on_item is not None:
             on_item(item)
+
+
+def passing(gen: Generator[Any, Any, T], *kinds: type) -> Generator[Any, None, T]:
+    """Yield only the items of ``gen`` that are instances of ``kinds``; return its value.
+
+    A pipeline run inside another (the Airy surface's P+PQ remeshing inside P+F) passes on
+    its stages and progress, not the intermediate results meant for the window.
+    """
+    while True:
+        try:
+            item = next(gen)
+        except StopIteration as stop:
+            return stop.value
+        if isinstance(item, kinds):
+            yield item

@@ -39,6 +39,7 @@ __all__ = [
     "cable_net",
     "fdm",
     "rectangular_grid",
+    "scaled_to_rise",
     "shell_on_corners",
     "vault_on_rectangle",
 ]
@@ -154,6 +155,7 @@ def rectangular_grid(nx: int, ny: int, lx: float, ly: float) -> QuadMesh:
 
 def _corners(mesh: QuadMesh) -> np.ndarray:
     ij = mesh.grid_ij
+    assert ij is not None  # a rectangular grid
     imax, jmax = ij.max(axis=0)
     is_corner = np.isin(ij[:, 0], [0, imax]) & np.isin(ij[:, 1], [0, jmax])
     return np.flatnonzero(is_corner)
@@ -166,18 +168,23 @@ def _edge_w(mesh: QuadMesh, w: float, boundary_w: float | None) -> np.ndarray:
     return wd
 
 
-def _scaled_to_rise(v: np.ndarray, wd: np.ndarray, supports: np.ndarray, rise: float | None):
-    """Scale w (and z ∝ 1/w) so that the highest point lies ``rise`` above the supports."""
+def scaled_to_rise(v: np.ndarray, wd: np.ndarray, supports: np.ndarray, rise: float | None):
+    """Scale w (and the heights above the supports ∝ 1/w, Eq. 3) so that the point farthest
+    from the supports' mean height lies ``rise`` from it; ``rise=None`` changes nothing.
+
+    Returns the scaled ``(vertices, force densities)``.
+    """
     if rise is None:
         return v, wd
     if not (np.isfinite(rise) and rise != 0):
-        raise InputError(f"rise must be a finite non-zero number, got {rise}")
-    top = float(np.max(np.abs(v[:, 2])))
+        raise InputError(f"the rise must be a finite non-zero number, got {rise}")
+    base = float(np.mean(v[np.asarray(supports, np.int64), 2])) if len(supports) else 0.0
+    top = float(np.max(np.abs(v[:, 2] - base)))
     if top == 0.0:
-        raise InputError("the form-found mesh is flat, so it cannot be scaled to a rise")
+        raise InputError("the form-found surface is flat, so it cannot be scaled to a rise")
     factor = abs(rise) / top
     out = v.copy()
-    out[:, 2] *= factor
+    out[:, 2] = base + (v[:, 2] - base) * factor
     return out, wd / factor
 
 
@@ -202,7 +209,7 @@ def vault_on_rectangle(
     loads = area_load * mesh.vertex_areas(plan=True)
     wd = _edge_w(mesh, w, None)
     v = fdm(mesh.vertices, mesh.edges, supports, wd, loads)
-    v, wd = _scaled_to_rise(v, wd, supports, rise)
+    v, wd = scaled_to_rise(v, wd, supports, rise)
     return FunicularModel(mesh.with_vertices(v), supports, wd, loads)
 
 
@@ -228,7 +235,7 @@ def shell_on_corners(
     loads = area_load * mesh.vertex_areas(plan=True)
     wd = _edge_w(mesh, w, None if boundary_w is None else boundary_w * w)
     v = fdm(mesh.vertices, mesh.edges, supports, wd, loads)
-    v, wd = _scaled_to_rise(v, wd, supports, rise)
+    v, wd = scaled_to_rise(v, wd, supports, rise)
     return FunicularModel(mesh.with_vertices(v), supports, wd, loads)
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.optimize import iter_solve
+from solver.core.optimize import solve
 from solver.core.problem import PlaneConstraint, Problem, Weights
 from solver.funicular.pipeline import FunicularResult, funicular_report
 
@@ -89,13 +89,7 @@ def pp_pq_f_paraboloid(nx: int = 10, ny: int = 8, lx: float = 10.0, ly: float = 
     problem = Problem(mesh=mesh, weights=wts, planes=planes, reference=ref, fixed=supports,
                       supports=supports, area_load=float(area_load), plan_load=True,
                       force_sign="compression" if area_load * a > 0 else "tension")
-    gen = iter_solve(problem, iterations=iterations)
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            result = stop.value
-            break
+    result = solve(problem, iterations=iterations)
     if result.status == "diverged" or result.forces is None:
         raise SolverError(f"the PP+PQ+F optimisation failed: {result.message}")
     out = result.mesh

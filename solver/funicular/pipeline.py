@@ -88,7 +88,7 @@ from solver.core.metrics import distance_to_reference, face_planarity, polyline_
 from solver.core.optimize import iter_solve
 from solver.core.planes import surface_d_span
 from solver.core.problem import PlaneConstraint, Problem, Progress, Result, Weights
-from solver.core.stages import Stage
+from solver.core.stages import Stage, drain, passing
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import AirySurface, airy_surface, forces_from_airy
 from solver.funicular.design import FORCE_SIGNS, design_forces
@@ -116,6 +116,7 @@ __all__ = [
     "FUNICULAR_GRID_WEIGHTS",
     "FUNICULAR_PQ_WEIGHTS",
     "FUNICULAR_WEIGHTS",
+    "FunicularOptions",
     "FunicularResult",
     "default_weights",
     "funicular_report",
@@ -306,33 +307,122 @@ def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
     return None
 
 
-def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
-                   loads=None, plan_load: bool = True, edge_length: float | None = None,
-                   pq: bool = False, iterations: int = 20, airy_iterations: int = 10,
-                   weights: Weights | None = None,
-                   force_sign: str = "auto", fix_supports: bool | None = None,
-                   equilibrium_tol: float = 1e-3, conforming: bool | None = None,
-                   max_iterations: int | None = None,
-                   weight_overrides: Mapping[str, float] | None = None,
-                   ) -> Generator[Stage | Progress, None, FunicularResult]:
+@dataclass(frozen=True, kw_only=True)
+class FunicularOptions:
+    """The options of a P+F run (:func:`iter_pf_remesh`), one record for the command and the
+    window.
+
+    Attributes
+    ----------
+    area_load : float
+        Load per unit area (positive downward) for the quad mesh, times its barycentric vertex
+        areas (of the top view with ``plan_load``), differentiated in the optimiser.
+    planes : PlaneSpec
+        (d, θ) picks, ``auto=K`` vertical planes, or normals/offsets; for picks and auto the
+        quality map is the Airy surface's (d about its centroid).  Non-vertical planes follow
+        Fig. 11(d).
+    plan_load : bool
+        Area load over the top view (default) or over the surface.
+    edge_length : float, optional
+        Target edge length (default: the spacing of the planes with ``auto`` on the vertical
+        and boundary-conforming routes, else the design's bounding-box diagonal / 30).
+    pq : bool
+        Planar faces too (P+PQ+F, Fig. 13).
+    iterations : int
+        Optimiser iterations for M₁ per pass; more passes follow while the targets (equilibrium
+        below ``equilibrium_tol`` of the mean load, δ_P and with ``pq`` δ_f below 1e-3) are not
+        met, up to ``max_iterations`` in all (default 10 × ``iterations``); the report gives
+        ``iterations`` used and ``optimizer_passes`` (measured on a 48 × 32 vault remeshed to
+        689 vertices: the worst vertex, next to a support, reached 7e-4 of the mean load after
+        10 iterations and 7e-5 after 20).
+    airy_iterations : int
+        Optimiser iterations for the PQ remeshing Φ₁ of the Airy surface.
+    weights : Weights, optional
+        λ of Eq. (16) for M₁; by default those of the route taken (:func:`default_weights`).
+    weight_overrides : mapping of term to λ, optional
+        Without ``weights``: these terms replace the route's defaults (the route — free edges,
+        a supported boundary, field-aligned — is only known here, after Φ is built).
+    force_sign : "auto", "compression", "tension" or "free"
+        Sign of the design forces (see :func:`~solver.funicular.design.design_forces`) and of
+        the optimised ones ("auto": the design's sign when it has one).
+    fix_supports : bool, optional
+        Keep the supports of M₁ where the projection put them.  By default only for vertical
+        planes without ``pq``; otherwise they move, held near the design by proximity only: a
+        face whose four corners are fixed supports (at a corner of the remeshed boundary) cannot
+        be made planar (measured: δ_f 1.9e-3 fixed against 3.8e-4 free on the paraboloid of the
+        tests, planes at 60°), and a polyline with four fixed supports off its tilted plane
+        cannot be made planar (δ_P 2.9e-3 fixed against 6e-5 free, vault, planes tilted 10°).
+    equilibrium_tol : float
+        Largest equilibrium residual of the design, relative to its mean load.
+    max_iterations : int, optional
+        Largest number of optimiser iterations in all passes (default 10 × ``iterations``).
+    conforming : bool, optional
+        Remesh boundary-conforming, with the free edges as boundary rows (Section 3.1; needs a
+        design supported at exactly four boundary corners).  By default when ``planes`` is
+        ``auto`` and the design is such a shell; the supports are then fixed, the optimisation
+        uses :data:`FUNICULAR_FREE_EDGE_WEIGHTS` (unless ``weights`` are given) and a second pass
+        with a tenth of the fairness and proximity.  With ``pq`` and ``auto`` (and no free
+        edges) the planes follow the common conjugate net of M and Φ (Fig. 13): parallel
+        vertical planes when its lines are nearly parallel in plan, otherwise a grid along the
+        curved net with free planes (and the same second pass).  Without ``pq``, with ``auto``,
+        a design supported along a four-sided boundary whose plan axis is a good plane
+        direction is remeshed boundary-conforming on its supported sides (vertical planes,
+        :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
+    """
+
+    area_load: float
+    planes: PlaneSpec
+    plan_load: bool = True
+    edge_length: float | None = None
+    pq: bool = False
+    iterations: int = 20
+    airy_iterations: int = 10
+    weights: Weights | None = None
+    weight_overrides: Mapping[str, float] | None = None
+    force_sign: str = "auto"
+    fix_supports: bool | None = None
+    equilibrium_tol: float = 1e-3
+    conforming: bool | None = None
+    max_iterations: int | None = None
+
+    def __post_init__(self):
+        if self.force_sign not in FORCE_SIGNS:
+            raise InputError(
+                f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {self.force_sign!r}"
+            )
+        if not (np.isfinite(self.area_load) and self.area_load != 0):
+            raise InputError(
+                f"the area load must be a finite non-zero number, got {self.area_load!r}"
+            )
+        if not isinstance(self.planes, PlaneSpec):
+            raise InputError("planes must be a PlaneSpec (picks, normals/offsets or auto)")
+        if self.edge_length is not None and not (
+            np.isfinite(self.edge_length) and self.edge_length > 0
+        ):
+            raise InputError(f"the edge length must be a positive number, got {self.edge_length!r}")
+
+
+def iter_pf_remesh(
+    design: TriangleSurface, forces, supports, options: FunicularOptions, *, loads=None
+) -> Generator[Stage | Progress, None, FunicularResult]:
     """P+F remeshing of a funicular triangle mesh, as a generator (Section 3.2.3, Fig. 11).
 
-    Yields a :class:`~solver.rationalize.Stage` when a stage starts and every optimiser
-    :class:`~solver.optimize.Progress` (those of the Airy remeshing first), and returns a
-    :class:`FunicularResult`.  See :func:`pf_remesh` for the parameters.
+    ``forces`` are the design's force densities per ``design.edges`` (None: computed,
+    :func:`~solver.funicular.design.design_forces`), ``supports`` its supported vertices
+    (indices or a mask), ``loads`` its vertex loads for its equilibrium check (default: the
+    area load × its barycentric vertex areas).  Yields a :class:`~solver.core.stages.Stage`
+    when a stage starts and every optimiser :class:`~solver.core.problem.Progress` (those of
+    the Airy remeshing first), and returns a :class:`FunicularResult`.
     """
+    o = options
+    area_load, planes, plan_load, edge_length = o.area_load, o.planes, o.plan_load, o.edge_length
+    pq, iterations, airy_iterations, weights = o.pq, o.iterations, o.airy_iterations, o.weights
+    force_sign, fix_supports, equilibrium_tol = o.force_sign, o.fix_supports, o.equilibrium_tol
+    conforming, max_iterations, weight_overrides = o.conforming, o.max_iterations, o.weight_overrides
     t_start = time.perf_counter()
     times: dict[str, float] = {}
-    if force_sign not in FORCE_SIGNS:
-        raise InputError(f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {force_sign!r}")
-    if not (np.isfinite(area_load) and area_load != 0):
-        raise InputError(f"the area load must be a finite non-zero number, got {area_load!r}")
-    if not isinstance(planes, PlaneSpec):
-        raise InputError("planes must be a PlaneSpec (picks, normals/offsets or auto)")
     diag = float(design.bbox_diagonal)
     h = float(edge_length) if edge_length is not None else diag / 30.0
-    if not (np.isfinite(h) and h > 0):
-        raise InputError(f"the edge length must be a positive number, got {edge_length!r}")
 
     t = time.perf_counter()
     yield Stage("forces", f"force densities of the design ({design.n_faces} triangles)")
@@ -426,9 +516,10 @@ def iter_pf_remesh(design: TriangleSurface, forces, supports, *, area_load: floa
                 h = plane_choice["spacing"]
         opts = RationalizeOptions(planes=planes, edge_length=h, weights=DEFAULT_WEIGHTS,
                                   plane_mode="vertical", iterations=airy_iterations)
-        rat = yield from iter_rationalize(phi_surf, opts)
-        if rat.optimized.status == "diverged":
-            raise SolverError(f"the P+PQ remeshing of the Airy surface failed: {rat.optimized.message}")
+        try:
+            rat = yield from passing(iter_rationalize(phi_surf, opts), Stage, Progress)
+        except SolverError as exc:
+            raise SolverError(f"the P+PQ remeshing of the Airy surface failed: {exc}") from None
         q_mesh = rat.optimized.mesh
         plane_list = [PlaneConstraint(vertices=pc.vertices, orientation="vertical", normal=nrm,
                                       offset=float(off), family="U", index=pc.index)
@@ -605,83 +696,19 @@ def default_weights(*, pq: bool = False, conforming: bool = False, supported: bo
     return FUNICULAR_GRID_WEIGHTS if supported else FUNICULAR_WEIGHTS
 
 
-def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, planes: PlaneSpec,
-              loads=None, plan_load: bool = True, edge_length: float | None = None, pq: bool = False,
-              iterations: int = 20, airy_iterations: int = 10, weights: Weights | None = None,
-              force_sign: str = "auto",
-              fix_supports: bool | None = None, equilibrium_tol: float = 1e-3,
-              conforming: bool | None = None, max_iterations: int | None = None,
-              weight_overrides: Mapping[str, float] | None = None) -> FunicularResult:
+def pf_remesh(
+    design: TriangleSurface,
+    forces,
+    supports,
+    *,
+    loads=None,
+    options: FunicularOptions | None = None,
+    **kwargs,
+) -> FunicularResult:
     """Remesh a funicular triangle mesh by a P+F (``pq``: P+PQ+F) quad mesh (Section 3.2.3).
 
-    Parameters
-    ----------
-    design : TriangleSurface
-        The funicular design M; its top view must not fold.
-    forces : (E,) array_like or None
-        Force densities per ``design.edges``; None computes them (:func:`design_forces`).
-    supports : int indices or (n,) bool mask of the design's supported vertices.
-    area_load : float, keyword-only
-        Load per unit area (positive downward) for the quad mesh, times its barycentric vertex
-        areas (of the top view with ``plan_load``), differentiated in the optimiser.
-    planes : PlaneSpec, keyword-only
-        (d, θ) picks, ``auto=K`` vertical planes, or normals/offsets; for picks and auto the
-        quality map is the Airy surface's (d about its centroid).  Non-vertical planes follow
-        Fig. 11(d).
-    loads : (n,) array_like, keyword-only, optional
-        The design's vertex loads for its equilibrium check (default: ``area_load`` × its
-        barycentric vertex areas).
-    plan_load : bool
-        Area load over the top view (default) or over the surface.
-    edge_length : float, optional
-        Target edge length (default: the spacing of the planes with ``auto`` on the vertical
-        and boundary-conforming routes, else the design's bounding-box diagonal / 30).
-    pq : bool
-        Planar faces too (P+PQ+F, Fig. 13).
-    iterations : int
-        Optimiser iterations for M₁ per pass; more passes follow while the targets (equilibrium
-        below ``equilibrium_tol`` of the mean load, δ_P and with ``pq`` δ_f below 1e-3) are not
-        met, up to ``max_iterations`` in all (default 10 × ``iterations``); the report gives
-        ``iterations`` used and ``optimizer_passes`` (measured on a 48 × 32 vault remeshed to 689 vertices: the
-        worst vertex, next to a support, reached 7e-4 of the mean load after 10 iterations and
-        7e-5 after 20).
-    airy_iterations : int
-        Optimiser iterations for the PQ remeshing Φ₁ of the Airy surface.
-    weights : Weights, optional
-        λ of Eq. (16) for M₁; by default those of the route taken (:func:`default_weights`).
-    weight_overrides : mapping of term to λ, optional
-        Without ``weights``: these terms replace the route's defaults (the route — free edges,
-        a supported boundary, field-aligned — is only known here, after Φ is built).
-    force_sign : "auto", "compression", "tension" or "free"
-        Sign of the design forces (see :func:`design_forces`) and of the optimised ones ("auto":
-        the design's sign when it has one).
-    fix_supports : bool, optional
-        Keep the supports of M₁ where the projection put them.  By default only for vertical
-        planes without ``pq``; otherwise they move, held near the design by proximity only: a
-        face whose four corners are fixed supports (at a corner of the remeshed boundary) cannot
-        be made planar (measured: δ_f 1.9e-3 fixed against 3.8e-4 free on the paraboloid of the
-        tests, planes at 60°), and a polyline with four fixed supports off its tilted plane
-        cannot be made planar (δ_P 2.9e-3 fixed against 6e-5 free, vault, planes tilted 10°).
-    equilibrium_tol : float
-        Largest equilibrium residual of the design, relative to its mean load.
-    max_iterations : int, optional
-        Largest number of optimiser iterations in all passes (default 10 × ``iterations``).
-    conforming : bool, optional
-        Remesh boundary-conforming, with the free edges as boundary rows (Section 3.1; needs a
-        design supported at exactly four boundary corners).  By default when ``planes`` is
-        ``auto`` and the design is such a shell; the supports are then fixed, the optimisation
-        uses :data:`FUNICULAR_FREE_EDGE_WEIGHTS` (unless ``weights`` are given) and a second pass
-        with a tenth of the fairness and proximity.  With ``pq`` and ``auto`` (and no free
-        edges) the planes follow the common conjugate net of M and Φ (Fig. 13): parallel
-        vertical planes when its lines are nearly parallel in plan, otherwise a grid along the
-        curved net with free planes (and the same second pass).  Without ``pq``, with ``auto``,
-        a design supported along a four-sided boundary whose plan axis is a good plane
-        direction is remeshed boundary-conforming on its supported sides (vertical planes,
-        :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
-
-    Returns
-    -------
-    FunicularResult
+    :func:`iter_pf_remesh` run to its result; ``options`` or the keyword arguments of a
+    :class:`FunicularOptions`.
 
     Raises
     ------
@@ -691,16 +718,8 @@ def pf_remesh(design: TriangleSurface, forces, supports, *, area_load: float, pl
     SolverError
         When an optimisation diverges.
     """
-    gen = iter_pf_remesh(design, forces, supports, area_load=area_load, planes=planes, loads=loads,
-                         plan_load=plan_load, edge_length=edge_length, pq=pq, iterations=iterations,
-                         airy_iterations=airy_iterations, weights=weights, force_sign=force_sign,
-                         fix_supports=fix_supports,
-                         equilibrium_tol=equilibrium_tol, conforming=conforming,
-                         max_iterations=max_iterations, weight_overrides=weight_overrides)
-    while True:
-        try:
-            next(gen)
-        except StopIteration as stop:
-            return stop.value
-
-
+    if options is None:
+        options = FunicularOptions(**kwargs)
+    elif kwargs:
+        options = dataclasses.replace(options, **kwargs)
+    return drain(iter_pf_remesh(design, forces, supports, options, loads=loads))

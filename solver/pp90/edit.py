@@ -33,7 +33,7 @@ histogram of Fig. 18(f), and the node crossing angles of the smooth network of F
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,16 +43,18 @@ from solver.core.angles import angle_histogram, equal_diagonal_residual, midline
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import polyline_planarity
-from solver.core.optimize import solve
+from solver.core.optimize import iter_solve
 from solver.core.planes import PlaneFamily
 from solver.core.problem import (
     PlaneConstraint,
     Problem,
+    Progress,
     Result,
     SolveOptions,
     Weights,
     plane_constraints,
 )
+from solver.core.stages import Stage, drain
 from solver.pp90.splines import SmoothNetwork, node_angles, smooth_network
 
 __all__ = [
@@ -64,6 +66,7 @@ __all__ = [
     "PP90Result",
     "bottom_boundary",
     "edit_pp90",
+    "iter_edit_pp90",
     "family_planes",
     "ground_vertices",
     "planes_from_families",
@@ -423,7 +426,7 @@ def _piecewise(piecewise, mesh: QuadMesh) -> tuple[str, int] | None:
     return str(fam), k_int
 
 
-def edit_pp90(
+def iter_edit_pp90(
     mesh: QuadMesh,
     *,
     fixed: Sequence[int] | np.ndarray = (),
@@ -437,9 +440,14 @@ def edit_pp90(
     options: SolveOptions | None = None,
     allow_non_orthogonal_start: bool = False,
     start_tolerance_deg: float = START_TOLERANCE_DEG,
-) -> PP90Result:
+) -> Generator[Stage | Progress, None, PP90Result]:
     """Edit a PP+90° mesh under planarity of both families and discrete orthogonality
-    (Section 4.2, Eqs. 8, 10, 12–13; Figs. 18–20).
+    (Section 4.2, Eqs. 8, 10, 12–13; Figs. 18–20), as a generator.
+
+    Yields a :class:`~solver.core.stages.Stage` and the optimiser's
+    :class:`~solver.core.problem.Progress` once per iteration (closing the generator stops the
+    edit between iterations), and returns the :class:`PP90Result`; :func:`edit_pp90` runs it
+    to its result.
 
     Parameters
     ----------
@@ -529,7 +537,9 @@ def edit_pp90(
                       handles=hv if hv.size else None, handle_targets=ht if hv.size else None)
     opts = dataclasses.replace(options, iterations=iterations) if options is not None else SolveOptions(
         iterations=iterations)
-    res = solve(problem, options=opts)
+    yield Stage("edit", f"PP+90° edit: {n} vertices, {len(planes)} planar polylines, "
+                f"{hv.size} handles")
+    res = yield from iter_solve(problem, options=opts)
     if res.status == "diverged":
         notes.append(f"the optimiser stopped early: {res.message}")
     out_mesh = res.mesh
@@ -546,3 +556,8 @@ def edit_pp90(
         start_report=start, solve=res, fixed=fixed_v, ground=ground, handles=hv, handle_targets=ht,
         weights=wts, warnings=tuple(notes),
     )
+
+
+def edit_pp90(mesh: QuadMesh, **kwargs) -> PP90Result:
+    """:func:`iter_edit_pp90` run to its result (the same keyword arguments)."""
+    return drain(iter_edit_pp90(mesh, **kwargs))

@@ -1,36 +1,49 @@
 """P+PQ rationalisation of a given surface, end to end (paper Section 2.2.1, Fig. 7).
 
-The stages, each a function of its own module:
+The one P+PQ pipeline: ``planarlines rationalize`` and the window's runs both call
+:func:`iter_rationalize` with a :class:`RationalizeOptions` record.  The stages, each a
+function of its own module:
 
-1. curvature by jet fitting at the face barycentres (:mod:`solver.pq.curvature`);
-2. the (d, θ) quality map of vertical planes (:mod:`solver.quality`);
-3. the plane family: from picked (d, θ) points (interpolated), from general planes, or chosen
-   automatically (:mod:`solver.planes`), with the envelope and asymptotic warnings;
-4. the conjugate field guided by the planes and the field-aligned quad grid
-   (:mod:`solver.pq.field`, :mod:`solver.pq.remesh`);
-5. optimisation: planar U-lines (P), planar faces (PQ), fairness, closest-point and
-   tangent-plane proximity (:mod:`solver.optimize`), the planes kept vertical or freed.
+1. curvature by jet fitting at the face barycentres (:mod:`solver.pq.curvature`), the (d, θ)
+   quality map of vertical planes (:mod:`solver.pq.quality`) and, for the window, the
+   asymptotic net (:mod:`solver.pq.asymptotic`): the :class:`Analysis`;
+2. the plane family: from picked (d, θ) points (interpolated), from general planes, or chosen
+   automatically (:mod:`solver.pq.plane_choice`), with the envelope and asymptotic warnings;
+3. the conjugate field guided by the planes and the field-aligned quad grid
+   (:mod:`solver.pq.field`, :mod:`solver.pq.remesh`), with one plane constraint per plane;
+4. optimisation (:mod:`solver.core.optimize`): planar U-lines (P), planar faces (PQ),
+   fairness, closest-point and tangent-plane proximity, fixed vertices and handles, the planes
+   kept vertical or freed;
+5. the report of Section 5.2 (:func:`pq_report`).
 
-:func:`iter_rationalize` is a generator that yields a :class:`Stage` when a stage starts and
-every optimiser :class:`~solver.optimize.Progress`, and returns a :class:`RationalizeResult`.
+A run may start from parts made before (:class:`Given`: the analysis, the family, a quad mesh
+with its plane constraints, fixed vertices and handles): the window keeps them between runs
+and edits.  :func:`iter_rationalize` yields a :class:`~solver.core.stages.Stage` when a stage
+starts, the :class:`Analysis`, a :class:`FamilyChosen` when it chose the planes, the
+:class:`Remeshed` grid and every optimiser :class:`~solver.core.problem.Progress`, and returns
+a :class:`RationalizeResult`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Generator
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass
 from dataclasses import field as dc_field
+from typing import Any
 
 import numpy as np
 
-from solver.core.errors import InputError
+from solver.core.errors import InputError, SolverError
+from solver.core.mesh import QuadMesh
 from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
 from solver.core.optimize import iter_solve
 from solver.core.planes import PlaneFamily, family_from_planes, surface_d_span
-from solver.core.problem import PlaneConstraint, Problem, Progress, Result, Weights
+from solver.core.problem import PlaneConstraint, Problem, Result, Weights
 from solver.core.stages import Stage, drain
 from solver.core.surface import TriangleSurface
+from solver.pq.asymptotic import AsymptoticNet, asymptotic_net
 from solver.pq.curvature import SurfaceCurvature, jet_fit_curvature
 from solver.pq.field import ConjugateField, conjugate_field, plane_parameter
 from solver.pq.plane_choice import (
@@ -44,12 +57,23 @@ from solver.pq.quality import QualityMap, quality_map
 from solver.pq.remesh import RemeshResult, remesh
 
 __all__ = [
+    "DEFAULT_DIVISIONS",
     "DEFAULT_WEIGHTS",
-    "broken_mesh_message",
+    "PLANE_MODES",
+    "Analysis",
+    "FamilyChosen",
+    "Given",
     "PlaneSpec",
     "RationalizeOptions",
     "RationalizeResult",
+    "Remeshed",
+    "analyse",
+    "broken_mesh_message",
+    "choose_family",
+    "family_from_picks",
     "iter_rationalize",
+    "plane_constraints_of",
+    "pq_report",
     "rationalize",
 ]
 
@@ -58,6 +82,10 @@ __all__ = [
 # Measured on the examples (edge length = diagonal / 40): δ_f max 2e-5 (dome) to 3e-4 (wave)
 # with these weights, against 7e-5 to 1e-3 with λ2 = 1, λ5 = 0.15.
 DEFAULT_WEIGHTS = Weights(pp=1.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
+DEFAULT_DIVISIONS = 40  # the edge length is the bounding-box diagonal / 40 unless given
+# "vertical" keeps n_z = 0 while optimising, "free" lets the planes tilt (horizontal planes
+# belong to the PP+90° and funicular modes, Fig. 19(b))
+PLANE_MODES = ("vertical", "free")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -92,49 +120,196 @@ class PlaneSpec:
 
 @dataclass(frozen=True, kw_only=True)
 class RationalizeOptions:
-    planes: PlaneSpec
-    edge_length: float | None = None  # default: bounding-box diagonal / 40
+    """The options of a P+PQ run, the same record for the command and the window.
+
+    ``planes`` is None when the run is given its family (:class:`Given`).  With
+    ``best_effort_auto`` automatic planes never refuse: when every direction comes close to an
+    asymptotic direction somewhere, the best family is taken anyway and the warnings say
+    where (the window's way); without it that is an :class:`InputError` (the command's).
+    """
+
+    planes: PlaneSpec | None = None
+    edge_length: float | None = None  # default: bounding-box diagonal / DEFAULT_DIVISIONS
     weights: Weights = DEFAULT_WEIGHTS
-    plane_mode: str = "vertical"  # "vertical" keeps n_z = 0; "free" lets the planes tilt
+    plane_mode: str = "vertical"
     iterations: int = 10
+    damping: float = 1e-6
     jet_degree: int = 2
     jet_rings: int = 2
     n_d: int = 200
     n_theta: int = 180
     min_alpha_deg: float = 10.0
+    asymptotic: bool = False  # trace the asymptotic net in the analysis (the window shows it)
+    best_effort_auto: bool = False
 
     def __post_init__(self):
-        if self.plane_mode not in ("vertical", "free"):
-            raise InputError(f"plane mode must be 'vertical' or 'free', got {self.plane_mode!r}")
+        if self.plane_mode not in PLANE_MODES:
+            raise InputError(
+                f"the plane mode must be 'vertical' or 'free', not {self.plane_mode!r}: the "
+                "planes of a P+PQ family come from the quality map of vertical planes "
+                "(horizontal planes belong to the PP+90° and funicular modes, Fig. 19(b))"
+            )
         if self.edge_length is not None and not (
             np.isfinite(self.edge_length) and self.edge_length > 0
         ):
             raise InputError(f"the edge length must be a positive number, got {self.edge_length!r}")
         if self.iterations < 0:
             raise InputError("iterations must be >= 0")
+        if not (np.isfinite(self.damping) and self.damping > 0):
+            raise InputError("the damping must be a positive number")
+
+
+# ------------------------------------------------------------------------------ the items
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """What the surface alone determines (Sec. 2.2.1): curvature, quality map, asymptotic net."""
+
+    curvature: SurfaceCurvature
+    quality: QualityMap
+    asymptotic: AsymptoticNet | None = None
+    seconds: dict[str, float] = dc_field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class FamilyChosen:
+    """The run chose the planes automatically; ``note`` says why they may be poor (or "")."""
+
+    family: PlaneFamily
+    note: str = ""
+    info: dict = dc_field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Remeshed:
+    """The conjugate field and the field-aligned grid (Sec. 2.2.1) with its plane constraints."""
+
+    field: ConjugateField
+    remesh: RemeshResult
+    mesh: QuadMesh
+    planes: tuple[PlaneConstraint, ...]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Given:
+    """What a run starts from besides the surface: the parts made before (all optional).
+
+    With ``mesh`` the run optimises that quad mesh instead of remeshing; ``planes`` are its
+    plane constraints (those of its remesh, starting from the family's planes), else one per
+    U-line group with a fitted plane.  ``fixed`` vertices stay where they are and ``handles``
+    are pulled to ``handle_targets`` (Figs. 19-20).
+    """
+
+    analysis: Analysis | None = None
+    family: PlaneFamily | None = None
+    mesh: QuadMesh | None = None
+    planes: tuple[PlaneConstraint, ...] = ()
+    fixed: np.ndarray = dc_field(default_factory=lambda: np.zeros(0, np.int64))
+    handles: np.ndarray = dc_field(default_factory=lambda: np.zeros(0, np.int64))
+    handle_targets: np.ndarray = dc_field(default_factory=lambda: np.zeros((0, 3)))
 
 
 @dataclass(frozen=True, eq=False)
 class RationalizeResult:
+    """A P+PQ run: what it used and made; ``remeshed`` is None when it optimised a given mesh."""
+
     surface: TriangleSurface
-    curvature: SurfaceCurvature
-    quality: QualityMap
-    family: PlaneFamily
+    analysis: Analysis
+    family: PlaneFamily | None
     warnings: tuple[FamilyWarning, ...]
-    field: ConjugateField
-    remeshed: RemeshResult
+    remeshed: Remeshed | None
     optimized: Result
     planes: tuple[PlaneConstraint, ...]
     report: dict = dc_field(default_factory=dict)
 
+    @property
+    def curvature(self) -> SurfaceCurvature:
+        return self.analysis.curvature
 
-def _choose_family(surface, curv, qmap, opts: RationalizeOptions, edge_length: float):
-    spec = opts.planes
-    info: dict = {}
+    @property
+    def quality(self) -> QualityMap:
+        return self.analysis.quality
+
+    @property
+    def field(self) -> ConjugateField | None:
+        return None if self.remeshed is None else self.remeshed.field
+
+
+# ----------------------------------------------------------------------------- the stages
+
+
+def analyse(
+    surface: TriangleSurface, options: RationalizeOptions
+) -> Generator[Stage, None, Analysis]:
+    """Curvature by jet fitting, the quality map and (with ``options.asymptotic``) the
+    asymptotic net (Sec. 2.2.1, Fig. 7(a-c))."""
+    opts = options
+    seconds = {}
+    yield Stage(
+        "curvature",
+        f"Curvature: jet fitting (degree {opts.jet_degree}) on {surface.n_faces:,} triangles",
+    )
+    t = time.perf_counter()
+    curvature = jet_fit_curvature(surface, degree=opts.jet_degree, rings=opts.jet_rings)
+    seconds["curvature"] = time.perf_counter() - t
+    yield Stage("quality", f"Quality map of vertical planes ({opts.n_theta} × {opts.n_d})")
+    t = time.perf_counter()
+    quality = quality_map(surface, curvature, n_d=opts.n_d, n_theta=opts.n_theta)
+    seconds["quality_map"] = time.perf_counter() - t
+    net = None
+    if opts.asymptotic:
+        yield Stage("asymptotic", "Tracing the asymptotic curves")
+        t = time.perf_counter()
+        net = asymptotic_net(surface, curvature)
+        seconds["asymptotic"] = time.perf_counter() - t
+    return Analysis(curvature=curvature, quality=quality, asymptotic=net, seconds=seconds)
+
+
+def family_from_picks(
+    surface: TriangleSurface, picks, *, n_planes: int | None = None, edge_length: float
+) -> PlaneFamily:
+    """The family of vertical planes through picked (d, θ) points of the quality map (θ in
+    radians, d about the surface's centroid): ``n_planes`` of them, by default as many as
+    give a spacing of ``edge_length`` on the surface (Sec. 2.2.1)."""
+    p = np.asarray(picks, dtype=np.float64).reshape(-1, 2)
+    if p.shape[0] == 0:
+        raise InputError("no planes were picked")
+    centroid = surface.centroid
+    n = n_planes
+    if n is None:
+        n = spacing_for_edge_length(surface, p, edge_length, centroid=centroid)
+    n = max(int(n), len(np.unique(p, axis=0)), 2)
+    d_span = surface_d_span(surface, float(p[0, 1]), centroid=centroid) if len(p) == 1 else None
+    return interpolate_vertical(p, n, centroid=centroid, d_span=d_span)
+
+
+def choose_family(
+    surface: TriangleSurface,
+    analysis: Analysis,
+    spec: PlaneSpec,
+    options: RationalizeOptions,
+    edge_length: float,
+) -> tuple[PlaneFamily, str, dict]:
+    """The family ``spec`` asks for: ``(family, note, report entries)``; ``note`` is not empty
+    when automatic planes had to accept a direction close to an asymptotic one."""
     if spec.auto is not None:
-        fam, rep = auto_vertical_family(
-            surface, curv, qmap, spec.auto, min_alpha_deg=opts.min_alpha_deg
-        )
+        note = ""
+        try:
+            family, rep = auto_vertical_family(
+                surface,
+                analysis.curvature,
+                analysis.quality,
+                spec.auto,
+                min_alpha_deg=options.min_alpha_deg,
+            )
+        except InputError as exc:
+            if not options.best_effort_auto:
+                raise
+            note = str(exc)
+            family, rep = auto_vertical_family(
+                surface, analysis.curvature, analysis.quality, spec.auto, min_alpha_deg=0.0
+            )
         info = {
             "auto": {
                 "theta_deg": float(np.degrees(rep.theta)),
@@ -143,160 +318,222 @@ def _choose_family(surface, curv, qmap, opts: RationalizeOptions, edge_length: f
                 "varied": bool(rep.varied),
             }
         }
-        return fam, info
+        return family, note, info
     if spec.normals is not None:
-        fam = family_from_planes(spec.normals, spec.offsets, centroid=qmap.centroid)
-        return fam, info
-    picks = np.asarray(spec.picks, float).reshape(-1, 2)
-    n = spec.n_planes
-    if n is None:
-        n = spacing_for_edge_length(surface, picks, edge_length, centroid=qmap.centroid)
-    n = max(int(n), len(np.unique(picks, axis=0)), 2)
-    d_span = (
-        surface_d_span(surface, float(picks[0, 1]), centroid=qmap.centroid)
-        if len(picks) == 1
-        else None
+        family = family_from_planes(spec.normals, spec.offsets, centroid=analysis.quality.centroid)
+        return family, "", {}
+    family = family_from_picks(
+        surface, spec.picks, n_planes=spec.n_planes, edge_length=edge_length
     )
-    fam = interpolate_vertical(picks, n, centroid=qmap.centroid, d_span=d_span)
-    return fam, info
+    return family, "", {}
+
+
+def plane_constraints_of(
+    mesh: QuadMesh,
+    orientation: str,
+    *,
+    family: PlaneFamily | None = None,
+    plane_index: np.ndarray | None = None,
+) -> tuple[PlaneConstraint, ...]:
+    """One constraint per plane of the U-lines (Eq. 8): the pieces of one plane section (a
+    hole or a concave outline splits it) share their plane.
+
+    With the remesh's ``plane_index`` and its ``family`` the planes start as the family's;
+    otherwise the optimiser fits them.  Groups of fewer than three vertices are left out.
+    """
+    groups: dict[int, list[np.ndarray]] = {}
+    for pl in mesh.families[0].polylines:
+        groups.setdefault(int(pl.index), []).append(pl.vertices)
+    out = []
+    for j, parts in sorted(groups.items()):
+        vertices = np.unique(np.concatenate(parts))
+        if vertices.size < 3:
+            continue
+        normal = offset = None
+        if plane_index is not None and family is not None and j < len(plane_index):
+            k = int(plane_index[j])
+            normal, offset = family.normals[k].copy(), float(family.offsets[k])
+        out.append(
+            PlaneConstraint(
+                vertices=vertices,
+                orientation=orientation,
+                normal=normal,
+                offset=offset,
+                family="U",
+                index=j,
+            )
+        )
+    return tuple(out)
 
 
 def iter_rationalize(
-    surface: TriangleSurface, options: RationalizeOptions
-) -> Generator[Stage | Progress, None, RationalizeResult]:
-    """Run the P+PQ pipeline; yield stages and optimiser progress; return the result."""
+    surface: TriangleSurface,
+    options: RationalizeOptions,
+    given: Given | None = None,
+) -> Generator[Any, None, RationalizeResult]:
+    """Run the P+PQ pipeline from what is ``given``; yield stages, the intermediate results and
+    the optimiser's progress; return the :class:`RationalizeResult`."""
     opts = options
+    given = given if given is not None else Given()
     times: dict[str, float] = {}
     diag = float(surface.bbox_diagonal)
-    h = opts.edge_length if opts.edge_length is not None else diag / 40.0
+    h = opts.edge_length if opts.edge_length is not None else diag / DEFAULT_DIVISIONS
+    family, mesh, planes = given.family, given.mesh, tuple(given.planes)
+    if mesh is None and family is None and opts.planes is None:
+        raise InputError("no planes are picked: pick planes on the quality map or choose them")
 
-    t = time.perf_counter()
-    yield Stage(
-        "curvature", f"jet fitting (degree {opts.jet_degree}) on {surface.n_faces} triangles"
-    )
-    curv = jet_fit_curvature(surface, degree=opts.jet_degree, rings=opts.jet_rings)
-    times["curvature"] = time.perf_counter() - t
+    analysis = given.analysis
+    if analysis is None:
+        analysis = yield from analyse(surface, opts)
+        times.update(analysis.seconds)
+        yield analysis
 
-    t = time.perf_counter()
-    yield Stage("quality", f"quality map {opts.n_theta} x {opts.n_d}")
-    qmap = quality_map(surface, curv, n_d=opts.n_d, n_theta=opts.n_theta)
-    times["quality_map"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    yield Stage("planes", "choosing the plane family")
-    family, info = _choose_family(surface, curv, qmap, opts, h)
-    warnings = tuple(check_family(surface, curv, family, min_alpha_deg=opts.min_alpha_deg))
-    times["planes"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    yield Stage("remesh", f"conjugate field and field-aligned remeshing (edge length {h:.3g})")
-    phi = plane_parameter(surface, family.normals, family.offsets)
-    cfield = conjugate_field(surface, curv, phi)
-    rem = remesh(surface, cfield, phi, planes=family, edge_length=h)
-    times["remesh"] = time.perf_counter() - t
-    mesh = rem.mesh
-
-    constraints: list[PlaneConstraint] = []
-    u_family = mesh.families[0]
-    by_index: dict[int, list] = {}
-    for pl in u_family.polylines:
-        by_index.setdefault(pl.index, []).append(pl.vertices)
-    for j, parts in sorted(by_index.items()):
-        verts = np.unique(np.concatenate(parts))
-        if len(verts) < 3:
-            continue
-        k = int(rem.plane_index[j])
-        constraints.append(
-            PlaneConstraint(
-                vertices=verts,
-                orientation=opts.plane_mode,
-                normal=family.normals[k],
-                offset=float(family.offsets[k]),
-                family="U",
-                index=int(j),
-            )
+    info: dict = {}
+    if mesh is None and family is None:
+        assert opts.planes is not None
+        t = time.perf_counter()
+        spec = opts.planes
+        yield Stage(
+            "planes",
+            f"Choosing {spec.auto} vertical planes automatically"
+            if spec.auto is not None
+            else "Choosing the plane family",
         )
-    planes = tuple(constraints)
+        family, note, info = choose_family(surface, analysis, spec, opts, h)
+        times["planes"] = time.perf_counter() - t
+        if spec.auto is not None:
+            yield FamilyChosen(family, note, info)
+    warnings: tuple[FamilyWarning, ...] = ()
+    if family is not None:
+        warnings = tuple(
+            check_family(surface, analysis.curvature, family, min_alpha_deg=opts.min_alpha_deg)
+        )
+
+    remeshed = None
+    if mesh is None:
+        assert family is not None
+        t = time.perf_counter()
+        yield Stage(
+            "remesh", f"Conjugate field and field-aligned remeshing (edge length {h:.3g} m)"
+        )
+        phi = plane_parameter(surface, family.normals, family.offsets)
+        cfield = conjugate_field(surface, analysis.curvature, phi)
+        rem = remesh(surface, cfield, phi, planes=family, edge_length=h)
+        mesh = rem.mesh
+        planes = plane_constraints_of(
+            mesh, opts.plane_mode, family=family, plane_index=rem.plane_index
+        )
+        remeshed = Remeshed(field=cfield, remesh=rem, mesh=mesh, planes=planes)
+        times["remesh"] = time.perf_counter() - t
+        yield remeshed
+    if not planes:
+        planes = plane_constraints_of(mesh, opts.plane_mode)
+    planes = tuple(dataclasses.replace(p, orientation=opts.plane_mode) for p in planes)
 
     t = time.perf_counter()
     yield Stage(
-        "optimize", f"optimising {mesh.n_vertices} vertices, {len(planes)} planar polylines"
+        "optimize", f"Optimising {mesh.n_vertices:,} vertices, {len(planes)} planar polylines"
     )
+    handles = given.handles if given.handles.size else None
     problem = Problem(
-        mesh=mesh, weights=opts.weights, planes=planes, reference=(surface.vertices, surface.faces)
+        mesh=mesh,
+        weights=opts.weights,
+        planes=planes,
+        reference=(surface.vertices, surface.faces),
+        fixed=given.fixed if given.fixed.size else None,
+        handles=handles,
+        handle_targets=given.handle_targets if handles is not None else None,
     )
-    result = yield from iter_solve(problem, iterations=opts.iterations)
+    result = yield from iter_solve(problem, iterations=opts.iterations, damping=opts.damping)
     times["optimize"] = time.perf_counter() - t
+    if result.status == "diverged":
+        raise SolverError(result.message)
 
-    report = _report(surface, mesh, result, rem, family, warnings, times, diag, h, info)
-    return RationalizeResult(
-        surface=surface,
-        curvature=curv,
-        quality=qmap,
+    report = pq_report(
+        surface,
+        result,
+        remeshed=None if remeshed is None else remeshed.remesh,
         family=family,
         warnings=warnings,
-        field=cfield,
-        remeshed=rem,
+        seconds=times,
+        edge_length=h,
+    )
+    report.update(info)
+    return RationalizeResult(
+        surface=surface,
+        analysis=analysis,
+        family=family,
+        warnings=warnings,
+        remeshed=remeshed,
         optimized=result,
         planes=planes,
         report=report,
     )
 
 
-def rationalize(surface: TriangleSurface, options: RationalizeOptions) -> RationalizeResult:
-    return drain(iter_rationalize(surface, options))
+def rationalize(
+    surface: TriangleSurface, options: RationalizeOptions, given: Given | None = None
+) -> RationalizeResult:
+    """:func:`iter_rationalize` run to its result."""
+    return drain(iter_rationalize(surface, options, given))
 
 
-def _report(
-    surface,
-    mesh,
+# ------------------------------------------------------------------------------- the report
+
+
+def pq_report(
+    surface: TriangleSurface,
     result: Result,
-    rem: RemeshResult,
-    family: PlaneFamily,
-    warnings,
-    times,
-    diag,
-    h,
-    info,
+    *,
+    remeshed: RemeshResult | None = None,
+    family: PlaneFamily | None = None,
+    warnings: Sequence[FamilyWarning] = (),
+    seconds: dict[str, float] | None = None,
+    edge_length: float | None = None,
 ) -> dict:
+    """The figures of a P+PQ result (Sec. 5.2): δ_f, δ_P, distance to the reference, faults.
+
+    ``delta_P_max`` gives δ_P per family (of every polyline), ``delta_P_constrained_max`` over
+    the planar polylines, measured per plane (the pieces of one section share it).  Flipped
+    faces have a normal against the reference's at their closest point; degenerate ones an
+    area below 1e-6 h² (h the target edge length, or the mean edge length).
+    """
     v = result.vertices
-    df = face_planarity(v, mesh.faces)
-    fams = {f.name: f for f in result.mesh.families}
+    mesh = result.mesh
+    faces = mesh.faces
+    diag = float(surface.bbox_diagonal)
+    df = face_planarity(v, faces)
+    families = {f.name: f for f in mesh.families}
     dp = {
-        name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for name, f in fams.items()
+        name: polyline_planarity(v, [pl.vertices for pl in f.polylines])
+        for name, f in families.items()
     }
-    # the planar family is measured per plane (pieces of one section share it)
     dp_planes = polyline_planarity(v, [pc.vertices for pc in result.planes])
     dist = distance_to_reference(v, surface.vertices, surface.faces)
-    # flipped or degenerate faces: normal against the reference normal at the closest point
-    fc = v[mesh.faces].mean(axis=1)
-    _, _, ref_n = surface.closest_points(fc)
-    d1 = v[mesh.faces[:, 2]] - v[mesh.faces[:, 0]]
-    d2 = v[mesh.faces[:, 3]] - v[mesh.faces[:, 1]]
-    fn = np.cross(d1, d2)
-    area = 0.5 * np.linalg.norm(fn, axis=1)
-    flipped = int(np.sum(np.einsum("ij,ij->i", fn, ref_n) <= 0))
-    degenerate = int(np.sum(area < 1e-6 * h * h))
-    rep = {
-        "V": mesh.n_vertices,
-        "F": mesh.n_faces,
-        "edge_length_target": h,
-        "delta_f_max": float(df.max()),
-        "delta_f_mean": float(df.mean()),
+    centres = v[faces].mean(axis=1)
+    _, _, ref_normals = surface.closest_points(centres)
+    cross = np.cross(v[faces[:, 2]] - v[faces[:, 0]], v[faces[:, 3]] - v[faces[:, 1]])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    h = edge_length if edge_length is not None else mesh.mean_edge_length(v)
+    report: dict[str, Any] = {
+        "mode": "pq",
+        "V": int(mesh.n_vertices),
+        "F": int(mesh.n_faces),
+        "edge_length_target": float(h),
+        "delta_f_max": float(df.max()) if df.size else 0.0,
+        "delta_f_mean": float(df.mean()) if df.size else 0.0,
         "delta_P_max": {
-            "U": float(dp_planes.max()) if dp_planes.size else 0.0,
-            "V": float(dp["V"].max()) if dp["V"].size else 0.0,
+            name: float(dp[name].max()) if dp[name].size else 0.0 for name in ("U", "V")
         },
         "delta_P_constrained_max": float(dp_planes.max()) if dp_planes.size else 0.0,
         "distance_mean_over_diagonal": float(dist.mean() / diag),
         "distance_max_over_diagonal": float(dist.max() / diag),
-        "flipped_faces": flipped,
-        "degenerate_faces": degenerate,
+        "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
+        "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
         "planes": [
             {"normal": n.tolist(), "offset": float(o)}
             for n, o in zip(result.plane_normals, result.plane_offsets, strict=True)
         ],
-        "family": {"n_planes": len(family), "vertical": bool(family.vertical)},
         "warnings": [
             {
                 "kind": w.kind,
@@ -306,23 +543,26 @@ def _report(
             }
             for w in warnings
         ],
-        "iterations": result.iterations,
+        "iterations": int(result.iterations),
         "status": result.status,
-        "energies": result.energies,
+        "message": result.message,
+        "energies": {k: float(x) for k, x in result.energies.items()},
         "backend": result.backend,
-        "remesh": {
-            "delta_f_max_before": float(rem.stats.planarity_max),
-            "alignment_rms": float(rem.stats.alignment_rms),
-        },
-        "seconds": times,
+        "seconds": dict(seconds or {"optimize": float(result.seconds)}),
     }
-    rep.update(info)
-    rep["meets_tolerances"] = bool(
-        rep["delta_f_max"] < 1e-3
-        and rep["delta_P_constrained_max"] < 1e-3
-        and rep["distance_mean_over_diagonal"] < 5e-3
+    if family is not None:
+        report["family"] = {"n_planes": len(family), "vertical": bool(family.vertical)}
+    if remeshed is not None:
+        report["remesh"] = {
+            "delta_f_max_before": float(remeshed.stats.planarity_max),
+            "alignment_rms": float(remeshed.stats.alignment_rms),
+        }
+    report["meets_tolerances"] = bool(
+        float(df.max() if df.size else 0.0) < 1e-3
+        and float(dp_planes.max() if dp_planes.size else 0.0) < 1e-3
+        and float(dist.mean() / diag) < 5e-3
     )
-    return rep
+    return report
 
 
 def broken_mesh_message(report: dict) -> str | None:

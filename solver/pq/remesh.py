@@ -581,7 +581,9 @@ def remesh(
 
     # ---- statistics
     delta = face_planarity(mesh.vertices, mesh.faces)
-    d = mesh.grid_ij[mesh.edges[:, 1]] - mesh.grid_ij[mesh.edges[:, 0]]
+    grid = mesh.grid_ij
+    assert grid is not None  # the remesh made it from its grid
+    d = grid[mesh.edges[:, 1]] - grid[mesh.edges[:, 0]]
     lengths = mesh.edge_lengths()
     u_len = lengths[d[:, 1] == 0]
     v_len = lengths[d[:, 0] == 0]

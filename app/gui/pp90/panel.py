@@ -1,29 +1,17 @@
-"""The PP+90° mode of the main window (issue 6, paper Section 4): orthogonal planar lines.
+"""The PP+90° mode's widgets: the :class:`~app.gui.pp90.view.PP90View` the window shows.
 
-The designer edits the points of the base curve c in z = 0 in a table, sets the origin of
-the map ζ ↦ √ζ and (a0, a1) of Eq. (6) with sliders, and sees the sampled Wunderlich surface
-(Section 4.1, Fig. 15) update live — the design space is entered through shapes that are
-PP+90° already (Fig. 26).  Then the mesh is edited by fixing vertices (pink) and dragging
-handles (yellow) while :func:`solver.pp90.edit_pp90` keeps both families planar and the
-midline angles at 90° (Eqs. 8, 10, 12-13; Figs. 18-20) on a background
-:class:`~app.worker.Runner` (a short live solve while dragging, the full one on release).
+The panel (docked on the left) holds the base curve c in z = 0 (a table, or clicks on the
+ground plane in *Draw*), the origin of ζ ↦ √ζ and (a0, a1) of Eq. (6) on sliders, the samples,
+the 3D tool (orbit, fix vertices, handles), the edit options, the λ sliders, Run, Stop and the
+edit's progress.  Its side widget (docked on the right) holds the result: δ_P per family, the
+midline-angle deviation and its histogram (Fig. 18(f)), and the energies per iteration.  In the
+mode's 3D view the plane families are drawn as the supporting structure (Fig. 24(c,d)): every
+polyline a planar beam, a strip in its own plane along the surface normal.
 
-The plane families are rendered as the supporting structure (Fig. 24(c,d)): every polyline
-becomes a planar beam, a strip in its own plane along the surface normal; the result panel
-shows δ_P per family, the midline-angle deviation and its histogram (Fig. 18(f)).
-
-What the designer made here — the base curve, the surface's parameters, the edit options,
-the fixed vertices, the handles and their targets, the edited mesh and its report — is
-:meth:`PP90Panel.mode_state` (the layout is in :mod:`app.project.mode_states`); the project saves
-it and :meth:`PP90Panel.set_mode_state` puts it back.  Each completed step emits
-``stateChanged(undo text)``; a handle drag is one step, when the edit after the release ends.
+Every edit goes to the :class:`~app.gui.pp90.controller.PP90Controller`.
 """
 
 from __future__ import annotations
-
-from collections.abc import Generator
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from PySide6.QtCore import Qt, Signal, Slot
@@ -37,6 +25,7 @@ from PySide6.QtWidgets import (
     QHBoxLayout,
     QHeaderView,
     QLabel,
+    QProgressBar,
     QPushButton,
     QRadioButton,
     QSlider,
@@ -47,157 +36,24 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.gui.history import StepDebouncer
-from app.gui.worker import Failure, Runner
+from app.gui.funicular.panel import hide_solver_options
+from app.gui.pp90.controller import GROUND_STEPS
+from app.gui.pp90.view import PP90View
+from app.gui.pq.panel import DockSpec, shown_energies
 from app.project import mode_states
-from app.project.state import mode_state
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
+from solver.pp90.beams import beam_strips, vertex_normals
 from widgets.energy_plot import EnergyPlot
+from widgets.plotting import to_polydata
 from widgets.weights import WeightSliders
 
-__all__ = [
-    "DEFAULT_CURVE",
-    "PP90Job",
-    "PP90Outcome",
-    "PP90Panel",
-    "beam_strips",
-    "hide_solver_options",
-    "pp90_job",
-]
+__all__ = ["DRAW_TOOL", "PP90Panel", "histogram_text"]
 
-# An arch in plan (the curve of tests/solver/test_pp90.py) and its origin, after Fig. 18.
-DEFAULT_CURVE = ((-10.0, 0.0), (-5.0, 4.0), (0.0, 5.0), (5.0, 3.5), (10.0, 0.0))
-DEFAULT_ORIGIN = (0.0, -6.0)
-DEFAULT_A = (-0.3, 1.0)
 SLIDER_STEPS = 200
-A_RANGE = mode_states.A_RANGE  # a0 and a1 slider range
 U_COLOUR = "#d55e00"
 V_COLOUR = "#0072b2"
 LAYERS = ("pp_mesh", "pp_u_beams", "pp_v_beams", "pp_fixed")
-LIVE_ITERATIONS = 3
-DRAW_TOOL = 3  # the tool id of "draw the base curve"
-GROUND_STEPS = 160  # the ground grid a click snaps to, per side
-
-
-# ------------------------------------------------------------------------------- the job
-
-
-@dataclass(frozen=True, kw_only=True, eq=False)
-class PP90Job:
-    """An edit of a PP+90° mesh (the arguments of :func:`solver.pp90.edit_pp90`)."""
-
-    mesh: Any  # QuadMesh
-    fixed: np.ndarray
-    handles: dict = field(default_factory=dict)
-    horizontal_family: str | None = None
-    ground_boundary: bool = False
-    soft_orthogonality: bool = False
-    weights: dict = field(default_factory=dict)
-    iterations: int = 10
-
-
-@dataclass(frozen=True, eq=False)
-class PP90Outcome:
-    """An edited mesh: its vertices, the report (``PP90Report.as_dict()``), energies."""
-
-    vertices: np.ndarray
-    report: dict
-    history: tuple[dict, ...]
-    warnings: tuple[str, ...]
-
-
-def pp90_job(job: PP90Job) -> Generator[Any, None, PP90Outcome]:
-    """Edit under PP + E_orth + fairness (Section 4.2) as a generator job for the Runner."""
-    from solver.core.stages import Stage
-    from solver.pp90.edit import edit_pp90
-
-    yield Stage("edit", f"PP+90° edit: {job.mesh.n_vertices} vertices, {len(job.handles)} handles")
-    res = edit_pp90(
-        job.mesh,
-        fixed=np.asarray(job.fixed, np.int64),
-        handles=job.handles or None,
-        horizontal_family=job.horizontal_family,
-        ground_boundary=job.ground_boundary,
-        soft_orthogonality=job.soft_orthogonality,
-        weights=job.weights or None,
-        iterations=int(job.iterations),
-    )
-    return PP90Outcome(
-        vertices=np.asarray(res.vertices, np.float64).copy(),
-        report=res.report.as_dict(),
-        history=tuple(dict(h) for h in res.solve.history),
-        warnings=tuple(res.warnings),
-    )
-
-
-def hide_solver_options(sliders: WeightSliders) -> None:
-    """Hide the sliders' solver options (iterations, damping, plane orientation): a mode
-    panel has its own, and its planes are not chosen this way."""
-    for box in sliders.findChildren(QGroupBox):
-        if not box.title().startswith("Weights"):
-            box.hide()
-
-
-class _Job:
-    def __init__(self, job: PP90Job):
-        self.job = job
-
-    def __call__(self):
-        return pp90_job(self.job)
-
-
-# ------------------------------------------------------------------------- geometry
-
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Unit vertex normals: the sum of the adjacent quads' diagonal cross products."""
-    v = np.asarray(vertices, np.float64)
-    f = np.asarray(faces, np.int64)
-    n_f = np.cross(v[f[:, 2]] - v[f[:, 0]], v[f[:, 3]] - v[f[:, 1]])
-    out = np.zeros_like(v)
-    for k in range(4):
-        np.add.at(out, f[:, k], n_f)
-    norm = np.linalg.norm(out, axis=1, keepdims=True)
-    return out / np.maximum(norm, 1e-300)
-
-
-def beam_strips(vertices, polylines, normals, *, depth: float):
-    """Planar beams of a family (Fig. 24(c,d)): each polyline swept in its own plane.
-
-    At every vertex the strip runs a distance ``depth`` along the vertex normal projected
-    into the polyline's best-fit plane, so each beam is exactly planar when the polyline is.
-    Returns ``(points (2k, 3), quads (q, 4))``.
-    """
-    v = np.asarray(vertices, np.float64)
-    pts, quads, base = [], [], 0
-    for pl in polylines:
-        idx = np.asarray(pl, np.int64)
-        if idx.size < 2:
-            continue
-        p = v[idx]
-        centred = p - p.mean(axis=0)
-        if idx.size >= 3:
-            plane_n = np.linalg.svd(centred, full_matrices=False)[2][-1]
-        else:
-            plane_n = np.zeros(3)
-        d = normals[idx] - np.outer(normals[idx] @ plane_n, plane_n)
-        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
-        pts.append(np.vstack([p, p - depth * d]))
-        k = idx.size
-        a = np.arange(k - 1) + base
-        quads.append(np.column_stack([a, a + 1, a + 1 + k, a + k]))
-        base += 2 * k
-    if not pts:
-        return np.zeros((0, 3)), np.zeros((0, 4), np.int64)
-    return np.vstack(pts), np.vstack(quads)
-
-
-def _quad_poly(points, quads):
-    import pyvista as pv
-
-    q = np.asarray(quads, np.int64)
-    cells = np.column_stack([np.full(q.shape[0], 4), q]).ravel()
-    return pv.PolyData(np.asarray(points, np.float64), faces=cells)
+FIX_TOOL, HANDLE_TOOL, DRAW_TOOL = 1, 2, 3  # the tool ids (0: orbit)
 
 
 def _coordinate_text(value: float) -> str:
@@ -222,65 +78,63 @@ def histogram_text(counts, edges, below: int) -> str:
     return "<pre style='margin:0'>" + "\n".join(rows) + "</pre>"
 
 
-# ----------------------------------------------------------------------------- the panel
-
-
-class PP90Panel(QWidget):
-    """The PP+90° mode's controls, drawing into the window's 3D ``viewport``.
+class PP90Panel(QWidget, PP90View):
+    """The PP+90° view: its controls, its side widget and the layers of its ``viewport``.
 
     Signals
     -------
-    edited(dict)
-        The report of a finished (committed) edit.
-    failed(str)
-        A run or a preview that failed.
-    stateChanged(str)
-        A step of the designer's is complete (its undo text): :meth:`mode_state` changed.
+    statusMessage(str, int)
+    errorRaised(str, str)
     """
 
-    edited = Signal(dict)
-    failed = Signal(str)
-    runFailed = Signal(str)  # an edit run failed, not a live step (the window shows a dialog)
-    stateChanged = Signal(str)
-    mode_key = "pp90"
+    statusMessage = Signal(str, int)
+    errorRaised = Signal(str, str)
 
-    def __init__(
-        self,
-        viewport,
-        *,
-        runner: Runner | None = None,
-        isolation: str = "process",
-        parent: QWidget | None = None,
-    ):
+    def __init__(self, viewport, parent: QWidget | None = None):
         super().__init__(parent)
         self.setObjectName("pp90Panel")
         self.viewport = viewport
-        self.runner = runner if runner is not None else Runner(self, isolation=isolation)
-        self.wunderlich = None  # the WunderlichResult of the preview
-        self.mesh = None  # the current QuadMesh (the preview or the edited mesh)
-        self.fixed = np.zeros(0, np.int64)
-        self.handles: dict[int, np.ndarray] = {}
-        self.report: dict | None = None
-        self.history: tuple[dict, ...] = ()  # the energies of the edit that made the report
-        self.active = False
-        self._curve = np.zeros((0, 2))  # the base curve the mesh was sampled from
-        self._run_text = "Run the edit"
-        self._steps = StepDebouncer(self)
-        self._steps.step.connect(self.stateChanged)
+        self.controller = None
         self._ground: np.ndarray | None = None  # the pickable ground grid while drawing
         self._shown_vertices: np.ndarray | None = None
-        self._building = True
+        self._points = np.zeros((0, 2))
         self._build()
-        self._building = False
-        self.runner.item.connect(self._on_runner_item)
-        self.runner.done.connect(self._on_runner_done)
-        self.runner.error.connect(self._on_runner_error)
-        self.runner.busyChanged.connect(self._on_runner_busyChanged)
+        self.docks = (
+            DockSpec("PP+90° (Wunderlich)", "pp90Dock", self, Qt.DockWidgetArea.LeftDockWidgetArea),
+            DockSpec(
+                "PP+90° (Wunderlich): result",
+                "pp90SideDock",
+                self.side_widget,
+                Qt.DockWidgetArea.RightDockWidgetArea,
+            ),
+        )
+
+    def bind(self, controller) -> None:
+        """Connect the widgets to the controller."""
+        self.controller = controller
+        for slider in (self.origin_x, self.origin_y, self.a0_slider, self.a1_slider):
+            slider.valueChanged.connect(self._on_parameter_changed)
+            slider.sliderReleased.connect(self._on_slider_released)
+        for box in (self.m_box, self.n_box):
+            box.valueChanged.connect(self._on_parameter_changed)
+        self.closed_check.toggled.connect(self._on_parameter_changed)
+        self.curve_table.itemChanged.connect(self._on_curve_itemChanged)
+        self.tool_group.idToggled.connect(self._on_tool_toggled)
+        self.add_point_button.clicked.connect(self._on_add_point_clicked)
+        self.new_curve_button.clicked.connect(self._on_new_curve_clicked)
+        self.remove_point_button.clicked.connect(self._on_remove_point_clicked)
+        self.fix_bottom_button.clicked.connect(self._on_fix_bottom_clicked)
+        self.clear_button.clicked.connect(self._on_clear_clicked)
+        self.run_button.clicked.connect(self._on_run_clicked)
+        self.stop_button.clicked.connect(self._on_stop_clicked)
+        self.horizontal_box.currentIndexChanged.connect(self._on_edit_option_changed)
+        self.ground_check.toggled.connect(self._on_edit_option_changed)
+        self.soft_check.toggled.connect(self._on_edit_option_changed)
+        self.iter_box.valueChanged.connect(self._on_iterations_valueChanged)
+        self.sliders.weightsChanged.connect(self._on_sliders_weightsChanged)
         self.viewport.vertexPicked.connect(self._on_viewport_vertexPicked)
         self.viewport.handleMoved.connect(self._on_viewport_handleMoved)
         self.viewport.handleReleased.connect(self._on_viewport_handleReleased)
-        self.preview()
-        self._initial_state = self.mode_state()
 
     # --------------------------------------------------------------------- building
 
@@ -290,8 +144,6 @@ class PP90Panel(QWidget):
         s.setRange(0, SLIDER_STEPS)
         s.setProperty("range", (lo, hi))
         s.setValue(self.slider_position(s, value))
-        s.valueChanged.connect(self._on_parameter_changed)
-        s.sliderReleased.connect(self._on_slider_released)
         return s
 
     @staticmethod
@@ -304,16 +156,13 @@ class PP90Panel(QWidget):
         lo, hi = slider.property("range")
         return float(lo + (hi - lo) * slider.value() / SLIDER_STEPS)
 
-    def _build(self) -> None:
+    def _build(self) -> None:  # noqa: PLR0915 - one widget after the other
         self.curve_table = QTableWidget(0, 2)
         self.curve_table.setObjectName("pp_curve")
         self.curve_table.setHorizontalHeaderLabels(["x", "y"])
         self.curve_table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
         self.curve_table.setSelectionBehavior(QAbstractItemView.SelectionBehavior.SelectRows)
         self.curve_table.setMinimumHeight(140)
-        for x, y in DEFAULT_CURVE:
-            self._append_row(x, y)
-        self.curve_table.itemChanged.connect(self._on_curve_itemChanged)
         self.add_point_button = QPushButton("Add point")
         self.remove_point_button = QPushButton("Remove point")
         self.closed_check = QCheckBox("Closed curve")
@@ -326,15 +175,14 @@ class PP90Panel(QWidget):
         row.addWidget(self.closed_check)
         cl.addLayout(row)
 
-        self.origin_x = self._slider("pp_origin_x", *mode_states.ORIGIN_RANGE, DEFAULT_ORIGIN[0])
-        self.origin_y = self._slider("pp_origin_y", *mode_states.ORIGIN_RANGE, DEFAULT_ORIGIN[1])
-        self.a0_slider = self._slider("pp_a0", *A_RANGE, DEFAULT_A[0])
-        self.a1_slider = self._slider("pp_a1", *A_RANGE, DEFAULT_A[1])
+        self.origin_x = self._slider("pp_origin_x", *mode_states.ORIGIN_RANGE, 0.0)
+        self.origin_y = self._slider("pp_origin_y", *mode_states.ORIGIN_RANGE, 0.0)
+        self.a0_slider = self._slider("pp_a0", *mode_states.A_RANGE, 0.0)
+        self.a1_slider = self._slider("pp_a1", *mode_states.A_RANGE, 0.0)
         self.m_box, self.n_box = QSpinBox(), QSpinBox()
         for box, value in ((self.m_box, 10), (self.n_box, 21)):
             box.setRange(*mode_states.PP90_SAMPLES)
             box.setValue(value)
-            box.valueChanged.connect(self._on_parameter_changed)
         self.parameter_label = QLabel("")
         self.parameter_label.setObjectName("pp_parameters")
         self.parameter_label.setWordWrap(True)
@@ -373,7 +221,6 @@ class PP90Panel(QWidget):
         draw.addWidget(self.draw_radio, 1)
         draw.addWidget(self.new_curve_button)
         cl.addLayout(draw)
-        self.tool_group.idToggled.connect(self._on_tool_toggled)
         self.fix_bottom_button = QPushButton("Fix bottom boundary")
         self.clear_button = QPushButton("Clear")
         self.horizontal_box = QComboBox()
@@ -388,6 +235,12 @@ class PP90Panel(QWidget):
         self.iter_box.setValue(10)
         self.run_button = QPushButton("Run edit")
         self.run_button.setObjectName("pp_run")
+        self.stop_button = QPushButton("Stop")
+        self.stop_button.setObjectName("pp_stop")
+        self.stop_button.setToolTip("Stop the edit after the iteration in progress")
+        self.progress = QProgressBar()
+        self.progress.setObjectName("pp_progress")
+        self.progress.setFormat("")
         self.edit_label = QLabel("")
         self.edit_label.setWordWrap(True)
         edit = QGroupBox("Edit (PP + orthogonality kept)")
@@ -401,17 +254,17 @@ class PP90Panel(QWidget):
         ef.addRow(self.ground_check)
         ef.addRow(self.soft_check)
         ef.addRow("Iterations", self.iter_box)
-        ef.addRow(self.run_button)
+        run_row = QHBoxLayout()
+        run_row.addWidget(self.run_button, 2)
+        run_row.addWidget(self.stop_button, 1)
+        ef.addRow(run_row)
+        ef.addRow(self.progress)
         ef.addRow(self.edit_label)
 
         self.sliders = WeightSliders()
         self.sliders.setObjectName("pp_weights")
         for key in ("pq", "static", "prox", "prox_tan"):
             self.sliders.set_term_visible(key, False)
-        from solver.pp90.edit import DEFAULT_WEIGHTS
-
-        d = DEFAULT_WEIGHTS.as_dict()
-        self.sliders.set_weights({k: d.get(k, 0.0) for k in self.sliders.terms()})
         hide_solver_options(self.sliders)
         self.result_label = QLabel("")
         self.result_label.setObjectName("pp_results")
@@ -435,26 +288,11 @@ class PP90Panel(QWidget):
         side.addWidget(self.result_label)
         side.addWidget(self.energy_plot, 1)
 
-        self.add_point_button.clicked.connect(self._on_add_point_clicked)
-        self.new_curve_button.clicked.connect(self._on_new_curve_clicked)
-        self.remove_point_button.clicked.connect(self._on_remove_point_clicked)
-        self.closed_check.toggled.connect(self._on_parameter_changed)
-        self.fix_bottom_button.clicked.connect(self._on_fix_bottom_clicked)
-        self.clear_button.clicked.connect(self._on_clear_clicked)
-        self.run_button.clicked.connect(self._on_run_clicked)
-        self.horizontal_box.currentIndexChanged.connect(self._on_edit_option_changed)
-        self.ground_check.toggled.connect(self._on_edit_option_changed)
-        self.soft_check.toggled.connect(self._on_edit_option_changed)
-        self.iter_box.valueChanged.connect(self._on_iterations_valueChanged)
-        self.sliders.weightsChanged.connect(self._on_sliders_weightsChanged)
-
     def _append_row(self, x: float, y: float) -> None:
         r = self.curve_table.rowCount()
         self.curve_table.insertRow(r)
         for c, value in enumerate((x, y)):
             self.curve_table.setItem(r, c, QTableWidgetItem(_coordinate_text(value)))
-
-    # ------------------------------------------------------------------------- API
 
     def curve_points(self) -> np.ndarray:
         """The base-curve points of the table, ``(k, 2)``; raises ValueError on a bad cell."""
@@ -467,19 +305,8 @@ class PP90Panel(QWidget):
                 raise ValueError(f"row {r + 1} of the base curve is not two numbers") from None
         return np.asarray(rows, np.float64).reshape(-1, 2)
 
-    def set_curve_points(self, points) -> None:
-        self._fill_curve_table(points)
-        self.preview()
-        self._steps.changed("Set the base curve")
-
-    def _fill_curve_table(self, points) -> None:
-        blocked = self.curve_table.blockSignals(True)
-        self.curve_table.setRowCount(0)
-        for x, y in np.asarray(points, np.float64).reshape(-1, 2):
-            self._append_row(float(x), float(y))
-        self.curve_table.blockSignals(blocked)
-
     def parameters(self) -> dict:
+        """The surface's parameters the widgets show."""
         return {
             "origin": (self.slider_value(self.origin_x), self.slider_value(self.origin_y)),
             "a0": self.slider_value(self.a0_slider),
@@ -489,328 +316,82 @@ class PP90Panel(QWidget):
             "closed": self.closed_check.isChecked(),
         }
 
-    def preview(self) -> bool:
-        """Sample the Wunderlich surface now (milliseconds: in the GUI thread) and show it.
+    def edit_options(self) -> dict:
+        """The edit options the widgets show."""
+        return {
+            "horizontal_family": self.horizontal_box.currentData(),
+            "ground_boundary": self.ground_check.isChecked(),
+            "soft_orthogonality": self.soft_check.isChecked(),
+            "iterations": self.iter_box.value(),
+        }
 
-        The edits (fixed vertices, handles) belong to the old mesh and are dropped.
-        """
-        from solver.core.errors import InputError
-        from solver.pp90.wunderlich import wunderlich_mesh
+    # ------------------------------------------------------------------ the view
 
-        if self._building:
-            return False
-        p = self.parameters()
-        try:
-            pts = self.curve_points()
-            w = wunderlich_mesh(
-                pts, p["origin"], p["a0"], p["a1"], p["m"], p["n"], closed=p["closed"]
-            )
-        except (InputError, ValueError) as exc:
-            self.parameter_label.setText(f"<span style='color:#c00'>{exc}</span>")
-            self.failed.emit(str(exc))
-            return False
-        self.runner.invalidate()
-        self.wunderlich, self.mesh = w, w.mesh
-        self._curve = pts.copy()
-        self.fixed, self.handles, self.report = np.zeros(0, np.int64), {}, None
-        self.history = ()
-        self._show_parameters(p, w)
-        self.result_label.setText("")
-        self.energy_plot.clear()
-        if self.active:
-            self._show_mesh(self.mesh.vertices)
-            self._show_edits()
-        return True
+    def show_status(self, message: str) -> None:
+        self.statusMessage.emit(message, 15_000)
 
-    def _show_parameters(self, p: dict, w) -> None:
-        r = w.report
-        self.parameter_label.setText(
-            f"origin ({p['origin'][0]:.2f}, {p['origin'][1]:.2f}), a0 = {p['a0']:.3f}, "
-            f"a1 = {p['a1']:.3f}; u ∈ [0, {r.u_max:.3g}] ({r.limit}); midline deviation "
-            f"max {r.midline_deviation_max:.2f}°, mean {r.midline_deviation_mean:.2f}°"
-            + ("".join(f"<br>⚠ {x}" for x in r.warnings))
-        )
+    def show_error(self, title: str, message: str) -> None:
+        self.errorRaised.emit(title, message)
 
-    def activate(self) -> None:
-        """The mode was chosen: show the mesh, its beams and the edits."""
-        first = "pp_mesh" not in self.viewport.layer_names()
-        self.active = True
-        if self.mesh is not None:
-            self._show_mesh(self.mesh.vertices)
-            self._show_edits()
-        self._on_tool_toggled(self.tool_group.checkedId(), True)
-        if first:
-            self.viewport.view_isometric()
-            self.viewport.reset_camera()
-
-    def deactivate(self) -> None:
-        """Another mode was chosen: drop a running edit (the layers stay)."""
-        self.active = False
-        self.runner.invalidate()
-
-    def toggle_fixed(self, index: int) -> None:
-        if self.mesh is None or not 0 <= index < self.mesh.n_vertices:
-            return
-        self.handles.pop(index, None)
-        was = index in self.fixed
-        if was:
-            self.fixed = self.fixed[self.fixed != index]
-        else:
-            self.fixed = np.union1d(self.fixed, [index]).astype(np.int64)
-        self._show_edits()
-        self._steps.changed(f"{'Free' if was else 'Fix'} vertex {index}")
-
-    def toggle_handle(self, index: int) -> None:
-        if self.mesh is None or not 0 <= index < self.mesh.n_vertices:
-            return
-        self.fixed = self.fixed[self.fixed != index]
-        was = index in self.handles
-        if was:
-            del self.handles[index]
-        else:
-            self.handles[index] = self.mesh.vertices[index].copy()
-        self._show_edits()
-        self._steps.changed(f"{'Remove' if was else 'Add'} handle {index}")
-
-    def fix_bottom(self) -> None:
-        from solver.pp90.edit import bottom_boundary
-
-        if self.mesh is None:
-            return
-        bottom = bottom_boundary(self.mesh)
-        self.fixed = np.union1d(self.fixed, bottom).astype(np.int64)
-        for i in bottom.tolist():
-            self.handles.pop(int(i), None)
-        self._show_edits()
-        self._steps.changed("Fix the bottom boundary")
-
-    def clear_edits(self) -> None:
-        self.fixed, self.handles = np.zeros(0, np.int64), {}
-        self._show_edits()
-        self._steps.changed("Clear fixed vertices and handles")
-
-    def on_vertex_picked(self, index: int) -> None:
-        tool = self.tool_group.checkedId()
-        if tool == 1:
-            self.toggle_fixed(index)
-        elif tool == 2:
-            self.toggle_handle(index)
-        elif tool == DRAW_TOOL and self._ground is not None and 0 <= index < len(self._ground):
-            self.add_curve_point(*self._ground[index, :2])
-
-    def add_curve_point(self, x: float, y: float) -> None:
-        """Append a base-curve point (a click on the ground plane, or the table's button)."""
+    def show_curve(self, points) -> None:
+        self._points = np.asarray(points, np.float64).reshape(-1, 2)
         blocked = self.curve_table.blockSignals(True)
-        self._append_row(float(x), float(y))
+        self.curve_table.setRowCount(0)
+        for x, y in self._points:
+            self._append_row(float(x), float(y))
         self.curve_table.blockSignals(blocked)
-        if self.curve_table.rowCount() >= 2:
-            self.preview()
         self._show_curve_points()
-        self._steps.changed("Add a base-curve point")
 
-    def ground_grid(self) -> np.ndarray:
-        """The points of z = 0 a click can pick while drawing: a grid around the curve, the
-        origin and the mesh, half as wide again on every side."""
-        parts = [np.asarray(self.parameters()["origin"], np.float64).reshape(1, 2)]
+    def show_parameters(self, parameters, options) -> None:
+        sliders = (
+            (self.origin_x, parameters["origin"][0]),
+            (self.origin_y, parameters["origin"][1]),
+            (self.a0_slider, parameters["a0"]),
+            (self.a1_slider, parameters["a1"]),
+        )
+        widgets = [
+            *(s for s, _ in sliders),
+            self.m_box,
+            self.n_box,
+            self.closed_check,
+            self.horizontal_box,
+            self.ground_check,
+            self.soft_check,
+            self.iter_box,
+        ]
+        blocked = [w.blockSignals(True) for w in widgets]
         try:
-            parts.append(self.curve_points())
-        except ValueError:
-            pass
-        if self.mesh is not None:
-            parts.append(self.mesh.vertices[:, :2])
-        xy = np.vstack(parts)
-        lo, hi = xy.min(axis=0), xy.max(axis=0)
-        pad = 0.5 * max(float(np.max(hi - lo)), 1.0)
-        lo, hi = lo - pad, hi + pad
-        gx, gy = np.meshgrid(
-            np.linspace(lo[0], hi[0], GROUND_STEPS + 1),
-            np.linspace(lo[1], hi[1], GROUND_STEPS + 1),
-            indexing="ij",
-        )
-        return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
-
-    def drag_handle(self, index: int, position, *, live: bool = True) -> None:
-        """A handle moved: a short solve while dragging (``live``), the full one at the end."""
-        if index not in self.handles:
-            return
-        self.handles[index] = np.asarray(position, np.float64).reshape(3)
-        self.run(live=live)
-        if not live:
-            self._run_text = f"Move handle {index}"  # one step when the edit ends
-
-    def run(self, *, live: bool = False) -> bool:
-        """Edit the current mesh on the worker (edit_pp90); a live run is not committed."""
-        if self.mesh is None:
-            return False
-        w = self.sliders.weights()
-        weights = {k: w[k] for k in ("pp", "orth", "fair") if k in w}
-        if self.soft_check.isChecked():
-            weights.pop("orth", None)  # the soft λ3 of edit_pp90
-        job = PP90Job(
-            mesh=self.mesh,
-            fixed=self.fixed.copy(),
-            handles={int(k): v.copy() for k, v in self.handles.items()},
-            horizontal_family=self.horizontal_box.currentData(),
-            ground_boundary=self.ground_check.isChecked(),
-            soft_orthogonality=self.soft_check.isChecked(),
-            weights=weights,
-            iterations=LIVE_ITERATIONS if live else self.iter_box.value(),
-        )
-        self.runner.start("live" if live else "edit", _Job(job))
-        if not live:
-            self._run_text = "Run the edit"
-        return True
-
-    def shutdown(self) -> None:
-        self.runner.shutdown()
-
-    # ------------------------------------------------------------ the saved state
-
-    def export_result(self):
-        """``(QuadMesh, None)`` of the mesh shown (previewed or edited) for File › Export."""
-        return None if self.mesh is None else (self.mesh, None)
-
-    def mode_state(self) -> dict:
-        """What the designer made here, as plain data and float64 / int64 arrays (copies).
-
-        The layout is :mod:`app.project.mode_states`' (pp90); :meth:`set_mode_state` puts it back.
-        The base curve is the one the mesh was sampled from (a half-typed table row is not
-        part of the design); the 3D tool chosen is not part of it either.
-        """
-        p = self.parameters()
-        mesh = None
-        if self.mesh is not None:
-            mesh = {
-                "vertices": self.mesh.vertices,
-                "faces": self.mesh.faces,
-                "grid_ij": self.mesh.grid_ij,
-            }
-        keys = np.fromiter(self.handles.keys(), dtype=np.int64, count=len(self.handles))
-        targets = np.array([self.handles[int(k)] for k in keys], np.float64).reshape(-1, 3)
-        return mode_state(
-            {
-                "curve": self._curve,
-                "closed": p["closed"],
-                "origin": [float(c) for c in p["origin"]],
-                "a0": p["a0"],
-                "a1": p["a1"],
-                "m": p["m"],
-                "n": p["n"],
-                "horizontal_family": self.horizontal_box.currentData(),
-                "ground_boundary": self.ground_check.isChecked(),
-                "soft_orthogonality": self.soft_check.isChecked(),
-                "iterations": self.iter_box.value(),
-                "weights": self.sliders.weights(),
-                "mesh": mesh,
-                "fixed": np.asarray(self.fixed, np.int64),
-                "handle_indices": keys,
-                "handle_targets": targets,
-                "report": None if self.report is None else dict(self.report),
-                "history": [dict(h) for h in self.history],
-            },
-            "modes.pp90",
-        )
-
-    def set_mode_state(self, state: dict | None) -> None:
-        """Put the panel back as :meth:`mode_state` described it (None: as it started).
-
-        The widgets are set with their signals blocked, an edit in progress is dropped, the
-        3D view is redrawn when the mode is shown, nothing is solved and no step is sent.
-        """
-        from solver.core.errors import InputError
-        from solver.core.mesh import QuadMesh
-        from solver.pp90.wunderlich import wunderlich_mesh
-
-        state = mode_state(self._initial_state if state is None else state, "modes.pp90")
-        with self._steps.suspended():
-            self.runner.invalidate()
-            self._fill_curve_table(state["curve"])
-            sliders = (
-                (self.origin_x, state["origin"][0]),
-                (self.origin_y, state["origin"][1]),
-                (self.a0_slider, state["a0"]),
-                (self.a1_slider, state["a1"]),
+            for slider, value in sliders:
+                slider.setValue(self.slider_position(slider, float(value)))
+            self.m_box.setValue(int(parameters["m"]))
+            self.n_box.setValue(int(parameters["n"]))
+            self.closed_check.setChecked(bool(parameters["closed"]))
+            family = options["horizontal_family"]
+            index = next(
+                k
+                for k in range(self.horizontal_box.count())
+                if self.horizontal_box.itemData(k) == family
             )
-            widgets = [
-                *(s for s, _ in sliders),
-                self.m_box,
-                self.n_box,
-                self.closed_check,
-                self.horizontal_box,
-                self.ground_check,
-                self.soft_check,
-                self.iter_box,
-            ]
-            blocked = [w.blockSignals(True) for w in widgets]
-            try:
-                for slider, value in sliders:
-                    slider.setValue(self.slider_position(slider, float(value)))
-                self.m_box.setValue(int(state["m"]))
-                self.n_box.setValue(int(state["n"]))
-                self.closed_check.setChecked(bool(state["closed"]))
-                family = state["horizontal_family"]
-                index = next(
-                    k
-                    for k in range(self.horizontal_box.count())
-                    if self.horizontal_box.itemData(k) == family
-                )
-                self.horizontal_box.setCurrentIndex(index)
-                self.ground_check.setChecked(bool(state["ground_boundary"]))
-                self.soft_check.setChecked(bool(state["soft_orthogonality"]))
-                self.iter_box.setValue(int(state["iterations"]))
-            finally:
-                for w, b in zip(widgets, blocked, strict=True):
-                    w.blockSignals(b)
-            terms = set(self.sliders.terms())
-            self.sliders.set_weights({k: v for k, v in state["weights"].items() if k in terms})
-            self._curve = state["curve"]
-            p = self.parameters()
-            try:  # the surface's figures for the label (milliseconds); the mesh is the saved one
-                self.wunderlich = wunderlich_mesh(
-                    self._curve, p["origin"], p["a0"], p["a1"], p["m"], p["n"], closed=p["closed"]
-                )
-                self._show_parameters(p, self.wunderlich)
-            except (InputError, ValueError) as exc:
-                self.wunderlich = None
-                self.parameter_label.setText(f"<span style='color:#c00'>{exc}</span>")
-            mesh = state["mesh"]
-            self.mesh = (
-                None
-                if mesh is None
-                else QuadMesh(mesh["vertices"], mesh["faces"], grid_ij=mesh["grid_ij"])
-            )
-            self.fixed = state["fixed"]
-            self.handles = {
-                int(i): t
-                for i, t in zip(state["handle_indices"], state["handle_targets"], strict=True)
-            }
-            self.report = None if state["report"] is None else dict(state["report"])
-            self.history = tuple(dict(h) for h in state["history"])
-            self.energy_plot.clear()
-            for h in self.history:
-                self.energy_plot.add_iteration(h)
-            if self.report is not None:
-                self._show_report(self.report)
-            else:
-                self.result_label.setText("")
-            self.edit_label.setText(f"{self.fixed.size} fixed, {len(self.handles)} handles")
-            if self.active and self.mesh is not None:
-                self._show_mesh(self.mesh.vertices)
-                self._show_edits()
-                self._update_pickable()
+            self.horizontal_box.setCurrentIndex(index)
+            self.ground_check.setChecked(bool(options["ground_boundary"]))
+            self.soft_check.setChecked(bool(options["soft_orthogonality"]))
+            self.iter_box.setValue(int(options["iterations"]))
+        finally:
+            for w, b in zip(widgets, blocked, strict=True):
+                w.blockSignals(b)
 
-    def flush_step(self) -> None:
-        """Send a step still waiting for its burst of edits to end (before a save)."""
-        self._steps.flush()
+    def show_surface_figures(self, text: str) -> None:
+        self.parameter_label.setText(text)
 
-    # --------------------------------------------------------------------- showing
+    def show_weights(self, weights) -> None:
+        terms = set(self.sliders.terms())
+        self.sliders.set_weights({k: v for k, v in weights.items() if k in terms})
 
-    def _show_mesh(self, vertices) -> None:
-        mesh = self.mesh
+    def show_mesh(self, vertices, faces, u_polylines, v_polylines) -> None:
         v = np.asarray(vertices, np.float64)
         self.viewport.add_layer(
             "pp_mesh",
-            _quad_poly(v, mesh.faces),
+            to_polydata((v, np.asarray(faces, np.int64))),
             label="PP+90° mesh",
             color="#f0ede6",
             show_edges=True,
@@ -818,18 +399,19 @@ class PP90Panel(QWidget):
             opacity=0.9,
             pickable=True,
         )
-        normals = vertex_normals(v, mesh.faces)
-        depth = 0.35 * mesh.mean_edge_length(v)
-        for fam, name, colour, label in (
-            (mesh.families[0], "pp_u_beams", U_COLOUR, "Beams: U planes"),
-            (mesh.families[1], "pp_v_beams", V_COLOUR, "Beams: V planes"),
+        normals = vertex_normals(v, faces)
+        edge = np.linalg.norm(v[faces[:, 1]] - v[faces[:, 0]], axis=1)
+        depth = 0.35 * float(edge.mean()) if edge.size else 0.0
+        for polylines, name, colour, label in (
+            (u_polylines, "pp_u_beams", U_COLOUR, "Beams: U planes"),
+            (v_polylines, "pp_v_beams", V_COLOUR, "Beams: V planes"),
         ):
-            pts, quads = beam_strips(v, [pl.vertices for pl in fam.polylines], normals, depth=depth)
+            pts, quads = beam_strips(v, polylines, normals, depth=depth)
             if quads.shape[0] == 0:
                 continue
             self.viewport.add_layer(
                 name,
-                _quad_poly(pts, quads),
+                to_polydata((pts, quads)),
                 label=label,
                 color=colour,
                 opacity=0.55,
@@ -839,16 +421,14 @@ class PP90Panel(QWidget):
         if self.tool_group.checkedId() != DRAW_TOOL:
             self.viewport.set_pickable_points(v, layer="pp_mesh")
 
-    def _show_edits(self) -> None:
+    def show_edits(self, fixed_points, handles) -> None:
         import pyvista as pv
 
-        if not self.active or self.mesh is None:
-            return
-        v = self.mesh.vertices
-        if self.fixed.size:
+        fixed_points = np.asarray(fixed_points, np.float64).reshape(-1, 3)
+        if fixed_points.shape[0]:
             self.viewport.add_layer(
                 "pp_fixed",
-                pv.PolyData(v[self.fixed]),
+                pv.PolyData(fixed_points),
                 label="Fixed vertices",
                 color="#ff4fa3",
                 point_size=14.0,
@@ -857,10 +437,14 @@ class PP90Panel(QWidget):
             )
         elif "pp_fixed" in self.viewport.layer_names():
             self.viewport.remove_layer("pp_fixed")
-        self.viewport.set_handles(dict(self.handles))
-        self.edit_label.setText(f"{self.fixed.size} fixed, {len(self.handles)} handles")
+        self.viewport.set_handles(dict(handles))
+        self.edit_label.setText(f"{fixed_points.shape[0]} fixed, {len(handles)} handles")
 
-    def _show_report(self, report: dict) -> None:
+    def show_report(self, report) -> None:
+        if not report:
+            self.result_label.setText("")
+            return
+
         def ok(flag: bool) -> str:
             return "✔" if flag else "✘"
 
@@ -884,93 +468,124 @@ class PP90Panel(QWidget):
             body += f"<br>⚠ {w}"
         self.result_label.setText(body)
 
+    def show_history(self, history) -> None:
+        self.energy_plot.clear()
+        for energies in history:
+            self.energy_plot.add_iteration(shown_energies(energies))
+
+    def show_progress(self, iteration: int, iterations: int, energies) -> None:
+        top = max(int(iterations), 1)
+        if self.progress.maximum() != top:
+            self.progress.setRange(0, top)
+            self.progress.setFormat("iteration %v of %m")
+        self.progress.setValue(min(int(iteration), top))
+        self.energy_plot.add_iteration(shown_energies(energies), iteration=iteration)
+
+    def show_stage(self, message: str) -> None:
+        self.edit_label.setText(message)
+
+    def set_running(self, running: bool) -> None:
+        self.run_button.setEnabled(not running)
+        self.stop_button.setEnabled(running)
+        if running:
+            self.progress.setRange(0, 0)  # busy until the first iteration
+        else:
+            self.progress.setRange(0, 1)
+            self.progress.setValue(0)
+            self.progress.setFormat("")
+
+    def frame(self) -> None:
+        self.viewport.view_isometric()
+        self.viewport.reset_camera()
+        self._on_tool_toggled(self.tool_group.checkedId(), True)
+
     # ------------------------------------------------------------------------ slots
 
     def _on_parameter_changed(self, *args) -> None:
-        self.preview()
         source = self.sender()
-        if isinstance(source, QSlider) and source.isSliderDown():
-            return  # a drag: one step at its release
-        self._steps.changed("Change the Wunderlich surface", debounce=True)
+        dragging = isinstance(source, QSlider) and source.isSliderDown()
+        self.controller.set_parameters(self.parameters(), final=not dragging)
 
     @Slot()
     def _on_slider_released(self) -> None:
-        self._steps.changed("Change the Wunderlich surface")
+        self.controller.release_parameters()
 
     def _on_edit_option_changed(self, *args) -> None:
-        self._steps.changed("Change the edit options")
+        self.controller.set_options(self.edit_options())
 
     @Slot(int)
     def _on_iterations_valueChanged(self, value: int) -> None:  # noqa: N802
-        self._steps.changed("Change the edit options", debounce=True)
+        self.controller.set_options(self.edit_options(), debounce=True)
 
     @Slot(dict)
     def _on_sliders_weightsChanged(self, weights) -> None:  # noqa: N802
-        self._steps.changed("Change weights")
+        self.controller.set_weights(weights)
 
     @Slot(int)
     def _on_viewport_vertexPicked(self, index: int) -> None:  # noqa: N802
-        self.on_vertex_picked(index)
+        tool = self.tool_group.checkedId()
+        if tool == FIX_TOOL:
+            self.controller.toggle_fixed(index)
+        elif tool == HANDLE_TOOL:
+            self.controller.toggle_handle(index)
+        elif tool == DRAW_TOOL and self._ground is not None and 0 <= index < len(self._ground):
+            self.controller.add_curve_point(*self._ground[index, :2])
 
     @Slot(int, object)
     def _on_viewport_handleMoved(self, index: int, position) -> None:  # noqa: N802
-        self.drag_handle(index, position, live=True)
+        self.controller.drag_handle(index, position, live=True)
 
     @Slot(int, object)
     def _on_viewport_handleReleased(self, index: int, position) -> None:  # noqa: N802
-        self.drag_handle(index, position, live=False)
+        self.controller.drag_handle(index, position, live=False)
 
     @Slot(QTableWidgetItem)
     def _on_curve_itemChanged(self, item) -> None:  # noqa: N802
-        if self.preview():
-            self._steps.changed("Edit the base curve")
+        try:
+            points = self.curve_points()
+        except ValueError as exc:
+            self.parameter_label.setText(f"<span style='color:#c00'>{exc}</span>")
+            return
+        self.controller.set_curve_points(points, text="Edit the base curve")
 
     @Slot()
     def _on_add_point_clicked(self) -> None:
-        pts = self.curve_points()
+        pts = self._points
         x, y = (pts[-1] + (pts[-1] - pts[-2])) if len(pts) >= 2 else (0.0, 0.0)
-        blocked = self.curve_table.blockSignals(True)
-        self._append_row(float(x), float(y))
-        self.curve_table.blockSignals(blocked)
-        self.preview()
-        self._steps.changed("Add a base-curve point")
+        self.controller.add_curve_point(float(x), float(y))
 
     @Slot()
     def _on_new_curve_clicked(self) -> None:
-        blocked = self.curve_table.blockSignals(True)
-        self.curve_table.setRowCount(0)
-        self.curve_table.blockSignals(blocked)
+        self.controller.new_curve()
         self.draw_radio.setChecked(True)
-        self._show_curve_points()
 
     @Slot()
     def _on_remove_point_clicked(self) -> None:
         rows = sorted({i.row() for i in self.curve_table.selectedIndexes()}) or [
             self.curve_table.rowCount() - 1
         ]
-        if self.curve_table.rowCount() - len(rows) < 2:
-            return
-        for r in reversed(rows):
-            self.curve_table.removeRow(r)
-        self.preview()
-        self._steps.changed("Remove base-curve points")
+        self.controller.remove_curve_points(rows)
 
     @Slot()
     def _on_fix_bottom_clicked(self) -> None:
-        self.fix_bottom()
+        self.controller.fix_bottom()
 
     @Slot()
     def _on_clear_clicked(self) -> None:
-        self.clear_edits()
+        self.controller.clear_edits()
 
     @Slot()
     def _on_run_clicked(self) -> None:
-        self.run()
+        self.controller.run()
+
+    @Slot()
+    def _on_stop_clicked(self) -> None:
+        self.controller.stop()
 
     @Slot(int, bool)
     def _on_tool_toggled(self, tool: int, on: bool) -> None:
-        if on and self.active:
-            self.viewport.set_picking_enabled(tool in (1, 2, DRAW_TOOL))
+        if on:
+            self.viewport.set_picking_enabled(tool in (FIX_TOOL, HANDLE_TOOL, DRAW_TOOL))
             self._update_pickable()
 
     def _update_pickable(self) -> None:
@@ -979,7 +594,7 @@ class PP90Panel(QWidget):
 
         drawing = self.tool_group.checkedId() == DRAW_TOOL
         if drawing:
-            self._ground = self.ground_grid()
+            self._ground = self.controller.ground_grid()
             lo, hi = self._ground.min(axis=0), self._ground.max(axis=0)
             plane = pv.Plane(
                 center=(0.5 * (lo + hi)).tolist(),
@@ -1004,7 +619,7 @@ class PP90Panel(QWidget):
             self._ground = None
             if "pp_ground" in self.viewport.layer_names():
                 self.viewport.remove_layer("pp_ground")
-            if self.mesh is not None:
+            if self._shown_vertices is not None:
                 self.viewport.set_pickable_points(self._shown_vertices, layer="pp_mesh")
         self._show_curve_points()
 
@@ -1012,12 +627,7 @@ class PP90Panel(QWidget):
         """The base-curve points as green spheres while drawing."""
         import pyvista as pv
 
-        if not self.active:
-            return
-        try:
-            pts = self.curve_points()
-        except ValueError:
-            pts = np.zeros((0, 2))
+        pts = self._points
         if self.tool_group.checkedId() != DRAW_TOOL or pts.shape[0] == 0:
             if "pp_curve_points" in self.viewport.layer_names():
                 self.viewport.remove_layer("pp_curve_points")
@@ -1032,53 +642,3 @@ class PP90Panel(QWidget):
             render_points_as_spheres=True,
             pickable=False,
         )
-
-    @Slot(str, object)
-    def _on_runner_item(self, kind: str, item) -> None:
-        message = getattr(item, "message", None)
-        if message:
-            self.edit_label.setText(str(message))
-
-    @Slot(str, object)
-    def _on_runner_done(self, kind: str, result) -> None:
-        if not isinstance(result, PP90Outcome):
-            return
-        if kind == "live":
-            if self.active:
-                self._show_mesh(result.vertices)
-            return
-        self.mesh = self.mesh.with_vertices(result.vertices)
-        for i in list(self.handles):
-            self.handles[i] = self.mesh.vertices[i].copy()
-        self.report = dict(result.report)
-        self.history = tuple(dict(h) for h in result.history)
-        self.energy_plot.clear()
-        for h in result.history:
-            self.energy_plot.add_iteration(h)
-        self._show_report(self.report)
-        if self.active:
-            self._show_mesh(self.mesh.vertices)
-            self._show_edits()
-        self._steps.changed(self._run_text)
-        self.edited.emit(dict(self.report))
-
-    @Slot(str, object)
-    def _on_runner_error(self, kind: str, failure: Failure) -> None:
-        from solver.core.errors import InputError, SolverError
-
-        exc = failure.error
-        message = (
-            str(exc)
-            if isinstance(exc, (InputError, SolverError))
-            else (f"{type(exc).__name__}: {exc}")
-        )
-        self.edit_label.setText(f"<span style='color:#c00'>{message}</span>")
-        if kind == "edit":  # a moved handle target stays, though its edit failed
-            self._steps.changed(self._run_text)
-        self.failed.emit(message)
-        if kind == "edit":
-            self.runFailed.emit(message)
-
-    @Slot(bool)
-    def _on_runner_busyChanged(self, busy: bool) -> None:  # noqa: N802
-        self.run_button.setEnabled(not busy)

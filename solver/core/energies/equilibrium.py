@@ -99,7 +99,7 @@ class Equilibrium(Term):
         we = w[self.ee]
         contrib = we[:, None] * d
         rows = self.row_of[self.vi]
-        res = np.stack(
+        res: np.ndarray = np.stack(
             [np.bincount(rows, weights=contrib[:, c], minlength=self.free.size) for c in range(3)],
             1,
         )

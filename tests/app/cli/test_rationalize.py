@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from app.main import main
 from app.io.results import read_quad_mesh
+from app.main import main
 from resources import example_path
 
 

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from app.main import main
 from app.io.results import read_quad_mesh, write_quad_obj
 from app.io.surfaces import load_surface
+from app.main import main
 from solver.funicular.airy import isotropic_angles
 from solver.funicular.formfind import rectangular_grid
 

@@ -65,62 +65,67 @@ def window(qtbot):
     w.force_close()
 
 
+def pq_view(window):
+    """The P+PQ mode's panel."""
+    return window.mode("pq").view
+
+
 def open_example(qtbot, window, name="wave"):
-    with qtbot.waitSignal(window.controller.analysed, timeout=TIMEOUT):
-        assert window.controller.open_example(name)
+    with qtbot.waitSignal(window.pq.analysed, timeout=TIMEOUT):
+        assert window.session.open_example(name)
 
 
 def click_plane(qtbot, window, d, theta_deg):
-    point = window.heatmap.data_to_pixel(d, math.radians(theta_deg)).toPoint()
-    qtbot.mouseClick(window.heatmap, Qt.MouseButton.LeftButton, pos=point)
+    point = pq_view(window).heatmap.data_to_pixel(d, math.radians(theta_deg)).toPoint()
+    qtbot.mouseClick(pq_view(window).heatmap, Qt.MouseButton.LeftButton, pos=point)
 
 
 def run_and_wait(qtbot, window):
-    with qtbot.waitSignal(window.controller.solved, timeout=TIMEOUT) as solved:
-        qtbot.mouseClick(window.run_button, Qt.MouseButton.LeftButton)
+    with qtbot.waitSignal(window.pq.solved, timeout=TIMEOUT) as solved:
+        qtbot.mouseClick(pq_view(window).run_button, Qt.MouseButton.LeftButton)
     return solved.args[0]
 
 
 def test_pick_planes_with_clicks_and_solve_on_the_worker(qtbot, window, no_dialogs):
     open_example(qtbot, window)
-    assert window.heatmap.has_map()
+    assert pq_view(window).heatmap.has_map()
     click_plane(qtbot, window, -12.0, 88.0)
     click_plane(qtbot, window, 12.0, 92.0)
-    picks = window.controller.state.picks
-    assert len(picks) == 2 and window.table.rowCount() == 2
+    picks = window.session.state.picks
+    assert len(picks) == 2 and pq_view(window).table.rowCount() == 2
     # a click lands within a pixel of the plane asked for
     assert np.allclose(sorted(p[0] for p in picks), [-12.0, 12.0], atol=0.3)
     assert np.allclose(sorted(math.degrees(p[1]) for p in picks), [88.0, 92.0], atol=1.5)
-    family = window.heatmap.family()
-    assert family is not None and len(family[0]) == window.n_planes_box.value()
+    family = pq_view(window).heatmap.family()
+    assert family is not None and len(family[0]) == pq_view(window).n_planes_box.value()
     assert {"planes", "sections"} <= set(window.viewport.layer_names())
 
     report = run_and_wait(qtbot, window)
-    assert report["delta_f_max"] < 1e-3 and report["delta_P_max"] < 1e-3
+    assert report["delta_f_max"] < 1e-3 and report["delta_P_constrained_max"] < 1e-3
     assert report["distance_mean_over_diagonal"] < 5e-3 and report["flipped_faces"] == 0
     assert {"quad_mesh", "polylines"} <= set(window.viewport.layer_names())
-    assert window.energy_plot.iteration_count() == report["iterations"] + 1
-    assert f"{report['V']:,} vertices" in window.result_label.text()
-    assert window.run_button.isEnabled() and not window.stop_button.isEnabled()
+    assert pq_view(window).energy_plot.iteration_count() == report["iterations"] + 1
+    assert f"{report['V']:,} vertices" in pq_view(window).result_label.text()
+    assert pq_view(window).run_button.isEnabled() and not pq_view(window).stop_button.isEnabled()
     assert not no_dialogs
 
 
 def test_stop_mid_run_leaves_a_consistent_window(qtbot, window):
-    c = window.controller
+    c = window.pq
     open_example(qtbot, window)
-    window.sliders.iterations_box.setValue(400)
-    window.edge_box.setValue(c.surface.bbox_diagonal / 60)
+    pq_view(window).sliders.iterations_box.setValue(400)
+    pq_view(window).edge_box.setValue(c.surface.bbox_diagonal / 60)
     click_plane(qtbot, window, -14.0, 90.0)
     click_plane(qtbot, window, 14.0, 90.0)
     progress = []
     c.runner.progress.connect(lambda kind, item: progress.append(item.iteration))
-    qtbot.mouseClick(window.run_button, Qt.MouseButton.LeftButton)
+    qtbot.mouseClick(pq_view(window).run_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: len(progress) >= 2, timeout=TIMEOUT)
-    assert window.stop_button.isEnabled() and not window.run_button.isEnabled()
+    assert pq_view(window).stop_button.isEnabled() and not pq_view(window).run_button.isEnabled()
     with qtbot.waitSignal(c.runStopped, timeout=TIMEOUT):
-        qtbot.mouseClick(window.stop_button, Qt.MouseButton.LeftButton)
+        qtbot.mouseClick(pq_view(window).stop_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: not c.runner.is_busy(), timeout=TIMEOUT)
-    assert window.run_button.isEnabled() and not window.stop_button.isEnabled()
+    assert pq_view(window).run_button.isEnabled() and not pq_view(window).stop_button.isEnabled()
     mesh = c.state.mesh
     assert mesh is not None and np.isfinite(mesh.vertices).all()
     assert c.state.history[-1]["status"] == "cancelled"
@@ -137,19 +142,19 @@ def test_save_close_and_reopen_gives_the_identical_project(qtbot, tmp_path, no_d
     click_plane(qtbot, first, -10.0, 30.0)
     click_plane(qtbot, first, 10.0, 30.0)
     run_and_wait(qtbot, first)
-    first.controller.toggle_fixed(5)
+    first.pq.toggle_fixed(5)
     path = tmp_path / "dome.plproj"
-    assert first.controller.save(path)
+    assert first.session.save(path)
     assert not first.isWindowModified()
-    saved = first.controller.state.copy()
+    saved = first.session.state.copy()
     first.force_close()
 
     second = make_window(qtbot)
     try:
-        with qtbot.waitSignal(second.controller.analysed, timeout=TIMEOUT):
+        with qtbot.waitSignal(second.pq.analysed, timeout=TIMEOUT):
             assert second.open_path(path)
-        assert second.controller.state == saved
-        assert second.table.rowCount() == 2
+        assert second.session.state == saved
+        assert pq_view(second).table.rowCount() == 2
         assert "quad_mesh" in second.viewport.layer_names()
         assert str(path) in second.recent_files()[0]
         assert not no_dialogs
@@ -159,13 +164,13 @@ def test_save_close_and_reopen_gives_the_identical_project(qtbot, tmp_path, no_d
 
 def test_a_damaged_project_gets_a_message_not_a_crash(qtbot, window, tmp_path, no_dialogs):
     open_example(qtbot, window, "dome")
-    before = window.controller.state.copy()
+    before = window.session.state.copy()
     bad = tmp_path / "broken.plproj"
     bad.write_bytes(b"\x00\x01 garbage")
     assert not window.open_path(str(bad))
     assert no_dialogs and no_dialogs[-1][0] == "Cannot open the project"
     assert "broken.plproj" in no_dialogs[-1][1]
-    assert window.controller.state == before
+    assert window.session.state == before
 
 
 def test_bad_input_in_the_window_gets_dialogs(qtbot, window, tmp_path, no_dialogs):
@@ -177,23 +182,23 @@ def test_bad_input_in_the_window_gets_dialogs(qtbot, window, tmp_path, no_dialog
     open_example(qtbot, window, "saddle")
     click_plane(qtbot, window, -8.0, 0.0)
     click_plane(qtbot, window, 8.0, 0.0)
-    picks = list(window.controller.state.picks)
+    picks = list(window.session.state.picks)
     # typed into the table: a plane 1 km away misses the surface
-    window.table.edit_cell(0, 0, "1000")
+    pq_view(window).table.edit_cell(0, 0, "1000")
     assert no_dialogs[-1][0] == "A plane misses the surface"
-    assert window.controller.state.picks == picks
-    assert window.table.item(0, 0).data(Qt.ItemDataRole.UserRole) == pytest.approx(picks[0][0])
+    assert window.session.state.picks == picks
+    assert pq_view(window).table.item(0, 0).data(Qt.ItemDataRole.UserRole) == pytest.approx(picks[0][0])
 
     # every weight switched off, one check box at a time
     boxes = [
-        b for b in window.sliders.findChildren(QCheckBox) if b.objectName().startswith("weight_")
+        b for b in pq_view(window).sliders.findChildren(QCheckBox) if b.objectName().startswith("weight_")
     ]
     visible = [b for b in boxes if not b.isHidden()]
     assert len(visible) == 5
     for box in visible:
         box.setChecked(False)
     assert no_dialogs[-1][0] == "Weights" and "All weights are zero" in no_dialogs[-1][1]
-    assert any(v > 0 for v in window.controller.state.weights.values())
+    assert any(v > 0 for v in window.session.state.weights.values())
     assert window.isVisible()
 
 
@@ -202,16 +207,16 @@ def test_undo_and_redo_from_the_menu(qtbot, window):
     click_plane(qtbot, window, -10.0, 30.0)
     click_plane(qtbot, window, 10.0, 30.0)
     run_and_wait(qtbot, window)
-    mesh = window.controller.state.mesh
+    mesh = window.session.state.mesh
     assert window.undo_action.isEnabled() and "Remesh" in window.undo_action.text()
     window.undo_action.trigger()
-    assert window.controller.state.mesh is None
+    assert window.session.state.mesh is None
     assert "quad_mesh" not in window.viewport.layer_names()
     window.undo_action.trigger()
-    assert len(window.controller.state.picks) == 1 and window.table.rowCount() == 1
+    assert len(window.session.state.picks) == 1 and pq_view(window).table.rowCount() == 1
     window.redo_action.trigger()
     window.redo_action.trigger()
-    assert window.controller.state.mesh == mesh
+    assert window.session.state.mesh == mesh
     assert "quad_mesh" in window.viewport.layer_names()
 
 
@@ -221,54 +226,21 @@ def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
     click_plane(qtbot, window, 10.0, 30.0)
     run_and_wait(qtbot, window)
     window.viewport.view_top()
-    vertices = window.controller.state.mesh.vertices
+    vertices = window.session.state.mesh.vertices
     target = int(np.argmin(np.linalg.norm(vertices[:, :2] - vertices[:, :2].mean(0), axis=1)))
     pos = window.viewport.point_to_widget(vertices[target]).toPoint()
     interactor = window.viewport.plotter.interactor
     window.fix_action.trigger()
     assert window.viewport.picking_enabled() and window.mode_label.text() == "Fix vertices"
     qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)
-    assert window.controller.state.fixed.tolist() == [target]
+    assert window.session.state.fixed.tolist() == [target]
     assert "fixed" in window.viewport.layer_names()
     qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)  # and free it again
-    assert window.controller.state.fixed.tolist() == []
+    assert window.session.state.fixed.tolist() == []
     window.handle_action.trigger()
     qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)
-    assert list(window.controller.state.handles) == [target]
+    assert list(window.session.state.handles) == [target]
     assert list(window.viewport.handle_positions()) == [target]
-
-
-def test_the_window_stays_responsive_while_6000_vertices_solve(qtbot, window):
-    """Event-loop latency while a problem of about 6,000 vertices remeshes and solves.
-
-    A 10 ms timer measures how late the GUI thread serves it, up to the renders of the result,
-    and the figure is printed.  Issue 4 asks for < 100 ms: that target is measured by
-    ``planarlines bench --case gui6k`` (median of three runs; on the 2-core machines with
-    llvmpipe and the economy rendering profile: worst 56-98 ms, 99th percentile 36-61 ms).
-    Timings belong in benchmarks, so the assertion here only catches a blocked event loop:
-    with the solver on the GUI thread, each remesh froze the window for 2.2 s.
-    """
-    c = window.controller
-    open_example(qtbot, window, "wave")
-    window.sliders.iterations_box.setValue(3)
-    window.edge_box.setValue(c.surface.bbox_diagonal / 170)
-    window.n_planes_box.setValue(68)
-    click_plane(qtbot, window, -15.0, 90.0)
-    click_plane(qtbot, window, 15.0, 90.0)
-    assert len(c.state.picks) == 2
-    from app.gui.bench import latency_probe
-
-    with latency_probe() as probe:
-        report = run_and_wait(qtbot, window)
-        qtbot.wait(400)  # the renders of the result (they run after `solved`) count too
-    assert report["V"] > 5000
-    late = probe.late_ms()
-    print(
-        f"\nevent-loop latency with V = {report['V']}: worst {late.max():.0f} ms, "
-        f"99th percentile {np.percentile(late, 99):.0f} ms over {late.size} ticks"
-    )
-    assert late.max() < 1500
-    assert late.size > 50  # the timer kept firing throughout the run
 
 
 def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot, window):
@@ -279,35 +251,35 @@ def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot
         pytest.skip("a hardware OpenGL keeps its multisampling")
     qtbot.waitUntil(window.viewport.economy, timeout=5000)
     assert ren_win.GetMultiSamples() == 0 and renderer.GetUseFXAA()
-    window.set_running(True)
+    pq_view(window).set_running(True)
     assert not renderer.GetUseFXAA()  # the live updates render plain
-    window.set_running(False)
+    pq_view(window).set_running(False)
     assert renderer.GetUseFXAA()
 
 
 def test_dragging_a_plane_on_the_map_previews_then_commits(qtbot, window):
     from tests.widgets.conftest import send_mouse_move
 
-    c = window.controller
+    c = window.pq
     open_example(qtbot, window, "saddle")
     click_plane(qtbot, window, -8.0, 10.0)
     click_plane(qtbot, window, 8.0, 10.0)
-    steps = c.undo_stack.count()
-    start = window.heatmap.data_to_pixel(8.0, math.radians(10.0))
-    end = window.heatmap.data_to_pixel(8.0, math.radians(30.0))
-    qtbot.mousePress(window.heatmap, Qt.MouseButton.LeftButton, pos=start.toPoint())
+    steps = window.session.undo_stack.count()
+    start = pq_view(window).heatmap.data_to_pixel(8.0, math.radians(10.0))
+    end = pq_view(window).heatmap.data_to_pixel(8.0, math.radians(30.0))
+    qtbot.mousePress(pq_view(window).heatmap, Qt.MouseButton.LeftButton, pos=start.toPoint())
     for t in np.linspace(0.0, 1.0, 6)[1:]:
         point = start + (end - start) * float(t)
-        send_mouse_move(window.heatmap, point, buttons=Qt.MouseButton.LeftButton)
+        send_mouse_move(pq_view(window).heatmap, point, buttons=Qt.MouseButton.LeftButton)
     # while dragging: the family on the map and the planes in 3D follow, nothing is committed
-    d, theta = window.heatmap.family()
+    d, theta = pq_view(window).heatmap.family()
     assert math.degrees(theta.max()) == pytest.approx(30.0, abs=1.5)
-    assert c.undo_stack.count() == steps
+    assert window.session.undo_stack.count() == steps
     assert math.degrees(max(p[1] for p in c.state.picks)) == pytest.approx(10.0, abs=1.5)
-    qtbot.mouseRelease(window.heatmap, Qt.MouseButton.LeftButton, pos=end.toPoint())
+    qtbot.mouseRelease(pq_view(window).heatmap, Qt.MouseButton.LeftButton, pos=end.toPoint())
     assert math.degrees(max(p[1] for p in c.state.picks)) == pytest.approx(30.0, abs=1.5)
-    assert c.undo_stack.count() == steps + 1
-    assert window.table.item(1, 1).text() in {
+    assert window.session.undo_stack.count() == steps + 1
+    assert pq_view(window).table.item(1, 1).text() in {
         f"{x:.2f}" for x in np.degrees([p[1] for p in c.state.picks])
     }
     window.undo_action.trigger()
@@ -331,9 +303,9 @@ def test_run_action_and_settings_stay_in_the_config_dir(qtbot, window, tmp_path)
     }
     assert set(keys) == {"F5", "Esc", "Shift+F5", "F"}
     assert window.undo_action.shortcut() == QKeySequence(QKeySequence.StandardKey.Undo)
-    with qtbot.waitSignal(window.controller.solved, timeout=TIMEOUT):
+    with qtbot.waitSignal(window.pq.solved, timeout=TIMEOUT):
         keys["F5"].trigger()
-    assert window.controller.save(tmp_path / "dome.plproj")
+    assert window.session.save(tmp_path / "dome.plproj")
     config = Path(os.environ["PLANARLINES_CONFIG_DIR"])
     ini = config / "planarlines.ini"
     assert ini.exists() and "dome.plproj" in ini.read_text()

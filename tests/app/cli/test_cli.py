@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from app.main import main
 from app.io.results import read_quad_mesh, write_quad_obj
+from app.main import main
 from solver.core.mesh import QuadMesh
 
 

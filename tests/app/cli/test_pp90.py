@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from app.main import main
 from app.io.results import read_quad_mesh
+from app.main import main
 
 ARCH = [[-10.0, 0.0, 0.0], [-5.0, 4.0, 0.0], [0.0, 5.0, 0.0], [5.0, 3.5, 0.0], [10.0, 0.0, 0.0]]
 M, N = 8, 15

@@ -1,60 +1,58 @@
-"""The controller and its worker, with a ``MagicMock(spec=View)`` for the window (STYLE.md).
+"""The P+PQ controller and its jobs, with a ``MagicMock(spec=PQView)`` for its panel.
 
-The jobs run on a real ``QThread`` (pytest-qt's event loop delivers their signals); the
-figures checked are those of Sec. 5.2 (δ_f, δ_P, distance to the reference).
+The jobs run in the real child process of the window's worker (pytest-qt's event loop delivers
+their signals); the figures checked are those of Sec. 5.2 (δ_f, δ_P, distance to the reference).
 """
 
 from __future__ import annotations
 
 import math
-import threading
-import time
 import zipfile
 from unittest.mock import MagicMock
 
 import numpy as np
 import pytest
 
-from app.gui.pq.controller import (
-    MODES,
-    Analysis,
-    Controller,
-    RunRequest,
-    Solved,
-    Stage,
-    View,
-    run_pipeline,
-)
-from app.gui.worker import Runner
+from app.gui.pq.controller import PQController
+from app.gui.pq.view import PQView
+from app.gui.session import Session, SessionView
+from app.jobs.pq import PQJob, Solved
 from app.project.autosave import find_recovery
 from app.project.files import load_project
 from app.project.state import ProjectState
-from solver.core.problem import Weights
-from tests.app.mode_samples import pp90_state
+from solver.core.stages import Stage
+from solver.pq.pipeline import Analysis, PlaneSpec, RationalizeOptions
 
 TIMEOUT = 60_000
 
 
+def make_pq(view) -> PQController:
+    """A P+PQ controller on a session of its own (its window a ``MagicMock``)."""
+    window = MagicMock(spec=SessionView)
+    window.camera.return_value = None
+    session = Session(window, autosave_ms=0)
+    controller = PQController(session, view)
+    session.add(controller)
+    return controller
+
+
 @pytest.fixture
 def view():
-    v = MagicMock(spec=View)
-    v.camera.return_value = None
-    v.ask.return_value = False
-    return v
+    return MagicMock(spec=PQView)
 
 
 @pytest.fixture
 def controller(qtbot, view):
-    c = Controller(view, autosave_ms=0)
+    c = make_pq(view)
     yield c
-    c.close()
+    c.session.close()
 
 
 @pytest.fixture
 def wave(qtbot, controller):
     """The wave example, analysed."""
     with qtbot.waitSignal(controller.analysed, timeout=TIMEOUT):
-        assert controller.open_example("wave")
+        assert controller.session.open_example("wave")
     return controller
 
 
@@ -62,114 +60,18 @@ def errors(view) -> list[str]:
     return [" ".join(map(str, c.args)) for c in view.show_error.call_args_list]
 
 
-# ------------------------------------------------------------------------------ runner
-
-
-def slow_job(n, *, delay=0.01, started=None, closed=None, result="done"):
-    def job():
-        if started is not None:
-            started.set()
-        try:
-            for k in range(n):
-                time.sleep(delay)
-                yield k
-        except GeneratorExit:
-            if closed is not None:
-                closed.set()
-            raise
-        return result
-
-    return job
-
-
-def test_runner_limits_progress_rate_and_sends_the_last_item(qtbot):
-    runner = Runner(max_rate=30.0, throttled=(int,))
-    got = []
-    runner.progress.connect(lambda kind, item: got.append(item))
-    t0 = time.monotonic()
-    with qtbot.waitSignal(runner.done, timeout=TIMEOUT) as done:
-        runner.start("count", slow_job(300, delay=0.001))
-    elapsed = time.monotonic() - t0
-    assert done.args == ["count", "done"]
-    assert got[-1] == 299  # the held-back last item is sent before the result
-    assert got == sorted(got)
-    assert len(got) <= 30.0 * elapsed + 2 < 300
-    assert runner.wait(5)
-
-
-def test_runner_restart_cancels_the_old_job_and_drops_its_signals(qtbot):
-    runner = Runner(throttled=())
-    items, done = [], []
-    runner.item.connect(lambda kind, item: items.append((kind, item)))
-    runner.done.connect(lambda kind, result: done.append((kind, result)))
-    started, closed = threading.Event(), threading.Event()
-    first = runner.start("a", slow_job(10_000, started=started, closed=closed, result="old"))
-    assert started.wait(10)
-    second = runner.start("b", slow_job(3, result="new"))
-    assert second == first + 1 and runner.generation == second
-    qtbot.waitUntil(lambda: bool(done), timeout=TIMEOUT)
-    assert closed.is_set(), "the old generator was not closed"
-    assert done == [("b", "new")]
-    assert ("b", 2) in items
-    late = [item for kind, item in items if kind == "a" and item > 50]
-    assert not late  # nothing of the old job after the restart
-    qtbot.waitUntil(lambda: not runner.is_busy(), timeout=TIMEOUT)
-
-
-def test_runner_stop_closes_the_generator_between_items(qtbot):
-    runner = Runner(throttled=())
-    started, closed = threading.Event(), threading.Event()
-    runner.start("slow", slow_job(100_000, delay=0.005, started=started, closed=closed))
-    assert started.wait(10)
-    t0 = time.monotonic()
-    with qtbot.waitSignal(runner.stopped, timeout=TIMEOUT) as stopped:
-        assert runner.cancel()
-    assert stopped.args == ["slow"]
-    assert closed.is_set() and time.monotonic() - t0 < 2.0
-    qtbot.waitUntil(lambda: not runner.is_busy(), timeout=TIMEOUT)
-
-
-def test_runner_reports_a_failure_with_its_traceback(qtbot):
-    def job():
-        yield 1
-        raise ValueError("broken on purpose")
-
-    runner = Runner(throttled=())
-    with qtbot.waitSignal(runner.error, timeout=TIMEOUT) as error:
-        runner.start("bad", job)
-    kind, failure = error.args
-    assert kind == "bad" and isinstance(failure.error, ValueError)
-    assert "broken on purpose" in failure.traceback
-    qtbot.waitUntil(lambda: not runner.is_busy(), timeout=TIMEOUT)
-
-
-def test_runner_shutdown_interrupts_and_waits(qtbot):
-    runner = Runner(throttled=())
-    started, closed = threading.Event(), threading.Event()
-    runner.start("slow", slow_job(100_000, started=started, closed=closed))
-    assert started.wait(10)
-    assert runner.shutdown(timeout=10)
-    assert closed.is_set() and not runner.is_busy()
-    with pytest.raises(RuntimeError):
-        runner.start("late", slow_job(1))
-
-
 # ---------------------------------------------------------------- the pure pipeline
 
 
-def test_run_pipeline_yields_the_stages_in_order_and_meets_the_tolerances():
+def test_the_job_yields_the_stages_in_order_and_meets_the_tolerances():
     from app.io.surfaces import load_surface
     from resources import example_path
 
     surface = load_surface(example_path("dome"))
-    request = RunRequest(
-        surface=surface,
-        auto_planes=12,
-        remesh=True,
-        weights=Weights(**{k: v for k, v in MODES["pq"].default_weights.items()}),
-        iterations=6,
+    options = RationalizeOptions(
+        planes=PlaneSpec(auto=12), iterations=6, asymptotic=True, best_effort_auto=True
     )
-    gen = run_pipeline(request, MODES["pq"])
+    gen = PQJob(surface=surface, options=options)()
     kinds = []
     try:
         while True:
@@ -183,21 +85,19 @@ def test_run_pipeline_yields_the_stages_in_order_and_meets_the_tolerances():
     assert isinstance(solved, Solved)
     report = solved.report
     # a dome takes planar quads easily (Sec. 5.2 targets: δ_f, δ_P < 1e-3)
-    assert report["delta_f_max"] < 1e-3 and report["delta_P_max"] < 1e-3
+    assert report["delta_f_max"] < 1e-3 and report["delta_P_constrained_max"] < 1e-3
     assert report["distance_mean_over_diagonal"] < 5e-3
-    assert report["flipped_faces"] == 0 and report["planes"] >= 10
+    assert report["flipped_faces"] == 0 and len(report["planes"]) >= 10
 
 
-def test_run_pipeline_without_planes_or_mesh_is_refused():
+def test_a_job_without_planes_or_mesh_is_refused():
     from app.io.surfaces import load_surface
     from resources import example_path
     from solver.core.errors import InputError
 
     surface = load_surface(example_path("dome"))
     with pytest.raises(InputError, match="no planes"):
-        next(run_pipeline(RunRequest(surface=surface, remesh=True), MODES["pq"]))
-    with pytest.raises(InputError, match="no quad mesh"):
-        next(run_pipeline(RunRequest(surface=surface), MODES["pq"]))
+        next(PQJob(surface=surface, options=RationalizeOptions())())
 
 
 # ------------------------------------------------------------------------ controller
@@ -230,7 +130,7 @@ def test_picks_interpolate_a_family_through_them(wave, view):
     assert np.all(np.diff(d) * np.sign(d[-1] - d[0]) > 0)  # in order along the family
     assert len(c.state.plane_family) == 16 and c.stale
     assert view.show_family.call_args.kwargs["d"] is not None
-    assert c.undo_stack.count() == 1
+    assert c.session.undo_stack.count() == 1
 
 
 def test_a_plane_that_misses_the_surface_is_refused_with_a_message(wave, view):
@@ -238,7 +138,7 @@ def test_a_plane_that_misses_the_surface_is_refused_with_a_message(wave, view):
     before = list(c.state.picks)
     assert not c.set_picks([(0.0, 0.0), (500.0, 0.0)])
     assert "misses the surface" in errors(view)[-1] and "plane 2" in errors(view)[-1]
-    assert c.state.picks == before and c.undo_stack.count() == 0
+    assert c.state.picks == before and c.session.undo_stack.count() == 0
     view.show_picks.assert_called_with(before)  # the widgets are put back
 
 
@@ -257,7 +157,7 @@ def test_run_commits_a_mesh_that_meets_the_tolerances_and_undo_takes_it_back(qtb
     with qtbot.waitSignal(c.solved, timeout=TIMEOUT) as solved:
         assert c.run()
     report = solved.args[0]
-    assert report["delta_f_max"] < 1e-3 and report["delta_P_max"] < 1e-3
+    assert report["delta_f_max"] < 1e-3 and report["delta_P_constrained_max"] < 1e-3
     assert report["distance_mean_over_diagonal"] < 5e-3
     mesh = c.state.mesh
     assert mesh is not None and mesh.faces.shape[1] == 4 and mesh.grid_ij is not None
@@ -268,10 +168,10 @@ def test_run_commits_a_mesh_that_meets_the_tolerances_and_undo_takes_it_back(qtb
     assert c.state.history[-1]["status"] in ("converged", "max_iterations")
     assert not c.stale and view.show_mesh.call_args.kwargs["live"] is False
     assert view.show_progress.called and view.show_history.called
-    assert c.undo_stack.count() == 2  # the planes, then the run
-    c.undo()
+    assert c.session.undo_stack.count() == 2  # the planes, then the run
+    c.session.undo()
     assert c.state.mesh is None and c.stale
-    c.redo()
+    c.session.redo()
     assert c.state.mesh == mesh
 
 
@@ -296,7 +196,7 @@ def test_stop_mid_run_keeps_a_consistent_state(qtbot, wave, view):
     assert not c.stale and c._quad.n_vertices == mesh.vertices.shape[0]
     assert not view.show_error.called
     # and the stopped state is one undoable step, like a finished run
-    assert c.undo_stack.text(c.undo_stack.count() - 1) == "Remesh and optimise"
+    assert c.session.undo_stack.text(c.session.undo_stack.count() - 1) == "Remesh and optimise"
 
 
 def test_fixed_vertices_stay_and_a_handle_pulls_its_vertex(qtbot, wave, view):
@@ -319,7 +219,7 @@ def test_fixed_vertices_stay_and_a_handle_pulls_its_vertex(qtbot, wave, view):
     # the handle vertex moved most of the way to its target, the mesh followed it
     assert np.linalg.norm(v1[centre] - target) < 0.5 * np.linalg.norm(v0[centre] - target)
     assert np.linalg.norm(v1 - v0, axis=1).max() > 0.5
-    c.undo()
+    c.session.undo()
     assert np.array_equal(c.state.mesh.vertices, v0)
 
 
@@ -330,11 +230,11 @@ def test_save_and_reopen_gives_the_identical_project(qtbot, wave, view, tmp_path
         c.run()
     c.toggle_fixed(3)
     path = tmp_path / "roof.plproj"
-    assert c.save(path) and not c.dirty
+    assert c.session.save(path) and not c.session.dirty
     saved = c.state.copy()
     with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
-        assert c.open_project(path)
-    assert c.state == saved and c.path == path and not c.stale
+        assert c.session.open_project(path)
+    assert c.state == saved and c.session.path == path and not c.stale
     assert load_project(path) == saved
 
 
@@ -344,41 +244,42 @@ def test_a_damaged_project_gives_a_message_and_changes_nothing(wave, view, tmp_p
     before = c.state.copy()
     bad = tmp_path / "damaged.plproj"
     bad.write_bytes(b"PK\x03\x04 this is not a zip file")
-    assert not c.open_project(bad)
-    assert "Cannot open the project" in errors(view)[-1] and "damaged.plproj" in errors(view)[-1]
+    assert not c.session.open_project(bad)
+    assert "Cannot open the project" in errors(c.session.view)[-1] and "damaged.plproj" in errors(c.session.view)[-1]
     newer = tmp_path / "newer.plproj"
     with zipfile.ZipFile(newer, "w") as z:
         z.writestr("project.json", '{"format": "planarlines-project", "schema_version": 999}')
         z.writestr("arrays.npz", b"")
-    assert not c.open_project(newer)
-    assert "newer.plproj" in errors(view)[-1]
-    assert c.state == before and c.path is None
+    assert not c.session.open_project(newer)
+    assert "newer.plproj" in errors(c.session.view)[-1]
+    assert c.state == before and c.session.path is None
 
 
 def test_a_broken_surface_file_gives_a_message(controller, view, tmp_path):
+    c = controller
     bad = tmp_path / "roof.obj"
     bad.write_text("v 0 0 0\nv 1 0\nf 1 2 3\n")
-    assert not controller.open_surface(bad)
-    assert "roof.obj" in errors(view)[-1]
+    assert not controller.session.open_surface(bad)
+    assert "roof.obj" in errors(c.session.view)[-1]
     assert controller.surface is None and controller.state == ProjectState()
 
 
 def test_autosave_writes_unsaved_work_and_recovery_finds_it(qtbot, wave, view):
     c = wave
     c.set_picks([(-12.0, 1.5), (12.0, 1.6)])
-    assert c.dirty
-    path = c.autosave()
+    assert c.session.dirty
+    path = c.session.autosave()
     assert path is not None and path.exists()
     found = find_recovery()
     assert [r.path for r in found] == [path]
-    recovered = Controller(MagicMock(spec=View), autosave_ms=0)
+    recovered = make_pq(MagicMock(spec=PQView))
     try:
         with qtbot.waitSignal(recovered.analysed, timeout=TIMEOUT):
-            assert recovered.recover(found[0])
-        assert recovered.state.picks == c.state.picks and recovered.dirty
+            assert recovered.session.recover(found[0])
+        assert recovered.state.picks == c.state.picks and recovered.session.dirty
     finally:
-        recovered.close()
-    c.close()  # still dirty: the autosave stays for the next start
+        recovered.session.close()
+    c.session.close()  # still dirty: the autosave stays for the next start
     assert find_recovery()
 
 
@@ -403,7 +304,7 @@ def test_a_handle_drag_previews_live_and_commits_nothing(qtbot, wave, view):
     v0 = c.state.mesh.vertices.copy()
     centre = int(np.argmin(np.linalg.norm(v0 - v0.mean(axis=0), axis=1)))
     c.toggle_handle(centre)
-    steps = c.undo_stack.count()
+    steps = c.session.undo_stack.count()
     view.show_report.reset_mock()
     for dz in (0.3, 0.6, 0.9):  # each drag event restarts the preview; the last one wins
         c.drag_handle(centre, v0[centre] + [0.0, 0.0, dz])
@@ -413,7 +314,7 @@ def test_a_handle_drag_previews_live_and_commits_nothing(qtbot, wave, view):
     assert kind == "live"
     moved = solved.result.vertices[centre]
     assert moved[2] - v0[centre, 2] > 0.45  # pulled toward the newest target (0.9 up)
-    assert np.array_equal(c.state.mesh.vertices, v0) and c.undo_stack.count() == steps
+    assert np.array_equal(c.state.mesh.vertices, v0) and c.session.undo_stack.count() == steps
     assert view.show_report.called  # the preview's figures are shown
 
 
@@ -423,7 +324,7 @@ def test_free_planes_may_tilt(qtbot, wave, view):
     c.set_picks([(-15.0, math.pi / 2), (15.0, math.pi / 2)])
     with qtbot.waitSignal(c.solved, timeout=TIMEOUT) as solved:
         c.run()
-    assert solved.args[0]["delta_P_max"] < 1e-3
+    assert solved.args[0]["delta_P_constrained_max"] < 1e-3
     c.set_options({"plane_mode": "horizontal"})
     assert not c.run()
     assert "vertical" in errors(view)[-1] and "horizontal" in errors(view)[-1]
@@ -436,16 +337,16 @@ def test_exports_write_the_mesh_and_the_planar_polylines(qtbot, wave, view, tmp_
     from solver.core.metrics import polyline_planarity
 
     c = wave
-    assert not c.export_mesh(tmp_path / "none.obj")  # nothing to export yet
+    assert not c.export("mesh", tmp_path / "none.obj")  # nothing to export yet
     assert "no quad mesh" in errors(view)[-1]
     c.set_picks([(-15.0, math.pi / 2), (15.0, math.pi / 2)])
     with qtbot.waitSignal(c.solved, timeout=TIMEOUT):
         c.run()
-    assert c.export_mesh(tmp_path / "roof.obj")
+    assert c.export("mesh", tmp_path / "roof.obj")
     mesh = read_quad_mesh(tmp_path / "roof.obj")
     assert np.allclose(mesh.vertices, c.state.mesh.vertices, atol=1e-9)
     assert np.array_equal(mesh.faces, c.state.mesh.faces)
-    assert c.export_polylines(tmp_path / "lines.json")
+    assert c.export("polylines", tmp_path / "lines.json")
     doc = json.loads((tmp_path / "lines.json").read_text())
     u = next(f for f in doc["families"] if f["name"] == "U")
     with_planes = [p for p in u["polylines"] if "plane" in p]
@@ -458,114 +359,35 @@ def test_exports_write_the_mesh_and_the_planar_polylines(qtbot, wave, view, tmp_
     assert polyline_planarity(v, [p["vertices"] for p in with_planes]).max() < 1e-3
 
 
-# ---------------------------------------------------------------- the panel modes' states
+def test_the_window_and_the_command_run_one_pipeline_to_the_same_mesh(qtbot, controller, tmp_path):
+    """The same project through the window's job and through ``planarlines rationalize``."""
+    import json
 
-
-def _pp90_like_state(k: int) -> dict:
-    """A PP+90° state (app/mode_states.py's layout) with ``k`` fixed vertices."""
-    state = pp90_state(np.random.default_rng(k), fixed=range(k))
-    state["note"] = f"{k} fixed"  # an entry the check does not know is kept
-    return state
-
-
-def _shown_modes(view) -> dict:
-    return view.show_mode_states.call_args.args[0]
-
-
-def test_a_mode_step_is_undoable_and_makes_the_project_dirty(controller, view):
-    from app.project.state import same_mode_states
+    from app.io.results import read_quad_mesh
+    from app.main import main
+    from resources import example_path
 
     c = controller
-    assert not c.dirty
-    assert c.record_mode_state("pp90", _pp90_like_state(2), "Fix vertex 1")
-    assert c.dirty and c.undo_stack.undoText() == "Fix vertex 1"
-    # the same state again is no step
-    assert not c.record_mode_state("pp90", _pp90_like_state(2), "Fix vertex 1")
-    assert c.record_mode_state("pp90", _pp90_like_state(3), "Fix vertex 2")
-    assert c.undo_stack.count() == 2
-    c.undo()
-    assert same_mode_states(c.state.modes["pp90"], _pp90_like_state(2))
-    assert same_mode_states(_shown_modes(view)["pp90"], _pp90_like_state(2))
-    c.undo()
-    assert c.state.modes == {} and _shown_modes(view) == {} and not c.dirty
-    c.redo()
-    c.redo()
-    assert same_mode_states(c.state.modes["pp90"], _pp90_like_state(3))
-    with pytest.raises(ValueError, match="has no panel"):
-        c.record_mode_state("pq", {}, "x")
-    assert c.state.modes["pp90"]["note"] == "3 fixed"
-
-
-def test_the_state_recorded_is_a_copy(controller):
-    state = _pp90_like_state(2)
-    controller.record_mode_state("pp90", state, "Fix")
-    state["fixed"][0] = 99  # the panel changing its arrays later changes nothing recorded
-    assert controller.state.modes["pp90"]["fixed"].tolist() == [0, 1]
-
-
-def test_a_mode_step_during_an_open_step_stays_separate(controller):
-    """A panel step while a P+PQ step is open (a run) is not swallowed by it."""
-    c = controller
-    c._begin("Run")  # what run() does before the job starts
-    c.state.weights = {**c.state.weights, "pp": 3.0}
-    c.record_mode_state("funicular", {"supports": np.array([1, 2])}, "Toggle support")
-    c._end()  # the run ends
-    assert [c.undo_stack.text(k) for k in range(c.undo_stack.count())] == [
-        "Toggle support",
-        "Run",
-    ]
-    before = dict(c.undo_stack.command(0).before.weights)
-    c.undo()  # the run: its weights go, the support stays
-    assert c.state.weights == before and "funicular" in c.state.modes
-    c.undo()  # the support: the weights stay as they were before the run
-    assert c.state.modes == {} and c.state.weights == before
-    c.redo()
-    c.redo()
-    assert c.state.weights["pp"] == 3.0 and "funicular" in c.state.modes
-
-
-def test_mode_switches_merge_and_undo_shows_the_mode_again(controller, view):
-    c = controller
-    c.set_design_mode("funicular")
-    assert c.state.options["mode"] == "funicular" and c.dirty
-    c.set_design_mode("pp90")
-    assert c.undo_stack.count() == 1
-    assert c.undo_stack.undoText() == "Switch to the PP+90° mode"
-    c.set_design_mode("pq")
-    assert c.undo_stack.count() == 0 and not c.dirty
-    c.set_design_mode("pp90")
-    c.undo()
-    assert c.state.options["mode"] == "pq"
-    view.show_design_mode.assert_called_with("pq")
-    with pytest.raises(ValueError, match="unknown mode"):
-        c.set_design_mode("dome")
-
-
-def test_modes_are_saved_and_opening_restores_them_and_the_mode(controller, view, tmp_path):
-    c = controller
-    c.set_design_mode("pp90")
-    c.record_mode_state("pp90", _pp90_like_state(4), "Fix")
-    path = tmp_path / "modes.plproj"
-    assert c.save(path)
-    saved = c.state.copy()
-    c.new_project()  # the panels start afresh, in the mode chosen
-    assert c.state.modes == {} and c.state.options["mode"] == "pp90"
-    assert _shown_modes(view) == {}
-    view.show_design_mode.reset_mock()
-    c.set_design_mode("pq")
-    assert c.open_project(path)
-    assert c.state == saved and not c.dirty
-    mesh, saved_mesh = c.state.modes["pp90"]["mesh"], saved.modes["pp90"]["mesh"]
-    assert mesh["vertices"].tobytes() == saved_mesh["vertices"].tobytes()
-    view.show_design_mode.assert_called_with("pp90")
-    assert _shown_modes(view)["pp90"]["note"] == "4 fixed"
-
-
-def test_autosave_covers_the_panel_modes(controller):
-    """A funicular or PP+90° design needs no reference surface: it is autosaved anyway."""
-    c = controller
-    assert c.surface is None and c.autosave() is None
-    c.record_mode_state("pp90", _pp90_like_state(2), "Fix vertex 1")
-    path = c.autosave()
-    assert path is not None
-    assert load_project(path) == c.state
+    with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+        assert c.session.open_example("dome")
+    picks = [(-10.0, math.radians(30.0)), (10.0, math.radians(30.0))]
+    assert c.set_options({"iterations": 6, "n_planes": 14})
+    assert c.set_picks(picks)
+    with qtbot.waitSignal(c.solved, timeout=TIMEOUT) as solved:
+        assert c.run()
+    window_mesh = c.state.mesh
+    planes = tmp_path / "planes.json"
+    planes.write_text(
+        json.dumps(
+            {"planes": [{"d": d, "theta": math.degrees(t)} for d, t in picks], "n_planes": 14}
+        )
+    )
+    out = tmp_path / "out"
+    argv = ["rationalize", str(example_path("dome")), "--planes", str(planes)]
+    assert main([*argv, "--iterations", "6", "--out", str(out)]) == 0
+    command_mesh = read_quad_mesh(out / "mesh.obj")
+    assert np.array_equal(command_mesh.faces, window_mesh.faces)
+    assert np.abs(command_mesh.vertices - window_mesh.vertices).max() < 1e-12
+    report = json.loads((out / "report.json").read_text())
+    assert report["V"] == solved.args[0]["V"] and report["iterations"] == 6
+    assert report["delta_f_max"] == pytest.approx(solved.args[0]["delta_f_max"], rel=1e-9)

@@ -30,7 +30,7 @@ from app.project.files import (
 )
 from app.project.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState
 
-DATA = Path(__file__).resolve().parents[1] / "data"
+DATA = Path(__file__).resolve().parents[2] / "data"
 
 
 def _golden_module():
@@ -511,7 +511,7 @@ def test_two_untitled_sessions_do_not_overwrite_each_other():
 
 
 def _with_modes(rng) -> ProjectState:
-    from tests.app.mode_samples import funicular_state, pp90_state
+    from tests.app.gui.mode_samples import funicular_state, pp90_state
 
     state = random_state(rng)
     state.modes = {"funicular": funicular_state(rng), "pp90": pp90_state(rng)}

@@ -1,6 +1,6 @@
-"""Make the stored reference image of the fixed 3D scene (tests/render/data/scene.png).
+"""Make the stored reference image of the fixed 3D scene (tests/app/scene/data/scene.png).
 
-    xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python -m tests.render.make_reference
+    xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python -m tests.app.scene.make_reference
 
 The scene is built from closed forms only (no solver run), with the layer functions of
 :mod:`app.scene_gui` that the window uses: the hyperbolic paraboloid z = (x² − y²) / c as

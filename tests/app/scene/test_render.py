@@ -14,10 +14,10 @@ import pytest
 from PySide6.QtCore import QEvent, QPoint, Qt
 from PySide6.QtWidgets import QApplication, QMessageBox
 
-from tests.render.make_reference import REFERENCE, render_scene
+from tests.app.scene.make_reference import REFERENCE, render_scene
 
 pv = pytest.importorskip("pyvista")
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 EXE = Path(sys.executable).with_name("planarlines")
 # pyvista.compare_images error (vtkImageDifference, thresholded): 0 for the same render here;
 # a changed colour map range gives about 600, a changed polyline palette about 1400.
@@ -79,19 +79,20 @@ def test_every_dock_and_the_3d_view_show_content(qtbot, quiet_dialogs):
         window.resize(1600, 1000)
         window.show()
         qtbot.waitExposed(window)
-        with qtbot.waitSignal(window.controller.analysed, timeout=90_000):
-            window.controller.open_example("wave")
-        with qtbot.waitSignal(window.controller.solved, timeout=90_000):
-            window.controller.run()  # no picks: the planes are chosen automatically
+        with qtbot.waitSignal(window.pq.analysed, timeout=90_000):
+            window.session.open_example("wave")
+        with qtbot.waitSignal(window.pq.solved, timeout=90_000):
+            window.pq.run()  # no picks: the planes are chosen automatically
         window.viewport.render()
         QApplication.processEvents()
         shot = image_array(window.grab().toImage())
         ratio = shot.shape[1] / window.width()
+        docks = window.mode("pq").docks
         parts = {
-            "planes": window.planes_dock,
-            "warnings": window.warnings_dock,
-            "solver": window.solver_dock,
-            "energies": window.energy_dock,
+            "planes": docks["planesDock"],
+            "warnings": docks["warningsDock"],
+            "solver": docks["solverDock"],
+            "energies": docks["energyDock"],
             "3d view": window.viewport.plotter.interactor,
         }
         for name, widget in parts.items():

@@ -5,46 +5,10 @@ import pytest
 
 from solver.core.errors import InputError
 from solver.core.planes import vertical_normal
-from solver.core.surface import TriangleSurface
 from solver.pq.conjugate import conjugate_angle, conjugate_directions
-from solver.pq.curvature import SurfaceCurvature, height_field_curvature
+from solver.pq.curvature import SurfaceCurvature
 from solver.pq.quality import alpha_for_planes, conjugate_angle_closed_form, face_alpha, quality_map
-
-
-def height_field(f, n=31, half=1.0):
-    """A triangulated grid over [-half, half]^2 lifted by z = f(x, y)."""
-    x, y = np.meshgrid(np.linspace(-half, half, n), np.linspace(-half, half, n))
-    v = np.column_stack([x.ravel(), y.ravel(), f(x, y).ravel()])
-    i, j = np.meshgrid(np.arange(n - 1), np.arange(n - 1))
-    a = (j * n + i).ravel()
-    faces = np.concatenate(
-        [np.column_stack([a, a + 1, a + n + 1]), np.column_stack([a, a + n + 1, a + n])]
-    )
-    return TriangleSurface(v, faces)
-
-
-def saddle(n=31, c=2.0):
-    """z = (x² − y²) / c with its exact curvature at the face barycentres."""
-    surface = height_field(lambda x, y: (x * x - y * y) / c, n)
-    b = surface.barycenters
-    x, y = b[:, 0], b[:, 1]
-    one = np.ones_like(x)
-    curv = height_field_curvature(
-        b[:, :2], 2 * x / c, -2 * y / c, 2 / c * one, 0 * one, -2 / c * one, z=(x * x - y * y) / c
-    )
-    return surface, curv
-
-
-def dome(n=31, a=3.0):
-    """The elliptic paraboloid z = −(x² + y²) / a with exact curvature."""
-    surface = height_field(lambda x, y: -(x * x + y * y) / a, n)
-    b = surface.barycenters
-    x, y = b[:, 0], b[:, 1]
-    one = np.ones_like(x)
-    curv = height_field_curvature(
-        b[:, :2], -2 * x / a, -2 * y / a, -2 / a * one, 0 * one, -2 / a * one, z=b[:, 2]
-    )
-    return surface, curv
+from tests.solver.surfaces import dome, height_field, saddle
 
 
 def test_closed_form_angle_agrees_with_conjugate_module(rng):

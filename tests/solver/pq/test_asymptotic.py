@@ -7,7 +7,7 @@ from scipy.spatial import cKDTree
 from solver.core.errors import InputError
 from solver.pq.asymptotic import asymptotic_net
 from solver.pq.curvature import height_field_curvature
-from tests.solver.test_quality import dome, height_field, saddle
+from tests.solver.surfaces import dome, height_field, saddle
 
 
 def _on_surface(points, f, tol):

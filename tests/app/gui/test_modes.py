@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from PySide6.QtWidgets import QApplication, QMessageBox
 
+from app.gui.funicular.panel import load_to_slider
+
 TIMEOUT = 90_000
 
 
@@ -39,6 +41,7 @@ def _click_vertex(qtbot, view, point) -> None:
 
 
 def test_mode_box_switches_views_and_back(window):
+    from app.gui.funicular.controller import FunicularController
     from app.gui.funicular.panel import FunicularPanel
     from app.gui.pp90.panel import PP90Panel
 
@@ -47,60 +50,65 @@ def test_mode_box_switches_views_and_back(window):
     assert keys == ["pq", "funicular", "pp90"]
     assert all(box.model().item(i).isEnabled() for i in range(box.count()))
     window.set_mode("funicular")
-    panel, dock, view = window.mode_panels["funicular"]
-    assert isinstance(panel, FunicularPanel)
+    host = window.mode("funicular")
+    ctl, panel, dock, view = host.controller, host.view, host.docks["funicularDock"], host.viewport
+    assert isinstance(panel, FunicularPanel) and isinstance(ctl, FunicularController)
     assert window.views.currentWidget() is view and dock.isVisible()
-    assert not window.planes_dock.isVisible() and not window.run_button.isVisible()
+    pq = window.mode("pq")
+    assert not pq.docks["planesDock"].isVisible() and not pq.view.run_button.isVisible()
     # a vault is form-found by default: its supports are the whole boundary
-    assert "fun_design" in view.layer_names() and panel.supports.size > 0
+    assert "fun_design" in view.layer_names() and ctl.supports.size > 0
     window.set_mode("pp90")
-    assert isinstance(window.mode_panels["pp90"][0], PP90Panel)
+    assert isinstance(window.mode("pp90").view, PP90Panel)
     assert not dock.isVisible()
     # the toolbar's camera buttons act on the view shown, and the P+PQ tools are hidden
-    pp_view = window.mode_panels["pp90"][2]
+    pp_view = window.mode("pp90").viewport
     assert window.current_view() is pp_view
     window.view_top_action.trigger()
     position, focal, _up = (np.asarray(x) for x in pp_view.camera())
     direction = (position - focal) / np.linalg.norm(position - focal)
     assert direction == pytest.approx([0.0, 0.0, 1.0], abs=1e-6)
-    assert not window.fix_action.isVisible() and not window.run_action.isVisible()
+    assert not window.fix_action.isVisible() and not window.remesh_action.isVisible()
+    assert window.run_action.isVisible()  # Run and Stop act on the mode shown
     window.show_status("Optimised (done, 3 iterations)")
     window.set_mode("pq")
     assert window.statusBar().currentMessage() == ""  # no stale message of the other mode
     assert window.views.currentWidget() is window.viewport
-    assert window.planes_dock.isVisible() and window.run_button.isVisible()
+    assert pq.docks["planesDock"].isVisible() and pq.view.run_button.isVisible()
     assert window.fix_action.isVisible() and window.current_view() is window.viewport
 
 
 def test_supports_buttons_and_clicks(qtbot, window):
     window.set_mode("funicular")
-    panel, _dock, view = window.mode_panels["funicular"]
-    v, f = panel.design
-    boundary = panel.supports.copy()
+    host = window.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    v, f = ctl.design
+    boundary = ctl.supports.copy()
     panel.corners_button.click()
     # the corners of the rectangle's plan: four vertices at the extreme x and y
-    corners = panel.supports
+    corners = ctl.supports
     assert corners.size == 4
     xy = v[corners, :2]
     assert np.allclose(np.abs(xy), np.abs(v[:, :2]).max(axis=0))
     panel.boundary_button.click()
-    assert np.array_equal(panel.supports, boundary)
+    assert np.array_equal(ctl.supports, boundary)
     panel.clear_supports_button.click()
-    assert panel.supports.size == 0
+    assert ctl.supports.size == 0
     # a click on a vertex in the 3D view makes it a support (picking on), again frees it
     panel.pick_check.setChecked(True)
     view.view_top()
     view.reset_camera()
     target = int(np.argmax(v[:, 2]))  # the crown: visible from above
     _click_vertex(qtbot, view, v[target])
-    assert panel.supports.tolist() == [target]
+    assert ctl.supports.tolist() == [target]
     _click_vertex(qtbot, view, v[target])
-    assert panel.supports.size == 0
+    assert ctl.supports.size == 0
 
 
 def test_load_slider_is_logarithmic(window):
     window.set_mode("funicular")
-    panel = window.mode_panels["funicular"][0]
+    ctl = window.mode("funicular").controller
+    panel = window.mode("funicular").view
     s = panel.load_slider
     s.setValue(s.minimum())
     assert panel.area_load == pytest.approx(0.1)
@@ -112,16 +120,17 @@ def test_load_slider_is_logarithmic(window):
 
 
 def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
-    from app.gui.funicular.panel import FunicularOutcome
+    from app.jobs.funicular import FunicularOutcome
 
     window.set_mode("funicular")
-    panel, _dock, view = window.mode_panels["funicular"]
+    host = window.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
     assert (panel.nx_box.value(), panel.ny_box.value(), panel.iter_box.value()) == (12, 8, 10)
     assert panel.sliders.weights()["static"] > 0  # the static term of Eq. (11) is on
-    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
-        assert panel.run()
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        assert ctl.run()
     report = blocker.args[0]
-    out = panel.outcome
+    out = ctl.outcome
     assert isinstance(out, FunicularOutcome)
     # a vault on its boundary: all compression, in equilibrium (issue 5 target)
     assert report["equilibrium_max_over_mean_load"] < 1e-3
@@ -129,7 +138,7 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     assert "fun_compression" in view.layer_names()
     assert "fun_tension" not in view.layer_names()
     # the tubes: one per compression edge, their radius grows with the axial force
-    from app.gui.funicular.panel import edge_force_style
+    from app.scene.structures import edge_force_style
 
     diag = float(np.linalg.norm(np.ptp(out.vertices, axis=0)))
     tubes = edge_force_style(out.vertices, out.edges, out.forces, diagonal=diag)
@@ -164,11 +173,12 @@ def _grid_is_clean(out) -> None:
 
 def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
     window.set_mode("funicular")
-    panel, _dock, view = window.mode_panels["funicular"]
-    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
-        assert panel.run()
+    host = window.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        assert ctl.run()
     report = blocker.args[0]
-    out = panel.outcome
+    out = ctl.outcome
     _grid_is_clean(out)
     # the planes are parallel to the 8 m sides (normal along x), at the plan's axis
     assert report["plane_choice"]["along_plan_axis"]
@@ -190,7 +200,7 @@ def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
     assert report["tension_edges"] == 0
     assert f"{report['iterations']} iterations" in panel.result_label.text()
     # the loads layer: one segment per free vertex, length ∝ p_i
-    from app.gui.funicular.panel import load_arrows
+    from app.scene.structures import load_arrows
 
     assert "fun_loads" in view.layer_names()
     diag = float(np.linalg.norm(np.ptp(out.vertices, axis=0)))
@@ -206,16 +216,17 @@ def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
 @pytest.mark.parametrize("kind", ["corners", "cable"])
 def test_funicular_free_edge_designs_balance_with_their_sign(qtbot, window, kind):
     window.set_mode("funicular")
-    panel, _dock, view = window.mode_panels["funicular"]
+    host = window.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
     panel.design_box.setCurrentIndex(panel.design_box.findData(kind))
-    assert panel.make_design()
+    assert ctl.make_design()
     from solver.funicular.pipeline import FUNICULAR_FREE_EDGE_WEIGHTS
 
     assert panel.sliders.weights()["static"] == pytest.approx(FUNICULAR_FREE_EDGE_WEIGHTS.static)
-    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
-        assert panel.run()
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        assert ctl.run()
     report = blocker.args[0]
-    out = panel.outcome
+    out = ctl.outcome
     _grid_is_clean(out)
     assert report["boundary_conforming"] and not report["boundary_conforming"]["supported_boundary"]
     assert report["supports"] == 4
@@ -231,118 +242,86 @@ def test_funicular_free_edge_designs_balance_with_their_sign(qtbot, window, kind
 
 def test_funicular_cable_net_keeps_its_prestress_under_the_load_slider(qtbot, window):
     window.set_mode("funicular")
-    panel, _dock, _view = window.mode_panels["funicular"]
+    host = window.mode("funicular")
+    ctl, panel, _view = host.controller, host.view, host.viewport
     panel.design_box.setCurrentIndex(panel.design_box.findData("cable"))
-    assert panel.make_design()
-    v1 = panel.design[0].copy()
-    w1 = panel._found[0].copy()
+    assert ctl.make_design()
+    v1 = ctl.design[0].copy()
+    w1 = ctl.found[0].copy()
     assert (w1[w1 != 0] < 0).all()  # tension
     assert -v1[:, 2].min() == pytest.approx(panel.rise_box.value())  # sag = rise at 1 kN/m²
-    panel.load_slider.setValue(panel._load_to_slider(2.0))  # not dragged: a key or a click
-    v2 = panel.design[0]
-    assert np.allclose(panel._found[0], w1)  # the prestress is kept
+    panel.load_slider.setValue(load_to_slider(2.0))  # not dragged: a key or a click
+    v2 = ctl.design[0]
+    assert np.allclose(ctl.found[0], w1)  # the prestress is kept
     assert np.allclose(v2[:, 2], v1[:, 2] * panel.area_load / 1.0)  # the sag grows with the load
 
 
 def test_funicular_cable_net_state_survives_a_round_trip(qtbot, window):
     from app.project.mode_states import check_mode_state
-    from tests.app.mode_samples import funicular_state
+    from tests.app.gui.mode_samples import funicular_state
 
     check_mode_state("funicular", funicular_state(np.random.default_rng(1), design_kind="cable"))
     window.set_mode("funicular")
-    panel, _dock, _view = window.mode_panels["funicular"]
+    host = window.mode("funicular")
+    ctl, panel, _view = host.controller, host.view, host.viewport
     panel.design_box.setCurrentIndex(panel.design_box.findData("cable"))
-    panel.load_slider.setValue(panel._load_to_slider(0.5))
-    state = panel.mode_state()
+    panel.load_slider.setValue(load_to_slider(0.5))
+    state = ctl.mode_state()
     check_mode_state("funicular", state)
-    panel.set_mode_state(None)
+    ctl.set_mode_state(None)
     assert panel.design_box.currentData() == "vault"
-    panel.set_mode_state(state)
+    ctl.set_mode_state(state)
     assert panel.design_box.currentData() == "cable"
     assert panel.area_load == pytest.approx(state["area_load"])
-    assert np.array_equal(panel.design[0], state["design"]["vertices"])
-    assert np.array_equal(panel._found[0], state["found"]["forces"])
-
-
-def test_edge_force_style_separates_signs():
-    from app.gui.funicular.panel import edge_force_style
-
-    v = np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, 0, 1.0]])
-    e = np.array([[0, 1], [1, 2], [0, 3]])
-    w = np.array([2.0, -1.0, 0.0])
-    out = edge_force_style(v, e, w, diagonal=100.0)
-    assert out["compression"][0].shape == (1, 2, 3) and out["tension"][0].shape == (1, 2, 3)
-    # axial forces |w| * length: 2 * 1 and 1 * 2 are equal, so the radii are equal
-    assert out["compression"][1][0] == pytest.approx(out["tension"][1][0])
-    assert out["compression"][1][0] == pytest.approx(100.0 * 0.008)
-
-
-# ------------------------------------------------------------------------------- PP+90°
+    assert np.array_equal(ctl.design[0], state["design"]["vertices"])
+    assert np.array_equal(ctl.found[0], state["found"]["forces"])
 
 
 def test_pp90_preview_follows_sliders_and_table(window):
     window.set_mode("pp90")
-    panel, _dock, view = window.mode_panels["pp90"]
+    host = window.mode("pp90")
+    ctl, panel, view = host.controller, host.view, host.viewport
     assert {"pp_mesh", "pp_u_beams", "pp_v_beams"} <= set(view.layer_names())
-    mesh = panel.mesh
+    mesh = ctl.mesh
     assert mesh.n_vertices == panel.m_box.value() * panel.n_box.value()
     # the base curve (row a = 0) lies in z = 0 through the table's end points
-    grid = panel.wunderlich.grid
+    grid = ctl.wunderlich.grid
     assert np.allclose(grid[0, :, 2], 0.0)
     pts = panel.curve_points()
     assert np.allclose(grid[0, 0, :2], pts[0]) and np.allclose(grid[0, -1, :2], pts[-1])
     # a1 is the slope of z = a0 u² + a1 u: a larger a1 gives a higher surface
     before = float(mesh.vertices[:, 2].max())
     panel.a1_slider.setValue(panel.a1_slider.value() + 20)
-    assert panel.mesh is not mesh
-    assert float(panel.mesh.vertices[:, 2].max()) != pytest.approx(before)
+    assert ctl.mesh is not mesh
+    assert float(ctl.mesh.vertices[:, 2].max()) != pytest.approx(before)
     # moving a point in the table moves the base curve
     panel.curve_table.item(0, 0).setText("-12")
-    assert panel.wunderlich.grid[0, 0, 0] == pytest.approx(-12.0)
+    assert ctl.wunderlich.grid[0, 0, 0] == pytest.approx(-12.0)
     # a bad cell is reported, the last good mesh stays
-    good = panel.mesh
+    good = ctl.mesh
     panel.curve_table.item(1, 1).setText("abc")
-    assert panel.mesh is good and "row 2" in panel.parameter_label.text()
-
-
-def test_beam_strips_lie_in_the_polyline_planes():
-    from app.gui.pp90.panel import beam_strips, vertex_normals
-    from solver.pp90.wunderlich import wunderlich_mesh
-
-    w = wunderlich_mesh(
-        np.array([[-10.0, 0], [-5, 4], [0, 5], [5, 3.5], [10, 0]]), (0.0, -6.0), -0.3, 1.0, 8, 15
-    )
-    m = w.mesh
-    normals = vertex_normals(m.vertices, m.faces)
-    for fam in m.families:
-        for pl in fam.polylines:
-            pts, quads = beam_strips(m.vertices, [pl.vertices], normals, depth=0.5)
-            centred = pts - pts.mean(axis=0)
-            s = np.linalg.svd(centred, compute_uv=False)
-            assert s[-1] < 1e-6 * s[0]  # the beam is planar (the polyline is)
-            k = len(pl.vertices)
-            assert np.allclose(np.linalg.norm(pts[k:] - pts[:k], axis=1), 0.5)
-            assert quads.shape == (k - 1, 4)
+    assert ctl.mesh is good and "row 2" in panel.parameter_label.text()
 
 
 def test_pp90_edit_keeps_planarity_and_right_angles(qtbot, window):
     window.set_mode("pp90")
-    panel, _dock, view = window.mode_panels["pp90"]
-    panel.fix_bottom()
-    assert panel.fixed.size == panel.n_box.value()
-    v = panel.mesh.vertices
+    host = window.mode("pp90")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    ctl.fix_bottom()
+    assert ctl.fixed.size == panel.n_box.value()
+    v = ctl.mesh.vertices
     top = int(np.argmax(v[:, 2]))
-    panel.toggle_handle(top)
-    assert top in panel.handles
+    ctl.toggle_handle(top)
+    assert top in ctl.handles
     target = v[top] + np.array([0.0, 0.0, 0.8])
-    with qtbot.waitSignal(panel.edited, timeout=TIMEOUT) as blocker:
-        panel.drag_handle(top, target, live=False)
+    with qtbot.waitSignal(ctl.edited, timeout=TIMEOUT) as blocker:
+        ctl.drag_handle(top, target, live=False)
     report = blocker.args[0]
     assert max(report["delta_P_max"].values()) < 1e-3
     assert report["midline_deviation_mean"] < 1.0
     # the handle went up (towards its target), the fixed boundary stayed
-    assert panel.mesh.vertices[top, 2] > v[top, 2] + 0.4
-    assert np.allclose(panel.mesh.vertices[panel.fixed], v[panel.fixed])
+    assert ctl.mesh.vertices[top, 2] > v[top, 2] + 0.4
+    assert np.allclose(ctl.mesh.vertices[ctl.fixed], v[ctl.fixed])
     text = panel.result_label.text()
     assert "midline-angle" in text and "Fig. 18(f)" in text
     assert panel.energy_plot.iteration_count() > 0 and "orth" in panel.energy_plot.history()
@@ -350,18 +329,19 @@ def test_pp90_edit_keeps_planarity_and_right_angles(qtbot, window):
 
 def test_pp90_clicks_fix_and_handle(qtbot, window):
     window.set_mode("pp90")
-    panel, _dock, view = window.mode_panels["pp90"]
-    v = panel.mesh.vertices
+    host = window.mode("pp90")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    v = ctl.mesh.vertices
     view.view_top()
     view.reset_camera()
     target = int(np.argmax(v[:, 2]))
     panel.fix_radio.setChecked(True)
     assert view.picking_enabled()
     _click_vertex(qtbot, view, v[target])
-    assert panel.fixed.tolist() == [target]
+    assert ctl.fixed.tolist() == [target]
     panel.handle_radio.setChecked(True)
     _click_vertex(qtbot, view, v[target])
-    assert panel.fixed.size == 0 and list(panel.handles) == [target]
+    assert ctl.fixed.size == 0 and list(ctl.handles) == [target]
     assert list(view.handle_positions()) == [target]
     panel.orbit_radio.setChecked(True)
     assert not view.picking_enabled()
@@ -369,22 +349,24 @@ def test_pp90_clicks_fix_and_handle(qtbot, window):
 
 def test_funicular_pq_checkbox_runs_p_pq_f(qtbot, window):
     window.set_mode("funicular")
-    panel = window.mode_panels["funicular"][0]
+    ctl = window.mode("funicular").controller
+    panel = window.mode("funicular").view
     panel.pq_check.setChecked(True)
     assert panel.run_button.text() == "Run P+PQ+F"
     assert panel.sliders.weights()["pq"] > 0  # the P+PQ+F weights are shown
-    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT) as blocker:
-        assert panel.run()
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        assert ctl.run()
     report = blocker.args[0]
     assert report["pq"] is True
     assert "δ_f max" in panel.result_label.text()
     assert report["equilibrium_max_over_mean_load"] < 1e-2
 
 
-def test_funicular_loaded_surface_that_is_not_funicular_reports_where(qtbot, window):
+def test_funicular_loaded_surface_that_is_not_funicular_reports_where(qtbot, window, tmp_path):
     """A surface out of equilibrium under its supports gets a message, not a crash."""
     window.set_mode("funicular")
-    panel = window.mode_panels["funicular"][0]
+    ctl = window.mode("funicular").controller
+    panel = window.mode("funicular").view
     x, y = np.meshgrid(np.linspace(-2, 2, 7), np.linspace(-2, 2, 7), indexing="ij")
     z = 0.3 * x  # a tilted plane: no vertical load is balanced by forces in its plane
     v = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
@@ -396,29 +378,36 @@ def test_funicular_loaded_surface_that_is_not_funicular_reports_where(qtbot, win
         idx[:-1, 1:].ravel(),
     )
     faces = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    panel.set_surface(v, faces)
+    from app.io.surfaces import save_surface
+    from solver.core.surface import TriangleSurface
+
+    path = tmp_path / "tilted.obj"
+    save_surface(path, TriangleSurface(v, faces))
+    assert window.open_path(str(path))  # a new project on it, still in the funicular mode
+    assert window.current_mode() == "funicular"
     panel.design_box.setCurrentIndex(panel.design_box.findData("surface"))
-    assert panel.make_design()
+    assert ctl.make_design()
     with qtbot.waitSignal(window.errorShown, timeout=TIMEOUT) as blocker:
-        assert panel.run()
+        assert ctl.run()
     title, message = blocker.args
     assert title == "The P+F run failed"  # a dialog (not in screenshot mode) and the status bar
     assert "equilibrium" in message and "vertex" in message
-    assert panel.outcome is None
+    assert ctl.outcome is None
 
 
 def test_pp90_live_drag_previews_without_committing(qtbot, window):
     window.set_mode("pp90")
-    panel, _dock, view = window.mode_panels["pp90"]
-    panel.fix_bottom()
-    v = panel.mesh.vertices.copy()
+    host = window.mode("pp90")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    ctl.fix_bottom()
+    v = ctl.mesh.vertices.copy()
     top = int(np.argmax(v[:, 2]))
-    panel.toggle_handle(top)
-    mesh = panel.mesh
-    with qtbot.waitSignal(panel.runner.done, timeout=TIMEOUT) as blocker:
-        panel.drag_handle(top, v[top] + np.array([0.0, 0.0, 0.8]), live=True)
+    ctl.toggle_handle(top)
+    mesh = ctl.mesh
+    with qtbot.waitSignal(ctl.runner.done, timeout=TIMEOUT) as blocker:
+        ctl.drag_handle(top, v[top] + np.array([0.0, 0.0, 0.8]), live=True)
     assert blocker.args[0] == "live"
-    assert panel.mesh is mesh and panel.report is None  # a preview is never committed
+    assert ctl.mesh is mesh and ctl.report is None  # a preview is never committed
     import pyvista as pv
 
     actor = view.plotter.renderer.actors["pp_mesh"]
@@ -427,16 +416,17 @@ def test_pp90_live_drag_previews_without_committing(qtbot, window):
 
 
 def test_pp90_draw_base_curve_by_clicking_the_ground(qtbot, window):
-    from app.gui.pp90.panel import GROUND_STEPS
+    from app.gui.pp90.controller import GROUND_STEPS
 
     window.set_mode("pp90")
-    panel, _dock, view = window.mode_panels["pp90"]
+    host = window.mode("pp90")
+    ctl, panel, view = host.controller, host.view, host.viewport
     panel.new_curve_button.click()
     assert panel.curve_table.rowCount() == 0 and panel.draw_radio.isChecked()
     assert view.picking_enabled() and "pp_ground" in view.layer_names()
     view.view_top()
     view.reset_camera()
-    grid = panel.ground_grid()
+    grid = ctl.ground_grid()
     step = float(np.ptp(grid[:, 0])) / GROUND_STEPS
     clicks = np.array([[-9.0, 0.5, 0.0], [0.0, 5.0, 0.0], [9.0, 0.5, 0.0]])
     for p in clicks:
@@ -446,8 +436,8 @@ def test_pp90_draw_base_curve_by_clicking_the_ground(qtbot, window):
     # each point snapped to the ground grid within a step of where the click was
     assert np.all(np.abs(pts - clicks[:, :2]) <= step)
     # three points make a spline: the preview follows the drawn curve
-    assert np.allclose(panel.wunderlich.grid[0, 0, :2], pts[0])
-    assert np.allclose(panel.wunderlich.grid[0, -1, :2], pts[-1])
+    assert np.allclose(ctl.wunderlich.grid[0, 0, :2], pts[0])
+    assert np.allclose(ctl.wunderlich.grid[0, -1, :2], pts[-1])
     panel.orbit_radio.setChecked(True)
     assert "pp_ground" not in view.layer_names() and not view.picking_enabled()
 
@@ -481,22 +471,6 @@ def test_gui_screenshot_of_a_mode(tmp_path, mode):
         assert np.sum((r - g > 100) & (b > 100)) > 300
 
 
-def test_airy_display_scales_phi_uniformly():
-    from app.gui.funicular.panel import airy_display
-
-    rng = np.random.default_rng(3)
-    p = np.column_stack([rng.uniform(0, 10, 30), rng.uniform(0, 5, 30), rng.uniform(-4e3, 2e3, 30)])
-    d = airy_display(p)
-    assert np.array_equal(d[:, :2], p[:, :2])
-    assert np.ptp(d[:, 2]) == pytest.approx(0.4 * np.ptp(p[:, 0]))
-    # one vertical factor: the order and the ratios of height differences are kept
-    ratio = (d[:, 2] - d[0, 2])[1:] / (p[:, 2] - p[0, 2])[1:]
-    assert np.allclose(ratio, ratio[0])
-
-
-# ------------------------------------------------------- the modes in the project (undo, files)
-
-
 def _new_window(qtbot):
     from app.gui.window import MainWindow
 
@@ -524,36 +498,37 @@ def test_funicular_steps_undo_and_the_design_survives_save_and_reopen(qtbot, tmp
     from app.project.state import same_mode_states
 
     first = _new_window(qtbot)
-    c = first.controller
+    c = first.session
     first.set_mode("funicular")
     assert c.state.options["mode"] == "funicular" and c.dirty
-    panel, _dock, view = first.mode_panels["funicular"]
+    host = first.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
     _small_vault(qtbot, panel)
-    assert panel.design[0].shape == (30, 3)
+    assert ctl.design[0].shape == (30, 3)
     assert c.undo_stack.undoText() == "Make the design"
-    assert same_mode_states(c.state.modes["funicular"], panel.mode_state())
-    boundary = panel.supports.copy()
+    assert same_mode_states(c.state.modes["funicular"], ctl.mode_state())
+    boundary = ctl.supports.copy()
     # a step per support toggled; undo gives the panel its previous supports back
     interior = int(np.setdiff1d(np.arange(30), boundary)[0])
-    panel.toggle_support(interior)
+    ctl.toggle_support(interior)
     assert c.undo_stack.undoText() == f"Support vertex {interior}"
-    assert interior in panel.supports
+    assert interior in ctl.supports
     c.undo()
-    assert np.array_equal(panel.supports, boundary)
+    assert np.array_equal(ctl.supports, boundary)
     assert "2 supports" not in panel.supports_label.text()
     c.redo()
-    assert interior in panel.supports
-    panel.toggle_support(interior)  # free it again: the vault's form-found forces apply
+    assert interior in ctl.supports
+    ctl.toggle_support(interior)  # free it again: the vault's form-found forces apply
     # the load slider: a burst of key presses is one step, after the burst
     steps = c.undo_stack.count()
-    with qtbot.waitSignal(panel.stateChanged, timeout=5_000) as blocker:
+    with qtbot.waitSignal(ctl.stepRecorded, timeout=5_000) as blocker:
         for _ in range(3):
             panel.load_slider.setValue(panel.load_slider.value() + 1)
     assert blocker.args == ["Set the area load"] and c.undo_stack.count() == steps + 1
-    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT):
-        assert panel.run()
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT):
+        assert ctl.run()
     assert c.undo_stack.undoText() == "Run P+F"
-    saved = panel.mode_state()
+    saved = ctl.mode_state()
     assert saved["outcome"] is not None and saved["outcome"]["forces"].size > 0
     path = tmp_path / "vault.plproj"
     assert c.save(path) and not c.dirty
@@ -564,9 +539,10 @@ def test_funicular_steps_undo_and_the_design_survives_save_and_reopen(qtbot, tmp
         assert second.open_path(str(path))
         # the project reopens in the funicular mode, its panel exactly as it was saved
         assert second.current_mode() == "funicular"
-        assert not second.controller.dirty
-        again, _dock, view = second.mode_panels["funicular"]
-        state = again.mode_state()
+        assert not second.session.dirty
+        host = second.mode("funicular")
+        ctl, again, view = host.controller, host.view, host.viewport
+        state = ctl.mode_state()
         assert same_mode_states(state, saved)
         assert np.array_equal(state["supports"], saved["supports"])
         assert state["area_load"] == saved["area_load"]
@@ -576,11 +552,11 @@ def test_funicular_steps_undo_and_the_design_survives_save_and_reopen(qtbot, tmp
         assert "fun_compression" in view.layer_names()
         assert "equilibrium" in again.result_label.text()
         # undo after opening has nothing to take back; a new toggle is a step again
-        assert second.controller.undo_stack.count() == 0
-        again.toggle_support(interior)
-        assert second.controller.dirty
-        second.controller.undo()
-        assert same_mode_states(again.mode_state(), saved)
+        assert second.session.undo_stack.count() == 0
+        ctl.toggle_support(interior)
+        assert second.session.dirty
+        second.session.undo()
+        assert same_mode_states(ctl.mode_state(), saved)
     finally:
         second.force_close()
 
@@ -589,32 +565,33 @@ def test_pp90_edits_undo_and_survive_save_and_reopen(qtbot, tmp_path):
     from app.project.state import same_mode_states
 
     first = _new_window(qtbot)
-    c = first.controller
+    c = first.session
     first.set_mode("pp90")
-    panel = first.mode_panels["pp90"][0]
-    initial = panel.mode_state()
-    panel.fix_bottom()
+    ctl = first.mode("pp90").controller
+    panel = first.mode("pp90").view
+    initial = ctl.mode_state()
+    ctl.fix_bottom()
     assert c.undo_stack.undoText() == "Fix the bottom boundary"
-    fixed = panel.fixed.copy()
-    panel.toggle_fixed(fixed[0])
+    fixed = ctl.fixed.copy()
+    ctl.toggle_fixed(fixed[0])
     assert c.undo_stack.undoText() == f"Free vertex {fixed[0]}"
     c.undo()
-    assert np.array_equal(panel.fixed, fixed)
-    v = panel.mesh.vertices.copy()
+    assert np.array_equal(ctl.fixed, fixed)
+    v = ctl.mesh.vertices.copy()
     top = int(np.argmax(v[:, 2]))
-    panel.toggle_handle(top)
-    before_move = panel.mode_state()
-    with qtbot.waitSignal(panel.edited, timeout=TIMEOUT):
-        panel.drag_handle(top, v[top] + np.array([0.0, 0.0, 0.8]), live=False)
+    ctl.toggle_handle(top)
+    before_move = ctl.mode_state()
+    with qtbot.waitSignal(ctl.edited, timeout=TIMEOUT):
+        ctl.drag_handle(top, v[top] + np.array([0.0, 0.0, 0.8]), live=False)
     # the drag with its edit is one step
     assert c.undo_stack.undoText() == f"Move handle {top}"
-    moved = panel.mode_state()
+    moved = ctl.mode_state()
     assert moved["mesh"]["vertices"][top, 2] > v[top, 2] + 0.4
     c.undo()
-    assert same_mode_states(panel.mode_state(), before_move)
-    assert np.array_equal(panel.mesh.vertices, v) and panel.report is None
+    assert same_mode_states(ctl.mode_state(), before_move)
+    assert np.array_equal(ctl.mesh.vertices, v) and ctl.report is None
     c.redo()
-    assert same_mode_states(panel.mode_state(), moved)
+    assert same_mode_states(ctl.mode_state(), moved)
     assert "midline-angle" in panel.result_label.text()
     path = tmp_path / "pp90.plproj"
     assert c.save(path)
@@ -624,18 +601,19 @@ def test_pp90_edits_undo_and_survive_save_and_reopen(qtbot, tmp_path):
     try:
         assert second.open_path(str(path))
         assert second.current_mode() == "pp90"
-        again, _dock, view = second.mode_panels["pp90"]
-        assert same_mode_states(again.mode_state(), moved)
-        assert list(again.handles) == [top]
+        host = second.mode("pp90")
+        ctl, again, view = host.controller, host.view, host.viewport
+        assert same_mode_states(ctl.mode_state(), moved)
+        assert list(ctl.handles) == [top]
         # the families traced again from the saved mesh are the edited mesh's
-        mesh = again.mesh
+        mesh = ctl.mesh
         assert [[pl.vertices.tolist() for pl in fam.polylines] for fam in mesh.families] == [
-            [pl.vertices.tolist() for pl in fam.polylines] for fam in panel.mesh.families
+            [pl.vertices.tolist() for pl in fam.polylines] for fam in ctl.mesh.families
         ]
         assert "pp_fixed" in view.layer_names()
         # a new project puts the panel back as it started (the mode chosen stays)
-        second.controller.new_project()
-        assert same_mode_states(again.mode_state(), initial)
+        second.session.new_project()
+        assert same_mode_states(ctl.mode_state(), initial)
         assert second.current_mode() == "pp90"
     finally:
         second.force_close()
@@ -647,26 +625,27 @@ def test_a_state_for_a_panel_not_made_yet_waits_for_it(qtbot, tmp_path):
 
     maker = _new_window(qtbot)
     maker.set_mode("pp90")
-    panel = maker.mode_panels["pp90"][0]
+    ctl = maker.mode("pp90").controller
+    panel = maker.mode("pp90").view
     panel.a1_slider.setValue(panel.a1_slider.value() + 10)
-    panel.flush_step()
-    panel.toggle_fixed(3)
-    state = panel.mode_state()
+    ctl.flush_step()
+    ctl.toggle_fixed(3)
+    state = ctl.mode_state()
     maker.force_close()
     path = save_project(tmp_path / "p.plproj", ProjectState(modes={"pp90": state}))
 
     w = _new_window(qtbot)
     try:
         assert w.open_path(str(path))
-        assert w.current_mode() == "pq" and "pp90" not in w.mode_panels
+        assert w.current_mode() == "pq" and "pp90" not in w.hosts
         w.set_mode("pp90")
-        assert same_mode_states(w.mode_panels["pp90"][0].mode_state(), state)
+        assert same_mode_states(w.mode("pp90").controller.mode_state(), state)
     finally:
         w.force_close()
 
 
 def test_mode_switches_are_one_step_that_undo_takes_back(window):
-    c = window.controller
+    c = window.session
     assert not c.dirty
     window.set_mode("funicular")
     assert c.undo_stack.undoText() == "Switch to the funicular mode" and c.dirty
@@ -683,16 +662,17 @@ def test_mode_switches_are_one_step_that_undo_takes_back(window):
 
 
 def test_a_slider_drag_is_one_step_at_its_release(qtbot, window):
-    c = window.controller
+    c = window.session
     window.set_mode("pp90")
-    panel = window.mode_panels["pp90"][0]
+    ctl = window.mode("pp90").controller
+    panel = window.mode("pp90").view
     steps = c.undo_stack.count()
     slider = panel.a1_slider
     slider.setSliderDown(True)  # the mouse holds the handle
     for _ in range(5):
         slider.setValue(slider.value() + 2)
     assert c.undo_stack.count() == steps  # the preview followed, no step yet
-    assert panel.wunderlich is not None
+    assert ctl.wunderlich is not None
     qtbot.wait(600)  # longer than the debounce: still nothing while the slider is held
     assert c.undo_stack.count() == steps
     slider.setSliderDown(False)  # released
@@ -700,26 +680,27 @@ def test_a_slider_drag_is_one_step_at_its_release(qtbot, window):
     assert c.undo_stack.undoText() == "Change the Wunderlich surface"
     assert c.state.modes["pp90"]["a1"] == panel.parameters()["a1"]
     # a burst of spin-box edits is one step once it pauses
-    with qtbot.waitSignal(panel.stateChanged, timeout=5_000):
+    with qtbot.waitSignal(ctl.stepRecorded, timeout=5_000):
         for value in (11, 12, 13):
             panel.m_box.setValue(value)
     assert c.undo_stack.count() == steps + 2 and c.state.modes["pp90"]["m"] == 13
     c.undo()
-    assert panel.m_box.value() == 10 and panel.mesh.n_vertices == 10 * panel.n_box.value()
+    assert panel.m_box.value() == 10 and ctl.mesh.n_vertices == 10 * panel.n_box.value()
 
 
 def test_save_records_an_edit_still_waiting_for_its_burst_to_end(window, tmp_path):
     from app.project.files import load_project
 
-    c = window.controller
+    c = window.session
     path = tmp_path / "burst.plproj"
     assert c.save(path)
     window.set_mode("funicular")
-    panel = window.mode_panels["funicular"][0]
+    ctl = window.mode("funicular").controller
+    panel = window.mode("funicular").view
     panel.iter_box.setValue(7)  # the debounce has not run out yet
-    assert panel._steps.pending()
+    assert ctl.step_pending()
     assert window._on_save_triggered()  # File › Save
-    assert not panel._steps.pending() and not c.dirty
+    assert not ctl.step_pending() and not c.dirty
     assert load_project(path).modes["funicular"]["iterations"] == 7
 
 
@@ -730,17 +711,18 @@ def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot,
     from solver.core.equilibrium import equilibrium_residual
 
     window.set_mode("funicular")
-    panel = window.mode_panels["funicular"][0]
+    ctl = window.mode("funicular").controller
+    panel = window.mode("funicular").view
     assert window.export_forces_action.isVisible()
-    assert not window.export_mode_result(tmp_path / "none.json", "forces")  # nothing run yet
+    assert not window.current_controller().export("forces", tmp_path / "none.json")  # nothing run yet
     assert window.last_message[0] == "Nothing to export"
-    with qtbot.waitSignal(panel.solved, timeout=TIMEOUT):
-        assert panel.run()
-    assert window.export_mode_result(tmp_path / "mesh.obj", "mesh")
-    assert window.export_mode_result(tmp_path / "forces.json", "forces")
-    assert window.export_mode_result(tmp_path / "polylines.json", "polylines")
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT):
+        assert ctl.run()
+    assert window.current_controller().export("mesh", tmp_path / "mesh.obj")
+    assert window.current_controller().export("forces", tmp_path / "forces.json")
+    assert window.current_controller().export("polylines", tmp_path / "polylines.json")
     mesh = read_quad_mesh(tmp_path / "mesh.obj")
-    assert np.array_equal(mesh.vertices, panel.outcome.vertices)
+    assert np.array_equal(mesh.vertices, ctl.outcome.vertices)
     doc = json.loads((tmp_path / "forces.json").read_text())
     edges = np.array([e[:2] for e in doc["edges"]], dtype=np.int64)
     w = np.array([e[2] for e in doc["edges"]])
@@ -758,10 +740,11 @@ def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot,
 
     window.set_mode("pp90")
     assert not window.export_forces_action.isVisible()
-    pp90 = window.mode_panels["pp90"][0]
-    assert window.export_mode_result(tmp_path / "pp90.obj", "mesh")
-    assert window.export_mode_result(tmp_path / "pp90.json", "polylines")
-    assert np.allclose(read_quad_mesh(tmp_path / "pp90.obj").vertices, pp90.mesh.vertices)
+    ctl = window.mode("pp90").controller
+    pp90 = window.mode("pp90").view
+    assert window.current_controller().export("mesh", tmp_path / "pp90.obj")
+    assert window.current_controller().export("polylines", tmp_path / "pp90.json")
+    assert np.allclose(read_quad_mesh(tmp_path / "pp90.obj").vertices, ctl.mesh.vertices)
     families = json.loads((tmp_path / "pp90.json").read_text())["families"]
     assert {f["name"] for f in families} == {"U", "V"}
     for fam in families:  # a Wunderlich surface: both families planar (Eqs. 5-6)

@@ -19,7 +19,7 @@ from solver.pq.plane_choice import (
     spacing_for_edge_length,
 )
 from solver.pq.quality import face_alpha, quality_map
-from tests.solver.test_quality import dome, height_field, saddle
+from tests.solver.surfaces import dome, height_field, saddle
 
 ORIGIN = np.zeros(3)
 

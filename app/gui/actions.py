@@ -1,0 +1,203 @@
+"""The window's actions as a table: what each menu entry, shortcut and toolbar button does.
+
+Each :class:`ActionSpec` names the window's slot it triggers and, for the actions of one design
+mode only, the modes it is shown in.  :data:`MENUS` and :data:`TOOLBAR` lay the actions out by
+name (``"-"`` is a separator, a ``(title, [...])`` pair a submenu).  The window builds the
+``QAction`` s from this table (:meth:`app.gui.window.MainWindow._build_actions`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from PySide6.QtGui import QKeySequence
+
+__all__ = ["ACTIONS", "MENUS", "TOOLBAR", "TOOL_ACTIONS", "ActionSpec"]
+
+Key = QKeySequence.StandardKey
+
+
+@dataclass(frozen=True)
+class ActionSpec:
+    """One action: the window's attribute ``<name>_action`` triggering ``slot``."""
+
+    name: str
+    text: str
+    slot: str
+    shortcut: str | QKeySequence.StandardKey | None = None
+    tip: str = ""
+    icon: str | None = None
+    checkable: bool = False
+    modes: tuple[str, ...] = ()  # shown in these modes only (every mode when empty)
+
+
+ACTIONS: tuple[ActionSpec, ...] = (
+    ActionSpec("new", "&New", "_on_new_triggered", Key.New, "A new, empty project", "SP_FileIcon"),
+    ActionSpec(
+        "open",
+        "&Open…",
+        "_on_open_triggered",
+        Key.Open,
+        "Open a project or a surface (OBJ, PLY, STL, OFF, VTK)",
+        "SP_DialogOpenButton",
+    ),
+    ActionSpec(
+        "open_surface",
+        "Open &Surface…",
+        "_on_open_surface_triggered",
+        "Ctrl+Shift+O",
+        "Start a project on a reference surface",
+    ),
+    ActionSpec("save", "&Save", "_on_save_triggered", Key.Save, "Save the project", "SP_DialogSaveButton"),
+    ActionSpec(
+        "save_as", "Save &As…", "_on_save_as_triggered", Key.SaveAs, "Save the project under a new name"
+    ),
+    ActionSpec(
+        "export_png",
+        "Screenshot (PNG)…",
+        "_on_export_png_triggered",
+        "Ctrl+Shift+P",
+        "Save a picture of the window",
+    ),
+    ActionSpec(
+        "export_view", "3D View (PNG)…", "_on_export_view_triggered", None, "Save a picture of the 3D view only"
+    ),
+    ActionSpec(
+        "export_obj", "Mesh (OBJ)…", "_on_export_obj_triggered", "Ctrl+Shift+E", "Export the quad mesh as OBJ"
+    ),
+    ActionSpec(
+        "export_json",
+        "Polylines (JSON)…",
+        "_on_export_json_triggered",
+        None,
+        "Export the planar polylines with their planes",
+    ),
+    ActionSpec(
+        "export_forces",
+        "Forces (JSON)…",
+        "_on_export_forces_triggered",
+        None,
+        "Export the funicular result's force densities, supports and loads",
+        modes=("funicular",),
+    ),
+    ActionSpec("quit", "&Quit", "close", Key.Quit),
+    ActionSpec("undo", "&Undo", "_on_undo_triggered", Key.Undo, "Undo the last step", "SP_ArrowBack"),
+    ActionSpec("redo", "&Redo", "_on_redo_triggered", Key.Redo, "Redo", "SP_ArrowForward"),
+    ActionSpec(
+        "clear_constraints",
+        "Clear Fixed Vertices and Handles",
+        "_on_clear_constraints_triggered",
+        modes=("pq",),
+    ),
+    ActionSpec(
+        "run",
+        "&Run",
+        "_on_run_triggered",
+        "F5",
+        "Run the mode's solver (P+PQ: remesh if the planes changed, then optimise)",
+        "SP_MediaPlay",
+    ),
+    ActionSpec(
+        "remesh",
+        "Re&mesh and Run",
+        "_on_remesh_triggered",
+        "Shift+F5",
+        "Remesh from the planes (drops fixed vertices and handles) and optimise",
+        "SP_BrowserReload",
+        modes=("pq",),
+    ),
+    ActionSpec(
+        "stop", "&Stop", "_on_stop_triggered", "Esc", "Stop after the iteration in progress", "SP_MediaStop"
+    ),
+    ActionSpec(
+        "auto",
+        "&Automatic Planes",
+        "_on_auto_triggered",
+        "Ctrl+Shift+A",
+        "Choose the planes automatically and run",
+        modes=("pq",),
+    ),
+    ActionSpec(
+        "orbit",
+        "Orbit",
+        "_on_tool_triggered",
+        "O",
+        "Rotate, pan and zoom the 3D view",
+        checkable=True,
+        modes=("pq",),
+    ),
+    ActionSpec(
+        "fix",
+        "Fix Vertices",
+        "_on_tool_triggered",
+        "F",
+        "Click a vertex to fix it (pink) or free it",
+        checkable=True,
+        modes=("pq",),
+    ),
+    ActionSpec(
+        "handle",
+        "Handles",
+        "_on_tool_triggered",
+        "H",
+        "Click a vertex to add or remove a handle (yellow); drag a handle and the mesh follows",
+        checkable=True,
+        modes=("pq",),
+    ),
+    ActionSpec("view_top", "Top", "_on_view_top_triggered", "Ctrl+1"),
+    ActionSpec("view_front", "Front", "_on_view_front_triggered", "Ctrl+2"),
+    ActionSpec("view_iso", "Isometric", "_on_view_iso_triggered", "Ctrl+3"),
+    ActionSpec("view_fit", "Fit All", "_on_view_fit_triggered", "Ctrl+0"),
+    ActionSpec("shortcuts", "Keyboard Shortcuts", "_on_shortcuts_triggered", Key.HelpContents),
+    ActionSpec("about", "About planarlines", "_on_about_triggered"),
+)
+
+TOOL_ACTIONS = ("orbit", "fix", "handle")
+
+MENUS: tuple[tuple[str, tuple], ...] = (
+    (
+        "&File",
+        (
+            "new",
+            "open",
+            "open_surface",
+            "examples",
+            "recent",
+            "-",
+            "save",
+            "save_as",
+            ("&Export", ("export_png", "export_view", "export_obj", "export_json", "export_forces")),
+            "-",
+            "quit",
+        ),
+    ),
+    ("&Edit", ("undo", "redo", "-", "orbit", "fix", "handle", "clear_constraints")),
+    ("&Solver", ("run", "remesh", "stop", "auto")),
+    ("&View", ("view_top", "view_front", "view_iso", "view_fit", "-", "docks")),
+    ("&Help", ("shortcuts", "about")),
+)
+
+TOOLBAR: tuple[str, ...] = (
+    "open",
+    "save",
+    "-",
+    "undo",
+    "redo",
+    "-",
+    "run",
+    "stop",
+    "-",
+    "tools",
+    "orbit",
+    "fix",
+    "handle",
+    "-",
+    "layers",
+    "view_top",
+    "view_front",
+    "view_iso",
+    "view_fit",
+    "-",
+    "mode",
+    "mode_extras",
+)

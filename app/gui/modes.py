@@ -1,0 +1,122 @@
+"""The pattern every design mode of the window follows: a controller and a small view.
+
+A mode (P+PQ, funicular, PP+90°; the list is :data:`app.project.state.MODE_INFO`) is a
+:class:`ModeController` — it holds the mode's model, runs its jobs on a
+:class:`~app.gui.worker.Runner` of its own, tells its view what to show and records every
+completed step of the designer's with the :class:`~app.gui.session.Session` — and a view: an
+abstract class of ``show_*`` methods (so the controller is tested against
+``MagicMock(spec=View)``) with a Qt panel that implements it and forwards the designer's edits
+to the controller.  The window hosts each panel's docks and 3D view and switches between the
+modes; it knows nothing else of them.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from PySide6.QtCore import QObject, Signal
+
+from app.gui.worker import Failure, Runner
+from solver.core.errors import InputError, SolverError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from app.gui.session import Session
+
+__all__ = ["ModeController", "ModeView", "failure_message"]
+
+
+class ModeView:
+    """What every mode's view can do (a plain class so a QWidget can mix it in)."""
+
+    def show_status(self, message: str) -> None:
+        raise NotImplementedError
+
+    def show_error(self, title: str, message: str) -> None:
+        raise NotImplementedError
+
+
+class ModeController(QObject):
+    """One design mode: the session calls these methods; subclasses fill them in.
+
+    Signals
+    -------
+    runFailed(str)
+        A run (not a live preview) failed; the message the view showed.
+    stepRecorded(str)
+        A step of the designer's was recorded with the session (its undo text).
+    """
+
+    key = ""
+    runFailed = Signal(str)
+    stepRecorded = Signal(str)
+
+    def __init__(
+        self,
+        session: Session,
+        view: Any,
+        *,
+        runner: Runner | None = None,
+        isolation: str = "process",
+        parent: QObject | None = None,
+    ):
+        super().__init__(parent)
+        self.session = session
+        self.view = view
+        self.runner = runner if runner is not None else Runner(self, isolation=isolation)
+        self.active = False
+
+    # --------------------------------------------------------- what the session calls
+
+    def project_replaced(self) -> None:
+        """A project was made or opened: show ``session.state`` afresh, drop running jobs."""
+
+    def capture(self) -> Any:
+        """What this mode derived from the project and wants back with an undo step."""
+        return None
+
+    def restore(self, captured: Any) -> None:
+        """``session.state`` was put back (undo, redo): show it; ``captured`` is this mode's
+        :meth:`capture` of the same moment."""
+
+    def flush_step(self) -> None:
+        """Record a step still waiting for its burst of edits to end (before a save)."""
+
+    # ---------------------------------------------------------- what the window calls
+
+    def activate(self) -> None:
+        """The mode was chosen in the window."""
+        self.active = True
+
+    def deactivate(self) -> None:
+        """Another mode was chosen: stop what runs (the layers stay for when it comes back)."""
+        self.active = False
+        self.stop()
+
+    def run(self) -> bool:
+        """Run the mode's solver (Run, F5)."""
+        return False
+
+    def stop(self) -> None:
+        """Stop the running job after the iteration in progress (Stop, Esc)."""
+        if self.runner.cancel():
+            self.view.show_status("Stopping…")
+
+    def export(self, what: str, path) -> bool:
+        """File › Export: ``what`` is ``"mesh"``, ``"polylines"`` or ``"forces"``."""
+        self.view.show_error("Nothing to export", "This mode has nothing of that kind to export.")
+        return False
+
+    def shutdown(self) -> None:
+        """The window closes: stop the work and wait for it."""
+        self.runner.shutdown()
+
+
+def failure_message(failure: Failure) -> tuple[str, str]:
+    """A dialog's title and text for a job's failure: the user's mistake, a solver that could
+    not go on, or an internal error (whose traceback is in the log)."""
+    exc = failure.error
+    if isinstance(exc, InputError):
+        return "Cannot run", str(exc)
+    if isinstance(exc, SolverError):
+        return "The solver failed", str(exc)
+    return "Internal error", f"{type(exc).__name__}: {exc} (the details are in the log)"

@@ -1,0 +1,798 @@
+"""The P+PQ mode's widgets: the :class:`~app.gui.pq.view.PQView` the window shows.
+
+Four docks (rearrangeable) and the main 3D view:
+
+* **Planes** — the (d, θ) quality heatmap with the plane picker and the table of picks
+  (Sec. 2.2.1, Fig. 7(c)), the number of planes in the interpolated family;
+* **Solver** — the λ weights of Eq. (16) on logarithmic sliders, iterations, damping, plane
+  orientation, edge length, Run and Stop, progress;
+* **Result and energies** — the figures of the result and the energy of every term per
+  iteration, live (Sec. 5.2);
+* **Warnings** — envelope, near-asymptotic and missing planes, with where they are.
+
+The 3D view shows the layers of :mod:`app.scene.layers`; with the *Fix* tool a click fixes or
+frees a vertex (pink), with *Handles* it adds or removes a handle (yellow) that can be dragged
+while the solver follows (Figs. 19-20).  Every edit goes to the
+:class:`~app.gui.pq.controller.PQController`; the panel shows what it is told.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from PySide6.QtCore import QObject, Qt, QTimer, Signal, Slot
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDockWidget,
+    QDoubleSpinBox,
+    QFormLayout,
+    QFrame,
+    QHBoxLayout,
+    QLabel,
+    QListWidget,
+    QListWidgetItem,
+    QProgressBar,
+    QPushButton,
+    QRadioButton,
+    QScrollArea,
+    QSpinBox,
+    QSplitter,
+    QStyle,
+    QVBoxLayout,
+    QWidget,
+)
+
+from app.gui.pq.view import PQView
+from app.scene import layers as scene_layers
+from app.scene import render as scene_render
+from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
+from widgets.energy_plot import EnergyPlot
+from widgets.heatmap import QualityHeatmap
+from widgets.tables import PlaneTable
+from widgets.weights import WeightSliders
+
+__all__ = ["COLOUR_MODES", "DockSpec", "PQPanel", "format_exponent", "shown_energies"]
+
+LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
+# (on a software OpenGL the 3D views render in an economy profile: widgets.viewport)
+COLOUR_MODES = (
+    ("gaussian", "Gaussian curvature K"),
+    ("alpha", "Conjugate angle α"),
+    ("plain", "Plain"),
+)
+ENERGY_FLOOR = 1e-10  # energies below are drawn here: "zero" to plotting precision
+TOOLS = ("orbit", "fix", "handle")
+
+
+@dataclass(frozen=True)
+class DockSpec:
+    """A dock a mode's panel asks the window for: ``below`` names a dock it goes under."""
+
+    title: str
+    name: str
+    widget: QWidget
+    area: Qt.DockWidgetArea
+    below: str | None = None
+
+
+def shown_energies(energies) -> dict[str, float]:
+    """Energies as the plots draw them (round-off ones at :data:`ENERGY_FLOOR`)."""
+    return {k: max(float(v), ENERGY_FLOOR) for k, v in energies.items() if np.isfinite(v)}
+
+
+def format_exponent(value: float) -> str:
+    return f"{value:.1e}".replace("e-0", "e−").replace("e+0", "e").replace("-", "−")
+
+
+def _scrolled(widget: QWidget, min_width: int) -> QScrollArea:
+    scroll = QScrollArea()
+    scroll.setWidget(widget)
+    scroll.setWidgetResizable(True)
+    scroll.setFrameShape(QFrame.Shape.NoFrame)
+    # narrow windows scroll the panel sideways rather than squeezing the 3D view
+    scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAsNeeded)
+    scroll.setMinimumWidth(min_width)
+    return scroll
+
+
+class PQPanel(QObject, PQView):
+    """The P+PQ view: its docks' widgets and the layers of its 3D ``viewport``.
+
+    Signals
+    -------
+    statusMessage(str, int)
+        A message for the window's status bar and how long it shows (ms).
+    errorRaised(str, str)
+        An error for the window's dialog: title, message.
+    """
+
+    statusMessage = Signal(str, int)
+    errorRaised = Signal(str, str)
+
+    def __init__(self, viewport, parent: QObject | None = None):
+        super().__init__(parent)
+        self.viewport = viewport
+        self.controller = None  # set by bind()
+        self.tool = "orbit"
+        self._reference: tuple | None = None
+        self._warning_points = np.zeros((0, 3))
+        self._polyline_index = np.zeros(0, np.int64)
+        self._mesh_faces: np.ndarray | None = None
+        self._handles_shown: dict = {}
+        self._last_render = 0.0
+        self._running = False
+        self._closing = False
+        self._render_timer = QTimer(self)
+        self._render_timer.setSingleShot(True)
+        self._render_timer.timeout.connect(self._on_render_timer_timeout)
+        self._build_planes()
+        self._build_solver()
+        self._build_result()
+        self._build_warnings()
+        self.colour_box = QComboBox()
+        self.colour_box.setObjectName("colourBy")
+        for key, label in COLOUR_MODES:
+            self.colour_box.addItem(label, key)
+        self.colour_box.setToolTip("What the reference surface's colours show")
+        self.docks = (
+            DockSpec(
+                "Planes — quality map f(U)",
+                "planesDock",
+                self.planes_widget,
+                Qt.DockWidgetArea.LeftDockWidgetArea,
+            ),
+            DockSpec(
+                "Warnings",
+                "warningsDock",
+                self.warnings_list,
+                Qt.DockWidgetArea.LeftDockWidgetArea,
+                below="planesDock",
+            ),
+            DockSpec(
+                "Solver", "solverDock", self.solver_widget, Qt.DockWidgetArea.RightDockWidgetArea
+            ),
+            DockSpec(
+                "Result and energies",
+                "energyDock",
+                self.result_widget,
+                Qt.DockWidgetArea.RightDockWidgetArea,
+                below="solverDock",
+            ),
+        )
+        self.set_running(False)
+
+    def bind(self, controller) -> None:
+        """Connect the widgets to the controller (after both exist)."""
+        self.controller = controller
+        c = controller
+        self.heatmap.picksEditing.connect(self._on_heatmap_picksEditing)
+        self.heatmap.picksChanged.connect(self._on_heatmap_picksChanged)
+        self.heatmap.selectionChanged.connect(self._on_heatmap_selectionChanged)
+        self.table.picksEdited.connect(self._on_table_picksEdited)
+        self.table.inputRejected.connect(self._on_table_inputRejected)
+        self.table.rowSelected.connect(self._on_table_rowSelected)
+        self.sliders.weightsChanged.connect(self._on_sliders_weightsChanged)
+        self.sliders.weightsEditing.connect(self._on_sliders_weightsEditing)
+        self.sliders.optionsChanged.connect(self._on_sliders_optionsChanged)
+        self.n_planes_box.valueChanged.connect(self._on_n_planes_valueChanged)
+        self.edge_box.valueChanged.connect(self._on_edge_valueChanged)
+        self.fit_button.clicked.connect(self._on_fit_clicked)
+        self.auto_button.clicked.connect(self._on_auto_clicked)
+        self.clear_planes_button.clicked.connect(self._on_clear_planes_clicked)
+        self.run_button.clicked.connect(self._on_run_clicked)
+        self.stop_button.clicked.connect(self._on_stop_clicked)
+        self.colour_box.currentIndexChanged.connect(self._on_colour_currentIndexChanged)
+        self.warnings_list.currentRowChanged.connect(self._on_warnings_currentRowChanged)
+        self.viewport.vertexPicked.connect(self._on_viewport_vertexPicked)
+        self.viewport.handleMoved.connect(self._on_viewport_handleMoved)
+        self.viewport.handleReleased.connect(self._on_viewport_handleReleased)
+        self.viewport.layerToggled.connect(self._on_viewport_layerToggled)
+        assert c is self.controller
+
+    # ------------------------------------------------------------------- building
+
+    def _build_planes(self) -> None:
+        self.heatmap = QualityHeatmap()
+        self.heatmap.setObjectName("heatmap")
+        self.heatmap.setToolTip(
+            "Quality f(U) of vertical planes (d, θ): bright where planes give well-shaped planar "
+            "quads, dark near asymptotic directions, hatched where a plane misses the surface.\n"
+            "Click to add a plane, drag to move it, right-click or Delete to remove it."
+        )
+        self.table = PlaneTable()
+        self.table.setObjectName("planeTable")
+        self.n_planes_box = QSpinBox()
+        self.n_planes_box.setObjectName("n_planes")
+        self.n_planes_box.setRange(2, 400)
+        self.n_planes_box.setKeyboardTracking(False)
+        self.n_planes_box.setToolTip(
+            "How many planes the family interpolated through the picks has"
+        )
+        self.fit_button = QPushButton("Fit to edge length")
+        self.fit_button.setToolTip(
+            "Choose the number of planes so that they are about one edge "
+            "length apart on the surface"
+        )
+        self.auto_button = QPushButton("Automatic planes")
+        self.auto_button.setToolTip(
+            "Choose the planes automatically (the best direction of "
+            "parallel planes, varied where that helps) and run"
+        )
+        self.clear_planes_button = QPushButton("Clear")
+        self.clear_planes_button.setToolTip("Remove all picked planes")
+        row = QHBoxLayout()
+        row.addWidget(QLabel("Planes in the family"))
+        row.addWidget(self.n_planes_box)
+        row.addWidget(self.fit_button)
+        row.addStretch(1)
+        row2 = QHBoxLayout()
+        row2.addWidget(self.auto_button)
+        row2.addStretch(1)
+        row2.addWidget(self.clear_planes_button)
+        splitter = QSplitter(Qt.Orientation.Vertical)
+        splitter.addWidget(self.heatmap)
+        splitter.addWidget(self.table)
+        splitter.setStretchFactor(0, 4)
+        splitter.setStretchFactor(1, 1)
+        splitter.setChildrenCollapsible(False)
+        box = QWidget()
+        layout = QVBoxLayout(box)
+        layout.setContentsMargins(6, 4, 6, 6)
+        layout.addWidget(splitter, 1)
+        layout.addLayout(row)
+        layout.addLayout(row2)
+        box.setMinimumWidth(340)
+        self.planes_widget = box
+
+    def _build_solver(self) -> None:
+        self.sliders = WeightSliders()
+        self.sliders.setObjectName("weights")
+        horizontal = self.sliders.findChild(QRadioButton, "plane_mode_horizontal")
+        if horizontal is not None:
+            horizontal.setEnabled(False)
+            horizontal.setToolTip("Horizontal planes belong to the PP+90° and funicular modes")
+        self.edge_box = QDoubleSpinBox()
+        self.edge_box.setObjectName("edge_length")
+        self.edge_box.setRange(0.0, 1000.0)
+        self.edge_box.setDecimals(3)
+        self.edge_box.setSingleStep(0.1)
+        self.edge_box.setSuffix(" m")
+        self.edge_box.setSpecialValueText("auto (diagonal / 40)")
+        self.edge_box.setKeyboardTracking(False)
+        self.edge_box.setToolTip("Target edge length of the quad mesh along the planar lines")
+        self.run_button = QPushButton("Run")
+        self.run_button.setObjectName("run")
+        self.stop_button = QPushButton("Stop")
+        self.stop_button.setObjectName("stop")
+        self.progress = QProgressBar()
+        self.progress.setObjectName("progress")
+        self.progress.setTextVisible(True)
+        self.progress.setFormat("")
+        self.stage_label = QLabel("")
+        self.stage_label.setObjectName("stage")
+        self.stage_label.setWordWrap(True)
+        form = QFormLayout()
+        form.addRow("Edge length", self.edge_box)
+        buttons = QHBoxLayout()
+        buttons.addWidget(self.run_button, 2)
+        buttons.addWidget(self.stop_button, 1)
+        box = QWidget()
+        layout = QVBoxLayout(box)
+        layout.setContentsMargins(6, 4, 6, 6)
+        layout.addLayout(form)
+        layout.addLayout(buttons)  # Run and Stop first: they must never scroll out of sight
+        layout.addWidget(self.progress)
+        layout.addWidget(self.stage_label)
+        layout.addWidget(self.sliders)
+        layout.addStretch(1)
+        scroll = _scrolled(box, 300)
+        self.natural_width = (
+            box.minimumSizeHint().width() + scroll.verticalScrollBar().sizeHint().width() + 8
+        )
+        self.solver_widget = scroll
+
+    def _build_result(self) -> None:
+        self.result_label = QLabel("")
+        self.result_label.setObjectName("results")
+        self.result_label.setTextFormat(Qt.TextFormat.RichText)
+        self.result_label.setWordWrap(True)
+        self.result_label.setAlignment(Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignLeft)
+        self.result_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.energy_plot = EnergyPlot(labels=ENERGY_LABELS, colors=ENERGY_COLORS)
+        self.energy_plot.setObjectName("energyPlot")
+        self.energy_plot.setMinimumHeight(200)
+        box = QWidget()
+        layout = QVBoxLayout(box)
+        layout.setContentsMargins(8, 4, 6, 6)
+        layout.addWidget(self.result_label)
+        layout.addWidget(self.energy_plot, 1)
+        self.result_widget = box
+
+    def _build_warnings(self) -> None:
+        self.warnings_list = QListWidget()
+        self.warnings_list.setObjectName("warnings")
+        self.warnings_list.setWordWrap(True)
+        self.warnings_list.setAlternatingRowColors(True)
+        self.warnings_list.setToolTip("Problems of the plane family; select one to mark its place")
+        self.warnings_list.setMinimumHeight(90)
+
+    def set_warnings_title(self, count: int) -> None:
+        """The warnings dock's title (the window keeps the dock)."""
+        dock = self.warnings_list.parentWidget()
+        while dock is not None and not isinstance(dock, QDockWidget):
+            dock = dock.parentWidget()
+        if dock is not None:
+            dock.setWindowTitle(f"Warnings ({count})" if count else "Warnings")
+
+    # --------------------------------------------------------------------- PQView
+
+    def show_status(self, message: str) -> None:
+        self.statusMessage.emit(message, 15_000)
+
+    def show_error(self, title: str, message: str) -> None:
+        self.errorRaised.emit(title, message)
+
+    def show_reference(self, vertices, faces, *, gaussian=None, alpha=None) -> None:
+        self._reference = (vertices, faces, gaussian, alpha)
+        self._draw_reference()
+
+    def _draw_reference(self) -> None:
+        if self._reference is None:
+            return
+        vertices, faces, gaussian, alpha = self._reference
+        colour_by = self.colour_box.currentData()
+        layer = scene_layers.reference_layer(
+            vertices, faces, colour_by=colour_by, gaussian=gaussian, alpha=alpha
+        )
+        first = "reference" not in self.viewport.layer_names()
+        self._show_layers([layer])
+        if first:
+            self.viewport.view_isometric()
+            self.viewport.reset_camera()
+
+    def clear_reference(self) -> None:
+        self._reference = None
+        self._show_layers([], remove=("reference", "field", "asymptotic"))
+
+    def show_quality_map(self, d, theta, values) -> None:
+        self.heatmap.set_map(d, theta, values)
+
+    def show_asymptotic(self, first, second) -> None:
+        layer = scene_layers.asymptotic_layer(first, second)
+        self._show_layers([layer], remove=() if layer is not None else ("asymptotic",))
+
+    def clear_analysis(self) -> None:
+        self.heatmap.clear_map()
+        self._show_layers([], remove=("asymptotic",))
+
+    def show_picks(self, picks) -> None:
+        self.heatmap.set_picks(picks)
+        self.table.set_picks(picks)
+
+    def show_family(self, normals, offsets, *, d=None, theta=None, live: bool = False) -> None:
+        self.heatmap.set_family(d, theta)
+        if self._reference is None:
+            return
+        vertices, faces = self._reference[:2]
+        layers = [
+            scene_layers.planes_layer(normals, offsets, vertices),
+            scene_layers.sections_layer(vertices, faces, normals, offsets),
+        ]
+        remove = ("sections",) if layers[1] is None else ()
+        if live:
+            scene_render.apply_layers(self.viewport, layers, remove=remove, render=False)
+            self._request_render()
+        else:
+            self._show_layers(layers, remove=remove)
+
+    def clear_family(self) -> None:
+        self.heatmap.set_family(None)
+        self._show_layers([], remove=("planes", "sections", "field"))
+
+    def show_field(self, centres, t1, t2, *, length: float) -> None:
+        layer = scene_layers.field_layer(centres, t1, t2, length=length)
+        if layer is not None and "field" not in self.viewport.layer_names():
+            layer.style["visible"] = False  # glyphs on request: they crowd the view
+        self._show_layers([layer])
+
+    def show_warnings(self, warnings: list[dict]) -> None:
+        self.warnings_list.clear()
+        icons = {
+            "envelope": "SP_MessageBoxCritical",
+            "asymptotic": "SP_MessageBoxWarning",
+            "miss": "SP_MessageBoxInformation",
+        }
+        style = self.warnings_list.style()
+        for w in warnings:
+            icon = style.standardIcon(
+                getattr(QStyle.StandardPixmap, icons.get(w["kind"], "SP_MessageBoxWarning"))
+            )
+            item = QListWidgetItem(icon, w["message"])
+            item.setToolTip(w["message"])
+            self.warnings_list.addItem(item)
+        self._warning_points = np.array([w["location"] for w in warnings], dtype=np.float64)
+        self._warning_points = self._warning_points.reshape(-1, 3)
+        count = len(warnings)
+        self.set_warnings_title(count)
+        if count == 0:
+            item = QListWidgetItem(
+                "No warnings: the planes meet the surface, keep away from "
+                "asymptotic directions and their envelope does not touch it."
+            )
+            item.setFlags(Qt.ItemFlag.NoItemFlags)
+            self.warnings_list.addItem(item)
+        layer = scene_layers.warnings_layer(self._warning_points)
+        remove = ("warning_focus",) + (() if layer else ("warnings",))
+        self._show_layers([layer], remove=remove)
+
+    def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
+        same = self._mesh_faces is not None and np.array_equal(self._mesh_faces, faces)
+        if same and self._update_mesh_in_place(vertices, faces, delta_f, render_now=not live):
+            return
+        self._mesh_faces = np.array(faces, dtype=np.int64, copy=True)
+        layers = [
+            scene_layers.quad_mesh_layer(vertices, faces, delta_f),
+            scene_layers.polylines_layer(vertices, polylines, plane_of=plane_of),
+        ]
+        kept = [np.asarray(p, dtype=np.int64) for p in polylines if len(p) >= 2]
+        self._polyline_index = np.concatenate(kept) if kept else np.zeros(0, np.int64)
+        first = "quad_mesh" not in self.viewport.layer_names()
+        with scene_render.deferred_render(self.viewport.plotter):
+            scene_render.apply_layers(
+                self.viewport, layers, remove=("polylines",) if layers[1] is None else ()
+            )
+            if first:
+                # the quad mesh answers the question now: the planes' sheets step back
+                for name in ("planes", "field"):
+                    if name in self.viewport.layer_names():
+                        self.viewport.set_layer_visible(name, False)
+        self._render_soon()  # after this turn of the event loop (see above)
+
+    def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
+        """Move the points of the shown mesh and polylines (a live solver iteration).
+
+        Rebuilding the layers costs several renders; moving points costs one, and at most
+        :data:`LIVE_RENDER_MS` apart, so the window stays responsive while the solver runs.
+        """
+        import pyvista as pv
+
+        actors = self.viewport.plotter.actors
+        if "quad_mesh" not in actors:
+            return False
+        mesh = pv.wrap(actors["quad_mesh"].GetMapper().GetInput())
+        if mesh.n_points != len(vertices) or mesh.n_cells != len(faces):
+            return False
+        mesh.points = np.asarray(vertices, dtype=np.float64)
+        values = mesh.cell_data["log10 delta_f"]
+        values[:] = np.log10(np.maximum(np.asarray(delta_f, dtype=np.float64), 1e-300))
+        mesh.cell_data.active_scalars_name = "log10 delta_f"
+        mesh.Modified()
+        if "polylines" in actors and self._polyline_index.size:
+            lines = pv.wrap(actors["polylines"].GetMapper().GetInput())
+            if lines.n_points == self._polyline_index.size:
+                lines.points = np.asarray(vertices, dtype=np.float64)[self._polyline_index]
+                lines.Modified()
+        if render_now:
+            # the next turn of the event loop: a live render may just have run, and two
+            # renders back to back would hold the window twice as long
+            self._render_timer.start(0)
+        else:
+            self._request_render()
+        return True
+
+    def _show_layers(self, layers, *, remove=()) -> None:
+        """Add, replace or remove layers of the 3D view; it renders once, after this turn of
+        the event loop (an edit updates several layers: each render of a large scene costs
+        tens of milliseconds on a software OpenGL, so they merge into one)."""
+        scene_render.apply_layers(self.viewport, layers, remove=remove, render=False)
+        self._render_soon()
+
+    def _render_soon(self) -> None:
+        """Render after this turn of the event loop (requests in the same turn merge)."""
+        if not self._render_timer.isActive() or self._render_timer.remainingTime() > 0:
+            self._render_timer.start(0)
+
+    def _request_render(self) -> None:
+        """Render soon, at most every LIVE_RENDER_MS (renders of the live updates merge)."""
+        if not self._render_timer.isActive():
+            wait = LIVE_RENDER_MS - (time.monotonic() - self._last_render) * 1000.0
+            self._render_timer.start(max(0, int(wait)))
+
+    @Slot()
+    def _on_render_timer_timeout(self) -> None:  # noqa: N802
+        if self._closing:
+            return
+        self._last_render = time.monotonic()
+        self.viewport.render()
+
+    def clear_mesh(self) -> None:
+        self._mesh_faces = None
+        self._show_layers([], remove=("quad_mesh", "polylines", "fixed"))
+        self.show_handles({})
+
+    def show_fixed(self, points) -> None:
+        layer = scene_layers.fixed_layer(points)
+        self._show_layers([layer], remove=() if layer else ("fixed",))
+
+    def show_handles(self, handles) -> None:
+        handles = {int(k): np.asarray(v, float) for k, v in handles.items()}
+        same = handles.keys() == self._handles_shown.keys() and all(
+            np.array_equal(handles[k], self._handles_shown[k]) for k in handles
+        )
+        if same:
+            return  # the spheres are where they should be (and one may be in the hand)
+        self._handles_shown = handles
+        self.viewport.set_handles(handles or None)
+
+    def set_pickable(self, points) -> None:
+        self.viewport.set_pickable_points(points, layer="quad_mesh")
+
+    def show_weights(self, weights) -> None:
+        known = set(self.sliders.terms())
+        self.sliders.set_weights({k: v for k, v in weights.items() if k in known})
+
+    def show_options(self, options) -> None:
+        self.sliders.set_options(
+            {k: options[k] for k in ("iterations", "damping", "plane_mode") if k in options}
+        )
+        for box, value in (
+            (self.n_planes_box, int(options.get("n_planes", 12))),
+            (self.edge_box, float(options.get("edge_length") or 0.0)),
+        ):
+            blocked = box.blockSignals(True)
+            box.setValue(value)
+            box.blockSignals(blocked)
+
+    def show_terms(self, terms) -> None:
+        for term in self.sliders.terms():
+            self.sliders.set_term_visible(term, term in terms)
+
+    def show_stage(self, message: str) -> None:
+        self.stage_label.setText(message)
+        self.statusMessage.emit(message, 0)
+        if not message.startswith("Optimising"):
+            self.progress.setRange(0, 0)  # busy
+        else:
+            self.progress.setRange(0, max(self.sliders.options()["iterations"], 1))
+            self.progress.setValue(0)
+            self.progress.setFormat("iteration %v of %m")
+
+    def show_progress(self, iteration: int, iterations: int, energies) -> None:
+        # (a range or format set again re-lays the solver dock out: 10 ms per iteration)
+        top = max(int(iterations), 1)
+        if self.progress.minimum() != 0 or self.progress.maximum() != top:
+            self.progress.setRange(0, top)
+        if self.progress.format() != "iteration %v of %m":
+            self.progress.setFormat("iteration %v of %m")
+        self.progress.setValue(min(int(iteration), int(iterations)))
+        self.energy_plot.add_iteration(shown_energies(energies), iteration=iteration)
+
+    def clear_progress(self) -> None:
+        self.energy_plot.clear()
+        self.progress.setRange(0, 1)
+        self.progress.setValue(0)
+        self.progress.setFormat("")
+
+    def show_history(self, history) -> None:
+        self.energy_plot.clear()
+        for k, energies in enumerate(history):
+            self.energy_plot.add_iteration(shown_energies(energies), iteration=k)
+
+    def show_report(self, report: dict | None) -> None:
+        if not report:
+            self.result_label.setText(
+                "<span style='color:#777'>No result yet: pick planes on the "
+                "quality map (or let them be chosen) and press Run.</span>"
+            )
+            return
+
+        def mark(ok: bool) -> str:
+            return (
+                "<span style='color:#1a7f37'>✔</span>"
+                if ok
+                else "<span style='color:#c2410c'>✘</span>"
+            )
+
+        df, dp = report["delta_f_max"], report["delta_P_constrained_max"]
+        dist = 100 * report["distance_mean_over_diagonal"]
+        dist_max = 100 * report["distance_max_over_diagonal"]
+        status = {
+            "converged": "converged",
+            "max_iterations": "all iterations done",
+            "cancelled": "stopped",
+        }.get(report.get("status", ""), report.get("status", ""))
+        seconds = float(report.get("seconds", {}).get("optimize", 0.0))
+        rows = [
+            (
+                "Mesh",
+                f"{report['V']:,} vertices, {report['F']:,} quads, "
+                f"{len(report['planes'])} planar lines",
+            ),
+            (
+                "Face planarity δ_f",
+                f"max {format_exponent(df)}, mean {format_exponent(report['delta_f_mean'])} "
+                f"{mark(df < 1e-3)}",
+            ),
+            ("Line planarity δ_P", f"max {format_exponent(dp)} {mark(dp < 1e-3)}"),
+            (
+                "Distance to reference",
+                f"mean {dist:.3f} %, max {dist_max:.2f} % of the diagonal {mark(dist < 0.5)}",
+            ),
+            ("Solver", f"{status}, {report['iterations']} iterations, {seconds:.1f} s"),
+        ]
+        faults = report.get("flipped_faces", 0) + report.get("degenerate_faces", 0)
+        if faults:
+            rows.append(
+                (
+                    "Faults",
+                    f"<span style='color:#c2410c'>{report['flipped_faces']} "
+                    f"flipped, {report['degenerate_faces']} degenerate faces — "
+                    "choose other planes</span>",
+                )
+            )
+        html = (
+            "<table cellspacing='2'>"
+            + "".join(
+                f"<tr><td style='color:#555;padding-right:10px'>{k}</td><td>{v}</td></tr>"
+                for k, v in rows
+            )
+            + "</table>"
+        )
+        self.result_label.setText(html)
+
+    def set_running(self, running: bool) -> None:
+        if running != self._running:
+            self._running = running
+            self._set_live_quality(running)
+        self.run_button.setEnabled(not running)
+        self.stop_button.setEnabled(running)
+        if not running:
+            if self.progress.maximum() == 0:
+                self.progress.setRange(0, 1)
+                self.progress.setValue(0)
+                self.progress.setFormat("")
+            self.stage_label.setText("")
+
+    def _set_live_quality(self, live: bool) -> None:
+        """While the solver runs, the 3D view renders without FXAA (on a software OpenGL).
+
+        Every live update renders on the GUI thread; when the run ends the smoothed view
+        comes back with one more render.
+        """
+        if self.viewport.plotter is None:
+            return
+        self.viewport.set_live(live)
+        if not live and self.viewport.economy():
+            self._request_render()
+
+    def running(self) -> bool:
+        return self._running
+
+    def set_tool(self, tool: str) -> None:
+        """The 3D tool: ``"orbit"``, ``"fix"`` (fix or free vertices) or ``"handle"``."""
+        if tool not in TOOLS:
+            raise ValueError(f"unknown tool {tool!r}")
+        self.tool = tool
+        self.viewport.set_picking_enabled(tool != "orbit")
+
+    def close_view(self) -> None:
+        """The window closes: no more renders."""
+        self._closing = True
+        self._render_timer.stop()
+
+    # -------------------------------------------------------------------- slots
+
+    @Slot(list)
+    def _on_heatmap_picksEditing(self, picks) -> None:  # noqa: N802
+        self.controller.preview_picks(picks)
+
+    @Slot(list)
+    def _on_heatmap_picksChanged(self, picks) -> None:  # noqa: N802
+        self.controller.set_picks(picks)
+
+    @Slot(int)
+    def _on_heatmap_selectionChanged(self, index: int) -> None:  # noqa: N802
+        self.table.select_row(index)
+
+    @Slot(list)
+    def _on_table_picksEdited(self, picks) -> None:  # noqa: N802
+        self.controller.set_picks(picks)
+
+    @Slot(str)
+    def _on_table_inputRejected(self, message: str) -> None:  # noqa: N802
+        self.statusMessage.emit(message, 10_000)
+
+    @Slot(int)
+    def _on_table_rowSelected(self, row: int) -> None:  # noqa: N802
+        self.heatmap.set_selected(row)
+
+    @Slot(dict)
+    def _on_sliders_weightsChanged(self, weights) -> None:  # noqa: N802
+        self.controller.set_weights(weights)
+
+    @Slot(dict)
+    def _on_sliders_weightsEditing(self, weights) -> None:  # noqa: N802
+        self.controller.preview_weights(weights)
+
+    @Slot(dict)
+    def _on_sliders_optionsChanged(self, options) -> None:  # noqa: N802
+        self.controller.set_options(options)
+
+    @Slot(int)
+    def _on_n_planes_valueChanged(self, value: int) -> None:  # noqa: N802
+        self.controller.set_options({"n_planes": int(value)})
+
+    @Slot(float)
+    def _on_edge_valueChanged(self, value: float) -> None:  # noqa: N802
+        self.controller.set_options({"edge_length": float(value) if value > 0 else None})
+
+    @Slot()
+    def _on_fit_clicked(self) -> None:
+        self.controller.fit_planes_to_edge_length()
+
+    @Slot()
+    def _on_auto_clicked(self) -> None:
+        self.controller.auto_planes()
+
+    @Slot()
+    def _on_clear_planes_clicked(self) -> None:
+        self.controller.set_picks([])
+
+    @Slot()
+    def _on_run_clicked(self) -> None:
+        self.controller.run()
+
+    @Slot()
+    def _on_stop_clicked(self) -> None:
+        self.controller.stop()
+
+    @Slot(int)
+    def _on_viewport_vertexPicked(self, index: int) -> None:  # noqa: N802
+        if self.tool == "fix":
+            self.controller.toggle_fixed(index)
+        elif self.tool == "handle":
+            self.controller.toggle_handle(index)
+
+    @Slot(int, object)
+    def _on_viewport_handleMoved(self, index: int, position) -> None:  # noqa: N802
+        self.controller.drag_handle(index, position)
+
+    @Slot(int, object)
+    def _on_viewport_handleReleased(self, index: int, position) -> None:  # noqa: N802
+        self.controller.release_handle(index, position)
+
+    @Slot(str, bool)
+    def _on_viewport_layerToggled(self, name: str, on: bool) -> None:  # noqa: N802
+        titles = {
+            "quad_mesh": scene_layers.DELTA_F_TITLE,
+            "reference": (scene_layers.CURVATURE_TITLE, scene_layers.ALPHA_TITLE),
+        }.get(name, ())
+        titles = (titles,) if isinstance(titles, str) else titles
+        bars = self.viewport.plotter.scalar_bars
+        for title in titles:
+            if title in bars.keys():
+                bars[title].SetVisibility(bool(on))
+        self.viewport.render()
+
+    @Slot(int)
+    def _on_colour_currentIndexChanged(self, index: int) -> None:  # noqa: N802
+        self._draw_reference()
+
+    @Slot(int)
+    def _on_warnings_currentRowChanged(self, row: int) -> None:  # noqa: N802
+        if not 0 <= row < len(self._warning_points):
+            return
+        point = self._warning_points[row]
+        self.statusMessage.emit(
+            f"Warning {row + 1} at ({point[0]:.2f}, {point[1]:.2f}, {point[2]:.2f}) — "
+            "marked in red in the 3D view",
+            10_000,
+        )
+        focus = scene_layers.warnings_layer(point[None])
+        if focus is not None:
+            focus.name = "warning_focus"
+            focus.style.update(point_size=24.0, color="#ffb000")
+            scene_render.apply_layers(self.viewport, [focus])
+            self.viewport.set_layer_visible("warning_focus", True)

@@ -1,0 +1,91 @@
+"""What the P+PQ controller asks of its view (:class:`~app.gui.pq.panel.PQPanel` in the window).
+
+Arrays are float64 ``(n, 3)`` points and int64 index arrays; angles in radians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from app.gui.modes import ModeView
+
+__all__ = ["PQView"]
+
+
+class PQView(ModeView):
+    """The P+PQ mode's view: quality map, planes, warnings, 3D layers, solver panel."""
+
+    def show_reference(self, vertices, faces, *, gaussian=None, alpha=None) -> None:
+        raise NotImplementedError
+
+    def clear_reference(self) -> None:
+        raise NotImplementedError
+
+    def show_quality_map(self, d, theta, values) -> None:
+        raise NotImplementedError
+
+    def show_asymptotic(self, first: Sequence[np.ndarray], second: Sequence[np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def clear_analysis(self) -> None:
+        raise NotImplementedError
+
+    def show_picks(self, picks: list[tuple[float, float]]) -> None:
+        raise NotImplementedError
+
+    def show_family(self, normals, offsets, *, d=None, theta=None, live: bool = False) -> None:
+        raise NotImplementedError
+
+    def clear_family(self) -> None:
+        raise NotImplementedError
+
+    def show_field(self, centres, t1, t2, *, length: float) -> None:
+        raise NotImplementedError
+
+    def show_warnings(self, warnings: list[dict]) -> None:
+        raise NotImplementedError
+
+    def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
+        raise NotImplementedError
+
+    def clear_mesh(self) -> None:
+        raise NotImplementedError
+
+    def show_fixed(self, points) -> None:
+        raise NotImplementedError
+
+    def show_handles(self, handles: dict[int, np.ndarray]) -> None:
+        raise NotImplementedError
+
+    def set_pickable(self, points) -> None:
+        raise NotImplementedError
+
+    def show_weights(self, weights: dict[str, float]) -> None:
+        raise NotImplementedError
+
+    def show_options(self, options: dict) -> None:
+        raise NotImplementedError
+
+    def show_terms(self, terms: Sequence[str]) -> None:
+        """Show the sliders of these λ terms only."""
+        raise NotImplementedError
+
+    def show_stage(self, message: str) -> None:
+        raise NotImplementedError
+
+    def show_progress(self, iteration: int, iterations: int, energies: dict[str, float]):
+        raise NotImplementedError
+
+    def clear_progress(self) -> None:
+        raise NotImplementedError
+
+    def show_history(self, history: Sequence[dict[str, float]]) -> None:
+        raise NotImplementedError
+
+    def show_report(self, report: dict | None) -> None:
+        raise NotImplementedError
+
+    def set_running(self, running: bool) -> None:
+        raise NotImplementedError
