@@ -49,6 +49,8 @@ case "$mode" in
     exec .venv/bin/planarlines example --out "$out"
     ;;
   test)
+    .venv/bin/ruff format --check app solver widgets tests resources
+    .venv/bin/ruff check app solver widgets tests resources
     .venv/bin/lint-imports
     .venv/bin/mypy
     exec xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python -m pytest "${@:2}"

@@ -23,7 +23,6 @@ __all__ = [
 ]
 
 
-
 def to_polydata(data):
     """A ``pyvista`` dataset from a dataset, or from ``(vertices (n, 3), faces (m, k))`` arrays.
 

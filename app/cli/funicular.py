@@ -59,8 +59,13 @@ from app.io.results import forces_document
 from solver import __version__
 from solver.core.errors import InputError
 
-__all__ = ["read_forces_file", "read_supports_file", "run_formfind", "run_funicular",
-           "write_lines_obj"]
+__all__ = [
+    "read_forces_file",
+    "read_supports_file",
+    "run_formfind",
+    "run_funicular",
+    "write_lines_obj",
+]
 
 TARGET = 1e-3
 
@@ -71,7 +76,9 @@ def _supports_for(spec, surface, forces_doc, label_forces):
     if spec is None:
         if forces_doc is not None and "supports" in forces_doc:
             return forces_doc["supports"], f"{label_forces} supports"
-        raise InputError("give --supports boundary|corners|FILE (or a FORCES.json that lists the supports)")
+        raise InputError(
+            "give --supports boundary|corners|FILE (or a FORCES.json that lists the supports)"
+        )
     if spec == "boundary":
         return np.unique(np.concatenate(surface.boundary_loops)), "boundary"
     if spec == "corners":
@@ -81,37 +88,98 @@ def _supports_for(spec, surface, forces_doc, label_forces):
 
 # ---------------------------------------------------------------------------------- funicular
 def add_funicular(sub) -> None:
-    p = sub.add_parser("funicular", help="P+F / P+PQ+F remeshing of a funicular surface (paper Section 3)")
+    p = sub.add_parser(
+        "funicular", help="P+F / P+PQ+F remeshing of a funicular surface (paper Section 3)"
+    )
     p.add_argument("surface", help="funicular triangle mesh: OBJ, PLY, STL, OFF, VTK or VTP")
-    p.add_argument("--forces", help='FORCES.json {"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}')
+    p.add_argument(
+        "--forces",
+        help='FORCES.json {"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}',
+    )
     p.add_argument("--supports", help="boundary, corners, or a file of vertex indices")
-    p.add_argument("--load", type=float, required=True, metavar="AREA_LOAD", help="load per unit area, positive downward")
+    p.add_argument(
+        "--load",
+        type=float,
+        required=True,
+        metavar="AREA_LOAD",
+        help="load per unit area, positive downward",
+    )
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--planes", help="PLANES.json with (d, theta) picks on the Airy surface or (normal, offset) planes")
+    g.add_argument(
+        "--planes",
+        help="PLANES.json with (d, theta) picks on the Airy surface or (normal, offset) planes",
+    )
     g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")
     p.add_argument("--n-planes", type=int, help="interpolate the picks into this many planes")
     p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
-    p.add_argument("--edge-length", type=float, help="target edge length (default with --auto: the plane spacing, else diagonal / 30)")
-    p.add_argument("--surface-load", action="store_true",
-                   help="the area load acts on the surface area (default: on the top view, as formfind)")
-    p.add_argument("--force-sign", choices=["auto", "compression", "tension", "free"], default="auto",
-                   help="sign of the forces (default auto: the design's sign when it has one)")
-    p.add_argument("--free-supports", action="store_true", help="let the supports move (proximity only)")
-    p.add_argument("--weights", type=weights_arg, default={}, help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3")
-    p.add_argument("--iterations", type=int, default=20,
-                   help="optimiser iterations of the quad mesh per pass (default 20); more passes run "
-                        "while the targets are not met, up to --max-iterations")
-    p.add_argument("--max-iterations", type=int, default=None,
-                   help="largest number of optimiser iterations in all (default 10 x --iterations)")
-    p.add_argument("--airy-iterations", type=int, default=10,
-                   help="optimiser iterations of the remeshed Airy surface (default 10)")
+    p.add_argument(
+        "--edge-length",
+        type=float,
+        help="target edge length (default with --auto: the plane spacing, else diagonal / 30)",
+    )
+    p.add_argument(
+        "--surface-load",
+        action="store_true",
+        help="the area load acts on the surface area (default: on the top view, as formfind)",
+    )
+    p.add_argument(
+        "--force-sign",
+        choices=["auto", "compression", "tension", "free"],
+        default="auto",
+        help="sign of the forces (default auto: the design's sign when it has one)",
+    )
+    p.add_argument(
+        "--free-supports", action="store_true", help="let the supports move (proximity only)"
+    )
+    p.add_argument(
+        "--weights",
+        type=weights_arg,
+        default={},
+        help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3",
+    )
+    p.add_argument(
+        "--iterations",
+        type=int,
+        default=20,
+        help="optimiser iterations of the quad mesh per pass (default 20); more passes run "
+        "while the targets are not met, up to --max-iterations",
+    )
+    p.add_argument(
+        "--max-iterations",
+        type=int,
+        default=None,
+        help="largest number of optimiser iterations in all (default 10 x --iterations)",
+    )
+    p.add_argument(
+        "--airy-iterations",
+        type=int,
+        default=10,
+        help="optimiser iterations of the remeshed Airy surface (default 10)",
+    )
     p.add_argument("--out", required=True, help="folder for the results")
 
 
-def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes=None, auto=None, n_planes=None,
-                  pq=False, edge_length=None, surface_load=False, force_sign="auto", free_supports=False,
-                  weights=None, iterations=20, airy_iterations=10, max_iterations=None,
-                  quiet=False) -> dict:
+def run_funicular(
+    surface_path,
+    *,
+    out,
+    load,
+    forces=None,
+    supports=None,
+    planes=None,
+    auto=None,
+    n_planes=None,
+    pq=False,
+    edge_length=None,
+    surface_load=False,
+    force_sign="auto",
+    free_supports=False,
+    weights=None,
+    iterations=20,
+    airy_iterations=10,
+    max_iterations=None,
+    quiet=False,
+) -> dict:
     from app.io.planes_file import load_planes_file
     from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
     from app.io.surfaces import load_surface
@@ -130,7 +198,9 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
         raise InputError("--max-iterations must be >= 0")
     surface = load_surface(surface_path)
     fdoc = read_forces_file(forces, surface) if forces else None
-    supp, supp_source = _supports_for(supports, surface, fdoc, pathlib.Path(forces).name if forces else "")
+    supp, supp_source = _supports_for(
+        supports, surface, fdoc, pathlib.Path(forces).name if forces else ""
+    )
     spec_kw = load_planes_file(planes) if planes else {"auto": auto}
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
@@ -159,29 +229,55 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
         options,
         loads=None if fdoc is None else fdoc.get("loads"),
     )
+
     def show(item) -> None:
         if isinstance(item, Stage) and not quiet:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
+            print(
+                f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr
+            )
 
     res = drain(gen, show)
     mesh = res.mesh
     header = f"planarlines {__version__} funicular {surface.name}"
     write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=header)
-    write_json(out / "polylines.json", polylines_document(mesh, planes=res.planes, plane_normals=res.plane_normals,
-                                                          plane_offsets=res.plane_offsets), compact=True)
-    write_json(out / "forces.json", forces_document(mesh.edges, res.forces, res.supports, res.loads), compact=True)
+    write_json(
+        out / "polylines.json",
+        polylines_document(
+            mesh,
+            planes=res.planes,
+            plane_normals=res.plane_normals,
+            plane_offsets=res.plane_offsets,
+        ),
+        compact=True,
+    )
+    write_json(
+        out / "forces.json",
+        forces_document(mesh.edges, res.forces, res.supports, res.loads),
+        compact=True,
+    )
     airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
-    write_quad_obj(out / "airy.obj", airy.surface(mesh.vertices), mesh.faces,
-                   header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)")
+    write_quad_obj(
+        out / "airy.obj",
+        airy.surface(mesh.vertices),
+        mesh.faces,
+        header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)",
+    )
     design_airy = res.airy.airy.surface(surface.vertices)
     from app.io.surfaces import save_surface
     from solver.core.surface import TriangleSurface
 
-    save_surface(out / "design_airy.obj", TriangleSurface(design_airy, surface.faces, name="design Airy surface"))
+    save_surface(
+        out / "design_airy.obj",
+        TriangleSurface(design_airy, surface.faces, name="design Airy surface"),
+    )
     rec = reciprocal_diagram(mesh.vertices, mesh.faces, res.forces, edges=mesh.edges, mode="plan")
-    write_lines_obj(out / "reciprocal.obj", rec.vertices, rec.edges,
-                    header=f"{header}\nreciprocal force diagram: vertex k = face k of mesh.obj, "
-                           "edges = horizontal forces rotated by -90 degrees")
+    write_lines_obj(
+        out / "reciprocal.obj",
+        rec.vertices,
+        rec.edges,
+        header=f"{header}\nreciprocal force diagram: vertex k = face k of mesh.obj, "
+        "edges = horizontal forces rotated by -90 degrees",
+    )
     report = dict(res.report)
     targets = {
         "equilibrium": report["equilibrium_max_over_mean_load"] < TARGET,
@@ -194,32 +290,60 @@ def run_funicular(surface_path, *, out, load, forces=None, supports=None, planes
         targets["compression_only"] = bool(np.all(res.forces > 0))
     elif report["force_sign"] == "tension":
         targets["tension_only"] = bool(np.all(res.forces < 0))
-    report.update({"command": "funicular", "surface": os.fspath(surface_path), "forces_file": forces,
-                   "supports_source": supp_source, "targets": targets, "targets_met": all(targets.values()),
-                   "reciprocal_closing_error": rec.max_closing_error, "airy_spread": airy.max_spread,
-                   "seconds_total": time.perf_counter() - t0})
+    report.update(
+        {
+            "command": "funicular",
+            "surface": os.fspath(surface_path),
+            "forces_file": forces,
+            "supports_source": supp_source,
+            "targets": targets,
+            "targets_met": all(targets.values()),
+            "reciprocal_closing_error": rec.max_closing_error,
+            "airy_spread": airy.max_spread,
+            "seconds_total": time.perf_counter() - t0,
+        }
+    )
     write_json(out / "report.json", report)
     for name, ok in targets.items():
         if not ok:
-            print(f"planarlines: warning: the {name} target of issue 5 is not met (see report.json)", file=sys.stderr)
+            print(
+                f"planarlines: warning: the {name} target of issue 5 is not met (see report.json)",
+                file=sys.stderr,
+            )
     if not report["targets_met"]:
         for note in report.get("notes", []):
             print(f"planarlines: note: {note}", file=sys.stderr)
     if not quiet:
-        print(f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} faces; equilibrium max "
-              f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
-              + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
-              + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges"
-              + f" ({report['iterations']} iterations); results in {out}/")
+        print(
+            f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} faces; equilibrium max "
+            f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
+            + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
+            + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges"
+            + f" ({report['iterations']} iterations); results in {out}/"
+        )
     return report
 
 
 def cmd_funicular(args) -> int:
-    run_funicular(args.surface, out=args.out, load=args.load, forces=args.forces, supports=args.supports,
-                  planes=args.planes, auto=args.auto, n_planes=args.n_planes, pq=args.pq, edge_length=args.edge_length,
-                  surface_load=args.surface_load, force_sign=args.force_sign, free_supports=args.free_supports,
-                  weights=args.weights, iterations=args.iterations, airy_iterations=args.airy_iterations,
-                  max_iterations=args.max_iterations)
+    run_funicular(
+        args.surface,
+        out=args.out,
+        load=args.load,
+        forces=args.forces,
+        supports=args.supports,
+        planes=args.planes,
+        auto=args.auto,
+        n_planes=args.n_planes,
+        pq=args.pq,
+        edge_length=args.edge_length,
+        surface_load=args.surface_load,
+        force_sign=args.force_sign,
+        free_supports=args.free_supports,
+        weights=args.weights,
+        iterations=args.iterations,
+        airy_iterations=args.airy_iterations,
+        max_iterations=args.max_iterations,
+    )
     return 0
 
 
@@ -229,18 +353,38 @@ KINDS = ("vault", "corners", "cable-net")
 
 def add_formfind(sub) -> None:
     p = sub.add_parser("formfind", help="form-find a funicular surface by the force density method")
-    p.add_argument("plan", nargs="?", help="plan mesh (OBJ, any polygons; z = support heights); "
-                                           "without it a rectangle of --kind")
-    p.add_argument("--kind", choices=KINDS, default="vault",
-                   help="on a rectangle: vault (boundary supported), corners (shell on its corners), cable-net")
+    p.add_argument(
+        "plan",
+        nargs="?",
+        help="plan mesh (OBJ, any polygons; z = support heights); without it a rectangle of --kind",
+    )
+    p.add_argument(
+        "--kind",
+        choices=KINDS,
+        default="vault",
+        help="on a rectangle: vault (boundary supported), corners (shell on its corners), cable-net",
+    )
     p.add_argument("--size", type=float, nargs=2, default=[10.0, 8.0], metavar=("LX", "LY"))
     p.add_argument("--grid", type=int, nargs=2, default=[20, 16], metavar=("NX", "NY"))
-    p.add_argument("--load", type=float, default=1.0, metavar="Q", help="load per unit plan area (not for cable nets)")
+    p.add_argument(
+        "--load",
+        type=float,
+        default=1.0,
+        metavar="Q",
+        help="load per unit plan area (not for cable nets)",
+    )
     p.add_argument("--w", type=float, help="force density (default 1; cable net -1)")
-    p.add_argument("--boundary-w", type=float, help="force density of the boundary edges (corners: 4 w)")
+    p.add_argument(
+        "--boundary-w", type=float, help="force density of the boundary edges (corners: 4 w)"
+    )
     p.add_argument("--rise", type=float, help="scale the force densities so the crown is this high")
-    p.add_argument("--height", type=float, default=1.0, help="cable net: corner heights of the saddle")
-    p.add_argument("--supports", help="plan: boundary (default), corners or FILE; cable net: corners or boundary")
+    p.add_argument(
+        "--height", type=float, default=1.0, help="cable net: corner heights of the saddle"
+    )
+    p.add_argument(
+        "--supports",
+        help="plan: boundary (default), corners or FILE; cable net: corners or boundary",
+    )
     p.add_argument("--out", required=True, help="folder for surface.obj, forces.json, report.json")
 
 
@@ -272,7 +416,7 @@ def _plan_model(path, *, w, boundary_w, load, rise, supports):
 
     v, conn, offsets = _read_plan(path)
     label = pathlib.Path(path).name
-    polys = [conn[offsets[k]:offsets[k + 1]] for k in range(offsets.size - 1)]
+    polys = [conn[offsets[k] : offsets[k + 1]] for k in range(offsets.size - 1)]
     try:
         tri, _ = fan_triangulate_flat(conn, offsets)
         flat = TriangleSurface(v, tri, name=label)  # validates the plan (manifold, oriented, open)
@@ -301,8 +445,21 @@ def _plan_model(path, *, w, boundary_w, load, rise, supports):
     return x, tri, edges, supp, wd, loads
 
 
-def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16), load=1.0, w=None,
-                 boundary_w=None, rise=None, height=1.0, supports=None, quiet=False) -> dict:
+def run_formfind(
+    plan=None,
+    *,
+    out,
+    kind="vault",
+    size=(10.0, 8.0),
+    grid=(20, 16),
+    load=1.0,
+    w=None,
+    boundary_w=None,
+    rise=None,
+    height=1.0,
+    supports=None,
+    quiet=False,
+) -> dict:
     from app.io.results import prepare_out_dir, write_json
     from app.io.surfaces import save_surface
     from solver.core.equilibrium import equilibrium_residual
@@ -313,28 +470,52 @@ def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16
     if not np.isfinite(load):
         raise InputError(f"--load must be finite, got {load}")
     if plan is not None:
-        x, tri, edges, supp, wd, loads = _plan_model(plan, w=w, boundary_w=boundary_w, load=load, rise=rise,
-                                                     supports=supports)
+        x, tri, edges, supp, wd, loads = _plan_model(
+            plan, w=w, boundary_w=boundary_w, load=load, rise=rise, supports=supports
+        )
         kind_used = "plan"
     else:
         nx, ny = (int(g) for g in grid)
         lx, ly = (float(s) for s in size)
         if kind == "vault":
-            model = vault_on_rectangle(nx, ny, lx, ly, area_load=load, w=1.0 if w is None else w, rise=rise)
+            model = vault_on_rectangle(
+                nx, ny, lx, ly, area_load=load, w=1.0 if w is None else w, rise=rise
+            )
         elif kind == "corners":
-            model = shell_on_corners(nx, ny, lx, ly, area_load=load, w=1.0 if w is None else w,
-                                     boundary_w=4.0 if boundary_w is None else boundary_w / (1.0 if w is None else w),
-                                     rise=rise)
+            model = shell_on_corners(
+                nx,
+                ny,
+                lx,
+                ly,
+                area_load=load,
+                w=1.0 if w is None else w,
+                boundary_w=4.0 if boundary_w is None else boundary_w / (1.0 if w is None else w),
+                rise=rise,
+            )
         elif kind == "cable-net":
             if supports not in (None, "corners", "boundary"):
                 raise InputError("a cable net takes --supports corners or boundary")
-            model = cable_net(nx, ny, lx, ly, supports=supports or "corners", height=height,
-                              w=-1.0 if w is None else w, boundary_w=boundary_w)
+            model = cable_net(
+                nx,
+                ny,
+                lx,
+                ly,
+                supports=supports or "corners",
+                height=height,
+                w=-1.0 if w is None else w,
+                boundary_w=boundary_w,
+            )
         else:
             raise InputError(f"unknown --kind {kind!r}; choose from {', '.join(KINDS)}")
         mesh = model.mesh
-        x, tri, edges, supp, wd, loads = (mesh.vertices, mesh.triangulated(), mesh.edges, model.supports,
-                                          model.w, model.loads)
+        x, tri, edges, supp, wd, loads = (
+            mesh.vertices,
+            mesh.triangulated(),
+            mesh.edges,
+            model.supports,
+            model.w,
+            model.loads,
+        )
         kind_used = kind
     out = prepare_out_dir(out)
     surface = TriangleSurface(x, tri, name=f"formfind {kind_used}")
@@ -347,23 +528,48 @@ def run_formfind(plan=None, *, out, kind="vault", size=(10.0, 8.0), grid=(20, 16
     ref_force = float(np.mean(np.abs(wd) * np.linalg.norm(x[edges[:, 0]] - x[edges[:, 1]], axis=1)))
     denom = ref if ref > 0 else ref_force
     report = {
-        "command": "formfind", "kind": kind_used, "plan": os.fspath(plan) if plan is not None else None,
-        "V": int(x.shape[0]), "triangles": int(tri.shape[0]), "E": int(edges.shape[0]),
-        "supports": int(np.asarray(supp).size), "area_load": float(load), "total_load": float(loads[free].sum()),
-        "equilibrium_max_over_mean_load" if ref > 0 else "equilibrium_max_over_mean_force": float(norms.max() / denom) if norms.size else 0.0,
-        "compression_edges": int((wd > 0).sum()), "tension_edges": int((wd < 0).sum()),
+        "command": "formfind",
+        "kind": kind_used,
+        "plan": os.fspath(plan) if plan is not None else None,
+        "V": int(x.shape[0]),
+        "triangles": int(tri.shape[0]),
+        "E": int(edges.shape[0]),
+        "supports": int(np.asarray(supp).size),
+        "area_load": float(load),
+        "total_load": float(loads[free].sum()),
+        "equilibrium_max_over_mean_load" if ref > 0 else "equilibrium_max_over_mean_force": float(
+            norms.max() / denom
+        )
+        if norms.size
+        else 0.0,
+        "compression_edges": int((wd > 0).sum()),
+        "tension_edges": int((wd < 0).sum()),
         "force_density_range": [float(wd.min()), float(wd.max())],
-        "rise": float(np.ptp(x[:, 2])), "bbox_diagonal": surface.bbox_diagonal,
+        "rise": float(np.ptp(x[:, 2])),
+        "bbox_diagonal": surface.bbox_diagonal,
         "seconds": time.perf_counter() - t0,
     }
     write_json(out / "report.json", report)
     if not quiet:
-        print(f"formfind: {kind_used}, {x.shape[0]} vertices, {int(np.asarray(supp).size)} supports, rise "
-              f"{report['rise']:.3g}; results in {out}/")
+        print(
+            f"formfind: {kind_used}, {x.shape[0]} vertices, {int(np.asarray(supp).size)} supports, rise "
+            f"{report['rise']:.3g}; results in {out}/"
+        )
     return report
 
 
 def cmd_formfind(args) -> int:
-    run_formfind(args.plan, out=args.out, kind=args.kind, size=args.size, grid=args.grid, load=args.load, w=args.w,
-                 boundary_w=args.boundary_w, rise=args.rise, height=args.height, supports=args.supports)
+    run_formfind(
+        args.plan,
+        out=args.out,
+        kind=args.kind,
+        size=args.size,
+        grid=args.grid,
+        load=args.load,
+        w=args.w,
+        boundary_w=args.boundary_w,
+        rise=args.rise,
+        height=args.height,
+        supports=args.supports,
+    )
     return 0

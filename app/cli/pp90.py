@@ -89,7 +89,9 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
     fixed = [int(k) for k in edits["fixed"]]
     bad = [k for k in fixed if not 0 <= k < n]
     if bad:
-        raise InputError(f"{label}: fixed vertex {bad[0]} does not exist (the mesh has {n} vertices)")
+        raise InputError(
+            f"{label}: fixed vertex {bad[0]} does not exist (the mesh has {n} vertices)"
+        )
     mode = edits["fix_boundary"]
     if mode == "given":
         fixed += given.tolist()
@@ -102,13 +104,17 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
         if "vertex" in h:
             v = h["vertex"]
             if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v < n:
-                raise InputError(f"{label}: handle {k}: vertex {v!r} does not exist (the mesh has {n} vertices)")
+                raise InputError(
+                    f"{label}: handle {k}: vertex {v!r} does not exist (the mesh has {n} vertices)"
+                )
         else:
             v = grid_vertex(h["grid"], f"{label}: handle {k}")
         try:
             xyz = np.asarray(h.get("target", h.get("offset")), np.float64).reshape(3)
         except (TypeError, ValueError):
-            raise InputError(f"{label}: handle {k}: the target or offset must be three numbers [x, y, z]") from None
+            raise InputError(
+                f"{label}: handle {k}: the target or offset must be three numbers [x, y, z]"
+            ) from None
         if not np.isfinite(xyz).all():
             raise InputError(f"{label}: handle {k}: the target or offset must be finite")
         if v in handles:
@@ -116,12 +122,21 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
         handles[v] = xyz if "target" in h else mesh.vertices[v] + xyz
     clash = sorted(set(handles) & set(fixed))
     if clash:
-        raise InputError(f"{label}: vertex {clash[0]} is both fixed (fixed / fix_boundary = {mode!r}) and a handle")
+        raise InputError(
+            f"{label}: vertex {clash[0]} is both fixed (fixed / fix_boundary = {mode!r}) and a handle"
+        )
     try:
-        res = edit_pp90(mesh, fixed=np.asarray(fixed, np.int64), handles=handles,
-                        horizontal_family=edits["horizontal"], ground_boundary=edits["ground"],
-                        soft_orthogonality=edits["soft_orthogonality"], piecewise=edits["piecewise"],
-                        weights=edits["weights"], iterations=edits["iterations"])
+        res = edit_pp90(
+            mesh,
+            fixed=np.asarray(fixed, np.int64),
+            handles=handles,
+            horizontal_family=edits["horizontal"],
+            ground_boundary=edits["ground"],
+            soft_orthogonality=edits["soft_orthogonality"],
+            piecewise=edits["piecewise"],
+            weights=edits["weights"],
+            iterations=edits["iterations"],
+        )
     except InputError as exc:
         raise InputError(f"{label}: {exc}") from None
     hv = res.handles
@@ -137,28 +152,51 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
         "status": res.solve.status,
         "message": res.solve.message,
         "energies": res.solve.energies,
-        "handles": [{"vertex": int(v), "target": res.handle_targets[k].tolist(),
-                     "reached": res.vertices[v].tolist(),
-                     "distance": float(np.linalg.norm(res.vertices[v] - res.handle_targets[k]))}
-                    for k, v in enumerate(hv.tolist())],
+        "handles": [
+            {
+                "vertex": int(v),
+                "target": res.handle_targets[k].tolist(),
+                "reached": res.vertices[v].tolist(),
+                "distance": float(np.linalg.norm(res.vertices[v] - res.handle_targets[k])),
+            }
+            for k, v in enumerate(hv.tolist())
+        ],
         "start": res.start_report.as_dict(),
     }
     return res, part
 
 
 # ---------------------------------------------------------------------------------- outputs
-def _write_outputs(out: pathlib.Path, command: str, mesh, planes, normals, offsets, network,
-                   report_body: dict, pp90) -> dict:
+def _write_outputs(
+    out: pathlib.Path,
+    command: str,
+    mesh,
+    planes,
+    normals,
+    offsets,
+    network,
+    report_body: dict,
+    pp90,
+) -> dict:
     from app.io.results import polylines_document, write_json, write_quad_obj
 
-    write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=f"planarlines {__version__} {command}")
-    write_json(out / "polylines.json", polylines_document(mesh, planes=planes, plane_normals=normals,
-                                                          plane_offsets=offsets), compact=True)
+    write_quad_obj(
+        out / "mesh.obj", mesh.vertices, mesh.faces, header=f"planarlines {__version__} {command}"
+    )
+    write_json(
+        out / "polylines.json",
+        polylines_document(mesh, planes=planes, plane_normals=normals, plane_offsets=offsets),
+        compact=True,
+    )
     if network is not None:
         splines = network.to_json()
     else:
-        splines = {"format": "planarlines-splines", "version": 1, "curves": [],
-                   "skipped": "one family is only piecewise planar: a spline lies in one plane"}
+        splines = {
+            "format": "planarlines-splines",
+            "version": 1,
+            "curves": [],
+            "skipped": "one family is only piecewise planar: a spline lies in one plane",
+        }
     write_json(out / "splines.json", splines, compact=True)
     quality = pp90.as_dict()
     report = {"command": command, "V": mesh.n_vertices, "F": mesh.n_faces}
@@ -175,7 +213,9 @@ def _write_outputs(out: pathlib.Path, command: str, mesh, planes, normals, offse
     return report
 
 
-def _finish(out, command: str, mesh, planes, normals, offsets, body: dict, edit_res, t0: float) -> dict:
+def _finish(
+    out, command: str, mesh, planes, normals, offsets, body: dict, edit_res, t0: float
+) -> dict:
     from solver.pp90.edit import pp90_network, pp90_report
 
     if edit_res is not None:
@@ -188,12 +228,20 @@ def _finish(out, command: str, mesh, planes, normals, offsets, body: dict, edit_
     met = quality.meets_targets()
     if edit_res is not None and not all(met.values()):
         missed = ", ".join(k for k, ok in met.items() if not ok)
-        print(f"planarlines: warning: the edited mesh misses a target ({missed}); see report.json", file=sys.stderr)
+        print(
+            f"planarlines: warning: the edited mesh misses a target ({missed}); see report.json",
+            file=sys.stderr,
+        )
     dp = max(quality.delta_P_max.values())
-    node = "" if quality.node_angle_deviation_max is None else \
-        f", node angles 90° ± {quality.node_angle_deviation_max:.1e}"
-    print(f"{command}: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_P max {dp:.1e}, midline deviation "
-          f"mean {quality.midline_deviation_mean:.3g}° max {quality.midline_deviation_max:.3g}°{node}; results in {out}/")
+    node = (
+        ""
+        if quality.node_angle_deviation_max is None
+        else f", node angles 90° ± {quality.node_angle_deviation_max:.1e}"
+    )
+    print(
+        f"{command}: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_P max {dp:.1e}, midline deviation "
+        f"mean {quality.midline_deviation_mean:.3g}° max {quality.midline_deviation_max:.3g}°{node}; results in {out}/"
+    )
     return report
 
 
@@ -215,26 +263,49 @@ def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, e
     # the family of contour lines (horizontal by construction) is kept horizontal by default
     z = w.mesh.vertices[:, 2]
     tol = 1e-9 * max(1.0, float(np.abs(w.mesh.vertices).max()))
-    contour = next((f.name for f in w.mesh.families if all(np.ptp(z[pl.vertices]) <= tol for pl in f.polylines)), None)
+    contour = next(
+        (
+            f.name
+            for f in w.mesh.families
+            if all(np.ptp(z[pl.vertices]) <= tol for pl in f.polylines)
+        ),
+        None,
+    )
     edits = load_edits(edit, default_horizontal=contour) if edit else None
     rep = w.report
-    reasons = {"fold": f"half-way to the fold at u = {rep.u_fold:.4g}, where the {rep.fold_reason}",
-               "ground": f"where the surface returns to z = 0 (u = {rep.u_ground:.4g})",
-               "size": f"the size of the curve c* = sqrt(c) ({rep.u_size:.4g})"}
-    how = f"chosen automatically: {reasons.get(rep.limit, rep.limit)}" if rep.automatic else "given by --u-max"
+    reasons = {
+        "fold": f"half-way to the fold at u = {rep.u_fold:.4g}, where the {rep.fold_reason}",
+        "ground": f"where the surface returns to z = 0 (u = {rep.u_ground:.4g})",
+        "size": f"the size of the curve c* = sqrt(c) ({rep.u_size:.4g})",
+    }
+    how = (
+        f"chosen automatically: {reasons.get(rep.limit, rep.limit)}"
+        if rep.automatic
+        else "given by --u-max"
+    )
     print(f"wunderlich: u in [0, {rep.u_max:.6g}] {how}")
     for msg in rep.warnings:
         print(f"planarlines: warning: {msg}", file=sys.stderr)
     body: dict[str, Any] = {
-        "curve": os.fspath(curve), "origin": [float(o) for o in origin], "a0": float(a0), "a1": float(a1),
-        "samples": [int(m), int(n)], "side": int(side), "closed": closed,
-        "u_range": list(w.u_range), "wunderlich": rep.as_dict(),
+        "curve": os.fspath(curve),
+        "origin": [float(o) for o in origin],
+        "a0": float(a0),
+        "a1": float(a1),
+        "samples": [int(m), int(n)],
+        "side": int(side),
+        "closed": closed,
+        "u_range": list(w.u_range),
+        "wunderlich": rep.as_dict(),
     }
     mesh = w.mesh
     given = np.arange(n, dtype=np.int64)  # row a = 0: the base curve (vertex a * n + b)
 
     def grid_vertex(ab, label):
-        if not (isinstance(ab, list) and len(ab) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in ab)):
+        if not (
+            isinstance(ab, list)
+            and len(ab) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in ab)
+        ):
             raise InputError(f"{label}: 'grid' must be [a, b] (two integers)")
         a, b = ab
         if not (0 <= a < m and 0 <= b < n):
@@ -252,24 +323,62 @@ def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, e
 
 
 def add_wunderlich(sub) -> None:
-    p = sub.add_parser("wunderlich", help="PP+90° mesh sampled from a Wunderlich surface (paper Section 4.1)")
-    p.add_argument("--curve", required=True, help='CURVE.json: {"points": [[x, y, 0], ...], "closed": false}')
-    p.add_argument("--origin", required=True, nargs=2, type=float, metavar=("X", "Y"),
-                   help="origin of the conformal map: the curve must not wind around it")
+    p = sub.add_parser(
+        "wunderlich", help="PP+90° mesh sampled from a Wunderlich surface (paper Section 4.1)"
+    )
+    p.add_argument(
+        "--curve", required=True, help='CURVE.json: {"points": [[x, y, 0], ...], "closed": false}'
+    )
+    p.add_argument(
+        "--origin",
+        required=True,
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="origin of the conformal map: the curve must not wind around it",
+    )
     p.add_argument("--a0", required=True, type=float, help="height z = a0 u² + a1 u (Eq. 6)")
     p.add_argument("--a1", required=True, type=float)
-    p.add_argument("--samples", required=True, nargs=2, type=int, metavar=("M", "N"),
-                   help="M samples along the steepest-descent lines, N along the base curve")
-    p.add_argument("--u-max", type=float, help="range u in [0, U] (default: chosen before the surface folds)")
-    p.add_argument("--side", type=int, choices=[1, -1], default=1,
-                   help="grow to the left (+1, default) or right (-1) of the curve's direction")
-    p.add_argument("--edit", help="EDITS.json: fixed vertices and handle targets (see the module docs)")
-    p.add_argument("--out", required=True, help="folder for mesh.obj, polylines.json, splines.json, report.json")
+    p.add_argument(
+        "--samples",
+        required=True,
+        nargs=2,
+        type=int,
+        metavar=("M", "N"),
+        help="M samples along the steepest-descent lines, N along the base curve",
+    )
+    p.add_argument(
+        "--u-max", type=float, help="range u in [0, U] (default: chosen before the surface folds)"
+    )
+    p.add_argument(
+        "--side",
+        type=int,
+        choices=[1, -1],
+        default=1,
+        help="grow to the left (+1, default) or right (-1) of the curve's direction",
+    )
+    p.add_argument(
+        "--edit", help="EDITS.json: fixed vertices and handle targets (see the module docs)"
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        help="folder for mesh.obj, polylines.json, splines.json, report.json",
+    )
 
 
 def cmd_wunderlich(args) -> int:
-    run_wunderlich(args.curve, origin=args.origin, a0=args.a0, a1=args.a1, samples=args.samples, out=args.out,
-                   u_max=args.u_max, side=args.side, edit=args.edit)
+    run_wunderlich(
+        args.curve,
+        origin=args.origin,
+        a0=args.a0,
+        a1=args.a1,
+        samples=args.samples,
+        out=args.out,
+        u_max=args.u_max,
+        side=args.side,
+        edit=args.edit,
+    )
     return 0
 
 
@@ -292,33 +401,50 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
     except InputError as exc:
         raise InputError(f"--boundary {bname}: {exc}") from None
     body: dict[str, Any] = {
-        "u_planes": os.fspath(u_planes), "v_planes": os.fspath(v_planes), "boundary": os.fspath(boundary),
-        "propagation": {"ok": res.ok, "failures": [f.as_dict() for f in res.failures],
-                        **{k: v for k, v in res.stats.items() if k != "projected"},
-                        "projected": [list(p) for p in res.stats.get("projected", [])]},
+        "u_planes": os.fspath(u_planes),
+        "v_planes": os.fspath(v_planes),
+        "boundary": os.fspath(boundary),
+        "propagation": {
+            "ok": res.ok,
+            "failures": [f.as_dict() for f in res.failures],
+            **{k: v for k, v in res.stats.items() if k != "projected"},
+            "projected": [list(p) for p in res.stats.get("projected", [])],
+        },
     }
     for msg in res.stats.get("warnings", []):
         print(f"planarlines: warning: {msg}", file=sys.stderr)
     if not res.ok:
         # no broken mesh is handed out: the report says where the construction stopped
         f = res.failures[0]
-        body.update({"command": "propagate", "status": "failed", "seconds": time.perf_counter() - t0})
+        body.update(
+            {"command": "propagate", "status": "failed", "seconds": time.perf_counter() - t0}
+        )
         write_json(out / "report.json", body)
         for stale in _OUTPUTS[:-1]:
             (out / stale).unlink(missing_ok=True)
-        more = f" (and {len(res.failures) - 1} more, see report.json)" if len(res.failures) > 1 else ""
-        raise InputError(f"--boundary {bname}: the propagation broke down in row {f.u_index} (plane U_{f.u_index}): "
-                         f"{f.reason}{more}")
+        more = (
+            f" (and {len(res.failures) - 1} more, see report.json)" if len(res.failures) > 1 else ""
+        )
+        raise InputError(
+            f"--boundary {bname}: the propagation broke down in row {f.u_index} (plane U_{f.u_index}): "
+            f"{f.reason}{more}"
+        )
     mesh = res.mesh
     nu = len(up)
     given = np.flatnonzero(mesh.grid_ij[:, 1] == 0)  # the boundary polyline in U_0
 
     def grid_vertex(ij, label):
-        if not (isinstance(ij, list) and len(ij) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in ij)):
+        if not (
+            isinstance(ij, list)
+            and len(ij) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in ij)
+        ):
             raise InputError(f"{label}: 'grid' must be [i, j] (two integers)")
         i, j = ij
         if not (0 <= i < nu and 0 <= j < len(vp)):
-            raise InputError(f"{label}: grid [{i}, {j}] is outside the {nu} U planes x {len(vp)} V planes")
+            raise InputError(
+                f"{label}: grid [{i}, {j}] is outside the {nu} U planes x {len(vp)} V planes"
+            )
         return j * nu + i
 
     edit_res = None
@@ -333,12 +459,23 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
 
 
 def add_propagate(sub) -> None:
-    p = sub.add_parser("propagate", help="PP+90° mesh by propagation from a boundary polyline (paper Section 4.2.1)")
+    p = sub.add_parser(
+        "propagate",
+        help="PP+90° mesh by propagation from a boundary polyline (paper Section 4.2.1)",
+    )
     p.add_argument("--u-planes", required=True, help="U.json: the planes U_0, U_1, ... of the rows")
     p.add_argument("--v-planes", required=True, help="V.json: the planes V_0, V_1, ... across")
-    p.add_argument("--boundary", required=True, help='BOUNDARY.json: {"points": [[x, y, z], ...]} on U_0 ∩ V_j')
-    p.add_argument("--edit", help="EDITS.json: fixed vertices and handle targets (see the module docs)")
-    p.add_argument("--out", required=True, help="folder for mesh.obj, polylines.json, splines.json, report.json")
+    p.add_argument(
+        "--boundary", required=True, help='BOUNDARY.json: {"points": [[x, y, z], ...]} on U_0 ∩ V_j'
+    )
+    p.add_argument(
+        "--edit", help="EDITS.json: fixed vertices and handle targets (see the module docs)"
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        help="folder for mesh.obj, polylines.json, splines.json, report.json",
+    )
 
 
 def cmd_propagate(args) -> int:

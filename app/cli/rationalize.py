@@ -92,7 +92,9 @@ def run_rationalize(
 
     def show(item) -> None:
         if isinstance(item, Stage) and not quiet:
-            print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr)
+            print(
+                f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr
+            )
 
     res = drain(iter_rationalize(surface, opts), show)
     opt = res.optimized

@@ -48,9 +48,15 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "Ctrl+Shift+O",
         "Start a project on a reference surface",
     ),
-    ActionSpec("save", "&Save", "_on_save_triggered", Key.Save, "Save the project", "SP_DialogSaveButton"),
     ActionSpec(
-        "save_as", "Save &As…", "_on_save_as_triggered", Key.SaveAs, "Save the project under a new name"
+        "save", "&Save", "_on_save_triggered", Key.Save, "Save the project", "SP_DialogSaveButton"
+    ),
+    ActionSpec(
+        "save_as",
+        "Save &As…",
+        "_on_save_as_triggered",
+        Key.SaveAs,
+        "Save the project under a new name",
     ),
     ActionSpec(
         "export_png",
@@ -60,10 +66,18 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "Save a picture of the window",
     ),
     ActionSpec(
-        "export_view", "3D View (PNG)…", "_on_export_view_triggered", None, "Save a picture of the 3D view only"
+        "export_view",
+        "3D View (PNG)…",
+        "_on_export_view_triggered",
+        None,
+        "Save a picture of the 3D view only",
     ),
     ActionSpec(
-        "export_obj", "Mesh (OBJ)…", "_on_export_obj_triggered", "Ctrl+Shift+E", "Export the quad mesh as OBJ"
+        "export_obj",
+        "Mesh (OBJ)…",
+        "_on_export_obj_triggered",
+        "Ctrl+Shift+E",
+        "Export the quad mesh as OBJ",
     ),
     ActionSpec(
         "export_json",
@@ -81,7 +95,9 @@ ACTIONS: tuple[ActionSpec, ...] = (
         modes=("funicular",),
     ),
     ActionSpec("quit", "&Quit", "close", Key.Quit),
-    ActionSpec("undo", "&Undo", "_on_undo_triggered", Key.Undo, "Undo the last step", "SP_ArrowBack"),
+    ActionSpec(
+        "undo", "&Undo", "_on_undo_triggered", Key.Undo, "Undo the last step", "SP_ArrowBack"
+    ),
     ActionSpec("redo", "&Redo", "_on_redo_triggered", Key.Redo, "Redo", "SP_ArrowForward"),
     ActionSpec(
         "clear_constraints",
@@ -107,7 +123,12 @@ ACTIONS: tuple[ActionSpec, ...] = (
         modes=("pq",),
     ),
     ActionSpec(
-        "stop", "&Stop", "_on_stop_triggered", "Esc", "Stop after the iteration in progress", "SP_MediaStop"
+        "stop",
+        "&Stop",
+        "_on_stop_triggered",
+        "Esc",
+        "Stop after the iteration in progress",
+        "SP_MediaStop",
     ),
     ActionSpec(
         "auto",
@@ -166,7 +187,10 @@ MENUS: tuple[tuple[str, tuple], ...] = (
             "-",
             "save",
             "save_as",
-            ("&Export", ("export_png", "export_view", "export_obj", "export_json", "export_forces")),
+            (
+                "&Export",
+                ("export_png", "export_view", "export_obj", "export_json", "export_forces"),
+            ),
             "-",
             "quit",
         ),

@@ -370,9 +370,7 @@ class Session(QObject):
         if key == self.design_mode:
             return
         short = next(m.short for m in MODE_INFO if m.key == key)
-        self._push_side_step(
-            f"Switch to the {short} mode", design_mode=key, merge=MODE_SWITCH_ID
-        )
+        self._push_side_step(f"Switch to the {short} mode", design_mode=key, merge=MODE_SWITCH_ID)
 
     def record_mode_state(self, key: str, state: Mapping[str, Any], text: str) -> bool:
         """A mode's design changed (one completed step of the designer's): record it.

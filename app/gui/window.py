@@ -312,7 +312,11 @@ class MainWindow(QMainWindow, SessionView):
             self.examples_menu.addAction(action)
         self.recent_menu = QMenu("Open &Recent", self)
         self.docks_menu = QMenu("&Panels", self)
-        extra = {"examples": self.examples_menu, "recent": self.recent_menu, "docks": self.docks_menu}
+        extra = {
+            "examples": self.examples_menu,
+            "recent": self.recent_menu,
+            "docks": self.docks_menu,
+        }
 
         def fill(menu: QMenu, entries) -> None:
             for entry in entries:
@@ -621,7 +625,9 @@ class MainWindow(QMainWindow, SessionView):
     def _on_tool_triggered(self) -> None:
         tool = next(name for name in TOOL_ACTIONS if getattr(self, f"{name}_action").isChecked())
         self.mode("pq").view.set_tool(tool)
-        self.mode_label.setText({"orbit": "Orbit", "fix": "Fix vertices", "handle": "Handles"}[tool])
+        self.mode_label.setText(
+            {"orbit": "Orbit", "fix": "Fix vertices", "handle": "Handles"}[tool]
+        )
         hints = {
             "orbit": "Orbit: drag to rotate, right-drag or wheel to zoom, middle-drag to pan",
             "fix": "Fix vertices: click a vertex of the quad mesh to fix it (pink) or free it",

@@ -42,6 +42,7 @@ from solver.core.problem import Progress
 
 __all__ = ["Failure", "Job", "Runner"]
 
+
 @dataclass(frozen=True)
 class Failure:
     """An exception raised by a job, with its traceback as text (for the log)."""

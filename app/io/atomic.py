@@ -47,7 +47,9 @@ def replacing(path: str | os.PathLike) -> Iterator[Path]:
     if not folder.is_dir():
         raise FileNotFoundError(f"the folder {folder} does not exist")
     mode = _mode_for(target)
-    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=folder)
+    fd, name = tempfile.mkstemp(
+        prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=folder
+    )
     os.close(fd)
     tmp = Path(name)
     try:

@@ -32,11 +32,15 @@ def _map_indices(idx, inv, label: str, what: str) -> np.ndarray:
     bad = (idx < 0) | (idx >= inv.size)
     if bad.any():
         k = int(np.flatnonzero(bad.ravel())[0])
-        raise InputError(f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, outside 0..{inv.size - 1}")
+        raise InputError(
+            f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, outside 0..{inv.size - 1}"
+        )
     out = inv[idx]
     if (out < 0).any():
         k = int(np.flatnonzero((out < 0).ravel())[0])
-        raise InputError(f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, which belongs to no face")
+        raise InputError(
+            f"{label}: {what} refers to vertex {int(idx.ravel()[k])}, which belongs to no face"
+        )
     return out
 
 
@@ -69,11 +73,15 @@ def read_supports_file(path, surface) -> np.ndarray:
             doc = [int(t) for t in tokens]
         except ValueError:
             bad = next(t for t in tokens if not t.lstrip("-").isdigit())
-            raise InputError(f"{p.name}: a supports file holds vertex indices (JSON or whitespace-separated); "
-                             f"found {bad!r}") from None
+            raise InputError(
+                f"{p.name}: a supports file holds vertex indices (JSON or whitespace-separated); "
+                f"found {bad!r}"
+            ) from None
     if isinstance(doc, dict):
         if "supports" not in doc:
-            raise InputError(f"{p.name}: expected a list of vertex indices or {{\"supports\": [...]}}")
+            raise InputError(
+                f'{p.name}: expected a list of vertex indices or {{"supports": [...]}}'
+            )
         doc = doc["supports"]
     idx = _int_list(doc, p.name, "supports")
     if idx.size == 0:
@@ -92,16 +100,28 @@ def read_forces_file(path, surface) -> dict:
     p = pathlib.Path(path)
     doc = read_json(p, "forces file")
     if not isinstance(doc, dict) or "edges" not in doc:
-        raise InputError(f"{p.name}: expected {{\"edges\": [[i, j, w], ...], \"supports\": [...], \"loads\": [[i, p], ...]}}")
+        raise InputError(
+            f'{p.name}: expected {{"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}}'
+        )
     items = doc["edges"]
     if not isinstance(items, list) or not items:
         raise InputError(f"{p.name}: 'edges' must be a non-empty list of [i, j, w]")
     ij, w = [], []
     for k, it in enumerate(items):
-        ok = isinstance(it, list) and len(it) == 3 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
-        if not ok or not float(it[0]).is_integer() or not float(it[1]).is_integer() or not np.isfinite(it[2]):
-            raise InputError(f"{p.name}: edge entry {k} must be [i, j, w] with vertex indices i, j and a finite w; got {it!r}")
+        ok = (
+            isinstance(it, list)
+            and len(it) == 3
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
+        )
+        if (
+            not ok
+            or not float(it[0]).is_integer()
+            or not float(it[1]).is_integer()
+            or not np.isfinite(it[2])
+        ):
+            raise InputError(
+                f"{p.name}: edge entry {k} must be [i, j, w] with vertex indices i, j and a finite w; got {it!r}"
+            )
         ij.append((int(it[0]), int(it[1])))
         w.append(float(it[2]))
     inv = _index_map(surface)
@@ -114,22 +134,31 @@ def read_forces_file(path, surface) -> dict:
         raise InputError(f"{p.name}: edge entry {k} ({a}-{b}) is not an edge of the surface")
     if np.unique(pos).size != pos.size:
         dup = np.flatnonzero(np.bincount(pos) > 1)[0]
-        raise InputError(f"{p.name}: the edge {int(surface.edges[dup, 0])}-{int(surface.edges[dup, 1])} is listed twice")
+        raise InputError(
+            f"{p.name}: the edge {int(surface.edges[dup, 0])}-{int(surface.edges[dup, 1])} is listed twice"
+        )
     wf = np.zeros(surface.edges.shape[0])
     wf[pos] = w
     out = {"w": wf}
     if "supports" in doc:
-        out["supports"] = np.unique(_map_indices(_int_list(doc["supports"], p.name, "supports"), inv, p.name, "supports"))
+        out["supports"] = np.unique(
+            _map_indices(_int_list(doc["supports"], p.name, "supports"), inv, p.name, "supports")
+        )
     if "loads" in doc:
         lo = doc["loads"]
         if not isinstance(lo, list):
             raise InputError(f"{p.name}: 'loads' must be a list of [i, p]")
         loads = np.zeros(n)
         for k, it in enumerate(lo):
-            ok = isinstance(it, list) and len(it) == 2 and all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
+            ok = (
+                isinstance(it, list)
+                and len(it) == 2
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
+            )
             if not ok or not float(it[0]).is_integer() or not np.isfinite(it[1]):
-                raise InputError(f"{p.name}: load entry {k} must be [i, p] with a vertex index and a finite load; got {it!r}")
+                raise InputError(
+                    f"{p.name}: load entry {k} must be [i, p] with a vertex index and a finite load; got {it!r}"
+                )
             i = int(_map_indices(np.array([int(it[0])]), inv, p.name, "a load")[0])
             loads[i] += float(it[1])
         out["loads"] = loads

@@ -13,8 +13,17 @@ from solver.core.errors import InputError
 
 __all__ = ["EDIT_KEYS", "load_boundary", "load_curve", "load_edits", "load_planes"]
 
-EDIT_KEYS = ("fixed", "fix_boundary", "ground", "handles", "horizontal", "soft_orthogonality",
-             "piecewise", "weights", "iterations")
+EDIT_KEYS = (
+    "fixed",
+    "fix_boundary",
+    "ground",
+    "handles",
+    "horizontal",
+    "soft_orthogonality",
+    "piecewise",
+    "weights",
+    "iterations",
+)
 FIX_BOUNDARY = ("given", "bottom", "all", "none")
 
 
@@ -24,7 +33,9 @@ def _points(value, label: str, *, dims=(3,)) -> np.ndarray:
     except (TypeError, ValueError):
         raise InputError(f"{label}: the points must be a list of [x, y, z] numbers") from None
     if p.ndim != 2 or p.shape[1] not in dims or p.shape[0] == 0:
-        raise InputError(f"{label}: the points must be a non-empty list of [x, y, z], got shape {p.shape}")
+        raise InputError(
+            f"{label}: the points must be a non-empty list of [x, y, z], got shape {p.shape}"
+        )
     if not np.isfinite(p).all():
         k = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
         raise InputError(f"{label}: point {k} is not finite")
@@ -37,7 +48,7 @@ def load_curve(path) -> tuple[np.ndarray, bool]:
     if isinstance(doc, list):
         doc = {"points": doc}
     if not isinstance(doc, dict) or "points" not in doc:
-        raise InputError(f"--curve {name}: expected {{\"points\": [[x, y, 0], ...]}}")
+        raise InputError(f'--curve {name}: expected {{"points": [[x, y, 0], ...]}}')
     closed = doc.get("closed", False)
     if not isinstance(closed, bool):
         raise InputError(f"--curve {name}: 'closed' must be true or false")
@@ -61,13 +72,15 @@ def load_boundary(path) -> tuple[np.ndarray, np.ndarray | None]:
     if isinstance(doc, list):
         doc = {"points": doc}
     if not isinstance(doc, dict) or "points" not in doc:
-        raise InputError(f"--boundary {name}: expected {{\"points\": [[x, y, z], ...]}}")
+        raise InputError(f'--boundary {name}: expected {{"points": [[x, y, z], ...]}}')
     first = doc.get("first_v")
     if first is not None:
         try:
             first = np.asarray(first, np.float64)
         except (TypeError, ValueError):
-            raise InputError(f"--boundary {name}: 'first_v' must be [x, y, z] or a list of them") from None
+            raise InputError(
+                f"--boundary {name}: 'first_v' must be [x, y, z] or a list of them"
+            ) from None
     return _points(doc["points"], f"--boundary {name}"), first
 
 
@@ -96,16 +109,21 @@ def load_edits(path, *, default_horizontal: str | None) -> dict[str, Any]:
     if out["fix_boundary"] is None:
         out["fix_boundary"] = "none"
     if out["fix_boundary"] not in FIX_BOUNDARY:
-        raise InputError(f"{label}: 'fix_boundary' must be one of {', '.join(FIX_BOUNDARY)}, "
-                         f"got {out['fix_boundary']!r}")
-    if not isinstance(out["fixed"], list) or not all(isinstance(k, int) and not isinstance(k, bool)
-                                                      for k in out["fixed"]):
+        raise InputError(
+            f"{label}: 'fix_boundary' must be one of {', '.join(FIX_BOUNDARY)}, "
+            f"got {out['fix_boundary']!r}"
+        )
+    if not isinstance(out["fixed"], list) or not all(
+        isinstance(k, int) and not isinstance(k, bool) for k in out["fixed"]
+    ):
         raise InputError(f"{label}: 'fixed' must be a list of vertex indices (integers)")
     for key in ("ground", "soft_orthogonality"):
         if not isinstance(out[key], bool):
             raise InputError(f"{label}: '{key}' must be true or false")
     if out["horizontal"] not in (None, "U", "V"):
-        raise InputError(f"{label}: 'horizontal' must be \"U\", \"V\" or null, got {out['horizontal']!r}")
+        raise InputError(
+            f'{label}: \'horizontal\' must be "U", "V" or null, got {out["horizontal"]!r}'
+        )
     if not isinstance(out["weights"], dict):
         raise InputError(f"{label}: 'weights' must be an object such as {{\"fair\": 0.05}}")
     it = out["iterations"]
@@ -113,12 +131,20 @@ def load_edits(path, *, default_horizontal: str | None) -> dict[str, Any]:
         raise InputError(f"{label}: 'iterations' must be a whole number >= 1, got {it!r}")
     pw = out["piecewise"]
     if pw is not None and not (isinstance(pw, dict) and set(pw) == {"family", "pieces"}):
-        raise InputError(f"{label}: 'piecewise' must be {{\"family\": \"U\" or \"V\", \"pieces\": K}}")
+        raise InputError(f'{label}: \'piecewise\' must be {{"family": "U" or "V", "pieces": K}}')
     if not isinstance(out["handles"], list):
-        raise InputError(f"{label}: 'handles' must be a list of {{\"vertex\" or \"grid\", \"target\" or \"offset\"}}")
+        raise InputError(
+            f'{label}: \'handles\' must be a list of {{"vertex" or "grid", "target" or "offset"}}'
+        )
     for k, h in enumerate(out["handles"]):
-        if not isinstance(h, dict) or len({"vertex", "grid"} & set(h)) != 1 or len({"target", "offset"} & set(h)) != 1:
-            raise InputError(f"{label}: handle {k} needs one of 'vertex'/'grid' and one of 'target'/'offset'")
+        if (
+            not isinstance(h, dict)
+            or len({"vertex", "grid"} & set(h)) != 1
+            or len({"target", "offset"} & set(h)) != 1
+        ):
+            raise InputError(
+                f"{label}: handle {k} needs one of 'vertex'/'grid' and one of 'target'/'offset'"
+            )
         extra = set(h) - {"vertex", "grid", "target", "offset"}
         if extra:
             raise InputError(f"{label}: handle {k} has an unknown key {sorted(extra)[0]!r}")

@@ -260,6 +260,8 @@ def save_surface(path, surface: TriangleSurface, *, float_format: str = "%.17g")
                 cells = np.column_stack([np.full(f.shape[0], 3, np.int64), f]).ravel()
                 pv.PolyData(np.array(v), cells).save(str(tmp))
     except FileNotFoundError:
-        raise InputError(f"{p.name}: cannot write into {p.parent}: the folder does not exist") from None
+        raise InputError(
+            f"{p.name}: cannot write into {p.parent}: the folder does not exist"
+        ) from None
     except OSError as exc:
         raise InputError(f"{p.name}: cannot write the file: {exc.strerror or exc}") from None

@@ -18,6 +18,7 @@ Job = Callable[[], Generator[Any, None, Any]]
 # the modules a fork server imports once, so each job's child starts in milliseconds
 JOB_MODULES = ("app.jobs.pq", "app.jobs.funicular", "app.jobs.pp90")
 
+
 def run_in_child(job: Job, conn, cancel) -> None:
     """Run ``job`` in a child process, sending ``(kind, payload)`` messages back over ``conn``.
 
@@ -69,5 +70,3 @@ def process_context():
         if "forkserver" in methods:
             _CONTEXT.set_forkserver_preload(["numpy", "scipy.sparse", *JOB_MODULES])
     return _CONTEXT
-
-

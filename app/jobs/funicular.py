@@ -155,15 +155,31 @@ def form_find_design(
         model = shell_on_corners(nx, ny, lx, ly, area_load=area_load, rise=rise)
     elif kind == "cable":
         # the prestress that sags the net by ``rise`` under REFERENCE_LOAD (z ∝ q / w, Eq. 3)
-        probe = cable_net(nx, ny, lx, ly, supports="corners", w=-1.0, area_load=REFERENCE_LOAD,
-                          support_height=_level_corners)
+        probe = cable_net(
+            nx,
+            ny,
+            lx,
+            ly,
+            supports="corners",
+            w=-1.0,
+            area_load=REFERENCE_LOAD,
+            support_height=_level_corners,
+        )
         prestress = -float(np.abs(probe.mesh.vertices[:, 2]).max()) / rise
         # four corners at one height: the prestress is fixed and the load sags the net (and
         # its free boundary cables, in planes tilted outwards); a saddle's twisted boundary
         # cables have planes that cut through the net, which the boundary-conforming remesh
         # cannot follow
-        model = cable_net(nx, ny, lx, ly, supports="corners", w=prestress,
-                          area_load=area_load, support_height=_level_corners)
+        model = cable_net(
+            nx,
+            ny,
+            lx,
+            ly,
+            supports="corners",
+            w=prestress,
+            area_load=area_load,
+            support_height=_level_corners,
+        )
     else:
         raise ValueError(f"unknown design kind {kind!r}")
     mesh = model.mesh

@@ -18,9 +18,17 @@ from pathlib import Path
 from app.project.files import ProjectError, read_raw, save_project
 from app.project.state import ProjectState
 
-__all__ = ["AUTOSAVE_SUFFIX", "Autosaver", "Recovery", "config_dir", "find_recovery", "recovery_dir"]
+__all__ = [
+    "AUTOSAVE_SUFFIX",
+    "Autosaver",
+    "Recovery",
+    "config_dir",
+    "find_recovery",
+    "recovery_dir",
+]
 
 AUTOSAVE_SUFFIX = ".autosave"
+
 
 def config_dir() -> Path:
     """planarlines' configuration folder: ``$PLANARLINES_CONFIG_DIR``, else the XDG default."""

@@ -561,7 +561,10 @@ def _check_options(options) -> dict[str, Any]:
         raise ValueError(f"options.iterations must be at least 1, got {options['iterations']}")
     if "damping" in options and finite_number(options["damping"], "options.damping") < 0:
         raise ValueError(f"options.damping must not be negative, got {options['damping']}")
-    if "n_planes" in options and finite_number(options["n_planes"], "options.n_planes", integer=True) < 1:
+    if (
+        "n_planes" in options
+        and finite_number(options["n_planes"], "options.n_planes", integer=True) < 1
+    ):
         raise ValueError(f"options.n_planes must be at least 1, got {options['n_planes']}")
     if (
         options.get("edge_length") is not None
@@ -598,7 +601,10 @@ def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) 
         if not isinstance(pick, list) or len(pick) != 2:
             raise ValueError(f"pick {k} must be a [d, theta] pair, got {pick!r}")
         picks.append(
-            (float(finite_number(pick[0], f"pick {k} d")), float(finite_number(pick[1], f"pick {k} theta")))
+            (
+                float(finite_number(pick[0], f"pick {k} d")),
+                float(finite_number(pick[1], f"pick {k} theta")),
+            )
         )
     weights_raw = document.get("weights", {})
     if not isinstance(weights_raw, Mapping):

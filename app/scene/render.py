@@ -25,6 +25,7 @@ from widgets.plotting import add_layer, remove_layer
 
 __all__ = ["apply_layers", "deferred_render", "render_result_png", "scalar_bar_title"]
 
+
 def _font_file() -> str | None:
     import os
 
@@ -133,6 +134,7 @@ def _apply(target, plotter, is_viewport: bool, layers, remove) -> bool:
             mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(2.0, 4.0)
         _style_scalar_bar(plotter, layer, bool(actor.GetVisibility()))
     return changed
+
 
 def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None:
     """A headless screenshot of a P+PQ result: the mesh coloured by δ_f, the planar polylines

@@ -38,6 +38,7 @@ __all__ = [
 
 _VERTICAL_TOL = 1e-12
 
+
 def vertical_normal(theta) -> np.ndarray:
     """Unit normal ``(−sin θ, cos θ, 0)`` of the vertical plane of direction θ (Section 2.2.1).
 
@@ -189,14 +190,18 @@ class PlaneFamily:
             if "pencil" in data:
                 d = data["pencil"]
                 return cls.pencil(
-                    d["point"], d["direction"], np.radians(np.asarray(d["angles_deg"], float)),
+                    d["point"],
+                    d["direction"],
+                    np.radians(np.asarray(d["angles_deg"], float)),
                     reference=d.get("reference"),
                 )
         except (KeyError, TypeError, ValueError) as exc:
             if isinstance(exc, InputError):
                 raise
             raise InputError(f"malformed plane family: {exc!r}") from exc
-        raise InputError("a plane family needs 'normals'+'offsets', 'planes', 'parallel' or 'pencil'")
+        raise InputError(
+            "a plane family needs 'normals'+'offsets', 'planes', 'parallel' or 'pencil'"
+        )
 
     def to_json(self) -> dict[str, list]:
         return {"normals": self.normals.tolist(), "offsets": self.offsets.tolist()}
@@ -401,4 +406,3 @@ def family_parallel_to_directions(directions, points, *, axis=None) -> PlaneFami
     sign = _reference_orientation(n)
     n *= sign[:, None]
     return PlaneFamily(n, (n * p).sum(axis=1))
-

@@ -354,5 +354,3 @@ class Result:
     seconds: float
     n_variables: int
     n_constraints: int
-
-

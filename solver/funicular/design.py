@@ -38,11 +38,19 @@ def _force_result(v, edges, w, supp: np.ndarray, loads: np.ndarray) -> ForceResu
     if not ref > 0.0:
         raise InputError("the free vertices carry no load: a funicular design needs vertical loads")
     norms = np.linalg.norm(res[free], axis=1)
-    return ForceResult(np.asarray(w, np.float64).copy(), res, float(norms.max()) / ref,
-                       float(norms.mean()) / ref, ref, supp.copy())
+    return ForceResult(
+        np.asarray(w, np.float64).copy(),
+        res,
+        float(norms.max()) / ref,
+        float(norms.mean()) / ref,
+        ref,
+        supp.copy(),
+    )
 
 
-def _sign_constrained(A: sp.csr_matrix, b: np.ndarray, w_ls: np.ndarray, sign: int) -> np.ndarray | None:
+def _sign_constrained(
+    A: sp.csr_matrix, b: np.ndarray, w_ls: np.ndarray, sign: int
+) -> np.ndarray | None:
     """Force densities of one sign that balance exactly, as close to ``w_ls`` as a segment allows.
 
     A linear programme (HiGHS) finds the balanced ``sign · w ≥ τ`` with the largest margin
@@ -66,10 +74,13 @@ def _sign_constrained(A: sp.csr_matrix, b: np.ndarray, w_ls: np.ndarray, sign: i
     c[-1] = -1.0
     a_eq = sp.hstack([A * sign, sp.csr_matrix((A.shape[0], 1))], format="csr")
     # τ − sign·w_e ≤ 0  (the variables are u = sign · w)
-    a_ub = sp.hstack([-sp.identity(ne, format="csr"), sp.csr_matrix(np.ones((ne, 1)))], format="csr")
+    a_ub = sp.hstack(
+        [-sp.identity(ne, format="csr"), sp.csr_matrix(np.ones((ne, 1)))], format="csr"
+    )
     bounds = [(0.0, None)] * ne + [(0.0, tau_max)]
-    lp = scipy.optimize.linprog(c, A_ub=a_ub, b_ub=np.zeros(ne), A_eq=a_eq, b_eq=b,
-                                bounds=bounds, method="highs")
+    lp = scipy.optimize.linprog(
+        c, A_ub=a_ub, b_ub=np.zeros(ne), A_eq=a_eq, b_eq=b, bounds=bounds, method="highs"
+    )
     if lp.status != 0 or lp.x is None:
         return None
     w_int = sign * lp.x[:ne]
@@ -85,8 +96,9 @@ def _sign_constrained(A: sp.csr_matrix, b: np.ndarray, w_ls: np.ndarray, sign: i
 
 
 # ---------------------------------------------------------------------------------- stage 1
-def design_forces(design: TriangleSurface, supports, loads, *, forces=None, sign: str = "auto",
-                  tol: float = 1e-3) -> tuple[ForceResult, str]:
+def design_forces(
+    design: TriangleSurface, supports, loads, *, forces=None, sign: str = "auto", tol: float = 1e-3
+) -> tuple[ForceResult, str]:
     """Force densities of the design's edges (``design.edges``) that balance its loads (Eq. 3).
 
     Parameters
@@ -160,13 +172,13 @@ def design_forces(design: TriangleSurface, supports, loads, *, forces=None, sign
     if w_signed is None:
         if sign == "auto":
             return fr, "least squares"
-        raise InputError(f"no {name}-only force densities balance the loads of the design; "
-                         f"use force sign 'free' or 'auto'")
+        raise InputError(
+            f"no {name}-only force densities balance the loads of the design; "
+            f"use force sign 'free' or 'auto'"
+        )
     out = _force_result(v, e, w_signed, supp, p)
     if out.max_residual > max(tol, 10 * fr.max_residual):
         if sign == "auto":
             return fr, "least squares"
         require_equilibrium(out, tol)
     return out, name
-
-

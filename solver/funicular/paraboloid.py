@@ -21,9 +21,20 @@ __all__ = [
     "pp_pq_f_paraboloid",
 ]
 
+
 # ---------------------------------------------------------------------------------- Fig. 12
-def paraboloid_grid(nx: int, ny: int, lx: float, ly: float, *, a: float, c: float = 0.0,
-                    angle: float = 0.0, perturb: float = 0.0, seed: int = 0) -> QuadMesh:
+def paraboloid_grid(
+    nx: int,
+    ny: int,
+    lx: float,
+    ly: float,
+    *,
+    a: float,
+    c: float = 0.0,
+    angle: float = 0.0,
+    perturb: float = 0.0,
+    seed: int = 0,
+) -> QuadMesh:
     """A grid on the paraboloid z = c − (x² + y²)/a over a rectangle rotated by ``angle``.
 
     The grid lines run in the plan directions ``angle`` and ``angle + 90°`` (conjugate on the
@@ -64,10 +75,21 @@ def _paraboloid_reference(lx: float, ly: float, a: float, c: float, angle: float
     return ref.vertices, ref.triangulated()
 
 
-def pp_pq_f_paraboloid(nx: int = 10, ny: int = 8, lx: float = 10.0, ly: float = 8.0, *,
-                       a: float = 12.0, c: float = 3.0, area_load: float = 1.0, angle: float = 0.0,
-                       perturb: float = 0.2, seed: int = 0, iterations: int = 20,
-                       weights: Weights | None = None) -> FunicularResult:
+def pp_pq_f_paraboloid(
+    nx: int = 10,
+    ny: int = 8,
+    lx: float = 10.0,
+    ly: float = 8.0,
+    *,
+    a: float = 12.0,
+    c: float = 3.0,
+    area_load: float = 1.0,
+    angle: float = 0.0,
+    perturb: float = 0.2,
+    seed: int = 0,
+    iterations: int = 20,
+    weights: Weights | None = None,
+) -> FunicularResult:
     """PP+PQ+F mesh on the self-Airy paraboloid (Fig. 12), optimised from a perturbed grid.
 
     Both families are constrained to vertical planes (E_PP), faces to be planar (E_PQ), the
@@ -83,28 +105,56 @@ def pp_pq_f_paraboloid(nx: int = 10, ny: int = 8, lx: float = 10.0, ly: float = 
     mesh = paraboloid_grid(nx, ny, lx, ly, a=a, c=c, angle=angle, perturb=perturb, seed=seed)
     supports = np.flatnonzero(mesh.boundary_vertex_mask)
     ref = _paraboloid_reference(lx, ly, a, c, angle)
-    planes = (tuple(_vertical_planes(mesh, "U")) + tuple(_vertical_planes(mesh, "V")))
-    wts = weights if weights is not None else Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02,
-                                                      prox=0.1, prox_tan=0.2)
-    problem = Problem(mesh=mesh, weights=wts, planes=planes, reference=ref, fixed=supports,
-                      supports=supports, area_load=float(area_load), plan_load=True,
-                      force_sign="compression" if area_load * a > 0 else "tension")
+    planes = tuple(_vertical_planes(mesh, "U")) + tuple(_vertical_planes(mesh, "V"))
+    wts = (
+        weights
+        if weights is not None
+        else Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, prox_tan=0.2)
+    )
+    problem = Problem(
+        mesh=mesh,
+        weights=wts,
+        planes=planes,
+        reference=ref,
+        fixed=supports,
+        supports=supports,
+        area_load=float(area_load),
+        plan_load=True,
+        force_sign="compression" if area_load * a > 0 else "tension",
+    )
     result = solve(problem, iterations=iterations)
     if result.status == "diverged" or result.forces is None:
         raise SolverError(f"the PP+PQ+F optimisation failed: {result.message}")
     out = result.mesh
     loads = area_load * out.vertex_areas(plan=True)
-    report = funicular_report(out, result.forces, supports, loads, result.planes, reference=ref, pq=True)
-    report.update({"iterations": result.iterations, "status": result.status,
-                   "energies": result.energies, "force_sign": problem.force_sign})
-    return FunicularResult(mesh=out, forces=result.forces, loads=loads, supports=supports,
-                           planes=result.planes, plane_normals=result.plane_normals,
-                           plane_offsets=result.plane_offsets, optimized=result, report=report)
+    report = funicular_report(
+        out, result.forces, supports, loads, result.planes, reference=ref, pq=True
+    )
+    report.update(
+        {
+            "iterations": result.iterations,
+            "status": result.status,
+            "energies": result.energies,
+            "force_sign": problem.force_sign,
+        }
+    )
+    return FunicularResult(
+        mesh=out,
+        forces=result.forces,
+        loads=loads,
+        supports=supports,
+        planes=result.planes,
+        plane_normals=result.plane_normals,
+        plane_offsets=result.plane_offsets,
+        optimized=result,
+        report=report,
+    )
 
 
 def _vertical_planes(mesh: QuadMesh, family: str):
     fam = {f.name: f for f in mesh.families}[family]
     for pl in fam.polylines:
         if len(pl.vertices) >= 3:
-            yield PlaneConstraint(vertices=pl.vertices, orientation="vertical", family=family,
-                                  index=pl.index)
+            yield PlaneConstraint(
+                vertices=pl.vertices, orientation="vertical", family=family, index=pl.index
+            )

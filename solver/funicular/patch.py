@@ -37,7 +37,9 @@ __all__ = [
 ]
 
 
-def boundary_sides(surface: TriangleSurface, corners) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def boundary_sides(
+    surface: TriangleSurface, corners
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Split the single boundary loop at four corner vertices into four sides.
 
     Side k runs from corner k to corner k + 1 (both included) in the loop's order, starting at
@@ -51,7 +53,9 @@ def boundary_sides(surface: TriangleSurface, corners) -> tuple[np.ndarray, np.nd
     """
     loops = surface.boundary_loops
     if len(loops) != 1:
-        raise InputError(f"a four-sided patch needs one boundary loop, {surface.name} has {len(loops)}")
+        raise InputError(
+            f"a four-sided patch needs one boundary loop, {surface.name} has {len(loops)}"
+        )
     loop = np.asarray(loops[0], np.int64)
     c = np.unique(np.asarray(corners, np.int64))
     if c.size != 4:
@@ -62,7 +66,11 @@ def boundary_sides(surface: TriangleSurface, corners) -> tuple[np.ndarray, np.nd
     sides = []
     for k in range(4):
         a, b = pos[k], pos[(k + 1) % 4]
-        idx = np.arange(a, b + 1) if b > a else np.concatenate([np.arange(a, loop.size), np.arange(0, b + 1)])
+        idx = (
+            np.arange(a, b + 1)
+            if b > a
+            else np.concatenate([np.arange(a, loop.size), np.arange(0, b + 1)])
+        )
         if idx.size < 2:
             raise InputError("two corners of the patch are neighbours on the boundary")
         sides.append(loop[idx])
@@ -79,8 +87,15 @@ def _gradient_operators(surface: TriangleSurface) -> tuple[np.ndarray, sp.csr_ma
     return surface.face_areas, G
 
 
-def dirichlet_field(surface: TriangleSurface, fixed, values, *, directions=None,
-                    weights=None, smoothness: float = 1.0) -> np.ndarray:
+def dirichlet_field(
+    surface: TriangleSurface,
+    fixed,
+    values,
+    *,
+    directions=None,
+    weights=None,
+    smoothness: float = 1.0,
+) -> np.ndarray:
     """The piecewise-linear u with u = ``values`` at ``fixed`` that minimises
     Σ_f A_f [W_f (∇u · d_f)² + μ |∇u|²].
 
@@ -99,7 +114,9 @@ def dirichlet_field(surface: TriangleSurface, fixed, values, *, directions=None,
         d = np.asarray(directions, np.float64)
         W = np.ones(surface.n_faces) if weights is None else np.asarray(weights, np.float64)
         m = surface.n_faces
-        P = sp.csr_matrix((d.ravel(), (np.repeat(np.arange(m), 3), np.arange(3 * m))), shape=(m, 3 * m))
+        P = sp.csr_matrix(
+            (d.ravel(), (np.repeat(np.arange(m), 3), np.arange(3 * m))), shape=(m, 3 * m)
+        )
         D = (P @ G).tocsr()
         K = K + D.T @ sp.diags(area * W) @ D
     K = K.tocsr()
@@ -115,12 +132,15 @@ def dirichlet_field(surface: TriangleSurface, fixed, values, *, directions=None,
         except RuntimeError as exc:  # pragma: no cover - singular factor
             raise SolverError(f"the patch coordinate could not be solved: {exc}") from exc
     if not np.isfinite(u).all():
-        raise SolverError("the patch coordinate is not finite (a part of the surface touches no side?)")
+        raise SolverError(
+            "the patch coordinate is not finite (a part of the surface touches no side?)"
+        )
     return u
 
 
-def arc_length_levels(vertices: np.ndarray, side_a: np.ndarray, side_b: np.ndarray, u: np.ndarray,
-                      count: int) -> np.ndarray:
+def arc_length_levels(
+    vertices: np.ndarray, side_a: np.ndarray, side_b: np.ndarray, u: np.ndarray, count: int
+) -> np.ndarray:
     """``count`` levels of u spaced evenly by arc length along two opposite sides (averaged).
 
     Both sides must run in the direction in which u grows from 0 to 1; the ends are 0 and 1.
@@ -134,7 +154,9 @@ def arc_length_levels(vertices: np.ndarray, side_a: np.ndarray, side_b: np.ndarr
     out *= 0.5
     out[0], out[-1] = 0.0, 1.0
     if np.any(np.diff(out) <= 0):
-        raise InputError("the patch coordinate does not grow along the sides: the sides are not opposite")
+        raise InputError(
+            "the patch coordinate does not grow along the sides: the sides are not opposite"
+        )
     return out
 
 
@@ -180,7 +202,7 @@ def grid_in_coordinates(surface: TriangleSurface, s, t, s_levels, t_levels) -> P
     worst = np.zeros(nq)
     step = max(1, 2_000_000 // max(f.shape[0], 1))
     for lo in range(0, nq, step):  # chunks bound the (targets x triangles) table
-        r = q[lo:lo + step, None, :] - a[None, :, :]
+        r = q[lo : lo + step, None, :] - a[None, :, :]
         lb = (r[..., 0] * e2[None, :, 1] - r[..., 1] * e2[None, :, 0]) * inv_det[None, :]
         lc = (e1[None, :, 0] * r[..., 1] - e1[None, :, 1] * r[..., 0]) * inv_det[None, :]
         la = 1.0 - lb - lc
@@ -188,11 +210,13 @@ def grid_in_coordinates(surface: TriangleSurface, s, t, s_levels, t_levels) -> P
         m[:, ~ok] = -np.inf
         j = np.argmax(m, axis=1)
         rows = np.arange(j.size)
-        face[lo:lo + step] = j
-        bary[lo:lo + step] = np.column_stack([la[rows, j], lb[rows, j], lc[rows, j]])
-        worst[lo:lo + step] = m[rows, j]
+        face[lo : lo + step] = j
+        bary[lo : lo + step] = np.column_stack([la[rows, j], lb[rows, j], lc[rows, j]])
+        worst[lo : lo + step] = m[rows, j]
     bary = np.clip(bary, 0.0, None)
     bary /= bary.sum(axis=1, keepdims=True)
     shape = (S.shape[0], S.shape[1])
     violation = np.maximum(0.0, -worst).reshape(shape)
-    return PatchGrid(face.reshape(shape), bary.reshape(*shape, 3), float(violation.max()), violation)
+    return PatchGrid(
+        face.reshape(shape), bary.reshape(*shape, 3), float(violation.max()), violation
+    )

@@ -136,7 +136,9 @@ FUNICULAR_PQ_WEIGHTS = Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, 
 # FUNICULAR_WEIGHTS hold off (measured on the 10 x 10 corner shell of the tests, 11 planes, 264
 # vertices, 20 + 20 iterations: equilibrium 6.4e-5, δ_P 6.1e-4 with FUNICULAR_WEIGHTS; 4.0e-4
 # and 1.9e-5 with these, which keep a margin on δ_P)
-FUNICULAR_FREE_EDGE_WEIGHTS = Weights(pp=5.0, pq=0.0, static=20.0, fair=0.001, prox=0.02, prox_tan=0.02)
+FUNICULAR_FREE_EDGE_WEIGHTS = Weights(
+    pp=5.0, pq=0.0, static=20.0, fair=0.001, prox=0.02, prox_tan=0.02
+)
 
 # the boundary-conforming grid on a supported boundary (a vault on a rectangle): the grid is
 # fair by construction, and the equilibrium of a P-mesh leaves the split of the load between
@@ -150,9 +152,10 @@ _MIN_COHERENCE = 0.9
 _SIGNED_BOUND = 0.1
 
 
-
 # ---------------------------------------------------------------------------------- forces
-def _initial_forces(mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray) -> np.ndarray:
+def _initial_forces(
+    mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray
+) -> np.ndarray:
     """w0 plus the damped least-squares correction min ‖A(w0 + δ) − b‖² + μ²‖δ‖² (Eq. 3).
 
     The Airy forces w0 leave the free boundary edges at zero (Φ does not see them) and the
@@ -213,8 +216,9 @@ class FunicularResult:
         return self.mesh.vertices
 
 
-def funicular_report(mesh: QuadMesh, forces, supports, loads, planes, *, reference=None,
-                     pq: bool = False) -> dict:
+def funicular_report(
+    mesh: QuadMesh, forces, supports, loads, planes, *, reference=None, pq: bool = False
+) -> dict:
     """The figures of issue 5 for a funicular quad mesh.
 
     ``equilibrium_max_over_mean_load`` / ``..._mean_...``: ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖
@@ -234,7 +238,9 @@ def funicular_report(mesh: QuadMesh, forces, supports, loads, planes, *, referen
     ref = mean_load if mean_load > 0 else 1.0
     df = face_planarity(v, mesh.faces)
     dp = polyline_planarity(v, [pc.vertices for pc in planes]) if planes else np.zeros(0)
-    fams = {f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families}
+    fams = {
+        f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families
+    }
     supported = np.zeros(mesh.n_vertices, bool)
     supported[supp] = True
     inactive = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
@@ -275,8 +281,9 @@ def _design_loads(design: TriangleSurface, area_load: float, plan_load: bool) ->
     return vertex_loads(design.vertices, design.faces, area_load, plan=plan_load)
 
 
-def _target_ratio(result: Result, supports: np.ndarray, area_load: float, plan_load: bool, pq: bool,
-                  tol: float) -> float:
+def _target_ratio(
+    result: Result, supports: np.ndarray, area_load: float, plan_load: bool, pq: bool, tol: float
+) -> float:
     """The worst of the targets of issue 5 as a ratio to its bound (below 1: all met): the
     equilibrium residual over ``tol`` times the mean load, δ_P and with ``pq`` δ_f over 1e-3."""
     mesh = result.mesh
@@ -418,7 +425,11 @@ def iter_pf_remesh(
     area_load, planes, plan_load, edge_length = o.area_load, o.planes, o.plan_load, o.edge_length
     pq, iterations, airy_iterations, weights = o.pq, o.iterations, o.airy_iterations, o.weights
     force_sign, fix_supports, equilibrium_tol = o.force_sign, o.fix_supports, o.equilibrium_tol
-    conforming, max_iterations, weight_overrides = o.conforming, o.max_iterations, o.weight_overrides
+    conforming, max_iterations, weight_overrides = (
+        o.conforming,
+        o.max_iterations,
+        o.weight_overrides,
+    )
     t_start = time.perf_counter()
     times: dict[str, float] = {}
     diag = float(design.bbox_diagonal)
@@ -426,10 +437,14 @@ def iter_pf_remesh(
 
     t = time.perf_counter()
     yield Stage("forces", f"force densities of the design ({design.n_faces} triangles)")
-    p_design = _design_loads(design, area_load, plan_load) if loads is None else np.asarray(loads, np.float64)
-    fr, source = design_forces(design, supports, p_design, forces=forces,
-                               sign=force_sign,
-                               tol=equilibrium_tol)
+    p_design = (
+        _design_loads(design, area_load, plan_load)
+        if loads is None
+        else np.asarray(loads, np.float64)
+    )
+    fr, source = design_forces(
+        design, supports, p_design, forces=forces, sign=force_sign, tol=equilibrium_tol
+    )
     times["forces"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -447,17 +462,27 @@ def iter_pf_remesh(
         yield Stage("planes", "vertical planes: the plan's axes where they are as good")
         auto_spec, plane_choice = vertical_plane_choice(design, phi_surf, planes.auto)
         if auto_spec is not None:
-            sides = supported_patch_sides(design, fr.supports, np.radians(plane_choice["theta_deg"]))
+            sides = supported_patch_sides(
+                design, fr.supports, np.radians(plane_choice["theta_deg"])
+            )
             supported = sides is not None
     if conforming is None:
         conforming = sides is not None and planes.auto is not None
     elif conforming and sides is None:
-        raise InputError("a boundary-conforming remesh needs a design with one boundary loop "
-                         "supported at exactly four corners")
+        raise InputError(
+            "a boundary-conforming remesh needs a design with one boundary loop "
+            "supported at exactly four corners"
+        )
     free_edges = bool(conforming) and not supported
-    vertical = not conforming and (planes.normals is None or bool(np.all(np.abs(
-        np.asarray(planes.normals, float).reshape(-1, 3)[:, 2]) <= 1e-12 * np.linalg.norm(
-        np.asarray(planes.normals, float).reshape(-1, 3), axis=1))))
+    vertical = not conforming and (
+        planes.normals is None
+        or bool(
+            np.all(
+                np.abs(np.asarray(planes.normals, float).reshape(-1, 3)[:, 2])
+                <= 1e-12 * np.linalg.norm(np.asarray(planes.normals, float).reshape(-1, 3), axis=1)
+            )
+        )
+    )
     rat = None
     conforming_info = None
     common_info = None
@@ -474,7 +499,9 @@ def iter_pf_remesh(
         # form-found vault on a rectangle, whose common net turns by 45° into the corners);
         # otherwise the grid follows the curved net.  Where H_M ∝ H_Φ everywhere (self-Airy)
         # every Φ-conjugate net is M-conjugate and the usual remeshing of Φ applies.
-        common_info["used"] = bool(np.isfinite(theta) and max(common_info["coherence"]) >= _MIN_COHERENCE)
+        common_info["used"] = bool(
+            np.isfinite(theta) and max(common_info["coherence"]) >= _MIN_COHERENCE
+        )
         if not np.isfinite(theta):
             common_info["route"] = "self-Airy: the Airy remeshing"
         elif common_info["used"]:
@@ -498,11 +525,14 @@ def iter_pf_remesh(
         elif edge_length is None:
             # square quads: V-edges as long as the U-lines' spacing along sides 1 and 3 (where
             # the U-lines end)
-            ends = [float(np.linalg.norm(np.diff(design.vertices[sd], axis=0), axis=1).sum())
-                    for sd in (sides[1], sides[3])]
+            ends = [
+                float(np.linalg.norm(np.diff(design.vertices[sd], axis=0), axis=1).sum())
+                for sd in (sides[1], sides[3])
+            ]
             h = 0.5 * sum(ends) / (max(3, int(n_planes)) - 1)
         q_mesh, plane_list, conforming_info = yield from remesh_airy_conforming(
-            design, phi_surf, sides, n_planes, h, vertical=supported)
+            design, phi_surf, sides, n_planes, h, vertical=supported
+        )
         times["airy_remesh"] = time.perf_counter() - t
     elif curved:
         pass  # q_mesh and plane_list from the common conjugate net above
@@ -514,21 +544,40 @@ def iter_pf_remesh(
             planes = auto_spec if auto_spec is not None else planes
             if edge_length is None:  # square quads: the edge length of the plane spacing
                 h = plane_choice["spacing"]
-        opts = RationalizeOptions(planes=planes, edge_length=h, weights=DEFAULT_WEIGHTS,
-                                  plane_mode="vertical", iterations=airy_iterations)
+        opts = RationalizeOptions(
+            planes=planes,
+            edge_length=h,
+            weights=DEFAULT_WEIGHTS,
+            plane_mode="vertical",
+            iterations=airy_iterations,
+        )
         try:
             rat = yield from passing(iter_rationalize(phi_surf, opts), Stage, Progress)
         except SolverError as exc:
             raise SolverError(f"the P+PQ remeshing of the Airy surface failed: {exc}") from None
         q_mesh = rat.optimized.mesh
-        plane_list = [PlaneConstraint(vertices=pc.vertices, orientation="vertical", normal=nrm,
-                                      offset=float(off), family="U", index=pc.index)
-                      for pc, nrm, off in zip(rat.optimized.planes, rat.optimized.plane_normals,
-                                              rat.optimized.plane_offsets, strict=True)]
+        plane_list = [
+            PlaneConstraint(
+                vertices=pc.vertices,
+                orientation="vertical",
+                normal=nrm,
+                offset=float(off),
+                family="U",
+                index=pc.index,
+            )
+            for pc, nrm, off in zip(
+                rat.optimized.planes,
+                rat.optimized.plane_normals,
+                rat.optimized.plane_offsets,
+                strict=True,
+            )
+        ]
         times.update({f"airy_{k}": v for k, v in rat.report["seconds"].items()})
     else:
         t = time.perf_counter()
-        q_mesh, plane_list = yield from remesh_airy_general(design, phi_surf, planes, h, airy_iterations)
+        q_mesh, plane_list = yield from remesh_airy_general(
+            design, phi_surf, planes, h, airy_iterations
+        )
         times["airy_remesh"] = time.perf_counter() - t
     plane_tuple = tuple(plane_list)
 
@@ -553,21 +602,39 @@ def iter_pf_remesh(
     if fix_supports is None:
         fix_supports = (vertical and not pq) or bool(conforming)
     t = time.perf_counter()
-    wts = weights if weights is not None else default_weights(pq=pq, conforming=free_edges,
-                                                              supported=supported)
+    wts = (
+        weights
+        if weights is not None
+        else default_weights(pq=pq, conforming=free_edges, supported=supported)
+    )
     if weight_overrides and weights is None:  # the route's defaults, some terms replaced
-        wts = Weights.from_dict({**wts.as_dict(), **{k: float(v) for k, v in weight_overrides.items()}})
+        wts = Weights.from_dict(
+            {**wts.as_dict(), **{k: float(v) for k, v in weight_overrides.items()}}
+        )
     if pq and wts.pq == 0:
         wts = Weights(**{**wts.as_dict(), "pq": 1.0})
     if not pq and weights is None:
         wts = Weights(**{**wts.as_dict(), "pq": 0.0})
     if wts.static == 0:
         raise InputError("the static weight must be positive for a funicular mesh")
-    yield Stage("optimize", f"optimising {m1.n_vertices} vertices: E_static + P"
-                + (" + PQ" if pq else "") + " + fairness + proximity")
-    problem = Problem(mesh=m1, weights=wts, planes=plane_tuple, reference=(design.vertices, design.faces),
-                      fixed=supp1 if fix_supports else None, supports=supp1, area_load=float(area_load),
-                      plan_load=plan_load, forces=w0, force_sign=sign)
+    yield Stage(
+        "optimize",
+        f"optimising {m1.n_vertices} vertices: E_static + P"
+        + (" + PQ" if pq else "")
+        + " + fairness + proximity",
+    )
+    problem = Problem(
+        mesh=m1,
+        weights=wts,
+        planes=plane_tuple,
+        reference=(design.vertices, design.faces),
+        fixed=supp1 if fix_supports else None,
+        supports=supp1,
+        area_load=float(area_load),
+        plan_load=plan_load,
+        forces=w0,
+        force_sign=sign,
+    )
     result = yield from iter_solve(problem, iterations=iterations)
     # continuation: fairness and proximity pull the mesh off the balanced planar state they
     # compete with; on the boundary-conforming and curved grids a pass with a tenth of them
@@ -586,19 +653,35 @@ def iter_pf_remesh(
     history = tuple(result.history)
     pending = bool(conforming or curved)  # the continuation pass is always run there
     ratios = [_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
-    while (result.status != "diverged" and result.forces is not None and iterations > 0
-           and used < cap and (pending or ratios[-1] >= 1.0)):
+    while (
+        result.status != "diverged"
+        and result.forces is not None
+        and iterations > 0
+        and used < cap
+        and (pending or ratios[-1] >= 1.0)
+    ):
         # a pass that gains less than 3 % on the worst target stops the passes (a design
         # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
         if not pending and len(ratios) >= 2 and ratios[-1] > 0.97 * ratios[-2]:
             break
-        yield Stage("optimize", "continuation with a tenth of the fairness and proximity"
-                    if conforming or curved else "continuation: the targets are not met yet")
-        polish = Problem(mesh=result.mesh, weights=Weights(**soft), planes=result.planes,
-                         reference=(design.vertices, design.faces),
-                         fixed=supp1 if fix_supports else None, supports=supp1,
-                         area_load=float(area_load), plan_load=plan_load, forces=result.forces,
-                         force_sign=sign)
+        yield Stage(
+            "optimize",
+            "continuation with a tenth of the fairness and proximity"
+            if conforming or curved
+            else "continuation: the targets are not met yet",
+        )
+        polish = Problem(
+            mesh=result.mesh,
+            weights=Weights(**soft),
+            planes=result.planes,
+            reference=(design.vertices, design.faces),
+            fixed=supp1 if fix_supports else None,
+            supports=supp1,
+            area_load=float(area_load),
+            plan_load=plan_load,
+            forces=result.forces,
+            force_sign=sign,
+        )
         second = yield from iter_solve(polish, iterations=min(int(iterations), cap - used))
         if second.status == "diverged" or second.forces is None:
             break
@@ -615,8 +698,15 @@ def iter_pf_remesh(
     forces1 = result.forces
     mesh = result.mesh
     loads1 = area_load * mesh.vertex_areas(plan=plan_load)
-    report = funicular_report(mesh, forces1, supp1, loads1, result.planes,
-                              reference=(design.vertices, design.faces), pq=pq)
+    report = funicular_report(
+        mesh,
+        forces1,
+        supp1,
+        loads1,
+        result.planes,
+        reference=(design.vertices, design.faces),
+        pq=pq,
+    )
     notes = []
     design_boundary = np.unique(np.concatenate(design.boundary_loops))
     if supported:
@@ -624,14 +714,16 @@ def iter_pf_remesh(
             "the design is supported along its whole boundary, a four-sided plan: the quad mesh was "
             "built boundary-conforming, its boundary rows on the supported sides, with vertical "
             "planes parallel to (in a pencil through) two opposite sides — the plan's axis that keeps "
-            "the conjugate angle on the Airy surface as large as the best direction's")
+            "the conjugate angle on the Airy surface as large as the best direction's"
+        )
     elif conforming:
         notes.append(
             "the design is supported at four corners with free edges between them: the quad mesh was "
             "built boundary-conforming, its boundary rows run along the free edges (U-lines in a "
             "pencil of planes through the best-fit planes of two opposite free edges, V-lines "
             "conjugate on the Airy surface), so every free boundary vertex lies on a force-carrying "
-            "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)")
+            "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)"
+        )
     elif not fr.supports[design_boundary].all():
         notes.append(
             "the design has unsupported boundary vertices and the given planes do not follow its "
@@ -640,52 +732,85 @@ def iter_pf_remesh(
             "needs V-edges with force; a remeshed boundary that follows neither family (a staircase) "
             "therefore cannot be in equilibrium exactly (Sec. 3.1: a free edge must be a "
             "force-carrying mesh polyline, its ends supported).  For a design supported at four "
-            "corners, --auto K (planes not given) builds a boundary-conforming remesh instead")
-    report.update({
-        "notes": notes,
-        "force_sign": sign or "free",
-        "plan_load": bool(plan_load),
-        "area_load": float(area_load),
-        "edge_length_target": h,
-        "vertical_planes": bool(vertical),
-        "boundary_conforming": conforming_info,
-        "plane_choice": plane_choice,
-        "common_conjugate": common_info,
-        "design": {
-            "V": design.n_vertices, "F": design.n_faces, "E": int(design.edges.shape[0]),
-            "forces": source,
-            "equilibrium_max_over_mean_load": fr.max_residual,
-            "equilibrium_mean_over_mean_load": fr.mean_residual,
-            "compression_edges": fr.n_compression, "tension_edges": fr.n_tension,
-            "supports": int(fr.supports.sum()),
-        },
-        "airy": {"scale": s, "fit_rms_over_diagonal": airy.fit_rms / diag,
-                 "closing_spread": float(airy.airy.max_spread)},
-        "airy_remesh": ({"delta_f_max": rat.report["delta_f_max"], "V": rat.report["V"],
-                         "family": rat.report["family"], "auto": rat.report.get("auto"),
-                         "warnings": rat.report["warnings"]} if rat is not None else
-                        {"delta_f_max": float(face_planarity(q_mesh.vertices, q_mesh.faces).max()),
-                         "V": q_mesh.n_vertices}),
-        "support_offset_max": float(support_offsets.max()) if support_offsets.size else 0.0,
-        "planes": [{"normal": nrm.tolist(), "offset": float(off)}
-                   for nrm, off in zip(result.plane_normals, result.plane_offsets, strict=True)],
-        "iterations": used,
-        "optimizer_passes": passes,
-        "target_ratio_per_pass": ratios,
-        "status": result.status,
-        "energies": result.energies,
-        "backend": result.backend,
-        "seconds": {**times, "total": time.perf_counter() - t_start},
-    })
-    return FunicularResult(mesh=mesh, forces=forces1, loads=loads1, supports=supp1,
-                           planes=result.planes, plane_normals=result.plane_normals,
-                           plane_offsets=result.plane_offsets, optimized=result, design=design,
-                           design_forces=fr, airy=airy, airy_mesh=q_mesh, rationalized=rat,
-                           report=report)
+            "corners, --auto K (planes not given) builds a boundary-conforming remesh instead"
+        )
+    report.update(
+        {
+            "notes": notes,
+            "force_sign": sign or "free",
+            "plan_load": bool(plan_load),
+            "area_load": float(area_load),
+            "edge_length_target": h,
+            "vertical_planes": bool(vertical),
+            "boundary_conforming": conforming_info,
+            "plane_choice": plane_choice,
+            "common_conjugate": common_info,
+            "design": {
+                "V": design.n_vertices,
+                "F": design.n_faces,
+                "E": int(design.edges.shape[0]),
+                "forces": source,
+                "equilibrium_max_over_mean_load": fr.max_residual,
+                "equilibrium_mean_over_mean_load": fr.mean_residual,
+                "compression_edges": fr.n_compression,
+                "tension_edges": fr.n_tension,
+                "supports": int(fr.supports.sum()),
+            },
+            "airy": {
+                "scale": s,
+                "fit_rms_over_diagonal": airy.fit_rms / diag,
+                "closing_spread": float(airy.airy.max_spread),
+            },
+            "airy_remesh": (
+                {
+                    "delta_f_max": rat.report["delta_f_max"],
+                    "V": rat.report["V"],
+                    "family": rat.report["family"],
+                    "auto": rat.report.get("auto"),
+                    "warnings": rat.report["warnings"],
+                }
+                if rat is not None
+                else {
+                    "delta_f_max": float(face_planarity(q_mesh.vertices, q_mesh.faces).max()),
+                    "V": q_mesh.n_vertices,
+                }
+            ),
+            "support_offset_max": float(support_offsets.max()) if support_offsets.size else 0.0,
+            "planes": [
+                {"normal": nrm.tolist(), "offset": float(off)}
+                for nrm, off in zip(result.plane_normals, result.plane_offsets, strict=True)
+            ],
+            "iterations": used,
+            "optimizer_passes": passes,
+            "target_ratio_per_pass": ratios,
+            "status": result.status,
+            "energies": result.energies,
+            "backend": result.backend,
+            "seconds": {**times, "total": time.perf_counter() - t_start},
+        }
+    )
+    return FunicularResult(
+        mesh=mesh,
+        forces=forces1,
+        loads=loads1,
+        supports=supp1,
+        planes=result.planes,
+        plane_normals=result.plane_normals,
+        plane_offsets=result.plane_offsets,
+        optimized=result,
+        design=design,
+        design_forces=fr,
+        airy=airy,
+        airy_mesh=q_mesh,
+        rationalized=rat,
+        report=report,
+    )
 
 
 # ---------------------------------------------------------------------------------- free edges
-def default_weights(*, pq: bool = False, conforming: bool = False, supported: bool = False) -> Weights:
+def default_weights(
+    *, pq: bool = False, conforming: bool = False, supported: bool = False
+) -> Weights:
     """The λ of Eq. (16) used by :func:`pf_remesh` when none are given: ``conforming`` for the
     boundary-conforming grid of a shell on four corners (free edges), ``supported`` for the one
     of a design supported along a four-sided boundary."""

@@ -21,6 +21,7 @@ __all__ = [
     "project_vertically",
 ]
 
+
 def check_top_view(v: np.ndarray, faces: np.ndarray, *, what: str) -> None:
     """Refuse a mesh whose top view folds (its faces' plan orientations disagree)."""
     a = v[faces[:, 1], :2] - v[faces[:, 0], :2]
@@ -63,16 +64,21 @@ def project_vertically(points, surface: TriangleSurface) -> tuple[np.ndarray, np
     fi = np.asarray(fi, np.int64)
     cp = np.ascontiguousarray(cp, dtype=np.float64)
     tri = f[fi]
-    bc = igl.barycentric_coordinates(cp, np.ascontiguousarray(flat[tri[:, 0]]),
-                                     np.ascontiguousarray(flat[tri[:, 1]]),
-                                     np.ascontiguousarray(flat[tri[:, 2]]))
+    bc = igl.barycentric_coordinates(
+        cp,
+        np.ascontiguousarray(flat[tri[:, 0]]),
+        np.ascontiguousarray(flat[tri[:, 1]]),
+        np.ascontiguousarray(flat[tri[:, 2]]),
+    )
     out = p.copy()
     out[:, 2] = np.einsum("ij,ij->i", bc, v[tri, 2])
     tol = 1e-9 * surface.bbox_diagonal
     return out, np.sqrt(np.maximum(sq, 0.0)) <= tol
 
 
-def _nearest_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _nearest_segments(
+    points: np.ndarray, a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Index of and distance to the nearest 2D segment [a_s, b_s] for every point (chunked)."""
     k = points.shape[0]
     idx = np.zeros(k, np.int64)
@@ -81,18 +87,20 @@ def _nearest_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple
     dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
     step = max(1, 2_000_000 // max(a.shape[0], 1))
     for lo in range(0, k, step):  # chunks bound the (points x segments) table, not a vertex loop
-        p = points[lo:lo + step]
+        p = points[lo : lo + step]
         rel = p[:, None, :] - a[None, :, :]
         t = np.clip(np.einsum("psj,sj->ps", rel, d) / dd[None, :], 0.0, 1.0)
         diff = rel - t[:, :, None] * d[None, :, :]
         d2 = np.einsum("psj,psj->ps", diff, diff)
         j = np.argmin(d2, axis=1)
-        idx[lo:lo + step] = j
-        dist[lo:lo + step] = np.sqrt(d2[np.arange(p.shape[0]), j])
+        idx[lo : lo + step] = j
+        dist[lo : lo + step] = np.sqrt(d2[np.arange(p.shape[0]), j])
     return idx, dist
 
 
-def map_supports(design: TriangleSurface, supports, mesh: QuadMesh) -> tuple[np.ndarray, np.ndarray]:
+def map_supports(
+    design: TriangleSurface, supports, mesh: QuadMesh
+) -> tuple[np.ndarray, np.ndarray]:
     """Carry the design's supports over to the remeshed quad mesh (in the top view).
 
     A boundary vertex of ``mesh`` is supported when the design boundary edge nearest to it has
@@ -136,5 +144,3 @@ def map_supports(design: TriangleSurface, supports, mesh: QuadMesh) -> tuple[np.
     if result.size == mesh.n_vertices:
         raise InputError("every vertex of the remeshed grid is supported: refine the edge length")
     return result.astype(np.int64), offsets
-
-

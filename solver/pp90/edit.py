@@ -137,16 +137,22 @@ class PP90Report:
         when there is none to check: ``None``)."""
         out = {
             "delta_P_max": max(self.delta_P_max.values(), default=0.0) < TARGETS["delta_P_max"],
-            "midline_deviation_mean": self.midline_deviation_mean < TARGETS["midline_deviation_mean"],
+            "midline_deviation_mean": self.midline_deviation_mean
+            < TARGETS["midline_deviation_mean"],
         }
         if self.node_angle_deviation_max is not None:
-            out["node_angle_deviation_max"] = self.node_angle_deviation_max < TARGETS["node_angle_deviation_max"]
+            out["node_angle_deviation_max"] = (
+                self.node_angle_deviation_max < TARGETS["node_angle_deviation_max"]
+            )
         return out
 
     def as_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
-        d["histogram"] = {"edges_deg": list(self.histogram_edges), "counts": list(self.histogram_counts),
-                          "below": self.histogram_below}
+        d["histogram"] = {
+            "edges_deg": list(self.histogram_edges),
+            "counts": list(self.histogram_counts),
+            "below": self.histogram_below,
+        }
         for k in ("histogram_counts", "histogram_edges", "histogram_below"):
             del d[k]
         d["warnings"] = list(self.warnings)
@@ -221,8 +227,9 @@ def pp90_report(
 
 
 # ---------------------------------------------------------------------------------- planes
-def family_planes(planes: Sequence[PlaneConstraint], plane_normals, plane_offsets, family: str
-                  ) -> PlaneFamily | None:
+def family_planes(
+    planes: Sequence[PlaneConstraint], plane_normals, plane_offsets, family: str
+) -> PlaneFamily | None:
     """The planes of one family as a :class:`PlaneFamily` indexed by ``Polyline.index``.
 
     ``None`` when the family is piecewise planar (several planes share an index) or an index
@@ -244,8 +251,9 @@ def family_planes(planes: Sequence[PlaneConstraint], plane_normals, plane_offset
     return PlaneFamily(normals, offsets)
 
 
-def planes_from_families(mesh: QuadMesh, u_planes: PlaneFamily, v_planes: PlaneFamily
-                         ) -> tuple[tuple[PlaneConstraint, ...], np.ndarray, np.ndarray]:
+def planes_from_families(
+    mesh: QuadMesh, u_planes: PlaneFamily, v_planes: PlaneFamily
+) -> tuple[tuple[PlaneConstraint, ...], np.ndarray, np.ndarray]:
     """Plane constraints, normals and offsets for an unedited mesh whose polylines lie in the
     given plane families (a Wunderlich sample or a propagation result), for ``polylines.json``.
 
@@ -260,7 +268,11 @@ def planes_from_families(mesh: QuadMesh, u_planes: PlaneFamily, v_planes: PlaneF
         for pl in fam.polylines:
             d = np.abs(planes.signed_distances(v[pl.vertices])).max(axis=0)
             k = int(np.argmin(d))
-            if mesh.grid_ij is not None and 0 <= pl.index < len(planes) and d[pl.index] <= d[k] + 1e-9 * size:
+            if (
+                mesh.grid_ij is not None
+                and 0 <= pl.index < len(planes)
+                and d[pl.index] <= d[k] + 1e-9 * size
+            ):
                 k = int(pl.index)
             ks.append(k)
             dist.append(float(d[k]))
@@ -270,26 +282,37 @@ def planes_from_families(mesh: QuadMesh, u_planes: PlaneFamily, v_planes: PlaneF
     straight = (nearest(fu, u_planes), nearest(fv, v_planes))
     crossed = (nearest(fu, v_planes), nearest(fv, u_planes))
     swap = max(crossed[0][1], crossed[1][1]) < max(straight[0][1], straight[1][1])
-    pairs = ((fu, v_planes, crossed[0][0]), (fv, u_planes, crossed[1][0])) if swap else \
-        ((fu, u_planes, straight[0][0]), (fv, v_planes, straight[1][0]))
+    pairs = (
+        ((fu, v_planes, crossed[0][0]), (fv, u_planes, crossed[1][0]))
+        if swap
+        else ((fu, u_planes, straight[0][0]), (fv, v_planes, straight[1][0]))
+    )
     out, normals, offsets = [], [], []
     for fam, planes, ks in pairs:
         for pl, k in zip(fam.polylines, ks, strict=True):
-            out.append(PlaneConstraint(vertices=pl.vertices.copy(), family=fam.name, index=int(pl.index)))
+            out.append(
+                PlaneConstraint(vertices=pl.vertices.copy(), family=fam.name, index=int(pl.index))
+            )
             normals.append(planes.normals[k])
             offsets.append(float(planes.offsets[k]))
     return tuple(out), np.asarray(normals).reshape(-1, 3), np.asarray(offsets)
 
 
-def pp90_network(mesh: QuadMesh, planes: Sequence[PlaneConstraint], plane_normals, plane_offsets
-                 ) -> SmoothNetwork:
+def pp90_network(
+    mesh: QuadMesh, planes: Sequence[PlaneConstraint], plane_normals, plane_offsets
+) -> SmoothNetwork:
     """The smooth network of Fig. 25 on the given planes: each polyline takes the nearest plane
     of its own family's constraints (a family without constraints gets best-fit planes)."""
     fams = []
     for fam in mesh.families:
         ks = [k for k, pc in enumerate(planes) if pc.family == fam.name]
-        fams.append(PlaneFamily(np.asarray(plane_normals, np.float64)[ks], np.asarray(plane_offsets, np.float64)[ks])
-                    if ks else None)
+        fams.append(
+            PlaneFamily(
+                np.asarray(plane_normals, np.float64)[ks], np.asarray(plane_offsets, np.float64)[ks]
+            )
+            if ks
+            else None
+        )
     return smooth_network(mesh, fams[0], fams[1])
 
 
@@ -305,7 +328,11 @@ def bottom_boundary(mesh: QuadMesh) -> np.ndarray:
     if mesh.grid_ij is not None:
         g = mesh.grid_ij
         b = mesh.boundary_vertex_mask
-        sides = [np.flatnonzero(b & (g[:, c] == val)) for c in (0, 1) for val in (g[:, c].min(), g[:, c].max())]
+        sides = [
+            np.flatnonzero(b & (g[:, c] == val))
+            for c in (0, 1)
+            for val in (g[:, c].min(), g[:, c].max())
+        ]
     else:
         sides = [np.sort(loop) for loop in mesh.boundary_loops()]
     sides = [s for s in sides if s.size >= 2]
@@ -382,7 +409,9 @@ def _indices(values, name: str, n: int) -> np.ndarray:
     arr = arr.astype(np.int64)
     bad = (arr < 0) | (arr >= n)
     if bad.any():
-        raise InputError(f"{name}: vertex {int(arr[bad][0])} does not exist (the mesh has {n} vertices)")
+        raise InputError(
+            f"{name}: vertex {int(arr[bad][0])} does not exist (the mesh has {n} vertices)"
+        )
     return np.unique(arr)
 
 
@@ -400,7 +429,9 @@ def _handles(handles, n: int) -> tuple[np.ndarray, np.ndarray]:
         try:
             p = np.asarray(t, np.float64).reshape(3)
         except (TypeError, ValueError):
-            raise InputError(f"handle {int(k)}: the target must be three numbers (x, y, z), got {t!r}") from None
+            raise InputError(
+                f"handle {int(k)}: the target must be three numbers (x, y, z), got {t!r}"
+            ) from None
         if not np.isfinite(p).all():
             raise InputError(f"handle {int(k)}: the target must be finite")
         idx.append(int(k))
@@ -417,7 +448,9 @@ def _piecewise(piecewise, mesh: QuadMesh) -> tuple[str, int] | None:
         fam, k = piecewise
         k_int = int(k)
     except (TypeError, ValueError):
-        raise InputError(f"piecewise must be (family, pieces), e.g. ('U', 2), got {piecewise!r}") from None
+        raise InputError(
+            f"piecewise must be (family, pieces), e.g. ('U', 2), got {piecewise!r}"
+        ) from None
     names = [f.name for f in mesh.families]
     if fam not in names:
         raise InputError(f"piecewise: unknown family {fam!r}; this mesh has {names}")
@@ -485,7 +518,9 @@ def iter_edit_pp90(
     n = mesh.n_vertices
     names = [f.name for f in mesh.families]
     if horizontal_family is not None and horizontal_family not in names:
-        raise InputError(f"horizontal_family must be None or one of {names}, got {horizontal_family!r}")
+        raise InputError(
+            f"horizontal_family must be None or one of {names}, got {horizontal_family!r}"
+        )
     fixed_v = _indices(fixed, "fixed", n)
     hv, ht = _handles(handles, n)
     both = np.intersect1d(fixed_v, hv)
@@ -506,16 +541,20 @@ def iter_edit_pp90(
     start = pp90_report(mesh)
     notes: list[str] = []
     if start.midline_deviation_mean > start_tolerance_deg:
-        msg = (f"the starting mesh is far from orthogonal: its mean midline-angle deviation is "
-               f"{start.midline_deviation_mean:.2f}° (more than {start_tolerance_deg:g}°); optimising a PP mesh "
-               "for orthogonality is likely to fail (paper Fig. 26) — start from a Wunderlich surface "
-               "(wunderlich_mesh) or a propagation result (propagate), which are PP+90° already")
+        msg = (
+            f"the starting mesh is far from orthogonal: its mean midline-angle deviation is "
+            f"{start.midline_deviation_mean:.2f}° (more than {start_tolerance_deg:g}°); optimising a PP mesh "
+            "for orthogonality is likely to fail (paper Fig. 26) — start from a Wunderlich surface "
+            "(wunderlich_mesh) or a propagation result (propagate), which are PP+90° already"
+        )
         if not allow_non_orthogonal_start:
             raise InputError(msg)
         notes.append(msg)
     start_dp = max(start.delta_P_max.values(), default=0.0)
     if start_dp > 1e-2:
-        notes.append(f"the starting mesh is not PP: δ_P reaches {start_dp:.2g}; start from a PP+90° mesh")
+        notes.append(
+            f"the starting mesh is not PP: δ_P reaches {start_dp:.2g}; start from a PP+90° mesh"
+        )
     ground = ground_vertices(mesh) if ground_boundary else np.zeros(0, np.int64)
     if ground_boundary and ground.size == 0:
         raise InputError("ground_boundary: no boundary vertex lies on the ground plane z = 0")
@@ -523,22 +562,37 @@ def iter_edit_pp90(
         fam = mesh.families[names.index(horizontal_family)]
         spread = max(float(np.ptp(mesh.vertices[pl.vertices, 2])) for pl in fam.polylines)
         if spread > 0.1 * mesh.mean_edge_length():
-            notes.append(f"family {horizontal_family} is not horizontal at the start (its polylines span up to "
-                         f"{spread:.3g} in height); keeping it horizontal will move the mesh a lot")
+            notes.append(
+                f"family {horizontal_family} is not horizontal at the start (its polylines span up to "
+                f"{spread:.3g} in height); keeping it horizontal will move the mesh a lot"
+            )
     if hv.size and fixed_v.size == 0 and ground.size == 0:
-        notes.append("nothing anchors the mesh (no fixed or ground vertices): the handles may just move it rigidly")
+        notes.append(
+            "nothing anchors the mesh (no fixed or ground vertices): the handles may just move it rigidly"
+        )
 
     planes: tuple[PlaneConstraint, ...] = ()
     for name in names:
         orient = "horizontal" if name == horizontal_family else "free"
         pieces = pw[1] if pw is not None and pw[0] == name else 1
         planes += plane_constraints(mesh, name, orientation=orient, pieces=pieces)
-    problem = Problem(mesh=mesh, weights=wts, planes=planes, fixed=fixed_v, ground=ground,
-                      handles=hv if hv.size else None, handle_targets=ht if hv.size else None)
-    opts = dataclasses.replace(options, iterations=iterations) if options is not None else SolveOptions(
-        iterations=iterations)
-    yield Stage("edit", f"PP+90° edit: {n} vertices, {len(planes)} planar polylines, "
-                f"{hv.size} handles")
+    problem = Problem(
+        mesh=mesh,
+        weights=wts,
+        planes=planes,
+        fixed=fixed_v,
+        ground=ground,
+        handles=hv if hv.size else None,
+        handle_targets=ht if hv.size else None,
+    )
+    opts = (
+        dataclasses.replace(options, iterations=iterations)
+        if options is not None
+        else SolveOptions(iterations=iterations)
+    )
+    yield Stage(
+        "edit", f"PP+90° edit: {n} vertices, {len(planes)} planar polylines, {hv.size} handles"
+    )
     res = yield from iter_solve(problem, options=opts)
     if res.status == "diverged":
         notes.append(f"the optimiser stopped early: {res.message}")
@@ -549,12 +603,27 @@ def iter_edit_pp90(
     if pw is None:
         network = smooth_network(out_mesh, u_pl, v_pl)
     piece_info = None if pw is None else {"family": pw[0], "pieces": pw[1]}
-    report = pp90_report(out_mesh, planes=res.planes, network=network, piecewise=piece_info, warnings=notes)
+    report = pp90_report(
+        out_mesh, planes=res.planes, network=network, piecewise=piece_info, warnings=notes
+    )
     return PP90Result(
-        mesh=out_mesh, vertices=res.vertices, planes=res.planes, plane_normals=res.plane_normals,
-        plane_offsets=res.plane_offsets, u_planes=u_pl, v_planes=v_pl, network=network, report=report,
-        start_report=start, solve=res, fixed=fixed_v, ground=ground, handles=hv, handle_targets=ht,
-        weights=wts, warnings=tuple(notes),
+        mesh=out_mesh,
+        vertices=res.vertices,
+        planes=res.planes,
+        plane_normals=res.plane_normals,
+        plane_offsets=res.plane_offsets,
+        u_planes=u_pl,
+        v_planes=v_pl,
+        network=network,
+        report=report,
+        start_report=start,
+        solve=res,
+        fixed=fixed_v,
+        ground=ground,
+        handles=hv,
+        handle_targets=ht,
+        weights=wts,
+        warnings=tuple(notes),
     )
 
 

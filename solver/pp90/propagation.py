@@ -97,8 +97,12 @@ class PropagationFailure:
 
     def as_dict(self) -> dict[str, Any]:
         value = self.value if np.isfinite(self.value) else None
-        return {"u_index": self.u_index, "v_index": self.v_index, "reason": self.reason,
-                "value": value}
+        return {
+            "u_index": self.u_index,
+            "v_index": self.v_index,
+            "reason": self.reason,
+            "value": value,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -202,9 +206,15 @@ class _RowProblem:
         m = self.n - 1
         j = np.arange(m)
         jac = sp.csr_matrix(
-            (np.concatenate([2 * np.einsum("ij,ij->i", d1, self.d[1:]),
-                             -2 * np.einsum("ij,ij->i", d2, self.d[:-1])]),
-             (np.concatenate([j, j]), np.concatenate([j + 1, j]))),
+            (
+                np.concatenate(
+                    [
+                        2 * np.einsum("ij,ij->i", d1, self.d[1:]),
+                        -2 * np.einsum("ij,ij->i", d2, self.d[:-1]),
+                    ]
+                ),
+                (np.concatenate([j, j]), np.concatenate([j + 1, j])),
+            ),
             shape=(m, self.n),
         )
         scale = 0.5 * (np.einsum("ij,ij->i", d1, d1) + np.einsum("ij,ij->i", d2, d2))
@@ -419,7 +429,9 @@ def propagate(
         raise InputError(f"need at least 2 planes in each family, got {nu} U and {nv} V planes")
     bnd = np.asarray(boundary, np.float64)
     if bnd.shape != (nv, 3):
-        raise InputError(f"the boundary must have one vertex per V plane, shape ({nv}, 3), got {bnd.shape}")
+        raise InputError(
+            f"the boundary must have one vertex per V plane, shape ({nv}, 3), got {bnd.shape}"
+        )
     if not np.isfinite(bnd).all():
         raise InputError("the boundary has non-finite coordinates")
     size = float(np.linalg.norm(bnd.max(axis=0) - bnd.min(axis=0)))
@@ -452,25 +464,35 @@ def propagate(
             off = 1 if g.shape[0] == nu - 1 else 0
             guesses = {i: g[i - off] for i in range(1, nu)}
         else:
-            raise InputError(f"first_v must have shape (3,), ({nu - 1}, 3) or ({nu}, 3), got {g.shape}")
+            raise InputError(
+                f"first_v must have shape (3,), ({nu - 1}, 3) or ({nu}, 3), got {g.shape}"
+            )
         if not np.isfinite(np.stack(list(guesses.values()))).all():
             raise InputError("first_v has non-finite coordinates")
 
     stats: dict[str, Any] = {
-        "rows_completed": 1, "two_roots": 0, "one_root": 0, "projected": [], "iterations": [],
-        "first_vertex_moves": [], "warnings": [], "boundary_shift": float(shift.max()),
+        "rows_completed": 1,
+        "two_roots": 0,
+        "one_root": 0,
+        "projected": [],
+        "iterations": [],
+        "first_vertex_moves": [],
+        "warnings": [],
+        "boundary_shift": float(shift.max()),
     }
     failures: list[PropagationFailure] = []
 
     for i in range(1, nu):
         prev = points[i - 1]
         prev2 = points[i - 2] if i >= 2 else None
-        u_i = PlaneFamily(u_planes.normals[i:i + 1], u_planes.offsets[i:i + 1])
+        u_i = PlaneFamily(u_planes.normals[i : i + 1], u_planes.offsets[i : i + 1])
         p, d, s = plane_lines(u_i, v_planes, reference=prev[None])
         p, d, s = p[0], d[0], s[0]
         if (s <= 1e-9).any():
             j = int(np.flatnonzero(s <= 1e-9)[0])
-            failures.append(PropagationFailure(i, j, f"planes U_{i} and V_{j} are parallel: no line"))
+            failures.append(
+                PropagationFailure(i, j, f"planes U_{i} and V_{j} are parallel: no line")
+            )
             break
         # first vertex of the row
         if guesses is not None and i in guesses:
@@ -487,15 +509,21 @@ def propagate(
         stats["projected"].extend((i, j) for j in misses)
 
         prob = _RowProblem(
-            p, d, prev, prev2,
-            row_weight=row_weight, offset_weight=offset_weight, column_weight=column_weight,
+            p,
+            d,
+            prev,
+            prev2,
+            row_weight=row_weight,
+            offset_weight=offset_weight,
+            column_weight=column_weight,
         )
         free = np.ones(nv, bool)
         if not optimize_first:
             free[0] = False
         t_seq = t.copy()
         t_opt, iters, stationary, ok = _solve_row(
-            prob, t, free=free, tol=tol, max_iterations=max_iterations)
+            prob, t, free=free, tol=tol, max_iterations=max_iterations
+        )
         # the optimisation moved v_i0: rebuild the row from there with fair root choices (the
         # first pass may have taken other branches, or projected where the sphere missed) and
         # keep the fairer feasible result
@@ -503,7 +531,9 @@ def propagate(
             t_re, misses_re, _ = _construct_row(p, d, prev, prev2, float(t_opt[0]))
             if misses_re:
                 break
-            cand, it2, st2, ok2 = _solve_row(prob, t_re, free=free, tol=tol, max_iterations=max_iterations)
+            cand, it2, st2, ok2 = _solve_row(
+                prob, t_re, free=free, tol=tol, max_iterations=max_iterations
+            )
             iters += it2
             if ok2 and (not ok or prob.fairness(cand) < prob.fairness(t_opt) * (1 - 1e-9)):
                 t_opt, ok, stationary = cand, True, st2
@@ -536,8 +566,10 @@ def propagate(
                     )
                     value = misses[jj]
                 else:
-                    reason = (f"equal diagonals not reached in face ({i - 1},{jj - 1})-({i},{jj}): "
-                              f"relative residual {rel[jf]:.3g}")
+                    reason = (
+                        f"equal diagonals not reached in face ({i - 1},{jj - 1})-({i},{jj}): "
+                        f"relative residual {rel[jf]:.3g}"
+                    )
                     value = float(rel[jf])
                 failures.append(PropagationFailure(i, jj, reason, value))
             break
@@ -549,14 +581,25 @@ def propagate(
         tiny = 1e-9 * size
         if (across < tiny).any():
             j = int(np.flatnonzero(across < tiny)[0])
-            failures.append(PropagationFailure(
-                i, j, f"v[{i},{j}] coincides with v[{i - 1},{j}]: the row collapsed onto the previous one",
-                float(across[j])))
+            failures.append(
+                PropagationFailure(
+                    i,
+                    j,
+                    f"v[{i},{j}] coincides with v[{i - 1},{j}]: the row collapsed onto the previous one",
+                    float(across[j]),
+                )
+            )
             break
         if (along < tiny).any():
             j = int(np.flatnonzero(along < tiny)[0])
-            failures.append(PropagationFailure(
-                i, j + 1, f"v[{i},{j}] and v[{i},{j + 1}] coincide: the row collapsed", float(along[j])))
+            failures.append(
+                PropagationFailure(
+                    i,
+                    j + 1,
+                    f"v[{i},{j}] and v[{i},{j + 1}] coincide: the row collapsed",
+                    float(along[j]),
+                )
+            )
             break
         fn = np.cross(row[1:] - prev[:-1], row[:-1] - prev[1:])  # face normals from the diagonals
         if prev2 is not None:
@@ -566,8 +609,11 @@ def propagate(
             flip = np.concatenate([[False], np.einsum("ij,ij->i", fn[1:], fn[:-1]) < 0])
         if flip.any():
             j = int(np.flatnonzero(flip)[0])
-            failures.append(PropagationFailure(
-                i, j + 1, f"face ({i - 1},{j})-({i},{j + 1}) folds over its neighbour"))
+            failures.append(
+                PropagationFailure(
+                    i, j + 1, f"face ({i - 1},{j})-({i},{j + 1}) folds over its neighbour"
+                )
+            )
             break
         points[i] = row
         stats["rows_completed"] = i + 1
@@ -580,11 +626,14 @@ def propagate(
         l1 = np.linalg.norm(c_ - a, axis=2)
         l2 = np.linalg.norm(d_ - b, axis=2)
         stats["max_relative_diagonal_residual"] = float(
-            (np.abs(l1 - l2) / np.maximum(0.5 * (l1 + l2), 1e-300)).max())
+            (np.abs(l1 - l2) / np.maximum(0.5 * (l1 + l2), 1e-300)).max()
+        )
     else:
         stats["max_relative_diagonal_residual"] = 0.0
-    du = np.abs(np.einsum("ik,ijk->ij", u_planes.normals[: len(done)], done)
-                - u_planes.offsets[: len(done), None])
+    du = np.abs(
+        np.einsum("ik,ijk->ij", u_planes.normals[: len(done)], done)
+        - u_planes.offsets[: len(done), None]
+    )
     dv = np.abs(np.einsum("jk,ijk->ij", v_planes.normals, done) - v_planes.offsets[None, :])
     stats["max_line_distance"] = float(np.maximum(du, dv).max())
 

@@ -153,7 +153,10 @@ class SmoothNetwork:
                 "u_tangents": self.node_u_tangents.tolist(),
                 "v_tangents": self.node_v_tangents.tolist(),
             },
-            "stats": {k: (float(v) if isinstance(v, (np.floating, float)) else v) for k, v in self.stats.items()},
+            "stats": {
+                k: (float(v) if isinstance(v, (np.floating, float)) else v)
+                for k, v in self.stats.items()
+            },
         }
 
 
@@ -217,7 +220,11 @@ def _match_planes(mesh, polylines, planes: PlaneFamily | None, normals_v, size):
         else:
             d = np.abs(planes.signed_distances(pts)).max(axis=0)
             k = int(np.argmin(d))
-            if mesh.grid_ij is not None and 0 <= pl.index < len(planes) and d[pl.index] <= d[k] + 1e-9 * size:
+            if (
+                mesh.grid_ij is not None
+                and 0 <= pl.index < len(planes)
+                and d[pl.index] <= d[k] + 1e-9 * size
+            ):
                 k = int(pl.index)
             n, o = planes.normals[k], float(planes.offsets[k])
         out_n.append(n)
@@ -381,7 +388,8 @@ def smooth_network(
     inner = has_prev & has_next
     tan = np.where(
         inner[:, None],
-        (lf_s[:, None] * bwd / lb_s[:, None] + lb_s[:, None] * fwd / lf_s[:, None]) / (lf_s + lb_s)[:, None],
+        (lf_s[:, None] * bwd / lb_s[:, None] + lb_s[:, None] * fwd / lf_s[:, None])
+        / (lf_s + lb_s)[:, None],
         0.0,
     )
     # Bessel ends: the end slope of the parabola through the first (last) three nodes
@@ -416,12 +424,20 @@ def smooth_network(
         ia, ib = np.repeat(a, ts.size), np.repeat(b, ts.size)
         samp = _hermite(P[ia], P[ib], tan[ia], tan[ib], np.repeat(seg_len[a], ts.size), w, 0)
         samp = np.vstack([samp, P[b[-1]][None]])
-        curves.append(SplineCurve(
-            family="U" if fam_of[c] == 0 else "V", index=int(pl.index),
-            plane_normal=pn[c].copy(), plane_offset=float(po[c]),
-            vertex_ids=rec_vertex[r].copy(), points=P[r].copy(), tangents=tan[r].copy(),
-            knots=knots, closed=bool(closed[c]), samples=samp,
-        ))
+        curves.append(
+            SplineCurve(
+                family="U" if fam_of[c] == 0 else "V",
+                index=int(pl.index),
+                plane_normal=pn[c].copy(),
+                plane_offset=float(po[c]),
+                vertex_ids=rec_vertex[r].copy(),
+                points=P[r].copy(),
+                tangents=tan[r].copy(),
+                knots=knots,
+                closed=bool(closed[c]),
+                samples=samp,
+            )
+        )
 
     stats = {
         "n_nodes": int(node_vertices.size),

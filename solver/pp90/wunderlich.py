@@ -97,7 +97,9 @@ class _Curve:
             p = p[:-1]  # the closing point repeated
         need = 3 if closed else 2
         if p.shape[0] < need:
-            raise InputError(f"a {'closed' if closed else 'open'} base curve needs at least {need} points")
+            raise InputError(
+                f"a {'closed' if closed else 'open'} base curve needs at least {need} points"
+            )
         q = np.vstack([p, p[:1]]) if closed else p
         seg = np.linalg.norm(np.diff(q, axis=0), axis=1)
         size = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
@@ -115,9 +117,13 @@ class _Curve:
         if not self.smooth:
             return self.knots, self.knots
         per = 64
-        t = np.concatenate([
-            np.linspace(a, b, per, endpoint=False) for a, b in zip(self.knots[:-1], self.knots[1:], strict=True)
-        ] + [self.knots[-1:]])
+        t = np.concatenate(
+            [
+                np.linspace(a, b, per, endpoint=False)
+                for a, b in zip(self.knots[:-1], self.knots[1:], strict=True)
+            ]
+            + [self.knots[-1:]]
+        )
         d = self.spline(t, 1)
         speed = np.linalg.norm(d, axis=1)
         arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
@@ -133,8 +139,12 @@ class _Curve:
         lo, hi = t[max(k - 1, 0)], t[min(k + 1, t.size - 1)]
         if hi <= lo:
             return float(d[k])
-        res = minimize_scalar(lambda x: float(np.sum((self.spline(x) - point) ** 2)),
-                              bounds=(lo, hi), method="bounded", options={"xatol": 1e-13 * self.size})
+        res = minimize_scalar(
+            lambda x: float(np.sum((self.spline(x) - point) ** 2)),
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-13 * self.size},
+        )
         return float(min(d[k], np.sqrt(max(res.fun, 0.0))))
 
     @property
@@ -152,7 +162,9 @@ class _Curve:
             d = self.spline(t, 1)
             tau = (d[:, 0] + 1j * d[:, 1]) / np.linalg.norm(d, axis=1)
             return x[:, 0] + 1j * x[:, 1], tau
-        x = np.stack([np.interp(t, self.knots, self.q[:, 0]), np.interp(t, self.knots, self.q[:, 1])], 1)
+        x = np.stack(
+            [np.interp(t, self.knots, self.q[:, 0]), np.interp(t, self.knots, self.q[:, 1])], 1
+        )
         return x[:, 0] + 1j * x[:, 1], None
 
 
@@ -345,7 +357,7 @@ def _fold_limit(cs, n_star, side, closed, n_columns):
     # ruling edge E(u) = dc + u dn reverses its component along dc at u = −|dc|² / (dn·dc)
     proj = _cdot(dn, dc)
     with np.errstate(divide="ignore"):
-        u_conv = np.where(proj < 0, -np.abs(dc) ** 2 / np.where(proj < 0, proj, -1.0), np.inf)
+        u_conv = np.where(proj < 0, -(np.abs(dc) ** 2) / np.where(proj < 0, proj, -1.0), np.inf)
     # the origin passes from one side of the ruling lines to the other between k and nxt[k]
     sidec = _ccross(ns, -cs)  # the origin's side of ruling line k
     u0 = -_cdot(cs, ns)  # where ruling k comes closest to the origin
@@ -363,7 +375,9 @@ def _fold_limit(cs, n_star, side, closed, n_columns):
 
     if u_conv[kc] <= u_branch[kb]:
         return float(u_conv[kc]), f"rulings converge (evolute of c*) near column {column(kc)}"
-    return float(u_branch[kb]), f"a ruling passes through the origin (branch point) near column {column(kb)}"
+    return float(
+        u_branch[kb]
+    ), f"a ruling passes through the origin (branch point) near column {column(kb)}"
 
 
 def _parabola_planes(c, cs, n_star, side, a0, a1, origin):
@@ -446,9 +460,13 @@ def wunderlich_mesh(
         raise InputError("a0 and a1 are both zero: the surface would be flat (z = 0)")
     m, n = int(m), int(n)
     if m < 2:
-        raise InputError(f"m (samples along the steepest-descent lines) must be at least 2, got {m}")
+        raise InputError(
+            f"m (samples along the steepest-descent lines) must be at least 2, got {m}"
+        )
     if n < (3 if closed else 2):
-        raise InputError(f"n (samples along the base curve) must be at least {3 if closed else 2}, got {n}")
+        raise InputError(
+            f"n (samples along the base curve) must be at least {3 if closed else 2}, got {n}"
+        )
     if not 0.0 < u_fraction <= 1.0:
         raise InputError(f"u_fraction must lie in (0, 1], got {u_fraction}")
     o = np.asarray(origin, np.float64).reshape(-1)
@@ -516,7 +534,9 @@ def wunderlich_mesh(
             raise InputError(f"u_max must be a positive number, got {u_max!r}")
         limit, automatic = "user", False
         if umax >= u_fold:
-            warnings.append(f"u_max = {umax:.4g} passes the fold at u = {u_fold:.4g} ({fold_reason})")
+            warnings.append(
+                f"u_max = {umax:.4g} passes the fold at u = {u_fold:.4g} ({fold_reason})"
+            )
     if not umax > 0:
         raise InputError("no usable u range: the surface folds immediately at the base curve")
 
@@ -533,19 +553,39 @@ def wunderlich_mesh(
     v_planes = PlaneFamily.parallel([0.0, 0.0, 1.0], z)
     # measured quality
     dev = 90.0 - midline_angles(mesh.vertices, mesh.faces)
-    extent = float(np.linalg.norm(grid.reshape(-1, 3).max(axis=0) - grid.reshape(-1, 3).min(axis=0)))
+    extent = float(
+        np.linalg.norm(grid.reshape(-1, 3).max(axis=0) - grid.reshape(-1, 3).min(axis=0))
+    )
     du = np.abs(np.einsum("bk,abk->ab", u_planes.normals, grid) - u_planes.offsets[None, :]).max()
     dv = np.abs(grid[:, :, 2] - z[:, None]).max()
     report = WunderlichReport(
-        u_max=umax, automatic=automatic, limit=limit, u_fold=float(u_fold), fold_reason=fold_reason,
-        u_ground=float(u_ground), u_size=u_size, winding=float(winding),
-        midline_deviation_max=float(dev.max()), midline_deviation_mean=float(dev.mean()),
-        planarity_u_max=float(du / extent), planarity_v_max=float(dv / extent),
+        u_max=umax,
+        automatic=automatic,
+        limit=limit,
+        u_fold=float(u_fold),
+        fold_reason=fold_reason,
+        u_ground=float(u_ground),
+        u_size=u_size,
+        winding=float(winding),
+        midline_deviation_max=float(dev.max()),
+        midline_deviation_mean=float(dev.mean()),
+        planarity_u_max=float(du / extent),
+        planarity_v_max=float(dv / extent),
         warnings=tuple(warnings),
     )
     return WunderlichResult(
-        mesh=mesh, grid=grid, u_values=u, u_planes=u_planes, v_planes=v_planes,
+        mesh=mesh,
+        grid=grid,
+        u_values=u,
+        u_planes=u_planes,
+        v_planes=v_planes,
         base=np.stack([c_world.real, c_world.imag, np.zeros(n)], 1),
-        base_star=star_pts, rulings_star=np.stack([(side * n_star).real, (side * n_star).imag], 1),
-        origin=o.copy(), a0=a0, a1=a1, side=side, closed=closed, report=report,
+        base_star=star_pts,
+        rulings_star=np.stack([(side * n_star).real, (side * n_star).imag], 1),
+        origin=o.copy(),
+        a0=a0,
+        a1=a1,
+        side=side,
+        closed=closed,
+        report=report,
     )

@@ -322,9 +322,7 @@ def choose_family(
     if spec.normals is not None:
         family = family_from_planes(spec.normals, spec.offsets, centroid=analysis.quality.centroid)
         return family, "", {}
-    family = family_from_picks(
-        surface, spec.picks, n_planes=spec.n_planes, edge_length=edge_length
-    )
+    family = family_from_picks(surface, spec.picks, n_planes=spec.n_planes, edge_length=edge_length)
     return family, "", {}
 
 

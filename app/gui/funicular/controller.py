@@ -209,9 +209,7 @@ class FunicularController(ModeController):
 
     def set_weights(self, weights: Mapping[str, float]) -> None:
         """The designer set λ: the terms whose value changed become the designer's."""
-        changed = {
-            k: float(v) for k, v in weights.items() if float(v) != self.weights.get(k, 0.0)
-        }
+        changed = {k: float(v) for k, v in weights.items() if float(v) != self.weights.get(k, 0.0)}
         if not changed:
             return
         self.user_weights = {**self.user_weights, **changed}

@@ -105,7 +105,9 @@ class FunicularPanel(QWidget, FunicularView):
         self._outcome = None
         self._build()
         self.docks = (
-            DockSpec("Funicular (P+F)", "funicularDock", self, Qt.DockWidgetArea.LeftDockWidgetArea),
+            DockSpec(
+                "Funicular (P+F)", "funicularDock", self, Qt.DockWidgetArea.LeftDockWidgetArea
+            ),
             DockSpec(
                 "Funicular (P+F): result",
                 "funicularSideDock",
@@ -293,7 +295,6 @@ class FunicularPanel(QWidget, FunicularView):
             "iterations": self.iter_box,
         }
         self._show_load_label()
-
 
     # ------------------------------------------------------------------ the view
 

@@ -746,9 +746,7 @@ class PQController(ModeController):
         self.stale = False
         self.report = dict(solved.report)
         entry = {
-            k: v
-            for k, v in solved.report.items()
-            if k not in ("energies", "planes", "warnings")
+            k: v for k, v in solved.report.items() if k not in ("energies", "planes", "warnings")
         }
         entry["energies"] = dict(solved.report.get("energies", {}))
         entry["n_planes"] = len(solved.report.get("planes", []))
@@ -882,4 +880,3 @@ class PQController(ModeController):
             self.view.show_fixed(np.zeros((0, 3)))
             return
         self.view.show_fixed(self.state.mesh.vertices[self.state.fixed])
-

@@ -114,7 +114,10 @@ def test_bench_gui_case_says_it_needs_a_display():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     res = subprocess.run(
         [sys.executable, "-m", "app", "bench", "--json", "--case", "gui6k"],
-        capture_output=True, text=True, env=env, check=False,
+        capture_output=True,
+        text=True,
+        env=env,
+        check=False,
     )
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
     (case,) = json.loads(res.stdout)["cases"]

@@ -51,16 +51,52 @@ def _residual(v, e, w, supports, loads):
 @pytest.fixture(scope="module")
 def vault_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("vault")
-    assert main(["formfind", "--kind", "vault", "--size", "12", "8", "--grid", "18", "12", "--rise", "3",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "formfind",
+                "--kind",
+                "vault",
+                "--size",
+                "12",
+                "8",
+                "--grid",
+                "18",
+                "12",
+                "--rise",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return out
 
 
 @pytest.fixture(scope="module")
 def corners_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("corners")
-    assert main(["formfind", "--kind", "corners", "--size", "8", "8", "--grid", "10", "10", "--rise", "2",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "formfind",
+                "--kind",
+                "corners",
+                "--size",
+                "8",
+                "8",
+                "--grid",
+                "10",
+                "10",
+                "--rise",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -73,17 +109,38 @@ def test_formfind_writes_a_balanced_triangulated_surface(vault_dir):
     assert (w > 0).all()  # a compression vault
     report = json.loads((vault_dir / "report.json").read_text())
     assert report["equilibrium_max_over_mean_load"] < 1e-10
-    assert report["rise"] == pytest.approx(3.0) and np.ptp(surface.vertices[:, 2]) == pytest.approx(3.0)
+    assert report["rise"] == pytest.approx(3.0) and np.ptp(surface.vertices[:, 2]) == pytest.approx(
+        3.0
+    )
     boundary = np.unique(np.concatenate(surface.boundary_loops))
     assert np.array_equal(np.sort(supports), boundary)
 
 
 def test_funicular_on_a_form_found_vault_meets_the_targets(vault_dir, tmp_path):
     out = tmp_path / "pf"
-    code = main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
-                 "--load", "1", "--auto", "12", "--out", str(out)])
+    code = main(
+        [
+            "funicular",
+            str(vault_dir / "surface.obj"),
+            "--forces",
+            str(vault_dir / "forces.json"),
+            "--load",
+            "1",
+            "--auto",
+            "12",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
-    for name in ("mesh.obj", "polylines.json", "forces.json", "airy.obj", "reciprocal.obj", "report.json"):
+    for name in (
+        "mesh.obj",
+        "polylines.json",
+        "forces.json",
+        "airy.obj",
+        "reciprocal.obj",
+        "report.json",
+    ):
         assert (out / name).is_file(), name
     mesh = read_quad_mesh(out / "mesh.obj")
     v = mesh.vertices
@@ -130,10 +187,30 @@ def test_formfind_shell_on_corners_and_funicular(corners_dir, tmp_path):
     assert supports.size == 4 and (w > 0).all()
     assert _residual(surface.vertices, e, w, supports, loads).max() < 1e-10
     out = tmp_path / "pf"
-    assert main(["funicular", str(corners_dir / "surface.obj"), "--forces", str(corners_dir / "forces.json"),
-                 "--supports", "corners", "--load", "1", "--planes", str(_planes(tmp_path)), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(corners_dir / "surface.obj"),
+                "--forces",
+                str(corners_dir / "forces.json"),
+                "--supports",
+                "corners",
+                "--load",
+                "1",
+                "--planes",
+                str(_planes(tmp_path)),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
-    assert report["design"]["forces"] == "given" and report["design"]["equilibrium_max_over_mean_load"] < 1e-10
+    assert (
+        report["design"]["forces"] == "given"
+        and report["design"]["equilibrium_max_over_mean_load"] < 1e-10
+    )
     assert report["supports"] == 4
     w1 = np.array([x for _, _, x in json.loads((out / "forces.json").read_text())["edges"]])
     assert (w1 > 0).all() and report["targets"]["compression_only"]
@@ -146,8 +223,25 @@ def test_funicular_shell_on_corners_equilibrium(corners_dir, tmp_path):
     boundary-conforming, its boundary rows run along the free edges, and every free vertex,
     boundary ones included, is balanced (residual recomputed here from the written files)."""
     out = tmp_path / "pf"
-    assert main(["funicular", str(corners_dir / "surface.obj"), "--forces", str(corners_dir / "forces.json"),
-                 "--supports", "corners", "--load", "1", "--auto", "11", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(corners_dir / "surface.obj"),
+                "--forces",
+                str(corners_dir / "forces.json"),
+                "--supports",
+                "corners",
+                "--load",
+                "1",
+                "--auto",
+                "11",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     mesh = read_quad_mesh(out / "mesh.obj")
     v = mesh.vertices
@@ -157,7 +251,9 @@ def test_funicular_shell_on_corners_equilibrium(corners_dir, tmp_path):
     design = load_surface(corners_dir / "surface.obj")
     design_supports = json.loads((corners_dir / "forces.json").read_text())["supports"]
     assert supports.size == 4 and np.all(mesh.valence[supports] == 2)
-    assert np.allclose(np.sort(v[supports], axis=0), np.sort(design.vertices[design_supports], axis=0), atol=1e-12)
+    assert np.allclose(
+        np.sort(v[supports], axis=0), np.sort(design.vertices[design_supports], axis=0), atol=1e-12
+    )
     # every other boundary vertex is free and balanced: the free edges are boundary rows
     free_boundary = np.setdiff1d(np.flatnonzero(mesh.boundary_vertex_mask), supports)
     assert free_boundary.size > 20
@@ -192,8 +288,23 @@ def test_formfind_on_a_plan_obj(tmp_path):
     path = tmp_path / "plan.obj"
     write_quad_obj(path, plan.vertices, plan.faces)
     out = tmp_path / "ff"
-    assert main(["formfind", str(path), "--supports", "corners", "--boundary-w", "6", "--load", "2",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "formfind",
+                str(path),
+                "--supports",
+                "corners",
+                "--boundary-w",
+                "6",
+                "--load",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     surface = load_surface(out / "surface.obj")
     e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
     assert supports.size == 4
@@ -206,7 +317,24 @@ def test_formfind_on_a_plan_obj(tmp_path):
 
 def test_formfind_cable_net_is_in_tension(tmp_path):
     out = tmp_path / "net"
-    assert main(["formfind", "--kind", "cable-net", "--grid", "8", "8", "--size", "6", "6", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "formfind",
+                "--kind",
+                "cable-net",
+                "--grid",
+                "8",
+                "8",
+                "--size",
+                "6",
+                "6",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     e, w, supports, _ = _forces(json.loads((out / "forces.json").read_text()))
     assert (w < 0).all() and supports.size == 4
     report = json.loads((out / "report.json").read_text())
@@ -225,17 +353,45 @@ def _fails(capsys, argv, *needles):
     return errors[0]
 
 
-def test_surface_not_in_equilibrium_is_refused_with_the_worst_vertices(corners_dir, tmp_path, capsys):
+def test_surface_not_in_equilibrium_is_refused_with_the_worst_vertices(
+    corners_dir, tmp_path, capsys
+):
     # without its forces file the corner shell is checked against the loads of its triangles,
     # which its geometry cannot balance
-    msg = _fails(capsys, ["funicular", str(corners_dir / "surface.obj"), "--supports", "corners", "--load", "1",
-                          "--auto", "8", "--out", str(tmp_path / "x")], "equilibrium", "worst: vertex")
+    msg = _fails(
+        capsys,
+        [
+            "funicular",
+            str(corners_dir / "surface.obj"),
+            "--supports",
+            "corners",
+            "--load",
+            "1",
+            "--auto",
+            "8",
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        "equilibrium",
+        "worst: vertex",
+    )
     assert "of the mean load" in msg
 
 
 def test_bad_forces_files(vault_dir, tmp_path, capsys):
     surface = str(vault_dir / "surface.obj")
-    base = ["funicular", surface, "--load", "1", "--auto", "8", "--supports", "boundary", "--out", str(tmp_path / "x")]
+    base = [
+        "funicular",
+        surface,
+        "--load",
+        "1",
+        "--auto",
+        "8",
+        "--supports",
+        "boundary",
+        "--out",
+        str(tmp_path / "x"),
+    ]
     cases = {
         "syntax.json": ('{"edges": [[0, 1, 1.0]', "not valid JSON"),
         "shape.json": ('{"edges": [[0, 1]]}', "edge entry 0"),
@@ -243,7 +399,7 @@ def test_bad_forces_files(vault_dir, tmp_path, capsys):
         "missing.json": ('{"edges": [[0, 100, 1.0]]}', "not an edge of the surface"),
         "range.json": ('{"edges": [[0, 100000, 1.0]]}', "outside"),
         "twice.json": ('{"edges": [[0, 1, 1.0], [1, 0, 2.0]]}', "listed twice"),
-        "kind.json": ('[1, 2, 3]', "expected"),
+        "kind.json": ("[1, 2, 3]", "expected"),
     }
     for name, (text, needle) in cases.items():
         p = tmp_path / name
@@ -260,7 +416,16 @@ def test_bad_forces_files(vault_dir, tmp_path, capsys):
 
 
 def test_bad_supports_files(vault_dir, tmp_path, capsys):
-    base = ["funicular", str(vault_dir / "surface.obj"), "--load", "1", "--auto", "8", "--out", str(tmp_path / "x")]
+    base = [
+        "funicular",
+        str(vault_dir / "surface.obj"),
+        "--load",
+        "1",
+        "--auto",
+        "8",
+        "--out",
+        str(tmp_path / "x"),
+    ]
     cases = {
         "words.txt": ("1 2 three", "three"),
         "range.json": ("[0, 1, 99999]", "outside"),
@@ -282,17 +447,64 @@ def test_supports_from_a_plain_text_file_and_bad_planes(vault_dir, tmp_path, cap
     p = tmp_path / "supports.txt"
     p.write_text(" ".join(str(i) for i in idx))
     out = tmp_path / "pf"
-    assert main(["funicular", str(vault_dir / "surface.obj"), "--supports", str(p), "--load", "1", "--auto", "8",
-                 "--iterations", "3", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(vault_dir / "surface.obj"),
+                "--supports",
+                str(p),
+                "--load",
+                "1",
+                "--auto",
+                "8",
+                "--iterations",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     assert report["design"]["supports"] == idx.size and report["design"]["forces"] == "compression"
     bad = tmp_path / "planes.json"
     bad.write_text('{"planes": [{"d": 0}]}')
-    _fails(capsys, ["funicular", str(vault_dir / "surface.obj"), "--supports", "boundary", "--load", "1",
-                    "--planes", str(bad), "--out", str(tmp_path / "y")], "planes.json")
-    _fails(capsys, ["funicular", str(vault_dir / "surface.obj"), "--supports", "boundary", "--load", "0",
-                    "--auto", "4", "--out", str(tmp_path / "y")], "--load")
-    _fails(capsys, ["formfind", str(tmp_path / "nope.obj"), "--out", str(tmp_path / "z")], "nope.obj")
+    _fails(
+        capsys,
+        [
+            "funicular",
+            str(vault_dir / "surface.obj"),
+            "--supports",
+            "boundary",
+            "--load",
+            "1",
+            "--planes",
+            str(bad),
+            "--out",
+            str(tmp_path / "y"),
+        ],
+        "planes.json",
+    )
+    _fails(
+        capsys,
+        [
+            "funicular",
+            str(vault_dir / "surface.obj"),
+            "--supports",
+            "boundary",
+            "--load",
+            "0",
+            "--auto",
+            "4",
+            "--out",
+            str(tmp_path / "y"),
+        ],
+        "--load",
+    )
+    _fails(
+        capsys, ["formfind", str(tmp_path / "nope.obj"), "--out", str(tmp_path / "z")], "nope.obj"
+    )
 
 
 def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
@@ -305,7 +517,9 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
 
     ang, a, b, c = np.radians(25.0), 12.0, 24.0, 3.0
     nu, nw, lu, lw = 20, 16, 10.0, 8.0
-    U, W = np.meshgrid(np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij")
+    U, W = np.meshgrid(
+        np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij"
+    )
     X, Y = np.cos(ang) * U - np.sin(ang) * W, np.sin(ang) * U + np.cos(ang) * W
     g = QuadMesh.from_grid(np.stack([X, Y, c - U**2 / a - W**2 / b], axis=2))
     hu, hw = lu / nu, lw / nw
@@ -316,14 +530,40 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
     supports = np.flatnonzero(g.boundary_vertex_mask)
     loads = g.vertex_areas(plan=True)
     assert _residual(g.vertices, g.edges, w, supports, dict(enumerate(loads))).max() < 1e-10
-    save_surface(tmp_path / "ellipse.obj", TriangleSurface(g.vertices, g.triangulated(), name="ellipse"))
+    save_surface(
+        tmp_path / "ellipse.obj", TriangleSurface(g.vertices, g.triangulated(), name="ellipse")
+    )
     free = np.setdiff1d(np.arange(g.n_vertices), supports)
-    (tmp_path / "forces.json").write_text(json.dumps({
-        "edges": [[int(i), int(j), float(x)] for (i, j), x in zip(g.edges, w, strict=True)],
-        "supports": supports.tolist(), "loads": [[int(i), float(loads[i])] for i in free]}))
+    (tmp_path / "forces.json").write_text(
+        json.dumps(
+            {
+                "edges": [[int(i), int(j), float(x)] for (i, j), x in zip(g.edges, w, strict=True)],
+                "supports": supports.tolist(),
+                "loads": [[int(i), float(loads[i])] for i in free],
+            }
+        )
+    )
     out = tmp_path / "pf"
-    assert main(["funicular", str(tmp_path / "ellipse.obj"), "--forces", str(tmp_path / "forces.json"),
-                 "--load", "1", "--auto", "13", "--pq", "--edge-length", "0.7", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(tmp_path / "ellipse.obj"),
+                "--forces",
+                str(tmp_path / "forces.json"),
+                "--load",
+                "1",
+                "--auto",
+                "13",
+                "--pq",
+                "--edge-length",
+                "0.7",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     assert report["airy"]["fit_rms_over_diagonal"] > 0.005  # not self-Airy
     assert report["common_conjugate"]["used"]
@@ -334,27 +574,78 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
     assert report["targets_met"] and report["targets"]["delta_f"] and (w1 > 0).all()
 
 
-def test_funicular_pq_on_the_vault_meets_the_targets_with_the_default_iterations(vault_dir, tmp_path):
+def test_funicular_pq_on_the_vault_meets_the_targets_with_the_default_iterations(
+    vault_dir, tmp_path
+):
     """20 iterations a pass stopped at equilibrium 1.0e-3 and δ_f 3.2e-3; passes now continue
     until the targets are met (within 10 × 20 iterations), and the report says how many ran."""
     out = tmp_path / "pq"
-    assert main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
-                 "--load", "1", "--auto", "12", "--pq", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(vault_dir / "surface.obj"),
+                "--forces",
+                str(vault_dir / "forces.json"),
+                "--load",
+                "1",
+                "--auto",
+                "12",
+                "--pq",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     assert report["targets_met"]
     assert report["delta_f_max"] < TARGET and report["equilibrium_max_over_mean_load"] < TARGET
     assert 20 < report["iterations"] <= 200 and report["optimizer_passes"] >= 2
     capped = tmp_path / "capped"
-    assert main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
-                 "--load", "1", "--auto", "12", "--pq", "--max-iterations", "20", "--out", str(capped)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(vault_dir / "surface.obj"),
+                "--forces",
+                str(vault_dir / "forces.json"),
+                "--load",
+                "1",
+                "--auto",
+                "12",
+                "--pq",
+                "--max-iterations",
+                "20",
+                "--out",
+                str(capped),
+            ]
+        )
+        == 0
+    )
     report = json.loads((capped / "report.json").read_text())
     assert report["iterations"] <= 20 and not report["targets_met"]
 
 
 def test_funicular_auto_on_the_vault_follows_its_sides(vault_dir, tmp_path):
     out = tmp_path / "pf"
-    assert main(["funicular", str(vault_dir / "surface.obj"), "--forces", str(vault_dir / "forces.json"),
-                 "--load", "1", "--auto", "9", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "funicular",
+                str(vault_dir / "surface.obj"),
+                "--forces",
+                str(vault_dir / "forces.json"),
+                "--load",
+                "1",
+                "--auto",
+                "9",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     report = json.loads((out / "report.json").read_text())
     info = report["boundary_conforming"]
     assert info["supported_boundary"] and info["U_lines"] == 9

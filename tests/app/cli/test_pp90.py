@@ -36,7 +36,9 @@ def _delta_p(v, idx):
 def _midline_deviation(v, f):
     a = 0.5 * (v[f[:, 1]] + v[f[:, 2]] - v[f[:, 3]] - v[f[:, 0]])
     b = 0.5 * (v[f[:, 2]] + v[f[:, 3]] - v[f[:, 0]] - v[f[:, 1]])
-    return 90.0 - np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.abs(np.einsum("ij,ij->i", a, b))))
+    return 90.0 - np.degrees(
+        np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.abs(np.einsum("ij,ij->i", a, b)))
+    )
 
 
 def _check_outputs(out, *, hard=True):
@@ -64,7 +66,8 @@ def _check_outputs(out, *, hard=True):
     d1 = np.linalg.norm(v[mesh.faces[:, 2]] - v[mesh.faces[:, 0]], axis=1)
     d2 = np.linalg.norm(v[mesh.faces[:, 3]] - v[mesh.faces[:, 1]], axis=1)
     assert report["equal_diagonal_relative_max"] == pytest.approx(
-        (np.abs(d1 - d2) / (0.5 * (d1 + d2))).max(), rel=1e-6, abs=1e-15)
+        (np.abs(d1 - d2) / (0.5 * (d1 + d2))).max(), rel=1e-6, abs=1e-15
+    )
     # the smooth network: one curve per polyline, node tangents at 90°, curves in their planes
     curves = splines["curves"]
     assert splines["format"] == "planarlines-splines"
@@ -75,7 +78,9 @@ def _check_outputs(out, *, hard=True):
         assert np.abs(np.array(c["tangents"]) @ n).max() < 1e-12
     tu = np.array(splines["nodes"]["u_tangents"])
     tv = np.array(splines["nodes"]["v_tangents"])
-    ang = np.degrees(np.arctan2(np.linalg.norm(np.cross(tu, tv), axis=1), np.einsum("ij,ij->i", tu, tv)))
+    ang = np.degrees(
+        np.arctan2(np.linalg.norm(np.cross(tu, tv), axis=1), np.einsum("ij,ij->i", tu, tv))
+    )
     assert ang.size == mesh.n_vertices and np.abs(ang - 90).max() < 1e-6
     assert report["node_angle_deviation_max"] < 1e-6
     assert np.allclose(report["node_angles_deg"], ang, atol=1e-9)
@@ -90,17 +95,26 @@ def test_wunderlich_without_edits(tmp_path, capsys):
     mesh, polylines, _, report = _check_outputs(out)
     assert mesh.n_vertices == M * N
     # the range was chosen automatically, and said so
-    assert report["wunderlich"]["automatic"] and report["u_range"][0] == 0.0 and report["u_range"][1] > 0
+    assert (
+        report["wunderlich"]["automatic"]
+        and report["u_range"][0] == 0.0
+        and report["u_range"][1] > 0
+    )
     assert "chosen automatically" in capsys.readouterr().out
     # the raw sample: the base curve at z = 0 (vertices a * N + b, a = 0), horizontal contour lines
     assert np.abs(mesh.vertices[:N, 2]).max() == 0.0
-    assert np.allclose(mesh.vertices[0, :2], ARCH[0][:2]) and np.allclose(mesh.vertices[N - 1, :2], ARCH[-1][:2])
+    assert np.allclose(mesh.vertices[0, :2], ARCH[0][:2]) and np.allclose(
+        mesh.vertices[N - 1, :2], ARCH[-1][:2]
+    )
     v_planes = {f["name"]: f for f in polylines["families"]}["V"]["polylines"]
     assert all(np.allclose(pl["plane"]["normal"], [0, 0, 1]) for pl in v_planes)
     assert max(report["delta_P_max"].values()) < 1e-12
     # a given range
     out2 = tmp_path / "given"
-    assert main(["wunderlich", "--curve", curve, *WUNDERLICH, "--u-max", "1.2", "--out", str(out2)]) == 0
+    assert (
+        main(["wunderlich", "--curve", curve, *WUNDERLICH, "--u-max", "1.2", "--out", str(out2)])
+        == 0
+    )
     rep2 = json.loads((out2 / "report.json").read_text())
     assert rep2["u_range"] == [0.0, 1.2] and not rep2["wunderlich"]["automatic"]
 
@@ -114,7 +128,9 @@ def test_wunderlich_with_edits(tmp_path):
     start = read_quad_mesh(raw / "mesh.obj").vertices
     edits = _write(tmp_path / "edits.json", {"handles": [{"grid": [5, 7], "offset": [0, 0, 1.0]}]})
     out = tmp_path / "edited"
-    assert main(["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", edits, "--out", str(out)]) == 0
+    assert (
+        main(["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", edits, "--out", str(out)]) == 0
+    )
     mesh, polylines, _, report = _check_outputs(out)
     v = mesh.vertices
     h = 5 * N + 7
@@ -126,15 +142,27 @@ def test_wunderlich_with_edits(tmp_path):
     for pl in {f["name"]: f for f in polylines["families"]}["V"]["polylines"]:
         assert np.allclose(np.abs(pl["plane"]["normal"]), [0, 0, 1], atol=0)
         p = v[pl["vertices"]]
-        assert np.abs(p[:, 2] * pl["plane"]["normal"][2] - pl["plane"]["offset"]).max() < 1e-3 * np.ptp(p[:, :2], axis=0).max()
+        assert (
+            np.abs(p[:, 2] * pl["plane"]["normal"][2] - pl["plane"]["offset"]).max()
+            < 1e-3 * np.ptp(p[:, :2], axis=0).max()
+        )
 
 
 def _sphere_inputs(tmp_path):
     phis = np.linspace(0.0, 60.0, 7)
     zs = np.linspace(-3.0, 3.0, 9)
     r = np.sqrt(25.0 - zs**2)
-    u = _write(tmp_path / "U.json", {"pencil": {"point": [0, 0, 0], "direction": [0, 0, 1],
-                                                "angles_deg": (phis + 90).tolist(), "reference": [1, 0, 0]}})
+    u = _write(
+        tmp_path / "U.json",
+        {
+            "pencil": {
+                "point": [0, 0, 0],
+                "direction": [0, 0, 1],
+                "angles_deg": (phis + 90).tolist(),
+                "reference": [1, 0, 0],
+            }
+        },
+    )
     v = _write(tmp_path / "V.json", {"parallel": {"normal": [0, 0, 1], "offsets": zs.tolist()}})
     b = _write(tmp_path / "B.json", {"points": np.stack([r, 0 * r, zs], 1).tolist()})
     return u, v, b, len(phis), len(zs)
@@ -143,7 +171,10 @@ def _sphere_inputs(tmp_path):
 def test_propagate_with_and_without_edits(tmp_path):
     u, v, b, nu, nv = _sphere_inputs(tmp_path)
     raw = tmp_path / "raw"
-    assert main(["propagate", "--u-planes", u, "--v-planes", v, "--boundary", b, "--out", str(raw)]) == 0
+    assert (
+        main(["propagate", "--u-planes", u, "--v-planes", v, "--boundary", b, "--out", str(raw)])
+        == 0
+    )
     mesh, polylines, _, report = _check_outputs(raw)
     assert mesh.n_vertices == nu * nv and report["propagation"]["ok"]
     # propagation: equal diagonals to rounding, each U polyline in its pencil plane
@@ -156,8 +187,24 @@ def test_propagate_with_and_without_edits(tmp_path):
         assert np.ptp(az) < 1e-9 and np.min(np.abs(az[0] - phis)) < 1e-9
     edits = _write(tmp_path / "E.json", {"handles": [{"grid": [4, 5], "offset": [0.3, 0.2, 0.0]}]})
     out = tmp_path / "edited"
-    assert main(["propagate", "--u-planes", u, "--v-planes", v, "--boundary", b, "--edit", edits,
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "propagate",
+                "--u-planes",
+                u,
+                "--v-planes",
+                v,
+                "--boundary",
+                b,
+                "--edit",
+                edits,
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     mesh2, _, _, rep2 = _check_outputs(out)
     h = 5 * nu + 4  # the vertex on U_4 ∩ V_5
     assert np.linalg.norm(mesh2.vertices[h] - mesh.vertices[h] - [0.3, 0.2, 0.0]) < 1e-2
@@ -180,51 +227,115 @@ def test_bad_inputs_exit_2_with_one_line_naming_the_place(tmp_path, capsys):
     out = str(tmp_path / "out")
     # a closed-ish curve winding around the origin
     th = np.linspace(0, 2.2 * np.pi, 12)
-    wind = _write(tmp_path / "wind.json", {"points": np.stack([5 * np.cos(th), 5 * np.sin(th) + 0.01 * th,
-                                                               0 * th], 1).tolist()})
-    _fails(["wunderlich", "--curve", wind, "--origin", "0", "0", "--a0", "-0.3", "--a1", "1",
-            "--samples", "6", "12", "--out", out], capsys, "wind.json", "around the origin")
+    wind = _write(
+        tmp_path / "wind.json",
+        {"points": np.stack([5 * np.cos(th), 5 * np.sin(th) + 0.01 * th, 0 * th], 1).tolist()},
+    )
+    _fails(
+        [
+            "wunderlich",
+            "--curve",
+            wind,
+            "--origin",
+            "0",
+            "0",
+            "--a0",
+            "-0.3",
+            "--a1",
+            "1",
+            "--samples",
+            "6",
+            "12",
+            "--out",
+            out,
+        ],
+        capsys,
+        "wind.json",
+        "around the origin",
+    )
     bad = tmp_path / "bad.json"
     bad.write_text('{"points": [[0, 0, 0],\n')
-    _fails(["wunderlich", "--curve", str(bad), *WUNDERLICH, "--out", out], capsys, "bad.json", "not valid JSON",
-           "line 2")
+    _fails(
+        ["wunderlich", "--curve", str(bad), *WUNDERLICH, "--out", out],
+        capsys,
+        "bad.json",
+        "not valid JSON",
+        "line 2",
+    )
     curve = _write(tmp_path / "curve.json", {"points": ARCH})
-    _fails(["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", str(bad), "--out", out], capsys,
-           "--edit bad.json", "not valid JSON")
+    _fails(
+        ["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", str(bad), "--out", out],
+        capsys,
+        "--edit bad.json",
+        "not valid JSON",
+    )
     unknown = _write(tmp_path / "unknown.json", {"handle": []})
-    _fails(["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", unknown, "--out", out], capsys,
-           "unknown.json", "unknown key 'handle'")
+    _fails(
+        ["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", unknown, "--out", out],
+        capsys,
+        "unknown.json",
+        "unknown key 'handle'",
+    )
     far = _write(tmp_path / "far.json", {"handles": [{"vertex": 10_000, "target": [0, 0, 0]}]})
-    _fails(["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", far, "--out", out], capsys,
-           "far.json", "handle 0", "10000")
+    _fails(
+        ["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", far, "--out", out],
+        capsys,
+        "far.json",
+        "handle 0",
+        "10000",
+    )
     clash = _write(tmp_path / "clash.json", {"handles": [{"grid": [0, 3], "offset": [0, 0, 1]}]})
-    _fails(["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", clash, "--out", out], capsys,
-           "clash.json", "both fixed", "fix_boundary")
+    _fails(
+        ["wunderlich", "--curve", curve, *WUNDERLICH, "--edit", clash, "--out", out],
+        capsys,
+        "clash.json",
+        "both fixed",
+        "fix_boundary",
+    )
     z = _write(tmp_path / "z.json", {"points": [[0, 0, 1], [1, 1, 0]]})
     _fails(["wunderlich", "--curve", z, *WUNDERLICH, "--out", out], capsys, "z.json", "z = 0")
     u, v, b, _, _ = _sphere_inputs(tmp_path)
-    _fails(["propagate", "--u-planes", str(bad), "--v-planes", v, "--boundary", b, "--out", out], capsys,
-           "--u-planes bad.json", "not valid JSON")
+    _fails(
+        ["propagate", "--u-planes", str(bad), "--v-planes", v, "--boundary", b, "--out", out],
+        capsys,
+        "--u-planes bad.json",
+        "not valid JSON",
+    )
     nop = _write(tmp_path / "noplanes.json", {"normals": [[0, 0, 1]]})
-    _fails(["propagate", "--u-planes", u, "--v-planes", nop, "--boundary", b, "--out", out], capsys,
-           "--v-planes noplanes.json")
+    _fails(
+        ["propagate", "--u-planes", u, "--v-planes", nop, "--boundary", b, "--out", out],
+        capsys,
+        "--v-planes noplanes.json",
+    )
     short = _write(tmp_path / "short.json", {"points": [[4, 0, -3], [4.4, 0, -2.4]]})
-    _fails(["propagate", "--u-planes", u, "--v-planes", v, "--boundary", short, "--out", out], capsys,
-           "short.json", "one vertex per V plane")
+    _fails(
+        ["propagate", "--u-planes", u, "--v-planes", v, "--boundary", short, "--out", out],
+        capsys,
+        "short.json",
+        "one vertex per V plane",
+    )
 
 
 def test_propagation_breakdown_exits_2_and_says_where(tmp_path, capsys):
     """Rows z = 0, 1, 2 and a tilted fourth row z = 3 + x/2 over the columns x = 0 … 5 from a
     straight boundary: the sphere about v[2,0] misses the line U_3 ∩ V_1 (by √(1 + 1.5²) − √2)."""
-    u = _write(tmp_path / "U.json", {"normals": [[0, 0, 1], [0, 0, 1], [0, 0, 1], [-0.5, 0, 1]],
-                                     "offsets": [0, 1, 2, 3]})
+    u = _write(
+        tmp_path / "U.json",
+        {"normals": [[0, 0, 1], [0, 0, 1], [0, 0, 1], [-0.5, 0, 1]], "offsets": [0, 1, 2, 3]},
+    )
     v = _write(tmp_path / "V.json", {"parallel": {"normal": [1, 0, 0], "offsets": list(range(6))}})
     b = _write(tmp_path / "B.json", {"points": [[x, 0, 0] for x in range(6)]})
     out = tmp_path / "out"
     out.mkdir()
     (out / "mesh.obj").write_text("stale")
-    line = _fails(["propagate", "--u-planes", u, "--v-planes", v, "--boundary", b, "--out", str(out)], capsys,
-                  "B.json", "row 3", "U_3 ∩ V_1", "misses the line")
+    line = _fails(
+        ["propagate", "--u-planes", u, "--v-planes", v, "--boundary", b, "--out", str(out)],
+        capsys,
+        "B.json",
+        "row 3",
+        "U_3 ∩ V_1",
+        "misses the line",
+    )
     assert f"{np.sqrt(1 + 1.5**2) - np.sqrt(2):.4g}" in line
     report = json.loads((out / "report.json").read_text())
     assert report["status"] == "failed" and report["propagation"]["failures"][0]["u_index"] == 3

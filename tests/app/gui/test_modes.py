@@ -107,7 +107,6 @@ def test_supports_buttons_and_clicks(qtbot, window):
 
 def test_load_slider_is_logarithmic(window):
     window.set_mode("funicular")
-    ctl = window.mode("funicular").controller
     panel = window.mode("funicular").view
     s = panel.load_slider
     s.setValue(s.minimum())
@@ -185,7 +184,9 @@ def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
     assert report["boundary_conforming"]["supported_boundary"]
     assert report["boundary_conforming"]["U_lines"] == panel.planes_box.value()
     for plane in report["planes"]:
-        assert abs(plane["normal"][1]) < 1e-3 and abs(plane["normal"][2]) < 1e-9  # vertical, across x
+        assert (
+            abs(plane["normal"][1]) < 1e-3 and abs(plane["normal"][2]) < 1e-9
+        )  # vertical, across x
     # the grid covers the 12 x 8 plan: its boundary lies on the rectangle
     assert np.allclose(np.ptp(out.vertices[:, :2], axis=0), [12.0, 8.0])
     # roughly square quads: the edge length of the plane spacing
@@ -306,7 +307,7 @@ def test_pp90_preview_follows_sliders_and_table(window):
 def test_pp90_edit_keeps_planarity_and_right_angles(qtbot, window):
     window.set_mode("pp90")
     host = window.mode("pp90")
-    ctl, panel, view = host.controller, host.view, host.viewport
+    ctl, panel = host.controller, host.view
     ctl.fix_bottom()
     assert ctl.fixed.size == panel.n_box.value()
     v = ctl.mesh.vertices
@@ -398,7 +399,7 @@ def test_funicular_loaded_surface_that_is_not_funicular_reports_where(qtbot, win
 def test_pp90_live_drag_previews_without_committing(qtbot, window):
     window.set_mode("pp90")
     host = window.mode("pp90")
-    ctl, panel, view = host.controller, host.view, host.viewport
+    ctl, view = host.controller, host.viewport
     ctl.fix_bottom()
     v = ctl.mesh.vertices.copy()
     top = int(np.argmax(v[:, 2]))
@@ -602,7 +603,7 @@ def test_pp90_edits_undo_and_survive_save_and_reopen(qtbot, tmp_path):
         assert second.open_path(str(path))
         assert second.current_mode() == "pp90"
         host = second.mode("pp90")
-        ctl, again, view = host.controller, host.view, host.viewport
+        ctl, view = host.controller, host.viewport
         assert same_mode_states(ctl.mode_state(), moved)
         assert list(ctl.handles) == [top]
         # the families traced again from the saved mesh are the edited mesh's
@@ -712,9 +713,10 @@ def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot,
 
     window.set_mode("funicular")
     ctl = window.mode("funicular").controller
-    panel = window.mode("funicular").view
     assert window.export_forces_action.isVisible()
-    assert not window.current_controller().export("forces", tmp_path / "none.json")  # nothing run yet
+    assert not window.current_controller().export(
+        "forces", tmp_path / "none.json"
+    )  # nothing run yet
     assert window.last_message[0] == "Nothing to export"
     with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT):
         assert ctl.run()
@@ -741,7 +743,6 @@ def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot,
     window.set_mode("pp90")
     assert not window.export_forces_action.isVisible()
     ctl = window.mode("pp90").controller
-    pp90 = window.mode("pp90").view
     assert window.current_controller().export("mesh", tmp_path / "pp90.obj")
     assert window.current_controller().export("polylines", tmp_path / "pp90.json")
     assert np.allclose(read_quad_mesh(tmp_path / "pp90.obj").vertices, ctl.mesh.vertices)

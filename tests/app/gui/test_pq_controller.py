@@ -245,7 +245,10 @@ def test_a_damaged_project_gives_a_message_and_changes_nothing(wave, view, tmp_p
     bad = tmp_path / "damaged.plproj"
     bad.write_bytes(b"PK\x03\x04 this is not a zip file")
     assert not c.session.open_project(bad)
-    assert "Cannot open the project" in errors(c.session.view)[-1] and "damaged.plproj" in errors(c.session.view)[-1]
+    assert (
+        "Cannot open the project" in errors(c.session.view)[-1]
+        and "damaged.plproj" in errors(c.session.view)[-1]
+    )
     newer = tmp_path / "newer.plproj"
     with zipfile.ZipFile(newer, "w") as z:
         z.writestr("project.json", '{"format": "planarlines-project", "schema_version": 999}')

@@ -49,7 +49,6 @@ def session(qtbot, window):
     s.close()
 
 
-
 def _pp90_like_state(k: int) -> dict:
     """A PP+90° state (app/mode_states.py's layout) with ``k`` fixed vertices."""
     state = pp90_state(np.random.default_rng(k), fixed=range(k))
@@ -59,11 +58,7 @@ def _pp90_like_state(k: int) -> dict:
 
 def _shown_modes(session) -> dict:
     """What the modes show now: the states they were last given (their initial one: absent)."""
-    return {
-        key: mode.shown
-        for key, mode in session.controllers.items()
-        if mode.shown is not None
-    }
+    return {key: mode.shown for key, mode in session.controllers.items() if mode.shown is not None}
 
 
 def test_a_mode_step_is_undoable_and_makes_the_project_dirty(session, window):

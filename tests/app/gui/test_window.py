@@ -187,11 +187,15 @@ def test_bad_input_in_the_window_gets_dialogs(qtbot, window, tmp_path, no_dialog
     pq_view(window).table.edit_cell(0, 0, "1000")
     assert no_dialogs[-1][0] == "A plane misses the surface"
     assert window.session.state.picks == picks
-    assert pq_view(window).table.item(0, 0).data(Qt.ItemDataRole.UserRole) == pytest.approx(picks[0][0])
+    assert pq_view(window).table.item(0, 0).data(Qt.ItemDataRole.UserRole) == pytest.approx(
+        picks[0][0]
+    )
 
     # every weight switched off, one check box at a time
     boxes = [
-        b for b in pq_view(window).sliders.findChildren(QCheckBox) if b.objectName().startswith("weight_")
+        b
+        for b in pq_view(window).sliders.findChildren(QCheckBox)
+        if b.objectName().startswith("weight_")
     ]
     visible = [b for b in boxes if not b.isHidden()]
     assert len(visible) == 5

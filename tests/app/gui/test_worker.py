@@ -99,5 +99,3 @@ def test_runner_shutdown_interrupts_and_waits(qtbot):
     assert closed.is_set() and not runner.is_busy()
     with pytest.raises(RuntimeError):
         runner.start("late", slow_job(1))
-
-

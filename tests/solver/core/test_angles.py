@@ -59,10 +59,12 @@ def test_identity_between_angle_and_diagonals_on_random_skew_quads(rng):
 
 def test_stats_and_histogram():
     t = np.radians(65.0)
-    v = np.concatenate([
-        _face([0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]),
-        _face([0, 0, 0], [1, 0, 0], [1 + np.cos(t), np.sin(t), 0], [np.cos(t), np.sin(t), 0]),
-    ])
+    v = np.concatenate(
+        [
+            _face([0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]),
+            _face([0, 0, 0], [1, 0, 0], [1 + np.cos(t), np.sin(t), 0], [np.cos(t), np.sin(t), 0]),
+        ]
+    )
     faces = np.array([[0, 1, 2, 3], [4, 5, 6, 7]])
     s = midline_deviation_stats(v, faces)
     assert s["max"] == pytest.approx(25.0) and s["mean"] == pytest.approx(12.5)

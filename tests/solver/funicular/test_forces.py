@@ -305,7 +305,7 @@ def test_sign_constrained_fit_matches_bounded_least_squares_by_bvls():
     for k, (i, j) in enumerate(e):
         for a, b in ((i, j), (j, i)):
             if int(a) in row:
-                A[3 * row[int(a)]:3 * row[int(a)] + 3, k] = v[a] - v[b]
+                A[3 * row[int(a)] : 3 * row[int(a)] + 3, k] = v[a] - v[b]
     b = np.zeros(A.shape[0])
     b[2::3] = m.loads[free]
     for sign, bounds in (("compression", (0.25, np.inf)), ("tension", (-np.inf, -0.25))):
@@ -320,4 +320,6 @@ def test_sign_constrained_fit_matches_bounded_least_squares_by_bvls():
         # the residual report is that of the returned force densities
         res = equilibrium_residual(v, e, new.w, m.supports, m.loads)
         np.testing.assert_allclose(new.residual, res, atol=1e-12)
-        assert new.max_residual == pytest.approx(np.linalg.norm(res[free], axis=1).max() / m.loads[free].mean())
+        assert new.max_residual == pytest.approx(
+            np.linalg.norm(res[free], axis=1).max() / m.loads[free].mean()
+        )

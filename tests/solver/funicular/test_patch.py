@@ -17,8 +17,10 @@ def square():
 
 def _corners(surface):
     v = surface.vertices
-    return [int(np.argmin(np.abs(v[:, 0] - x) + np.abs(v[:, 1] - y))) for x, y in
-            ((-2, -1.5), (2, -1.5), (2, 1.5), (-2, 1.5))]
+    return [
+        int(np.argmin(np.abs(v[:, 0] - x) + np.abs(v[:, 1] - y)))
+        for x, y in ((-2, -1.5), (2, -1.5), (2, 1.5), (-2, 1.5))
+    ]
 
 
 def test_sides_run_between_the_corners(square):
@@ -37,9 +39,13 @@ def test_linear_data_give_linear_fields_and_the_exact_grid(square):
     u = dirichlet_field(square, bnd, 0.3 * v[bnd, 0] - 0.7 * v[bnd, 1])
     np.testing.assert_allclose(u, 0.3 * v[:, 0] - 0.7 * v[:, 1], atol=1e-12)
     # with the level sets told to follow y, only the boundary data on x = ±2 matter
-    s = dirichlet_field(square, np.flatnonzero(np.abs(np.abs(v[:, 0]) - 2) < 1e-12),
-                        (v[np.abs(np.abs(v[:, 0]) - 2) < 1e-12, 0] + 2) / 4,
-                        directions=np.tile([0.0, 1.0, 0.0], (square.n_faces, 1)), weights=1e6)
+    s = dirichlet_field(
+        square,
+        np.flatnonzero(np.abs(np.abs(v[:, 0]) - 2) < 1e-12),
+        (v[np.abs(np.abs(v[:, 0]) - 2) < 1e-12, 0] + 2) / 4,
+        directions=np.tile([0.0, 1.0, 0.0], (square.n_faces, 1)),
+        weights=1e6,
+    )
     np.testing.assert_allclose(s, (v[:, 0] + 2) / 4, atol=1e-9)
     t = (v[:, 1] + 1.5) / 3
     grid = grid_in_coordinates(square, s, t, np.linspace(0, 1, 5), np.linspace(0, 1, 4))

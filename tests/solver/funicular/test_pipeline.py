@@ -67,7 +67,11 @@ def paraboloid():
     v, e = design.vertices, design.edges
     d = np.abs(v[e[:, 1], :2] - v[e[:, 0], :2])
     hx, hy = lx / nx, ly / ny
-    w = np.where(d[:, 1] < 1e-12, q * a * hy / (4 * hx), np.where(d[:, 0] < 1e-12, q * a * hx / (4 * hy), 0.0))
+    w = np.where(
+        d[:, 1] < 1e-12,
+        q * a * hy / (4 * hx),
+        np.where(d[:, 0] < 1e-12, q * a * hx / (4 * hy), 0.0),
+    )
     supports = np.flatnonzero(g.boundary_vertex_mask)
     loads = q * g.vertex_areas(plan=True)
     return dict(design=design, w=w, supports=supports, loads=loads, a=a, q=q)
@@ -93,7 +97,9 @@ def test_design_not_in_equilibrium_names_the_worst_vertices():
     loads = vertex_loads(design.vertices, design.faces, 1.0, plan=True)
     with pytest.raises(InputError, match=r"cannot be brought into equilibrium.*worst: vertex \d+"):
         design_forces(design, model.supports, loads)
-    fr, source = design_forces(design, model.supports, model.loads, forces=_forces_on(design, model))
+    fr, source = design_forces(
+        design, model.supports, model.loads, forces=_forces_on(design, model)
+    )
     assert source == "given" and fr.max_residual < 1e-9
 
 
@@ -113,7 +119,9 @@ def test_paraboloid_is_self_airy(paraboloid):
 
 def test_project_vertically_interpolates_in_the_top_view(paraboloid, rng):
     design = paraboloid["design"]
-    pts = np.column_stack([rng.uniform(-4.9, 4.9, 200), rng.uniform(-3.9, 3.9, 200), rng.normal(size=200)])
+    pts = np.column_stack(
+        [rng.uniform(-4.9, 4.9, 200), rng.uniform(-3.9, 3.9, 200), rng.normal(size=200)]
+    )
     out, inside = project_vertically(pts, design)
     assert inside.all() and np.array_equal(out[:, :2], pts[:, :2])
     exact = 3.0 - (pts[:, 0] ** 2 + pts[:, 1] ** 2) / 12.0
@@ -147,8 +155,14 @@ def test_corners_and_supports_carry_over():
 # ---------------------------------------------------------------------------------- P+F
 def test_pf_remesh_of_a_form_found_vault_reaches_the_targets(vault):
     model, design = vault
-    res = pf_remesh(design, None, model.supports, area_load=1.0,
-                    planes=PlaneSpec(picks=((0.0, np.radians(30.0)),)), edge_length=design.bbox_diagonal / 25)
+    res = pf_remesh(
+        design,
+        None,
+        model.supports,
+        area_load=1.0,
+        planes=PlaneSpec(picks=((0.0, np.radians(30.0)),)),
+        edge_length=design.bbox_diagonal / 25,
+    )
     mesh, w = res.mesh, res.forces
     rep = res.report
     assert rep["design"]["forces"] == "compression" and rep["force_sign"] == "compression"
@@ -162,7 +176,12 @@ def test_pf_remesh_of_a_form_found_vault_reaches_the_targets(vault):
     assert dp.max() < TARGET and rep["delta_P_max"] == pytest.approx(dp.max())
     assert np.abs(res.plane_normals[:, 2]).max() < 1e-12
     # vertical planes may turn about the vertical while optimising; they stay near the pick
-    assert np.abs(np.degrees(np.arctan2(-res.plane_normals[:, 0], res.plane_normals[:, 1])) % 180 - 30).max() < 1.0
+    assert (
+        np.abs(
+            np.degrees(np.arctan2(-res.plane_normals[:, 0], res.plane_normals[:, 1])) % 180 - 30
+        ).max()
+        < 1.0
+    )
     # a compression-only shell, close to the design
     assert (w > 0).all() and rep["tension_edges"] == 0
     assert rep["distance_mean_over_diagonal"] < 0.01
@@ -173,13 +192,23 @@ def test_pf_remesh_starts_the_forces_from_the_airy_mesh(vault):
     """Φ₁ has planar faces, so its isotropic angles (Eq. 4) divided by the scale s balance the
     top view of its vertical projection M₁ at every interior vertex (Section 3.2.3)."""
     model, design = vault
-    res = pf_remesh(design, None, model.supports, area_load=1.0, planes=PlaneSpec(auto=8),
-                    edge_length=design.bbox_diagonal / 20, iterations=4)
+    res = pf_remesh(
+        design,
+        None,
+        model.supports,
+        area_load=1.0,
+        planes=PlaneSpec(auto=8),
+        edge_length=design.bbox_diagonal / 20,
+        iterations=4,
+    )
     phi1 = res.airy_mesh
     assert face_planarity(phi1.vertices, phi1.faces).max() < 1e-3
     m1, inside = project_vertically(phi1.vertices, design)
     assert inside.mean() > 0.9
-    w0 = forces_from_airy(phi1.vertices, phi1.faces, phi1.vertices[:, 2], edges=phi1.edges) / res.airy.scale
+    w0 = (
+        forces_from_airy(phi1.vertices, phi1.faces, phi1.vertices[:, 2], edges=phi1.edges)
+        / res.airy.scale
+    )
     assert (w0[~phi1.boundary_edge_mask] > 0).all()  # a compression vault has a convex Φ
     e = phi1.edges
     f = w0[:, None] * (m1[e[:, 0], :2] - m1[e[:, 1], :2])
@@ -196,7 +225,9 @@ def test_pf_remesh_starts_the_forces_from_the_airy_mesh(vault):
     beta = isotropic_angles(v, mesh.faces, v[:, 2], edges=mesh.edges)
     inner = ~mesh.boundary_edge_mask
     plan = np.linalg.norm(v[mesh.edges[:, 1], :2] - v[mesh.edges[:, 0], :2], axis=1)
-    assert np.allclose(beta[inner], (res.forces * plan)[inner], rtol=0, atol=1e-2 * np.abs(res.forces * plan).max())
+    assert np.allclose(
+        beta[inner], (res.forces * plan)[inner], rtol=0, atol=1e-2 * np.abs(res.forces * plan).max()
+    )
 
 
 def test_pf_remesh_with_tilted_planes(vault):
@@ -205,8 +236,15 @@ def test_pf_remesh_with_tilted_planes(vault):
     tilt = np.radians(10.0)
     n = np.array([np.cos(tilt), 0.0, np.sin(tilt)])
     spec = PlaneSpec(normals=np.tile(n, (13, 1)), offsets=np.linspace(-5.5, 5.5, 13))
-    res = pf_remesh(design, None, model.supports, area_load=1.0, planes=spec, iterations=20,
-                    edge_length=design.bbox_diagonal / 25)
+    res = pf_remesh(
+        design,
+        None,
+        model.supports,
+        area_load=1.0,
+        planes=spec,
+        iterations=20,
+        edge_length=design.bbox_diagonal / 25,
+    )
     rep = res.report
     assert not rep["vertical_planes"]
     assert rep["equilibrium_max_over_mean_load"] < TARGET
@@ -230,8 +268,16 @@ def test_pf_remesh_refuses_unbalanced_designs():
 def test_p_pq_f_remeshing_of_the_self_airy_paraboloid(paraboloid):
     """Fig. 12 pipeline: Φ ∝ the design, P+PQ remeshing, projection, E_static + P + PQ."""
     p = paraboloid
-    res = pf_remesh(p["design"], p["w"], p["supports"], area_load=p["q"], loads=p["loads"],
-                    planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=13), pq=True, edge_length=0.7)
+    res = pf_remesh(
+        p["design"],
+        p["w"],
+        p["supports"],
+        area_load=p["q"],
+        loads=p["loads"],
+        planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=13),
+        pq=True,
+        edge_length=0.7,
+    )
     rep = res.report
     mesh = res.mesh
     assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
@@ -244,7 +290,9 @@ def test_p_pq_f_remeshing_of_the_self_airy_paraboloid(paraboloid):
 
 def test_pp_pq_f_paraboloid_both_families_planar():
     q, a = 1.0, 12.0
-    res = pp_pq_f_paraboloid(10, 8, 10.0, 8.0, a=a, c=3.0, area_load=q, angle=np.radians(20.0), perturb=0.25)
+    res = pp_pq_f_paraboloid(
+        10, 8, 10.0, 8.0, a=a, c=3.0, area_load=q, angle=np.radians(20.0), perturb=0.25
+    )
     mesh = res.mesh
     v = mesh.vertices
     rep = res.report
@@ -274,7 +322,9 @@ def elliptic():
     Its Airy surface is T (u² + w²)/2 + affine, not proportional to z since a ≠ b."""
     ang, a, b, c, q = np.radians(25.0), 12.0, 24.0, 3.0, 1.0
     nu, nw, lu, lw = 20, 16, 10.0, 8.0
-    U, W = np.meshgrid(np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij")
+    U, W = np.meshgrid(
+        np.linspace(-lu / 2, lu / 2, nu + 1), np.linspace(-lw / 2, lw / 2, nw + 1), indexing="ij"
+    )
     X, Y = np.cos(ang) * U - np.sin(ang) * W, np.sin(ang) * U + np.cos(ang) * W
     from solver.core.mesh import QuadMesh
 
@@ -287,8 +337,14 @@ def elliptic():
     du = np.abs(d[:, 0] * np.cos(ang) + d[:, 1] * np.sin(ang))
     dw = np.abs(-d[:, 0] * np.sin(ang) + d[:, 1] * np.cos(ang))
     w = np.where(dw < 1e-9, thrust * hw / hu, np.where(du < 1e-9, thrust * hu / hw, 0.0))
-    return dict(design=design, w=w, supports=np.flatnonzero(g.boundary_vertex_mask),
-                loads=q * g.vertex_areas(plan=True), q=q, angle=25.0)
+    return dict(
+        design=design,
+        w=w,
+        supports=np.flatnonzero(g.boundary_vertex_mask),
+        loads=q * g.vertex_areas(plan=True),
+        q=q,
+        angle=25.0,
+    )
 
 
 def test_elliptic_paraboloid_is_balanced_and_not_self_airy(elliptic):
@@ -321,8 +377,13 @@ def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
     assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < TARGET
     assert face_planarity(mesh.vertices, mesh.faces).max() < TARGET
     assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
-    other = pf_remesh(p["design"], p["w"], p["supports"], planes=PlaneSpec(picks=((0.0, np.radians(60.0)),),
-                                                                           n_planes=13), **kw)
+    other = pf_remesh(
+        p["design"],
+        p["w"],
+        p["supports"],
+        planes=PlaneSpec(picks=((0.0, np.radians(60.0)),), n_planes=13),
+        **kw,
+    )
     assert other.report["delta_f_max"] > 2 * TARGET  # more passes do not reach it (120 iterations)
 
 
@@ -332,9 +393,17 @@ def test_shell_on_corners_is_remeshed_boundary_conforming():
     model = shell_on_corners(10, 10, 8.0, 8.0, rise=2.0)
     design = _triangulated(model)
     sides = corner_patch_sides(design, model.supports)
-    assert sides is not None and all(s[0] in model.supports and s[-1] in model.supports for s in sides)
-    res = pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0, loads=model.loads,
-                    planes=PlaneSpec(auto=11))
+    assert sides is not None and all(
+        s[0] in model.supports and s[-1] in model.supports for s in sides
+    )
+    res = pf_remesh(
+        design,
+        _forces_on(design, model),
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(auto=11),
+    )
     mesh = res.mesh
     assert res.report["boundary_conforming"] is not None
     assert np.array_equal(np.sort(res.supports), np.sort(np.flatnonzero(mesh.valence == 2)))
@@ -349,12 +418,21 @@ def test_shell_on_corners_is_remeshed_boundary_conforming():
     loop = design.boundary_loops[0]
     a = design.vertices[loop, :2]
     b = np.roll(a, -1, axis=0)
-    t = np.clip(np.einsum("psj,sj->ps", bnd[:, None] - a[None], b - a) / ((b - a) ** 2).sum(1), 0, 1)
+    t = np.clip(
+        np.einsum("psj,sj->ps", bnd[:, None] - a[None], b - a) / ((b - a) ** 2).sum(1), 0, 1
+    )
     gap = np.linalg.norm(bnd[:, None] - a[None] - t[..., None] * (b - a)[None], axis=2).min(axis=1)
     assert gap.max() < 0.3 * design.bbox_diagonal / 30
     # given vertical planes on the same design keep the staircase and say why
-    given = pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0, loads=model.loads,
-                      planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=11), iterations=3)
+    given = pf_remesh(
+        design,
+        _forces_on(design, model),
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=11),
+        iterations=3,
+    )
     assert given.report["boundary_conforming"] is None and "staircase" in given.report["notes"][0]
 
 
@@ -368,13 +446,23 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
     w = _forces_on(design, model)
     airy = airy_surface(design, w)
     assert airy.fit_rms > 0.1 * np.ptp(design.vertices[:, 2])  # not self-Airy
-    res = pf_remesh(design, w, model.supports, area_load=1.0, loads=model.loads, planes=PlaneSpec(auto=12),
-                    pq=True)
+    res = pf_remesh(
+        design,
+        w,
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(auto=12),
+        pq=True,
+    )
     rep = res.report
     # the default 20 iterations per pass stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after the
     # continuation; further passes run until the targets are met, within 10 × 20 iterations
     assert 40 < rep["iterations"] <= 200 and rep["optimizer_passes"] > 2
-    assert rep["common_conjugate"]["route"] == "curved" and max(rep["common_conjugate"]["coherence"]) < 0.9
+    assert (
+        rep["common_conjugate"]["route"] == "curved"
+        and max(rep["common_conjugate"]["coherence"]) < 0.9
+    )
     mesh = res.mesh
     assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
     assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < TARGET
@@ -389,8 +477,17 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
 def test_pf_remesh_stops_at_max_iterations(vault):
     model, design = vault
     w = _forces_on(design, model)
-    res = pf_remesh(design, w, model.supports, area_load=1.0, loads=model.loads, planes=PlaneSpec(auto=12),
-                    pq=True, iterations=20, max_iterations=20)
+    res = pf_remesh(
+        design,
+        w,
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(auto=12),
+        pq=True,
+        iterations=20,
+        max_iterations=20,
+    )
     assert res.report["iterations"] <= 20 and res.report["optimizer_passes"] == 1
     assert res.report["delta_f_max"] > TARGET  # one pass does not reach δ_f on this vault
 
@@ -426,10 +523,18 @@ def test_auto_planes_on_a_vault_follow_its_sides(vault, angle):
     c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
     rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
     design = TriangleSurface(design.vertices @ rot, design.faces, name="design")
-    res = pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0,
-                    loads=model.loads, planes=PlaneSpec(auto=10))
+    res = pf_remesh(
+        design,
+        _forces_on(design, model),
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(auto=10),
+    )
     rep = res.report
-    assert rep["plane_choice"]["along_plan_axis"] and rep["boundary_conforming"]["supported_boundary"]
+    assert (
+        rep["plane_choice"]["along_plan_axis"] and rep["boundary_conforming"]["supported_boundary"]
+    )
     _clean_grid(res)
     assert rep["boundary_conforming"]["U_lines"] == 10
     # vertical planes whose normals point along the long (12 m) side
@@ -439,7 +544,9 @@ def test_auto_planes_on_a_vault_follow_its_sides(vault, angle):
     # the grid covers the plan: its extent along the sides is the rectangle's
     plan = res.mesh.vertices[:, :2] @ np.column_stack([long_side, [-s, c]])
     assert np.allclose(np.ptp(plan, axis=0), [12.0, 8.0])
-    lengths = np.linalg.norm(np.diff(res.mesh.vertices[res.mesh.edges][:, :, :2], axis=1)[:, 0], axis=1)
+    lengths = np.linalg.norm(
+        np.diff(res.mesh.vertices[res.mesh.edges][:, :, :2], axis=1)[:, 0], axis=1
+    )
     assert lengths.max() / lengths.min() < 2.0
     mesh = res.mesh
     assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
@@ -461,13 +568,23 @@ def test_vertical_plane_choice_keeps_a_direction_that_is_clearly_better():
     airy = airy_surface(design, w)
     spec, info = vertical_plane_choice(design, airy.surface, 8)
     assert spec is not None and info["along_plan_axis"]
-    assert np.sin(np.radians(info["worst_alpha_deg"])) >= 0.95 * np.sin(np.radians(info["best_alpha_deg"]))
+    assert np.sin(np.radians(info["worst_alpha_deg"])) >= 0.95 * np.sin(
+        np.radians(info["best_alpha_deg"])
+    )
     assert info["spacing"] == pytest.approx(12.0 / 8, rel=1e-6)
 
 
 def test_cable_net_under_a_small_load_is_in_tension_and_balanced():
-    net = cable_net(8, 6, 8.0, 6.0, supports="corners", w=-10.0, area_load=0.5,
-                    support_height=lambda x, y: 0.0 * x)
+    net = cable_net(
+        8,
+        6,
+        8.0,
+        6.0,
+        supports="corners",
+        w=-10.0,
+        area_load=0.5,
+        support_height=lambda x, y: 0.0 * x,
+    )
     v = net.mesh.vertices
     assert (net.w < 0).all() and net.loads.sum() == pytest.approx(0.5 * 48.0)
     assert _residual(v, net.mesh.edges, net.w, net.supports, net.loads).max() < 1e-10
@@ -478,11 +595,21 @@ def test_cable_net_under_a_small_load_is_in_tension_and_balanced():
 
 
 def test_pf_remesh_of_a_cable_net_on_corners_is_all_tension():
-    net = cable_net(10, 8, 10.0, 8.0, supports="corners", w=-3.0, area_load=1.0,
-                    support_height=lambda x, y: 0.0 * x)
+    net = cable_net(
+        10,
+        8,
+        10.0,
+        8.0,
+        supports="corners",
+        w=-3.0,
+        area_load=1.0,
+        support_height=lambda x, y: 0.0 * x,
+    )
     design = _triangulated(net)
     w = _forces_on(design, net)
-    res = pf_remesh(design, w, net.supports, area_load=1.0, loads=net.loads, planes=PlaneSpec(auto=8))
+    res = pf_remesh(
+        design, w, net.supports, area_load=1.0, loads=net.loads, planes=PlaneSpec(auto=8)
+    )
     rep = res.report
     _clean_grid(res)
     assert rep["force_sign"] == "tension" and rep["supports"] == 4
@@ -505,9 +632,17 @@ def test_weight_overrides_replace_only_their_terms_of_the_routes_defaults(monkey
     monkeypatch.setattr(fun, "Problem", recording_problem)
     model = shell_on_corners(8, 8, 8.0, 8.0, rise=2.0)
     design = _triangulated(model)
-    pf_remesh(design, _forces_on(design, model), model.supports, area_load=1.0, loads=model.loads,
-              planes=PlaneSpec(auto=7), iterations=1, max_iterations=1,
-              weight_overrides={"fair": 0.25})
+    pf_remesh(
+        design,
+        _forces_on(design, model),
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(auto=7),
+        iterations=1,
+        max_iterations=1,
+        weight_overrides={"fair": 0.25},
+    )
     route = fun.FUNICULAR_FREE_EDGE_WEIGHTS.as_dict()  # four corners: the free-edge route
     used = seen[0].as_dict()
     assert used["fair"] == 0.25

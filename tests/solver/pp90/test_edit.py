@@ -51,7 +51,9 @@ def _midline_deviation(v, f):
     m01, m12 = (v[f[:, 0]] + v[f[:, 1]]) / 2, (v[f[:, 1]] + v[f[:, 2]]) / 2
     m23, m30 = (v[f[:, 2]] + v[f[:, 3]]) / 2, (v[f[:, 3]] + v[f[:, 0]]) / 2
     a, b = m12 - m30, m23 - m01
-    ang = np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.abs(np.einsum("ij,ij->i", a, b))))
+    ang = np.degrees(
+        np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.abs(np.einsum("ij,ij->i", a, b)))
+    )
     return 90.0 - ang
 
 
@@ -59,7 +61,9 @@ def _check_network(res):
     """The smooth network: node tangents at exactly 90°, each curve in its plane, tangents in it."""
     net = res.network
     tu, tv = net.node_u_tangents, net.node_v_tangents
-    ang = np.degrees(np.arctan2(np.linalg.norm(np.cross(tu, tv), axis=1), np.einsum("ij,ij->i", tu, tv)))
+    ang = np.degrees(
+        np.arctan2(np.linalg.norm(np.cross(tu, tv), axis=1), np.einsum("ij,ij->i", tu, tv))
+    )
     assert net.node_vertices.size == res.mesh.n_vertices
     assert np.abs(ang - 90.0).max() < 1e-6
     size = _extent(res.vertices)
@@ -105,7 +109,9 @@ def test_wunderlich_with_fixed_bottom_and_a_lifted_handle(wunderlich):
     assert res.weights.orth == 1.0 and not res.warnings
     # the start was a Wunderlich sample: PP exactly, and already close to orthogonal
     assert max(res.start_report.delta_P_max.values()) < 1e-12
-    assert res.start_report.midline_deviation_mean == pytest.approx(wunderlich.report.midline_deviation_mean)
+    assert res.start_report.midline_deviation_mean == pytest.approx(
+        wunderlich.report.midline_deviation_mean
+    )
 
 
 def test_one_family_kept_horizontal(wunderlich):
@@ -156,8 +162,12 @@ def test_ground_boundary_slides_on_z0(wunderlich):
     ground = ground_vertices(m)
     assert np.array_equal(ground, np.flatnonzero(m.grid_ij[:, 0] == 0))  # the base curve
     h = _vertex(m, 9, 10)
-    res = edit_pp90(m, ground_boundary=True, fixed=[_vertex(m, 0, 0)],
-                    handles={h: m.vertices[h] + [0.0, 1.5, 0.5]})
+    res = edit_pp90(
+        m,
+        ground_boundary=True,
+        fixed=[_vertex(m, 0, 0)],
+        handles={h: m.vertices[h] + [0.0, 1.5, 0.5]},
+    )
     assert np.array_equal(res.ground, ground)
     assert np.all(res.vertices[ground, 2] == 0.0)
     assert np.linalg.norm(res.vertices[ground, :2] - m.vertices[ground, :2], axis=1).max() > 1e-2
@@ -199,8 +209,12 @@ def test_piecewise_planar_family(wunderlich):
     """Fig. 20(e): family U planar in two pieces per polyline, sharing the joint vertex."""
     m = wunderlich.mesh
     h = _vertex(m, 6, 10)
-    res = edit_pp90(m, fixed=bottom_boundary(m), handles={h: m.vertices[h] + [0.0, 0.0, 2.0]},
-                    piecewise=("U", 2))
+    res = edit_pp90(
+        m,
+        fixed=bottom_boundary(m),
+        handles={h: m.vertices[h] + [0.0, 0.0, 2.0]},
+        piecewise=("U", 2),
+    )
     pieces = [pc for pc in res.planes if pc.family == "U"]
     assert len(pieces) == 2 * len(m.families[0])
     by_index = {}
@@ -263,7 +277,9 @@ def test_reports_on_unedited_meshes(wunderlich):
     assert wc.mesh.grid_ij is None
     planes, normals, offsets = planes_from_families(wc.mesh, wc.u_planes, wc.v_planes)
     for pc, n, o in zip(planes, normals, offsets, strict=True):
-        assert np.abs(wc.mesh.vertices[pc.vertices] @ n - o).max() < 1e-12 * _extent(wc.mesh.vertices)
+        assert np.abs(wc.mesh.vertices[pc.vertices] @ n - o).max() < 1e-12 * _extent(
+            wc.mesh.vertices
+        )
     assert np.array_equal(bottom_boundary(wc.mesh), np.arange(24))  # the base loop
 
 

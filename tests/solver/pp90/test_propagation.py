@@ -13,11 +13,14 @@ def _sphere_net(n_phi=9, n_z=11, radius=5.0):
     phis = np.radians(np.linspace(0.0, 60.0, n_phi))
     zs = np.linspace(-3.0, 3.0, n_z)
     r = np.sqrt(radius**2 - zs**2)
-    pts = np.stack([
-        r[None, :] * np.cos(phis)[:, None],
-        r[None, :] * np.sin(phis)[:, None],
-        np.broadcast_to(zs, (n_phi, n_z)),
-    ], axis=2)
+    pts = np.stack(
+        [
+            r[None, :] * np.cos(phis)[:, None],
+            r[None, :] * np.sin(phis)[:, None],
+            np.broadcast_to(zs, (n_phi, n_z)),
+        ],
+        axis=2,
+    )
     meridians = PlaneFamily.pencil([0, 0, 0], [0, 0, 1], phis + np.pi / 2, reference=[1, 0, 0])
     parallels = PlaneFamily.parallel([0, 0, 1], zs)
     return meridians, parallels, pts
@@ -39,14 +42,19 @@ def test_plane_families_and_their_lines():
     # every base point lies on both planes; directions are along both planes
     assert np.abs(np.einsum("ik,ijk->ij", pen.normals, p) - pen.offsets[:, None]).max() < 1e-14
     assert np.abs(p[..., 2] - par.offsets[None, :]).max() < 1e-14
-    assert np.abs(np.einsum("ik,ijk->ij", pen.normals, d)).max() < 1e-14 and np.abs(d[..., 2]).max() < 1e-14
-    fam = PlaneFamily.from_json({"planes": [{"normal": [0, 0, 1], "point": [0, 0, 3]},
-                                            {"normal": [1, 0, 0], "offset": 2}]})
+    assert (
+        np.abs(np.einsum("ik,ijk->ij", pen.normals, d)).max() < 1e-14
+        and np.abs(d[..., 2]).max() < 1e-14
+    )
+    fam = PlaneFamily.from_json(
+        {"planes": [{"normal": [0, 0, 1], "point": [0, 0, 3]}, {"normal": [1, 0, 0], "offset": 2}]}
+    )
     assert np.allclose(fam.offsets, [3, 2])
     again = PlaneFamily.from_json(pen.to_json())
     assert np.allclose(again.normals, pen.normals) and np.allclose(again.offsets, pen.offsets)
-    pj = PlaneFamily.from_json({"pencil": {"point": [1, 2, 0], "direction": [0, 0, 1],
-                                           "angles_deg": [0, 30]}})
+    pj = PlaneFamily.from_json(
+        {"pencil": {"point": [1, 2, 0], "direction": [0, 0, 1], "angles_deg": [0, 30]}}
+    )
     assert np.degrees(np.arccos(abs(pj.normals[0] @ pj.normals[1]))) == pytest.approx(30)
     with pytest.raises(InputError):
         PlaneFamily.from_json({"planes": [{"normal": [0, 0, 0], "offset": 1}]})
@@ -109,8 +117,10 @@ def _tilted_config(tilt):
     """Rows z = 0, 1, 2 and a fourth row in the plane z = 3 + tilt·x; columns x = 0 … 5.  With
     the straight boundary y = 0 all rows are y = 0 until the tilted one, where the line
     x = 1, z = 3 + tilt lies sqrt(1 + (1 + tilt)²) from v[2,0] but the diagonal is sqrt(2)."""
-    u = PlaneFamily(np.array([[0, 0, 1], [0, 0, 1], [0, 0, 1], [-tilt, 0, 1]], float),
-                    np.array([0.0, 1.0, 2.0, 3.0]))
+    u = PlaneFamily(
+        np.array([[0, 0, 1], [0, 0, 1], [0, 0, 1], [-tilt, 0, 1]], float),
+        np.array([0.0, 1.0, 2.0, 3.0]),
+    )
     v = PlaneFamily.parallel([1, 0, 0], np.arange(6.0))
     boundary = np.stack([np.arange(6.0), np.zeros(6), np.zeros(6)], 1)
     first = np.array([[0, 0, 1.0], [0, 0, 2.0], [0, 0, 3.0]])
@@ -183,21 +193,31 @@ def test_row_problem_objective_and_constraint_jacobian(rng):
     d = rng.normal(size=(n, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     w_row, w_off, w_col = 0.3, 1.7, 0.9
-    prob = _RowProblem(p, d, prev, prev2, row_weight=w_row, offset_weight=w_off, column_weight=w_col)
+    prob = _RowProblem(
+        p, d, prev, prev2, row_weight=w_row, offset_weight=w_off, column_weight=w_col
+    )
     t = rng.normal(size=n)
     v = p + t[:, None] * d
 
     def d2(x):
         return x[:-2] - 2 * x[1:-1] + x[2:]
 
-    direct = (w_row * np.sum(d2(v) ** 2) + w_off * np.sum(d2(v - prev) ** 2)
-              + w_col * np.sum((v - 2 * prev + prev2) ** 2))
+    direct = (
+        w_row * np.sum(d2(v) ** 2)
+        + w_off * np.sum(d2(v - prev) ** 2)
+        + w_col * np.sum((v - 2 * prev + prev2) ** 2)
+    )
     assert prob.fairness(t) == pytest.approx(direct, rel=1e-12)
     c, jac, _ = prob.constraints(t)
     d1 = v[1:] - prev[:-1]
     d2_ = v[:-1] - prev[1:]
     assert np.allclose(c, np.sum(d1**2, 1) - np.sum(d2_**2, 1))
     h = 1e-6
-    fd = np.stack([(prob.constraints(t + h * e)[0] - prob.constraints(t - h * e)[0]) / (2 * h)
-                   for e in np.eye(n)], axis=1)
+    fd = np.stack(
+        [
+            (prob.constraints(t + h * e)[0] - prob.constraints(t - h * e)[0]) / (2 * h)
+            for e in np.eye(n)
+        ],
+        axis=1,
+    )
     assert np.allclose(jac.toarray(), fd, atol=1e-8)

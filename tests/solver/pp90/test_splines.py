@@ -20,7 +20,9 @@ def wunderlich():
 def _skew_pp_mesh():
     """A PP mesh far from orthogonal: vertices on the lines of a pencil of planes about the
     z-axis and a family of tilted parallel planes, at a smooth height along each line."""
-    u = PlaneFamily.pencil([0, 0, 0], [0, 0, 1], np.radians(np.linspace(0, 50, 8)), reference=[0, 1, 0])
+    u = PlaneFamily.pencil(
+        [0, 0, 0], [0, 0, 1], np.radians(np.linspace(0, 50, 8)), reference=[0, 1, 0]
+    )
     v = PlaneFamily.parallel([0.3, 0.0, 1.0], np.linspace(1.0, 4.0, 7))
     p, d, _ = plane_lines(u, v)
     i, j = np.meshgrid(np.arange(8), np.arange(7), indexing="ij")
@@ -111,8 +113,10 @@ def test_node_problem_is_the_smallest_rotation(rng):
     assert np.abs(np.einsum("ij,ij->i", tu, tv)).max() < 1e-14
     assert np.abs(np.einsum("ij,ij->i", tu, n_u)).max() < 1e-14
     assert np.abs(np.einsum("ij,ij->i", tv, n_v)).max() < 1e-14
-    cost = np.arccos(np.clip(np.einsum("ij,ij->i", tu, a_u), -1, 1)) ** 2 + np.arccos(
-        np.clip(np.einsum("ij,ij->i", tv, a_v), -1, 1)) ** 2
+    cost = (
+        np.arccos(np.clip(np.einsum("ij,ij->i", tu, a_u), -1, 1)) ** 2
+        + np.arccos(np.clip(np.einsum("ij,ij->i", tv, a_v), -1, 1)) ** 2
+    )
     e_u, e_v = np.cross(n_u, a_u), np.cross(n_v, a_v)
     alphas = np.linspace(-np.pi / 2, np.pi / 2, 20001)
     for k in range(q):
@@ -130,7 +134,9 @@ def test_json_export(wunderlich):
     back = json.loads(text)
     assert back["format"] == "planarlines-splines"
     c = back["curves"][0]
-    assert {"family", "index", "closed", "plane", "knots", "points", "tangents", "samples"} <= set(c)
+    assert {"family", "index", "closed", "plane", "knots", "points", "tangents", "samples"} <= set(
+        c
+    )
     assert len(c["samples"]) == 4 * (len(c["points"]) - 1) + 1
     assert np.abs(np.asarray(back["nodes"]["angles_deg"]) - 90).max() < 1e-6
 

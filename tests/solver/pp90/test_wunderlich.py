@@ -66,16 +66,20 @@ def test_u_lines_are_curves_of_steepest_descent(side):
     xu = (x(v, u + h) - x(v, u - h)) / (2 * h)
     assert np.abs(xv[..., 2]).max() < 1e-12  # contour lines: constant height
     cos_top = np.einsum("...k,...k->...", xu[..., :2], xv[..., :2]) / (
-        np.linalg.norm(xu[..., :2], axis=-1) * np.linalg.norm(xv[..., :2], axis=-1))
+        np.linalg.norm(xu[..., :2], axis=-1) * np.linalg.norm(xv[..., :2], axis=-1)
+    )
     assert np.abs(cos_top).max() < 1e-8
     cos_3d = np.einsum("...k,...k->...", xu, xv) / (
-        np.linalg.norm(xu, axis=-1) * np.linalg.norm(xv, axis=-1))
+        np.linalg.norm(xu, axis=-1) * np.linalg.norm(xv, axis=-1)
+    )
     assert np.abs(cos_3d).max() < 1e-8
     # the top view of x_u is parallel to the gradient of the height over the top view:
     # gradient ∝ the top-view normal of the contour, i.e. xv rotated by 90°
     grad_dir = np.stack([-xv[..., 1], xv[..., 0]], axis=-1)
     cr = xu[..., 0] * grad_dir[..., 1] - xu[..., 1] * grad_dir[..., 0]
-    assert (np.abs(cr) / (np.linalg.norm(xu[..., :2], axis=-1) * np.linalg.norm(grad_dir, axis=-1))).max() < 1e-8
+    assert (
+        np.abs(cr) / (np.linalg.norm(xu[..., :2], axis=-1) * np.linalg.norm(grad_dir, axis=-1))
+    ).max() < 1e-8
 
 
 def test_surface_does_not_depend_on_the_branch_and_matches_the_closed_form():
@@ -91,8 +95,12 @@ def test_surface_does_not_depend_on_the_branch_and_matches_the_closed_form():
     n_star = (r.rulings_star[:, 0] + 1j * r.rulings_star[:, 1]) * r.side
     tau = (-1j * n_star) * cs / np.abs(cs)
     u = r.u_values[:, None]
-    zeta = c + 2 * r.side * u * np.sqrt(np.abs(c)) * 1j * tau - u**2 * tau**2 * np.conj(c) / np.abs(c)
-    assert np.allclose(r.grid[..., 0], zeta.real, atol=1e-12) and np.allclose(r.grid[..., 1], zeta.imag, atol=1e-12)
+    zeta = (
+        c + 2 * r.side * u * np.sqrt(np.abs(c)) * 1j * tau - u**2 * tau**2 * np.conj(c) / np.abs(c)
+    )
+    assert np.allclose(r.grid[..., 0], zeta.real, atol=1e-12) and np.allclose(
+        r.grid[..., 1], zeta.imag, atol=1e-12
+    )
     # the other branch −c* gives the same surface
     alt = wunderlich_surface(c, tau, r.u_values, 0.5, 0.3, side=-1, c_star=-cs)
     assert np.allclose(alt, r.grid, atol=1e-12)
@@ -130,7 +138,8 @@ def test_automatic_range_stops_before_the_fold():
         d1 = v[f[:, 2], :2] - v[f[:, 0], :2]
         d2 = v[f[:, 3], :2] - v[f[:, 1], :2]
         return (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) * np.sign(
-            (d1[:1, 0] * d2[:1, 1] - d1[:1, 1] * d2[:1, 0])), r.report
+            (d1[:1, 0] * d2[:1, 1] - d1[:1, 1] * d2[:1, 0])
+        ), r.report
 
     before, _ = min_signed_top_area(0.9 * rep.u_fold)
     after, rep_after = min_signed_top_area(1.1 * rep.u_fold)
@@ -166,7 +175,12 @@ def test_polyline_base_curve():
     assert np.allclose(r.base[0, :2], ARCH[0]) and np.allclose(r.base[-1, :2], ARCH[-1])
     seg_a, seg_b = ARCH[:-1], ARCH[1:]
     p = r.base[:, :2]
-    t = np.clip(np.einsum("pik,ik->pi", p[:, None] - seg_a, seg_b - seg_a) / np.sum((seg_b - seg_a) ** 2, 1), 0, 1)
+    t = np.clip(
+        np.einsum("pik,ik->pi", p[:, None] - seg_a, seg_b - seg_a)
+        / np.sum((seg_b - seg_a) ** 2, 1),
+        0,
+        1,
+    )
     dist = np.linalg.norm(p[:, None] - (seg_a + t[..., None] * (seg_b - seg_a)), axis=2).min(axis=1)
     assert dist.max() < 1e-12
     assert r.report.planarity_u_max < 1e-12
