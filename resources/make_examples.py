@@ -1,4 +1,4 @@
-"""Write the example roof surfaces into ``resources/examples/`` (issue 3, "Examples").
+"""Write the example roof surfaces into ``resources/examples/`` (the built-in examples).
 
 Run ``python -m resources.make_examples`` (optionally ``--out DIR``).  Every example is a
 height field ``z = f(x, y)`` over an open disk-like footprint 28-36 m across (metres, z up),

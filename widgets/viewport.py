@@ -544,7 +544,7 @@ class Viewport(QWidget):
 
 
 def layer_styles() -> Mapping[str, dict]:
-    """Suggested styles for the layers of issue 4 (the app may override them)."""
+    """Suggested styles for the layers of the window (the app may override them)."""
     return {
         "surface": {"color": "#d8d2c4", "smooth_shading": True, "specular": 0.2},
         "asymptotic": {"color": "#1f4e79", "line_width": 2.0},

@@ -51,7 +51,7 @@ CASES = {
         {"every": 1},
     ),
 }
-# pipeline cases of issue 3: (grid points per side, description)
+# pipeline cases (the quality map, the whole rationalize command): (grid points per side, description)
 PIPELINE_CASES = {
     "quality20k": (
         101,

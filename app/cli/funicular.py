@@ -1,4 +1,4 @@
-"""Headless funicular commands (paper Section 3, issue 5): ``funicular`` and ``formfind``.
+"""Headless funicular commands (paper Section 3): ``funicular`` and ``formfind``.
 
 Convention (everywhere in planarlines): at every free vertex i, Σ_j w_ij (v_i − v_j) = (0, 0, p_i)
 with p_i > 0 downward and w_ij > 0 compression, w_ij < 0 tension; supports carry no condition.
@@ -17,7 +17,8 @@ triangle mesh by a P+F (P+PQ+F) quad mesh (Section 3.2.3) and writes
   horizontal force rotated by −90°;
 * ``report.json`` equilibrium residual (max and mean over the mean load), δ_P, δ_f, distance to
   the design over its bounding-box diagonal, counts of compression and tension edges, and
-  whether each target of issue 5 is met.
+  whether each target is met (equilibrium, δ_P and with ``--pq`` δ_f below 1e-3, the mean
+  distance below 1 % of the diagonal).
 
 ``planarlines formfind [PLAN] --out DIR`` form-finds a funicular surface by the force density
 method, either on a rectangle (``--kind vault|corners|cable-net --size LX LY --grid NX NY
@@ -307,7 +308,7 @@ def run_funicular(
     for name, ok in targets.items():
         if not ok:
             print(
-                f"planarlines: warning: the {name} target of issue 5 is not met (see report.json)",
+                f"planarlines: warning: the {name} target is not met (see report.json)",
                 file=sys.stderr,
             )
     if not report["targets_met"]:

@@ -2,17 +2,29 @@
 
 Each :class:`ActionSpec` names the window's slot it triggers and, for the actions of one design
 mode only, the modes it is shown in.  :data:`MENUS` and :data:`TOOLBAR` lay the actions out by
-name (``"-"`` is a separator, a ``(title, [...])`` pair a submenu).  The window builds the
-``QAction`` s from this table (:meth:`app.gui.window.MainWindow._build_actions`).
+name (``"-"`` is a separator, a ``(title, [...])`` pair a submenu).  :func:`build_actions`,
+:func:`build_menus` and :func:`build_toolbar` make the window's ``QAction`` s (its attributes
+``<name>_action``), menus and toolbar from them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from PySide6.QtGui import QKeySequence
+from PySide6.QtCore import QSize, Qt
+from PySide6.QtGui import QAction, QActionGroup, QKeySequence
+from PySide6.QtWidgets import QLabel, QMenu, QStyle, QToolBar, QToolButton, QWidget
 
-__all__ = ["ACTIONS", "MENUS", "TOOLBAR", "TOOL_ACTIONS", "ActionSpec"]
+__all__ = [
+    "ACTIONS",
+    "MENUS",
+    "TOOLBAR",
+    "TOOL_ACTIONS",
+    "ActionSpec",
+    "build_actions",
+    "build_menus",
+    "build_toolbar",
+]
 
 Key = QKeySequence.StandardKey
 
@@ -225,3 +237,107 @@ TOOLBAR: tuple[str, ...] = (
     "mode",
     "mode_extras",
 )
+
+
+def _icon(widget: QWidget, name: str):
+    return widget.style().standardIcon(getattr(QStyle.StandardPixmap, name))
+
+
+def build_actions(window) -> None:
+    for spec in ACTIONS:
+        action = QAction(spec.text, window)
+        if spec.shortcut is not None:
+            action.setShortcut(QKeySequence(spec.shortcut))
+        if spec.icon:
+            action.setIcon(_icon(window, spec.icon))
+        action.setCheckable(spec.checkable)
+        tip = spec.tip or spec.text.replace("&", "").rstrip("…")
+        if spec.shortcut is not None:
+            tip += f"  ({action.shortcut().toString(QKeySequence.SequenceFormat.NativeText)})"
+        action.setToolTip(tip)
+        action.setStatusTip(spec.tip or spec.text.replace("&", ""))
+        action.triggered.connect(getattr(window, spec.slot))
+        setattr(window, f"{spec.name}_action", action)
+    window.tool_group = QActionGroup(window)
+    for name in TOOL_ACTIONS:
+        window.tool_group.addAction(getattr(window, f"{name}_action"))
+    window.orbit_action.setChecked(True)
+    stack = window.session.undo_stack
+    stack.canUndoChanged.connect(window.undo_action.setEnabled)
+    stack.canRedoChanged.connect(window.redo_action.setEnabled)
+    stack.undoTextChanged.connect(window._on_stack_undoTextChanged)
+    stack.redoTextChanged.connect(window._on_stack_redoTextChanged)
+    window.undo_action.setEnabled(False)
+    window.redo_action.setEnabled(False)
+
+
+def build_menus(window) -> None:
+    from resources import EXAMPLES
+
+    window.examples_menu = QMenu("Open &Example", window)
+    window.examples_menu.setToolTipsVisible(True)
+    for name, description in EXAMPLES.items():
+        action = QAction(name, window)
+        action.setToolTip(description)
+        action.setStatusTip(description)
+        action.setData(name)
+        action.triggered.connect(window._on_example_triggered)
+        window.examples_menu.addAction(action)
+    window.recent_menu = QMenu("Open &Recent", window)
+    window.docks_menu = QMenu("&Panels", window)
+    extra = {
+        "examples": window.examples_menu,
+        "recent": window.recent_menu,
+        "docks": window.docks_menu,
+    }
+
+    def fill(menu: QMenu, entries) -> None:
+        for entry in entries:
+            if entry == "-":
+                menu.addSeparator()
+            elif isinstance(entry, tuple):
+                fill(menu.addMenu(entry[0]), entry[1])
+            elif entry in extra:
+                menu.addMenu(extra[entry])
+            else:
+                menu.addAction(getattr(window, f"{entry}_action"))
+
+    bar = window.menuBar()
+    for title, entries in MENUS:
+        fill(bar.addMenu(title), entries)
+    window.rebuild_recent_menu()
+
+
+def build_toolbar(window) -> None:
+    bar = QToolBar("Main")
+    bar.setObjectName("mainToolbar")
+    bar.setMovable(False)
+    bar.setIconSize(QSize(20, 20))
+    bar.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
+    window.layers_button = QToolButton()
+    window.layers_button.setObjectName("layersButton")
+    window.layers_button.setText("Layers")
+    window.layers_button.setToolTip("Show or hide the layers of the 3D view")
+    window.layers_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
+    window.layers_button.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
+    window.layers_menu = QMenu(window.layers_button)
+    window.layers_menu.setToolTipsVisible(True)
+    window.layers_menu.aboutToShow.connect(window._on_layers_menu_aboutToShow)
+    window.layers_button.setMenu(window.layers_menu)
+    for entry in TOOLBAR:
+        if entry == "-":
+            bar.addSeparator()
+        elif entry == "tools":
+            window.tools_label_action = bar.addWidget(QLabel(" Tool: "))
+        elif entry == "layers":
+            bar.addWidget(window.layers_button)
+        elif entry == "mode":
+            bar.addWidget(QLabel(" Mode: "))
+            bar.addWidget(window.mode_box)
+        elif entry == "mode_extras":
+            window.colour_box_holder = QWidget()
+            window.colour_action = bar.addWidget(window.colour_box_holder)
+        else:
+            bar.addAction(getattr(window, f"{entry}_action"))
+    window.addToolBar(bar)
+    window.toolbar = bar

@@ -1,6 +1,6 @@
-"""The GUI case of ``planarlines bench``: event-loop latency while the window solves (issue 4).
+"""The GUI case of ``planarlines bench``: event-loop latency while the window solves.
 
-The main window opens the wave example at the size of the issue's target (about 6,000 quad
+The main window opens the wave example at the size of the latency target (about 6,000 quad
 vertices: edge length diagonal / 170, 68 planes), picks two vertical planes, and runs remesh
 and solve on its background worker, several times.  A 10 ms ``QTimer`` measures how late the
 GUI thread serves it from the press of Run until the renders of the result are done; the

@@ -14,14 +14,12 @@ project holds for them waits in the session until then).
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-from PySide6.QtCore import QSettings, QSize, Qt, QTimer, Signal, Slot
-from PySide6.QtGui import QAction, QActionGroup, QCloseEvent, QKeySequence
+from PySide6.QtCore import Qt, QTimer, Signal, Slot
+from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
 from PySide6.QtWidgets import (
     QApplication,
     QComboBox,
@@ -29,16 +27,12 @@ from PySide6.QtWidgets import (
     QFileDialog,
     QLabel,
     QMainWindow,
-    QMenu,
     QMessageBox,
     QStackedWidget,
-    QStyle,
-    QToolBar,
-    QToolButton,
     QWidget,
 )
 
-from app.gui.actions import ACTIONS, MENUS, TOOL_ACTIONS, TOOLBAR
+from app.gui.actions import ACTIONS, TOOL_ACTIONS, build_actions, build_menus, build_toolbar
 from app.gui.funicular.controller import FunicularController
 from app.gui.funicular.panel import FunicularPanel
 from app.gui.modes import ModeController
@@ -46,15 +40,15 @@ from app.gui.pp90.controller import PP90Controller
 from app.gui.pp90.panel import PP90Panel
 from app.gui.pq.controller import PQController
 from app.gui.pq.panel import PQPanel
-from app.gui.session import Session, SessionView, default_config_path
+from app.gui.session import Session, SessionView
+from app.gui.settings import add_recent, recent_files, restore_window, save_window
 from app.project.autosave import find_recovery
 from app.project.files import PROJECT_SUFFIX
 from app.project.state import MODE_INFO, MODES, Camera
 from app.scene import layers as scene_layers
-from widgets.plotting import add_layer, remove_layer
 from widgets.viewport import Viewport
 
-__all__ = ["MODE_CLASSES", "MainWindow", "ModeHost", "settings"]
+__all__ = ["MODE_CLASSES", "MainWindow", "ModeHost"]
 
 log = logging.getLogger(__name__)
 
@@ -67,18 +61,6 @@ MODE_CLASSES: dict[str, tuple[type[ModeController], type]] = {
 assert set(MODE_CLASSES) == set(MODES)
 SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp)"
 PROJECT_FILTER = f"planarlines projects (*{PROJECT_SUFFIX})"
-MAX_RECENT = 8
-
-
-def settings() -> QSettings:
-    """planarlines' settings: an ini file under ``$PLANARLINES_CONFIG_DIR`` (never the registry)."""
-    path = default_config_path()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return QSettings(str(path), QSettings.Format.IniFormat)
-
-
-def _icon(widget: QWidget, name: str):
-    return widget.style().standardIcon(getattr(QStyle.StandardPixmap, name))
 
 
 @dataclass
@@ -140,15 +122,15 @@ class MainWindow(QMainWindow, SessionView):
         self.session = Session(self, autosave_ms=0 if screenshot_mode else autosave_ms, parent=self)
         self.hosts: dict[str, ModeHost] = {}
         self._build_status_bar()
-        self._build_actions()
+        build_actions(self)
         self._build_mode_box()
-        self._build_menus()
-        self._build_toolbar()
+        build_menus(self)
+        build_toolbar(self)
         self.mode("pq")  # P+PQ is there from the start
         self.session.projectChanged.connect(self._on_session_projectChanged)
         self.resize(1600, 1000)
         if not self.screenshot_mode:
-            self._restore_settings()
+            self._restored = restore_window(self, self._dock_shown)
         self._apply_mode("pq")
 
     # ---------------------------------------------------------------- the modes
@@ -250,8 +232,8 @@ class MainWindow(QMainWindow, SessionView):
         for spec in ACTIONS:
             if spec.modes:
                 getattr(self, f"{spec.name}_action").setVisible(key in spec.modes)
-        self._tools_label_action.setVisible(key == "pq")
-        self._colour_action.setVisible(key == "pq")
+        self.tools_label_action.setVisible(key == "pq")
+        self.colour_action.setVisible(key == "pq")
         self._show_busy(host.controller.runner.is_busy())
         host.controller.activate()
 
@@ -263,33 +245,6 @@ class MainWindow(QMainWindow, SessionView):
         self.statusBar().addPermanentWidget(self.mode_label)
         self.statusBar().showMessage("Open a surface, a project or an example to begin")
 
-    def _build_actions(self) -> None:
-        for spec in ACTIONS:
-            action = QAction(spec.text, self)
-            if spec.shortcut is not None:
-                action.setShortcut(QKeySequence(spec.shortcut))
-            if spec.icon:
-                action.setIcon(_icon(self, spec.icon))
-            action.setCheckable(spec.checkable)
-            tip = spec.tip or spec.text.replace("&", "").rstrip("…")
-            if spec.shortcut is not None:
-                tip += f"  ({action.shortcut().toString(QKeySequence.SequenceFormat.NativeText)})"
-            action.setToolTip(tip)
-            action.setStatusTip(spec.tip or spec.text.replace("&", ""))
-            action.triggered.connect(getattr(self, spec.slot))
-            setattr(self, f"{spec.name}_action", action)
-        self.tool_group = QActionGroup(self)
-        for name in TOOL_ACTIONS:
-            self.tool_group.addAction(getattr(self, f"{name}_action"))
-        self.orbit_action.setChecked(True)
-        stack = self.session.undo_stack
-        stack.canUndoChanged.connect(self.undo_action.setEnabled)
-        stack.canRedoChanged.connect(self.redo_action.setEnabled)
-        stack.undoTextChanged.connect(self._on_stack_undoTextChanged)
-        stack.redoTextChanged.connect(self._on_stack_redoTextChanged)
-        self.undo_action.setEnabled(False)
-        self.redo_action.setEnabled(False)
-
     def _build_mode_box(self) -> None:
         self.mode_box = QComboBox()
         self.mode_box.setObjectName("mode")
@@ -298,136 +253,27 @@ class MainWindow(QMainWindow, SessionView):
         self.mode_box.setToolTip("The design mode: which constraints the mesh must meet")
         self.mode_box.currentIndexChanged.connect(self._on_mode_currentIndexChanged)
 
-    def _build_menus(self) -> None:
-        from resources import EXAMPLES
-
-        self.examples_menu = QMenu("Open &Example", self)
-        self.examples_menu.setToolTipsVisible(True)
-        for name, description in EXAMPLES.items():
-            action = QAction(name, self)
-            action.setToolTip(description)
-            action.setStatusTip(description)
-            action.setData(name)
-            action.triggered.connect(self._on_example_triggered)
-            self.examples_menu.addAction(action)
-        self.recent_menu = QMenu("Open &Recent", self)
-        self.docks_menu = QMenu("&Panels", self)
-        extra = {
-            "examples": self.examples_menu,
-            "recent": self.recent_menu,
-            "docks": self.docks_menu,
-        }
-
-        def fill(menu: QMenu, entries) -> None:
-            for entry in entries:
-                if entry == "-":
-                    menu.addSeparator()
-                elif isinstance(entry, tuple):
-                    fill(menu.addMenu(entry[0]), entry[1])
-                elif entry in extra:
-                    menu.addMenu(extra[entry])
-                else:
-                    menu.addAction(getattr(self, f"{entry}_action"))
-
-        bar = self.menuBar()
-        for title, entries in MENUS:
-            fill(bar.addMenu(title), entries)
-        self._rebuild_recent_menu()
-
-    def _build_toolbar(self) -> None:
-        bar = QToolBar("Main")
-        bar.setObjectName("mainToolbar")
-        bar.setMovable(False)
-        bar.setIconSize(QSize(20, 20))
-        bar.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
-        self.layers_button = QToolButton()
-        self.layers_button.setObjectName("layersButton")
-        self.layers_button.setText("Layers")
-        self.layers_button.setToolTip("Show or hide the layers of the 3D view")
-        self.layers_button.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
-        self.layers_button.setToolButtonStyle(Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
-        self.layers_menu = QMenu(self.layers_button)
-        self.layers_menu.setToolTipsVisible(True)
-        self.layers_menu.aboutToShow.connect(self._on_layers_menu_aboutToShow)
-        self.layers_button.setMenu(self.layers_menu)
-        for entry in TOOLBAR:
-            if entry == "-":
-                bar.addSeparator()
-            elif entry == "tools":
-                self._tools_label_action = bar.addWidget(QLabel(" Tool: "))
-            elif entry == "layers":
-                bar.addWidget(self.layers_button)
-            elif entry == "mode":
-                bar.addWidget(QLabel(" Mode: "))
-                bar.addWidget(self.mode_box)
-            elif entry == "mode_extras":
-                self._colour_box_holder = QWidget()
-                self._colour_action = bar.addWidget(self._colour_box_holder)
-            else:
-                bar.addAction(getattr(self, f"{entry}_action"))
-        self.addToolBar(bar)
-        self.toolbar = bar
-
     def _place_colour_box(self, panel: PQPanel) -> None:
         """P+PQ's "Colour surface by" box sits in the toolbar."""
         from PySide6.QtWidgets import QHBoxLayout
 
-        layout = QHBoxLayout(self._colour_box_holder)
+        layout = QHBoxLayout(self.colour_box_holder)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.addWidget(QLabel(" Colour surface by: "))
         layout.addWidget(panel.colour_box)
 
     # ------------------------------------------------------------------ settings
 
-    def _restore_settings(self) -> None:
-        s = settings()
-        geometry = s.value("window/geometry")
-        if geometry is not None:
-            self.restoreGeometry(geometry)
-        state = s.value("window/state")
-        if state is not None:
-            self._restored = bool(self.restoreState(state))
-            for host in self.hosts.values():
-                for dock in host.docks.values():
-                    self.restoreDockWidget(dock)
-        for info in MODE_INFO:
-            shown = s.value(f"docks/{info.key}")
-            if isinstance(shown, str):
-                shown = [shown]
-            if shown is not None:
-                hidden = s.value(f"docks/{info.key}_hidden") or []
-                hidden = [hidden] if isinstance(hidden, str) else list(hidden)
-                self._dock_shown[info.key] = {n: True for n in shown} | {n: False for n in hidden}
-
-    def _save_settings(self) -> None:
-        s = settings()
-        host = self.hosts.get(self._current)
-        if host is not None:
-            self._dock_shown[host.key] = {n: not d.isHidden() for n, d in host.docks.items()}
-        s.setValue("window/geometry", self.saveGeometry())
-        s.setValue("window/state", self.saveState())
-        for key, shown in self._dock_shown.items():
-            s.setValue(f"docks/{key}", [n for n, on in shown.items() if on])
-            s.setValue(f"docks/{key}_hidden", [n for n, on in shown.items() if not on])
-        s.sync()
-
     def recent_files(self) -> list[str]:
-        value = settings().value("recent/files", [])
-        if isinstance(value, str):
-            value = [value]
-        return [str(v) for v in (value or []) if v]
+        return recent_files()
 
     def add_recent(self, path: str) -> None:
-        path = os.path.abspath(path)
-        files = [path] + [p for p in self.recent_files() if p != path]
-        s = settings()
-        s.setValue("recent/files", files[:MAX_RECENT])
-        s.sync()
-        self._rebuild_recent_menu()
+        add_recent(path)
+        self.rebuild_recent_menu()
 
-    def _rebuild_recent_menu(self) -> None:
+    def rebuild_recent_menu(self) -> None:
         self.recent_menu.clear()
-        files = self.recent_files()
+        files = recent_files()
         for path in files:
             action = QAction(Path(path).name, self)
             action.setToolTip(path)
@@ -834,7 +680,12 @@ class MainWindow(QMainWindow, SessionView):
             self._warmed = True
             if not self._restored:
                 self._share_width()
-            QTimer.singleShot(0, self._warm_up_shaders)
+            QTimer.singleShot(0, self._on_shown_warm_up)
+
+    @Slot()
+    def _on_shown_warm_up(self) -> None:
+        if not self._closing:
+            self.mode("pq").view.warm_up()
 
     def _share_width(self) -> None:
         """Give P+PQ's docks their share of the width: the 3D view keeps at least 40 %."""
@@ -849,43 +700,16 @@ class MainWindow(QMainWindow, SessionView):
             Qt.Orientation.Horizontal,
         )
 
-    def _warm_up_shaders(self) -> None:
-        """Draw each kind of layer once, tiny and out of sight, before the first result.
-
-        VTK compiles a shader program the first time it draws an actor of a new kind; on a
-        software OpenGL that took a few hundred milliseconds at the moment the first quad
-        mesh arrived.  The compiled programs are cached by the render window.
-        """
-        if self._closing or self.viewport.plotter is None:
-            return
-        square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
-        samples = [
-            scene_layers.quad_mesh_layer(square, np.array([[0, 1, 2, 3]]), np.array([1e-4])),
-            scene_layers.polylines_layer(square, [np.arange(4)], plane_of=[0]),
-            scene_layers.fixed_layer(square[:1]),
-        ]
-        plotter = self.viewport.plotter
-        names = []
-        for k, layer in enumerate(samples):
-            style = {k: v for k, v in layer.style.items() if k != "scalar_bar_args"}
-            style["show_scalar_bar"] = False
-            name = f"_warm_up_{k}"
-            add_layer(plotter, name, layer.data, **style)
-            names.append(name)
-        try:
-            self.viewport.render()  # (after it, the view picks its render profile)
-        finally:
-            for name in names:
-                remove_layer(plotter, name)
-            self.viewport.render()
-
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802 - Qt override
         if not self._closing and not self.screenshot_mode and not self._maybe_save():
             event.ignore()
             return
         self._closing = True
         if not self.screenshot_mode:
-            self._save_settings()
+            host = self.hosts.get(self._current)
+            if host is not None:
+                self._dock_shown[host.key] = {n: not d.isHidden() for n, d in host.docks.items()}
+            save_window(self, self._dock_shown)
         if self._message_box is not None:
             self._message_box.close()
         self.session.close()

@@ -1,4 +1,4 @@
-"""Reading and writing reference surfaces (issue 3, step 1).
+"""Reading and writing reference surfaces (OBJ, PLY, STL, OFF, VTK, VTP).
 
 :func:`load_surface` reads OBJ, PLY, STL, OFF and VTK/VTP files into a validated
 :class:`solver.core.surface.TriangleSurface`: polygons are fan-triangulated, the exactly repeated
@@ -161,7 +161,7 @@ def _merge_duplicate_vertices(vertices: np.ndarray, conn: np.ndarray):
 
 # ---------------------------------------------------------------------------- public API
 def load_surface(path) -> TriangleSurface:
-    """Read and validate a reference surface (issue 3, step 1).
+    """Read and validate a reference surface.
 
     Parameters
     ----------

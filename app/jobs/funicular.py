@@ -126,8 +126,8 @@ def design_default_weights(design, supports, *, pq: bool):
     """The λ the P+F pipeline takes by default for this design and supports
     (:func:`solver.funicular.default_weights`): free edges (four corner supports) and a
     supported four-sided boundary get the weights of their boundary-conforming grids."""
-    from solver.funicular.pipeline import default_weights
     from solver.funicular.routes import corner_patch_sides, supported_patch_sides
+    from solver.funicular.weights import default_weights
 
     supports = np.asarray(supports, np.int64)
     free_edges = supports.size == 4 and corner_patch_sides(design, supports) is not None

@@ -19,7 +19,7 @@ floats in JSON are written with ``repr`` precision, so they round-trip exactly t
 carry a fixed timestamp, so the same state always gives the same bytes.
 
 Older files are brought up to date by pure ``dict -> dict`` migrations registered in
-:data:`MIGRATIONS` (``MIGRATIONS[v]`` turns schema ``v`` into ``v + 1``); a file from a newer
+:data:`app.project.migrations.MIGRATIONS` (``MIGRATIONS[v]`` turns schema ``v`` into ``v + 1``); a file from a newer
 schema, a damaged zip or JSON, a missing array or an array of the wrong shape raises
 :class:`ProjectError` with a message naming the file and the problem.  Loading only reads.
 
@@ -32,22 +32,21 @@ from __future__ import annotations
 import copy
 import io
 import json
-import math
 import os
 import zipfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from app.io.atomic import atomic_write
+from app.project.migrations import FORMAT, SCHEMA_VERSION, migrate
 from app.project.mode_states import check_mode_state
 from app.project.state import (
     MODES,
     PANEL_MODES,
     PLANE_MODES,
-    WEIGHT_TERMS,
     Camera,
     Forces,
     Loads,
@@ -59,23 +58,17 @@ from app.project.state import (
 
 __all__ = [
     "FORMAT",
-    "MIGRATIONS",
     "PROJECT_SUFFIX",
     "SCHEMA_VERSION",
     "ProjectError",
     "load_project",
-    "migrate",
     "raw_to_state",
     "read_raw",
-    "register_migration",
     "save_project",
-    "schema_of",
     "state_to_raw",
     "write_raw",
 ]
 
-FORMAT = "planarlines-project"
-SCHEMA_VERSION = 1
 PROJECT_SUFFIX = ".plproj"
 
 _JSON_NAME = "project.json"
@@ -204,121 +197,6 @@ def _read_npz(data: bytes, where: str) -> dict[str, np.ndarray]:
         raise ProjectError(f"{where}: {_ARRAYS_NAME} is damaged or holds objects ({exc})") from None
     except Exception as exc:  # BadZipFile, EOFError, zlib.error, OSError ...
         raise ProjectError(f"{where}: {_ARRAYS_NAME} is damaged ({exc})") from None
-
-
-# --------------------------------------------------------------------------------------------
-# Migrations: pure dict -> dict steps, {"project": document, "arrays": {name: array}}
-# --------------------------------------------------------------------------------------------
-
-Migration = Callable[[dict[str, Any]], dict[str, Any]]
-MIGRATIONS: dict[int, Migration] = {}
-
-
-def register_migration(from_version: int) -> Callable[[Migration], Migration]:
-    """Register ``step`` as the migration from schema ``from_version`` to ``from_version + 1``."""
-
-    def decorate(step: Migration) -> Migration:
-        if from_version in MIGRATIONS:
-            raise RuntimeError(f"a migration from schema {from_version} is registered already")
-        MIGRATIONS[from_version] = step
-        return step
-
-    return decorate
-
-
-def schema_of(document: Mapping[str, Any]) -> int:
-    """The schema version a document declares (schema 0 called the key ``"version"``)."""
-    version = document.get("schema_version", document.get("version"))
-    if isinstance(version, bool) or not isinstance(version, int):
-        raise ValueError(f"the schema version is missing or not a whole number ({version!r})")
-    return version
-
-
-def migrate(raw: dict[str, Any]) -> dict[str, Any]:
-    """Bring ``{"project": document, "arrays": arrays}`` up to :data:`SCHEMA_VERSION`.
-
-    Each step is pure: it returns new dicts and leaves its input (and the arrays) unchanged.
-    """
-    version = schema_of(raw["project"])
-    if version > SCHEMA_VERSION:
-        raise ValueError(
-            f"made by a newer planarlines (schema {version}); this one reads up to {SCHEMA_VERSION}"
-        )
-    if version < 0:
-        raise ValueError(f"unknown schema version {version}")
-    while version < SCHEMA_VERSION:
-        raw = MIGRATIONS[version](raw)
-        new_version = schema_of(raw["project"])
-        if new_version != version + 1:  # a broken migration is a programming error
-            raise RuntimeError(f"the migration from schema {version} produced schema {new_version}")
-        version = new_version
-    return raw
-
-
-# Schema 0, the layout before this one (P+PQ only):
-#   {"format": "planarlines-project", "version": 0, "name": ...,
-#    "planes": [{"d": metres, "theta_deg": degrees}, ...],
-#    "lambdas": [lambda_1, ..., lambda_7]          (the columns of Table 2, by position),
-#    "iterations": int, "damping": float, "vertical_planes": bool,
-#    "edge_length": float | null, "n_planes": int,
-#    "camera": [position, focal_point, view_up] | null}
-#   arrays.npz: surface_vertices, surface_faces, and optionally quad_vertices, quad_faces, fixed.
-_V0_ARRAYS = {
-    "surface_vertices": "surface.vertices",
-    "surface_faces": "surface.faces",
-    "quad_vertices": "mesh.vertices",
-    "quad_faces": "mesh.faces",
-    "fixed": "fixed",
-}
-
-
-@register_migration(0)
-def _migrate_v0_to_v1(raw: dict[str, Any]) -> dict[str, Any]:
-    old = raw["project"]
-    arrays = {_V0_ARRAYS.get(name, name): array for name, array in raw["arrays"].items()}
-    lambdas = list(old.get("lambdas", []))
-    if len(lambdas) > len(WEIGHT_TERMS):
-        raise ValueError(
-            f"'lambdas' has {len(lambdas)} entries, schema 0 had at most {len(WEIGHT_TERMS)}"
-        )
-    camera = old.get("camera")
-    has_mesh = "mesh.vertices" in arrays
-    document = {
-        "format": FORMAT,
-        "schema_version": 1,
-        "generator": old.get("generator", "planarlines (schema 0)"),
-        "name": old.get("name", "Untitled"),
-        "surface": {"vertices": "surface.vertices", "faces": "surface.faces"}
-        if "surface.vertices" in arrays
-        else None,
-        "picks": [
-            [plane["d"], math.radians(plane["theta_deg"])] for plane in old.get("planes", [])
-        ],
-        "plane_family": None,
-        "general_planes": None,
-        "weights": dict(zip(WEIGHT_TERMS, lambdas, strict=False)),
-        "options": {
-            "iterations": old.get("iterations", 10),
-            "damping": old.get("damping", 1e-6),
-            "plane_mode": "vertical" if old.get("vertical_planes", True) else "free",
-            "edge_length": old.get("edge_length"),
-            "n_planes": old.get("n_planes", 12),
-            "mode": "pq",
-        },
-        "mesh": {"vertices": "mesh.vertices", "faces": "mesh.faces", "grid_ij": None}
-        if has_mesh
-        else None,
-        "fixed": "fixed" if "fixed" in arrays else None,
-        "handles": None,
-        "supports": None,
-        "loads": None,
-        "forces": None,
-        "camera": None
-        if camera is None
-        else {"position": camera[0], "focal_point": camera[1], "view_up": camera[2]},
-        "history": [],
-    }
-    return {"project": document, "arrays": arrays}
 
 
 # --------------------------------------------------------------------------------------------

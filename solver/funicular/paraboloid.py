@@ -14,7 +14,7 @@ from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
 from solver.core.optimize import solve
 from solver.core.problem import PlaneConstraint, Problem, Weights
-from solver.funicular.pipeline import FunicularResult, funicular_report
+from solver.funicular.report import FunicularResult, funicular_report
 
 __all__ = [
     "paraboloid_grid",

@@ -47,7 +47,7 @@ four-sided boundary is then remeshed boundary-conforming with vertical planes
 a pencil of vertical planes through two opposite sides.  Unless given, the edge length is the
 plane spacing (square quads).
 
-The optimisation runs passes of ``iterations`` while the targets of issue 5 are not met and
+The optimisation runs passes of ``iterations`` while the targets (equilibrium, δ_P, with ``pq`` δ_f) are not met and
 each pass still gains, up to ``max_iterations`` (10 × ``iterations`` by default).
 
 Free edges (Section 3.1, Fig. 9): a design supported at exactly four boundary corners, with
@@ -75,25 +75,25 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Generator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from solver.core.equilibrium import equilibrium_residual
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+from solver.core.metrics import face_planarity
 from solver.core.optimize import iter_solve
 from solver.core.planes import surface_d_span
-from solver.core.problem import PlaneConstraint, Problem, Progress, Result, Weights
+from solver.core.problem import PlaneConstraint, Problem, Progress, Weights
 from solver.core.stages import Stage, drain, passing
 from solver.core.surface import TriangleSurface
-from solver.funicular.airy import AirySurface, airy_surface, forces_from_airy
+from solver.funicular.airy import airy_surface, forces_from_airy
 from solver.funicular.design import FORCE_SIGNS, design_forces
-from solver.funicular.forces import ForceResult, equilibrium_matrix, force_densities, vertex_loads
+from solver.funicular.forces import equilibrium_matrix, force_densities, vertex_loads
 from solver.funicular.projection import map_supports, project_vertically
+from solver.funicular.report import FunicularResult, funicular_report, target_ratio
 from solver.funicular.routes import (
     common_conjugate_plane_angle,
     corner_patch_sides,
@@ -103,50 +103,19 @@ from solver.funicular.routes import (
     supported_patch_sides,
     vertical_plane_choice,
 )
+from solver.funicular.weights import default_weights
 from solver.pq.pipeline import (
     DEFAULT_WEIGHTS,
     PlaneSpec,
     RationalizeOptions,
-    RationalizeResult,
     iter_rationalize,
 )
 
 __all__ = [
-    "FUNICULAR_FREE_EDGE_WEIGHTS",
-    "FUNICULAR_GRID_WEIGHTS",
-    "FUNICULAR_PQ_WEIGHTS",
-    "FUNICULAR_WEIGHTS",
     "FunicularOptions",
-    "FunicularResult",
-    "default_weights",
-    "funicular_report",
     "iter_pf_remesh",
     "pf_remesh",
 ]
-
-# Table 2: Fig. 14(d), P+F: λ1 = 1, λ4 = 1, λ5 = 0.1, λ6 = 0.2, λ7 = 0.3, except λ4 = 5: on the
-# form-found vault of the tests (216 quad vertices, 10 iterations) the largest equilibrium
-# residual was 9e-4 of the mean load with λ4 = 1 and 2e-4 with λ4 = 5 (2e-4 with 20 as well);
-# Fig. 13(d), P+PQ+F: λ1 = 1, λ2 = 1, λ4 = 1, λ5 = 0.02, λ6 = 0.1, λ7 = 0.2 (raising λ2, λ4 to 5
-# did not lower δ_f on the paraboloid of the tests).
-FUNICULAR_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.1, prox=0.2, prox_tan=0.3)
-FUNICULAR_PQ_WEIGHTS = Weights(pp=1.0, pq=1.0, static=1.0, fair=0.02, prox=0.1, prox_tan=0.2)
-# the boundary-conforming remesh of a shell on four corners (free edges): the free boundary rows
-# must end planar *and* balanced with the corners fixed, which the fairness and proximity of
-# FUNICULAR_WEIGHTS hold off (measured on the 10 x 10 corner shell of the tests, 11 planes, 264
-# vertices, 20 + 20 iterations: equilibrium 6.4e-5, δ_P 6.1e-4 with FUNICULAR_WEIGHTS; 4.0e-4
-# and 1.9e-5 with these, which keep a margin on δ_P)
-FUNICULAR_FREE_EDGE_WEIGHTS = Weights(
-    pp=5.0, pq=0.0, static=20.0, fair=0.001, prox=0.02, prox_tan=0.02
-)
-
-# the boundary-conforming grid on a supported boundary (a vault on a rectangle): the grid is
-# fair by construction, and the equilibrium of a P-mesh leaves the split of the load between
-# the two families open, which fairness decides by straightening the flatter family (measured on
-# the GUI's 12 x 8 vault, 8 planes, 10 + 10 iterations: with λ5 = 0.1 the force densities
-# across the planes fell from 2.2 to 0.26 against 3.0 along them, and the force diagram to a
-# strip 34 x 1.8; with λ5 = 0.01 they stay 2.3 and 2.1, as in the design, diagram 21 x 16)
-FUNICULAR_GRID_WEIGHTS = Weights(pp=1.0, pq=0.0, static=5.0, fair=0.01, prox=0.2, prox_tan=0.3)
 
 _MIN_COHERENCE = 0.9
 _SIGNED_BOUND = 0.1
@@ -175,131 +144,9 @@ def _initial_forces(
     return w0 + y * scale
 
 
-# ---------------------------------------------------------------------------------- the result
-@dataclass(frozen=True, eq=False)
-class FunicularResult:
-    """A P+F (or P+PQ+F) mesh with its forces (Section 3.2.3).
-
-    Attributes
-    ----------
-    mesh : the optimised quad mesh M₁.
-    forces : (E,) force densities per ``mesh.edges`` (w > 0 compression).
-    loads : (n,) vertex loads p_i of the area load at the optimised vertices.
-    supports : sorted support vertex indices.
-    planes, plane_normals, plane_offsets : the plane constraints and their planes n · x = o.
-    optimized : the optimiser's :class:`~solver.optimize.Result`.
-    design : the design surface M (None for :func:`pp_pq_f_paraboloid`).
-    design_forces : the design's force densities (per ``design.edges``) and their residual.
-    airy : the design's Airy surface Φ', fitted to the design.
-    airy_mesh : the remeshed Airy quad mesh Φ₁ (before the projection).
-    rationalized : the P+PQ run on Φ' (vertical planes), or None.
-    report : see :func:`funicular_report`.
-    """
-
-    mesh: QuadMesh
-    forces: np.ndarray
-    loads: np.ndarray
-    supports: np.ndarray
-    planes: tuple[PlaneConstraint, ...]
-    plane_normals: np.ndarray
-    plane_offsets: np.ndarray
-    optimized: Result
-    design: TriangleSurface | None = None
-    design_forces: ForceResult | None = None
-    airy: AirySurface | None = None
-    airy_mesh: QuadMesh | None = None
-    rationalized: RationalizeResult | None = None
-    report: dict = field(default_factory=dict)
-
-    @property
-    def vertices(self) -> np.ndarray:
-        return self.mesh.vertices
-
-
-def funicular_report(
-    mesh: QuadMesh, forces, supports, loads, planes, *, reference=None, pq: bool = False
-) -> dict:
-    """The figures of issue 5 for a funicular quad mesh.
-
-    ``equilibrium_max_over_mean_load`` / ``..._mean_...``: ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖
-    over the free vertices, divided by their mean load; ``delta_P_max``: δ_P of the constrained
-    planes (and per family); ``delta_f_max`` (the target with ``pq``); distance to the
-    reference over its bounding-box diagonal; counts of compression (w > 0), tension (w < 0)
-    and zero edges, and of the edges between two supports (which carry nothing to a free
-    vertex).
-    """
-    v = mesh.vertices
-    w = np.asarray(forces, np.float64)
-    supp = np.asarray(supports, np.int64)
-    free = np.setdiff1d(np.arange(mesh.n_vertices), supp)
-    res = equilibrium_residual(v, mesh.edges, w, supp, loads)
-    mean_load = float(np.abs(loads[free]).mean()) if free.size else 0.0
-    norms = np.linalg.norm(res[free], axis=1)
-    ref = mean_load if mean_load > 0 else 1.0
-    df = face_planarity(v, mesh.faces)
-    dp = polyline_planarity(v, [pc.vertices for pc in planes]) if planes else np.zeros(0)
-    fams = {
-        f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families
-    }
-    supported = np.zeros(mesh.n_vertices, bool)
-    supported[supp] = True
-    inactive = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
-    rep = {
-        "V": mesh.n_vertices,
-        "F": mesh.n_faces,
-        "E": int(mesh.edges.shape[0]),
-        "supports": int(supp.size),
-        "mean_load": mean_load,
-        "total_load": float(np.asarray(loads, float)[free].sum()),
-        "equilibrium_max_over_mean_load": float(norms.max() / ref) if norms.size else 0.0,
-        "equilibrium_mean_over_mean_load": float(norms.mean() / ref) if norms.size else 0.0,
-        "delta_P_max": float(dp.max()) if dp.size else 0.0,
-        "delta_P_family_max": {k: float(a.max()) if a.size else 0.0 for k, a in fams.items()},
-        "delta_f_max": float(df.max()),
-        "delta_f_mean": float(df.mean()),
-        "pq": bool(pq),
-        "compression_edges": int((w > 0).sum()),
-        "tension_edges": int((w < 0).sum()),
-        "zero_edges": int((w == 0).sum()),
-        "compression_edges_active": int(((w > 0) & ~inactive).sum()),
-        "tension_edges_active": int(((w < 0) & ~inactive).sum()),
-        "edges_between_supports": int(inactive.sum()),
-        "force_density_range": [float(w.min()), float(w.max())],
-    }
-    if reference is not None:
-        rv, rf = reference
-        rv = np.asarray(rv, np.float64)
-        diag = float(np.linalg.norm(rv.max(axis=0) - rv.min(axis=0)))
-        d = distance_to_reference(v, rv, np.asarray(rf, np.int64))
-        rep["distance_mean_over_diagonal"] = float(d.mean() / diag)
-        rep["distance_max_over_diagonal"] = float(d.max() / diag)
-    return rep
-
-
 # ---------------------------------------------------------------------------------- P+F pipeline
 def _design_loads(design: TriangleSurface, area_load: float, plan_load: bool) -> np.ndarray:
     return vertex_loads(design.vertices, design.faces, area_load, plan=plan_load)
-
-
-def _target_ratio(
-    result: Result, supports: np.ndarray, area_load: float, plan_load: bool, pq: bool, tol: float
-) -> float:
-    """The worst of the targets of issue 5 as a ratio to its bound (below 1: all met): the
-    equilibrium residual over ``tol`` times the mean load, δ_P and with ``pq`` δ_f over 1e-3."""
-    mesh = result.mesh
-    loads = area_load * mesh.vertex_areas(plan=plan_load)
-    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
-    if free.size == 0 or result.forces is None:
-        return 0.0
-    res = equilibrium_residual(mesh.vertices, mesh.edges, result.forces, supports, loads)
-    ref = float(np.abs(loads[free]).mean()) or 1.0
-    ratios = [float(np.linalg.norm(res[free], axis=1).max()) / ref / tol]
-    planes = [pc.vertices for pc in result.planes]
-    if planes:
-        ratios.append(float(polyline_planarity(mesh.vertices, planes).max()) / 1e-3)
-    if pq:
-        ratios.append(float(face_planarity(mesh.vertices, mesh.faces).max()) / 1e-3)
-    return max(ratios)
 
 
 def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
@@ -641,7 +488,7 @@ def iter_pf_remesh(
     # removes most of that bias (measured: 12 x 8 corner shell, 15 planes, equilibrium 1.3e-3
     # -> 5e-5 with the mean distance unchanged at 7e-4 of the diagonal; vault of the tests on
     # the curved common net, 12 planes, 100 iterations, δ_f 5.5e-3 -> 5.8e-4, equilibrium 5.6e-4
-    # -> 1.4e-4).  Further passes of ``iterations`` run while the targets of issue 5 are not met
+    # -> 1.4e-4).  Further passes of ``iterations`` run while the targets are not met
     # and the passes still gain, up to ``max_iterations`` in all (measured: the 18 x 12 vault of the tests, --auto 12 --pq,
     # stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after 20 + 20 iterations)
     soft = {**wts.as_dict()}
@@ -652,7 +499,7 @@ def iter_pf_remesh(
     used, passes = result.iterations, 1
     history = tuple(result.history)
     pending = bool(conforming or curved)  # the continuation pass is always run there
-    ratios = [_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
+    ratios = [target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
     while (
         result.status != "diverged"
         and result.forces is not None
@@ -688,7 +535,7 @@ def iter_pf_remesh(
         used, passes, pending = used + second.iterations, passes + 1, False
         history = history + tuple(second.history)
         result = second
-        ratios.append(_target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
+        ratios.append(target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
     result = dataclasses.replace(result, history=history)
     times["optimize"] = time.perf_counter() - t
     if result.status == "diverged":
@@ -738,6 +585,7 @@ def iter_pf_remesh(
         {
             "notes": notes,
             "force_sign": sign or "free",
+            "weights": wts.as_dict(),  # the λ of the route taken, overrides applied
             "plan_load": bool(plan_load),
             "area_load": float(area_load),
             "edge_length_target": h,
@@ -805,20 +653,6 @@ def iter_pf_remesh(
         rationalized=rat,
         report=report,
     )
-
-
-# ---------------------------------------------------------------------------------- free edges
-def default_weights(
-    *, pq: bool = False, conforming: bool = False, supported: bool = False
-) -> Weights:
-    """The λ of Eq. (16) used by :func:`pf_remesh` when none are given: ``conforming`` for the
-    boundary-conforming grid of a shell on four corners (free edges), ``supported`` for the one
-    of a design supported along a four-sided boundary."""
-    if pq:
-        return FUNICULAR_PQ_WEIGHTS
-    if conforming:
-        return FUNICULAR_FREE_EDGE_WEIGHTS
-    return FUNICULAR_GRID_WEIGHTS if supported else FUNICULAR_WEIGHTS
 
 
 def pf_remesh(

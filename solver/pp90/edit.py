@@ -80,7 +80,7 @@ DEFAULT_WEIGHTS = Weights(pp=1.0, orth=1.0, fair=0.03, handle=1.0)
 SOFT_ORTHOGONALITY = 0.1
 #: Largest mean midline-angle deviation [degrees] accepted in a starting mesh (Fig. 26).
 START_TOLERANCE_DEG = 5.0
-#: What an edit with hard orthogonality must reach (issue 6): δ_P per family, the mean midline
+#: What an edit with hard orthogonality must reach: δ_P per family, the mean midline
 #: deviation from 90° [degrees], the deviation of the smooth network's node angles [degrees].
 TARGETS = {"delta_P_max": 1e-3, "midline_deviation_mean": 1.0, "node_angle_deviation_max": 1e-6}
 

@@ -305,7 +305,7 @@ class FunicularController(ModeController):
 
     def _refresh_weights(self) -> None:
         """The λ of the route for this design and its supports, the designer's on top."""
-        from solver.funicular.pipeline import default_weights
+        from solver.funicular.weights import default_weights
 
         pq = bool(self.parameters["pq"])
         if self.design is None:
@@ -369,6 +369,14 @@ class FunicularController(ModeController):
         if not isinstance(result, FunicularOutcome):
             return
         self.outcome = result
+        # the sliders show the λ the pipeline took (its route is known only once Φ is built)
+        used = result.report.get("weights", {})
+        self.weights = {
+            **self.weights,
+            **{k: float(v) for k, v in used.items() if k in self.weights},
+            **self.user_weights,
+        }
+        self.view.show_weights(self.weights)
         self.view.show_stage("")
         self.view.show_history(result.history)
         self.view.show_report(result.report)

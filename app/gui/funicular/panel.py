@@ -34,7 +34,7 @@ from PySide6.QtWidgets import (
 )
 
 from app.gui.funicular.view import FunicularView
-from app.gui.pq.panel import DockSpec, shown_energies
+from app.gui.panels import DockSpec, hide_solver_options, shown_energies
 from app.jobs.funicular import REFERENCE_LOAD
 from app.project import mode_states
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
@@ -50,7 +50,7 @@ from widgets.energy_plot import EnergyPlot
 from widgets.plotting import to_polydata
 from widgets.weights import WeightSliders
 
-__all__ = ["DESIGNS", "FunicularPanel", "hide_solver_options", "load_to_slider", "slider_to_load"]
+__all__ = ["DESIGNS", "FunicularPanel", "load_to_slider", "slider_to_load"]
 
 DESIGNS = (
     ("vault", "Vault on a rectangle (form-found)"),
@@ -75,14 +75,6 @@ def load_to_slider(load: float) -> int:
 def slider_to_load(position: int) -> float:
     lo, hi = np.log10(LOAD_RANGE)
     return float(10.0 ** (lo + position / LOAD_STEPS * (hi - lo)))
-
-
-def hide_solver_options(sliders: WeightSliders) -> None:
-    """Hide the sliders' solver options (iterations, damping, plane orientation): a mode
-    panel has its own, and its planes are not chosen this way."""
-    for box in sliders.findChildren(QGroupBox):
-        if not box.title().startswith("Weights"):
-            box.hide()
 
 
 class FunicularPanel(QWidget, FunicularView):

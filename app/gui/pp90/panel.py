@@ -36,10 +36,9 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.gui.funicular.panel import hide_solver_options
+from app.gui.panels import DockSpec, hide_solver_options, shown_energies
 from app.gui.pp90.controller import GROUND_STEPS
 from app.gui.pp90.view import PP90View
-from app.gui.pq.panel import DockSpec, shown_energies
 from app.project import mode_states
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
 from solver.pp90.beams import beam_strips, vertex_normals

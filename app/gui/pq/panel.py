@@ -18,11 +18,8 @@ while the solver follows (Figs. 19-20).  Every edit goes to the
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
-
 import numpy as np
-from PySide6.QtCore import QObject, Qt, QTimer, Signal, Slot
+from PySide6.QtCore import QObject, Qt, Signal, Slot
 from PySide6.QtWidgets import (
     QComboBox,
     QDockWidget,
@@ -44,46 +41,23 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app.gui.panels import DockSpec, format_exponent, shown_energies
+from app.gui.pq.scene import PQScene
 from app.gui.pq.view import PQView
-from app.scene import layers as scene_layers
-from app.scene import render as scene_render
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.heatmap import QualityHeatmap
 from widgets.tables import PlaneTable
 from widgets.weights import WeightSliders
 
-__all__ = ["COLOUR_MODES", "DockSpec", "PQPanel", "format_exponent", "shown_energies"]
+__all__ = ["COLOUR_MODES", "PQPanel"]
 
-LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
-# (on a software OpenGL the 3D views render in an economy profile: widgets.viewport)
 COLOUR_MODES = (
     ("gaussian", "Gaussian curvature K"),
     ("alpha", "Conjugate angle α"),
     ("plain", "Plain"),
 )
-ENERGY_FLOOR = 1e-10  # energies below are drawn here: "zero" to plotting precision
 TOOLS = ("orbit", "fix", "handle")
-
-
-@dataclass(frozen=True)
-class DockSpec:
-    """A dock a mode's panel asks the window for: ``below`` names a dock it goes under."""
-
-    title: str
-    name: str
-    widget: QWidget
-    area: Qt.DockWidgetArea
-    below: str | None = None
-
-
-def shown_energies(energies) -> dict[str, float]:
-    """Energies as the plots draw them (round-off ones at :data:`ENERGY_FLOOR`)."""
-    return {k: max(float(v), ENERGY_FLOOR) for k, v in energies.items() if np.isfinite(v)}
-
-
-def format_exponent(value: float) -> str:
-    return f"{value:.1e}".replace("e-0", "e−").replace("e+0", "e").replace("-", "−")
 
 
 def _scrolled(widget: QWidget, min_width: int) -> QScrollArea:
@@ -116,17 +90,9 @@ class PQPanel(QObject, PQView):
         self.viewport = viewport
         self.controller = None  # set by bind()
         self.tool = "orbit"
-        self._reference: tuple | None = None
+        self.scene = PQScene(viewport, self)
         self._warning_points = np.zeros((0, 3))
-        self._polyline_index = np.zeros(0, np.int64)
-        self._mesh_faces: np.ndarray | None = None
-        self._handles_shown: dict = {}
-        self._last_render = 0.0
         self._running = False
-        self._closing = False
-        self._render_timer = QTimer(self)
-        self._render_timer.setSingleShot(True)
-        self._render_timer.timeout.connect(self._on_render_timer_timeout)
         self._build_planes()
         self._build_solver()
         self._build_result()
@@ -188,7 +154,6 @@ class PQPanel(QObject, PQView):
         self.viewport.vertexPicked.connect(self._on_viewport_vertexPicked)
         self.viewport.handleMoved.connect(self._on_viewport_handleMoved)
         self.viewport.handleReleased.connect(self._on_viewport_handleReleased)
-        self.viewport.layerToggled.connect(self._on_viewport_layerToggled)
         assert c is self.controller
 
     # ------------------------------------------------------------------- building
@@ -335,37 +300,20 @@ class PQPanel(QObject, PQView):
         self.errorRaised.emit(title, message)
 
     def show_reference(self, vertices, faces, *, gaussian=None, alpha=None) -> None:
-        self._reference = (vertices, faces, gaussian, alpha)
-        self._draw_reference()
-
-    def _draw_reference(self) -> None:
-        if self._reference is None:
-            return
-        vertices, faces, gaussian, alpha = self._reference
-        colour_by = self.colour_box.currentData()
-        layer = scene_layers.reference_layer(
-            vertices, faces, colour_by=colour_by, gaussian=gaussian, alpha=alpha
-        )
-        first = "reference" not in self.viewport.layer_names()
-        self._show_layers([layer])
-        if first:
-            self.viewport.view_isometric()
-            self.viewport.reset_camera()
+        self.scene.show_reference(vertices, faces, gaussian=gaussian, alpha=alpha)
 
     def clear_reference(self) -> None:
-        self._reference = None
-        self._show_layers([], remove=("reference", "field", "asymptotic"))
+        self.scene.clear_reference()
 
     def show_quality_map(self, d, theta, values) -> None:
         self.heatmap.set_map(d, theta, values)
 
     def show_asymptotic(self, first, second) -> None:
-        layer = scene_layers.asymptotic_layer(first, second)
-        self._show_layers([layer], remove=() if layer is not None else ("asymptotic",))
+        self.scene.show_asymptotic(first, second)
 
     def clear_analysis(self) -> None:
         self.heatmap.clear_map()
-        self._show_layers([], remove=("asymptotic",))
+        self.scene.clear_asymptotic()
 
     def show_picks(self, picks) -> None:
         self.heatmap.set_picks(picks)
@@ -373,29 +321,14 @@ class PQPanel(QObject, PQView):
 
     def show_family(self, normals, offsets, *, d=None, theta=None, live: bool = False) -> None:
         self.heatmap.set_family(d, theta)
-        if self._reference is None:
-            return
-        vertices, faces = self._reference[:2]
-        layers = [
-            scene_layers.planes_layer(normals, offsets, vertices),
-            scene_layers.sections_layer(vertices, faces, normals, offsets),
-        ]
-        remove = ("sections",) if layers[1] is None else ()
-        if live:
-            scene_render.apply_layers(self.viewport, layers, remove=remove, render=False)
-            self._request_render()
-        else:
-            self._show_layers(layers, remove=remove)
+        self.scene.show_family(normals, offsets, live=live)
 
     def clear_family(self) -> None:
         self.heatmap.set_family(None)
-        self._show_layers([], remove=("planes", "sections", "field"))
+        self.scene.clear_family()
 
     def show_field(self, centres, t1, t2, *, length: float) -> None:
-        layer = scene_layers.field_layer(centres, t1, t2, length=length)
-        if layer is not None and "field" not in self.viewport.layer_names():
-            layer.style["visible"] = False  # glyphs on request: they crowd the view
-        self._show_layers([layer])
+        self.scene.show_field(centres, t1, t2, length=length)
 
     def show_warnings(self, warnings: list[dict]) -> None:
         self.warnings_list.clear()
@@ -423,111 +356,22 @@ class PQPanel(QObject, PQView):
             )
             item.setFlags(Qt.ItemFlag.NoItemFlags)
             self.warnings_list.addItem(item)
-        layer = scene_layers.warnings_layer(self._warning_points)
-        remove = ("warning_focus",) + (() if layer else ("warnings",))
-        self._show_layers([layer], remove=remove)
+        self.scene.show_warning_points(self._warning_points)
 
     def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
-        same = self._mesh_faces is not None and np.array_equal(self._mesh_faces, faces)
-        if same and self._update_mesh_in_place(vertices, faces, delta_f, render_now=not live):
-            return
-        self._mesh_faces = np.array(faces, dtype=np.int64, copy=True)
-        layers = [
-            scene_layers.quad_mesh_layer(vertices, faces, delta_f),
-            scene_layers.polylines_layer(vertices, polylines, plane_of=plane_of),
-        ]
-        kept = [np.asarray(p, dtype=np.int64) for p in polylines if len(p) >= 2]
-        self._polyline_index = np.concatenate(kept) if kept else np.zeros(0, np.int64)
-        first = "quad_mesh" not in self.viewport.layer_names()
-        with scene_render.deferred_render(self.viewport.plotter):
-            scene_render.apply_layers(
-                self.viewport, layers, remove=("polylines",) if layers[1] is None else ()
-            )
-            if first:
-                # the quad mesh answers the question now: the planes' sheets step back
-                for name in ("planes", "field"):
-                    if name in self.viewport.layer_names():
-                        self.viewport.set_layer_visible(name, False)
-        self._render_soon()  # after this turn of the event loop (see above)
-
-    def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
-        """Move the points of the shown mesh and polylines (a live solver iteration).
-
-        Rebuilding the layers costs several renders; moving points costs one, and at most
-        :data:`LIVE_RENDER_MS` apart, so the window stays responsive while the solver runs.
-        """
-        import pyvista as pv
-
-        actors = self.viewport.plotter.actors
-        if "quad_mesh" not in actors:
-            return False
-        mesh = pv.wrap(actors["quad_mesh"].GetMapper().GetInput())
-        if mesh.n_points != len(vertices) or mesh.n_cells != len(faces):
-            return False
-        mesh.points = np.asarray(vertices, dtype=np.float64)
-        values = mesh.cell_data["log10 delta_f"]
-        values[:] = np.log10(np.maximum(np.asarray(delta_f, dtype=np.float64), 1e-300))
-        mesh.cell_data.active_scalars_name = "log10 delta_f"
-        mesh.Modified()
-        if "polylines" in actors and self._polyline_index.size:
-            lines = pv.wrap(actors["polylines"].GetMapper().GetInput())
-            if lines.n_points == self._polyline_index.size:
-                lines.points = np.asarray(vertices, dtype=np.float64)[self._polyline_index]
-                lines.Modified()
-        if render_now:
-            # the next turn of the event loop: a live render may just have run, and two
-            # renders back to back would hold the window twice as long
-            self._render_timer.start(0)
-        else:
-            self._request_render()
-        return True
-
-    def _show_layers(self, layers, *, remove=()) -> None:
-        """Add, replace or remove layers of the 3D view; it renders once, after this turn of
-        the event loop (an edit updates several layers: each render of a large scene costs
-        tens of milliseconds on a software OpenGL, so they merge into one)."""
-        scene_render.apply_layers(self.viewport, layers, remove=remove, render=False)
-        self._render_soon()
-
-    def _render_soon(self) -> None:
-        """Render after this turn of the event loop (requests in the same turn merge)."""
-        if not self._render_timer.isActive() or self._render_timer.remainingTime() > 0:
-            self._render_timer.start(0)
-
-    def _request_render(self) -> None:
-        """Render soon, at most every LIVE_RENDER_MS (renders of the live updates merge)."""
-        if not self._render_timer.isActive():
-            wait = LIVE_RENDER_MS - (time.monotonic() - self._last_render) * 1000.0
-            self._render_timer.start(max(0, int(wait)))
-
-    @Slot()
-    def _on_render_timer_timeout(self) -> None:  # noqa: N802
-        if self._closing:
-            return
-        self._last_render = time.monotonic()
-        self.viewport.render()
+        self.scene.show_mesh(vertices, faces, delta_f, polylines, plane_of, live=live)
 
     def clear_mesh(self) -> None:
-        self._mesh_faces = None
-        self._show_layers([], remove=("quad_mesh", "polylines", "fixed"))
-        self.show_handles({})
+        self.scene.clear_mesh()
 
     def show_fixed(self, points) -> None:
-        layer = scene_layers.fixed_layer(points)
-        self._show_layers([layer], remove=() if layer else ("fixed",))
+        self.scene.show_fixed(points)
 
     def show_handles(self, handles) -> None:
-        handles = {int(k): np.asarray(v, float) for k, v in handles.items()}
-        same = handles.keys() == self._handles_shown.keys() and all(
-            np.array_equal(handles[k], self._handles_shown[k]) for k in handles
-        )
-        if same:
-            return  # the spheres are where they should be (and one may be in the hand)
-        self._handles_shown = handles
-        self.viewport.set_handles(handles or None)
+        self.scene.show_handles(handles)
 
     def set_pickable(self, points) -> None:
-        self.viewport.set_pickable_points(points, layer="quad_mesh")
+        self.scene.set_pickable(points)
 
     def show_weights(self, weights) -> None:
         known = set(self.sliders.terms())
@@ -645,7 +489,7 @@ class PQPanel(QObject, PQView):
     def set_running(self, running: bool) -> None:
         if running != self._running:
             self._running = running
-            self._set_live_quality(running)
+            self.scene.set_live(running)
         self.run_button.setEnabled(not running)
         self.stop_button.setEnabled(running)
         if not running:
@@ -654,18 +498,6 @@ class PQPanel(QObject, PQView):
                 self.progress.setValue(0)
                 self.progress.setFormat("")
             self.stage_label.setText("")
-
-    def _set_live_quality(self, live: bool) -> None:
-        """While the solver runs, the 3D view renders without FXAA (on a software OpenGL).
-
-        Every live update renders on the GUI thread; when the run ends the smoothed view
-        comes back with one more render.
-        """
-        if self.viewport.plotter is None:
-            return
-        self.viewport.set_live(live)
-        if not live and self.viewport.economy():
-            self._request_render()
 
     def running(self) -> bool:
         return self._running
@@ -677,10 +509,13 @@ class PQPanel(QObject, PQView):
         self.tool = tool
         self.viewport.set_picking_enabled(tool != "orbit")
 
+    def warm_up(self) -> None:
+        """Compile the 3D view's shaders before the first result (:meth:`PQScene.warm_up`)."""
+        self.scene.warm_up()
+
     def close_view(self) -> None:
         """The window closes: no more renders."""
-        self._closing = True
-        self._render_timer.stop()
+        self.scene.close()
 
     # -------------------------------------------------------------------- slots
 
@@ -763,22 +598,10 @@ class PQPanel(QObject, PQView):
     def _on_viewport_handleReleased(self, index: int, position) -> None:  # noqa: N802
         self.controller.release_handle(index, position)
 
-    @Slot(str, bool)
-    def _on_viewport_layerToggled(self, name: str, on: bool) -> None:  # noqa: N802
-        titles = {
-            "quad_mesh": scene_layers.DELTA_F_TITLE,
-            "reference": (scene_layers.CURVATURE_TITLE, scene_layers.ALPHA_TITLE),
-        }.get(name, ())
-        titles = (titles,) if isinstance(titles, str) else titles
-        bars = self.viewport.plotter.scalar_bars
-        for title in titles:
-            if title in bars.keys():
-                bars[title].SetVisibility(bool(on))
-        self.viewport.render()
-
     @Slot(int)
     def _on_colour_currentIndexChanged(self, index: int) -> None:  # noqa: N802
-        self._draw_reference()
+        self.scene.colour_by = str(self.colour_box.itemData(index))
+        self.scene.draw_reference()
 
     @Slot(int)
     def _on_warnings_currentRowChanged(self, row: int) -> None:  # noqa: N802
@@ -790,9 +613,4 @@ class PQPanel(QObject, PQView):
             "marked in red in the 3D view",
             10_000,
         )
-        focus = scene_layers.warnings_layer(point[None])
-        if focus is not None:
-            focus.name = "warning_focus"
-            focus.style.update(point_size=24.0, color="#ffb000")
-            scene_render.apply_layers(self.viewport, [focus])
-            self.viewport.set_layer_visible("warning_focus", True)
+        self.scene.show_warning_focus(point)

@@ -1,4 +1,4 @@
-"""The headless funicular commands: ``formfind`` and ``funicular`` (issue 5)."""
+"""The headless funicular commands: ``formfind`` and ``funicular``."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""``planarlines wunderlich`` and ``planarlines propagate`` (issue 6): files, targets, refusals."""
+"""``planarlines wunderlich`` and ``planarlines propagate``: files, targets, refusals."""
 
 import json
 

@@ -131,7 +131,7 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     report = blocker.args[0]
     out = ctl.outcome
     assert isinstance(out, FunicularOutcome)
-    # a vault on its boundary: all compression, in equilibrium (issue 5 target)
+    # a vault on its boundary: all compression, in equilibrium (the 1e-3 target)
     assert report["equilibrium_max_over_mean_load"] < 1e-3
     assert report["tension_edges"] == 0 and report["compression_edges"] > 0
     assert "fun_compression" in view.layer_names()
@@ -221,7 +221,7 @@ def test_funicular_free_edge_designs_balance_with_their_sign(qtbot, window, kind
     ctl, panel, view = host.controller, host.view, host.viewport
     panel.design_box.setCurrentIndex(panel.design_box.findData(kind))
     assert ctl.make_design()
-    from solver.funicular.pipeline import FUNICULAR_FREE_EDGE_WEIGHTS
+    from solver.funicular.weights import FUNICULAR_FREE_EDGE_WEIGHTS
 
     assert panel.sliders.weights()["static"] == pytest.approx(FUNICULAR_FREE_EDGE_WEIGHTS.static)
     with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:

@@ -18,16 +18,15 @@ import pytest
 from app.project import files as project_module
 from app.project.autosave import Autosaver, find_recovery
 from app.project.files import (
-    MIGRATIONS,
     SCHEMA_VERSION,
     ProjectError,
     load_project,
-    migrate,
     read_raw,
     save_project,
     state_to_raw,
     write_raw,
 )
+from app.project.migrations import MIGRATIONS, migrate
 from app.project.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState
 
 DATA = Path(__file__).resolve().parents[2] / "data"

@@ -1,4 +1,4 @@
-"""P+F and P+PQ+F meshes (paper Section 3.2.3, Figs. 11–12): targets of issue 5.
+"""P+F and P+PQ+F meshes (paper Section 3.2.3, Figs. 11–12): equilibrium, planarity, closeness.
 
 Convention: Σ_j w_ij (v_i − v_j) = (0, 0, p_i) at free vertices, p > 0 down, w > 0 compression.
 """
@@ -23,6 +23,7 @@ from solver.funicular.routes import (
     plan_axes,
     vertical_plane_choice,
 )
+from solver.funicular.weights import FUNICULAR_FREE_EDGE_WEIGHTS
 from solver.pq.pipeline import PlaneSpec
 
 TARGET = 1e-3
@@ -643,7 +644,7 @@ def test_weight_overrides_replace_only_their_terms_of_the_routes_defaults(monkey
         max_iterations=1,
         weight_overrides={"fair": 0.25},
     )
-    route = fun.FUNICULAR_FREE_EDGE_WEIGHTS.as_dict()  # four corners: the free-edge route
+    route = FUNICULAR_FREE_EDGE_WEIGHTS.as_dict()  # four corners: the free-edge route
     used = seen[0].as_dict()
     assert used["fair"] == 0.25
     assert {k: v for k, v in used.items() if k != "fair"} == {

@@ -1,4 +1,4 @@
-"""The P+PQ pipeline end to end (issue 3): tolerances on shipped and unseen surfaces."""
+"""The P+PQ pipeline end to end: tolerances on shipped and unseen surfaces."""
 
 import numpy as np
 import pytest

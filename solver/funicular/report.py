@@ -1,0 +1,139 @@
+"""What a P+F run gives: the :class:`FunicularResult` and its figures (Section 3, Sec. 5.2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+from solver.core.problem import PlaneConstraint, Result
+from solver.core.surface import TriangleSurface
+from solver.funicular.airy import AirySurface
+from solver.funicular.forces import ForceResult
+from solver.pq.pipeline import RationalizeResult
+
+__all__ = ["FunicularResult", "funicular_report", "target_ratio"]
+
+
+@dataclass(frozen=True, eq=False)
+class FunicularResult:
+    """A P+F (or P+PQ+F) mesh with its forces (Section 3.2.3).
+
+    Attributes
+    ----------
+    mesh : the optimised quad mesh M₁.
+    forces : (E,) force densities per ``mesh.edges`` (w > 0 compression).
+    loads : (n,) vertex loads p_i of the area load at the optimised vertices.
+    supports : sorted support vertex indices.
+    planes, plane_normals, plane_offsets : the plane constraints and their planes n · x = o.
+    optimized : the optimiser's :class:`~solver.optimize.Result`.
+    design : the design surface M (None for :func:`pp_pq_f_paraboloid`).
+    design_forces : the design's force densities (per ``design.edges``) and their residual.
+    airy : the design's Airy surface Φ', fitted to the design.
+    airy_mesh : the remeshed Airy quad mesh Φ₁ (before the projection).
+    rationalized : the P+PQ run on Φ' (vertical planes), or None.
+    report : see :func:`funicular_report`.
+    """
+
+    mesh: QuadMesh
+    forces: np.ndarray
+    loads: np.ndarray
+    supports: np.ndarray
+    planes: tuple[PlaneConstraint, ...]
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
+    optimized: Result
+    design: TriangleSurface | None = None
+    design_forces: ForceResult | None = None
+    airy: AirySurface | None = None
+    airy_mesh: QuadMesh | None = None
+    rationalized: RationalizeResult | None = None
+    report: dict = field(default_factory=dict)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        return self.mesh.vertices
+
+
+def funicular_report(
+    mesh: QuadMesh, forces, supports, loads, planes, *, reference=None, pq: bool = False
+) -> dict:
+    """The figures of a funicular quad mesh (Section 3, Sec. 5.2).
+
+    ``equilibrium_max_over_mean_load`` / ``..._mean_...``: ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖
+    over the free vertices, divided by their mean load; ``delta_P_max``: δ_P of the constrained
+    planes (and per family); ``delta_f_max`` (the target with ``pq``); distance to the
+    reference over its bounding-box diagonal; counts of compression (w > 0), tension (w < 0)
+    and zero edges, and of the edges between two supports (which carry nothing to a free
+    vertex).
+    """
+    v = mesh.vertices
+    w = np.asarray(forces, np.float64)
+    supp = np.asarray(supports, np.int64)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supp)
+    res = equilibrium_residual(v, mesh.edges, w, supp, loads)
+    mean_load = float(np.abs(loads[free]).mean()) if free.size else 0.0
+    norms = np.linalg.norm(res[free], axis=1)
+    ref = mean_load if mean_load > 0 else 1.0
+    df = face_planarity(v, mesh.faces)
+    dp = polyline_planarity(v, [pc.vertices for pc in planes]) if planes else np.zeros(0)
+    fams = {
+        f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families
+    }
+    supported = np.zeros(mesh.n_vertices, bool)
+    supported[supp] = True
+    inactive = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
+    rep = {
+        "V": mesh.n_vertices,
+        "F": mesh.n_faces,
+        "E": int(mesh.edges.shape[0]),
+        "supports": int(supp.size),
+        "mean_load": mean_load,
+        "total_load": float(np.asarray(loads, float)[free].sum()),
+        "equilibrium_max_over_mean_load": float(norms.max() / ref) if norms.size else 0.0,
+        "equilibrium_mean_over_mean_load": float(norms.mean() / ref) if norms.size else 0.0,
+        "delta_P_max": float(dp.max()) if dp.size else 0.0,
+        "delta_P_family_max": {k: float(a.max()) if a.size else 0.0 for k, a in fams.items()},
+        "delta_f_max": float(df.max()),
+        "delta_f_mean": float(df.mean()),
+        "pq": bool(pq),
+        "compression_edges": int((w > 0).sum()),
+        "tension_edges": int((w < 0).sum()),
+        "zero_edges": int((w == 0).sum()),
+        "compression_edges_active": int(((w > 0) & ~inactive).sum()),
+        "tension_edges_active": int(((w < 0) & ~inactive).sum()),
+        "edges_between_supports": int(inactive.sum()),
+        "force_density_range": [float(w.min()), float(w.max())],
+    }
+    if reference is not None:
+        rv, rf = reference
+        rv = np.asarray(rv, np.float64)
+        diag = float(np.linalg.norm(rv.max(axis=0) - rv.min(axis=0)))
+        d = distance_to_reference(v, rv, np.asarray(rf, np.int64))
+        rep["distance_mean_over_diagonal"] = float(d.mean() / diag)
+        rep["distance_max_over_diagonal"] = float(d.max() / diag)
+    return rep
+
+
+def target_ratio(
+    result: Result, supports: np.ndarray, area_load: float, plan_load: bool, pq: bool, tol: float
+) -> float:
+    """The worst of the targets as a ratio to its bound (below 1: all met): the
+    equilibrium residual over ``tol`` times the mean load, δ_P and with ``pq`` δ_f over 1e-3."""
+    mesh = result.mesh
+    loads = area_load * mesh.vertex_areas(plan=plan_load)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    if free.size == 0 or result.forces is None:
+        return 0.0
+    res = equilibrium_residual(mesh.vertices, mesh.edges, result.forces, supports, loads)
+    ref = float(np.abs(loads[free]).mean()) or 1.0
+    ratios = [float(np.linalg.norm(res[free], axis=1).max()) / ref / tol]
+    planes = [pc.vertices for pc in result.planes]
+    if planes:
+        ratios.append(float(polyline_planarity(mesh.vertices, planes).max()) / 1e-3)
+    if pq:
+        ratios.append(float(face_planarity(mesh.vertices, mesh.faces).max()) / 1e-3)
+    return max(ratios)

@@ -1,0 +1,93 @@
+"""The funicular controller against ``MagicMock(spec=FunicularView)``: steps, weights, states."""
+
+from __future__ import annotations
+
+from unittest.mock import MagicMock
+
+import numpy as np
+import pytest
+
+from app.gui.funicular.controller import FunicularController
+from app.gui.funicular.view import FunicularView
+from app.gui.session import Session, SessionView
+from app.project.mode_states import check_mode_state
+
+TIMEOUT = 60_000
+
+
+@pytest.fixture
+def controller(qtbot):
+    window = MagicMock(spec=SessionView)
+    window.camera.return_value = None
+    session = Session(window, autosave_ms=0)
+    c = FunicularController(session, MagicMock(spec=FunicularView), isolation="thread")
+    session.add(c)
+    yield c
+    session.close()
+
+
+def _small_vault(c) -> None:
+    for name, value in (("nx", 5), ("ny", 4), ("lx", 6.0), ("ly", 4.0), ("rise", 2.0)):
+        c.set_parameter(name, value)
+    c.set_parameter("n_planes", 4)
+    c.set_parameter("iterations", 4)
+    assert c.make_design()
+
+
+def test_the_designers_weights_reach_the_job_even_when_they_equal_a_default(controller):
+    c = controller
+    c.activate()
+    _small_vault(c)
+    shown = dict(c.weights)
+    assert shown["static"] > 0  # the route's defaults are shown
+    jobs = []
+    c.runner.start = lambda kind, job: jobs.append(job)
+    # the designer moves a slider away and back: the value is theirs, though it is a default
+    c.set_weights({**shown, "static": 20.0})
+    c.set_weights({**shown, "static": shown["static"]})
+    assert c.run()
+    (job,) = jobs
+    assert job.weight_overrides == {"static": shown["static"]}
+    assert c.session.undo_stack.count() >= 3  # the design, then each weight change
+    # the designer's terms stay theirs across a new design; the others follow its route
+    c.set_parameter("design_kind", "corners")
+    assert c.make_design()
+    assert c.weights["static"] == shown["static"]
+
+
+def test_a_state_keeps_the_designers_terms_and_an_old_state_derives_them(controller):
+    c = controller
+    c.activate()
+    _small_vault(c)
+    c.set_weights({**c.weights, "fair": 0.5})
+    state = c.mode_state()
+    check_mode_state("funicular", state)
+    assert state["user_weights"] == {"fair": 0.5}
+    c.set_mode_state(None)
+    assert c.user_weights == {}
+    c.set_mode_state(state)
+    assert c.user_weights == {"fair": 0.5} and c.weights["fair"] == 0.5
+    # a state saved before the designer's terms were kept: the terms off the route's defaults
+    old = {k: v for k, v in state.items() if k != "user_weights"}
+    c.set_mode_state(old)
+    assert c.user_weights == {"fair": 0.5}
+
+
+def test_a_run_records_one_step_and_shows_the_weights_it_used(qtbot, controller):
+    c = controller
+    c.activate()
+    _small_vault(c)
+    steps = c.session.undo_stack.count()
+    with qtbot.waitSignal(c.solved, timeout=TIMEOUT) as solved:
+        assert c.run()
+    report = solved.args[0]
+    assert report["equilibrium_max_over_mean_load"] < 1e-3
+    assert c.session.undo_stack.count() == steps + 1
+    assert c.session.undo_stack.undoText() == "Run P+F"
+    assert {k: c.weights[k] for k in report["weights"] if k in c.weights} == {
+        k: v for k, v in report["weights"].items() if k in c.weights
+    }
+    shown = c.view.show_outcome.call_args.args[0]
+    assert shown is c.outcome and np.isfinite(shown.forces).all()
+    c.session.undo()
+    assert c.outcome is None
