@@ -57,6 +57,10 @@ PIPELINE_CASES = {
         101,
         "quality map 200 x 180 of a 20,000-triangle surface (jet fitting not included)",
     ),
+    "remesh20k": (
+        101,
+        "conjugate field and field-aligned remesh of a 20,000-triangle surface, 39 planes",
+    ),
     "rationalize100k": (
         225,
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
@@ -120,6 +124,26 @@ def run_pipeline_case(name: str) -> dict:
             quality_map(surf, curv, n_d=200, n_theta=180)
             ts.append(time.perf_counter() - t)
         out["seconds"] = float(np.median(ts))
+    elif name == "remesh20k":
+        from solver.core.planes import PlaneFamily
+        from solver.pq.curvature import jet_fit_curvature
+        from solver.pq.field import conjugate_field, plane_parameter
+        from solver.pq.remesh import remesh
+
+        curv = jet_fit_curvature(surf)
+        lo, hi = np.percentile(surf.vertices[:, 0], [2, 98])
+        planes = PlaneFamily.parallel([1.0, 0.0, 0.0], np.linspace(lo, hi, 39))
+        h = float((hi - lo) / 38)
+        ts = []
+        for _ in range(3):
+            t = time.perf_counter()
+            phi = plane_parameter(surf, planes.normals, planes.offsets)
+            field = conjugate_field(surf, curv, phi)
+            result = remesh(surf, field, phi, planes=planes, edge_length=h)
+            ts.append(time.perf_counter() - t)
+        out["seconds"] = float(np.median(ts))
+        out["V"] = int(result.mesh.n_vertices)
+        out["delta_f_max"] = float(result.stats.planarity_max)
     else:
         from app.cli.rationalize import run_rationalize
         from app.io.surfaces import save_surface

@@ -390,16 +390,16 @@ def add_formfind(sub) -> None:
 
 
 def _read_plan(path):
-    from app.io.surfaces import _Garbled, _parse_obj
+    from app.io.surfaces import GarbledFile, parse_obj
 
     p = pathlib.Path(path)
     if p.suffix.lower() != ".obj":
         raise InputError(f"{p.name}: a plan must be an .obj file")
     try:
-        v, conn, offsets = _parse_obj(p.read_text(encoding="utf-8"))
+        v, conn, offsets = parse_obj(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{p.name}: no such file ({p})") from None
-    except _Garbled as exc:
+    except GarbledFile as exc:
         raise InputError(f"{p.name}: cannot read the OBJ file: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p.name}: cannot read the file: {exc}") from None

@@ -12,7 +12,7 @@ curve into an M × N mesh (M samples along the steepest-descent parabolas, N alo
 without ``--u-max`` the range of u is chosen before the surface folds and reported.
 ``propagate`` builds a PP+90° mesh from a boundary polyline and two plane families (Section
 4.2.1, Fig. 17).  With ``--edit`` the mesh is then edited by the optimiser under planarity of
-both families, equal diagonals and fairness (:func:`solver.pp90.edit_pp90`, Figs. 18–20).
+both families, equal diagonals and fairness (:func:`solver.pp90.edit.edit_pp90`, Figs. 18–20).
 
 Input files
 -----------
@@ -51,7 +51,7 @@ wunderlich (a-th sample along the steepest-descent line, b-th along the base cur
 It gives a ``"target"`` position or an ``"offset"`` from where the vertex is.
 
 Outputs in ``--out DIR``: ``mesh.obj``; ``polylines.json`` (both families, every polyline with its
-plane, see :mod:`app.output`); ``splines.json`` (the smooth network of Fig. 25:
+plane, see :mod:`app.io.results`); ``splines.json`` (the smooth network of Fig. 25:
 :meth:`solver.pp90.splines.SmoothNetwork.to_json`); ``report.json`` (δ_P per family, midline-angle
 deviation from 90° max and mean, the equal-diagonal residual, the angle histogram, the node
 crossing angles of the smooth network, and what the construction and the edit did).
@@ -81,7 +81,7 @@ _OUTPUTS = ("mesh.obj", "polylines.json", "splines.json", "report.json")
 
 # ---------------------------------------------------------------------------------- editing
 def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[Any, dict]:
-    """Run :func:`solver.pp90.edit_pp90` with the edits; returns (PP90Result, report part)."""
+    """Run :func:`solver.pp90.edit.edit_pp90` with the edits; returns (PP90Result, report part)."""
     from solver.pp90.edit import bottom_boundary, edit_pp90
 
     label = edits["_label"]

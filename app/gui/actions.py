@@ -13,7 +13,15 @@ from dataclasses import dataclass
 
 from PySide6.QtCore import QSize, Qt
 from PySide6.QtGui import QAction, QActionGroup, QKeySequence
-from PySide6.QtWidgets import QLabel, QMenu, QStyle, QToolBar, QToolButton, QWidget
+from PySide6.QtWidgets import (
+    QLabel,
+    QMenu,
+    QMessageBox,
+    QStyle,
+    QToolBar,
+    QToolButton,
+    QWidget,
+)
 
 __all__ = [
     "ACTIONS",
@@ -24,6 +32,9 @@ __all__ = [
     "build_actions",
     "build_menus",
     "build_toolbar",
+    "fill_layers_menu",
+    "show_about",
+    "show_shortcuts",
 ]
 
 Key = QKeySequence.StandardKey
@@ -341,3 +352,52 @@ def build_toolbar(window) -> None:
             bar.addAction(getattr(window, f"{entry}_action"))
     window.addToolBar(bar)
     window.toolbar = bar
+
+
+def fill_layers_menu(menu: QMenu, view, on_toggled) -> None:
+    """List the layers ``view`` has now in ``menu``, checked as they are shown."""
+    from app.scene.layers import LAYER_ORDER
+
+    menu.clear()
+    order = list(LAYER_ORDER)
+    names = sorted(view.layer_names(), key=lambda n: order.index(n) if n in order else 99)
+    for name in names:
+        check = view.layer_check(name)
+        action = QAction(check.text(), menu)
+        action.setCheckable(True)
+        action.setChecked(check.isChecked())
+        action.setToolTip(check.toolTip())
+        action.setData(name)
+        action.toggled.connect(on_toggled)
+        menu.addAction(action)
+    if not names:
+        empty = menu.addAction("Nothing to show yet")
+        empty.setEnabled(False)
+
+
+def show_shortcuts(window) -> None:
+    """Help › Keyboard Shortcuts: every action's key, and the plane picker's."""
+    names = [spec.name for spec in ACTIONS if spec.shortcut is not None]
+    rows = "".join(
+        f"<tr><td><b>{a.shortcut().toString(QKeySequence.SequenceFormat.NativeText)}</b>"
+        f"</td><td>{a.text().replace('&', '')}</td></tr>"
+        for a in (getattr(window, f"{n}_action") for n in names)
+    )
+    rows += (
+        "<tr><td><b>Delete</b></td><td>Remove the selected plane (map or table)</td></tr>"
+        "<tr><td><b>Arrows</b></td><td>Nudge the selected plane (Shift: ×10)</td></tr>"
+    )
+    QMessageBox.information(window, "Keyboard shortcuts", f"<table>{rows}</table>")
+
+
+def show_about(window) -> None:
+    """Help › About planarlines."""
+    from solver import __version__
+
+    QMessageBox.about(
+        window,
+        "About planarlines",
+        f"<b>planarlines {__version__}</b><p>Quad meshes with planar parameter "
+        "lines for gridshells, roofs and facades, after “Architectural "
+        "structures from quad meshes with planar parameter lines”.</p>",
+    )

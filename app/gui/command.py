@@ -24,6 +24,7 @@ import re
 import sys
 from pathlib import Path
 
+from app.project.state import MODES
 from solver.core.errors import InputError, SolverError
 
 __all__ = ["add_parser", "check_display", "run"]
@@ -49,7 +50,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--mode",
-        choices=("pq", "funicular", "pp90"),
+        choices=MODES,
         default=None,
         help="the design mode to open in (default: the project's, else pq; with --screenshot: "
         "funicular runs P+F on the panel's design, a form-found vault by default, pp90 runs "

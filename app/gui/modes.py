@@ -14,15 +14,17 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from PySide6.QtCore import QObject, Signal
+from PySide6.QtCore import QObject, Signal, Slot
 
+from app.gui.history import StepDebouncer
 from app.gui.worker import Failure, Runner
+from app.project.state import mode_state, same_mode_states
 from solver.core.errors import InputError, SolverError
 
 if TYPE_CHECKING:  # pragma: no cover
     from app.gui.session import Session
 
-__all__ = ["ModeController", "ModeView", "failure_message"]
+__all__ = ["ModeController", "ModeView", "StateModeController", "failure_message"]
 
 
 class ModeView:
@@ -64,6 +66,12 @@ class ModeController(QObject):
         self.view = view
         self.runner = runner if runner is not None else Runner(self, isolation=isolation)
         self.active = False
+        self.runner.item.connect(self._on_runner_item)
+        self.runner.progress.connect(self._on_runner_progress)
+        self.runner.done.connect(self._on_runner_done)
+        self.runner.error.connect(self._on_runner_error)
+        self.runner.stopped.connect(self._on_runner_stopped)
+        self.runner.busyChanged.connect(self._on_runner_busyChanged)
 
     # --------------------------------------------------------- what the session calls
 
@@ -109,6 +117,81 @@ class ModeController(QObject):
     def shutdown(self) -> None:
         """The window closes: stop the work and wait for it."""
         self.runner.shutdown()
+
+    # ---------------------------------------------- the worker's signals (subclasses)
+
+    def _on_runner_item(self, kind: str, item) -> None:
+        """A job yielded an item that is not progress (a stage, an intermediate result)."""
+
+    def _on_runner_progress(self, kind: str, progress) -> None:
+        """A job's progress (at most ~30 a second)."""
+
+    def _on_runner_done(self, kind: str, result) -> None:
+        """A job returned ``result``."""
+
+    def _on_runner_error(self, kind: str, failure: Failure) -> None:
+        """A job raised."""
+
+    def _on_runner_stopped(self, kind: str) -> None:
+        """A job was stopped (Stop)."""
+
+    def _on_runner_busyChanged(self, busy: bool) -> None:  # noqa: N802
+        """The worker started or finished its jobs."""
+
+
+class StateModeController(ModeController):
+    """A mode whose design the project holds as a mode state (``ProjectState.modes[key]``,
+    the layouts of :mod:`app.project.mode_states`): the funicular and PP+90° modes.
+
+    A subclass gives its state (:meth:`mode_state`) and takes one back
+    (:meth:`set_mode_state`, None for its initial state); each completed step of the
+    designer's (:meth:`_record`, edits in a burst debounced into one) is recorded with the
+    session, and undo, redo and opening a project give the mode its state back.
+    """
+
+    def __init__(self, session: Session, view: Any, **kwargs):
+        super().__init__(session, view, **kwargs)
+        self._shown_state: dict | None = None  # the state the project holds for this mode
+        self._steps = StepDebouncer(self)
+        self._steps.step.connect(self._on_steps_step)
+
+    def mode_state(self) -> dict:
+        """What the designer made here, as plain data and float64 / int64 arrays (copies)."""
+        raise NotImplementedError
+
+    def set_mode_state(self, state: dict | None) -> None:
+        """Put the mode back as :meth:`mode_state` described it (None: as it started)."""
+        raise NotImplementedError
+
+    def project_replaced(self) -> None:
+        self.set_mode_state(self.session.state.modes.get(self.key))
+
+    def restore(self, captured: Any) -> None:
+        state = self.session.state.modes.get(self.key)
+        if not same_mode_states(state, self._shown_state):
+            self.set_mode_state(state)
+
+    def flush_step(self) -> None:
+        self._steps.flush()
+
+    def step_pending(self) -> bool:
+        """A step waits for its burst of edits to end."""
+        return self._steps.pending()
+
+    def _record(self, text: str, *, debounce: bool = False) -> None:
+        """A step of the designer's with this undo text (``debounce``: perhaps one of a burst)."""
+        self._steps.changed(text, debounce=debounce)
+
+    def _shown(self, state: dict | None) -> None:
+        """The state the mode shows now is the project's (None: the initial one)."""
+        self._shown_state = None if state is None else mode_state(state, f"modes.{self.key}")
+
+    @Slot(str)
+    def _on_steps_step(self, text: str) -> None:
+        state = self.mode_state()
+        self._shown_state = state
+        self.session.record_mode_state(self.key, state, text)
+        self.stepRecorded.emit(text)
 
 
 def failure_message(failure: Failure) -> tuple[str, str]:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from PySide6.QtCore import Qt, QTimer, Signal, Slot
-from PySide6.QtGui import QAction, QCloseEvent, QKeySequence
+from PySide6.QtGui import QAction, QCloseEvent
 from PySide6.QtWidgets import (
     QApplication,
     QComboBox,
@@ -32,7 +32,16 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.gui.actions import ACTIONS, TOOL_ACTIONS, build_actions, build_menus, build_toolbar
+from app.gui.actions import (
+    ACTIONS,
+    TOOL_ACTIONS,
+    build_actions,
+    build_menus,
+    build_toolbar,
+    fill_layers_menu,
+    show_about,
+    show_shortcuts,
+)
 from app.gui.funicular.controller import FunicularController
 from app.gui.funicular.panel import FunicularPanel
 from app.gui.modes import ModeController
@@ -45,7 +54,6 @@ from app.gui.settings import add_recent, recent_files, restore_window, save_wind
 from app.project.autosave import find_recovery
 from app.project.files import PROJECT_SUFFIX
 from app.project.state import MODE_INFO, MODES, Camera
-from app.scene import layers as scene_layers
 from widgets.viewport import Viewport
 
 __all__ = ["MODE_CLASSES", "MainWindow", "ModeHost"]
@@ -464,9 +472,6 @@ class MainWindow(QMainWindow, SessionView):
         self.redo_action.setIconText("Redo")
         self.redo_action.setToolTip(f"Redo {text}" if text else "Redo")
 
-    def current_tool(self) -> str:
-        return self.mode("pq").view.tool
-
     @Slot()
     def _on_tool_triggered(self) -> None:
         tool = next(name for name in TOOL_ACTIONS if getattr(self, f"{name}_action").isChecked())
@@ -502,23 +507,7 @@ class MainWindow(QMainWindow, SessionView):
 
     @Slot()
     def _on_layers_menu_aboutToShow(self) -> None:  # noqa: N802
-        """List the layers the view shown has now, checked as they are shown."""
-        view = self.current_view()
-        self.layers_menu.clear()
-        order = list(scene_layers.LAYER_ORDER)
-        names = sorted(view.layer_names(), key=lambda n: order.index(n) if n in order else 99)
-        for name in names:
-            check = view.layer_check(name)
-            action = QAction(check.text(), self.layers_menu)
-            action.setCheckable(True)
-            action.setChecked(check.isChecked())
-            action.setToolTip(check.toolTip())
-            action.setData(name)
-            action.toggled.connect(self._on_layer_action_toggled)
-            self.layers_menu.addAction(action)
-        if not names:
-            empty = self.layers_menu.addAction("Nothing to show yet")
-            empty.setEnabled(False)
+        fill_layers_menu(self.layers_menu, self.current_view(), self._on_layer_action_toggled)
 
     @Slot(bool)
     def _on_layer_action_toggled(self, on: bool) -> None:  # noqa: N802
@@ -526,10 +515,6 @@ class MainWindow(QMainWindow, SessionView):
         view = self.current_view()
         if name in view.layer_names():
             view.layer_check(name).setChecked(on)  # the viewport toggles and tells its panel
-
-    def set_layer_shown(self, name: str, on: bool) -> None:
-        """Show or hide a layer of the view shown, as its menu entry would (tests, scripts)."""
-        self.current_view().layer_check(name).setChecked(on)
 
     @Slot(str)
     def _on_session_projectChanged(self, path: str) -> None:  # noqa: N802
@@ -636,29 +621,11 @@ class MainWindow(QMainWindow, SessionView):
 
     @Slot()
     def _on_shortcuts_triggered(self) -> None:
-        names = [spec.name for spec in ACTIONS if spec.shortcut is not None]
-        rows = "".join(
-            f"<tr><td><b>{a.shortcut().toString(QKeySequence.SequenceFormat.NativeText)}</b>"
-            f"</td><td>{a.text().replace('&', '')}</td></tr>"
-            for a in (getattr(self, f"{n}_action") for n in names)
-        )
-        rows += (
-            "<tr><td><b>Delete</b></td><td>Remove the selected plane (map or table)</td></tr>"
-            "<tr><td><b>Arrows</b></td><td>Nudge the selected plane (Shift: ×10)</td></tr>"
-        )
-        QMessageBox.information(self, "Keyboard shortcuts", f"<table>{rows}</table>")
+        show_shortcuts(self)
 
     @Slot()
     def _on_about_triggered(self) -> None:
-        from solver import __version__
-
-        QMessageBox.about(
-            self,
-            "About planarlines",
-            f"<b>planarlines {__version__}</b><p>Quad meshes with planar parameter "
-            "lines for gridshells, roofs and facades, after “Architectural "
-            "structures from quad meshes with planar parameter lines”.</p>",
-        )
+        show_about(self)
 
     # ---------------------------------------------------------------- the window
 

@@ -12,7 +12,7 @@ generator).  The generator yields items — stage markers, intermediate results,
   restarts come, and a queued job replaces any job queued before it (latest wins);
 * :meth:`Runner.cancel` (Stop) asks the worker to close the generator; the worker checks
   between items, so a run stops after the iteration in progress;
-* progress items (by default ``solver.optimize.Progress``) are forwarded at most
+* progress items (by default ``solver.core.problem.Progress``) are forwarded at most
   ``max_rate`` times a second, through a one-item mailbox: when the GUI thread is slower
   than that, it gets the newest item and skips the rest, so no backlog builds up; the last
   item held back is delivered before the result;

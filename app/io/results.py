@@ -90,7 +90,7 @@ def write_quad_obj(path, vertices: np.ndarray, faces: np.ndarray, *, header: str
 
 def read_quad_mesh(path) -> QuadMesh:
     """Read a quad mesh from OBJ or OFF (every face must be a quad)."""
-    from app.io.surfaces import _Garbled, _parse_obj, _parse_off
+    from app.io.surfaces import GarbledFile, parse_obj, parse_off
 
     p = pathlib.Path(path)
     label = p.name
@@ -99,10 +99,10 @@ def read_quad_mesh(path) -> QuadMesh:
     if not p.is_file():
         raise InputError(f"{label}: no such file ({p})")
     try:
-        v, conn, offsets = (_parse_obj if p.suffix.lower() == ".obj" else _parse_off)(
+        v, conn, offsets = (parse_obj if p.suffix.lower() == ".obj" else parse_off)(
             p.read_text(encoding="utf-8")
         )
-    except _Garbled as exc:
+    except GarbledFile as exc:
         raise InputError(f"{label}: cannot read the file: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{label}: cannot read the file: {exc}") from None

@@ -22,17 +22,28 @@ from app.io.atomic import replacing
 from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface, fan_triangulate_flat
 
-__all__ = ["SURFACE_EXTENSIONS", "load_surface", "save_surface"]
+__all__ = [
+    "SURFACE_EXTENSIONS",
+    "GarbledFile",
+    "load_surface",
+    "parse_obj",
+    "parse_off",
+    "save_surface",
+]
 
 SURFACE_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".vtk", ".vtp")
 
 
-class _Garbled(Exception):
-    """Raised by the parsers; turned into an InputError naming the file."""
+class GarbledFile(Exception):
+    """A file the OBJ and OFF parsers cannot read; the callers turn it into an InputError
+    naming the file."""
 
 
 # ---------------------------------------------------------------------------- parsers
-def _parse_obj(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def parse_obj(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices ``(n, 3)``, the faces' vertex indices in a row and their start offsets, as an
+    OBJ text holds them (0-based; texture and normal indices dropped).  :class:`GarbledFile`
+    names the line it cannot read."""
     coords: list[list[str]] = []
     conn: list[int] = []
     sizes: list[int] = []
@@ -44,63 +55,64 @@ def _parse_obj(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if tag == "v":
             parts = rest.split()
             if len(parts) < 3:
-                raise _Garbled(f"line {lineno}: a vertex needs three coordinates: {raw!r}")
+                raise GarbledFile(f"line {lineno}: a vertex needs three coordinates: {raw!r}")
             coords.append(parts[:3])
         elif tag == "f":
             parts = rest.split()
             try:
                 idx = [int(p.split("/", 1)[0]) for p in parts]
             except ValueError:
-                raise _Garbled(f"line {lineno}: bad face indices: {raw!r}") from None
+                raise GarbledFile(f"line {lineno}: bad face indices: {raw!r}") from None
             if 0 in idx:
-                raise _Garbled(f"line {lineno}: face index 0 (OBJ counts from 1): {raw!r}")
+                raise GarbledFile(f"line {lineno}: face index 0 (OBJ counts from 1): {raw!r}")
             nv = len(coords)
             # OBJ indices are 1-based; negative ones count back from the latest vertex
             idx = [i - 1 if i > 0 else nv + i for i in idx]
             if any(i < 0 for i in idx):
-                raise _Garbled(f"line {lineno}: face index before the first vertex: {raw!r}")
+                raise GarbledFile(f"line {lineno}: face index before the first vertex: {raw!r}")
             conn.extend(idx)
             sizes.append(len(idx))
         # vt, vn, l, g, o, s, usemtl, mtllib ... carry no geometry of the surface
     try:
         vertices = np.array(coords, dtype=np.float64).reshape(-1, 3)
     except ValueError as exc:
-        raise _Garbled(f"a vertex coordinate is not a number ({exc})") from None
+        raise GarbledFile(f"a vertex coordinate is not a number ({exc})") from None
     offsets = np.concatenate([[0], np.cumsum(np.asarray(sizes, np.int64))]).astype(np.int64)
     return vertices, np.asarray(conn, np.int64), offsets
 
 
-def _parse_off(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def parse_off(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices, faces and offsets as :func:`parse_obj` gives them, from an OFF text."""
     tokens: list[str] = []
     for raw in text.splitlines():
         line = raw.split("#", 1)[0].strip()
         if line:
             tokens.append(line)
     if not tokens:
-        raise _Garbled("the file is empty")
+        raise GarbledFile("the file is empty")
     header = tokens[0].split()
     kind = header[0]
     if not kind.endswith("OFF"):
-        raise _Garbled(f"not an OFF file (first word {kind!r}, expected 'OFF')")
+        raise GarbledFile(f"not an OFF file (first word {kind!r}, expected 'OFF')")
     if kind not in ("OFF", "COFF", "NOFF", "CNOFF"):
-        raise _Garbled(f"unsupported OFF variant {kind!r}")
+        raise GarbledFile(f"unsupported OFF variant {kind!r}")
     rest = header[1:]
     body = tokens[1:]
     if not rest:
         if not body:
-            raise _Garbled("the vertex and face counts are missing")
+            raise GarbledFile("the vertex and face counts are missing")
         rest = body[0].split()
         body = body[1:]
     try:
         nv, nf = int(rest[0]), int(rest[1])
     except (ValueError, IndexError):
-        raise _Garbled(f"bad counts line {' '.join(rest)!r}") from None
+        raise GarbledFile(f"bad counts line {' '.join(rest)!r}") from None
     if nv < 0 or nf < 0 or len(body) < nv + nf:
-        raise _Garbled(f"the header announces {nv} vertices and {nf} faces, the file is shorter")
+        raise GarbledFile(f"the header announces {nv} vertices and {nf} faces, the file is shorter")
     try:
         vertices = np.array([ln.split()[:3] for ln in body[:nv]], dtype=np.float64).reshape(-1, 3)
     except ValueError:
-        raise _Garbled("a vertex line does not hold three numbers") from None
+        raise GarbledFile("a vertex line does not hold three numbers") from None
     conn: list[int] = []
     sizes: list[int] = []
     for k, ln in enumerate(body[nv : nv + nf]):
@@ -109,9 +121,9 @@ def _parse_off(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             count = int(parts[0])
             idx = [int(p) for p in parts[1 : 1 + count]]
         except (ValueError, IndexError):
-            raise _Garbled(f"face {k}: bad line {ln!r}") from None
+            raise GarbledFile(f"face {k}: bad line {ln!r}") from None
         if len(idx) != count:
-            raise _Garbled(f"face {k}: announces {count} vertices, lists {len(idx)}")
+            raise GarbledFile(f"face {k}: announces {count} vertices, lists {len(idx)}")
         conn.extend(idx)
         sizes.append(count)
     offsets = np.concatenate([[0], np.cumsum(np.asarray(sizes, np.int64))]).astype(np.int64)
@@ -131,7 +143,7 @@ def _read_with_pyvista(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray, np.n
             warnings.simplefilter("ignore")
             mesh = pv.read(str(path))
     except Exception as exc:  # the reader gave up: the file is garbled
-        raise _Garbled(f"unreadable ({exc})") from None
+        raise GarbledFile(f"unreadable ({exc})") from None
     finally:
         vtkObject.SetGlobalWarningDisplay(previous)
     if isinstance(mesh, pv.MultiBlock):
@@ -139,7 +151,7 @@ def _read_with_pyvista(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray, np.n
     if not isinstance(mesh, pv.PolyData):
         mesh = mesh.extract_surface()
     if mesh.n_points == 0:
-        raise _Garbled("unreadable, or it holds no points")
+        raise GarbledFile("unreadable, or it holds no points")
     if mesh.n_strips:
         mesh = mesh.triangulate()
     polys = mesh.GetPolys()
@@ -198,8 +210,8 @@ def load_surface(path) -> TriangleSurface:
             try:
                 text = p.read_text(encoding="utf-8")
             except UnicodeDecodeError:
-                raise _Garbled("not a text file") from None
-            vertices, conn, offsets = (_parse_obj if ext == ".obj" else _parse_off)(text)
+                raise GarbledFile("not a text file") from None
+            vertices, conn, offsets = (parse_obj if ext == ".obj" else parse_off)(text)
         else:
             vertices, conn, offsets = _read_with_pyvista(p)
         if offsets.size <= 1:
@@ -211,7 +223,7 @@ def load_surface(path) -> TriangleSurface:
         except InputError as exc:
             raise InputError(f"{label}: {exc}") from None
         return TriangleSurface(vertices, faces, name=label)
-    except _Garbled as exc:
+    except GarbledFile as exc:
         raise InputError(f"{label}: cannot read the {ext[1:].upper()} file: {exc}") from None
     except OSError as exc:
         raise InputError(f"{label}: cannot read the file: {exc.strerror or exc}") from None

@@ -124,7 +124,7 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
 
 def design_default_weights(design, supports, *, pq: bool):
     """The λ the P+F pipeline takes by default for this design and supports
-    (:func:`solver.funicular.default_weights`): free edges (four corner supports) and a
+    (:func:`solver.funicular.weights.default_weights`): free edges (four corner supports) and a
     supported four-sided boundary get the weights of their boundary-conforming grids."""
     from solver.funicular.routes import corner_patch_sides, supported_patch_sides
     from solver.funicular.weights import default_weights

@@ -1,9 +1,9 @@
-"""What the funicular and PP+90° panels save: the layout of their states, and its checks.
+"""What the funicular and PP+90° modes save: the layout of their states, and its checks.
 
-A panel's ``mode_state()`` (:class:`app.gui.funicular.panel.FunicularPanel`,
-:class:`app.gui.pp90.panel.PP90Panel`) returns a dict of JSON-like values and ``float64`` /
-``int64`` arrays (:func:`app.project.state.mode_state`); the project keeps it in
-``ProjectState.modes[key]`` and :mod:`app.project` saves it.  This module holds no Qt: it
+A mode's ``mode_state()`` (:class:`app.gui.funicular.controller.FunicularController`,
+:class:`app.gui.pp90.controller.PP90Controller`) returns a dict of JSON-like values and
+``float64`` / ``int64`` arrays (:func:`app.project.state.mode_state`); the project keeps it in
+``ProjectState.modes[key]`` and :mod:`app.project.files` saves it.  This module holds no Qt: it
 says which entries a state has and checks a state read from a file, so a damaged one is
 refused with a message naming the entry (``modes.funicular.supports refer to vertex 99, but
 the design has 40 vertices``) before a panel sees it.  Unknown extra entries are kept.
@@ -14,7 +14,9 @@ exactly (a value outside a slider's range would come back clamped).
 Funicular (Section 3)::
 
     design_kind "vault" | "corners" | "cable" | "surface",  nx, ny (grid), lx, ly, rise [m],
-    area_load [kN/m²], n_planes, iterations, pq (P+PQ+F), weights {term: λ},
+    area_load [kN/m²], n_planes, iterations, pq (P+PQ+F), weights {term: λ} (the sliders),
+    user_weights {term: λ} (optional: the terms the designer set, overrides of the route's
+    defaults; a state without it takes the weights that differ from the defaults),
     design    null | {vertices (n, 3), faces (t, 3)}        the funicular design surface
     supports  (k,) int64                                     vertices of the design
     found     null | {forces (e,), loads (n,), area_load, supports (k,)}   form-found FDM
@@ -176,6 +178,8 @@ def _check_funicular(e: _Entries) -> None:
     e.number("iterations", *FUNICULAR_ITERATIONS, integer=True)
     e.flag("pq")
     e.weights()
+    if "user_weights" in e.state:
+        e.weights("user_weights")
     design = e.mesh("design", 3, "design")
     n = 0 if design is None else design[0]
     e.indices("supports", n, "design")

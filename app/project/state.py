@@ -152,7 +152,7 @@ class MeshArrays:
     """A polygon mesh as arrays: vertices ``(n, 3) float64``, faces ``(m, k) int64``.
 
     ``k`` is 3 for the reference surface and 4 for the quad mesh.  ``grid_ij`` ``(n, 2) int64``
-    holds the grid index of every vertex when the mesh came from a grid (solver/mesh.py).
+    holds the grid index of every vertex when the mesh came from a grid (solver/core/mesh.py).
     """
 
     vertices: np.ndarray

@@ -7,7 +7,7 @@
 ``midline_angles``      the angle between the lines joining opposite edge midpoints (Fig. 16),
                         from :mod:`solver.core.angles`;
 ``equilibrium_residual`` the force residual per vertex in the convention of Eq. (11), from
-                        :mod:`solver.forces`;
+                        :mod:`solver.core.equilibrium`;
 ``distance_to_reference`` the distance from each vertex to a triangle mesh.
 """
 

@@ -122,10 +122,6 @@ class _NormalEquations:
     def gradient(self, jv: np.ndarray, r: np.ndarray) -> np.ndarray:
         return np.bincount(self.j_cols, weights=jv * r[self.j_rows], minlength=self.n_cols)
 
-    def apply(self, jv: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """J δ."""
-        return np.bincount(self.j_rows, weights=jv * delta[self.j_cols], minlength=self.n_rows)
-
     def jacobian(self, jv: np.ndarray) -> sp.csr_matrix:
         return sp.csr_matrix((jv, (self.j_rows, self.j_cols)), shape=(self.n_rows, self.n_cols))
 

@@ -141,19 +141,6 @@ class PlaneFamily:
         return cls(normals, normals @ p)
 
     @classmethod
-    def through_points(cls, points, normals) -> PlaneFamily:
-        """Planes with the given normals through the given points (one each)."""
-        pts = np.asarray(points, np.float64).reshape(-1, 3)
-        n = np.asarray(normals, np.float64).reshape(-1, 3)
-        if pts.shape != n.shape:
-            raise InputError(f"{pts.shape[0]} points but {n.shape[0]} normals")
-        norm = np.linalg.norm(n, axis=1, keepdims=True)
-        if (norm < 1e-12).any():
-            raise InputError("a plane normal is zero")
-        n = n / norm
-        return cls(n, np.einsum("ij,ij->i", n, pts))
-
-    @classmethod
     def from_json(cls, data: Any) -> PlaneFamily:
         """Build a family from JSON data, one of
 

@@ -197,11 +197,6 @@ class TriangleSurface:
         self.faces = _readonly(np.ascontiguousarray(remap[f]))
         self._validate()
 
-    @classmethod
-    def from_arrays(cls, vertices, faces, *, name: str = "surface") -> TriangleSurface:
-        """Build and validate a surface from arrays (same as the constructor)."""
-        return cls(vertices, faces, name=name)
-
     def __repr__(self) -> str:
         return (
             f"TriangleSurface(name={self.name!r}, vertices={self.n_vertices}, faces={self.n_faces})"

@@ -110,7 +110,7 @@ def design_forces(
         Given force densities per ``design.edges``; only checked.
     sign : "auto", "compression", "tension" or "free"
         Without given forces: "free" is the minimum-norm least squares of
-        :func:`solver.forces.force_densities`; "compression"/"tension" require one sign
+        :func:`solver.funicular.forces.force_densities`; "compression"/"tension" require one sign
         (refused when impossible); "auto" takes least squares and, when it mixes signs, the
         majority sign if the loads allow it (a masonry vault gets a compression-only, hence
         convex, Airy surface, Section 3.2.3).
@@ -126,7 +126,7 @@ def design_forces(
     ------
     InputError
         When the design cannot be brought into equilibrium (naming the worst vertices, via
-        :func:`solver.forces.require_equilibrium`) or the requested sign is impossible.
+        :func:`solver.funicular.forces.require_equilibrium`) or the requested sign is impossible.
     """
     if sign not in FORCE_SIGNS:
         raise InputError(f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {sign!r}")

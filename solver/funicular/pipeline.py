@@ -22,7 +22,7 @@ P+F remeshing (Section 3.2.3, Fig. 11(c)) of a funicular triangle mesh M (the *d
    (Eq. 4) by s, so Φ' stays a valid stress surface of the same forces divided by s; it only
    makes lengths on Φ' comparable with lengths on M (the remeshing's edge length);
 3. P+PQ remeshing of Φ' along vertical planes — the whole pipeline of Section 2.2.1
-   (:func:`solver.rationalize.rationalize`), giving a PQ mesh Φ₁ whose U-lines lie in vertical
+   (:func:`solver.pq.pipeline.rationalize`), giving a PQ mesh Φ₁ whose U-lines lie in vertical
    planes;
 4. Φ₁ projected vertically onto M: a polyline lies in a vertical plane on M exactly when it
    does on Φ₁, so the projection M₁ is a P-mesh; the forces start from the isotropic angles of

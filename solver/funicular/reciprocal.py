@@ -54,7 +54,7 @@ class Reciprocal:
     vertices : (N, 3) diagram vertices: the first ``n_faces`` belong to the faces of the mesh
         (in order), the rest to exterior regions (only with supports); z = 0 in plan mode.
     edges : (K, 2) dual edges ``(L, R)`` between diagram vertices.
-    halfedge : (K,) the mesh halfedge (see :func:`solver.forces.polygon_halfedges`) each dual
+    halfedge : (K,) the mesh halfedge (see :func:`solver.funicular.forces.polygon_halfedges`) each dual
         edge comes from; its face is the dual edge's L end.
     primal_edge : (K,) the edge (index into the ``edges`` passed in, or into the faces' own
         edges when none were passed) each dual edge crosses; −1 for a face edge missing from
@@ -214,7 +214,7 @@ def reciprocal_diagram(
     faces : (m, k) int array or sequence of index arrays (consistently oriented)
     w : float or (E,) array_like
         Force densities on ``edges``, or on the faces' own edges (sorted pairs, the order of
-        :class:`solver.forces.Halfedges` ``edges``) when ``edges`` is None.
+        :class:`solver.funicular.forces.Halfedges` ``edges``) when ``edges`` is None.
     edges : (E, 2) int array_like, optional
         Face edges missing from it carry no force.
     supports : int indices or (n,) bool mask, optional

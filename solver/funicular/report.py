@@ -29,7 +29,7 @@ class FunicularResult:
     loads : (n,) vertex loads p_i of the area load at the optimised vertices.
     supports : sorted support vertex indices.
     planes, plane_normals, plane_offsets : the plane constraints and their planes n · x = o.
-    optimized : the optimiser's :class:`~solver.optimize.Result`.
+    optimized : the optimiser's :class:`~solver.core.problem.Result`.
     design : the design surface M (None for :func:`pp_pq_f_paraboloid`).
     design_forces : the design's force densities (per ``design.edges``) and their residual.
     airy : the design's Airy surface Φ', fitted to the design.

@@ -1,6 +1,6 @@
 """Remeshing the Airy stress surface for P+F and P+PQ+F: the routes of paper Sec. 3.2.3.
 
-:func:`solver.funicular.iter_pf_remesh` remeshes the Airy surface Φ' of a funicular design and
+:func:`solver.funicular.pipeline.iter_pf_remesh` remeshes the Airy surface Φ' of a funicular design and
 maps the grid back onto the design.  This module holds the ways it remeshes Φ':
 
 - automatic vertical planes (:func:`vertical_plane_choice`): the plan directions scored by the
@@ -138,7 +138,7 @@ def vertical_plane_choice(
     family then cuts a rectangle into ragged strips.  So a plan axis (:func:`plan_axes`) is
     taken when it keeps sin α within 5 % of the best direction's (the one across the plan's
     long side first); otherwise the choice is left to
-    :func:`solver.planes.auto_vertical_family` (returned spec None).  ``info["spacing"]`` is
+    :func:`solver.pq.plane_choice.auto_vertical_family` (returned spec None).  ``info["spacing"]`` is
     the plane spacing, the edge length that gives square quads.
 
     Returns

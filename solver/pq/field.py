@@ -58,7 +58,7 @@ def signed_plane_distances(points, normals, offsets) -> np.ndarray:
 
     Normals and offsets are divided by ``|n_k|``, so the result is ``n_k . x / |n_k| - o_k /
     |n_k|``, the Euclidean signed distance (the convention of
-    :meth:`solver.planes.PlaneFamily.signed_distances`).
+    :meth:`solver.core.planes.PlaneFamily.signed_distances`).
 
     Parameters
     ----------
@@ -94,7 +94,7 @@ def plane_parameter(surface: TriangleSurface, normals, offsets) -> np.ndarray:
     normals : (N, 3) array_like
         Plane normals in family order, ``N >= 2``; consistently oriented along the family.
     offsets : (N,) array_like
-        Plane ``k`` is ``{x : n_k . x = o_k}`` (as in :class:`solver.planes.PlaneFamily`, whose
+        Plane ``k`` is ``{x : n_k . x = o_k}`` (as in :class:`solver.core.planes.PlaneFamily`, whose
         ``normals`` and ``offsets`` can be passed directly).
 
     Returns

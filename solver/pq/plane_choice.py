@@ -88,7 +88,7 @@ def interpolate_vertical(
     n_planes : int
         N, at least the number of distinct picks.
     centroid : (3,) array_like, keyword-only
-        The origin of d (the quality map's :attr:`~solver.quality.QualityMap.centroid`).
+        The origin of d (the quality map's :attr:`~solver.pq.quality.QualityMap.centroid`).
     d_span : (float, float), keyword-only, optional
         The range of d the surface covers in the pick's direction (:func:`surface_d_span`).
         Required for a single pick: N parallel planes with spacing ``(max − min) / N``
@@ -540,7 +540,7 @@ def auto_vertical_family(
     surface : TriangleSurface
     curvature : SurfaceCurvature
     quality_map : QualityMap
-        The map of :func:`solver.quality.quality_map` for this surface.
+        The map of :func:`solver.pq.quality.quality_map` for this surface.
     k : int
         Number of planes K.
     min_alpha_deg : float, keyword-only

@@ -1,0 +1,1 @@
+"""The funicular mode (Section 3): controller, view and panel."""

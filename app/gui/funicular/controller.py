@@ -26,8 +26,7 @@ from typing import Any
 import numpy as np
 from PySide6.QtCore import Signal, Slot
 
-from app.gui.history import StepDebouncer
-from app.gui.modes import ModeController, failure_message
+from app.gui.modes import StateModeController, failure_message
 from app.gui.worker import Failure
 from app.jobs.funicular import (
     OUTCOME_ARRAYS,
@@ -36,7 +35,7 @@ from app.jobs.funicular import (
     design_default_weights,
     form_find_design,
 )
-from app.project.state import WEIGHT_TERMS, mode_state, same_mode_states
+from app.project.state import WEIGHT_TERMS, mode_state
 from solver.core.surface import TriangleSurface
 
 __all__ = ["DEFAULT_PARAMETERS", "FunicularController"]
@@ -57,7 +56,7 @@ DESIGN_PARAMETERS = ("design_kind", "nx", "ny", "lx", "ly", "rise")
 RUN_PARAMETERS = ("n_planes", "iterations")
 
 
-class FunicularController(ModeController):
+class FunicularController(StateModeController):
     """P+F: see the module docstring.
 
     Signals
@@ -83,46 +82,10 @@ class FunicularController(ModeController):
         self.outcome: FunicularOutcome | None = None
         self._run_text = "Run P+F"
         self._framed = False  # the view was framed on the design once
-        self._steps = StepDebouncer(self)
-        self._steps.step.connect(self._on_steps_step)
-        self.runner.item.connect(self._on_runner_item)
-        self.runner.progress.connect(self._on_runner_progress)
-        self.runner.done.connect(self._on_runner_done)
-        self.runner.error.connect(self._on_runner_error)
-        self.runner.stopped.connect(self._on_runner_stopped)
-        self.runner.busyChanged.connect(self._on_runner_busyChanged)
         self._refresh_weights()
         self._initial_state = self.mode_state()
-        self._shown_state: dict | None = None  # the state the project holds for this mode
         self._show_all()
         self.view.set_running(False)
-
-    # ------------------------------------------------------------------- the session
-
-    def project_replaced(self) -> None:
-        self.set_mode_state(self.session.state.modes.get(self.key))
-
-    def restore(self, captured: Any) -> None:
-        state = self.session.state.modes.get(self.key)
-        if not same_mode_states(state, self._shown_state):
-            self.set_mode_state(state)
-
-    def flush_step(self) -> None:
-        self._steps.flush()
-
-    def step_pending(self) -> bool:
-        """A step waits for its burst of edits to end."""
-        return self._steps.pending()
-
-    def _record(self, text: str, *, debounce: bool = False) -> None:
-        self._steps.changed(text, debounce=debounce)
-
-    @Slot(str)
-    def _on_steps_step(self, text: str) -> None:
-        state = self.mode_state()
-        self._shown_state = state
-        self.session.record_mode_state(self.key, state, text)
-        self.stepRecorded.emit(text)
 
     # ------------------------------------------------------------------ the window
 
@@ -444,7 +407,7 @@ class FunicularController(ModeController):
         solved and no step is recorded.
         """
         initial = state is None
-        self._shown_state = None if initial else mode_state(state, "modes.funicular")
+        self._shown(state)
         state = mode_state(self._initial_state if initial else state, "modes.funicular")
         with self._steps.suspended():
             self.runner.invalidate()

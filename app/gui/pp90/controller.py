@@ -24,11 +24,10 @@ from typing import Any
 import numpy as np
 from PySide6.QtCore import Signal, Slot
 
-from app.gui.history import StepDebouncer
-from app.gui.modes import ModeController, failure_message
+from app.gui.modes import StateModeController, failure_message
 from app.gui.worker import Failure
 from app.jobs.pp90 import PP90Job, PP90Outcome
-from app.project.state import WEIGHT_TERMS, mode_state, same_mode_states
+from app.project.state import WEIGHT_TERMS, mode_state
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.problem import Progress
@@ -66,7 +65,7 @@ GROUND_STEPS = 160  # the ground grid a click snaps to, per side
 EDIT_TERMS = ("pp", "orth", "fair")
 
 
-class PP90Controller(ModeController):
+class PP90Controller(StateModeController):
     """PP+90°: see the module docstring.
 
     Signals
@@ -99,48 +98,12 @@ class PP90Controller(ModeController):
         self._framed = False
         self._last_progress: Progress | None = None
         self._iterations = 10
-        self._shown_state: dict | None = None
-        self._steps = StepDebouncer(self)
-        self._steps.step.connect(self._on_steps_step)
-        self.runner.item.connect(self._on_runner_item)
-        self.runner.progress.connect(self._on_runner_progress)
-        self.runner.done.connect(self._on_runner_done)
-        self.runner.error.connect(self._on_runner_error)
-        self.runner.stopped.connect(self._on_runner_stopped)
-        self.runner.busyChanged.connect(self._on_runner_busyChanged)
         self.view.show_curve(self.points)
         self.view.show_parameters(self.parameters, self.options)
         self.view.show_weights(self.weights)
         self.preview()
         self._initial_state = self.mode_state()
         self.view.set_running(False)
-
-    # ------------------------------------------------------------------- the session
-
-    def project_replaced(self) -> None:
-        self.set_mode_state(self.session.state.modes.get(self.key))
-
-    def restore(self, captured: Any) -> None:
-        state = self.session.state.modes.get(self.key)
-        if not same_mode_states(state, self._shown_state):
-            self.set_mode_state(state)
-
-    def flush_step(self) -> None:
-        self._steps.flush()
-
-    def step_pending(self) -> bool:
-        """A step waits for its burst of edits to end."""
-        return self._steps.pending()
-
-    def _record(self, text: str, *, debounce: bool = False) -> None:
-        self._steps.changed(text, debounce=debounce)
-
-    @Slot(str)
-    def _on_steps_step(self, text: str) -> None:
-        state = self.mode_state()
-        self._shown_state = state
-        self.session.record_mode_state(self.key, state, text)
-        self.stepRecorded.emit(text)
 
     # ------------------------------------------------------------------ the window
 
@@ -501,7 +464,7 @@ class PP90Controller(ModeController):
         An edit in progress is dropped, nothing is solved and no step is recorded.
         """
         initial = state is None
-        self._shown_state = None if initial else mode_state(state, "modes.pp90")
+        self._shown(state)
         state = mode_state(self._initial_state if initial else state, "modes.pp90")
         with self._steps.suspended():
             self.runner.invalidate()

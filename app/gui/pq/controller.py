@@ -142,12 +142,6 @@ class PQController(PQEdits, ModeController):
         self._last_progress: Progress | None = None
         self._iterations = 10
         self._analysis_failed = False
-        self.runner.item.connect(self._on_runner_item)
-        self.runner.progress.connect(self._on_runner_progress)
-        self.runner.done.connect(self._on_runner_done)
-        self.runner.error.connect(self._on_runner_error)
-        self.runner.stopped.connect(self._on_runner_stopped)
-        self.runner.busyChanged.connect(self._on_runner_busyChanged)
 
     @property
     def state(self):

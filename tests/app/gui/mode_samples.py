@@ -1,4 +1,4 @@
-"""Panel mode states of the layout of app/mode_states.py, made without Qt (for the file and
+"""Panel mode states of the layout of app/project/mode_states.py, made without Qt (for the file and
 controller tests; the GUI tests take theirs from the panels themselves)."""
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def session(qtbot, window):
 
 
 def _pp90_like_state(k: int) -> dict:
-    """A PP+90° state (app/mode_states.py's layout) with ``k`` fixed vertices."""
+    """A PP+90° state (app/project/mode_states.py's layout) with ``k`` fixed vertices."""
     state = pp90_state(np.random.default_rng(k), fixed=range(k))
     state["note"] = f"{k} fixed"  # an entry the check does not know is kept
     return state

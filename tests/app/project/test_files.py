@@ -618,6 +618,11 @@ def damaged_mode_cases(good: Path, tmp: Path):
         "modes.funicular.design_kind must be one of",
     )
     yield (
+        "a designer's weight below zero",
+        with_modes("user", edit("funicular", user_weights={"fair": -1.0})),
+        "modes.funicular.user_weights.fair must be ≥ 0",
+    )
+    yield (
         "bad reference",
         with_modes("ref", edit("pp90", fixed={"$array": 3})),
         'modes.pp90.fixed must be {"$array": name}',

@@ -3,7 +3,7 @@
     xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python -m tests.app.scene.make_reference
 
 The scene is built from closed forms only (no solver run), with the layer functions of
-:mod:`app.scene_gui` that the window uses: the hyperbolic paraboloid z = (x² − y²) / c as
+:mod:`app.scene.layers` that the window uses: the hyperbolic paraboloid z = (x² − y²) / c as
 the reference surface coloured by its Gaussian curvature K = −4 c² / (c² + 4x² + 4y²)²,
 three vertical planes and their sections, a quad grid of the same surface lifted by a bump
 (so its faces are not planar) coloured by δ_f, its U-lines as polylines and two fixed

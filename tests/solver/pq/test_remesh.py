@@ -1,7 +1,5 @@
 """Field-aligned remeshing into a grid whose U-lines lie in the planes (paper Section 2.2.1)."""
 
-import time
-
 import numpy as np
 import pytest
 
@@ -349,25 +347,6 @@ def test_remesh_rejects_bad_options():
     field_far = conjugate_field(surface, translational_curvature(surface), phi_far)
     with pytest.raises(InputError, match="no plane"):
         remesh(surface, field_far, phi_far, planes=far)
-
-
-def test_timing_20k_triangles():
-    surface = grid_surface(translational, 101, seed=11)
-    assert surface.n_faces == 20000
-    curvature = translational_curvature(surface)
-    planes = vertical_family(90.0, -np.linspace(-1.9, 1.9, 39))
-    start = time.perf_counter()
-    phi = plane_parameter(surface, *planes)
-    field = conjugate_field(surface, curvature, phi)
-    result = remesh(surface, field, phi, planes=planes, edge_length=0.1)
-    seconds = time.perf_counter() - start
-    s = result.stats
-    print(
-        f"\nremesh of {surface.n_faces} triangles: {seconds:.3f} s "
-        f"({s.n_faces} quads, delta_f max {s.planarity_max:.2e} mean {s.planarity_mean:.2e}, "
-        f"U edges {s.u_edges}, V edges {s.v_edges})"
-    )
-    assert s.n_faces > 1000
 
 
 def test_default_edge_length_is_the_plane_spacing_on_the_surface():
