@@ -407,6 +407,9 @@ class MainWindow(QMainWindow, SessionView):
 
     @Slot(str, int)
     def _on_panel_statusMessage(self, message: str, timeout: int) -> None:  # noqa: N802
+        shown = self.hosts.get(self._current)
+        if shown is not None and self.sender() is not shown.view:
+            return  # a mode in the background (P+PQ's analysis) does not speak over this one
         self.statusBar().showMessage(message, timeout)
 
     @Slot(str, str)

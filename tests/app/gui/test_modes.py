@@ -750,3 +750,30 @@ def test_file_export_in_the_funicular_and_pp90_modes_writes_their_results(qtbot,
     assert {f["name"] for f in families} == {"U", "V"}
     for fam in families:  # a Wunderlich surface: both families planar (Eqs. 5-6)
         assert max(p["delta_P"] for p in fam["polylines"]) < 1e-9
+
+
+def test_pp90_edit_shows_progress_and_stop_ends_it(qtbot, window):
+    """The edit runs as a generator: its progress bar moves, Stop ends it between iterations."""
+    window.set_mode("pp90")
+    host = window.mode("pp90")
+    ctl, panel = host.controller, host.view
+    ctl.fix_bottom()
+    v = ctl.mesh.vertices.copy()
+    top = int(np.argmax(v[:, 2]))
+    ctl.toggle_handle(top)
+    ctl.handles[top] = v[top] + np.array([0.0, 0.0, 1.0])
+    panel.iter_box.setValue(100)
+    seen = []
+    ctl.runner.progress.connect(lambda kind, item: seen.append(item.iteration))
+    panel.run_button.click()
+    qtbot.waitUntil(lambda: len(seen) >= 1, timeout=TIMEOUT)
+    assert panel.stop_button.isEnabled() and not panel.run_button.isEnabled()
+    assert panel.progress.maximum() == 100 and panel.progress.value() >= 1
+    assert window.stop_action.isEnabled()
+    with qtbot.waitSignal(ctl.runner.stopped, timeout=TIMEOUT):
+        panel.stop_button.click()
+    qtbot.waitUntil(lambda: not ctl.runner.is_busy(), timeout=TIMEOUT)
+    assert panel.run_button.isEnabled() and not panel.stop_button.isEnabled()
+    assert max(seen) < 100 and ctl.report is None
+    assert "Stopped after iteration" in window.statusBar().currentMessage()
+    assert window.session.undo_stack.undoText() == "Run the edit"
