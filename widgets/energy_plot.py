@@ -33,6 +33,7 @@ PALETTE = (
 )
 
 MAX_DECADES = 12  # the y axis spans at most this many powers of ten
+PHASE_COLOR = "#7c3aed"  # the constraint phase: its shade and dashed line
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
@@ -86,6 +87,7 @@ class EnergyPlot(QWidget):
         self._iterations: list[float] = []
         self._series: dict[str, list[float]] = {}
         self._target: float | None = 1e-3
+        self._phase_start: float | None = None
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
         self.setToolTip("Energy of each term of Eq. (16) per iteration (log scale)")
 
@@ -107,10 +109,23 @@ class EnergyPlot(QWidget):
         self.update()
 
     def clear(self) -> None:
-        """Forget all iterations (a new run)."""
+        """Forget all iterations and the phase mark (a new run)."""
         self._iterations.clear()
         self._series.clear()
+        self._phase_start = None
         self.update()
+
+    def mark_phase(self, iteration: float | None) -> None:
+        """Mark where the constraint phase starts (after ``iteration``); None removes it.
+
+        The iterations after it are shaded and a dashed line with the label "constraints"
+        separates them from the weighted ones.
+        """
+        self._phase_start = None if iteration is None else float(iteration)
+        self.update()
+
+    def phase_start(self) -> float | None:
+        return self._phase_start
 
     def history(self) -> dict[str, np.ndarray]:
         """``{term: energies (n,)}`` with NaN where a term was not reported, plus ``"iteration"``."""
@@ -281,6 +296,17 @@ class EnergyPlot(QWidget):
                 else f"target {self._target:g}"
             )
             painter.drawText(QPointF(rect.left() + 6, y - 3), label)
+        if self._phase_start is not None and x_lo <= self._phase_start <= x_hi:
+            px = to_pixel(self._phase_start, 10.0**lo).x()
+            shade = QColor(PHASE_COLOR)
+            shade.setAlpha(40)
+            painter.fillRect(QRectF(px, rect.top(), rect.right() - px, rect.height()), shade)
+            painter.setPen(QPen(QColor(PHASE_COLOR), 1.0, Qt.PenStyle.DashLine))
+            painter.drawLine(QPointF(px, rect.top()), QPointF(px, rect.bottom()))
+            label = "constraints"
+            width = fm.horizontalAdvance(label)
+            lx = px + 4 if px + 4 + width <= rect.right() else px - 4 - width
+            painter.drawText(QPointF(lx, rect.top() + fm.ascent() + 2), label)
         xs = self._iterations
         for key, series in self._series.items():
             color = self.color_of(key)

@@ -275,12 +275,15 @@ class WeightSliders(QWidget):
         self.iterations_box = QSpinBox()
         self.iterations_box.setObjectName("iterations")
         self.iterations_box.setRange(1, 1000)
-        self.iterations_box.setValue(10)
+        self.iterations_box.setValue(100)
         self.iterations_box.setKeyboardTracking(False)
         self.iterations_box.setAlignment(
             Qt.AlignmentFlag.AlignRight | Qt.AlignmentFlag.AlignVCenter
         )
-        self.iterations_box.setToolTip("Levenberg–Marquardt iterations per run (Table 2 uses 10)")
+        self.iterations_box.setToolTip(
+            "Cap on the weighted Levenberg–Marquardt iterations: a run stops when its objective "
+            "has stopped falling and the constraint phase has met the tolerance"
+        )
         self.damping_box = LogSpinBox(minimum=1e-12, maximum=1e3)
         self.damping_box.setObjectName("damping")
         self.damping_box.setValue(1e-6)

@@ -6,7 +6,7 @@ import argparse
 
 from solver.core.errors import InputError
 
-__all__ = ["Parser", "weights_arg"]
+__all__ = ["Parser", "add_convergence_args", "convergence_options", "weights_arg"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -31,3 +31,44 @@ def weights_arg(text: str) -> dict[str, float]:
                 f"{key.strip()!r} needs a number, got {val!r}"
             ) from None
     return out
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def add_convergence_args(p, *, iterations: int = 100) -> None:
+    """``--iterations`` (a cap), ``--tolerance`` and ``--penalty-only``: how a run stops."""
+    p.add_argument(
+        "--iterations",
+        type=int,
+        default=iterations,
+        help=f"cap on the weighted iterations; a run stops when it converges (default {iterations})",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=_positive,
+        default=1e-6,
+        help="what the constraints must reach: delta_f, delta_P, equilibrium over the mean "
+        "load, diagonal difference over the mean diagonal (default 1e-6)",
+    )
+    p.add_argument(
+        "--penalty-only",
+        action="store_true",
+        help="no constraint phase: stop at the balance of the weighted energy",
+    )
+
+
+def convergence_options(args) -> dict:
+    """The :class:`~solver.core.problem.SolveOptions` fields those arguments set."""
+    return {
+        "iterations": args.iterations,
+        "tolerance": args.tolerance,
+        "exact": not args.penalty_only,
+    }

@@ -61,6 +61,11 @@ PIPELINE_CASES = {
         101,
         "conjugate field and field-aligned remesh of a 20,000-triangle surface, 39 planes",
     ),
+    "exact6k": (
+        101,
+        "rationalize a 20,000-triangle roof into ~6,100 vertices (Fig. 22 size), --auto 90, "
+        "with and without the constraint phase",
+    ),
     "rationalize100k": (
         225,
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
@@ -144,6 +149,8 @@ def run_pipeline_case(name: str) -> dict:
         out["seconds"] = float(np.median(ts))
         out["V"] = int(result.mesh.n_vertices)
         out["delta_f_max"] = float(result.stats.planarity_max)
+    elif name == "exact6k":
+        out.update(_exact_case(surf))
     else:
         from app.cli.rationalize import run_rationalize
         from app.io.surfaces import save_surface
@@ -161,13 +168,63 @@ def run_pipeline_case(name: str) -> dict:
     return out
 
 
+def _exact_case(surf, repeats: int = 3) -> dict:
+    """The whole P+PQ pipeline with the constraint phase and without (penalty only), medians
+    of ``repeats`` runs each, alternating; the phase's share is their ratio."""
+    from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
+
+    runs: dict[bool, list] = {False: [], True: []}
+    for _ in range(repeats):
+        for exact in (False, True):
+            opts = RationalizeOptions(planes=PlaneSpec(auto=90), edge_length=0.45, exact=exact)
+            t = time.perf_counter()
+            res = rationalize(surf, opts)
+            runs[exact].append((time.perf_counter() - t, res))
+    out: dict = {}
+    for exact, key in ((False, "penalty"), (True, "exact")):
+        ts = [t for t, _ in runs[exact]]
+        res = runs[exact][-1][1]
+        opt = res.optimized
+        out[key] = {
+            "seconds": float(np.median(ts)),
+            "optimize_seconds": float(
+                np.median([r.report["seconds"]["optimize"] for _, r in runs[exact]])
+            ),
+            "weighted_iterations": int(opt.iterations - opt.phase_iterations),
+            "constraint_iterations": int(opt.phase_iterations),
+            "status": opt.status,
+            "delta_f_max": float(res.report["delta_f_max"]),
+            "delta_P_max": float(res.report["delta_P_constrained_max"]),
+        }
+    out["V"] = int(runs[True][-1][1].report["V"])
+    out["seconds"] = out["exact"]["seconds"]
+    out["overhead"] = out["exact"]["seconds"] / out["penalty"]["seconds"] - 1.0
+    return out
+
+
+def _converge(prob) -> dict:
+    """The problem solved to convergence with the defaults: iterations per phase, status."""
+    from solver.core.optimize import solve
+
+    t = time.perf_counter()
+    res = solve(prob)
+    return {
+        "weighted_iterations": int(res.iterations - res.phase_iterations),
+        "constraint_iterations": int(res.phase_iterations),
+        "status": res.status,
+        "worst": None if res.worst is None else float(res.worst["max"]),
+        "seconds": time.perf_counter() - t,
+    }
+
+
 def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
     from solver.core.optimize import iter_solve
     from solver.core.stages import drain
 
     prob = build_problem(name)
     t0 = time.perf_counter()
-    gen = iter_solve(prob, iterations=iterations, tolerance=0.0)
+    # a fixed number of weighted iterations: the time per iteration, not to convergence
+    gen = iter_solve(prob, iterations=iterations, decrease=0.0, exact=False)
     times: list[float] = []
     res = drain(gen, lambda p: times.append(p.seconds))
     total = time.perf_counter() - t0
@@ -183,6 +240,7 @@ def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
         "setup_sec": total - float(np.sum(times)),
         "backend": res.backend,
     }
+    out["converge"] = _converge(prob)
     if baseline:
         out["baseline_sec_per_iter"] = _baseline(prob)
         if out["sec_per_iter"]:
@@ -277,6 +335,16 @@ def _print_row(r: dict) -> None:
             f"{', economy rendering' if r['economy'] else ''})"
         )
         return
+    if "overhead" in r:
+        a, b = r["penalty"], r["exact"]
+        print(
+            f"{r['name']:>8}: V={r['V']}: {a['seconds']:.2f} s penalty only ({a['weighted_iterations']} "
+            f"iterations, delta_f {a['delta_f_max']:.1e}), {b['seconds']:.2f} s with the constraint "
+            f"phase ({b['weighted_iterations']} + {b['constraint_iterations']} iterations, delta_f "
+            f"{b['delta_f_max']:.1e}, {b['status']}): {100 * r['overhead']:+.0f} %  "
+            f"(medians; target <= +30 %)"
+        )
+        return
     if "triangles" in r:
         extra = f", V={r['V']}, delta_f max {r['delta_f_max']:.1e}" if "V" in r else ""
         print(
@@ -287,6 +355,12 @@ def _print_row(r: dict) -> None:
     extra = ""
     if "baseline_sec_per_iter" in r:
         extra = f"  baseline {r['baseline_sec_per_iter']:.3f} s ({r['speedup_vs_baseline']:.0f}x)"
+    c = r.get("converge")
+    if c:
+        extra += (
+            f"  converges in {c['weighted_iterations']} + {c['constraint_iterations']} "
+            f"iterations ({c['status']}, {c['seconds']:.1f} s)"
+        )
     print(
         f"{r['name']:>8}: V={r['V']:6d} F={r['F']:6d} vars={r['vars']:6d} cons={r['constraints']:6d}  "
         f"{r['sec_per_iter']:.4f} s/iter (median of {r['iterations']}, {r['backend']})  "

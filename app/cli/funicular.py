@@ -35,8 +35,9 @@ Otherwise K vertical planes follow a principal axis of the plan when it keeps th
 angle on the Airy surface within 5 % (in sin α) of the best direction's — on a supported
 four-sided plan (a vault on a rectangle) as a boundary-conforming grid whose boundary rows are
 the supported sides — and the edge length, unless given, is the plane spacing (square quads).
-The optimiser runs passes of ``--iterations`` until the targets are met or
-``--max-iterations`` (default 10 × ``--iterations``) are used; the report says how many.
+The optimiser runs passes, each ending with the constraint phase that drives equilibrium, δ_P
+(and δ_f) to ``--tolerance``; more passes run while the result has not converged and they still
+gain, up to ``--max-iterations`` (default 3 × ``--iterations``); the report says how many.
 Given planes on a shell with free edges give a staircase boundary that cannot be balanced; the
 report's ``notes`` explain it.
 
@@ -54,7 +55,7 @@ import time
 
 import numpy as np
 
-from app.cli.args import weights_arg
+from app.cli.args import add_convergence_args, convergence_options, weights_arg
 from app.io.forces_files import read_forces_file, read_supports_file, write_lines_obj
 from app.io.results import forces_document
 from solver import __version__
@@ -138,18 +139,12 @@ def add_funicular(sub) -> None:
         default={},
         help="e.g. pp=1,static=5,fair=0.1,prox=0.2,prox_tan=0.3",
     )
-    p.add_argument(
-        "--iterations",
-        type=int,
-        default=20,
-        help="optimiser iterations of the quad mesh per pass (default 20); more passes run "
-        "while the targets are not met, up to --max-iterations",
-    )
+    add_convergence_args(p)
     p.add_argument(
         "--max-iterations",
         type=int,
         default=None,
-        help="largest number of optimiser iterations in all (default 10 x --iterations)",
+        help="largest number of weighted iterations in all passes (default 3 x --iterations)",
     )
     p.add_argument(
         "--airy-iterations",
@@ -176,7 +171,9 @@ def run_funicular(
     force_sign="auto",
     free_supports=False,
     weights=None,
-    iterations=20,
+    iterations=100,
+    tolerance=1e-6,
+    exact=True,
     airy_iterations=10,
     max_iterations=None,
     quiet=False,
@@ -217,6 +214,8 @@ def run_funicular(
         edge_length=edge_length,
         pq=pq,
         iterations=iterations,
+        tolerance=tolerance,
+        exact=exact,
         airy_iterations=airy_iterations,
         weight_overrides=weights or None,
         max_iterations=max_iterations,
@@ -305,6 +304,8 @@ def run_funicular(
         }
     )
     write_json(out / "report.json", report)
+    if not report["converged"]:
+        print(f"planarlines: warning: {report['message']}", file=sys.stderr)
     for name, ok in targets.items():
         if not ok:
             print(
@@ -341,7 +342,7 @@ def cmd_funicular(args) -> int:
         force_sign=args.force_sign,
         free_supports=args.free_supports,
         weights=args.weights,
-        iterations=args.iterations,
+        **convergence_options(args),
         airy_iterations=args.airy_iterations,
         max_iterations=args.max_iterations,
     )

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 
-from app.cli.args import weights_arg
+from app.cli.args import add_convergence_args, convergence_options, weights_arg
 from solver import __version__
 from solver.core.errors import SolverError
 
@@ -44,7 +45,7 @@ def add_optimize(sub) -> None:
         default={},
         help="term weights, e.g. pp=1,pq=1,fair=0.1,prox_tan=0.3",
     )
-    p.add_argument("--iterations", type=int, default=10)
+    add_convergence_args(p)
     p.add_argument("--damping", type=float, default=1e-6)
 
 
@@ -89,7 +90,7 @@ def cmd_optimize(args) -> int:
         mesh, weights=Weights.from_dict(weights), planes=planes, reference=reference, fixed=fixed
     )
     t0 = time.perf_counter()
-    res = solve(problem, iterations=args.iterations, damping=args.damping)
+    res = solve(problem, damping=args.damping, **convergence_options(args))
     seconds = time.perf_counter() - t0
     if res.status == "diverged":
         raise SolverError(res.message)
@@ -113,11 +114,9 @@ def cmd_optimize(args) -> int:
         "V": mesh.n_vertices,
         "F": mesh.n_faces,
         "variables": res.n_variables,
-        "constraints": res.n_constraints,
+        "residuals": res.n_constraints,
         "weights": Weights.from_dict(weights).as_dict(),
-        "iterations": res.iterations,
-        "status": res.status,
-        "message": res.message,
+        **res.summary(),
         "backend": res.backend,
         "seconds": seconds,
         "energies": res.energies,
@@ -137,5 +136,7 @@ def cmd_optimize(args) -> int:
         report["distance_mean_over_diagonal"] = float(d.mean() / diag)
         report["distance_max_over_diagonal"] = float(d.max() / diag)
     write_json(out / "report.json", report)
+    if not res.converged:
+        print(f"planarlines: warning: {res.message}", file=sys.stderr)
     print(f"optimize: {res.message}; delta_f max {report['delta_f_max']:.2e}; results in {out}/")
     return 0

@@ -42,7 +42,10 @@ per V plane, on the lines U_0 ∩ V_j; ``first_v`` (optional) guesses the first 
       "soft_orthogonality": false,         λ3 = 0.1 instead of 1 (Fig. 18(e))
       "piecewise": {"family": "U", "pieces": 2},   Fig. 20(e)
       "weights": {"fair": 0.05},           overrides of λ (pp, orth, fair, handle)
-      "iterations": 10
+      "iterations": 100,                   cap on the weighted iterations (the edit stops
+                                           when it converges)
+      "tolerance": 1e-6                    what δ_P and the diagonal difference over the
+                                           mean diagonal must reach (the constraint phase)
     }
 
 A handle names its vertex by ``"vertex"`` (index in mesh.obj) or ``"grid"``: ``[a, b]`` for
@@ -82,6 +85,7 @@ _OUTPUTS = ("mesh.obj", "polylines.json", "splines.json", "report.json")
 # ---------------------------------------------------------------------------------- editing
 def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[Any, dict]:
     """Run :func:`solver.pp90.edit.edit_pp90` with the edits; returns (PP90Result, report part)."""
+    from solver.core.problem import SolveOptions
     from solver.pp90.edit import bottom_boundary, edit_pp90
 
     label = edits["_label"]
@@ -136,6 +140,7 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
             piecewise=edits["piecewise"],
             weights=edits["weights"],
             iterations=edits["iterations"],
+            options=SolveOptions(tolerance=float(edits["tolerance"])),
         )
     except InputError as exc:
         raise InputError(f"{label}: {exc}") from None
@@ -148,9 +153,7 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
         "soft_orthogonality": edits["soft_orthogonality"],
         "piecewise": edits["piecewise"],
         "weights": res.weights.as_dict(),
-        "iterations": res.solve.iterations,
-        "status": res.solve.status,
-        "message": res.solve.message,
+        **res.solve.summary(),
         "energies": res.solve.energies,
         "handles": [
             {
@@ -226,6 +229,8 @@ def _finish(
     body["seconds"] = time.perf_counter() - t0
     report = _write_outputs(out, command, mesh, planes, normals, offsets, network, body, quality)
     met = quality.meets_targets()
+    if edit_res is not None and not edit_res.solve.converged:
+        print(f"planarlines: warning: the edit {edit_res.solve.message}", file=sys.stderr)
     if edit_res is not None and not all(met.values()):
         missed = ", ".join(k for k, ok in met.items() if not ok)
         print(
@@ -386,7 +391,7 @@ def cmd_wunderlich(args) -> int:
 def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
     """The ``propagate`` command as a function; returns the report (see the module docstring)."""
     from app.io.results import prepare_out_dir, write_json
-    from solver.pp90.edit import planes_from_families
+    from solver.pp90.edit import planes_from_families, project_pp90
     from solver.pp90.propagation import propagate
 
     t0 = time.perf_counter()
@@ -453,7 +458,16 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
         mesh = edit_res.mesh
         planes, normals, offsets = edit_res.planes, edit_res.plane_normals, edit_res.plane_offsets
     else:
+        # the propagation meets the constraints by construction, up to where a vertex had to
+        # be projected onto its line: measure them, and run the constraint phase if need be
         planes, normals, offsets = planes_from_families(mesh, up, vp)
+        check = project_pp90(mesh, planes, normals, offsets, fixed=given)
+        body["constraints"] = check.summary()
+        if check.phase_iterations:
+            mesh = check.mesh
+            normals, offsets = check.plane_normals, check.plane_offsets
+        if not check.converged:
+            print(f"planarlines: warning: {check.message}", file=sys.stderr)
     body["status"] = "ok"
     return _finish(out, "propagate", mesh, planes, normals, offsets, body, edit_res, t0)
 

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from app.cli.args import weights_arg
+from app.cli.args import add_convergence_args, convergence_options, weights_arg
 from app.io.planes_file import load_planes_file
 from solver import __version__
 from solver.core.errors import InputError
@@ -43,7 +43,7 @@ def add_rationalize(sub) -> None:
         help="let the planes tilt while optimising",
     )
     p.set_defaults(plane_mode="vertical")
-    p.add_argument("--iterations", type=int, default=10)
+    add_convergence_args(p)
     p.add_argument("--out", required=True, help="folder for the results")
 
 
@@ -57,7 +57,9 @@ def run_rationalize(
     edge_length=None,
     weights=None,
     plane_mode="vertical",
-    iterations=10,
+    iterations=100,
+    tolerance=1e-6,
+    exact=True,
     screenshot=False,
     quiet=False,
 ) -> dict:
@@ -88,6 +90,8 @@ def run_rationalize(
         weights=Weights.from_dict(w),
         plane_mode=plane_mode,
         iterations=iterations,
+        tolerance=tolerance,
+        exact=exact,
     )
 
     def show(item) -> None:
@@ -165,6 +169,8 @@ def run_rationalize(
         report["seconds"]["screenshot"] = time.perf_counter() - t
     report["seconds_total"] = time.perf_counter() - t0
     write_json(out / "report.json", report)
+    if not report["converged"]:
+        print(f"planarlines: warning: {report['message']}", file=sys.stderr)
     if not report["meets_tolerances"]:
         print(
             "planarlines: warning: the result misses a target (delta_f, delta_P < 1e-3, mean distance < 0.5 % "
@@ -175,7 +181,8 @@ def run_rationalize(
         print(
             f"rationalize: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_f max {report['delta_f_max']:.1e}, "
             f"delta_P max {report['delta_P_constrained_max']:.1e}, mean distance "
-            f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; results in {out}/"
+            f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; "
+            f"{report['status']} after {report['iterations']} iterations; results in {out}/"
         )
     return report
 
@@ -190,7 +197,7 @@ def cmd_rationalize(args) -> int:
         edge_length=args.edge_length,
         weights=args.weights,
         plane_mode=args.plane_mode,
-        iterations=args.iterations,
+        **convergence_options(args),
     )
     return 0
 

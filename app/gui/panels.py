@@ -2,11 +2,13 @@
 
 A panel lists the docks it wants as :class:`DockSpec` s (the window makes the dock widgets);
 the energy plots draw :func:`shown_energies`; :func:`hide_solver_options` keeps only the λ of
-a weight-slider block for a mode with options of its own.
+a weight-slider block for a mode with options of its own; :func:`convergence_text` says how a
+run ended, :func:`progress_format` what the progress bar shows in each phase.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +17,15 @@ from PySide6.QtWidgets import QGroupBox, QWidget
 
 from widgets.weights import WeightSliders
 
-__all__ = ["ENERGY_FLOOR", "DockSpec", "format_exponent", "hide_solver_options", "shown_energies"]
+__all__ = [
+    "ENERGY_FLOOR",
+    "DockSpec",
+    "convergence_text",
+    "format_exponent",
+    "hide_solver_options",
+    "progress_format",
+    "shown_energies",
+]
 
 ENERGY_FLOOR = 1e-10  # energies below are drawn here: "zero" to plotting precision
 
@@ -46,3 +56,44 @@ def hide_solver_options(sliders: WeightSliders) -> None:
     for box in sliders.findChildren(QGroupBox):
         if not box.title().startswith("Weights"):
             box.hide()
+
+
+STATUS_WORDS = {
+    "converged": "converged",
+    "stalled": "stalled",
+    "max_iterations": "stopped at the iteration cap",
+    "cancelled": "stopped",
+    "diverged": "diverged",
+}
+MEASURE_NAMES = {
+    "delta_f": "δ_f",
+    "delta_P": "δ_P",
+    "equilibrium": "equilibrium",
+    "diagonals": "diagonal difference",
+}
+
+
+def convergence_text(report: Mapping) -> str:
+    """How a run ended, for a result panel: its status and iterations (those of the constraint
+    phase), and for a run that did not converge the worst constraint and where it is."""
+    status = str(report.get("status", ""))
+    text = STATUS_WORDS.get(status, status)
+    iterations = int(report.get("iterations", 0))
+    phase = int(report.get("constraint_phase_iterations", 0))
+    text += f", {iterations} iterations" + (f" ({phase} in the constraint phase)" if phase else "")
+    worst = report.get("worst_constraint")
+    if status not in ("converged", "cancelled") and worst:
+        where = next((k for k in ("face", "plane", "vertex") if k in worst), None)
+        name = MEASURE_NAMES.get(worst.get("measure", ""), worst.get("measure", ""))
+        text += f"; worst {name} {format_exponent(float(worst['max']))}"
+        if where is not None:
+            text += f" at {where} {worst[where]}"
+    return text
+
+
+def progress_format(phase: str) -> str:
+    """The progress bar's text: the weighted iterations run up to a cap, the constraint phase
+    until the tolerance holds."""
+    if phase == "constraints":
+        return "constraint phase, iteration %v"
+    return "iteration %v (at most %m)"

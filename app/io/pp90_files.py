@@ -23,6 +23,7 @@ EDIT_KEYS = (
     "piecewise",
     "weights",
     "iterations",
+    "tolerance",
 )
 FIX_BOUNDARY = ("given", "bottom", "all", "none")
 
@@ -104,7 +105,8 @@ def load_edits(path, *, default_horizontal: str | None) -> dict[str, Any]:
         "soft_orthogonality": doc.get("soft_orthogonality", False),
         "piecewise": doc.get("piecewise"),
         "weights": doc.get("weights", {}),
-        "iterations": doc.get("iterations", 10),
+        "iterations": doc.get("iterations", 100),
+        "tolerance": doc.get("tolerance", 1e-6),
     }
     if out["fix_boundary"] is None:
         out["fix_boundary"] = "none"
@@ -129,6 +131,13 @@ def load_edits(path, *, default_horizontal: str | None) -> dict[str, Any]:
     it = out["iterations"]
     if not isinstance(it, int) or isinstance(it, bool) or it < 1:
         raise InputError(f"{label}: 'iterations' must be a whole number >= 1, got {it!r}")
+    tol = out["tolerance"]
+    if (
+        not isinstance(tol, (int, float))
+        or isinstance(tol, bool)
+        or not (np.isfinite(tol) and tol > 0)
+    ):
+        raise InputError(f"{label}: 'tolerance' must be a positive number, got {tol!r}")
     pw = out["piecewise"]
     if pw is not None and not (isinstance(pw, dict) and set(pw) == {"family", "pieces"}):
         raise InputError(f'{label}: \'piecewise\' must be {{"family": "U" or "V", "pieces": K}}')

@@ -40,7 +40,8 @@ class PP90Job:
     ground_boundary: bool = False
     soft_orthogonality: bool = False
     weights: dict = field(default_factory=dict)
-    iterations: int = 10
+    iterations: int = 100
+    tolerance: float = 1e-6  # looser while a handle is dragged (the window's live edits)
 
     def __call__(self) -> Generator[Any, None, PP90Outcome]:
         return pp90_job(self)
@@ -48,6 +49,7 @@ class PP90Job:
 
 def pp90_job(job: PP90Job) -> Generator[Any, None, PP90Outcome]:
     """Edit under PP + E_orth + fairness (Section 4.2), yielding the edit's stage and progress."""
+    from solver.core.problem import SolveOptions
     from solver.pp90.edit import iter_edit_pp90
 
     res = yield from iter_edit_pp90(
@@ -59,10 +61,11 @@ def pp90_job(job: PP90Job) -> Generator[Any, None, PP90Outcome]:
         soft_orthogonality=job.soft_orthogonality,
         weights=job.weights or None,
         iterations=int(job.iterations),
+        options=SolveOptions(tolerance=float(job.tolerance)),
     )
     return PP90Outcome(
         vertices=np.asarray(res.vertices, np.float64).copy(),
-        report=res.report.as_dict(),
+        report={**res.report.as_dict(), **res.solve.summary()},
         history=tuple(dict(h) for h in res.solve.history),
         warnings=tuple(res.warnings),
     )

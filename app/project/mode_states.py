@@ -64,12 +64,12 @@ GRID_RANGE = (2, 60)  # nx, ny
 FUNICULAR_LENGTH_RANGE = (0.5, 200.0)  # lx, ly, rise [m]
 LOAD_RANGE = (0.1, 10.0)  # the area load slider [kN/m²], logarithmic
 FUNICULAR_PLANES = (3, 60)
-FUNICULAR_ITERATIONS = (1, 200)
+FUNICULAR_ITERATIONS = (1, 500)
 
 ORIGIN_RANGE = (-20.0, 20.0)  # each coordinate of the origin of zeta -> sqrt(zeta)
 A_RANGE = (-1.0, 2.0)  # a0 and a1 of Eq. (6)
 PP90_SAMPLES = (3, 80)  # m, n
-PP90_ITERATIONS = (1, 100)
+PP90_ITERATIONS = (1, 500)
 HORIZONTAL_FAMILIES = (None, "U", "V")
 
 

@@ -79,7 +79,7 @@ PANEL_MODES: tuple[str, ...] = ("funicular", "pp90")
 PLANE_MODES: tuple[str, ...] = ("vertical", "free", "horizontal")
 
 DEFAULT_OPTIONS: dict[str, Any] = {
-    "iterations": 10,
+    "iterations": 100,  # a cap: a run stops when it converges
     "damping": 1e-6,  # Sec. 5.2: Levenberg-Marquardt with a fixed damping of 1e-6
     "plane_mode": "vertical",
     "edge_length": None,  # None: the remesher picks a spacing from the surface size

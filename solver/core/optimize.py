@@ -15,6 +15,26 @@ A step that produces non-finite values or raises the total energy is rejected; t
 raised tenfold and the step retried a few times, and if that fails the run stops with status
 ``"diverged"`` and the last accepted state (never the rejected one).
 
+A run has two phases.
+
+1. **Weighted**: the λ-weighted energy of Eq. (16), with the fairness continuation, until the
+   objective has stopped falling (an iteration gains less than ``SolveOptions.decrease``) or
+   ``iterations`` is reached.  A penalty balance leaves the hard constraints at 1e-5–1e-4.
+2. **Constraints** (guided projection, Tang et al. 2014): Gauss–Newton on the hard constraints
+   (E_PP, E_PQ, E_orth, E_static, whichever are active and not listed in ``Problem.soft``),
+
+       min ‖J_c δ + r_c‖² + ε² ‖δ‖² + κ_k Σ_soft λ_t ‖J_t δ + r_t‖²,
+
+   with ε² = ``projection_damping`` (the distance to the current mesh) and the soft terms
+   (fairness, closeness, handles) at κ_k = ``projection_soft`` · 100^−k.  The normal equations
+   have the pattern of the weighted phase, so its symbolic analysis is reused.  It stops when
+   every constraint is within ``tolerance`` in its own scale-free measure (δ_f, δ_P,
+   equilibrium over the mean load, diagonal difference over the mean diagonal): the run has
+   ``"converged"``.  A phase that stops gaining, finds no step, or uses up
+   ``projection_iterations`` leaves the run ``"stalled"``, with the worst constraint and where
+   it is (:attr:`Result.worst`); so does a result whose mean distance to the reference exceeds
+   ``closeness`` of its diagonal (the constraints were met by leaving the design).
+
 Long work is a generator: :func:`iter_solve` yields a :class:`Progress` once per iteration and
 returns a :class:`Result`; close the generator to cancel; :func:`solve` is the plain wrapper.
 """
@@ -58,6 +78,7 @@ from solver.core.stages import drain
 
 __all__ = [
     "Assembly",
+    "constraint_summary",
     "PlaneConstraint",
     "Problem",
     "Progress",
@@ -258,6 +279,8 @@ class Assembly:
             )
         self.terms = [t for t, _ in terms]
         self.sqrt_w = np.array([np.sqrt(wt) for _, wt in terms])
+        soft = set(problem.soft)
+        self.hard = np.array([t.constraint and t.name not in soft for t in self.terms], bool)
         self.x0 = x
         self.fixed_var = fixed_var
         free_idx = np.flatnonzero(~fixed_var)
@@ -306,6 +329,36 @@ class Assembly:
         if st.sign != 0:
             w = st.sign * np.maximum(st.sign * w, 1e-2 * abs(w_bar))
         return w
+
+    def set_phase_weights(self, soft_factor: float) -> None:
+        """The constraint phase's weights: hard terms as given, soft ones times ``soft_factor``
+        (fairness also keeps its continuation factor)."""
+        factor = np.where(self.hard, 1.0, soft_factor)
+        is_fair = np.array([t.name == "fair" for t in self.terms])
+        factor = np.where(is_fair, factor * self._fair_factor, factor)
+        self._set_weights(self.sqrt_w * np.sqrt(factor))
+
+    def violations(self, x: np.ndarray) -> dict[str, tuple[Term, np.ndarray, np.ndarray]]:
+        """``{term name: (term, violation per element, element ids)}`` of the hard terms."""
+        out = {}
+        for t, hard in zip(self.terms, self.hard, strict=True):
+            if hard:
+                values, ids = t.violation(x)
+                out[t.name] = (t, np.nan_to_num(values, nan=np.inf), ids)
+        return out
+
+    def worst_violation(self, x: np.ndarray) -> float:
+        viol = self.violations(x)
+        return max((float(v.max()) for _, v, _ in viol.values() if v.size), default=0.0)
+
+    def distance_to_reference(self, x: np.ndarray) -> float | None:
+        """Mean distance of the movable vertices to the reference over its diagonal, or None."""
+        if self.reference is None:
+            return None
+        rv = self.reference.vertices
+        diag = float(np.linalg.norm(rv.max(axis=0) - rv.min(axis=0)))
+        sq, _, _ = self.reference.closest_points(self.layout.vertices(x))
+        return float(np.sqrt(sq).mean() / max(diag, 1e-300))
 
     def set_fair_factor(self, factor: float) -> bool:
         """Scale the fairness weight by ``factor``; True when the weights changed."""
@@ -372,12 +425,89 @@ class Assembly:
         return out
 
 
+def constraint_summary(asm: Assembly, x: np.ndarray) -> tuple[dict[str, dict], dict | None]:
+    """Each hard constraint's worst measure and where it is, and the worst of all.
+
+    ``{term: {"measure", "max", <element>: id, "position": [x, y, z]}}``, the element being a
+    face (its centroid), a plane (the centroid of its vertices; also its family and index) or a
+    vertex; the worst is the same record with ``"term"``.
+    """
+    verts = asm.unscale(x)["vertices"]
+    faces = asm.problem.mesh.faces
+    out: dict[str, dict] = {}
+    for name, (term, values, ids) in asm.violations(x).items():
+        if values.size == 0:
+            continue
+        k = int(np.argmax(values))
+        el = int(ids[k])
+        rec: dict = {"measure": term.measure, "max": float(values[k]), term.element: el}
+        if term.element == "face":
+            pos = verts[faces[el]].mean(axis=0)
+        elif term.element == "plane":
+            pc = asm.planes[el]
+            pos = verts[pc.vertices].mean(axis=0)
+            rec["family"], rec["index"] = pc.family, int(pc.index)
+        else:
+            pos = verts[el]
+        rec["position"] = [float(c) for c in pos]
+        out[name] = rec
+    if not out:
+        return out, None
+    name = max(out, key=lambda k: out[k]["max"])
+    return out, {"term": name, **out[name]}
+
+
+def _where(worst: dict | None) -> str:
+    if worst is None:
+        return ""
+    el = next(k for k in ("face", "plane", "vertex") if k in worst)
+    at = f"{el} {worst[el]}"
+    if el == "plane" and worst.get("family"):
+        at += f" (family {worst['family']}, index {worst['index']})"
+    return f"{worst['measure']} = {worst['max']:.2e} at {at}"
+
+
+class _Stepper:
+    """Damped Gauss–Newton steps on one assembly: a step is accepted when it lowers the total."""
+
+    def __init__(self, asm: Assembly, solver: SPDSolver, options: SolveOptions):
+        self.asm, self.solver, self.options = asm, solver, options
+
+    def evaluate(self, x: np.ndarray):
+        self.asm.update(x)
+        r, energies, jv = self.asm.evaluate(x)
+        return r, energies, jv, float(r @ r)
+
+    def step(self, x, r, jv, total, mu, *, line_search: bool = False):
+        """(accepted, x_new, delta, total_new at these weights, damping used).
+
+        A rejected step raises the damping tenfold and is solved again; with ``line_search``
+        shorter steps along the same direction are tried first (the constraint phase: its
+        Gauss–Newton direction is good where the full step overshoots a curved constraint).
+        """
+        g = self.asm.normal.gradient(jv, r)
+        fractions = (1.0, 0.5, 0.25) if line_search else (1.0,)
+        for _ in range(self.options.max_retries + 1):
+            a_data = self.asm.normal.normal_matrix(jv, mu)
+            delta = self.solver.solve(a_data, -g)
+            if np.all(np.isfinite(delta)):
+                for a in fractions:
+                    x_new = x.copy()
+                    x_new[self.asm.free_idx] += a * delta
+                    r_new, _, _ = self.asm.evaluate(x_new, jacobian=False)
+                    t_new = float(r_new @ r_new)
+                    if np.isfinite(t_new) and t_new <= total * (1 + 1e-10) + 1e-300:
+                        return True, x_new, a * delta, t_new, mu
+            mu *= 10.0
+        return False, x, None, total, mu / 10.0
+
+
 def iter_solve(
     problem: Problem, *, options: SolveOptions | None = None, **kw
 ) -> Generator[Progress, None, Result]:
     """Optimise ``problem``; yield a :class:`Progress` per accepted iteration, return a Result.
 
-    Keyword arguments are :class:`SolveOptions` fields (``iterations``, ``damping``, ...).
+    Keyword arguments are :class:`SolveOptions` fields (``iterations``, ``tolerance``, ...).
     Closing the generator cancels the run between iterations.
     """
     if options is None:
@@ -390,81 +520,164 @@ def iter_solve(
     t_start = time.perf_counter()
     asm = Assembly(problem)
     x = asm.x0.copy()
-    free = asm.free_idx
     solver = SPDSolver(asm.normal.upper, backend=options.backend)
+    stepper = _Stepper(asm, solver, options)
     history: list[dict[str, float]] = []
-    status, message = "max_iterations", ""
+    status, message = "", ""
     it = 0
-    mu_next = options.damping
+    phase_start: int | None = None
+    phase_its = 0
+    weighted_energies: dict[str, float] | None = None
+    fair_settled_at = (
+        int(np.ceil(np.log(options.fair_floor) / np.log(options.fair_decay)))
+        if 0 < options.fair_decay < 1 and options.fair_floor > 0
+        else 0
+    )
+    has_fair = any(t.name == "fair" for t in asm.terms)
     try:
-        asm.update(x)
-        r, energies, jv = asm.evaluate(x)
+        r, energies, jv, total = stepper.evaluate(x)
         history.append(energies)
-        total = float(r @ r)
         if not np.isfinite(total):
             raise InputError(
                 "the initial mesh gives non-finite energies (check coordinates, loads and forces)"
             )
+        # ---------------------------------------------------------------- weighted phase
+        mu_next = options.damping
+        stopped_falling = False
         while it < options.iterations:
             t0 = time.perf_counter()
-            g = asm.normal.gradient(jv, r)
-            mu = mu_next
-            accepted = False
-            for _ in range(options.max_retries + 1):
-                a_data = asm.normal.normal_matrix(jv, mu)
-                delta = solver.solve(a_data, -g)
-                if np.all(np.isfinite(delta)):
-                    x_new = x.copy()
-                    x_new[free] += delta
-                    r_new, e_new, _ = asm.evaluate(x_new, jacobian=False)
-                    t_new = float(r_new @ r_new)
-                    if np.isfinite(t_new) and t_new <= total * (1 + 1e-10) + 1e-300:
-                        accepted = True
-                        break
-                mu *= 10.0
-            if not accepted:
+            ok, x_new, delta, t_new, mu = stepper.step(x, r, jv, total, mu_next)
+            if not ok:
                 status = "diverged"
                 message = (
                     f"iteration {it + 1}: no step reduced the energy even with damping "
-                    f"{mu / 10:.1e}; the last accepted state is returned"
+                    f"{mu:.1e}; the last accepted state is returned"
                 )
                 break
             it += 1
             # Marquardt's rule: after a rejected step the damping rose tenfold; after an accepted
             # one it relaxes tenfold toward the base value for the next iteration
             mu_next = max(options.damping, mu / 10.0)
-            step = float(np.linalg.norm(delta))
             decrease = (total - t_new) / max(total, 1e-300)  # both at this iteration's weights
             x = x_new
             # the next iteration's fairness weight (continuation) before the one evaluation
             asm.set_fair_factor(max(options.fair_floor, options.fair_decay**it))
-            asm.update(x)
-            r, energies, jv = asm.evaluate(x)
-            new_total = float(r @ r)
+            r, energies, jv, total = stepper.evaluate(x)
             history.append(energies)
             yield Progress(
                 iteration=it,
                 energies=dict(energies),
-                total=new_total,
+                total=total,
                 vertices=asm.unscale(x)["vertices"],
-                step_norm=step,
+                step_norm=float(np.linalg.norm(delta)),
                 damping=mu,
                 seconds=time.perf_counter() - t0,
             )
-            total = new_total
-            if total < 1e-28 or (0 <= decrease < options.tolerance):
-                status = "converged"
-                message = f"converged after {it} iterations"
+            settled = not has_fair or it >= fair_settled_at
+            if total < 1e-28 or (settled and 0 <= decrease < options.decrease):
+                stopped_falling = True
                 break
-        else:
-            message = f"stopped after {it} iterations"
+        weighted_energies = dict(energies)
+        # ------------------------------------------------------------- constraint phase
+        hard = bool(asm.hard.any())
+        reason = ""
+        worst = asm.worst_violation(x) if hard else 0.0
+        if status != "diverged" and hard and worst > options.tolerance:
+            if not options.exact:
+                reason = "the constraint phase is off and the penalty balance leaves them there"
+            elif options.projection_iterations == 0:
+                reason = "the constraint phase has no iterations"
+            else:
+                phase_start = len(history) - 1
+                kappa = options.projection_soft
+                asm.set_phase_weights(kappa)
+                r, energies, jv, total = stepper.evaluate(x)
+                mu = options.projection_damping
+                best, slow = total, 0
+                while True:
+                    t0 = time.perf_counter()
+                    ok, x_new, delta, _, mu_used = stepper.step(
+                        x, r, jv, total, mu, line_search=True
+                    )
+                    if not ok:
+                        reason = "no step of the constraint phase reduced the constraint residuals"
+                        break
+                    x = x_new
+                    it += 1
+                    phase_its += 1
+                    mu = max(options.projection_damping, mu_used / 10.0)
+                    kappa *= 0.01
+                    asm.set_phase_weights(kappa)
+                    r, energies, jv, total = stepper.evaluate(x)
+                    worst = asm.worst_violation(x)
+                    history.append(energies)
+                    yield Progress(
+                        iteration=it,
+                        energies=dict(energies),
+                        total=total,
+                        vertices=asm.unscale(x)["vertices"],
+                        step_norm=float(np.linalg.norm(delta)),
+                        damping=mu_used,
+                        seconds=time.perf_counter() - t0,
+                        phase="constraints",
+                        violation=worst,
+                    )
+                    if worst <= options.tolerance:
+                        break
+                    # a step that gains less than 10 % on the residual norm (the phase's
+                    # objective, its constraints' residuals with a trace of the soft terms) is
+                    # slow; four in a row mean the constraints cannot be met from here.  The
+                    # worst measure alone may rise while the residuals fall as a whole.
+                    slow = slow + 1 if total > 0.81 * best else 0
+                    best = min(best, total)
+                    if slow >= 4:
+                        reason = "the constraint phase stopped gaining"
+                        break
+                    if phase_its >= options.projection_iterations:
+                        reason = (
+                            f"the constraints were not met in {phase_its} iterations of the "
+                            "constraint phase"
+                        )
+                        break
     except GeneratorExit:
         solver.close()
         raise
     finally:
         solver.close()
-    if status == "max_iterations" and not message:
-        message = f"stopped after {it} iterations"
+    constraints, worst_rec = constraint_summary(asm, x)
+    closeness = asm.distance_to_reference(x)
+    met = worst_rec is None or worst_rec["max"] <= options.tolerance
+    counts = f"{it - phase_its} weighted" + (
+        f" + {phase_its} constraint iterations" if phase_its else " iterations"
+    )
+    if status == "diverged":
+        pass
+    elif not met:
+        status = "stalled"
+        message = (
+            f"stalled after {counts}: {reason or 'the constraints are not met'}; worst "
+            f"{_where(worst_rec)} (tolerance {options.tolerance:.0e})"
+        )
+    elif closeness is not None and options.closeness is not None and closeness > options.closeness:
+        status = "stalled"
+        message = (
+            f"stalled after {counts}: the constraints hold, but the mesh lies "
+            f"{100 * closeness:.2g} % of the diagonal from the design on average (more than "
+            f"{100 * options.closeness:.2g} %): it left the design to meet them"
+        )
+    elif stopped_falling or worst_rec is not None:
+        status = "converged"
+        message = f"converged after {counts}" + (
+            f": constraints within {options.tolerance:.0e}" if worst_rec is not None else ""
+        )
+        if not stopped_falling and options.iterations > 0:
+            message += (
+                f"; the weighted phase reached its cap of {options.iterations} iterations while "
+                "its objective was still falling"
+            )
+    else:
+        status = "max_iterations"
+        message = f"stopped after {counts}"
     out = asm.unscale(x)
     return Result(
         mesh=problem.mesh.with_vertices(out["vertices"]),
@@ -482,8 +695,15 @@ def iter_solve(
         message=message,
         backend=solver.backend,
         seconds=time.perf_counter() - t_start,
-        n_variables=int(free.size),
+        n_variables=int(asm.free_idx.size),
         n_constraints=asm.n_constraints(),
+        phase_start=phase_start,
+        phase_iterations=phase_its,
+        tolerance=options.tolerance,
+        constraints=constraints,
+        worst=worst_rec,
+        weighted_energies=weighted_energies,
+        closeness=closeness,
     )
 
 

@@ -18,6 +18,7 @@ from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 
 __all__ = [
+    "PHASES",
     "PlaneConstraint",
     "Problem",
     "Progress",
@@ -202,6 +203,8 @@ class Problem:
     forces : initial force densities per edge (``mesh.edges`` order); least squares when None.
     force_sign : None, ``"compression"`` (w > 0) or ``"tension"`` (w < 0).
     fair_boundary : second differences along boundary polylines too.
+    soft : hard-constraint terms kept as penalties only (not driven to the tolerance), e.g.
+        ``("orth",)`` for the soft orthogonality of Fig. 18(e).
     """
 
     mesh: QuadMesh
@@ -219,6 +222,7 @@ class Problem:
     forces: np.ndarray | None = None
     force_sign: str | None = None
     fair_boundary: bool = True
+    soft: tuple[str, ...] = ()
 
     @classmethod
     def create(cls, mesh: QuadMesh, **options) -> "Problem":
@@ -241,6 +245,11 @@ class Problem:
             raise InputError("weights must be a Weights instance or a dict of term weights")
         if all(getattr(w, k) == 0 for k in TERM_NAMES):
             raise InputError("all weights are zero: there is nothing to optimise")
+        unknown_soft = set(self.soft) - {"pp", "pq", "orth", "static"}
+        if unknown_soft:
+            raise InputError(
+                f"soft: {sorted(unknown_soft)[0]!r} is not a constraint (pp, pq, orth, static)"
+            )
         if self.force_sign not in (None, "compression", "tension"):
             raise InputError(
                 f"force_sign must be None, 'compression' or 'tension', got {self.force_sign!r}"
@@ -303,28 +312,66 @@ class Problem:
 
 @dataclass(frozen=True, kw_only=True)
 class SolveOptions:
-    iterations: int = 10
+    """How :func:`~solver.core.optimize.iter_solve` runs (see its docstring for the phases).
+
+    ``iterations`` caps the weighted phase (0: only the constraint phase runs, a projection
+    onto the constraints); ``decrease`` is the relative gain per iteration
+    below which its objective has stopped falling.  ``tolerance`` is what the hard constraints
+    must reach (δ_f, δ_P, equilibrium over the mean load, diagonal difference over the mean
+    diagonal); ``exact`` runs the constraint phase that drives them there, at most
+    ``projection_iterations`` steps of Gauss–Newton on the constraints, regularised by
+    ``projection_damping`` ‖δ‖² (the distance to the current mesh) and the soft terms at
+    ``projection_soft`` of their weight, a hundredfold less each step.  ``closeness`` (mean
+    distance to the reference over its bounding-box diagonal) bounds how far a result may lie
+    from the design and still be called converged.
+    """
+
+    iterations: int = 100
     damping: float = 1e-6
-    tolerance: float = 1e-14  # stop when the relative decrease of the total energy is below this
+    decrease: float = 5e-3
+    tolerance: float = 1e-6
+    exact: bool = True
+    projection_iterations: int = 20
+    projection_damping: float = 1e-6
+    projection_soft: float = 1e-4
+    closeness: float | None = 2e-3
     backend: str = "auto"
-    max_retries: int = 6
+    max_retries: int = 12  # a rejected step is retried with 10x the damping, up to 1e6 x
     # Continuation on the soft fairness term: its weight is multiplied by
     # max(fair_floor, fair_decay ** k) in iteration k, so that fairness shapes the first steps
-    # and the constraints are then met to the paper's tolerances (a fixed penalty would leave
-    # them off by an amount proportional to λ5).  fair_decay = 1 keeps λ5 fixed.
+    # and the penalty balance then leaves the constraints close to their tolerance.
+    # fair_decay = 1 keeps λ5 fixed.
     fair_decay: float = 0.5
     fair_floor: float = 0.01
 
     def __post_init__(self):
-        if self.iterations < 0:
+        if self.iterations < 0 or self.projection_iterations < 0:
             raise InputError("iterations must be >= 0")
-        if not (self.damping > 0 and np.isfinite(self.damping)):
-            raise InputError("damping must be a positive number")
+        for name in ("damping", "projection_damping"):
+            value = getattr(self, name)
+            if not (value > 0 and np.isfinite(value)):
+                raise InputError(f"{name} must be a positive number")
+        if not (np.isfinite(self.tolerance) and self.tolerance > 0):
+            raise InputError(f"the tolerance must be a positive number, got {self.tolerance!r}")
+        if not (np.isfinite(self.decrease) and self.decrease >= 0):
+            raise InputError(f"decrease must be a number >= 0, got {self.decrease!r}")
+        if not (np.isfinite(self.projection_soft) and self.projection_soft >= 0):
+            raise InputError("projection_soft must be a number >= 0")
+        if self.closeness is not None and not (np.isfinite(self.closeness) and self.closeness > 0):
+            raise InputError("closeness must be a positive number or None")
+
+
+PHASES = ("weighted", "constraints")
 
 
 @dataclass(frozen=True)
 class Progress:
-    """One accepted iteration: energies per term (unweighted, at unit mean edge length)."""
+    """One accepted iteration: energies per term (unweighted, at unit mean edge length).
+
+    ``phase`` is ``"weighted"`` (the λ-weighted energy of Eq. 16) or ``"constraints"`` (the
+    constraint phase); ``violation`` is the worst hard constraint's measure after the step
+    (None in the weighted phase, where it is not computed).
+    """
 
     iteration: int
     energies: dict[str, float]
@@ -333,6 +380,8 @@ class Progress:
     step_norm: float
     damping: float
     seconds: float
+    phase: str = "weighted"
+    violation: float | None = None
 
 
 @dataclass(frozen=True)
@@ -348,9 +397,38 @@ class Result:
     energies: dict[str, float]
     history: tuple[dict[str, float], ...]
     iterations: int
-    status: str  # "converged" | "max_iterations" | "cancelled" | "diverged"
+    status: str  # "converged" | "stalled" | "max_iterations" | "cancelled" | "diverged"
     message: str
     backend: str
     seconds: float
     n_variables: int
     n_constraints: int
+    # the constraint phase: where it starts in ``history`` (None when it did not run), its
+    # iterations, the tolerance, each hard constraint's worst measure and the worst of all
+    # (:func:`solver.core.optimize.constraint_summary`), and the energies it started from
+    phase_start: int | None = None
+    phase_iterations: int = 0
+    tolerance: float = 1e-6
+    constraints: dict[str, dict] = field(default_factory=dict)
+    worst: dict | None = None
+    weighted_energies: dict[str, float] | None = None
+    closeness: float | None = None
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    def summary(self) -> dict:
+        """The convergence facts for a report: status, reason, tolerance, iterations, where in
+        ``history`` the constraint phase starts, each constraint's worst and the worst."""
+        return {
+            "status": self.status,
+            "converged": self.converged,
+            "message": self.message,
+            "tolerance": float(self.tolerance),
+            "iterations": int(self.iterations),
+            "constraint_phase_iterations": int(self.phase_iterations),
+            "constraint_phase_start": self.phase_start,
+            "constraints": {k: dict(v) for k, v in self.constraints.items()},
+            "worst_constraint": None if self.worst is None else dict(self.worst),
+        }

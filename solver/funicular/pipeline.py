@@ -86,7 +86,14 @@ from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity
 from solver.core.optimize import iter_solve
 from solver.core.planes import surface_d_span
-from solver.core.problem import PlaneConstraint, Problem, Progress, Weights
+from solver.core.problem import (
+    PlaneConstraint,
+    Problem,
+    Progress,
+    Result,
+    SolveOptions,
+    Weights,
+)
 from solver.core.stages import Stage, drain, passing
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import airy_surface, forces_from_airy
@@ -183,12 +190,15 @@ class FunicularOptions:
     pq : bool
         Planar faces too (P+PQ+F, Fig. 13).
     iterations : int
-        Optimiser iterations for M₁ per pass; more passes follow while the targets (equilibrium
-        below ``equilibrium_tol`` of the mean load, δ_P and with ``pq`` δ_f below 1e-3) are not
-        met, up to ``max_iterations`` in all (default 10 × ``iterations``); the report gives
-        ``iterations`` used and ``optimizer_passes`` (measured on a 48 × 32 vault remeshed to
-        689 vertices: the worst vertex, next to a support, reached 7e-4 of the mean load after
-        10 iterations and 7e-5 after 20).
+        Cap on the weighted optimiser iterations for M₁ per pass: a pass stops when its
+        objective stops falling, and its constraint phase then drives equilibrium, δ_P and with
+        ``pq`` δ_f to ``tolerance``.  More passes follow while the run has not converged and
+        the passes still gain, up to ``max_iterations`` in all (default 3 × ``iterations``);
+        the report gives ``iterations`` used and ``optimizer_passes``.
+    tolerance : float
+        What the constraints must reach: equilibrium over the mean load, δ_P, δ_f.
+    exact : bool
+        Run the optimiser's constraint phase (False: stop at the penalty balance).
     airy_iterations : int
         Optimiser iterations for the PQ remeshing Φ₁ of the Airy surface.
     weights : Weights, optional
@@ -209,7 +219,7 @@ class FunicularOptions:
     equilibrium_tol : float
         Largest equilibrium residual of the design, relative to its mean load.
     max_iterations : int, optional
-        Largest number of optimiser iterations in all passes (default 10 × ``iterations``).
+        Largest number of weighted iterations in all passes (default 3 × ``iterations``).
     conforming : bool, optional
         Remesh boundary-conforming, with the free edges as boundary rows (Section 3.1; needs a
         design supported at exactly four boundary corners).  By default when ``planes`` is
@@ -229,7 +239,9 @@ class FunicularOptions:
     plan_load: bool = True
     edge_length: float | None = None
     pq: bool = False
-    iterations: int = 20
+    iterations: int = 100
+    tolerance: float = 1e-6
+    exact: bool = True
     airy_iterations: int = 10
     weights: Weights | None = None
     weight_overrides: Mapping[str, float] | None = None
@@ -250,6 +262,7 @@ class FunicularOptions:
             )
         if not isinstance(self.planes, PlaneSpec):
             raise InputError("planes must be a PlaneSpec (picks, normals/offsets or auto)")
+        SolveOptions(iterations=self.iterations, tolerance=self.tolerance)  # checks them
         if self.edge_length is not None and not (
             np.isfinite(self.edge_length) and self.edge_length > 0
         ):
@@ -482,42 +495,35 @@ def iter_pf_remesh(
         forces=w0,
         force_sign=sign,
     )
-    result = yield from iter_solve(problem, iterations=iterations)
     # continuation: fairness and proximity pull the mesh off the balanced planar state they
     # compete with; on the boundary-conforming and curved grids a pass with a tenth of them
     # removes most of that bias (measured: 12 x 8 corner shell, 15 planes, equilibrium 1.3e-3
     # -> 5e-5 with the mean distance unchanged at 7e-4 of the diagonal; vault of the tests on
     # the curved common net, 12 planes, 100 iterations, δ_f 5.5e-3 -> 5.8e-4, equilibrium 5.6e-4
-    # -> 1.4e-4).  Further passes of ``iterations`` run while the targets are not met
-    # and the passes still gain, up to ``max_iterations`` in all (measured: the 18 x 12 vault of the tests, --auto 12 --pq,
-    # stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after 20 + 20 iterations)
+    # -> 1.4e-4).  There the first pass stops at its penalty balance and the second one ends
+    # with the constraint phase.  Further passes run while the run has not converged and the
+    # passes still gain, up to ``max_iterations`` weighted iterations in all.
+    pending = bool(conforming or curved)  # the continuation pass is always run there
+    cap = int(max_iterations) if max_iterations is not None else 3 * int(iterations)
+    solve_opts = SolveOptions(iterations=iterations, tolerance=o.tolerance, exact=o.exact)
+    result = yield from iter_solve(
+        problem,
+        options=dataclasses.replace(
+            solve_opts, iterations=min(iterations, cap), exact=o.exact and not pending
+        ),
+    )
     soft = {**wts.as_dict()}
     if conforming or curved:
         for key in ("fair", "prox", "prox_tan"):
             soft[key] *= 0.1
-    cap = int(max_iterations) if max_iterations is not None else 10 * int(iterations)
-    used, passes = result.iterations, 1
+    used, passes = result.iterations - result.phase_iterations, 1
+    phase_total = result.phase_iterations
     history = tuple(result.history)
-    pending = bool(conforming or curved)  # the continuation pass is always run there
+    phase_start = result.phase_start
     ratios = [target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
-    while (
-        result.status != "diverged"
-        and result.forces is not None
-        and iterations > 0
-        and used < cap
-        and (pending or ratios[-1] >= 1.0)
-    ):
-        # a pass that gains less than 3 % on the worst target stops the passes (a design
-        # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
-        if not pending and len(ratios) >= 2 and ratios[-1] > 0.97 * ratios[-2]:
-            break
-        yield Stage(
-            "optimize",
-            "continuation with a tenth of the fairness and proximity"
-            if conforming or curved
-            else "continuation: the targets are not met yet",
-        )
-        polish = Problem(
+
+    def polish(result: Result) -> Problem:
+        return Problem(
             mesh=result.mesh,
             weights=Weights(**soft),
             planes=result.planes,
@@ -529,14 +535,57 @@ def iter_pf_remesh(
             forces=result.forces,
             force_sign=sign,
         )
-        second = yield from iter_solve(polish, iterations=min(int(iterations), cap - used))
+
+    while (
+        result.status != "diverged"
+        and result.forces is not None
+        and iterations > 0
+        and used < cap
+        and (pending or not result.converged)
+    ):
+        # a pass that gains less than 3 % on the worst target stops the passes (a design
+        # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
+        if not pending and len(ratios) >= 2 and ratios[-1] > 0.97 * ratios[-2]:
+            break
+        yield Stage(
+            "optimize",
+            "continuation with a tenth of the fairness and proximity"
+            if conforming or curved
+            else "continuation: the constraints are not met yet",
+        )
+        second = yield from iter_solve(
+            polish(result),
+            options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),
+        )
         if second.status == "diverged" or second.forces is None:
             break
-        used, passes, pending = used + second.iterations, passes + 1, False
-        history = history + tuple(second.history)
+        if second.phase_start is not None:
+            phase_start = len(history) - 1 + second.phase_start
+        used += second.iterations - second.phase_iterations
+        phase_total += second.phase_iterations
+        passes, pending = passes + 1, False
+        history = history + tuple(second.history[1:])
         result = second
         ratios.append(target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
-    result = dataclasses.replace(result, history=history)
+    if (
+        o.exact
+        and result.phase_start is None
+        and not result.converged
+        and result.status != "diverged"
+        and result.forces is not None
+    ):
+        # the cap ended the passes before one with the constraint phase: run it alone
+        yield Stage("optimize", "constraint phase")
+        second = yield from iter_solve(
+            polish(result), options=dataclasses.replace(solve_opts, iterations=0)
+        )
+        if second.status != "diverged" and second.forces is not None:
+            if second.phase_start is not None:
+                phase_start = len(history) - 1 + second.phase_start
+            phase_total += second.phase_iterations
+            history = history + tuple(second.history[1:])
+            result = second
+    result = dataclasses.replace(result, history=history, phase_start=phase_start)
     times["optimize"] = time.perf_counter() - t
     if result.status == "diverged":
         raise SolverError(f"the P+F optimisation failed: {result.message}")
@@ -628,10 +677,11 @@ def iter_pf_remesh(
                 {"normal": nrm.tolist(), "offset": float(off)}
                 for nrm, off in zip(result.plane_normals, result.plane_offsets, strict=True)
             ],
-            "iterations": used,
+            **result.summary(),
+            "iterations": used + phase_total,
+            "constraint_phase_iterations": phase_total,
             "optimizer_passes": passes,
             "target_ratio_per_pass": ratios,
-            "status": result.status,
             "energies": result.energies,
             "backend": result.backend,
             "seconds": {**times, "total": time.perf_counter() - t_start},

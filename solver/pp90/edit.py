@@ -71,6 +71,7 @@ __all__ = [
     "ground_vertices",
     "planes_from_families",
     "pp90_network",
+    "project_pp90",
     "pp90_report",
 ]
 
@@ -469,7 +470,7 @@ def iter_edit_pp90(
     soft_orthogonality: bool = False,
     piecewise: tuple[str, int] | Mapping[str, Any] | None = None,
     weights: Weights | Mapping[str, float] | None = None,
-    iterations: int = 10,
+    iterations: int = 100,
     options: SolveOptions | None = None,
     allow_non_orthogonal_start: bool = False,
     start_tolerance_deg: float = START_TOLERANCE_DEG,
@@ -505,9 +506,13 @@ def iter_edit_pp90(
         A :class:`Weights` replaces :data:`DEFAULT_WEIGHTS`; a dict overrides some of them
         (an ``orth`` given here wins over ``soft_orthogonality``).
     iterations : int
-        Gauss–Newton iterations (Table 2 uses 10).
+        Cap on the weighted Gauss–Newton iterations (Table 2 uses 10): the edit stops when its
+        objective stops falling, and the constraint phase then makes both families planar and
+        the diagonals equal to the tolerance (with ``soft_orthogonality`` the diagonals stay a
+        penalty only).
     options : SolveOptions, optional
-        Further solver options (fairness continuation, damping); ``iterations`` overrides.
+        Further solver options (tolerance, fairness continuation, damping); ``iterations``
+        overrides.
 
     Returns
     -------
@@ -584,6 +589,7 @@ def iter_edit_pp90(
         ground=ground,
         handles=hv if hv.size else None,
         handle_targets=ht if hv.size else None,
+        soft=("orth",) if soft_orthogonality and wts.orth < DEFAULT_WEIGHTS.orth else (),
     )
     opts = (
         dataclasses.replace(options, iterations=iterations)
@@ -596,6 +602,8 @@ def iter_edit_pp90(
     res = yield from iter_solve(problem, options=opts)
     if res.status == "diverged":
         notes.append(f"the optimiser stopped early: {res.message}")
+    elif res.status == "stalled":
+        notes.append(f"the edit {res.message}")
     out_mesh = res.mesh
     u_pl = family_planes(res.planes, res.plane_normals, res.plane_offsets, names[0])
     v_pl = family_planes(res.planes, res.plane_normals, res.plane_offsets, names[1])
@@ -625,6 +633,38 @@ def iter_edit_pp90(
         weights=wts,
         warnings=tuple(notes),
     )
+
+
+def project_pp90(
+    mesh: QuadMesh,
+    planes: Sequence[PlaneConstraint],
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    *,
+    fixed=None,
+    tolerance: float = 1e-6,
+) -> Result:
+    """The optimiser's constraint phase alone on an unedited PP+90° mesh (a propagation).
+
+    Its polylines keep the directions of their given planes (``normals``; the offsets may
+    shift) and the diagonals are made equal to ``tolerance``, ``fixed`` vertices held.  A mesh
+    that meets the constraints already comes back unchanged (``phase_iterations == 0``) with
+    their measures (:meth:`~solver.core.problem.Result.summary`).
+    """
+    pcs = tuple(
+        dataclasses.replace(pc, orientation="fixed", normal=np.asarray(n, float), offset=float(o))
+        for pc, n, o in zip(planes, normals, offsets, strict=True)
+    )
+    problem = Problem(
+        mesh=mesh,
+        weights=Weights(pp=1.0, orth=1.0, fair=DEFAULT_WEIGHTS.fair),
+        planes=pcs,
+        fixed=fixed,
+    )
+    res = drain(iter_solve(problem, options=SolveOptions(iterations=0, tolerance=tolerance)))
+    if res.phase_iterations == 0:  # nothing moved: the exact input, not its scaling round trip
+        res = dataclasses.replace(res, mesh=mesh, vertices=mesh.vertices.copy())
+    return res
 
 
 def edit_pp90(mesh: QuadMesh, **kwargs) -> PP90Result:

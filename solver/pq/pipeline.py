@@ -40,7 +40,7 @@ from solver.core.mesh import QuadMesh
 from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
 from solver.core.optimize import iter_solve
 from solver.core.planes import PlaneFamily, family_from_planes, surface_d_span
-from solver.core.problem import PlaneConstraint, Problem, Result, Weights
+from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, Weights
 from solver.core.stages import Stage, drain
 from solver.core.surface import TriangleSurface
 from solver.pq.asymptotic import AsymptoticNet, asymptotic_net
@@ -82,6 +82,9 @@ __all__ = [
 # Measured on the examples (edge length = diagonal / 40): δ_f max 2e-5 (dome) to 3e-4 (wave)
 # with these weights, against 7e-5 to 1e-3 with λ2 = 1, λ5 = 0.15.
 DEFAULT_WEIGHTS = Weights(pp=1.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
+# what a usable P+PQ mesh has at the least (the paper's tolerances, Sec. 5.2), whether or not the
+# run converged to its own tolerance (``RationalizeOptions.tolerance``, 1e-6 by default)
+TARGETS = {"delta_f": 1e-3, "delta_P": 1e-3, "distance_mean": 5e-3}
 DEFAULT_DIVISIONS = 40  # the edge length is the bounding-box diagonal / 40 unless given
 # "vertical" keeps n_z = 0 while optimising, "free" lets the planes tilt (horizontal planes
 # belong to the PP+90° and funicular modes, Fig. 19(b))
@@ -132,8 +135,10 @@ class RationalizeOptions:
     edge_length: float | None = None  # default: bounding-box diagonal / DEFAULT_DIVISIONS
     weights: Weights = DEFAULT_WEIGHTS
     plane_mode: str = "vertical"
-    iterations: int = 10
+    iterations: int = 100  # a cap: the run stops when it converges
     damping: float = 1e-6
+    tolerance: float = 1e-6  # the constraints' tolerance (δ_f, δ_P)
+    exact: bool = True  # the constraint phase after the weighted one
     jet_degree: int = 2
     jet_rings: int = 2
     n_d: int = 200
@@ -153,10 +158,15 @@ class RationalizeOptions:
             np.isfinite(self.edge_length) and self.edge_length > 0
         ):
             raise InputError(f"the edge length must be a positive number, got {self.edge_length!r}")
-        if self.iterations < 0:
-            raise InputError("iterations must be >= 0")
-        if not (np.isfinite(self.damping) and self.damping > 0):
-            raise InputError("the damping must be a positive number")
+        self.solve_options()  # checks iterations, damping and tolerance
+
+    def solve_options(self) -> SolveOptions:
+        return SolveOptions(
+            iterations=self.iterations,
+            damping=self.damping,
+            tolerance=self.tolerance,
+            exact=self.exact,
+        )
 
 
 # ------------------------------------------------------------------------------ the items
@@ -442,7 +452,7 @@ def iter_rationalize(
         handles=handles,
         handle_targets=given.handle_targets if handles is not None else None,
     )
-    result = yield from iter_solve(problem, iterations=opts.iterations, damping=opts.damping)
+    result = yield from iter_solve(problem, options=opts.solve_options())
     times["optimize"] = time.perf_counter() - t
     if result.status == "diverged":
         raise SolverError(result.message)
@@ -541,9 +551,7 @@ def pq_report(
             }
             for w in warnings
         ],
-        "iterations": int(result.iterations),
-        "status": result.status,
-        "message": result.message,
+        **result.summary(),
         "energies": {k: float(x) for k, x in result.energies.items()},
         "backend": result.backend,
         "seconds": dict(seconds or {"optimize": float(result.seconds)}),
@@ -556,9 +564,9 @@ def pq_report(
             "alignment_rms": float(remeshed.stats.alignment_rms),
         }
     report["meets_tolerances"] = bool(
-        float(df.max() if df.size else 0.0) < 1e-3
-        and float(dp_planes.max() if dp_planes.size else 0.0) < 1e-3
-        and float(dist.mean() / diag) < 5e-3
+        float(df.max() if df.size else 0.0) <= TARGETS["delta_f"]
+        and float(dp_planes.max() if dp_planes.size else 0.0) <= TARGETS["delta_P"]
+        and float(dist.mean() / diag) <= TARGETS["distance_mean"]
     )
     return report
 
@@ -575,7 +583,10 @@ def broken_mesh_message(report: dict) -> str | None:
         w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")
     ]
     if not report.get("meets_tolerances", True) and causes:
-        bad.append(f"faces planar only to delta_f = {report['delta_f_max']:.1e} (target 1e-3)")
+        bad.append(
+            f"faces planar only to delta_f = {report['delta_f_max']:.1e} "
+            f"(target {TARGETS['delta_f']:.0e})"
+        )
     if report["flipped_faces"]:
         bad.append(f"{report['flipped_faces']} flipped faces")
     if report["degenerate_faces"]:

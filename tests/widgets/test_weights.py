@@ -146,7 +146,7 @@ def test_set_weights_blocks_signals_and_validates(sliders, qtbot):
 
 
 def test_options_emit_and_set_options_blocks(sliders, qtbot):
-    assert sliders.options() == {"iterations": 10, "damping": 1e-6, "plane_mode": "vertical"}
+    assert sliders.options() == {"iterations": 100, "damping": 1e-6, "plane_mode": "vertical"}
     with qtbot.waitSignal(sliders.optionsChanged, timeout=1000) as blocker:
         sliders._mode_buttons["free"].click()
     assert blocker.args[0]["plane_mode"] == "free"

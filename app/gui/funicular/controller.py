@@ -36,6 +36,7 @@ from app.jobs.funicular import (
     form_find_design,
 )
 from app.project.state import WEIGHT_TERMS, mode_state
+from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
 
 __all__ = ["DEFAULT_PARAMETERS", "FunicularController"]
@@ -49,7 +50,7 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "rise": 3.0,
     "area_load": 1.0,
     "n_planes": 8,
-    "iterations": 10,
+    "iterations": 100,
     "pq": False,
 }
 DESIGN_PARAMETERS = ("design_kind", "nx", "ny", "lx", "ly", "rise")
@@ -81,6 +82,7 @@ class FunicularController(StateModeController):
         self.found = None  # (forces, loads, load, supports) of a form-found design
         self.outcome: FunicularOutcome | None = None
         self._run_text = "Run P+F"
+        self._optimizing = False  # the run in progress has reached M1's optimisation
         self._framed = False  # the view was framed on the design once
         self._refresh_weights()
         self._initial_state = self.mode_state()
@@ -310,6 +312,7 @@ class FunicularController(StateModeController):
         )
         self.view.show_history(())
         self.view.show_report(None)
+        self._optimizing = False
         self._run_text = "Run P+PQ+F" if job.pq else "Run P+F"
         self.runner.start("funicular", job)
         self.view.set_running(True)
@@ -320,12 +323,18 @@ class FunicularController(StateModeController):
         message = getattr(item, "message", None)
         if message:
             self.view.show_stage(str(message))
+        if isinstance(item, Stage) and item.name == "project":
+            # the quad mesh M1 is made from the Airy surface's remeshing: from here on the
+            # plot shows M1's energies, those of the result (the Airy remeshing's went before)
+            self._optimizing = True
+            self.view.show_history(())
 
     @Slot(str, object)
     def _on_runner_progress(self, kind: str, progress) -> None:
         energies = getattr(progress, "energies", None)
         if energies:
-            self.view.show_progress(dict(energies))
+            phase = getattr(progress, "phase", "weighted") if self._optimizing else "weighted"
+            self.view.show_progress(dict(energies), phase=phase)
 
     @Slot(str, object)
     def _on_runner_done(self, kind: str, result) -> None:
@@ -341,7 +350,9 @@ class FunicularController(StateModeController):
         }
         self.view.show_weights(self.weights)
         self.view.show_stage("")
-        self.view.show_history(result.history)
+        self.view.show_history(
+            result.history, phase_start=result.report.get("constraint_phase_start")
+        )
         self.view.show_report(result.report)
         if self.active:
             self.view.show_outcome(result)
@@ -465,7 +476,10 @@ class FunicularController(StateModeController):
         self.view.show_stage("")
         self.view.clear_outcome()
         if self.outcome is not None:
-            self.view.show_history(self.outcome.history)
+            self.view.show_history(
+                self.outcome.history,
+                phase_start=self.outcome.report.get("constraint_phase_start"),
+            )
             self.view.show_report(self.outcome.report)
         else:
             self.view.show_history(())

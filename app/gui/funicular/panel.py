@@ -34,7 +34,7 @@ from PySide6.QtWidgets import (
 )
 
 from app.gui.funicular.view import FunicularView
-from app.gui.panels import DockSpec, hide_solver_options, shown_energies
+from app.gui.panels import DockSpec, convergence_text, hide_solver_options, shown_energies
 from app.jobs.funicular import REFERENCE_LOAD
 from app.project import mode_states
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
@@ -208,10 +208,11 @@ class FunicularPanel(QWidget, FunicularView):
         self.planes_box.setValue(8)
         self.iter_box = QSpinBox()
         self.iter_box.setRange(*mode_states.FUNICULAR_ITERATIONS)
-        self.iter_box.setValue(10)
+        self.iter_box.setValue(100)
         self.iter_box.setToolTip(
-            "Optimiser iterations per pass; more passes run while the targets are not met and "
-            "the passes still gain, up to ten times this in all"
+            "Cap on the weighted optimiser iterations per pass: a pass stops when its objective "
+            "has stopped falling, and its constraint phase then meets the tolerance (1e-6); more "
+            "passes run while the run has not converged and they still gain"
         )
         run = QGroupBox("Run")
         rf = QFormLayout(run)
@@ -220,7 +221,7 @@ class FunicularPanel(QWidget, FunicularView):
         lrow.addWidget(self.load_label)
         rf.addRow("Area load", lrow)
         rf.addRow("Vertical planes", self.planes_box)
-        rf.addRow("Iterations", self.iter_box)
+        rf.addRow("Max. iterations", self.iter_box)
         rf.addRow(self.pq_check)
 
         self.sliders = WeightSliders()
@@ -455,17 +456,19 @@ class FunicularPanel(QWidget, FunicularView):
 
         eq = report.get("equilibrium_max_over_mean_load", float("nan"))
         dp = report.get("delta_P_max", float("nan"))
+        tol = float(report.get("tolerance", 1e-3))
         lines = [
             f"<b>{report.get('V', 0)}</b> vertices, <b>{report.get('F', 0)}</b> faces, "
-            f"{report.get('supports', 0)} supports, {report.get('iterations', 0)} iterations",
-            f"{ok(eq < 1e-3)} equilibrium max {eq:.1e} of the mean load",
-            f"{ok(dp < 1e-3)} δ_P max {dp:.1e}",
+            f"{report.get('supports', 0)} supports",
+            f"Solver: {convergence_text(report)}",
+            f"{ok(eq <= tol)} equilibrium max {eq:.1e} of the mean load",
+            f"{ok(dp <= tol)} δ_P max {dp:.1e}",
         ]
         if report.get("pq"):
             df = report.get("delta_f_max", float("nan"))
-            lines.append(f"{ok(df < 1e-3)} δ_f max {df:.1e}")
+            lines.append(f"{ok(df <= tol)} δ_f max {df:.1e}")
         dist = report.get("distance_mean_over_diagonal", float("nan"))
-        lines.append(f"{ok(dist < 0.01)} mean distance {100 * dist:.2f} % of the diagonal")
+        lines.append(f"{ok(dist <= 2e-3)} mean distance {100 * dist:.2f} % of the diagonal")
         lines.append(
             f"<span style='color:{COMPRESSION_COLOUR}'>{report.get('compression_edges', 0)} "
             f"compression</span> / <span style='color:{TENSION_COLOUR}'>"
@@ -473,12 +476,15 @@ class FunicularPanel(QWidget, FunicularView):
         )
         self.result_label.setText("<br>".join(lines))
 
-    def show_history(self, history) -> None:
+    def show_history(self, history, *, phase_start: int | None = None) -> None:
         self.energy_plot.clear()
         for energies in history:
             self.energy_plot.add_iteration(shown_energies(energies))
+        self.energy_plot.mark_phase(phase_start)
 
-    def show_progress(self, energies) -> None:
+    def show_progress(self, energies, *, phase: str = "weighted") -> None:
+        if phase == "constraints" and self.energy_plot.phase_start() is None:
+            self.energy_plot.mark_phase(self.energy_plot.iteration_count() - 1)
         self.energy_plot.add_iteration(shown_energies(energies))
 
     def show_stage(self, message: str) -> None:

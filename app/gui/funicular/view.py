@@ -42,12 +42,16 @@ class FunicularView(ModeView):
     def show_report(self, report: Mapping | None) -> None:
         raise NotImplementedError
 
-    def show_history(self, history: Sequence[Mapping[str, float]]) -> None:
-        """The energies of every iteration of the run shown."""
+    def show_history(
+        self, history: Sequence[Mapping[str, float]], *, phase_start: int | None = None
+    ) -> None:
+        """The energies of every iteration of the run shown; the constraint phase follows
+        entry ``phase_start``."""
         raise NotImplementedError
 
-    def show_progress(self, energies: Mapping[str, float]) -> None:
-        """The energies of one more iteration of the run in progress."""
+    def show_progress(self, energies: Mapping[str, float], *, phase: str) -> None:
+        """The energies of one more iteration of the run in progress ("weighted" or
+        "constraints" phase)."""
         raise NotImplementedError
 
     def show_stage(self, message: str) -> None:

@@ -58,9 +58,12 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "horizontal_family": "V",  # the floor slabs of Fig. 19(b)
     "ground_boundary": False,
     "soft_orthogonality": False,
-    "iterations": 10,
+    "iterations": 100,
 }
+# while a handle is dragged: a few weighted iterations and a looser tolerance, so that the
+# view keeps up; the edit after the release meets the full tolerance
 LIVE_ITERATIONS = 3
+LIVE_TOLERANCE = 1e-3
 GROUND_STEPS = 160  # the ground grid a click snaps to, per side
 EDIT_TERMS = ("pp", "orth", "fair")
 
@@ -329,6 +332,7 @@ class PP90Controller(StateModeController):
             soft_orthogonality=bool(self.options["soft_orthogonality"]),
             weights=weights,
             iterations=iterations,
+            tolerance=LIVE_TOLERANCE if live else 1e-6,
         )
         self._last_progress = None
         self._iterations = iterations
@@ -356,7 +360,9 @@ class PP90Controller(StateModeController):
         if self.active:
             self._show_mesh(progress.vertices)
         if kind == "edit":
-            self.view.show_progress(progress.iteration, self._iterations, dict(progress.energies))
+            self.view.show_progress(
+                progress.iteration, self._iterations, dict(progress.energies), phase=progress.phase
+            )
 
     @Slot(str, object)
     def _on_runner_done(self, kind: str, result) -> None:
@@ -372,7 +378,7 @@ class PP90Controller(StateModeController):
         self.report = dict(result.report)
         self.history = tuple(dict(h) for h in result.history)
         self.view.show_stage("")
-        self.view.show_history(self.history)
+        self.view.show_history(self.history, phase_start=self.report.get("constraint_phase_start"))
         self.view.show_report(self.report)
         self._show_mesh()
         self._record(self._run_text)
@@ -505,7 +511,12 @@ class PP90Controller(StateModeController):
             self.view.show_curve(self.points)
             self.view.show_parameters(self.parameters, self.options)
             self.view.show_weights(self.weights)
-            self.view.show_history(self.history)
+            self.view.show_history(
+                self.history,
+                phase_start=None
+                if self.report is None
+                else self.report.get("constraint_phase_start"),
+            )
             self.view.show_report(self.report)
             self.view.show_stage("")
             self.view.set_running(False)

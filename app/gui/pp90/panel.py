@@ -36,7 +36,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.gui.panels import DockSpec, hide_solver_options, shown_energies
+from app.gui.panels import (
+    DockSpec,
+    convergence_text,
+    hide_solver_options,
+    progress_format,
+    shown_energies,
+)
 from app.gui.pp90.controller import GROUND_STEPS
 from app.gui.pp90.view import PP90View
 from app.project import mode_states
@@ -231,7 +237,12 @@ class PP90Panel(QWidget, PP90View):
         self.soft_check = QCheckBox("Soft orthogonality (Fig. 18(e))")
         self.iter_box = QSpinBox()
         self.iter_box.setRange(*mode_states.PP90_ITERATIONS)
-        self.iter_box.setValue(10)
+        self.iter_box.setValue(100)
+        self.iter_box.setToolTip(
+            "Cap on the weighted iterations: the edit stops when its objective has stopped "
+            "falling and the constraint phase has made the polylines planar and the diagonals "
+            "equal to the tolerance (1e-6)"
+        )
         self.run_button = QPushButton("Run edit")
         self.run_button.setObjectName("pp_run")
         self.stop_button = QPushButton("Stop")
@@ -252,7 +263,7 @@ class PP90Panel(QWidget, PP90View):
         ef.addRow("Horizontal family", self.horizontal_box)
         ef.addRow(self.ground_check)
         ef.addRow(self.soft_check)
-        ef.addRow("Iterations", self.iter_box)
+        ef.addRow("Max. iterations", self.iter_box)
         run_row = QHBoxLayout()
         run_row.addWidget(self.run_button, 2)
         run_row.addWidget(self.stop_button, 1)
@@ -453,7 +464,11 @@ class PP90Panel(QWidget, PP90View):
             f"{ok(report['midline_deviation_mean'] < 1.0)} midline-angle deviation from 90°: "
             f"mean {report['midline_deviation_mean']:.3f}°, max "
             f"{report['midline_deviation_max']:.3f}°",
+            f"{ok(report['equal_diagonal_relative_max'] <= report.get('tolerance', 1e-3))} "
+            f"diagonals equal to {report['equal_diagonal_relative_max']:.1e} of their length",
         ]
+        if "status" in report:
+            lines.insert(0, f"Solver: {convergence_text(report)}")
         node = report.get("node_angle_deviation_max")
         if node is not None:
             lines.append(f"{ok(node < 1e-6)} smooth network node angles: max |α − 90°| {node:.1e}°")
@@ -467,17 +482,24 @@ class PP90Panel(QWidget, PP90View):
             body += f"<br>⚠ {w}"
         self.result_label.setText(body)
 
-    def show_history(self, history) -> None:
+    def show_history(self, history, *, phase_start: int | None = None) -> None:
         self.energy_plot.clear()
         for energies in history:
             self.energy_plot.add_iteration(shown_energies(energies))
+        self.energy_plot.mark_phase(phase_start)
 
-    def show_progress(self, iteration: int, iterations: int, energies) -> None:
-        top = max(int(iterations), 1)
+    def show_progress(
+        self, iteration: int, iterations: int, energies, *, phase: str = "weighted"
+    ) -> None:
+        top = max(int(iterations), int(iteration), 1)
         if self.progress.maximum() != top:
             self.progress.setRange(0, top)
-            self.progress.setFormat("iteration %v of %m")
-        self.progress.setValue(min(int(iteration), top))
+        fmt = progress_format(phase)
+        if self.progress.format() != fmt:
+            self.progress.setFormat(fmt)
+        self.progress.setValue(int(iteration))
+        if phase == "constraints" and self.energy_plot.phase_start() is None:
+            self.energy_plot.mark_phase(iteration - 1)
         self.energy_plot.add_iteration(shown_energies(energies), iteration=iteration)
 
     def show_stage(self, message: str) -> None:

@@ -42,11 +42,16 @@ class PP90View(ModeView):
     def show_report(self, report: Mapping | None) -> None:
         raise NotImplementedError
 
-    def show_history(self, history: Sequence[Mapping[str, float]]) -> None:
+    def show_history(
+        self, history: Sequence[Mapping[str, float]], *, phase_start: int | None = None
+    ) -> None:
+        """The energies of the edit; the constraint phase follows entry ``phase_start``."""
         raise NotImplementedError
 
-    def show_progress(self, iteration: int, iterations: int, energies: Mapping[str, float]):
-        """One more iteration of the edit in progress."""
+    def show_progress(
+        self, iteration: int, iterations: int, energies: Mapping[str, float], *, phase: str
+    ):
+        """One more iteration of the edit in progress ("weighted" or "constraints" phase)."""
         raise NotImplementedError
 
     def show_stage(self, message: str) -> None:

@@ -35,6 +35,7 @@ import numpy as np
 from PySide6.QtCore import Signal, Slot
 
 from app.gui.modes import ModeController, failure_message
+from app.gui.panels import convergence_text
 from app.gui.pq.edits import TERMS, PQEdits, planes_record, warning_dicts
 from app.gui.worker import Failure
 from app.jobs.pq import PQJob, Solved
@@ -87,11 +88,8 @@ def picks_of_family(family: PlaneFamily, centroid) -> tuple[tuple[float, float],
 
 def report_line(report: Mapping) -> str:
     """One line of a run's figures for the status bar."""
-    status = {"converged": "converged", "max_iterations": "done", "cancelled": "stopped"}.get(
-        report.get("status", ""), report.get("status", "")
-    )
     return (
-        f"Optimised ({status}, {report.get('iterations', 0)} iterations): {report['V']:,} "
+        f"Optimised ({convergence_text(report)}): {report['V']:,} "
         f"vertices, δ_f max {report['delta_f_max']:.1e}, δ_P max "
         f"{report['delta_P_constrained_max']:.1e}, mean distance "
         f"{100 * report['distance_mean_over_diagonal']:.2f} % of the diagonal"
@@ -413,7 +411,9 @@ class PQController(PQEdits, ModeController):
         mesh = self._job_mesh
         if mesh is not None and progress.vertices.shape == mesh.vertices.shape:
             self._show_mesh(vertices=progress.vertices, mesh=mesh, live=True)
-        self.view.show_progress(progress.iteration, self._iterations, dict(progress.energies))
+        self.view.show_progress(
+            progress.iteration, self._iterations, dict(progress.energies), phase=progress.phase
+        )
 
     @Slot(str, object)
     def _on_runner_done(self, kind: str, result) -> None:
@@ -423,7 +423,9 @@ class PQController(PQEdits, ModeController):
         elif isinstance(result, Solved):
             if kind == "run":
                 self._commit_result(result)
-                self.view.show_history(list(result.result.history))
+                self.view.show_history(
+                    list(result.result.history), phase_start=result.result.phase_start
+                )
                 self.session.end()
                 self.view.show_status(report_line(result.report))
                 self.solved.emit(dict(result.report))

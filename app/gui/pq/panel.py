@@ -41,7 +41,13 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.gui.panels import DockSpec, format_exponent, shown_energies
+from app.gui.panels import (
+    DockSpec,
+    convergence_text,
+    format_exponent,
+    progress_format,
+    shown_energies,
+)
 from app.gui.pq.scene import PQScene
 from app.gui.pq.view import PQView
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
@@ -401,16 +407,21 @@ class PQPanel(QObject, PQView):
         else:
             self.progress.setRange(0, max(self.sliders.options()["iterations"], 1))
             self.progress.setValue(0)
-            self.progress.setFormat("iteration %v of %m")
+            self.progress.setFormat(progress_format("weighted"))
 
-    def show_progress(self, iteration: int, iterations: int, energies) -> None:
+    def show_progress(
+        self, iteration: int, iterations: int, energies, *, phase: str = "weighted"
+    ) -> None:
         # (a range or format set again re-lays the solver dock out: 10 ms per iteration)
-        top = max(int(iterations), 1)
+        top = max(int(iterations), int(iteration), 1)
         if self.progress.minimum() != 0 or self.progress.maximum() != top:
             self.progress.setRange(0, top)
-        if self.progress.format() != "iteration %v of %m":
-            self.progress.setFormat("iteration %v of %m")
-        self.progress.setValue(min(int(iteration), int(iterations)))
+        fmt = progress_format(phase)
+        if self.progress.format() != fmt:
+            self.progress.setFormat(fmt)
+        self.progress.setValue(int(iteration))
+        if phase == "constraints" and self.energy_plot.phase_start() is None:
+            self.energy_plot.mark_phase(iteration - 1)
         self.energy_plot.add_iteration(shown_energies(energies), iteration=iteration)
 
     def clear_progress(self) -> None:
@@ -419,10 +430,11 @@ class PQPanel(QObject, PQView):
         self.progress.setValue(0)
         self.progress.setFormat("")
 
-    def show_history(self, history) -> None:
+    def show_history(self, history, *, phase_start: int | None = None) -> None:
         self.energy_plot.clear()
         for k, energies in enumerate(history):
             self.energy_plot.add_iteration(shown_energies(energies), iteration=k)
+        self.energy_plot.mark_phase(phase_start)
 
     def show_report(self, report: dict | None) -> None:
         if not report:
@@ -442,11 +454,7 @@ class PQPanel(QObject, PQView):
         df, dp = report["delta_f_max"], report["delta_P_constrained_max"]
         dist = 100 * report["distance_mean_over_diagonal"]
         dist_max = 100 * report["distance_max_over_diagonal"]
-        status = {
-            "converged": "converged",
-            "max_iterations": "all iterations done",
-            "cancelled": "stopped",
-        }.get(report.get("status", ""), report.get("status", ""))
+        tol = float(report.get("tolerance", 1e-3))
         seconds = float(report.get("seconds", {}).get("optimize", 0.0))
         rows = [
             (
@@ -457,14 +465,14 @@ class PQPanel(QObject, PQView):
             (
                 "Face planarity δ_f",
                 f"max {format_exponent(df)}, mean {format_exponent(report['delta_f_mean'])} "
-                f"{mark(df < 1e-3)}",
+                f"{mark(df <= tol)}",
             ),
-            ("Line planarity δ_P", f"max {format_exponent(dp)} {mark(dp < 1e-3)}"),
+            ("Line planarity δ_P", f"max {format_exponent(dp)} {mark(dp <= tol)}"),
             (
                 "Distance to reference",
-                f"mean {dist:.3f} %, max {dist_max:.2f} % of the diagonal {mark(dist < 0.5)}",
+                f"mean {dist:.3f} %, max {dist_max:.2f} % of the diagonal {mark(dist <= 0.2)}",
             ),
-            ("Solver", f"{status}, {report['iterations']} iterations, {seconds:.1f} s"),
+            ("Solver", f"{convergence_text(report)}, {seconds:.1f} s"),
         ]
         faults = report.get("flipped_faces", 0) + report.get("degenerate_faces", 0)
         if faults:
@@ -497,6 +505,8 @@ class PQPanel(QObject, PQView):
                 self.progress.setRange(0, 1)
                 self.progress.setValue(0)
                 self.progress.setFormat("")
+            elif self.progress.value() > 0:
+                self.progress.setFormat("%v iterations")  # the run is over: how many it took
             self.stage_label.setText("")
 
     def running(self) -> bool:

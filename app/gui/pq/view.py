@@ -75,13 +75,19 @@ class PQView(ModeView):
     def show_stage(self, message: str) -> None:
         raise NotImplementedError
 
-    def show_progress(self, iteration: int, iterations: int, energies: dict[str, float]):
+    def show_progress(
+        self, iteration: int, iterations: int, energies: dict[str, float], *, phase: str
+    ):
+        """One more iteration: ``phase`` is "weighted" or "constraints" (the plot marks it)."""
         raise NotImplementedError
 
     def clear_progress(self) -> None:
         raise NotImplementedError
 
-    def show_history(self, history: Sequence[dict[str, float]]) -> None:
+    def show_history(
+        self, history: Sequence[dict[str, float]], *, phase_start: int | None = None
+    ) -> None:
+        """The energies of a whole run; the constraint phase follows entry ``phase_start``."""
         raise NotImplementedError
 
     def show_report(self, report: dict | None) -> None:

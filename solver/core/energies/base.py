@@ -82,10 +82,19 @@ class Term:
     n_residuals: int = 0
     rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     cols: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    constraint: bool = True  # a hard constraint (reported against the 1e-3 target) or soft
+    constraint: bool = True  # a hard constraint (met to the tolerance by the constraint phase)
+    # how a hard constraint is measured against the tolerance (:meth:`violation`): the figure
+    # ("delta_f", "delta_P", "equilibrium", "diagonals") and what it is measured on
+    # ("face", "plane", "vertex")
+    measure: str = ""
+    element: str = ""
 
     def update(self, x: np.ndarray) -> None:
         """Refresh per-iteration data from the current variables (default: nothing)."""
+
+    def violation(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the scale-free violation per element, the elements' ids); hard constraints only."""
+        raise NotImplementedError(f"the term {self.name!r} has no violation measure")
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError

@@ -11,7 +11,8 @@ With a sign constraint the variable is u_ij and w_ij = ±u_ij² (compression-onl
 
 Loads come from an area load times the barycentric vertex area (a quarter of each incident
 quad, of its surface or of its top view), as functions of the current vertices whose derivative
-is part of the Jacobian, or are given per vertex.
+is part of the Jacobian, or are given per vertex.  The violation at a free vertex is the length
+of its force residual over the mean load (the residuals are in units of the mean load).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ class Equilibrium(Term):
         load_scale: float = 1.0,
         length_scale: float = 1.0,
     ):
-        super().__init__(name="static")
+        super().__init__(name="static", measure="equilibrium", element="vertex")
         self.layout = layout
         self.mesh = mesh
         self.sign = int(sign)
@@ -127,3 +128,7 @@ class Equilibrium(Term):
         assert self.area_load is not None  # only called with area loads
         factor = self.area_load * self.length_scale**2 / self.load_scale / 4.0
         return factor * np.stack([-g1, -g2, g1, g2], axis=1)
+
+    def violation(self, x):
+        r, _ = self.evaluate(x)
+        return np.linalg.norm(r.reshape(-1, 3), axis=1), self.free

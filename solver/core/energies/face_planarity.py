@@ -1,7 +1,8 @@
 """Planar faces, E_PQ (paper Eq. 9).
 
 Every quad i has an auxiliary unit normal n_i; the residuals are n_i · (v_ij − v_ik) for its
-four edges (k = j + 1 mod 4) and n_i · n_i − 1.
+four edges (k = j + 1 mod 4) and n_i · n_i − 1.  Its violation is δ_f of the geometry (the
+distance between the diagonals over their mean length), whatever the auxiliary normals say.
 """
 
 from __future__ import annotations
@@ -9,16 +10,18 @@ from __future__ import annotations
 import numpy as np
 
 from solver.core.energies.base import Layout, Term, xyz_cols
+from solver.core.metrics import face_planarity
 
 
 class FacePlanarity(Term):
     def __init__(self, layout: Layout, faces: np.ndarray):
-        super().__init__(name="pq")
+        super().__init__(name="pq", measure="delta_f", element="face")
         self.layout = layout
         f = np.asarray(faces, np.int64)
         m = f.shape[0]
         self.a = f.reshape(-1)  # edge start, face-major: (face, corner)
         self.b = np.roll(f, -1, axis=1).reshape(-1)
+        self.faces = f
         self.face = np.repeat(np.arange(m), 4)
         ne = 4 * m
         self.n_residuals = ne + m
@@ -52,3 +55,6 @@ class FacePlanarity(Term):
         )
         vals = np.concatenate([n.ravel(), (-n).ravel(), e.ravel(), 2.0 * normals.ravel()])
         return r, vals
+
+    def violation(self, x):
+        return face_planarity(self.layout.vertices(x), self.faces), np.arange(self.faces.shape[0])

@@ -2,6 +2,7 @@
 
 For a quad (v0, v1, v2, v3) the lines joining opposite edge midpoints are orthogonal exactly when
 the diagonals have equal length (Section 4.2, Fig. 16): r_i = |v2 − v0|² − |v3 − v1|².
+Its violation is the difference of the diagonals' lengths over their mean length.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from solver.core.energies.base import Layout, Term, xyz_cols
 
 class Orthogonality(Term):
     def __init__(self, layout: Layout, faces: np.ndarray):
-        super().__init__(name="orth")
+        super().__init__(name="orth", measure="diagonals", element="face")
         self.layout = layout
         self.f = np.asarray(faces, np.int64)
         m = self.f.shape[0]
@@ -32,3 +33,10 @@ class Orthogonality(Term):
             [(2 * d1).ravel(), (-2 * d1).ravel(), (-2 * d2).ravel(), (2 * d2).ravel()]
         )
         return r, vals
+
+    def violation(self, x):
+        v = self.layout.vertices(x)
+        f = self.f
+        a = np.linalg.norm(v[f[:, 2]] - v[f[:, 0]], axis=1)
+        b = np.linalg.norm(v[f[:, 3]] - v[f[:, 1]], axis=1)
+        return np.abs(a - b) / np.maximum(0.5 * (a + b), 1e-300), np.arange(f.shape[0])

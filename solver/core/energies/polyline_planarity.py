@@ -9,6 +9,9 @@ that share a plane) with an auxiliary unit normal ``n_p`` and offset ``d_p``.  T
 Differences of consecutive vertex residuals are exactly the edge terms n_p · (v_j − v_{j+1}) of
 Eq. (8); the offset makes the plane explicit, so that normals can be fixed while offsets move
 (given plane directions, vertical or horizontal planes).
+
+Its violation per plane is the largest distance of its vertices from the plane (n_p, d_p) over
+the diameter of their bounding box: an upper bound of δ_P, which measures from the best-fit plane.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from solver.core.energies.base import Layout, Term, xyz_cols
 
 class PolylinePlanarity(Term):
     def __init__(self, layout: Layout, plane_vertices: list[np.ndarray]):
-        super().__init__(name="pp")
+        super().__init__(name="pp", measure="delta_P", element="plane")
         self.layout = layout
         counts = np.array([len(v) for v in plane_vertices], np.int64)
         self.vert = (
@@ -29,6 +32,7 @@ class PolylinePlanarity(Term):
             else np.zeros(0, np.int64)
         )
         self.plane = np.repeat(np.arange(len(plane_vertices)), counts)
+        self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         k = self.vert.size
         p = len(plane_vertices)
         self.n_residuals = k + p
@@ -57,3 +61,23 @@ class PolylinePlanarity(Term):
             [n.ravel(), v.ravel(), -np.ones(self.vert.size), 2.0 * normals.ravel()]
         )
         return r, vals
+
+    def violation(self, x):
+        lay = self.layout
+        p = self.starts.size
+        if p == 0:
+            return np.zeros(0), np.zeros(0, np.int64)
+        v = lay.vertices(x)[self.vert]
+        normals = lay.plane_normals(x)
+        length = np.maximum(np.linalg.norm(normals, axis=1), 1e-300)
+        dist = np.abs(
+            np.einsum("ij,ij->i", normals[self.plane], v) - lay.plane_offsets(x)[self.plane]
+        )
+        dist /= length[self.plane]
+        worst = np.maximum.reduceat(dist, self.starts)
+        diam = np.linalg.norm(
+            np.maximum.reduceat(v, self.starts, axis=0)
+            - np.minimum.reduceat(v, self.starts, axis=0),
+            axis=1,
+        )
+        return worst / np.maximum(diam, 1e-300), np.arange(p)

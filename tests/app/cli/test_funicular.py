@@ -599,9 +599,10 @@ def test_funicular_pq_on_the_vault_meets_the_targets_with_the_default_iterations
         == 0
     )
     report = json.loads((out / "report.json").read_text())
-    assert report["targets_met"]
-    assert report["delta_f_max"] < TARGET and report["equilibrium_max_over_mean_load"] < TARGET
-    assert 20 < report["iterations"] <= 200 and report["optimizer_passes"] >= 2
+    assert report["targets_met"] and report["converged"], report["message"]
+    assert report["delta_f_max"] < 1e-6 and report["equilibrium_max_over_mean_load"] < 1e-6
+    assert report["delta_P_max"] < 1e-6 and report["distance_mean_over_diagonal"] < 2e-3
+    assert 20 < report["iterations"] <= 300 and report["optimizer_passes"] >= 2
     capped = tmp_path / "capped"
     assert (
         main(
@@ -624,7 +625,20 @@ def test_funicular_pq_on_the_vault_meets_the_targets_with_the_default_iterations
         == 0
     )
     report = json.loads((capped / "report.json").read_text())
-    assert report["iterations"] <= 20 and not report["targets_met"]
+    # the cap holds for the weighted iterations; the constraint phase runs after them, and the
+    # report calls the run converged only when the constraints and the closeness both hold
+    assert report["iterations"] - report["constraint_phase_iterations"] <= 20
+    assert report["constraint_phase_iterations"] >= 1
+    holds = (
+        max(
+            report["equilibrium_max_over_mean_load"],
+            report["delta_P_max"],
+            report["delta_f_max"],
+        )
+        <= 1e-6
+        and report["distance_mean_over_diagonal"] <= 2e-3
+    )
+    assert report["converged"] == holds, report["message"]
 
 
 def test_funicular_auto_on_the_vault_follows_its_sides(vault_dir, tmp_path):

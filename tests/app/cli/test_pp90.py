@@ -211,6 +211,15 @@ def test_propagate_with_and_without_edits(tmp_path):
     given = np.arange(nv) * nu  # the boundary polyline in U_0
     assert np.array_equal(mesh2.vertices[given], mesh.vertices[given])
     assert rep2["edit"]["horizontal"] is None and all(rep2["meets_targets"].values())
+    # the propagation meets the constraints by construction (no constraint phase needed);
+    # the edit ends with the constraint phase: both families planar, diagonals equal, to 1e-6
+    assert report["constraints"]["converged"] and report["constraints"]["tolerance"] == 1e-6
+    assert report["constraints"]["constraint_phase_iterations"] == 0
+    edit = rep2["edit"]
+    assert edit["status"] == "converged", edit["message"]
+    assert edit["constraint_phase_iterations"] >= 1
+    assert rep2["equal_diagonal_relative_max"] <= 1e-6
+    assert max(rep2["delta_P_max"].values()) <= 1e-6
 
 
 def _fails(argv, capsys, *needles):

@@ -112,18 +112,20 @@ def test_no_good_family_is_refused_with_the_reason(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("name", "theta", "needle"), [("lilium", 5.6, "flipped"), ("saddle", 45, "delta_f")]
+    ("name", "theta", "needles"),
+    [("lilium", 5.6, ("flipped",)), ("saddle", 45, ("delta_f", "flipped"))],
 )
-def test_a_bad_family_gives_no_broken_mesh(tmp_path, name, theta, needle):
+def test_a_bad_family_gives_no_broken_mesh(tmp_path, name, theta, needles):
     # lilium: a plane family near asymptotic directions folds faces; saddle at 45 degrees: the
-    # planes contain the asymptotic directions (the rulings), so no PQ mesh can follow them
+    # planes contain the asymptotic directions (the rulings), so no PQ mesh can follow them:
+    # its faces stay non-planar, or fold where the constraint phase makes them planar
     planes = tmp_path / "planes.json"
     planes.write_text(json.dumps([{"d": 0, "theta": theta}]))
     out = tmp_path / "o"
     res = _run("rationalize", str(example_path(name)), "--planes", str(planes), "--out", str(out))
     assert res.returncode == 2
     last = res.stderr.strip().splitlines()[-1]
-    assert needle in last and "asymptotic" in last
+    assert any(n in last for n in needles) and "asymptotic" in last
     assert not (out / "mesh.obj").exists()
     assert json.loads((out / "report.json").read_text())["status"] == "failed"
 
@@ -181,3 +183,58 @@ def test_planes_parallel_to_sun_directions(tmp_path):
     fam = json.loads((out / "polylines.json").read_text())["families"][0]
     normals = np.array([pl["plane"]["normal"] for pl in fam["polylines"] if "plane" in pl])
     assert np.abs(normals[:, 1]).max() < 0.05  # the north-south axis lies in every plane
+
+
+def test_rationalize_converges_to_the_tolerance_and_reports_it(tmp_path):
+    out = tmp_path / "out"
+    assert main(["rationalize", str(example_path("wave")), "--auto", "12", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "converged" and report["converged"], report["message"]
+    assert report["tolerance"] == 1e-6
+    assert report["delta_f_max"] <= 1e-6 and report["delta_P_constrained_max"] <= 1e-6
+    assert report["distance_mean_over_diagonal"] <= 2e-3
+    assert report["constraint_phase_iterations"] >= 1
+    assert report["iterations"] < 100  # stopped when converged, not at the cap
+    assert report["worst_constraint"]["max"] <= 1e-6
+    assert report["constraints"]["pq"]["measure"] == "delta_f"
+    # the mesh file carries the exact geometry: δ_f of the file is the report's
+    from solver.core.metrics import face_planarity
+
+    mesh = read_quad_mesh(out / "mesh.obj")
+    assert face_planarity(mesh.vertices, mesh.faces).max() <= 1e-6
+
+
+def test_rationalize_penalty_only_says_it_stalled_and_where(tmp_path):
+    out = tmp_path / "out"
+    res = _run(
+        "rationalize",
+        str(example_path("wave")),
+        "--auto",
+        "12",
+        "--penalty-only",
+        "--out",
+        str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["status"] == "stalled" and not report["converged"]
+    worst = report["worst_constraint"]
+    assert worst["max"] > 1e-6 and ("face" in worst or "plane" in worst)
+    assert "stalled" in res.stderr and "tolerance 1e-06" in res.stderr
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "abc"])
+def test_a_bad_tolerance_is_one_line_and_exit_2(tmp_path, value):
+    res = _run(
+        "rationalize",
+        str(example_path("wave")),
+        "--auto",
+        "12",
+        "--tolerance",
+        value,
+        "--out",
+        str(tmp_path / "o"),
+    )
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--tolerance" in lines[0] and "Traceback" not in res.stderr

@@ -124,7 +124,7 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     window.set_mode("funicular")
     host = window.mode("funicular")
     ctl, panel, view = host.controller, host.view, host.viewport
-    assert (panel.nx_box.value(), panel.ny_box.value(), panel.iter_box.value()) == (12, 8, 10)
+    assert (panel.nx_box.value(), panel.ny_box.value(), panel.iter_box.value()) == (12, 8, 100)
     assert panel.sliders.weights()["static"] > 0  # the static term of Eq. (11) is on
     with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
         assert ctl.run()
@@ -757,6 +757,10 @@ def test_pp90_edit_shows_progress_and_stop_ends_it(qtbot, window):
     window.set_mode("pp90")
     host = window.mode("pp90")
     ctl, panel = host.controller, host.view
+    # a mesh big enough that the edit, which stops when it converges, is still running
+    # when Stop is pressed (4,800 vertices: a third of a second per iteration, about 60
+    # iterations to converge)
+    assert ctl.set_parameters({"m": 60, "n": 80})
     ctl.fix_bottom()
     v = ctl.mesh.vertices.copy()
     top = int(np.argmax(v[:, 2]))

@@ -392,5 +392,8 @@ def test_the_window_and_the_command_run_one_pipeline_to_the_same_mesh(qtbot, con
     assert np.array_equal(command_mesh.faces, window_mesh.faces)
     assert np.abs(command_mesh.vertices - window_mesh.vertices).max() < 1e-12
     report = json.loads((out / "report.json").read_text())
-    assert report["V"] == solved.args[0]["V"] and report["iterations"] == 6
+    # six weighted iterations (the cap) and the same constraint phase in both
+    assert report["V"] == solved.args[0]["V"]
+    assert report["iterations"] == solved.args[0]["iterations"]
+    assert report["iterations"] - report["constraint_phase_iterations"] == 6
     assert report["delta_f_max"] == pytest.approx(solved.args[0]["delta_f_max"], rel=1e-9)

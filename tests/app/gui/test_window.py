@@ -114,7 +114,8 @@ def test_stop_mid_run_leaves_a_consistent_window(qtbot, window):
     c = window.pq
     open_example(qtbot, window)
     pq_view(window).sliders.iterations_box.setValue(400)
-    pq_view(window).edge_box.setValue(c.surface.bbox_diagonal / 60)
+    # fine enough that the run, which stops when it converges, is still running at Stop
+    pq_view(window).edge_box.setValue(c.surface.bbox_diagonal / 150)
     click_plane(qtbot, window, -14.0, 90.0)
     click_plane(qtbot, window, 14.0, 90.0)
     progress = []

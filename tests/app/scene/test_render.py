@@ -61,6 +61,13 @@ def colourful_fraction(image: np.ndarray) -> float:
     return float(np.mean((image.max(axis=2).astype(int) - image.min(axis=2)) > 60))
 
 
+def content_fraction(image: np.ndarray) -> float:
+    """Share of pixels that differ from the view's background, a vertical gradient whose
+    colour in each row is that of the row's first pixel (the mesh does not reach the edge)."""
+    img = image.astype(int)
+    return float(np.mean(np.abs(img - img[:, :1, :]).max(axis=2) > 40))
+
+
 @pytest.fixture
 def quiet_dialogs(monkeypatch):
     shown = []
@@ -103,12 +110,14 @@ def test_every_dock_and_the_3d_view_show_content(qtbot, quiet_dialogs):
             crop = shot[y0:y1, x0:x1]
             assert crop.size > 0, name
             assert ink_fraction(crop) > 0.01, f"the {name} looks blank"
-        # the 3D view shows the coloured mesh, not only the background gradient
+        # the 3D view shows the mesh, not only the background gradient: a converged mesh is
+        # pale (δ_f below 1e-5 everywhere), its polylines and colour bars are coloured
         view = window.viewport.plotter.interactor
         top_left = view.mapTo(window, QPoint(0, 0))
         x0, y0 = int(top_left.x() * ratio), int(top_left.y() * ratio)
         crop = shot[y0 : y0 + int(view.height() * ratio), x0 : x0 + int(view.width() * ratio)]
-        assert colourful_fraction(crop) > 0.05
+        assert content_fraction(crop) > 0.1
+        assert colourful_fraction(crop) > 0.02
         assert not quiet_dialogs
     finally:
         window.force_close()

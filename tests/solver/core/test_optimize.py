@@ -41,11 +41,13 @@ def test_translational_surface_becomes_pp_pq_within_ten_iterations():
     res = solve(
         Problem(mesh=m, weights=Weights(pp=1, pq=1, fair=0.1), planes=planes), iterations=10
     )
-    assert res.status in ("max_iterations", "converged")
-    assert res.iterations <= 10
-    assert res.energies["pp"] < 1e-3 and res.energies["pq"] < 1e-3
-    assert face_planarity(res.vertices, m.faces).max() < 1e-4
-    assert family_deltas(res, "U").max() < 1e-3 and family_deltas(res, "V").max() < 1e-3
+    # ten weighted iterations at most (the cap), then the constraint phase to the tolerance
+    assert res.status == "converged", res.message
+    assert res.iterations - res.phase_iterations <= 10
+    assert 1 <= res.phase_iterations <= 3
+    assert res.energies["pp"] < 1e-12 and res.energies["pq"] < 1e-12
+    assert face_planarity(res.vertices, m.faces).max() < 1e-6
+    assert family_deltas(res, "U").max() < 1e-6 and family_deltas(res, "V").max() < 1e-6
     # the energies fall overall
     assert res.history[-1]["pq"] < 1e-3 * res.history[0]["pq"]
 
@@ -69,7 +71,11 @@ def test_rows_made_planar_in_vertical_planes_near_the_reference():
     ref = _height_reference(f)
     planes = plane_constraints(m, "U", orientation="vertical")
     before = family_deltas(
-        solve(Problem(mesh=m, weights=Weights(pp=1e-9, fair=1e-9), planes=planes), iterations=0),
+        solve(
+            Problem(mesh=m, weights=Weights(pp=1e-9, fair=1e-9), planes=planes),
+            iterations=0,
+            exact=False,
+        ),
         "U",
     )
     assert before.max() > 1e-3

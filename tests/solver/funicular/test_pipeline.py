@@ -374,10 +374,13 @@ def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
     mesh = res.mesh
     assert rep["common_conjugate"]["used"]
     assert min(abs(rep["common_conjugate"]["angle_deg"] - t) for t in (25.0, 115.0)) < 1.0
-    assert _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
-    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < TARGET
-    assert face_planarity(mesh.vertices, mesh.faces).max() < TARGET
-    assert rep["distance_mean_over_diagonal"] < 0.01 and (res.forces > 0).all()
+    # the constraint phase meets the tolerance (1e-6): equilibrium over the mean load, δ_P, δ_f
+    assert rep["status"] == "converged", rep["message"]
+    residual = _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
+    assert residual.max() < 1e-6  # of the mean load
+    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() < 1e-6
+    assert face_planarity(mesh.vertices, mesh.faces).max() < 1e-6
+    assert rep["distance_mean_over_diagonal"] < 0.002 and (res.forces > 0).all()
     other = pf_remesh(
         p["design"],
         p["w"],
@@ -385,7 +388,13 @@ def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
         planes=PlaneSpec(picks=((0.0, np.radians(60.0)),), n_planes=13),
         **kw,
     )
-    assert other.report["delta_f_max"] > 2 * TARGET  # more passes do not reach it (120 iterations)
+    # planes conjugate on Φ only make the faces planar only by moving away from the design:
+    # forty times farther than the common net's (measured 2.0e-3 against 4.8e-5 of the
+    # diagonal); the report calls it converged only if it is still within 0.2 %
+    ro = other.report
+    assert ro["distance_mean_over_diagonal"] > 10 * rep["distance_mean_over_diagonal"]
+    holds = max(ro["delta_f_max"], ro["delta_P_max"], ro["equilibrium_max_over_mean_load"]) <= 1e-6
+    assert ro["converged"] == (holds and ro["distance_mean_over_diagonal"] <= 2e-3)
 
 
 # ---------------------------------------------------------------------------------- free edges
@@ -489,8 +498,12 @@ def test_pf_remesh_stops_at_max_iterations(vault):
         iterations=20,
         max_iterations=20,
     )
-    assert res.report["iterations"] <= 20 and res.report["optimizer_passes"] == 1
-    assert res.report["delta_f_max"] > TARGET  # one pass does not reach δ_f on this vault
+    rep = res.report
+    # the cap holds for the weighted iterations; the constraint phase alone follows
+    assert rep["iterations"] - rep["constraint_phase_iterations"] <= 20
+    assert rep["optimizer_passes"] == 1 and rep["constraint_phase_iterations"] >= 1
+    holds = max(rep["delta_f_max"], rep["delta_P_max"], rep["equilibrium_max_over_mean_load"])
+    assert rep["converged"] == (holds <= 1e-6 and rep["distance_mean_over_diagonal"] <= 2e-3)
 
 
 # ---------------------------------------------------------------------------------- auto planes

@@ -68,7 +68,9 @@ def test_stages_are_reported_in_order():
             if isinstance(item, Stage):
                 names.append(item.name)
     except StopIteration as stop:
-        assert stop.value.optimized.iterations == 2
+        opt = stop.value.optimized
+        # two weighted iterations (the cap), then the constraint phase
+        assert opt.iterations - opt.phase_iterations == 2 and opt.converged
     assert names == ["curvature", "quality", "planes", "remesh", "optimize"]
 
 
