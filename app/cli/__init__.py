@@ -3,7 +3,7 @@
 Each command family has a module with an ``add_*`` function that adds its subparser and a
 ``cmd_*`` function that runs it: :mod:`app.cli.rationalize` (P+PQ, Section 2, and ``example``),
 :mod:`app.cli.funicular` (``funicular`` and ``formfind``, Section 3), :mod:`app.cli.pp90`
-(``wunderlich`` and ``propagate``, Section 4), :mod:`app.cli.optimize` (Section 5) and
+(``wunderlich`` and ``propagate``, Section 4), :mod:`app.cli.optimize` (Section 5), :mod:`app.cli.fabricate` (beams, panels, nodes, DXF, 3dm), :mod:`app.cli.shading` (Fig. 22) and
 :mod:`app.cli.bench`.  The window's command ``gui`` joins them in :mod:`app.main`, the only place
 that knows both; nothing here imports Qt or :mod:`app.gui`.
 
@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from app.cli import bench, funicular, optimize, pp90, rationalize
+from app.cli import bench, fabricate, funicular, optimize, pp90, rationalize, shading
 from app.cli.args import Parser
 from solver import __version__
 from solver.core.errors import InputError, SolverError
@@ -43,6 +43,8 @@ COMMANDS: dict[str, Command] = {
     "wunderlich": Command(pp90.add_wunderlich, pp90.cmd_wunderlich),
     "propagate": Command(pp90.add_propagate, pp90.cmd_propagate),
     "optimize": Command(optimize.add_optimize, optimize.cmd_optimize),
+    "fabricate": Command(fabricate.add_fabricate, fabricate.cmd_fabricate),
+    "shading": Command(shading.add_shading, shading.cmd_shading),
     "bench": Command(bench.add_bench, bench.cmd_bench),
 }
 

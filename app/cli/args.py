@@ -6,7 +6,14 @@ import argparse
 
 from solver.core.errors import InputError
 
-__all__ = ["Parser", "add_convergence_args", "convergence_options", "weights_arg"]
+__all__ = [
+    "Parser",
+    "add_convergence_args",
+    "convergence_options",
+    "non_negative_number",
+    "positive_number",
+    "weights_arg",
+]
 
 
 class Parser(argparse.ArgumentParser):
@@ -33,13 +40,23 @@ def weights_arg(text: str) -> dict[str, float]:
     return out
 
 
-def _positive(text: str) -> float:
+def positive_number(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (value > 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def non_negative_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
     return value
 
 
@@ -53,7 +70,7 @@ def add_convergence_args(p, *, iterations: int = 100) -> None:
     )
     p.add_argument(
         "--tolerance",
-        type=_positive,
+        type=positive_number,
         default=1e-6,
         help="what the constraints must reach: delta_f, delta_P, equilibrium over the mean "
         "load, diagonal difference over the mean diagonal (default 1e-6)",

@@ -8,6 +8,8 @@ implementation would) is timed on the smaller cases for comparison.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import platform
@@ -66,6 +68,11 @@ PIPELINE_CASES = {
         "rationalize a 20,000-triangle roof into ~6,100 vertices (Fig. 22 size), --auto 90, "
         "with and without the constraint phase",
     ),
+    "fabricate6k": (
+        0,
+        "fabricate and a 12-sun shading study of a 6,000-vertex PP+90° result (Wunderlich "
+        "60 x 100)",
+    ),
     "rationalize100k": (
         225,
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
@@ -115,6 +122,8 @@ def run_pipeline_case(name: str) -> dict:
     import tempfile
 
     n, desc = PIPELINE_CASES[name]
+    if name == "fabricate6k":
+        return _fabricate_case(desc)
     surf = _roof_surface(n)
     out = {"name": name, "description": desc, "triangles": surf.n_faces}
     if name == "quality20k":
@@ -166,6 +175,54 @@ def run_pipeline_case(name: str) -> dict:
         out["delta_f_max"] = rep["delta_f_max"]
     out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return out
+
+
+def _fabricate_case(desc: str, repeats: int = 3) -> dict:
+    """``fabricate`` and ``shading`` (12 suns) on a Wunderlich result of 6,000 vertices,
+    medians of ``repeats`` runs each."""
+    import tempfile
+
+    from app.cli.fabricate import run_fabricate
+    from app.cli.pp90 import run_wunderlich
+    from app.cli.shading import run_shading
+
+    arch = [[-20.0, 0.0, 0.0], [-10.0, 8.0, 0.0], [0.0, 10.0, 0.0], [10.0, 7.0, 0.0], [20, 0, 0]]
+    with tempfile.TemporaryDirectory() as tmp:
+        curve = os.path.join(tmp, "curve.json")
+        with open(curve, "w", encoding="utf-8") as fh:
+            json.dump({"points": arch}, fh)
+        result = os.path.join(tmp, "result")
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            rep = run_wunderlich(
+                curve, origin=(0.0, -12.0), a0=-0.15, a1=1.0, samples=(60, 100), out=result
+            )
+            fab, shade = [], []
+            for k in range(repeats):
+                t = time.perf_counter()
+                frep = run_fabricate(result, out=os.path.join(tmp, f"fab{k}"), beam_height=0.5)
+                fab.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                srep = run_shading(
+                    result,
+                    out=os.path.join(tmp, f"shade{k}"),
+                    latitude=48.0,
+                    day=172,
+                    times=np.linspace(6.5, 17.5, 12),
+                    beam_height=0.5,
+                    quiet=True,
+                )
+                shade.append(time.perf_counter() - t)
+    return {
+        "name": "fabricate6k",
+        "description": desc,
+        "V": int(rep["V"]),
+        "fabricate_seconds": float(np.median(fab)),
+        "shading_seconds": float(np.median(shade)),
+        "beams": frep["counts"]["beams"],
+        "nodes": frep["counts"]["nodes"],
+        "light_fraction": [float(x) for x in srep["light_fraction"]],
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
 
 
 def _exact_case(surf, repeats: int = 3) -> dict:
@@ -333,6 +390,14 @@ def _print_row(r: dict) -> None:
             f"99th percentile {r['p99_ms']:.0f} ms (medians of {len(r['runs'])} runs: {runs}; "
             f"target < 100 ms; {r['renderer'] or 'OpenGL unknown'}"
             f"{', economy rendering' if r['economy'] else ''})"
+        )
+        return
+    if "fabricate_seconds" in r:
+        print(
+            f"{r['name']:>8}: V={r['V']}: fabricate {r['fabricate_seconds']:.2f} s ({r['beams']} "
+            f"beams, {r['nodes']} nodes; target < 10 s), shading with 12 suns "
+            f"{r['shading_seconds']:.2f} s (target < 20 s)  (medians)  peak "
+            f"{r['peak_rss_mib']:.0f} MiB"
         )
         return
     if "overhead" in r:

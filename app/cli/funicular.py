@@ -93,7 +93,7 @@ def add_funicular(sub) -> None:
     p = sub.add_parser(
         "funicular", help="P+F / P+PQ+F remeshing of a funicular surface (paper Section 3)"
     )
-    p.add_argument("surface", help="funicular triangle mesh: OBJ, PLY, STL, OFF, VTK or VTP")
+    p.add_argument("surface", help="funicular triangle mesh: OBJ, PLY, STL, OFF, VTK, VTP or 3dm")
     p.add_argument(
         "--forces",
         help='FORCES.json {"edges": [[i, j, w], ...], "supports": [...], "loads": [[i, p], ...]}',

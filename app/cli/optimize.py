@@ -36,7 +36,7 @@ def add_optimize(sub) -> None:
     p.add_argument("--pq", action="store_true", help="planar faces (E_PQ)")
     p.add_argument("--orth", action="store_true", help="orthogonal parameter lines (E_orth)")
     p.add_argument(
-        "--reference", help="reference surface for proximity (OBJ, PLY, STL, OFF, VTK, VTP)"
+        "--reference", help="reference surface for proximity (OBJ, PLY, STL, OFF, VTK, VTP, 3dm)"
     )
     p.add_argument("--fix-boundary", action="store_true", help="keep boundary vertices fixed")
     p.add_argument(

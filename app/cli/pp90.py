@@ -216,6 +216,22 @@ def _write_outputs(
     return report
 
 
+def _projected(mesh, planes, normals, offsets, fixed, body: dict, keep_directions):
+    """An unedited mesh after the constraint phase alone (fixed vertices held; the planes of
+    ``keep_directions``, None for all, keep their normals); its measures go to ``body``."""
+    from solver.pp90.edit import project_pp90
+
+    check = project_pp90(
+        mesh, planes, normals, offsets, fixed=fixed, keep_directions=keep_directions
+    )
+    body["constraints"] = check.summary()
+    if not check.converged:
+        print(f"planarlines: warning: {check.message}", file=sys.stderr)
+    if check.phase_iterations:
+        return check.mesh, check.plane_normals, check.plane_offsets
+    return mesh, normals, offsets
+
+
 def _finish(
     out, command: str, mesh, planes, normals, offsets, body: dict, edit_res, t0: float
 ) -> dict:
@@ -323,7 +339,12 @@ def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, e
         mesh = edit_res.mesh
         planes, normals, offsets = edit_res.planes, edit_res.plane_normals, edit_res.plane_offsets
     else:
+        # the sampled surface has equal diagonals only up to its sampling: the constraint
+        # phase makes them equal, the base curve held, the contour planes horizontal (the
+        # other family's planes may turn by the sampling's error)
         planes, normals, offsets = planes_from_families(mesh, w.u_planes, w.v_planes)
+        keep = [] if contour is None else [contour]
+        mesh, normals, offsets = _projected(mesh, planes, normals, offsets, given, body, keep)
     return _finish(out, "wunderlich", mesh, planes, normals, offsets, body, edit_res, t0)
 
 
@@ -391,7 +412,7 @@ def cmd_wunderlich(args) -> int:
 def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
     """The ``propagate`` command as a function; returns the report (see the module docstring)."""
     from app.io.results import prepare_out_dir, write_json
-    from solver.pp90.edit import planes_from_families, project_pp90
+    from solver.pp90.edit import planes_from_families
     from solver.pp90.propagation import propagate
 
     t0 = time.perf_counter()
@@ -461,13 +482,7 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
         # the propagation meets the constraints by construction, up to where a vertex had to
         # be projected onto its line: measure them, and run the constraint phase if need be
         planes, normals, offsets = planes_from_families(mesh, up, vp)
-        check = project_pp90(mesh, planes, normals, offsets, fixed=given)
-        body["constraints"] = check.summary()
-        if check.phase_iterations:
-            mesh = check.mesh
-            normals, offsets = check.plane_normals, check.plane_offsets
-        if not check.converged:
-            print(f"planarlines: warning: {check.message}", file=sys.stderr)
+        mesh, normals, offsets = _projected(mesh, planes, normals, offsets, given, body, None)
     body["status"] = "ok"
     return _finish(out, "propagate", mesh, planes, normals, offsets, body, edit_res, t0)
 

@@ -16,7 +16,7 @@ from solver.core.errors import InputError
 
 def add_rationalize(sub) -> None:
     p = sub.add_parser("rationalize", help="P+PQ rationalisation of a surface (paper Section 2)")
-    p.add_argument("surface", help="reference surface: OBJ, PLY, STL, OFF, VTK or VTP")
+    p.add_argument("surface", help="reference surface: OBJ, PLY, STL, OFF, VTK, VTP or 3dm")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--planes", help="PLANES.json with (d, theta) picks or (normal, offset) planes")
     g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")

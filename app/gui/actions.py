@@ -61,7 +61,7 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "&Open…",
         "_on_open_triggered",
         Key.Open,
-        "Open a project or a surface (OBJ, PLY, STL, OFF, VTK)",
+        "Open a project or a surface (OBJ, PLY, STL, OFF, VTK, VTP, 3dm)",
         "SP_DialogOpenButton",
     ),
     ActionSpec(
@@ -116,6 +116,13 @@ ACTIONS: tuple[ActionSpec, ...] = (
         None,
         "Export the funicular result's force densities, supports and loads",
         modes=("funicular",),
+    ),
+    ActionSpec(
+        "export_fabrication",
+        "Fabrication set (DXF, 3dm, CSV)…",
+        "_on_export_fabrication_triggered",
+        None,
+        "Beams (OBJ, DXF to cut), panels and nodes (JSON, CSV) and a Rhino model of the result",
     ),
     ActionSpec("quit", "&Quit", "close", Key.Quit),
     ActionSpec(
@@ -212,7 +219,15 @@ MENUS: tuple[tuple[str, tuple], ...] = (
             "save_as",
             (
                 "&Export",
-                ("export_png", "export_view", "export_obj", "export_json", "export_forces"),
+                (
+                    "export_png",
+                    "export_view",
+                    "export_obj",
+                    "export_json",
+                    "export_forces",
+                    "-",
+                    "export_fabrication",
+                ),
             ),
             "-",
             "quit",

@@ -40,7 +40,7 @@ def add_parser(sub) -> None:
         "target",
         nargs="?",
         metavar="PROJECT | SURFACE",
-        help="a project (.plproj) or a surface (.obj, .ply, .stl, .off, .vtk, .vtp)",
+        help="a project (.plproj) or a surface (.obj, .ply, .stl, .off, .vtk, .vtp, .3dm)",
     )
     p.add_argument("--example", choices=sorted(EXAMPLES), help="open a built-in example")
     p.add_argument(

@@ -46,11 +46,15 @@ class ModeController(QObject):
         A run (not a live preview) failed; the message the view showed.
     stepRecorded(str)
         A step of the designer's was recorded with the session (its undo text).
+    resultChanged()
+        The result shown changed (a run ended, a result was cleared, undo): what
+        :meth:`result_data` gives is new (not emitted for live previews).
     """
 
     key = ""
     runFailed = Signal(str)
     stepRecorded = Signal(str)
+    resultChanged = Signal()
 
     def __init__(
         self,
@@ -108,6 +112,12 @@ class ModeController(QObject):
         """Stop the running job after the iteration in progress (Stop, Esc)."""
         if self.runner.cancel():
             self.view.show_status("Stopping…")
+
+    def result_data(self):
+        """The result shown, as :class:`~app.io.result_folder.ResultFolder` (mesh, polylines
+        with their planes, forces), for the structure layer and the fabrication set; None
+        when there is none."""
+        return None
 
     def export(self, what: str, path) -> bool:
         """File › Export: ``what`` is ``"mesh"``, ``"polylines"`` or ``"forces"``."""

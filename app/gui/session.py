@@ -154,7 +154,7 @@ class Session(QObject):
         )
 
     def open_surface(self, path) -> bool:
-        """A new project on a surface file (OBJ, PLY, STL, OFF, VTK, VTP)."""
+        """A new project on a surface file (OBJ, PLY, STL, OFF, VTK, VTP, 3dm)."""
         from app.io.surfaces import load_surface
 
         try:

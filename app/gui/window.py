@@ -51,6 +51,7 @@ from app.gui.pq.controller import PQController
 from app.gui.pq.panel import PQPanel
 from app.gui.session import Session, SessionView
 from app.gui.settings import add_recent, recent_files, restore_window, save_window
+from app.gui.structure import build_structure_dock
 from app.project.autosave import find_recovery
 from app.project.files import PROJECT_SUFFIX
 from app.project.state import MODE_INFO, MODES, Camera
@@ -67,7 +68,7 @@ MODE_CLASSES: dict[str, tuple[type[ModeController], type]] = {
     "pp90": (PP90Controller, PP90Panel),
 }
 assert set(MODE_CLASSES) == set(MODES)
-SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp)"
+SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp *.3dm)"
 PROJECT_FILTER = f"planarlines projects (*{PROJECT_SUFFIX})"
 
 
@@ -134,6 +135,8 @@ class MainWindow(QMainWindow, SessionView):
         self._build_mode_box()
         build_menus(self)
         build_toolbar(self)
+        self.structure = build_structure_dock(self, lambda: self.hosts.get(self._current))
+        self.structure.panel.exportRequested.connect(self._on_export_fabrication_triggered)
         self.mode("pq")  # P+PQ is there from the start
         self.session.projectChanged.connect(self._on_session_projectChanged)
         self.resize(1600, 1000)
@@ -172,6 +175,7 @@ class MainWindow(QMainWindow, SessionView):
         controller = controller_class(self.session, panel, parent=self)
         panel.bind(controller)
         controller.runner.busyChanged.connect(self._on_runner_busyChanged)
+        controller.resultChanged.connect(self.structure.result_changed)
         self.session.add(controller)
         docks: dict[str, QDockWidget] = {}
         for spec in panel.docks:
@@ -244,6 +248,7 @@ class MainWindow(QMainWindow, SessionView):
         self.colour_action.setVisible(key == "pq")
         self._show_busy(host.controller.runner.is_busy())
         host.controller.activate()
+        self.structure.mode_shown()
 
     # ------------------------------------------------------------------- building
 
@@ -615,6 +620,18 @@ class MainWindow(QMainWindow, SessionView):
         path = self._ask_save_path("Export the planar polylines", ".json", "JSON (*.json)")
         if path:
             self.current_controller().export("polylines", path)
+
+    @Slot()
+    def _on_export_fabrication_triggered(self) -> None:
+        start = str(Path.home())
+        title = "Export the fabrication set into a folder"
+        folder = QFileDialog.getExistingDirectory(self, title, start)
+        if folder:
+            message, error = self.structure.export(folder, source=self.session.state.name)
+            if error:
+                self.show_error("Cannot export the fabrication set", error)
+            else:
+                self.show_status(message)
 
     @Slot()
     def _on_export_forces_triggered(self) -> None:

@@ -1,6 +1,6 @@
-"""Reading and writing reference surfaces (OBJ, PLY, STL, OFF, VTK, VTP).
+"""Reading and writing reference surfaces (OBJ, PLY, STL, OFF, VTK, VTP, Rhino 3dm).
 
-:func:`load_surface` reads OBJ, PLY, STL, OFF and VTK/VTP files into a validated
+:func:`load_surface` reads OBJ, PLY, STL, OFF, VTK/VTP and 3dm files into a validated
 :class:`solver.core.surface.TriangleSurface`: polygons are fan-triangulated, the exactly repeated
 vertices of STL files are merged, and every problem (a missing file, an unknown extension, a
 garbled file, no faces, and everything the validator finds) is an
@@ -8,7 +8,7 @@ garbled file, no faces, and everything the validator finds) is an
 
 OBJ and OFF are parsed here (small, predictable formats; VTK's OBJ reader splits vertices at
 texture seams, which would cut the surface apart); PLY, STL, VTK and VTP go through
-``pyvista.read``.
+``pyvista.read``; 3dm files through :func:`app.io.rhino.read_3dm` (rhino3dm).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ __all__ = [
     "save_surface",
 ]
 
-SURFACE_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".vtk", ".vtp")
+SURFACE_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".vtk", ".vtp", ".3dm")
 
 
 class GarbledFile(Exception):
@@ -178,7 +178,7 @@ def load_surface(path) -> TriangleSurface:
     Parameters
     ----------
     path : str or os.PathLike
-        An ``.obj``, ``.ply``, ``.stl``, ``.off``, ``.vtk`` or ``.vtp`` file.
+        An ``.obj``, ``.ply``, ``.stl``, ``.off``, ``.vtk``, ``.vtp`` or ``.3dm`` file.
 
     Returns
     -------
@@ -212,6 +212,10 @@ def load_surface(path) -> TriangleSurface:
             except UnicodeDecodeError:
                 raise GarbledFile("not a text file") from None
             vertices, conn, offsets = (parse_obj if ext == ".obj" else parse_off)(text)
+        elif ext == ".3dm":
+            from app.io.rhino import read_3dm  # rhino3dm loads only for Rhino files
+
+            vertices, conn, offsets = read_3dm(p)
         else:
             vertices, conn, offsets = _read_with_pyvista(p)
         if offsets.size <= 1:
@@ -230,11 +234,12 @@ def load_surface(path) -> TriangleSurface:
 
 
 def save_surface(path, surface: TriangleSurface, *, float_format: str = "%.17g") -> None:
-    """Write a surface as OBJ, OFF, PLY, STL, VTK or VTP (chosen by the extension).
+    """Write a surface as OBJ, OFF, PLY, STL, VTK, VTP or 3dm (chosen by the extension).
 
     OBJ and OFF are text written with ``float_format`` (the default round-trips float64
-    exactly); the others are binary files written by pyvista (STL stores float32).  The file
-    is written to a temporary name first and then moved into place.
+    exactly); 3dm is written by rhino3dm (double precision); the others are binary files
+    written by pyvista (STL stores float32).  The file is written to a temporary name first
+    and then moved into place.
 
     Raises
     ------
@@ -266,6 +271,10 @@ def save_surface(path, surface: TriangleSurface, *, float_format: str = "%.17g")
                     fh.write(f"OFF\n{surface.n_vertices} {surface.n_faces} 0\n")
                     np.savetxt(fh, v, fmt=f"{float_format} {float_format} {float_format}")
                     np.savetxt(fh, f, fmt="3 %d %d %d")
+            elif ext == ".3dm":
+                from app.io.rhino import write_model_3dm
+
+                write_model_3dm(tmp, surface=(v, f))
             else:
                 import pyvista as pv
 

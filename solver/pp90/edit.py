@@ -643,16 +643,25 @@ def project_pp90(
     *,
     fixed=None,
     tolerance: float = 1e-6,
+    keep_directions=None,
 ) -> Result:
-    """The optimiser's constraint phase alone on an unedited PP+90° mesh (a propagation).
+    """The optimiser's constraint phase alone on an unedited PP+90° mesh (a propagation, a
+    sampled Wunderlich surface).
 
-    Its polylines keep the directions of their given planes (``normals``; the offsets may
-    shift) and the diagonals are made equal to ``tolerance``, ``fixed`` vertices held.  A mesh
-    that meets the constraints already comes back unchanged (``phase_iterations == 0``) with
-    their measures (:meth:`~solver.core.problem.Result.summary`).
+    The polylines of the families in ``keep_directions`` (default: all) keep the directions
+    of their given planes (``normals``; the offsets may shift), the others' planes may turn,
+    and the diagonals are made equal to ``tolerance``, ``fixed`` vertices held.  A mesh that
+    meets the constraints already comes back unchanged (``phase_iterations == 0``) with their
+    measures (:meth:`~solver.core.problem.Result.summary`).
     """
+    keep = None if keep_directions is None else set(keep_directions)
     pcs = tuple(
-        dataclasses.replace(pc, orientation="fixed", normal=np.asarray(n, float), offset=float(o))
+        dataclasses.replace(
+            pc,
+            orientation="fixed" if keep is None or pc.family in keep else "free",
+            normal=np.asarray(n, float),
+            offset=float(o),
+        )
         for pc, n, o in zip(planes, normals, offsets, strict=True)
     )
     problem = Problem(

@@ -105,6 +105,24 @@ class FunicularController(StateModeController):
         if first:
             self.view.frame()
 
+    def result_data(self):
+        """The result's mesh, its polylines with their best-fit planes and the forces."""
+        from app.io.result_folder import result_from_documents
+        from app.io.results import fitted_polylines_document, forces_document
+        from solver.core.mesh import QuadMesh
+
+        out = self.outcome
+        if out is None:
+            return None
+        mesh = QuadMesh(out.vertices, out.faces)
+        return result_from_documents(
+            mesh.vertices,
+            mesh.faces,
+            fitted_polylines_document(mesh),
+            forces=forces_document(out.edges, out.forces, out.supports, out.loads),
+            report={"command": "funicular", **dict(out.report)},
+        )
+
     def export(self, what: str, path) -> bool:
         """File › Export: the result's mesh (OBJ), polylines (JSON) or forces (forces.json)."""
         from app.io.results import (
@@ -216,6 +234,7 @@ class FunicularController(StateModeController):
         self._refresh_weights()  # free edges have their own
         self.view.clear_outcome()
         self.view.show_report(None)
+        self.resultChanged.emit()
         if self.active:
             self._show_design()
             self.view.set_pickable(self.design[0])
@@ -357,6 +376,7 @@ class FunicularController(StateModeController):
         if self.active:
             self.view.show_outcome(result)
             self._show_design()
+        self.resultChanged.emit()
         self._record(self._run_text)
         self.solved.emit(dict(result.report))
 
@@ -467,6 +487,7 @@ class FunicularController(StateModeController):
                     self.view.set_pickable(self.design[0])
                 if self.outcome is not None:
                     self.view.show_outcome(self.outcome)
+            self.resultChanged.emit()
 
     # --------------------------------------------------------------------- showing
 

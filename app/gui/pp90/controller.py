@@ -123,6 +123,20 @@ class PP90Controller(StateModeController):
         self.active = False
         self.runner.invalidate()
 
+    def result_data(self):
+        """The mesh shown and its polylines with their best-fit planes (see the base)."""
+        from app.io.result_folder import result_from_documents
+        from app.io.results import fitted_polylines_document
+
+        if self.mesh is None:
+            return None
+        return result_from_documents(
+            self.mesh.vertices,
+            self.mesh.faces,
+            fitted_polylines_document(self.mesh),
+            report={"command": "pp90", **dict(self.report or {})},
+        )
+
     def export(self, what: str, path) -> bool:
         """File › Export: the mesh shown (previewed or edited) as OBJ, or its polylines with
         their best-fit planes and δ_P (JSON)."""
@@ -536,6 +550,7 @@ class PP90Controller(StateModeController):
         )
         if vertices is None:
             self._show_edits()
+            self.resultChanged.emit()
 
     def _show_edits(self) -> None:
         if self.mesh is None:

@@ -47,7 +47,7 @@ from app.gui.pp90.controller import GROUND_STEPS
 from app.gui.pp90.view import PP90View
 from app.project import mode_states
 from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
-from solver.pp90.beams import beam_strips, vertex_normals
+from solver.fabrication.beams import PolylineSpec, build_beams
 from widgets.energy_plot import EnergyPlot
 from widgets.plotting import to_polydata
 from widgets.weights import WeightSliders
@@ -409,16 +409,22 @@ class PP90Panel(QWidget, PP90View):
             opacity=0.9,
             pickable=True,
         )
-        normals = vertex_normals(v, faces)
         edge = np.linalg.norm(v[faces[:, 1]] - v[faces[:, 0]], axis=1)
         depth = 0.35 * float(edge.mean()) if edge.size else 0.0
-        for polylines, name, colour, label in (
-            (u_polylines, "pp_u_beams", U_COLOUR, "Beams: U planes"),
-            (v_polylines, "pp_v_beams", V_COLOUR, "Beams: V planes"),
+        for family, polylines, name, colour, label in (
+            ("U", u_polylines, "pp_u_beams", U_COLOUR, "Beams: U planes"),
+            ("V", v_polylines, "pp_v_beams", V_COLOUR, "Beams: V planes"),
         ):
-            pts, quads = beam_strips(v, polylines, normals, depth=depth)
-            if quads.shape[0] == 0:
+            if depth <= 0:
                 continue
+            # each polyline in its best-fit plane, the strip offset within it (Fig. 24(c,d))
+            specs = [PolylineSpec(family, k, np.asarray(p)) for k, p in enumerate(polylines)]
+            beams = build_beams(v, list(faces), specs, height=depth)
+            if not beams:
+                continue
+            sizes = np.cumsum([0] + [len(b.strip_points) for b in beams[:-1]])
+            pts = np.vstack([b.strip_points for b in beams])
+            quads = np.vstack([b.strip_quads + s for b, s in zip(beams, sizes, strict=True)])
             self.viewport.add_layer(
                 name,
                 to_polydata((pts, quads)),

@@ -26,6 +26,7 @@ designer saw them); a Run remeshes only when the mesh is stale.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Mapping
@@ -63,6 +64,10 @@ __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
 log = logging.getLogger("planarlines")
 
 HISTORY_LENGTH = 50  # solver reports kept in the project
+# a preview while a weight slider or a handle is dragged: at most this many weighted
+# iterations and this tolerance (the run at the release meets the full one)
+LIVE_ITERATIONS = 10
+LIVE_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,9 +197,8 @@ class PQController(PQEdits, ModeController):
 
     def export(self, what: str, path) -> bool:
         """File › Export: the quad mesh as OBJ, or its polylines with their (best-fit) planes."""
-        from app.io.results import polylines_document, write_json, write_quad_obj
+        from app.io.results import write_json, write_quad_obj
         from solver import __version__
-        from solver.core.metrics import best_fit_plane
 
         if self._quad is None:
             self.view.show_error("Nothing to export", "There is no quad mesh yet: press Run.")
@@ -208,18 +212,7 @@ class PQController(PQEdits, ModeController):
                     header=f"planarlines {__version__} {self.state.name}",
                 )
             elif what == "polylines":
-                mesh = self._quad
-                planes = self._job_planes_for_state() or plane_constraints_of(
-                    mesh, str(self.state.options.get("plane_mode", "vertical"))
-                )
-                fits = [best_fit_plane(mesh.vertices[pc.vertices]) for pc in planes]
-                document = polylines_document(
-                    mesh,
-                    planes=planes,
-                    plane_normals=np.array([f[0] for f in fits]),
-                    plane_offsets=np.array([f[1] for f in fits]),
-                )
-                write_json(path, document, compact=True)
+                write_json(path, self._polylines_document(), compact=True)
             else:
                 return super().export(what, path)
         except OSError as exc:
@@ -227,6 +220,38 @@ class PQController(PQEdits, ModeController):
             return False
         self.view.show_status(f"Exported the {what} to {path}")
         return True
+
+    def _polylines_document(self) -> dict:
+        """polylines.json of the quad mesh: each constrained polyline with its best-fit plane."""
+        from app.io.results import polylines_document
+        from solver.core.metrics import best_fit_plane
+
+        mesh = self._quad
+        planes = self._job_planes_for_state() or plane_constraints_of(
+            mesh, str(self.state.options.get("plane_mode", "vertical"))
+        )
+        fits = [best_fit_plane(mesh.vertices[pc.vertices]) for pc in planes]
+        return polylines_document(
+            mesh,
+            planes=planes,
+            plane_normals=np.array([f[0] for f in fits]).reshape(-1, 3),
+            plane_offsets=np.array([f[1] for f in fits]),
+        )
+
+    def result_data(self):
+        """The quad mesh, its planar polylines and the reference surface (see the base)."""
+        from app.io.result_folder import result_from_documents
+
+        if self._quad is None:
+            return None
+        surface = None if self.surface is None else (self.surface.vertices, self.surface.faces)
+        return result_from_documents(
+            self._quad.vertices,
+            self._quad.faces,
+            self._polylines_document(),
+            report={"command": "rationalize", **dict(self.report or {})},
+            surface=surface,
+        )
 
     def _family_of_state(self) -> PlaneFamily | None:
         if self.state.plane_family is not None and len(self.state.plane_family):
@@ -328,6 +353,14 @@ class PQController(PQEdits, ModeController):
             self.view.show_error("Cannot run", str(exc))
             self.session.end()
             return False
+        if kind == "live":
+            # a slider or a handle is being dragged: a short run with a looser tolerance keeps
+            # the view up with the hand; the run at the release meets the full tolerance
+            options = dataclasses.replace(
+                options,
+                iterations=min(options.iterations, LIVE_ITERATIONS),
+                tolerance=LIVE_TOLERANCE,
+            )
         given = self._given(
             self.state.handles if handles is None else handles, remesh=remesh, auto=auto
         )
@@ -557,6 +590,7 @@ class PQController(PQEdits, ModeController):
         if mesh is None:
             self.view.clear_mesh()
             self.view.set_pickable(None)
+            self.resultChanged.emit()
             return
         v = mesh.vertices if vertices is None else vertices
         u_lines = mesh.families[0].polylines
@@ -570,6 +604,7 @@ class PQController(PQEdits, ModeController):
         )
         if not live:
             self.view.set_pickable(v)
+            self.resultChanged.emit()
 
     def _show_fixed(self) -> None:
         if self.state.mesh is None or not len(self.state.fixed):
