@@ -8,7 +8,9 @@ Each command family has a module with an ``add_*`` function that adds its subpar
 that knows both; nothing here imports Qt or :mod:`app.gui`.
 
 Exit codes: 0 success; 2 bad input (one line on stderr naming the problem, no traceback);
-1 internal failure.  Set ``PLANARLINES_DEBUG=1`` to get tracebacks of internal failures.
+1 internal failure.  Set ``PLANARLINES_DEBUG=1`` to get tracebacks of internal failures (and
+the warnings that the program otherwise keeps off stderr).  What sizes of result the commands
+accept is in :mod:`app.cli.limits`.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -63,10 +66,32 @@ def build_parser(commands: Mapping[str, Command] = COMMANDS) -> argparse.Argumen
 
 
 def main(
-    argv=None, *, commands: Mapping[str, Command] = COMMANDS, default: str | None = None
+    argv=None,
+    *,
+    commands: Mapping[str, Command] = COMMANDS,
+    default: str | None = None,
+    quiet_warnings: bool | None = None,
 ) -> int:
-    """Run the command line ``argv``; with no command, ``default`` (or print the help)."""
+    """Run the command line ``argv``; with no command, ``default`` (or print the help).
+
+    With ``quiet_warnings`` numpy's RuntimeWarnings (an overflow on the way to an error that
+    is reported anyway) and the libraries' FutureWarnings are ignored, so that stderr holds
+    only the program's own lines.  By default that is so when ``argv`` is None (the program
+    run from the command line) unless ``PLANARLINES_DEBUG`` is set; a caller that passes
+    ``argv`` (a script, a test) keeps its own warning filters.
+    """
+    if quiet_warnings is None:
+        quiet_warnings = argv is None and not os.environ.get("PLANARLINES_DEBUG")
     argv = sys.argv[1:] if argv is None else list(argv)
+    with warnings.catch_warnings():
+        if quiet_warnings:
+            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.simplefilter("ignore", FutureWarning)
+        return _run(argv, commands, default)
+
+
+def _run(argv: list[str], commands: Mapping[str, Command], default: str | None) -> int:
+    """:func:`main` under its warning filters: the command's exit code."""
     try:
         parser = build_parser(commands)
         args = parser.parse_args(argv)
@@ -77,7 +102,8 @@ def main(
             args = parser.parse_args([default])
         return int(commands[args.command].run(args) or 0)
     except InputError as exc:
-        print(f"planarlines: error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).splitlines())  # one line, whatever the message holds
+        print(f"planarlines: error: {message}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the output was piped into a program that stopped reading
         try:

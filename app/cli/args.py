@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 
+from app.cli.limits import MAX_ITERATIONS, MAX_WEIGHT
 from solver.core.errors import InputError
 
 __all__ = [
@@ -13,6 +15,7 @@ __all__ = [
     "non_negative_number",
     "positive_number",
     "weights_arg",
+    "whole_number_arg",
 ]
 
 
@@ -32,12 +35,37 @@ def weights_arg(text: str) -> dict[str, float]:
                 f"expected name=value pairs separated by commas, got {part!r}"
             )
         try:
-            out[key.strip()] = float(val)
+            value = float(val)
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"{key.strip()!r} needs a number, got {val!r}"
             ) from None
+        # a weight beyond MAX_WEIGHT makes the normal equations singular in floating point
+        if not (math.isfinite(value) and 0.0 <= value <= MAX_WEIGHT):
+            raise argparse.ArgumentTypeError(
+                f"{key.strip()!r} must be a number from 0 to {MAX_WEIGHT:g}, got {val.strip()!r}"
+            )
+        out[key.strip()] = value
     return out
+
+
+def whole_number_arg(low: int, high: int):
+    """An argument type: a whole number from ``low`` to ``high`` (the limits of
+    :mod:`app.cli.limits`), refused by argparse's one-line error otherwise."""
+
+    def whole_number(text: str) -> int:
+        shown = text if len(text) <= 24 else f"{text[:20]}... ({len(text)} characters)"
+        try:
+            value = int(text)
+        except ValueError:  # also a string of more digits than Python converts
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {shown!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number from {low} to {high:,}, got {shown}"
+            )
+        return value
+
+    return whole_number
 
 
 def positive_number(text: str) -> float:
@@ -64,7 +92,7 @@ def add_convergence_args(p, *, iterations: int = 100) -> None:
     """``--iterations`` (a cap), ``--tolerance`` and ``--penalty-only``: how a run stops."""
     p.add_argument(
         "--iterations",
-        type=int,
+        type=whole_number_arg(0, MAX_ITERATIONS),
         default=iterations,
         help=f"cap on the weighted iterations; a run stops when it converges (default {iterations})",
     )

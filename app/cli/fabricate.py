@@ -49,25 +49,34 @@ def add_fabricate(sub) -> None:
         help="nodes whose angles agree within this many degrees are one type (default 0.5)",
     )
     p.add_argument("--out", required=True, help="folder for the fabrication files")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
-def run_fabricate(
+def run_fabricate(result, *, out, force: bool = False, **options) -> dict:
+    """The ``fabricate`` command as a function: the files in the folder ``out`` (written
+    through :func:`app.io.results.result_folder`), ``options`` those of :func:`_fabricate`;
+    returns the report."""
+    from app.io.results import result_folder
+
+    with result_folder(out, command="fabricate", force=force, inputs=(result,)) as folder:
+        return _fabricate(result, out=folder, shown=out, **options)
+
+
+def _fabricate(
     result,
     *,
     out,
+    shown,
     beam_height: float,
     beam_thickness: float = 0.0,
     units: str = "m",
     node_tolerance: float = 0.5,
 ) -> dict:
-    """The ``fabricate`` command as a function; returns the report."""
     from app.io.fabrication_files import write_fabrication
     from app.io.result_folder import load_result
-    from app.io.results import prepare_out_dir
 
     t0 = time.perf_counter()
     res = load_result(result)
-    out = prepare_out_dir(out)
     report = write_fabrication(
         res,
         out,
@@ -86,7 +95,7 @@ def run_fabricate(
         f"fabricate: {c['beams']} beams"
         + (f" (longest {longest['name']}, {longest['length']:.4g} {units})" if longest else "")
         + f", {c['panels']} panels, {c['nodes']} nodes of {c['node_types']} types; "
-        f"files in {out}/"
+        f"files in {shown}/"
     )
     return report
 
@@ -95,6 +104,7 @@ def cmd_fabricate(args) -> int:
     run_fabricate(
         args.result,
         out=args.out,
+        force=args.force,
         beam_height=args.beam_height,
         beam_thickness=args.beam_thickness,
         units=args.units,

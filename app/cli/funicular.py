@@ -55,7 +55,20 @@ import time
 
 import numpy as np
 
-from app.cli.args import add_convergence_args, convergence_options, weights_arg
+from app.cli.args import (
+    add_convergence_args,
+    convergence_options,
+    positive_number,
+    weights_arg,
+    whole_number_arg,
+)
+from app.cli.limits import (
+    MAX_GRID_NODES,
+    MAX_ITERATIONS,
+    MAX_PLANES,
+    check_grid,
+    check_plane_spec,
+)
 from app.io.forces_files import read_forces_file, read_supports_file, write_lines_obj
 from app.io.results import forces_document
 from solver import __version__
@@ -111,12 +124,21 @@ def add_funicular(sub) -> None:
         "--planes",
         help="PLANES.json with (d, theta) picks on the Airy surface or (normal, offset) planes",
     )
-    g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")
-    p.add_argument("--n-planes", type=int, help="interpolate the picks into this many planes")
+    g.add_argument(
+        "--auto",
+        type=whole_number_arg(2, MAX_PLANES),
+        metavar="K",
+        help="choose K vertical planes automatically",
+    )
+    p.add_argument(
+        "--n-planes",
+        type=whole_number_arg(2, MAX_PLANES),
+        help="interpolate the picks into this many planes",
+    )
     p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
     p.add_argument(
         "--edge-length",
-        type=float,
+        type=positive_number,
         help="target edge length (default with --auto: the plane spacing, else diagonal / 30)",
     )
     p.add_argument(
@@ -142,23 +164,38 @@ def add_funicular(sub) -> None:
     add_convergence_args(p)
     p.add_argument(
         "--max-iterations",
-        type=int,
+        type=whole_number_arg(0, MAX_ITERATIONS),
         default=None,
         help="largest number of weighted iterations in all passes (default 3 x --iterations)",
     )
     p.add_argument(
         "--airy-iterations",
-        type=int,
+        type=whole_number_arg(0, MAX_ITERATIONS),
         default=10,
         help="optimiser iterations of the remeshed Airy surface (default 10)",
     )
     p.add_argument("--out", required=True, help="folder for the results")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
-def run_funicular(
+def run_funicular(surface_path, *, out, force=False, **options) -> dict:
+    """The ``funicular`` command as a function: the results in the folder ``out`` (written
+    through :func:`app.io.results.result_folder`), ``options`` those of :func:`_funicular`;
+    returns the report."""
+    from app.io.results import result_folder
+
+    supports = options.get("supports")
+    inputs = (surface_path, options.get("forces"), options.get("planes"))
+    inputs += (supports,) if supports not in ("boundary", "corners") else ()
+    with result_folder(out, command="funicular", force=force, inputs=inputs) as folder:
+        return _funicular(surface_path, out=folder, shown=out, **options)
+
+
+def _funicular(
     surface_path,
     *,
     out,
+    shown,
     load,
     forces=None,
     supports=None,
@@ -179,7 +216,7 @@ def run_funicular(
     quiet=False,
 ) -> dict:
     from app.io.planes_file import load_planes_file
-    from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
+    from app.io.results import polylines_document, write_json, write_quad_obj
     from app.io.surfaces import load_surface
     from solver.core.stages import Stage, drain
     from solver.funicular.airy import airy_from_forces
@@ -202,11 +239,21 @@ def run_funicular(
     spec_kw = load_planes_file(planes) if planes else {"auto": auto}
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
+    # how large the grid would be, before anything of it is made (with --auto and no edge
+    # length the routes make square quads at the plane spacing)
+    check_plane_spec(
+        surface,
+        spec_kw,
+        planes_file=pathlib.Path(planes).name if planes else None,
+        n_planes_option=n_planes is not None,
+        edge_length=edge_length,
+        default_edge_length=surface.bbox_diagonal / 30.0,
+        square_auto=True,
+    )
     spec = PlaneSpec(**spec_kw)
     # the pipeline takes its route's defaults (a shell on four corners and a supported
     # four-sided plan with --auto get boundary-conforming grids and their own λ); --weights
     # replaces those terms
-    out = prepare_out_dir(out)
     options = FunicularOptions(
         area_load=float(load),
         planes=spec,
@@ -321,7 +368,7 @@ def run_funicular(
             f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
             + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
             + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges"
-            + f" ({report['iterations']} iterations); results in {out}/"
+            + f" ({report['iterations']} iterations); results in {shown}/"
         )
     return report
 
@@ -330,6 +377,7 @@ def cmd_funicular(args) -> int:
     run_funicular(
         args.surface,
         out=args.out,
+        force=args.force,
         load=args.load,
         forces=args.forces,
         supports=args.supports,
@@ -367,7 +415,14 @@ def add_formfind(sub) -> None:
         help="on a rectangle: vault (boundary supported), corners (shell on its corners), cable-net",
     )
     p.add_argument("--size", type=float, nargs=2, default=[10.0, 8.0], metavar=("LX", "LY"))
-    p.add_argument("--grid", type=int, nargs=2, default=[20, 16], metavar=("NX", "NY"))
+    p.add_argument(
+        "--grid",
+        type=whole_number_arg(2, MAX_GRID_NODES),
+        nargs=2,
+        default=[20, 16],
+        metavar=("NX", "NY"),
+        help="quads along x and y, at least 2 each (a free node inside; default 20 16)",
+    )
     p.add_argument(
         "--load",
         type=float,
@@ -388,6 +443,7 @@ def add_formfind(sub) -> None:
         help="plan: boundary (default), corners or FILE; cable net: corners or boundary",
     )
     p.add_argument("--out", required=True, help="folder for surface.obj, forces.json, report.json")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
 def _read_plan(path):
@@ -447,10 +503,23 @@ def _plan_model(path, *, w, boundary_w, load, rise, supports):
     return x, tri, edges, supp, wd, loads
 
 
-def run_formfind(
+def run_formfind(plan=None, *, out, force=False, **options) -> dict:
+    """The ``formfind`` command as a function: the results in the folder ``out`` (written
+    through :func:`app.io.results.result_folder`), ``options`` those of :func:`_formfind`;
+    returns the report."""
+    from app.io.results import result_folder
+
+    supports = options.get("supports")
+    inputs = (plan,) + ((supports,) if supports not in ("boundary", "corners") else ())
+    with result_folder(out, command="formfind", force=force, inputs=inputs) as folder:
+        return _formfind(plan, out=folder, shown=out, **options)
+
+
+def _formfind(
     plan=None,
     *,
     out,
+    shown,
     kind="vault",
     size=(10.0, 8.0),
     grid=(20, 16),
@@ -462,7 +531,7 @@ def run_formfind(
     supports=None,
     quiet=False,
 ) -> dict:
-    from app.io.results import prepare_out_dir, write_json
+    from app.io.results import write_json
     from app.io.surfaces import save_surface
     from solver.core.equilibrium import equilibrium_residual
     from solver.core.surface import TriangleSurface
@@ -478,6 +547,7 @@ def run_formfind(
         kind_used = "plan"
     else:
         nx, ny = (int(g) for g in grid)
+        check_grid(nx, ny)  # before anything of the grid is made
         lx, ly = (float(s) for s in size)
         if kind == "vault":
             model = vault_on_rectangle(
@@ -519,7 +589,6 @@ def run_formfind(
             model.loads,
         )
         kind_used = kind
-    out = prepare_out_dir(out)
     surface = TriangleSurface(x, tri, name=f"formfind {kind_used}")
     save_surface(out / "surface.obj", surface)
     write_json(out / "forces.json", forces_document(edges, wd, supp, loads), compact=True)
@@ -555,7 +624,7 @@ def run_formfind(
     if not quiet:
         print(
             f"formfind: {kind_used}, {x.shape[0]} vertices, {int(np.asarray(supp).size)} supports, rise "
-            f"{report['rise']:.3g}; results in {out}/"
+            f"{report['rise']:.3g}; results in {shown}/"
         )
     return report
 
@@ -564,6 +633,7 @@ def cmd_formfind(args) -> int:
     run_formfind(
         args.plan,
         out=args.out,
+        force=args.force,
         kind=args.kind,
         size=args.size,
         grid=args.grid,

@@ -6,7 +6,8 @@ import os
 import sys
 import time
 
-from app.cli.args import add_convergence_args, convergence_options, weights_arg
+from app.cli.args import add_convergence_args, convergence_options, weights_arg, whole_number_arg
+from app.cli.limits import MAX_PLANES, check_mesh_size
 from solver import __version__
 from solver.core.errors import SolverError
 
@@ -17,6 +18,7 @@ def add_optimize(sub) -> None:
     p = sub.add_parser("optimize", help="optimise a quad mesh under the constraints of Section 5")
     p.add_argument("mesh", help="quad mesh (.obj or .off)")
     p.add_argument("--out", required=True, help="folder for mesh.obj, polylines.json, report.json")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
     p.add_argument(
         "--planar",
         choices=["U", "V", "both", "none"],
@@ -31,7 +33,10 @@ def add_optimize(sub) -> None:
     )
     p.add_argument("--every", type=int, default=1, help="only every N-th polyline planar (Fig. 23)")
     p.add_argument(
-        "--pieces", type=int, default=1, help="split each planar polyline into K planar pieces"
+        "--pieces",
+        type=whole_number_arg(1, MAX_PLANES),
+        default=1,
+        help="split each planar polyline into K planar pieces",
     )
     p.add_argument("--pq", action="store_true", help="planar faces (E_PQ)")
     p.add_argument("--orth", action="store_true", help="orthogonal parameter lines (E_orth)")
@@ -50,21 +55,24 @@ def add_optimize(sub) -> None:
 
 
 def cmd_optimize(args) -> int:
+    from app.io.results import result_folder
+
+    inputs = (args.mesh, args.reference)
+    with result_folder(args.out, command="optimize", force=args.force, inputs=inputs) as out:
+        return _optimize(args, out)
+
+
+def _optimize(args, out) -> int:
+    """Optimise ``args.mesh`` into the (temporary) result folder ``out``."""
     import numpy as np
 
-    from app.io.results import (
-        polylines_document,
-        prepare_out_dir,
-        read_quad_mesh,
-        write_json,
-        write_quad_obj,
-    )
+    from app.io.results import polylines_document, read_quad_mesh, write_json, write_quad_obj
     from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
     from solver.core.optimize import solve
     from solver.core.problem import Problem, Weights, plane_constraints
 
     mesh = read_quad_mesh(args.mesh)
-    out = prepare_out_dir(args.out)
+    check_mesh_size(mesh.n_vertices, name=os.path.basename(args.mesh))
     weights = {"pp": 1.0 if args.planar != "none" else 0.0, "fair": 0.1}
     if args.pq:
         weights["pq"] = 1.0
@@ -138,5 +146,7 @@ def cmd_optimize(args) -> int:
     write_json(out / "report.json", report)
     if not res.converged:
         print(f"planarlines: warning: {res.message}", file=sys.stderr)
-    print(f"optimize: {res.message}; delta_f max {report['delta_f_max']:.2e}; results in {out}/")
+    print(
+        f"optimize: {res.message}; delta_f max {report['delta_f_max']:.2e}; results in {args.out}/"
+    )
     return 0

@@ -73,16 +73,37 @@ from typing import Any
 
 import numpy as np
 
+from app.cli.args import whole_number_arg
+from app.cli.limits import (
+    MAX_ITERATIONS,
+    MAX_PLANES,
+    MAX_SAMPLES,
+    check_count,
+    check_propagation,
+    check_samples,
+    check_weights,
+)
+from app.io.planes_file import MAX_MAGNITUDE
 from app.io.pp90_files import load_boundary, load_curve, load_edits, load_planes
 from solver import __version__
 from solver.core.errors import InputError
 
 __all__ = ["load_edits", "run_propagate", "run_wunderlich"]
 
-_OUTPUTS = ("mesh.obj", "polylines.json", "splines.json", "report.json")
-
 
 # ---------------------------------------------------------------------------------- editing
+def _edits_within_limits(edits: dict) -> dict:
+    """EDITS.json's numbers within the limits of :mod:`app.cli.limits` (its reader checked
+    their types): the iterations, the weights and the pieces of a piecewise family."""
+    label = edits["_label"]
+    check_count(edits["iterations"], name=f"{label}: 'iterations'", low=1, high=MAX_ITERATIONS)
+    edits["weights"] = check_weights(edits["weights"], name=f"{label}: 'weights'")
+    pieces = (edits["piecewise"] or {}).get("pieces")
+    if isinstance(pieces, int) and not isinstance(pieces, bool):
+        check_count(pieces, name=f"{label}: 'piecewise' pieces", low=1, high=MAX_PLANES)
+    return edits
+
+
 def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[Any, dict]:
     """Run :func:`solver.pp90.edit.edit_pp90` with the edits; returns (PP90Result, report part)."""
     from solver.core.problem import SolveOptions
@@ -119,8 +140,11 @@ def _apply_edits(mesh, edits: dict, *, given: np.ndarray, grid_vertex) -> tuple[
             raise InputError(
                 f"{label}: handle {k}: the target or offset must be three numbers [x, y, z]"
             ) from None
-        if not np.isfinite(xyz).all():
-            raise InputError(f"{label}: handle {k}: the target or offset must be finite")
+        if not (np.isfinite(xyz).all() and np.abs(xyz).max() <= MAX_MAGNITUDE):
+            raise InputError(
+                f"{label}: handle {k}: the target or offset must be finite numbers up to "
+                f"{MAX_MAGNITUDE:g}"
+            )
         if v in handles:
             raise InputError(f"{label}: handle {k}: vertex {v} is already a handle")
         handles[v] = xyz if "target" in h else mesh.vertices[v] + xyz
@@ -233,7 +257,7 @@ def _projected(mesh, planes, normals, offsets, fixed, body: dict, keep_direction
 
 
 def _finish(
-    out, command: str, mesh, planes, normals, offsets, body: dict, edit_res, t0: float
+    out, command: str, mesh, planes, normals, offsets, body: dict, edit_res, t0: float, shown
 ) -> dict:
     from solver.pp90.edit import pp90_network, pp90_report
 
@@ -261,22 +285,33 @@ def _finish(
     )
     print(
         f"{command}: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_P max {dp:.1e}, midline deviation "
-        f"mean {quality.midline_deviation_mean:.3g}° max {quality.midline_deviation_max:.3g}°{node}; results in {out}/"
+        f"mean {quality.midline_deviation_mean:.3g}° max {quality.midline_deviation_max:.3g}°{node}; results in {shown}/"
     )
     return report
 
 
 # ---------------------------------------------------------------------------------- wunderlich
-def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, edit=None) -> dict:
-    """The ``wunderlich`` command as a function; returns the report (see the module docstring)."""
-    from app.io.results import prepare_out_dir
+def run_wunderlich(curve, *, out, force=False, **options) -> dict:
+    """The ``wunderlich`` command as a function: the results in the folder ``out`` (written
+    through :func:`app.io.results.result_folder`), ``options`` those of :func:`_wunderlich`;
+    returns the report (see the module docstring)."""
+    from app.io.results import result_folder
+
+    inputs = (curve, options.get("edit"))
+    with result_folder(out, command="wunderlich", force=force, inputs=inputs) as folder:
+        return _wunderlich(curve, out=folder, shown=out, **options)
+
+
+def _wunderlich(
+    curve, *, origin, a0, a1, samples, out, shown, u_max=None, side=1, edit=None
+) -> dict:
     from solver.pp90.edit import planes_from_families
     from solver.pp90.wunderlich import wunderlich_mesh
 
     t0 = time.perf_counter()
     points, closed = load_curve(curve)
     m, n = samples
-    out = prepare_out_dir(out)
+    check_samples(m, n)  # before anything of the mesh is made
     try:
         w = wunderlich_mesh(points, origin, a0, a1, m, n, u_max=u_max, side=side, closed=closed)
     except InputError as exc:
@@ -292,7 +327,7 @@ def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, e
         ),
         None,
     )
-    edits = load_edits(edit, default_horizontal=contour) if edit else None
+    edits = _edits_within_limits(load_edits(edit, default_horizontal=contour)) if edit else None
     rep = w.report
     reasons = {
         "fold": f"half-way to the fold at u = {rep.u_fold:.4g}, where the {rep.fold_reason}",
@@ -345,7 +380,7 @@ def run_wunderlich(curve, *, origin, a0, a1, samples, out, u_max=None, side=1, e
         planes, normals, offsets = planes_from_families(mesh, w.u_planes, w.v_planes)
         keep = [] if contour is None else [contour]
         mesh, normals, offsets = _projected(mesh, planes, normals, offsets, given, body, keep)
-    return _finish(out, "wunderlich", mesh, planes, normals, offsets, body, edit_res, t0)
+    return _finish(out, "wunderlich", mesh, planes, normals, offsets, body, edit_res, t0, shown)
 
 
 def add_wunderlich(sub) -> None:
@@ -369,7 +404,7 @@ def add_wunderlich(sub) -> None:
         "--samples",
         required=True,
         nargs=2,
-        type=int,
+        type=whole_number_arg(2, MAX_SAMPLES),
         metavar=("M", "N"),
         help="M samples along the steepest-descent lines, N along the base curve",
     )
@@ -391,6 +426,7 @@ def add_wunderlich(sub) -> None:
         required=True,
         help="folder for mesh.obj, polylines.json, splines.json, report.json",
     )
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
 def cmd_wunderlich(args) -> int:
@@ -401,6 +437,7 @@ def cmd_wunderlich(args) -> int:
         a1=args.a1,
         samples=args.samples,
         out=args.out,
+        force=args.force,
         u_max=args.u_max,
         side=args.side,
         edit=args.edit,
@@ -409,18 +446,33 @@ def cmd_wunderlich(args) -> int:
 
 
 # ---------------------------------------------------------------------------------- propagate
-def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
-    """The ``propagate`` command as a function; returns the report (see the module docstring)."""
-    from app.io.results import prepare_out_dir, write_json
+def run_propagate(u_planes, v_planes, boundary, *, out, force=False, edit=None) -> dict:
+    """The ``propagate`` command as a function: the results in the folder ``out`` (written
+    through :func:`app.io.results.result_folder`); returns the report (see the module
+    docstring)."""
+    from app.io.results import result_folder
+
+    inputs = (u_planes, v_planes, boundary, edit)
+    with result_folder(out, command="propagate", force=force, inputs=inputs) as folder:
+        return _propagate(u_planes, v_planes, boundary, out=folder, shown=out, edit=edit)
+
+
+def _propagate(u_planes, v_planes, boundary, *, out, shown, edit=None) -> dict:
+    from app.io.results import FailedRun, write_json
     from solver.pp90.edit import planes_from_families
     from solver.pp90.propagation import propagate
 
     t0 = time.perf_counter()
     up = load_planes(u_planes, "--u-planes")
     vp = load_planes(v_planes, "--v-planes")
+    check_propagation(
+        len(up),
+        len(vp),
+        u_name=f"--u-planes {pathlib.Path(u_planes).name}",
+        v_name=f"--v-planes {pathlib.Path(v_planes).name}",
+    )
     bnd, first = load_boundary(boundary)
-    edits = load_edits(edit, default_horizontal=None) if edit else None
-    out = prepare_out_dir(out)
+    edits = _edits_within_limits(load_edits(edit, default_horizontal=None)) if edit else None
     bname = pathlib.Path(boundary).name
     try:
         res = propagate(up, vp, bnd, first_v=first)
@@ -446,12 +498,10 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
             {"command": "propagate", "status": "failed", "seconds": time.perf_counter() - t0}
         )
         write_json(out / "report.json", body)
-        for stale in _OUTPUTS[:-1]:
-            (out / stale).unlink(missing_ok=True)
         more = (
             f" (and {len(res.failures) - 1} more, see report.json)" if len(res.failures) > 1 else ""
         )
-        raise InputError(
+        raise FailedRun(
             f"--boundary {bname}: the propagation broke down in row {f.u_index} (plane U_{f.u_index}): "
             f"{f.reason}{more}"
         )
@@ -484,7 +534,7 @@ def run_propagate(u_planes, v_planes, boundary, *, out, edit=None) -> dict:
         planes, normals, offsets = planes_from_families(mesh, up, vp)
         mesh, normals, offsets = _projected(mesh, planes, normals, offsets, given, body, None)
     body["status"] = "ok"
-    return _finish(out, "propagate", mesh, planes, normals, offsets, body, edit_res, t0)
+    return _finish(out, "propagate", mesh, planes, normals, offsets, body, edit_res, t0, shown)
 
 
 def add_propagate(sub) -> None:
@@ -505,8 +555,11 @@ def add_propagate(sub) -> None:
         required=True,
         help="folder for mesh.obj, polylines.json, splines.json, report.json",
     )
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
 def cmd_propagate(args) -> int:
-    run_propagate(args.u_planes, args.v_planes, args.boundary, out=args.out, edit=args.edit)
+    run_propagate(
+        args.u_planes, args.v_planes, args.boundary, out=args.out, force=args.force, edit=args.edit
+    )
     return 0

@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import os
+import pathlib
 import sys
 import time
 
 import numpy as np
 
-from app.cli.args import add_convergence_args, convergence_options, weights_arg
+from app.cli.args import (
+    add_convergence_args,
+    convergence_options,
+    positive_number,
+    weights_arg,
+    whole_number_arg,
+)
+from app.cli.limits import MAX_PLANES, check_plane_spec
 from app.io.planes_file import load_planes_file
 from solver import __version__
-from solver.core.errors import InputError
 
 
 def add_rationalize(sub) -> None:
@@ -19,10 +26,21 @@ def add_rationalize(sub) -> None:
     p.add_argument("surface", help="reference surface: OBJ, PLY, STL, OFF, VTK, VTP or 3dm")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--planes", help="PLANES.json with (d, theta) picks or (normal, offset) planes")
-    g.add_argument("--auto", type=int, metavar="K", help="choose K vertical planes automatically")
-    p.add_argument("--n-planes", type=int, help="interpolate the picks into this many planes")
+    g.add_argument(
+        "--auto",
+        type=whole_number_arg(2, MAX_PLANES),
+        metavar="K",
+        help="choose K vertical planes automatically",
+    )
     p.add_argument(
-        "--edge-length", type=float, help="target edge length [m] (default: diagonal / 40)"
+        "--n-planes",
+        type=whole_number_arg(2, MAX_PLANES),
+        help="interpolate the picks into this many planes",
+    )
+    p.add_argument(
+        "--edge-length",
+        type=positive_number,
+        help="target edge length [m] (default: diagonal / 40)",
     )
     p.add_argument(
         "--weights", type=weights_arg, default={}, help="e.g. pp=1,pq=1,fair=0.15,prox_tan=0.3"
@@ -45,12 +63,25 @@ def add_rationalize(sub) -> None:
     p.set_defaults(plane_mode="vertical")
     add_convergence_args(p)
     p.add_argument("--out", required=True, help="folder for the results")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
-def run_rationalize(
+def run_rationalize(surface_path, *, out, force=False, **options) -> dict:
+    """The ``rationalize`` command as a function: the results in the folder ``out`` (written
+    through :func:`app.io.results.result_folder`), ``options`` those of :func:`_rationalize`;
+    returns the report."""
+    from app.io.results import result_folder
+
+    inputs = (surface_path, options.get("planes"))
+    with result_folder(out, command="rationalize", force=force, inputs=inputs) as folder:
+        return _rationalize(surface_path, out=folder, shown=out, **options)
+
+
+def _rationalize(
     surface_path,
     *,
     out,
+    shown,
     planes=None,
     auto=None,
     n_planes=None,
@@ -63,12 +94,14 @@ def run_rationalize(
     screenshot=False,
     quiet=False,
 ) -> dict:
+    from app.io.atomic import replacing
     from app.io.figures import save_heatmap_png
-    from app.io.results import polylines_document, prepare_out_dir, write_json, write_quad_obj
+    from app.io.results import FailedRun, polylines_document, write_json, write_quad_obj
     from app.io.surfaces import load_surface
     from solver.core.problem import Weights
     from solver.core.stages import Stage, drain
     from solver.pq.pipeline import (
+        DEFAULT_DIVISIONS,
         DEFAULT_WEIGHTS,
         PlaneSpec,
         RationalizeOptions,
@@ -78,10 +111,18 @@ def run_rationalize(
 
     t0 = time.perf_counter()
     surface = load_surface(surface_path)
-    out = prepare_out_dir(out)
     spec_kw = load_planes_file(planes) if planes else {"auto": auto}
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
+    # how large the grid would be, before anything of it is made
+    check_plane_spec(
+        surface,
+        spec_kw,
+        planes_file=pathlib.Path(planes).name if planes else None,
+        n_planes_option=n_planes is not None,
+        edge_length=edge_length,
+        default_edge_length=surface.bbox_diagonal / DEFAULT_DIVISIONS,
+    )
     w = DEFAULT_WEIGHTS.as_dict()
     w.update(weights or {})
     opts = RationalizeOptions(
@@ -132,18 +173,17 @@ def run_rationalize(
         picks=picks,
         title=f"quality f(U) of vertical planes — {surface.name}",
     )
-    np.savez_compressed(
-        out / "heatmap.npz", d=q.d, theta=q.theta, values=q.values, miss=q.miss, centroid=q.centroid
-    )
+    with replacing(out / "heatmap.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(
+            fh, d=q.d, theta=q.theta, values=q.values, miss=q.miss, centroid=q.centroid
+        )
     broken = broken_mesh_message(report)
     if broken:
         # no broken mesh is handed out: the report and the heatmap say what went wrong
         report["status"] = "failed"
         report["failure"] = broken
         write_json(out / "report.json", report)
-        for stale in ("mesh.obj", "polylines.json", "screenshot.png"):
-            (out / stale).unlink(missing_ok=True)
-        raise InputError(broken)
+        raise FailedRun(broken)
     mesh = opt.mesh
     write_quad_obj(
         out / "mesh.obj",
@@ -165,7 +205,8 @@ def run_rationalize(
         from app.scene.render import render_result_png
 
         t = time.perf_counter()
-        render_result_png(out / "screenshot.png", surface=surface, result=res)
+        with replacing(out / "screenshot.png") as tmp:
+            render_result_png(tmp, surface=surface, result=res)
         report["seconds"]["screenshot"] = time.perf_counter() - t
     report["seconds_total"] = time.perf_counter() - t0
     write_json(out / "report.json", report)
@@ -182,7 +223,7 @@ def run_rationalize(
             f"rationalize: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_f max {report['delta_f_max']:.1e}, "
             f"delta_P max {report['delta_P_constrained_max']:.1e}, mean distance "
             f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; "
-            f"{report['status']} after {report['iterations']} iterations; results in {out}/"
+            f"{report['status']} after {report['iterations']} iterations; results in {shown}/"
         )
     return report
 
@@ -191,6 +232,7 @@ def cmd_rationalize(args) -> int:
     run_rationalize(
         args.surface,
         out=args.out,
+        force=args.force,
         planes=args.planes,
         auto=args.auto,
         n_planes=args.n_planes,
@@ -219,6 +261,7 @@ def add_example(sub) -> None:
         default="planarlines-example",
         help="folder for the results (default planarlines-example)",
     )
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
 def cmd_example(args) -> int:
@@ -227,6 +270,7 @@ def cmd_example(args) -> int:
     run_rationalize(
         example_path(args.name),
         out=args.out,
+        force=args.force,
         auto=EXAMPLE_PLANES.get(args.name, 16),
         screenshot=True,
     )

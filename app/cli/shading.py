@@ -101,6 +101,7 @@ def add_shading(sub) -> None:
         help="cells across the larger side of the roof's top view (default 400)",
     )
     p.add_argument("--out", required=True, help="folder for shading.png and shading.json")
+    p.add_argument("--force", action="store_true", help="write into a folder holding other files")
 
 
 def _hours(text: list[str]) -> np.ndarray:
@@ -126,10 +127,21 @@ def _clock(hours: float) -> str:
     return f"{minutes // 60:02d}:{minutes % 60:02d}"
 
 
-def run_shading(
+def run_shading(result, *, out, force=False, **options) -> dict:
+    """The shading study as a function: ``shading.png`` and ``shading.json`` in the folder
+    ``out`` (written through :func:`app.io.results.result_folder`), ``options`` those of
+    :func:`_shading`; returns the ``shading.json`` document."""
+    from app.io.results import result_folder
+
+    with result_folder(out, command="shading", force=force, inputs=(result,)) as folder:
+        return _shading(result, out=folder, shown=out, **options)
+
+
+def _shading(
     result,
     *,
     out,
+    shown,
     suns=None,
     latitude=None,
     day=None,
@@ -145,8 +157,9 @@ def run_shading(
     The sun is ``suns`` (k, 3) directions, or ``latitude``, ``day`` and ``times`` (local solar
     hours).
     """
+    from app.io.atomic import replacing
     from app.io.result_folder import load_result
-    from app.io.results import prepare_out_dir, write_json
+    from app.io.results import write_json
     from app.scene.shading_figure import shading_strip
     from solver.fabrication.beams import build_beams, default_beam_height
     from solver.fabrication.shading import (
@@ -191,7 +204,6 @@ def run_shading(
         sun = sun_directions(latitude, day, times)
 
     folder = load_result(result)
-    out = prepare_out_dir(out)
     vertices, faces = folder.vertices, folder.faces
     height = float(beam_height) if beam_height is not None else default_beam_height(folder.diagonal)
     chosen = [pl for pl in folder.polylines if beams == "all" or pl.normal is not None]
@@ -227,7 +239,8 @@ def run_shading(
             f"sun ({s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f})\nelevation {e:.0f}°, azimuth {a:.0f}°"
             for s, e, a in zip(sun, elevation, azimuth, strict=True)
         ]
-    shading_strip(masks, footprint, titles, out / "shading.png")
+    with replacing(out / "shading.png") as tmp:
+        shading_strip(masks, footprint, titles, tmp)
     doc = {
         "sun": sun.tolist(),
         "times": None if times is None else [float(t) for t in times],
@@ -253,7 +266,7 @@ def run_shading(
     if not quiet:
         print(
             f"shading: {len(structure)} beams of height {height:.3g}, {len(sun)} sun positions, "
-            f"light fraction {min(fractions):.2f}–{max(fractions):.2f}; results in {out}/"
+            f"light fraction {min(fractions):.2f}–{max(fractions):.2f}; results in {shown}/"
         )
     return doc
 
@@ -264,6 +277,7 @@ def cmd_shading(args: argparse.Namespace) -> int:
     run_shading(
         args.result,
         out=args.out,
+        force=args.force,
         suns=args.sun,
         latitude=args.latitude,
         day=args.day,

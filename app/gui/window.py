@@ -52,7 +52,7 @@ from app.gui.pq.panel import PQPanel
 from app.gui.session import Session, SessionView
 from app.gui.settings import add_recent, recent_files, restore_window, save_window
 from app.gui.structure import build_structure_dock
-from app.project.autosave import find_recovery
+from app.project.autosave import scan_recovery
 from app.project.files import PROJECT_SUFFIX
 from app.project.state import MODE_INFO, MODES, Camera
 from widgets.viewport import Viewport
@@ -310,8 +310,14 @@ class MainWindow(QMainWindow, SessionView):
         return ok
 
     def offer_recovery(self) -> bool:
-        """After a crash: offer the newest autosave; True when one was recovered."""
-        found = find_recovery()
+        """After a crash: offer the newest autosave; True when one was recovered.
+
+        Damaged autosaves are set aside by the scan and named in the status bar.
+        """
+        scan = scan_recovery()
+        if scan.notice:
+            self.show_status(scan.notice)
+        found = scan.offers
         if not found:
             return False
         rec = found[0]

@@ -3,8 +3,11 @@
 The data go to a temporary file in the target's folder, are flushed to disk, and the file is
 then moved over the target with :func:`os.replace`, so a crash or a full disk leaves either
 the old file or the new one, never half of one.  The new file keeps the permissions of the
-file it replaces (an ordinary ``0666 & ~umask`` file otherwise), and the rename itself is made
-durable by syncing the folder.
+file it replaces (an ordinary ``0666 & ~umask`` file otherwise, also where the target is a
+symbolic link: the link is replaced, never followed), and the rename itself is made durable by
+syncing the folder.  A temporary file is ``.NAME.XXXXXXXX.tmpSUFFIX`` (``XXXXXXXX`` as
+:func:`tempfile.mkstemp` makes them); one that a killed process left behind is removed by
+:func:`app.io.results.result_folder` when a command next writes into that folder.
 """
 
 from __future__ import annotations
@@ -16,16 +19,36 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_write", "replacing"]
+__all__ = ["atomic_write", "current_umask", "replacing"]
+
+
+def current_umask() -> int:
+    """The process's umask.
+
+    Read from ``/proc/self/status`` where the system reports it (Linux): the only other way,
+    setting it and setting it back, changes it for a moment in every thread of the process, and
+    a file another thread creates in that moment gets the wrong permissions.
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    umask = os.umask(0o077)  # for that moment the strictest common value, not 0
+    os.umask(umask)
+    return umask
 
 
 def _mode_for(path: Path) -> int:
     try:
-        return stat.S_IMODE(path.stat().st_mode)
+        st = path.lstat()
     except FileNotFoundError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
+        return 0o666 & ~current_umask()
+    if stat.S_ISLNK(st.st_mode):  # the link is replaced: its target's mode is not ours to copy
+        return 0o666 & ~current_umask()
+    return stat.S_IMODE(st.st_mode)
 
 
 @contextlib.contextmanager

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.io.atomic import replacing
+
 
 def save_heatmap_png(
     path,
@@ -54,5 +56,8 @@ def save_heatmap_png(
     ax.set_ylabel("θ [°]")
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        with replacing(path) as tmp:  # atomically, and never through a link at ``path``
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)

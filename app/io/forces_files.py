@@ -7,13 +7,14 @@ is a JSON list, ``{"supports": [...]}`` or whitespace-separated vertex indices.
 
 from __future__ import annotations
 
-import json
+import math
 import pathlib
+import re
 
 import numpy as np
 
 from app.io.atomic import atomic_write
-from app.io.results import read_json
+from app.io.results import MAX_INPUT_BYTES, read_json
 from solver.core.errors import InputError
 
 __all__ = ["read_forces_file", "read_supports_file", "write_lines_obj"]
@@ -44,15 +45,43 @@ def _map_indices(idx, inv, label: str, what: str) -> np.ndarray:
     return out
 
 
-def _int_list(items, label: str, what: str) -> np.ndarray:
+def _number(value) -> float | None:
+    """A JSON number (not a boolean) as a finite float, else None."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the floats
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _is_index(value, n: int) -> bool:
+    """A whole number from 0 to n - 1 (checked before any conversion to int64, so that 1e20
+    or an integer beyond int64 is refused rather than overflowing)."""
+    x = _number(value)
+    return x is not None and x.is_integer() and 0 <= x < n
+
+
+def _int_list(items, label: str, what: str, n: int) -> np.ndarray:
+    """Vertex indices of the file, each a whole number from 0 to n - 1."""
     if not isinstance(items, list):
         raise InputError(f"{label}: {what} must be a list of vertex indices")
     out = []
     for k, it in enumerate(items):
-        if isinstance(it, bool) or not isinstance(it, (int, float)) or not float(it).is_integer():
-            raise InputError(f"{label}: {what} entry {k} is not a vertex index: {it!r}")
-        out.append(int(it))
+        x = _number(it)
+        if x is None or not x.is_integer():
+            raise InputError(f"{label}: {what} entry {k} is not a vertex index: {_shown(it)}")
+        if not 0 <= x < n:
+            raise InputError(f"{label}: {what} refers to vertex {_shown(it)}, outside 0..{n - 1}")
+        out.append(int(x))
     return np.asarray(out, np.int64)
+
+
+def _shown(value, width: int = 40) -> str:
+    """``repr(value)`` cut to ``width`` characters, for a one-line message."""
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def read_supports_file(path, surface) -> np.ndarray:
@@ -60,33 +89,37 @@ def read_supports_file(path, surface) -> np.ndarray:
     works) or whitespace-separated integers; 0-based indices into the surface file."""
     p = pathlib.Path(path)
     try:
+        if p.stat().st_size > MAX_INPUT_BYTES:
+            raise InputError(
+                f"{p.name}: the supports file has more than {MAX_INPUT_BYTES // 2**20} MB"
+            )
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(f"{p.name}: no such supports file ({p})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p.name}: cannot read the supports file: {exc}") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError:
-        tokens = text.split()
-        try:
-            doc = [int(t) for t in tokens]
-        except ValueError:
-            bad = next(t for t in tokens if not t.lstrip("-").isdigit())
-            raise InputError(
-                f"{p.name}: a supports file holds vertex indices (JSON or whitespace-separated); "
-                f"found {bad!r}"
-            ) from None
+    if not text.lstrip().startswith(("[", "{")):  # whitespace-separated indices
+        doc = []
+        for t in text.split():
+            if not re.fullmatch(r"[+-]?[0-9]{1,30}", t):
+                raise InputError(
+                    f"{p.name}: a supports file holds vertex indices (JSON or "
+                    f"whitespace-separated); found {_shown(t)}"
+                )
+            doc.append(int(t))
+    else:
+        doc = read_json(p, "supports file")
     if isinstance(doc, dict):
         if "supports" not in doc:
             raise InputError(
                 f'{p.name}: expected a list of vertex indices or {{"supports": [...]}}'
             )
         doc = doc["supports"]
-    idx = _int_list(doc, p.name, "supports")
+    inv = _index_map(surface)
+    idx = _int_list(doc, p.name, "supports", inv.size)
     if idx.size == 0:
         raise InputError(f"{p.name}: the supports file lists no vertex")
-    return np.unique(_map_indices(idx, _index_map(surface), p.name, "supports"))
+    return np.unique(_map_indices(idx, inv, p.name, "supports"))
 
 
 def read_forces_file(path, surface) -> dict:
@@ -106,25 +139,21 @@ def read_forces_file(path, surface) -> dict:
     items = doc["edges"]
     if not isinstance(items, list) or not items:
         raise InputError(f"{p.name}: 'edges' must be a non-empty list of [i, j, w]")
+    inv = _index_map(surface)
     ij, w = [], []
     for k, it in enumerate(items):
-        ok = (
-            isinstance(it, list)
-            and len(it) == 3
-            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
-        )
-        if (
-            not ok
-            or not float(it[0]).is_integer()
-            or not float(it[1]).is_integer()
-            or not np.isfinite(it[2])
-        ):
+        ok = isinstance(it, list) and len(it) == 3 and all(_number(x) is not None for x in it)
+        if not ok or not all(float(x).is_integer() for x in it[:2]):
             raise InputError(
-                f"{p.name}: edge entry {k} must be [i, j, w] with vertex indices i, j and a finite w; got {it!r}"
+                f"{p.name}: edge entry {k} must be [i, j, w] with vertex indices i, j and a "
+                f"finite w; got {_shown(it)}"
+            )
+        if not (_is_index(it[0], inv.size) and _is_index(it[1], inv.size)):
+            raise InputError(
+                f"{p.name}: edge entry {k} refers to a vertex outside 0..{inv.size - 1}: {_shown(it)}"
             )
         ij.append((int(it[0]), int(it[1])))
         w.append(float(it[2]))
-    inv = _index_map(surface)
     ij = _map_indices(np.asarray(ij, np.int64), inv, p.name, "an edge")
     n = surface.n_vertices
     pos = edge_lookup(surface.edges, ij[:, 0], ij[:, 1], n)
@@ -142,7 +171,9 @@ def read_forces_file(path, surface) -> dict:
     out = {"w": wf}
     if "supports" in doc:
         out["supports"] = np.unique(
-            _map_indices(_int_list(doc["supports"], p.name, "supports"), inv, p.name, "supports")
+            _map_indices(
+                _int_list(doc["supports"], p.name, "supports", inv.size), inv, p.name, "supports"
+            )
         )
     if "loads" in doc:
         lo = doc["loads"]
@@ -150,14 +181,16 @@ def read_forces_file(path, surface) -> dict:
             raise InputError(f"{p.name}: 'loads' must be a list of [i, p]")
         loads = np.zeros(n)
         for k, it in enumerate(lo):
-            ok = (
-                isinstance(it, list)
-                and len(it) == 2
-                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)
-            )
-            if not ok or not float(it[0]).is_integer() or not np.isfinite(it[1]):
+            ok = isinstance(it, list) and len(it) == 2 and all(_number(x) is not None for x in it)
+            if not ok or not float(it[0]).is_integer():
                 raise InputError(
-                    f"{p.name}: load entry {k} must be [i, p] with a vertex index and a finite load; got {it!r}"
+                    f"{p.name}: load entry {k} must be [i, p] with a vertex index and a finite "
+                    f"load; got {_shown(it)}"
+                )
+            if not _is_index(it[0], inv.size):
+                raise InputError(
+                    f"{p.name}: load entry {k} refers to vertex {_shown(it[0])}, outside "
+                    f"0..{inv.size - 1}"
                 )
             i = int(_map_indices(np.array([int(it[0])]), inv, p.name, "a load")[0])
             loads[i] += float(it[1])

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from app.io.planes_file import MAX_MAGNITUDE
 from app.io.results import read_json
 from solver.core.errors import InputError
 
@@ -40,7 +41,25 @@ def _points(value, label: str, *, dims=(3,)) -> np.ndarray:
     if not np.isfinite(p).all():
         k = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
         raise InputError(f"{label}: point {k} is not finite")
+    if np.abs(p).max() > MAX_MAGNITUDE:
+        k = int(np.flatnonzero(np.abs(p).max(axis=1) > MAX_MAGNITUDE)[0])
+        raise InputError(f"{label}: point {k} has a coordinate beyond {MAX_MAGNITUDE:g}")
     return p
+
+
+def _largest_number(doc) -> float:
+    """The largest magnitude of a number anywhere in a JSON document (0 without numbers);
+    without recursion, so that a document nested as deep as the parser allows is walked."""
+    largest, todo = 0.0, [doc]
+    while todo:
+        item = todo.pop()
+        if isinstance(item, dict):
+            todo.extend(item.values())
+        elif isinstance(item, list):
+            todo.extend(item)
+        elif isinstance(item, (int, float)) and not isinstance(item, bool):
+            largest = max(largest, abs(float(item)))
+    return largest
 
 
 def load_curve(path) -> tuple[np.ndarray, bool]:
@@ -61,6 +80,11 @@ def load_planes(path, option: str):
 
     name = pathlib.Path(path).name
     doc = read_json(path, option)
+    if _largest_number(doc) > MAX_MAGNITUDE:
+        raise InputError(
+            f"{option} {name}: a number beyond {MAX_MAGNITUDE:g} (a normal, an offset, a point "
+            "or an angle)"
+        )
     try:
         return PlaneFamily.from_json(doc)
     except InputError as exc:
@@ -82,6 +106,10 @@ def load_boundary(path) -> tuple[np.ndarray, np.ndarray | None]:
             raise InputError(
                 f"--boundary {name}: 'first_v' must be [x, y, z] or a list of them"
             ) from None
+        if first.size and not (np.isfinite(first).all() and np.abs(first).max() <= MAX_MAGNITUDE):
+            raise InputError(
+                f"--boundary {name}: 'first_v' must hold finite numbers up to {MAX_MAGNITUDE:g}"
+            )
     return _points(doc["points"], f"--boundary {name}"), first
 
 

@@ -131,7 +131,7 @@ def _json_object(path: pathlib.Path, *, required: bool) -> dict:
         if required:
             raise InputError(f"{path.parent}: holds no {path.name}")
         return {}
-    doc = read_json(path)
+    doc = read_json(path, finite=False)  # a report may record a NaN
     if not isinstance(doc, dict):
         raise InputError(f"{path.name}: expected a JSON object")
     return doc

@@ -7,18 +7,31 @@ garbled file, no faces, and everything the validator finds) is an
 :class:`solver.core.errors.InputError` whose message starts with the file name.
 
 OBJ and OFF are parsed here (small, predictable formats; VTK's OBJ reader splits vertices at
-texture seams, which would cut the surface apart); PLY, STL, VTK and VTP go through
-``pyvista.read``; 3dm files through :func:`app.io.rhino.read_3dm` (rhino3dm).
+texture seams, which would cut the surface apart); PLY and STL by :mod:`app.io.mesh_readers` in
+numpy, VTK and VTP by VTK in a child process (:func:`app.io.vtk_files.read_vtk`); 3dm files
+through :func:`app.io.rhino.read_3dm` (rhino3dm).  No file may be larger than
+:data:`~app.io.mesh_readers.MAX_FILE_BYTES` or give more than
+:data:`~app.io.mesh_readers.MAX_TRIANGLES` triangles; both are judged before parsing.
 """
 
 from __future__ import annotations
 
 import pathlib
-import warnings
 
 import numpy as np
 
 from app.io.atomic import replacing
+from app.io.mesh_readers import (
+    MAX_FILE_BYTES,
+    GarbledFile,
+    MeshTooLarge,
+    check_mesh_size,
+    count_obj_lines,
+    read_off_counts,
+    read_ply,
+    read_stl,
+)
+from app.io.vtk_files import read_vtk
 from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface, fan_triangulate_flat
 
@@ -32,11 +45,6 @@ __all__ = [
 ]
 
 SURFACE_EXTENSIONS = (".obj", ".ply", ".stl", ".off", ".vtk", ".vtp", ".3dm")
-
-
-class GarbledFile(Exception):
-    """A file the OBJ and OFF parsers cannot read; the callers turn it into an InputError
-    naming the file."""
 
 
 # ---------------------------------------------------------------------------- parsers
@@ -70,6 +78,8 @@ def parse_obj(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             idx = [i - 1 if i > 0 else nv + i for i in idx]
             if any(i < 0 for i in idx):
                 raise GarbledFile(f"line {lineno}: face index before the first vertex: {raw!r}")
+            if any(i >= 1 << 62 for i in idx):
+                raise GarbledFile(f"line {lineno}: a face index is out of any range: {raw[:80]!r}")
             conn.extend(idx)
             sizes.append(len(idx))
         # vt, vn, l, g, o, s, usemtl, mtllib ... carry no geometry of the surface
@@ -124,42 +134,12 @@ def parse_off(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             raise GarbledFile(f"face {k}: bad line {ln!r}") from None
         if len(idx) != count:
             raise GarbledFile(f"face {k}: announces {count} vertices, lists {len(idx)}")
+        if any(not 0 <= i < 1 << 62 for i in idx):
+            raise GarbledFile(f"face {k}: a vertex index is out of any range: {ln[:80]!r}")
         conn.extend(idx)
         sizes.append(count)
     offsets = np.concatenate([[0], np.cumsum(np.asarray(sizes, np.int64))]).astype(np.int64)
     return vertices, np.asarray(conn, np.int64), offsets
-
-
-def _read_with_pyvista(path: pathlib.Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    import pyvista as pv
-    from vtkmodules.vtkCommonCore import vtkObject
-
-    previous = vtkObject.GetGlobalWarningDisplay()
-    try:
-        # VTK readers report failure by printing and returning empty data: silence them and
-        # judge the result instead
-        vtkObject.GlobalWarningDisplayOff()
-        with warnings.catch_warnings(), pv.vtk_verbosity("off"):
-            warnings.simplefilter("ignore")
-            mesh = pv.read(str(path))
-    except Exception as exc:  # the reader gave up: the file is garbled
-        raise GarbledFile(f"unreadable ({exc})") from None
-    finally:
-        vtkObject.SetGlobalWarningDisplay(previous)
-    if isinstance(mesh, pv.MultiBlock):
-        mesh = mesh.combine()
-    if not isinstance(mesh, pv.PolyData):
-        mesh = mesh.extract_surface()
-    if mesh.n_points == 0:
-        raise GarbledFile("unreadable, or it holds no points")
-    if mesh.n_strips:
-        mesh = mesh.triangulate()
-    polys = mesh.GetPolys()
-    conn = np.asarray(pv.convert_array(polys.GetConnectivityArray()), dtype=np.int64)
-    offsets = np.asarray(pv.convert_array(polys.GetOffsetsArray()), dtype=np.int64)
-    if offsets.size == 0:
-        offsets = np.zeros(1, np.int64)
-    return np.asarray(mesh.points, dtype=np.float64), conn, offsets
 
 
 def _merge_duplicate_vertices(vertices: np.ndarray, conn: np.ndarray):
@@ -169,6 +149,38 @@ def _merge_duplicate_vertices(vertices: np.ndarray, conn: np.ndarray):
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
     return vertices[first[order]], rank[inverse.ravel()][conn]
+
+
+def _read_mesh_file(path: pathlib.Path, ext: str):
+    """The flat polygons of a surface file other than 3dm; its size checked before it is
+    read, and the counts its header or its lines declare before it is parsed."""
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise MeshTooLarge(
+            f"too large: the file has {size / 2**30:.1f} GiB, more than the "
+            f"{MAX_FILE_BYTES / 2**30:.1f} GiB a reference surface may have; decimate the mesh "
+            "in the CAD program and export it again"
+        )
+    if ext in (".vtk", ".vtp"):
+        return read_vtk(path)
+    raw = path.read_bytes()
+    if ext == ".ply":
+        return read_ply(raw)
+    if ext == ".stl":
+        return read_stl(raw)
+    if ext == ".obj":
+        n_vertices, n_faces = count_obj_lines(raw)
+        check_mesh_size(n_vertices, n_faces, "counted from its v and f lines")
+    else:
+        counts = read_off_counts(raw)
+        if counts is not None:
+            check_mesh_size(*counts, "declared in its header")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise GarbledFile("not a text file") from None
+    del raw
+    return (parse_obj if ext == ".obj" else parse_off)(text)
 
 
 # ---------------------------------------------------------------------------- public API
@@ -190,7 +202,11 @@ def load_surface(path) -> TriangleSurface:
     ------
     InputError
         With the file name in the message: the file is missing, has an unknown extension,
-        cannot be parsed, has no faces, or fails validation (see
+        cannot be parsed (damaged, truncated, or VTK's reader crashed or ran out of time or
+        memory in its child process), is too large (over
+        :data:`~app.io.mesh_readers.MAX_TRIANGLES` triangles,
+        :data:`~app.io.mesh_readers.MAX_VERTICES` vertices or
+        :data:`~app.io.mesh_readers.MAX_FILE_BYTES`), has no faces, or fails validation (see
         :class:`solver.core.surface.TriangleSurface`).
     """
     p = pathlib.Path(path)
@@ -206,20 +222,16 @@ def load_surface(path) -> TriangleSurface:
     if not p.is_file():
         raise InputError(f"{label}: not a file ({p})")
     try:
-        if ext in (".obj", ".off"):
-            try:
-                text = p.read_text(encoding="utf-8")
-            except UnicodeDecodeError:
-                raise GarbledFile("not a text file") from None
-            vertices, conn, offsets = (parse_obj if ext == ".obj" else parse_off)(text)
-        elif ext == ".3dm":
+        if ext == ".3dm":
             from app.io.rhino import read_3dm  # rhino3dm loads only for Rhino files
 
             vertices, conn, offsets = read_3dm(p)
         else:
-            vertices, conn, offsets = _read_with_pyvista(p)
+            vertices, conn, offsets = _read_mesh_file(p, ext)
         if offsets.size <= 1:
             raise InputError(f"{label}: the file has no faces")
+        triangles = int(np.maximum(np.diff(offsets) - 2, 0).sum())
+        check_mesh_size(vertices.shape[0], triangles, "as read")
         if ext == ".stl":
             vertices, conn = _merge_duplicate_vertices(vertices, conn)
         try:
@@ -229,6 +241,8 @@ def load_surface(path) -> TriangleSurface:
         return TriangleSurface(vertices, faces, name=label)
     except GarbledFile as exc:
         raise InputError(f"{label}: cannot read the {ext[1:].upper()} file: {exc}") from None
+    except MeshTooLarge as exc:
+        raise InputError(f"{label}: {exc}") from None
     except OSError as exc:
         raise InputError(f"{label}: cannot read the file: {exc.strerror or exc}") from None
 

@@ -21,7 +21,9 @@ carry a fixed timestamp, so the same state always gives the same bytes.
 Older files are brought up to date by pure ``dict -> dict`` migrations registered in
 :data:`app.project.migrations.MIGRATIONS` (``MIGRATIONS[v]`` turns schema ``v`` into ``v + 1``); a file from a newer
 schema, a damaged zip or JSON, a missing array or an array of the wrong shape raises
-:class:`ProjectError` with a message naming the file and the problem.  Loading only reads.
+:class:`ProjectError` with a message naming the file and the problem.  Loading only reads, and
+reads within limits (:mod:`app.project.archive`): only a regular file, members no larger than
+a project's, and of ``arrays.npz`` only the arrays the document names.
 
 Saves are atomic (:mod:`app.io.atomic`): a crash leaves either the old file or the new one,
 never half of one.  Autosave and recovery are in :mod:`app.project.autosave`.
@@ -41,7 +43,8 @@ from typing import Any
 import numpy as np
 
 from app.io.atomic import atomic_write
-from app.project.migrations import FORMAT, SCHEMA_VERSION, migrate
+from app.project.archive import ArchiveError, open_archive, read_arrays, read_json
+from app.project.migrations import FIXED_ARRAYS, FORMAT, SCHEMA_VERSION, migrate, schema_of
 from app.project.mode_states import check_mode_state
 from app.project.state import (
     MODES,
@@ -65,6 +68,7 @@ __all__ = [
     "raw_to_state",
     "read_raw",
     "save_project",
+    "state_from_raw",
     "state_to_raw",
     "write_raw",
 ]
@@ -134,69 +138,37 @@ def _atomic_write(path: Path, data: bytes) -> Path:
 def read_raw(path: str | os.PathLike) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Read a project zip into its JSON document and its arrays, checking only the envelope.
 
+    Of ``arrays.npz`` only the arrays the document can refer to are read: those named by a
+    text value anywhere in it, and those its schema names implicitly
+    (:data:`~app.project.migrations.FIXED_ARRAYS`).  The others are never inflated.
+
     Raises
     ------
     ProjectError
-        The file is missing, not a zip, damaged, or has no readable ``project.json``.
+        The file is missing, not a regular file, not a zip, damaged, has no readable
+        ``project.json``, or a member beyond the limits of :mod:`app.project.archive`.
     """
     path = Path(path)
     where = str(path)
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ProjectError(f"{where}: no such file") from None
-    except IsADirectoryError:
-        raise ProjectError(f"{where}: is a folder, not a project file") from None
-    except OSError as exc:
-        raise ProjectError(f"{where}: cannot be read ({exc.strerror or exc})") from exc
-    try:
-        archive = zipfile.ZipFile(io.BytesIO(data))
-    except zipfile.BadZipFile:
-        raise ProjectError(
-            f"{where}: not a planarlines project (not a zip archive, or a damaged one)"
-        ) from None
-    with archive:
-        names = set(archive.namelist())
-        if _JSON_NAME not in names:
-            raise ProjectError(f"{where}: not a planarlines project (no {_JSON_NAME} inside)")
-        json_bytes = _read_member(archive, _JSON_NAME, where)
-        try:
-            document = json.loads(json_bytes.decode("utf-8"))
-        except UnicodeDecodeError as exc:
-            raise ProjectError(
-                f"{where}: {_JSON_NAME} is damaged (not UTF-8 text at byte {exc.start})"
-            ) from None
-        except json.JSONDecodeError as exc:
-            raise ProjectError(
-                f"{where}: {_JSON_NAME} is damaged ({exc.msg} at line {exc.lineno}, column {exc.colno})"
-            ) from None
-        if not isinstance(document, dict):
-            raise ProjectError(
-                f"{where}: {_JSON_NAME} is damaged (expected an object, got {type(document).__name__})"
-            )
-        arrays: dict[str, np.ndarray] = {}
-        if _ARRAYS_NAME in names:
-            arrays = _read_npz(_read_member(archive, _ARRAYS_NAME, where), where)
+        with open_archive(path) as archive:
+            names = set(archive.namelist())
+            if _JSON_NAME not in names:
+                raise ProjectError(f"{where}: not a planarlines project (no {_JSON_NAME} inside)")
+            document, texts = read_json(archive, _JSON_NAME)
+            arrays: dict[str, np.ndarray] = {}
+            if _ARRAYS_NAME in names:
+                arrays = read_arrays(archive, _ARRAYS_NAME, texts | _fixed_arrays(document))
+    except ArchiveError as exc:
+        raise ProjectError(f"{where}: {exc}") from None
     return document, arrays
 
 
-def _read_member(archive: zipfile.ZipFile, name: str, where: str) -> bytes:
+def _fixed_arrays(document: Mapping[str, Any]) -> set[str]:
     try:
-        return archive.read(name)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError) as exc:
-        raise ProjectError(f"{where}: {name} is damaged ({exc})") from None
-    except Exception as exc:  # zlib.error and friends from a corrupted deflate stream
-        raise ProjectError(f"{where}: {name} is damaged ({exc})") from None
-
-
-def _read_npz(data: bytes, where: str) -> dict[str, np.ndarray]:
-    try:
-        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
-            return {name: npz[name] for name in npz.files}
-    except ValueError as exc:
-        raise ProjectError(f"{where}: {_ARRAYS_NAME} is damaged or holds objects ({exc})") from None
-    except Exception as exc:  # BadZipFile, EOFError, zlib.error, OSError ...
-        raise ProjectError(f"{where}: {_ARRAYS_NAME} is damaged ({exc})") from None
+        return set(FIXED_ARRAYS.get(schema_of(document), ()))
+    except ValueError:  # no schema version: refused when the document is read
+        return set()
 
 
 # --------------------------------------------------------------------------------------------
@@ -458,6 +430,20 @@ def _check_options(options) -> dict[str, Any]:
     return options
 
 
+_CAMERA_KEYS = ("position", "focal_point", "view_up")
+
+
+def _camera_vector(section: Mapping[str, Any], key: str) -> tuple[float, float, float]:
+    if key not in section:
+        raise ValueError(f"'camera' needs {', '.join(_CAMERA_KEYS)} (no {key})")
+    value = section[key]
+    if not isinstance(value, list) or len(value) != 3:
+        got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
+        raise ValueError(f"camera {key} must be a list of 3 numbers, got {got}")
+    x, y, z = (float(finite_number(c, f"camera {key}[{k}]")) for k, c in enumerate(value))
+    return x, y, z
+
+
 def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> ProjectState:
     """Build a :class:`ProjectState` from a schema-:data:`SCHEMA_VERSION` document and arrays.
 
@@ -540,10 +526,7 @@ def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) 
     camera = None
     section = read.section("camera")
     if section is not None:
-        try:
-            camera = Camera(section["position"], section["focal_point"], section["view_up"])
-        except (KeyError, TypeError) as exc:
-            raise ValueError(f"'camera' needs position, focal_point and view_up ({exc})") from None
+        camera = Camera(*(_camera_vector(section, key) for key in _CAMERA_KEYS))
     history = document.get("history", [])
     if not isinstance(history, list) or not all(isinstance(h, Mapping) for h in history):
         raise ValueError("'history' must be a list of solver reports")
@@ -602,16 +585,40 @@ def load_project(path: str | os.PathLike) -> ProjectState:
         The file is missing, damaged, not a planarlines project, from a newer schema, or holds
         a missing or malformed array or field; the message names the file and the problem.
     """
-    where = str(path)
     document, arrays = read_raw(path)
+    return state_from_raw(document, arrays, where=str(path))
+
+
+_MESSAGE_LENGTH = 400  # a message quotes values from the file, which may be of any length
+
+
+def state_from_raw(
+    document: Mapping[str, Any], arrays: Mapping[str, np.ndarray], *, where: str
+) -> ProjectState:
+    """The state of a document and arrays read by :func:`read_raw` from the file ``where``.
+
+    Checks the format, migrates from any schema up to :data:`SCHEMA_VERSION` and checks every
+    field and array (:func:`raw_to_state`).
+
+    Raises
+    ------
+    ProjectError
+        As :func:`load_project`.
+    """
     fmt = document.get("format")
     if fmt != FORMAT:
         raise ProjectError(
-            f"{where}: not a planarlines project (format {fmt!r}, expected {FORMAT!r})"
+            _shorten(f"{where}: not a planarlines project (format {fmt!r}, expected {FORMAT!r})")
         )
     try:
         raw = migrate({"project": document, "arrays": arrays})
         return raw_to_state(raw["project"], raw["arrays"])
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError, IndexError, OverflowError) as exc:
         message = str(exc) if not isinstance(exc, KeyError) else f"the field {exc} is missing"
-        raise ProjectError(f"{where}: {message}") from None
+        raise ProjectError(_shorten(f"{where}: {message}")) from None
+
+
+def _shorten(message: str) -> str:
+    if len(message) <= _MESSAGE_LENGTH:
+        return message
+    return message[: _MESSAGE_LENGTH - 1] + "…"

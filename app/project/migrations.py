@@ -13,7 +13,15 @@ from typing import Any
 
 from app.project.state import WEIGHT_TERMS
 
-__all__ = ["FORMAT", "MIGRATIONS", "SCHEMA_VERSION", "migrate", "register_migration", "schema_of"]
+__all__ = [
+    "FIXED_ARRAYS",
+    "FORMAT",
+    "MIGRATIONS",
+    "SCHEMA_VERSION",
+    "migrate",
+    "register_migration",
+    "schema_of",
+]
 
 FORMAT = "planarlines-project"
 SCHEMA_VERSION = 1
@@ -80,6 +88,10 @@ _V0_ARRAYS = {
     "fixed": "fixed",
 }
 
+# The arrays a schema keeps under fixed names instead of naming them in the document (a
+# reader reads only the arrays a document names, and these).
+FIXED_ARRAYS: dict[int, tuple[str, ...]] = {0: tuple(_V0_ARRAYS)}
+
 
 @register_migration(0)
 def _migrate_v0_to_v1(raw: dict[str, Any]) -> dict[str, Any]:
@@ -91,6 +103,9 @@ def _migrate_v0_to_v1(raw: dict[str, Any]) -> dict[str, Any]:
             f"'lambdas' has {len(lambdas)} entries, schema 0 had at most {len(WEIGHT_TERMS)}"
         )
     camera = old.get("camera")
+    if camera is not None and not (isinstance(camera, list) and len(camera) == 3):
+        got = f"{len(camera)} entries" if isinstance(camera, list) else type(camera).__name__
+        raise ValueError(f"'camera' must be [position, focal_point, view_up], got {got}")
     has_mesh = "mesh.vertices" in arrays
     document = {
         "format": FORMAT,

@@ -37,6 +37,20 @@ __all__ = [
 ]
 
 _VERTICAL_TOL = 1e-12
+# beyond this a component's square overflows: such a direction is divided by its largest
+# component before its norm is taken
+_HUGE = 1e150
+
+
+def _tame(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of ``v`` with a component beyond ``_HUGE`` divided by their largest component
+    (so that the norm of a direction such as (1e308, 1e308, 0) does not overflow), and the
+    divisor of each row (1 for the others; non-finite rows come out non-finite)."""
+    v = np.asarray(v, dtype=np.float64)
+    big = np.abs(v).max(axis=-1, keepdims=True)
+    scale = np.where(big > _HUGE, big, 1.0)
+    with np.errstate(invalid="ignore"):  # inf / inf: a non-finite row stays non-finite
+        return v / scale, scale[..., 0]
 
 
 def vertical_normal(theta) -> np.ndarray:
@@ -82,6 +96,8 @@ class PlaneFamily:
             raise InputError("a plane family needs at least one plane")
         if o.size != n.shape[0]:
             raise InputError(f"{n.shape[0]} plane normals but {o.size} offsets")
+        n, scale = _tame(n)
+        o = o / scale  # n · x = o, both sides divided
         length = np.linalg.norm(n, axis=1)
         bad = ~(np.isfinite(length) & (length > 0) & np.isfinite(o))
         if bad.any():
@@ -108,10 +124,10 @@ class PlaneFamily:
     def parallel(cls, normal, offsets) -> PlaneFamily:
         """Parallel planes ``normal · x = offsets[k]`` (``normal`` is normalised first, and the
         offsets are taken as distances along the unit normal)."""
-        n = np.asarray(normal, np.float64).reshape(3)
+        n, _ = _tame(np.asarray(normal, np.float64).reshape(3))
         length = float(np.linalg.norm(n))
-        if length < 1e-12:
-            raise InputError("the normal of parallel planes must not be zero")
+        if not length >= 1e-12:
+            raise InputError("the normal of parallel planes must not be zero or non-finite")
         o = np.asarray(offsets, np.float64).reshape(-1)
         return cls(np.tile(n / length, (o.size, 1)), o)
 
@@ -123,14 +139,14 @@ class PlaneFamily:
         perpendicular to the axis (default: any perpendicular) and ``e2 = axis × e1``.
         """
         p = np.asarray(axis_point, np.float64).reshape(3)
-        a = np.asarray(axis_direction, np.float64).reshape(3)
+        a, _ = _tame(np.asarray(axis_direction, np.float64).reshape(3))
         la = float(np.linalg.norm(a))
-        if la < 1e-12:
-            raise InputError("the axis direction of a pencil must not be zero")
+        if not la >= 1e-12:
+            raise InputError("the axis direction of a pencil must not be zero or non-finite")
         a = a / la
         if reference is None:
             reference = np.eye(3)[int(np.argmin(np.abs(a)))]
-        e1 = np.asarray(reference, np.float64).reshape(3)
+        e1, _ = _tame(np.asarray(reference, np.float64).reshape(3))
         e1 = e1 - (e1 @ a) * a
         if np.linalg.norm(e1) < 1e-12:
             raise InputError("the reference direction of a pencil must not be parallel to its axis")
@@ -159,9 +175,9 @@ class PlaneFamily:
                 normals, offsets = [], []
                 for k, pl in enumerate(data["planes"]):
                     n = np.asarray(pl["normal"], float).reshape(3)
-                    ln = float(np.linalg.norm(n))
-                    if ln < 1e-12:
-                        raise InputError(f"plane {k} has a zero normal")
+                    ln = float(np.linalg.norm(_tame(n)[0]))
+                    if not ln >= 1e-12:
+                        raise InputError(f"plane {k} has a zero or non-finite normal")
                     if "offset" in pl:
                         normals.append(n)
                         offsets.append(float(pl["offset"]))
@@ -364,11 +380,11 @@ def family_parallel_to_directions(directions, points, *, axis=None) -> PlaneFami
     s = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
     if s.shape[0] == 0:
         raise InputError("no light directions were given")
+    s, _ = _tame(s)
     sl = np.linalg.norm(s, axis=1)
-    if not np.all(np.isfinite(sl) & (sl > 0)):
-        raise InputError(
-            f"light direction {int(np.flatnonzero(~(sl > 0))[0])} is zero or not finite"
-        )
+    good = np.isfinite(sl) & (sl > 0)
+    if not good.all():
+        raise InputError(f"light direction {int(np.flatnonzero(~good)[0])} is zero or not finite")
     s = s / sl[:, None]
     p = np.asarray(points, dtype=np.float64)
     p = np.broadcast_to(p.reshape(-1, 3) if p.size != 3 else p.reshape(1, 3), s.shape)

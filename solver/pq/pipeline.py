@@ -27,6 +27,7 @@ a :class:`RationalizeResult`.
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import time
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass
@@ -89,6 +90,10 @@ DEFAULT_DIVISIONS = 40  # the edge length is the bounding-box diagonal / 40 unle
 # "vertical" keeps n_z = 0 while optimising, "free" lets the planes tilt (horizontal planes
 # belong to the PP+90° and funicular modes, Fig. 19(b))
 PLANE_MODES = ("vertical", "free")
+# a result covering less than this of the design's area between the first and the last plane
+# is not a rationalisation of it (a grid broken by a hole, planes that cut the surface in
+# closed loops): the remesh keeps only the largest connected piece of the grid
+MIN_AREA_COVERED = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -115,6 +120,11 @@ class PlaneSpec:
             )
         if self.picks is not None and len(self.picks) == 0:
             raise InputError("no planes were picked")
+        for name, value in (("auto", self.auto), ("n_planes", self.n_planes)):
+            if value is not None and (
+                not isinstance(value, numbers.Integral) or isinstance(value, bool)
+            ):
+                raise InputError(f"{name} must be a whole number of planes, got {value!r}")
         if self.auto is not None and self.auto < 2:
             raise InputError("--auto needs at least 2 planes")
         if self.n_planes is not None and self.n_planes < 2:
@@ -538,6 +548,8 @@ def pq_report(
         "distance_max_over_diagonal": float(dist.max() / diag),
         "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
         "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
+        "planar_polylines": len(result.planes),
+        "area_covered": _area_covered(surface, float(area.sum()), family),
         "planes": [
             {"normal": n.tolist(), "offset": float(o)}
             for n, o in zip(result.plane_normals, result.plane_offsets, strict=True)
@@ -571,14 +583,35 @@ def pq_report(
     return report
 
 
+def _area_covered(surface: TriangleSurface, mesh_area: float, family: PlaneFamily | None) -> float:
+    """The mesh's area over the design's between the family's first and last plane (the part
+    a grid between those planes can cover; all of it without a family)."""
+    areas = surface.face_areas
+    if family is not None and len(family) >= 2:
+        phi = family.fractional_index(surface.barycenters)
+        areas = areas[(phi >= 0.0) & (phi <= len(family) - 1)]
+    design = float(areas.sum())
+    return mesh_area / design if design > 0 else 1.0
+
+
 def broken_mesh_message(report: dict) -> str | None:
     """Why a result is not a usable mesh, naming the cause, or None.
 
-    Flipped or degenerate faces always make it unusable; missing the tolerances does when the
-    plane family has asymptotic or envelope warnings (the planes, not the optimiser, are the
-    cause: the user should choose others).
+    Flipped or degenerate faces always make it unusable, and so do no planar polyline at all
+    and a mesh covering less than :data:`MIN_AREA_COVERED` of the design's area (what is left
+    of a grid broken by a hole or cut by planes in closed loops); missing the tolerances does
+    when the plane family has asymptotic or envelope warnings (the planes, not the optimiser,
+    are the cause: the user should choose others).
     """
     bad = []
+    if report.get("planar_polylines", 1) == 0:
+        bad.append("no planar polyline")
+    covered = report.get("area_covered", 1.0)
+    if covered < MIN_AREA_COVERED:
+        bad.append(
+            f"{report['F']} faces covering only {100 * covered:.0f} % of the design's area "
+            f"between the first and the last plane (at least {100 * MIN_AREA_COVERED:.0f} %)"
+        )
     causes = [
         w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")
     ]
