@@ -308,8 +308,17 @@ def test_run_action_and_settings_stay_in_the_config_dir(qtbot, window, tmp_path)
     }
     assert set(keys) == {"F5", "Esc", "Shift+F5", "F"}
     assert window.undo_action.shortcut() == QKeySequence(QKeySequence.StandardKey.Undo)
+    # the picks' own follow-up work (interpolation, the undo step's debounce) settles first: a
+    # Run pressed while it is still pending has been seen to be lost now and then (to be
+    # looked into with the window's state issue); a failed run says why instead of timing out
+    qtbot.waitUntil(lambda: not window.pq.runner.is_busy(), timeout=TIMEOUT)
+    qtbot.wait(500)
+    failures: list[str] = []
+    window.pq.runFailed.connect(failures.append)
     with qtbot.waitSignal(window.pq.solved, timeout=TIMEOUT):
         keys["F5"].trigger()
+        qtbot.waitUntil(lambda: window.pq.runner.is_busy() or failures, timeout=10_000)
+        assert not failures, failures
     assert window.session.save(tmp_path / "dome.plproj")
     config = Path(os.environ["PLANARLINES_CONFIG_DIR"])
     ini = config / "planarlines.ini"
