@@ -41,6 +41,7 @@ import numpy as np
 import rhino3dm
 
 from app.io.atomic import replacing
+from app.io.child_limits import limit_memory
 from solver.core.errors import InputError
 
 __all__ = [
@@ -296,7 +297,7 @@ def _child_main(argv: Sequence[str]) -> None:
     # the results go to the original stdout; whatever openNURBS prints goes to stderr
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
-    _limit_memory(memory_limit)
+    limit_memory(memory_limit)
     with out:
         model = rhino3dm.File3dm.Read(path)
         if model is None:
@@ -314,24 +315,6 @@ def _child_main(argv: Sequence[str]) -> None:
         buffer = io.BytesIO()
         np.savez(buffer, vertices=vertices, conn=conn, offsets=offsets)
         out.write(buffer.getbuffer())
-
-
-def _limit_memory(extra: int) -> None:
-    """Cap this process's address space at its present size plus ``extra`` bytes, where the
-    system can (Linux); elsewhere only the time limit applies."""
-    try:
-        import resource
-
-        with open("/proc/self/statm") as fh:
-            present = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-        cap = present + extra
-        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-        for limit in (soft, hard):
-            if limit != resource.RLIM_INFINITY:
-                cap = min(cap, limit)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
-    except (ImportError, OSError, ValueError):
-        pass
 
 
 def _visible_layers(model) -> list[bool]:

@@ -32,6 +32,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from app.io.child_limits import limit_memory
 from app.io.mesh_readers import GarbledFile, ascii_numbers, check_mesh_size
 
 __all__ = ["read_vtk"]
@@ -455,7 +456,7 @@ def _child_main(argv: Sequence[str]) -> None:
 
     log = vtkStringOutputWindow()  # VTK reports failure by printing: keep it to judge
     vtkOutputWindow.SetInstance(log)
-    _limit_memory(memory_limit)
+    limit_memory(memory_limit)
     try:
         reader = vtkXMLPolyDataReader() if path.lower().endswith(".vtp") else vtkDataSetReader()
         reader.SetFileName(path)
@@ -522,24 +523,6 @@ def _surface_arrays(mesh) -> dict:
         "conn": conn,
         "offsets": offsets if offsets.size else np.zeros(1, np.int64),
     }
-
-
-def _limit_memory(extra: int) -> None:
-    """Cap this process's address space at its present size plus ``extra`` bytes, where the
-    system can (Linux); elsewhere only the time limit applies."""
-    try:
-        import resource
-
-        with open("/proc/self/statm") as fh:
-            present = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-        cap = present + extra
-        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-        for limit in (soft, hard):
-            if limit != resource.RLIM_INFINITY:
-                cap = min(cap, limit)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
-    except (ImportError, OSError, ValueError):
-        pass
 
 
 if __name__ == "__main__":  # the reading child of read_vtk
