@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import math
 
-from app.cli.limits import MAX_ITERATIONS, MAX_WEIGHT
+from app.cli.limits import MAX_ITERATIONS, MAX_PLANES, MAX_WEIGHT
 from solver.core.errors import InputError
 
 __all__ = [
     "Parser",
+    "add_plane_count_args",
     "add_convergence_args",
     "convergence_options",
     "non_negative_number",
@@ -86,6 +87,22 @@ def non_negative_number(text: str) -> float:
     if not (value >= 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
     return value
+
+
+def add_plane_count_args(p, group) -> None:
+    """``--auto K`` (in the planes' mutually exclusive ``group``) and ``--n-planes N``, both
+    whole numbers from 2 to :data:`~app.cli.limits.MAX_PLANES`."""
+    group.add_argument(
+        "--auto",
+        type=whole_number_arg(2, MAX_PLANES),
+        metavar="K",
+        help="choose K vertical planes automatically",
+    )
+    p.add_argument(
+        "--n-planes",
+        type=whole_number_arg(2, MAX_PLANES),
+        help="interpolate the picks into this many planes",
+    )
 
 
 def add_convergence_args(p, *, iterations: int = 100) -> None:

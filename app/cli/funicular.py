@@ -57,6 +57,7 @@ import numpy as np
 
 from app.cli.args import (
     add_convergence_args,
+    add_plane_count_args,
     convergence_options,
     positive_number,
     weights_arg,
@@ -65,7 +66,6 @@ from app.cli.args import (
 from app.cli.limits import (
     MAX_GRID_NODES,
     MAX_ITERATIONS,
-    MAX_PLANES,
     check_grid,
     check_plane_spec,
 )
@@ -124,17 +124,7 @@ def add_funicular(sub) -> None:
         "--planes",
         help="PLANES.json with (d, theta) picks on the Airy surface or (normal, offset) planes",
     )
-    g.add_argument(
-        "--auto",
-        type=whole_number_arg(2, MAX_PLANES),
-        metavar="K",
-        help="choose K vertical planes automatically",
-    )
-    p.add_argument(
-        "--n-planes",
-        type=whole_number_arg(2, MAX_PLANES),
-        help="interpolate the picks into this many planes",
-    )
+    add_plane_count_args(p, g)
     p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
     p.add_argument(
         "--edge-length",

@@ -11,12 +11,12 @@ import numpy as np
 
 from app.cli.args import (
     add_convergence_args,
+    add_plane_count_args,
     convergence_options,
     positive_number,
     weights_arg,
-    whole_number_arg,
 )
-from app.cli.limits import MAX_PLANES, check_plane_spec
+from app.cli.limits import check_plane_spec
 from app.io.planes_file import load_planes_file
 from solver import __version__
 
@@ -26,17 +26,7 @@ def add_rationalize(sub) -> None:
     p.add_argument("surface", help="reference surface: OBJ, PLY, STL, OFF, VTK, VTP or 3dm")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--planes", help="PLANES.json with (d, theta) picks or (normal, offset) planes")
-    g.add_argument(
-        "--auto",
-        type=whole_number_arg(2, MAX_PLANES),
-        metavar="K",
-        help="choose K vertical planes automatically",
-    )
-    p.add_argument(
-        "--n-planes",
-        type=whole_number_arg(2, MAX_PLANES),
-        help="interpolate the picks into this many planes",
-    )
+    add_plane_count_args(p, g)
     p.add_argument(
         "--edge-length",
         type=positive_number,
