@@ -7,6 +7,11 @@ valence 4, or boundary valence 3 along the boundary) and ends at the boundary, a
 at a combinatorial singularity, so meshes with singular vertices are handled: their polylines
 end at the singularity and the fairness term uses the Laplacian there (Eq. 13).
 
+A mesh trimmed to a design's boundary (:mod:`solver.pq.trim`) also holds *polygons*: the
+planar faces that a boundary cuts out of quads (triangles, pentagons, ...).  They take part in
+the topology (edges, boundary) and in face planarity, but ``faces`` keeps the quads only, and
+such a mesh is given its polyline families (the clipped grid lines) rather than tracing them.
+
 When a mesh comes from a grid (:meth:`QuadMesh.from_grid`) it also knows the grid index
 ``(i, j)`` of every vertex; family ``"U"`` holds the lines ``j = const`` (running along ``i``,
 lying in the planes ``U_j`` of the paper) and family ``"V"`` the lines ``i = const``.
@@ -62,6 +67,37 @@ def _as_vertices(vertices) -> np.ndarray:
     return v
 
 
+def _as_polygons(polygons, n: int) -> tuple[np.ndarray, ...]:
+    if polygons is None:
+        return ()
+    out = []
+    for k, poly in enumerate(polygons):
+        p = np.asarray(poly)
+        if p.ndim != 1 or p.size < 3 or not np.issubdtype(p.dtype, np.integer):
+            raise InputError(f"polygon {k} must be a list of at least 3 vertex indices")
+        p = p.astype(np.int64)
+        if p.min() < 0 or p.max() >= n:
+            raise InputError(f"polygon {k}: vertex indices must lie in [0, {n - 1}]")
+        if np.unique(p).size != p.size:
+            raise InputError(f"polygon {k} repeats a vertex")
+        out.append(p)
+    return tuple(out)
+
+
+def _checked_families(families, n: int) -> tuple[PolylineFamily, PolylineFamily]:
+    fams = tuple(families)
+    if len(fams) != 2 or [f.name for f in fams] != ["U", "V"]:
+        raise InputError("a mesh's polyline families are U and V, in that order")
+    for fam in fams:
+        for pl in fam.polylines:
+            v = np.asarray(pl.vertices)
+            if v.size and (v.min() < 0 or v.max() >= n):
+                raise InputError(
+                    f"a polyline of family {fam.name} names a vertex outside [0, {n - 1}]"
+                )
+    return fams[0], fams[1]
+
+
 class QuadMesh:
     """A quad mesh with boundary, edges and its two polyline families.
 
@@ -72,12 +108,19 @@ class QuadMesh:
         Counter-clockwise quads.  Anything that is not a quad is refused.
     grid_ij : (n, 2) array_like of int, optional
         Grid indices of the vertices, when the mesh has grid combinatorics.
+    polygons : sequence of 1-D array_like of int, optional
+        Counter-clockwise faces that are not quads (three or five and more vertices).
+    families : (PolylineFamily, PolylineFamily), optional
+        The U and V polylines, given instead of traced (a trimmed mesh's clipped grid lines).
     """
 
-    def __init__(self, vertices, faces, *, grid_ij=None):
+    def __init__(self, vertices, faces, *, grid_ij=None, polygons=None, families=None):
         self.vertices = _as_vertices(vertices)
+        self.polygons = _as_polygons(polygons, self.vertices.shape[0])
         f = np.asarray(faces)
-        if f.ndim != 2 or f.shape[0] == 0:
+        if f.size == 0 and self.polygons:
+            f = np.zeros((0, 4), np.int64)
+        if f.ndim != 2 or (f.shape[0] == 0 and not self.polygons):
             raise InputError("the mesh has no faces")
         if f.shape[1] != 4:
             raise InputError(f"faces must be quads (4 vertices each), got {f.shape[1]} per face")
@@ -86,7 +129,7 @@ class QuadMesh:
                 raise InputError("face indices must be integers")
         f = f.astype(np.int64)
         n = self.vertices.shape[0]
-        if f.min() < 0 or f.max() >= n:
+        if f.size and (f.min() < 0 or f.max() >= n):
             raise InputError(f"face indices must lie in [0, {n - 1}], found {f.min()}..{f.max()}")
         dup = (
             (f[:, 0] == f[:, 1])
@@ -104,7 +147,7 @@ class QuadMesh:
         self.grid_ij = None if grid_ij is None else np.asarray(grid_ij, dtype=np.int64).copy()
         if self.grid_ij is not None and self.grid_ij.shape != (n, 2):
             raise InputError(f"grid_ij must have shape ({n}, 2)")
-        self._build_topology()
+        self._build_topology(families)
         lengths = self.edge_lengths()
         zero = lengths <= 1e-12 * max(1.0, float(np.abs(self.vertices).max()))
         if zero.any():
@@ -148,12 +191,11 @@ class QuadMesh:
         return cls(pts[used], faces, grid_ij=np.stack([gi, gj], axis=1))
 
     # ------------------------------------------------------------------ topology
-    def _build_topology(self) -> None:
+    def _build_topology(self, families=None) -> None:
         f = self.faces
         m = f.shape[0]
         n = self.vertices.shape[0]
-        he_from = f.reshape(-1)
-        he_to = np.roll(f, -1, axis=1).reshape(-1)
+        he_from, he_to, he_face = self.half_edges()
         lo = np.minimum(he_from, he_to)
         hi = np.maximum(he_from, he_to)
         key = lo * n + hi
@@ -173,7 +215,7 @@ class QuadMesh:
                 f"faces are not consistently oriented across the edge {int(ukey[e] // n)}-{int(ukey[e] % n)}"
             )
         self.edges = np.stack([ukey // n, ukey % n], axis=1).astype(np.int64)
-        self.face_edges = he_edge.reshape(m, 4).astype(np.int64)
+        self.face_edges = he_edge[: 4 * m].reshape(m, 4).astype(np.int64)
         self.edge_face_count = counts.astype(np.int64)
         self.boundary_edge_mask = counts == 1
         self.boundary_vertex_mask = np.zeros(n, bool)
@@ -187,16 +229,34 @@ class QuadMesh:
         self.regular_mask = np.where(
             self.boundary_vertex_mask, self.valence == 3, self.valence == 4
         )
-        # faces of each edge (-1 when boundary)
+        # faces of each edge (-1 when boundary); polygon p is face m + p here
         order = np.argsort(he_edge, kind="stable")
         starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
         ef = -np.ones((ukey.size, 2), np.int64)
-        face_of_he = np.repeat(np.arange(m), 4)
-        ef[:, 0] = face_of_he[order[starts]]
+        ef[:, 0] = he_face[order[starts]]
         two = counts == 2
-        ef[two, 1] = face_of_he[order[starts[two] + 1]]
+        ef[two, 1] = he_face[order[starts[two] + 1]]
         self.edge_faces = ef
-        self.families = self._trace_families()
+        if families is not None:
+            self.families = _checked_families(families, n)
+        elif self.polygons:
+            raise InputError("a mesh with polygons must be given its polyline families")
+        else:
+            self.families = self._trace_families()
+
+    def half_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(from, to, face) of every half-edge: the quads' (face-major) then the polygons'
+        (polygon ``p`` counted as face ``n_faces + p``)."""
+        f = self.faces
+        m = f.shape[0]
+        he_from = [f.reshape(-1)]
+        he_to = [np.roll(f, -1, axis=1).reshape(-1)]
+        he_face = [np.repeat(np.arange(m, dtype=np.int64), 4)]
+        for p, poly in enumerate(self.polygons):
+            he_from.append(poly)
+            he_to.append(np.roll(poly, -1))
+            he_face.append(np.full(poly.size, m + p, np.int64))
+        return np.concatenate(he_from), np.concatenate(he_to), np.concatenate(he_face)
 
     def _trace_families(self) -> tuple[PolylineFamily, PolylineFamily]:
         edges = self.edges
@@ -320,7 +380,29 @@ class QuadMesh:
 
     @property
     def n_faces(self) -> int:
+        """The number of quads (the polygons are :attr:`n_polygons`)."""
         return int(self.faces.shape[0])
+
+    @property
+    def n_polygons(self) -> int:
+        return len(self.polygons)
+
+    def face_lists(self) -> list[list[int]]:
+        """Every face as a list of vertex indices: the quads, then the polygons."""
+        return self.faces.tolist() + [p.tolist() for p in self.polygons]
+
+    def polygon_areas(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        """Area of each polygon: half the norm of its vector area (exact for planar ones)."""
+        v = self.vertices if vertices is None else vertices
+        out = np.zeros(len(self.polygons))
+        for k, poly in enumerate(self.polygons):
+            p = v[poly]
+            out[k] = 0.5 * np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0))
+        return out
+
+    def area(self, vertices: np.ndarray | None = None) -> float:
+        """The total area of the quads and the polygons."""
+        return float(self.face_areas(vertices).sum() + self.polygon_areas(vertices).sum())
 
     def edge_lengths(self, vertices: np.ndarray | None = None) -> np.ndarray:
         v = self.vertices if vertices is None else vertices
@@ -356,23 +438,28 @@ class QuadMesh:
             v = v.copy()
             v[:, 2] = 0.0
         a = self.face_areas(v)
-        return np.bincount(
+        out = np.bincount(
             self.faces.ravel(), weights=np.repeat(a / 4.0, 4), minlength=self.n_vertices
         )
+        for poly, pa in zip(self.polygons, self.polygon_areas(v), strict=True):
+            np.add.at(out, poly, pa / poly.size)
+        return out
 
     def triangulated(self) -> np.ndarray:
-        """Faces split along the 0–2 diagonal, ``(2m, 3)``."""
+        """Faces split along the 0–2 diagonal, ``(2m, 3)``, then the polygons' fans."""
         f = self.faces
-        return np.concatenate([f[:, [0, 1, 2]], f[:, [0, 2, 3]]], axis=0)
+        parts = [f[:, [0, 1, 2]], f[:, [0, 2, 3]]]
+        for poly in self.polygons:
+            k = poly.size
+            parts.append(np.stack([np.full(k - 2, poly[0]), poly[1:-1], poly[2:]], axis=1))
+        return np.concatenate(parts, axis=0)
 
     def boundary_loops(self) -> list[np.ndarray]:
         """Boundary vertex loops, each in order."""
         be = self.edges[self.boundary_edge_mask]
         # orient boundary edges as they appear in their face
         nxt: dict[int, int] = {}
-        f = self.faces
-        he_from = f.reshape(-1)
-        he_to = np.roll(f, -1, axis=1).reshape(-1)
+        he_from, he_to, _ = self.half_edges()
         bset = {(int(a), int(b)) for a, b in be}
         for a, b in zip(he_from.tolist(), he_to.tolist(), strict=True):
             if (min(a, b), max(a, b)) in bset:

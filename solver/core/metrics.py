@@ -2,6 +2,9 @@
 
 ``face_planarity``      δ_f per quad: the distance between its two diagonals divided by their
                         mean length (typical target 1e-4);
+``polygon_planarity``   the same figure for faces that are not quads (a trimmed mesh's
+                        boundary faces): the largest distance of its vertices from the
+                        best-fit plane over the face's diameter;
 ``polyline_planarity``  δ_P per polyline: the largest distance of its vertices from the
                         best-fit plane divided by the diameter of its bounding box (1e-3);
 ``midline_angles``      the angle between the lines joining opposite edge midpoints (Fig. 16),
@@ -23,6 +26,7 @@ __all__ = [
     "equilibrium_residual",
     "face_planarity",
     "midline_angles",
+    "polygon_planarity",
     "polyline_planarity",
 ]
 
@@ -65,6 +69,21 @@ def polyline_planarity(vertices: np.ndarray, polylines) -> np.ndarray:
             continue  # three points are always coplanar
         dev, _, _ = _plane_fit_deviation(p)
         diam = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0)))
+        out[k] = dev / max(diam, 1e-300)
+    return out
+
+
+def polygon_planarity(vertices: np.ndarray, polygons) -> np.ndarray:
+    """Per polygon: the largest distance of its vertices from their best-fit plane over the
+    polygon's diameter (its largest vertex-to-vertex distance); 0 for triangles."""
+    v = np.asarray(vertices, np.float64)
+    out = np.zeros(len(polygons))
+    for k, idx in enumerate(polygons):
+        p = v[np.asarray(idx, np.int64)]
+        if len(p) < 4:
+            continue
+        dev, _, _ = _plane_fit_deviation(p)
+        diam = float(np.sqrt(((p[:, None, :] - p[None, :, :]) ** 2).sum(axis=2).max()))
         out[k] = dev / max(diam, 1e-300)
     return out
 

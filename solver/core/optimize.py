@@ -48,7 +48,9 @@ from collections.abc import Generator
 import numpy as np
 import scipy.sparse as sp
 
+from solver.core.curves import SegmentSet
 from solver.core.energies import (
+    BoundaryCurve,
     Equilibrium,
     FacePlanarity,
     Fairness,
@@ -168,7 +170,7 @@ class Assembly:
         n_e = mesh.edges.shape[0] if use_static else 0
         self.layout = lay = Layout(
             n_vertices=mesh.n_vertices,
-            n_face_normals=mesh.n_faces if use_pq else 0,
+            n_face_normals=mesh.n_faces + mesh.n_polygons if use_pq else 0,
             n_planes=len(planes),
             n_force=n_e,
         )
@@ -216,9 +218,12 @@ class Assembly:
         if use_pq:
             f = mesh.faces
             fnrm = np.cross(vs[f[:, 2]] - vs[f[:, 0]], vs[f[:, 3]] - vs[f[:, 1]])
+            # a polygon's vector area (Newell) gives its normal
+            pnrm = [np.cross(vs[p], vs[np.roll(p, -1)]).sum(axis=0) for p in mesh.polygons]
+            fnrm = np.concatenate([fnrm, np.reshape(pnrm, (-1, 3))])
             fnrm /= np.maximum(np.linalg.norm(fnrm, axis=1, keepdims=True), 1e-300)
             x[lay.off_face_normals : lay.off_plane_normals] = fnrm.ravel()
-            terms.append((FacePlanarity(lay, f), w.pq))
+            terms.append((FacePlanarity(lay, f, mesh.polygons), w.pq))
         if w.orth > 0:
             terms.append((Orthogonality(lay, mesh.faces), w.orth))
         self.static = None
@@ -255,7 +260,17 @@ class Assembly:
             self.static = st
             terms.append((st, w.static))
         if w.fair > 0:
-            terms.append((Fairness(lay, mesh, boundary_polylines=problem.fair_boundary), w.fair))
+            terms.append(
+                (
+                    Fairness(
+                        lay,
+                        mesh.with_vertices(vs),
+                        boundary_polylines=problem.fair_boundary,
+                        uneven=problem.uneven,
+                    ),
+                    w.fair,
+                )
+            )
         movable = np.setdiff1d(np.arange(mesh.n_vertices), fixed_v)
         self.reference = None
         if problem.reference is not None and (w.prox > 0 or w.prox_tan > 0):
@@ -267,6 +282,17 @@ class Assembly:
                 terms.append((Proximity(lay, self.reference, movable), w.prox))
             if w.prox_tan > 0:
                 terms.append((TangentProximity(lay, self.reference, movable), w.prox_tan))
+        on_curve = checked_indices(problem.boundary_vertices, "boundary_vertices", mesh.n_vertices)
+        on_curve = np.setdiff1d(on_curve, fixed_v)
+        if problem.boundary_curves and on_curve.size and w.boundary > 0:
+            a = np.concatenate([np.asarray(c, float) for c in problem.boundary_curves])
+            b = np.concatenate(
+                [np.roll(np.asarray(c, float), -1, axis=0) for c in problem.boundary_curves]
+            )
+            curves = SegmentSet(
+                (a - self.center) / self.scale, (b - self.center) / self.scale, max_length=1.0
+            )
+            terms.append((BoundaryCurve(lay, curves, on_curve), w.boundary))
         if problem.handles is not None and len(np.atleast_1d(problem.handles)) and w.handle > 0:
             hv = np.asarray(problem.handles, np.int64).ravel()
             ht = (
@@ -433,7 +459,7 @@ def constraint_summary(asm: Assembly, x: np.ndarray) -> tuple[dict[str, dict], d
     vertex; the worst is the same record with ``"term"``.
     """
     verts = asm.unscale(x)["vertices"]
-    faces = asm.problem.mesh.faces
+    mesh = asm.problem.mesh
     out: dict[str, dict] = {}
     for name, (term, values, ids) in asm.violations(x).items():
         if values.size == 0:
@@ -442,7 +468,8 @@ def constraint_summary(asm: Assembly, x: np.ndarray) -> tuple[dict[str, dict], d
         el = int(ids[k])
         rec: dict = {"measure": term.measure, "max": float(values[k]), term.element: el}
         if term.element == "face":
-            pos = verts[faces[el]].mean(axis=0)
+            face = mesh.faces[el] if el < mesh.n_faces else mesh.polygons[el - mesh.n_faces]
+            pos = verts[face].mean(axis=0)
         elif term.element == "plane":
             pc = asm.planes[el]
             pos = verts[pc.vertices].mean(axis=0)

@@ -28,7 +28,7 @@ __all__ = [
     "plane_constraints",
 ]
 
-TERM_NAMES = ("pp", "pq", "orth", "static", "fair", "prox", "prox_tan", "handle")
+TERM_NAMES = ("pp", "pq", "orth", "static", "fair", "prox", "prox_tan", "handle", "boundary")
 ORIENTATIONS = ("free", "vertical", "horizontal", "fixed")
 
 
@@ -39,7 +39,9 @@ class Weights:
     ``pp`` λ1 planar polylines (Eq. 8), ``pq`` λ2 planar faces (Eq. 9), ``orth`` λ3 equal
     diagonals (Eq. 10), ``static`` λ4 equilibrium (Eq. 11), ``fair`` λ5 fairness (Eqs. 12–13,
     an order of magnitude lower than the constraints), ``prox`` λ6 closest point (Eq. 14),
-    ``prox_tan`` λ7 tangent plane (Eq. 15), ``handle`` the pull of handle vertices.
+    ``prox_tan`` λ7 tangent plane (Eq. 15), ``handle`` the pull of handle vertices,
+    ``boundary`` the pull of a trimmed mesh's boundary vertices onto the design's boundary
+    curves (sliding along them).
     """
 
     pp: float = 1.0
@@ -50,6 +52,7 @@ class Weights:
     prox: float = 0.0
     prox_tan: float = 0.0
     handle: float = 1.0
+    boundary: float = 0.0
 
     @classmethod
     def from_dict(cls, d: dict) -> "Weights":
@@ -203,6 +206,10 @@ class Problem:
     forces : initial force densities per edge (``mesh.edges`` order); least squares when None.
     force_sign : None, ``"compression"`` (w > 0) or ``"tension"`` (w < 0).
     fair_boundary : second differences along boundary polylines too.
+    boundary_curves, boundary_vertices : closed polylines ``(k, 3)`` (the design's boundary)
+        and the vertices held on them by the ``boundary`` weight, sliding along them.
+    uneven : vertices whose polyline spacing is uneven by design (a trimmed mesh's cut
+        points): the second differences that reach them are weighted by the spacing.
     soft : hard-constraint terms kept as penalties only (not driven to the tolerance), e.g.
         ``("orth",)`` for the soft orthogonality of Fig. 18(e).
     """
@@ -223,6 +230,9 @@ class Problem:
     force_sign: str | None = None
     fair_boundary: bool = True
     soft: tuple[str, ...] = ()
+    boundary_curves: tuple[np.ndarray, ...] = ()
+    boundary_vertices: np.ndarray | Sequence[int] | None = None
+    uneven: np.ndarray | Sequence[int] | None = None
 
     @classmethod
     def create(cls, mesh: QuadMesh, **options) -> "Problem":
@@ -264,7 +274,11 @@ class Problem:
             if pc.orientation == "fixed" and pc.normal is None:
                 raise InputError("a plane with orientation 'fixed' needs a normal")
         n = self.mesh.n_vertices
-        for name in ("fixed", "ground", "handles", "supports"):
+        for k, curve in enumerate(self.boundary_curves):
+            c = np.asarray(curve, float)
+            if c.ndim != 2 or c.shape[1] != 3 or c.shape[0] < 2 or not np.isfinite(c).all():
+                raise InputError(f"boundary curve {k} must be at least 2 finite points (x, y, z)")
+        for name in ("fixed", "ground", "handles", "supports", "boundary_vertices", "uneven"):
             checked_indices(getattr(self, name), name, n)
         if self.handles is not None and len(np.atleast_1d(self.handles)):
             t = (

@@ -10,10 +10,13 @@ equilibrium               E_static, vertical loads     (11)
 fairness                  E_fairness                   (12)–(13)
 proximity                 E_prox, E_prox_tan           (14)–(15)
 handles                   handle targets (editing)     —
+boundary                  boundary vertices on the     —
+                          design's boundary curves
 ========================  ===========================  =========
 """
 
 from solver.core.energies.base import Layout, Term
+from solver.core.energies.boundary import BoundaryCurve
 from solver.core.energies.equilibrium import Equilibrium
 from solver.core.energies.face_planarity import FacePlanarity
 from solver.core.energies.fairness import Fairness
@@ -23,6 +26,7 @@ from solver.core.energies.polyline_planarity import PolylinePlanarity
 from solver.core.energies.proximity import Proximity, ReferenceSurface, TangentProximity
 
 __all__ = [
+    "BoundaryCurve",
     "Equilibrium",
     "FacePlanarity",
     "Fairness",

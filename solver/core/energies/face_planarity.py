@@ -3,6 +3,9 @@
 Every quad i has an auxiliary unit normal n_i; the residuals are n_i · (v_ij − v_ik) for its
 four edges (k = j + 1 mod 4) and n_i · n_i − 1.  Its violation is δ_f of the geometry (the
 distance between the diagonals over their mean length), whatever the auxiliary normals say.
+The polygons of a trimmed mesh (triangles, pentagons) get the same residuals over their own
+edges, their normals after the quads'; their violation is the distance from the best-fit plane
+over the diameter (:func:`solver.core.metrics.polygon_planarity`).
 """
 
 from __future__ import annotations
@@ -10,20 +13,28 @@ from __future__ import annotations
 import numpy as np
 
 from solver.core.energies.base import Layout, Term, xyz_cols
-from solver.core.metrics import face_planarity
+from solver.core.metrics import face_planarity, polygon_planarity
 
 
 class FacePlanarity(Term):
-    def __init__(self, layout: Layout, faces: np.ndarray):
+    def __init__(self, layout: Layout, faces: np.ndarray, polygons=()):
         super().__init__(name="pq", measure="delta_f", element="face")
         self.layout = layout
-        f = np.asarray(faces, np.int64)
-        m = f.shape[0]
-        self.a = f.reshape(-1)  # edge start, face-major: (face, corner)
-        self.b = np.roll(f, -1, axis=1).reshape(-1)
+        f = np.asarray(faces, np.int64).reshape(-1, 4)
+        self.polygons = tuple(np.asarray(p, np.int64) for p in polygons)
+        q = f.shape[0]
+        m = q + len(self.polygons)
+        # edge start and end, face-major: (face, corner); the polygons after the quads
+        self.a = np.concatenate([f.reshape(-1), *self.polygons])
+        self.b = np.concatenate(
+            [np.roll(f, -1, axis=1).reshape(-1), *(np.roll(p, -1) for p in self.polygons)]
+        )
         self.faces = f
-        self.face = np.repeat(np.arange(m), 4)
-        ne = 4 * m
+        self.face = np.concatenate(
+            [np.repeat(np.arange(q), 4)]
+            + [np.full(p.size, q + k, np.int64) for k, p in enumerate(self.polygons)]
+        )
+        ne = self.a.size
         self.n_residuals = ne + m
         r_e = np.arange(ne)
         cn = xyz_cols(layout.off_face_normals, self.face)
@@ -57,4 +68,8 @@ class FacePlanarity(Term):
         return r, vals
 
     def violation(self, x):
-        return face_planarity(self.layout.vertices(x), self.faces), np.arange(self.faces.shape[0])
+        v = self.layout.vertices(x)
+        values = np.concatenate(
+            [face_planarity(v, self.faces), polygon_planarity(v, self.polygons)]
+        )
+        return values, np.arange(values.size)

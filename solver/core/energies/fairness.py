@@ -33,14 +33,29 @@ def fairness_stencils(mesh, *, boundary_polylines: bool = True):
 
 
 class Fairness(Term):
-    def __init__(self, layout: Layout, mesh, *, boundary_polylines: bool = True):
+    """E_fairness; with ``uneven`` vertices (a trimmed mesh's cut points, which sit wherever the
+    boundary crosses a line) the second differences that reach them use the spacing of
+    ``mesh.vertices``, ``v_i − (l_b v_a + l_a v_b) / (l_a + l_b)``, which vanishes on any
+    straight run however it is spaced, so fairness does not pull a cut point off the boundary."""
+
+    def __init__(self, layout: Layout, mesh, *, boundary_polylines: bool = True, uneven=None):
         super().__init__(name="fair", constraint=False)
         self.layout = layout
         triples, singular = fairness_stencils(mesh, boundary_polylines=boundary_polylines)
         t = triples.shape[0]
         rows = [(3 * np.arange(t)[:, None] + np.arange(3)).ravel()] * 3  # one per stencil entry
         cols = [xyz_cols(0, triples[:, k]).ravel() for k in range(3)]
-        vals = [np.ones(3 * t), -0.5 * np.ones(3 * t), -0.5 * np.ones(3 * t)]
+        wa = np.full(t, 0.5)
+        if uneven is not None and len(uneven) and t:
+            odd = np.zeros(mesh.n_vertices, bool)
+            odd[np.asarray(uneven, np.int64)] = True
+            sel = odd[triples].any(axis=1)
+            v = mesh.vertices
+            la = np.linalg.norm(v[triples[sel, 1]] - v[triples[sel, 0]], axis=1)
+            lb = np.linalg.norm(v[triples[sel, 2]] - v[triples[sel, 0]], axis=1)
+            wa[sel] = lb / np.maximum(la + lb, 1e-300)
+        wa3 = np.repeat(wa, 3)
+        vals = [np.ones(3 * t), -wa3, -(1.0 - wa3)]
         # Laplacian rows at singular vertices
         e = mesh.edges
         nb_center = np.concatenate([e[:, 0], e[:, 1]])

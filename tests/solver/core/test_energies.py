@@ -148,3 +148,76 @@ def test_handles_jacobian(rng):
     m = grid(4, 3)
     lay = Layout(n_vertices=m.n_vertices)
     _check(Handles(lay, np.array([0, 5]), rng.normal(size=(2, 3))), _random_x(lay, m, rng))
+
+
+def _trimmed_mesh():
+    """A 3 x 2 grid of quads whose last column is cut into a pentagon and a triangle (the way a
+    boundary trims a grid), with its families given."""
+    from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
+
+    v = np.array(
+        [[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0.1], [2, 1, 0], [2.6, 0, 0],
+         [2.5, 1, 0], [0, 2, 0], [1, 2, 0], [2.2, 2, 0.1], [3.0, 0.6, 0.2]],
+        float,
+    )
+    faces = [[0, 1, 4, 3], [1, 2, 5, 4], [3, 4, 9, 8], [4, 5, 10, 9]]
+    polygons = [np.array([2, 6, 11, 7, 5]), np.array([5, 7, 10])]
+    u = PolylineFamily("U", (Polyline(np.array([0, 1, 2, 6])), Polyline(np.array([3, 4, 5, 7]))))
+    w = PolylineFamily("V", (Polyline(np.array([0, 3, 8])), Polyline(np.array([1, 4, 9]))))
+    return QuadMesh(v, faces, polygons=polygons, families=(u, w))
+
+
+def test_face_planarity_jacobian_with_polygons(rng):
+    m = _trimmed_mesh()
+    lay = Layout(n_vertices=m.n_vertices, n_face_normals=m.n_faces + m.n_polygons)
+    term = FacePlanarity(lay, m.faces, m.polygons)
+    assert term.n_residuals == 4 * 4 + 5 + 3 + 6
+    _check(term, _random_x(lay, m, rng))
+    values, ids = term.violation(m.vertices.ravel())
+    assert values.size == 6 and values[4] > 0 and values[5] == 0.0  # a triangle is planar
+
+
+def test_boundary_curve_jacobian_and_sliding(rng):
+    from solver.core.curves import SegmentSet
+    from solver.core.energies import BoundaryCurve
+
+    m = grid(4, 3, noise=0.1)
+    lay = Layout(n_vertices=m.n_vertices)
+    t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    circle = np.column_stack([3 * np.cos(t), 3 * np.sin(t), 0.2 * np.sin(2 * t)])
+    curves = SegmentSet(circle, np.roll(circle, -1, axis=0), max_length=0.5)
+    term = BoundaryCurve(lay, curves, np.array([0, 3, 7]))
+    _check(term, _random_x(lay, m, rng))
+    # a point on the curve has no residual, and moving it along the tangent costs nothing
+    x = np.zeros(3 * m.n_vertices)
+    x[:3] = 0.5 * (circle[10] + circle[11])  # mid-segment: the tangent is the segment's
+    term.update(x)
+    assert np.abs(term.evaluate(x)[0][:3]).max() < 1e-12
+    tangent = circle[11] - circle[10]
+    x2 = x.copy()
+    x2[:3] += 0.3 * tangent  # still on the segment
+    assert np.abs(term.evaluate(x2)[0][:3]).max() < 1e-12
+    x2[2] += 0.1  # across the curve it does
+    assert np.abs(term.evaluate(x2)[0][:3]).max() > 0.05
+
+
+def test_uneven_fairness_vanishes_on_a_straight_run_however_spaced():
+    from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
+
+    m = _trimmed_mesh()
+    # put the U-line 0 on a straight line with a short last step (a cut point)
+    v = m.vertices.copy()
+    v[[0, 1, 2, 6], 1:] = 0.0
+    m = QuadMesh(v, m.faces, polygons=m.polygons, families=m.families)
+    one = QuadMesh(
+        v,
+        m.faces,
+        polygons=m.polygons,
+        families=(PolylineFamily("U", (m.families[0].polylines[0],)), PolylineFamily("V", ())),
+    )
+    lay = Layout(n_vertices=m.n_vertices)
+    r_even = Fairness(lay, one).evaluate(v.ravel())[0]
+    r_uneven = Fairness(lay, one, uneven=[6]).evaluate(v.ravel())[0]
+    assert np.abs(r_even).max() > 0.1  # steps 1, 1, 0.6: the plain second difference is not 0
+    assert np.abs(r_uneven).max() < 1e-12
+    assert Polyline  # the families above are built from these classes

@@ -1,0 +1,45 @@
+"""Closeness of a trimmed mesh's boundary vertices to the design's boundary curves, sliding
+allowed (beyond the paper: the boundary-true meshes of Sec. 2.2.1–2.2.2's "boundary to
+boundary").
+
+The closest point c_i on the curves and the curve's unit tangent t_i there are recomputed once
+per iteration and held during the step; the residual is the part of v_i − c_i across the curve,
+
+    (I − t_i t_iᵀ) (v_i − c_i)          (three residuals per boundary vertex),
+
+so a vertex is pulled onto the curve but free to slide along it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver.core.curves import SegmentSet
+from solver.core.energies.base import Layout, Term, xyz_cols
+
+
+class BoundaryCurve(Term):
+    def __init__(self, layout: Layout, curves: SegmentSet, vertices: np.ndarray):
+        super().__init__(name="boundary", constraint=False)
+        self.layout = layout
+        self.curves = curves
+        self.vert = np.asarray(vertices, np.int64)
+        k = self.vert.size
+        self.n_residuals = 3 * k
+        # residual row 3i + a depends on x, y, z of vertex i: a dense 3 x 3 block per vertex
+        self.rows = np.repeat(np.arange(3 * k), 3)
+        self.cols = np.repeat(xyz_cols(0, self.vert), 3, axis=0).ravel()
+        self.closest = np.zeros((k, 3))
+        self.projector = np.repeat(np.eye(3)[None], k, axis=0)
+
+    def update(self, x):
+        v = self.layout.vertices(x)[self.vert]
+        _, self.closest, seg, _ = self.curves.closest(v)
+        t = self.curves.b_of(seg) - self.curves.a_of(seg)
+        t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+        self.projector = np.eye(3)[None] - t[:, :, None] * t[:, None, :]
+
+    def evaluate(self, x):
+        d = self.layout.vertices(x)[self.vert] - self.closest
+        r = np.einsum("kab,kb->ka", self.projector, d).ravel()
+        return r, self.projector.reshape(-1)

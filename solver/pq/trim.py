@@ -1,0 +1,565 @@
+"""Cutting a quad mesh made on the extended design back to the design's outline (Sec. 2.2.1-2.2.2).
+
+A planar quad cut by a line lying in its own plane stays planar: where the design's boundary
+crosses a face, the face keeps its part inside the outline, bounded by the points where the
+boundary crosses its edges (interpolated along the edges, so they lie in the face's plane) and
+by the plan's corners that fall inside it.  The result is a mesh of whole quads inside and
+planar polygons along the boundary (triangles, quads, pentagons), with every vertex of its rim
+on the design's boundary.  In plan (the top view), where vertical planes act:
+
+1. vertices within ``snap`` edge lengths of a plan corner move onto it, and those within
+   ``snap`` of the boundary onto the boundary (no sliver between a vertex and the boundary);
+2. every edge from inside to outside gets the point where the boundary crosses it;
+3. each face is walked around; where it leaves the outline and comes back, the boundary's
+   corners in between (along the boundary) are inserted;
+4. boundary edges shorter than ``snap`` edge lengths are collapsed (a corner next to a cut
+   point), and faces smaller than ``sliver`` edge lengths squared are merged into their
+   neighbour across their longest edge (the report counts them);
+5. the U- and V-lines are clipped the same way: each piece inside the outline runs from the
+   boundary to the boundary, and the pieces of one grid line keep its index (so the pieces of a
+   plane section interrupted by a hole share the plane U_j).
+
+The boundary is checked on the way: an edge with both ends inside that the boundary crosses
+(a slit, a spike or a hole narrower than an edge), or a face that holds a whole hole, is a
+:class:`TrimWarning` with its place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from solver.core.errors import SolverError
+from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
+from solver.pq.outline import Outline
+
+__all__ = ["TrimResult", "TrimWarning", "trim_to_outline"]
+
+OUT, ON, IN = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class TrimWarning:
+    kind: str  # "narrow" (slit, spike or hole narrower than an edge), "hole" (inside one face)
+    message: str
+    location: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class TrimResult:
+    """The trimmed mesh and what its optimisation needs.
+
+    ``boundary_vertices`` lie on the design's boundary (the cut points, the snapped vertices
+    and the corners), ``corner_vertices`` are the plan's corners (held fixed),
+    ``cut_vertices`` the points where the boundary crosses an edge (their spacing along the
+    polylines is uneven); ``stats`` counts what the trimming did.
+    """
+
+    mesh: QuadMesh
+    boundary_vertices: np.ndarray
+    corner_vertices: np.ndarray
+    cut_vertices: np.ndarray
+    warnings: tuple[TrimWarning, ...] = ()
+    stats: dict = field(default_factory=dict)
+
+
+def _arc_tables(outline: Outline):
+    """Per input segment of the outline: its loop, and the plan arc length at its start."""
+    a, b, loop, _ = outline.segments
+    length = np.linalg.norm((b - a)[:, :2], axis=1)
+    start = np.zeros_like(length)
+    totals = np.zeros(len(outline.loops))
+    for k in range(len(outline.loops)):
+        sel = loop == k
+        c = np.cumsum(length[sel])
+        start[sel] = c - length[sel]
+        totals[k] = c[-1] if c.size else 0.0
+    return loop, start, length, totals
+
+
+def _intersections(p0, p1, q0, q1):
+    """Plan intersection parameters of segments p (k, 2) with candidate segments q (k, c, 2):
+    (u along p, w along q, valid)."""
+    r = (p1 - p0)[:, None, :]
+    s = q1 - q0
+    qp = q0 - p0[:, None, :]
+    den = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
+    ok = np.abs(den) > 1e-300
+    den = np.where(ok, den, 1.0)
+    u = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / den
+    w = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / den
+    eps = 1e-12
+    valid = ok & (u >= -eps) & (u <= 1 + eps) & (w >= -eps) & (w <= 1 + eps)
+    return u, w, valid
+
+
+def _edge_crossings(v, edges, outline: Outline, pieces):
+    """For each edge: all its plan crossings with the outline, as (edge row, u, segment, w)."""
+    if edges.shape[0] == 0:
+        return np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int64), np.zeros(0)
+    p0 = v[edges[:, 0], :2]
+    p1 = v[edges[:, 1], :2]
+    length = np.linalg.norm(p1 - p0, axis=1)
+    mid = 0.5 * (p0 + p1)
+    # candidate pieces: every piece whose midpoint is within half the edge plus one piece
+    radius = 0.5 * length + pieces.max_piece
+    cand = pieces.tree.query_ball_point(mid, radius)
+    rows, cols = [], []
+    for k, c in enumerate(cand):
+        rows.append(np.full(len(c), k, np.int64))
+        cols.append(np.asarray(c, np.int64))
+    row = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    col = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+    if row.size == 0:
+        return row, np.zeros(0), row, np.zeros(0)
+    u, w, valid = _intersections(
+        p0[row], p1[row], pieces.a[col][:, None, :2], pieces.b[col][:, None, :2]
+    )
+    u, w, valid = u[:, 0], w[:, 0], valid[:, 0]
+    row, col, u, w = row[valid], col[valid], u[valid], w[valid]
+    seg = pieces.segment[col]
+    w = pieces.t0[col] + w * (pieces.t1[col] - pieces.t0[col])
+    # one crossing per (edge, place): pieces that share an end report it twice
+    key = np.round(u * 1e9).astype(np.int64)
+    _, first = np.unique(np.column_stack([row, key]), axis=0, return_index=True)
+    return row[first], u[first], seg[first], w[first]
+
+
+class _Pieces:
+    """The outline's segments split into short pieces, with a k-d tree over their midpoints."""
+
+    def __init__(self, outline: Outline, max_length: float):
+        ss = outline.segment_set(max_length=max_length, plan=True)
+        self.a, self.b = ss.a, ss.b
+        self.segment, self.t0, self.t1 = ss.segment, ss.t0, ss.t1
+        self.max_piece = float(np.linalg.norm((ss.b - ss.a)[:, :2], axis=1).max())
+        self.tree = cKDTree(0.5 * (ss.a + ss.b)[:, :2])
+        self.set = ss
+
+
+def trim_to_outline(
+    mesh: QuadMesh,
+    outline: Outline,
+    *,
+    edge_length: float,
+    snap: float = 0.15,
+    sliver: float = 0.05,
+) -> TrimResult:
+    """Cut ``mesh`` (made on the extended design, faces counter-clockwise or clockwise in plan
+    alike) back to ``outline``; see the module notes."""
+    h = float(edge_length)
+    v = mesh.vertices.copy()
+    n = v.shape[0]
+    faces = mesh.faces
+    plan = np.cross(v[faces[:, 2], :2] - v[faces[:, 0], :2], v[faces[:, 3], :2] - v[faces[:, 1], :2])
+    ccw = float(plan.sum()) >= 0
+    pieces = _Pieces(outline, 0.5 * h)
+    seg_loop, seg_start, seg_len, loop_total = _arc_tables(outline)
+    warnings: list[TrimWarning] = []
+    stats: dict = {}
+
+    # 1. classify and snap, corners first
+    status = np.where(outline.inside(v), IN, OUT)
+    corner_pts = outline.corner_points()
+    corner_loop = np.concatenate(
+        [np.full(c.size, k, np.int64) for k, c in enumerate(outline.corners)]
+    ) if corner_pts.size else np.zeros(0, np.int64)
+    corner_arc = np.concatenate(
+        [
+            np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(lp[:, :2], axis=0), axis=1)])[c]
+            for lp, c in zip(outline.loops, outline.corners, strict=True)
+        ]
+    ) if corner_pts.size else np.zeros(0)
+    is_corner = np.zeros(n, bool)
+    arc_loop = -np.ones(n, np.int64)
+    arc_pos = np.zeros(n)
+    tree = cKDTree(v[:, :2])
+    for k in range(corner_pts.shape[0]):
+        d, i = tree.query(corner_pts[k, :2])
+        if d < snap * h and not is_corner[i]:
+            v[i] = corner_pts[k]
+            status[i] = ON
+            is_corner[i] = True
+            arc_loop[i], arc_pos[i] = corner_loop[k], corner_arc[k]
+    dist, cp, seg, t = pieces.set.closest(v)
+    near = (dist < snap * h) & ~is_corner
+    # two ends of one edge never snap to (nearly) the same point
+    e = mesh.edges
+    both = near[e[:, 0]] & near[e[:, 1]]
+    close = both & (np.linalg.norm(cp[e[:, 0], :2] - cp[e[:, 1], :2], axis=1) < snap * h)
+    if close.any():
+        a, b = e[close, 0], e[close, 1]
+        far = np.where(dist[a] >= dist[b], a, b)
+        near[far] = False
+    v[near] = cp[near]
+    status[near] = ON
+    arc_loop[near] = seg_loop[seg[near]]
+    arc_pos[near] = seg_start[seg[near]] + t[near] * seg_len[seg[near]]
+    stats["snapped_vertices"] = int(near.sum() + is_corner.sum())
+
+    # 2. crossings of inside-outside edges (and the check of the others)
+    e = mesh.edges
+    se = status[e]
+    mixed = ((se[:, 0] == IN) & (se[:, 1] == OUT)) | ((se[:, 0] == OUT) & (se[:, 1] == IN))
+    reach = np.linalg.norm(v[e[:, 1], :2] - v[e[:, 0], :2], axis=1)
+    d_end = np.minimum(dist[e[:, 0]], dist[e[:, 1]])
+    check = (~mixed) & (se.min(axis=1) != ON) & (d_end < reach)
+    rows = np.flatnonzero(mixed | check)
+    r, u, cseg, cw = _edge_crossings(v, e[rows], outline, pieces)
+    edge_row = rows[r]
+    cross_u = np.full(e.shape[0], np.nan)
+    cross_arc = np.zeros(e.shape[0])
+    cross_loop = -np.ones(e.shape[0], np.int64)
+    count = np.bincount(edge_row, minlength=e.shape[0])
+    for k in np.flatnonzero(check & (count > 0)):
+        p = 0.5 * (v[e[k, 0]] + v[e[k, 1]])
+        warnings.append(
+            TrimWarning(
+                "narrow",
+                f"the boundary has a slit, spike or hole narrower than an edge near "
+                f"({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g}): the mesh bridges it",
+                p,
+            )
+        )
+    # an inside-outside edge takes the crossing nearest to its inside end
+    from_in = se[edge_row, 0] == IN
+    dist_in = np.where(from_in, u, 1.0 - u)
+    sel = mixed[edge_row]
+    order = np.lexsort((dist_in[sel], edge_row[sel]))
+    er, uu = edge_row[sel][order], u[sel][order]
+    sg, ww = cseg[sel][order], cw[sel][order]
+    first = np.r_[True, er[1:] != er[:-1]] if er.size else np.zeros(0, bool)
+    er, uu, sg, ww = er[first], uu[first], sg[first], ww[first]
+    cross_u[er] = uu
+    cross_loop[er] = seg_loop[sg]
+    cross_arc[er] = seg_start[sg] + ww * seg_len[sg]
+    missing = np.flatnonzero(mixed & np.isnan(cross_u))
+    if missing.size:  # round-off at a vertex of the outline: bisect the inside test
+        a, b = v[e[missing, 0]], v[e[missing, 1]]
+        lo, hi = np.zeros(missing.size), np.ones(missing.size)
+        a_in = status[e[missing, 0]] == IN
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            ins = outline.inside(a + mid[:, None] * (b - a))
+            same = ins == a_in
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        cross_u[missing] = 0.5 * (lo + hi)
+        pts = a + cross_u[missing][:, None] * (b - a)
+        _, _, sg, ww = pieces.set.closest(pts)
+        cross_loop[missing] = seg_loop[sg]
+        cross_arc[missing] = seg_start[sg] + ww * seg_len[sg]
+
+    # 3. walk the faces: refs are vertex i, crossing n + edge, corner n + n_edges + k
+    n_e = e.shape[0]
+    c_base = n + n_e
+    face_edges = mesh.face_edges
+    cut = np.flatnonzero((status[faces] == OUT).any(axis=1) | (~np.isnan(cross_u[face_edges])).any(axis=1))
+    keep_whole = np.ones(faces.shape[0], bool)
+    keep_whole[cut] = False
+    out_faces: list[list[int]] = [f.tolist() for f in faces[keep_whole]]
+
+    def arc_of(ref: int) -> tuple[int, float]:
+        if ref < n:
+            return int(arc_loop[ref]), float(arc_pos[ref])
+        if ref < c_base:
+            return int(cross_loop[ref - n]), float(cross_arc[ref - n])
+        k = ref - c_base
+        return int(corner_loop[k]), float(corner_arc[k])
+
+    for fi in cut:
+        f = faces[fi]
+        fe = face_edges[fi]
+        order4 = range(4) if ccw else range(3, -1, -1)
+        items: list[list] = []  # [ref, tag] with tag 0 none, 1 exit, 2 entry
+        for k in order4:
+            a = int(f[k])
+            if ccw:
+                b = int(f[(k + 1) % 4])
+                ed = int(fe[k])
+            else:
+                b = int(f[(k - 1) % 4])
+                ed = int(fe[(k - 1) % 4])
+            sa, sb = status[a], status[b]
+            if sa != OUT:
+                items.append([a, 0])
+            if not np.isnan(cross_u[ed]):
+                items.append([n + ed, 1 if sa == IN else 2])
+            elif sa == ON and sb == OUT:
+                items[-1][1] |= 1
+            elif sa == OUT and sb == ON:
+                items.append([b, 2])  # the ON vertex b opens the next side; tagged here
+        # drop the duplicate ON entries (b was appended twice: here and as the next a)
+        dedup: list[list] = []
+        for it in items:
+            if dedup and dedup[-1][0] == it[0]:
+                dedup[-1][1] |= it[1]
+            else:
+                dedup.append(it)
+        if len(dedup) > 1 and dedup[0][0] == dedup[-1][0]:
+            dedup[0][1] |= dedup[-1][1]
+            dedup.pop()
+        if not dedup:
+            continue
+        poly: list[int] = []
+        m_it = len(dedup)
+        for idx, (ref, tag) in enumerate(dedup):
+            poly.append(ref)
+            if not tag & 1:
+                continue
+            # the next entry along the face: the boundary runs from here to there
+            nxt = next(
+                (dedup[(idx + j) % m_it] for j in range(1, m_it + 1) if dedup[(idx + j) % m_it][1] & 2),
+                None,
+            )
+            if nxt is None or corner_pts.size == 0:
+                continue
+            la, sa_ = arc_of(ref)
+            lb, sb_ = arc_of(nxt[0])
+            if la < 0 or la != lb:
+                continue
+            total = loop_total[la]
+            span = (sb_ - sa_) % total
+            if span > 4.0 * h:
+                p = v[f].mean(axis=0)
+                warnings.append(
+                    TrimWarning(
+                        "narrow",
+                        "the boundary runs far inside one face near "
+                        f"({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g}) (a spike or slit narrower than "
+                        "an edge): its corners there are cut off",
+                        p,
+                    )
+                )
+                continue
+            ks = np.flatnonzero(corner_loop == la)
+            rel = (corner_arc[ks] - sa_) % total
+            tol = 1e-9 * max(total, 1.0)
+            inner = ks[(rel > tol) & (rel < span - tol)]
+            for k in inner[np.argsort(((corner_arc[inner] - sa_) % total))]:
+                poly.append(c_base + int(k))
+        if not ccw:
+            poly = poly[::-1]
+        if len(poly) >= 3:
+            out_faces.append(poly)
+    # a whole hole inside one face (no edge crosses it): the face covers it
+    for k, lp in enumerate(outline.loops):
+        if k == outline.outer:
+            continue
+        if not ((cross_loop == k).any() or (arc_loop == k).any()):
+            p = lp.mean(axis=0)
+            warnings.append(
+                TrimWarning(
+                    "hole",
+                    f"a hole smaller than a face near ({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g}) is "
+                    "covered by the mesh",
+                    p,
+                )
+            )
+
+    # positions of every ref used
+    used = np.unique(np.concatenate([np.asarray(fc, np.int64) for fc in out_faces])) if out_faces else np.zeros(0, np.int64)
+    if used.size == 0:
+        raise SolverError("the mesh does not reach into the design's outline: nothing is left after trimming")
+    pos = np.zeros((used.size, 3))
+    kind = np.zeros(used.size, np.int64)  # 0 vertex, 1 cut point, 2 corner
+    vv = used < n
+    pos[vv] = v[used[vv]]
+    cc = (used >= n) & (used < c_base)
+    ed = used[cc] - n
+    a, b = v[e[ed, 0]], v[e[ed, 1]]
+    pos[cc] = a + cross_u[ed][:, None] * (b - a)
+    kind[cc] = 1
+    kk = used >= c_base
+    pos[kk] = corner_pts[used[kk] - c_base]
+    kind[kk] = 2
+    on_rim = np.zeros(used.size, bool)
+    on_rim[vv] = status[used[vv]] == ON
+    on_rim[~vv] = True
+    corner = np.zeros(used.size, bool)
+    corner[vv] = is_corner[used[vv]]
+    corner[kk] = True
+    new_id = -np.ones(c_base + corner_pts.shape[0], np.int64)
+    new_id[used] = np.arange(used.size)
+    faces_new = [new_id[np.asarray(fc, np.int64)] for fc in out_faces]
+
+    # 4. collapse short rim edges, then merge slivers
+    parent = np.arange(used.size)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    rank = np.where(corner, 2, np.where(kind == 0, 1, 0))
+    collapsed = 0
+    for fc in faces_new:
+        for a_, b_ in zip(fc, np.roll(fc, -1), strict=True):
+            if not (on_rim[a_] and on_rim[b_]):
+                continue
+            ra, rb = find(int(a_)), find(int(b_))
+            if ra == rb or np.linalg.norm(pos[ra] - pos[rb]) >= snap * h:
+                continue
+            if corner[ra] and corner[rb]:
+                continue
+            keep, drop = (ra, rb) if rank[ra] >= rank[rb] else (rb, ra)
+            parent[drop] = keep
+            collapsed += 1
+    root = np.array([find(i) for i in range(used.size)])
+    merged_faces = []
+    for fc in faces_new:
+        g = root[fc]
+        g = g[np.r_[True, g[1:] != g[:-1]]]
+        if g.size > 1 and g[0] == g[-1]:
+            g = g[:-1]
+        if g.size >= 3 and np.unique(g).size == g.size:
+            merged_faces.append(g)
+    stats["collapsed_rim_edges"] = collapsed
+    merged_faces, n_slivers, n_dropped = _merge_slivers(merged_faces, pos, sliver * h * h)
+    stats["merged_slivers"] = n_slivers
+    stats["dropped_slivers"] = n_dropped
+
+    # compact: only vertices that a face uses
+    if not merged_faces:
+        raise SolverError("nothing is left of the mesh after trimming it to the design's outline")
+    alive = np.unique(np.concatenate(merged_faces))
+    final = -np.ones(used.size, np.int64)
+    final[alive] = np.arange(alive.size)
+    quads, polys = [], []
+    for g in merged_faces:
+        (quads if g.size == 4 else polys).append(final[g])
+    ref_final = -np.ones(c_base + corner_pts.shape[0], np.int64)
+    ref_final[used] = final[root]
+    families = _clip_families(mesh, status, cross_u, ref_final, n, e)
+    tmesh = QuadMesh(
+        pos[alive],
+        np.asarray(quads, np.int64).reshape(-1, 4),
+        polygons=polys,
+        families=families,
+    )
+    bverts = np.flatnonzero(on_rim[alive])
+    sizes = np.bincount([p.size for p in polys], minlength=9) if polys else np.zeros(9, np.int64)
+    stats.update(
+        {
+            "quads": len(quads),
+            "polygons": len(polys),
+            "triangles": int(sizes[3]),
+            "pentagons": int(sizes[5]),
+            "other_polygons": int(sizes[6:].sum()),
+            "cut_faces": int(cut.size),
+        }
+    )
+    return TrimResult(
+        mesh=tmesh,
+        boundary_vertices=bverts,
+        corner_vertices=np.flatnonzero(corner[alive]),
+        cut_vertices=np.flatnonzero((kind[alive] != 0)),
+        warnings=tuple(warnings),
+        stats=stats,
+    )
+
+
+def _polygon_area(p: np.ndarray) -> float:
+    return 0.5 * float(np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)))
+
+
+def _merge_slivers(faces: list[np.ndarray], pos: np.ndarray, min_area: float):
+    """Merge faces below ``min_area`` into the neighbour across their longest shared edge."""
+    faces = [np.asarray(f, np.int64) for f in faces]
+    alive = [True] * len(faces)
+    merged = dropped = 0
+    edge_face: dict[tuple[int, int], int] = {}
+    for k, f in enumerate(faces):
+        for a, b in zip(f, np.roll(f, -1), strict=True):
+            edge_face[(int(a), int(b))] = k
+    areas = [_polygon_area(pos[f]) for f in faces]
+    for k in np.argsort(areas):
+        if areas[k] >= min_area:
+            break
+        if not alive[k]:
+            continue
+        f = faces[k]
+        best, best_len, best_edge = -1, -1.0, None
+        for a, b in zip(f, np.roll(f, -1), strict=True):
+            g = edge_face.get((int(b), int(a)), -1)
+            if g < 0 or not alive[g] or g == k:
+                continue
+            length = float(np.linalg.norm(pos[a] - pos[b]))
+            if length > best_len:
+                best, best_len, best_edge = g, length, (int(a), int(b))
+        alive[k] = False
+        if best < 0:
+            dropped += 1
+            continue
+        a, b = best_edge  # a -> b in the sliver, b -> a in the neighbour
+        nb = faces[best]
+        i = int(np.flatnonzero(nb == b)[0])
+        nb = np.roll(nb, -i)  # starts at b, ends at a
+        s = faces[k]
+        j = int(np.flatnonzero(s == a)[0])
+        s = np.roll(s, -j)  # starts at a, ..., ends at b
+        union = np.concatenate([nb, s[1:-1]])
+        if np.unique(union).size != union.size:
+            dropped += 1
+            continue
+        faces[best] = union
+        for c, d in zip(union, np.roll(union, -1), strict=True):
+            edge_face[(int(c), int(d))] = best
+        areas[best] = _polygon_area(pos[union])
+        merged += 1
+    return [f for f, ok in zip(faces, alive, strict=True) if ok], merged, dropped
+
+
+def _clip_families(mesh: QuadMesh, status, cross_u, ref_final, n: int, edges) -> tuple:
+    """The U- and V-lines cut to the outline: pieces from boundary to boundary, same index."""
+    key_of = edges[:, 0] * n + edges[:, 1]
+    order = np.argsort(key_of)
+    sorted_keys = key_of[order]
+
+    def edge_ids(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        k = lo * n + hi
+        i = np.searchsorted(sorted_keys, k)
+        return order[np.clip(i, 0, order.size - 1)]
+
+    out = []
+    for fam in mesh.families:
+        polys: list[Polyline] = []
+        for pl in fam.polylines:
+            vs = np.asarray(pl.vertices, np.int64)
+            if pl.closed:
+                vs = np.r_[vs, vs[:1]]
+            eids = edge_ids(vs[:-1], vs[1:]) if vs.size > 1 else np.zeros(0, np.int64)
+            pieces: list[list[int]] = []
+            cur: list[int] = []
+            for i, a in enumerate(vs):
+                if status[a] != OUT:
+                    cur.append(int(ref_final[a]))
+                if i == vs.size - 1:
+                    break
+                ed = int(eids[i])
+                b = vs[i + 1]
+                if not np.isnan(cross_u[ed]):
+                    if status[a] != OUT:
+                        cur.append(int(ref_final[n + ed]))
+                        pieces.append(cur)
+                        cur = []
+                    else:
+                        cur = [int(ref_final[n + ed])]
+                elif status[a] != OUT and status[b] == OUT:
+                    pieces.append(cur)
+                    cur = []
+            pieces.append(cur)
+            for piece in pieces:
+                run = [x for x in piece if x >= 0]
+                # split where a vertex was removed, drop repeats from collapsed rim edges
+                clean: list[int] = []
+                for x in run:
+                    if not clean or clean[-1] != x:
+                        clean.append(x)
+                if len(clean) >= 2:
+                    polys.append(Polyline(np.asarray(clean, np.int64), False, int(pl.index)))
+        out.append(PolylineFamily(fam.name, tuple(polys)))
+    return out[0], out[1]

@@ -1,0 +1,113 @@
+"""Designs made the way designers' files come: irregular Delaunay triangulations of curved,
+L-shaped and holed plans with their outline sampled along the curve, scan noise of a few
+millimetres, millimetre units (none of them is a shipped example)."""
+
+import numpy as np
+from scipy.spatial import Delaunay
+
+from solver.core.surface import TriangleSurface
+
+
+def roof_height(x, y):
+    """A gentle synclastic roof with a wave, in metres (about 24 m x 18 m)."""
+    return 5.0 - 0.015 * x**2 - 0.01 * y**2 + 0.3 * np.sin(0.2 * x + 0.5)
+
+
+def dome_height(x, y):
+    return np.sqrt(np.maximum(20.0**2 - x**2 - y**2, 0.0)) - 14.0
+
+
+def _resample(loop: np.ndarray, spacing: float) -> np.ndarray:
+    """Points along a closed polygon at about ``spacing``, keeping its vertices (corners)."""
+    out = []
+    for a, b in zip(loop, np.roll(loop, -1, axis=0), strict=True):
+        k = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        t = np.arange(k)[:, None] / k
+        out.append(a + t * (b - a))
+    return np.concatenate(out)
+
+
+def _inside(p, outer, holes):
+    from solver.pq.outline import points_inside
+
+    return points_inside(p, [outer, *holes])
+
+
+def delaunay_design(
+    outer,
+    holes=(),
+    *,
+    height=roof_height,
+    spacing=0.45,
+    noise=0.0,
+    scale=1.0,
+    seed=7,
+    name="design",
+):
+    """A Delaunay triangulation of random points in a plan with the outline sampled along it.
+
+    ``outer`` (and each hole) is a closed plan polygon ``(k, 2)``, sampled at ``spacing``;
+    the interior gets random points about ``spacing`` apart (a jittered grid thinned at the
+    outline); ``noise`` (in metres) is added to every coordinate of the interior points and
+    to the heights of the outline's; ``scale`` converts the units (1000: millimetres).
+    """
+    rng = np.random.default_rng(seed)
+    outer = np.asarray(outer, float)
+    holes = [np.asarray(h, float) for h in holes]
+    rim = [_resample(outer, spacing)] + [_resample(h, spacing) for h in holes]
+    lo, hi = outer.min(axis=0), outer.max(axis=0)
+    gx, gy = np.meshgrid(
+        np.arange(lo[0], hi[0] + spacing, spacing), np.arange(lo[1], hi[1] + spacing, spacing)
+    )
+    p = np.column_stack([gx.ravel(), gy.ravel()])
+    p = p + rng.uniform(-0.35, 0.35, p.shape) * spacing
+    p = p[_inside(p, outer, holes)]
+    from scipy.spatial import cKDTree
+
+    rim_all = np.concatenate(rim)
+    d, _ = cKDTree(rim_all).query(p)
+    p = p[d > 0.6 * spacing]
+    pts = np.concatenate([rim_all, p])
+    tri = Delaunay(pts)
+    c = pts[tri.simplices].mean(axis=1)
+    s = tri.simplices[_inside(c, outer, holes)]
+    e1, e2 = pts[s[:, 1]] - pts[s[:, 0]], pts[s[:, 2]] - pts[s[:, 0]]
+    s = s[np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) > 1e-6 * spacing**2]  # no flat ones
+    used = np.unique(s)
+    remap = -np.ones(len(pts), np.int64)
+    remap[used] = np.arange(used.size)
+    q = pts[used]
+    n_rim = rim_all.shape[0]
+    z = height(q[:, 0], q[:, 1])
+    if noise:
+        interior = used >= n_rim
+        q = q + rng.normal(scale=noise, size=q.shape) * interior[:, None]
+        z = z + rng.normal(scale=noise, size=z.shape)
+    v = np.column_stack([q, z]) * scale
+    return TriangleSurface(v, remap[s], name=name)
+
+
+def ellipse(a=12.0, b=9.0, k=160):
+    t = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    return np.column_stack([a * np.cos(t), b * np.sin(t)])
+
+
+def rectangle(x0, x1, y0, y1):
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+
+
+def designs() -> dict:
+    """The designer-style test roofs by name."""
+    l_plan = np.array([[-12, -9], [12, -9], [12, 0], [0, 0], [0, 9], [-12, 9]], float)
+    return {
+        "ellipse": delaunay_design(ellipse(), name="ellipse"),
+        "l_plan": delaunay_design(l_plan, name="l_plan"),
+        "courtyard": delaunay_design(
+            rectangle(-12, 12, -9, 9), [rectangle(-4, 4, -3, 3)[::-1]], name="courtyard"
+        ),
+        "dome_noise": delaunay_design(
+            ellipse(12.0, 12.0), height=dome_height, noise=0.003, name="dome_noise"
+        ),
+        "rectangle": delaunay_design(rectangle(-12, 12, -9, 9), name="rectangle"),
+        "ellipse_mm": delaunay_design(ellipse(), scale=1000.0, name="ellipse_mm"),
+    }
