@@ -410,6 +410,9 @@ def iter_pf_remesh(
             weights=DEFAULT_WEIGHTS,
             plane_mode="vertical",
             iterations=airy_iterations,
+            # the Airy mesh stays a quad grid: the reciprocal diagram and the force densities
+            # are defined on quads (a funicular mesh cut to its walls is not built yet)
+            trim=False,
         )
         try:
             rat = yield from passing(iter_rationalize(phi_surf, opts), Stage, Progress)

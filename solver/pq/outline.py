@@ -45,16 +45,13 @@ def _signed_area(xy: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def _corners(loop: np.ndarray, reach: float, corner_deg: float) -> np.ndarray:
-    """Indices of a closed plan loop's corners: where its direction, taken ``reach`` before
-    and after along the loop, turns by more than ``corner_deg`` (local maxima only)."""
-    xy = loop[:, :2]
+def _turns(xy: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(turning angle at each vertex of a closed plan loop, measured between the points
+    ``reach`` before and after it along the loop; arc length of each vertex; loop length)."""
     k = xy.shape[0]
-    if k < 3:
-        return np.zeros(0, np.int64)
     seg = np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)
     total = float(seg.sum())
-    s = np.concatenate([[0.0], np.cumsum(seg)])  # arc length of each vertex (k + 1 values)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
     reach = min(reach, 0.2 * total)
 
     def at(arc):  # points on the loop at arc lengths (wrapped)
@@ -67,16 +64,30 @@ def _corners(loop: np.ndarray, reach: float, corner_deg: float) -> np.ndarray:
     after = at(s[:-1] + reach) - xy
     cross = before[:, 0] * after[:, 1] - before[:, 1] * after[:, 0]
     dot = (before * after).sum(axis=1)
-    turn = np.abs(np.arctan2(cross, dot))
-    big = turn > np.radians(corner_deg)
-    # a corner is the vertex turning most within its reach
+    return np.abs(np.arctan2(cross, dot)), s[:-1], total
+
+
+def _corners(loop: np.ndarray, reach: float, corner_deg: float) -> np.ndarray:
+    """Indices of a closed plan loop's corners: where its direction turns by more than
+    ``corner_deg`` both within ``reach`` and within four times that (a corner of the plan
+    turns at every scale, a jag of a ragged outline only at its own), local maxima only."""
+    xy = loop[:, :2]
+    k = xy.shape[0]
+    if k < 3:
+        return np.zeros(0, np.int64)
+    turn, s, total = _turns(xy, reach)
+    wide, _, _ = _turns(xy, 4.0 * reach)
+    reach = min(reach, 0.2 * total)
+    big = (turn > np.radians(corner_deg)) & (wide > np.radians(corner_deg))
     order = np.argsort(-turn)
     taken = np.zeros(k, bool)
     out = []
     for i in order:
-        if not big[i]:
+        if turn[i] <= np.radians(corner_deg):
             break
-        near = np.abs(s[:-1] - s[i])
+        if not big[i]:
+            continue
+        near = np.abs(s - s[i])
         near = np.minimum(near, total - near) < reach
         if taken[near].any():
             continue

@@ -11,10 +11,17 @@ function of its own module:
    automatically (:mod:`solver.pq.plane_choice`), with the envelope and asymptotic warnings;
 3. the conjugate field guided by the planes and the field-aligned quad grid
    (:mod:`solver.pq.field`, :mod:`solver.pq.remesh`), with one plane constraint per plane;
+   when the design is a height field over its plan (a roof), the grid is made on the design
+   extended past its boundary and over its holes (:mod:`solver.pq.extension`), with the family
+   continued past its ends, and then cut back to the design's outline
+   (:mod:`solver.pq.trim`): whole quads inside, planar polygons along the boundary, every
+   planar polyline from boundary to boundary (``trim``, on by default);
 4. optimisation (:mod:`solver.core.optimize`): planar U-lines (P), planar faces (PQ),
    fairness, closest-point and tangent-plane proximity, fixed vertices and handles, the planes
-   kept vertical or freed;
-5. the report of Section 5.2 (:func:`pq_report`).
+   kept vertical or freed; a trimmed mesh's boundary vertices held on the design's boundary
+   (sliding along it) and its plan corners fixed;
+5. the report of Section 5.2 (:func:`pq_report`), with the coverage figures of a trimmed mesh
+   (:mod:`solver.pq.coverage`).
 
 A run may start from parts made before (:class:`Given`: the analysis, the family, a quad mesh
 with its plane constraints, fixed vertices and handles): the window keeps them between runs
@@ -38,15 +45,23 @@ import numpy as np
 
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+from solver.core.metrics import (
+    distance_to_reference,
+    face_planarity,
+    polygon_planarity,
+    polyline_planarity,
+)
 from solver.core.optimize import iter_solve
 from solver.core.planes import PlaneFamily, family_from_planes, surface_d_span
 from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, Weights
 from solver.core.stages import Stage, drain
 from solver.core.surface import TriangleSurface
 from solver.pq.asymptotic import AsymptoticNet, asymptotic_net
+from solver.pq.coverage import coverage_figures
 from solver.pq.curvature import SurfaceCurvature, jet_fit_curvature
+from solver.pq.extension import extend_family, extend_surface
 from solver.pq.field import ConjugateField, conjugate_field, plane_parameter
+from solver.pq.outline import Outline, OutlineError, design_outline
 from solver.pq.plane_choice import (
     FamilyWarning,
     auto_vertical_family,
@@ -56,6 +71,7 @@ from solver.pq.plane_choice import (
 )
 from solver.pq.quality import QualityMap, quality_map
 from solver.pq.remesh import RemeshResult, remesh
+from solver.pq.trim import TrimResult, trim_to_outline
 
 __all__ = [
     "DEFAULT_DIVISIONS",
@@ -68,6 +84,7 @@ __all__ = [
     "RationalizeOptions",
     "RationalizeResult",
     "Remeshed",
+    "Trimmed",
     "analyse",
     "broken_mesh_message",
     "choose_family",
@@ -94,6 +111,12 @@ PLANE_MODES = ("vertical", "free")
 # is not a rationalisation of it (a grid broken by a hole, planes that cut the surface in
 # closed loops): the remesh keeps only the largest connected piece of the grid
 MIN_AREA_COVERED = 0.5
+# the extension reaches this many edge lengths past the design's outline (the grid's staircase
+# of whole quads then lies outside the outline everywhere), on collar points a quarter of an
+# edge length apart; a trimmed mesh's boundary vertices are held on the outline with this λ
+EXTENSION_MARGIN = 2.5
+EXTENSION_SPACING = 0.25
+BOUNDARY_WEIGHT = 10.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -156,6 +179,7 @@ class RationalizeOptions:
     min_alpha_deg: float = 10.0
     asymptotic: bool = False  # trace the asymptotic net in the analysis (the window shows it)
     best_effort_auto: bool = False
+    trim: bool = True  # extend, remesh and cut back to the design's outline (height fields)
 
     def __post_init__(self):
         if self.plane_mode not in PLANE_MODES:
@@ -203,12 +227,29 @@ class FamilyChosen:
 
 @dataclass(frozen=True, eq=False)
 class Remeshed:
-    """The conjugate field and the field-aligned grid (Sec. 2.2.1) with its plane constraints."""
+    """The conjugate field and the field-aligned grid (Sec. 2.2.1) with its plane constraints;
+    ``surface`` is what was remeshed (the design, or the design extended past its boundary,
+    which the field lives on)."""
 
     field: ConjugateField
     remesh: RemeshResult
     mesh: QuadMesh
     planes: tuple[PlaneConstraint, ...]
+    surface: TriangleSurface | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Trimmed:
+    """The grid cut back to the design's outline: the mesh (quads and boundary polygons), its
+    plane constraints and what the optimiser needs to keep it on the boundary."""
+
+    outline: Outline
+    result: TrimResult
+    planes: tuple[PlaneConstraint, ...]
+
+    @property
+    def mesh(self) -> QuadMesh:
+        return self.result.mesh
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -228,6 +269,7 @@ class Given:
     fixed: np.ndarray = dc_field(default_factory=lambda: np.zeros(0, np.int64))
     handles: np.ndarray = dc_field(default_factory=lambda: np.zeros(0, np.int64))
     handle_targets: np.ndarray = dc_field(default_factory=lambda: np.zeros((0, 3)))
+    trimmed: Trimmed | None = None  # the trimming of ``mesh``, when it was cut to the outline
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,6 +284,7 @@ class RationalizeResult:
     optimized: Result
     planes: tuple[PlaneConstraint, ...]
     report: dict = dc_field(default_factory=dict)
+    trimmed: Trimmed | None = None
 
     @property
     def curvature(self) -> SurfaceCurvature:
@@ -428,22 +471,53 @@ def iter_rationalize(
         )
 
     remeshed = None
+    trimmed = given.trimmed
+    trim_note = ""
     if mesh is None:
         assert family is not None
+        t = time.perf_counter()
+        outline = None
+        if opts.trim:
+            try:
+                outline = design_outline(surface, edge_length=h)
+            except OutlineError as exc:
+                trim_note = str(exc)
+        target, target_family, target_curvature = surface, family, analysis.curvature
+        if outline is not None:
+            yield Stage("extend", "Extending the design past its boundary and over its holes")
+            target = extend_surface(
+                surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h
+            )
+            target_family, _ = extend_family(family, target.vertices)
+            target_curvature = jet_fit_curvature(
+                target, degree=opts.jet_degree, rings=opts.jet_rings
+            )
+            times["extend"] = time.perf_counter() - t
         t = time.perf_counter()
         yield Stage(
             "remesh", f"Conjugate field and field-aligned remeshing (edge length {h:.3g} m)"
         )
-        phi = plane_parameter(surface, family.normals, family.offsets)
-        cfield = conjugate_field(surface, analysis.curvature, phi)
-        rem = remesh(surface, cfield, phi, planes=family, edge_length=h)
+        phi = plane_parameter(target, target_family.normals, target_family.offsets)
+        cfield = conjugate_field(target, target_curvature, phi)
+        rem = remesh(target, cfield, phi, planes=target_family, edge_length=h)
         mesh = rem.mesh
         planes = plane_constraints_of(
-            mesh, opts.plane_mode, family=family, plane_index=rem.plane_index
+            mesh, opts.plane_mode, family=target_family, plane_index=rem.plane_index
         )
-        remeshed = Remeshed(field=cfield, remesh=rem, mesh=mesh, planes=planes)
+        remeshed = Remeshed(field=cfield, remesh=rem, mesh=mesh, planes=planes, surface=target)
         times["remesh"] = time.perf_counter() - t
         yield remeshed
+        if outline is not None:
+            t = time.perf_counter()
+            yield Stage("trim", "Cutting the mesh back to the design's boundary")
+            cut = trim_to_outline(mesh, outline, edge_length=h)
+            mesh = cut.mesh
+            planes = plane_constraints_of(
+                mesh, opts.plane_mode, family=target_family, plane_index=rem.plane_index
+            )
+            trimmed = Trimmed(outline=outline, result=cut, planes=planes)
+            times["trim"] = time.perf_counter() - t
+            yield trimmed
     if not planes:
         planes = plane_constraints_of(mesh, opts.plane_mode)
     planes = tuple(dataclasses.replace(p, orientation=opts.plane_mode) for p in planes)
@@ -453,14 +527,29 @@ def iter_rationalize(
         "optimize", f"Optimising {mesh.n_vertices:,} vertices, {len(planes)} planar polylines"
     )
     handles = given.handles if given.handles.size else None
+    fixed = given.fixed
+    weights = opts.weights
+    rim: dict = {}
+    if trimmed is not None and trimmed.mesh.n_vertices == mesh.n_vertices:
+        fixed = np.union1d(fixed, trimmed.result.corner_vertices)
+        if weights.boundary == 0:
+            weights = dataclasses.replace(weights, boundary=BOUNDARY_WEIGHT)
+        rim = {
+            "boundary_curves": trimmed.outline.loops,
+            "boundary_vertices": trimmed.result.boundary_vertices,
+            "uneven": trimmed.result.cut_vertices,
+        }
+    else:
+        trimmed = None
     problem = Problem(
         mesh=mesh,
-        weights=opts.weights,
+        weights=weights,
         planes=planes,
         reference=(surface.vertices, surface.faces),
-        fixed=given.fixed if given.fixed.size else None,
+        fixed=fixed if fixed.size else None,
         handles=handles,
         handle_targets=given.handle_targets if handles is not None else None,
+        **rim,
     )
     result = yield from iter_solve(problem, options=opts.solve_options())
     times["optimize"] = time.perf_counter() - t
@@ -475,6 +564,8 @@ def iter_rationalize(
         warnings=warnings,
         seconds=times,
         edge_length=h,
+        trimmed=trimmed,
+        trim_note=trim_note,
     )
     report.update(info)
     return RationalizeResult(
@@ -486,6 +577,7 @@ def iter_rationalize(
         optimized=result,
         planes=planes,
         report=report,
+        trimmed=trimmed,
     )
 
 
@@ -508,6 +600,8 @@ def pq_report(
     warnings: Sequence[FamilyWarning] = (),
     seconds: dict[str, float] | None = None,
     edge_length: float | None = None,
+    trimmed: Trimmed | None = None,
+    trim_note: str = "",
 ) -> dict:
     """The figures of a P+PQ result (Sec. 5.2): δ_f, δ_P, distance to the reference, faults.
 
@@ -521,6 +615,7 @@ def pq_report(
     faces = mesh.faces
     diag = float(surface.bbox_diagonal)
     df = face_planarity(v, faces)
+    dpoly = polygon_planarity(v, mesh.polygons)
     families = {f.name: f for f in mesh.families}
     dp = {
         name: polyline_planarity(v, [pl.vertices for pl in f.polylines])
@@ -532,14 +627,18 @@ def pq_report(
     _, _, ref_normals = surface.closest_points(centres)
     cross = np.cross(v[faces[:, 2]] - v[faces[:, 0]], v[faces[:, 3]] - v[faces[:, 1]])
     area = 0.5 * np.linalg.norm(cross, axis=1)
+    mesh_area = float(area.sum() + mesh.polygon_areas(v).sum())
     h = edge_length if edge_length is not None else mesh.mean_edge_length(v)
     report: dict[str, Any] = {
         "mode": "pq",
         "V": int(mesh.n_vertices),
-        "F": int(mesh.n_faces),
+        "F": int(mesh.n_faces + mesh.n_polygons),
+        "quads": int(mesh.n_faces),
+        "polygons": int(mesh.n_polygons),
         "edge_length_target": float(h),
         "delta_f_max": float(df.max()) if df.size else 0.0,
         "delta_f_mean": float(df.mean()) if df.size else 0.0,
+        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
         "delta_P_max": {
             name: float(dp[name].max()) if dp[name].size else 0.0 for name in ("U", "V")
         },
@@ -549,7 +648,11 @@ def pq_report(
         "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
         "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
         "planar_polylines": len(result.planes),
-        "area_covered": _area_covered(surface, float(area.sum()), family),
+        "area_covered": (
+            mesh_area / float(surface.area)
+            if trimmed is not None
+            else _area_covered(surface, mesh_area, family)
+        ),
         "planes": [
             {"normal": n.tolist(), "offset": float(o)}
             for n, o in zip(result.plane_normals, result.plane_offsets, strict=True)
@@ -575,12 +678,41 @@ def pq_report(
             "delta_f_max_before": float(remeshed.stats.planarity_max),
             "alignment_rms": float(remeshed.stats.alignment_rms),
         }
+    report["boundary"] = _boundary_report(surface, v, mesh, trimmed, trim_note)
     report["meets_tolerances"] = bool(
         float(df.max() if df.size else 0.0) <= TARGETS["delta_f"]
+        and float(dpoly.max() if dpoly.size else 0.0) <= TARGETS["delta_f"]
         and float(dp_planes.max() if dp_planes.size else 0.0) <= TARGETS["delta_P"]
         and float(dist.mean() / diag) <= TARGETS["distance_mean"]
     )
     return report
+
+
+def _boundary_report(
+    surface: TriangleSurface, v: np.ndarray, mesh: QuadMesh, trimmed: Trimmed | None, note: str
+) -> dict:
+    """Whether the mesh was cut to the design's outline, and its coverage figures."""
+    if trimmed is None:
+        return {"trimmed": False, "reason": note or "the mesh was not cut to the outline"}
+    cut = trimmed.result
+    figures = coverage_figures(
+        mesh,
+        v,
+        trimmed.outline,
+        design_area=float(surface.area),
+        planar_polylines=[pl.vertices for pl in mesh.families[0].polylines],
+    )
+    return {
+        "trimmed": True,
+        **figures,
+        "corners": int(cut.corner_vertices.size),
+        "on_boundary": int(cut.boundary_vertices.size),
+        "trimming": dict(cut.stats),
+        "warnings": [
+            {"kind": w.kind, "message": w.message, "location": np.asarray(w.location).tolist()}
+            for w in cut.warnings
+        ],
+    }
 
 
 def _area_covered(surface: TriangleSurface, mesh_area: float, family: PlaneFamily | None) -> float:

@@ -153,8 +153,9 @@ def trim_to_outline(
     v = mesh.vertices.copy()
     n = v.shape[0]
     faces = mesh.faces
-    plan = np.cross(v[faces[:, 2], :2] - v[faces[:, 0], :2], v[faces[:, 3], :2] - v[faces[:, 1], :2])
-    ccw = float(plan.sum()) >= 0
+    d1 = v[faces[:, 2], :2] - v[faces[:, 0], :2]
+    d2 = v[faces[:, 3], :2] - v[faces[:, 1], :2]
+    ccw = float(np.sum(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])) >= 0
     pieces = _Pieces(outline, 0.5 * h)
     seg_loop, seg_start, seg_len, loop_total = _arc_tables(outline)
     warnings: list[TrimWarning] = []
@@ -205,7 +206,7 @@ def trim_to_outline(
     mixed = ((se[:, 0] == IN) & (se[:, 1] == OUT)) | ((se[:, 0] == OUT) & (se[:, 1] == IN))
     reach = np.linalg.norm(v[e[:, 1], :2] - v[e[:, 0], :2], axis=1)
     d_end = np.minimum(dist[e[:, 0]], dist[e[:, 1]])
-    check = (~mixed) & (se.min(axis=1) != ON) & (d_end < reach)
+    check = (~mixed) & (se != ON).all(axis=1) & (d_end < reach)
     rows = np.flatnonzero(mixed | check)
     r, u, cseg, cw = _edge_crossings(v, e[rows], outline, pieces)
     edge_row = rows[r]
@@ -495,11 +496,9 @@ def _merge_slivers(faces: list[np.ndarray], pos: np.ndarray, min_area: float):
             continue
         a, b = best_edge  # a -> b in the sliver, b -> a in the neighbour
         nb = faces[best]
-        i = int(np.flatnonzero(nb == b)[0])
-        nb = np.roll(nb, -i)  # starts at b, ends at a
+        nb = np.roll(nb, -int(np.flatnonzero(nb == a)[0]))  # a, ..., b (b -> a closes it)
         s = faces[k]
-        j = int(np.flatnonzero(s == a)[0])
-        s = np.roll(s, -j)  # starts at a, ..., ends at b
+        s = np.roll(s, -int(np.flatnonzero(s == b)[0]))  # b, ..., a (a -> b closes it)
         union = np.concatenate([nb, s[1:-1]])
         if np.unique(union).size != union.size:
             dropped += 1

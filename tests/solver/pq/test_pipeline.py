@@ -71,7 +71,7 @@ def test_stages_are_reported_in_order():
         opt = stop.value.optimized
         # two weighted iterations (the cap), then the constraint phase
         assert opt.iterations - opt.phase_iterations == 2 and opt.converged
-    assert names == ["curvature", "quality", "planes", "remesh", "optimize"]
+    assert names == ["curvature", "quality", "planes", "extend", "remesh", "trim", "optimize"]
 
 
 def test_complicated_asymptotic_curves_get_a_clear_message():
