@@ -51,6 +51,14 @@ def add_rationalize(sub) -> None:
         help="let the planes tilt while optimising",
     )
     p.set_defaults(plane_mode="vertical")
+    p.add_argument(
+        "--no-trim",
+        dest="trim",
+        action="store_false",
+        help="keep the grid of whole quads inside the design instead of cutting the mesh to "
+        "the design's boundary (by default a roof's mesh ends on its outline and holes, with "
+        "planar polygons along them)",
+    )
     add_convergence_args(p)
     p.add_argument("--out", required=True, help="folder for the results")
     p.add_argument("--force", action="store_true", help="write into a folder holding other files")
@@ -81,6 +89,7 @@ def _rationalize(
     iterations=100,
     tolerance=1e-6,
     exact=True,
+    trim=True,
     screenshot=False,
     quiet=False,
 ) -> dict:
@@ -123,6 +132,7 @@ def _rationalize(
         iterations=iterations,
         tolerance=tolerance,
         exact=exact,
+        trim=trim,
     )
 
     def show(item) -> None:
@@ -179,6 +189,7 @@ def _rationalize(
         out / "mesh.obj",
         opt.vertices,
         mesh.faces,
+        polygons=mesh.polygons,
         header=f"planarlines {__version__} rationalize {surface.name}",
     )
     write_json(
@@ -208,9 +219,23 @@ def _rationalize(
             "of the diagonal); see report.json",
             file=sys.stderr,
         )
+    boundary = report["boundary"]
     if not quiet:
+        if not boundary["trimmed"] and trim:
+            print(f"planarlines: warning: not cut to the boundary: {boundary['reason']}", file=sys.stderr)
+        for wmsg in boundary.get("warnings", [])[:5]:
+            print(f"planarlines: warning: {wmsg['message']}", file=sys.stderr)
+    if not quiet:
+        faces = f"{mesh.n_faces} quads" + (
+            f" and {mesh.n_polygons} boundary polygons" if mesh.n_polygons else ""
+        )
+        reach = (
+            f"; covers {100 * boundary['area_ratio']:.1f} % of the design's area"
+            if boundary["trimmed"]
+            else ""
+        )
         print(
-            f"rationalize: {mesh.n_vertices} vertices, {mesh.n_faces} faces; delta_f max {report['delta_f_max']:.1e}, "
+            f"rationalize: {mesh.n_vertices} vertices, {faces}{reach}; delta_f max {report['delta_f_max']:.1e}, "
             f"delta_P max {report['delta_P_constrained_max']:.1e}, mean distance "
             f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; "
             f"{report['status']} after {report['iterations']} iterations; results in {shown}/"
@@ -229,6 +254,7 @@ def cmd_rationalize(args) -> int:
         edge_length=args.edge_length,
         weights=args.weights,
         plane_mode=args.plane_mode,
+        trim=args.trim,
         **convergence_options(args),
     )
     return 0

@@ -494,11 +494,16 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def write_quad_obj(path, vertices: np.ndarray, faces: np.ndarray, *, header: str = "") -> None:
-    """OBJ with 1-based quad faces; coordinates with 17 significant digits (exact float64)."""
+def write_quad_obj(
+    path, vertices: np.ndarray, faces: np.ndarray, *, header: str = "", polygons=()
+) -> None:
+    """OBJ with 1-based quad faces, then the ``polygons`` (the planar triangles, pentagons...
+    of a mesh cut to the design's boundary); coordinates with 17 significant digits (exact
+    float64)."""
     lines = [f"# {line}" for line in header.splitlines()] if header else []
     lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in np.asarray(vertices, np.float64)]
     lines += ["f " + " ".join(str(int(i) + 1) for i in f) for f in np.asarray(faces, np.int64)]
+    lines += ["f " + " ".join(str(int(i) + 1) for i in f) for f in polygons]
     atomic_write(path, "\n".join(lines) + "\n")
 
 
@@ -526,7 +531,9 @@ def read_quad_mesh(path) -> QuadMesh:
     if np.any(sizes != 4):
         k = int(np.flatnonzero(sizes != 4)[0])
         raise InputError(
-            f"{label}: face {k} has {int(sizes[k])} vertices; a quad mesh needs 4 per face"
+            f"{label}: face {k} has {int(sizes[k])} vertices; a quad mesh needs 4 per face "
+            "(a mesh cut to its design's boundary holds polygons too: optimise it by running "
+            "rationalize again, or give rationalize --no-trim for a mesh of quads only)"
         )
     try:
         return QuadMesh(v, conn.reshape(-1, 4))
