@@ -222,7 +222,10 @@ def _rationalize(
     boundary = report["boundary"]
     if not quiet:
         if not boundary["trimmed"] and trim:
-            print(f"planarlines: warning: not cut to the boundary: {boundary['reason']}", file=sys.stderr)
+            print(
+                f"planarlines: warning: not cut to the boundary: {boundary['reason']}",
+                file=sys.stderr,
+            )
         for wmsg in boundary.get("warnings", [])[:5]:
             print(f"planarlines: warning: {wmsg['message']}", file=sys.stderr)
     if not quiet:

@@ -37,6 +37,7 @@ import json
 import os
 import zipfile
 from collections.abc import Mapping
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,7 @@ from app.project.state import (
     MeshArrays,
     Planes,
     ProjectState,
+    TrimArrays,
     finite_number,
 )
 
@@ -74,6 +76,8 @@ __all__ = [
 ]
 
 PROJECT_SUFFIX = ".plproj"
+# the arrays of a quad mesh's "trim" section (app.project.state.TrimArrays), by field name
+TRIM_ARRAYS = tuple(f.name for f in dataclass_fields(TrimArrays))
 
 _JSON_NAME = "project.json"
 _ARRAYS_NAME = "arrays.npz"
@@ -211,11 +215,17 @@ def state_to_raw(state: ProjectState) -> tuple[dict[str, Any], dict[str, np.ndar
     def mesh(prefix: str, record: MeshArrays | None):
         if record is None:
             return None
-        return {
+        out = {
             "vertices": put(f"{prefix}.vertices", record.vertices),
             "faces": put(f"{prefix}.faces", record.faces),
             "grid_ij": put(f"{prefix}.grid_ij", record.grid_ij),
         }
+        if record.trim is not None:
+            out["trim"] = {
+                name: put(f"{prefix}.trim.{name}", getattr(record.trim, name))
+                for name in TRIM_ARRAYS
+            }
+        return out
 
     def planes(prefix: str, record: Planes | None):
         if record is None:
@@ -381,7 +391,20 @@ class _Reader:
         grid = None if grid is None else self.array(grid, f"{key} grid_ij", "int64", (2,))
         if grid is not None and len(grid) != len(vertices):
             raise ValueError(f"{key} grid_ij has {len(grid)} rows for {len(vertices)} vertices")
-        return MeshArrays(vertices, faces, grid)
+        trim = section.get("trim")
+        if trim is not None:
+            if not isinstance(trim, Mapping):
+                raise ValueError(f"'{key}.trim' must be an object, got {type(trim).__name__}")
+            missing = [name for name in TRIM_ARRAYS if name not in trim]
+            if missing:
+                raise ValueError(f"'{key}.trim' has no '{missing[0]}'")
+            trim = TrimArrays(
+                **{
+                    name: self.array(trim[name], f"{key} trim {name}", "int64", ())
+                    for name in TRIM_ARRAYS
+                }
+            )
+        return MeshArrays(vertices, faces, grid, trim)
 
     def planes(self, key: str) -> Planes | None:
         section = self.section(key)

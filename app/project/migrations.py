@@ -24,7 +24,7 @@ __all__ = [
 ]
 
 FORMAT = "planarlines-project"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 Migration = Callable[[dict[str, Any]], dict[str, Any]]
@@ -143,3 +143,12 @@ def _migrate_v0_to_v1(raw: dict[str, Any]) -> dict[str, Any]:
         "history": [],
     }
     return {"project": document, "arrays": arrays}
+
+
+# Schema 1 held quad meshes only; schema 2 lets the quad mesh (``"mesh"``) carry a ``"trim"``
+# section: the polygons, polylines and boundary vertices of a mesh cut to its design's boundary
+# (see app/project/files.py).  A schema-1 file has none, so the step only renumbers it; a
+# reader of schema 1 refuses a schema-2 file rather than dropping its polygons.
+@register_migration(1)
+def _migrate_v1_to_v2(raw: dict[str, Any]) -> dict[str, Any]:
+    return {"project": {**raw["project"], "schema_version": 2}, "arrays": raw["arrays"]}

@@ -34,6 +34,7 @@ __all__ = [
     "PANEL_MODES",
     "PLANE_MODES",
     "WEIGHT_TERMS",
+    "TrimArrays",
     "Camera",
     "Forces",
     "Loads",
@@ -147,17 +148,93 @@ def _records_equal(a, b) -> bool:
     return True
 
 
+def _offsets_array(value, n_items: int, what: str) -> np.ndarray:
+    o = _index_array(value, (), what)
+    if o.size == 0 or o[0] != 0 or o[-1] != n_items or np.any(np.diff(o) < 0):
+        raise ValueError(f"{what} must rise from 0 to {n_items}")
+    return o
+
+
+@dataclass(frozen=True, eq=False)
+class TrimArrays:
+    """What a mesh cut to its design's boundary holds besides its quads (solver/pq/trim.py).
+
+    Its polygons: ``polygon_vertices`` split at ``polygon_offsets``; its polylines:
+    ``line_vertices`` split at ``line_offsets``, each of ``line_family`` 0 (U) or 1 (V) and
+    grid line ``line_index``; and its vertices on the design's boundary (``boundary``), at the
+    plan's corners (``corners``) and where the boundary crosses an edge (``cuts``).
+    """
+
+    polygon_vertices: np.ndarray
+    polygon_offsets: np.ndarray
+    line_vertices: np.ndarray
+    line_offsets: np.ndarray
+    line_family: np.ndarray
+    line_index: np.ndarray
+    boundary: np.ndarray
+    corners: np.ndarray
+    cuts: np.ndarray
+
+    def __post_init__(self):
+        pv = _index_array(self.polygon_vertices, (), "trim polygon_vertices")
+        po = _offsets_array(self.polygon_offsets, pv.size, "trim polygon_offsets")
+        if np.any(np.diff(po) < 3):
+            raise ValueError("trim polygons need at least 3 vertices each")
+        lv = _index_array(self.line_vertices, (), "trim line_vertices")
+        lo = _offsets_array(self.line_offsets, lv.size, "trim line_offsets")
+        fam = _index_array(self.line_family, (), "trim line_family")
+        idx = _index_array(self.line_index, (), "trim line_index")
+        if fam.size != lo.size - 1 or idx.size != lo.size - 1:
+            raise ValueError("trim line_family and line_index need one entry per polyline")
+        if fam.size and (fam.min() < 0 or fam.max() > 1):
+            raise ValueError("trim line_family holds 0 (U) or 1 (V)")
+        for name, value in (("polygon_vertices", pv), ("polygon_offsets", po)):
+            object.__setattr__(self, name, value)
+        for name, value in (
+            ("line_vertices", lv),
+            ("line_offsets", lo),
+            ("line_family", fam),
+            ("line_index", idx),
+        ):
+            object.__setattr__(self, name, value)
+        for name in ("boundary", "corners", "cuts"):
+            object.__setattr__(self, name, _index_array(getattr(self, name), (), f"trim {name}"))
+
+    def largest_vertex(self) -> int:
+        """The largest vertex index any of the arrays names (-1 when none)."""
+        parts = [self.polygon_vertices, self.line_vertices, self.boundary, self.corners, self.cuts]
+        return max((int(a.max()) for a in parts if a.size), default=-1)
+
+    def polygons(self) -> list[np.ndarray]:
+        o = self.polygon_offsets
+        return [self.polygon_vertices[o[k] : o[k + 1]] for k in range(o.size - 1)]
+
+    def lines(self) -> list[tuple[int, int, np.ndarray]]:
+        """(family 0/1, grid line index, vertices) of every polyline."""
+        o = self.line_offsets
+        return [
+            (int(self.line_family[k]), int(self.line_index[k]), self.line_vertices[o[k] : o[k + 1]])
+            for k in range(o.size - 1)
+        ]
+
+    __eq__ = _records_equal
+    __hash__ = None  # type: ignore[assignment]
+
+
 @dataclass(frozen=True, eq=False)
 class MeshArrays:
     """A polygon mesh as arrays: vertices ``(n, 3) float64``, faces ``(m, k) int64``.
 
     ``k`` is 3 for the reference surface and 4 for the quad mesh.  ``grid_ij`` ``(n, 2) int64``
-    holds the grid index of every vertex when the mesh came from a grid (solver/core/mesh.py).
+    holds the grid index of every vertex when the mesh came from a grid (solver/core/mesh.py);
+    ``trim`` the polygons, polylines and boundary vertices of a quad mesh cut to its design's
+    boundary.
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     grid_ij: np.ndarray | None = None
+    trim: TrimArrays | None = None
 
     def __post_init__(self):
         v = _float_array(self.vertices, (3,), "mesh vertices")
@@ -174,6 +251,10 @@ class MeshArrays:
             if len(g) != len(v):
                 raise ValueError(f"mesh grid_ij has {len(g)} rows for {len(v)} vertices")
             object.__setattr__(self, "grid_ij", g)
+        if self.trim is not None and self.trim.largest_vertex() >= len(v):
+            raise ValueError(
+                f"the mesh's trim names vertex {self.trim.largest_vertex()} of {len(v)} vertices"
+            )
 
     __eq__ = _records_equal
     __hash__ = None  # type: ignore[assignment]

@@ -42,6 +42,7 @@ __all__ = [
 # Layer names (check boxes appear in this order) and their labels.
 LAYER_ORDER: dict[str, str] = {
     "reference": "Reference surface",
+    "outline": "Design boundary",
     "asymptotic": "Asymptotic net",
     "planes": "Planes",
     "sections": "Plane sections",
@@ -56,6 +57,7 @@ LAYER_ORDER: dict[str, str] = {
 LAYER_TIPS: dict[str, str] = {
     "reference": "The designer's reference surface, coloured by Gaussian curvature K or by the "
     "angle α between the plane sections and their conjugate directions",
+    "outline": "The design's boundary in space: its outline and holes, where the mesh ends",
     "asymptotic": "Asymptotic curves where K < 0 (Fig. 7(b)): planes must not follow them",
     "planes": "The chosen planes U_j (translucent)",
     "sections": "Intersection curves of the planes with the reference surface",
@@ -378,9 +380,20 @@ def field_layer(centres, t1, t2, *, length: float):
     return Layer("field", poly, style)
 
 
-def quad_mesh_layer(vertices, faces, delta_f):
-    """The quad mesh with its faces coloured by log10 δ_f and a colour bar."""
+def quad_mesh_layer(vertices, faces, delta_f, polygons=()):
+    """The quad mesh with its faces coloured by log10 δ_f and a colour bar; ``polygons`` are
+    the boundary faces of a mesh cut to its design's outline, after the quads (``delta_f``
+    holds their planarity after the quads')."""
     mesh = _tri_polydata(vertices, faces)
+    if len(polygons):
+        import pyvista as pv
+
+        f = np.asarray(faces, dtype=np.int64).reshape(-1, 4)
+        cells = np.concatenate(
+            [np.hstack([np.full((f.shape[0], 1), 4, np.int64), f]).ravel()]
+            + [np.r_[len(p), np.asarray(p, np.int64)] for p in polygons]
+        )
+        mesh = pv.PolyData(np.asarray(vertices, dtype=np.float64), cells)
     mesh.cell_data["log10 delta_f"] = np.log10(
         np.maximum(np.asarray(delta_f, dtype=np.float64), 10.0 ** (DELTA_F_RANGE[0] - 1))
     )
@@ -401,6 +414,16 @@ def quad_mesh_layer(vertices, faces, delta_f):
         },
     }
     return Layer("quad_mesh", mesh, style)
+
+
+def outline_layer(loops):
+    """The design's boundary curves (a trimmed mesh ends on them); None without any."""
+    curves = [np.vstack([lp, lp[:1]]) for lp in loops if len(lp) >= 2]
+    if not curves:
+        return None
+    poly = _lines_polydata(curves)
+    style = {"color": "#1f3fbf", "line_width": 3.0, "pickable": False}
+    return Layer("outline", poly, style)
 
 
 def polylines_layer(vertices, polylines: Sequence[np.ndarray], *, plane_of: Sequence[int]):

@@ -93,5 +93,3 @@ def points_inside(points_xy: np.ndarray, loops_xy, *, chunk: int = 2_000_000) ->
             )
         inside[s : s + step] = (np.count_nonzero(straddle & (x < xc), axis=1) % 2) == 1
     return inside
-
-

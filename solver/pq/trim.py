@@ -164,15 +164,21 @@ def trim_to_outline(
     # 1. classify and snap, corners first
     status = np.where(outline.inside(v), IN, OUT)
     corner_pts = outline.corner_points()
-    corner_loop = np.concatenate(
-        [np.full(c.size, k, np.int64) for k, c in enumerate(outline.corners)]
-    ) if corner_pts.size else np.zeros(0, np.int64)
-    corner_arc = np.concatenate(
-        [
-            np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(lp[:, :2], axis=0), axis=1)])[c]
-            for lp, c in zip(outline.loops, outline.corners, strict=True)
-        ]
-    ) if corner_pts.size else np.zeros(0)
+    corner_loop = (
+        np.concatenate([np.full(c.size, k, np.int64) for k, c in enumerate(outline.corners)])
+        if corner_pts.size
+        else np.zeros(0, np.int64)
+    )
+    corner_arc = (
+        np.concatenate(
+            [
+                np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(lp[:, :2], axis=0), axis=1)])[c]
+                for lp, c in zip(outline.loops, outline.corners, strict=True)
+            ]
+        )
+        if corner_pts.size
+        else np.zeros(0)
+    )
     is_corner = np.zeros(n, bool)
     arc_loop = -np.ones(n, np.int64)
     arc_pos = np.zeros(n)
@@ -214,8 +220,8 @@ def trim_to_outline(
     cross_arc = np.zeros(e.shape[0])
     cross_loop = -np.ones(e.shape[0], np.int64)
     count = np.bincount(edge_row, minlength=e.shape[0])
-    for k in np.flatnonzero(check & (count > 0)):
-        p = 0.5 * (v[e[k, 0]] + v[e[k, 1]])
+    for crossed in np.flatnonzero(check & (count > 0)):
+        p = 0.5 * (v[e[crossed, 0]] + v[e[crossed, 1]])
         warnings.append(
             TrimWarning(
                 "narrow",
@@ -256,7 +262,9 @@ def trim_to_outline(
     n_e = e.shape[0]
     c_base = n + n_e
     face_edges = mesh.face_edges
-    cut = np.flatnonzero((status[faces] == OUT).any(axis=1) | (~np.isnan(cross_u[face_edges])).any(axis=1))
+    cut = np.flatnonzero(
+        (status[faces] == OUT).any(axis=1) | (~np.isnan(cross_u[face_edges])).any(axis=1)
+    )
     keep_whole = np.ones(faces.shape[0], bool)
     keep_whole[cut] = False
     out_faces: list[list[int]] = [f.tolist() for f in faces[keep_whole]]
@@ -311,7 +319,11 @@ def trim_to_outline(
                 continue
             # the next entry along the face: the boundary runs from here to there
             nxt = next(
-                (dedup[(idx + j) % m_it] for j in range(1, m_it + 1) if dedup[(idx + j) % m_it][1] & 2),
+                (
+                    dedup[(idx + j) % m_it]
+                    for j in range(1, m_it + 1)
+                    if dedup[(idx + j) % m_it][1] & 2
+                ),
                 None,
             )
             if nxt is None or corner_pts.size == 0:
@@ -360,9 +372,15 @@ def trim_to_outline(
             )
 
     # positions of every ref used
-    used = np.unique(np.concatenate([np.asarray(fc, np.int64) for fc in out_faces])) if out_faces else np.zeros(0, np.int64)
+    used = (
+        np.unique(np.concatenate([np.asarray(fc, np.int64) for fc in out_faces]))
+        if out_faces
+        else np.zeros(0, np.int64)
+    )
     if used.size == 0:
-        raise SolverError("the mesh does not reach into the design's outline: nothing is left after trimming")
+        raise SolverError(
+            "the mesh does not reach into the design's outline: nothing is left after trimming"
+        )
     pos = np.zeros((used.size, 3))
     kind = np.zeros(used.size, np.int64)  # 0 vertex, 1 cut point, 2 corner
     vv = used < n
@@ -428,7 +446,8 @@ def trim_to_outline(
     alive = np.unique(np.concatenate(merged_faces))
     final = -np.ones(used.size, np.int64)
     final[alive] = np.arange(alive.size)
-    quads, polys = [], []
+    quads: list[np.ndarray] = []
+    polys: list[np.ndarray] = []
     for g in merged_faces:
         (quads if g.size == 4 else polys).append(final[g])
     ref_final = -np.ones(c_base + corner_pts.shape[0], np.int64)
@@ -482,7 +501,8 @@ def _merge_slivers(faces: list[np.ndarray], pos: np.ndarray, min_area: float):
         if not alive[k]:
             continue
         f = faces[k]
-        best, best_len, best_edge = -1, -1.0, None
+        best, best_len = -1, -1.0
+        best_edge: tuple[int, int] | None = None
         for a, b in zip(f, np.roll(f, -1), strict=True):
             g = edge_face.get((int(b), int(a)), -1)
             if g < 0 or not alive[g] or g == k:
@@ -491,7 +511,7 @@ def _merge_slivers(faces: list[np.ndarray], pos: np.ndarray, min_area: float):
             if length > best_len:
                 best, best_len, best_edge = g, length, (int(a), int(b))
         alive[k] = False
-        if best < 0:
+        if best < 0 or best_edge is None:
             dropped += 1
             continue
         a, b = best_edge  # a -> b in the sliver, b -> a in the neighbour

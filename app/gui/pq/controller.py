@@ -37,17 +37,19 @@ from PySide6.QtCore import Signal, Slot
 
 from app.gui.modes import ModeController, failure_message
 from app.gui.panels import convergence_text
-from app.gui.pq.edits import TERMS, PQEdits, planes_record, warning_dicts
+from app.gui.pq.edits import TERMS, PQEdits, planes_record
 from app.gui.worker import Failure
 from app.jobs.pq import PQJob, Solved
+from app.project.meshes import mesh_arrays, quad_mesh
 from app.project.state import WEIGHT_TERMS, MeshArrays
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import face_planarity
+from solver.core.metrics import face_planarity, polygon_planarity
 from solver.core.planes import PlaneFamily
 from solver.core.problem import PlaneConstraint, Progress, Weights
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
+from solver.pq.outline import Outline, design_outline
 from solver.pq.pipeline import (
     Analysis,
     FamilyChosen,
@@ -55,9 +57,11 @@ from solver.pq.pipeline import (
     PlaneSpec,
     RationalizeOptions,
     Remeshed,
+    Trimmed,
     plane_constraints_of,
 )
 from solver.pq.plane_choice import FamilyWarning
+from solver.pq.trim import TrimResult
 
 __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
 
@@ -102,9 +106,16 @@ def report_line(report: Mapping) -> str:
 
 
 def _quad_of(mesh: MeshArrays | None) -> QuadMesh | None:
-    if mesh is None:
-        return None
-    return QuadMesh(mesh.vertices, mesh.faces, grid_ij=mesh.grid_ij)
+    return quad_mesh(mesh)
+
+
+def _arrays_like(mesh: QuadMesh, vertices, like: MeshArrays | None) -> MeshArrays:
+    """``mesh`` at ``vertices`` as the project's arrays, keeping the boundary vertices of
+    ``like`` (the same mesh before) when it was cut to the design's boundary."""
+    trim = None if like is None else like.trim
+    if trim is None or like.vertices.shape != np.shape(vertices):
+        return mesh_arrays(mesh, vertices)
+    return mesh_arrays(mesh, vertices, boundary=trim.boundary, corners=trim.corners, cuts=trim.cuts)
 
 
 class PQController(PQEdits, ModeController):
@@ -138,6 +149,7 @@ class PQController(PQEdits, ModeController):
         self.warnings: tuple[FamilyWarning, ...] = ()
         self.field = None
         self.remeshed: Remeshed | None = None
+        self.outline: Outline | None = None  # the design's boundary in plan, when it has one
         self.report: dict | None = None
         self.stale = True  # the mesh does not follow the current planes / edge length
         self._quad: QuadMesh | None = None  # state.mesh as a QuadMesh (families traced)
@@ -171,6 +183,7 @@ class PQController(PQEdits, ModeController):
         self.stale = state.mesh is None
         self.family = self._family_of_state()
         self.warnings = ()
+        self.outline = self._outline_of_surface()
         self.view.clear_analysis()
         self.view.clear_progress()
         self._show_all()
@@ -209,6 +222,7 @@ class PQController(PQEdits, ModeController):
                     path,
                     self.state.mesh.vertices,
                     self.state.mesh.faces,
+                    polygons=self._quad.polygons,
                     header=f"planarlines {__version__} {self.state.name}",
                 )
             elif what == "polylines":
@@ -247,7 +261,7 @@ class PQController(PQEdits, ModeController):
         surface = None if self.surface is None else (self.surface.vertices, self.surface.faces)
         return result_from_documents(
             self._quad.vertices,
-            self._quad.faces,
+            self._quad.face_lists(),
             self._polylines_document(),
             report={"command": "rationalize", **dict(self.report or {})},
             surface=surface,
@@ -322,7 +336,30 @@ class PQController(PQEdits, ModeController):
             fixed=np.asarray(self.state.fixed, dtype=np.int64),
             handles=keys,
             handle_targets=targets,
+            trimmed=None if remesh else self._trimmed_of_state(),
         )
+
+    def _outline_of_surface(self) -> Outline | None:
+        """The design's boundary in plan (None when it is no height field over its plan)."""
+        if self.surface is None:
+            return None
+        try:
+            return design_outline(self.surface, edge_length=self._edge_length())
+        except InputError:
+            return None
+
+    def _trimmed_of_state(self) -> Trimmed | None:
+        """The trimming of the project's mesh, for a run that optimises it again."""
+        mesh = self.state.mesh
+        if mesh is None or mesh.trim is None or self._quad is None or self.outline is None:
+            return None
+        cut = TrimResult(
+            mesh=self._quad,
+            boundary_vertices=mesh.trim.boundary,
+            corner_vertices=mesh.trim.corners,
+            cut_vertices=mesh.trim.cuts,
+        )
+        return Trimmed(outline=self.outline, result=cut, planes=())
 
     def _job_planes_for_state(self) -> tuple[PlaneConstraint, ...]:
         if self._quad is None:
@@ -405,7 +442,8 @@ class PQController(PQEdits, ModeController):
                 self.view.show_status("Automatic planes: " + item.note)
         elif isinstance(item, Remeshed):
             self.remeshed = item
-            self.field = item.field
+            if item.surface is None or item.surface.n_faces == self.surface.n_faces:
+                self.field = item.field  # (a field on the extended design stays with the job)
             self.stale = False
             self.state.mesh = MeshArrays(
                 item.mesh.vertices, item.mesh.faces, grid_ij=item.mesh.grid_ij
@@ -420,6 +458,17 @@ class PQController(PQEdits, ModeController):
             if had_edits:
                 self._show_fixed()
                 self.view.show_handles({})
+        elif isinstance(item, Trimmed):
+            cut = item.result
+            self.state.mesh = mesh_arrays(
+                cut.mesh,
+                boundary=cut.boundary_vertices,
+                corners=cut.corner_vertices,
+                cuts=cut.cut_vertices,
+            )
+            self._quad = cut.mesh
+            self._job_mesh = cut.mesh
+            self._show_mesh()
 
     def _apply_analysis(self, analysis: Analysis) -> None:
         self.analysis = analysis
@@ -470,7 +519,7 @@ class PQController(PQEdits, ModeController):
 
     def _commit_result(self, solved: Solved) -> None:
         res = solved.result
-        self.state.mesh = MeshArrays(res.vertices, res.mesh.faces, grid_ij=res.mesh.grid_ij)
+        self.state.mesh = _arrays_like(res.mesh, res.vertices, self.state.mesh)
         self._quad = res.mesh
         self.stale = False
         self.report = dict(solved.report)
@@ -486,6 +535,7 @@ class PQController(PQEdits, ModeController):
         self._show_fixed()
         self.view.show_handles(dict(self.state.handles))
         self.view.show_report(self.report)
+        self.view.show_warnings(self._warning_list())
 
     @Slot(str, object)
     def _on_runner_error(self, kind: str, failure: Failure) -> None:
@@ -510,7 +560,7 @@ class PQController(PQEdits, ModeController):
             and (progress.vertices.shape == mesh.vertices.shape)
         ):
             # keep the last accepted iterate: a consistent mesh of the same topology
-            self.state.mesh = MeshArrays(progress.vertices, mesh.faces, grid_ij=mesh.grid_ij)
+            self.state.mesh = _arrays_like(mesh, progress.vertices, self.state.mesh)
             self._quad = mesh.with_vertices(progress.vertices)
             self.state.history = [
                 *self.state.history,
@@ -554,7 +604,7 @@ class PQController(PQEdits, ModeController):
             self.view.show_quality_map(q.d, q.theta, q.values)
         self.view.show_picks(list(self.state.picks))
         self._show_family()
-        self.view.show_warnings(warning_dicts(self.warnings))
+        self.view.show_warnings(self._warning_list())
         self._show_mesh()
         self._show_fixed()
         self.view.show_handles(dict(self.state.handles))
@@ -569,6 +619,7 @@ class PQController(PQEdits, ModeController):
         self.view.show_reference(
             self.surface.vertices, self.surface.faces, gaussian=gaussian, alpha=alpha
         )
+        self.view.show_outline([] if self.outline is None else list(self.outline.loops))
         if self.field is not None:
             length = 0.8 * math.sqrt(max(float(np.mean(self.surface.face_areas)), 1e-12)) * 2.0
             self.view.show_field(
@@ -597,9 +648,10 @@ class PQController(PQEdits, ModeController):
         self.view.show_mesh(
             v,
             mesh.faces,
-            face_planarity(v, mesh.faces),
+            np.concatenate([face_planarity(v, mesh.faces), polygon_planarity(v, mesh.polygons)]),
             [pl.vertices for pl in u_lines],
             [int(pl.index) for pl in u_lines],
+            polygons=mesh.polygons,
             live=live,
         )
         if not live:

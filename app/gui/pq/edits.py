@@ -43,6 +43,51 @@ def warning_dicts(warnings) -> list[dict]:
     ]
 
 
+# a mesh whose boundary is farther than this from the design's (over the diagonal) gets a
+# warning at the place (the target of a boundary-true mesh)
+BOUNDARY_WARNING = 5e-3
+
+
+def boundary_warning_dicts(report) -> list[dict]:
+    """Warnings with places where a result's mesh leaves its design's boundary (or could not
+    be cut to it), from its report."""
+    boundary = (report or {}).get("boundary")
+    if not boundary:
+        return []
+    if not boundary.get("trimmed"):
+        return [
+            {
+                "kind": "boundary",
+                "message": "The mesh is not cut to the design's boundary: "
+                + str(boundary.get("reason", "")),
+                "location": np.full(3, np.nan),
+                "plane": -1,
+            }
+        ]
+    out = [
+        {
+            "kind": "boundary",
+            "message": w["message"],
+            "location": np.asarray(w["location"], float),
+            "plane": -1,
+        }
+        for w in boundary.get("warnings", [])
+    ]
+    dev = boundary.get("boundary_deviation_over_diagonal", {})
+    worst = max(dev.get("design_to_mesh", 0.0), dev.get("mesh_to_design", 0.0))
+    if worst > BOUNDARY_WARNING:
+        out.append(
+            {
+                "kind": "boundary",
+                "message": f"The mesh leaves the design's boundary by {100 * worst:.2f} % of "
+                f"the diagonal here (at most {100 * BOUNDARY_WARNING:.1f} % is the target)",
+                "location": np.asarray(dev.get("worst_place", [np.nan] * 3), float),
+                "plane": -1,
+            }
+        )
+    return out
+
+
 class PQEdits:
     """The P+PQ edits (a mixin of :class:`~app.gui.pq.controller.PQController`)."""
 
@@ -155,7 +200,12 @@ class PQEdits:
             self.warnings = ()
         else:
             self.warnings = tuple(check_family(self.surface, self.analysis.curvature, self.family))
-        self.view.show_warnings(warning_dicts(self.warnings))
+        self.view.show_warnings(self._warning_list())
+
+    def _warning_list(self) -> list[dict]:
+        """The plane family's warnings, then where the mesh does not reach the design's
+        boundary (from the last run's report)."""
+        return warning_dicts(self.warnings) + boundary_warning_dicts(self.report)
 
     def _update_field(self) -> None:
         """The conjugate field of the family (Eq. 1), cheap enough to follow every edit."""

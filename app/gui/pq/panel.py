@@ -364,8 +364,15 @@ class PQPanel(QObject, PQView):
             self.warnings_list.addItem(item)
         self.scene.show_warning_points(self._warning_points)
 
-    def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
-        self.scene.show_mesh(vertices, faces, delta_f, polylines, plane_of, live=live)
+    def show_mesh(
+        self, vertices, faces, delta_f, polylines, plane_of, *, polygons=(), live: bool = False
+    ):
+        self.scene.show_mesh(
+            vertices, faces, delta_f, polylines, plane_of, polygons=polygons, live=live
+        )
+
+    def show_outline(self, loops) -> None:
+        self.scene.show_outline(loops)
 
     def clear_mesh(self) -> None:
         self.scene.clear_mesh()

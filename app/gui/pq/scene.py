@@ -34,6 +34,7 @@ class PQScene(QObject):
         self._reference: tuple | None = None
         self._polyline_index = np.zeros(0, np.int64)
         self._mesh_faces: np.ndarray | None = None
+        self._mesh_polygons = 0
         self._handles_shown: dict = {}
         self._last_render = 0.0
         self._closing = False
@@ -114,13 +115,20 @@ class PQScene(QObject):
         self._reference = None
         self.show_layers([], remove=("reference", "field", "asymptotic"))
 
-    def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
-        same = self._mesh_faces is not None and np.array_equal(self._mesh_faces, faces)
+    def show_mesh(
+        self, vertices, faces, delta_f, polylines, plane_of, *, polygons=(), live: bool = False
+    ):
+        same = (
+            self._mesh_faces is not None
+            and np.array_equal(self._mesh_faces, faces)
+            and self._mesh_polygons == len(polygons)
+        )
         if same and self._update_mesh_in_place(vertices, faces, delta_f, render_now=not live):
             return
         self._mesh_faces = np.array(faces, dtype=np.int64, copy=True)
+        self._mesh_polygons = len(polygons)
         layers = [
-            scene_layers.quad_mesh_layer(vertices, faces, delta_f),
+            scene_layers.quad_mesh_layer(vertices, faces, delta_f, polygons),
             scene_layers.polylines_layer(vertices, polylines, plane_of=plane_of),
         ]
         kept = [np.asarray(p, dtype=np.int64) for p in polylines if len(p) >= 2]
@@ -149,7 +157,7 @@ class PQScene(QObject):
         if "quad_mesh" not in actors:
             return False
         mesh = pv.wrap(actors["quad_mesh"].GetMapper().GetInput())
-        if mesh.n_points != len(vertices) or mesh.n_cells != len(faces):
+        if mesh.n_points != len(vertices) or mesh.n_cells != len(delta_f):
             return False
         mesh.points = np.asarray(vertices, dtype=np.float64)
         values = mesh.cell_data["log10 delta_f"]
@@ -193,6 +201,11 @@ class PQScene(QObject):
             return
         self._last_render = time.monotonic()
         self.viewport.render()
+
+    def show_outline(self, loops) -> None:
+        """The design's boundary, which a mesh cut to it ends on."""
+        layer = scene_layers.outline_layer(loops)
+        self.show_layers([layer] if layer else [], remove=() if layer else ("outline",))
 
     def clear_mesh(self) -> None:
         self._mesh_faces = None

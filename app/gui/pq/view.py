@@ -47,7 +47,15 @@ class PQView(ModeView):
     def show_warnings(self, warnings: list[dict]) -> None:
         raise NotImplementedError
 
-    def show_mesh(self, vertices, faces, delta_f, polylines, plane_of, *, live: bool = False):
+    def show_mesh(
+        self, vertices, faces, delta_f, polylines, plane_of, *, polygons=(), live: bool = False
+    ):
+        """The quad mesh (and the boundary ``polygons`` of a mesh cut to its design's
+        outline), its faces coloured by ``delta_f`` (the quads', then the polygons')."""
+        raise NotImplementedError
+
+    def show_outline(self, loops) -> None:
+        """The design's boundary curves, ``(k, 3)`` closed loops."""
         raise NotImplementedError
 
     def clear_mesh(self) -> None:
