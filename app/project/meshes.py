@@ -29,11 +29,13 @@ def mesh_arrays(
     sizes = [p.size for p in mesh.polygons]
     trim = TrimArrays(
         polygon_vertices=np.concatenate(mesh.polygons) if sizes else np.zeros(0, np.int64),
-        polygon_offsets=np.concatenate([[0], np.cumsum(sizes)]),
+        polygon_offsets=np.concatenate([[0], np.cumsum(sizes, dtype=np.int64)]).astype(np.int64),
         line_vertices=np.concatenate([pl.vertices for _, pl in lines])
         if lines
         else np.zeros(0, np.int64),
-        line_offsets=np.concatenate([[0], np.cumsum([len(pl) for _, pl in lines])]),
+        line_offsets=np.concatenate(
+            [[0], np.cumsum([len(pl) for _, pl in lines], dtype=np.int64)]
+        ).astype(np.int64),
         line_family=np.array([k for k, _ in lines], np.int64),
         line_index=np.array([int(pl.index) for _, pl in lines], np.int64),
         boundary=np.asarray(boundary, np.int64),

@@ -7,8 +7,11 @@ together with a new migration: the files of past schemas are frozen records of w
 versions of planarlines wrote, which is what the migration tests read.
 
 ``project_v0.plproj``  schema 0 (written by hand here, as schema 0 laid it out)
-``project_v1.plproj``  schema 1 (written by :func:`app.project.save_project` from
-                       :func:`golden_state`)
+``project_v1.plproj``  schema 1 (written by :func:`app.project.save_project` of schema 1
+                       from :func:`golden_state`; frozen since schema 2)
+``project_v2.plproj``  schema 2 (written by :func:`app.project.save_project` from
+                       :func:`golden_state_v2`: the golden state with a quad mesh cut to its
+                       design's boundary, polygons and all)
 """
 
 from __future__ import annotations
@@ -22,7 +25,15 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 from app.project.files import save_project, write_raw  # noqa: E402
-from app.project.state import Camera, Forces, Loads, MeshArrays, Planes, ProjectState  # noqa: E402
+from app.project.state import (  # noqa: E402
+    Camera,
+    Forces,
+    Loads,
+    MeshArrays,
+    Planes,
+    ProjectState,
+    TrimArrays,
+)
 
 
 def saddle_grid(ni: int, nj: int, *, c: float = 8.0):
@@ -86,6 +97,37 @@ def golden_state() -> ProjectState:
     )
 
 
+def golden_state_v2() -> ProjectState:
+    """The state stored in project_v2.plproj: the golden state, its quad mesh trimmed: the
+    corner quad (2, 1) of the 4 x 3 grid becomes a pentagon through a cut point on its
+    boundary edge, and the mesh carries its polylines and boundary vertices."""
+    import dataclasses
+
+    state = golden_state()
+    points = saddle_grid(4, 3).reshape(-1, 3)
+    cut = 0.5 * (points[10] + points[11]) + [0.1, 0.0, 0.0]
+    vertices = np.vstack([points, cut])
+    quads = grid_quads(4, 3)
+    corner = quads[-1]  # 7, 10, 11, 8
+    polygon = np.array([corner[0], corner[1], 12, corner[2], corner[3]], np.int64)
+    lines_u = [np.arange(j, 12, 3) for j in range(3)]
+    lines_v = [np.arange(3 * i, 3 * i + 3) for i in range(3)] + [np.array([9, 10, 12, 11])]
+    lines = lines_u + lines_v
+    trim = TrimArrays(
+        polygon_vertices=polygon,
+        polygon_offsets=np.array([0, 5], np.int64),
+        line_vertices=np.concatenate(lines).astype(np.int64),
+        line_offsets=np.concatenate([[0], np.cumsum([len(x) for x in lines])]).astype(np.int64),
+        line_family=np.array([0] * 3 + [1] * 4, np.int64),
+        line_index=np.array([0, 1, 2, 0, 1, 2, 3], np.int64),
+        boundary=np.array([9, 10, 11, 12], np.int64),
+        corners=np.array([9], np.int64),
+        cuts=np.array([12], np.int64),
+    )
+    mesh = MeshArrays(vertices, quads[:-1], trim=trim)
+    return dataclasses.replace(state, name="Golden trimmed saddle", mesh=mesh)
+
+
 def v0_document_and_arrays():
     """Schema 0 as it was laid out: degrees, positional lambdas, flat options, short names."""
     document = {
@@ -115,7 +157,8 @@ def v0_document_and_arrays():
 def main() -> None:
     document, arrays = v0_document_and_arrays()
     print(write_raw(HERE / "project_v0.plproj", document, arrays))
-    print(save_project(HERE / "project_v1.plproj", golden_state()))
+    # project_v1.plproj is frozen: this version writes schema 2
+    print(save_project(HERE / "project_v2.plproj", golden_state_v2()))
 
 
 if __name__ == "__main__":

@@ -160,7 +160,12 @@ def test_run_commits_a_mesh_that_meets_the_tolerances_and_undo_takes_it_back(qtb
     assert report["delta_f_max"] < 1e-3 and report["delta_P_constrained_max"] < 1e-3
     assert report["distance_mean_over_diagonal"] < 5e-3
     mesh = c.state.mesh
-    assert mesh is not None and mesh.faces.shape[1] == 4 and mesh.grid_ij is not None
+    assert mesh is not None and mesh.faces.shape[1] == 4
+    # the wave is a roof: its mesh is cut to its outline and covers it, polygons and all
+    assert mesh.trim is not None and report["boundary"]["trimmed"]
+    assert abs(report["area_covered"] - 1.0) < 0.02
+    assert view.show_mesh.call_args.kwargs["polygons"] == c._quad.polygons
+    view.show_outline.assert_called()
     # the committed mesh is the one the report describes
     from solver.core.metrics import face_planarity
 
@@ -188,8 +193,8 @@ def test_stop_mid_run_keeps_a_consistent_state(qtbot, wave, view):
     qtbot.waitUntil(lambda: not c.runner.is_busy(), timeout=TIMEOUT)
     mesh = c.state.mesh
     assert mesh is not None
-    # the stopped run left the last accepted iterate, on the remeshed grid's topology
-    assert mesh.vertices.shape == (mesh.grid_ij.shape[0], 3)
+    # the stopped run left the last accepted iterate, on the trimmed mesh's topology
+    assert mesh.trim is not None and mesh.trim.largest_vertex() < mesh.vertices.shape[0]
     assert np.isfinite(mesh.vertices).all()
     assert c.state.history[-1]["status"] == "cancelled"
     assert 1 <= c.state.history[-1]["iterations"] < 500
@@ -366,8 +371,9 @@ def test_the_window_and_the_command_run_one_pipeline_to_the_same_mesh(qtbot, con
     """The same project through the window's job and through ``planarlines rationalize``."""
     import json
 
-    from app.io.results import read_quad_mesh
+    from app.io.result_folder import load_result
     from app.main import main
+    from app.project.meshes import quad_mesh
     from resources import example_path
 
     c = controller
@@ -388,8 +394,9 @@ def test_the_window_and_the_command_run_one_pipeline_to_the_same_mesh(qtbot, con
     out = tmp_path / "out"
     argv = ["rationalize", str(example_path("dome")), "--planes", str(planes)]
     assert main([*argv, "--iterations", "6", "--out", str(out)]) == 0
-    command_mesh = read_quad_mesh(out / "mesh.obj")
-    assert np.array_equal(command_mesh.faces, window_mesh.faces)
+    command_mesh = load_result(out)  # quads and the boundary polygons
+    window_faces = quad_mesh(window_mesh).face_lists()
+    assert [f.tolist() for f in command_mesh.faces] == window_faces
     assert np.abs(command_mesh.vertices - window_mesh.vertices).max() < 1e-12
     report = json.loads((out / "report.json").read_text())
     # six weighted iterations (the cap) and the same constraint phase in both

@@ -251,6 +251,19 @@ def test_v0_golden_file_migrates_to_what_it_says(tmp_path):
     assert state.mesh.grid_ij is None and state.forces is None and state.handles == {}
 
 
+def test_v2_golden_file_loads_to_the_trimmed_golden_state():
+    from app.project.meshes import quad_mesh
+
+    state = load_project(DATA / "project_v2.plproj")
+    assert state == _golden_module().golden_state_v2()
+    # the trimmed mesh comes back as the solver's mesh: quads, its pentagon, its polylines
+    mesh = quad_mesh(state.mesh)
+    assert mesh.n_faces == 5 and [p.tolist() for p in mesh.polygons] == [[7, 10, 12, 11, 8]]
+    assert [len(f) for f in mesh.families] == [3, 4]
+    assert mesh.families[1].polylines[-1].vertices.tolist() == [9, 10, 12, 11]
+    assert state.mesh.trim.cuts.tolist() == [12]
+
+
 def test_v1_golden_file_loads_to_the_golden_state():
     path = DATA / "project_v1.plproj"
     before = _fingerprint(path)
