@@ -68,7 +68,10 @@ def _quadratic_extrapolation(v: np.ndarray, xy: np.ndarray, neighbours: int = 48
     normal = np.einsum("qki,qkj->qij", bw, basis)
     rhs = np.einsum("qki,qk->qi", bw, v[idx, 2])
     # a little ridge on the curvature terms keeps nearly collinear neighbourhoods solvable
-    ridge = 1e-8 * np.trace(normal, axis1=1, axis2=2)[:, None, None] * np.eye(6)
+    # (and leaves a quadratic reproduced to about 1e-9 of its curvature)
+    ridge = (1e-11 * np.trace(normal, axis1=1, axis2=2))[:, None, None] * np.diag(
+        [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
+    )
     coef = np.linalg.solve(normal + ridge, rhs[..., None])[..., 0]
     return coef[:, 0]  # the fit at the point itself (x = y = 0)
 
@@ -163,10 +166,13 @@ def extend_surface(
     )
 
 
-def extend_family(family: PlaneFamily, points, *, max_extra: int = 12) -> tuple[PlaneFamily, int]:
-    """The family with planes added beyond both ends, parallel to the end planes and at their
-    spacing, until every point lies between the first and the last plane; returns the family
-    and the number of planes added before the first (the index of the given first plane)."""
+def extend_family(
+    family: PlaneFamily, points, *, margin: float, max_extra: int = 12
+) -> tuple[PlaneFamily, int]:
+    """The family continued past both ends (parallel to the end planes, at their spacing)
+    until it covers ``points`` (the design), and one plane more that lies past them within
+    ``margin`` (on the extension), so that the grid's last strip reaches past the boundary;
+    returns the family and the number of planes added before the first."""
     p = np.asarray(points, np.float64).reshape(-1, 3)
     normals, offsets = list(family.normals), list(family.offsets)
     if len(normals) < 2:
@@ -177,14 +183,21 @@ def extend_family(family: PlaneFamily, points, *, max_extra: int = 12) -> tuple[
         s = p @ n_end - o_end
         c = p[np.argsort(np.abs(s))[: max(3, p.shape[0] // 200)]].mean(axis=0)
         c = c - (c @ n_end - o_end) * n_end
-        step = float(c @ n_next - o_next)  # signed: the next plane lies on this side
+        step = float(c @ n_next - o_next)  # the next plane lies on the side of -step
         spacing = abs(step)
         if spacing <= 0:
             return []
-        outward = np.sign(step)  # away from the next plane (which lies on the side of -step)
-        beyond = outward * (p @ n_end - o_end)  # how far points reach past the end plane
-        k = int(min(max_extra, np.ceil(max(float(beyond.max()), 0.0) / spacing)))
-        return [(n_end, o_end + outward * spacing * (j + 1)) for j in range(k)]
+        outward = np.sign(step)  # away from the next plane
+        beyond = max(float((outward * (p @ n_end - o_end)).max()), 0.0)  # reach past the end
+        out = []
+        j = 1
+        while spacing * (j - 1) < beyond and j <= max_extra:
+            # planes through the design at the family's spacing, then one past it that the
+            # extension still holds (closer than the spacing where the margin is narrower)
+            d = min(spacing * j, beyond + 0.5 * margin) if spacing * j >= beyond else spacing * j
+            out.append((n_end, o_end + outward * d))
+            j += 1
+        return out
 
     before = extra(normals[0], offsets[0], normals[1], offsets[1])
     after = extra(normals[-1], offsets[-1], normals[-2], offsets[-2])

@@ -79,19 +79,22 @@ def _corners(loop: np.ndarray, reach: float, corner_deg: float) -> np.ndarray:
     wide, _, _ = _turns(xy, 4.0 * reach)
     reach = min(reach, 0.2 * total)
     big = (turn > np.radians(corner_deg)) & (wide > np.radians(corner_deg))
-    order = np.argsort(-turn)
-    taken = np.zeros(k, bool)
-    out = []
+    order = np.argsort(-turn, kind="stable")
+    out: list[int] = []
     for i in order:
         if turn[i] <= np.radians(corner_deg):
             break
         if not big[i]:
             continue
-        near = np.abs(s - s[i])
-        near = np.minimum(near, total - near) < reach
-        if taken[near].any():
+        # the vertices next to a corner turn too (they see it within their reach): a corner
+        # turns the most within its reach, and no other corner lies within half of it
+        dist = np.abs(s - s[i])
+        dist = np.minimum(dist, total - dist)
+        if (turn[dist < 0.99 * reach] > turn[i] + 1e-12).any():
             continue
-        taken[near] = True
+        gap = dist[out] if out else np.zeros(0)
+        if (gap < 0.5 * reach).any():
+            continue
         out.append(int(i))
     return np.sort(np.asarray(out, np.int64))
 

@@ -488,7 +488,7 @@ def iter_rationalize(
             target = extend_surface(
                 surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h
             )
-            target_family, _ = extend_family(family, target.vertices)
+            target_family, _ = extend_family(family, surface.vertices, margin=EXTENSION_MARGIN * h)
             target_curvature = jet_fit_curvature(
                 target, degree=opts.jet_degree, rings=opts.jet_rings
             )

@@ -146,6 +146,7 @@ def trim_to_outline(
     edge_length: float,
     snap: float = 0.15,
     sliver: float = 0.05,
+    thin: float = 0.3,
 ) -> TrimResult:
     """Cut ``mesh`` (made on the extended design, faces counter-clockwise or clockwise in plan
     alike) back to ``outline``; see the module notes."""
@@ -268,6 +269,9 @@ def trim_to_outline(
     keep_whole = np.ones(faces.shape[0], bool)
     keep_whole[cut] = False
     out_faces: list[list[int]] = [f.tolist() for f in faces[keep_whole]]
+    # each face's width before the cut (a cut face much narrower than it is a sliver)
+    widths = _width(v, faces)
+    out_widths: list[float] = widths[keep_whole].tolist()
 
     def arc_of(ref: int) -> tuple[int, float]:
         if ref < n:
@@ -334,7 +338,12 @@ def trim_to_outline(
                 continue
             total = loop_total[la]
             span = (sb_ - sa_) % total
-            if span > 4.0 * h:
+            # the boundary inside a face is no longer than the face's rim, unless it turns
+            # back on itself in there (a spike or a slit)
+            rim_length = float(
+                np.linalg.norm(np.diff(v[np.r_[f, f[:1]], :2], axis=0), axis=1).sum()
+            )
+            if span > rim_length:
                 p = v[f].mean(axis=0)
                 warnings.append(
                     TrimWarning(
@@ -356,6 +365,7 @@ def trim_to_outline(
             poly = poly[::-1]
         if len(poly) >= 3:
             out_faces.append(poly)
+            out_widths.append(float(widths[fi]))
     # a whole hole inside one face (no edge crosses it): the face covers it
     for k, lp in enumerate(outline.loops):
         if k == outline.outer:
@@ -428,15 +438,19 @@ def trim_to_outline(
             collapsed += 1
     root = np.array([find(i) for i in range(used.size)])
     merged_faces = []
-    for fc in faces_new:
+    merged_widths = []
+    for fc, width in zip(faces_new, out_widths, strict=True):
         g = root[fc]
         g = g[np.r_[True, g[1:] != g[:-1]]]
         if g.size > 1 and g[0] == g[-1]:
             g = g[:-1]
         if g.size >= 3 and np.unique(g).size == g.size:
             merged_faces.append(g)
+            merged_widths.append(width)
     stats["collapsed_rim_edges"] = collapsed
-    merged_faces, n_slivers, n_dropped = _merge_slivers(merged_faces, pos, sliver * h * h)
+    merged_faces, n_slivers, n_dropped = _merge_slivers(
+        merged_faces, pos, sliver * h * h, widths=np.asarray(merged_widths), thin=thin
+    )
     stats["merged_slivers"] = n_slivers
     stats["dropped_slivers"] = n_dropped
 
@@ -485,8 +499,30 @@ def _polygon_area(p: np.ndarray) -> float:
     return 0.5 * float(np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)))
 
 
-def _merge_slivers(faces: list[np.ndarray], pos: np.ndarray, min_area: float):
-    """Merge faces below ``min_area`` into the neighbour across their longest shared edge."""
+def _polygon_width(p: np.ndarray) -> float:
+    """Twice the area over the perimeter: about the short side of a long face."""
+    perimeter = float(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1).sum())
+    return 2.0 * _polygon_area(p) / max(perimeter, 1e-300)
+
+
+def _width(v: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """:func:`_polygon_width` of every quad."""
+    p = v[faces]
+    area = 0.5 * np.linalg.norm(np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), axis=1)
+    perimeter = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2).sum(axis=1)
+    return 2.0 * area / np.maximum(perimeter, 1e-300)
+
+
+def _merge_slivers(
+    faces: list[np.ndarray],
+    pos: np.ndarray,
+    min_area: float,
+    *,
+    widths: np.ndarray | None = None,
+    thin: float = 0.3,
+):
+    """Merge slivers into the neighbour across their longest shared edge: faces below
+    ``min_area``, or narrower than ``thin`` times their width before the cut (``widths``)."""
     faces = [np.asarray(f, np.int64) for f in faces]
     alive = [True] * len(faces)
     merged = dropped = 0
@@ -495,8 +531,15 @@ def _merge_slivers(faces: list[np.ndarray], pos: np.ndarray, min_area: float):
         for a, b in zip(f, np.roll(f, -1), strict=True):
             edge_face[(int(a), int(b))] = k
     areas = [_polygon_area(pos[f]) for f in faces]
-    for k in np.argsort(areas):
-        if areas[k] >= min_area:
+    # how much of a sliver each face is: below 1 it is one (the smallest merge first)
+    ratio = np.array(areas) / max(min_area, 1e-300)
+    if widths is not None:
+        narrow = np.array([_polygon_width(pos[f]) for f in faces]) / np.maximum(
+            thin * np.asarray(widths, float), 1e-300
+        )
+        ratio = np.minimum(ratio, narrow)
+    for k in np.argsort(ratio):
+        if ratio[k] >= 1.0:
             break
         if not alive[k]:
             continue

@@ -7,7 +7,10 @@ per iteration and held during the step; the residual is the part of v_i − c_i 
 
     (I − t_i t_iᵀ) (v_i − c_i)          (three residuals per boundary vertex),
 
-so a vertex is pulled onto the curve but free to slide along it.
+so a vertex is pulled onto the curve but free to slide along it, held back only by a weak
+anchor along the curve, ``μ t_i t_iᵀ (v_i − v_i⁰)`` (``v_i⁰`` where the vertex started, μ =
+:data:`SLIDE_ANCHOR`): without it the rim vertices of a coarse mesh slide together and whole
+columns of faces collapse.
 """
 
 from __future__ import annotations
@@ -17,9 +20,13 @@ import numpy as np
 from solver.core.curves import SegmentSet
 from solver.core.energies.base import Layout, Term, xyz_cols
 
+# how strongly a boundary vertex is held where it started, along the curve, relative to the
+# pull onto the curve (a move of 1 along the curve costs what 0.1 across it does)
+SLIDE_ANCHOR = 0.1
+
 
 class BoundaryCurve(Term):
-    def __init__(self, layout: Layout, curves: SegmentSet, vertices: np.ndarray):
+    def __init__(self, layout: Layout, curves: SegmentSet, vertices: np.ndarray, start: np.ndarray):
         super().__init__(name="boundary", constraint=False)
         self.layout = layout
         self.curves = curves
@@ -30,16 +37,22 @@ class BoundaryCurve(Term):
         self.rows = np.repeat(np.arange(3 * k), 3)
         self.cols = np.repeat(xyz_cols(0, self.vert), 3, axis=0).ravel()
         self.closest = np.zeros((k, 3))
+        self.start = np.asarray(start, np.float64).reshape(k, 3).copy()
         self.projector = np.repeat(np.eye(3)[None], k, axis=0)
+        self.along = np.zeros((k, 3, 3))
 
     def update(self, x):
         v = self.layout.vertices(x)[self.vert]
         _, self.closest, seg, _ = self.curves.closest(v)
         t = self.curves.b_of(seg) - self.curves.a_of(seg)
         t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
-        self.projector = np.eye(3)[None] - t[:, :, None] * t[:, None, :]
+        tt = t[:, :, None] * t[:, None, :]
+        self.projector = np.eye(3)[None] - tt
+        self.along = SLIDE_ANCHOR * tt
 
     def evaluate(self, x):
-        d = self.layout.vertices(x)[self.vert] - self.closest
-        r = np.einsum("kab,kb->ka", self.projector, d).ravel()
-        return r, self.projector.reshape(-1)
+        v = self.layout.vertices(x)[self.vert]
+        r = np.einsum("kab,kb->ka", self.projector, v - self.closest) + np.einsum(
+            "kab,kb->ka", self.along, v - self.start
+        )
+        return r.ravel(), (self.projector + self.along).reshape(-1)

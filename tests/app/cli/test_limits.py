@@ -246,16 +246,40 @@ def _holed_grid(path, n=12, hole=(4, 8), size=10.0):
 
 @pytest.mark.parametrize("planes", ["--auto 3", "given"])
 def test_a_grid_broken_by_a_hole_is_not_a_success(capsys, tmp_path, out, planes):
+    """Without the cut to the boundary, three planes leave a broken ring of whole quads."""
     surface = _holed_grid(tmp_path / "holed.obj")
     if planes == "given":
         doc = [{"normal": [1, 0, 0], "offset": x} for x in (2.0, 5.0, 8.0)]
         args = ["--planes", _write(tmp_path / "P.json", doc)]
     else:
         args = planes.split()
-    _refused(capsys, ["rationalize", surface, *args, "--out", out], "of the design's area")
+    argv = ["rationalize", surface, *args, "--no-trim", "--out", out]
+    _refused(capsys, argv, "of the design's area")
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert report["status"] == "failed" and report["area_covered"] < 0.5
     assert not (tmp_path / "out" / "mesh.obj").exists()
+
+
+@pytest.mark.parametrize("planes", ["--auto 3", "given"])
+def test_the_same_holed_roof_cut_to_its_boundary_is_covered(capsys, tmp_path, out, planes):
+    surface = _holed_grid(tmp_path / "holed.obj")
+    if planes == "given":
+        doc = [{"normal": [1, 0, 0], "offset": x} for x in (2.0, 5.0, 8.0)]
+        args = ["--planes", _write(tmp_path / "P.json", doc)]
+    else:
+        args = planes.split()
+    assert main(["rationalize", surface, *args, "--out", out]) == 0
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    boundary = report["boundary"]
+    assert report["status"] == "converged" and report["flipped_faces"] == 0
+    assert abs(boundary["area_ratio"] - 1.0) < 0.02 and boundary["corners"] == 8
+    assert (
+        max(
+            boundary["boundary_deviation_over_diagonal"][k]
+            for k in ("design_to_mesh", "mesh_to_design")
+        )
+        < 0.01
+    )
 
 
 def test_horizontal_planes_on_the_saddle_are_refused(capsys, tmp_path, out):

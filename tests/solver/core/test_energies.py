@@ -198,18 +198,24 @@ def test_boundary_curve_jacobian_and_sliding(rng):
     t = np.linspace(0, 2 * np.pi, 60, endpoint=False)
     circle = np.column_stack([3 * np.cos(t), 3 * np.sin(t), 0.2 * np.sin(2 * t)])
     curves = SegmentSet(circle, np.roll(circle, -1, axis=0), max_length=0.5)
-    term = BoundaryCurve(lay, curves, np.array([0, 3, 7]))
+    term = BoundaryCurve(lay, curves, np.array([0, 3, 7]), m.vertices[[0, 3, 7]])
     _check(term, _random_x(lay, m, rng))
     # a point on the curve has no residual, and moving it along the tangent costs nothing
     x = np.zeros(3 * m.n_vertices)
     x[:3] = 0.5 * (circle[10] + circle[11])  # mid-segment: the tangent is the segment's
+    start = np.zeros((3, 3))
+    start[0] = x[:3]
+    term = BoundaryCurve(lay, curves, np.array([0, 3, 7]), start)
     term.update(x)
     assert np.abs(term.evaluate(x)[0][:3]).max() < 1e-12
     tangent = circle[11] - circle[10]
     x2 = x.copy()
-    x2[:3] += 0.3 * tangent  # still on the segment
-    assert np.abs(term.evaluate(x2)[0][:3]).max() < 1e-12
-    x2[2] += 0.1  # across the curve it does
+    x2[:3] += 0.3 * tangent  # still on the segment: only the weak anchor pulls it back
+    from solver.core.energies.boundary import SLIDE_ANCHOR
+
+    r = term.evaluate(x2)[0][:3]
+    assert np.allclose(r, SLIDE_ANCHOR * 0.3 * tangent, atol=1e-12)
+    x2[2] += 0.1  # across the curve the full pull
     assert np.abs(term.evaluate(x2)[0][:3]).max() > 0.05
 
 

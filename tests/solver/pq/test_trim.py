@@ -1,0 +1,250 @@
+"""Meshes that end on the design's boundary: the outline, the extension, the cut, and the P+PQ
+pipeline on roofs made the way designers' files come (tests/solver/designs.py)."""
+
+import numpy as np
+import pytest
+
+from solver.core.curves import SegmentSet
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import polygon_planarity
+from solver.core.surface import TriangleSurface
+from solver.pq.extension import extend_family, extend_surface
+from solver.pq.outline import design_outline, points_inside
+from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
+from solver.pq.trim import _merge_slivers, trim_to_outline
+from tests.solver.designs import delaunay_design, designs, ellipse, rectangle
+
+DESIGNS = designs()
+TARGET = 5e-3  # of the diagonal: boundary deviation, polyline ends, mean distance
+
+
+def _outline_distance(outline, points):
+    a, b, _, _ = outline.segments
+    d, _, _, _ = SegmentSet(a, b, max_length=outline.diagonal / 500).closest(points)
+    return d
+
+
+# ------------------------------------------------------------------------------ outline
+def test_outline_of_a_courtyard_has_its_hole_clockwise_and_its_corners():
+    s = DESIGNS["courtyard"]
+    o = design_outline(s, edge_length=s.bbox_diagonal / 40)
+    assert len(o.loops) == 2
+    areas = [
+        0.5 * np.sum(lp[:, 0] * np.roll(lp[:, 1], -1) - np.roll(lp[:, 0], -1) * lp[:, 1])
+        for lp in o.loops
+    ]
+    assert areas[o.outer] == pytest.approx(24 * 18, rel=1e-9)
+    assert areas[1 - o.outer] == pytest.approx(-8 * 6, rel=1e-9)  # the hole runs clockwise
+    corners = o.corner_points()[:, :2]
+    want = np.array(
+        [[x, y] for x in (-12, 12) for y in (-9, 9)] + [[x, y] for x in (-4, 4) for y in (-3, 3)]
+    )
+    assert corners.shape == (8, 2)
+    assert np.abs(np.sort(corners, axis=0) - np.sort(want, axis=0)).max() < 1e-9
+    # a jittered outline of an ellipse has no corners at all
+    e = DESIGNS["dome_noise"]
+    assert design_outline(e, edge_length=e.bbox_diagonal / 40).corner_points().shape == (0, 3)
+
+
+def test_a_surface_that_folds_over_in_plan_has_no_outline():
+    # an S standing up: its top view x = sin(2t) runs out and back, so the plan covers itself
+    t, y = np.meshgrid(np.linspace(0.0, np.pi, 25), np.linspace(0.0, 4.0, 6), indexing="ij")
+    v = np.stack([np.sin(2 * t), y, t], -1).reshape(-1, 3)
+    idx = np.arange(v.shape[0]).reshape(t.shape)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    faces = np.concatenate(
+        [np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)]
+    )
+    s = TriangleSurface(v, faces, name="fold")
+    from solver.pq.outline import OutlineError
+
+    with pytest.raises(OutlineError, match="not a height field over its plan"):
+        design_outline(s, edge_length=0.3)
+    # the pipeline then keeps the untrimmed route and says why in the report
+    from solver.pq.pipeline import _boundary_report
+
+    assert _boundary_report(s, s.vertices, None, None, "why")["reason"] == "why"
+
+
+# ---------------------------------------------------------------------------- extension
+def test_the_extension_continues_a_quadratic_exactly_and_reaches_the_margin():
+    def height(x, y):
+        return 3.0 - 0.02 * x**2 + 0.01 * x * y - 0.03 * y**2
+
+    s = delaunay_design(ellipse(10.0, 7.0, 120), height=height, spacing=0.5, name="quadratic")
+    h = s.bbox_diagonal / 40
+    o = design_outline(s, edge_length=h)
+    ext = extend_surface(s, o, margin=2.5 * h, spacing=h / 4)
+    v = ext.vertices
+    # the design's own vertices and triangles are kept, the collar added
+    assert np.array_equal(v[: s.n_vertices], s.vertices)
+    collar = v[s.n_vertices :]
+    assert collar.shape[0] > 0
+    # moving least squares reproduce a quadratic: the collar lies on it
+    assert np.abs(collar[:, 2] - height(collar[:, 0], collar[:, 1])).max() < 1e-7
+    # the collar reaches at least two edge lengths past the outline everywhere
+    t = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    probe = np.column_stack([(10.0 + 2 * h) * np.cos(t), (7.0 + 2 * h) * np.sin(t)])
+    from solver.pq.extension import _plan_distance
+
+    assert _plan_distance(ext, probe).max() < 1e-9
+
+
+def test_the_family_is_continued_past_both_ends_at_its_spacing():
+    from solver.core.planes import PlaneFamily
+
+    fam = PlaneFamily.parallel([1.0, 0.0, 0.0], np.arange(-4.0, 5.0, 2.0))  # x = -4 .. 4
+    points = np.column_stack([np.linspace(-7.5, 8.5, 50), np.zeros(50), np.zeros(50)])
+    ext, first = extend_family(fam, points, margin=1.0)
+    # before: -6 (in the points' reach), -8 (past it); after: 6, 8 in reach, then one plane
+    # past the last point (8.5) within half the margin, closer than the spacing
+    assert first == 2
+    assert np.allclose(ext.offsets, [-8, -6, -4, -2, 0, 2, 4, 6, 8, 9])
+
+
+# ---------------------------------------------------------------------------------- cut
+def _flat_grid(n=13, half=3.0):
+    x, y = np.meshgrid(np.linspace(-half, half, n), np.linspace(-half, half, n), indexing="ij")
+    pts = np.stack([x, y, 0.1 * x + 0.05 * y], -1)
+    return QuadMesh.from_grid(pts)
+
+
+def test_a_plane_grid_cut_by_a_circle_gives_planar_polygons_on_the_circle():
+    mesh = _flat_grid()
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    r = 2.2
+    circle = np.column_stack(
+        [r * np.cos(t), r * np.sin(t), 0.1 * r * np.cos(t) + 0.05 * r * np.sin(t)]
+    )
+    disc = delaunay_design(circle[:, :2], height=lambda x, y: 0.1 * x + 0.05 * y, spacing=0.3)
+    h = 0.5
+    o = design_outline(disc, edge_length=h)
+    cut = trim_to_outline(mesh, o, edge_length=h)
+    m = cut.mesh
+    assert m.n_polygons > 0 and not cut.warnings
+    # every face lies in the plane z = 0.1 x + 0.05 y, so every polygon is exactly planar
+    assert polygon_planarity(m.vertices, m.polygons).max() < 1e-12
+    # the rim is on the circle (in plan), within the chord of a face and no farther
+    rim = m.vertices[cut.boundary_vertices]
+    assert np.abs(np.hypot(rim[:, 0], rim[:, 1]) - r).max() < 1e-3
+    loops = m.boundary_loops()
+    assert len(loops) == 1 and set(loops[0].tolist()) <= set(cut.boundary_vertices.tolist())
+    # the cut mesh's area is the disc's up to the chords across the faces (about 1 %)
+    disc_area = np.pi * r * r * np.sqrt(1 + 0.1**2 + 0.05**2)
+    assert 0.98 * disc_area < m.area() < disc_area
+    # each U-line piece runs from the circle to the circle
+    for pl in m.families[0].polylines:
+        ends = m.vertices[pl.vertices[[0, -1]]]
+        assert np.abs(np.hypot(ends[:, 0], ends[:, 1]) - r).max() < 1e-3
+
+
+def test_a_slit_narrower_than_an_edge_is_named():
+    mesh = _flat_grid(n=9)
+    # a square outline with a slit 0.1 wide running in from the middle of its right side
+    outer = np.array(
+        [
+            [-2.2, -2.2],
+            [2.2, -2.2],
+            [2.2, -0.05],
+            [0.2, -0.05],
+            [0.2, 0.05],
+            [2.2, 0.05],
+            [2.2, 2.2],
+            [-2.2, 2.2],
+        ]
+    )
+    design = delaunay_design(outer, height=lambda x, y: 0.1 * x + 0.05 * y, spacing=0.04)
+    o = design_outline(design, edge_length=0.75)
+    cut = trim_to_outline(mesh, o, edge_length=0.75)
+    narrow = [w for w in cut.warnings if w.kind == "narrow"]
+    assert narrow and "narrower than an edge" in narrow[0].message
+    assert 0.1 < narrow[0].location[0] < 3.0 and abs(narrow[0].location[1]) < 0.8
+
+
+def test_a_sliver_merges_into_its_neighbour_across_their_longest_edge():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1.0, 0.5, 0], [1.02, 0.5, 0]])
+    big = np.array([0, 1, 4, 2, 3])
+    sliver = np.array([4, 1, 5])  # a thin triangle outside the edge 1 -> 4 of the big face
+    faces, merged, dropped = _merge_slivers([big, sliver], pos, 0.01)
+    assert merged == 1 and dropped == 0 and len(faces) == 1
+    assert faces[0].tolist() == [1, 5, 4, 2, 3, 0] or sorted(faces[0].tolist()) == [
+        0,
+        1,
+        2,
+        3,
+        4,
+        5,
+    ]
+    assert points_inside(np.array([[0.5, 0.5]]), [pos[faces[0]]])[0]
+
+
+# ------------------------------------------------------------------------------- P+PQ
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_designer_roofs_are_covered_to_their_boundary(name):
+    s = DESIGNS[name]
+    res = rationalize(s, RationalizeOptions(planes=PlaneSpec(auto=12)))
+    rep = res.report
+    b = rep["boundary"]
+    assert b["trimmed"]
+    assert abs(b["area_ratio"] - 1.0) <= 0.02
+    dev = b["boundary_deviation_over_diagonal"]
+    assert dev["design_to_mesh"] <= TARGET and dev["mesh_to_design"] <= TARGET
+    assert b["polyline_end_distance_max_over_diagonal"] <= TARGET
+    assert rep["delta_f_max"] <= 1e-3 and rep["delta_f_polygons_max"] <= 1e-3
+    assert rep["delta_P_constrained_max"] <= 1e-3
+    assert rep["distance_mean_over_diagonal"] <= TARGET
+    assert rep["flipped_faces"] == 0 and rep["meets_tolerances"]
+    # independently of the report: the polylines end on the outline, the polygons are planar
+    v = res.optimized.vertices
+    mesh = res.optimized.mesh
+    outline = res.trimmed.outline
+    ends = np.concatenate([pl.vertices[[0, -1]] for pl in mesh.families[0].polylines])
+    assert _outline_distance(outline, v[ends]).max() <= TARGET * outline.diagonal
+    assert polygon_planarity(v, mesh.polygons).max() <= 1e-3 if mesh.polygons else True
+    # the plan's corners are vertices of the mesh
+    corners = outline.corner_points()
+    if corners.size:
+        gap = np.linalg.norm(v[:, None, :] - corners[None], axis=2).min(axis=0)
+        assert gap.max() < 1e-9 * outline.diagonal
+
+
+def test_a_courtyard_mesh_is_one_piece_with_no_face_over_the_hole_and_shared_planes():
+    s = DESIGNS["courtyard"]
+    res = rationalize(s, RationalizeOptions(planes=PlaneSpec(auto=12)))
+    mesh = res.optimized.mesh
+    v = res.optimized.vertices
+    # no face covers a point of the courtyard (faces may wrap its corners: L-shaped hexagons)
+    gx, gy = np.meshgrid(np.linspace(-3.9, 3.9, 17), np.linspace(-2.9, 2.9, 13))
+    probes = np.column_stack([gx.ravel(), gy.ravel()])
+    for f in mesh.face_lists():
+        assert not points_inside(probes, [v[f][:, :2]]).any()
+    from scipy.sparse import coo_array
+    from scipy.sparse.csgraph import connected_components
+
+    e = mesh.edges
+    graph = coo_array((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(mesh.n_vertices,) * 2)
+    assert connected_components(graph, directed=False)[0] == 1
+    # the planes through the hole cut their U-line in two pieces that keep one plane
+    pieces: dict[int, int] = {}
+    for pl in mesh.families[0].polylines:
+        pieces[pl.index] = pieces.get(pl.index, 0) + 1
+    split = [j for j, k in pieces.items() if k == 2]
+    assert split
+    for pc in res.planes:
+        if pc.index in split:
+            both = [pl for pl in mesh.families[0].polylines if pl.index == pc.index]
+            assert set(np.concatenate([pl.vertices for pl in both]).tolist()) == set(
+                pc.vertices.tolist()
+            )
+    for n, d, pc in zip(
+        res.optimized.plane_normals, res.optimized.plane_offsets, res.planes, strict=True
+    ):
+        assert np.abs(v[pc.vertices] @ n - d).max() < 1e-6 * s.bbox_diagonal
+
+
+def test_no_trim_keeps_the_grid_of_whole_quads():
+    s = DESIGNS["ellipse"]
+    res = rationalize(s, RationalizeOptions(planes=PlaneSpec(auto=12), trim=False))
+    assert res.optimized.mesh.n_polygons == 0 and not res.report["boundary"]["trimmed"]
+    assert res.report["area_covered"] < 0.98  # the staircase of whole quads falls short
+    assert rectangle(0, 1, 0, 1).shape == (4, 2)
