@@ -73,6 +73,11 @@ PIPELINE_CASES = {
         "fabricate and a 12-sun shading study of a 6,000-vertex PP+90° result (Wunderlich "
         "60 x 100)",
     ),
+    "boundary": (
+        0,
+        "rationalize --auto 12 of six designer-style roofs (Delaunay ellipse, L, courtyard, "
+        "3 mm noisy dome, rectangle, the ellipse in mm), cut to their boundary",
+    ),
     "rationalize100k": (
         225,
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
@@ -124,6 +129,8 @@ def run_pipeline_case(name: str) -> dict:
     n, desc = PIPELINE_CASES[name]
     if name == "fabricate6k":
         return _fabricate_case(desc)
+    if name == "boundary":
+        return _boundary_case(desc)
     surf = _roof_surface(n)
     out = {"name": name, "description": desc, "triangles": surf.n_faces}
     if name == "quality20k":
@@ -175,6 +182,41 @@ def run_pipeline_case(name: str) -> dict:
         out["delta_f_max"] = rep["delta_f_max"]
     out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return out
+
+
+def _boundary_case(desc: str) -> dict:
+    """The boundary-true figures of the designer-style roofs (targets: area within 2 %,
+    boundary deviation and polyline ends within 0.5 % of the diagonal)."""
+    from resources.designs import designs
+    from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
+
+    rows = []
+    for key, surface in designs().items():
+        t = time.perf_counter()
+        rep = rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=12))).report
+        b = rep["boundary"]
+        dev = b.get("boundary_deviation_over_diagonal", {})
+        rows.append(
+            {
+                "design": key,
+                "triangles": surface.n_faces,
+                "seconds": time.perf_counter() - t,
+                "trimmed": bool(b["trimmed"]),
+                "area_ratio": b.get("area_ratio", rep["area_covered"]),
+                "boundary_deviation": max(dev.values(), default=float("nan"))
+                if dev
+                else float("nan"),
+                "polyline_ends": b.get("polyline_end_distance_max_over_diagonal", float("nan")),
+                "delta_f_max": max(rep["delta_f_max"], rep["delta_f_polygons_max"]),
+                "status": rep["status"],
+            }
+        )
+    return {
+        "name": "boundary",
+        "description": desc,
+        "designs": rows,
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
 
 
 def _fabricate_case(desc: str, repeats: int = 3) -> dict:
@@ -391,6 +433,16 @@ def _print_row(r: dict) -> None:
             f"target < 100 ms; {r['renderer'] or 'OpenGL unknown'}"
             f"{', economy rendering' if r['economy'] else ''})"
         )
+        return
+    if "designs" in r:
+        print(f"{r['name']:>8}: {r['description']}  peak {r['peak_rss_mib']:.0f} MiB")
+        for d in r["designs"]:
+            print(
+                f"          {d['design']:>11}: {d['triangles']} triangles, {d['seconds']:.1f} s, "
+                f"area {100 * d['area_ratio']:.2f} %, boundary {100 * d['boundary_deviation']:.3f} % "
+                f"and polyline ends {100 * d['polyline_ends']:.3f} % of the diagonal (targets "
+                f"98-102 %, 0.5 %), delta_f {d['delta_f_max']:.1e}, {d['status']}"
+            )
         return
     if "fabricate_seconds" in r:
         print(

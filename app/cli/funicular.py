@@ -127,6 +127,12 @@ def add_funicular(sub) -> None:
     add_plane_count_args(p, g)
     p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
     p.add_argument(
+        "--no-trim",
+        action="store_true",
+        help="a design supported along its whole boundary: keep the grid of whole quads "
+        "inside its walls instead of cutting the mesh to them",
+    )
+    p.add_argument(
         "--edge-length",
         type=positive_number,
         help="target edge length (default with --auto: the plane spacing, else diagonal / 30)",
@@ -203,6 +209,7 @@ def _funicular(
     exact=True,
     airy_iterations=10,
     max_iterations=None,
+    no_trim=False,
     quiet=False,
 ) -> dict:
     from app.io.planes_file import load_planes_file
@@ -258,6 +265,7 @@ def _funicular(
         max_iterations=max_iterations,
         force_sign=force_sign,
         fix_supports=None if not free_supports else False,
+        trim=not no_trim,
     )
     gen = iter_pf_remesh(
         surface,
@@ -276,7 +284,8 @@ def _funicular(
     res = drain(gen, show)
     mesh = res.mesh
     header = f"planarlines {__version__} funicular {surface.name}"
-    write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=header)
+    polys = mesh.polygons
+    write_quad_obj(out / "mesh.obj", mesh.vertices, mesh.faces, header=header, polygons=polys)
     write_json(
         out / "polylines.json",
         polylines_document(
@@ -292,12 +301,14 @@ def _funicular(
         forces_document(mesh.edges, res.forces, res.supports, res.loads),
         compact=True,
     )
-    airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
+    faces = mesh.face_lists() if polys else mesh.faces
+    airy = airy_from_forces(mesh.vertices, faces, mesh.edges, res.forces)
     write_quad_obj(
         out / "airy.obj",
         airy.surface(mesh.vertices),
         mesh.faces,
         header=f"{header}\nAiry stress surface (x, y, phi) of mesh.obj (paper Eq. 4)",
+        polygons=polys,
     )
     design_airy = res.airy.airy.surface(surface.vertices)
     from app.io.surfaces import save_surface
@@ -307,7 +318,7 @@ def _funicular(
         out / "design_airy.obj",
         TriangleSurface(design_airy, surface.faces, name="design Airy surface"),
     )
-    rec = reciprocal_diagram(mesh.vertices, mesh.faces, res.forces, edges=mesh.edges, mode="plan")
+    rec = reciprocal_diagram(mesh.vertices, faces, res.forces, edges=mesh.edges, mode="plan")
     write_lines_obj(
         out / "reciprocal.obj",
         rec.vertices,
@@ -322,7 +333,7 @@ def _funicular(
         "distance": report["distance_mean_over_diagonal"] < 0.01,
     }
     if pq:
-        targets["delta_f"] = report["delta_f_max"] < TARGET
+        targets["delta_f"] = max(report["delta_f_max"], report["delta_f_polygons_max"]) < TARGET
     if report["force_sign"] == "compression":
         targets["compression_only"] = bool(np.all(res.forces > 0))
     elif report["force_sign"] == "tension":
@@ -354,13 +365,28 @@ def _funicular(
             print(f"planarlines: note: {note}", file=sys.stderr)
     if not quiet:
         print(
-            f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} faces; equilibrium max "
+            f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} "
+            + (f"quads and {mesh.n_polygons} polygons on the walls" if polys else "faces")
+            + f"{_coverage(report)}; equilibrium max "
             f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
             + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
             + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges"
             + f" ({report['iterations']} iterations); results in {shown}/"
         )
     return report
+
+
+def _coverage(report: dict) -> str:
+    b = report.get("boundary", {})
+    if not b.get("trimmed"):
+        return ""
+    dev = max(
+        b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design")
+    )
+    return (
+        f", covering {100 * b['area_ratio']:.1f} % of the design's area, its boundary within "
+        f"{100 * dev:.2f} % of the diagonal"
+    )
 
 
 def cmd_funicular(args) -> int:
@@ -383,6 +409,7 @@ def cmd_funicular(args) -> int:
         **convergence_options(args),
         airy_iterations=args.airy_iterations,
         max_iterations=args.max_iterations,
+        no_trim=args.no_trim,
     )
     return 0
 

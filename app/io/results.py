@@ -32,7 +32,7 @@ import numpy as np
 from app.io.atomic import atomic_write, current_umask
 from solver import __version__
 from solver.core.errors import InputError
-from solver.core.mesh import QuadMesh
+from solver.core.mesh import PolylineFamily, QuadMesh
 
 __all__ = [
     "MARKER",
@@ -507,8 +507,14 @@ def write_quad_obj(
     atomic_write(path, "\n".join(lines) + "\n")
 
 
-def read_quad_mesh(path) -> QuadMesh:
-    """Read a quad mesh from OBJ or OFF (every face must be a quad)."""
+def read_quad_mesh(path, *, polygons: bool = False) -> QuadMesh:
+    """Read a quad mesh from OBJ or OFF.
+
+    Every face must be a quad, unless ``polygons``: then the faces of other sizes (the planar
+    triangles, pentagons... of a mesh cut to its design's boundary, as ``rationalize`` writes
+    them after the quads) are the mesh's polygons; such a mesh has no polyline families (its
+    polylines are in ``polylines.json`` beside it).
+    """
     from app.io.surfaces import GarbledFile, parse_obj, parse_off
 
     p = pathlib.Path(path)
@@ -528,15 +534,25 @@ def read_quad_mesh(path) -> QuadMesh:
     sizes = np.diff(offsets)
     if sizes.size == 0:
         raise InputError(f"{label}: the file has no faces")
-    if np.any(sizes != 4):
-        k = int(np.flatnonzero(sizes != 4)[0])
+    quad = sizes == 4
+    if not polygons and not quad.all():
+        k = int(np.flatnonzero(~quad)[0])
         raise InputError(
             f"{label}: face {k} has {int(sizes[k])} vertices; a quad mesh needs 4 per face "
             "(a mesh cut to its design's boundary holds polygons too: optimise it by running "
             "rationalize again, or give rationalize --no-trim for a mesh of quads only)"
         )
+    if polygons and np.any(sizes < 3):
+        k = int(np.flatnonzero(sizes < 3)[0])
+        raise InputError(f"{label}: face {k} has {int(sizes[k])} vertices; a face needs 3 or more")
+    starts = offsets[:-1]
+    quads = conn[starts[quad][:, None] + np.arange(4)] if quad.any() else np.zeros((0, 4), int)
+    others = [conn[a:b] for a, b, q in zip(offsets[:-1], offsets[1:], quad, strict=True) if not q]
     try:
-        return QuadMesh(v, conn.reshape(-1, 4))
+        if not others:
+            return QuadMesh(v, quads)
+        none = (PolylineFamily("U", ()), PolylineFamily("V", ()))
+        return QuadMesh(v, quads, polygons=others, families=none)
     except InputError as exc:
         raise InputError(f"{label}: {exc}") from None
 

@@ -99,6 +99,9 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         iterations=int(job.iterations),
         airy_iterations=int(job.airy_iterations),
         weight_overrides={k: float(v) for k, v in job.weight_overrides.items()} or None,
+        # the window's funicular outcome and its projects hold quads only: a design on walls
+        # keeps the grid of whole quads here (the command cuts it to the walls)
+        trim=False,
     )
     res = yield from iter_pf_remesh(
         design, job.forces, np.asarray(job.supports, np.int64), options, loads=job.loads

@@ -111,10 +111,13 @@ from solver.funicular.routes import (
     vertical_plane_choice,
 )
 from solver.funicular.weights import default_weights
+from solver.pq.outline import design_outline
 from solver.pq.pipeline import (
     DEFAULT_WEIGHTS,
     PlaneSpec,
     RationalizeOptions,
+    Trimmed,
+    boundary_report,
     iter_rationalize,
 )
 
@@ -232,6 +235,10 @@ class FunicularOptions:
         a design supported along a four-sided boundary whose plan axis is a good plane
         direction is remeshed boundary-conforming on its supported sides (vertical planes,
         :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
+    trim : bool
+        A design supported along its whole boundary (its walls) on a vertical-plane route: cut
+        the mesh to the walls (planar polylines from wall to wall, polygons along them, every
+        vertex on the walls a support) instead of keeping the grid of whole quads inside.
     """
 
     area_load: float
@@ -250,6 +257,7 @@ class FunicularOptions:
     equilibrium_tol: float = 1e-3
     conforming: bool | None = None
     max_iterations: int | None = None
+    trim: bool = True
 
     def __post_init__(self):
         if self.force_sign not in FORCE_SIGNS:
@@ -314,6 +322,9 @@ def iter_pf_remesh(
     s = airy.scale
     times["airy"] = time.perf_counter() - t
 
+    design_boundary = np.unique(np.concatenate(design.boundary_loops))
+    # supported along its whole boundary (the walls): a mesh on any plan is cut to it
+    walls = bool(fr.supports[design_boundary].all())
     sides = corner_patch_sides(design, fr.supports)
     plane_choice = None
     auto_spec = None
@@ -410,9 +421,10 @@ def iter_pf_remesh(
             weights=DEFAULT_WEIGHTS,
             plane_mode="vertical",
             iterations=airy_iterations,
-            # the Airy mesh stays a quad grid: the reciprocal diagram and the force densities
-            # are defined on quads (a funicular mesh cut to its walls is not built yet)
-            trim=False,
+            # a design on walls: the Airy mesh is cut to the outline (the design's and Φ's
+            # plan is one), its rim vertices on the walls become the supports; otherwise the
+            # grid of whole quads (a free edge must be a force-carrying polyline, Sec. 3.1)
+            trim=walls and o.trim,
         )
         try:
             rat = yield from passing(iter_rationalize(phi_surf, opts), Stage, Progress)
@@ -447,10 +459,26 @@ def iter_pf_remesh(
     t = time.perf_counter()
     yield Stage("project", f"vertical projection of {q_mesh.n_vertices} vertices onto the design")
     qv = q_mesh.vertices
-    w_airy = forces_from_airy(qv, q_mesh.faces, qv[:, 2], edges=q_mesh.edges) / s
+    w_airy = forces_from_airy(qv, q_mesh.face_lists(), qv[:, 2], edges=q_mesh.edges) / s
     m1v, _ = project_vertically(qv, design)
+    trimmed = rat.trimmed if rat is not None else None
+    walls_outline = design_outline(design, edge_length=h) if trimmed is not None else None
+    if walls_outline is not None:
+        # the cut mesh's rim: onto the walls exactly (the Airy run held it there by a penalty),
+        # each polyline's end along the wall to its plane's crossing with it
+        rim = np.flatnonzero(q_mesh.boundary_vertex_mask)
+        normals = np.full((q_mesh.n_vertices, 3), np.nan)
+        offsets = np.zeros(q_mesh.n_vertices)
+        for pc in plane_list:
+            if pc.normal is not None:
+                normals[pc.vertices] = pc.normal
+                offsets[pc.vertices] = pc.offset
+        m1v[rim] = walls_outline.onto(m1v[rim], normals=normals[rim], offsets=offsets[rim], reach=h)
     m1 = q_mesh.with_vertices(m1v)
     supp1, support_offsets = map_supports(design, fr.supports, m1)
+    if trimmed is not None:
+        # the cut mesh's rim lies on the walls: all of it is supported
+        supp1 = np.union1d(supp1, np.flatnonzero(m1.boundary_vertex_mask))
     loads0 = area_load * m1.vertex_areas(plan=plan_load)
     w0 = _initial_forces(m1, w_airy, supp1, loads0)
     sign = _final_sign(force_sign, fr.w)
@@ -486,6 +514,8 @@ def iter_pf_remesh(
         + (" + PQ" if pq else "")
         + " + fairness + proximity",
     )
+    # the polylines' last segments at the walls are cut short: fairness with uneven spacing
+    uneven = trimmed.result.cut_vertices if trimmed is not None else None
     problem = Problem(
         mesh=m1,
         weights=wts,
@@ -497,6 +527,7 @@ def iter_pf_remesh(
         plan_load=plan_load,
         forces=w0,
         force_sign=sign,
+        uneven=uneven,
     )
     # continuation: fairness and proximity pull the mesh off the balanced planar state they
     # compete with; on the boundary-conforming and curved grids a pass with a tenth of them
@@ -524,6 +555,10 @@ def iter_pf_remesh(
     history = tuple(result.history)
     phase_start = result.phase_start
     ratios = [target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
+    # a pass may end worse than the one before (measured: the form-found vault on an ellipse
+    # cut to its walls, 12 planes, equilibrium 1.7e-4 after the third pass, 9e-4 after the
+    # fourth): the best one is kept
+    best, best_pass = result, 0
 
     def polish(result: Result) -> Problem:
         return Problem(
@@ -537,6 +572,7 @@ def iter_pf_remesh(
             plan_load=plan_load,
             forces=result.forces,
             force_sign=sign,
+            uneven=uneven,
         )
 
     while (
@@ -570,6 +606,11 @@ def iter_pf_remesh(
         history = history + tuple(second.history[1:])
         result = second
         ratios.append(target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
+        if ratios[-1] < ratios[best_pass]:
+            best, best_pass = result, len(ratios) - 1
+    kept_pass = len(ratios)
+    if best is not result and not result.converged:
+        result, kept_pass = best, best_pass + 1
     if (
         o.exact
         and result.phase_start is None
@@ -607,7 +648,12 @@ def iter_pf_remesh(
         pq=pq,
     )
     notes = []
-    design_boundary = np.unique(np.concatenate(design.boundary_loops))
+    if trimmed is not None:
+        notes.append(
+            "the design is supported along its whole boundary: the mesh was cut to the walls "
+            "(planar polylines from wall to wall, the faces along the walls polygons), every "
+            "vertex on the walls is a support"
+        )
     if supported:
         notes.append(
             "the design is supported along its whole boundary, a four-sided plan: the quad mesh was "
@@ -623,7 +669,7 @@ def iter_pf_remesh(
             "conjugate on the Airy surface), so every free boundary vertex lies on a force-carrying "
             "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)"
         )
-    elif not fr.supports[design_boundary].all():
+    elif not walls:
         notes.append(
             "the design has unsupported boundary vertices and the given planes do not follow its "
             "free edges: a V-line that ends at a free vertex carries no force there (its only V-edge "
@@ -633,9 +679,23 @@ def iter_pf_remesh(
             "force-carrying mesh polyline, its ends supported).  For a design supported at four "
             "corners, --auto K (planes not given) builds a boundary-conforming remesh instead"
         )
+    if trimmed is not None:
+        assert walls_outline is not None
+        cut = Trimmed(outline=walls_outline, result=trimmed.result, planes=())
+        boundary = boundary_report(design, mesh.vertices, mesh, cut, "")
+    else:
+        boundary = {
+            "trimmed": False,
+            "reason": "boundary-conforming: the grid's boundary rows follow the design's"
+            if conforming
+            else "the design is not supported along its whole boundary (walls)"
+            if not walls
+            else "the route keeps a grid of whole quads",
+        }
     report.update(
         {
             "notes": notes,
+            "boundary": boundary,
             "force_sign": sign or "free",
             "weights": wts.as_dict(),  # the λ of the route taken, overrides applied
             "plan_load": bool(plan_load),
@@ -685,6 +745,7 @@ def iter_pf_remesh(
             "constraint_phase_iterations": phase_total,
             "optimizer_passes": passes,
             "target_ratio_per_pass": ratios,
+            "kept_pass": kept_pass,
             "energies": result.energies,
             "backend": result.backend,
             "seconds": {**times, "total": time.perf_counter() - t_start},

@@ -8,7 +8,12 @@ import numpy as np
 
 from solver.core.equilibrium import equilibrium_residual
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import distance_to_reference, face_planarity, polyline_planarity
+from solver.core.metrics import (
+    distance_to_reference,
+    face_planarity,
+    polygon_planarity,
+    polyline_planarity,
+)
 from solver.core.problem import PlaneConstraint, Result
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import AirySurface
@@ -65,7 +70,8 @@ def funicular_report(
 
     ``equilibrium_max_over_mean_load`` / ``..._mean_...``: ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖
     over the free vertices, divided by their mean load; ``delta_P_max``: δ_P of the constrained
-    planes (and per family); ``delta_f_max`` (the target with ``pq``); distance to the
+    planes (and per family); ``delta_f_max`` (the target with ``pq``; ``delta_f_polygons_max``
+    of the boundary polygons of a mesh cut to its supported boundary); distance to the
     reference over its bounding-box diagonal; counts of compression (w > 0), tension (w < 0)
     and zero edges, and of the edges between two supports (which carry nothing to a free
     vertex).
@@ -79,6 +85,7 @@ def funicular_report(
     norms = np.linalg.norm(res[free], axis=1)
     ref = mean_load if mean_load > 0 else 1.0
     df = face_planarity(v, mesh.faces)
+    dpoly = polygon_planarity(v, mesh.polygons) if mesh.n_polygons else np.zeros(0)
     dp = polyline_planarity(v, [pc.vertices for pc in planes]) if planes else np.zeros(0)
     fams = {
         f.name: polyline_planarity(v, [pl.vertices for pl in f.polylines]) for f in mesh.families
@@ -88,7 +95,9 @@ def funicular_report(
     inactive = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
     rep = {
         "V": mesh.n_vertices,
-        "F": mesh.n_faces,
+        "F": int(mesh.n_faces + mesh.n_polygons),
+        "quads": int(mesh.n_faces),
+        "polygons": int(mesh.n_polygons),
         "E": int(mesh.edges.shape[0]),
         "supports": int(supp.size),
         "mean_load": mean_load,
@@ -99,6 +108,7 @@ def funicular_report(
         "delta_P_family_max": {k: float(a.max()) if a.size else 0.0 for k, a in fams.items()},
         "delta_f_max": float(df.max()),
         "delta_f_mean": float(df.mean()),
+        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
         "pq": bool(pq),
         "compression_edges": int((w > 0).sum()),
         "tension_edges": int((w < 0).sum()),
@@ -136,4 +146,6 @@ def target_ratio(
         ratios.append(float(polyline_planarity(mesh.vertices, planes).max()) / 1e-3)
     if pq:
         ratios.append(float(face_planarity(mesh.vertices, mesh.faces).max()) / 1e-3)
+        if mesh.n_polygons:
+            ratios.append(float(polygon_planarity(mesh.vertices, mesh.polygons).max()) / 1e-3)
     return max(ratios)

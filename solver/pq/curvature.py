@@ -257,6 +257,7 @@ def jet_fit_curvature(
     rings: int = 2,
     radius: float | None = None,
     weighting: str = "gaussian",
+    known: SurfaceCurvature | None = None,
 ) -> SurfaceCurvature:
     """Curvature at the face barycentres by jet fitting (Section 2.2, Cazals and Pouget).
 
@@ -280,6 +281,10 @@ def jet_fit_curvature(
     weighting : {"gaussian", "uniform"}, keyword-only
         Least-squares weights ``exp(-r^2 / (2 sigma^2))`` with ``sigma`` the neighbourhood's
         root-mean-square radius, or all ones.
+    known : SurfaceCurvature, keyword-only, optional
+        The curvature of the surface's first ``len(known)`` faces, fitted before (a design
+        whose extension past its boundary adds faces after its own): only the others are
+        fitted.
 
     Returns
     -------
@@ -296,13 +301,19 @@ def jet_fit_curvature(
             raise InputError(f"the neighbourhood radius must be positive, got {radius}")
     elif int(rings) < 1:
         raise InputError(f"the neighbourhood needs at least 1 ring, got {rings}")
+    m = surface.n_faces
+    start = 0 if known is None else len(known)
+    if start > m:
+        raise InputError(f"the known curvature has {start} faces but the surface only {m}")
     idx, valid, counts = _padded_neighbourhoods(
         surface, None if radius is not None else int(rings), radius
     )
-    m = surface.n_faces
     normals = np.empty((m, 3))
     second = np.empty((m, 3, 3))
-    for lo in range(0, m, _BATCH):
+    if known is not None:
+        normals[:start] = known.normals
+        second[:start] = known.second_form
+    for lo in range(start, m, _BATCH):
         hi = min(m, lo + _BATCH)
         normals[lo:hi], second[lo:hi] = _fit_batch(
             surface, np.arange(lo, hi), idx[lo:hi], valid[lo:hi], counts[lo:hi], degree, weighting

@@ -26,13 +26,18 @@ from solver.core.planes import PlaneFamily
 from solver.core.surface import TriangleSurface
 from solver.pq.outline import Outline, points_inside
 
-__all__ = ["MAX_COLLAR_POINTS", "extend_family", "extend_surface"]
+__all__ = [
+    "MAX_COLLAR_POINTS",
+    "extend_family",
+    "extend_surface",
+    "plan_distance",
+]
 
 # the collar's plan grid has at most this many nodes (its spacing grows to fit)
 MAX_COLLAR_POINTS = 400_000
 
 
-def _plan_distance(surface: TriangleSurface, xy: np.ndarray) -> np.ndarray:
+def plan_distance(surface: TriangleSurface, xy: np.ndarray) -> np.ndarray:
     """The distance in plan from points to the design's top view."""
     import igl
 
@@ -119,7 +124,7 @@ def extend_surface(
     gx = np.arange(lo[0], hi[0] + 0.5 * spacing, spacing)
     gy = np.arange(lo[1], hi[1] + 0.5 * spacing, spacing)
     xy = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
-    dist = _plan_distance(surface, xy)
+    dist = plan_distance(surface, xy)
     outer = [outline.loops[outline.outer]]
     region = points_inside(xy, outer) | (dist <= margin)
     # the collar's points: outside the design, no closer to its outline than half a spacing
@@ -139,7 +144,7 @@ def extend_surface(
             "boundary: check the boundary for loops and overlaps"
         )
     centre = v2[f2].mean(axis=1)
-    near = points_inside(centre, outer) | (_plan_distance(surface, centre) <= margin + spacing)
+    near = points_inside(centre, outer) | (plan_distance(surface, centre) <= margin + spacing)
     # (the convex hull's collinear grid points leave needle triangles: not part of the collar)
     fat = np.abs(_plan_area_xy(v2, f2)) > 1e-6 * spacing * spacing
     collar = f2[~outline.inside(centre) & near & fat]

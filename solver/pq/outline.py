@@ -136,6 +136,32 @@ class Outline:
         """Whether plan points lie in the design (inside the outer loop, outside the holes)."""
         return points_inside(np.asarray(points)[..., :2], self.loops)
 
+    def onto(self, points, *, normals=None, offsets=None, reach: float) -> np.ndarray:
+        """Points moved onto the outline: where a point has a plane (``normals[k] · x =
+        offsets[k]``, NaN normal for none) onto the outline's crossing with that plane nearest
+        to it (within ``reach`` in plan: the end of a planar polyline stays in its plane),
+        else onto its closest point in plan; the height is the outline's there."""
+        p = np.asarray(points, np.float64).reshape(-1, 3)
+        a, b, _, _ = self.segments
+        _, cp, _, _ = self.segment_set(max_length=self.diagonal / 200, plan=True).closest(p)
+        out = cp.copy()
+        if normals is None:
+            return out
+        nrm = np.asarray(normals, np.float64).reshape(-1, 3)
+        off = np.asarray(offsets, np.float64).reshape(-1)
+        for k in np.flatnonzero(np.isfinite(nrm).all(axis=1)):
+            sa, sb = a @ nrm[k] - off[k], b @ nrm[k] - off[k]
+            hit = np.flatnonzero((sa * sb <= 0) & (sa != sb))
+            if hit.size == 0:
+                continue
+            t = sa[hit] / (sa[hit] - sb[hit])
+            x = a[hit] + t[:, None] * (b[hit] - a[hit])
+            d = np.linalg.norm(x[:, :2] - p[k, :2], axis=1)
+            j = int(np.argmin(d))
+            if d[j] <= reach:
+                out[k] = x[j]
+        return out
+
     def corner_points(self) -> np.ndarray:
         """(c, 3) the corners of every loop."""
         pts = [lp[c] for lp, c in zip(self.loops, self.corners, strict=True) if c.size]

@@ -74,18 +74,21 @@ from solver.pq.remesh import RemeshResult, remesh
 from solver.pq.trim import TrimResult, trim_to_outline
 
 __all__ = [
+    "Analysis",
     "DEFAULT_DIVISIONS",
     "DEFAULT_WEIGHTS",
-    "PLANE_MODES",
-    "Analysis",
     "FamilyChosen",
     "Given",
+    "PLANE_MODES",
     "PlaneSpec",
     "RationalizeOptions",
     "RationalizeResult",
     "Remeshed",
     "Trimmed",
     "analyse",
+    "boundary_report",
+    "extension_margin",
+    "family_spacing",
     "broken_mesh_message",
     "choose_family",
     "family_from_picks",
@@ -111,11 +114,16 @@ PLANE_MODES = ("vertical", "free")
 # is not a rationalisation of it (a grid broken by a hole, planes that cut the surface in
 # closed loops): the remesh keeps only the largest connected piece of the grid
 MIN_AREA_COVERED = 0.5
+# a mesh cut to the design's outline covers all of it (measured on the designer-style roofs:
+# 99.6-100 %); less than this is a grid broken by the remesh (planes along asymptotic
+# directions: the saddle of the examples at 45° keeps 59 %)
+MIN_TRIMMED_COVERED = 0.9
 # the extension reaches this many edge lengths past the design's outline (the grid's staircase
-# of whole quads then lies outside the outline everywhere), on collar points a quarter of an
-# edge length apart; a trimmed mesh's boundary vertices are held on the outline with this λ
+# of whole quads then lies outside the outline everywhere), on collar points half an edge
+# length apart (the collar is smooth: its sections need no finer points); a trimmed mesh's boundary vertices are held on the outline with this λ
 EXTENSION_MARGIN = 2.5
-EXTENSION_SPACING = 0.25
+EXTENSION_SPACING = 0.5
+EXTENSION_STRIPS = 1.25
 BOUNDARY_WEIGHT = 10.0
 
 
@@ -246,6 +254,8 @@ class Trimmed:
     outline: Outline
     result: TrimResult
     planes: tuple[PlaneConstraint, ...]
+    # planes of the family continued past its first and last one to the design's boundary
+    continued: int = 0
 
     @property
     def mesh(self) -> QuadMesh:
@@ -483,14 +493,18 @@ def iter_rationalize(
             except OutlineError as exc:
                 trim_note = str(exc)
         target, target_family, target_curvature = surface, family, analysis.curvature
+        before = 0
         if outline is not None:
             yield Stage("extend", "Extending the design past its boundary and over its holes")
-            target = extend_surface(
-                surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h
-            )
-            target_family, _ = extend_family(family, surface.vertices, margin=EXTENSION_MARGIN * h)
+            margin = extension_margin(family, surface, h, outline)
+            target = extend_surface(surface, outline, margin=margin, spacing=EXTENSION_SPACING * h)
+            target_family, before = extend_family(family, surface.vertices, margin=margin)
+            # the design's own faces come first in the extension: their curvature is known
             target_curvature = jet_fit_curvature(
-                target, degree=opts.jet_degree, rings=opts.jet_rings
+                target,
+                degree=opts.jet_degree,
+                rings=opts.jet_rings,
+                known=analysis.curvature,
             )
             times["extend"] = time.perf_counter() - t
         t = time.perf_counter()
@@ -515,7 +529,18 @@ def iter_rationalize(
             planes = plane_constraints_of(
                 mesh, opts.plane_mode, family=target_family, plane_index=rem.plane_index
             )
-            trimmed = Trimmed(outline=outline, result=cut, planes=planes)
+            trimmed = Trimmed(
+                outline=outline,
+                result=cut,
+                planes=planes,
+                continued=len(
+                    {
+                        pc.index
+                        for pc in planes
+                        if pc.family == "U" and not before <= pc.index < before + len(family)
+                    }
+                ),
+            )
             times["trim"] = time.perf_counter() - t
             yield trimmed
     if not planes:
@@ -673,12 +698,15 @@ def pq_report(
     }
     if family is not None:
         report["family"] = {"n_planes": len(family), "vertical": bool(family.vertical)}
+        if trimmed is not None:
+            # the family continued at its end planes' spacing so the mesh reaches the boundary
+            report["family"]["continued_past_the_ends"] = int(trimmed.continued)
     if remeshed is not None:
         report["remesh"] = {
             "delta_f_max_before": float(remeshed.stats.planarity_max),
             "alignment_rms": float(remeshed.stats.alignment_rms),
         }
-    report["boundary"] = _boundary_report(surface, v, mesh, trimmed, trim_note)
+    report["boundary"] = boundary_report(surface, v, mesh, trimmed, trim_note)
     report["meets_tolerances"] = bool(
         float(df.max() if df.size else 0.0) <= TARGETS["delta_f"]
         and float(dpoly.max() if dpoly.size else 0.0) <= TARGETS["delta_f"]
@@ -688,7 +716,50 @@ def pq_report(
     return report
 
 
-def _boundary_report(
+def extension_margin(
+    family: PlaneFamily, surface: TriangleSurface, h: float, outline: Outline
+) -> float:
+    """How far the extension reaches past the outline: :data:`EXTENSION_MARGIN` edge lengths,
+    and more where the outer boundary crosses the strips between the planes obliquely.
+
+    The grid's staircase steps by an edge length along the planes but by a whole strip across
+    them: where the boundary runs at an angle β to the planes' direction in plan, a strip's
+    last quad reaches ``spacing · |cos β|`` past it (measured: 8 planes at 45° on a 10 m
+    dome, quads 0.35 m x 1.8 m, covered 94 % with a margin of 2.5 edge lengths). The parts
+    of the boundary past the first and the last plane do not count (the family is continued
+    there by a plane just past the design), nor do holes (the extension covers them whole).
+    The margin takes :data:`EXTENSION_STRIPS` times the strip's reach at the 90th percentile
+    of the boundary's length.
+    """
+    base = EXTENSION_MARGIN * h
+    loop = outline.loops[outline.outer]
+    a, b = loop, np.roll(loop, -1, axis=0)
+    mid = 0.5 * (a + b)
+    d = (b - a)[:, :2]
+    length = np.linalg.norm(d, axis=1)
+    phi = family.fractional_index(mid)
+    keep = (phi >= 0.0) & (phi <= len(family) - 1) & (length > 0)
+    if not keep.any():
+        return base
+    j = np.clip(np.rint(phi[keep]).astype(np.int64), 0, len(family) - 1)
+    n = np.asarray(family.normals)[j, :2]
+    n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    t = np.column_stack([-n[:, 1], n[:, 0]])
+    cos_b = np.abs((d[keep] * t).sum(axis=1)) / length[keep]
+    order = np.argsort(cos_b)
+    w = np.cumsum(length[keep][order])
+    c = float(cos_b[order][np.searchsorted(w, 0.9 * w[-1])])
+    return max(base, EXTENSION_STRIPS * family_spacing(family, surface) * c)
+
+
+def family_spacing(family: PlaneFamily, surface: TriangleSurface) -> float:
+    """The widest spacing of the family's consecutive planes, at the design's centroid."""
+    c = surface.vertices.mean(axis=0)
+    s = np.asarray(family.normals) @ c - np.asarray(family.offsets)
+    return float(np.abs(np.diff(s)).max()) if s.size >= 2 else 0.0
+
+
+def boundary_report(
     surface: TriangleSurface, v: np.ndarray, mesh: QuadMesh, trimmed: Trimmed | None, note: str
 ) -> dict:
     """Whether the mesh was cut to the design's outline, and its coverage figures."""
@@ -731,7 +802,8 @@ def broken_mesh_message(report: dict) -> str | None:
 
     Flipped or degenerate faces always make it unusable, and so do no planar polyline at all
     and a mesh covering less than :data:`MIN_AREA_COVERED` of the design's area (what is left
-    of a grid broken by a hole or cut by planes in closed loops); missing the tolerances does
+    of a grid broken by a hole or cut by planes in closed loops; :data:`MIN_TRIMMED_COVERED` for
+    a mesh cut to the design's boundary); missing the tolerances does
     when the plane family has asymptotic or envelope warnings (the planes, not the optimiser,
     are the cause: the user should choose others).
     """
@@ -739,7 +811,14 @@ def broken_mesh_message(report: dict) -> str | None:
     if report.get("planar_polylines", 1) == 0:
         bad.append("no planar polyline")
     covered = report.get("area_covered", 1.0)
-    if covered < MIN_AREA_COVERED:
+    trimmed = bool(report.get("boundary", {}).get("trimmed"))
+    if trimmed and covered < MIN_TRIMMED_COVERED:
+        bad.append(
+            f"{report['F']} faces covering only {100 * covered:.0f} % of the design's area "
+            f"(a mesh cut to the design's boundary covers at least "
+            f"{100 * MIN_TRIMMED_COVERED:.0f} %)"
+        )
+    elif not trimmed and covered < MIN_AREA_COVERED:
         bad.append(
             f"{report['F']} faces covering only {100 * covered:.0f} % of the design's area "
             f"between the first and the last plane (at least {100 * MIN_AREA_COVERED:.0f} %)"

@@ -35,7 +35,12 @@ from solver.core.errors import SolverError
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.pq.outline import Outline
 
-__all__ = ["TrimResult", "TrimWarning", "trim_to_outline"]
+__all__ = [
+    "TrimResult",
+    "TrimWarning",
+    "merge_slivers",
+    "trim_to_outline",
+]
 
 OUT, ON, IN = 0, 1, 2
 
@@ -222,6 +227,28 @@ def trim_to_outline(
     cross_loop = -np.ones(e.shape[0], np.int64)
     count = np.bincount(edge_row, minlength=e.shape[0])
     for crossed in np.flatnonzero(check & (count > 0)):
+        # a hole, or the outline turning back within the edge (a slit, a spike: its arc
+        # between two crossings much longer than their distance); an edge that only cuts
+        # across a convex corner or a bulge of the outline is no warning (its arc is at most
+        # about 1.4 times the chord at a right angle)
+        here = np.flatnonzero(edge_row == crossed)
+        loops = seg_loop[cseg[here]]
+        arcs = seg_start[cseg[here]] + cw[here] * seg_len[cseg[here]]
+        order_u = np.argsort(u[here])
+        turns_back = False
+        for a_, b_ in zip(order_u[:-1], order_u[1:], strict=True):
+            if loops[a_] != loops[b_]:
+                turns_back = True
+                break
+            total = loop_total[loops[a_]]
+            span = abs(arcs[b_] - arcs[a_]) % total
+            span = min(span, total - span)
+            chord = abs(u[here][b_] - u[here][a_]) * reach[crossed]
+            if span > 2.0 * chord:
+                turns_back = True
+                break
+        if not turns_back and not np.any(loops != outline.outer):
+            continue
         p = 0.5 * (v[e[crossed, 0]] + v[e[crossed, 1]])
         warnings.append(
             TrimWarning(
@@ -448,7 +475,7 @@ def trim_to_outline(
             merged_faces.append(g)
             merged_widths.append(width)
     stats["collapsed_rim_edges"] = collapsed
-    merged_faces, n_slivers, n_dropped = _merge_slivers(
+    merged_faces, n_slivers, n_dropped = merge_slivers(
         merged_faces, pos, sliver * h * h, widths=np.asarray(merged_widths), thin=thin
     )
     stats["merged_slivers"] = n_slivers
@@ -513,7 +540,7 @@ def _width(v: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return 2.0 * area / np.maximum(perimeter, 1e-300)
 
 
-def _merge_slivers(
+def merge_slivers(
     faces: list[np.ndarray],
     pos: np.ndarray,
     min_area: float,

@@ -31,12 +31,17 @@ def test_rationalize_with_picked_planes_writes_everything(tmp_path):
     assert code == 0
     for name in ("mesh.obj", "polylines.json", "report.json", "heatmap.png", "heatmap.npz"):
         assert (out / name).stat().st_size > 0
-    mesh = read_quad_mesh(out / "mesh.obj")
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
     report = json.loads((out / "report.json").read_text())
     assert report["delta_f_max"] < 1e-3 and report["delta_P_max"]["U"] < 1e-3
     assert report["distance_mean_over_diagonal"] < 5e-3
     assert set(report["seconds"]) >= {"curvature", "quality_map", "planes", "remesh", "optimize"}
-    assert len(report["planes"]) == 10
+    # the 10 planes picked from -8 to 8, continued at their spacing to the saddle's boundary
+    # (its plan reaches past 13 m) so that the mesh covers the design
+    added = report["family"]["continued_past_the_ends"]
+    assert report["family"]["n_planes"] == 10 and added >= 4
+    assert len(report["planes"]) == 10 + added
+    assert report["boundary"]["area_ratio"] > 0.98
     fam = json.loads((out / "polylines.json").read_text())["families"]
     u = fam[0]
     assert u["name"] == "U"
@@ -113,7 +118,7 @@ def test_no_good_family_is_refused_with_the_reason(tmp_path):
 
 @pytest.mark.parametrize(
     ("name", "theta", "needles"),
-    [("lilium", 5.6, ("flipped",)), ("saddle", 45, ("delta_f", "flipped"))],
+    [("lilium", 5.6, ("flipped",)), ("saddle", 45, ("delta_f", "flipped", "covering only"))],
 )
 def test_a_bad_family_gives_no_broken_mesh(tmp_path, name, theta, needles):
     # lilium: a plane family near asymptotic directions folds faces; saddle at 45 degrees: the
@@ -198,10 +203,12 @@ def test_rationalize_converges_to_the_tolerance_and_reports_it(tmp_path):
     assert report["worst_constraint"]["max"] <= 1e-6
     assert report["constraints"]["pq"]["measure"] == "delta_f"
     # the mesh file carries the exact geometry: δ_f of the file is the report's
-    from solver.core.metrics import face_planarity
+    from solver.core.metrics import face_planarity, polygon_planarity
 
-    mesh = read_quad_mesh(out / "mesh.obj")
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
     assert face_planarity(mesh.vertices, mesh.faces).max() <= 1e-6
+    assert report["polygons"] == mesh.n_polygons > 0  # cut to the boundary: polygons there
+    assert polygon_planarity(mesh.vertices, mesh.polygons).max() <= 1e-6
 
 
 def test_rationalize_penalty_only_says_it_stalled_and_where(tmp_path):

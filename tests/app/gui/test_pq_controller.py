@@ -351,7 +351,7 @@ def test_exports_write_the_mesh_and_the_planar_polylines(qtbot, wave, view, tmp_
     with qtbot.waitSignal(c.solved, timeout=TIMEOUT):
         c.run()
     assert c.export("mesh", tmp_path / "roof.obj")
-    mesh = read_quad_mesh(tmp_path / "roof.obj")
+    mesh = read_quad_mesh(tmp_path / "roof.obj", polygons=True)
     assert np.allclose(mesh.vertices, c.state.mesh.vertices, atol=1e-9)
     assert np.array_equal(mesh.faces, c.state.mesh.faces)
     assert c.export("polylines", tmp_path / "lines.json")

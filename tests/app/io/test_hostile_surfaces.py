@@ -521,3 +521,35 @@ def test_ascii_ply_with_crlf_lines_and_varying_faces(tmp_path):
     assert v.shape == (5, 3)
     np.testing.assert_array_equal(conn, [0, 1, 2, 3, 1, 4, 2])
     np.testing.assert_array_equal(offsets, [0, 4, 7])
+
+
+def test_a_mesh_with_polygons_is_read_only_when_asked_for(tmp_path):
+    # a square cut by a diagonal boundary: one quad, one pentagon, one triangle, as
+    # rationalize writes a trimmed mesh (quads first)
+    from app.io.results import read_quad_mesh, write_quad_obj
+
+    v = np.array(
+        [
+            [0, 0, 0],
+            [1, 0, 0],
+            [1, 1, 0],
+            [0, 1, 0],
+            [2, 0, 0],
+            [2, 0.5, 0],
+            [1.5, 1, 0],
+            [0, 1.5, 0],
+        ],
+        float,
+    )
+    path = tmp_path / "cut.obj"
+    write_quad_obj(path, v, np.array([[0, 1, 2, 3]]), polygons=[[1, 4, 5, 6, 2], [3, 2, 7]])
+    with pytest.raises(InputError, match=r"cut.obj: face 1 has 5 vertices.*--no-trim"):
+        read_quad_mesh(path)
+    mesh = read_quad_mesh(path, polygons=True)
+    assert mesh.n_faces == 1 and mesh.n_polygons == 2
+    assert [len(p) for p in mesh.polygons] == [5, 3]
+    assert np.isclose(mesh.area(), 1 + 0.875 + 0.25)
+    bad = tmp_path / "edge.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\nf 1 2\n")
+    with pytest.raises(InputError, match=r"edge.obj: face 1 has 2 vertices"):
+        read_quad_mesh(bad, polygons=True)

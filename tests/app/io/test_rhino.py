@@ -455,6 +455,6 @@ def test_rationalize_a_roof_from_rhino(tmp_path):
     assert main(["rationalize", str(roof), "--auto", "6", "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
     assert report["status"] == "converged"
-    mesh = read_quad_mesh(out / "mesh.obj")
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
     assert mesh.vertices.shape[0] > 50
     assert np.ptp(mesh.vertices[:, 0]) > 10  # the roof's extent, in metres as written

@@ -1,9 +1,10 @@
 """Meshes that end on the design's boundary: the outline, the extension, the cut, and the P+PQ
-pipeline on roofs made the way designers' files come (tests/solver/designs.py)."""
+pipeline on roofs made the way designers' files come (resources/designs.py)."""
 
 import numpy as np
 import pytest
 
+from resources.designs import delaunay_design, designs, ellipse, rectangle
 from solver.core.curves import SegmentSet
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import polygon_planarity
@@ -11,8 +12,7 @@ from solver.core.surface import TriangleSurface
 from solver.pq.extension import extend_family, extend_surface
 from solver.pq.outline import design_outline, points_inside
 from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
-from solver.pq.trim import _merge_slivers, trim_to_outline
-from tests.solver.designs import delaunay_design, designs, ellipse, rectangle
+from solver.pq.trim import merge_slivers, trim_to_outline
 
 DESIGNS = designs()
 TARGET = 5e-3  # of the diagonal: boundary deviation, polyline ends, mean distance
@@ -61,9 +61,9 @@ def test_a_surface_that_folds_over_in_plan_has_no_outline():
     with pytest.raises(OutlineError, match="not a height field over its plan"):
         design_outline(s, edge_length=0.3)
     # the pipeline then keeps the untrimmed route and says why in the report
-    from solver.pq.pipeline import _boundary_report
+    from solver.pq.pipeline import boundary_report
 
-    assert _boundary_report(s, s.vertices, None, None, "why")["reason"] == "why"
+    assert boundary_report(s, s.vertices, None, None, "why")["reason"] == "why"
 
 
 # ---------------------------------------------------------------------------- extension
@@ -85,9 +85,9 @@ def test_the_extension_continues_a_quadratic_exactly_and_reaches_the_margin():
     # the collar reaches at least two edge lengths past the outline everywhere
     t = np.linspace(0, 2 * np.pi, 90, endpoint=False)
     probe = np.column_stack([(10.0 + 2 * h) * np.cos(t), (7.0 + 2 * h) * np.sin(t)])
-    from solver.pq.extension import _plan_distance
+    from solver.pq.extension import plan_distance
 
-    assert _plan_distance(ext, probe).max() < 1e-9
+    assert plan_distance(ext, probe).max() < 1e-9
 
 
 def test_the_family_is_continued_past_both_ends_at_its_spacing():
@@ -161,11 +161,35 @@ def test_a_slit_narrower_than_an_edge_is_named():
     assert 0.1 < narrow[0].location[0] < 3.0 and abs(narrow[0].location[1]) < 0.8
 
 
+def test_an_edge_across_a_convex_corner_is_no_slit():
+    # a grid at 45 degrees over a square: some edges have both ends outside and cut across a
+    # corner of the square (its arc between the crossings is about as long as the chord);
+    # that is no slit, spike or hole and gets no warning
+    x, y = np.meshgrid(np.linspace(-3, 3, 11) + 0.2, np.linspace(-3, 3, 11) + 0.1, indexing="ij")
+    c, s_ = np.cos(np.pi / 4), np.sin(np.pi / 4)
+    xy = np.column_stack([x.ravel(), y.ravel()]) @ np.array([[c, s_], [-s_, c]])
+    mesh = QuadMesh.from_grid(
+        np.column_stack([xy, 0.1 * xy[:, 0] + 0.05 * xy[:, 1]]).reshape(11, 11, 3)
+    )
+    square = rectangle(-2.0, 2.0, -2.0, 2.0)
+    design = delaunay_design(square, height=lambda x, y: 0.1 * x + 0.05 * y, spacing=0.2)
+    inside = points_inside(mesh.vertices[:, :2], [square])
+    e = mesh.edges
+    out_out = e[~inside[e[:, 0]] & ~inside[e[:, 1]]]
+    p0, p1 = mesh.vertices[out_out[:, 0], :2], mesh.vertices[out_out[:, 1], :2]
+    mids = [points_inside(p0 + t * (p1 - p0), [square]) for t in np.linspace(0.02, 0.98, 49)]
+    assert np.any(mids)  # some edge with both ends outside does cross a corner
+    o = design_outline(design, edge_length=0.6)
+    cut = trim_to_outline(mesh, o, edge_length=0.6)
+    assert [w.message for w in cut.warnings if w.kind == "narrow"] == []
+    assert cut.mesh.area() == pytest.approx(16.0 * np.sqrt(1 + 0.1**2 + 0.05**2), rel=1e-6)
+
+
 def test_a_sliver_merges_into_its_neighbour_across_their_longest_edge():
     pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [1.0, 0.5, 0], [1.02, 0.5, 0]])
     big = np.array([0, 1, 4, 2, 3])
     sliver = np.array([4, 1, 5])  # a thin triangle outside the edge 1 -> 4 of the big face
-    faces, merged, dropped = _merge_slivers([big, sliver], pos, 0.01)
+    faces, merged, dropped = merge_slivers([big, sliver], pos, 0.01)
     assert merged == 1 and dropped == 0 and len(faces) == 1
     assert faces[0].tolist() == [1, 5, 4, 2, 3, 0] or sorted(faces[0].tolist()) == [
         0,
@@ -248,3 +272,26 @@ def test_no_trim_keeps_the_grid_of_whole_quads():
     assert res.optimized.mesh.n_polygons == 0 and not res.report["boundary"]["trimmed"]
     assert res.report["area_covered"] < 0.98  # the staircase of whole quads falls short
     assert rectangle(0, 1, 0, 1).shape == (4, 2)
+
+
+@pytest.mark.parametrize("k", [5, 8])
+def test_planes_oblique_to_the_boundary_still_reach_it(k):
+    # a 10 m paraboloid dome on a 10 x 10 grid: the automatic planes run at 45 degrees to its
+    # sides, so the grid's strips (1.8 m to 2.4 m wide with the default 0.35 m edges) end in a
+    # staircase across them; the extension reaches far enough for that (94 % covered with
+    # 8 planes when it reached 2.5 edge lengths only)
+    n = 10
+    u = np.linspace(-5, 5, n)
+    x, y = np.meshgrid(u, u, indexing="ij")
+    v = np.column_stack([x.ravel(), y.ravel(), 0.02 * (x**2 + y**2).ravel()])
+    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)).ravel()
+    tri = np.concatenate([np.stack([a, a + n, a + n + 1], 1), np.stack([a, a + n + 1, a + 1], 1)])
+    rep = rationalize(
+        TriangleSurface(v, tri, name="dome"), RationalizeOptions(planes=PlaneSpec(auto=k))
+    ).report
+    b = rep["boundary"]
+    assert rep["status"] == "converged" and rep["flipped_faces"] == 0
+    assert abs(b["area_ratio"] - 1.0) <= 0.02
+    dev = b["boundary_deviation_over_diagonal"]
+    assert max(dev["design_to_mesh"], dev["mesh_to_design"]) <= TARGET
+    assert not [w for w in b["warnings"] if w["kind"] == "narrow"]  # a plain square

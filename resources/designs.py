@@ -1,6 +1,7 @@
-"""Designs made the way designers' files come: irregular Delaunay triangulations of curved,
-L-shaped and holed plans with their outline sampled along the curve, scan noise of a few
-millimetres, millimetre units (none of them is a shipped example)."""
+"""Designer-style roofs for the tests and ``planarlines bench``, made the way designers' files
+come: irregular Delaunay triangulations of curved, L-shaped and holed plans with their outline
+sampled along the curve, scan noise of a few millimetres, millimetre units (made in code, not
+shipped as example files)."""
 
 import numpy as np
 from scipy.spatial import Delaunay
@@ -110,4 +111,37 @@ def designs() -> dict:
         ),
         "rectangle": delaunay_design(rectangle(-12, 12, -9, 9), name="rectangle"),
         "ellipse_mm": delaunay_design(ellipse(), scale=1000.0, name="ellipse_mm"),
+    }
+
+
+def funicular_vault(outer, holes=(), *, load=1.0, rise=3.0, spacing=0.6, name="vault"):
+    """A compression vault on its walls: a Delaunay plan (as :func:`delaunay_design`, flat)
+    form-found by the force density method with one force density on every edge, scaled so
+    its crown rises ``rise`` under the plan ``load``; the whole boundary supported.
+
+    Returns (surface, force densities per ``surface.edges``, support indices, vertex loads).
+    """
+    from solver.funicular.formfind import fdm
+
+    plan = delaunay_design(outer, holes, height=lambda x, y: 0.0 * x, spacing=spacing, name=name)
+    p, f = plan.vertices[:, :2], plan.faces
+    e1, e2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    loads = load * np.bincount(f.ravel(), np.repeat(area / 3.0, 3), minlength=p.shape[0])
+    walls = np.unique(np.concatenate(plan.boundary_loops))
+    z = fdm(plan.vertices, plan.edges, walls, 1.0, loads)[:, 2]
+    w = np.full(plan.edges.shape[0], float(np.abs(z).max()) / rise)  # z scales as 1 / w
+    v = fdm(plan.vertices, plan.edges, walls, w, loads)
+    return TriangleSurface(v, f, name=name), w, walls, loads
+
+
+def funicular_designs() -> dict:
+    """Vaults on walls, on the curved, L-shaped and holed plans of :func:`designs`."""
+    l_plan = np.array([[-12, -9], [12, -9], [12, 0], [0, 0], [0, 9], [-12, 9]], float)
+    return {
+        "ellipse": funicular_vault(ellipse(), name="ellipse vault"),
+        "l_plan": funicular_vault(l_plan, name="L vault"),
+        "courtyard": funicular_vault(
+            rectangle(-12, 12, -9, 9), [rectangle(-4, 4, -3, 3)[::-1]], name="courtyard vault"
+        ),
     }

@@ -1,0 +1,59 @@
+"""P+F meshes cut to the walls: a design supported along its whole boundary, on curved,
+L-shaped and holed plans (resources/designs.py), gets a mesh that reaches its walls, every
+vertex on them a support, its planar polylines from wall to wall."""
+
+import numpy as np
+import pytest
+
+from resources.designs import funicular_designs
+from solver.core.curves import SegmentSet
+from solver.core.equilibrium import equilibrium_residual
+from solver.funicular.pipeline import FunicularOptions, pf_remesh
+from solver.pq.outline import design_outline
+from solver.pq.pipeline import PlaneSpec
+
+DESIGNS = funicular_designs()
+
+
+def _run(name, **kw):
+    design, w, walls, loads = DESIGNS[name]
+    opts = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), **kw)
+    return design, pf_remesh(design, w, walls, loads=loads, options=opts)
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_a_vault_on_its_walls_is_cut_to_them_and_balanced(name):
+    design, res = _run(name)
+    rep, mesh = res.report, res.mesh
+    b = rep["boundary"]
+    assert b["trimmed"] and mesh.n_polygons > 0
+    # the targets of the boundary-true issue: area within 2 %, boundaries within 0.5 % of the
+    # diagonal both ways, polyline ends on the walls, equilibrium within 1e-3 of the mean load
+    assert abs(b["area_ratio"] - 1.0) <= 0.02
+    assert (
+        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
+        <= 5e-3
+    )
+    assert b["polyline_end_distance_max_over_diagonal"] <= 5e-3
+    assert rep["equilibrium_max_over_mean_load"] <= 1e-3
+    assert rep["delta_P_max"] <= 1e-3
+    # recomputed here: the residual at the free vertices, and every rim vertex a support on
+    # the design's outline in plan
+    res_v = equilibrium_residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    assert np.linalg.norm(res_v[free], axis=1).max() <= 1e-3 * np.abs(res.loads[free]).mean()
+    rim = np.flatnonzero(mesh.boundary_vertex_mask)
+    assert np.isin(rim, res.supports).all()
+    outline = design_outline(design, edge_length=design.bbox_diagonal / 30)
+    a, bb, _, _ = outline.segments
+    d, _, _, _ = SegmentSet(a, bb, max_length=outline.diagonal / 500).closest(mesh.vertices[rim])
+    assert d.max() <= 1e-6 * design.bbox_diagonal
+    # (the walls stand at z = 0: that is a distance in space too)
+    assert np.abs(mesh.vertices[rim, 2]).max() <= 1e-6 * design.bbox_diagonal
+    # compression only, as the design
+    assert (res.forces > 0).all()
+
+
+def test_no_trim_keeps_whole_quads_inside_the_walls():
+    _, res = _run("ellipse", trim=False)
+    assert res.mesh.n_polygons == 0 and not res.report["boundary"]["trimmed"]
