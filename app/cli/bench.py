@@ -76,7 +76,8 @@ PIPELINE_CASES = {
     "boundary": (
         0,
         "rationalize --auto 12 of six designer-style roofs (Delaunay ellipse, L, courtyard, "
-        "3 mm noisy dome, rectangle, the ellipse in mm), cut to their boundary",
+        "3 mm noisy dome, rectangle, the ellipse in mm), cut to their boundary, and P+F of "
+        "vaults on their walls (ellipse, L, courtyard)",
     ),
     "rationalize100k": (
         225,
@@ -203,11 +204,36 @@ def _boundary_case(desc: str) -> dict:
                 "seconds": time.perf_counter() - t,
                 "trimmed": bool(b["trimmed"]),
                 "area_ratio": b.get("area_ratio", rep["area_covered"]),
-                "boundary_deviation": max(dev.values(), default=float("nan"))
+                "boundary_deviation": max(dev["design_to_mesh"], dev["mesh_to_design"])
                 if dev
                 else float("nan"),
                 "polyline_ends": b.get("polyline_end_distance_max_over_diagonal", float("nan")),
                 "delta_f_max": max(rep["delta_f_max"], rep["delta_f_polygons_max"]),
+                "status": rep["status"],
+            }
+        )
+    from resources.designs import funicular_designs
+    from solver.funicular.pipeline import FunicularOptions, pf_remesh
+
+    for key, (surface, w, walls, loads) in funicular_designs().items():
+        t = time.perf_counter()
+        opts = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12))
+        rep = pf_remesh(surface, w, walls, loads=loads, options=opts).report
+        b = rep["boundary"]
+        dev = b.get("boundary_deviation_over_diagonal", {})
+        rows.append(
+            {
+                "design": f"P+F {key}",
+                "triangles": surface.n_faces,
+                "seconds": time.perf_counter() - t,
+                "trimmed": bool(b["trimmed"]),
+                "area_ratio": b.get("area_ratio", float("nan")),
+                "boundary_deviation": max(dev["design_to_mesh"], dev["mesh_to_design"])
+                if dev
+                else float("nan"),
+                "polyline_ends": b.get("polyline_end_distance_max_over_diagonal", float("nan")),
+                "delta_f_max": float("nan"),
+                "equilibrium": rep["equilibrium_max_over_mean_load"],
                 "status": rep["status"],
             }
         )
@@ -441,7 +467,13 @@ def _print_row(r: dict) -> None:
                 f"          {d['design']:>11}: {d['triangles']} triangles, {d['seconds']:.1f} s, "
                 f"area {100 * d['area_ratio']:.2f} %, boundary {100 * d['boundary_deviation']:.3f} % "
                 f"and polyline ends {100 * d['polyline_ends']:.3f} % of the diagonal (targets "
-                f"98-102 %, 0.5 %), delta_f {d['delta_f_max']:.1e}, {d['status']}"
+                f"98-102 %, 0.5 %), "
+                + (
+                    f"equilibrium {d['equilibrium']:.1e} of the mean load (target 1e-3)"
+                    if "equilibrium" in d
+                    else f"delta_f {d['delta_f_max']:.1e}"
+                )
+                + f", {d['status']}"
             )
         return
     if "fabricate_seconds" in r:

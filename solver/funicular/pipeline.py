@@ -425,6 +425,10 @@ def iter_pf_remesh(
             # plan is one), its rim vertices on the walls become the supports; otherwise the
             # grid of whole quads (a free edge must be a force-carrying polyline, Sec. 3.1)
             trim=walls and o.trim,
+            # (measured: the vault on a rectangle cut to its walls with planes at 30°, 13
+            # slivers merged left 13 free vertices of valence 3, equilibrium 2.2e-3 of the mean
+            # load; kept, 1.5e-7)
+            merge_slivers=False,
         )
         try:
             rat = yield from passing(iter_rationalize(phi_surf, opts), Stage, Progress)
@@ -470,10 +474,18 @@ def iter_pf_remesh(
         normals = np.full((q_mesh.n_vertices, 3), np.nan)
         offsets = np.zeros(q_mesh.n_vertices)
         for pc in plane_list:
-            if pc.normal is not None:
-                normals[pc.vertices] = pc.normal
-                offsets[pc.vertices] = pc.offset
+            if pc.normal is not None and len(pc.vertices) >= 2:
+                tips = np.asarray(pc.vertices)[[0, -1]]  # a polyline's tips on the walls
+                normals[tips] = pc.normal
+                offsets[tips] = pc.offset
+        before = m1v[rim].copy()
         m1v[rim] = walls_outline.onto(m1v[rim], normals=normals[rim], offsets=offsets[rim], reach=h)
+        # two rim vertices never land on one point (they keep the Airy run's places then)
+        be = q_mesh.edges[q_mesh.boundary_edge_mask]
+        short = np.linalg.norm(m1v[be[:, 0]] - m1v[be[:, 1]], axis=1) <= 1e-6 * h
+        if short.any():
+            back = np.isin(rim, be[short].ravel())
+            m1v[rim[back]] = before[back]
     m1 = q_mesh.with_vertices(m1v)
     supp1, support_offsets = map_supports(design, fr.supports, m1)
     if trimmed is not None:

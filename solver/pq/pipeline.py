@@ -188,6 +188,10 @@ class RationalizeOptions:
     asymptotic: bool = False  # trace the asymptotic net in the analysis (the window shows it)
     best_effort_auto: bool = False
     trim: bool = True  # extend, remesh and cut back to the design's outline (height fields)
+    # merge the cut faces that are slivers into their neighbours (a merge drops the edge they
+    # share: the funicular route keeps them, since a free vertex that loses its edge to the
+    # wall cannot be balanced)
+    merge_slivers: bool = True
 
     def __post_init__(self):
         if self.plane_mode not in PLANE_MODES:
@@ -524,7 +528,12 @@ def iter_rationalize(
         if outline is not None:
             t = time.perf_counter()
             yield Stage("trim", "Cutting the mesh back to the design's boundary")
-            cut = trim_to_outline(mesh, outline, edge_length=h)
+            cut = trim_to_outline(
+                mesh,
+                outline,
+                edge_length=h,
+                **({} if opts.merge_slivers else {"sliver": 0.0, "thin": 0.0}),
+            )
             mesh = cut.mesh
             planes = plane_constraints_of(
                 mesh, opts.plane_mode, family=target_family, plane_index=rem.plane_index

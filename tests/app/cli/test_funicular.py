@@ -668,3 +668,58 @@ def test_funicular_auto_on_the_vault_follows_its_sides(vault_dir, tmp_path):
     assert np.allclose(np.ptp(mesh.vertices[:, :2], axis=0), [12.0, 8.0])
     for plane in report["planes"]:  # vertical, across the 12 m side
         assert abs(plane["normal"][2]) < 1e-12 and abs(abs(plane["normal"][0]) - 1.0) < 1e-6
+
+
+def test_funicular_on_an_elliptical_vault_is_cut_to_its_walls(tmp_path):
+    """A vault on its walls over an elliptical plan (an irregular Delaunay triangulation): the
+    mesh reaches the walls, every vertex on them a support, and the files follow it (polygons in
+    mesh.obj and airy.obj, one reciprocal vertex per face of either kind)."""
+    from app.io.surfaces import save_surface
+    from resources.designs import ellipse, funicular_vault
+
+    design, _, _, _ = funicular_vault(ellipse(), name="ellipse vault")
+    path = tmp_path / "vault.obj"
+    save_surface(path, design)
+    out = tmp_path / "pf"
+    argv = ["funicular", str(path), "--supports", "boundary", "--load", "1", "--auto", "12"]
+    assert main([*argv, "--out", str(out)]) == 0
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
+    assert mesh.n_polygons > 0
+    report = json.loads((out / "report.json").read_text())
+    b = report["boundary"]
+    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
+    assert (
+        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
+        <= 5e-3
+    )
+    assert report["targets_met"] and report["polygons"] == mesh.n_polygons
+    e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
+    assert np.array_equal(e, mesh.edges)
+    assert _residual(mesh.vertices, e, w, supports, loads).max() < TARGET
+    assert np.isin(np.flatnonzero(mesh.boundary_vertex_mask), supports).all()
+    # the Airy surface on the same faces, quads and polygons: isotropic angles = w × plan length
+    airy = read_quad_mesh(out / "airy.obj", polygons=True)
+    assert np.array_equal(airy.faces, mesh.faces)
+    assert [p.tolist() for p in airy.polygons] == [p.tolist() for p in mesh.polygons]
+    av = airy.vertices
+    beta = isotropic_angles(av, mesh.face_lists(), av[:, 2], edges=e)
+    plan = np.linalg.norm(mesh.vertices[e[:, 1], :2] - mesh.vertices[e[:, 0], :2], axis=1)
+    inner = ~mesh.boundary_edge_mask
+    assert np.allclose(beta[inner], (w * plan)[inner], rtol=0, atol=1e-2 * (w * plan).max())
+    rv, rl, _ = _read_obj_lines(out / "reciprocal.obj")
+    assert rv.shape[0] == mesh.n_faces + mesh.n_polygons and rl.shape[0] == inner.sum()
+    # --no-trim: whole quads inside the walls
+    assert main([*argv, "--no-trim", "--out", str(tmp_path / "whole")]) == 0
+    whole = json.loads((tmp_path / "whole" / "report.json").read_text())
+    assert not whole["boundary"]["trimmed"] and whole["polygons"] == 0
+
+
+def _read_obj_lines(path):
+    v, lines = [], []
+    for line in path.read_text().splitlines():
+        tag, *rest = line.split() or ["#"]
+        if tag == "v":
+            v.append([float(x) for x in rest])
+        elif tag == "l":
+            lines.append([int(x) - 1 for x in rest])
+    return np.array(v), np.array(lines, np.int64), None

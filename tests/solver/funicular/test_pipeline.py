@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from solver.core.errors import InputError
-from solver.core.metrics import face_planarity, polyline_planarity
+from solver.core.metrics import face_planarity, polygon_planarity, polyline_planarity
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import airy_from_forces, airy_surface, forces_from_airy, isotropic_angles
 from solver.funicular.design import design_forces
@@ -177,12 +177,14 @@ def test_pf_remesh_of_a_form_found_vault_reaches_the_targets(vault):
     assert dp.max() < TARGET and rep["delta_P_max"] == pytest.approx(dp.max())
     assert np.abs(res.plane_normals[:, 2]).max() < 1e-12
     # vertical planes may turn about the vertical while optimising; they stay near the pick
-    assert (
-        np.abs(
-            np.degrees(np.arctan2(-res.plane_normals[:, 0], res.plane_normals[:, 1])) % 180 - 30
-        ).max()
-        < 1.0
+    # (the mesh is cut to the walls: the short polylines in the corners, 3 vertices, turn by a
+    # few degrees more)
+    turn = np.abs(
+        np.degrees(np.arctan2(-res.plane_normals[:, 0], res.plane_normals[:, 1])) % 180 - 30
     )
+    long = np.array([len(pc.vertices) >= 5 for pc in res.planes])
+    assert turn[long].max() < 1.0 and turn.max() < 5.0
+    assert rep["boundary"]["trimmed"] and abs(rep["boundary"]["area_ratio"] - 1) < 0.02
     # a compression-only shell, close to the design
     assert (w > 0).all() and rep["tension_edges"] == 0
     assert rep["distance_mean_over_diagonal"] < 0.01
@@ -202,15 +204,19 @@ def test_pf_remesh_starts_the_forces_from_the_airy_mesh(vault):
         edge_length=design.bbox_diagonal / 20,
         iterations=4,
     )
-    phi1 = res.airy_mesh
+    phi1 = res.airy_mesh  # cut to the walls: quads and polygons along them
+    assert phi1.n_polygons > 0
     assert face_planarity(phi1.vertices, phi1.faces).max() < 1e-3
+    assert polygon_planarity(phi1.vertices, phi1.polygons).max() < 1e-3
     m1, inside = project_vertically(phi1.vertices, design)
-    assert inside.mean() > 0.9
+    assert inside[~phi1.boundary_vertex_mask].all()  # the rim lies on the walls
     w0 = (
-        forces_from_airy(phi1.vertices, phi1.faces, phi1.vertices[:, 2], edges=phi1.edges)
+        forces_from_airy(phi1.vertices, phi1.face_lists(), phi1.vertices[:, 2], edges=phi1.edges)
         / res.airy.scale
     )
-    assert (w0[~phi1.boundary_edge_mask] > 0).all()  # a compression vault has a convex Φ
+    # a compression vault has a convex Φ (away from the walls, where the cut faces are small)
+    away = ~phi1.boundary_vertex_mask[phi1.edges].any(axis=1)
+    assert (w0[away] > 0).all()
     e = phi1.edges
     f = w0[:, None] * (m1[e[:, 0], :2] - m1[e[:, 1], :2])
     acc = np.zeros((m1.shape[0], 2))
@@ -221,9 +227,9 @@ def test_pf_remesh_starts_the_forces_from_the_airy_mesh(vault):
     assert np.abs(acc[interior]).max() < 1e-2 * typical
     # and Φ of the final mesh reproduces w × plan length across every interior edge (Eq. 4)
     mesh = res.mesh
-    airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
+    airy = airy_from_forces(mesh.vertices, mesh.face_lists(), mesh.edges, res.forces)
     v = airy.surface(mesh.vertices)
-    beta = isotropic_angles(v, mesh.faces, v[:, 2], edges=mesh.edges)
+    beta = isotropic_angles(v, mesh.face_lists(), v[:, 2], edges=mesh.edges)
     inner = ~mesh.boundary_edge_mask
     plan = np.linalg.norm(v[mesh.edges[:, 1], :2] - v[mesh.edges[:, 0], :2], axis=1)
     assert np.allclose(

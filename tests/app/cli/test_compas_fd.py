@@ -1,0 +1,96 @@
+"""A shell on four corners form-found elsewhere — by compas_fd, the COMPAS force density
+solver designers use — handed over as a triangulated surface with its own force densities,
+supports and per-vertex loads (``--forces``): ``funicular`` balances it on its planes."""
+
+import json
+
+import numpy as np
+import pytest
+
+from app.main import main
+
+compas_fd = pytest.importorskip("compas_fd")  # a test extra (pyproject.toml)
+
+
+def _compas_shell(tmp_path, n=10, boundary_q=5.0, rise=3.0):
+    from compas.datastructures import Mesh
+    from compas_fd.solvers import fd_numpy
+
+    mesh = Mesh.from_meshgrid(dx=10, nx=n)
+    index = {k: i for i, k in enumerate(mesh.vertices())}
+    xyz = np.array(mesh.vertices_attributes("xyz"), float)
+    fixed = [index[k] for k in mesh.vertices_where(vertex_degree=2)]
+    edges = [(index[a], index[b]) for a, b in mesh.edges()]
+    rim = {frozenset((index[a], index[b])) for a, b in mesh.edges_on_boundary()}
+    q = [boundary_q if frozenset(e) in rim else 1.0 for e in edges]
+    area = 100.0 / (n * n)
+    loads = np.zeros((len(index), 3))
+    loads[:, 2] = -area
+    z = np.asarray(
+        fd_numpy(vertices=xyz, fixed=fixed, edges=edges, forcedensities=q, loads=loads).vertices
+    )[:, 2]
+    scale = rise / np.abs(z).max()
+    res = fd_numpy(vertices=xyz, fixed=fixed, edges=edges, forcedensities=q, loads=loads * scale)
+    v = np.asarray(res.vertices, float)
+    v[:, 2] *= -1.0  # the hanging model turned over: a compression shell
+    lines = [f"v {x:.17g} {y:.17g} {zz:.17g}" for x, y, zz in v]
+    for f in mesh.faces():
+        a, b, c, d = (index[k] + 1 for k in mesh.face_vertices(f))
+        lines += [f"f {a} {b} {c}", f"f {a} {c} {d}"]
+    surface = tmp_path / "shell.obj"
+    surface.write_text("\n".join(lines) + "\n")
+    doc = {
+        "edges": [[a, b, w] for (a, b), w in zip(edges, q, strict=True)],
+        "supports": fixed,
+        "loads": [[i, area * scale] for i in range(len(index)) if i not in fixed],
+    }
+    forces = tmp_path / "forces.json"
+    forces.write_text(json.dumps(doc))
+    return surface, forces, sorted(fixed)
+
+
+@pytest.mark.parametrize(("planes", "boundary_q"), [(8, 5.0), (12, 5.0), (20, 2.0)])
+def test_a_corner_shell_from_compas_fd_is_balanced(tmp_path, planes, boundary_q):
+    surface, forces, corners = _compas_shell(
+        tmp_path, n=10 if planes < 20 else 16, boundary_q=boundary_q
+    )
+    out = tmp_path / "pf"
+    argv = ["funicular", str(surface), "--forces", str(forces), "--load", "1"]
+    assert main([*argv, "--auto", str(planes), "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["design"]["forces"] == "given" and report["design"]["supports"] == 4
+    assert report["design"]["equilibrium_max_over_mean_load"] < 1e-9  # compas_fd's own balance
+    # recomputed from forces.json: the free vertices balance within 1e-3 of the mean load
+    doc = json.loads((out / "forces.json").read_text())
+    mesh_v = np.array(
+        [
+            [float(t) for t in line.split()[1:]]
+            for line in (out / "mesh.obj").read_text().splitlines()
+            if line.startswith("v ")
+        ]
+    )
+    e = np.array([[a, b] for a, b, _ in doc["edges"]], np.int64)
+    w = np.array([x for _, _, x in doc["edges"]])
+    supports = np.array(doc["supports"], np.int64)
+    p = np.zeros(len(mesh_v))
+    for i, load in doc["loads"]:
+        p[int(i)] = load
+    f = w[:, None] * (mesh_v[e[:, 0]] - mesh_v[e[:, 1]])
+    acc = np.zeros_like(mesh_v)
+    np.add.at(acc, e[:, 0], f)
+    np.add.at(acc, e[:, 1], -f)
+    acc[:, 2] -= p
+    free = np.setdiff1d(np.arange(len(mesh_v)), supports)
+    assert np.linalg.norm(acc[free], axis=1).max() <= 1e-3 * np.abs(p[free]).mean()
+    assert supports.size == 4 and (w > 0).all()
+    assert report["delta_P_max"] <= 1e-3
+    # the supports are the shell's corners
+    src = np.array(
+        [
+            [float(t) for t in line.split()[1:]]
+            for line in surface.read_text().splitlines()
+            if line.startswith("v ")
+        ]
+    )
+    d = np.linalg.norm(mesh_v[supports][:, None, :2] - src[corners][None, :, :2], axis=2)
+    assert d.min(axis=1).max() <= 1e-6
