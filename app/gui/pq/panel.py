@@ -458,7 +458,8 @@ class PQPanel(QObject, PQView):
                 else "<span style='color:#c2410c'>✘</span>"
             )
 
-        df, dp = report["delta_f_max"], report["delta_P_constrained_max"]
+        df = max(report["delta_f_max"], report.get("delta_f_polygons_max", 0.0))
+        dp = report["delta_P_constrained_max"]
         dist = 100 * report["distance_mean_over_diagonal"]
         dist_max = 100 * report["distance_max_over_diagonal"]
         tol = float(report.get("tolerance", 1e-3))
@@ -466,8 +467,13 @@ class PQPanel(QObject, PQView):
         rows = [
             (
                 "Mesh",
-                f"{report['V']:,} vertices, {report['F']:,} quads, "
-                f"{len(report['planes'])} planar lines",
+                f"{report['V']:,} vertices, {report.get('quads', report['F']):,} quads, "
+                + (
+                    f"{report['polygons']:,} polygons on the boundary, "
+                    if report.get("polygons")
+                    else ""
+                )
+                + f"{len(report['planes'])} planar lines",
             ),
             (
                 "Face planarity δ_f",
@@ -481,6 +487,19 @@ class PQPanel(QObject, PQView):
             ),
             ("Solver", f"{convergence_text(report)}, {seconds:.1f} s"),
         ]
+        cut = report.get("boundary", {})
+        if cut.get("trimmed"):
+            dev = cut["boundary_deviation_over_diagonal"]
+            worst = 100 * max(dev["design_to_mesh"], dev["mesh_to_design"])
+            area = 100 * cut["area_ratio"]
+            rows.insert(
+                4,
+                (
+                    "Design boundary",
+                    f"covers {area:.1f} % of the design, boundaries {worst:.2f} % of the "
+                    f"diagonal apart {mark(abs(area - 100) <= 2 and worst <= 0.5)}",
+                ),
+            )
         faults = report.get("flipped_faces", 0) + report.get("degenerate_faces", 0)
         if faults:
             rows.append(
