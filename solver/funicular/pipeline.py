@@ -236,8 +236,8 @@ class FunicularOptions:
         direction is remeshed boundary-conforming on its supported sides (vertical planes,
         :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
     trim : bool
-        A design supported along its whole boundary (its walls) on a vertical-plane route: cut
-        the mesh to the walls (planar polylines from wall to wall, polygons along them, every
+        A design supported along its whole boundary (its walls) on a vertical-plane route
+        without ``pq``: cut the mesh to the walls (planar polylines from wall to wall, polygons along them, every
         vertex on the walls a support) instead of keeping the grid of whole quads inside.
     """
 
@@ -424,7 +424,11 @@ def iter_pf_remesh(
             # a design on walls: the Airy mesh is cut to the outline (the design's and Φ's
             # plan is one), its rim vertices on the walls become the supports; otherwise the
             # grid of whole quads (a free edge must be a force-carrying polyline, Sec. 3.1)
-            trim=walls and o.trim,
+            # (P+PQ+F keeps whole quads: cut to the walls, its faces along them were not made
+            # planar and balanced together — measured on the ellipse vault of the tests,
+            # delta_f 5.2e-3 with the supports fixed on the walls, or the rim 1.9 % of the
+            # diagonal off them when it slid there held by the boundary term)
+            trim=walls and o.trim and not pq,
             # (measured: the vault on a rectangle cut to its walls with planes at 30°, 13
             # slivers merged left 13 free vertices of valence 3, equilibrium 2.2e-3 of the mean
             # load; kept, 1.5e-7)
@@ -702,7 +706,9 @@ def iter_pf_remesh(
             if conforming
             else "the design is not supported along its whole boundary (walls)"
             if not walls
-            else "the route keeps a grid of whole quads",
+            else "P+PQ+F is not cut to the walls yet: a grid of whole quads"
+            if pq
+            else "not cut (--no-trim), or the route keeps a grid of whole quads",
         }
     report.update(
         {
