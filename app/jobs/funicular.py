@@ -60,7 +60,12 @@ class FunicularOutcome:
 
     ``forces`` (E,) per ``edges`` (w > 0 compression, Section 3.1); ``airy`` (n, 3) is the
     Airy surface (x, y, Φ) on the mesh's faces; ``reciprocal_vertices`` / ``reciprocal_edges``
-    the force diagram M̄* (vertex k = face k); ``history`` the optimiser's energies.
+    the force diagram M̄* (vertex k = face k, the quads' then the polygons'); ``history`` the
+    optimiser's energies.  A mesh cut to its walls has polygons besides its quads
+    (``polygon_indices`` flat, ``polygon_sizes`` per polygon) and keeps its polylines
+    (``polyline_indices`` flat, ``polyline_sizes``, ``polyline_labels`` (family: 0 for U,
+    1 for V; the line's index) per polyline);
+    a mesh of quads leaves them empty (its polylines are traced from the quads).
     """
 
     vertices: np.ndarray
@@ -74,6 +79,51 @@ class FunicularOutcome:
     reciprocal_edges: np.ndarray
     report: dict
     history: tuple[dict, ...]
+    polygon_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    polygon_sizes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    polyline_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    polyline_sizes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    polyline_labels: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+
+    @property
+    def polygons(self) -> list[np.ndarray]:
+        """The polygons along the walls (none for a mesh of quads)."""
+        ends = np.cumsum(np.asarray(self.polygon_sizes, np.int64))
+        return (
+            [np.asarray(p, np.int64) for p in np.split(self.polygon_indices, ends[:-1])]
+            if ends.size
+            else []
+        )
+
+    def face_lists(self) -> list[np.ndarray]:
+        """Every face, the quads' then the polygons' (the order of the force diagram)."""
+        return [np.asarray(f, np.int64) for f in self.faces] + self.polygons
+
+    def quad_mesh(self):
+        """The result as a :class:`~solver.core.mesh.QuadMesh` (its polylines kept)."""
+        from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
+
+        polygons = self.polygons
+        if not polygons:
+            return QuadMesh(self.vertices, self.faces)
+        ends = np.cumsum(np.asarray(self.polyline_sizes, np.int64))
+        lines = np.split(self.polyline_indices, ends[:-1]) if ends.size else []
+        fams = []
+        labels = np.asarray(self.polyline_labels, np.int64).reshape(-1, 2)
+        for k, name in enumerate(("U", "V")):
+            mine = tuple(
+                Polyline(np.asarray(ln, np.int64), index=int(lab[1]))
+                for ln, lab in zip(lines, labels, strict=True)
+                if lab[0] == k
+            )
+            fams.append(PolylineFamily(name, mine))
+        return QuadMesh(self.vertices, self.faces, polygons=polygons, families=fams)
+
+
+def _ragged(parts) -> tuple[np.ndarray, np.ndarray]:
+    parts = [np.asarray(p, np.int64) for p in parts]
+    flat = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+    return flat, np.array([p.size for p in parts], np.int64)
 
 
 def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
@@ -99,17 +149,23 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         iterations=int(job.iterations),
         airy_iterations=int(job.airy_iterations),
         weight_overrides={k: float(v) for k, v in job.weight_overrides.items()} or None,
-        # the window's funicular outcome and its projects hold quads only: a design on walls
-        # keeps the grid of whole quads here (the command cuts it to the walls)
-        trim=False,
     )
     res = yield from iter_pf_remesh(
         design, job.forces, np.asarray(job.supports, np.int64), options, loads=job.loads
     )
     yield Stage("diagrams", "Reciprocal force diagram and Airy stress surface")
     mesh = res.mesh
-    airy = airy_from_forces(mesh.vertices, mesh.faces, mesh.edges, res.forces)
-    rec = reciprocal_diagram(mesh.vertices, mesh.faces, res.forces, edges=mesh.edges, mode="plan")
+    faces = mesh.face_lists() if mesh.n_polygons else mesh.faces
+    airy = airy_from_forces(mesh.vertices, faces, mesh.edges, res.forces)
+    rec = reciprocal_diagram(mesh.vertices, faces, res.forces, edges=mesh.edges, mode="plan")
+    cut: dict[str, np.ndarray] = {}
+    if mesh.n_polygons:  # cut to the walls: the polygons and the polylines are kept
+        cut["polygon_indices"], cut["polygon_sizes"] = _ragged(mesh.polygons)
+        lines = [(k, pl) for k, fam in enumerate(mesh.families) for pl in fam.polylines]
+        cut["polyline_indices"], cut["polyline_sizes"] = _ragged([pl.vertices for _, pl in lines])
+        cut["polyline_labels"] = np.array([[k, pl.index] for k, pl in lines], np.int64).reshape(
+            -1, 2
+        )
     return FunicularOutcome(
         vertices=mesh.vertices.copy(),
         faces=mesh.faces.copy(),
@@ -122,6 +178,7 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         reciprocal_edges=np.asarray(rec.edges, np.int64),
         report=dict(res.report),
         history=tuple(dict(h) for h in res.optimized.history),
+        **cut,
     )
 
 
@@ -210,4 +267,9 @@ OUTCOME_ARRAYS = (
     "airy",
     "reciprocal_vertices",
     "reciprocal_edges",
+    "polygon_indices",
+    "polygon_sizes",
+    "polyline_indices",
+    "polyline_sizes",
+    "polyline_labels",
 )

@@ -109,15 +109,14 @@ class FunicularController(StateModeController):
         """The result's mesh, its polylines with their best-fit planes and the forces."""
         from app.io.result_folder import result_from_documents
         from app.io.results import fitted_polylines_document, forces_document
-        from solver.core.mesh import QuadMesh
 
         out = self.outcome
         if out is None:
             return None
-        mesh = QuadMesh(out.vertices, out.faces)
+        mesh = out.quad_mesh()
         return result_from_documents(
             mesh.vertices,
-            mesh.faces,
+            mesh.face_lists(),
             fitted_polylines_document(mesh),
             forces=forces_document(out.edges, out.forces, out.supports, out.loads),
             report={"command": "funicular", **dict(out.report)},
@@ -132,7 +131,6 @@ class FunicularController(StateModeController):
             write_quad_obj,
         )
         from solver import __version__
-        from solver.core.mesh import QuadMesh
 
         out = self.outcome
         if out is None:
@@ -140,11 +138,13 @@ class FunicularController(StateModeController):
                 "Nothing to export", "There is no result in this mode yet: press Run P+F."
             )
             return False
-        mesh = QuadMesh(out.vertices, out.faces)
+        mesh = out.quad_mesh()
         try:
             if what == "mesh":
                 header = f"planarlines {__version__} {self.session.state.name} (funicular)"
-                write_quad_obj(path, mesh.vertices, mesh.faces, header=header)
+                write_quad_obj(
+                    path, mesh.vertices, mesh.faces, header=header, polygons=mesh.polygons
+                )
             elif what == "polylines":
                 write_json(path, fitted_polylines_document(mesh), compact=True)
             else:
@@ -469,7 +469,8 @@ class FunicularController(StateModeController):
                 None
                 if out is None
                 else FunicularOutcome(
-                    **{k: out[k] for k in OUTCOME_ARRAYS},
+                    # (a state saved before meshes were cut to their walls has no polygons)
+                    **{k: out[k] for k in OUTCOME_ARRAYS if k in out},
                     report=dict(out["report"]),
                     history=tuple(dict(h) for h in out["history"]),
                 )

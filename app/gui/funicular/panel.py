@@ -427,7 +427,7 @@ class FunicularPanel(QWidget, FunicularView):
             line_width=2.0,
             visible=self.reciprocal_radio.isChecked(),
         )
-        airy = to_polydata((airy_display(out.airy), out.faces))
+        airy = to_polydata((airy_display(out.airy), out.face_lists()))
         airy.point_data["Φ"] = out.airy[:, 2]
         view.add_layer(
             "airy",

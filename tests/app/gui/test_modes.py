@@ -781,3 +781,50 @@ def test_pp90_edit_shows_progress_and_stop_ends_it(qtbot, window):
     assert max(seen) < 100 and ctl.report is None
     assert "Stopped after iteration" in window.statusBar().currentMessage()
     assert window.session.undo_stack.undoText() == "Run the edit"
+
+
+def test_funicular_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_path):
+    """A designer's vault on an elliptical plan, supported along its walls: the window's P+F
+    mesh reaches the walls (polygons along them, every vertex on them a support), exports
+    them and keeps them through save and reopen."""
+    from app.io.results import read_quad_mesh
+    from app.io.surfaces import save_surface
+    from resources.designs import ellipse, funicular_vault
+
+    design, _, _, _ = funicular_vault(ellipse(), name="ellipse vault")
+    surface = tmp_path / "vault.obj"
+    save_surface(surface, design)
+    first = _new_window(qtbot)
+    first.set_mode("funicular")
+    assert first.open_path(str(surface))
+    host = first.mode("funicular")
+    ctl, panel = host.controller, host.view
+    panel.design_box.setCurrentIndex(panel.design_box.findData("surface"))
+    assert ctl.make_design()
+    ctl.set_supports("boundary")
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        assert ctl.run()
+    report = blocker.args[0]
+    out = ctl.outcome
+    assert report["boundary"]["trimmed"] and abs(report["boundary"]["area_ratio"] - 1) < 0.02
+    assert report["equilibrium_max_over_mean_load"] < 1e-3
+    mesh = out.quad_mesh()
+    assert mesh.n_polygons > 0 and len(out.face_lists()) == mesh.n_faces + mesh.n_polygons
+    assert np.isin(np.flatnonzero(mesh.boundary_vertex_mask), out.supports).all()
+    assert out.reciprocal_vertices.shape[0] == mesh.n_faces + mesh.n_polygons
+    assert {"fun_compression", "fun_loads"} <= set(host.viewport.layer_names())
+    assert panel.diagram_view is not None and "airy" in panel.diagram_view.layer_names()
+    assert ctl.export("mesh", tmp_path / "pf.obj")
+    back = read_quad_mesh(tmp_path / "pf.obj", polygons=True)
+    assert back.n_polygons == mesh.n_polygons and np.allclose(back.vertices, mesh.vertices)
+    data = ctl.result_data()
+    assert len(data.faces) == mesh.n_faces + mesh.n_polygons
+    path = tmp_path / "walls.plproj"
+    assert first.session.save(path)
+    first.force_close()
+    second = _new_window(qtbot)
+    assert second.open_path(str(path)) and second.current_mode() == "funicular"
+    again = second.mode("funicular").controller.outcome
+    assert again is not None
+    assert [p.tolist() for p in again.polygons] == [p.tolist() for p in out.polygons]
+    assert np.array_equal(again.polyline_labels, out.polyline_labels)
