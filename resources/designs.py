@@ -97,15 +97,17 @@ def rectangle(x0, x1, y0, y1):
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
 
 
+# an L-shaped plan and a courtyard (outer rectangle, its hole clockwise), in metres
+L_PLAN = np.array([[-12, -9], [12, -9], [12, 0], [0, 0], [0, 9], [-12, 9]], float)
+COURTYARD = (rectangle(-12, 12, -9, 9), [rectangle(-4, 4, -3, 3)[::-1]])
+
+
 def designs() -> dict:
     """The designer-style test roofs by name."""
-    l_plan = np.array([[-12, -9], [12, -9], [12, 0], [0, 0], [0, 9], [-12, 9]], float)
     return {
         "ellipse": delaunay_design(ellipse(), name="ellipse"),
-        "l_plan": delaunay_design(l_plan, name="l_plan"),
-        "courtyard": delaunay_design(
-            rectangle(-12, 12, -9, 9), [rectangle(-4, 4, -3, 3)[::-1]], name="courtyard"
-        ),
+        "l_plan": delaunay_design(L_PLAN, name="l_plan"),
+        "courtyard": delaunay_design(*COURTYARD, name="courtyard"),
         "dome_noise": delaunay_design(
             ellipse(12.0, 12.0), height=dome_height, noise=0.003, name="dome_noise"
         ),
@@ -137,11 +139,8 @@ def funicular_vault(outer, holes=(), *, load=1.0, rise=3.0, spacing=0.6, name="v
 
 def funicular_designs() -> dict:
     """Vaults on walls, on the curved, L-shaped and holed plans of :func:`designs`."""
-    l_plan = np.array([[-12, -9], [12, -9], [12, 0], [0, 0], [0, 9], [-12, 9]], float)
     return {
         "ellipse": funicular_vault(ellipse(), name="ellipse vault"),
-        "l_plan": funicular_vault(l_plan, name="L vault"),
-        "courtyard": funicular_vault(
-            rectangle(-12, 12, -9, 9), [rectangle(-4, 4, -3, 3)[::-1]], name="courtyard vault"
-        ),
+        "l_plan": funicular_vault(L_PLAN, name="L vault"),
+        "courtyard": funicular_vault(*COURTYARD, name="courtyard vault"),
     }

@@ -187,56 +187,41 @@ def run_pipeline_case(name: str) -> dict:
 
 def _boundary_case(desc: str) -> dict:
     """The boundary-true figures of the designer-style roofs (targets: area within 2 %,
-    boundary deviation and polyline ends within 0.5 % of the diagonal)."""
-    from resources.designs import designs
+    boundary deviation and polyline ends within 0.5 % of the diagonal) and of vaults on their
+    walls (equilibrium within 1e-3 of the mean load)."""
+    from resources.designs import designs, funicular_designs
+    from solver.funicular.pipeline import FunicularOptions, pf_remesh
     from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
+
+    def row(name: str, surface, seconds: float, rep: dict, **figures) -> dict:
+        b = rep["boundary"]
+        dev = b.get("boundary_deviation_over_diagonal")
+        return {
+            "design": name,
+            "triangles": surface.n_faces,
+            "seconds": seconds,
+            "trimmed": bool(b["trimmed"]),
+            "area_ratio": b.get("area_ratio", rep.get("area_covered", float("nan"))),
+            "boundary_deviation": max(dev["design_to_mesh"], dev["mesh_to_design"])
+            if dev
+            else float("nan"),
+            "polyline_ends": b.get("polyline_end_distance_max_over_diagonal", float("nan")),
+            "status": rep["status"],
+            **figures,
+        }
 
     rows = []
     for key, surface in designs().items():
         t = time.perf_counter()
         rep = rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=12))).report
-        b = rep["boundary"]
-        dev = b.get("boundary_deviation_over_diagonal", {})
-        rows.append(
-            {
-                "design": key,
-                "triangles": surface.n_faces,
-                "seconds": time.perf_counter() - t,
-                "trimmed": bool(b["trimmed"]),
-                "area_ratio": b.get("area_ratio", rep["area_covered"]),
-                "boundary_deviation": max(dev["design_to_mesh"], dev["mesh_to_design"])
-                if dev
-                else float("nan"),
-                "polyline_ends": b.get("polyline_end_distance_max_over_diagonal", float("nan")),
-                "delta_f_max": max(rep["delta_f_max"], rep["delta_f_polygons_max"]),
-                "status": rep["status"],
-            }
-        )
-    from resources.designs import funicular_designs
-    from solver.funicular.pipeline import FunicularOptions, pf_remesh
-
+        delta_f = max(rep["delta_f_max"], rep["delta_f_polygons_max"])
+        rows.append(row(key, surface, time.perf_counter() - t, rep, delta_f_max=delta_f))
     for key, (surface, w, walls, loads) in funicular_designs().items():
         t = time.perf_counter()
         opts = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12))
         rep = pf_remesh(surface, w, walls, loads=loads, options=opts).report
-        b = rep["boundary"]
-        dev = b.get("boundary_deviation_over_diagonal", {})
-        rows.append(
-            {
-                "design": f"P+F {key}",
-                "triangles": surface.n_faces,
-                "seconds": time.perf_counter() - t,
-                "trimmed": bool(b["trimmed"]),
-                "area_ratio": b.get("area_ratio", float("nan")),
-                "boundary_deviation": max(dev["design_to_mesh"], dev["mesh_to_design"])
-                if dev
-                else float("nan"),
-                "polyline_ends": b.get("polyline_end_distance_max_over_diagonal", float("nan")),
-                "delta_f_max": float("nan"),
-                "equilibrium": rep["equilibrium_max_over_mean_load"],
-                "status": rep["status"],
-            }
-        )
+        eq = rep["equilibrium_max_over_mean_load"]
+        rows.append(row(f"P+F {key}", surface, time.perf_counter() - t, rep, equilibrium=eq))
     return {
         "name": "boundary",
         "description": desc,

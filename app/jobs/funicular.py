@@ -10,11 +10,14 @@ design and its supports.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Generator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from app.project.meshes import mesh_arrays, quad_mesh
+from app.project.state import TRIM_ARRAYS, MeshArrays, TrimArrays
 
 __all__ = [
     "REFERENCE_LOAD",
@@ -61,11 +64,9 @@ class FunicularOutcome:
     ``forces`` (E,) per ``edges`` (w > 0 compression, Section 3.1); ``airy`` (n, 3) is the
     Airy surface (x, y, Φ) on the mesh's faces; ``reciprocal_vertices`` / ``reciprocal_edges``
     the force diagram M̄* (vertex k = face k, the quads' then the polygons'); ``history`` the
-    optimiser's energies.  A mesh cut to its walls has polygons besides its quads
-    (``polygon_indices`` flat, ``polygon_sizes`` per polygon) and keeps its polylines
-    (``polyline_indices`` flat, ``polyline_sizes``, ``polyline_labels`` (family: 0 for U,
-    1 for V; the line's index) per polyline);
-    a mesh of quads leaves them empty (its polylines are traced from the quads).
+    optimiser's energies; ``trim`` the polygons and polylines of a mesh cut to its walls (the
+    project's :class:`~app.project.state.TrimArrays`; None for a mesh of quads, whose
+    polylines are traced from them).
     """
 
     vertices: np.ndarray
@@ -79,51 +80,40 @@ class FunicularOutcome:
     reciprocal_edges: np.ndarray
     report: dict
     history: tuple[dict, ...]
-    polygon_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    polygon_sizes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    polyline_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    polyline_sizes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    polyline_labels: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
-
-    @property
-    def polygons(self) -> list[np.ndarray]:
-        """The polygons along the walls (none for a mesh of quads)."""
-        ends = np.cumsum(np.asarray(self.polygon_sizes, np.int64))
-        return (
-            [np.asarray(p, np.int64) for p in np.split(self.polygon_indices, ends[:-1])]
-            if ends.size
-            else []
-        )
+    trim: TrimArrays | None = None
 
     def face_lists(self) -> list[np.ndarray]:
         """Every face, the quads' then the polygons' (the order of the force diagram)."""
-        return [np.asarray(f, np.int64) for f in self.faces] + self.polygons
+        polygons = self.trim.polygons() if self.trim is not None else []
+        return [np.asarray(f, np.int64) for f in self.faces] + polygons
 
     def quad_mesh(self):
         """The result as a :class:`~solver.core.mesh.QuadMesh` (its polylines kept)."""
-        from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
+        return quad_mesh(MeshArrays(self.vertices, self.faces, trim=self.trim))
 
-        polygons = self.polygons
-        if not polygons:
-            return QuadMesh(self.vertices, self.faces)
-        ends = np.cumsum(np.asarray(self.polyline_sizes, np.int64))
-        lines = np.split(self.polyline_indices, ends[:-1]) if ends.size else []
-        fams = []
-        labels = np.asarray(self.polyline_labels, np.int64).reshape(-1, 2)
-        for k, name in enumerate(("U", "V")):
-            mine = tuple(
-                Polyline(np.asarray(ln, np.int64), index=int(lab[1]))
-                for ln, lab in zip(lines, labels, strict=True)
-                if lab[0] == k
-            )
-            fams.append(PolylineFamily(name, mine))
-        return QuadMesh(self.vertices, self.faces, polygons=polygons, families=fams)
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays a mode state's "outcome" holds (:data:`OUTCOME_ARRAYS`, and the trim's
+        :data:`~app.project.state.TRIM_ARRAYS` for a mesh cut to its walls)."""
+        out = {name: getattr(self, name) for name in OUTCOME_ARRAYS}
+        if self.trim is not None:
+            out.update({name: getattr(self.trim, name) for name in TRIM_ARRAYS})
+        return out
 
-
-def _ragged(parts) -> tuple[np.ndarray, np.ndarray]:
-    parts = [np.asarray(p, np.int64) for p in parts]
-    flat = np.concatenate(parts) if parts else np.zeros(0, np.int64)
-    return flat, np.array([p.size for p in parts], np.int64)
+    @classmethod
+    def from_arrays(cls, arrays: Mapping, *, report: dict, history) -> FunicularOutcome:
+        """The outcome of :meth:`arrays` (a state saved before meshes were cut to their walls
+        has no trim)."""
+        trim = (
+            TrimArrays(**{name: arrays[name] for name in TRIM_ARRAYS})
+            if TRIM_ARRAYS[0] in arrays
+            else None
+        )
+        return cls(
+            **{name: arrays[name] for name in OUTCOME_ARRAYS},
+            report=report,
+            history=tuple(history),
+            trim=trim,
+        )
 
 
 def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
@@ -158,14 +148,6 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
     faces = mesh.face_lists() if mesh.n_polygons else mesh.faces
     airy = airy_from_forces(mesh.vertices, faces, mesh.edges, res.forces)
     rec = reciprocal_diagram(mesh.vertices, faces, res.forces, edges=mesh.edges, mode="plan")
-    cut: dict[str, np.ndarray] = {}
-    if mesh.n_polygons:  # cut to the walls: the polygons and the polylines are kept
-        cut["polygon_indices"], cut["polygon_sizes"] = _ragged(mesh.polygons)
-        lines = [(k, pl) for k, fam in enumerate(mesh.families) for pl in fam.polylines]
-        cut["polyline_indices"], cut["polyline_sizes"] = _ragged([pl.vertices for _, pl in lines])
-        cut["polyline_labels"] = np.array([[k, pl.index] for k, pl in lines], np.int64).reshape(
-            -1, 2
-        )
     return FunicularOutcome(
         vertices=mesh.vertices.copy(),
         faces=mesh.faces.copy(),
@@ -178,7 +160,8 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         reciprocal_edges=np.asarray(rec.edges, np.int64),
         report=dict(res.report),
         history=tuple(dict(h) for h in res.optimized.history),
-        **cut,
+        # cut to the walls: the polygons and the polylines are kept (quads: None)
+        trim=mesh_arrays(mesh).trim,
     )
 
 
@@ -267,9 +250,4 @@ OUTCOME_ARRAYS = (
     "airy",
     "reciprocal_vertices",
     "reciprocal_edges",
-    "polygon_indices",
-    "polygon_sizes",
-    "polyline_indices",
-    "polyline_sizes",
-    "polyline_labels",
 )

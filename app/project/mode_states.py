@@ -23,8 +23,8 @@ Funicular (Section 3)::
     outcome   null | {vertices (N, 3), faces (F, 4), edges (E, 2), forces (E,), supports,
                       loads (N,), airy (N, 3), reciprocal_vertices (F, 3),
                       reciprocal_edges (R, 2), report {...}, history [{...}, ...],
-                      and for a mesh cut to its walls (optional): polygon_indices,
-                      polygon_sizes, polyline_indices, polyline_sizes, polyline_labels (m, 2)}
+                      and for a mesh cut to its walls (optional) the arrays of a
+                      TrimArrays by their names (state.TRIM_ARRAYS)}
 
 PP+90° (Section 4)::
 
@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from app.project.state import finite_number
+from app.project.state import TRIM_ARRAYS, TrimArrays, finite_number
 
 __all__ = [
     "A_RANGE",
@@ -208,19 +208,16 @@ def _check_funicular(e: _Entries) -> None:
     outcome.indices("reciprocal_edges", rv.shape[0], "force diagram", (2,))
     outcome.mapping("report")
     outcome.reports("history")
-    if "polygon_indices" in outcome.state:  # a mesh cut to its walls (optional)
-        for key in ("polygon", "polyline"):
-            flat = outcome.indices(f"{key}_indices", n_out, "result mesh")
-            sizes = outcome.array(f"{key}_sizes", "i", ())
-            least = 3 if key == "polygon" else 1
-            if sizes.size and sizes.min() < least or int(sizes.sum()) != flat.size:
-                raise ValueError(
-                    f"{outcome.where}.{key}_sizes must be at least {least} each and add up to "
-                    f"the {flat.size} entries of {key}_indices"
-                )
-        labels = outcome.array("polyline_labels", "i", (2,), rows=sizes.size)
-        if labels.size and not np.isin(labels[:, 0], (0, 1)).all():
-            raise ValueError(f"{outcome.where}.polyline_labels: the family must be 0 (U) or 1 (V)")
+    if TRIM_ARRAYS[0] in outcome.state:  # a mesh cut to its walls (optional)
+        try:
+            trim = TrimArrays(**{key: outcome.get(key) for key in TRIM_ARRAYS})
+        except ValueError as exc:
+            raise ValueError(f"{outcome.where}: {exc}") from None
+        if trim.largest_vertex() >= n_out:
+            raise ValueError(
+                f"{outcome.where}: the trim names vertex {trim.largest_vertex()}, but the "
+                f"result mesh has {n_out} vertices"
+            )
 
 
 def _check_pp90(e: _Entries) -> None:

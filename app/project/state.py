@@ -34,6 +34,7 @@ __all__ = [
     "PANEL_MODES",
     "PLANE_MODES",
     "WEIGHT_TERMS",
+    "TRIM_ARRAYS",
     "TrimArrays",
     "Camera",
     "Forces",
@@ -219,6 +220,10 @@ class TrimArrays:
 
     __eq__ = _records_equal
     __hash__ = None  # type: ignore[assignment]
+
+
+# the arrays of a TrimArrays, by name (a mode state that keeps a cut mesh holds them flat)
+TRIM_ARRAYS = tuple(f.name for f in fields(TrimArrays))
 
 
 @dataclass(frozen=True, eq=False)

@@ -237,8 +237,9 @@ class FunicularOptions:
         :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
     trim : bool
         A design supported along its whole boundary (its walls) on a vertical-plane route
-        without ``pq``: cut the mesh to the walls (planar polylines from wall to wall, polygons along them, every
-        vertex on the walls a support) instead of keeping the grid of whole quads inside.
+        without ``pq``: cut the mesh to the walls (planar polylines from wall to wall, polygons
+        along them, every vertex on the walls a support) instead of keeping the grid of whole
+        quads inside.
     """
 
     area_load: float
@@ -699,16 +700,25 @@ def iter_pf_remesh(
         assert walls_outline is not None
         cut = Trimmed(outline=walls_outline, result=trimmed.result, planes=())
         boundary = boundary_report(design, mesh.vertices, mesh, cut, "")
+    elif conforming:
+        boundary = {
+            "trimmed": False,
+            "reason": "boundary-conforming: the grid's boundary rows follow the design's",
+        }
+    elif not walls:
+        boundary = {
+            "trimmed": False,
+            "reason": "the design is not supported along its whole boundary (walls)",
+        }
+    elif pq:
+        boundary = {
+            "trimmed": False,
+            "reason": "P+PQ+F is not cut to the walls yet: a grid of whole quads",
+        }
     else:
         boundary = {
             "trimmed": False,
-            "reason": "boundary-conforming: the grid's boundary rows follow the design's"
-            if conforming
-            else "the design is not supported along its whole boundary (walls)"
-            if not walls
-            else "P+PQ+F is not cut to the walls yet: a grid of whole quads"
-            if pq
-            else "not cut (--no-trim), or the route keeps a grid of whole quads",
+            "reason": "not cut (--no-trim), or the route keeps a grid of whole quads",
         }
     report.update(
         {

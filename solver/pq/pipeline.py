@@ -87,10 +87,10 @@ __all__ = [
     "Trimmed",
     "analyse",
     "boundary_report",
-    "extension_margin",
-    "family_spacing",
     "broken_mesh_message",
     "choose_family",
+    "extension_margin",
+    "family_spacing",
     "family_from_picks",
     "iter_rationalize",
     "plane_constraints_of",
@@ -119,8 +119,10 @@ MIN_AREA_COVERED = 0.5
 # directions: the saddle of the examples at 45° keeps 59 %)
 MIN_TRIMMED_COVERED = 0.9
 # the extension reaches this many edge lengths past the design's outline (the grid's staircase
-# of whole quads then lies outside the outline everywhere), on collar points half an edge
-# length apart (the collar is smooth: its sections need no finer points); a trimmed mesh's boundary vertices are held on the outline with this λ
+# of whole quads then lies outside the outline everywhere; more where strips meet it obliquely,
+# :func:`extension_margin`), on collar points half an edge length apart (the collar is smooth:
+# its sections need no finer points); a trimmed mesh's boundary vertices are held on the
+# outline with this λ
 EXTENSION_MARGIN = 2.5
 EXTENSION_SPACING = 0.5
 EXTENSION_STRIPS = 1.25

@@ -232,22 +232,15 @@ def trim_to_outline(
         # across a convex corner or a bulge of the outline is no warning (its arc is at most
         # about 1.4 times the chord at a right angle)
         here = np.flatnonzero(edge_row == crossed)
+        here = here[np.argsort(u[here])]  # the crossings along the edge
         loops = seg_loop[cseg[here]]
         arcs = seg_start[cseg[here]] + cw[here] * seg_len[cseg[here]]
-        order_u = np.argsort(u[here])
-        turns_back = False
-        for a_, b_ in zip(order_u[:-1], order_u[1:], strict=True):
-            if loops[a_] != loops[b_]:
-                turns_back = True
-                break
-            total = loop_total[loops[a_]]
-            span = abs(arcs[b_] - arcs[a_]) % total
-            span = min(span, total - span)
-            chord = abs(u[here][b_] - u[here][a_]) * reach[crossed]
-            if span > 2.0 * chord:
-                turns_back = True
-                break
-        if not turns_back and not np.any(loops != outline.outer):
+        total = loop_total[loops]
+        span = np.abs(np.diff(arcs)) % total[1:]
+        span = np.minimum(span, total[1:] - span)
+        chord = np.abs(np.diff(u[here])) * reach[crossed]
+        on_hole = np.any(loops != outline.outer) or np.any(loops[1:] != loops[:-1])
+        if not on_hole and not np.any(span > 2.0 * chord):
             continue
         p = 0.5 * (v[e[crossed, 0]] + v[e[crossed, 1]])
         warnings.append(

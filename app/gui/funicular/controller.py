@@ -29,7 +29,6 @@ from PySide6.QtCore import Signal, Slot
 from app.gui.modes import StateModeController, failure_message
 from app.gui.worker import Failure
 from app.jobs.funicular import (
-    OUTCOME_ARRAYS,
     FunicularJob,
     FunicularOutcome,
     design_default_weights,
@@ -415,7 +414,7 @@ class FunicularController(StateModeController):
         out = self.outcome
         outcome = None
         if out is not None:
-            outcome = {name: getattr(out, name) for name in OUTCOME_ARRAYS}
+            outcome = out.arrays()
             outcome["report"] = dict(out.report)
             outcome["history"] = [dict(h) for h in out.history]
         return mode_state(
@@ -468,11 +467,10 @@ class FunicularController(StateModeController):
             self.outcome = (
                 None
                 if out is None
-                else FunicularOutcome(
-                    # (a state saved before meshes were cut to their walls has no polygons)
-                    **{k: out[k] for k in OUTCOME_ARRAYS if k in out},
+                else FunicularOutcome.from_arrays(
+                    out,
                     report=dict(out["report"]),
-                    history=tuple(dict(h) for h in out["history"]),
+                    history=(dict(h) for h in out["history"]),
                 )
             )
             self._show_all()

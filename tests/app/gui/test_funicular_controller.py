@@ -91,3 +91,35 @@ def test_a_run_records_one_step_and_shows_the_weights_it_used(qtbot, controller)
     assert shown is c.outcome and np.isfinite(shown.forces).all()
     c.session.undo()
     assert c.outcome is None
+
+
+def test_a_saved_outcome_cut_to_its_walls_is_checked_like_the_pq_trim():
+    """The polygons and polylines of a funicular outcome cut to its walls are the project's
+    TrimArrays: a state with them passes, one naming a vertex past the mesh or a polygon of
+    two vertices is refused with the entry named."""
+    from app.project.state import TRIM_ARRAYS
+    from tests.app.gui.mode_samples import funicular_state
+
+    state = funicular_state(np.random.default_rng(3))
+    i64 = lambda *xs: np.array(xs, np.int64)  # noqa: E731
+    trim = {
+        "polygon_vertices": i64(2, 5, 8),
+        "polygon_offsets": i64(0, 3),
+        "line_vertices": i64(0, 1, 2, 0, 3, 6),
+        "line_offsets": i64(0, 3, 6),
+        "line_family": i64(0, 1),
+        "line_index": i64(0, 0),
+        "boundary": i64(2, 5, 8),
+        "corners": i64(),
+        "cuts": i64(),
+    }
+    assert set(trim) == set(TRIM_ARRAYS)
+    state["outcome"].update(trim)
+    check_mode_state("funicular", state)
+    state["outcome"]["polygon_vertices"] = i64(2, 5, 9)
+    with pytest.raises(ValueError, match=r"modes\.funicular\.outcome: the trim names vertex 9"):
+        check_mode_state("funicular", state)
+    state["outcome"]["polygon_vertices"] = i64(2, 5, 8)
+    state["outcome"]["polygon_offsets"] = i64(0, 2, 3)
+    with pytest.raises(ValueError, match=r"outcome: trim polygons need at least 3 vertices"):
+        check_mode_state("funicular", state)

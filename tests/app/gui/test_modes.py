@@ -826,5 +826,4 @@ def test_funicular_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_pa
     assert second.open_path(str(path)) and second.current_mode() == "funicular"
     again = second.mode("funicular").controller.outcome
     assert again is not None
-    assert [p.tolist() for p in again.polygons] == [p.tolist() for p in out.polygons]
-    assert np.array_equal(again.polyline_labels, out.polyline_labels)
+    assert again.trim is not None and again.trim == out.trim  # polygons and polylines

@@ -13,6 +13,7 @@ from solver.pq.extension import extend_family, extend_surface
 from solver.pq.outline import design_outline, points_inside
 from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
 from solver.pq.trim import merge_slivers, trim_to_outline
+from tests.solver.surfaces import height_field
 
 DESIGNS = designs()
 TARGET = 5e-3  # of the diagonal: boundary deviation, polyline ends, mean distance
@@ -280,15 +281,8 @@ def test_planes_oblique_to_the_boundary_still_reach_it(k):
     # sides, so the grid's strips (1.8 m to 2.4 m wide with the default 0.35 m edges) end in a
     # staircase across them; the extension reaches far enough for that (94 % covered with
     # 8 planes when it reached 2.5 edge lengths only)
-    n = 10
-    u = np.linspace(-5, 5, n)
-    x, y = np.meshgrid(u, u, indexing="ij")
-    v = np.column_stack([x.ravel(), y.ravel(), 0.02 * (x**2 + y**2).ravel()])
-    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)).ravel()
-    tri = np.concatenate([np.stack([a, a + n, a + n + 1], 1), np.stack([a, a + n + 1, a + 1], 1)])
-    rep = rationalize(
-        TriangleSurface(v, tri, name="dome"), RationalizeOptions(planes=PlaneSpec(auto=k))
-    ).report
+    dome = height_field(lambda x, y: 0.02 * (x**2 + y**2), n=10, half=5.0)
+    rep = rationalize(dome, RationalizeOptions(planes=PlaneSpec(auto=k))).report
     b = rep["boundary"]
     assert rep["status"] == "converged" and rep["flipped_faces"] == 0
     assert abs(b["area_ratio"] - 1.0) <= 0.02
