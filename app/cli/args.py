@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 
 from app.cli.limits import MAX_ITERATIONS, MAX_PLANES, MAX_WEIGHT
 from solver.core.errors import InputError
@@ -15,6 +16,7 @@ __all__ = [
     "convergence_options",
     "non_negative_number",
     "positive_number",
+    "stage_printer",
     "weights_arg",
     "whole_number_arg",
 ]
@@ -134,3 +136,17 @@ def convergence_options(args) -> dict:
         "tolerance": args.tolerance,
         "exact": not args.penalty_only,
     }
+
+
+def stage_printer(t0: float, quiet: bool = False):
+    """The callback that shows a pipeline's stages as they end, ``[  1.2 s] name: message``.
+
+    They go to stdout with the command's summary, so that stderr holds only warnings and
+    errors: a run refused after it started still ends with one line on stderr."""
+    from solver.core.stages import Stage
+
+    def show(item) -> None:
+        if isinstance(item, Stage) and not quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", flush=True)
+
+    return show

@@ -60,6 +60,7 @@ from app.cli.args import (
     add_plane_count_args,
     convergence_options,
     positive_number,
+    stage_printer,
     weights_arg,
     whole_number_arg,
 )
@@ -215,7 +216,7 @@ def _funicular(
     from app.io.planes_file import load_planes_file
     from app.io.results import polylines_document, write_json, write_quad_obj
     from app.io.surfaces import load_surface
-    from solver.core.stages import Stage, drain
+    from solver.core.stages import drain
     from solver.funicular.airy import airy_from_forces
     from solver.funicular.pipeline import FunicularOptions, iter_pf_remesh
     from solver.funicular.reciprocal import reciprocal_diagram
@@ -275,13 +276,7 @@ def _funicular(
         loads=None if fdoc is None else fdoc.get("loads"),
     )
 
-    def show(item) -> None:
-        if isinstance(item, Stage) and not quiet:
-            print(
-                f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr
-            )
-
-    res = drain(gen, show)
+    res = drain(gen, stage_printer(t0, quiet))
     mesh = res.mesh
     header = f"planarlines {__version__} funicular {surface.name}"
     polys = mesh.polygons

@@ -489,9 +489,10 @@ def _propagate(u_planes, v_planes, boundary, *, out, shown, edit=None) -> dict:
             "projected": [list(p) for p in res.stats.get("projected", [])],
         },
     }
-    for msg in res.stats.get("warnings", []):
-        print(f"planarlines: warning: {msg}", file=sys.stderr)
-    if not res.ok:
+    if res.ok:  # a failed run's warnings are in its report: its refusal is one line on stderr
+        for msg in res.stats.get("warnings", []):
+            print(f"planarlines: warning: {msg}", file=sys.stderr)
+    else:
         # no broken mesh is handed out: the report says where the construction stopped
         f = res.failures[0]
         body.update(

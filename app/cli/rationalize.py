@@ -14,6 +14,7 @@ from app.cli.args import (
     add_plane_count_args,
     convergence_options,
     positive_number,
+    stage_printer,
     weights_arg,
 )
 from app.cli.limits import check_plane_spec
@@ -98,7 +99,7 @@ def _rationalize(
     from app.io.results import FailedRun, polylines_document, write_json, write_quad_obj
     from app.io.surfaces import load_surface
     from solver.core.problem import Weights
-    from solver.core.stages import Stage, drain
+    from solver.core.stages import drain
     from solver.pq.pipeline import (
         DEFAULT_DIVISIONS,
         DEFAULT_WEIGHTS,
@@ -135,22 +136,8 @@ def _rationalize(
         trim=trim,
     )
 
-    def show(item) -> None:
-        if isinstance(item, Stage) and not quiet:
-            print(
-                f"[{time.perf_counter() - t0:6.1f} s] {item.name}: {item.message}", file=sys.stderr
-            )
-
-    res = drain(iter_rationalize(surface, opts), show)
+    res = drain(iter_rationalize(surface, opts), stage_printer(t0, quiet))
     opt = res.optimized
-    if not quiet:
-        for wmsg in res.warnings[:5]:
-            print(f"planarlines: warning: {wmsg.message}", file=sys.stderr)
-        if len(res.warnings) > 5:
-            print(
-                f"planarlines: warning: ... and {len(res.warnings) - 5} more (see report.json)",
-                file=sys.stderr,
-            )
     report = dict(res.report)
     report.update(
         {
@@ -184,6 +171,14 @@ def _rationalize(
         report["failure"] = broken
         write_json(out / "report.json", report)
         raise FailedRun(broken)
+    if not quiet:  # after the refusal above, so that a refused run ends with one line on stderr
+        for wmsg in res.warnings[:5]:
+            print(f"planarlines: warning: {wmsg.message}", file=sys.stderr)
+        if len(res.warnings) > 5:
+            print(
+                f"planarlines: warning: ... and {len(res.warnings) - 5} more (see report.json)",
+                file=sys.stderr,
+            )
     mesh = opt.mesh
     write_quad_obj(
         out / "mesh.obj",

@@ -6,8 +6,11 @@ vertices of STL files are merged, and every problem (a missing file, an unknown 
 garbled file, no faces, and everything the validator finds) is an
 :class:`solver.core.errors.InputError` whose message starts with the file name.
 
-OBJ and OFF are parsed here (small, predictable formats; VTK's OBJ reader splits vertices at
-texture seams, which would cut the surface apart); PLY and STL by :mod:`app.io.mesh_readers` in
+OBJ and OFF are read in numpy by :func:`~app.io.mesh_readers.read_obj_fast` and
+:func:`~app.io.mesh_readers.read_off_fast` (not by VTK, whose OBJ reader splits vertices at
+texture seams, which would cut the surface apart); a file those do not read exactly
+(negative OBJ indices, comments in OFF, a damaged line) is parsed line by line here, which
+names the line at fault.  PLY and STL by :mod:`app.io.mesh_readers` in
 numpy, VTK and VTP by VTK in a child process (:func:`app.io.vtk_files.read_vtk`); 3dm files
 through :func:`app.io.rhino.read_3dm` (rhino3dm).  No file may be larger than
 :data:`~app.io.mesh_readers.MAX_FILE_BYTES` or give more than
@@ -27,7 +30,9 @@ from app.io.mesh_readers import (
     MeshTooLarge,
     check_mesh_size,
     count_obj_lines,
+    read_obj_fast,
     read_off_counts,
+    read_off_fast,
     read_ply,
     read_stl,
 )
@@ -175,6 +180,9 @@ def _read_mesh_file(path: pathlib.Path, ext: str):
         counts = read_off_counts(raw)
         if counts is not None:
             check_mesh_size(*counts, "declared in its header")
+    fast = (read_obj_fast if ext == ".obj" else read_off_fast)(raw)
+    if fast is not None:
+        return fast
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -243,14 +243,15 @@ class TriangleSurface:
             )
         # duplicate faces (same vertex set, either orientation)
         key = np.sort(f, axis=1)
-        _, first, inverse, counts = np.unique(
-            key, axis=0, return_index=True, return_inverse=True, return_counts=True
-        )
-        if (counts > 1).any():
-            faces_dup = np.flatnonzero(counts[inverse.ravel()] > 1)
-            a = int(faces_dup[0])
-            b = int(faces_dup[1])
+        order = np.lexsort(key.T[::-1])  # stable: a run of equal rows in ascending face order
+        sorted_key = key[order]
+        same = (sorted_key[1:] == sorted_key[:-1]).all(axis=1)
+        if same.any():
+            runs = np.flatnonzero(same)
+            i = runs[np.argmin(order[runs])]  # the lowest face that has a duplicate
+            a, b = int(order[i]), int(order[i + 1])
             raise InputError(f"{where}faces {a} and {b} are duplicates (same three vertices)")
+        del key, order, sorted_key, same
 
         # half-edges h = 3 * face + k run from corner k to corner k + 1
         he_from = f.reshape(-1)
@@ -297,8 +298,9 @@ class TriangleSurface:
             (np.ones(rows.size, bool), (rows, cols)), shape=(3 * m, 3 * m)
         ).tocsr()
         _, corner_label = connected_components(corners, directed=False)
-        pairs = np.unique(np.stack([he_from, corner_label], axis=1), axis=0)
-        fans = np.bincount(pairs[:, 0], minlength=n)
+        # the distinct (vertex, fan) pairs, as one integer key each (both below 3 m)
+        pairs = np.unique(he_from * np.int64(3 * m) + corner_label)
+        fans = np.bincount(pairs // (3 * m), minlength=n)
         if (fans > 1).any():
             vi = int(np.flatnonzero(fans > 1)[0])
             raise InputError(

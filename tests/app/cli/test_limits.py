@@ -25,8 +25,6 @@ from solver.core.planes import PlaneFamily, family_parallel_to_directions
 from solver.core.surface import TriangleSurface
 
 SADDLE = str(example_path("saddle"))
-# a progress line of the pipelines ("[   0.4 s] quality: ..."), not a message
-_PROGRESS = re.compile(r"^\[\s*\d+\.\d s\] ")
 DEEP = "[" * 100_000 + "]" * 100_000
 
 
@@ -36,9 +34,9 @@ def _write(path, doc) -> str:
 
 
 def _refused(capsys, argv, *needles) -> str:
-    """Exit 2 with exactly one line on stderr (besides progress lines), naming the needles."""
+    """Exit 2 with exactly one line on stderr (progress lines go to stdout), naming the needles."""
     code = main(argv)
-    lines = [line for line in capsys.readouterr().err.splitlines() if not _PROGRESS.match(line)]
+    lines = capsys.readouterr().err.splitlines()
     assert code == 2, lines
     assert len(lines) == 1, lines
     assert lines[0].startswith("planarlines: error: "), lines[0]
