@@ -83,6 +83,10 @@ PIPELINE_CASES = {
         225,
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
     ),
+    "rationalize1m": (
+        708,
+        "the whole rationalize command on a 1,000,000-triangle surface, --auto 40",
+    ),
 }
 # the window's case (app.gui.bench, run as its own program): needs a display
 GUI_CASES = {"gui6k": "event-loop latency while the window remeshes and solves ~6,000 V"}

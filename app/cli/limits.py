@@ -46,6 +46,7 @@ __all__ = [
     "check_propagation",
     "check_samples",
     "check_weights",
+    "window_grid_problem",
 ]
 
 MAX_VERTICES = 250_000
@@ -122,6 +123,66 @@ def _estimated_vertices(area: float, diagonal: float, h: float, n_planes: int | 
     return n_planes * diagonal / h
 
 
+def _grid_over_limits(
+    area: float, diagonal: float, triangles: int, h: float, n_planes: int | None
+) -> tuple[str, str, float] | None:
+    """The limit a grid of edge length ``h`` (and ``n_planes`` planes, None: as many as ``h``
+    spaces out) passes by the most: what it would be, the limit, and the least edge length
+    that keeps within it; None when it keeps within every limit."""
+    vertices = _estimated_vertices(area, diagonal, h, n_planes)
+    over = []
+    if vertices > MAX_VERTICES:
+        need = (
+            math.sqrt(area / MAX_VERTICES)
+            if n_planes is None
+            else n_planes * diagonal / MAX_VERTICES
+        )
+        over.append((f"about {_amount(vertices)} vertices", f"{MAX_VERTICES:,} vertices", need))
+    if n_planes is None:  # as many planes as the edge length spaces out over the surface
+        planes = diagonal / h + 1
+        if planes > MAX_PLANES:
+            need = diagonal / (MAX_PLANES - 1)
+            over.append((f"about {_amount(planes)} planes", f"{MAX_PLANES:,} planes", need))
+        if planes * triangles > MAX_PLANE_TABLE:
+            need = diagonal / max(MAX_PLANE_TABLE / triangles - 1, 1)
+            over.append(
+                (
+                    f"{_amount(planes * triangles)} pairs of a plane and one of its "
+                    f"{triangles:,} triangles",
+                    f"{MAX_PLANE_TABLE:,} pairs",
+                    need,
+                )
+            )
+    return max(over, key=lambda item: item[2]) if over else None  # the one that binds the most
+
+
+def window_grid_problem(surface, *, n_planes: int, edge_length: float) -> str | None:
+    """Why the window's P+PQ remesh of ``surface`` with ``n_planes`` planes at
+    ``edge_length`` would be too large (the same limits as :func:`check_plane_spec`), phrased
+    for a dialog; None when it is not."""
+    if n_planes > MAX_PLANES:
+        return f"{n_planes:,} planes are more than the {MAX_PLANES:,} a family may have."
+    area, diagonal = float(surface.area), float(surface.bbox_diagonal)
+    triangles = int(surface.n_faces)
+    if n_planes * triangles > MAX_PLANE_TABLE:
+        most = max(MAX_PLANE_TABLE // triangles, 2)
+        return (
+            f"{n_planes:,} planes against the {triangles:,} triangles of the surface are more "
+            f"than {MAX_PLANE_TABLE:,} plane-triangle pairs; use at most {most:,} planes."
+        )
+    if not (math.isfinite(edge_length) and edge_length > 0):
+        return f"the edge length must be a positive number, not {edge_length!r}."
+    over = _grid_over_limits(area, diagonal, triangles, edge_length, n_planes)
+    if over is None:
+        return None
+    text, limit, need = over
+    return (
+        f"An edge length of {edge_length:g} m and {n_planes:,} planes give {text} on a surface "
+        f"of {area:.3g} m² (limit {limit}); use an edge length of {_round_up(need)} m or more, "
+        f"or at most {max(int(MAX_VERTICES * edge_length / diagonal), 2):,} planes."
+    )
+
+
 def check_plane_spec(
     surface,
     spec: dict,
@@ -186,33 +247,10 @@ def check_plane_spec(
             f"quad fits (the default is {default_edge_length:.3g} m)"
         )
     where = f"on a surface of {area:.3g} m² ({diagonal:.3g} m across)"
-    vertices = _estimated_vertices(area, diagonal, h, n_planes)
-    over = []  # each limit the grid passes, and the least edge length that keeps within it
-    if vertices > MAX_VERTICES:
-        need = (
-            math.sqrt(area / MAX_VERTICES)
-            if n_planes is None
-            else n_planes * diagonal / MAX_VERTICES
-        )
-        over.append((f"about {_amount(vertices)} vertices", f"{MAX_VERTICES:,} vertices", need))
-    if n_planes is None:  # as many planes as the edge length spaces out over the surface
-        planes = diagonal / h + 1
-        if planes > MAX_PLANES:
-            need = diagonal / (MAX_PLANES - 1)
-            over.append((f"about {_amount(planes)} planes", f"{MAX_PLANES:,} planes", need))
-        if planes * triangles > MAX_PLANE_TABLE:
-            need = diagonal / max(MAX_PLANE_TABLE / triangles - 1, 1)
-            over.append(
-                (
-                    f"{_amount(planes * triangles)} pairs of a plane and one of its "
-                    f"{triangles:,} triangles",
-                    f"{MAX_PLANE_TABLE:,} pairs",
-                    need,
-                )
-            )
-    if not over:
+    over = _grid_over_limits(area, diagonal, triangles, h, n_planes)
+    if over is None:
         return
-    text, limit, need = max(over, key=lambda item: item[2])  # the limit that binds the most
+    text, limit, need = over
     what = f"{text} {where} (limit {limit})"
     if edge_length is not None or key is None:
         shown = (

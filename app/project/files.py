@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from app.cli.limits import MAX_ITERATIONS, MAX_PICKS, MAX_PLANES
 from app.io.atomic import atomic_write
 from app.project.archive import ArchiveError, open_archive, read_arrays, read_json
 from app.project.migrations import FIXED_ARRAYS, FORMAT, SCHEMA_VERSION, migrate, schema_of
@@ -429,16 +430,24 @@ def _check_options(options) -> dict[str, Any]:
     options = dict(options)
     if (
         "iterations" in options
-        and finite_number(options["iterations"], "options.iterations", integer=True) < 1
+        and not 1
+        <= finite_number(options["iterations"], "options.iterations", integer=True)
+        <= MAX_ITERATIONS
     ):
-        raise ValueError(f"options.iterations must be at least 1, got {options['iterations']}")
+        raise ValueError(
+            f"options.iterations must be from 1 to {MAX_ITERATIONS:,}, got {options['iterations']}"
+        )
     if "damping" in options and finite_number(options["damping"], "options.damping") < 0:
         raise ValueError(f"options.damping must not be negative, got {options['damping']}")
     if (
         "n_planes" in options
-        and finite_number(options["n_planes"], "options.n_planes", integer=True) < 1
+        and not 1
+        <= finite_number(options["n_planes"], "options.n_planes", integer=True)
+        <= MAX_PLANES
     ):
-        raise ValueError(f"options.n_planes must be at least 1, got {options['n_planes']}")
+        raise ValueError(
+            f"options.n_planes must be from 1 to {MAX_PLANES:,}, got {options['n_planes']}"
+        )
     if (
         options.get("edge_length") is not None
         and finite_number(options["edge_length"], "options.edge_length") <= 0
@@ -483,6 +492,10 @@ def raw_to_state(document: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) 
     picks_raw = document.get("picks", [])
     if not isinstance(picks_raw, list):
         raise ValueError("'picks' must be a list of [d, theta] pairs")
+    if len(picks_raw) > MAX_PICKS:
+        raise ValueError(
+            f"'picks' holds {len(picks_raw):,} picks, more than the {MAX_PICKS:,} allowed"
+        )
     picks = []
     for k, pick in enumerate(picks_raw):
         if not isinstance(pick, list) or len(pick) != 2:

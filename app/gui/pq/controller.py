@@ -297,6 +297,10 @@ class PQController(PQEdits, ModeController):
             self.view.show_error("Weights", problem)
             return False
         remesh = remesh or self.stale or self._quad is None
+        too_large = self.grid_problem() if remesh else None
+        if too_large:
+            self.view.show_error("The mesh would be too large", too_large)
+            return False
         if self.family is None and remesh:
             auto = True  # no planes picked: choose them automatically (the --auto of the CLI)
         self.session.begin("Remesh and optimise" if remesh else "Optimise")

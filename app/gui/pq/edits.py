@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from app.cli.limits import MAX_PICKS, window_grid_problem
 from app.project.state import Planes
 from solver.core.errors import InputError
 from solver.core.planes import PlaneFamily, surface_d_span
@@ -104,6 +105,18 @@ class PQEdits:
         h = self.state.options.get("edge_length")
         return float(h) if h else float(self.surface.bbox_diagonal) / DEFAULT_DIVISIONS
 
+    def grid_problem(self, options: Mapping[str, Any] | None = None) -> str | None:
+        """Why a remesh with ``options`` (the project's by default) would be too large for
+        the machine: the command's limits (:mod:`app.cli.limits`), said for a dialog."""
+        if self.surface is None:
+            return None
+        options = self.state.options if options is None else options
+        h = options.get("edge_length")
+        h = float(h) if h else float(self.surface.bbox_diagonal) / DEFAULT_DIVISIONS
+        n = len(self.family) if self.family is not None and self.state.picks else None
+        n = int(options.get("n_planes", 12)) if n is None else n
+        return window_grid_problem(self.surface, n_planes=n, edge_length=h)
+
     def missing_picks(self, picks) -> list[str]:
         """Why picks are refused: each pick whose plane misses the surface, by number."""
         problems = []
@@ -123,7 +136,7 @@ class PQEdits:
 
     def preview_picks(self, picks) -> None:
         """Show the family through picks being dragged (nothing is committed)."""
-        if self.surface is None:
+        if self.surface is None or len(picks) > MAX_PICKS:
             return
         try:
             family = self._interpolate(list(picks))
@@ -141,6 +154,14 @@ class PQEdits:
         if self.surface is None:
             self.view.show_error(
                 "No surface", "Open a surface or an example before picking planes."
+            )
+            self.view.show_picks(list(self.state.picks))
+            return False
+        if len(picks) > MAX_PICKS:
+            self.view.show_error(
+                "Too many planes picked",
+                f"The planes were not changed: {len(picks):,} picks are more than the "
+                f"{MAX_PICKS:,} a family may have.",
             )
             self.view.show_picks(list(self.state.picks))
             return False
@@ -270,6 +291,9 @@ class PQEdits:
                 raise InputError("a plane family needs at least 2 planes")
             if new.get("edge_length") is not None and not float(new["edge_length"]) > 0:
                 raise InputError("the edge length must be positive")
+            too_large = self.grid_problem(new)
+            if too_large:
+                raise InputError(f"The mesh would be too large: {too_large}")
         except (InputError, TypeError, ValueError) as exc:
             self.view.show_error("Solver options", str(exc))
             self.view.show_options(dict(self.state.options))

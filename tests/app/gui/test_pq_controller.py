@@ -142,6 +142,33 @@ def test_a_plane_that_misses_the_surface_is_refused_with_a_message(wave, view):
     view.show_picks.assert_called_with(before)  # the widgets are put back
 
 
+def test_a_million_picks_are_refused_before_anything_is_computed(wave, view):
+    c = wave
+    before = list(c.state.picks)
+    picks = [(0.1 * (k % 100) - 5.0, math.radians(90.0)) for k in range(1_000_000)]
+    assert not c.set_picks(picks)
+    assert "1,000,000 picks" in errors(view)[-1] and "1,000" in errors(view)[-1]
+    assert c.state.picks == before and c.session.undo_stack.count() == 0
+    c.preview_picks(picks)  # a drag with as many draws nothing and computes nothing
+    view.show_family.assert_not_called()
+
+
+def test_an_edge_length_that_would_freeze_the_window_is_refused(wave, view):
+    """1 mm on the 30 m wave would be ~10^8 vertices: the options dialog says so, with the
+    least edge length that fits, and Run refuses the same options from a project."""
+    c = wave
+    before = dict(c.state.options)
+    assert not c.set_options({"edge_length": 0.001})
+    message = errors(view)[-1]
+    assert "too large" in message and "vertices" in message and "or more" in message
+    assert c.state.options == before
+    least = float(message.split("use an edge length of ")[1].split(" m")[0])
+    assert c.set_options({"edge_length": least})  # the edge length the message names fits
+    c.state.options = {**before, "edge_length": 0.001}  # as a project file could hold it
+    assert not c.run()
+    assert "too large" in errors(view)[-1]
+
+
 def test_weights_all_zero_are_refused(wave, view):
     c = wave
     before = dict(c.state.weights)

@@ -361,6 +361,12 @@ def _document(good: Path) -> dict:
             "options.damping must be a finite number",
         ),
         (lambda d: d["picks"].append([[0.0] * 100_000, 0.1]), "pick 2 d must be a finite"),
+        (lambda d: d.update(picks=[[0.0, 1.5]] * 20_000), "20,000 picks, more than the 1,000"),
+        (lambda d: d["options"].update(n_planes=10**6), "options.n_planes must be from 1 to 5,000"),
+        (
+            lambda d: d["options"].update(iterations=10**9),
+            "options.iterations must be from 1 to 100,000",
+        ),
     ],
 )
 def test_numbers_out_of_range_give_project_errors(good, tmp_path, edit, expected):
