@@ -192,6 +192,7 @@ def check_plane_spec(
     edge_length: float | None,
     default_edge_length: float,
     square_auto: bool = False,
+    triangles: int | None = None,
 ) -> None:
     """Refuse a plane family or an edge length that would make a grid too large.
 
@@ -211,6 +212,9 @@ def check_plane_spec(
     square_auto : bool
         With ``auto`` and no edge length the quads are square at the plane spacing (the
         funicular routes): the edge length is then about √area / K.
+    triangles : int, optional
+        The triangles the pipeline will run on, when not the surface's own (a surface to be
+        simplified: :mod:`solver.core.simplify`).
     """
     names = {
         "auto": "--auto",
@@ -219,7 +223,7 @@ def check_plane_spec(
         "n_planes": "--n-planes" if n_planes_option else f"{planes_file}: 'n_planes'",
     }
     area, diagonal = float(surface.area), float(surface.bbox_diagonal)
-    triangles = int(surface.n_faces)
+    triangles = int(surface.n_faces if triangles is None else triangles)
     n_planes, key = None, None
     for k in ("auto", "n_planes"):
         if spec.get(k) is not None:

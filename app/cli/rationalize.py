@@ -16,10 +16,13 @@ from app.cli.args import (
     positive_number,
     stage_printer,
     weights_arg,
+    whole_number_arg,
 )
 from app.cli.limits import check_plane_spec
+from app.io.mesh_readers import MAX_TRIANGLES
 from app.io.planes_file import load_planes_file
 from solver import __version__
+from solver.core.simplify import MAX_DEVIATION, MAX_REFERENCE_TRIANGLES, simplified_reference
 
 
 def add_rationalize(sub) -> None:
@@ -60,6 +63,15 @@ def add_rationalize(sub) -> None:
         "the design's boundary (by default a roof's mesh ends on its outline and holes, with "
         "planar polygons along them)",
     )
+    p.add_argument(
+        "--reference-triangles",
+        type=whole_number_arg(0, MAX_TRIANGLES),
+        default=MAX_REFERENCE_TRIANGLES,
+        metavar="N",
+        help=f"simplify a surface of more triangles to N before the pipeline, within "
+        f"{MAX_DEVIATION:g} of its diagonal (default {MAX_REFERENCE_TRIANGLES:,}; 0 keeps "
+        "every surface as given)",
+    )
     add_convergence_args(p)
     p.add_argument("--out", required=True, help="folder for the results")
     p.add_argument("--force", action="store_true", help="write into a folder holding other files")
@@ -93,6 +105,7 @@ def _rationalize(
     trim=True,
     screenshot=False,
     quiet=False,
+    reference_triangles=MAX_REFERENCE_TRIANGLES,
 ) -> dict:
     from app.io.atomic import replacing
     from app.io.figures import save_heatmap_png
@@ -110,19 +123,43 @@ def _rationalize(
     )
 
     t0 = time.perf_counter()
-    surface = load_surface(surface_path)
+    given = load_surface(surface_path)
     spec_kw = load_planes_file(planes) if planes else {"auto": auto}
     if n_planes is not None:
         spec_kw["n_planes"] = n_planes
-    # how large the grid would be, before anything of it is made
-    check_plane_spec(
-        surface,
-        spec_kw,
-        planes_file=pathlib.Path(planes).name if planes else None,
-        n_planes_option=n_planes is not None,
-        edge_length=edge_length,
-        default_edge_length=surface.bbox_diagonal / DEFAULT_DIVISIONS,
-    )
+
+    def check_size(on, triangles=None) -> None:
+        """How large the grid would be, before anything of it is made."""
+        check_plane_spec(
+            on,
+            spec_kw,
+            planes_file=pathlib.Path(planes).name if planes else None,
+            n_planes_option=n_planes is not None,
+            edge_length=edge_length,
+            default_edge_length=on.bbox_diagonal / DEFAULT_DIVISIONS,
+            triangles=triangles,
+        )
+
+    # on as many triangles as the pipeline will run on: a finer surface is simplified first
+    check_size(given, min(given.n_faces, reference_triangles or given.n_faces))
+    simplification = simplified_reference(given, max_triangles=reference_triangles)
+    surface = simplification.surface
+    if simplification.simplified and not quiet:
+        print(
+            f"[{time.perf_counter() - t0:6.1f} s] reference: {given.n_faces:,} triangles "
+            f"simplified to {surface.n_faces:,} (the given vertices within "
+            f"{simplification.deviation_max:.2g} m of it)",
+            flush=True,
+        )
+    elif given.n_faces > reference_triangles > 0:
+        check_size(surface)  # kept as given: with all of its triangles
+        if not quiet:
+            print(
+                f"planarlines: warning: the surface's {given.n_faces:,} triangles are used as "
+                f"given: {simplification.reason}",
+                file=sys.stderr,
+            )
+    del given
     w = DEFAULT_WEIGHTS.as_dict()
     w.update(weights or {})
     opts = RationalizeOptions(
@@ -144,6 +181,7 @@ def _rationalize(
             "command": "rationalize",
             "surface": os.fspath(surface_path),
             "reference_triangles": surface.n_faces,
+            "reference": simplification.as_dict(),
             "plane_mode": plane_mode,
         }
     )
@@ -253,6 +291,7 @@ def cmd_rationalize(args) -> int:
         weights=args.weights,
         plane_mode=args.plane_mode,
         trim=args.trim,
+        reference_triangles=args.reference_triangles,
         **convergence_options(args),
     )
     return 0

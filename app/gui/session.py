@@ -42,6 +42,7 @@ from app.project.state import (
     same_mode_states,
 )
 from solver.core.errors import InputError
+from solver.core.simplify import MAX_REFERENCE_TRIANGLES, simplified_reference
 from solver.core.surface import TriangleSurface
 
 __all__ = ["MODE_SWITCH_ID", "Session", "SessionView", "Snapshot", "default_config_path"]
@@ -158,11 +159,23 @@ class Session(QObject):
         from app.io.surfaces import load_surface
 
         try:
-            surface = load_surface(path)
+            given = load_surface(path)
         except InputError as exc:
             self.view.show_error("Cannot open the surface", str(exc))
             return False
+        simplification = simplified_reference(given, max_triangles=MAX_REFERENCE_TRIANGLES)
+        surface = simplification.surface
         self._replace(self._state_for(surface, Path(path).stem), None, surface=surface)
+        if simplification.simplified:
+            self.view.show_status(
+                f"{given.n_faces:,} triangles simplified to {surface.n_faces:,} (the given "
+                f"surface within {simplification.deviation_max:.2g} m of it)"
+            )
+        elif given.n_faces > MAX_REFERENCE_TRIANGLES:
+            self.view.show_status(
+                f"All {given.n_faces:,} triangles kept ({simplification.reason}): the runs "
+                "will be slow"
+            )
         return True
 
     def open_example(self, name: str) -> bool:

@@ -101,7 +101,7 @@ def report_line(report: Mapping) -> str:
         f"Optimised ({convergence_text(report)}): {report['V']:,} "
         f"vertices, δ_f max {report['delta_f_max']:.1e}, δ_P max "
         f"{report['delta_P_constrained_max']:.1e}, mean distance "
-        f"{100 * report['distance_mean_over_diagonal']:.2f} % of the diagonal"
+        f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal"
     )
 
 

@@ -483,7 +483,8 @@ class PQPanel(QObject, PQView):
             ("Line planarity δ_P", f"max {format_exponent(dp)} {mark(dp <= tol)}"),
             (
                 "Distance to reference",
-                f"mean {dist:.3f} %, max {dist_max:.2f} % of the diagonal {mark(dist <= 0.2)}",
+                f"mean {dist:.3f} % of the diagonal {mark(dist <= 0.2)} (target 0.2 %), "
+                f"max {dist_max:.2f} %",
             ),
             ("Solver", f"{convergence_text(report)}, {seconds:.1f} s"),
         ]

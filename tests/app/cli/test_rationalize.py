@@ -245,3 +245,33 @@ def test_a_bad_tolerance_is_one_line_and_exit_2(tmp_path, value):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "--tolerance" in lines[0] and "Traceback" not in res.stderr
+
+
+def test_a_fine_surface_is_simplified_before_the_pipeline(tmp_path, capsys):
+    """A 28,800-triangle roof with --reference-triangles 6000: the pipeline runs on the
+    simplified surface (the report says so and by how much it moved), the mesh meets the
+    tolerances and its distance to the given surface stays small; 0 keeps it as given."""
+    from app.io.surfaces import load_surface, save_surface
+    from solver.core.metrics import distance_to_reference
+    from tests.solver.surfaces import height_field
+
+    surface = height_field(lambda x, y: 3.0 - 0.01 * x**2 - 0.02 * y**2, n=121, half=10.0)
+    path = tmp_path / "fine.ply"
+    save_surface(path, surface)
+    out = tmp_path / "out"
+    argv = ["rationalize", str(path), "--auto", "8", "--reference-triangles", "6000"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert "simplified to" in capsys.readouterr().out
+    report = json.loads((out / "report.json").read_text())
+    ref = report["reference"]
+    assert ref["simplified"] and ref["given_triangles"] == 28_800 and ref["triangles"] <= 6000
+    assert report["reference_triangles"] == ref["triangles"]
+    assert ref["deviation_max_over_diagonal"] <= 1e-4
+    assert report["meets_tolerances"] and report["boundary"]["area_ratio"] > 0.98
+    given = load_surface(path)
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
+    d = distance_to_reference(mesh.vertices, given.vertices, given.faces)
+    assert d.mean() / given.bbox_diagonal < 5e-3
+    kept = tmp_path / "kept"
+    assert main([*argv[:-1], "0", "--out", str(kept)]) == 0
+    assert not json.loads((kept / "report.json").read_text())["reference"]["simplified"]

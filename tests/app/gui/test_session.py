@@ -158,3 +158,22 @@ def test_autosave_covers_the_panel_modes(session):
     path = c.autosave()
     assert path is not None
     assert load_project(path) == c.state
+
+
+def test_a_fine_surface_opens_simplified_and_says_so(session, window, tmp_path, monkeypatch):
+    """Above the reference limit (lowered here) the window works on the surface the command
+    would use, and the status bar says how far it moved; below, the file's own triangles."""
+    import app.gui.session as session_module
+    from app.io.surfaces import save_surface
+    from tests.solver.surfaces import height_field
+
+    surface = height_field(lambda x, y: 3.0 - 0.01 * x**2 - 0.02 * y**2, n=81, half=10.0)
+    path = tmp_path / "fine.obj"
+    save_surface(path, surface)
+    monkeypatch.setattr(session_module, "MAX_REFERENCE_TRIANGLES", 6000)
+    assert session.open_surface(path)
+    assert session.surface.n_faces <= 6000
+    assert "12,800 triangles simplified to" in window.show_status.call_args.args[0]
+    monkeypatch.setattr(session_module, "MAX_REFERENCE_TRIANGLES", 20_000)
+    assert session.open_surface(path)
+    assert session.surface.n_faces == 12_800
