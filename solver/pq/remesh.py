@@ -32,10 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import connected_components
 
 from solver.core.errors import InputError, SolverError
+from solver.core.linalg import SPDSolver
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity
 from solver.core.surface import TriangleSurface
@@ -151,12 +151,18 @@ def solve_psi(
     k = (d1.T @ sp.diags(area) @ d1 + d2.T @ align @ d2).tocsr()
     mass = np.bincount(cols, weights=np.repeat(area / 3.0, 3), minlength=n)
     eps = 1e-10 * float(k.diagonal().mean()) / float(mass.mean())
-    k = (k + sp.diags(eps * mass)).tocsc()
+    upper = sp.triu(k + sp.diags(eps * mass)).tocsr()
+    upper.sort_indices()
     rhs = d1.T @ area
+    # a sparse Cholesky-type solve (PARDISO where installed): SuperLU's LU took minutes on
+    # the long thin triangles of a simplified scan, where this takes seconds
+    solver = SPDSolver(upper)
     try:
-        psi = spla.spsolve(k, rhs, permc_spec="MMD_AT_PLUS_A")
+        psi = solver.solve(upper.data, rhs)
     except RuntimeError as exc:  # pragma: no cover - singular factor
         raise SolverError(f"the psi system could not be solved: {exc}") from exc
+    finally:
+        solver.close()
     if not np.isfinite(psi).all():
         raise SolverError("the psi system gave non-finite values")
     comp = np.zeros(n, np.int64)
