@@ -72,6 +72,13 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "Start a project on a reference surface",
     ),
     ActionSpec(
+        "recover",
+        "&Recover Unsaved Work…",
+        "_on_recover_triggered",
+        None,
+        "Offer the autosaves that earlier sessions left behind, newest first",
+    ),
+    ActionSpec(
         "save", "&Save", "_on_save_triggered", Key.Save, "Save the project", "SP_DialogSaveButton"
     ),
     ActionSpec(
@@ -214,6 +221,7 @@ MENUS: tuple[tuple[str, tuple], ...] = (
             "open_surface",
             "examples",
             "recent",
+            "recover",
             "-",
             "save",
             "save_as",

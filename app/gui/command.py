@@ -24,6 +24,7 @@ import re
 import sys
 from pathlib import Path
 
+from app.project.files import PROJECT_SUFFIX
 from app.project.state import MODES
 from solver.core.errors import InputError, SolverError
 
@@ -121,7 +122,15 @@ def run(args) -> int:
     if screenshot is not None:
         return _screenshot(app, window, args, screenshot, size)
     window.show()
-    recovered = window.offer_recovery()
+    # a project named on the command line opens as named (its own newer autosave is offered,
+    # the others are kept for File > Recover Unsaved Work); otherwise the newest is offered
+    named = bool(args.target or args.example)
+    project = args.target if args.target and args.target.lower().endswith(PROJECT_SUFFIX) else None
+    if project or not named:
+        recovered = window.offer_recovery(project)
+    else:  # a surface or an example: it opens; the autosaves are kept and named
+        recovered = False
+        window.note_kept_autosaves()
     if not recovered:
         _open_target(window, args)
     if getattr(args, "mode", None):

@@ -260,12 +260,13 @@ class Session(QObject):
             self.view.show_status(f"Autosave failed: {exc}")
             return None
 
-    def close(self) -> None:
-        """Stop every mode's work and remove the autosave of a clean close."""
+    def close(self, *, discard: bool = False) -> None:
+        """Stop every mode's work and remove the autosave of a clean close, or of one whose
+        unsaved changes the user chose to ``discard``."""
         self._autosave.stop()
         for controller in self.controllers.values():
             controller.shutdown()
-        if not self.dirty:
+        if discard or not self.dirty:
             self.autosaver.discard()
 
     def flush_steps(self) -> None:

@@ -114,6 +114,7 @@ class MainWindow(QMainWindow, SessionView):
         self.last_message: tuple[str, str] | None = None
         self._message_box: QMessageBox | None = None
         self._closing = False
+        self._discarded = False  # the user chose to discard the unsaved changes (Quit)
         self._warmed = False
         self._restored = False
         self._current = "pq"
@@ -309,30 +310,89 @@ class MainWindow(QMainWindow, SessionView):
             self.add_recent(path)
         return ok
 
-    def offer_recovery(self) -> bool:
-        """After a crash: offer the newest autosave; True when one was recovered.
+    def offer_recovery(self, project=None) -> bool:
+        """Offer unsaved work that earlier sessions left; True when one was recovered.
 
-        Damaged autosaves are set aside by the scan and named in the status bar.
+        With ``project`` (a project named on the command line) only that project's autosave
+        is offered, newer than its file, with "open the file" as the default answer; the
+        autosaves of other projects are kept and named in the status bar (File > Recover
+        Unsaved Work offers them).  Without, the newest autosave is offered.  Each offer can
+        recover the work, discard the autosave for good, or keep it for later.  Damaged
+        autosaves are set aside by the scan and named in the status bar.
         """
-        scan = scan_recovery()
-        if scan.notice:
-            self.show_status(scan.notice)
-        found = scan.offers
-        if not found:
+        scan = scan_recovery(project)
+        notices = [scan.notice] if scan.notice else []
+        if project is not None:
+            notices += self._kept_autosaves(exclude=scan.offers)
+        if notices:
+            self.show_status("; ".join(notices))
+        if not scan.offers:
             return False
-        rec = found[0]
+        rec = scan.offers[0]
         where = f" (of {rec.original})" if rec.original else ""
-        if not self.ask(
-            "Recover unsaved work?",
-            f"planarlines did not close cleanly. An autosave of “{rec.name}”{where} from "
-            f"{rec.saved_at.astimezone():%Y-%m-%d %H:%M} was found. Recover it?",
-        ):
+        when = f"{rec.saved_at.astimezone():%Y-%m-%d %H:%M}"
+        if project is None:
+            text = (
+                f"planarlines did not close cleanly. An autosave of “{rec.name}”{where} from "
+                f"{when} was found. Recover it?"
+            )
+        else:
+            text = (
+                f"An autosave of “{rec.name}” from {when}, newer than the file you opened, was "
+                "found (planarlines did not close cleanly). Open the autosave instead of the "
+                "saved file?"
+            )
+        answer = self.ask_recovery("Recover unsaved work?", text, default_recover=project is None)
+        if answer == "discard":
+            rec.path.unlink(missing_ok=True)
+            self.show_status(f"The autosave of “{rec.name}” from {when} was discarded")
+            return False
+        if answer != "recover":
             return False
         return self.session.recover(rec)
+
+    def note_kept_autosaves(self) -> None:
+        """Name in the status bar the unsaved work that earlier sessions left (none offered:
+        the user named what to open)."""
+        scan = scan_recovery()
+        notices = ([scan.notice] if scan.notice else []) + self._kept_autosaves()
+        if notices:
+            self.show_status("; ".join(notices))
+
+    @staticmethod
+    def _kept_autosaves(exclude=()) -> list[str]:
+        others = [r for r in scan_recovery().offers if r not in exclude]
+        if not others:
+            return []
+        many = "s" if len(others) > 1 else ""
+        return [
+            f"Unsaved work of {len(others)} earlier session{many} is kept: File › Recover "
+            "Unsaved Work"
+        ]
+
+    def ask_recovery(self, title: str, message: str, *, default_recover: bool) -> str:
+        """Recover (Yes), discard the autosave (Discard) or keep it for later (No)."""
+        if self.screenshot_mode:
+            return "later"
+        buttons = (
+            QMessageBox.StandardButton.Yes
+            | QMessageBox.StandardButton.No
+            | QMessageBox.StandardButton.Discard
+        )
+        default = (
+            QMessageBox.StandardButton.Yes if default_recover else QMessageBox.StandardButton.No
+        )
+        answer = QMessageBox.question(self, title, message, buttons, default)
+        if answer == QMessageBox.StandardButton.Yes:
+            return "recover"
+        if answer == QMessageBox.StandardButton.Discard:
+            return "discard"
+        return "later"
 
     def _maybe_save(self) -> bool:
         """Before the project is replaced: ask to save unsaved changes; False to cancel."""
         self.session.flush_steps()
+        self._discarded = False
         if not self.session.dirty or self.screenshot_mode:
             return True
         box = QMessageBox(
@@ -349,6 +409,7 @@ class MainWindow(QMainWindow, SessionView):
             return False
         if answer == QMessageBox.StandardButton.Save:
             return self._on_save_triggered()
+        self._discarded = True  # the changes are given up: no autosave of them stays behind
         return True
 
     # -------------------------------------------------------------- SessionView
@@ -576,6 +637,13 @@ class MainWindow(QMainWindow, SessionView):
             self.open_path(path)
 
     @Slot()
+    def _on_recover_triggered(self) -> None:
+        if not scan_recovery().offers:
+            self.show_status("No unsaved work of an earlier session was found")
+            return
+        if self._maybe_save():
+            self.offer_recovery()
+
     def _on_save_triggered(self) -> bool:
         self.session.flush_steps()
         if self.session.path is None:
@@ -705,7 +773,7 @@ class MainWindow(QMainWindow, SessionView):
             save_window(self, self._dock_shown)
         if self._message_box is not None:
             self._message_box.close()
-        self.session.close()
+        self.session.close(discard=self._discarded)
         for host in self.hosts.values():
             close = getattr(host.view, "close_view", None)
             if close is not None:
