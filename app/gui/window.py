@@ -143,7 +143,24 @@ class MainWindow(QMainWindow, SessionView):
         self.resize(1600, 1000)
         if not self.screenshot_mode:
             self._restored = restore_window(self, self._dock_shown)
+            self._fit_to_screen()
         self._apply_mode("pq")
+
+    def _fit_to_screen(self) -> None:
+        """Keep the window, its title bar and its status bar on the screen's available area
+        (a 1600 x 1000 window on a 1600 x 1000 screen hid its status bar below the edge)."""
+        screen = self.screen() or QApplication.primaryScreen()
+        if screen is None:
+            return
+        area = screen.availableGeometry()
+        frame_w, frame_h = 16, 48  # window-manager borders and title bar, before they exist
+        width = max(min(self.width(), area.width() - frame_w), 640)
+        height = max(min(self.height(), area.height() - frame_h), 480)
+        if (width, height) != (self.width(), self.height()):
+            self.resize(width, height)
+        x = min(max(self.x(), area.left()), max(area.right() - width - frame_w, area.left()))
+        y = min(max(self.y(), area.top()), max(area.bottom() - height - frame_h, area.top()))
+        self.move(x, y)
 
     # ---------------------------------------------------------------- the modes
 
@@ -415,7 +432,10 @@ class MainWindow(QMainWindow, SessionView):
     # -------------------------------------------------------------- SessionView
 
     def show_project(self, name: str, path: str | None, dirty: bool) -> None:
-        self.setWindowTitle(f"{name}[*] — planarlines")
+        # the project file when there is one (its name is what the user saved), else the
+        # project's name marked as never saved; [*] is the modified marker
+        shown = Path(path).name if path else f"{name} (not saved)"
+        self.setWindowTitle(f"{shown}[*] — planarlines")
         self.setWindowModified(bool(dirty))
         self.setWindowFilePath(path or "")
 

@@ -44,7 +44,12 @@ from app.project.meshes import mesh_arrays, quad_mesh
 from app.project.state import WEIGHT_TERMS, MeshArrays
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import face_planarity, polygon_planarity
+from solver.core.metrics import (
+    distance_to_reference,
+    face_planarity,
+    polygon_planarity,
+    polyline_planarity,
+)
 from solver.core.planes import PlaneFamily
 from solver.core.problem import PlaneConstraint, Progress, Weights
 from solver.core.stages import Stage
@@ -103,6 +108,43 @@ def report_line(report: Mapping) -> str:
         f"{report['delta_P_constrained_max']:.1e}, mean distance "
         f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal"
     )
+
+
+def measured_report(
+    surface: TriangleSurface,
+    mesh: QuadMesh,
+    planes: tuple[PlaneConstraint, ...],
+    *,
+    status: str,
+    iterations: int,
+) -> dict:
+    """The figures of a mesh the panel shows without a run's own report — a run stopped at
+    iteration ``iterations`` (status ``cancelled``), a reopened project's mesh (the status its
+    history recorded) — measured on the mesh: δ_f, δ_P of the constrained polylines, the
+    distance to the reference."""
+    v = mesh.vertices
+    df = face_planarity(v, mesh.faces)
+    dpoly = polygon_planarity(v, mesh.polygons)
+    dp = polyline_planarity(v, [pc.vertices for pc in planes])
+    dist = distance_to_reference(v, surface.vertices, surface.faces)
+    diag = float(surface.bbox_diagonal)
+    return {
+        "mode": "pq",
+        "V": int(mesh.n_vertices),
+        "F": int(mesh.n_faces + mesh.n_polygons),
+        "quads": int(mesh.n_faces),
+        "polygons": int(mesh.n_polygons),
+        "planes": [{} for _ in planes],
+        "delta_f_max": float(df.max()) if df.size else 0.0,
+        "delta_f_mean": float(df.mean()) if df.size else 0.0,
+        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
+        "delta_P_constrained_max": float(dp.max()) if dp.size else 0.0,
+        "distance_mean_over_diagonal": float(dist.mean() / diag),
+        "distance_max_over_diagonal": float(dist.max() / diag),
+        "status": str(status),
+        "iterations": int(iterations),
+        "seconds": {},
+    }
 
 
 def _quad_of(mesh: MeshArrays | None) -> QuadMesh | None:
@@ -184,6 +226,7 @@ class PQController(PQEdits, ModeController):
         self.family = self._family_of_state()
         self.warnings = ()
         self.outline = self._outline_of_surface()
+        self.report = self._report_of_state()
         self.view.clear_analysis()
         self.view.clear_progress()
         self._show_all()
@@ -204,9 +247,30 @@ class PQController(PQEdits, ModeController):
         self.stale = captured.stale
         self.report = captured.report
         self._quad = _quad_of(self.state.mesh)
+        if self.report is None:
+            self.report = self._report_of_state()
         self._update_field()
         self._show_all()
         self._after_job()
+
+    def _report_of_state(self) -> dict | None:
+        """The figures of the project's mesh when no run of this session made it (a reopened
+        project, an undo to it): measured again, with the status its history recorded."""
+        if self._quad is None:
+            return None
+        last = next((h for h in reversed(self.state.history) if h.get("mode") == self.key), {})
+        status = str(last.get("status", "kept from the project"))
+        return self._measured_report(status, int(last.get("iterations", 0)))
+
+    def _measured_report(self, status: str, iterations: int) -> dict | None:
+        if self._quad is None or self.surface is None:
+            return None
+        planes = self._job_planes_for_state() or plane_constraints_of(
+            self._quad, str(self.state.options.get("plane_mode", "vertical"))
+        )
+        return measured_report(
+            self.surface, self._quad, planes, status=status, iterations=iterations
+        )
 
     def export(self, what: str, path) -> bool:
         """File › Export: the quad mesh as OBJ, or its polylines with their (best-fit) planes."""
@@ -566,6 +630,8 @@ class PQController(PQEdits, ModeController):
             # keep the last accepted iterate: a consistent mesh of the same topology
             self.state.mesh = _arrays_like(mesh, progress.vertices, self.state.mesh)
             self._quad = mesh.with_vertices(progress.vertices)
+            # the panel shows what the stopped run reached, not the run before
+            self.report = self._measured_report("cancelled", progress.iteration)
             self.state.history = [
                 *self.state.history,
                 {"mode": self.key, "status": "cancelled", "iterations": progress.iteration},
@@ -575,7 +641,10 @@ class PQController(PQEdits, ModeController):
             )
         else:
             message = "Stopped"
+            if self.report is None:  # stopped before the first iteration: the remeshed grid
+                self.report = self._measured_report("cancelled", 0)
         self._show_mesh()
+        self.view.show_report(self.report)
         self.session.end()
         self.view.show_status(message)
         self.runStopped.emit()

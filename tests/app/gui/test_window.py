@@ -135,6 +135,11 @@ def test_stop_mid_run_leaves_a_consistent_window(qtbot, window):
     # the view shows the state's mesh
     shown = window.viewport.plotter.actors["quad_mesh"].GetMapper().GetInput()
     assert shown.GetNumberOfPoints() == mesh.vertices.shape[0]
+    # and the result panel what the stopped run reached, not a run before
+    text = pq_view(window).result_label.text()
+    stopped_at = c.state.history[-1]["iterations"]
+    assert f"stopped, {stopped_at} iterations" in text, text
+    assert f"{mesh.vertices.shape[0]:,} vertices" in text
 
 
 def test_save_close_and_reopen_gives_the_identical_project(qtbot, tmp_path, no_dialogs):
@@ -156,6 +161,10 @@ def test_save_close_and_reopen_gives_the_identical_project(qtbot, tmp_path, no_d
             assert second.open_path(path)
         assert second.session.state == saved
         assert pq_view(second).table.rowCount() == 2
+        # the reopened mesh's figures, measured again, not "No result yet"
+        text = pq_view(second).result_label.text()
+        assert "No result yet" not in text and f"{saved.mesh.vertices.shape[0]:,} vertices" in text
+        assert second.windowTitle() == "dome.plproj[*] — planarlines"  # the file, not the surface
         assert "quad_mesh" in second.viewport.layer_names()
         assert str(path) in second.recent_files()[0]
         assert not no_dialogs
@@ -327,3 +336,38 @@ def test_run_action_and_settings_stay_in_the_config_dir(qtbot, window, tmp_path)
     # no settings of ours under $HOME (Qt and matplotlib keep caches there, not settings)
     assert not [p for p in home.rglob("*") if "planarlines" in str(p).lower()]
     assert [a.data() for a in window.recent_menu.actions()] == [str(tmp_path / "dome.plproj")]
+
+
+def test_the_window_fits_the_screen_and_its_title_names_the_project(qtbot):
+    """A new window keeps its status bar on the screen's available area; an unsaved project
+    is named as not saved."""
+    from app.gui.window import MainWindow
+
+    window = MainWindow(autosave_ms=0)
+    qtbot.addWidget(window, before_close_func=lambda w: w.force_close())
+    try:
+        area = window.screen().availableGeometry()
+        assert window.width() <= area.width() and window.height() + 48 <= area.height() + 1
+        assert window.session.open_example("saddle")
+        assert window.windowTitle() == "saddle (not saved)[*] — planarlines"
+    finally:
+        window.force_close()
+
+
+def test_the_distance_mark_stands_by_the_mean_it_judges(qtbot, window):
+    """A mean within the target and a far larger maximum: the mark is the mean's."""
+    view = pq_view(window)
+    report = {
+        "V": 216, "F": 190, "planes": [{}] * 10, "delta_f_max": 1e-7, "delta_f_mean": 1e-8,
+        "delta_P_constrained_max": 1e-8, "distance_mean_over_diagonal": 3e-5,
+        "distance_max_over_diagonal": 0.0567, "status": "converged", "iterations": 12,
+    }  # fmt: skip
+    view.show_report(report)
+    text = view.result_label.text()
+    mean_part, max_part = (
+        text.split("max 5.67 %")[0].rsplit("mean", 1)[1],
+        text.split("max 5.67 %")[1],
+    )
+    assert (
+        "✔" in mean_part and "target 0.2 %" in mean_part and "✔" not in max_part.split("</td>")[0]
+    )
