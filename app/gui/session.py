@@ -125,6 +125,9 @@ class Session(QObject):
         self.state = ProjectState(weights=dict(DEFAULT_WEIGHTS))
         self.path: Path | None = None
         self.surface: TriangleSurface | None = None  # state.surface as the solver's surface
+        # the surface is the designer's own file (Open Surface), not a built-in example: the
+        # modes take it as their design (the funicular mode starts on it, not on a vault)
+        self.surface_is_design = False
         self._action: tuple[str, Snapshot] | None = None
         self.undo_stack.cleanChanged.connect(self._on_stack_cleanChanged)
         self._autosave = QTimer(self)
@@ -165,7 +168,7 @@ class Session(QObject):
             return False
         simplification = simplified_reference(given, max_triangles=MAX_REFERENCE_TRIANGLES)
         surface = simplification.surface
-        self._replace(self._state_for(surface, Path(path).stem), None, surface=surface)
+        self._replace(self._state_for(surface, Path(path).stem), None, surface=surface, design=True)
         if simplification.simplified:
             self.view.show_status(
                 f"{given.n_faces:,} triangles simplified to {surface.n_faces:,} (the given "
@@ -283,8 +286,11 @@ class Session(QObject):
             options={"mode": self.design_mode},
         )
 
-    def _replace(self, state: ProjectState, path: Path | None, *, surface=None) -> None:
+    def _replace(
+        self, state: ProjectState, path: Path | None, *, surface=None, design: bool = False
+    ) -> None:
         self._action = None
+        self.surface_is_design = design
         self.state = state
         self.path = path
         self.autosaver.discard()

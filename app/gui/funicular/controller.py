@@ -442,6 +442,8 @@ class FunicularController(StateModeController):
         with self._steps.suspended():
             self.runner.invalidate()
             self.parameters = {k: state[k] for k in DEFAULT_PARAMETERS}
+            if initial and self.session.surface is not None and self.session.surface_is_design:
+                self.parameters["design_kind"] = "surface"  # the designer's file, not a vault
             self.parameters["area_load"] = float(state["area_load"])
             self.weights = {k: float(v) for k, v in state["weights"].items()}
             design = state["design"]

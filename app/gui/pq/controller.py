@@ -253,6 +253,15 @@ class PQController(PQEdits, ModeController):
         self._show_all()
         self._after_job()
 
+    def _show_report(self) -> None:
+        """The result panel: the mesh's figures, marked out of date while the mesh does not
+        follow the planes and the edge length (a Run remeshes then)."""
+        self.view.show_report(self.report)
+        outdated = self.stale and self._quad is not None
+        self.view.show_outdated(
+            "the planes or the edge length changed since this mesh was made" if outdated else None
+        )
+
     def _report_of_state(self) -> dict | None:
         """The figures of the project's mesh when no run of this session made it (a reopened
         project, an undo to it): measured again, with the status its history recorded."""
@@ -523,6 +532,7 @@ class PQController(PQEdits, ModeController):
             self.state.handles = {}
             self.report = None
             self._show_mesh()
+            self.view.show_outdated(None)  # the new grid follows the inputs (its run goes on)
             if had_edits:
                 self._show_fixed()
                 self.view.show_handles({})
@@ -602,7 +612,7 @@ class PQController(PQEdits, ModeController):
         self._show_mesh()
         self._show_fixed()
         self.view.show_handles(dict(self.state.handles))
-        self.view.show_report(self.report)
+        self._show_report()
         self.view.show_warnings(self._warning_list())
 
     @Slot(str, object)
@@ -644,7 +654,7 @@ class PQController(PQEdits, ModeController):
             if self.report is None:  # stopped before the first iteration: the remeshed grid
                 self.report = self._measured_report("cancelled", 0)
         self._show_mesh()
-        self.view.show_report(self.report)
+        self._show_report()
         self.session.end()
         self.view.show_status(message)
         self.runStopped.emit()
@@ -681,7 +691,7 @@ class PQController(PQEdits, ModeController):
         self._show_mesh()
         self._show_fixed()
         self.view.show_handles(dict(self.state.handles))
-        self.view.show_report(self.report)
+        self._show_report()
 
     def _show_reference(self) -> None:
         if self.surface is None:

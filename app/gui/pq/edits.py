@@ -215,6 +215,7 @@ class PQEdits:
         self.view.show_picks(list(self.state.picks))
         self._show_family()
         self._show_reference()
+        self._show_report()
 
     def _update_warnings(self) -> None:
         if self.family is None or self.analysis is None:
@@ -317,6 +318,7 @@ class PQEdits:
         elif remesh_changed:
             self._stop_for_edit()
             self.stale = True
+            self._show_report()
         self.session.end()
         return True
 

@@ -21,6 +21,7 @@ from app.scene import render as scene_render
 __all__ = ["LIVE_RENDER_MS", "PQScene"]
 
 LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
+OUTDATED_OPACITY = 0.35  # a mesh made from other inputs than the current ones
 # (on a software OpenGL the 3D views render in an economy profile: widgets.viewport)
 
 
@@ -38,6 +39,7 @@ class PQScene(QObject):
         self._handles_shown: dict = {}
         self._last_render = 0.0
         self._closing = False
+        self._outdated = False  # the mesh shown was made from other inputs: drawn faded
         self._render_timer = QTimer(self)
         self._render_timer.setSingleShot(True)
         self._render_timer.timeout.connect(self._on_render_timer_timeout)
@@ -143,7 +145,23 @@ class PQScene(QObject):
                 for name in ("planes", "field"):
                     if name in self.viewport.layer_names():
                         self.viewport.set_layer_visible(name, False)
+            self._fade_mesh()
         self._render_soon()  # after this turn of the event loop (see above)
+
+    def set_outdated(self, outdated: bool) -> None:
+        """Draw the mesh and its polylines faded while they do not follow the inputs."""
+        if outdated != self._outdated:
+            self._outdated = outdated
+            self._fade_mesh()
+            self._render_soon()
+
+    def _fade_mesh(self) -> None:
+        if self.viewport.plotter is None:
+            return
+        actors = self.viewport.plotter.actors
+        for name in ("quad_mesh", "polylines"):
+            if name in actors:
+                actors[name].GetProperty().SetOpacity(OUTDATED_OPACITY if self._outdated else 1.0)
 
     def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
         """Move the points of the shown mesh and polylines (a live solver iteration).

@@ -101,5 +101,10 @@ class PQView(ModeView):
     def show_report(self, report: dict | None) -> None:
         raise NotImplementedError
 
+    def show_outdated(self, reason: str | None) -> None:
+        """Mark the mesh and its figures as made from other inputs than the current ones
+        (``reason`` says which changed), or as current (None)."""
+        raise NotImplementedError
+
     def set_running(self, running: bool) -> None:
         raise NotImplementedError

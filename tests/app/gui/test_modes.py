@@ -170,6 +170,27 @@ def _grid_is_clean(out) -> None:
     assert rep["V"] == info["U_lines"] * info["V_lines"]
 
 
+def test_a_surface_opened_in_funicular_mode_becomes_its_design(qtbot, window, tmp_path):
+    """Open Surface while the funicular mode is shown: the design is the file's surface with
+    its boundary as supports (not the default vault), shown and framed; an example keeps
+    the form-found vault."""
+    from app.io.surfaces import save_surface
+    from resources.designs import L_PLAN, funicular_vault
+
+    surface, _, _, _ = funicular_vault(L_PLAN, spacing=1.0, name="l_vault")
+    path = tmp_path / "l_vault.obj"
+    save_surface(path, surface)
+    window.set_mode("funicular")
+    ctl = window.mode("funicular").controller
+    assert window.open_path(path)
+    assert ctl.parameters["design_kind"] == "surface"
+    assert ctl.design is not None and np.allclose(ctl.design[0], surface.vertices)
+    assert set(ctl.supports.tolist()) == set(np.flatnonzero(surface.boundary_vertex_mask))
+    assert window.mode("funicular").viewport.layer_names()  # the design is drawn
+    assert window.session.open_example("dome")
+    assert ctl.parameters["design_kind"] == "vault"
+
+
 def test_funicular_default_vault_is_a_clean_grid_along_the_sides(qtbot, window):
     window.set_mode("funicular")
     host = window.mode("funicular")

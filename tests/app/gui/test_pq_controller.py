@@ -207,6 +207,26 @@ def test_run_commits_a_mesh_that_meets_the_tolerances_and_undo_takes_it_back(qtb
     assert c.state.mesh == mesh
 
 
+def test_a_mesh_that_no_longer_follows_the_inputs_is_marked_out_of_date(qtbot, wave, view):
+    """After a run, 10 -> 40 planes or another edge length marks the result out of date
+    (the panel says what changed); undo or a new run makes it current again."""
+    c = wave
+    assert c.set_picks([(-15.0, math.pi / 2), (15.0, math.pi / 2)])
+    with qtbot.waitSignal(c.solved, timeout=TIMEOUT):
+        assert c.run()
+    assert view.show_outdated.call_args.args == (None,)
+    assert c.set_options({"n_planes": 40})
+    reason = view.show_outdated.call_args.args[0]
+    assert reason and "planes" in reason and c.stale
+    c.session.undo()
+    assert view.show_outdated.call_args.args == (None,) and not c.stale
+    assert c.set_options({"edge_length": c.surface.bbox_diagonal / 30})
+    assert view.show_outdated.call_args.args[0]
+    with qtbot.waitSignal(c.solved, timeout=TIMEOUT):
+        assert c.run()
+    assert view.show_outdated.call_args.args == (None,)
+
+
 def test_stop_mid_run_keeps_a_consistent_state(qtbot, wave, view):
     c = wave
     c.set_options({"iterations": 500, "edge_length": c.surface.bbox_diagonal / 60})
