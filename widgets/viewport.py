@@ -150,6 +150,7 @@ class Viewport(QWidget):
         super().__init__(parent)
         from pyvistaqt import QtInteractor  # needs a display: imported only here
 
+        self._frame_when_shown = False  # reset_camera was asked while hidden
         self._plotter = QtInteractor(self, auto_update=False)
         self._plotter.set_background("#f4f4f2", top="#d9dee4")
         self._checks: dict[str, QCheckBox] = {}
@@ -389,8 +390,19 @@ class Viewport(QWidget):
         self._plotter.render()
 
     def reset_camera(self) -> None:
+        """Frame everything shown; a hidden view (another mode's) frames itself when shown,
+        at its real size (a camera reset at no size left the view empty)."""
+        if not self.isVisible():
+            self._frame_when_shown = True
+            return
+        self._frame_when_shown = False
         self._plotter.reset_camera()
         self._plotter.render()
+
+    def showEvent(self, event) -> None:  # noqa: N802 - Qt override
+        super().showEvent(event)
+        if self._frame_when_shown:
+            QTimer.singleShot(0, self.reset_camera)  # after the layout gave the view its size
 
     def view_top(self) -> None:
         self._plotter.view_xy()

@@ -33,6 +33,7 @@ class PQScene(QObject):
         self.viewport = viewport
         self.colour_by = "gaussian"
         self._reference: tuple | None = None
+        self._reference_bounds: tuple | None = None  # the extent last framed
         self._polyline_index = np.zeros(0, np.int64)
         self._mesh_faces: np.ndarray | None = None
         self._mesh_polygons = 0
@@ -108,9 +109,13 @@ class PQScene(QObject):
             vertices, faces, colour_by=colour_by, gaussian=gaussian, alpha=alpha
         )
         first = "reference" not in self.viewport.layer_names()
+        bounds = (np.min(vertices, axis=0).tolist(), np.max(vertices, axis=0).tolist())
+        moved = bounds != self._reference_bounds  # another surface: frame it
+        self._reference_bounds = bounds
         self.show_layers([layer])
         if first:
             self.viewport.view_isometric()
+        if first or moved:
             self.viewport.reset_camera()
 
     def clear_reference(self) -> None:

@@ -371,3 +371,24 @@ def test_the_distance_mark_stands_by_the_mean_it_judges(qtbot, window):
     assert (
         "✔" in mean_part and "target 0.2 %" in mean_part and "✔" not in max_part.split("</td>")[0]
     )
+
+
+def _framed_on(window, surface) -> bool:
+    """The P+PQ view's camera looks at the middle of ``surface`` from outside its extent."""
+    position, focal, _ = window.viewport.camera()
+    lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+    centre, size = (lo + hi) / 2, float(np.linalg.norm(hi - lo))
+    distance = float(np.linalg.norm(np.subtract(position, focal)))
+    return bool(np.linalg.norm(np.subtract(focal, centre)) < 0.15 * size and distance > 0.5 * size)
+
+
+def test_the_view_is_framed_on_new_geometry_and_after_a_mode_switch(qtbot, window):
+    open_example(qtbot, window, "wave")
+    assert _framed_on(window, window.session.surface)
+    open_example(qtbot, window, "dome")  # another extent: framed on it, no Fit All needed
+    assert _framed_on(window, window.session.surface)
+    window.set_mode("funicular")
+    with qtbot.waitSignal(window.pq.analysed, timeout=TIMEOUT):
+        assert window.session.open_example("saddle")  # opened while P+PQ's view is hidden
+    window.set_mode("pq")
+    qtbot.waitUntil(lambda: _framed_on(window, window.session.surface), timeout=5000)
