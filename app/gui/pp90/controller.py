@@ -68,6 +68,30 @@ GROUND_STEPS = 160  # the ground grid a click snaps to, per side
 EDIT_TERMS = ("pp", "orth", "fair")
 
 
+COLLAPSE_RATIO = 0.25  # a point that leaves less of the surface's u range than this is named
+
+
+def curve_insertion_index(points: np.ndarray, point: np.ndarray) -> int:
+    """Where ``point`` goes in the polyline ``points`` ``(k, 2)``: after the start of the
+    nearest segment, 0 before the first point or ``k`` after the last when the point lies
+    beyond that end (its closest place on the curve is the end point itself)."""
+    k = points.shape[0]
+    if k < 2:
+        return k
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    length2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    t_raw = ((point - a) * ab).sum(axis=1) / length2
+    t = np.clip(t_raw, 0.0, 1.0)
+    distance = np.linalg.norm(a + t[:, None] * ab - point, axis=1)
+    i = int(np.argmin(distance))
+    if i == 0 and t_raw[0] <= 0.0:
+        return 0
+    if i == k - 2 and t_raw[-1] >= 1.0:
+        return k
+    return i + 1
+
+
 class PP90Controller(StateModeController):
     """PP+90°: see the module docstring.
 
@@ -225,11 +249,21 @@ class PP90Controller(StateModeController):
         return True
 
     def add_curve_point(self, x: float, y: float) -> None:
-        """Append a base-curve point (a click on the ground plane, or the table's button)."""
-        self.points = np.vstack([self.points, [[float(x), float(y)]]])
+        """Add a base-curve point (a click on the ground plane, or the table's button) where
+        it lies along the curve: between the two points of the nearest segment, or before the
+        first or after the last point when it lies beyond that end."""
+        point = np.array([float(x), float(y)])
+        at = curve_insertion_index(self.points, point)
+        before = None if self.wunderlich is None else float(self.wunderlich.report.u_max)
+        self.points = np.insert(self.points, at, point, axis=0)
         self.view.show_curve(self.points)
-        if self.points.shape[0] >= 2:
-            self.preview()
+        if self.points.shape[0] >= 2 and self.preview() and before:
+            after = float(self.wunderlich.report.u_max)
+            if after < COLLAPSE_RATIO * before:  # say so: the surface shrank to a sliver
+                self.view.show_status(
+                    f"The new point shortens the surface to u ∈ [0, {after:.3g}] (it reached "
+                    f"{before:.3g}): {self.wunderlich.report.limit}; Undo takes the point back"
+                )
         self._record("Add a base-curve point")
 
     def remove_curve_points(self, rows) -> None:

@@ -74,3 +74,34 @@ def test_stop_ends_the_edit_between_iterations_and_keeps_the_last_iterate(qtbot,
     assert message.startswith("Stopped after iteration")
     c.session.undo()
     assert np.array_equal(c.mesh.vertices, v)
+
+
+def test_a_drawn_point_goes_into_the_nearest_segment_or_extends_the_nearest_end():
+    from app.gui.pp90.controller import curve_insertion_index
+
+    curve = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 1.0]])
+    assert curve_insertion_index(curve, np.array([1.4, 0.2])) == 2  # between points 1 and 2
+    assert curve_insertion_index(curve, np.array([0.3, -0.1])) == 1
+    assert curve_insertion_index(curve, np.array([-0.5, 0.1])) == 0  # before the first point
+    assert curve_insertion_index(curve, np.array([3.5, 1.6])) == 4  # after the last
+    assert curve_insertion_index(curve[:1], np.array([5.0, 5.0])) == 1
+
+
+def test_a_click_near_the_curve_inserts_there_and_a_collapse_is_named(controller):
+    c = controller
+    before = c.points.copy()
+    i = before.shape[0] // 2
+    middle = 0.5 * (before[i - 1] + before[i])  # on the segment from point i-1 to point i
+    c.add_curve_point(*middle)
+    assert c.points.shape[0] == before.shape[0] + 1
+    assert np.allclose(c.points[i], middle) and np.allclose(c.points[i + 1 :], before[i:])
+    # a point that bends the curve back (here (8, 14) above the default curve) leaves a
+    # sliver of the surface: the status says so, and Undo takes the point back
+    c.session.undo()
+    assert np.allclose(c.points, before)
+    u_before = c.wunderlich.report.u_max
+    c.add_curve_point(8.0, 14.0)
+    assert c.wunderlich.report.u_max < 0.25 * u_before
+    assert "shortens the surface" in c.view.show_status.call_args.args[0]
+    c.session.undo()
+    assert np.allclose(c.points, before)
