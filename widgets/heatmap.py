@@ -505,7 +505,7 @@ class QualityHeatmap(QWidget):
         title_font = QFont(self.font())
         painter.setFont(title_font)
         tfm = QFontMetricsF(title_font)
-        xlabel = "d [m]"
+        xlabel = "d [m]: the plane's distance from the centroid"
         painter.drawText(
             QPointF(
                 rect.center().x() - tfm.horizontalAdvance(xlabel) / 2,
@@ -518,7 +518,7 @@ class QualityHeatmap(QWidget):
             rect.left() - tick - 8 - fm.horizontalAdvance("180°") - tfm.descent(), rect.center().y()
         )
         painter.rotate(-90)
-        ylabel = "θ [°]"
+        ylabel = "θ [°]: its normal's direction in plan"
         painter.drawText(QPointF(-tfm.horizontalAdvance(ylabel) / 2, 0), ylabel)
         painter.restore()
         painter.setFont(self._tick_font())
@@ -552,7 +552,7 @@ class QualityHeatmap(QWidget):
             bar.right() + 10 + fm.horizontalAdvance("90°") + fm.ascent(), bar.center().y()
         )
         painter.rotate(90)
-        label = "f(U) = min α"
+        label = "f(U) = min α: higher is better"
         painter.drawText(QPointF(-fm.horizontalAdvance(label) / 2, 0), label)
         painter.restore()
 

@@ -99,6 +99,9 @@ def repr_short(value: float) -> str:
     return f"{float(value):.12g}"
 
 
+VISIBLE_ROWS = 4  # picked planes the table shows without scrolling
+
+
 class PlaneTable(QTableWidget):
     """The picked planes as rows of (d [m], θ [°]), editable.
 
@@ -135,6 +138,9 @@ class PlaneTable(QTableWidget):
         self.setItemDelegate(_NumberDelegate(self))
         self.setContextMenuPolicy(Qt.ContextMenuPolicy.DefaultContextMenu)
         self.setToolTip("Picked planes: signed distance d from the barycentre and direction θ")
+        # room for a few picks and the header (it showed two rows, squeezed by the docks)
+        row = self.verticalHeader().defaultSectionSize()
+        self.setMinimumHeight(self.horizontalHeader().sizeHint().height() + VISIBLE_ROWS * row + 4)
         self._remove_action = QAction("Remove plane", self)
         self._remove_action.setShortcut(
             QKeySequence(QKeySequence.StandardKey.Delete)

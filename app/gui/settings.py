@@ -7,6 +7,7 @@ project: a project file holds the design, the settings hold the desk it is made 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from PySide6.QtCore import QSettings
 
@@ -63,6 +64,23 @@ def save_window(window, dock_shown: dict[str, dict[str, bool]]) -> None:
     for key, shown in dock_shown.items():
         s.setValue(f"docks/{key}", [n for n, on in shown.items() if on])
         s.setValue(f"docks/{key}_hidden", [n for n, on in shown.items() if not on])
+    s.sync()
+
+
+def last_folder() -> Path:
+    """The folder of the last file opened, saved or exported (home at first, or when it is
+    gone): the file dialogs start there."""
+    value = settings().value("dialogs/folder", "")
+    folder = Path(str(value)) if value else Path.home()
+    return folder if folder.is_dir() else Path.home()
+
+
+def set_last_folder(path) -> None:
+    """Remember the folder of ``path`` (a file, or a folder itself) for the next dialog."""
+    p = Path(path)
+    folder = p if p.is_dir() else p.parent
+    s = settings()
+    s.setValue("dialogs/folder", str(folder.resolve()))
     s.sync()
 
 

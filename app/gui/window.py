@@ -50,7 +50,14 @@ from app.gui.pp90.panel import PP90Panel
 from app.gui.pq.controller import PQController
 from app.gui.pq.panel import PQPanel
 from app.gui.session import Session, SessionView
-from app.gui.settings import add_recent, recent_files, restore_window, save_window
+from app.gui.settings import (
+    add_recent,
+    last_folder,
+    recent_files,
+    restore_window,
+    save_window,
+    set_last_folder,
+)
 from app.gui.structure import build_structure_dock
 from app.project.autosave import scan_recovery
 from app.project.files import PROJECT_SUFFIX
@@ -640,10 +647,11 @@ class MainWindow(QMainWindow, SessionView):
         path, _ = QFileDialog.getOpenFileName(
             self,
             "Open a project or a surface",
-            "",
+            str(last_folder()),
             f"{PROJECT_FILTER};;{SURFACE_FILTER};;All files (*)",
         )
         if path:
+            set_last_folder(path)
             self.open_path(path)
 
     @Slot()
@@ -651,9 +659,10 @@ class MainWindow(QMainWindow, SessionView):
         if not self._maybe_save():
             return
         path, _ = QFileDialog.getOpenFileName(
-            self, "Open a reference surface", "", f"{SURFACE_FILTER};;All files (*)"
+            self, "Open a reference surface", str(last_folder()), f"{SURFACE_FILTER};;All files (*)"
         )
         if path:
+            set_last_folder(path)
             self.open_path(path)
 
     @Slot()
@@ -673,19 +682,23 @@ class MainWindow(QMainWindow, SessionView):
     @Slot()
     def _on_save_as_triggered(self) -> bool:
         self.session.flush_steps()
-        start = str(self.session.path or Path.home() / f"{self.session.state.name}{PROJECT_SUFFIX}")
+        start = str(
+            self.session.path or last_folder() / f"{self.session.state.name}{PROJECT_SUFFIX}"
+        )
         path, _ = QFileDialog.getSaveFileName(self, "Save the project", start, PROJECT_FILTER)
         if not path:
             return False
+        set_last_folder(path)
         if not path.endswith(PROJECT_SUFFIX):
             path += PROJECT_SUFFIX
         return self.session.save(path)
 
     def _ask_save_path(self, title: str, suffix: str, filt: str) -> str | None:
-        start = str(Path.home() / f"{self.session.state.name}{suffix}")
+        start = str(last_folder() / f"{self.session.state.name}{suffix}")
         path, _ = QFileDialog.getSaveFileName(self, title, start, filt)
         if not path:
             return None
+        set_last_folder(path)
         return path if path.lower().endswith(suffix) else path + suffix
 
     @Slot()
@@ -717,10 +730,11 @@ class MainWindow(QMainWindow, SessionView):
 
     @Slot()
     def _on_export_fabrication_triggered(self) -> None:
-        start = str(Path.home())
+        start = str(last_folder())
         title = "Export the fabrication set into a folder"
         folder = QFileDialog.getExistingDirectory(self, title, start)
         if folder:
+            set_last_folder(folder)
             message, error = self.structure.export(folder, source=self.session.state.name)
             if error:
                 self.show_error("Cannot export the fabrication set", error)

@@ -392,3 +392,30 @@ def test_the_view_is_framed_on_new_geometry_and_after_a_mode_switch(qtbot, windo
         assert window.session.open_example("saddle")  # opened while P+PQ's view is hidden
     window.set_mode("pq")
     qtbot.waitUntil(lambda: _framed_on(window, window.session.surface), timeout=5000)
+
+
+def test_file_dialogs_start_in_the_last_folder_used(qtbot, window, tmp_path, monkeypatch):
+    from resources import example_path
+
+    starts = []
+    opened = tmp_path / "designs"
+    opened.mkdir()
+    target = opened / "saddle.obj"
+    target.write_bytes(example_path("saddle").read_bytes())
+
+    def get_open(parent, title, start, filt):
+        starts.append(start)
+        return str(target), ""
+
+    def get_save(parent, title, start, filt):
+        starts.append(start)
+        return "", ""
+
+    monkeypatch.setattr(QFileDialog, "getOpenFileName", get_open)
+    monkeypatch.setattr(QFileDialog, "getSaveFileName", get_save)
+    window._on_open_surface_triggered()  # the first dialog starts at home
+    window._on_save_as_triggered()  # the next one where the surface came from
+    from pathlib import Path
+
+    assert Path(starts[0]) == Path.home()
+    assert Path(starts[1]).parent == opened
