@@ -55,6 +55,11 @@ CASES = {
 }
 # pipeline cases (the quality map, the whole rationalize command): (grid points per side, description)
 PIPELINE_CASES = {
+    "topology90k": (
+        300,
+        "QuadMesh.from_grid of a 300 x 300 grid (90,000 vertices): edges, boundary and the "
+        "two polyline families",
+    ),
     "quality20k": (
         101,
         "quality map 200 x 180 of a 20,000-triangle surface (jet fitting not included)",
@@ -136,6 +141,8 @@ def run_pipeline_case(name: str) -> dict:
         return _fabricate_case(desc)
     if name == "boundary":
         return _boundary_case(desc)
+    if name == "topology90k":
+        return _topology_case(n, desc)
     surf = _roof_surface(n)
     out = {"name": name, "description": desc, "triangles": surf.n_faces}
     if name == "quality20k":
@@ -187,6 +194,27 @@ def run_pipeline_case(name: str) -> dict:
         out["delta_f_max"] = rep["delta_f_max"]
     out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return out
+
+
+def _topology_case(n: int, desc: str, repeats: int = 3) -> dict:
+    """The median time of building a grid mesh's topology and families (target 0.2 s)."""
+    from solver.core.mesh import QuadMesh
+
+    x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float), indexing="ij")
+    points = np.stack([x, y, _surface(x, y)], -1)
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        mesh = QuadMesh.from_grid(points)
+        ts.append(time.perf_counter() - t)
+    return {
+        "name": "topology90k",
+        "description": desc,
+        "V": mesh.n_vertices,
+        "seconds": float(np.median(ts)),
+        "polylines": len(mesh.families[0].polylines) + len(mesh.families[1].polylines),
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
 
 
 def _boundary_case(desc: str) -> dict:
@@ -481,6 +509,12 @@ def _print_row(r: dict) -> None:
             f"phase ({b['weighted_iterations']} + {b['constraint_iterations']} iterations, delta_f "
             f"{b['delta_f_max']:.1e}, {b['status']}): {100 * r['overhead']:+.0f} %  "
             f"(medians; target <= +30 %)"
+        )
+        return
+    if "polylines" in r:
+        print(
+            f"{r['name']:>8}: V={r['V']}: {r['seconds']:.3f} s (median; target <= 0.2 s), "
+            f"{r['polylines']} polylines  peak {r['peak_rss_mib']:.0f} MiB  ({r['description']})"
         )
         return
     if "triangles" in r:

@@ -259,6 +259,67 @@ class QuadMesh:
         return np.concatenate(he_from), np.concatenate(he_to), np.concatenate(he_face)
 
     def _trace_families(self) -> tuple[PolylineFamily, PolylineFamily]:
+        if self.grid_ij is not None:
+            traced = self._trace_grid_families()
+            if traced is not None:
+                return traced
+        return self._walk_families()
+
+    def _trace_grid_families(self) -> tuple[PolylineFamily, PolylineFamily] | None:
+        """The families of a grid mesh, vectorised: the U lines are the runs of edges along i
+        at one j, the V lines along j at one i (what :meth:`_walk_families` traces, in the
+        same direction and order); None when the grid indices are not those of a grid (a
+        repeated index, an edge that is no unit step), for the walk to trace."""
+        grid = self.grid_ij
+        if grid is None:
+            return None
+        edges = self.edges
+        n = self.vertices.shape[0]
+        gmin = grid.min(axis=0)
+        span = grid.max(axis=0) - gmin + 1
+        flat = (grid[:, 0] - gmin[0]) * span[1] + (grid[:, 1] - gmin[1])
+        if int(span[0]) * int(span[1]) <= 4 * n:  # a dense grid: count the indices
+            repeated = np.bincount(flat, minlength=int(span[0] * span[1])).max() > 1
+        else:
+            ordered = np.sort(flat)
+            repeated = bool((ordered[1:] == ordered[:-1]).any())
+        if repeated:
+            return None
+        d = grid[edges[:, 1]] - grid[edges[:, 0]]
+        if not (np.abs(d).sum(axis=1) == 1).all():
+            return None
+        out = []
+        for k, name in enumerate(("U", "V")):
+            along, across = (0, 1) if k == 0 else (1, 0)
+            ids = np.flatnonzero(d[:, across] == 0)  # edges of this family
+            a, b = edges[ids, 0], edges[ids, 1]
+            flip = grid[a, along] > grid[b, along]
+            lo = np.where(flip, b, a)  # the end at the smaller grid index along the line
+            hi = np.where(flip, a, b)
+            line, pos = grid[lo, across], grid[lo, along]
+            order = np.lexsort((pos, line))
+            ids, lo, hi, line, pos = ids[order], lo[order], hi[order], line[order], pos[order]
+            starts = np.ones(ids.size, bool)
+            starts[1:] = (line[1:] != line[:-1]) | (pos[1:] != pos[:-1] + 1)
+            first = np.flatnonzero(starts)
+            last = np.append(first[1:], ids.size) - 1
+            # the walk starts at the end edge met first (the smaller edge id), from its end
+            # vertex; a one-edge line from the edge's smaller vertex
+            backward = ids[last] < ids[first]
+            single = first == last
+            backward[single] = lo[first[single]] > hi[first[single]]
+            polys = []
+            for r in range(first.size):
+                f0, f1 = int(first[r]), int(last[r])
+                verts = np.concatenate([[lo[f0]], hi[f0 : f1 + 1]]).astype(np.int64)
+                if backward[r]:
+                    verts = verts[::-1].copy()
+                polys.append(Polyline(verts, False, int(line[f0])))
+            polys.sort(key=lambda p: (p.index, int(grid[p.vertices[0], along])))
+            out.append(PolylineFamily(name, tuple(polys)))
+        return out[0], out[1]
+
+    def _walk_families(self) -> tuple[PolylineFamily, PolylineFamily]:
         edges = self.edges
         ne = edges.shape[0]
         # vertex -> incident edges (CSR)

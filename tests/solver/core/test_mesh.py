@@ -114,3 +114,46 @@ def test_vertex_areas_sum_to_total_area():
     assert np.isclose(m.vertex_areas().sum(), m.face_areas().sum())
     plan = m.vertex_areas(plan=True)
     assert np.isclose(plan.sum(), 16.0)
+
+
+def test_grid_families_vectorised_are_the_walks_families():
+    """The vectorised tracing of a grid mesh's families gives the walk's polylines, in the
+    same order and direction, on full and holed grids with their vertices in any order."""
+    from solver.core.mesh import QuadMesh
+
+    rng = np.random.default_rng(18)
+    compared = 0
+    for trial in range(120):
+        ni, nj = rng.integers(2, 20, 2)
+        x, y = np.meshgrid(np.arange(ni, dtype=float), np.arange(nj, dtype=float), indexing="ij")
+        p = np.stack([x, y, np.sin(x / 3) * np.cos(y / 4)], -1)
+        mask = rng.random((ni, nj)) > (0.0 if trial % 3 == 0 else rng.uniform(0, 0.3))
+        try:
+            mesh = QuadMesh.from_grid(p, mask)
+            perm = rng.permutation(mesh.n_vertices)
+            shuffled = QuadMesh(
+                mesh.vertices[perm], np.argsort(perm)[mesh.faces], grid_ij=mesh.grid_ij[perm]
+            )
+        except InputError:  # a random mask can leave a non-manifold grid
+            continue
+        for m in (mesh, shuffled):
+            fast, walked = m._trace_grid_families(), m._walk_families()
+            assert fast is not None
+            for fa, fb in zip(fast, walked, strict=True):
+                assert fa.name == fb.name and len(fa.polylines) == len(fb.polylines)
+                for a, b in zip(fa.polylines, fb.polylines, strict=True):
+                    assert np.array_equal(a.vertices, b.vertices)
+                    assert (a.closed, a.index) == (b.closed, b.index)
+            compared += 1
+    assert compared >= 150
+
+
+def test_grid_indices_that_are_no_grid_are_traced_by_the_walk():
+    from solver.core.mesh import QuadMesh
+
+    x, y = np.meshgrid(np.arange(3.0), np.arange(3.0), indexing="ij")
+    mesh = QuadMesh.from_grid(np.stack([x, y, 0 * x], -1))
+    twice = mesh.grid_ij.copy()
+    twice[1] = twice[0]  # a repeated grid index
+    odd = QuadMesh(mesh.vertices, mesh.faces, grid_ij=twice)
+    assert odd._trace_grid_families() is None and len(odd.families[0].polylines) > 0
