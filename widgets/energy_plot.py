@@ -72,6 +72,9 @@ class EnergyPlot(QWidget):
         Display names of the terms (``{"pp": "E_PP"}``); unknown terms show their key.
     colors : mapping of str to str, optional
         Fixed colours per term so they stay the same from run to run.
+    dashed : iterable of str, optional
+        Terms drawn dashed, over the others: a term that can equal another (E_prox,tan is
+        E_prox once the vertices sit off the surface along its normal) stays visible.
     """
 
     def __init__(
@@ -80,9 +83,11 @@ class EnergyPlot(QWidget):
         *,
         labels: Mapping[str, str] | None = None,
         colors: Mapping[str, str] | None = None,
+        dashed=(),
     ):
         super().__init__(parent)
         self._labels = dict(labels or {})
+        self._dashed = frozenset(dashed)
         self._colors = {k: QColor(v) for k, v in (colors or {}).items()}
         self._iterations: list[float] = []
         self._series: dict[str, list[float]] = {}
@@ -308,7 +313,9 @@ class EnergyPlot(QWidget):
             lx = px + 4 if px + 4 + width <= rect.right() else px - 4 - width
             painter.drawText(QPointF(lx, rect.top() + fm.ascent() + 2), label)
         xs = self._iterations
-        for key, series in self._series.items():
+        # the dashed terms last, so that they are drawn over a term they coincide with
+        drawn = sorted(self._series.items(), key=lambda item: item[0] in self._dashed)
+        for key, series in drawn:
             color = self.color_of(key)
             path = QPainterPath()
             pen_down = False
@@ -328,7 +335,7 @@ class EnergyPlot(QWidget):
                 QPen(
                     color,
                     2.0,
-                    Qt.PenStyle.SolidLine,
+                    Qt.PenStyle.DashLine if key in self._dashed else Qt.PenStyle.SolidLine,
                     Qt.PenCapStyle.RoundCap,
                     Qt.PenJoinStyle.RoundJoin,
                 )

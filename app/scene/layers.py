@@ -135,6 +135,9 @@ ENERGY_COLORS = {
     "orth": "#56b4e9",
     "static": "#000000",
 }
+# drawn dashed over the others: E_prox,tan equals E_prox once the vertices sit off the surface
+# along its normal, and one curve hid the other
+DASHED_ENERGIES = ("prox_tan",)
 
 
 @dataclass

@@ -89,3 +89,22 @@ def test_round_off_energies_do_not_squeeze_the_axis(plot):
     assert decade == pytest.approx(rect.height() / 12)  # at most 12 decades on the axis
     # below the axis: drawn on the bottom edge, not outside the plot
     assert plot.data_to_pixel(0, 1e-31).y() == pytest.approx(rect.bottom())
+
+
+def test_a_dashed_term_shows_over_an_equal_one(qtbot):
+    """Two terms of equal energies: the dashed one is drawn last, so both colours show along
+    the line (the solid between the dashes)."""
+    widget = EnergyPlot(colors={"prox": "#0072b2", "prox_tan": "#e69f00"}, dashed=("prox_tan",))
+    qtbot.addWidget(widget)
+    widget.resize(520, 280)
+    widget.show()
+    qtbot.waitExposed(widget)
+    for k in range(4):
+        widget.add_iteration({"prox_tan": 2.0 * 0.5**k, "prox": 2.0 * 0.5**k})
+    image = grab_array(widget)
+    blue, orange = np.array([0, 114, 178]), np.array([230, 159, 0])
+    samples = [
+        pixel(image, widget.data_to_pixel(x, 2.0 * 0.5**x)) for x in np.linspace(0.3, 2.7, 60)
+    ]
+    near = lambda c: sum(np.abs(s - c).max() <= 50 for s in samples)  # noqa: E731
+    assert near(orange) >= 10 and near(blue) >= 5

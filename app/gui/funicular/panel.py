@@ -37,7 +37,7 @@ from app.gui.funicular.view import FunicularView
 from app.gui.panels import DockSpec, convergence_text, hide_solver_options, shown_energies
 from app.jobs.funicular import REFERENCE_LOAD
 from app.project import mode_states
-from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
+from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
 from app.scene.structures import (
     airy_display,
     arrow_glyphs,
@@ -240,7 +240,9 @@ class FunicularPanel(QWidget, FunicularView):
         self.result_label.setObjectName("fun_results")
         self.result_label.setWordWrap(True)
         self.result_label.setTextFormat(Qt.TextFormat.RichText)
-        self.energy_plot = EnergyPlot(labels=ENERGY_LABELS, colors=ENERGY_COLORS)
+        self.energy_plot = EnergyPlot(
+            labels=ENERGY_LABELS, colors=ENERGY_COLORS, dashed=DASHED_ENERGIES
+        )
         self.energy_plot.setMinimumHeight(140)
 
         self.diagram_group = QButtonGroup(self)

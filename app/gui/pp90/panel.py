@@ -46,7 +46,7 @@ from app.gui.panels import (
 from app.gui.pp90.controller import GROUND_STEPS
 from app.gui.pp90.view import PP90View
 from app.project import mode_states
-from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
+from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
 from solver.fabrication.beams import PolylineSpec, build_beams
 from widgets.energy_plot import EnergyPlot
 from widgets.plotting import to_polydata
@@ -280,7 +280,9 @@ class PP90Panel(QWidget, PP90View):
         self.result_label.setObjectName("pp_results")
         self.result_label.setTextFormat(Qt.TextFormat.RichText)
         self.result_label.setWordWrap(True)
-        self.energy_plot = EnergyPlot(labels=ENERGY_LABELS, colors=ENERGY_COLORS)
+        self.energy_plot = EnergyPlot(
+            labels=ENERGY_LABELS, colors=ENERGY_COLORS, dashed=DASHED_ENERGIES
+        )
         self.energy_plot.setMinimumHeight(140)
 
         layout = QVBoxLayout(self)

@@ -50,7 +50,7 @@ from app.gui.panels import (
 )
 from app.gui.pq.scene import PQScene
 from app.gui.pq.view import PQView
-from app.scene.layers import ENERGY_COLORS, ENERGY_LABELS
+from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.heatmap import QualityHeatmap
 from widgets.tables import PlaneTable
@@ -271,7 +271,9 @@ class PQPanel(QObject, PQView):
         self.result_label.setWordWrap(True)
         self.result_label.setAlignment(Qt.AlignmentFlag.AlignTop | Qt.AlignmentFlag.AlignLeft)
         self.result_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-        self.energy_plot = EnergyPlot(labels=ENERGY_LABELS, colors=ENERGY_COLORS)
+        self.energy_plot = EnergyPlot(
+            labels=ENERGY_LABELS, colors=ENERGY_COLORS, dashed=DASHED_ENERGIES
+        )
         self.energy_plot.setObjectName("energyPlot")
         self.energy_plot.setMinimumHeight(200)
         self.outdated_label = QLabel("")
