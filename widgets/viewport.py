@@ -151,6 +151,7 @@ class Viewport(QWidget):
         from pyvistaqt import QtInteractor  # needs a display: imported only here
 
         self._frame_when_shown = False  # reset_camera was asked while hidden
+        self._legend = ""
         self._plotter = QtInteractor(self, auto_update=False)
         self._plotter.set_background("#f4f4f2", top="#d9dee4")
         self._checks: dict[str, QCheckBox] = {}
@@ -262,6 +263,22 @@ class Viewport(QWidget):
 
     def layer_names(self) -> list[str]:
         return list(self._checks)
+
+    def set_legend(self, text: str | None) -> None:
+        """A legend in the view's lower left corner (units, what sizes and colours mean);
+        None removes it."""
+        self._legend = text or ""
+        if text:
+            self._plotter.add_text(
+                text, position="lower_left", font_size=9, color="#333333", name="legend"
+            )
+        else:
+            self._plotter.remove_actor("legend", render=False)
+        self._plotter.render()
+
+    def legend(self) -> str:
+        """The legend's text ('' when there is none)."""
+        return self._legend
 
     def is_layer_visible(self, name: str) -> bool:
         return layer_visible(self._plotter, name)

@@ -77,6 +77,24 @@ def slider_to_load(position: int) -> float:
     return float(10.0 ** (lo + position / LOAD_STEPS * (hi - lo)))
 
 
+def force_legend(outcome) -> str:
+    """What the funicular result's tubes and arrows mean, in kN (force densities in kN/m
+    times lengths in m; loads in kN)."""
+    v = np.asarray(outcome.vertices, np.float64)
+    e = np.asarray(outcome.edges, np.int64).reshape(-1, 2)
+    w = np.asarray(outcome.forces, np.float64).reshape(-1)
+    force = w * np.linalg.norm(v[e[:, 1]] - v[e[:, 0]], axis=1)
+    lines = ["Edge forces (tube thickness ∝ axial force):"]
+    for label, mask in (("compression (blue)", force > 0), ("tension (red)", force < 0)):
+        if mask.any():
+            a = np.abs(force[mask])
+            lines.append(f"  {label}: {int(mask.sum())} edges, {a.min():.3g} to {a.max():.3g} kN")
+    loads = np.asarray(outcome.loads, np.float64).reshape(-1)
+    if loads.size and np.abs(loads).max() > 0:
+        lines.append(f"Loads (green, length ∝ load): up to {np.abs(loads).max():.3g} kN a vertex")
+    return "\n".join(lines)
+
+
 class FunicularPanel(QWidget, FunicularView):
     """The funicular view: its controls, its side widget and the layers of its ``viewport``.
 
@@ -394,10 +412,12 @@ class FunicularPanel(QWidget, FunicularView):
             )
         elif "fun_loads" in self.viewport.layer_names():
             self.viewport.remove_layer("fun_loads")
+        self.viewport.set_legend(force_legend(out))
         self._show_diagram()
 
     def clear_outcome(self) -> None:
         self._outcome = None
+        self.viewport.set_legend(None)
         for name in ("fun_compression", "fun_tension", "fun_loads"):
             if name in self.viewport.layer_names():
                 self.viewport.remove_layer(name)

@@ -133,6 +133,14 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     assert isinstance(out, FunicularOutcome)
     # a vault on its boundary: all compression, in equilibrium (the 1e-3 target)
     assert report["equilibrium_max_over_mean_load"] < 1e-3
+    # the legend says what the tubes mean, in kN: the largest axial force w · length
+    e = np.asarray(out.edges)
+    force = np.asarray(out.forces) * np.linalg.norm(
+        out.vertices[e[:, 1]] - out.vertices[e[:, 0]], axis=1
+    )
+    legend = view.legend()
+    assert "compression (blue)" in legend and "tension" not in legend
+    assert f"to {force.max():.3g} kN" in legend
     assert report["tension_edges"] == 0 and report["compression_edges"] > 0
     assert "fun_compression" in view.layer_names()
     assert "fun_tension" not in view.layer_names()
