@@ -84,14 +84,16 @@ def force_legend(outcome) -> str:
     e = np.asarray(outcome.edges, np.int64).reshape(-1, 2)
     w = np.asarray(outcome.forces, np.float64).reshape(-1)
     force = w * np.linalg.norm(v[e[:, 1]] - v[e[:, 0]], axis=1)
-    lines = ["Edge forces (tube thickness ∝ axial force):"]
+    lines = ["Edge forces (the thicker the tube, the larger the axial force):"]
     for label, mask in (("compression (blue)", force > 0), ("tension (red)", force < 0)):
         if mask.any():
             a = np.abs(force[mask])
             lines.append(f"  {label}: {int(mask.sum())} edges, {a.min():.3g} to {a.max():.3g} kN")
     loads = np.asarray(outcome.loads, np.float64).reshape(-1)
     if loads.size and np.abs(loads).max() > 0:
-        lines.append(f"Loads (green, length ∝ load): up to {np.abs(loads).max():.3g} kN a vertex")
+        lines.append(
+            f"Loads (green arrows, as long as the load): up to {np.abs(loads).max():.3g} kN a vertex"
+        )
     return "\n".join(lines)
 
 
@@ -481,7 +483,7 @@ class FunicularPanel(QWidget, FunicularView):
         tol = float(report.get("tolerance", 1e-3))
         lines = [
             f"<b>{report.get('V', 0)}</b> vertices, <b>{report.get('F', 0)}</b> faces, "
-            f"{report.get('supports', 0)} supports",
+            f"{report.get('supports', 0)} of them supported (the result mesh's own vertices)",
             f"Solver: {convergence_text(report)}",
             f"{ok(eq <= tol)} equilibrium max {eq:.1e} of the mean load",
             f"{ok(dp <= tol)} δ_P max {dp:.1e}",
