@@ -20,6 +20,7 @@ from PySide6.QtWidgets import (
     QButtonGroup,
     QCheckBox,
     QComboBox,
+    QDoubleSpinBox,
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
@@ -143,13 +144,40 @@ class PP90Panel(QWidget, PP90View):
 
     # --------------------------------------------------------------------- building
 
-    def _slider(self, name: str, lo: float, hi: float, value: float) -> QSlider:
+    def _slider(self, name: str, lo: float, hi: float, value: float, unit: str = "") -> QSlider:
         s = QSlider(Qt.Orientation.Horizontal)
         s.setObjectName(name)
         s.setRange(0, SLIDER_STEPS)
         s.setProperty("range", (lo, hi))
         s.setValue(self.slider_position(s, value))
+        # a value box beside it: the number (with its unit) to read and to type
+        box = QDoubleSpinBox()
+        box.setObjectName(f"{name}_value")
+        box.setRange(lo, hi)
+        box.setDecimals(3)
+        box.setSingleStep((hi - lo) / SLIDER_STEPS)
+        box.setSuffix(f" {unit}" if unit else "")
+        box.setKeyboardTracking(False)
+        box.setValue(self.slider_value(s))
+        s.valueChanged.connect(lambda _=0, s=s, box=box: self._sync_box(s, box))
+        box.valueChanged.connect(
+            lambda value, s=s: s.setValue(self.slider_position(s, float(value)))
+        )
+        self._value_boxes[name] = box
         return s
+
+    def _sync_box(self, slider: QSlider, box) -> None:
+        blocked = box.blockSignals(True)
+        box.setValue(self.slider_value(slider))
+        box.blockSignals(blocked)
+
+    def _slider_row(self, slider: QSlider) -> QWidget:
+        row = QWidget()
+        layout = QHBoxLayout(row)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(slider, 1)
+        layout.addWidget(self._value_boxes[slider.objectName()])
+        return row
 
     @staticmethod
     def slider_position(slider: QSlider, value: float) -> int:
@@ -180,8 +208,9 @@ class PP90Panel(QWidget, PP90View):
         row.addWidget(self.closed_check)
         cl.addLayout(row)
 
-        self.origin_x = self._slider("pp_origin_x", *mode_states.ORIGIN_RANGE, 0.0)
-        self.origin_y = self._slider("pp_origin_y", *mode_states.ORIGIN_RANGE, 0.0)
+        self._value_boxes: dict[str, QDoubleSpinBox] = {}
+        self.origin_x = self._slider("pp_origin_x", *mode_states.ORIGIN_RANGE, 0.0, "m")
+        self.origin_y = self._slider("pp_origin_y", *mode_states.ORIGIN_RANGE, 0.0, "m")
         self.a0_slider = self._slider("pp_a0", *mode_states.A_RANGE, 0.0)
         self.a1_slider = self._slider("pp_a1", *mode_states.A_RANGE, 0.0)
         self.m_box, self.n_box = QSpinBox(), QSpinBox()
@@ -193,10 +222,10 @@ class PP90Panel(QWidget, PP90View):
         self.parameter_label.setWordWrap(True)
         surface = QGroupBox("Wunderlich surface (Eqs. 5-6)")
         sf = QFormLayout(surface)
-        sf.addRow("Origin x", self.origin_x)
-        sf.addRow("Origin y", self.origin_y)
-        sf.addRow("a0", self.a0_slider)
-        sf.addRow("a1", self.a1_slider)
+        sf.addRow("Origin x", self._slider_row(self.origin_x))
+        sf.addRow("Origin y", self._slider_row(self.origin_y))
+        sf.addRow("a0", self._slider_row(self.a0_slider))
+        sf.addRow("a1", self._slider_row(self.a1_slider))
         samples = QHBoxLayout()
         samples.addWidget(self.m_box)
         samples.addWidget(QLabel("×"))
@@ -375,6 +404,7 @@ class PP90Panel(QWidget, PP90View):
         try:
             for slider, value in sliders:
                 slider.setValue(self.slider_position(slider, float(value)))
+                self._sync_box(slider, self._value_boxes[slider.objectName()])
             self.m_box.setValue(int(parameters["m"]))
             self.n_box.setValue(int(parameters["n"]))
             self.closed_check.setChecked(bool(parameters["closed"]))

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from PySide6.QtWidgets import QApplication, QMessageBox
+from PySide6.QtWidgets import QApplication, QDoubleSpinBox, QMessageBox
 
 from app.gui.funicular.panel import load_to_slider
 
@@ -324,6 +324,13 @@ def test_pp90_preview_follows_sliders_and_table(window):
     panel.a1_slider.setValue(panel.a1_slider.value() + 20)
     assert ctl.mesh is not mesh
     assert float(ctl.mesh.vertices[:, 2].max()) != pytest.approx(before)
+    # its value box shows the number, and a number typed there moves the slider and the mesh
+    box = panel.findChild(QDoubleSpinBox, "pp_a1_value")
+    assert box.value() == pytest.approx(ctl.parameters["a1"])
+    moved = ctl.mesh
+    box.setValue(0.5)
+    assert ctl.parameters["a1"] == pytest.approx(0.5, abs=0.01) and ctl.mesh is not moved
+    assert panel.findChild(QDoubleSpinBox, "pp_origin_x_value").suffix() == " m"
     # moving a point in the table moves the base curve
     panel.curve_table.item(0, 0).setText("-12")
     assert ctl.wunderlich.grid[0, 0, 0] == pytest.approx(-12.0)
