@@ -55,6 +55,20 @@ def test_the_designers_weights_reach_the_job_even_when_they_equal_a_default(cont
     assert c.weights["static"] == shown["static"]
 
 
+def test_ticking_pq_or_shell_on_corners_keeps_the_designers_weights(controller):
+    """A route suggests its λ for the terms the designer left alone; the ones they set stay."""
+    c = controller
+    c.activate()
+    _small_vault(c)
+    c.set_weights({**c.weights, "fair": 0.7, "prox": 0.05})
+    c.set_pq(True)
+    assert c.weights["fair"] == 0.7 and c.weights["prox"] == 0.05 and c.weights["pq"] > 0
+    c.set_parameter("design_kind", "corners")
+    assert c.make_design()
+    assert c.weights["fair"] == 0.7 and c.weights["prox"] == 0.05
+    c.view.show_weights.assert_called_with(c.weights)  # the sliders show what the run uses
+
+
 def test_a_state_keeps_the_designers_terms_and_an_old_state_derives_them(controller):
     c = controller
     c.activate()
