@@ -132,6 +132,9 @@ class Viewport(QWidget):
     vertexPicked(int)
         The index (into the points given to :meth:`set_pickable_points`) of the vertex
         clicked while picking is enabled.
+    pickMissed(str)
+        Such a click found no vertex: why, for the status bar (no vertex near enough, or
+        the ones near hidden behind the surface).
     handleMoved(int, object)
         ``(vertex index, (3,) float64 position)`` live while a handle sphere is dragged.
     handleReleased(int, object)
@@ -140,6 +143,7 @@ class Viewport(QWidget):
 
     layerToggled = Signal(str, bool)
     vertexPicked = Signal(int)
+    pickMissed = Signal(str)
     handleMoved = Signal(int, object)
     handleReleased = Signal(int, object)
 
@@ -152,6 +156,7 @@ class Viewport(QWidget):
 
         self._frame_when_shown = False  # reset_camera was asked while hidden
         self._legend = ""
+        self._last_miss = ""  # why the last pick found no vertex
         self._plotter = QtInteractor(self, auto_update=False)
         self._plotter.set_background("#f4f4f2", top="#d9dee4")
         self._checks: dict[str, QCheckBox] = {}
@@ -332,12 +337,19 @@ class Viewport(QWidget):
         distance = np.hypot(*(xy - click).T) / ratio
         candidates = np.flatnonzero(in_view & (distance <= self.PICK_TOLERANCE))
         if candidates.size == 0:
+            shown = distance[in_view]
+            self._last_miss = (
+                f"No vertex within {self.PICK_TOLERANCE:.0f} px of the click"
+                + (f" (the nearest is {shown.min():.0f} px away)" if shown.size else "")
+                + ": click on a vertex"
+            )
             return -1
         hit = self._surface_depth(click)
         if hit is not None:
             span = float(np.ptp(self._pick_points, axis=0).max()) or 1.0
             visible = depth[candidates] <= hit + 0.02 * span
             if not visible.any():
+                self._last_miss = "The vertices near the click are hidden behind the surface"
                 return -1
             candidates = candidates[visible]
         return int(candidates[np.argmin(distance[candidates])])
@@ -555,9 +567,12 @@ class Viewport(QWidget):
     def _on_interactor_clicked(self, position: QPointF) -> None:
         if not self._picking:
             return
+        self._last_miss = ""
         index = self.pick_vertex(position.x(), position.y())
         if index >= 0:
             self.vertexPicked.emit(index)
+        elif self._last_miss:
+            self.pickMissed.emit(self._last_miss)
 
     def _on_handle_moved(self, index: int, widget) -> None:
         self.handleMoved.emit(index, np.array(widget.GetCenter(), dtype=np.float64))

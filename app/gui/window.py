@@ -197,6 +197,7 @@ class MainWindow(QMainWindow, SessionView):
         panel = panel_class(viewport)
         panel.statusMessage.connect(self._on_panel_statusMessage)
         panel.errorRaised.connect(self._on_panel_errorRaised)
+        viewport.pickMissed.connect(self.show_status)  # a click in Fix or Handles that missed
         controller = controller_class(self.session, panel, parent=self)
         panel.bind(controller)
         controller.runner.busyChanged.connect(self._on_runner_busyChanged)

@@ -255,6 +255,11 @@ def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
     qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos)
     assert list(window.session.state.handles) == [target]
     assert list(window.viewport.handle_positions()) == [target]
+    # a click in the empty corner of the view picks nothing and says why
+    window.fix_action.trigger()
+    qtbot.mouseClick(interactor, Qt.MouseButton.LeftButton, pos=pos.__class__(3, 3))
+    assert window.session.state.fixed.tolist() == []
+    assert "No vertex within 12 px" in window.statusBar().currentMessage()
 
 
 def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot, window):
