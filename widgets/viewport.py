@@ -95,26 +95,53 @@ def project_points(renderer, points: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 class _ClickFilter(QObject):
-    """Turns a press and release without a drag on the 3D view into a click."""
+    """Turns a press and release without a drag on the 3D view into a click; with handle
+    dragging on, a press on a vertex that has no handle yet and a drag make one and move it
+    at once (the camera does not orbit)."""
 
     def __init__(self, viewport: Viewport):
         super().__init__(viewport)
         self._viewport = viewport
         self._press: QPointF | None = None
+        self._drag: int | None = None  # the vertex pressed on, to drag as a new handle
+        self._dragging = False
 
     def eventFilter(self, watched, event):  # noqa: N802 - Qt override
         kind = event.type()
+        vp = self._viewport
         if kind == QEvent.Type.MouseButtonPress and event.button() == Qt.MouseButton.LeftButton:
             self._press = event.position()
+            self._drag, self._dragging = None, False
+            if vp.drags_handles() and vp.picking_enabled():
+                index = vp.pick_vertex(event.position().x(), event.position().y())
+                if index >= 0 and not vp.has_handle(index):
+                    self._drag = index
+                    return True  # no orbit: this press may become a handle's drag
+        elif kind == QEvent.Type.MouseMove and self._drag is not None and self._press is not None:
+            moved = math.hypot(
+                event.position().x() - self._press.x(), event.position().y() - self._press.y()
+            )
+            if not self._dragging and moved > vp.CLICK_SLOP:
+                self._dragging = True
+                vp.vertexPicked.emit(self._drag)  # Handles: the vertex becomes a handle
+            if self._dragging:
+                vp.handleMoved.emit(self._drag, vp.drag_position(self._drag, event.position()))
+            return True
         elif kind == QEvent.Type.MouseButtonRelease and event.button() == Qt.MouseButton.LeftButton:
             press, self._press = self._press, None
+            drag, self._drag = self._drag, None
+            if drag is not None and self._dragging:
+                self._dragging = False
+                vp.handleReleased.emit(drag, vp.drag_position(drag, event.position()))
+                return True
             if press is not None:
                 moved = math.hypot(
                     event.position().x() - press.x(), event.position().y() - press.y()
                 )
-                if moved <= self._viewport.CLICK_SLOP:
-                    self._viewport._on_interactor_clicked(event.position())
-        return False  # VTK still sees every event (rotate, zoom, pan)
+                if moved <= vp.CLICK_SLOP:
+                    vp._on_interactor_clicked(event.position())
+            return drag is not None
+        return False  # VTK still sees every other event (rotate, zoom, pan)
 
 
 class Viewport(QWidget):
@@ -157,6 +184,7 @@ class Viewport(QWidget):
         self._frame_when_shown = False  # reset_camera was asked while hidden
         self._legend = ""
         self._last_miss = ""  # why the last pick found no vertex
+        self._drags_handles = False
         self._plotter = QtInteractor(self, auto_update=False)
         self._plotter.set_background("#f4f4f2", top="#d9dee4")
         self._checks: dict[str, QCheckBox] = {}
@@ -318,6 +346,33 @@ class Viewport(QWidget):
 
     def picking_enabled(self) -> bool:
         return self._picking
+
+    def has_handle(self, index: int) -> bool:
+        """Whether the vertex ``index`` has a handle sphere now."""
+        return int(index) in self._handle_widgets
+
+    def set_drags_handles(self, on: bool) -> None:
+        """Handles mode: a press on a vertex and a drag make it a handle and move it."""
+        self._drags_handles = bool(on)
+
+    def drags_handles(self) -> bool:
+        return self._drags_handles
+
+    def drag_position(self, index: int, position: QPointF) -> np.ndarray:
+        """Where the vertex ``index`` goes when dragged to widget ``position``: under the
+        mouse, at the vertex's depth in the view (so it moves parallel to the screen)."""
+        renderer = self._plotter.renderer
+        point = np.asarray(self._pick_points[index], dtype=np.float64)
+        renderer.SetWorldPoint(*point, 1.0)
+        renderer.WorldToDisplay()
+        depth = renderer.GetDisplayPoint()[2]
+        ratio = self._ratio()
+        x = position.x() * ratio
+        y = (self._plotter.interactor.height() - position.y()) * ratio
+        renderer.SetDisplayPoint(x, y, depth)
+        renderer.DisplayToWorld()
+        world = np.asarray(renderer.GetWorldPoint(), dtype=np.float64)
+        return world[:3] / world[3] if world[3] else world[:3]
 
     def point_to_widget(self, point) -> QPointF:
         """Widget coordinates (of the 3D view) where a world point appears."""

@@ -645,6 +645,7 @@ class PP90Panel(QWidget, PP90View):
     def _on_tool_toggled(self, tool: int, on: bool) -> None:
         if on:
             self.viewport.set_picking_enabled(tool in (FIX_TOOL, HANDLE_TOOL, DRAW_TOOL))
+            self.viewport.set_drags_handles(tool == HANDLE_TOOL)
             self._update_pickable()
 
     def _update_pickable(self) -> None:

@@ -568,6 +568,7 @@ class PQPanel(QObject, PQView):
             raise ValueError(f"unknown tool {tool!r}")
         self.tool = tool
         self.viewport.set_picking_enabled(tool != "orbit")
+        self.viewport.set_drags_handles(tool == "handle")
 
     def warm_up(self) -> None:
         """Compile the 3D view's shaders before the first result (:meth:`PQScene.warm_up`)."""

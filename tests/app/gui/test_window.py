@@ -424,3 +424,46 @@ def test_file_dialogs_start_in_the_last_folder_used(qtbot, window, tmp_path, mon
 
     assert Path(starts[0]) == Path.home()
     assert Path(starts[1]).parent == opened
+
+
+def test_press_and_drag_on_a_vertex_in_handles_makes_a_handle_and_moves_it(qtbot, window):
+    """Handles: one press on a vertex and a drag (no click first) creates the handle and
+    pulls the vertex; the camera does not orbit meanwhile."""
+    from PySide6.QtCore import QPointF
+    from PySide6.QtGui import QMouseEvent
+
+    open_example(qtbot, window, "dome")
+    click_plane(qtbot, window, -10.0, 30.0)
+    click_plane(qtbot, window, 10.0, 30.0)
+    run_and_wait(qtbot, window)
+    window.viewport.view_top()
+    vertices = window.session.state.mesh.vertices
+    target = int(np.argmin(np.linalg.norm(vertices[:, :2] - vertices[:, :2].mean(0), axis=1)))
+    start = window.viewport.point_to_widget(vertices[target])
+    interactor = window.viewport.plotter.interactor
+    window.handle_action.trigger()
+    camera = window.viewport.camera()
+
+    def send(kind, pos, buttons):
+        button = (
+            Qt.MouseButton.LeftButton if kind != QEvent.Type.MouseMove else Qt.MouseButton.NoButton
+        )
+        event = QMouseEvent(
+            kind,
+            QPointF(pos),
+            interactor.mapToGlobal(pos.toPoint()).toPointF(),
+            button,
+            buttons,
+            Qt.KeyboardModifier.NoModifier,
+        )
+        QApplication.sendEvent(interactor, event)
+
+    held = Qt.MouseButton.LeftButton
+    send(QEvent.Type.MouseButtonPress, start, held)
+    for k in range(1, 6):
+        send(QEvent.Type.MouseMove, start + QPointF(8.0 * k, 0.0), held)
+    send(QEvent.Type.MouseButtonRelease, start + QPointF(40.0, 0.0), Qt.MouseButton.NoButton)
+    qtbot.waitUntil(lambda: target in window.session.state.handles, timeout=TIMEOUT)
+    moved = np.asarray(window.session.state.handles[target]) - vertices[target]
+    assert np.linalg.norm(moved[:2]) > 0.01 * window.session.surface.bbox_diagonal
+    assert window.viewport.camera() == camera  # no orbit
