@@ -32,6 +32,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from app.gui import recovery
 from app.gui.actions import (
     ACTIONS,
     TOOL_ACTIONS,
@@ -336,83 +337,13 @@ class MainWindow(QMainWindow, SessionView):
         return ok
 
     def offer_recovery(self, project=None) -> bool:
-        """Offer unsaved work that earlier sessions left; True when one was recovered.
-
-        With ``project`` (a project named on the command line) only that project's autosave
-        is offered, newer than its file, with "open the file" as the default answer; the
-        autosaves of other projects are kept and named in the status bar (File > Recover
-        Unsaved Work offers them).  Without, the newest autosave is offered.  Each offer can
-        recover the work, discard the autosave for good, or keep it for later.  Damaged
-        autosaves are set aside by the scan and named in the status bar.
-        """
-        scan = scan_recovery(project)
-        notices = [scan.notice] if scan.notice else []
-        if project is not None:
-            notices += self._kept_autosaves(exclude=scan.offers)
-        if notices:
-            self.show_status("; ".join(notices))
-        if not scan.offers:
-            return False
-        rec = scan.offers[0]
-        where = f" (of {rec.original})" if rec.original else ""
-        when = f"{rec.saved_at.astimezone():%Y-%m-%d %H:%M}"
-        if project is None:
-            text = (
-                f"planarlines did not close cleanly. An autosave of “{rec.name}”{where} from "
-                f"{when} was found. Recover it?"
-            )
-        else:
-            text = (
-                f"An autosave of “{rec.name}” from {when}, newer than the file you opened, was "
-                "found (planarlines did not close cleanly). Open the autosave instead of the "
-                "saved file?"
-            )
-        answer = self.ask_recovery("Recover unsaved work?", text, default_recover=project is None)
-        if answer == "discard":
-            rec.path.unlink(missing_ok=True)
-            self.show_status(f"The autosave of “{rec.name}” from {when} was discarded")
-            return False
-        if answer != "recover":
-            return False
-        return self.session.recover(rec)
+        """Offer unsaved work that earlier sessions left (:func:`app.gui.recovery.offer`);
+        True when one was recovered."""
+        return recovery.offer(self, project)
 
     def note_kept_autosaves(self) -> None:
-        """Name in the status bar the unsaved work that earlier sessions left (none offered:
-        the user named what to open)."""
-        scan = scan_recovery()
-        notices = ([scan.notice] if scan.notice else []) + self._kept_autosaves()
-        if notices:
-            self.show_status("; ".join(notices))
-
-    @staticmethod
-    def _kept_autosaves(exclude=()) -> list[str]:
-        others = [r for r in scan_recovery().offers if r not in exclude]
-        if not others:
-            return []
-        many = "s" if len(others) > 1 else ""
-        return [
-            f"Unsaved work of {len(others)} earlier session{many} is kept: File › Recover "
-            "Unsaved Work"
-        ]
-
-    def ask_recovery(self, title: str, message: str, *, default_recover: bool) -> str:
-        """Recover (Yes), discard the autosave (Discard) or keep it for later (No)."""
-        if self.screenshot_mode:
-            return "later"
-        buttons = (
-            QMessageBox.StandardButton.Yes
-            | QMessageBox.StandardButton.No
-            | QMessageBox.StandardButton.Discard
-        )
-        default = (
-            QMessageBox.StandardButton.Yes if default_recover else QMessageBox.StandardButton.No
-        )
-        answer = QMessageBox.question(self, title, message, buttons, default)
-        if answer == QMessageBox.StandardButton.Yes:
-            return "recover"
-        if answer == QMessageBox.StandardButton.Discard:
-            return "discard"
-        return "later"
+        """Name in the status bar the unsaved work that earlier sessions left."""
+        recovery.note_kept(self)
 
     def _maybe_save(self) -> bool:
         """Before the project is replaced: ask to save unsaved changes; False to cancel."""
@@ -480,12 +411,6 @@ class MainWindow(QMainWindow, SessionView):
         box.finished.connect(self._on_message_finished)
         self._message_box = box
         box.open()
-
-    def ask(self, title: str, message: str) -> bool:
-        if self.screenshot_mode:
-            return False
-        answer = QMessageBox.question(self, title, message)
-        return answer == QMessageBox.StandardButton.Yes
 
     def camera(self) -> Camera | None:
         try:

@@ -6,8 +6,8 @@ vertices of STL files are merged, and every problem (a missing file, an unknown 
 garbled file, no faces, and everything the validator finds) is an
 :class:`solver.core.errors.InputError` whose message starts with the file name.
 
-OBJ and OFF are read in numpy by :func:`~app.io.mesh_readers.read_obj_fast` and
-:func:`~app.io.mesh_readers.read_off_fast` (not by VTK, whose OBJ reader splits vertices at
+OBJ and OFF are read in numpy by :func:`~app.io.text_meshes.read_obj_fast` and
+:func:`~app.io.text_meshes.read_off_fast` (not by VTK, whose OBJ reader splits vertices at
 texture seams, which would cut the surface apart); a file those do not read exactly
 (negative OBJ indices, comments in OFF, a damaged line) is parsed line by line here, which
 names the line at fault.  PLY and STL by :mod:`app.io.mesh_readers` in
@@ -30,12 +30,11 @@ from app.io.mesh_readers import (
     MeshTooLarge,
     check_mesh_size,
     count_obj_lines,
-    read_obj_fast,
     read_off_counts,
-    read_off_fast,
     read_ply,
     read_stl,
 )
+from app.io.text_meshes import read_obj_fast, read_off_fast
 from app.io.vtk_files import read_vtk
 from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface, fan_triangulate_flat

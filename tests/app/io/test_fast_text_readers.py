@@ -8,8 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.io.mesh_readers import GarbledFile, read_obj_fast, read_off_fast
+from app.io.mesh_readers import GarbledFile
 from app.io.surfaces import load_surface, parse_obj, parse_off
+from app.io.text_meshes import read_obj_fast, read_off_fast
 
 # bytes a damaged file gains: separators, signs, digits, tags, Unicode spaces' first bytes
 NOISE = list(b" \t\n\r\x0c\xa0\xc2/-0123456789vf.#xe")
