@@ -128,6 +128,7 @@ class Session(QObject):
         # the surface is the designer's own file (Open Surface), not a built-in example: the
         # modes take it as their design (the funicular mode starts on it, not on a vault)
         self.surface_is_design = False
+        self.surface_note = ""
         self._action: tuple[str, Snapshot] | None = None
         self.undo_stack.cleanChanged.connect(self._on_stack_cleanChanged)
         self._autosave = QTimer(self)
@@ -170,15 +171,17 @@ class Session(QObject):
         surface = simplification.surface
         self._replace(self._state_for(surface, Path(path).stem), None, surface=surface, design=True)
         if simplification.simplified:
-            self.view.show_status(
+            self.surface_note = (
                 f"{given.n_faces:,} triangles simplified to {surface.n_faces:,} (the given "
                 f"surface within {simplification.deviation_max:.2g} m of it)"
             )
         elif given.n_faces > MAX_REFERENCE_TRIANGLES:
-            self.view.show_status(
-                f"All {given.n_faces:,} triangles kept ({simplification.reason}): the runs "
+            self.surface_note = (
+                f"all {given.n_faces:,} triangles kept ({simplification.reason}): the runs "
                 "will be slow"
             )
+        if self.surface_note:  # the modes repeat it when their analysis is ready
+            self.view.show_status(self.surface_note)
         return True
 
     def open_example(self, name: str) -> bool:
@@ -291,6 +294,7 @@ class Session(QObject):
     ) -> None:
         self._action = None
         self.surface_is_design = design
+        self.surface_note = ""  # what became of the surface file (simplified), for the modes
         self.state = state
         self.path = path
         self.autosaver.discard()

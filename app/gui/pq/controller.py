@@ -561,6 +561,13 @@ class PQController(PQEdits, ModeController):
         self._update_field()
         self._show_reference()
         self._show_family()
+        # the last analysis stage ("Tracing the asymptotic curves") must not stay in the bar
+        note = self.session.surface_note
+        self.view.show_status(
+            "Quality map and asymptotic net ready"
+            + ("" if self.state.picks else ": click the map to pick planes, or press Run (F5)")
+            + (f"; {note}" if note else "")
+        )
         self.analysed.emit()
 
     @Slot(str, object)

@@ -114,6 +114,8 @@ def test_open_example_shows_the_analysis(wave, view):
     kwargs = view.show_reference.call_args.kwargs
     assert kwargs["gaussian"] is not None and np.nanmin(kwargs["gaussian"]) < 0
     assert not view.show_error.called
+    # the status bar no longer says the last stage ("Tracing the asymptotic curves")
+    assert "ready" in view.show_status.call_args.args[0]
 
 
 def test_picks_interpolate_a_family_through_them(wave, view):

@@ -174,6 +174,7 @@ def test_a_fine_surface_opens_simplified_and_says_so(session, window, tmp_path, 
     assert session.open_surface(path)
     assert session.surface.n_faces <= 6000
     assert "12,800 triangles simplified to" in window.show_status.call_args.args[0]
+    assert session.surface_note.startswith("12,800 triangles simplified to")
     monkeypatch.setattr(session_module, "MAX_REFERENCE_TRIANGLES", 20_000)
     assert session.open_surface(path)
     assert session.surface.n_faces == 12_800
