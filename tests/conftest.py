@@ -5,6 +5,10 @@ import pytest
 
 # Keep tests away from the user's real settings.
 os.environ.setdefault("PLANARLINES_CONFIG_DIR", "")
+# Mesa's llvmpipe (the software OpenGL of the test machines) rasterises in the rendering thread:
+# its worker threads once deadlocked in a translucent render (pthread_cond_wait under
+# vtkOrderIndependentTranslucentPass, the test run hung for good); read before any GL context.
+os.environ.setdefault("LP_NUM_THREADS", "0")
 
 
 @pytest.fixture(autouse=True)
