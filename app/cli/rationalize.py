@@ -112,7 +112,7 @@ def _rationalize(
     from app.io.results import FailedRun, polylines_document, write_json, write_quad_obj
     from app.io.surfaces import load_surface
     from solver.core.problem import Weights
-    from solver.core.stages import drain
+    from solver.core.stages import Stage, drain
     from solver.pq.pipeline import (
         DEFAULT_DIVISIONS,
         DEFAULT_WEIGHTS,
@@ -144,21 +144,14 @@ def _rationalize(
     check_size(given, min(given.n_faces, reference_triangles or given.n_faces))
     simplification = simplified_reference(given, max_triangles=reference_triangles)
     surface = simplification.surface
-    if simplification.simplified and not quiet:
-        print(
-            f"[{time.perf_counter() - t0:6.1f} s] reference: {given.n_faces:,} triangles "
-            f"simplified to {surface.n_faces:,} (the given vertices within "
-            f"{simplification.deviation_max:.2g} m of it)",
-            flush=True,
-        )
-    elif given.n_faces > reference_triangles > 0:
+    show = stage_printer(t0, quiet)
+    note = simplification.note(reference_triangles)
+    if simplification.simplified:
+        show(Stage("reference", note))
+    elif note:
         check_size(surface)  # kept as given: with all of its triangles
         if not quiet:
-            print(
-                f"planarlines: warning: the surface's {given.n_faces:,} triangles are used as "
-                f"given: {simplification.reason}",
-                file=sys.stderr,
-            )
+            print(f"planarlines: warning: {note}", file=sys.stderr)
     del given
     w = DEFAULT_WEIGHTS.as_dict()
     w.update(weights or {})
@@ -173,7 +166,7 @@ def _rationalize(
         trim=trim,
     )
 
-    res = drain(iter_rationalize(surface, opts), stage_printer(t0, quiet))
+    res = drain(iter_rationalize(surface, opts), show)
     opt = res.optimized
     report = dict(res.report)
     report.update(

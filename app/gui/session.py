@@ -170,16 +170,7 @@ class Session(QObject):
         simplification = simplified_reference(given, max_triangles=MAX_REFERENCE_TRIANGLES)
         surface = simplification.surface
         self._replace(self._state_for(surface, Path(path).stem), None, surface=surface, design=True)
-        if simplification.simplified:
-            self.surface_note = (
-                f"{given.n_faces:,} triangles simplified to {surface.n_faces:,} (the given "
-                f"surface within {simplification.deviation_max:.2g} m of it)"
-            )
-        elif given.n_faces > MAX_REFERENCE_TRIANGLES:
-            self.surface_note = (
-                f"all {given.n_faces:,} triangles kept ({simplification.reason}): the runs "
-                "will be slow"
-            )
+        self.surface_note = simplification.note(MAX_REFERENCE_TRIANGLES)
         if self.surface_note:  # the modes repeat it when their analysis is ready
             self.view.show_status(self.surface_note)
         return True

@@ -57,6 +57,19 @@ class Simplified:
     def simplified(self) -> bool:
         return self.surface.n_faces < self.given_triangles
 
+    def note(self, max_triangles: int = MAX_REFERENCE_TRIANGLES) -> str:
+        """What became of the given surface, for a progress line or the status bar: simplified
+        (and how far it moved), kept whole although it has more than ``max_triangles``
+        triangles (and why), or '' when it had few enough."""
+        if self.simplified:
+            return (
+                f"{self.given_triangles:,} triangles simplified to {self.surface.n_faces:,} "
+                f"(the given surface within {self.deviation_max:.2g} m of it)"
+            )
+        if 0 < max_triangles < self.given_triangles:
+            return f"all {self.given_triangles:,} triangles kept: {self.reason}"
+        return ""
+
     def as_dict(self) -> dict:
         diagonal = float(self.surface.bbox_diagonal)
         return {

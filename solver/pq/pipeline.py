@@ -94,6 +94,7 @@ __all__ = [
     "family_from_picks",
     "iter_rationalize",
     "plane_constraints_of",
+    "mesh_figures",
     "pq_report",
     "rationalize",
 ]
@@ -627,6 +628,30 @@ def rationalize(
 # ------------------------------------------------------------------------------- the report
 
 
+def mesh_figures(surface: TriangleSurface, vertices: np.ndarray, mesh, planes) -> dict:
+    """The figures of a P+PQ mesh at ``vertices`` (Sec. 5.2), as :func:`pq_report` gives them:
+    its counts, δ_f of the quads and of the boundary polygons, δ_P of the ``planes``' polylines
+    and the distance to the reference over its diagonal."""
+    v = vertices
+    df = face_planarity(v, mesh.faces)
+    dpoly = polygon_planarity(v, mesh.polygons)
+    dp = polyline_planarity(v, [pc.vertices for pc in planes])
+    dist = distance_to_reference(v, surface.vertices, surface.faces)
+    diag = float(surface.bbox_diagonal)
+    return {
+        "V": int(mesh.n_vertices),
+        "F": int(mesh.n_faces + mesh.n_polygons),
+        "quads": int(mesh.n_faces),
+        "polygons": int(mesh.n_polygons),
+        "delta_f_max": float(df.max()) if df.size else 0.0,
+        "delta_f_mean": float(df.mean()) if df.size else 0.0,
+        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
+        "delta_P_constrained_max": float(dp.max()) if dp.size else 0.0,
+        "distance_mean_over_diagonal": float(dist.mean() / diag),
+        "distance_max_over_diagonal": float(dist.max() / diag),
+    }
+
+
 def pq_report(
     surface: TriangleSurface,
     result: Result,
@@ -649,16 +674,12 @@ def pq_report(
     v = result.vertices
     mesh = result.mesh
     faces = mesh.faces
-    diag = float(surface.bbox_diagonal)
-    df = face_planarity(v, faces)
-    dpoly = polygon_planarity(v, mesh.polygons)
+    figures = mesh_figures(surface, v, mesh, result.planes)
     families = {f.name: f for f in mesh.families}
     dp = {
         name: polyline_planarity(v, [pl.vertices for pl in f.polylines])
         for name, f in families.items()
     }
-    dp_planes = polyline_planarity(v, [pc.vertices for pc in result.planes])
-    dist = distance_to_reference(v, surface.vertices, surface.faces)
     centres = v[faces].mean(axis=1)
     _, _, ref_normals = surface.closest_points(centres)
     cross = np.cross(v[faces[:, 2]] - v[faces[:, 0]], v[faces[:, 3]] - v[faces[:, 1]])
@@ -667,20 +688,11 @@ def pq_report(
     h = edge_length if edge_length is not None else mesh.mean_edge_length(v)
     report: dict[str, Any] = {
         "mode": "pq",
-        "V": int(mesh.n_vertices),
-        "F": int(mesh.n_faces + mesh.n_polygons),
-        "quads": int(mesh.n_faces),
-        "polygons": int(mesh.n_polygons),
+        **figures,
         "edge_length_target": float(h),
-        "delta_f_max": float(df.max()) if df.size else 0.0,
-        "delta_f_mean": float(df.mean()) if df.size else 0.0,
-        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
         "delta_P_max": {
             name: float(dp[name].max()) if dp[name].size else 0.0 for name in ("U", "V")
         },
-        "delta_P_constrained_max": float(dp_planes.max()) if dp_planes.size else 0.0,
-        "distance_mean_over_diagonal": float(dist.mean() / diag),
-        "distance_max_over_diagonal": float(dist.max() / diag),
         "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
         "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
         "planar_polylines": len(result.planes),
@@ -719,10 +731,10 @@ def pq_report(
         }
     report["boundary"] = boundary_report(surface, v, mesh, trimmed, trim_note)
     report["meets_tolerances"] = bool(
-        float(df.max() if df.size else 0.0) <= TARGETS["delta_f"]
-        and float(dpoly.max() if dpoly.size else 0.0) <= TARGETS["delta_f"]
-        and float(dp_planes.max() if dp_planes.size else 0.0) <= TARGETS["delta_P"]
-        and float(dist.mean() / diag) <= TARGETS["distance_mean"]
+        figures["delta_f_max"] <= TARGETS["delta_f"]
+        and figures["delta_f_polygons_max"] <= TARGETS["delta_f"]
+        and figures["delta_P_constrained_max"] <= TARGETS["delta_P"]
+        and figures["distance_mean_over_diagonal"] <= TARGETS["distance_mean"]
     )
     return report
 

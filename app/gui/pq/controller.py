@@ -44,12 +44,7 @@ from app.project.meshes import mesh_arrays, quad_mesh
 from app.project.state import WEIGHT_TERMS, MeshArrays
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import (
-    distance_to_reference,
-    face_planarity,
-    polygon_planarity,
-    polyline_planarity,
-)
+from solver.core.metrics import face_planarity, polygon_planarity
 from solver.core.planes import PlaneFamily
 from solver.core.problem import PlaneConstraint, Progress, Weights
 from solver.core.stages import Stage
@@ -63,6 +58,7 @@ from solver.pq.pipeline import (
     RationalizeOptions,
     Remeshed,
     Trimmed,
+    mesh_figures,
     plane_constraints_of,
 )
 from solver.pq.plane_choice import FamilyWarning
@@ -120,27 +116,11 @@ def measured_report(
 ) -> dict:
     """The figures of a mesh the panel shows without a run's own report — a run stopped at
     iteration ``iterations`` (status ``cancelled``), a reopened project's mesh (the status its
-    history recorded) — measured on the mesh: δ_f, δ_P of the constrained polylines, the
-    distance to the reference."""
-    v = mesh.vertices
-    df = face_planarity(v, mesh.faces)
-    dpoly = polygon_planarity(v, mesh.polygons)
-    dp = polyline_planarity(v, [pc.vertices for pc in planes])
-    dist = distance_to_reference(v, surface.vertices, surface.faces)
-    diag = float(surface.bbox_diagonal)
+    history recorded) — measured on the mesh as a run's report measures them."""
     return {
         "mode": "pq",
-        "V": int(mesh.n_vertices),
-        "F": int(mesh.n_faces + mesh.n_polygons),
-        "quads": int(mesh.n_faces),
-        "polygons": int(mesh.n_polygons),
+        **mesh_figures(surface, mesh.vertices, mesh, planes),
         "planes": [{} for _ in planes],
-        "delta_f_max": float(df.max()) if df.size else 0.0,
-        "delta_f_mean": float(df.mean()) if df.size else 0.0,
-        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
-        "delta_P_constrained_max": float(dp.max()) if dp.size else 0.0,
-        "distance_mean_over_diagonal": float(dist.mean() / diag),
-        "distance_max_over_diagonal": float(dist.max() / diag),
         "status": str(status),
         "iterations": int(iterations),
         "seconds": {},

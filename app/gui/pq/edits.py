@@ -101,8 +101,8 @@ class PQEdits:
         n = int(self.state.options.get("n_planes", 12))
         return family_from_picks(self.surface, picks, n_planes=n, edge_length=self._edge_length())
 
-    def _edge_length(self) -> float:
-        h = self.state.options.get("edge_length")
+    def _edge_length(self, options: Mapping[str, Any] | None = None) -> float:
+        h = (self.state.options if options is None else options).get("edge_length")
         return float(h) if h else float(self.surface.bbox_diagonal) / DEFAULT_DIVISIONS
 
     def grid_problem(self, options: Mapping[str, Any] | None = None) -> str | None:
@@ -111,8 +111,7 @@ class PQEdits:
         if self.surface is None:
             return None
         options = self.state.options if options is None else options
-        h = options.get("edge_length")
-        h = float(h) if h else float(self.surface.bbox_diagonal) / DEFAULT_DIVISIONS
+        h = self._edge_length(options)
         n = len(self.family) if self.family is not None and self.state.picks else None
         n = int(options.get("n_planes", 12)) if n is None else n
         return window_grid_problem(self.surface, n_planes=n, edge_length=h)

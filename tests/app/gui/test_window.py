@@ -234,7 +234,8 @@ def test_undo_and_redo_from_the_menu(qtbot, window):
     assert "quad_mesh" in window.viewport.layer_names()
 
 
-def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
+def _dome_mesh_from_above(qtbot, window):
+    """The dome rationalised and seen from above: its vertices and the one in the middle."""
     open_example(qtbot, window, "dome")
     click_plane(qtbot, window, -10.0, 30.0)
     click_plane(qtbot, window, 10.0, 30.0)
@@ -242,6 +243,11 @@ def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
     window.viewport.view_top()
     vertices = window.session.state.mesh.vertices
     target = int(np.argmin(np.linalg.norm(vertices[:, :2] - vertices[:, :2].mean(0), axis=1)))
+    return vertices, target
+
+
+def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
+    vertices, target = _dome_mesh_from_above(qtbot, window)
     pos = window.viewport.point_to_widget(vertices[target]).toPoint()
     interactor = window.viewport.plotter.interactor
     window.fix_action.trigger()
@@ -432,13 +438,7 @@ def test_press_and_drag_on_a_vertex_in_handles_makes_a_handle_and_moves_it(qtbot
     from PySide6.QtCore import QPointF
     from PySide6.QtGui import QMouseEvent
 
-    open_example(qtbot, window, "dome")
-    click_plane(qtbot, window, -10.0, 30.0)
-    click_plane(qtbot, window, 10.0, 30.0)
-    run_and_wait(qtbot, window)
-    window.viewport.view_top()
-    vertices = window.session.state.mesh.vertices
-    target = int(np.argmin(np.linalg.norm(vertices[:, :2] - vertices[:, :2].mean(0), axis=1)))
+    vertices, target = _dome_mesh_from_above(qtbot, window)
     start = window.viewport.point_to_widget(vertices[target])
     interactor = window.viewport.plotter.interactor
     window.handle_action.trigger()
