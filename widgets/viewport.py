@@ -48,6 +48,23 @@ __all__ = [
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 
 
+def _economy_style(style: dict) -> dict:
+    """A translucent surface with edges (the planes) as its opaque edges: blending it cost
+    50 of the 96 ms of a render of the 6,000-vertex P+PQ scene under llvmpipe."""
+    if float(style.get("opacity", 1.0)) >= 1.0 or not style.get("show_edges"):
+        return style
+    out = dict(style)
+    out.update(
+        style="wireframe",
+        opacity=1.0,
+        color=style.get("edge_color", style.get("color")),
+        show_edges=False,
+        line_width=1.0,
+    )
+    out.pop("edge_color", None)
+    return out
+
+
 def renderer_string(ren_win) -> str:
     """The OpenGL renderer of a render window that has rendered ('' when unknown)."""
     caps = ren_win.ReportCapabilities() or ""
@@ -268,6 +285,7 @@ class Viewport(QWidget):
             style.setdefault("visible", self._checks[name].isChecked())
         if self._economy:
             style["render_lines_as_tubes"] = False
+            style = _economy_style(style)
         actor = add_layer(self._plotter, name, data, **style)
         check = self._checks.get(name)
         if check is None:

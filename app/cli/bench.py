@@ -84,6 +84,17 @@ PIPELINE_CASES = {
         "3 mm noisy dome, rectangle, the ellipse in mm), cut to their boundary, and P+F of "
         "vaults on their walls (ellipse, L, courtyard)",
     ),
+    "formfind201": (
+        201,
+        "formfind --kind vault --grid 201 201 (the grid, loads and one force density solve) "
+        "against compas_fd's fd_numpy on the same network, medians of 3",
+    ),
+    "pq100k": (
+        317,
+        "a 100,000-quad P+PQ problem end to end: topology of a 316 x 316 grid, jet fitting, "
+        "conjugate field and remesh of a 200,000-triangle roof with 365 planes, 10 optimiser "
+        "iterations; time and peak memory per stage",
+    ),
     "rationalize100k": (
         225,
         "the whole rationalize command on a 100,000-triangle surface, --auto 40",
@@ -143,6 +154,10 @@ def run_pipeline_case(name: str) -> dict:
         return _boundary_case(desc)
     if name == "topology90k":
         return _topology_case(n, desc)
+    if name == "formfind201":
+        return _formfind_case(n, desc)
+    if name == "pq100k":
+        return _pq100k_case(n, desc)
     surf = _roof_surface(n)
     out = {"name": name, "description": desc, "triangles": surf.n_faces}
     if name == "quality20k":
@@ -214,6 +229,130 @@ def _topology_case(n: int, desc: str, repeats: int = 3) -> dict:
         "seconds": float(np.median(ts)),
         "polylines": len(mesh.families[0].polylines) + len(mesh.families[1].polylines),
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def _peak_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _formfind_case(n: int, desc: str, repeats: int = 3) -> dict:
+    """Our vault on a rectangle against compas_fd's ``fd_numpy`` on the same network and loads
+    (target: within 1.2 × of it); compas_fd is a benchmark-only extra, its row says so when it
+    is missing."""
+    from solver.funicular.formfind import vault_on_rectangle
+
+    ours = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        model = vault_on_rectangle(n, n, 20.0, 20.0)
+        ours.append(time.perf_counter() - t)
+    out: dict = {
+        "name": "formfind201",
+        "description": desc,
+        "V": int(model.mesh.n_vertices),
+        "seconds": float(np.median(ours)),
+    }
+    try:
+        from compas_fd.solvers import fd_numpy
+    except ImportError:
+        out["compas_fd"] = None
+    else:
+        m = model.mesh
+        flat = m.vertices.copy()
+        flat[:, 2] = 0.0
+        loads = np.zeros((m.n_vertices, 3))
+        loads[:, 2] = -model.loads
+        args = dict(
+            vertices=flat.tolist(),
+            fixed=model.supports.tolist(),
+            edges=m.edges.tolist(),
+            forcedensities=model.w.tolist(),
+            loads=loads.tolist(),
+        )
+        theirs = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            res = fd_numpy(**args)
+            theirs.append(time.perf_counter() - t)
+        xyz = np.asarray(res.vertices if hasattr(res, "vertices") else res[0], float)
+        xyz[:, 2] *= -1.0  # positive force densities under a downward load hang: the mirror
+        out["compas_fd"] = float(np.median(theirs))
+        out["ratio"] = out["seconds"] / out["compas_fd"]
+        out["max_difference"] = float(np.abs(xyz - m.vertices).max())
+    out["peak_rss_mib"] = _peak_mib()
+    return out
+
+
+def _pq100k_case(
+    n: int, desc: str, iterations: int = 10, *, grid_side: int = 316, count: int = 365
+) -> dict:
+    """Each stage's time and the process's peak memory after it (cumulative)."""
+    from solver.core.mesh import QuadMesh
+    from solver.core.optimize import iter_solve
+    from solver.core.planes import PlaneFamily
+    from solver.core.problem import Problem, Weights
+    from solver.core.stages import drain
+    from solver.pq.curvature import jet_fit_curvature
+    from solver.pq.field import conjugate_field, plane_parameter
+    from solver.pq.pipeline import plane_constraints_of
+    from solver.pq.remesh import remesh
+
+    stages: dict[str, dict] = {}
+
+    def mark(key: str, t0: float, **extra) -> None:
+        stages[key] = {"seconds": time.perf_counter() - t0, "peak_mib": _peak_mib(), **extra}
+
+    x, y = np.meshgrid(np.arange(float(grid_side)), np.arange(float(grid_side)), indexing="ij")
+    t = time.perf_counter()
+    grid = QuadMesh.from_grid(np.stack([x, y, _surface(x, y)], -1))
+    mark("topology", t, V=int(grid.n_vertices))
+    del grid
+    surf = _roof_surface(n)
+    t = time.perf_counter()
+    curv = jet_fit_curvature(surf)
+    mark("curvature", t, triangles=int(surf.n_faces))
+    lo, hi = np.percentile(surf.vertices[:, 0], [0.5, 99.5])
+    planes = PlaneFamily.parallel([1.0, 0.0, 0.0], np.linspace(lo, hi, count))
+    h = float((hi - lo) / (count - 1))
+    t = time.perf_counter()
+    phi = plane_parameter(surf, planes.normals, planes.offsets)
+    field = conjugate_field(surf, curv, phi)
+    rem = remesh(surf, field, phi, planes=planes, edge_length=h)
+    mesh = rem.mesh
+    mark("remesh", t, V=int(mesh.n_vertices), F=int(mesh.n_faces))
+    cons = plane_constraints_of(mesh, "vertical", family=planes, plane_index=rem.plane_index)
+    prob = Problem(
+        mesh=mesh,
+        weights=Weights(pp=1, pq=1, fair=0.1, prox=0.1),
+        planes=cons,
+        reference=(surf.vertices, surf.faces),
+    )
+    times: list[float] = []
+    t = time.perf_counter()
+    res = drain(
+        iter_solve(prob, iterations=iterations, decrease=0.0, exact=False),
+        lambda p: times.append(p.seconds),
+    )
+    total = time.perf_counter() - t
+    mark(
+        "optimize",
+        t,
+        iterations=len(times),
+        first_iteration=times[0] if times else None,
+        sec_per_iter=float(np.median(times)) if times else None,
+        mean_sec_per_iter=float(np.mean(times)) if times else None,
+        setup=total - float(np.sum(times)),
+        vars=int(res.n_variables),
+        backend=res.backend,
+    )
+    return {
+        "name": "pq100k",
+        "description": desc,
+        "V": int(mesh.n_vertices),
+        "F": int(mesh.n_faces),
+        "stages": stages,
+        "peak_rss_mib": _peak_mib(),
     }
 
 
@@ -473,7 +612,7 @@ def _print_row(r: dict) -> None:
         print(
             f"{r['name']:>8}: V={r['V']:6d} event-loop latency worst {r['worst_ms']:.0f} ms, "
             f"99th percentile {r['p99_ms']:.0f} ms (medians of {len(r['runs'])} runs: {runs}; "
-            f"target < 100 ms; {r['renderer'] or 'OpenGL unknown'}"
+            f"target < 50 ms; {r['renderer'] or 'OpenGL unknown'}"
             f"{', economy rendering' if r['economy'] else ''})"
         )
         return
@@ -510,6 +649,28 @@ def _print_row(r: dict) -> None:
             f"{b['delta_f_max']:.1e}, {b['status']}): {100 * r['overhead']:+.0f} %  "
             f"(medians; target <= +30 %)"
         )
+        return
+    if r.get("name") == "formfind201":
+        peer = (
+            f"compas_fd fd_numpy {r['compas_fd']:.3f} s: {r['ratio']:.2f}x its time (target "
+            f"<= 1.2x), same vertices within {r['max_difference']:.1e} m"
+            if r.get("compas_fd") is not None
+            else "compas_fd is not installed (pip install compas_fd) to compare against"
+        )
+        print(f"{r['name']:>8}: V={r['V']}: {r['seconds']:.3f} s (median), {peer}")
+        return
+    if r.get("name") == "pq100k":
+        parts = []
+        for key, st in r["stages"].items():
+            part = f"{key} {st['seconds']:.1f} s"
+            if key == "optimize":
+                part += (
+                    f" ({st['iterations']} iterations: {st['sec_per_iter']:.2f} s median, "
+                    f"{st['mean_sec_per_iter']:.2f} s mean per iteration, target <= 4 s; "
+                    f"{st['vars']} unknowns, {st['backend']})"
+                )
+            parts.append(f"{part}, peak {st['peak_mib'] / 1024:.2f} GiB")
+        print(f"{r['name']:>8}: V={r['V']} F={r['F']}: " + "; ".join(parts) + " (target <= 6 GiB)")
         return
     if "polylines" in r:
         print(

@@ -67,7 +67,7 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def run_gui_case(runs: int = RUNS) -> dict:
+def run_gui_case(runs: int = RUNS, *, divisor: float = 170.0, n_planes: int = 68) -> dict:
     """Measure; returns the bench row (``error`` when there is no display)."""
     if not has_display() and platform.system() == "Linux":
         return {"name": "gui6k", "error": "needs a display: run under xvfb-run -a"}
@@ -105,16 +105,16 @@ def run_gui_case(runs: int = RUNS) -> dict:
         loop.exec()
 
     try:
-        c.open_example("wave")
+        window.session.open_example("wave")
         wait_for(c.analysed)
         panel.sliders.iterations_box.setValue(3)
-        c.set_options({"edge_length": c.surface.bbox_diagonal / 170, "n_planes": 68})
+        c.set_options({"edge_length": c.surface.bbox_diagonal / divisor, "n_planes": n_planes})
         c.set_picks([(-15.0, math.radians(90.0)), (15.0, math.radians(90.0))])
         pause(300)
         rows = []
         for k in range(runs):
             if k:  # a new family: the run remeshes again, as the first did
-                c.set_options({"n_planes": 68 + (k % 2)})
+                c.set_options({"n_planes": n_planes + (k % 2)})
                 pause(300)
             with latency_probe() as probe:
                 t0 = time.perf_counter()

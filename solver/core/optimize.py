@@ -315,11 +315,16 @@ class Assembly:
         self.free_idx = free_idx
         col_map = -np.ones(lay.size, np.int64)
         col_map[free_idx] = np.arange(free_idx.size)
+        # the face normals, 3 × 3 blocks of the normal equations coupled only to their face's
+        # vertices: the linear solver eliminates them first (a Schur complement)
+        normal_cols = col_map[lay.off_face_normals : lay.off_plane_normals].reshape(-1, 3)
+        self.eliminable = normal_cols[(normal_cols >= 0).all(axis=1)]
         rows, cols, self._keep, self.row_offsets = [], [], [], [0]
         for t in self.terms:
             rows.append(t.rows + self.row_offsets[-1])
             c = col_map[t.cols]
-            self._keep.append(c >= 0)
+            zero = t.always_zero(x, fixed_var)
+            self._keep.append((c >= 0) if zero is None else (c >= 0) & ~zero)
             cols.append(c)
             self.row_offsets.append(self.row_offsets[-1] + t.n_residuals)
         rows_a = np.concatenate(rows)
@@ -414,10 +419,10 @@ class Assembly:
             rs.append(r)
             vs.append(v)
         r = np.concatenate(rs)
-        energies = {t.name: float(ri @ ri) for t, ri in zip(self.terms, rs, strict=True)}
         rw = r * self._row_weight
-        if not jacobian:
-            return rw, energies, None
+        if not jacobian:  # a trial step: its total only
+            return rw, None, None
+        energies = {t.name: float(ri @ ri) for t, ri in zip(self.terms, rs, strict=True)}
         raw = np.concatenate(vs)[self._keep_all] * self._entry_weight
         return rw, energies, self.normal.jacobian_values(raw)
 
@@ -547,7 +552,7 @@ def iter_solve(
     t_start = time.perf_counter()
     asm = Assembly(problem)
     x = asm.x0.copy()
-    solver = SPDSolver(asm.normal.upper, backend=options.backend)
+    solver = SPDSolver(asm.normal.upper, backend=options.backend, blocks=asm.eliminable)
     stepper = _Stepper(asm, solver, options)
     history: list[dict[str, float]] = []
     status, message = "", ""
@@ -618,6 +623,7 @@ def iter_solve(
                 phase_start = len(history) - 1
                 kappa = options.projection_soft
                 asm.set_phase_weights(kappa)
+                solver.invalidate()  # the weights changed: factorise
                 r, energies, jv, total = stepper.evaluate(x)
                 mu = options.projection_damping
                 best, slow = total, 0
@@ -635,6 +641,7 @@ def iter_solve(
                     mu = max(options.projection_damping, mu_used / 10.0)
                     kappa *= 0.01
                     asm.set_phase_weights(kappa)
+                    solver.invalidate()  # weights changed a hundredfold: factorise
                     r, energies, jv, total = stepper.evaluate(x)
                     worst = asm.worst_violation(x)
                     history.append(energies)

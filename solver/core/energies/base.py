@@ -96,5 +96,10 @@ class Term:
         """(the scale-free violation per element, the elements' ids); hard constraints only."""
         raise NotImplementedError(f"the term {self.name!r} has no violation measure")
 
+    def always_zero(self, x0: np.ndarray, fixed: np.ndarray) -> np.ndarray | None:
+        """Entries of the pattern whose value stays 0 with the ``fixed`` variables at their
+        ``x0`` (left out of the normal equations, whose factor they would only fill), or None."""
+        return None
+
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError

@@ -48,6 +48,15 @@ class PolylinePlanarity(Term):
         self.rows = np.concatenate(rows)
         self.cols = np.concatenate(cols)
 
+    def always_zero(self, x0, fixed):
+        """∂/∂v of a vertex residual is the plane's normal: a component fixed at 0 (n_z of a
+        vertical plane, n_x and n_y of a horizontal one) gives entries that stay 0."""
+        lay = self.layout
+        cn = xyz_cols(lay.off_plane_normals, self.plane).ravel()
+        zero = np.zeros(self.rows.size, bool)
+        zero[: cn.size] = fixed[cn] & (x0[cn] == 0.0)
+        return zero
+
     def evaluate(self, x):
         lay = self.layout
         v = lay.vertices(x)[self.vert]

@@ -122,3 +122,27 @@ def test_bench_gui_case_says_it_needs_a_display():
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
     (case,) = json.loads(res.stdout)["cases"]
     assert case == {"name": "gui6k", "error": "needs a display: run under xvfb-run -a"}
+
+
+def test_bench_formfind_case_matches_compas_fd():
+    pytest.importorskip("compas_fd")
+    from app.cli.bench import _formfind_case
+
+    row = _formfind_case(12, "small", repeats=1)
+    assert row["V"] == 13 * 13
+    assert row["compas_fd"] > 0 and row["ratio"] > 0
+    # the same network, loads and force densities: the same vault (compas_fd's hangs)
+    assert row["max_difference"] < 1e-9
+
+
+def test_bench_large_pq_case_reports_every_stage():
+    from app.cli.bench import _pq100k_case
+
+    row = _pq100k_case(31, "small", iterations=2, grid_side=12, count=10)
+    assert list(row["stages"]) == ["topology", "curvature", "remesh", "optimize"]
+    assert row["stages"]["topology"]["V"] == 144
+    opt = row["stages"]["optimize"]
+    assert opt["iterations"] == 2 and opt["sec_per_iter"] > 0
+    assert row["V"] == row["stages"]["remesh"]["V"] > 50
+    peaks = [s["peak_mib"] for s in row["stages"].values()]
+    assert peaks == sorted(peaks)  # the process's peak so far, after each stage

@@ -1,0 +1,160 @@
+"""The SPD solver's block elimination (a Schur complement of the face normals) against dense
+solves, and the optimiser with and without it."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from solver.core import optimize
+from solver.core.linalg import SPDSolver, available_backends
+from solver.core.optimize import Assembly, solve
+from solver.core.problem import Problem, Weights, plane_constraints
+from tests.solver.meshes import grid
+
+
+def _structured(rng, cross=False):
+    n_kept, n_blocks, bs = 40, 15, 3
+    n = n_kept + n_blocks * bs
+    j = []
+    for _ in range(n_kept + 10):  # rows of a Jacobian over the kept unknowns
+        row = np.zeros(n)
+        row[rng.choice(n_kept, size=3, replace=False)] = rng.normal(size=3)
+        j.append(row)
+    blocks = n_kept + np.arange(n_blocks * bs).reshape(n_blocks, bs)
+    for k, blk in enumerate(blocks):
+        for _ in range(4):  # rows coupling the block to a few kept unknowns (none for some)
+            row = np.zeros(n)
+            row[blk] = rng.normal(size=bs)
+            if k % 4:
+                row[rng.choice(n_kept, size=2, replace=False)] = rng.normal(size=2)
+            j.append(row)
+    if cross:
+        row = np.zeros(n)
+        row[[blocks[0, 0], blocks[1, 1]]] = 1.0
+        j.append(row)
+    jm = np.array(j)
+    a = jm.T @ jm + 1e-3 * np.eye(n)
+    return a, blocks
+
+
+@pytest.mark.parametrize("backend", available_backends())
+@pytest.mark.parametrize("cross", [False, True])
+def test_block_elimination_solves_as_the_whole_system(backend, cross):
+    rng = np.random.default_rng(3)
+    a, blocks = _structured(rng, cross=cross)
+    upper = sp.csr_matrix(np.triu(a))
+    upper.sort_indices()
+    s = SPDSolver(upper, backend=backend, blocks=blocks)
+    # blocks coupled to each other are not eliminated: the whole system is solved instead
+    assert (s._elim is None) == cross
+    b = rng.normal(size=a.shape[0])
+    x = s.solve(upper.data, b)
+    assert np.allclose(a @ x, b, atol=1e-9 * np.abs(b).max())
+    bb = rng.normal(size=(a.shape[0], 3))
+    xx = s.solve(upper.data, bb)
+    assert xx.shape == bb.shape
+    assert np.allclose(a @ xx, bb, atol=1e-9 * np.abs(bb).max())
+    s.close()
+
+
+def test_the_optimiser_eliminates_the_face_normals_and_gets_the_same_steps(monkeypatch):
+    m = grid(8, 7, noise=0.05, seed=2, height=lambda x, y: 0.05 * x * y)
+    prob = Problem(
+        mesh=m,
+        weights=Weights(pp=1, pq=1, fair=0.1),
+        planes=plane_constraints(m, "U", orientation="vertical"),
+    )
+    asm = Assembly(prob)
+    assert asm.eliminable.shape == (m.n_faces, 3)
+    seen = []
+    real = optimize.SPDSolver
+
+    def spy(*args, **kw):
+        s = real(*args, **kw)
+        seen.append(s._elim is not None)
+        return s
+
+    monkeypatch.setattr(optimize, "SPDSolver", spy)
+    with_elim = solve(prob, iterations=6, exact=False)
+
+    def whole(*args, **kw):
+        kw["blocks"] = None
+        return spy(*args, **kw)
+
+    monkeypatch.setattr(optimize, "SPDSolver", whole)
+    without = solve(prob, iterations=6, exact=False)
+    assert seen == [True, False]
+    assert with_elim.iterations == without.iterations
+    assert np.abs(with_elim.vertices - without.vertices).max() < 1e-8
+
+
+def test_vertical_planes_leave_the_z_entries_out_of_the_pattern():
+    m = grid(6, 5)
+    planes = plane_constraints(m, "U", orientation="vertical")
+    prob = Problem(mesh=m, weights=Weights(pp=1), planes=planes)
+    asm = Assembly(prob)
+    pp = asm.terms[0]
+    zero = pp.always_zero(asm.x0, asm.fixed_var)
+    # one z entry per vertex residual (n_z = 0 fixed), nothing else
+    assert zero.sum() == sum(len(pc.vertices) for pc in planes)
+    free = Problem(mesh=m, weights=Weights(pp=1), planes=plane_constraints(m, "U"))
+    asm2 = Assembly(free)
+    assert not asm2.terms[0].always_zero(asm2.x0, asm2.fixed_var).any()
+    assert asm.normal.nnz < asm2.normal.nnz
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_a_reused_factor_solves_slowly_changing_matrices_by_conjugate_gradients(backend):
+    from solver.core import linalg
+
+    rng = np.random.default_rng(5)
+    a, blocks = _structured(rng)
+    upper = sp.csr_matrix(np.triu(a))
+    upper.sort_indices()
+    s = SPDSolver(upper, backend=backend, blocks=blocks, reuse=True)
+    b = rng.normal(size=a.shape[0])
+    for k in range(4):  # a Gauss–Newton-like sequence: small changes of the matrix
+        ak = a + 0.01 * k * np.diag(np.abs(rng.normal(size=a.shape[0])))
+        uk = sp.csr_matrix((np.triu(ak)[upper.nonzero()], upper.indices, upper.indptr))
+        x = s.solve(uk.data, b)
+        assert np.linalg.norm(ak @ x - b) <= 10 * linalg._PCG_RTOL * np.linalg.norm(b)
+    assert s.factorizations == 1 and s.pcg_iterations > 0
+    # a very different matrix: conjugate gradients give up and it is factorised afresh
+    far = a + 1e3 * np.diag(rng.uniform(0, 1, size=a.shape[0]) ** 8)
+    uf = sp.csr_matrix((np.triu(far)[upper.nonzero()], upper.indices, upper.indptr))
+    x = s.solve(uf.data, b)
+    assert s.factorizations == 2
+    assert np.allclose(far @ x, b, atol=1e-9 * np.abs(b).max())
+    s.invalidate()  # told the matrix changed: the next solve factorises
+    s.solve(uf.data, b)
+    assert s.factorizations == 3
+
+
+def test_the_optimiser_with_reused_factors_takes_the_same_path(monkeypatch):
+    m = grid(9, 8, noise=0.05, seed=4, height=lambda x, y: 0.04 * x * y)
+    prob = Problem(
+        mesh=m,
+        weights=Weights(pp=1, pq=1, fair=0.1),
+        planes=plane_constraints(m, "U", orientation="vertical"),
+    )
+    made = []
+    real = optimize.SPDSolver
+
+    def with_reuse(reuse):
+        def make(*args, **kw):
+            s = real(*args, reuse=reuse, **kw)
+            made.append(s)
+            return s
+
+        return make
+
+    monkeypatch.setattr(optimize, "SPDSolver", with_reuse(False))
+    direct = solve(prob, iterations=8, exact=True)
+    monkeypatch.setattr(optimize, "SPDSolver", with_reuse(True))
+    reused = solve(prob, iterations=8, exact=True)
+    assert made[1].factorizations < made[0].factorizations
+    assert made[1].pcg_iterations > 0
+    assert reused.status == direct.status
+    assert reused.iterations == direct.iterations
+    scale = np.abs(direct.vertices).max()
+    assert np.abs(reused.vertices - direct.vertices).max() < 1e-6 * scale
