@@ -3,7 +3,8 @@
 A panel lists the docks it wants as :class:`DockSpec` s (the window makes the dock widgets);
 the energy plots draw :func:`shown_energies`; :func:`hide_solver_options` keeps only the λ of
 a weight-slider block for a mode with options of its own; :func:`convergence_text` says how a
-run ended, :func:`progress_format` what the progress bar shows in each phase.
+run ended, :func:`progress_format` what the progress bar shows in each phase;
+:class:`OutdatedBanner` marks a result made from other inputs than the ones shown.
 """
 
 from __future__ import annotations
@@ -13,13 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QGroupBox, QWidget
+from PySide6.QtWidgets import QGroupBox, QLabel, QPushButton, QWidget
 
 from widgets.weights import WeightSliders
 
 __all__ = [
     "ENERGY_FLOOR",
+    "OUTDATED_OPACITY",
     "DockSpec",
+    "OutdatedBanner",
     "convergence_text",
     "format_exponent",
     "hide_solver_options",
@@ -28,6 +31,37 @@ __all__ = [
 ]
 
 ENERGY_FLOOR = 1e-10  # energies below are drawn here: "zero" to plotting precision
+OUTDATED_OPACITY = 0.35  # a result made from other inputs than the current ones: drawn faded
+
+
+class OutdatedBanner(QLabel):
+    """ "Out of date: <why> — press Run (F5)" above a result whose inputs changed; the
+    result's figures are greyed and Run is the default button, in bold, meanwhile."""
+
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__("", parent)
+        self.setObjectName("outdated")
+        self.setWordWrap(True)
+        self.setStyleSheet(
+            "QLabel { background: #fff4e5; color: #8a4b00; border: 1px solid #f0b46a;"
+            " border-radius: 3px; padding: 4px; }"
+        )
+        self.hide()
+
+    def show_reason(
+        self, reason: str | None, *, figures: tuple[QWidget, ...], run_button: QPushButton
+    ) -> bool:
+        """Show why the result is out of date (None: it is not); True when it is."""
+        outdated = bool(reason)
+        self.setText(f"Out of date: {reason} — press Run (F5)" if outdated else "")
+        self.setVisible(outdated)
+        for widget in figures:
+            widget.setEnabled(not outdated)
+        run_button.setDefault(outdated)
+        font = run_button.font()
+        font.setBold(outdated)
+        run_button.setFont(font)
+        return outdated
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,10 @@ The λ sliders show the defaults of the route the pipeline takes for the design 
 supports, with the values the designer set on top; the designer's values (a default's value
 included) go to the pipeline as overrides, the other terms keep the route's defaults.
 
+A result remembers the inputs it was made from (``made_from``: digests of the design and the
+supports, the load, P+PQ+F, the planes and the designer's λ, saved with the project); while
+the current inputs differ, the view marks it out of date and says which changed.
+
 What the designer made here is :meth:`FunicularController.mode_state` (the layout is in
 :mod:`app.project.mode_states`); each completed step is recorded with the session.  The view
 (:class:`~app.gui.funicular.view.FunicularView`) shows what it is told, so the controller is
@@ -20,6 +24,7 @@ tested with ``MagicMock(spec=FunicularView)``.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -53,6 +58,26 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "pq": False,
 }
 DESIGN_PARAMETERS = ("design_kind", "nx", "ny", "lx", "ly", "rise")
+# what a result is made from, as the out-of-date banner names it
+INPUT_NAMES = {
+    "design": "the design",
+    "supports": "the supports",
+    "area_load": "the load",
+    "pq": "P+PQ+F",
+    "n_planes": "the number of planes",
+    "weights": "the weights",
+}
+
+
+def _digest(*arrays: np.ndarray) -> str:
+    h = hashlib.sha1()
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(str((a.dtype.str, a.shape)).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:20]
+
+
 RUN_PARAMETERS = ("n_planes", "iterations")
 
 
@@ -80,6 +105,8 @@ class FunicularController(StateModeController):
         self.supports = np.zeros(0, np.int64)
         self.found = None  # (forces, loads, load, supports) of a form-found design
         self.outcome: FunicularOutcome | None = None
+        self.made_from: dict | None = None  # the inputs of the outcome (see _inputs)
+        self._run_inputs: dict | None = None
         self._run_text = "Run P+F"
         self._optimizing = False  # the run in progress has reached M1's optimisation
         self._framed = False  # the view was framed on the design once
@@ -230,8 +257,10 @@ class FunicularController(StateModeController):
             self.design, self.supports = (v, f), supports
             self.found = (w, loads, p["area_load"], supports.copy())
         self.outcome = None
+        self.made_from = None
         self._refresh_weights()  # free edges have their own
         self.view.clear_outcome()
+        self._show_outdated()
         self.view.show_report(None)
         self.resultChanged.emit()
         if self.active:
@@ -300,6 +329,37 @@ class FunicularController(StateModeController):
         self.weights.update(self.user_weights)
         self.view.show_weights(self.weights)
 
+    def _record(self, text: str, *, debounce: bool = False) -> None:
+        super()._record(text, debounce=debounce)
+        self._show_outdated()
+
+    def _inputs(self) -> dict:
+        """What a run is made from, comparable and saveable (digests for the arrays)."""
+        p = self.parameters
+        return {
+            "design": None if self.design is None else _digest(*self.design),
+            "supports": _digest(np.asarray(self.supports, np.int64)),
+            "area_load": float(p["area_load"]),
+            "pq": bool(p["pq"]),
+            "n_planes": int(p["n_planes"]),
+            "weights": {k: float(v) for k, v in sorted(self.user_weights.items())},
+        }
+
+    def outdated_reason(self) -> str | None:
+        """Which inputs changed since the result was made ("the load and the supports"), or
+        None (no result, it follows the inputs, or a result saved without its inputs)."""
+        if self.outcome is None or not self.made_from:
+            return None
+        now = self._inputs()
+        changed = [name for key, name in INPUT_NAMES.items() if now[key] != self.made_from.get(key)]
+        if not changed:
+            return None
+        text = changed[0] if len(changed) == 1 else ", ".join(changed[:-1]) + " and " + changed[-1]
+        return f"{text} changed since this result was made"
+
+    def _show_outdated(self) -> None:
+        self.view.show_outdated(self.outdated_reason())
+
     # ------------------------------------------------------------------------ runs
 
     def run(self) -> bool:
@@ -331,6 +391,7 @@ class FunicularController(StateModeController):
         self.view.show_history(())
         self.view.show_report(None)
         self._optimizing = False
+        self._run_inputs = self._inputs()
         self._run_text = "Run P+PQ+F" if job.pq else "Run P+F"
         self.runner.start("funicular", job)
         self.view.set_running(True)
@@ -359,6 +420,7 @@ class FunicularController(StateModeController):
         if not isinstance(result, FunicularOutcome):
             return
         self.outcome = result
+        self.made_from = self._run_inputs
         # the sliders show the λ the pipeline took (its route is known only once Φ is built)
         used = result.report.get("weights", {})
         self.weights = {
@@ -426,6 +488,7 @@ class FunicularController(StateModeController):
                 "supports": np.asarray(self.supports, np.int64),
                 "found": found,
                 "outcome": outcome,
+                "made_from": dict(self.made_from) if outcome and self.made_from else None,
             },
             "modes.funicular",
         )
@@ -475,6 +538,8 @@ class FunicularController(StateModeController):
                     history=(dict(h) for h in out["history"]),
                 )
             )
+            made = state.get("made_from")
+            self.made_from = dict(made) if self.outcome is not None and made else None
             self._show_all()
             self.view.set_running(False)
             if self.active:
@@ -506,6 +571,7 @@ class FunicularController(StateModeController):
         else:
             self.view.show_history(())
             self.view.show_report(None)
+        self._show_outdated()
         self._show_supports()
 
     def _show_design(self) -> None:

@@ -34,7 +34,14 @@ from PySide6.QtWidgets import (
 )
 
 from app.gui.funicular.view import FunicularView
-from app.gui.panels import DockSpec, convergence_text, hide_solver_options, shown_energies
+from app.gui.panels import (
+    OUTDATED_OPACITY,
+    DockSpec,
+    OutdatedBanner,
+    convergence_text,
+    hide_solver_options,
+    shown_energies,
+)
 from app.jobs.funicular import REFERENCE_LOAD
 from app.project import mode_states
 from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
@@ -256,6 +263,9 @@ class FunicularPanel(QWidget, FunicularView):
         self.stop_button.setObjectName("fun_stop")
         self.stage_label = QLabel("")
         self.stage_label.setWordWrap(True)
+        self.outdated_label = OutdatedBanner()
+        self.outdated_label.setObjectName("fun_outdated")
+        self._outdated = False
         self.result_label = QLabel("")
         self.result_label.setObjectName("fun_results")
         self.result_label.setWordWrap(True)
@@ -294,6 +304,7 @@ class FunicularPanel(QWidget, FunicularView):
         self.side_widget.setObjectName("fun_side")
         side = QVBoxLayout(self.side_widget)
         side.setContentsMargins(6, 4, 6, 6)
+        side.addWidget(self.outdated_label)
         side.addWidget(self.result_label)
         side.addLayout(diagram_row)
         self._diagram_box = QVBoxLayout()
@@ -416,6 +427,27 @@ class FunicularPanel(QWidget, FunicularView):
             self.viewport.remove_layer("fun_loads")
         self.viewport.set_legend(force_legend(out))
         self._show_diagram()
+        self._fade_outcome()
+
+    def show_outdated(self, reason: str | None) -> None:
+        outdated = self.outdated_label.show_reason(
+            reason, figures=(self.result_label, self.energy_plot), run_button=self.run_button
+        )
+        if outdated != self._outdated:
+            self._outdated = outdated
+            self._fade_outcome()
+
+    def _fade_outcome(self) -> None:
+        """The force tubes and loads faded while the result does not follow the inputs."""
+        plotter = self.viewport.plotter
+        if plotter is None:
+            return
+        for name in ("fun_compression", "fun_tension", "fun_loads"):
+            if name in plotter.actors:
+                plotter.actors[name].GetProperty().SetOpacity(
+                    OUTDATED_OPACITY if self._outdated else 1.0
+                )
+        plotter.render()
 
     def clear_outcome(self) -> None:
         self._outcome = None

@@ -42,6 +42,11 @@ class FunicularView(ModeView):
     def show_report(self, report: Mapping | None) -> None:
         raise NotImplementedError
 
+    def show_outdated(self, reason: str | None) -> None:
+        """Mark the result as made from other inputs than the current ones (``reason`` says
+        which), or not (None): a banner, greyed figures, Run highlighted, faded forces."""
+        raise NotImplementedError
+
     def show_history(
         self, history: Sequence[Mapping[str, float]], *, phase_start: int | None = None
     ) -> None:

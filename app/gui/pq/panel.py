@@ -43,6 +43,7 @@ from PySide6.QtWidgets import (
 
 from app.gui.panels import (
     DockSpec,
+    OutdatedBanner,
     convergence_text,
     format_exponent,
     progress_format,
@@ -276,14 +277,7 @@ class PQPanel(QObject, PQView):
         )
         self.energy_plot.setObjectName("energyPlot")
         self.energy_plot.setMinimumHeight(200)
-        self.outdated_label = QLabel("")
-        self.outdated_label.setObjectName("outdated")
-        self.outdated_label.setWordWrap(True)
-        self.outdated_label.setStyleSheet(
-            "QLabel { background: #fff4e5; color: #8a4b00; border: 1px solid #f0b46a;"
-            " border-radius: 3px; padding: 4px; }"
-        )
-        self.outdated_label.hide()
+        self.outdated_label = OutdatedBanner()
         box = QWidget()
         layout = QVBoxLayout(box)
         layout.setContentsMargins(8, 4, 6, 6)
@@ -533,15 +527,9 @@ class PQPanel(QObject, PQView):
         self.result_label.setText(html)
 
     def show_outdated(self, reason: str | None) -> None:
-        outdated = bool(reason)
-        self.outdated_label.setText(f"Out of date: {reason} — press Run (F5)" if outdated else "")
-        self.outdated_label.setVisible(outdated)
-        self.result_label.setEnabled(not outdated)  # greyed figures
-        self.energy_plot.setEnabled(not outdated)
-        self.run_button.setDefault(outdated)
-        font = self.run_button.font()
-        font.setBold(outdated)
-        self.run_button.setFont(font)
+        outdated = self.outdated_label.show_reason(
+            reason, figures=(self.result_label, self.energy_plot), run_button=self.run_button
+        )
         self.scene.set_outdated(outdated)
 
     def set_running(self, running: bool) -> None:

@@ -15,13 +15,13 @@ import time
 import numpy as np
 from PySide6.QtCore import QObject, QTimer, Slot
 
+from app.gui.panels import OUTDATED_OPACITY
 from app.scene import layers as scene_layers
 from app.scene import render as scene_render
 
 __all__ = ["LIVE_RENDER_MS", "PQScene"]
 
 LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
-OUTDATED_OPACITY = 0.35  # a mesh made from other inputs than the current ones
 # (on a software OpenGL the 3D views render in an economy profile: widgets.viewport)
 
 

@@ -137,3 +137,54 @@ def test_a_saved_outcome_cut_to_its_walls_is_checked_like_the_pq_trim():
     state["outcome"]["polygon_offsets"] = i64(0, 2, 3)
     with pytest.raises(ValueError, match=r"outcome: trim polygons need at least 3 vertices"):
         check_mode_state("funicular", state)
+
+
+def test_a_result_is_marked_out_of_date_when_its_inputs_change_and_after_reopening(
+    qtbot, controller
+):
+    c = controller
+    c.activate()
+    _small_vault(c)
+    with qtbot.waitSignal(c.solved, timeout=TIMEOUT):
+        assert c.run()
+    assert c.outdated_reason() is None
+    assert c.view.show_outdated.call_args.args == (None,)
+    c.set_area_load(4.17)
+    assert c.outdated_reason() == "the load changed since this result was made"
+    assert c.view.show_outdated.call_args.args[0] == c.outdated_reason()
+    c.set_parameter("n_planes", 5)
+    c.toggle_support(int(np.setdiff1d(np.arange(c.design[0].shape[0]), c.supports)[0]))
+    assert c.outdated_reason() == (
+        "the supports, the load and the number of planes changed since this result was made"
+    )
+    # saved and reopened: the result still knows what it was made from
+    state = c.mode_state()
+    check_mode_state("funicular", state)
+    c.set_mode_state(None)
+    assert c.outdated_reason() is None  # no result
+    c.set_mode_state(state)
+    assert c.outcome is not None
+    assert "the supports" in c.outdated_reason()
+    # undo back to the inputs of the run: up to date again
+    c.set_area_load(1.0)
+    c.set_parameter("n_planes", 4)
+    c.toggle_support(_last_toggled(c, state))
+    assert c.outdated_reason() is None
+    assert c.view.show_outdated.call_args.args == (None,)
+    # a new design drops the result and its marker
+    c.set_parameter("nx", 6)
+    assert c.make_design()
+    assert c.outcome is None and c.outdated_reason() is None
+
+
+def _last_toggled(c, state) -> int:
+    """The vertex that was made a support after the run (in the state, not in the result)."""
+    made = c.made_from
+    assert made is not None
+    for v in state["supports"]:
+        trial = np.setdiff1d(state["supports"], [v])
+        from app.gui.funicular.controller import _digest
+
+        if _digest(np.asarray(trial, np.int64)) == made["supports"]:
+            return int(v)
+    raise AssertionError("no single support added since the run")

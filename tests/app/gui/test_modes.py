@@ -863,3 +863,43 @@ def test_funicular_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_pa
     again = second.mode("funicular").controller.outcome
     assert again is not None
     assert again.trim is not None and again.trim == out.trim  # polygons and polylines
+
+
+def test_a_funicular_result_is_marked_out_of_date_when_the_load_changes(qtbot, window, tmp_path):
+    from PySide6.QtCore import Qt
+
+    from app.gui.panels import OUTDATED_OPACITY
+
+    window.set_mode("funicular")
+    host = window.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    _small_vault(qtbot, panel)
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT):
+        panel.run_button.click()
+    banner = panel.outdated_label
+    assert not banner.isVisible() and panel.result_label.isEnabled()
+    # the designer nudges the load with the keyboard, as on the slider
+    panel.load_slider.setFocus()
+    for _ in range(3):
+        qtbot.keyClick(panel.load_slider, Qt.Key.Key_PageUp)
+    qtbot.waitUntil(banner.isVisible, timeout=5000)
+    assert "the load changed" in banner.text() and "press Run" in banner.text()
+    assert not panel.result_label.isEnabled() and not panel.energy_plot.isEnabled()
+    assert panel.run_button.font().bold() and panel.run_button.isDefault()
+    opacity = view.plotter.actors["fun_compression"].GetProperty().GetOpacity()
+    assert opacity == pytest.approx(OUTDATED_OPACITY)
+    shot = panel.side_widget.grab().toImage()
+    shot.save(str(tmp_path / "outdated.png"))
+    # the banner's warm background is on screen, where the banner is
+    top = banner.geometry().center()
+    colour = shot.pixelColor(top.x() - banner.width() // 3, top.y())
+    assert (colour.red(), colour.green(), colour.blue()) == (0xFF, 0xF4, 0xE5)
+    # Run again (once the button is back: the worker reports idle after the result): the
+    # result follows the inputs, the marker goes
+    qtbot.waitUntil(panel.run_button.isEnabled, timeout=5000)
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT):
+        panel.run_button.click()
+    assert not banner.isVisible() and panel.result_label.isEnabled()
+    assert not panel.run_button.font().bold()
+    opacity = view.plotter.actors["fun_compression"].GetProperty().GetOpacity()
+    assert opacity == pytest.approx(1.0)
