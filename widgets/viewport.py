@@ -48,6 +48,89 @@ __all__ = [
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 
 
+def nice_length(limit: float) -> float:
+    """The largest 1, 2 or 5 × 10^k not above ``limit`` (> 0)."""
+    k = np.floor(np.log10(limit))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10.0**k <= limit * (1 + 1e-12):
+            return float(m * 10.0**k)
+    return float(10.0 ** (k - 1) * 5.0)  # pragma: no cover - limit < 10^k cannot happen
+
+
+def length_text(length: float) -> str:
+    """``5 m``, ``0.2 m``, ``20 mm``: model units are metres."""
+    if length < 0.1:
+        return f"{length * 1000:g} mm"
+    return f"{length:g} m"
+
+
+class ScaleBar:
+    """A bar of a round length (1, 2 or 5 × 10^k m) at the bottom of a view, measured at the
+    depth of the camera's focal point and redrawn before every render."""
+
+    FRACTION = 0.18  # at most this share of the view's width
+    MARGIN = 16  # pixels above the bottom edge
+
+    def __init__(self, renderer):
+        import vtk
+
+        self._renderer = renderer
+        self._points = vtk.vtkPoints()
+        self._points.SetNumberOfPoints(6)
+        lines = vtk.vtkCellArray()
+        for a, b in ((0, 1), (2, 3), (4, 5)):  # the bar and its end ticks
+            lines.InsertNextCell(2)
+            lines.InsertCellPoint(a)
+            lines.InsertCellPoint(b)
+        poly = vtk.vtkPolyData()
+        poly.SetPoints(self._points)
+        poly.SetLines(lines)
+        mapper = vtk.vtkPolyDataMapper2D()
+        mapper.SetInputData(poly)
+        self.actor = vtk.vtkActor2D()
+        self.actor.SetMapper(mapper)
+        self.actor.GetProperty().SetColor(0.2, 0.2, 0.2)
+        self.actor.GetProperty().SetLineWidth(2)
+        self.text = vtk.vtkTextActor()
+        prop = self.text.GetTextProperty()
+        prop.SetFontSize(13)
+        prop.SetColor(0.2, 0.2, 0.2)
+        prop.SetJustificationToCentered()
+        renderer.AddViewProp(self.actor)
+        renderer.AddViewProp(self.text)
+        self.length = 0.0
+        renderer.AddObserver("StartEvent", self._on_start)
+
+    def world_per_pixel(self) -> float | None:
+        w, h = self._renderer.GetSize()
+        if h <= 0 or w <= 0:
+            return None
+        cam = self._renderer.GetActiveCamera()
+        if cam.GetParallelProjection():
+            height = 2.0 * cam.GetParallelScale()
+        else:
+            height = 2.0 * cam.GetDistance() * np.tan(np.radians(cam.GetViewAngle()) / 2.0)
+        return float(height / h) if height > 0 else None
+
+    def _on_start(self, *_args) -> None:
+        per_px = self.world_per_pixel()
+        visible = per_px is not None and bool(np.isfinite(per_px))
+        self.actor.SetVisibility(visible)
+        self.text.SetVisibility(visible)
+        if not visible:
+            return
+        w, _h = self._renderer.GetSize()
+        self.length = nice_length(self.FRACTION * w * per_px)
+        px = self.length / per_px
+        x0, x1, y = 0.5 * (w - px), 0.5 * (w + px), float(self.MARGIN)
+        for i, (x, yy) in enumerate(((x0, y), (x1, y), (x0, y - 4), (x0, y + 4), (x1, y - 4))):
+            self._points.SetPoint(i, x, yy, 0.0)
+        self._points.SetPoint(5, x1, y + 4, 0.0)
+        self._points.Modified()
+        self.text.SetInput(length_text(self.length))
+        self.text.SetPosition(0.5 * w, y + 6)
+
+
 def _economy_style(style: dict) -> dict:
     """A translucent surface with edges (the planes) as its opaque edges: blending it cost
     50 of the 96 ms of a render of the 6,000-vertex P+PQ scene under llvmpipe."""
@@ -168,6 +251,9 @@ class Viewport(QWidget):
     ----------
     show_layer_panel : bool
         Show the check boxes that toggle the layers.
+    guides : bool
+        An axes triad (lower right) and a scale bar in model units (bottom), both following
+        the camera.
 
     Signals
     -------
@@ -194,7 +280,9 @@ class Viewport(QWidget):
     CLICK_SLOP = 4.0
     PICK_TOLERANCE = 12.0
 
-    def __init__(self, parent: QWidget | None = None, *, show_layer_panel: bool = True):
+    def __init__(
+        self, parent: QWidget | None = None, *, show_layer_panel: bool = True, guides: bool = True
+    ):
         super().__init__(parent)
         from pyvistaqt import QtInteractor  # needs a display: imported only here
 
@@ -215,6 +303,14 @@ class Viewport(QWidget):
         self._gl_checked = False
         self.renderer_name = ""  # the OpenGL renderer string, after the first render
         self._gl_observer = self._plotter.ren_win.AddObserver("EndEvent", self._on_first_render)
+        self.guides = guides
+        if guides:
+            # the triad in the lower right (the legend text holds the lower left); the scale
+            # bar is measured at the focal point's depth, as a drawing's scale
+            self._plotter.add_axes(
+                interactive=False, line_width=2, viewport=(0.86, 0.0, 1.0, 0.16), color="#333333"
+            )
+            self.scale_bar = ScaleBar(self._plotter.renderer)
 
         self._panel = QFrame()
         self._panel.setObjectName("layerPanel")

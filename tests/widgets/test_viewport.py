@@ -231,3 +231,42 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
     viewport.set_economy(False)
     assert plotter.renderer.GetLights().GetNumberOfItems() > 2  # the light kit again
     assert plotter.renderer.GetUseOIT()
+
+
+def test_round_lengths_and_their_labels():
+    from widgets.viewport import length_text, nice_length
+
+    assert [nice_length(x) for x in (1.0, 1.9, 2.0, 4.99, 5.0, 9.9, 0.031, 1234.0)] == [
+        1.0,
+        1.0,
+        2.0,
+        2.0,
+        5.0,
+        5.0,
+        0.02,
+        1000.0,
+    ]
+    assert (length_text(5.0), length_text(0.2), length_text(0.02)) == ("5 m", "0.2 m", "20 mm")
+
+
+def test_the_scale_bar_measures_the_view_at_the_focal_point_and_the_triad_is_shown(viewport):
+    vertices, quads = sheet(11)  # 10 m × 10 m in z = 0
+    viewport.add_layer("mesh", (vertices, quads), color="#c8b88a")
+    for view in (viewport.view_top, viewport.view_isometric):
+        view()
+        viewport.reset_camera()
+        viewport.render()
+        bar = viewport.scale_bar
+        assert bar.actor.GetVisibility() and 0 < bar.length <= 10
+        # a segment of the bar's length through the focal point, across the view
+        _, focal, _ = viewport.camera()
+        cam = viewport.plotter.renderer.GetActiveCamera()
+        right = np.cross(cam.GetDirectionOfProjection(), cam.GetViewUp())
+        right /= np.linalg.norm(right)
+        a = viewport.point_to_widget(np.asarray(focal) - 0.5 * bar.length * right)
+        b = viewport.point_to_widget(np.asarray(focal) + 0.5 * bar.length * right)
+        drawn = bar._points.GetPoint(1)[0] - bar._points.GetPoint(0)[0]
+        ratio = viewport.plotter.interactor.devicePixelRatioF() or 1.0
+        assert abs(b.x() - a.x()) * ratio == pytest.approx(drawn, rel=0.02)
+        assert bar.text.GetInput() == f"{bar.length:g} m"
+    assert viewport.plotter.renderer.axes_enabled  # the triad

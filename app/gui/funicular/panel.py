@@ -464,7 +464,7 @@ class FunicularPanel(QWidget, FunicularView):
         if self.diagram_view is None:
             from widgets.viewport import Viewport
 
-            self.diagram_view = Viewport(show_layer_panel=False)
+            self.diagram_view = Viewport(show_layer_panel=False, guides=False)
             self.diagram_view.setObjectName("fun_diagram_view")
             self.diagram_view.setMinimumHeight(200)
             self._diagram_box.addWidget(self.diagram_view)
