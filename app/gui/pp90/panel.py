@@ -220,12 +220,35 @@ class PP90Panel(QWidget, PP90View):
         self.parameter_label = QLabel("")
         self.parameter_label.setObjectName("pp_parameters")
         self.parameter_label.setWordWrap(True)
-        surface = QGroupBox("Wunderlich surface (Eqs. 5-6)")
+        surface = QGroupBox("Surface through the base curve")
+        surface.setToolTip(
+            "A Wunderlich surface (paper Sec. 4.2.1, Eqs. 5-6): its curves of steepest descent "
+            "are parabolas z = a0·u² + a1·u, crossing the horizontal lines at right angles"
+        )
         sf = QFormLayout(surface)
-        sf.addRow("Origin x", self._slider_row(self.origin_x))
-        sf.addRow("Origin y", self._slider_row(self.origin_y))
-        sf.addRow("a0", self._slider_row(self.a0_slider))
-        sf.addRow("a1", self._slider_row(self.a1_slider))
+        tips = (
+            (
+                self.origin_x,
+                "Centre x",
+                "Where the map ζ ↦ √ζ is centred: moving it reshapes "
+                "the surface over the same base curve (Fig. 15(d, e))",
+            ),
+            (self.origin_y, "Centre y", "Where the map ζ ↦ √ζ is centred (y)"),
+            (
+                self.a0_slider,
+                "Rise (u²)",
+                "a0: how fast the parabolas of steepest descent rise, z = a0·u² + a1·u",
+            ),
+            (
+                self.a1_slider,
+                "Slope at the curve (u)",
+                "a1: their slope where they leave the base curve, z = a0·u² + a1·u",
+            ),
+        )
+        for slider, label, tip in tips:
+            row = self._slider_row(slider)
+            slider.setToolTip(tip)
+            sf.addRow(label, row)
         samples = QHBoxLayout()
         samples.addWidget(self.m_box)
         samples.addWidget(QLabel("×"))
@@ -263,7 +286,11 @@ class PP90Panel(QWidget, PP90View):
         self.horizontal_box.addItem("U", "U")
         self.horizontal_box.setCurrentIndex(1)
         self.ground_check = QCheckBox("Ground boundary stays on z = 0")
-        self.soft_check = QCheckBox("Soft orthogonality (Fig. 18(e))")
+        self.soft_check = QCheckBox("Right angles as a goal, not a constraint")
+        self.soft_check.setToolTip(
+            "The equal-diagonals term (orthogonal polylines) is weighted like closeness "
+            "instead of met to the tolerance (paper Fig. 18(e))"
+        )
         self.iter_box = QSpinBox()
         self.iter_box.setRange(*mode_states.PP90_ITERATIONS)
         self.iter_box.setValue(100)
@@ -282,7 +309,7 @@ class PP90Panel(QWidget, PP90View):
         self.progress.setFormat("")
         self.edit_label = QLabel("")
         self.edit_label.setWordWrap(True)
-        edit = QGroupBox("Edit (PP + orthogonality kept)")
+        edit = QGroupBox("Edit: both families stay planar and at right angles")
         ef = QFormLayout(edit)
         ef.addRow("3D tool", tools)
         brow = QHBoxLayout()
@@ -513,7 +540,7 @@ class PP90Panel(QWidget, PP90View):
         hist = report.get("histogram", {})
         body = "<br>".join(lines)
         if hist:
-            body += "<br>Midline angles (Fig. 18(f)):" + histogram_text(
+            body += "<br>Midline angles, deviation from 90° (Fig. 18(f)):" + histogram_text(
                 hist["counts"], hist["edges_deg"], hist.get("below", 0)
             )
         for w in report.get("warnings", []):
