@@ -25,6 +25,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QDockWidget,
     QFileDialog,
+    QInputDialog,
     QLabel,
     QMainWindow,
     QMessageBox,
@@ -78,6 +79,7 @@ MODE_CLASSES: dict[str, tuple[type[ModeController], type]] = {
 assert set(MODE_CLASSES) == set(MODES)
 SURFACE_FILTER = "Surfaces (*.obj *.ply *.stl *.off *.vtk *.vtp *.3dm)"
 PROJECT_FILTER = f"planarlines projects (*{PROJECT_SUFFIX})"
+EXPORT_SCALES = (1, 2, 3, 4)  # File › Export 3D View: the image is this many times the view
 
 
 @dataclass
@@ -635,12 +637,35 @@ class MainWindow(QMainWindow, SessionView):
 
     @Slot()
     def _on_export_view_triggered(self) -> None:
+        view = self.current_view()
+        size = view.plotter.interactor.size()
+        ratio = view.plotter.interactor.devicePixelRatioF() or 1.0
+        w, h = round(size.width() * ratio), round(size.height() * ratio)
+        choices = [f"{k}× the view: {k * w} × {k * h} px" for k in EXPORT_SCALES]
+        choice, ok = QInputDialog.getItem(
+            self, "Export the 3D view", "Image size", choices, 1, False
+        )
+        if not ok:
+            return
+        scale = EXPORT_SCALES[choices.index(choice)]
         path = self._ask_save_path("Save the 3D view", ".png", "PNG images (*.png)")
         if path:
-            view = self.current_view()
-            view.render()
-            view.plotter.screenshot(path)
-            self.show_status(f"Saved {path}")
+            self.export_view(path, scale=scale)
+
+    def export_view(self, path, *, scale: int = 1) -> bool:
+        """The 3D view shown as a PNG of ``scale`` times its size in pixels."""
+        view = self.current_view()
+        view.render()
+        try:
+            view.plotter.screenshot(str(path), scale=int(scale))
+        except (OSError, RuntimeError, ValueError) as exc:
+            self.show_error("Cannot save the 3D view", f"{path}: {exc}")
+            return False
+        if not Path(path).is_file():
+            self.show_error("Cannot save the 3D view", f"{path}: the image could not be written")
+            return False
+        self.show_status(f"Saved {path} ({scale}× the view)")
+        return True
 
     @Slot()
     def _on_export_obj_triggered(self) -> None:

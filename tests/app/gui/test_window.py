@@ -467,3 +467,34 @@ def test_press_and_drag_on_a_vertex_in_handles_makes_a_handle_and_moves_it(qtbot
     moved = np.asarray(window.session.state.handles[target]) - vertices[target]
     assert np.linalg.norm(moved[:2]) > 0.01 * window.session.surface.bbox_diagonal
     assert window.viewport.camera() == camera  # no orbit
+
+
+def test_export_3d_view_asks_the_image_size_and_writes_it(qtbot, window, tmp_path, monkeypatch):
+    from PySide6.QtGui import QImage
+    from PySide6.QtWidgets import QInputDialog
+
+    open_example(qtbot, window, "wave")
+    asked = []
+
+    def get_item(parent, title, label, items, current, editable):
+        asked.append((title, list(items), current))
+        return items[2], True  # 3× the view
+
+    target = tmp_path / "view"
+    monkeypatch.setattr(QInputDialog, "getItem", get_item)
+    monkeypatch.setattr(QFileDialog, "getSaveFileName", lambda *a, **k: (str(target), ""))
+    window._on_export_view_triggered()
+    ((title, items, current),) = asked
+    assert title == "Export the 3D view" and current == 1  # 2× offered first
+    view = window.current_view().plotter.interactor
+    ratio = view.devicePixelRatioF() or 1.0
+    w, h = round(view.width() * ratio), round(view.height() * ratio)
+    assert items[2] == f"3× the view: {3 * w} × {3 * h} px"
+    image = QImage(str(target) + ".png")
+    assert (image.width(), image.height()) == (3 * w, 3 * h)
+    assert "3× the view" in window.statusBar().currentMessage()
+    # a folder that cannot be written: a dialog names it, nothing is lost
+    shown = []
+    monkeypatch.setattr(window, "show_error", lambda title, text: shown.append((title, text)))
+    assert not window.export_view(tmp_path / "missing" / "view.png", scale=1)
+    assert shown and shown[0][0] == "Cannot save the 3D view" and "missing" in shown[0][1]
