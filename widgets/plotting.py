@@ -96,6 +96,10 @@ def add_layer(plotter, name: str, data, **style: Any):
     ``pickable`` ...).  ``visible=False`` adds it hidden.  Returns the actor.
     """
     visible = style.pop("visible", True)
+    # the camera stays where the user put it (pyvista would refit it to every mesh added
+    # while no camera was set in code, so an undo or a new result moved the view); framing
+    # new geometry is the views' decision (Viewport.reset_camera)
+    style.setdefault("reset_camera", False)
     actor = plotter.add_mesh(to_polydata(data), name=name, **style)
     actor.SetVisibility(bool(visible))
     return actor

@@ -48,6 +48,10 @@ __all__ = [
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 
 
+HOVER_LAYER = "_hover"  # the vertex under the pointer while picking (no check box)
+HOVER_COLOUR = "#ff8c00"
+
+
 def nice_length(limit: float) -> float:
     """The largest 1, 2 or 5 × 10^k not above ``limit`` (> 0)."""
     k = np.floor(np.log10(limit))
@@ -68,8 +72,9 @@ class ScaleBar:
     """A bar of a round length (1, 2 or 5 × 10^k m) at the bottom of a view, measured at the
     depth of the camera's focal point and redrawn before every render."""
 
-    FRACTION = 0.18  # at most this share of the view's width
+    FRACTION = 0.16  # at most this share of the view's width
     MARGIN = 16  # pixels above the bottom edge
+    RIGHT = 0.84  # its right end, as a share of the view's width (the triad is right of it)
 
     def __init__(self, renderer):
         import vtk
@@ -122,13 +127,15 @@ class ScaleBar:
         w, _h = self._renderer.GetSize()
         self.length = nice_length(self.FRACTION * w * per_px)
         px = self.length / per_px
-        x0, x1, y = 0.5 * (w - px), 0.5 * (w + px), float(self.MARGIN)
+        # in the lower right, left of the axes triad (the colour bars hold the bottom middle)
+        x1 = self.RIGHT * w
+        x0, y = x1 - px, float(self.MARGIN)
         for i, (x, yy) in enumerate(((x0, y), (x1, y), (x0, y - 4), (x0, y + 4), (x1, y - 4))):
             self._points.SetPoint(i, x, yy, 0.0)
         self._points.SetPoint(5, x1, y + 4, 0.0)
         self._points.Modified()
         self.text.SetInput(length_text(self.length))
-        self.text.SetPosition(0.5 * w, y + 6)
+        self.text.SetPosition(0.5 * (x0 + x1), y + 6)
 
 
 def _economy_style(style: dict) -> dict:
@@ -209,6 +216,8 @@ class _ClickFilter(QObject):
     def eventFilter(self, watched, event):  # noqa: N802 - Qt override
         kind = event.type()
         vp = self._viewport
+        if kind in (QEvent.Type.MouseButtonPress, QEvent.Type.Wheel):
+            vp.camera_moved_by_user()  # an orbit, pan or zoom begins
         if kind == QEvent.Type.MouseButtonPress and event.button() == Qt.MouseButton.LeftButton:
             self._press = event.position()
             self._drag, self._dragging = None, False
@@ -227,6 +236,10 @@ class _ClickFilter(QObject):
             if self._dragging:
                 vp.handleMoved.emit(self._drag, vp.drag_position(self._drag, event.position()))
             return True
+        elif kind == QEvent.Type.MouseMove and self._press is None:
+            vp._hover(event.position())  # no button: which vertex a click would pick
+        elif kind == QEvent.Type.Leave:
+            vp._hover(None)
         elif kind == QEvent.Type.MouseButtonRelease and event.button() == Qt.MouseButton.LeftButton:
             press, self._press = self._press, None
             drag, self._drag = self._drag, None
@@ -262,6 +275,9 @@ class Viewport(QWidget):
     vertexPicked(int)
         The index (into the points given to :meth:`set_pickable_points`) of the vertex
         clicked while picking is enabled.
+    vertexHovered(int)
+        While picking, the vertex under the pointer changed (the one a click would pick,
+        marked in the view; -1: none).
     pickMissed(str)
         Such a click found no vertex: why, for the status bar (no vertex near enough, or
         the ones near hidden behind the surface).
@@ -273,6 +289,7 @@ class Viewport(QWidget):
 
     layerToggled = Signal(str, bool)
     vertexPicked = Signal(int)
+    vertexHovered = Signal(int)
     pickMissed = Signal(str)
     handleMoved = Signal(int, object)
     handleReleased = Signal(int, object)
@@ -296,6 +313,8 @@ class Viewport(QWidget):
         self._pick_points: np.ndarray | None = None
         self._pick_layer: str | None = None
         self._picking = False
+        self._fitted = False  # framed by reset_camera and not moved since (resizes reframe)
+        self._hovered = -1
         self._closed = False
         self._handle_widgets: dict[int, Any] = {}
         self._economy = False  # the software-OpenGL profile (decided after the first render)
@@ -450,16 +469,50 @@ class Viewport(QWidget):
             None if points is None else np.array(points, dtype=np.float64).reshape(-1, 3)
         )
         self._pick_layer = layer
+        self._hover(None)
 
     def set_picking_enabled(self, enabled: bool) -> None:
         """Turn vertex picking on (editing mode) or off."""
         self._picking = bool(enabled)
+        if not self._picking:
+            self._hover(None)
         self._plotter.interactor.setCursor(
             Qt.CursorShape.PointingHandCursor if self._picking else Qt.CursorShape.ArrowCursor
         )
 
     def picking_enabled(self) -> bool:
         return self._picking
+
+    def hovered_vertex(self) -> int:
+        """The vertex a click would pick now (marked in the view), or -1."""
+        return self._hovered
+
+    def _hover(self, position: QPointF | None) -> None:
+        """Mark the vertex under the pointer while picking (a ring of the pick colour)."""
+        index = -1
+        if position is not None and self._picking and not self._closed:
+            index = self.pick_vertex(position.x(), position.y())
+        if index == self._hovered:
+            return
+        self._hovered = index
+        plotter = self._plotter
+        if index < 0 or self._pick_points is None:
+            if HOVER_LAYER in plotter.actors:
+                plotter.remove_actor(HOVER_LAYER, render=False)
+        else:
+            import pyvista as pv
+
+            plotter.add_mesh(
+                pv.PolyData(self._pick_points[index : index + 1]),
+                name=HOVER_LAYER,
+                color=HOVER_COLOUR,
+                point_size=18,
+                render_points_as_spheres=True,
+                pickable=False,
+                reset_camera=False,
+            )
+        self.vertexHovered.emit(index)
+        plotter.render()
 
     def has_handle(self, index: int) -> bool:
         """Whether the vertex ``index`` has a handle sphere now."""
@@ -585,33 +638,56 @@ class Viewport(QWidget):
 
     def set_camera(self, position, focal_point, view_up) -> None:
         self._plotter.camera_position = [tuple(position), tuple(focal_point), tuple(view_up)]
+        self._fitted = False
         self._plotter.render()
 
     def reset_camera(self) -> None:
         """Frame everything shown; a hidden view (another mode's) frames itself when shown,
-        at its real size (a camera reset at no size left the view empty)."""
+        at its real size (a camera reset at no size left the view empty).
+
+        The view stays framed while it is resized (docks, the window) until the user moves
+        the camera (a press or the wheel in the view) or it is set in code.
+        """
         if not self.isVisible():
             self._frame_when_shown = True
             return
         self._frame_when_shown = False
         self._plotter.reset_camera()
+        self._fitted = True
         self._plotter.render()
+
+    def camera_moved_by_user(self) -> None:
+        """The user took the camera: resizes no longer reframe the view."""
+        self._fitted = False
 
     def showEvent(self, event) -> None:  # noqa: N802 - Qt override
         super().showEvent(event)
         if self._frame_when_shown:
             QTimer.singleShot(0, self.reset_camera)  # after the layout gave the view its size
 
+    def resizeEvent(self, event) -> None:  # noqa: N802 - Qt override
+        super().resizeEvent(event)
+        if self._fitted and self.isVisible():
+            QTimer.singleShot(0, self._refit)  # after the render window took its new size
+
+    def _refit(self) -> None:
+        if self._fitted and not self._closed and self.isVisible():
+            self._plotter.reset_camera()
+            self._plotter.render()
+
     def view_top(self) -> None:
         self._plotter.view_xy()
+        self._fitted = True
         self._plotter.render()
 
     def view_front(self) -> None:
         self._plotter.view_xz()
+        self._fitted = True
         self._plotter.render()
 
     def view_isometric(self) -> None:
         self._plotter.view_isometric()
+        self._fitted = True
         self._plotter.render()
 
     def render(self) -> None:

@@ -201,6 +201,7 @@ class MainWindow(QMainWindow, SessionView):
         panel.statusMessage.connect(self._on_panel_statusMessage)
         panel.errorRaised.connect(self._on_panel_errorRaised)
         viewport.pickMissed.connect(self.show_status)  # a click in Fix or Handles that missed
+        viewport.vertexHovered.connect(self._on_viewport_vertexHovered)
         controller = controller_class(self.session, panel, parent=self)
         panel.bind(controller)
         controller.runner.busyChanged.connect(self._on_runner_busyChanged)
@@ -628,6 +629,11 @@ class MainWindow(QMainWindow, SessionView):
             return None
         set_last_folder(path)
         return path if path.lower().endswith(suffix) else path + suffix
+
+    @Slot(int)
+    def _on_viewport_vertexHovered(self, index: int) -> None:  # noqa: N802
+        if index >= 0:
+            self.show_status(f"Vertex {index} under the pointer: a click picks it")
 
     @Slot()
     def _on_export_png_triggered(self) -> None:

@@ -270,3 +270,37 @@ def test_the_scale_bar_measures_the_view_at_the_focal_point_and_the_triad_is_sho
         assert abs(b.x() - a.x()) * ratio == pytest.approx(drawn, rel=0.02)
         assert bar.text.GetInput() == f"{bar.length:g} m"
     assert viewport.plotter.renderer.axes_enabled  # the triad
+
+
+def test_the_vertex_a_click_would_pick_is_marked_under_the_pointer(viewport, qtbot):
+    from widgets.viewport import HOVER_LAYER
+
+    vertices, quads = sheet(6)
+    viewport.add_layer("mesh", (vertices, quads), color="#c8b88a", show_edges=True)
+    _top_view(viewport, vertices)
+    viewport.set_pickable_points(vertices, layer="mesh")
+    interactor = viewport.plotter.interactor
+    target = viewport.point_to_widget(vertices[14]).toPoint()
+    qtbot.mouseMove(interactor, pos=target)
+    assert viewport.hovered_vertex() == -1  # picking off: no marker
+    viewport.set_picking_enabled(True)
+    with qtbot.waitSignal(viewport.vertexHovered, timeout=2000) as blocker:
+        qtbot.mouseMove(interactor, pos=target + QPoint(3, -2))
+    assert blocker.args == [14] and viewport.hovered_vertex() == 14
+    marker = viewport.plotter.actors[HOVER_LAYER]
+    assert np.allclose(marker.GetMapper().GetInput().GetPoints().GetPoint(0), vertices[14])
+    assert HOVER_LAYER not in viewport.layer_names()  # no check box for it
+    # the marker is drawn: its colour is on screen where the vertex is
+    viewport.render()
+    image = grab_array(interactor)
+    r, g, b = pixel(image, target)[:3]  # orange, lit (the mesh is #c8b88a, the sky grey)
+    assert r > 220 and b < 60 and g < 215
+    # between vertices, nothing is marked; picking off clears it too
+    a, b = viewport.point_to_widget(vertices[0]), viewport.point_to_widget(vertices[7])
+    with qtbot.waitSignal(viewport.vertexHovered, timeout=2000) as blocker:
+        qtbot.mouseMove(interactor, pos=((a + b) / 2).toPoint())
+    assert blocker.args == [-1] and HOVER_LAYER not in viewport.plotter.actors
+    qtbot.mouseMove(interactor, pos=target)
+    assert viewport.hovered_vertex() == 14
+    viewport.set_picking_enabled(False)
+    assert viewport.hovered_vertex() == -1 and HOVER_LAYER not in viewport.plotter.actors

@@ -232,6 +232,18 @@ def test_undo_and_redo_from_the_menu(qtbot, window):
     window.redo_action.trigger()
     assert window.session.state.mesh == mesh
     assert "quad_mesh" in window.viewport.layer_names()
+    # the designer turned the view: undo and redo change the model, not the camera
+    camera = window.viewport.plotter.renderer.GetActiveCamera()
+    camera.Azimuth(35.0)
+    camera.Elevation(15.0)
+    window.viewport.render()
+    before = np.asarray(window.viewport.camera()[0])
+    window.undo_action.trigger()
+    assert "quad_mesh" not in window.viewport.layer_names()
+    window.redo_action.trigger()
+    assert "quad_mesh" in window.viewport.layer_names()
+    qtbot.wait(300)  # a render or a deferred framing would show here
+    assert np.allclose(window.viewport.camera()[0], before)
 
 
 def _dome_mesh_from_above(qtbot, window):
