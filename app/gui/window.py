@@ -194,7 +194,7 @@ class MainWindow(QMainWindow, SessionView):
 
     def _make_mode(self, key: str) -> ModeHost:
         controller_class, panel_class = MODE_CLASSES[key]
-        viewport = Viewport(show_layer_panel=key != "pq")
+        viewport = Viewport(show_layer_panel=False)  # one layer list: the Layers menu
         viewport.setObjectName("viewport" if key == "pq" else f"{key}_viewport")
         self.views.addWidget(viewport)
         panel = panel_class(viewport)

@@ -903,3 +903,21 @@ def test_a_funicular_result_is_marked_out_of_date_when_the_load_changes(qtbot, w
     assert not panel.run_button.font().bold()
     opacity = view.plotter.actors["fun_compression"].GetProperty().GetOpacity()
     assert opacity == pytest.approx(1.0)
+
+
+def test_every_mode_lists_its_layers_in_the_one_layers_menu(window):
+    for key in ("funicular", "pp90", "pq"):
+        window.set_mode(key)
+        view = window.current_view()
+        assert not view._panel.isVisible()  # no layer panel beside the view in any mode
+        window._on_layers_menu_aboutToShow()
+        listed = [a.data() for a in window.layers_menu.actions() if a.data()]
+        assert listed == [n for n in listed if n in view.layer_names()]
+        assert sorted(listed) == sorted(view.layer_names())
+        if key == "funicular":
+            assert "fun_design" in listed
+            action = next(a for a in window.layers_menu.actions() if a.data() == "fun_design")
+            action.trigger()  # unticked from the menu: the layer hides
+            assert not view.is_layer_visible("fun_design")
+            action.trigger()
+            assert view.is_layer_visible("fun_design")
