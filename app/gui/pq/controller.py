@@ -27,6 +27,7 @@ designer saw them); a Run remeshes only when the mesh is stale.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import logging
 import math
 from collections.abc import Mapping
@@ -69,6 +70,7 @@ __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
 log = logging.getLogger("planarlines")
 
 HISTORY_LENGTH = 50  # solver reports kept in the project
+MESH_INPUTS = "mesh_inputs"  # options: the digest of the inputs the mesh was remeshed from
 # a preview while a weight slider or a handle is dragged: at most this many weighted
 # iterations and this tolerance (the run at the release meets the full one)
 LIVE_ITERATIONS = 10
@@ -202,7 +204,10 @@ class PQController(PQEdits, ModeController):
         self.remeshed = None
         self.report = None
         self._quad = _quad_of(state.mesh)
-        self.stale = state.mesh is None
+        # a saved mesh follows the saved planes unless the project says it was made from
+        # others (picks changed after the run, then saved or autosaved)
+        made = state.options.get(MESH_INPUTS)
+        self.stale = state.mesh is None or (made is not None and made != self._mesh_inputs())
         self.family = self._family_of_state()
         self.warnings = ()
         self.outline = self._outline_of_surface()
@@ -212,6 +217,18 @@ class PQController(PQEdits, ModeController):
         self._show_all()
         if self.surface is not None:
             self._start_analysis()
+
+    def _mesh_inputs(self) -> str:
+        """A digest of what a remesh is made from: the picks, the family, the plane count,
+        the edge length and the plane mode (saved with a mesh as ``options["mesh_inputs"]``)."""
+        state, o = self.state, self.state.options
+        h = hashlib.sha1()
+        h.update(repr([(float(d), float(t)) for d, t in state.picks]).encode())
+        h.update(repr((o.get("n_planes"), o.get("edge_length"), o.get("plane_mode"))).encode())
+        if state.plane_family is not None:
+            h.update(np.ascontiguousarray(state.plane_family.normals, np.float64).tobytes())
+            h.update(np.ascontiguousarray(state.plane_family.offsets, np.float64).tobytes())
+        return h.hexdigest()[:20]
 
     def capture(self) -> _Derived:
         return _Derived(self.family, self.warnings, self.remeshed, self.stale, self.report)
@@ -502,6 +519,7 @@ class PQController(PQEdits, ModeController):
             if item.surface is None or item.surface.n_faces == self.surface.n_faces:
                 self.field = item.field  # (a field on the extended design stays with the job)
             self.stale = False
+            self.state.options = {**self.state.options, MESH_INPUTS: self._mesh_inputs()}
             self.state.mesh = MeshArrays(
                 item.mesh.vertices, item.mesh.faces, grid_ij=item.mesh.grid_ij
             )
