@@ -54,11 +54,8 @@ HOVER_COLOUR = "#ff8c00"
 
 def nice_length(limit: float) -> float:
     """The largest 1, 2 or 5 × 10^k not above ``limit`` (> 0)."""
-    k = np.floor(np.log10(limit))
-    for m in (5.0, 2.0, 1.0):
-        if m * 10.0**k <= limit * (1 + 1e-12):
-            return float(m * 10.0**k)
-    return float(10.0 ** (k - 1) * 5.0)  # pragma: no cover - limit < 10^k cannot happen
+    decade = 10.0 ** np.floor(np.log10(limit))  # <= limit: the 1 always fits
+    return float(next(m * decade for m in (5.0, 2.0, 1.0) if m * decade <= limit * (1 + 1e-12)))
 
 
 def length_text(length: float) -> str:
@@ -216,8 +213,12 @@ class _ClickFilter(QObject):
     def eventFilter(self, watched, event):  # noqa: N802 - Qt override
         kind = event.type()
         vp = self._viewport
-        if kind in (QEvent.Type.MouseButtonPress, QEvent.Type.Wheel):
-            vp.camera_moved_by_user()  # an orbit, pan or zoom begins
+        if kind == QEvent.Type.Wheel or (
+            kind == QEvent.Type.MouseMove
+            and event.buttons() != Qt.MouseButton.NoButton
+            and self._drag is None
+        ):
+            vp.camera_moved_by_user()  # a zoom, or a drag that orbits or pans
         if kind == QEvent.Type.MouseButtonPress and event.button() == Qt.MouseButton.LeftButton:
             self._press = event.position()
             self._drag, self._dragging = None, False
@@ -430,6 +431,13 @@ class Viewport(QWidget):
     def layer_names(self) -> list[str]:
         return list(self._checks)
 
+    def set_layers_opacity(self, names, opacity: float) -> None:
+        """Draw the layers ``names`` that exist at this opacity (1: opaque), not rendering."""
+        actors = self._plotter.actors
+        for name in names:
+            if name in actors:
+                actors[name].GetProperty().SetOpacity(float(opacity))
+
     def set_legend(self, text: str | None) -> None:
         """A legend in the view's lower left corner (units, what sizes and colours mean);
         None removes it."""
@@ -488,7 +496,7 @@ class Viewport(QWidget):
         return self._hovered
 
     def _hover(self, position: QPointF | None) -> None:
-        """Mark the vertex under the pointer while picking (a ring of the pick colour)."""
+        """Mark the vertex under the pointer while picking (an orange sphere)."""
         index = -1
         if position is not None and self._picking and not self._closed:
             index = self.pick_vertex(position.x(), position.y())
@@ -646,7 +654,7 @@ class Viewport(QWidget):
         at its real size (a camera reset at no size left the view empty).
 
         The view stays framed while it is resized (docks, the window) until the user moves
-        the camera (a press or the wheel in the view) or it is set in code.
+        the camera (a drag or the wheel in the view) or it is set in code.
         """
         if not self.isVisible():
             self._frame_when_shown = True

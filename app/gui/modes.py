@@ -12,8 +12,10 @@ modes; it knows nothing else of them.
 
 from __future__ import annotations
 
+import hashlib
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 from PySide6.QtCore import QObject, Signal, Slot
 
 from app.gui.history import StepDebouncer
@@ -24,7 +26,13 @@ from solver.core.errors import InputError, SolverError
 if TYPE_CHECKING:  # pragma: no cover
     from app.gui.session import Session
 
-__all__ = ["ModeController", "ModeView", "StateModeController", "failure_message"]
+__all__ = [
+    "ModeController",
+    "ModeView",
+    "StateModeController",
+    "failure_message",
+    "inputs_digest",
+]
 
 
 class ModeView:
@@ -202,6 +210,20 @@ class StateModeController(ModeController):
         self._shown_state = state
         self.session.record_mode_state(self.key, state, text)
         self.stepRecorded.emit(text)
+
+
+def inputs_digest(*parts) -> str:
+    """A short digest of what a result was made from, to save beside it and compare: arrays
+    by dtype, shape and bytes, anything else by its ``repr``."""
+    h = hashlib.sha1()
+    for part in parts:
+        if isinstance(part, np.ndarray):
+            a = np.ascontiguousarray(part)
+            h.update(str((a.dtype.str, a.shape)).encode())
+            h.update(a.tobytes())
+        else:
+            h.update(repr(part).encode())
+    return h.hexdigest()[:20]
 
 
 def failure_message(failure: Failure) -> tuple[str, str]:

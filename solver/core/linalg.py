@@ -337,10 +337,10 @@ class SPDSolver:
     """Solve ``A x = b`` repeatedly for SPD matrices ``A`` with one fixed upper-triangle pattern.
 
     Large systems reuse a factorisation: a factor of an earlier matrix of the sequence is the
-    preconditioner of conjugate gradients on the new one, to a relative residual of 1e-10
-    (the step is the direct solve's to about that).  A Gauss–Newton sequence changes its
-    matrix slowly: at Fig. 22 size 18–24 iterations reach 1e-10 five iterations after the
-    factorisation, while a factorisation costs 15 to 50 of them (more the larger the system).
+    preconditioner of conjugate gradients on the new one, to a relative residual of
+    ``_PCG_RTOL``.  A Gauss–Newton sequence changes its matrix slowly: at Fig. 22 size 18–24
+    iterations reach 1e-10 five iterations after the factorisation, while a factorisation
+    costs 15 to 50 of them (more the larger the system).
     When conjugate gradients would not get there within ``_PCG_MAX`` iterations (judged from
     their rate after a few), the matrix is factorised afresh.  Below ``_REUSE`` unknowns
     every solve factorises.
@@ -390,10 +390,15 @@ class SPDSolver:
         self.factorizations = 0
         self.pcg_iterations = 0
         if self.reuse:
+            # the strict lower triangle as a gather of the upper's data, found once (the
+            # conjugate gradients multiply by the whole matrix)
             rows = np.repeat(np.arange(inner.shape[0]), np.diff(inner.indptr))
-            self._diag_pos = np.flatnonzero(rows == inner.indices)
-            if self._diag_pos.size != inner.shape[0]:
-                raise ValueError("the pattern must hold the whole diagonal")
+            strict = np.flatnonzero(rows != inner.indices)
+            lower = sp.coo_matrix(
+                (strict + 1.0, (inner.indices[strict], rows[strict])), shape=inner.shape
+            ).tocsr()
+            lower.sort_indices()
+            self._lower = (lower.indices, lower.indptr, lower.data.astype(np.int64) - 1)
 
     def invalidate(self) -> None:
         """The next solve factorises (the matrix changed more than a step's worth)."""
@@ -405,11 +410,11 @@ class SPDSolver:
         iterations."""
         p0 = self._inner
         up = sp.csr_matrix((data, p0.indices, p0.indptr), shape=p0.shape)
-        low = up.T.tocsr()
-        diag = data[self._diag_pos]
+        indices, indptr, gather = self._lower
+        low = sp.csr_matrix((data[gather], indices, indptr), shape=p0.shape)
 
         def matvec(v: np.ndarray) -> np.ndarray:
-            return up @ v + low @ v - diag * v
+            return up @ v + low @ v
 
         b_norm = float(np.linalg.norm(b))
         if b_norm == 0.0:

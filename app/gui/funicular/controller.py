@@ -24,14 +24,13 @@ tested with ``MagicMock(spec=FunicularView)``.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 from PySide6.QtCore import Signal, Slot
 
-from app.gui.modes import StateModeController, failure_message
+from app.gui.modes import StateModeController, failure_message, inputs_digest
 from app.gui.worker import Failure
 from app.jobs.funicular import (
     FunicularJob,
@@ -67,15 +66,6 @@ INPUT_NAMES = {
     "n_planes": "the number of planes",
     "weights": "the weights",
 }
-
-
-def _digest(*arrays: np.ndarray) -> str:
-    h = hashlib.sha1()
-    for a in arrays:
-        a = np.ascontiguousarray(a)
-        h.update(str((a.dtype.str, a.shape)).encode())
-        h.update(a.tobytes())
-    return h.hexdigest()[:20]
 
 
 RUN_PARAMETERS = ("n_planes", "iterations")
@@ -337,8 +327,8 @@ class FunicularController(StateModeController):
         """What a run is made from, comparable and saveable (digests for the arrays)."""
         p = self.parameters
         return {
-            "design": None if self.design is None else _digest(*self.design),
-            "supports": _digest(np.asarray(self.supports, np.int64)),
+            "design": None if self.design is None else inputs_digest(*self.design),
+            "supports": inputs_digest(np.asarray(self.supports, np.int64)),
             "area_load": float(p["area_load"]),
             "pq": bool(p["pq"]),
             "n_planes": int(p["n_planes"]),

@@ -439,15 +439,11 @@ class FunicularPanel(QWidget, FunicularView):
 
     def _fade_outcome(self) -> None:
         """The force tubes and loads faded while the result does not follow the inputs."""
-        plotter = self.viewport.plotter
-        if plotter is None:
-            return
-        for name in ("fun_compression", "fun_tension", "fun_loads"):
-            if name in plotter.actors:
-                plotter.actors[name].GetProperty().SetOpacity(
-                    OUTDATED_OPACITY if self._outdated else 1.0
-                )
-        plotter.render()
+        self.viewport.set_layers_opacity(
+            ("fun_compression", "fun_tension", "fun_loads"),
+            OUTDATED_OPACITY if self._outdated else 1.0,
+        )
+        self.viewport.render()
 
     def clear_outcome(self) -> None:
         self._outcome = None

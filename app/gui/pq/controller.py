@@ -27,7 +27,6 @@ designer saw them); a Run remeshes only when the mesh is stale.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import logging
 import math
 from collections.abc import Mapping
@@ -36,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from PySide6.QtCore import Signal, Slot
 
-from app.gui.modes import ModeController, failure_message
+from app.gui.modes import ModeController, failure_message, inputs_digest
 from app.gui.panels import convergence_text
 from app.gui.pq.edits import TERMS, PQEdits, planes_record
 from app.gui.worker import Failure
@@ -222,13 +221,12 @@ class PQController(PQEdits, ModeController):
         """A digest of what a remesh is made from: the picks, the family, the plane count,
         the edge length and the plane mode (saved with a mesh as ``options["mesh_inputs"]``)."""
         state, o = self.state, self.state.options
-        h = hashlib.sha1()
-        h.update(repr([(float(d), float(t)) for d, t in state.picks]).encode())
-        h.update(repr((o.get("n_planes"), o.get("edge_length"), o.get("plane_mode"))).encode())
-        if state.plane_family is not None:
-            h.update(np.ascontiguousarray(state.plane_family.normals, np.float64).tobytes())
-            h.update(np.ascontiguousarray(state.plane_family.offsets, np.float64).tobytes())
-        return h.hexdigest()[:20]
+        family = state.plane_family
+        return inputs_digest(
+            [(float(d), float(t)) for d, t in state.picks],
+            (o.get("n_planes"), o.get("edge_length"), o.get("plane_mode")),
+            *(() if family is None else (np.asarray(family.normals), np.asarray(family.offsets))),
+        )
 
     def capture(self) -> _Derived:
         return _Derived(self.family, self.warnings, self.remeshed, self.stale, self.report)

@@ -163,10 +163,9 @@ class PQScene(QObject):
     def _fade_mesh(self) -> None:
         if self.viewport.plotter is None:
             return
-        actors = self.viewport.plotter.actors
-        for name in ("quad_mesh", "polylines"):
-            if name in actors:
-                actors[name].GetProperty().SetOpacity(OUTDATED_OPACITY if self._outdated else 1.0)
+        self.viewport.set_layers_opacity(
+            ("quad_mesh", "polylines"), OUTDATED_OPACITY if self._outdated else 1.0
+        )
 
     def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
         """Move the points of the shown mesh and polylines (a live solver iteration).

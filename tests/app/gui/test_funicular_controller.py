@@ -9,6 +9,7 @@ import pytest
 
 from app.gui.funicular.controller import FunicularController
 from app.gui.funicular.view import FunicularView
+from app.gui.modes import inputs_digest
 from app.gui.session import Session, SessionView
 from app.project.mode_states import check_mode_state
 
@@ -183,8 +184,6 @@ def _last_toggled(c, state) -> int:
     assert made is not None
     for v in state["supports"]:
         trial = np.setdiff1d(state["supports"], [v])
-        from app.gui.funicular.controller import _digest
-
-        if _digest(np.asarray(trial, np.int64)) == made["supports"]:
+        if inputs_digest(np.asarray(trial, np.int64)) == made["supports"]:
             return int(v)
     raise AssertionError("no single support added since the run")

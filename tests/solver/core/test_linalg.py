@@ -57,33 +57,38 @@ def test_block_elimination_solves_as_the_whole_system(backend, cross):
     s.close()
 
 
-def test_the_optimiser_eliminates_the_face_normals_and_gets_the_same_steps(monkeypatch):
-    m = grid(8, 7, noise=0.05, seed=2, height=lambda x, y: 0.05 * x * y)
-    prob = Problem(
+def _pq_problem(ni: int, nj: int, seed: int, twist: float) -> Problem:
+    """A noisy twisted grid with vertical planes on its U-lines, E_PP + E_PQ + fairness."""
+    m = grid(ni, nj, noise=0.05, seed=seed, height=lambda x, y: twist * x * y)
+    return Problem(
         mesh=m,
         weights=Weights(pp=1, pq=1, fair=0.1),
         planes=plane_constraints(m, "U", orientation="vertical"),
     )
-    asm = Assembly(prob)
-    assert asm.eliminable.shape == (m.n_faces, 3)
-    seen = []
-    real = optimize.SPDSolver
 
-    def spy(*args, **kw):
-        s = real(*args, **kw)
-        seen.append(s._elim is not None)
+
+def _solvers_made(monkeypatch, **forced) -> list:
+    """The optimiser's SPD solvers from now on, made with ``forced`` keyword arguments."""
+    made: list = []
+
+    def make(*args, **kw):
+        s = SPDSolver(*args, **{**kw, **forced})
+        made.append(s)
         return s
 
-    monkeypatch.setattr(optimize, "SPDSolver", spy)
+    monkeypatch.setattr(optimize, "SPDSolver", make)
+    return made
+
+
+def test_the_optimiser_eliminates_the_face_normals_and_gets_the_same_steps(monkeypatch):
+    prob = _pq_problem(8, 7, seed=2, twist=0.05)
+    asm = Assembly(prob)
+    assert asm.eliminable.shape == (prob.mesh.n_faces, 3)
+    eliminating = _solvers_made(monkeypatch)
     with_elim = solve(prob, iterations=6, exact=False)
-
-    def whole(*args, **kw):
-        kw["blocks"] = None
-        return spy(*args, **kw)
-
-    monkeypatch.setattr(optimize, "SPDSolver", whole)
+    whole = _solvers_made(monkeypatch, blocks=None)
     without = solve(prob, iterations=6, exact=False)
-    assert seen == [True, False]
+    assert [s._elim is not None for s in eliminating + whole] == [True, False]
     assert with_elim.iterations == without.iterations
     assert np.abs(with_elim.vertices - without.vertices).max() < 1e-8
 
@@ -131,29 +136,14 @@ def test_a_reused_factor_solves_slowly_changing_matrices_by_conjugate_gradients(
 
 
 def test_the_optimiser_with_reused_factors_takes_the_same_path(monkeypatch):
-    m = grid(9, 8, noise=0.05, seed=4, height=lambda x, y: 0.04 * x * y)
-    prob = Problem(
-        mesh=m,
-        weights=Weights(pp=1, pq=1, fair=0.1),
-        planes=plane_constraints(m, "U", orientation="vertical"),
-    )
-    made = []
-    real = optimize.SPDSolver
-
-    def with_reuse(reuse):
-        def make(*args, **kw):
-            s = real(*args, reuse=reuse, **kw)
-            made.append(s)
-            return s
-
-        return make
-
-    monkeypatch.setattr(optimize, "SPDSolver", with_reuse(False))
+    prob = _pq_problem(9, 8, seed=4, twist=0.04)
+    made = _solvers_made(monkeypatch, reuse=False)
     direct = solve(prob, iterations=8, exact=True)
-    monkeypatch.setattr(optimize, "SPDSolver", with_reuse(True))
+    again = _solvers_made(monkeypatch, reuse=True)
     reused = solve(prob, iterations=8, exact=True)
-    assert made[1].factorizations < made[0].factorizations
-    assert made[1].pcg_iterations > 0
+    (by_factor,), (by_reuse,) = made, again
+    assert by_reuse.factorizations < by_factor.factorizations
+    assert by_reuse.pcg_iterations > 0
     assert reused.status == direct.status
     assert reused.iterations == direct.iterations
     scale = np.abs(direct.vertices).max()
