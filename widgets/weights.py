@@ -380,6 +380,10 @@ class WeightSliders(QWidget):
         for widget in (row.check, row.slider, row.box):
             widget.setVisible(visible)
 
+    def is_term_visible(self, key: str) -> bool:
+        """Whether a term's row is shown (see :meth:`set_term_visible`)."""
+        return not self._rows[key].slider.isHidden()
+
     def options(self) -> dict:
         """``{"iterations": int, "damping": float, "plane_mode": str}``."""
         mode = next((key for key, b in self._mode_buttons.items() if b.isChecked()), "vertical")

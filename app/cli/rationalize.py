@@ -26,7 +26,10 @@ from solver.core.simplify import MAX_DEVIATION, MAX_REFERENCE_TRIANGLES, simplif
 
 
 def add_rationalize(sub) -> None:
-    p = sub.add_parser("rationalize", help="P+PQ rationalisation of a surface (paper Section 2)")
+    p = sub.add_parser(
+        "rationalize",
+        help="P+PQ (or, with --orthogonal, P+90°) rationalisation of a surface (paper Section 2, Table 3)",
+    )
     p.add_argument("surface", help="reference surface: OBJ, PLY, STL, OFF, VTK, VTP or 3dm")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--planes", help="PLANES.json with (d, theta) picks or (normal, offset) planes")
@@ -56,6 +59,13 @@ def add_rationalize(sub) -> None:
     )
     p.set_defaults(plane_mode="vertical")
     p.add_argument(
+        "--orthogonal",
+        action="store_true",
+        help="P+90° instead of P+PQ: the second family of polylines crosses the planar one at "
+        "right angles (equal diagonals, Eq. 10) and the faces are not planar (Table 3); default "
+        "weights pp=1,orth=1,fair=0.1,prox=0.02,prox_tan=0.3",
+    )
+    p.add_argument(
         "--no-trim",
         dest="trim",
         action="store_false",
@@ -71,6 +81,11 @@ def add_rationalize(sub) -> None:
         help=f"simplify a surface of more triangles to N before the pipeline, within "
         f"{MAX_DEVIATION:g} of its diagonal (default {MAX_REFERENCE_TRIANGLES:,}; 0 keeps "
         "every surface as given)",
+    )
+    p.add_argument(
+        "--screenshot",
+        action="store_true",
+        help="also save screenshot.png, a 3D view of the result (rendered off screen)",
     )
     add_convergence_args(p)
     p.add_argument("--out", required=True, help="folder for the results")
@@ -103,6 +118,7 @@ def _rationalize(
     tolerance=1e-6,
     exact=True,
     trim=True,
+    orthogonal=False,
     screenshot=False,
     quiet=False,
     reference_triangles=MAX_REFERENCE_TRIANGLES,
@@ -116,6 +132,9 @@ def _rationalize(
     from solver.pq.pipeline import (
         DEFAULT_DIVISIONS,
         DEFAULT_WEIGHTS,
+        ORTHOGONAL_TARGETS,
+        ORTHOGONAL_WEIGHTS,
+        TARGETS,
         PlaneSpec,
         RationalizeOptions,
         broken_mesh_message,
@@ -153,7 +172,7 @@ def _rationalize(
         if not quiet:
             print(f"planarlines: warning: {note}", file=sys.stderr)
     del given
-    w = DEFAULT_WEIGHTS.as_dict()
+    w = (ORTHOGONAL_WEIGHTS if orthogonal else DEFAULT_WEIGHTS).as_dict()
     w.update(weights or {})
     opts = RationalizeOptions(
         planes=PlaneSpec(**spec_kw),
@@ -164,6 +183,7 @@ def _rationalize(
         tolerance=tolerance,
         exact=exact,
         trim=trim,
+        faces="orthogonal" if orthogonal else "planar",
     )
 
     res = drain(iter_rationalize(surface, opts), show)
@@ -240,9 +260,15 @@ def _rationalize(
     if not report["converged"]:
         print(f"planarlines: warning: {report['message']}", file=sys.stderr)
     if not report["meets_tolerances"]:
+        first = (
+            f"midline deviation mean < {ORTHOGONAL_TARGETS['midline_mean_deg']:g}°, max < "
+            f"{ORTHOGONAL_TARGETS['midline_max_deg']:g}°, delta_P < {TARGETS['delta_P']:.0e}"
+            if orthogonal
+            else f"delta_f, delta_P < {TARGETS['delta_f']:.0e}"
+        )
         print(
-            "planarlines: warning: the result misses a target (delta_f, delta_P < 1e-3, mean distance < 0.5 % "
-            "of the diagonal); see report.json",
+            f"planarlines: warning: the result misses a target ({first}, mean distance < "
+            f"{100 * TARGETS['distance_mean']:g} % of the diagonal); see report.json",
             file=sys.stderr,
         )
     boundary = report["boundary"]
@@ -263,8 +289,16 @@ def _rationalize(
             if boundary["trimmed"]
             else ""
         )
+        shape = (
+            "midlines within {:.1e}° of 90° (mean {:.1e}°)".format(
+                report["midline_deviation_deg"]["max"], report["midline_deviation_deg"]["mean"]
+            )
+            if orthogonal
+            else f"delta_f max {report['delta_f_max']:.1e}"
+        )
         print(
-            f"rationalize: {mesh.n_vertices} vertices, {faces}{reach}; delta_f max {report['delta_f_max']:.1e}, "
+            f"rationalize{' (P+90°)' if orthogonal else ''}: {mesh.n_vertices} vertices, "
+            f"{faces}{reach}; {shape}, "
             f"delta_P max {report['delta_P_constrained_max']:.1e}, mean distance "
             f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal; "
             f"{report['status']} after {report['iterations']} iterations; results in {shown}/"
@@ -284,6 +318,8 @@ def cmd_rationalize(args) -> int:
         weights=args.weights,
         plane_mode=args.plane_mode,
         trim=args.trim,
+        orthogonal=args.orthogonal,
+        screenshot=args.screenshot,
         reference_triangles=args.reference_triangles,
         **convergence_options(args),
     )

@@ -61,6 +61,7 @@ from app.project.state import (
     TrimArrays,
     finite_number,
 )
+from solver.pq.pipeline import FACE_KINDS
 
 __all__ = [
     "FORMAT",
@@ -456,6 +457,10 @@ def _check_options(options) -> dict[str, Any]:
     if "plane_mode" in options and options["plane_mode"] not in PLANE_MODES:
         raise ValueError(
             f"options.plane_mode must be one of {', '.join(PLANE_MODES)}, got {options['plane_mode']!r}"
+        )
+    if "faces" in options and options["faces"] not in FACE_KINDS:
+        raise ValueError(
+            f"options.faces must be one of {', '.join(FACE_KINDS)}, got {options['faces']!r}"
         )
     if "mode" in options and options["mode"] not in MODES:
         raise ValueError(f"options.mode must be one of {', '.join(MODES)}, got {options['mode']!r}")

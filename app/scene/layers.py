@@ -85,6 +85,10 @@ DELTA_F_RANGE = (-5.0, -2.0)  # log10 δ_f: 1e-5 (flat glass, pale) … 1e-2 (vi
 DELTA_F_TITLE = "Face planarity  log₁₀ δ_f"
 CURVATURE_TITLE = "Gaussian curvature K  [1/m²]"
 ALPHA_TITLE = "Conjugate angle α  [°]"
+# a P+90° mesh's faces are coloured by how far their midlines are from crossing at 90° (Fig. 16)
+MIDLINE_NAME = "midline deviation"
+MIDLINE_TITLE = "Midline angle off 90°  [°]"
+MIDLINE_RANGE = (0.0, 2.0)  # within the P+90° target's maximum (pale) … 2° and above (red)
 
 # Horizontal colour bars in the lower left corner of the view, the mesh's at the bottom and
 # the surface's above it, so they never overlap however narrow the view is.
@@ -102,7 +106,7 @@ _BAR = {
 # The colour bars each layer may show (a layer re-coloured drops the bar it had).
 BAR_TITLES: dict[str, tuple[str, ...]] = {
     "reference": (CURVATURE_TITLE, ALPHA_TITLE),
-    "quad_mesh": (DELTA_F_TITLE,),
+    "quad_mesh": (DELTA_F_TITLE, MIDLINE_TITLE),
 }
 
 FONT_FILES = (
@@ -383,10 +387,12 @@ def field_layer(centres, t1, t2, *, length: float):
     return Layer("field", poly, style)
 
 
-def quad_mesh_layer(vertices, faces, delta_f, polygons=()):
+def quad_mesh_layer(vertices, faces, delta_f, polygons=(), *, midline_deg=None):
     """The quad mesh with its faces coloured by log10 δ_f and a colour bar; ``polygons`` are
     the boundary faces of a mesh cut to its design's outline, after the quads (``delta_f``
-    holds their planarity after the quads')."""
+    holds their planarity after the quads').  With ``midline_deg`` (one value per face, NaN
+    for the polygons) the faces are coloured by their midlines' deviation from 90° instead
+    (a P+90° mesh, whose faces are not planar)."""
     mesh = _tri_polydata(vertices, faces)
     if len(polygons):
         import pyvista as pv
@@ -397,6 +403,26 @@ def quad_mesh_layer(vertices, faces, delta_f, polygons=()):
             + [np.r_[len(p), np.asarray(p, np.int64)] for p in polygons]
         )
         mesh = pv.PolyData(np.asarray(vertices, dtype=np.float64), cells)
+    if midline_deg is not None:
+        mesh.cell_data[MIDLINE_NAME] = np.asarray(midline_deg, dtype=np.float64)
+        style = {
+            "scalars": MIDLINE_NAME,
+            "cmap": "YlOrRd",
+            "clim": MIDLINE_RANGE,
+            "nan_color": "#d9d9d9",
+            "show_edges": True,
+            "edge_color": "#3b3b3b",
+            "line_width": 1.0,
+            "specular": 0.1,
+            "scalar_bar_args": {
+                "title": MIDLINE_TITLE,
+                **_BAR,
+                "position_y": 0.025,
+                "fmt": "%.1f",
+                "n_labels": 5,
+            },
+        }
+        return Layer("quad_mesh", mesh, style)
     mesh.cell_data["log10 delta_f"] = np.log10(
         np.maximum(np.asarray(delta_f, dtype=np.float64), 10.0 ** (DELTA_F_RANGE[0] - 1))
     )

@@ -137,14 +137,17 @@ def _apply(target, plotter, is_viewport: bool, layers, remove) -> bool:
 
 
 def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None:
-    """A headless screenshot of a P+PQ result: the mesh coloured by δ_f, the planar polylines
+    """A headless screenshot of a P+PQ result: the mesh coloured by δ_f (a P+90° one by its
+    midlines' deviation from 90°), the planar polylines
     one colour per plane, the reference surface beneath, as the window shows them."""
     _headless_vtk()
     import pyvista as pv
 
-    from solver.core.metrics import face_planarity
+    from solver.core.angles import midline_angles
+    from solver.core.metrics import face_planarity, polygon_planarity
 
     opt = result.optimized
+    orthogonal = result.report.get("faces") == "orthogonal"
     v = opt.vertices
     faces = opt.mesh.faces
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
@@ -157,12 +160,25 @@ def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None
                 surface.faces,
                 colour_by="plain",
             ),
-            quad_mesh_layer(v, faces, face_planarity(v, faces)),
+            quad_mesh_layer(
+                v,
+                faces,
+                np.concatenate([face_planarity(v, faces), polygon_planarity(v, opt.mesh.polygons)]),
+                opt.mesh.polygons,
+                midline_deg=(
+                    np.concatenate(
+                        [90.0 - midline_angles(v, faces), np.full(opt.mesh.n_polygons, np.nan)]
+                    )
+                    if orthogonal
+                    else None
+                ),
+            ),
             polylines_layer(v, lines, plane_of=[pc.index for pc in opt.planes]),
         ]
         apply_layers(plotter, layers, render=False)
         plotter.add_text(
-            f"{surface.name}: P+PQ mesh, {opt.mesh.n_vertices} vertices, "
+            f"{surface.name}: {'P+90°' if orthogonal else 'P+PQ'} mesh, "
+            f"{opt.mesh.n_vertices} vertices, "
             f"{len(opt.planes)} planar beams",
             font_size=12,
             color="#202020",

@@ -26,6 +26,8 @@ __all__ = [
     "ConjugateField",
     "plane_arrays",
     "conjugate_field",
+    "guide_field",
+    "orthogonal_field",
     "face_gradients",
     "plane_parameter",
     "signed_plane_distances",
@@ -186,6 +188,36 @@ class ConjugateField:
         return int(self.t1.shape[0])
 
 
+def _level_set_directions(
+    surface: TriangleSurface, phi
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t1, grad phi, face normals)``: the unit direction of the level set of ``phi`` in each
+    face (an edge's direction where ``phi`` is constant on the face), oriented so that
+    ``(t1, grad phi, n)`` is right-handed."""
+    p = np.asarray(phi, dtype=np.float64).ravel()
+    if p.shape[0] != surface.n_vertices:
+        raise InputError(
+            f"phi has {p.shape[0]} values but the surface {surface.n_vertices} vertices"
+        )
+    if not np.isfinite(p).all():
+        raise InputError(f"phi is not finite at vertex {int(np.flatnonzero(~np.isfinite(p))[0])}")
+    n = surface.face_normals
+    grad = np.einsum("fc,fcd->fd", p[surface.faces], face_gradients(surface))
+    t1 = np.cross(grad, n)
+    length = np.linalg.norm(t1, axis=1)
+    scale = float(np.median(length[length > 0])) if (length > 0).any() else 1.0
+    flat = ~(length > 1e-12 * scale)
+    if flat.any():
+        # phi constant on the face (it lies in an interpolated plane): any tangent will do; take
+        # the direction of the first edge so the face still has a frame
+        v = surface.vertices
+        f = surface.faces[flat]
+        t1[flat] = v[f[:, 1]] - v[f[:, 0]]
+        length[flat] = np.linalg.norm(t1[flat], axis=1)
+    t1 /= length[:, None]
+    return t1, grad, n
+
+
 def conjugate_field(surface: TriangleSurface, curvature: SurfaceCurvature, phi) -> ConjugateField:
     """The conjugate field guided by a plane family (Section 2.2.1, Fig. 7(c)).
 
@@ -206,33 +238,39 @@ def conjugate_field(surface: TriangleSurface, curvature: SurfaceCurvature, phi) 
     InputError
         When the array sizes disagree, or ``phi`` is not finite.
     """
-    m = surface.n_faces
-    p = np.asarray(phi, dtype=np.float64).ravel()
-    if p.shape[0] != surface.n_vertices:
+    if len(curvature) != surface.n_faces:
         raise InputError(
-            f"phi has {p.shape[0]} values but the surface {surface.n_vertices} vertices"
+            f"the curvature has {len(curvature)} faces but the surface {surface.n_faces}"
         )
-    if not np.isfinite(p).all():
-        raise InputError(f"phi is not finite at vertex {int(np.flatnonzero(~np.isfinite(p))[0])}")
-    if len(curvature) != m:
-        raise InputError(f"the curvature has {len(curvature)} faces but the surface {m}")
-    n = surface.face_normals
-    grad = np.einsum("fc,fcd->fd", p[surface.faces], face_gradients(surface))
-    t1 = np.cross(grad, n)
-    length = np.linalg.norm(t1, axis=1)
-    scale = float(np.median(length[length > 0])) if (length > 0).any() else 1.0
-    flat = ~(length > 1e-12 * scale)
-    if flat.any():
-        # phi constant on the face (it lies in an interpolated plane): any tangent will do; take
-        # the direction of the first edge so the face still has a frame
-        v = surface.vertices
-        f = surface.faces[flat]
-        t1[flat] = v[f[:, 1]] - v[f[:, 0]]
-        length[flat] = np.linalg.norm(t1[flat], axis=1)
-    t1 /= length[:, None]
+    t1, grad, n = _level_set_directions(surface, phi)
     t2 = conjugate_directions(curvature.second_form, curvature.normals, t1)
     # back into the face's plane, where the piecewise-linear parametrisation lives
     t2 = t2 - (t2 * n).sum(1, keepdims=True) * n
     t2 /= np.linalg.norm(t2, axis=1, keepdims=True)
     t2[(np.cross(t1, t2) * n).sum(1) < 0] *= -1.0
     return ConjugateField(t1=t1, t2=t2, alpha=conjugate_angle(t1, t2), phi_gradient=grad)
+
+
+def orthogonal_field(surface: TriangleSurface, phi) -> ConjugateField:
+    """The orthogonal field guided by a plane family, for P+90° meshes (Sec. 6.3, Table 3).
+
+    ``t1`` runs along the plane sections as in :func:`conjugate_field`; ``t2 = n x t1`` crosses
+    them at right angles in each face (towards increasing ``phi``), so the grid's second
+    family follows the orthogonal trajectories of the plane sections and ``alpha`` is 90°
+    everywhere.  No curvature is needed: the faces of such a mesh are not planar.
+    """
+    t1, grad, n = _level_set_directions(surface, phi)
+    t2 = np.cross(n, t1)
+    t2 /= np.linalg.norm(t2, axis=1, keepdims=True)
+    alpha = np.full(t1.shape[0], 0.5 * np.pi)
+    return ConjugateField(t1=t1, t2=t2, alpha=alpha, phi_gradient=grad)
+
+
+def guide_field(
+    surface: TriangleSurface, curvature: SurfaceCurvature, phi, *, faces: str = "planar"
+) -> ConjugateField:
+    """The field a grid follows: conjugate for planar faces (P+PQ), orthogonal for
+    ``faces="orthogonal"`` (P+90°)."""
+    if faces == "orthogonal":
+        return orthogonal_field(surface, phi)
+    return conjugate_field(surface, curvature, phi)

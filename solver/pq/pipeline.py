@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from solver.core.angles import angle_histogram, midline_angles
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import (
@@ -60,7 +61,7 @@ from solver.pq.asymptotic import AsymptoticNet, asymptotic_net
 from solver.pq.coverage import coverage_figures
 from solver.pq.curvature import SurfaceCurvature, jet_fit_curvature
 from solver.pq.extension import extend_family, extend_surface
-from solver.pq.field import ConjugateField, conjugate_field, plane_parameter
+from solver.pq.field import ConjugateField, guide_field, plane_parameter
 from solver.pq.outline import Outline, OutlineError, design_outline
 from solver.pq.plane_choice import (
     FamilyWarning,
@@ -77,6 +78,9 @@ __all__ = [
     "Analysis",
     "DEFAULT_DIVISIONS",
     "DEFAULT_WEIGHTS",
+    "FACE_KINDS",
+    "ORTHOGONAL_TARGETS",
+    "ORTHOGONAL_WEIGHTS",
     "FamilyChosen",
     "Given",
     "PLANE_MODES",
@@ -95,6 +99,7 @@ __all__ = [
     "iter_rationalize",
     "plane_constraints_of",
     "mesh_figures",
+    "midline_report",
     "pq_report",
     "rationalize",
 ]
@@ -107,6 +112,15 @@ DEFAULT_WEIGHTS = Weights(pp=1.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
 # what a usable P+PQ mesh has at the least (the paper's tolerances, Sec. 5.2), whether or not the
 # run converged to its own tolerance (``RationalizeOptions.tolerance``, 1e-6 by default)
 TARGETS = {"delta_f": 1e-3, "delta_P": 1e-3, "distance_mean": 5e-3}
+# P+90° (Sec. 6.3, Table 3): the U polylines planar (λ1), the V polylines crossing them at
+# right angles through equal diagonals (λ3, Eq. 10), the faces free to twist; the same fairness
+# and proximity as P+PQ
+ORTHOGONAL_WEIGHTS = Weights(pp=1.0, orth=1.0, fair=0.1, prox=0.02, prox_tan=0.3)
+# what a usable P+90° mesh has at the least: its midlines' deviation from 90° (Fig. 16)
+ORTHOGONAL_TARGETS = {"midline_mean_deg": 0.5, "midline_max_deg": 2.0}
+# "planar": planar faces (P+PQ, the conjugate field); "orthogonal": parameter lines crossing at
+# right angles (P+90°, the orthogonal field)
+FACE_KINDS = ("planar", "orthogonal")
 DEFAULT_DIVISIONS = 40  # the edge length is the bounding-box diagonal / 40 unless given
 # "vertical" keeps n_z = 0 while optimising, "free" lets the planes tilt (horizontal planes
 # belong to the PP+90° and funicular modes, Fig. 19(b))
@@ -195,8 +209,18 @@ class RationalizeOptions:
     # share: the funicular route keeps them, since a free vertex that loses its edge to the
     # wall cannot be balanced)
     merge_slivers: bool = True
+    faces: str = "planar"  # one of FACE_KINDS: P+PQ or P+90°
 
     def __post_init__(self):
+        if self.faces not in FACE_KINDS:
+            raise InputError(
+                f"the faces must be 'planar' (P+PQ) or 'orthogonal' (P+90°), not {self.faces!r}"
+            )
+        if self.faces == "orthogonal" and not self.weights.orth > 0:
+            raise InputError(
+                "a P+90° mesh needs the orthogonality weight orth above 0 (its V polylines cross "
+                "the planar ones at right angles through equal diagonals, Eq. 10)"
+            )
         if self.plane_mode not in PLANE_MODES:
             raise InputError(
                 f"the plane mode must be 'vertical' or 'free', not {self.plane_mode!r}: the "
@@ -215,6 +239,11 @@ class RationalizeOptions:
             damping=self.damping,
             tolerance=self.tolerance,
             exact=self.exact,
+            # P+90°: equal diagonals and planar U-lines leave each vertex free to slide along
+            # its U-line, and only fairness holds the V-lines smooth, so λ5 is kept through
+            # the run instead of decaying (decayed, the V-lines zigzag and some quads fold
+            # into bow-ties: 3 flipped faces on the elliptical roof, none kept)
+            **({"fair_decay": 1.0} if self.faces == "orthogonal" else {}),
         )
 
 
@@ -373,6 +402,15 @@ def choose_family(
 ) -> tuple[PlaneFamily, str, dict]:
     """The family ``spec`` asks for: ``(family, note, report entries)``; ``note`` is not empty
     when automatic planes had to accept a direction close to an asymptotic one."""
+    if spec.auto is not None and options.faces == "orthogonal":
+        # P+90° needs no conjugate directions: any direction of parallel planes will do, and the
+        # one of P+PQ (the planes' conjugate angle largest, that is the planes closest to the
+        # principal directions) makes the twist of the orthogonal faces smallest
+        family, rep = auto_vertical_family(
+            surface, analysis.curvature, analysis.quality, spec.auto, min_alpha_deg=0.0, vary=False
+        )
+        info = {"auto": {"theta_deg": float(np.degrees(rep.theta)), "varied": False}}
+        return family, "", info
     if spec.auto is not None:
         note = ""
         try:
@@ -482,9 +520,16 @@ def iter_rationalize(
         if spec.auto is not None:
             yield FamilyChosen(family, note, info)
     warnings: tuple[FamilyWarning, ...] = ()
+    orthogonal = opts.faces == "orthogonal"
     if family is not None:
+        # asymptotic directions matter to planar faces only (Eq. 1): none for P+90°
         warnings = tuple(
-            check_family(surface, analysis.curvature, family, min_alpha_deg=opts.min_alpha_deg)
+            check_family(
+                surface,
+                analysis.curvature,
+                family,
+                min_alpha_deg=0.0 if orthogonal else opts.min_alpha_deg,
+            )
         )
 
     remeshed = None
@@ -507,19 +552,26 @@ def iter_rationalize(
             target = extend_surface(surface, outline, margin=margin, spacing=EXTENSION_SPACING * h)
             target_family, before = extend_family(family, surface.vertices, margin=margin)
             # the design's own faces come first in the extension: their curvature is known
-            target_curvature = jet_fit_curvature(
-                target,
-                degree=opts.jet_degree,
-                rings=opts.jet_rings,
-                known=analysis.curvature,
+            # (the orthogonal field needs none)
+            target_curvature = (
+                analysis.curvature
+                if orthogonal
+                else jet_fit_curvature(
+                    target,
+                    degree=opts.jet_degree,
+                    rings=opts.jet_rings,
+                    known=analysis.curvature,
+                )
             )
             times["extend"] = time.perf_counter() - t
         t = time.perf_counter()
         yield Stage(
-            "remesh", f"Conjugate field and field-aligned remeshing (edge length {h:.3g} m)"
+            "remesh",
+            f"{'Orthogonal' if orthogonal else 'Conjugate'} field and field-aligned remeshing "
+            f"(edge length {h:.3g} m)",
         )
         phi = plane_parameter(target, target_family.normals, target_family.offsets)
-        cfield = conjugate_field(target, target_curvature, phi)
+        cfield = guide_field(target, target_curvature, phi, faces=opts.faces)
         rem = remesh(target, cfield, phi, planes=target_family, edge_length=h)
         mesh = rem.mesh
         planes = plane_constraints_of(
@@ -586,6 +638,8 @@ def iter_rationalize(
         fixed=fixed if fixed.size else None,
         handles=handles,
         handle_targets=given.handle_targets if handles is not None else None,
+        # P+90° faces are twisted: planar faces, if asked for at all, only as far as they go
+        soft=("pq",) if orthogonal and weights.pq > 0 else (),
         **rim,
     )
     result = yield from iter_solve(problem, options=opts.solve_options())
@@ -603,6 +657,7 @@ def iter_rationalize(
         edge_length=h,
         trimmed=trimmed,
         trim_note=trim_note,
+        face_kind=opts.faces,
     )
     report.update(info)
     return RationalizeResult(
@@ -663,8 +718,11 @@ def pq_report(
     edge_length: float | None = None,
     trimmed: Trimmed | None = None,
     trim_note: str = "",
+    face_kind: str = "planar",
 ) -> dict:
-    """The figures of a P+PQ result (Sec. 5.2): δ_f, δ_P, distance to the reference, faults.
+    """The figures of a P+PQ result (Sec. 5.2): δ_f, δ_P, distance to the reference, faults;
+    of a P+90° result also the midline angles (Fig. 16), which then
+    take the place of δ_f in ``meets_tolerances`` (``face_kind="orthogonal"``).
 
     ``delta_P_max`` gives δ_P per family (of every polyline), ``delta_P_constrained_max`` over
     the planar polylines, measured per plane (the pieces of one section share it).  Flipped
@@ -730,13 +788,38 @@ def pq_report(
             "alignment_rms": float(remeshed.stats.alignment_rms),
         }
     report["boundary"] = boundary_report(surface, v, mesh, trimmed, trim_note)
-    report["meets_tolerances"] = bool(
-        figures["delta_f_max"] <= TARGETS["delta_f"]
-        and figures["delta_f_polygons_max"] <= TARGETS["delta_f"]
-        and figures["delta_P_constrained_max"] <= TARGETS["delta_P"]
+    report["faces"] = face_kind
+    common = bool(
+        figures["delta_P_constrained_max"] <= TARGETS["delta_P"]
         and figures["distance_mean_over_diagonal"] <= TARGETS["distance_mean"]
     )
+    if face_kind == "orthogonal":
+        report["midline_deviation_deg"] = midline_report(v, faces_of=mesh.faces)
+        m = report["midline_deviation_deg"]
+        report["meets_tolerances"] = bool(
+            common
+            and m["mean"] <= ORTHOGONAL_TARGETS["midline_mean_deg"]
+            and m["max"] <= ORTHOGONAL_TARGETS["midline_max_deg"]
+        )
+    else:
+        report["meets_tolerances"] = bool(
+            common
+            and figures["delta_f_max"] <= TARGETS["delta_f"]
+            and figures["delta_f_polygons_max"] <= TARGETS["delta_f"]
+        )
     return report
+
+
+def midline_report(v: np.ndarray, *, faces_of: np.ndarray, bins: int = 9) -> dict:
+    """The deviation of the quads' midline angles from 90° in degrees (Fig. 16): mean, max
+    and a histogram over 0–``bins``° in 1° bins (the last bin holds everything above)."""
+    dev = 90.0 - midline_angles(v, faces_of) if len(faces_of) else np.zeros(0)
+    counts, edges = angle_histogram(np.minimum(dev, bins - 1e-9), bins=bins, lo=0.0, hi=bins)
+    return {
+        "mean": float(dev.mean()) if dev.size else 0.0,
+        "max": float(dev.max()) if dev.size else 0.0,
+        "histogram": {"counts": counts.tolist(), "edges_deg": edges.tolist()},
+    }
 
 
 def extension_margin(
@@ -850,10 +933,17 @@ def broken_mesh_message(report: dict) -> str | None:
         w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")
     ]
     if not report.get("meets_tolerances", True) and causes:
-        bad.append(
-            f"faces planar only to delta_f = {report['delta_f_max']:.1e} "
-            f"(target {TARGETS['delta_f']:.0e})"
-        )
+        if report.get("faces") == "orthogonal":
+            m = report["midline_deviation_deg"]
+            bad.append(
+                f"polylines planar to delta_P = {report['delta_P_constrained_max']:.1e} and "
+                f"midlines within {m['max']:.2g}° of 90°"
+            )
+        else:
+            bad.append(
+                f"faces planar only to delta_f = {report['delta_f_max']:.1e} "
+                f"(target {TARGETS['delta_f']:.0e})"
+            )
     if report["flipped_faces"]:
         bad.append(f"{report['flipped_faces']} flipped faces")
     if report["degenerate_faces"]:

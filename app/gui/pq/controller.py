@@ -37,11 +37,12 @@ from PySide6.QtCore import Signal, Slot
 
 from app.gui.modes import ModeController, failure_message, inputs_digest
 from app.gui.panels import convergence_text
-from app.gui.pq.edits import TERMS, PQEdits, planes_record
+from app.gui.pq.edits import TERMS, PQEdits, planes_record, terms_for
 from app.gui.worker import Failure
 from app.jobs.pq import PQJob, Solved
 from app.project.meshes import mesh_arrays, quad_mesh
 from app.project.state import WEIGHT_TERMS, MeshArrays
+from solver.core.angles import midline_angles
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity, polygon_planarity
@@ -59,6 +60,7 @@ from solver.pq.pipeline import (
     Remeshed,
     Trimmed,
     mesh_figures,
+    midline_report,
     plane_constraints_of,
 )
 from solver.pq.plane_choice import FamilyWarning
@@ -99,9 +101,15 @@ def picks_of_family(family: PlaneFamily, centroid) -> tuple[tuple[float, float],
 
 def report_line(report: Mapping) -> str:
     """One line of a run's figures for the status bar."""
+    mid = report.get("midline_deviation_deg")
+    shape = (
+        f"midlines within {mid['max']:.1e}° of 90°"
+        if report.get("faces") == "orthogonal" and mid
+        else f"δ_f max {report['delta_f_max']:.1e}"
+    )
     return (
         f"Optimised ({convergence_text(report)}): {report['V']:,} "
-        f"vertices, δ_f max {report['delta_f_max']:.1e}, δ_P max "
+        f"vertices, {shape}, δ_P max "
         f"{report['delta_P_constrained_max']:.1e}, mean distance "
         f"{100 * report['distance_mean_over_diagonal']:.3f} % of the diagonal"
     )
@@ -114,18 +122,23 @@ def measured_report(
     *,
     status: str,
     iterations: int,
+    faces: str = "planar",
 ) -> dict:
     """The figures of a mesh the panel shows without a run's own report — a run stopped at
     iteration ``iterations`` (status ``cancelled``), a reopened project's mesh (the status its
     history recorded) — measured on the mesh as a run's report measures them."""
-    return {
+    report = {
         "mode": "pq",
         **mesh_figures(surface, mesh.vertices, mesh, planes),
         "planes": [{} for _ in planes],
         "status": str(status),
         "iterations": int(iterations),
         "seconds": {},
+        "faces": faces,
     }
+    if faces == "orthogonal":
+        report["midline_deviation_deg"] = midline_report(mesh.vertices, faces_of=mesh.faces)
+    return report
 
 
 def _quad_of(mesh: MeshArrays | None) -> QuadMesh | None:
@@ -222,9 +235,12 @@ class PQController(PQEdits, ModeController):
         the edge length and the plane mode (saved with a mesh as ``options["mesh_inputs"]``)."""
         state, o = self.state, self.state.options
         family = state.plane_family
+        faces = self._faces()
         return inputs_digest(
             [(float(d), float(t)) for d, t in state.picks],
             (o.get("n_planes"), o.get("edge_length"), o.get("plane_mode")),
+            # (planar faces add nothing, so the digests saved before P+90° still match)
+            *(() if faces == "planar" else (faces,)),
             *(() if family is None else (np.asarray(family.normals), np.asarray(family.offsets))),
         )
 
@@ -254,7 +270,9 @@ class PQController(PQEdits, ModeController):
         self.view.show_report(self.report)
         outdated = self.stale and self._quad is not None
         self.view.show_outdated(
-            "the planes or the edge length changed since this mesh was made" if outdated else None
+            "the planes, the edge length or the faces changed since this mesh was made"
+            if outdated
+            else None
         )
 
     def _report_of_state(self) -> dict | None:
@@ -273,7 +291,12 @@ class PQController(PQEdits, ModeController):
             self._quad, str(self.state.options.get("plane_mode", "vertical"))
         )
         return measured_report(
-            self.surface, self._quad, planes, status=status, iterations=iterations
+            self.surface,
+            self._quad,
+            planes,
+            status=status,
+            iterations=iterations,
+            faces=self._faces(),
         )
 
     def export(self, what: str, path) -> bool:
@@ -381,7 +404,8 @@ class PQController(PQEdits, ModeController):
     def _options(self, weights: Mapping[str, float], *, auto: bool) -> RationalizeOptions:
         """The run's options, from the project (the same record the command builds)."""
         s = self.state.options
-        w = {k: (float(weights.get(k, 0.0)) if k in TERMS else 0.0) for k in WEIGHT_TERMS}
+        terms = terms_for(self._faces())
+        w = {k: (float(weights.get(k, 0.0)) if k in terms else 0.0) for k in WEIGHT_TERMS}
         return RationalizeOptions(
             planes=PlaneSpec(auto=int(s.get("n_planes", 12))) if auto else None,
             edge_length=s.get("edge_length"),
@@ -391,6 +415,7 @@ class PQController(PQEdits, ModeController):
             damping=float(s.get("damping", 1e-6)),
             asymptotic=True,
             best_effort_auto=True,
+            faces=self._faces(),
         )
 
     def _given(self, handles: Mapping[int, np.ndarray], *, remesh: bool, auto: bool) -> Given:
@@ -681,7 +706,7 @@ class PQController(PQEdits, ModeController):
     # --------------------------------------------------------------------- showing
 
     def _show_all(self) -> None:
-        self.view.show_terms(TERMS)
+        self.view.show_terms(terms_for(self._faces()))
         self.view.show_weights(dict(self.state.weights))
         self.view.show_options(dict(self.state.options))
         self._show_reference()
@@ -731,6 +756,11 @@ class PQController(PQEdits, ModeController):
             return
         v = mesh.vertices if vertices is None else vertices
         u_lines = mesh.families[0].polylines
+        midline = None
+        if self._faces() == "orthogonal":
+            midline = np.concatenate(
+                [90.0 - midline_angles(v, mesh.faces), np.full(mesh.n_polygons, np.nan)]
+            )
         self.view.show_mesh(
             v,
             mesh.faces,
@@ -739,6 +769,7 @@ class PQController(PQEdits, ModeController):
             [int(pl.index) for pl in u_lines],
             polygons=mesh.polygons,
             live=live,
+            midline_deg=midline,
         )
         if not live:
             self.view.set_pickable(v)

@@ -18,14 +18,25 @@ from app.cli.limits import MAX_PICKS, window_grid_problem
 from app.project.state import Planes
 from solver.core.errors import InputError
 from solver.core.planes import PlaneFamily, surface_d_span
-from solver.pq.field import conjugate_field, plane_parameter
-from solver.pq.pipeline import DEFAULT_DIVISIONS, family_from_picks
+from solver.pq.field import guide_field, plane_parameter
+from solver.pq.pipeline import (
+    DEFAULT_DIVISIONS,
+    FACE_KINDS,
+    ORTHOGONAL_WEIGHTS,
+    family_from_picks,
+)
 from solver.pq.plane_choice import check_family, spacing_for_edge_length
 
-__all__ = ["TERMS", "PQEdits", "planes_record", "warning_dicts"]
+__all__ = ["ORTHOGONAL_TERMS", "TERMS", "PQEdits", "planes_record", "terms_for", "warning_dicts"]
 
-# the λ terms of a P+PQ run (Eqs. 8, 9, 12-15)
+# the λ terms of a P+PQ run (Eqs. 8, 9, 12-15), and of a P+90° run (Eq. 10 for Eq. 9)
 TERMS = ("pp", "pq", "fair", "prox", "prox_tan")
+ORTHOGONAL_TERMS = ("pp", "orth", "fair", "prox", "prox_tan")
+
+
+def terms_for(faces: str) -> tuple[str, ...]:
+    """The λ terms the sliders offer for planar (P+PQ) or orthogonal (P+90°) faces."""
+    return ORTHOGONAL_TERMS if faces == "orthogonal" else TERMS
 
 
 def planes_record(family: PlaneFamily | None) -> Planes | None:
@@ -235,7 +246,9 @@ class PQEdits:
             return
         try:
             phi = plane_parameter(self.surface, self.family.normals, self.family.offsets)
-            self.field = conjugate_field(self.surface, self.analysis.curvature, phi)
+            self.field = guide_field(
+                self.surface, self.analysis.curvature, phi, faces=self._faces()
+            )
         except (InputError, ValueError, FloatingPointError):
             self.field = None
 
@@ -265,13 +278,22 @@ class PQEdits:
             return
         self._start_run("live", optimize_only=True, weights=merged)
 
-    @staticmethod
-    def _weights_problem(weights: Mapping[str, float]) -> str | None:
-        used = [k for k in TERMS if k in weights]
+    def _faces(self) -> str:
+        """``"planar"`` (P+PQ) or ``"orthogonal"`` (P+90°): what the project's mesh is made for."""
+        return str(self.state.options.get("faces", "planar"))
+
+    def _weights_problem(self, weights: Mapping[str, float]) -> str | None:
+        used = [k for k in terms_for(self._faces()) if k in weights]
         bad = [k for k, v in weights.items() if not (math.isfinite(v) and v >= 0)]
         if bad:
             return f"The weight {bad[0]!r} must be a finite number ≥ 0."
-        if all(weights.get(k, 0.0) == 0.0 for k in used):
+        if self._faces() == "orthogonal":
+            if not weights.get("orth", 0.0) > 0:
+                return (
+                    "A P+90° mesh needs the orthogonality weight λ3 (E_orth) above 0: its "
+                    "polylines cross at right angles through equal diagonals."
+                )
+        elif all(weights.get(k, 0.0) == 0.0 for k in used):
             return (
                 "All weights are zero: there is nothing to optimise. Switch on at least one "
                 "term (polyline planarity λ1 and face planarity λ2 are the constraints of P+PQ)."
@@ -279,10 +301,15 @@ class PQEdits:
         return None
 
     def set_options(self, options: Mapping[str, Any]) -> bool:
-        """Commit solver options (iterations, damping, plane_mode, n_planes, edge_length)."""
+        """Commit solver options (iterations, damping, plane_mode, n_planes, edge_length,
+        faces); a change of the faces (planar P+PQ or orthogonal P+90°) makes the mesh stale
+        and, when orthogonal faces meet a zero λ3, suggests P+90°'s λ3 (said in the status
+        bar, undone with the change)."""
         options = dict(options)
         new = {**self.state.options, **options}
         try:
+            if new.get("faces", "planar") not in FACE_KINDS:
+                raise InputError(f"the faces must be one of {', '.join(FACE_KINDS)}")
             if int(new["iterations"]) < 1:
                 raise InputError("at least 1 iteration is needed")
             if not (float(new["damping"]) > 0):
@@ -302,10 +329,15 @@ class PQEdits:
             return True
         self.session.begin("Change options")
         planes_changed = new["n_planes"] != self.state.options["n_planes"]
-        remesh_changed = planes_changed or new.get("edge_length") != self.state.options.get(
-            "edge_length"
+        faces_changed = new.get("faces", "planar") != self.state.options.get("faces", "planar")
+        remesh_changed = (
+            planes_changed
+            or faces_changed
+            or new.get("edge_length") != self.state.options.get("edge_length")
         )
         self.state.options = new
+        if faces_changed:
+            self._faces_changed()
         if planes_changed and self.state.picks:
             self._stop_for_edit()
             try:
@@ -320,6 +352,20 @@ class PQEdits:
             self._show_report()
         self.session.end()
         return True
+
+    def _faces_changed(self) -> None:
+        """Planar or orthogonal faces were chosen: other sliders, another field."""
+        faces = self._faces()
+        if faces == "orthogonal" and not self.state.weights.get("orth", 0.0) > 0:
+            self.state.weights = {**self.state.weights, "orth": ORTHOGONAL_WEIGHTS.orth}
+            self.view.show_status(
+                f"P+90°: orthogonality λ3 set to {ORTHOGONAL_WEIGHTS.orth:g} (it was 0); "
+                "Undo restores it"
+            )
+        self.view.show_terms(terms_for(faces))
+        self.view.show_weights(dict(self.state.weights))
+        self._update_field()
+        self._show_reference()
 
     def fit_planes_to_edge_length(self) -> None:
         """Set the number of planes so their spacing is about the target edge length."""

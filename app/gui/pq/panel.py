@@ -151,6 +151,7 @@ class PQPanel(QObject, PQView):
         self.sliders.optionsChanged.connect(self._on_sliders_optionsChanged)
         self.n_planes_box.valueChanged.connect(self._on_n_planes_valueChanged)
         self.edge_box.valueChanged.connect(self._on_edge_valueChanged)
+        self.faces_box.currentIndexChanged.connect(self._on_faces_currentIndexChanged)
         self.fit_button.clicked.connect(self._on_fit_clicked)
         self.auto_button.clicked.connect(self._on_auto_clicked)
         self.clear_planes_button.clicked.connect(self._on_clear_planes_clicked)
@@ -234,6 +235,16 @@ class PQPanel(QObject, PQView):
         self.edge_box.setSpecialValueText("auto (diagonal / 40)")
         self.edge_box.setKeyboardTracking(False)
         self.edge_box.setToolTip("Target edge length of the quad mesh along the planar lines")
+        self.faces_box = QComboBox()
+        self.faces_box.setObjectName("faces")
+        self.faces_box.addItem("planar (P+PQ)", "planar")
+        self.faces_box.addItem("orthogonal (P+90°)", "orthogonal")
+        self.faces_box.setToolTip(
+            "Planar faces: the second polylines follow the conjugate direction and every face "
+            "is flat glass (P+PQ).\nOrthogonal: the second polylines cross the planar ones at "
+            "right angles and the faces twist (P+90°, for gridshells of straight-jointed "
+            "beams, Table 3)."
+        )
         self.run_button = QPushButton("Run")
         self.run_button.setObjectName("run")
         self.stop_button = QPushButton("Stop")
@@ -247,6 +258,7 @@ class PQPanel(QObject, PQView):
         self.stage_label.setWordWrap(True)
         form = QFormLayout()
         form.addRow("Edge length", self.edge_box)
+        form.addRow("Faces", self.faces_box)
         buttons = QHBoxLayout()
         buttons.addWidget(self.run_button, 2)
         buttons.addWidget(self.stop_button, 1)
@@ -370,10 +382,26 @@ class PQPanel(QObject, PQView):
         self.scene.show_warning_points(self._warning_points)
 
     def show_mesh(
-        self, vertices, faces, delta_f, polylines, plane_of, *, polygons=(), live: bool = False
+        self,
+        vertices,
+        faces,
+        delta_f,
+        polylines,
+        plane_of,
+        *,
+        polygons=(),
+        live: bool = False,
+        midline_deg=None,
     ):
         self.scene.show_mesh(
-            vertices, faces, delta_f, polylines, plane_of, polygons=polygons, live=live
+            vertices,
+            faces,
+            delta_f,
+            polylines,
+            plane_of,
+            polygons=polygons,
+            live=live,
+            midline_deg=midline_deg,
         )
 
     def show_outline(self, loops) -> None:
@@ -406,6 +434,11 @@ class PQPanel(QObject, PQView):
             blocked = box.blockSignals(True)
             box.setValue(value)
             box.blockSignals(blocked)
+        blocked = self.faces_box.blockSignals(True)
+        self.faces_box.setCurrentIndex(
+            max(self.faces_box.findData(str(options.get("faces", "planar"))), 0)
+        )
+        self.faces_box.blockSignals(blocked)
 
     def show_terms(self, terms) -> None:
         for term in self.sliders.terms():
@@ -464,6 +497,7 @@ class PQPanel(QObject, PQView):
             )
 
         df = max(report["delta_f_max"], report.get("delta_f_polygons_max", 0.0))
+        mid = report.get("midline_deviation_deg") if report.get("faces") == "orthogonal" else None
         dp = report["delta_P_constrained_max"]
         dist = 100 * report["distance_mean_over_diagonal"]
         dist_max = 100 * report["distance_max_over_diagonal"]
@@ -481,9 +515,18 @@ class PQPanel(QObject, PQView):
                 + f"{len(report['planes'])} planar lines",
             ),
             (
-                "Face planarity δ_f",
-                f"max {format_exponent(df)}, mean {format_exponent(report['delta_f_mean'])} "
-                f"{mark(df <= tol)}",
+                (
+                    "Midline angles",
+                    f"max {mid['max']:.2g}° off 90°, mean {mid['mean']:.2g}° "
+                    f"{mark(mid['max'] <= 2.0 and mid['mean'] <= 0.5)} (target max 2°, "
+                    "mean 0.5°)",
+                )
+                if mid is not None
+                else (
+                    "Face planarity δ_f",
+                    f"max {format_exponent(df)}, mean {format_exponent(report['delta_f_mean'])} "
+                    f"{mark(df <= tol)}",
+                )
             ),
             ("Line planarity δ_P", f"max {format_exponent(dp)} {mark(dp <= tol)}"),
             (
@@ -611,6 +654,10 @@ class PQPanel(QObject, PQView):
     @Slot(float)
     def _on_edge_valueChanged(self, value: float) -> None:  # noqa: N802
         self.controller.set_options({"edge_length": float(value) if value > 0 else None})
+
+    @Slot(int)
+    def _on_faces_currentIndexChanged(self, index: int) -> None:  # noqa: N802
+        self.controller.set_options({"faces": str(self.faces_box.itemData(index))})
 
     @Slot()
     def _on_fit_clicked(self) -> None:

@@ -123,19 +123,32 @@ class PQScene(QObject):
         self.show_layers([], remove=("reference", "field", "asymptotic"))
 
     def show_mesh(
-        self, vertices, faces, delta_f, polylines, plane_of, *, polygons=(), live: bool = False
+        self,
+        vertices,
+        faces,
+        delta_f,
+        polylines,
+        plane_of,
+        *,
+        polygons=(),
+        live: bool = False,
+        midline_deg=None,
     ):
         same = (
             self._mesh_faces is not None
             and np.array_equal(self._mesh_faces, faces)
             and self._mesh_polygons == len(polygons)
         )
-        if same and self._update_mesh_in_place(vertices, faces, delta_f, render_now=not live):
+        if same and self._update_mesh_in_place(
+            vertices, faces, delta_f, render_now=not live, midline_deg=midline_deg
+        ):
             return
         self._mesh_faces = np.array(faces, dtype=np.int64, copy=True)
         self._mesh_polygons = len(polygons)
         layers = [
-            scene_layers.quad_mesh_layer(vertices, faces, delta_f, polygons),
+            scene_layers.quad_mesh_layer(
+                vertices, faces, delta_f, polygons, midline_deg=midline_deg
+            ),
             scene_layers.polylines_layer(vertices, polylines, plane_of=plane_of),
         ]
         kept = [np.asarray(p, dtype=np.int64) for p in polylines if len(p) >= 2]
@@ -167,7 +180,9 @@ class PQScene(QObject):
             ("quad_mesh", "polylines"), OUTDATED_OPACITY if self._outdated else 1.0
         )
 
-    def _update_mesh_in_place(self, vertices, faces, delta_f, *, render_now: bool) -> bool:
+    def _update_mesh_in_place(
+        self, vertices, faces, delta_f, *, render_now: bool, midline_deg=None
+    ) -> bool:
         """Move the points of the shown mesh and polylines (a live solver iteration).
 
         Rebuilding the layers costs several renders; moving points costs one, and at most
@@ -181,10 +196,16 @@ class PQScene(QObject):
         mesh = pv.wrap(actors["quad_mesh"].GetMapper().GetInput())
         if mesh.n_points != len(vertices) or mesh.n_cells != len(delta_f):
             return False
+        name = "log10 delta_f" if midline_deg is None else scene_layers.MIDLINE_NAME
+        if name not in mesh.cell_data:  # coloured by the other quantity: build it again
+            return False
         mesh.points = np.asarray(vertices, dtype=np.float64)
-        values = mesh.cell_data["log10 delta_f"]
-        values[:] = np.log10(np.maximum(np.asarray(delta_f, dtype=np.float64), 1e-300))
-        mesh.cell_data.active_scalars_name = "log10 delta_f"
+        values = mesh.cell_data[name]
+        if midline_deg is None:
+            values[:] = np.log10(np.maximum(np.asarray(delta_f, dtype=np.float64), 1e-300))
+        else:
+            values[:] = np.asarray(midline_deg, dtype=np.float64)
+        mesh.cell_data.active_scalars_name = name
         mesh.Modified()
         if "polylines" in actors and self._polyline_index.size:
             lines = pv.wrap(actors["polylines"].GetMapper().GetInput())

@@ -48,10 +48,21 @@ class PQView(ModeView):
         raise NotImplementedError
 
     def show_mesh(
-        self, vertices, faces, delta_f, polylines, plane_of, *, polygons=(), live: bool = False
+        self,
+        vertices,
+        faces,
+        delta_f,
+        polylines,
+        plane_of,
+        *,
+        polygons=(),
+        live: bool = False,
+        midline_deg=None,
     ):
         """The quad mesh (and the boundary ``polygons`` of a mesh cut to its design's
-        outline), its faces coloured by ``delta_f`` (the quads', then the polygons')."""
+        outline), its faces coloured by ``delta_f`` (the quads', then the polygons'), or by
+        ``midline_deg`` when given (a P+90° mesh: the midlines' deviation from 90°, NaN for
+        the polygons)."""
         raise NotImplementedError
 
     def show_outline(self, loops) -> None:

@@ -275,3 +275,48 @@ def test_a_fine_surface_is_simplified_before_the_pipeline(tmp_path, capsys):
     kept = tmp_path / "kept"
     assert main([*argv[:-1], "0", "--out", str(kept)]) == 0
     assert not json.loads((kept / "report.json").read_text())["reference"]["simplified"]
+
+
+def test_orthogonal_p90_on_a_roof_with_no_pq_family(tmp_path):
+    """``--orthogonal``: P+90° on the lilium roof that P+PQ refuses (see above); the report
+    gives the midline angles, the files hold the mesh and its boundary-to-boundary polylines."""
+    out = tmp_path / "out"
+    res = _run(
+        "rationalize",
+        str(example_path("lilium")),
+        "--auto",
+        "12",
+        "--orthogonal",
+        "--screenshot",
+        "--out",
+        str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    assert "P+90°" in res.stdout and "midlines within" in res.stdout
+    report = json.loads((out / "report.json").read_text())
+    mid = report["midline_deviation_deg"]
+    assert report["faces"] == "orthogonal" and report["meets_tolerances"]
+    assert mid["mean"] <= 0.5 and mid["max"] <= 2.0
+    assert len(mid["histogram"]["counts"]) == len(mid["histogram"]["edges_deg"]) - 1
+    assert report["delta_P_constrained_max"] <= 1e-3
+    assert report["energies"].get("orth") is not None and "pq" not in report["energies"]
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
+    assert mesh.n_faces == report["quads"] and mesh.n_polygons == report["polygons"]
+    assert (out / "screenshot.png").stat().st_size > 10_000
+
+
+def test_orthogonal_without_its_weight_is_one_line_and_exit_2(tmp_path):
+    res = _run(
+        "rationalize",
+        str(example_path("dome")),
+        "--auto",
+        "8",
+        "--orthogonal",
+        "--weights",
+        "orth=0",
+        "--out",
+        str(tmp_path / "o"),
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "orth" in lines[0]

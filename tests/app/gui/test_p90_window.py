@@ -1,0 +1,80 @@
+"""P+90° in the P+PQ mode's window (issue 15): the Faces choice, its sliders, its run and its
+colours, driven as a designer does (the combo box, Automatic planes, Undo)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+
+from app.scene.layers import MIDLINE_NAME
+from tests.app.gui.test_window import TIMEOUT, make_window, open_example, pq_view
+from tests.widgets.conftest import image_array
+
+
+@pytest.fixture
+def window(qtbot):
+    w = make_window(qtbot)
+    yield w
+
+
+def _choose_faces(qtbot, view, label: str) -> None:
+    """Pick an item of the Faces box with the keyboard, as a user would."""
+    box = view.faces_box
+    box.setFocus()
+    target = box.findText(label)
+    assert target >= 0
+    while box.currentIndex() != target:
+        key = Qt.Key.Key_Down if box.currentIndex() < target else Qt.Key.Key_Up
+        qtbot.keyClick(box, key)
+
+
+def test_orthogonal_faces_run_and_undo(qtbot, window, tmp_path):
+    open_example(qtbot, window, "saddle")
+    view = pq_view(window)
+    pq = window.pq
+    assert pq.state.weights.get("orth", 0.0) == 0.0
+    assert view.sliders.is_term_visible("pq") and not view.sliders.is_term_visible("orth")
+
+    _choose_faces(qtbot, view, "orthogonal (P+90°)")
+    assert pq.state.options["faces"] == "orthogonal"
+    # the route's λ3 is suggested, said, and the sliders are those of P+90°
+    assert pq.state.weights["orth"] == pytest.approx(1.0)
+    assert "λ3" in window.statusBar().currentMessage()
+    assert view.sliders.is_term_visible("orth") and not view.sliders.is_term_visible("pq")
+
+    with qtbot.waitSignal(pq.solved, timeout=TIMEOUT) as solved:
+        qtbot.mouseClick(view.auto_button, Qt.MouseButton.LeftButton)
+    report = solved.args[0]
+    assert report["faces"] == "orthogonal"
+    mid = report["midline_deviation_deg"]
+    assert mid["max"] < 2.0 and mid["mean"] < 0.5
+    assert report["delta_P_constrained_max"] < 1e-3
+    assert report["quads"] > 100
+    # twisted faces: a P+PQ measure would call them failures, the panel shows the midlines
+    assert report["delta_f_max"] > 1e-3
+    assert "Midline angles" in view.result_label.text()
+    assert "Face planarity" not in view.result_label.text()
+    assert "midlines within" in window.statusBar().currentMessage()
+    qtbot.waitUntil(view.run_button.isEnabled, timeout=TIMEOUT)
+
+    mesh = view.scene.viewport.plotter.actors["quad_mesh"].GetMapper().GetInput()
+    assert mesh.GetCellData().GetArray(MIDLINE_NAME) is not None
+    window.current_view().render()
+    shot = tmp_path / "p90.png"
+    assert window.save_screenshot(shot)
+    if os.environ.get("PLANARLINES_SHOTS"):
+        window.save_screenshot(os.path.join(os.environ["PLANARLINES_SHOTS"], "p90_window.png"))
+    image = image_array(window.grab().toImage())
+    assert image.std() > 10  # a drawn window, not a blank one
+
+    # undo the run, then the choice: planar faces, λ3 back at 0, the P+PQ sliders
+    window.session.undo()
+    window.session.undo()
+    assert pq.state.options.get("faces", "planar") == "planar"
+    assert pq.state.weights.get("orth", 0.0) == 0.0
+    assert view.sliders.is_term_visible("pq") and not view.sliders.is_term_visible("orth")
+    assert view.faces_box.currentData() == "planar"
+    assert np.isfinite(pq.state.mesh.vertices).all() if pq.state.mesh is not None else True
