@@ -128,6 +128,19 @@ def add_funicular(sub) -> None:
     add_plane_count_args(p, g)
     p.add_argument("--pq", action="store_true", help="planar faces too (P+PQ+F)")
     p.add_argument(
+        "--pp",
+        action="store_true",
+        help="both families planar (PP+F, form-finding: the P+F mesh and its forces are "
+        "optimised until its V beams are planar too, the shape may move; Table 3)",
+    )
+    p.add_argument(
+        "--v-planes",
+        choices=("vertical", "free"),
+        default="vertical",
+        help="with --pp: the V beams' planes vertical (default: a grid of arches in plan) or "
+        "free to tilt",
+    )
+    p.add_argument(
         "--no-trim",
         action="store_true",
         help="a design supported along its whole boundary: keep the grid of whole quads "
@@ -200,6 +213,8 @@ def _funicular(
     auto=None,
     n_planes=None,
     pq=False,
+    pp=False,
+    v_planes="vertical",
     edge_length=None,
     surface_load=False,
     force_sign="auto",
@@ -258,6 +273,8 @@ def _funicular(
         plan_load=not surface_load,
         edge_length=edge_length,
         pq=pq,
+        pp=pp,
+        v_planes=v_planes,
         iterations=iterations,
         tolerance=tolerance,
         exact=exact,
@@ -325,7 +342,8 @@ def _funicular(
     targets = {
         "equilibrium": report["equilibrium_max_over_mean_load"] < TARGET,
         "delta_P": report["delta_P_max"] < TARGET,
-        "distance": report["distance_mean_over_diagonal"] < 0.01,
+        # PP+F is form-finding: the shape may move further from the design
+        "distance": report["distance_mean_over_diagonal"] < (0.05 if pp else 0.01),
     }
     if pq:
         targets["delta_f"] = max(report["delta_f_max"], report["delta_f_polygons_max"]) < TARGET
@@ -360,11 +378,20 @@ def _funicular(
             print(f"planarlines: note: {note}", file=sys.stderr)
     if not quiet:
         print(
-            f"funicular: {mesh.n_vertices} vertices, {mesh.n_faces} "
+            f"funicular{' (PP+F)' if pp else ''}: {mesh.n_vertices} vertices, {mesh.n_faces} "
             + (f"quads and {mesh.n_polygons} polygons on the walls" if polys else "faces")
             + f"{_coverage(report)}; equilibrium max "
             f"{report['equilibrium_max_over_mean_load']:.1e} of the mean load, delta_P max {report['delta_P_max']:.1e}"
             + (f", delta_f max {report['delta_f_max']:.1e}" if pq else "")
+            + (
+                ", both families planar (V beams delta_P max {:.1e}), the shape moved {:.2f} % "
+                "of the diagonal on average".format(
+                    report["pp"]["delta_P_max"]["V"],
+                    100 * report["pp"]["shape_moved"]["from_pf_mean_over_diagonal"],
+                )
+                if pp
+                else ""
+            )
             + f", {report['compression_edges']} compression / {report['tension_edges']} tension edges"
             + f" ({report['iterations']} iterations); results in {shown}/"
         )
@@ -396,6 +423,8 @@ def cmd_funicular(args) -> int:
         auto=args.auto,
         n_planes=args.n_planes,
         pq=args.pq,
+        pp=args.pp,
+        v_planes=args.v_planes,
         edge_length=args.edge_length,
         surface_load=args.surface_load,
         force_sign=args.force_sign,

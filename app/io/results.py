@@ -562,7 +562,8 @@ def polylines_document(
 ) -> dict:
     """The polylines.json document; every polyline that a plane constraint covers gets its plane.
 
-    A polyline split into planar pieces is listed piece by piece, each with its plane.
+    A polyline split into planar pieces is listed piece by piece, each with its plane (and so
+    is a polyline of which only a piece is planar).
     """
     by_family: dict[str, dict[int, list]] = {}
     for k, pc in enumerate(planes):
@@ -577,7 +578,18 @@ def polylines_document(
             ks = constrained.get(pl.index, [])
             whole = [k for k in ks if np.isin(pl.vertices, planes[k].vertices).all()]
             pieces = [k for k in ks if not whole and np.isin(planes[k].vertices, pl.vertices).all()]
-            if len(pieces) <= 1:
+            if len(pieces) == 1 and len(planes[pieces[0]].vertices) < len(pl.vertices):
+                # one planar piece of a longer polyline (a PP+F beam between its supports,
+                # the polyline running on along the wall): the piece, with its plane
+                k = pieces[0]
+                entries.append(
+                    {
+                        "vertices": planes[k].vertices.tolist(),
+                        "piece": 0,
+                        "plane": _plane(plane_normals[k], plane_offsets[k]),
+                    }
+                )
+            elif len(pieces) <= 1:
                 e = {"vertices": pl.vertices.tolist()}
                 if pl.closed:
                     e["closed"] = True

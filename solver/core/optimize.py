@@ -292,7 +292,14 @@ class Assembly:
             curves = SegmentSet(
                 (a - self.center) / self.scale, (b - self.center) / self.scale, max_length=1.0
             )
-            terms.append((BoundaryCurve(lay, curves, on_curve, vs[on_curve]), w.boundary))
+            terms.append(
+                (
+                    BoundaryCurve(
+                        lay, curves, on_curve, vs[on_curve], hard=bool(problem.boundary_hard)
+                    ),
+                    w.boundary,
+                )
+            )
         if problem.handles is not None and len(np.atleast_1d(problem.handles)) and w.handle > 0:
             hv = np.asarray(problem.handles, np.int64).ravel()
             ht = (

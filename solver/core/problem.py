@@ -212,6 +212,8 @@ class Problem:
         points): the second differences that reach them are weighted by the spacing.
     soft : hard-constraint terms kept as penalties only (not driven to the tolerance), e.g.
         ``("orth",)`` for the soft orthogonality of Fig. 18(e).
+    boundary_hard : the ``boundary_vertices`` must end on the ``boundary_curves`` (a hard
+        constraint, sliding along them; by default the ``boundary`` weight only pulls them).
     """
 
     mesh: QuadMesh
@@ -233,6 +235,7 @@ class Problem:
     boundary_curves: tuple[np.ndarray, ...] = ()
     boundary_vertices: np.ndarray | Sequence[int] | None = None
     uneven: np.ndarray | Sequence[int] | None = None
+    boundary_hard: bool = False
 
     @classmethod
     def create(cls, mesh: QuadMesh, **options) -> "Problem":

@@ -99,6 +99,7 @@ from solver.core.surface import TriangleSurface
 from solver.funicular.airy import airy_surface, forces_from_airy
 from solver.funicular.design import FORCE_SIGNS, design_forces
 from solver.funicular.forces import equilibrium_matrix, force_densities, vertex_loads
+from solver.funicular.pp import V_PLANE_MODES, iter_pp_f
 from solver.funicular.projection import map_supports, project_vertically
 from solver.funicular.report import FunicularResult, funicular_report, target_ratio
 from solver.funicular.routes import (
@@ -259,8 +260,20 @@ class FunicularOptions:
     conforming: bool | None = None
     max_iterations: int | None = None
     trim: bool = True
+    pp: bool = False
+    v_planes: str = "vertical"
 
     def __post_init__(self):
+        if self.pp and self.pq:
+            raise InputError(
+                "PP+F and P+PQ+F cannot be asked together: both families planar and planar "
+                "faces too would leave only principal nets (choose --pp or --pq)"
+            )
+        if self.v_planes not in V_PLANE_MODES:
+            raise InputError(
+                f"the V planes must be {' or '.join(map(repr, V_PLANE_MODES))}, not "
+                f"{self.v_planes!r}"
+            )
         if self.force_sign not in FORCE_SIGNS:
             raise InputError(
                 f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {self.force_sign!r}"
@@ -779,7 +792,7 @@ def iter_pf_remesh(
             "seconds": {**times, "total": time.perf_counter() - t_start},
         }
     )
-    return FunicularResult(
+    out = FunicularResult(
         mesh=mesh,
         forces=forces1,
         loads=loads1,
@@ -795,6 +808,19 @@ def iter_pf_remesh(
         rationalized=rat,
         report=report,
     )
+    if o.pp:
+        out = yield from iter_pp_f(
+            out,
+            area_load=float(area_load),
+            plan_load=bool(plan_load),
+            walls=trimmed is not None or bool(supported),
+            v_planes=o.v_planes,
+            weight_overrides=weight_overrides,
+            iterations=iterations,
+            tolerance=o.tolerance,
+            exact=o.exact,
+        )
+    return out
 
 
 def pf_remesh(

@@ -243,7 +243,7 @@ class RationalizeOptions:
             # its U-line, and only fairness holds the V-lines smooth, so λ5 is kept through
             # the run instead of decaying (decayed, the V-lines zigzag and some quads fold
             # into bow-ties: 3 flipped faces on the elliptical roof, none kept)
-            **({"fair_decay": 1.0} if self.faces == "orthogonal" else {}),
+            fair_decay=1.0 if self.faces == "orthogonal" else SolveOptions.fair_decay,
         )
 
 

@@ -26,8 +26,27 @@ SLIDE_ANCHOR = 0.1
 
 
 class BoundaryCurve(Term):
-    def __init__(self, layout: Layout, curves: SegmentSet, vertices: np.ndarray, start: np.ndarray):
-        super().__init__(name="boundary", constraint=False)
+    """See the module docstring.  With ``hard`` the vertices must end on the curves (a hard
+    constraint, measured as the distance off them in the layout's units, mean edge lengths):
+    the anchor then holds each step, not the whole run, where it started (the supports of a
+    PP+F mesh slide along their walls as far as the planes need)."""
+
+    def __init__(
+        self,
+        layout: Layout,
+        curves: SegmentSet,
+        vertices: np.ndarray,
+        start: np.ndarray,
+        *,
+        hard: bool = False,
+    ):
+        super().__init__(
+            name="boundary",
+            constraint=hard,
+            measure="distance off the boundary" if hard else "",
+            element="vertex" if hard else "",
+        )
+        self.hard = hard
         self.layout = layout
         self.curves = curves
         self.vert = np.asarray(vertices, np.int64)
@@ -49,6 +68,12 @@ class BoundaryCurve(Term):
         tt = t[:, :, None] * t[:, None, :]
         self.projector = np.eye(3)[None] - tt
         self.along = SLIDE_ANCHOR * tt
+        if self.hard:
+            self.start = v.copy()
+
+    def violation(self, x):
+        d, _, _, _ = self.curves.closest(self.layout.vertices(x)[self.vert])
+        return d, self.vert
 
     def evaluate(self, x):
         v = self.layout.vertices(x)[self.vert]

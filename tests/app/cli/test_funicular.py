@@ -723,3 +723,89 @@ def _read_obj_lines(path):
         elif tag == "l":
             lines.append([int(x) - 1 for x in rest])
     return np.array(v), np.array(lines, np.int64), None
+
+
+@pytest.fixture(scope="module")
+def ellipse_vault_dir(tmp_path_factory):
+    """A compression vault on an elliptical plan's walls, form-found on an irregular
+    triangulation (resources.designs), as surface.obj and forces.json."""
+    from app.io.results import forces_document, write_json
+    from app.io.surfaces import save_surface
+    from resources.designs import funicular_designs
+
+    out = tmp_path_factory.mktemp("ellipse_vault")
+    surface, w, walls, loads = funicular_designs()["ellipse"]
+    save_surface(out / "surface.obj", surface)
+    write_json(out / "forces.json", forces_document(surface.edges, w, walls, loads))
+    return out
+
+
+def test_pp_f_makes_both_families_planar_and_balanced(ellipse_vault_dir, tmp_path, capsys):
+    """``funicular --pp`` (PP+F, Table 3): the P+F mesh of an elliptical vault and its forces
+    optimised until the V beams are planar (vertical planes) too, still balanced, in
+    compression, the supports on the walls; the report says how far the shape moved."""
+    out = tmp_path / "ppf"
+    argv = [
+        "funicular",
+        str(ellipse_vault_dir / "surface.obj"),
+        "--forces",
+        str(ellipse_vault_dir / "forces.json"),
+        "--load",
+        "1",
+        "--auto",
+        "12",
+        "--pp",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    assert "PP+F" in capsys.readouterr().out
+    report = json.loads((out / "report.json").read_text())
+    pp = report["pp"]
+    assert report["targets_met"] and pp["meets_targets"]
+    assert max(pp["delta_P_max"].values()) < TARGET
+    # the P+F mesh's V lines were not planar: PP+F changed the mesh
+    assert report["pf"]["delta_P_V_beams_max"] > 5 * TARGET
+    assert pp["v_beams"] >= 5 and pp["supports"] == "slide along the walls"
+    assert pp["supports_off_walls_max_over_diagonal"] < 1e-6
+    assert 0 < pp["shape_moved"]["from_pf_mean_over_diagonal"] < 0.05
+    assert pp["shape_moved"]["distance_to_design_mean_over_diagonal"] < 0.05
+    # checked again on the files, as a fabricator reads them
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
+    v = mesh.vertices
+    e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
+    assert _residual(v, e, w, supports, loads).max() < TARGET
+    assert (w > 0).all()
+    fams = {
+        f["name"]: f["polylines"]
+        for f in json.loads((out / "polylines.json").read_text())["families"]
+    }
+    for name in ("U", "V"):
+        planar = [pl for pl in fams[name] if "plane" in pl]
+        assert len(planar) >= 5, name
+        for pl in planar:
+            n, o = np.array(pl["plane"]["normal"]), pl["plane"]["offset"]
+            assert abs(n[2]) < 1e-9  # vertical planes: a grid of arches in plan
+            span = np.ptp(v[pl["vertices"]], axis=0).max()
+            assert np.abs(v[pl["vertices"]] @ n - o).max() < TARGET * span
+
+
+def test_pp_f_and_pq_together_are_refused(vault_dir, tmp_path, capsys):
+    _fails(
+        capsys,
+        [
+            "funicular",
+            str(vault_dir / "surface.obj"),
+            "--forces",
+            str(vault_dir / "forces.json"),
+            "--load",
+            "1",
+            "--auto",
+            "10",
+            "--pp",
+            "--pq",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        "--pp or --pq",
+    )

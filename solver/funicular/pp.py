@@ -1,0 +1,253 @@
+"""PP+F: funicular meshes whose two families of polylines are both planar (paper Sec. 6.3,
+Table 3, form-finding).
+
+The paper names the route and leaves it: "take a P+F mesh and its respective force density as
+initialization, then it would be possible to find the very restricted PP+F meshes with shape
+deviation through optimization".  Here a P+F result (:func:`solver.funicular.pipeline.
+iter_pf_remesh`) is optimised again with
+
+- E_PP on both families, hard: the U planes of the P+F run, and one plane per V *beam*, a run
+  of a V polyline from a support to the next with free vertices between (a V polyline that
+  follows a curved wall for a few vertices cannot lie in one plane there, and its wall edges
+  carry nothing);
+- E_static, hard, with the force densities as variables (their sign kept);
+- fairness and a soft closeness to the design (λ7 off: the shape may move, it is form-finding);
+- the supports: on a design supported along its walls they slide along them, held exactly on
+  them (a hard constraint, :class:`~solver.core.energies.boundary.BoundaryCurve`), since the
+  vertical planes of the V beams must reach the walls where the beams end; other supports
+  (corners) stay where they are.
+
+With vertical planes in both families the top view is a net of straight lines, and horizontal
+equilibrium makes the horizontal thrust constant along each line: the net is a grid of arches,
+the shape follows from the thrusts (measured on the vaults of the tests: the mean distance to
+the design 0.05–0.08 % of the diagonal).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Generator, Mapping
+from typing import Any
+
+import numpy as np
+
+from solver.core.errors import InputError, SolverError
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import distance_to_reference, polyline_planarity
+from solver.core.optimize import iter_solve
+from solver.core.problem import PlaneConstraint, Problem, SolveOptions, Weights
+from solver.core.stages import Stage
+from solver.funicular.report import FunicularResult, funicular_report
+
+__all__ = ["PPF_TARGETS", "PPF_WEIGHTS", "V_PLANE_MODES", "beam_constraints", "iter_pp_f"]
+
+# λ of the PP+F pass: planarity and equilibrium (the constraints, met exactly by the constraint
+# phase), fairness as in P+F, closeness to the design soft and without the tangent term, the
+# supports pulled onto their walls.  Measured on the ellipse, L-plan and courtyard vaults of
+# the tests (12 planes): converged in 20-27 iterations, equilibrium 2e-7 to 8e-7 of the mean
+# load, δ_P 6e-11 to 7e-8, supports on the walls to 3e-10 of the diagonal.
+PPF_WEIGHTS = Weights(pp=1.0, static=5.0, fair=0.1, prox=0.2, prox_tan=0.0, boundary=10.0)
+# what a usable PP+F mesh has at the least (issue 15): both families planar, balanced, and
+# within this mean distance of the design (over its diagonal)
+PPF_TARGETS = {"delta_P": 1e-3, "equilibrium": 1e-3, "distance_mean": 0.05}
+# the V beams' planes: vertical (a grid of arches in plan) or free to tilt
+V_PLANE_MODES = ("vertical", "free")
+
+
+def beam_constraints(
+    mesh: QuadMesh, supports, orientation: str = "vertical"
+) -> tuple[PlaneConstraint, ...]:
+    """One plane constraint per V beam: each run of a V polyline from a support (or its end)
+    to the next support (or its end) that holds a free vertex and at least three vertices."""
+    if orientation not in V_PLANE_MODES:
+        raise InputError(
+            f"the V planes must be {' or '.join(map(repr, V_PLANE_MODES))}, not {orientation!r}"
+        )
+    if len(mesh.families) < 2:
+        raise InputError("the mesh has no second family of polylines to make planar")
+    support = np.zeros(mesh.n_vertices, bool)
+    support[np.asarray(supports, np.int64)] = True
+    out = []
+    for pl in mesh.families[1].polylines:
+        idx = np.asarray(pl.vertices, np.int64)
+        bounds = np.unique(np.r_[0, np.flatnonzero(support[idx]), idx.size - 1])
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+            run = idx[a : b + 1]
+            if run.size >= 3 and (~support[run]).any():
+                out.append(
+                    PlaneConstraint(
+                        vertices=run, orientation=orientation, family="V", index=int(pl.index)
+                    )
+                )
+    return tuple(out)
+
+
+def iter_pp_f(
+    pf: FunicularResult,
+    *,
+    area_load: float,
+    plan_load: bool,
+    walls: bool,
+    v_planes: str = "vertical",
+    weights: Weights = PPF_WEIGHTS,
+    weight_overrides: Mapping[str, float] | None = None,
+    iterations: int = 100,
+    tolerance: float = 1e-6,
+    exact: bool = True,
+) -> Generator[Any, None, FunicularResult]:
+    """Optimise a P+F result into a PP+F mesh (see the module docstring); yields stages and
+    the optimiser's progress and returns the P+F result with the PP+F mesh, forces, planes
+    and report (the P+F figures kept in ``report["pf"]``).
+
+    ``walls``: the supports are the design's whole boundary (they slide along it); otherwise
+    they stay where they are.
+    """
+    t0 = time.perf_counter()
+    design = pf.design
+    if design is None:
+        raise InputError("PP+F starts from a P+F result that holds its design surface")
+    mesh = pf.mesh
+    supports = np.asarray(pf.supports, np.int64)
+    beams = beam_constraints(mesh, supports, v_planes)
+    if not beams:
+        raise InputError(
+            "the P+F mesh has no V beam with a free vertex between its supports: there is "
+            "nothing to make planar (use more planes or a smaller edge length)"
+        )
+    u_planes = tuple(p for p in pf.planes if p.family != "V")
+    wts = weights
+    if weight_overrides:
+        wts = Weights.from_dict(
+            {**wts.as_dict(), **{k: float(v) for k, v in weight_overrides.items()}}
+        )
+    if wts.static == 0 or wts.pp == 0:
+        raise InputError("PP+F needs the planarity (pp) and static weights above 0")
+    sign = pf.report.get("force_sign")
+    sign = sign if sign in ("compression", "tension") else None
+    curves: tuple[np.ndarray, ...] = ()
+    if walls:
+        curves = tuple(np.asarray(design.vertices[lp], np.float64) for lp in design.boundary_loops)
+    yield Stage(
+        "pp",
+        f"PP+F: making {len(beams)} V beams planar ({v_planes} planes) beside the "
+        f"{len(u_planes)} U planes, in equilibrium",
+    )
+    before = polyline_planarity(mesh.vertices, [b.vertices for b in beams])
+    problem = Problem(
+        mesh=mesh,
+        weights=wts,
+        planes=u_planes + beams,
+        reference=(design.vertices, design.faces),
+        fixed=None if walls else supports,
+        supports=supports,
+        area_load=float(area_load),
+        plan_load=bool(plan_load),
+        forces=np.asarray(pf.forces, np.float64),
+        force_sign=sign,
+        boundary_curves=curves,
+        boundary_vertices=supports if walls else None,
+        boundary_hard=bool(walls),
+    )
+    # fairness is kept through the run (as for P+90°): the planes leave the vertices free to
+    # slide along their lines, and only fairness holds the nodes evenly spaced
+    options = SolveOptions(
+        iterations=iterations, tolerance=tolerance, exact=exact, fair_decay=1.0, closeness=None
+    )
+    result = yield from iter_solve(problem, options=options)
+    if result.status == "diverged":
+        raise SolverError(f"the PP+F optimisation failed: {result.message}")
+    if result.forces is None:
+        raise SolverError("the optimiser returned no forces")
+    new = result.mesh
+    loads = area_load * new.vertex_areas(plan=plan_load)
+    figures = funicular_report(
+        new,
+        result.forces,
+        supports,
+        loads,
+        result.planes,
+        reference=(design.vertices, design.faces),
+    )
+    diag = float(design.bbox_diagonal)
+    d = distance_to_reference(new.vertices, design.vertices, design.faces)
+    moved = np.linalg.norm(new.vertices - mesh.vertices, axis=1)
+    fam = {
+        name: float(
+            polyline_planarity(
+                new.vertices, [p.vertices for p in result.planes if p.family == name]
+            ).max(initial=0.0)
+        )
+        for name in ("U", "V")
+    }
+    off_walls = 0.0
+    if walls and curves:
+        from solver.core.curves import SegmentSet
+
+        a = np.concatenate(curves)
+        b = np.concatenate([np.roll(c, -1, axis=0) for c in curves])
+        dist, _, _, _ = SegmentSet(a, b, max_length=diag / 50).closest(new.vertices[supports])
+        off_walls = float(dist.max() / diag) if dist.size else 0.0
+    compression_only = bool(np.all(result.forces > 0)) if sign == "compression" else None
+    meets = bool(
+        max(fam.values()) <= PPF_TARGETS["delta_P"]
+        and figures["equilibrium_max_over_mean_load"] <= PPF_TARGETS["equilibrium"]
+        and d.mean() / diag <= PPF_TARGETS["distance_mean"]
+        and compression_only is not False
+    )
+    pf_figures = {
+        k: pf.report[k]
+        for k in (
+            "equilibrium_max_over_mean_load",
+            "delta_P_max",
+            "delta_P_family_max",
+            "distance_mean_over_diagonal",
+            "distance_max_over_diagonal",
+            "iterations",
+        )
+        if k in pf.report
+    }
+    pf_figures["delta_P_V_beams_max"] = float(before.max(initial=0.0))
+    report = {
+        **pf.report,
+        **figures,
+        **result.summary(),
+        "pp": {
+            "v_planes": v_planes,
+            "v_beams": len(beams),
+            "u_planes": len(u_planes),
+            "delta_P_max": fam,
+            "supports": "slide along the walls" if walls else "fixed",
+            "supports_off_walls_max_over_diagonal": off_walls,
+            "shape_moved": {
+                "distance_to_design_mean_over_diagonal": float(d.mean() / diag),
+                "distance_to_design_max_over_diagonal": float(d.max() / diag),
+                "from_pf_mean_over_diagonal": float(moved.mean() / diag),
+                "from_pf_max_over_diagonal": float(moved.max() / diag),
+            },
+            "compression_only": compression_only,
+            "meets_targets": meets,
+            "weights": wts.as_dict(),
+            "seconds": time.perf_counter() - t0,
+        },
+        "pf": pf_figures,
+        "planes": [
+            {"normal": n.tolist(), "offset": float(o), "family": p.family, "index": int(p.index)}
+            for n, o, p in zip(
+                result.plane_normals, result.plane_offsets, result.planes, strict=True
+            )
+        ],
+        "energies": result.energies,
+    }
+    report["seconds"] = {**pf.report.get("seconds", {}), "pp": report["pp"]["seconds"]}
+    return dataclasses.replace(
+        pf,
+        mesh=new,
+        forces=result.forces,
+        loads=loads,
+        planes=result.planes,
+        plane_normals=result.plane_normals,
+        plane_offsets=result.plane_offsets,
+        optimized=result,
+        report=report,
+    )
