@@ -46,6 +46,7 @@ class FunicularJob:
     forces: np.ndarray | None = None  # per edge of the design, when known (form-found)
     loads: np.ndarray | None = None  # per vertex, with the forces
     pq: bool = False
+    pp: bool = False  # PP+F: both families planar (Table 3)
     n_planes: int = 8
     iterations: int = 10
     airy_iterations: int = 6
@@ -136,6 +137,7 @@ def funicular_job(job: FunicularJob) -> Generator[Any, None, FunicularOutcome]:
         area_load=float(job.area_load),
         planes=PlaneSpec(auto=int(job.n_planes)),
         pq=bool(job.pq),
+        pp=bool(job.pp),
         iterations=int(job.iterations),
         airy_iterations=int(job.airy_iterations),
         weight_overrides={k: float(v) for k, v in job.weight_overrides.items()} or None,

@@ -179,6 +179,8 @@ def _check_funicular(e: _Entries) -> None:
     e.number("n_planes", *FUNICULAR_PLANES, integer=True)
     e.number("iterations", *FUNICULAR_ITERATIONS, integer=True)
     e.flag("pq")
+    if "pp" in e.state:  # (saved before PP+F: P+F)
+        e.flag("pp")
     e.weights()
     if "user_weights" in e.state:
         e.weights("user_weights")

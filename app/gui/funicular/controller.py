@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from PySide6.QtCore import Signal, Slot
 
+from app.gui.funicular.view import run_text
 from app.gui.modes import StateModeController, failure_message, inputs_digest
 from app.gui.worker import Failure
 from app.jobs.funicular import (
@@ -55,6 +56,7 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "n_planes": 8,
     "iterations": 100,
     "pq": False,
+    "pp": False,
 }
 DESIGN_PARAMETERS = ("design_kind", "nx", "ny", "lx", "ly", "rise")
 # what a result is made from, as the out-of-date banner names it
@@ -63,6 +65,7 @@ INPUT_NAMES = {
     "supports": "the supports",
     "area_load": "the load",
     "pq": "P+PQ+F",
+    "pp": "PP+F",
     "n_planes": "the number of planes",
     "weights": "the weights",
 }
@@ -202,9 +205,23 @@ class FunicularController(StateModeController):
         if self.parameters["pq"] == on:
             return
         self.parameters["pq"] = on
+        if on:
+            self.parameters["pp"] = False  # one or the other (both would leave principal nets)
         self._refresh_weights()
         self.view.show_parameters(self.parameters)
         self._record("P+PQ+F on" if on else "P+PQ+F off")
+
+    def set_pp(self, on: bool) -> None:
+        """PP+F (both families planar, the shape may move: Table 3) or P+F."""
+        on = bool(on)
+        if bool(self.parameters.get("pp", False)) == on:
+            return
+        self.parameters["pp"] = on
+        if on and self.parameters["pq"]:
+            self.parameters["pq"] = False
+            self._refresh_weights()
+        self.view.show_parameters(self.parameters)
+        self._record("PP+F on" if on else "PP+F off")
 
     def set_weights(self, weights: Mapping[str, float]) -> None:
         """The designer set λ: the terms whose value changed become the designer's."""
@@ -331,6 +348,7 @@ class FunicularController(StateModeController):
             "supports": inputs_digest(np.asarray(self.supports, np.int64)),
             "area_load": float(p["area_load"]),
             "pq": bool(p["pq"]),
+            "pp": bool(p.get("pp", False)),
             "n_planes": int(p["n_planes"]),
             "weights": {k: float(v) for k, v in sorted(self.user_weights.items())},
         }
@@ -341,7 +359,9 @@ class FunicularController(StateModeController):
         if self.outcome is None or not self.made_from:
             return None
         now = self._inputs()
-        changed = [name for key, name in INPUT_NAMES.items() if now[key] != self.made_from.get(key)]
+        # (a result made before PP+F was offered was made without it)
+        made = {"pp": False, **self.made_from}
+        changed = [name for key, name in INPUT_NAMES.items() if now[key] != made.get(key)]
         if not changed:
             return None
         text = changed[0] if len(changed) == 1 else ", ".join(changed[:-1]) + " and " + changed[-1]
@@ -374,6 +394,7 @@ class FunicularController(StateModeController):
             forces=forces,
             loads=loads,
             pq=bool(p["pq"]),
+            pp=bool(p.get("pp", False)),
             n_planes=int(p["n_planes"]),
             iterations=int(p["iterations"]),
             weight_overrides=dict(self.user_weights),
@@ -382,7 +403,7 @@ class FunicularController(StateModeController):
         self.view.show_report(None)
         self._optimizing = False
         self._run_inputs = self._inputs()
-        self._run_text = "Run P+PQ+F" if job.pq else "Run P+F"
+        self._run_text = run_text(self.parameters)
         self.runner.start("funicular", job)
         self.view.set_running(True)
         return True
@@ -494,7 +515,7 @@ class FunicularController(StateModeController):
         state = mode_state(self._initial_state if initial else state, "modes.funicular")
         with self._steps.suspended():
             self.runner.invalidate()
-            self.parameters = {k: state[k] for k in DEFAULT_PARAMETERS}
+            self.parameters = {k: state.get(k, DEFAULT_PARAMETERS[k]) for k in DEFAULT_PARAMETERS}
             if initial and self.session.surface is not None and self.session.surface_is_design:
                 self.parameters["design_kind"] = "surface"  # the designer's file, not a vault
             self.parameters["area_load"] = float(state["area_load"])

@@ -33,7 +33,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.gui.funicular.view import FunicularView
+from app.gui.funicular.view import FunicularView, run_text
 from app.gui.panels import (
     OUTDATED_OPACITY,
     DockSpec,
@@ -146,6 +146,7 @@ class FunicularPanel(QWidget, FunicularView):
         self.load_slider.valueChanged.connect(self._on_load_valueChanged)
         self.load_slider.sliderReleased.connect(self._on_load_sliderReleased)
         self.pq_check.toggled.connect(self._on_pq_toggled)
+        self.pp_check.toggled.connect(self._on_pp_toggled)
         self.design_box.currentIndexChanged.connect(self._on_design_box_currentIndexChanged)
         for name, box in self._boxes.items():
             box.valueChanged.connect(self._on_box_valueChanged)
@@ -230,6 +231,13 @@ class FunicularPanel(QWidget, FunicularView):
         )
         self.pq_check = QCheckBox("P+PQ+F: planar faces too")
         self.pq_check.setObjectName("fun_pq")
+        self.pp_check = QCheckBox("PP+F: both families planar")
+        self.pp_check.setObjectName("fun_pp")
+        self.pp_check.setToolTip(
+            "Form-finding: after P+F, the V polylines are made planar too (vertical planes, a "
+            "grid of arches in plan), still in equilibrium; the supports slide along the walls "
+            "and the shape may move from the design (the report says how far)"
+        )
         self.planes_box = QSpinBox()
         self.planes_box.setRange(*mode_states.FUNICULAR_PLANES)
         self.planes_box.setValue(8)
@@ -250,6 +258,7 @@ class FunicularPanel(QWidget, FunicularView):
         rf.addRow("Vertical planes", self.planes_box)
         rf.addRow("Max. iterations", self.iter_box)
         rf.addRow(self.pq_check)
+        rf.addRow(self.pp_check)
 
         self.sliders = WeightSliders()
         self.sliders.setObjectName("fun_weights")
@@ -339,7 +348,13 @@ class FunicularPanel(QWidget, FunicularView):
         self.errorRaised.emit(title, message)
 
     def show_parameters(self, parameters) -> None:
-        widgets = (self.design_box, self.load_slider, self.pq_check, *self._boxes.values())
+        widgets = (
+            self.design_box,
+            self.load_slider,
+            self.pq_check,
+            self.pp_check,
+            *self._boxes.values(),
+        )
         blocked = [w.blockSignals(True) for w in widgets]
         try:
             self.design_box.setCurrentIndex(
@@ -349,10 +364,11 @@ class FunicularPanel(QWidget, FunicularView):
                 box.setValue(parameters[name])
             self.load_slider.setValue(load_to_slider(float(parameters["area_load"])))
             self.pq_check.setChecked(bool(parameters["pq"]))
+            self.pp_check.setChecked(bool(parameters.get("pp", False)))
         finally:
             for w, b in zip(widgets, blocked, strict=True):
                 w.blockSignals(b)
-        self.run_button.setText("Run P+PQ+F" if parameters["pq"] else "Run P+F")
+        self.run_button.setText(run_text(parameters))
         self._show_load_label()
 
     def show_weights(self, weights) -> None:
@@ -519,8 +535,22 @@ class FunicularPanel(QWidget, FunicularView):
         if report.get("pq"):
             df = report.get("delta_f_max", float("nan"))
             lines.append(f"{ok(df <= tol)} δ_f max {df:.1e}")
+        pp = report.get("pp")
+        if pp:
+            dv = pp["delta_P_max"]["V"]
+            moved = pp["shape_moved"]
+            lines.append(f"{ok(dv <= tol)} PP+F: V beams δ_P max {dv:.1e} ({pp['v_beams']} beams)")
+            lines.append(
+                f"the shape moved {100 * moved['from_pf_mean_over_diagonal']:.2f} % of the "
+                f"diagonal on average (max {100 * moved['from_pf_max_over_diagonal']:.2f} %); "
+                f"supports {pp['supports']}"
+            )
         dist = report.get("distance_mean_over_diagonal", float("nan"))
-        lines.append(f"{ok(dist <= 2e-3)} mean distance {100 * dist:.2f} % of the diagonal")
+        near = 0.05 if report.get("pp") else 2e-3  # PP+F is form-finding: the shape may move
+        lines.append(
+            f"{ok(dist <= near)} mean distance {100 * dist:.2f} % of the diagonal"
+            f" (target {100 * near:g} %)"
+        )
         lines.append(
             f"<span style='color:{COMPRESSION_COLOUR}'>{report.get('compression_edges', 0)} "
             f"compression</span> / <span style='color:{TENSION_COLOUR}'>"
@@ -595,6 +625,10 @@ class FunicularPanel(QWidget, FunicularView):
     @Slot(bool)
     def _on_pq_toggled(self, on: bool) -> None:
         self.controller.set_pq(on)
+
+    @Slot(bool)
+    def _on_pp_toggled(self, on: bool) -> None:
+        self.controller.set_pp(on)
 
     @Slot(int)
     def _on_design_box_currentIndexChanged(self, index: int) -> None:  # noqa: N802

@@ -6,7 +6,14 @@ from collections.abc import Mapping, Sequence
 
 from app.gui.modes import ModeView
 
-__all__ = ["FunicularView"]
+__all__ = ["FunicularView", "run_text"]
+
+
+def run_text(parameters: Mapping) -> str:
+    """The Run button's text for the mesh the parameters ask for."""
+    if parameters.get("pp"):
+        return "Run PP+F"
+    return "Run P+PQ+F" if parameters.get("pq") else "Run P+F"
 
 
 class FunicularView(ModeView):

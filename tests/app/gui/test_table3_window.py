@@ -1,5 +1,6 @@
-"""P+90° in the P+PQ mode's window (issue 15): the Faces choice, its sliders, its run and its
-colours, driven as a designer does (the combo box, Automatic planes, Undo)."""
+"""The rest of Table 3 in the window (issue 15), driven as a designer does: P+90° in the
+P+PQ mode (the Faces box, its sliders, Automatic planes, its colours, Undo) and PP+F in the
+funicular mode (its check box beside P+PQ+F, a run, the result panel)."""
 
 from __future__ import annotations
 
@@ -78,3 +79,33 @@ def test_orthogonal_faces_run_and_undo(qtbot, window, tmp_path):
     assert view.sliders.is_term_visible("pq") and not view.sliders.is_term_visible("orth")
     assert view.faces_box.currentData() == "planar"
     assert np.isfinite(pq.state.mesh.vertices).all() if pq.state.mesh is not None else True
+
+
+def test_funicular_pp_f_checkbox_runs_pp_f(qtbot, window):
+    window.set_mode("funicular")
+    ctl = window.mode("funicular").controller
+    panel = window.mode("funicular").view
+    # (the check boxes may be scrolled out of the dock: click() is a click on them)
+    panel.pq_check.click()
+    assert panel.pq_check.isChecked() and panel.run_button.text() == "Run P+PQ+F"
+    panel.pp_check.click()
+    # one or the other: PP+F unticks P+PQ+F
+    assert panel.pp_check.isChecked() and not panel.pq_check.isChecked()
+    assert panel.run_button.text() == "Run PP+F"
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        qtbot.mouseClick(panel.run_button, Qt.MouseButton.LeftButton)
+    report = blocker.args[0]
+    pp = report["pp"]
+    assert max(pp["delta_P_max"].values()) < 1e-3
+    assert report["equilibrium_max_over_mean_load"] < 1e-3
+    assert pp["compression_only"] is True
+    text = panel.result_label.text()
+    assert "PP+F: V beams" in text and "the shape moved" in text
+    assert ctl.outdated_reason() is None
+    # unticking PP+F marks the result out of date, naming it
+    qtbot.waitUntil(panel.run_button.isEnabled, timeout=TIMEOUT)
+    panel.pp_check.click()
+    assert "PP+F" in (ctl.outdated_reason() or "")
+    window.current_view().render()
+    if os.environ.get("PLANARLINES_SHOTS"):
+        window.save_screenshot(os.path.join(os.environ["PLANARLINES_SHOTS"], "ppf_window.png"))
