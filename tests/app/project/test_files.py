@@ -68,6 +68,7 @@ def random_state(rng, *, n=40, m=30) -> ProjectState:
             "edge_length": 1 / 3,
             "n_planes": 21,
             "mode": "pp90",
+            "faces": "orthogonal",
             "custom_flag": True,
         },
         mesh=MeshArrays(
@@ -414,6 +415,17 @@ def damaged_cases(good: Path, tmp: Path):
             json_text=json.dumps({**document, "options": {**document["options"], "mode": "x"}}),
         ),
         "options.mode must be one of",
+    )
+    yield (
+        "bad faces",
+        _rewrite(
+            good,
+            tmp / "faces_kind.plproj",
+            json_text=json.dumps(
+                {**document, "options": {**document["options"], "faces": "twisted"}}
+            ),
+        ),
+        "options.faces must be one of planar, orthogonal",
     )
     yield (
         "bad pick",
