@@ -133,6 +133,21 @@ _SIGNED_BOUND = 0.1
 
 
 # ---------------------------------------------------------------------------------- forces
+# P+PQ+F's continuation on the closeness (see the end of iter_pf_remesh): the smallest factor
+# on the route's fairness and closeness, and the mean distance to the design (over its
+# diagonal) a relaxed run may end at and still be converged (the P+PQ+F target of issue 15)
+PQ_RELAX_FLOOR = 1e-2
+PQ_RELAX_CLOSENESS = 0.02
+
+
+def _worst_ratio(report: dict) -> float:
+    """A run's worst target over its bound (converged runs first)."""
+    ratios = report.get("target_ratio_per_pass") or [float("inf")]
+    return (
+        0.0 if report.get("converged") else float(ratios[min(report["kept_pass"], len(ratios)) - 1])
+    )
+
+
 def _initial_forces(
     mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray
 ) -> np.ndarray:
@@ -262,6 +277,7 @@ class FunicularOptions:
     trim: bool = True
     pp: bool = False
     v_planes: str = "vertical"
+    closeness_scale: float = 1.0
 
     def __post_init__(self):
         if self.pp and self.pq:
@@ -269,6 +285,8 @@ class FunicularOptions:
                 "PP+F and P+PQ+F cannot be asked together: both families planar and planar "
                 "faces too would leave only principal nets (choose --pp or --pq)"
             )
+        if not (np.isfinite(self.closeness_scale) and 0 < self.closeness_scale <= 1):
+            raise InputError(f"the closeness scale must be in (0, 1], got {self.closeness_scale!r}")
         if self.v_planes not in V_PLANE_MODES:
             raise InputError(
                 f"the V planes must be {' or '.join(map(repr, V_PLANE_MODES))}, not "
@@ -538,6 +556,13 @@ def iter_pf_remesh(
         wts = Weights(**{**wts.as_dict(), "pq": 0.0})
     if wts.static == 0:
         raise InputError("the static weight must be positive for a funicular mesh")
+    if o.closeness_scale != 1.0:  # P+PQ+F's continuation (see the end of this function)
+        wts = Weights(
+            **{
+                **wts.as_dict(),
+                **{k: getattr(wts, k) * o.closeness_scale for k in ("fair", "prox", "prox_tan")},
+            }
+        )
     yield Stage(
         "optimize",
         f"optimising {m1.n_vertices} vertices: E_static + P"
@@ -569,7 +594,12 @@ def iter_pf_remesh(
     # passes still gain, up to ``max_iterations`` weighted iterations in all.
     pending = bool(conforming or curved)  # the continuation pass is always run there
     cap = int(max_iterations) if max_iterations is not None else 3 * int(iterations)
-    solve_opts = SolveOptions(iterations=iterations, tolerance=o.tolerance, exact=o.exact)
+    solve_opts = SolveOptions(
+        iterations=iterations,
+        tolerance=o.tolerance,
+        exact=o.exact,
+        closeness=PQ_RELAX_CLOSENESS if o.closeness_scale < 1.0 else SolveOptions.closeness,
+    )
     result = yield from iter_solve(
         problem,
         options=dataclasses.replace(
@@ -787,6 +817,8 @@ def iter_pf_remesh(
             "optimizer_passes": passes,
             "target_ratio_per_pass": ratios,
             "kept_pass": kept_pass,
+            # P+PQ+F's continuation: the factor on the route's fairness and closeness
+            "closeness_scale": o.closeness_scale,
             "energies": result.energies,
             "backend": result.backend,
             "seconds": {**times, "total": time.perf_counter() - t_start},
@@ -808,6 +840,36 @@ def iter_pf_remesh(
         rationalized=rat,
         report=report,
     )
+    if (
+        pq
+        and not result.converged
+        and weights is None
+        and o.max_iterations is None  # a cap bounds the whole run
+        and o.closeness_scale * 0.1 >= PQ_RELAX_FLOOR * (1 - 1e-9)
+    ):
+        # P+PQ+F on a vault that is not self-Airy: planar faces, planar U-lines and
+        # equilibrium meet only on a net conjugate for both the design and its Airy surface,
+        # which the planes follow only approximately.  The run is made again from the start
+        # with a tenth of the fairness and closeness (down to PQ_RELAX_FLOOR), so that the
+        # shape moves as far as the constraints need; the better run is kept (measured on the
+        # L-shaped vault, 12 planes: stalled at δ_f 3.8e-3 with the route's weights, converged
+        # with a tenth, the mean distance 0.1 % of the diagonal).  Relaxing the weights in
+        # further passes of the stalled run instead did not get there (δ_f 1.9e-3 after 286
+        # iterations): its mesh had settled where the constraints cannot be met.
+        yield Stage(
+            "optimize",
+            f"P+PQ+F not met ({result.message}): again with {o.closeness_scale * 0.1:g} of "
+            "the fairness and closeness, letting the shape move",
+        )
+        again = yield from iter_pf_remesh(
+            design,
+            forces,
+            supports,
+            dataclasses.replace(o, closeness_scale=o.closeness_scale * 0.1, pp=False),
+            loads=loads,
+        )
+        if _worst_ratio(again.report) < _worst_ratio(out.report):
+            out = again
     if o.pp:
         out = yield from iter_pp_f(
             out,

@@ -44,13 +44,19 @@ __all__ = ["PPF_TARGETS", "PPF_WEIGHTS", "V_PLANE_MODES", "beam_constraints", "i
 
 # λ of the PP+F pass: planarity and equilibrium (the constraints, met exactly by the constraint
 # phase), fairness as in P+F, closeness to the design soft and without the tangent term, the
-# supports pulled onto their walls.  Measured on the ellipse, L-plan and courtyard vaults of
-# the tests (12 planes): converged in 20-27 iterations, equilibrium 2e-7 to 8e-7 of the mean
-# load, δ_P 6e-11 to 7e-8, supports on the walls to 3e-10 of the diagonal.
-PPF_WEIGHTS = Weights(pp=1.0, static=5.0, fair=0.1, prox=0.2, prox_tan=0.0, boundary=10.0)
+# supports pulled onto their walls.  Fairness is higher than P+F's: it keeps the nodes from
+# bunching where the straightened V beams meet a wall at a grazing angle (measured, L-plan vault
+# at 24 planes, 410 vertices: stalled at 2e-2 of the mean load with λ5 = 0.1, converged with
+# 0.5; the ellipse, L and courtyard vaults at 12 planes converge with either).  Finer grids
+# still stall: the courtyard at 24 planes at 1.3e-3, the L at 36 planes at 2.4e-2.
+PPF_WEIGHTS = Weights(pp=1.0, static=5.0, fair=0.5, prox=0.2, prox_tan=0.0, boundary=10.0)
 # what a usable PP+F mesh has at the least (issue 15): both families planar, balanced, and
 # within this mean distance of the design (over its diagonal)
 PPF_TARGETS = {"delta_P": 1e-3, "equilibrium": 1e-3, "distance_mean": 0.05}
+# constraint-phase steps of the PP+F pass (the optimiser's default is 20): on finer grids the
+# equilibrium needs more (measured: the courtyard vault at 24 planes stopped at 3.4e-3 of the
+# mean load after 20)
+PROJECTION_ITERATIONS = 60
 # the V beams' planes: vertical (a grid of arches in plan) or free to tilt
 V_PLANE_MODES = ("vertical", "free")
 
@@ -152,7 +158,12 @@ def iter_pp_f(
     # fairness is kept through the run (as for P+90°): the planes leave the vertices free to
     # slide along their lines, and only fairness holds the nodes evenly spaced
     options = SolveOptions(
-        iterations=iterations, tolerance=tolerance, exact=exact, fair_decay=1.0, closeness=None
+        iterations=iterations,
+        tolerance=tolerance,
+        exact=exact,
+        fair_decay=1.0,
+        closeness=None,
+        projection_iterations=PROJECTION_ITERATIONS,
     )
     result = yield from iter_solve(problem, options=options)
     if result.status == "diverged":

@@ -94,3 +94,58 @@ def test_a_corner_shell_from_compas_fd_is_balanced(tmp_path, planes, boundary_q)
     )
     d = np.linalg.norm(mesh_v[supports][:, None, :2] - src[corners][None, :, :2], axis=2)
     assert d.min(axis=1).max() <= 1e-6
+
+
+def _compas_vault(tmp_path, n=16):
+    """A vault on its whole boundary, form-found by compas_fd with force densities graded
+    across the plan (1 to 3): no self-Airy surface, handed over with its own forces."""
+    from compas.datastructures import Mesh
+    from compas_fd.solvers import fd_numpy
+
+    mesh = Mesh.from_meshgrid(dx=10, nx=n, dy=8, ny=n)
+    index = {k: i for i, k in enumerate(mesh.vertices())}
+    xyz = np.array(mesh.vertices_attributes("xyz"), float)
+    fixed = [index[k] for k in mesh.vertices_on_boundary()]
+    edges = [(index[a], index[b]) for a, b in mesh.edges()]
+    q = [1.0 + 2.0 * 0.5 * (xyz[a, 0] + xyz[b, 0]) / 10.0 for a, b in edges]
+    area = 80.0 / (n * n)
+    loads = np.zeros((len(index), 3))
+    loads[:, 2] = -area
+    z = np.asarray(
+        fd_numpy(vertices=xyz, fixed=fixed, edges=edges, forcedensities=q, loads=loads).vertices
+    )[:, 2]
+    scale = 3.0 / np.abs(z).max()
+    res = fd_numpy(vertices=xyz, fixed=fixed, edges=edges, forcedensities=q, loads=loads * scale)
+    v = np.asarray(res.vertices, float)
+    v[:, 2] *= -1.0
+    lines = [f"v {x:.17g} {y:.17g} {zz:.17g}" for x, y, zz in v]
+    for f in mesh.faces():
+        a, b, c, d = (index[k] + 1 for k in mesh.face_vertices(f))
+        lines += [f"f {a} {b} {c}", f"f {a} {c} {d}"]
+    surface = tmp_path / "vault.obj"
+    surface.write_text("\n".join(lines) + "\n")
+    doc = {
+        "edges": [[a, b, w] for (a, b), w in zip(edges, q, strict=True)],
+        "supports": fixed,
+        "loads": [[i, area * scale] for i in range(len(index)) if i not in fixed],
+    }
+    forces = tmp_path / "forces.json"
+    forces.write_text(json.dumps(doc))
+    return surface, forces
+
+
+def test_a_graded_vault_from_compas_fd_gets_a_p_pq_f_mesh(tmp_path):
+    """P+PQ+F (issue 15) on a vault that is not self-Airy, form-found elsewhere: planar
+    faces, planar polylines and equilibrium all within 1e-3, within 2 % of the design."""
+    surface, forces = _compas_vault(tmp_path)
+    out = tmp_path / "pqf"
+    argv = ["funicular", str(surface), "--forces", str(forces), "--load", "1", "--auto", "12"]
+    assert main([*argv, "--pq", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["design"]["forces"] == "given"
+    assert report["targets_met"] and report["converged"], report["message"]
+    assert report["equilibrium_max_over_mean_load"] <= 1e-3
+    assert max(report["delta_f_max"], report["delta_f_polygons_max"]) <= 1e-3
+    assert report["delta_P_max"] <= 1e-3
+    assert report["distance_mean_over_diagonal"] <= 0.02
+    assert report["tension_edges"] == 0
