@@ -843,6 +843,7 @@ def iter_pf_remesh(
     if (
         pq
         and not result.converged
+        and _worst_ratio(out.report) > 1.0  # a target (1e-3) missed, not only the tolerance
         and weights is None
         and o.max_iterations is None  # a cap bounds the whole run
         and o.closeness_scale * 0.1 >= PQ_RELAX_FLOOR * (1 - 1e-9)
