@@ -135,10 +135,10 @@ def add_funicular(sub) -> None:
     )
     p.add_argument(
         "--v-planes",
-        choices=("vertical", "free"),
-        default="vertical",
-        help="with --pp: the V beams' planes vertical (default: a grid of arches in plan) or "
-        "free to tilt",
+        choices=("auto", "vertical", "free"),
+        default="auto",
+        help="with --pp: the V beams' planes vertical (a grid of arches in plan), free to tilt, "
+        "or auto (default): vertical, and free when vertical ones miss the targets",
     )
     p.add_argument(
         "--no-trim",
@@ -214,7 +214,7 @@ def _funicular(
     n_planes=None,
     pq=False,
     pp=False,
-    v_planes="vertical",
+    v_planes="auto",
     edge_length=None,
     surface_load=False,
     force_sign="auto",

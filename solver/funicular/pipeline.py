@@ -148,6 +148,16 @@ def _worst_ratio(report: dict) -> float:
     )
 
 
+def _pp_rank(report: dict) -> tuple[bool, float]:
+    """Orders PP+F runs: those meeting the targets first, then by the worst of equilibrium
+    and δ_P over their bounds."""
+    pp = report["pp"]
+    worst = max(
+        report["equilibrium_max_over_mean_load"] / 1e-3, max(pp["delta_P_max"].values()) / 1e-3
+    )
+    return (not pp["meets_targets"], worst)
+
+
 def _initial_forces(
     mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray
 ) -> np.ndarray:
@@ -276,7 +286,7 @@ class FunicularOptions:
     max_iterations: int | None = None
     trim: bool = True
     pp: bool = False
-    v_planes: str = "vertical"
+    v_planes: str = "auto"
     closeness_scale: float = 1.0
 
     def __post_init__(self):
@@ -287,9 +297,9 @@ class FunicularOptions:
             )
         if not (np.isfinite(self.closeness_scale) and 0 < self.closeness_scale <= 1):
             raise InputError(f"the closeness scale must be in (0, 1], got {self.closeness_scale!r}")
-        if self.v_planes not in V_PLANE_MODES:
+        if self.v_planes not in ("auto", *V_PLANE_MODES):
             raise InputError(
-                f"the V planes must be {' or '.join(map(repr, V_PLANE_MODES))}, not "
+                f"the V planes must be 'auto', {' or '.join(map(repr, V_PLANE_MODES))}, not "
                 f"{self.v_planes!r}"
             )
         if self.force_sign not in FORCE_SIGNS:
@@ -872,17 +882,34 @@ def iter_pf_remesh(
         if _worst_ratio(again.report) < _worst_ratio(out.report):
             out = again
     if o.pp:
-        out = yield from iter_pp_f(
-            out,
-            area_load=float(area_load),
-            plan_load=bool(plan_load),
-            walls=trimmed is not None or bool(supported),
-            v_planes=o.v_planes,
-            weight_overrides=weight_overrides,
-            iterations=iterations,
-            tolerance=o.tolerance,
-            exact=o.exact,
-        )
+        # "auto": vertical V planes (a grid of arches), and free ones when those miss the
+        # targets (measured, L-shaped vault at 36 planes: vertical stalled at 2.4e-2 of the mean
+        # load where a V beam grazes a wall; free converged)
+        modes = ("vertical", "free") if o.v_planes == "auto" else (o.v_planes,)
+        chosen: FunicularResult | None = None
+        for mode in modes:
+            if chosen is not None:
+                yield Stage(
+                    "pp",
+                    "PP+F missed its targets with vertical V planes: again with free ones",
+                )
+            cand = yield from iter_pp_f(
+                out,
+                area_load=float(area_load),
+                plan_load=bool(plan_load),
+                walls=trimmed is not None or bool(supported),
+                v_planes=mode,
+                weight_overrides=weight_overrides,
+                iterations=iterations,
+                tolerance=o.tolerance,
+                exact=o.exact,
+            )
+            if chosen is None or _pp_rank(cand.report) < _pp_rank(chosen.report):
+                chosen = cand
+            if cand.report["pp"]["meets_targets"]:
+                break
+        assert chosen is not None
+        out = chosen
     return out
 
 
