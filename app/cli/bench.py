@@ -84,6 +84,12 @@ PIPELINE_CASES = {
         "3 mm noisy dome, rectangle, the ellipse in mm), cut to their boundary, and P+F of "
         "vaults on their walls (ellipse, L, courtyard)",
     ),
+    "table3": (
+        0,
+        "the rest of Table 3: P+90° of the designer-style roofs (--auto 12) and of the L-plan at "
+        "~2,000 vertices; PP+F and P+PQ+F of the vaults on their walls (--auto 12) and at "
+        "larger sizes",
+    ),
     "formfind201": (
         201,
         "formfind --kind vault --grid 201 201 (the grid, loads and one force density solve) "
@@ -152,6 +158,8 @@ def run_pipeline_case(name: str) -> dict:
         return _fabricate_case(desc)
     if name == "boundary":
         return _boundary_case(desc)
+    if name == "table3":
+        return _table3_case(desc)
     if name == "topology90k":
         return _topology_case(n, desc)
     if name == "formfind201":
@@ -401,6 +409,85 @@ def _boundary_case(desc: str) -> dict:
     }
 
 
+def _table3_case(desc: str) -> dict:
+    """P+90°, PP+F and P+PQ+F (Sec. 6.3, Table 3) on designer-style inputs: time, size and
+    each route's own figures (targets in issue 15: P+90° midlines mean ≤ 0.5°, max ≤ 2°; PP+F
+    and P+PQ+F equilibrium, δ_P (and δ_f) ≤ 1e-3; each under 60 s at 2k vertices)."""
+    import dataclasses
+
+    from resources.designs import designs, funicular_designs
+    from solver.funicular.pipeline import FunicularOptions, pf_remesh
+    from solver.pq.pipeline import ORTHOGONAL_WEIGHTS, PlaneSpec, RationalizeOptions, rationalize
+
+    rows = []
+    p90 = RationalizeOptions(
+        planes=PlaneSpec(auto=12), weights=ORTHOGONAL_WEIGHTS, faces="orthogonal"
+    )
+    runs = [(key, s, p90) for key, s in designs().items()]
+    runs.append(
+        (
+            "l_plan ~2k",
+            designs()["l_plan"],
+            dataclasses.replace(p90, planes=PlaneSpec(auto=48), edge_length=0.35),
+        )
+    )
+    for key, surface, opts in runs:
+        t = time.perf_counter()
+        rep = rationalize(surface, opts).report
+        mid = rep["midline_deviation_deg"]
+        rows.append(
+            {
+                "route": "P+90°",
+                "design": key,
+                "seconds": time.perf_counter() - t,
+                "V": rep["V"],
+                "status": rep["status"],
+                "midline_mean_deg": mid["mean"],
+                "midline_max_deg": mid["max"],
+                "delta_P_max": rep["delta_P_constrained_max"],
+                "distance_mean": rep["distance_mean_over_diagonal"],
+                "flipped": rep["flipped_faces"],
+                "meets": rep["meets_tolerances"],
+            }
+        )
+    vaults = funicular_designs()
+    for route, key, planes in (
+        *(("PP+F", k, 12) for k in vaults),
+        ("PP+F", "l_plan", 36),
+        *(("P+PQ+F", k, 12) for k in vaults),
+        ("P+PQ+F", "l_plan", 24),
+    ):
+        surface, w, walls, loads = vaults[key]
+        opts = FunicularOptions(
+            area_load=1.0, planes=PlaneSpec(auto=planes), pp=route == "PP+F", pq=route != "PP+F"
+        )
+        t = time.perf_counter()
+        rep = pf_remesh(surface, w, walls, loads=loads, options=opts).report
+        pp = rep.get("pp")
+        rows.append(
+            {
+                "route": route,
+                "design": f"{key} vault, {planes} planes",
+                "seconds": time.perf_counter() - t,
+                "V": rep["V"],
+                "status": rep["status"],
+                "equilibrium": rep["equilibrium_max_over_mean_load"],
+                "delta_P_max": max(pp["delta_P_max"].values()) if pp else rep["delta_P_max"],
+                "delta_f_max": None if pp else rep["delta_f_max"],
+                "distance_mean": rep["distance_mean_over_diagonal"],
+                "v_planes": pp["v_planes"] if pp else None,
+                "closeness_scale": rep.get("closeness_scale"),
+                "meets": pp["meets_targets"] if pp else rep["status"] == "converged",
+            }
+        )
+    return {
+        "name": "table3",
+        "description": desc,
+        "runs": rows,
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
 def _fabricate_case(desc: str, repeats: int = 3) -> dict:
     """``fabricate`` and ``shading`` (12 suns) on a Wunderlich result of 6,000 vertices,
     medians of ``repeats`` runs each."""
@@ -630,6 +717,26 @@ def _print_row(r: dict) -> None:
                     else f"delta_f {d['delta_f_max']:.1e}"
                 )
                 + f", {d['status']}"
+            )
+        return
+    if r.get("name") == "table3":
+        print(f"{r['name']:>8}: {r['description']}  peak {r['peak_rss_mib']:.0f} MiB")
+        for d in r["runs"]:
+            if d["route"] == "P+90°":
+                fig = (
+                    f"midlines mean {d['midline_mean_deg']:.1e}° max {d['midline_max_deg']:.1e}° "
+                    f"(targets 0.5°, 2°), delta_P {d['delta_P_max']:.1e}, {d['flipped']} flipped"
+                )
+            else:
+                fig = f"equilibrium {d['equilibrium']:.1e}, delta_P {d['delta_P_max']:.1e}" + (
+                    f", delta_f {d['delta_f_max']:.1e}, closeness x{d['closeness_scale']:g}"
+                    if d["delta_f_max"] is not None
+                    else f", V planes {d['v_planes']}"
+                )
+            print(
+                f"          {d['route']:>6} {d['design']:>24}: V={d['V']}, {d['seconds']:.1f} s "
+                f"(target < 60 s at 2k V), {fig}, mean distance {100 * d['distance_mean']:.2f} %"
+                f", {d['status']}{'' if d['meets'] else ' (misses a target)'}"
             )
         return
     if "fabricate_seconds" in r:
