@@ -266,6 +266,15 @@ class FunicularOptions:
         without ``pq``: cut the mesh to the walls (planar polylines from wall to wall, polygons
         along them, every vertex on the walls a support) instead of keeping the grid of whole
         quads inside.
+    pp : bool
+        PP+F (Table 3): after P+F, optimise the mesh and its forces until the V beams are
+        planar too (:func:`solver.funicular.pp.iter_pp_f`); not with ``pq``.
+    v_planes : "auto", "vertical" or "free"
+        The V beams' planes with ``pp`` ("auto": vertical, then free when those miss the
+        targets).
+    closeness_scale : float
+        A factor on the route's fairness and closeness (P+PQ+F's continuation sets it when a
+        run misses its targets: the run is made again with a tenth).
     """
 
     area_load: float
