@@ -890,6 +890,23 @@ def iter_pf_remesh(
         )
         if _worst_ratio(again.report) < _worst_ratio(out.report):
             out = again
+    if pq and o.closeness_scale == 1.0 and _worst_ratio(out.report) > 1.0:
+        # (the outermost run only) why no P+PQ+F mesh was found near the design
+        worst = out.report.get("worst_constraint") or {}
+        where = worst.get("position")
+        out.report.setdefault("notes", []).append(
+            "P+PQ+F: the targets (1e-3) were not met, not even with the fairness and closeness "
+            f"relaxed to {PQ_RELAX_FLOOR:g} of the route's"
+            + (
+                f"; the worst is {worst['measure']} {worst['max']:.1e} near "
+                f"({where[0]:.3g}, {where[1]:.3g}, {where[2]:.3g})"
+                if where
+                else ""
+            )
+            + ": planar faces, planar polylines and equilibrium meet only on a net conjugate on "
+            "both the design and its Airy surface (Sec. 3.2.2), and these planes do not follow "
+            "one closely enough there — try other planes, more planes, or P+F"
+        )
     if o.pp:
         # "auto": vertical V planes (a grid of arches), and free ones when those miss the
         # targets (measured, L-shaped vault at 36 planes: vertical stalled at 2.4e-2 of the mean
