@@ -477,7 +477,14 @@ def _table3_case(desc: str) -> dict:
                 "distance_mean": rep["distance_mean_over_diagonal"],
                 "v_planes": pp["v_planes"] if pp else None,
                 "closeness_scale": rep.get("closeness_scale"),
-                "meets": pp["meets_targets"] if pp else rep["status"] == "converged",
+                # the targets of issue 15 (1e-3; P+PQ+F within 2 % of the design)
+                "meets": pp["meets_targets"]
+                if pp
+                else bool(
+                    max(rep["equilibrium_max_over_mean_load"], rep["delta_P_max"]) <= 1e-3
+                    and max(rep["delta_f_max"], rep["delta_f_polygons_max"]) <= 1e-3
+                    and rep["distance_mean_over_diagonal"] <= 0.02
+                ),
             }
         )
     return {
@@ -736,7 +743,7 @@ def _print_row(r: dict) -> None:
             print(
                 f"          {d['route']:>6} {d['design']:>24}: V={d['V']}, {d['seconds']:.1f} s "
                 f"(target < 60 s at 2k V), {fig}, mean distance {100 * d['distance_mean']:.2f} %"
-                f", {d['status']}{'' if d['meets'] else ' (misses a target)'}"
+                f", {d['status']}{', targets met' if d['meets'] else ', misses a target'}"
             )
         return
     if "fabricate_seconds" in r:
