@@ -70,7 +70,7 @@ class ModeInfo:
 
 # The one list of the design modes, in the order the window offers them.
 MODE_INFO: tuple[ModeInfo, ...] = (
-    ModeInfo("pq", "P+PQ: planar lines and planar quads", "P+PQ"),
+    ModeInfo("pq", "P+PQ or P+90°: planar lines on a given surface", "P+PQ"),
     ModeInfo("funicular", "P+F: funicular shells (forces, Airy surface)", "funicular"),
     ModeInfo("pp90", "PP+90°: orthogonal planar lines (Wunderlich)", "PP+90°"),
 )
