@@ -138,6 +138,7 @@ _SIGNED_BOUND = 0.1
 # diagonal) a relaxed run may end at and still be converged (the P+PQ+F target of issue 15)
 PQ_RELAX_FLOOR = 1e-2
 PQ_RELAX_CLOSENESS = 0.02
+PQ_RELAX_MARGIN = 0.1
 
 
 def _worst_ratio(report: dict) -> float:
@@ -862,7 +863,10 @@ def iter_pf_remesh(
     if (
         pq
         and not result.converged
-        and _worst_ratio(out.report) > 1.0  # a target (1e-3) missed, not only the tolerance
+        # not within a tenth of the targets (1e-3): a run that ends stalled just under them
+        # (measured: a graded compas_fd vault at 9.3e-4 of the mean load) is made again too,
+        # one that only misses the 1e-6 tolerance by little is not (that costs a whole run)
+        and _worst_ratio(out.report) > PQ_RELAX_MARGIN
         and weights is None
         and o.max_iterations is None  # a cap bounds the whole run
         and o.closeness_scale * 0.1 >= PQ_RELAX_FLOOR * (1 - 1e-9)
