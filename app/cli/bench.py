@@ -411,7 +411,7 @@ def _boundary_case(desc: str) -> dict:
 
 def _table3_case(desc: str) -> dict:
     """P+90°, PP+F and P+PQ+F (Sec. 6.3, Table 3) on designer-style inputs: time, size and
-    each route's own figures (targets in issue 15: P+90° midlines mean ≤ 0.5°, max ≤ 2°; PP+F
+    each route's own figures (the project's targets: P+90° midlines mean ≤ 0.5°, max ≤ 2°; PP+F
     and P+PQ+F equilibrium, δ_P (and δ_f) ≤ 1e-3; each under 60 s at 2k vertices)."""
     import dataclasses
 
@@ -477,7 +477,7 @@ def _table3_case(desc: str) -> dict:
                 "distance_mean": rep["distance_mean_over_diagonal"],
                 "v_planes": pp["v_planes"] if pp else None,
                 "closeness_scale": rep.get("closeness_scale"),
-                # the targets of issue 15 (1e-3; P+PQ+F within 2 % of the design)
+                # the project's targets (1e-3; P+PQ+F within 2 % of the design)
                 "meets": pp["meets_targets"]
                 if pp
                 else bool(

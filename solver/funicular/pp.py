@@ -34,13 +34,20 @@ import numpy as np
 
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import distance_to_reference, polyline_planarity
+from solver.core.metrics import polyline_planarity
 from solver.core.optimize import iter_solve
 from solver.core.problem import PlaneConstraint, Problem, SolveOptions, Weights
 from solver.core.stages import Stage
 from solver.funicular.report import FunicularResult, funicular_report
 
-__all__ = ["PPF_TARGETS", "PPF_WEIGHTS", "V_PLANE_MODES", "beam_constraints", "iter_pp_f"]
+__all__ = [
+    "PPF_TARGETS",
+    "PPF_WEIGHTS",
+    "V_PLANE_MODES",
+    "beam_constraints",
+    "check_v_planes",
+    "iter_pp_f",
+]
 
 # λ of the PP+F pass: planarity and equilibrium (the constraints, met exactly by the constraint
 # phase), fairness as in P+F, closeness to the design soft and without the tangent term, the
@@ -50,7 +57,7 @@ __all__ = ["PPF_TARGETS", "PPF_WEIGHTS", "V_PLANE_MODES", "beam_constraints", "i
 # 0.5; the ellipse, L and courtyard vaults at 12 planes converge with either).  Finer grids
 # still stall: the courtyard at 24 planes at 1.3e-3, the L at 36 planes at 2.4e-2.
 PPF_WEIGHTS = Weights(pp=1.0, static=5.0, fair=0.5, prox=0.2, prox_tan=0.0, boundary=10.0)
-# what a usable PP+F mesh has at the least (issue 15): both families planar, balanced, and
+# what a usable PP+F mesh has at the least: both families planar, balanced, and
 # within this mean distance of the design (over its diagonal)
 PPF_TARGETS = {"delta_P": 1e-3, "equilibrium": 1e-3, "distance_mean": 0.05}
 # constraint-phase steps of the PP+F pass (the optimiser's default is 20): on finer grids the
@@ -89,26 +96,21 @@ def beam_constraints(
     return tuple(out)
 
 
-def iter_pp_f(
+def _iter_pp_f_once(
     pf: FunicularResult,
     *,
     area_load: float,
     plan_load: bool,
     walls: bool,
-    v_planes: str = "vertical",
+    v_planes: str,
     weights: Weights = PPF_WEIGHTS,
     weight_overrides: Mapping[str, float] | None = None,
     iterations: int = 100,
     tolerance: float = 1e-6,
     exact: bool = True,
 ) -> Generator[Any, None, FunicularResult]:
-    """Optimise a P+F result into a PP+F mesh (see the module docstring); yields stages and
-    the optimiser's progress and returns the P+F result with the PP+F mesh, forces, planes
-    and report (the P+F figures kept in ``report["pf"]``).
-
-    ``walls``: the supports are the design's whole boundary (they slide along it); otherwise
-    they stay where they are.
-    """
+    """One PP+F run with V beam planes ``v_planes`` ("vertical" or "free"): see
+    :func:`iter_pp_f`."""
     t0 = time.perf_counter()
     design = pf.design
     if design is None:
@@ -181,7 +183,6 @@ def iter_pp_f(
         reference=(design.vertices, design.faces),
     )
     diag = float(design.bbox_diagonal)
-    d = distance_to_reference(new.vertices, design.vertices, design.faces)
     moved = np.linalg.norm(new.vertices - mesh.vertices, axis=1)
     fam = {
         name: float(
@@ -203,7 +204,7 @@ def iter_pp_f(
     meets = bool(
         max(fam.values()) <= PPF_TARGETS["delta_P"]
         and figures["equilibrium_max_over_mean_load"] <= PPF_TARGETS["equilibrium"]
-        and d.mean() / diag <= PPF_TARGETS["distance_mean"]
+        and figures["distance_mean_over_diagonal"] <= PPF_TARGETS["distance_mean"]
         and compression_only is not False
     )
     pf_figures = {
@@ -231,8 +232,8 @@ def iter_pp_f(
             "supports": "slide along the walls" if walls else "fixed",
             "supports_off_walls_max_over_diagonal": off_walls,
             "shape_moved": {
-                "distance_to_design_mean_over_diagonal": float(d.mean() / diag),
-                "distance_to_design_max_over_diagonal": float(d.max() / diag),
+                "distance_to_design_mean_over_diagonal": figures["distance_mean_over_diagonal"],
+                "distance_to_design_max_over_diagonal": figures["distance_max_over_diagonal"],
                 "from_pf_mean_over_diagonal": float(moved.mean() / diag),
                 "from_pf_max_over_diagonal": float(moved.max() / diag),
             },
@@ -262,3 +263,53 @@ def iter_pp_f(
         optimized=result,
         report=report,
     )
+
+
+def check_v_planes(value: str) -> str:
+    """``value`` when it is a choice of V beam planes ("auto", "vertical", "free")."""
+    if value not in ("auto", *V_PLANE_MODES):
+        raise InputError(
+            f"the V planes must be 'auto', {' or '.join(map(repr, V_PLANE_MODES))}, not {value!r}"
+        )
+    return value
+
+
+def _rank(report: dict) -> tuple[bool, float]:
+    """Orders PP+F runs: those meeting the targets first, then by the worst of equilibrium
+    and δ_P over their bounds."""
+    pp = report["pp"]
+    worst = max(
+        report["equilibrium_max_over_mean_load"] / PPF_TARGETS["equilibrium"],
+        max(pp["delta_P_max"].values()) / PPF_TARGETS["delta_P"],
+    )
+    return (not pp["meets_targets"], worst)
+
+
+def iter_pp_f(
+    pf: FunicularResult, *, v_planes: str = "auto", **options
+) -> Generator[Any, None, FunicularResult]:
+    """Optimise a P+F result into a PP+F mesh (see the module docstring); yields stages and
+    the optimiser's progress and returns the P+F result with the PP+F mesh, forces, planes
+    and report (the P+F figures kept in ``report["pf"]``).
+
+    ``v_planes``: "vertical" or "free" V beam planes, or "auto": vertical, and free ones when
+    those miss the targets (measured, L-shaped vault at 36 planes: vertical stalled at 2.4e-2
+    of the mean load where a V beam grazes a wall; free converged); the better run is kept.
+    The other ``options`` are those of one run: ``area_load``, ``plan_load``, ``walls`` (the
+    supports are the design's whole boundary and slide along it; otherwise they stay where
+    they are), ``weights``, ``weight_overrides``, ``iterations``, ``tolerance``, ``exact``.
+    """
+    check_v_planes(v_planes)
+    chosen: FunicularResult | None = None
+    for mode in ("vertical", "free") if v_planes == "auto" else (v_planes,):
+        if chosen is not None:
+            yield Stage(
+                "pp", "PP+F missed its targets with vertical V planes: again with free ones"
+            )
+        run = yield from _iter_pp_f_once(pf, v_planes=mode, **options)
+        if chosen is None or _rank(run.report) < _rank(chosen.report):
+            chosen = run
+        if run.report["pp"]["meets_targets"]:
+            break
+    assert chosen is not None
+    return chosen

@@ -25,6 +25,7 @@ from solver.pq.curvature import SurfaceCurvature
 __all__ = [
     "ConjugateField",
     "plane_arrays",
+    "checked_phi",
     "conjugate_field",
     "guide_field",
     "orthogonal_field",
@@ -188,12 +189,8 @@ class ConjugateField:
         return int(self.t1.shape[0])
 
 
-def _level_set_directions(
-    surface: TriangleSurface, phi
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(t1, grad phi, face normals)``: the unit direction of the level set of ``phi`` in each
-    face (an edge's direction where ``phi`` is constant on the face), oriented so that
-    ``(t1, grad phi, n)`` is right-handed."""
+def checked_phi(surface: TriangleSurface, phi) -> np.ndarray:
+    """``phi`` as float64, one finite value per vertex of ``surface`` (else an InputError)."""
     p = np.asarray(phi, dtype=np.float64).ravel()
     if p.shape[0] != surface.n_vertices:
         raise InputError(
@@ -201,6 +198,16 @@ def _level_set_directions(
         )
     if not np.isfinite(p).all():
         raise InputError(f"phi is not finite at vertex {int(np.flatnonzero(~np.isfinite(p))[0])}")
+    return p
+
+
+def _level_set_directions(
+    surface: TriangleSurface, phi
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t1, grad phi, face normals)``: the unit direction of the level set of ``phi`` in each
+    face (an edge's direction where ``phi`` is constant on the face), oriented so that
+    ``(t1, grad phi, n)`` is right-handed."""
+    p = checked_phi(surface, phi)
     n = surface.face_normals
     grad = np.einsum("fc,fcd->fd", p[surface.faces], face_gradients(surface))
     t1 = np.cross(grad, n)

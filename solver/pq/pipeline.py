@@ -20,7 +20,7 @@ function of its own module:
    fairness, closest-point and tangent-plane proximity, fixed vertices and handles, the planes
    kept vertical or freed; a trimmed mesh's boundary vertices held on the design's boundary
    (sliding along it) and its plan corners fixed;
-5. the report of Section 5.2 (:func:`pq_report`), with the coverage figures of a trimmed mesh
+5. the report of Section 5.2 (:func:`solver.pq.report.pq_report`), with the coverage figures of a trimmed mesh
    (:mod:`solver.pq.coverage`).
 
 A run may start from parts made before (:class:`Given`: the analysis, the family, a quad mesh
@@ -36,29 +36,21 @@ from __future__ import annotations
 import dataclasses
 import numbers
 import time
-from collections.abc import Generator, Sequence
+from collections.abc import Generator
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from typing import Any
 
 import numpy as np
 
-from solver.core.angles import angle_histogram, midline_angles
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import (
-    distance_to_reference,
-    face_planarity,
-    polygon_planarity,
-    polyline_planarity,
-)
 from solver.core.optimize import iter_solve
 from solver.core.planes import PlaneFamily, family_from_planes, surface_d_span
 from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, Weights
 from solver.core.stages import Stage, drain
 from solver.core.surface import TriangleSurface
 from solver.pq.asymptotic import AsymptoticNet, asymptotic_net
-from solver.pq.coverage import coverage_figures
 from solver.pq.curvature import SurfaceCurvature, jet_fit_curvature
 from solver.pq.extension import extend_family, extend_surface
 from solver.pq.field import ConjugateField, guide_field, plane_parameter
@@ -72,6 +64,15 @@ from solver.pq.plane_choice import (
 )
 from solver.pq.quality import QualityMap, quality_map
 from solver.pq.remesh import RemeshResult, remesh
+from solver.pq.report import (
+    ORTHOGONAL_TARGETS,
+    TARGETS,
+    boundary_report,
+    broken_mesh_message,
+    mesh_figures,
+    midline_report,
+    pq_report,
+)
 from solver.pq.trim import TrimResult, trim_to_outline
 
 __all__ = [
@@ -80,6 +81,7 @@ __all__ = [
     "DEFAULT_WEIGHTS",
     "FACE_KINDS",
     "ORTHOGONAL_TARGETS",
+    "TARGETS",
     "ORTHOGONAL_WEIGHTS",
     "FamilyChosen",
     "Given",
@@ -109,15 +111,10 @@ __all__ = [
 # Measured on the examples (edge length = diagonal / 40): δ_f max 2e-5 (dome) to 3e-4 (wave)
 # with these weights, against 7e-5 to 1e-3 with λ2 = 1, λ5 = 0.15.
 DEFAULT_WEIGHTS = Weights(pp=1.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
-# what a usable P+PQ mesh has at the least (the paper's tolerances, Sec. 5.2), whether or not the
-# run converged to its own tolerance (``RationalizeOptions.tolerance``, 1e-6 by default)
-TARGETS = {"delta_f": 1e-3, "delta_P": 1e-3, "distance_mean": 5e-3}
 # P+90° (Sec. 6.3, Table 3): the U polylines planar (λ1), the V polylines crossing them at
 # right angles through equal diagonals (λ3, Eq. 10), the faces free to twist; the same fairness
 # and proximity as P+PQ
 ORTHOGONAL_WEIGHTS = Weights(pp=1.0, orth=1.0, fair=0.1, prox=0.02, prox_tan=0.3)
-# what a usable P+90° mesh has at the least: its midlines' deviation from 90° (Fig. 16)
-ORTHOGONAL_TARGETS = {"midline_mean_deg": 0.5, "midline_max_deg": 2.0}
 # "planar": planar faces (P+PQ, the conjugate field); "orthogonal": parameter lines crossing at
 # right angles (P+90°, the orthogonal field)
 FACE_KINDS = ("planar", "orthogonal")
@@ -125,14 +122,6 @@ DEFAULT_DIVISIONS = 40  # the edge length is the bounding-box diagonal / 40 unle
 # "vertical" keeps n_z = 0 while optimising, "free" lets the planes tilt (horizontal planes
 # belong to the PP+90° and funicular modes, Fig. 19(b))
 PLANE_MODES = ("vertical", "free")
-# a result covering less than this of the design's area between the first and the last plane
-# is not a rationalisation of it (a grid broken by a hole, planes that cut the surface in
-# closed loops): the remesh keeps only the largest connected piece of the grid
-MIN_AREA_COVERED = 0.5
-# a mesh cut to the design's outline covers all of it (measured on the designer-style roofs:
-# 99.6-100 %); less than this is a grid broken by the remesh (planes along asymptotic
-# directions: the saddle of the examples at 45° keeps 59 %)
-MIN_TRIMMED_COVERED = 0.9
 # the extension reaches this many edge lengths past the design's outline (the grid's staircase
 # of whole quads then lies outside the outline everywhere; more where strips meet it obliquely,
 # :func:`extension_margin`), on collar points half an edge length apart (the collar is smooth:
@@ -680,148 +669,6 @@ def rationalize(
     return drain(iter_rationalize(surface, options, given))
 
 
-# ------------------------------------------------------------------------------- the report
-
-
-def mesh_figures(surface: TriangleSurface, vertices: np.ndarray, mesh, planes) -> dict:
-    """The figures of a P+PQ mesh at ``vertices`` (Sec. 5.2), as :func:`pq_report` gives them:
-    its counts, δ_f of the quads and of the boundary polygons, δ_P of the ``planes``' polylines
-    and the distance to the reference over its diagonal."""
-    v = vertices
-    df = face_planarity(v, mesh.faces)
-    dpoly = polygon_planarity(v, mesh.polygons)
-    dp = polyline_planarity(v, [pc.vertices for pc in planes])
-    dist = distance_to_reference(v, surface.vertices, surface.faces)
-    diag = float(surface.bbox_diagonal)
-    return {
-        "V": int(mesh.n_vertices),
-        "F": int(mesh.n_faces + mesh.n_polygons),
-        "quads": int(mesh.n_faces),
-        "polygons": int(mesh.n_polygons),
-        "delta_f_max": float(df.max()) if df.size else 0.0,
-        "delta_f_mean": float(df.mean()) if df.size else 0.0,
-        "delta_f_polygons_max": float(dpoly.max()) if dpoly.size else 0.0,
-        "delta_P_constrained_max": float(dp.max()) if dp.size else 0.0,
-        "distance_mean_over_diagonal": float(dist.mean() / diag),
-        "distance_max_over_diagonal": float(dist.max() / diag),
-    }
-
-
-def pq_report(
-    surface: TriangleSurface,
-    result: Result,
-    *,
-    remeshed: RemeshResult | None = None,
-    family: PlaneFamily | None = None,
-    warnings: Sequence[FamilyWarning] = (),
-    seconds: dict[str, float] | None = None,
-    edge_length: float | None = None,
-    trimmed: Trimmed | None = None,
-    trim_note: str = "",
-    face_kind: str = "planar",
-) -> dict:
-    """The figures of a P+PQ result (Sec. 5.2): δ_f, δ_P, distance to the reference, faults;
-    of a P+90° result also the midline angles (Fig. 16), which then
-    take the place of δ_f in ``meets_tolerances`` (``face_kind="orthogonal"``).
-
-    ``delta_P_max`` gives δ_P per family (of every polyline), ``delta_P_constrained_max`` over
-    the planar polylines, measured per plane (the pieces of one section share it).  Flipped
-    faces have a normal against the reference's at their closest point; degenerate ones an
-    area below 1e-6 h² (h the target edge length, or the mean edge length).
-    """
-    v = result.vertices
-    mesh = result.mesh
-    faces = mesh.faces
-    figures = mesh_figures(surface, v, mesh, result.planes)
-    families = {f.name: f for f in mesh.families}
-    dp = {
-        name: polyline_planarity(v, [pl.vertices for pl in f.polylines])
-        for name, f in families.items()
-    }
-    centres = v[faces].mean(axis=1)
-    _, _, ref_normals = surface.closest_points(centres)
-    cross = np.cross(v[faces[:, 2]] - v[faces[:, 0]], v[faces[:, 3]] - v[faces[:, 1]])
-    area = 0.5 * np.linalg.norm(cross, axis=1)
-    mesh_area = float(area.sum() + mesh.polygon_areas(v).sum())
-    h = edge_length if edge_length is not None else mesh.mean_edge_length(v)
-    report: dict[str, Any] = {
-        "mode": "pq",
-        **figures,
-        "edge_length_target": float(h),
-        "delta_P_max": {
-            name: float(dp[name].max()) if dp[name].size else 0.0 for name in ("U", "V")
-        },
-        "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
-        "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
-        "planar_polylines": len(result.planes),
-        "area_covered": (
-            mesh_area / float(surface.area)
-            if trimmed is not None
-            else _area_covered(surface, mesh_area, family)
-        ),
-        "planes": [
-            {"normal": n.tolist(), "offset": float(o)}
-            for n, o in zip(result.plane_normals, result.plane_offsets, strict=True)
-        ],
-        "warnings": [
-            {
-                "kind": w.kind,
-                "message": w.message,
-                "location": np.asarray(w.location).tolist(),
-                "plane": int(w.plane),
-            }
-            for w in warnings
-        ],
-        **result.summary(),
-        "energies": {k: float(x) for k, x in result.energies.items()},
-        "backend": result.backend,
-        "seconds": dict(seconds or {"optimize": float(result.seconds)}),
-    }
-    if family is not None:
-        report["family"] = {"n_planes": len(family), "vertical": bool(family.vertical)}
-        if trimmed is not None:
-            # the family continued at its end planes' spacing so the mesh reaches the boundary
-            report["family"]["continued_past_the_ends"] = int(trimmed.continued)
-    if remeshed is not None:
-        report["remesh"] = {
-            "delta_f_max_before": float(remeshed.stats.planarity_max),
-            "alignment_rms": float(remeshed.stats.alignment_rms),
-        }
-    report["boundary"] = boundary_report(surface, v, mesh, trimmed, trim_note)
-    report["faces"] = face_kind
-    common = bool(
-        figures["delta_P_constrained_max"] <= TARGETS["delta_P"]
-        and figures["distance_mean_over_diagonal"] <= TARGETS["distance_mean"]
-    )
-    if face_kind == "orthogonal":
-        report["midline_deviation_deg"] = midline_report(v, faces_of=mesh.faces)
-        m = report["midline_deviation_deg"]
-        report["meets_tolerances"] = bool(
-            common
-            and m["mean"] <= ORTHOGONAL_TARGETS["midline_mean_deg"]
-            and m["max"] <= ORTHOGONAL_TARGETS["midline_max_deg"]
-        )
-    else:
-        report["meets_tolerances"] = bool(
-            common
-            and figures["delta_f_max"] <= TARGETS["delta_f"]
-            and figures["delta_f_polygons_max"] <= TARGETS["delta_f"]
-        )
-    return report
-
-
-def midline_report(v: np.ndarray, *, faces_of: np.ndarray, bins: int = 9) -> dict:
-    """The deviation of the quads' midline angles from 90° in degrees (Fig. 16): mean, max
-    and a histogram over 0–``bins``° in 1° bins (the last bin holds everything above)."""
-    dev = 90.0 - midline_angles(v, faces_of) if len(faces_of) else np.zeros(0)
-    counts, edges = angle_histogram(np.minimum(dev, bins - 1e-9), bins=bins, lo=0.0, hi=bins)
-    return {
-        "mean": float(dev.mean()) if dev.size else 0.0,
-        "max": float(dev.max()) if dev.size else 0.0,
-        "histogram": {"counts": counts.tolist(), "edges_deg": edges.tolist()},
-    }
-
-
 def extension_margin(
     family: PlaneFamily, surface: TriangleSurface, h: float, outline: Outline
 ) -> float:
@@ -863,105 +710,3 @@ def family_spacing(family: PlaneFamily, surface: TriangleSurface) -> float:
     c = surface.vertices.mean(axis=0)
     s = np.asarray(family.normals) @ c - np.asarray(family.offsets)
     return float(np.abs(np.diff(s)).max()) if s.size >= 2 else 0.0
-
-
-def boundary_report(
-    surface: TriangleSurface, v: np.ndarray, mesh: QuadMesh, trimmed: Trimmed | None, note: str
-) -> dict:
-    """Whether the mesh was cut to the design's outline, and its coverage figures."""
-    if trimmed is None:
-        return {"trimmed": False, "reason": note or "the mesh was not cut to the outline"}
-    cut = trimmed.result
-    figures = coverage_figures(
-        mesh,
-        v,
-        trimmed.outline,
-        design_area=float(surface.area),
-        planar_polylines=[pl.vertices for pl in mesh.families[0].polylines],
-    )
-    return {
-        "trimmed": True,
-        **figures,
-        "corners": int(cut.corner_vertices.size),
-        "on_boundary": int(cut.boundary_vertices.size),
-        "trimming": dict(cut.stats),
-        "warnings": [
-            {"kind": w.kind, "message": w.message, "location": np.asarray(w.location).tolist()}
-            for w in cut.warnings
-        ],
-    }
-
-
-def _area_covered(surface: TriangleSurface, mesh_area: float, family: PlaneFamily | None) -> float:
-    """The mesh's area over the design's between the family's first and last plane (the part
-    a grid between those planes can cover; all of it without a family)."""
-    areas = surface.face_areas
-    if family is not None and len(family) >= 2:
-        phi = family.fractional_index(surface.barycenters)
-        areas = areas[(phi >= 0.0) & (phi <= len(family) - 1)]
-    design = float(areas.sum())
-    return mesh_area / design if design > 0 else 1.0
-
-
-def broken_mesh_message(report: dict) -> str | None:
-    """Why a result is not a usable mesh, naming the cause, or None.
-
-    Flipped or degenerate faces always make it unusable, and so do no planar polyline at all
-    and a mesh covering less than :data:`MIN_AREA_COVERED` of the design's area (what is left
-    of a grid broken by a hole or cut by planes in closed loops; :data:`MIN_TRIMMED_COVERED` for
-    a mesh cut to the design's boundary); missing the tolerances does
-    when the plane family has asymptotic or envelope warnings (the planes, not the optimiser,
-    are the cause: the user should choose others).
-    """
-    bad = []
-    if report.get("planar_polylines", 1) == 0:
-        bad.append("no planar polyline")
-    covered = report.get("area_covered", 1.0)
-    trimmed = bool(report.get("boundary", {}).get("trimmed"))
-    if trimmed and covered < MIN_TRIMMED_COVERED:
-        bad.append(
-            f"{report['F']} faces covering only {100 * covered:.0f} % of the design's area "
-            f"(a mesh cut to the design's boundary covers at least "
-            f"{100 * MIN_TRIMMED_COVERED:.0f} %)"
-        )
-    elif not trimmed and covered < MIN_AREA_COVERED:
-        bad.append(
-            f"{report['F']} faces covering only {100 * covered:.0f} % of the design's area "
-            f"between the first and the last plane (at least {100 * MIN_AREA_COVERED:.0f} %)"
-        )
-    causes = [
-        w["message"] for w in report.get("warnings", []) if w["kind"] in ("asymptotic", "envelope")
-    ]
-    if not report.get("meets_tolerances", True) and causes:
-        if report.get("faces") == "orthogonal":
-            m = report["midline_deviation_deg"]
-            bad.append(
-                f"polylines planar to delta_P = {report['delta_P_constrained_max']:.1e} and "
-                f"midlines within {m['max']:.2g}° of 90°"
-            )
-        else:
-            bad.append(
-                f"faces planar only to delta_f = {report['delta_f_max']:.1e} "
-                f"(target {TARGETS['delta_f']:.0e})"
-            )
-    if report["flipped_faces"]:
-        bad.append(f"{report['flipped_faces']} flipped faces")
-    if report["degenerate_faces"]:
-        bad.append(f"{report['degenerate_faces']} degenerate faces")
-    if not bad:
-        return None
-    why = (
-        (
-            " — the planes are not a good family for this surface: "
-            + causes[0]
-            + (f" (and {len(causes) - 1} more warnings)" if len(causes) > 1 else "")
-        )
-        if causes
-        else ""
-    )
-    return (
-        "the optimised mesh has "
-        + " and ".join(bad)
-        + why
-        + "; choose other planes on the quality map"
-    )

@@ -39,7 +39,7 @@ from solver.core.linalg import SPDSolver
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity
 from solver.core.surface import TriangleSurface
-from solver.pq.field import ConjugateField, face_gradients, plane_arrays
+from solver.pq.field import ConjugateField, checked_phi, face_gradients, plane_arrays
 
 __all__ = ["RemeshResult", "RemeshStats", "remesh", "solve_psi"]
 
@@ -376,13 +376,7 @@ def remesh(
     t0 = time.perf_counter()
     v = surface.vertices
     f = surface.faces
-    p = np.asarray(phi, dtype=np.float64).ravel()
-    if p.shape[0] != surface.n_vertices:
-        raise InputError(
-            f"phi has {p.shape[0]} values but the surface {surface.n_vertices} vertices"
-        )
-    if not np.isfinite(p).all():
-        raise InputError(f"phi is not finite at vertex {int(np.flatnonzero(~np.isfinite(p))[0])}")
+    p = checked_phi(surface, phi)
     if edge_length is not None and counts is not None:
         raise InputError("give edge_length or counts, not both")
     if planes is not None:

@@ -12,18 +12,19 @@ from app.main import main
 compas_fd = pytest.importorskip("compas_fd")  # a test extra (pyproject.toml)
 
 
-def _compas_shell(tmp_path, n=10, boundary_q=5.0, rise=3.0):
-    from compas.datastructures import Mesh
+def _found_by_compas(tmp_path, mesh, fixed, density, area, rise, name):
+    """Form-find a compas mesh with compas_fd (force density ``density(key_a, key_b)`` per
+    edge, loads ``area`` per vertex, scaled to ``rise``),
+    turn the hanging model over (a compression shell) and write it the way a designer hands
+    it over: a triangulated surface and a forces file with its own force densities, supports
+    and loads.  Returns (surface path, forces path)."""
     from compas_fd.solvers import fd_numpy
 
-    mesh = Mesh.from_meshgrid(dx=10, nx=n)
     index = {k: i for i, k in enumerate(mesh.vertices())}
     xyz = np.array(mesh.vertices_attributes("xyz"), float)
-    fixed = [index[k] for k in mesh.vertices_where(vertex_degree=2)]
+    fixed = [index[k] for k in fixed]
     edges = [(index[a], index[b]) for a, b in mesh.edges()]
-    rim = {frozenset((index[a], index[b])) for a, b in mesh.edges_on_boundary()}
-    q = [boundary_q if frozenset(e) in rim else 1.0 for e in edges]
-    area = 100.0 / (n * n)
+    q = [density(a, b) for a, b in mesh.edges()]
     loads = np.zeros((len(index), 3))
     loads[:, 2] = -area
     z = np.asarray(
@@ -37,7 +38,7 @@ def _compas_shell(tmp_path, n=10, boundary_q=5.0, rise=3.0):
     for f in mesh.faces():
         a, b, c, d = (index[k] + 1 for k in mesh.face_vertices(f))
         lines += [f"f {a} {b} {c}", f"f {a} {c} {d}"]
-    surface = tmp_path / "shell.obj"
+    surface = tmp_path / f"{name}.obj"
     surface.write_text("\n".join(lines) + "\n")
     doc = {
         "edges": [[a, b, w] for (a, b), w in zip(edges, q, strict=True)],
@@ -47,6 +48,20 @@ def _compas_shell(tmp_path, n=10, boundary_q=5.0, rise=3.0):
     forces = tmp_path / "forces.json"
     forces.write_text(json.dumps(doc))
     return surface, forces, sorted(fixed)
+
+
+def _compas_shell(tmp_path, n=10, boundary_q=5.0, rise=3.0):
+    """A shell on its four corners, the rim edges stiffer (``boundary_q``)."""
+    from compas.datastructures import Mesh
+
+    mesh = Mesh.from_meshgrid(dx=10, nx=n)
+    rim = {frozenset(e) for e in mesh.edges_on_boundary()}
+
+    def density(a, b):
+        return boundary_q if frozenset((a, b)) in rim else 1.0
+
+    corners = list(mesh.vertices_where(vertex_degree=2))
+    return _found_by_compas(tmp_path, mesh, corners, density, 100.0 / (n * n), rise, "shell")
 
 
 @pytest.mark.parametrize(("planes", "boundary_q"), [(8, 5.0), (12, 5.0), (20, 2.0)])
@@ -100,42 +115,21 @@ def _compas_vault(tmp_path, n=16):
     """A vault on its whole boundary, form-found by compas_fd with force densities graded
     across the plan (1 to 3): no self-Airy surface, handed over with its own forces."""
     from compas.datastructures import Mesh
-    from compas_fd.solvers import fd_numpy
 
     mesh = Mesh.from_meshgrid(dx=10, nx=n, dy=8, ny=n)
-    index = {k: i for i, k in enumerate(mesh.vertices())}
-    xyz = np.array(mesh.vertices_attributes("xyz"), float)
-    fixed = [index[k] for k in mesh.vertices_on_boundary()]
-    edges = [(index[a], index[b]) for a, b in mesh.edges()]
-    q = [1.0 + 2.0 * 0.5 * (xyz[a, 0] + xyz[b, 0]) / 10.0 for a, b in edges]
+
+    def density(a, b):
+        x = 0.5 * (mesh.vertex_attribute(a, "x") + mesh.vertex_attribute(b, "x"))
+        return 1.0 + 2.0 * x / 10.0
+
+    walls = list(mesh.vertices_on_boundary())
     area = 80.0 / (n * n)
-    loads = np.zeros((len(index), 3))
-    loads[:, 2] = -area
-    z = np.asarray(
-        fd_numpy(vertices=xyz, fixed=fixed, edges=edges, forcedensities=q, loads=loads).vertices
-    )[:, 2]
-    scale = 3.0 / np.abs(z).max()
-    res = fd_numpy(vertices=xyz, fixed=fixed, edges=edges, forcedensities=q, loads=loads * scale)
-    v = np.asarray(res.vertices, float)
-    v[:, 2] *= -1.0
-    lines = [f"v {x:.17g} {y:.17g} {zz:.17g}" for x, y, zz in v]
-    for f in mesh.faces():
-        a, b, c, d = (index[k] + 1 for k in mesh.face_vertices(f))
-        lines += [f"f {a} {b} {c}", f"f {a} {c} {d}"]
-    surface = tmp_path / "vault.obj"
-    surface.write_text("\n".join(lines) + "\n")
-    doc = {
-        "edges": [[a, b, w] for (a, b), w in zip(edges, q, strict=True)],
-        "supports": fixed,
-        "loads": [[i, area * scale] for i in range(len(index)) if i not in fixed],
-    }
-    forces = tmp_path / "forces.json"
-    forces.write_text(json.dumps(doc))
+    surface, forces, _ = _found_by_compas(tmp_path, mesh, walls, density, area, 3.0, "vault")
     return surface, forces
 
 
 def test_a_graded_vault_from_compas_fd_gets_a_p_pq_f_mesh(tmp_path):
-    """P+PQ+F (issue 15) on a vault that is not self-Airy, form-found elsewhere: planar
+    """P+PQ+F on a vault that is not self-Airy, form-found elsewhere: planar
     faces, planar polylines and equilibrium all within 1e-3, within 2 % of the design."""
     surface, forces = _compas_vault(tmp_path)
     out = tmp_path / "pqf"

@@ -1,4 +1,4 @@
-"""One designer's session, scripted, under Xvfb (issue 16's target): open, pick, run, change
+"""One designer's session, scripted, under Xvfb: open, pick, run, change
 an input, run and stop, edit, switch modes, save, reopen, and a killed session recovered.
 
 Every step saves a screenshot of the window (in the test's folder) and checks what the user

@@ -1,4 +1,4 @@
-"""The rest of Table 3 in the window (issue 15), driven as a designer does: P+90° in the
+"""The rest of Table 3 in the window, driven as a designer does: P+90° in the
 P+PQ mode (the Faces box, its sliders, Automatic planes, its colours, Undo) and PP+F in the
 funicular mode (its check box beside P+PQ+F, a run, the result panel)."""
 

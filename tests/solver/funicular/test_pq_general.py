@@ -1,4 +1,4 @@
-"""P+PQ+F on vaults that are not self-Airy (issue 15): the run that stalls with the route's
+"""P+PQ+F on vaults that are not self-Airy: the run that stalls with the route's
 closeness is made again with a tenth of it, and the better run is kept."""
 
 from __future__ import annotations
