@@ -153,7 +153,9 @@ def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
     try:
         plotter.set_background("#f4f2ee", top="#d6dde6")
-        lines = [pc.vertices[np.argsort(_order_along(v[pc.vertices]))] for pc in opt.planes]
+        # each piece of a planar polyline on its own (a hole splits a plane's polyline: one
+        # line through all of its vertices would cross the hole)
+        u_lines = opt.mesh.families[0].polylines
         layers = [
             reference_layer(
                 surface.vertices - [0, 0, 0.02 * surface.bbox_diagonal],
@@ -173,7 +175,9 @@ def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None
                     else None
                 ),
             ),
-            polylines_layer(v, lines, plane_of=[pc.index for pc in opt.planes]),
+            polylines_layer(
+                v, [pl.vertices for pl in u_lines], plane_of=[int(pl.index) for pl in u_lines]
+            ),
         ]
         apply_layers(plotter, layers, render=False)
         plotter.add_text(
@@ -188,13 +192,6 @@ def render_result_png(path, *, surface, result, window_size=(1400, 900)) -> None
         plotter.screenshot(str(path))
     finally:
         plotter.close()
-
-
-def _order_along(points: np.ndarray) -> np.ndarray:
-    """A 1-D order for points of one planar polyline: their coordinate along the main axis."""
-    c = points - points.mean(axis=0)
-    _, _, vt = np.linalg.svd(c, full_matrices=False)
-    return c @ vt[0]
 
 
 def _headless_vtk() -> None:
