@@ -22,7 +22,9 @@ from app.cli.limits import check_plane_spec
 from app.io.mesh_readers import MAX_TRIANGLES
 from app.io.planes_file import load_planes_file
 from solver import __version__
+from solver.core.errors import InputError
 from solver.core.simplify import MAX_DEVIATION, MAX_REFERENCE_TRIANGLES, simplified_reference
+from solver.pq.sectors import MAX_SECTORS
 
 
 def add_rationalize(sub) -> None:
@@ -64,6 +66,28 @@ def add_rationalize(sub) -> None:
         help="P+90° instead of P+PQ: the second family of polylines crosses the planar one at "
         "right angles (equal diagonals, Eq. 10) and the faces are not planar (Table 3); default "
         "weights pp=1,orth=1,fair=0.1,prox=0.02,prox_tan=0.3",
+    )
+    p.add_argument(
+        "--singularity",
+        nargs=2,
+        type=float,
+        action="append",
+        metavar=("X", "Y"),
+        help="make the mesh in sectors around a singular vertex at (X, Y) in plan, each with its "
+        "own family of vertical planes (Sec. 2.2.2, Fig. 8); with --auto K, also taken on its own "
+        "when no single family of planes avoids the asymptotic directions",
+    )
+    p.add_argument(
+        "--sectors",
+        type=whole_number_arg(3, MAX_SECTORS),
+        metavar="N",
+        help="the number of sectors around the singular vertex (its valence; default: chosen)",
+    )
+    p.add_argument(
+        "--pieces",
+        type=whole_number_arg(1, 50),
+        metavar="K",
+        help="cut each sector's planar polylines into K planar pieces (default 1)",
     )
     p.add_argument(
         "--no-trim",
@@ -119,6 +143,9 @@ def _rationalize(
     exact=True,
     trim=True,
     orthogonal=False,
+    singularity=None,
+    sectors=None,
+    pieces=None,
     screenshot=False,
     quiet=False,
     reference_triangles=MAX_REFERENCE_TRIANGLES,
@@ -140,6 +167,7 @@ def _rationalize(
         broken_mesh_message,
         iter_rationalize,
     )
+    from solver.pq.sectors import SectorSpec
 
     t0 = time.perf_counter()
     given = load_surface(surface_path)
@@ -172,6 +200,20 @@ def _rationalize(
         if not quiet:
             print(f"planarlines: warning: {note}", file=sys.stderr)
     del given
+    sector_spec = None
+    if singularity or sectors is not None or pieces is not None:
+        if auto is None:
+            raise InputError("--singularity, --sectors and --pieces go with --auto K")
+        if singularity and len(singularity) > 1:
+            raise InputError(
+                f"{len(singularity)} singularities were given; one singular vertex is supported "
+                "(give one --singularity X Y)"
+            )
+        sector_spec = SectorSpec(
+            centre=tuple(singularity[0]) if singularity else None,
+            sectors=sectors,
+            pieces=pieces or 1,
+        )
     w = (ORTHOGONAL_WEIGHTS if orthogonal else DEFAULT_WEIGHTS).as_dict()
     w.update(weights or {})
     opts = RationalizeOptions(
@@ -184,6 +226,7 @@ def _rationalize(
         exact=exact,
         trim=trim,
         faces="orthogonal" if orthogonal else "planar",
+        sectors=sector_spec,
     )
 
     res = drain(iter_rationalize(surface, opts), show)
@@ -199,7 +242,11 @@ def _rationalize(
         }
     )
     q = res.quality
-    fam_d, fam_t = res.family.d_theta(q.centroid) if res.family.vertical else (None, None)
+    fam_d, fam_t = (
+        res.family.d_theta(q.centroid)
+        if res.family is not None and res.family.vertical
+        else (None, None)
+    )
     picks = np.asarray(spec_kw["picks"], float) if "picks" in spec_kw else None
     save_heatmap_png(
         out / "heatmap.png",
@@ -319,6 +366,9 @@ def cmd_rationalize(args) -> int:
         plane_mode=args.plane_mode,
         trim=args.trim,
         orthogonal=args.orthogonal,
+        singularity=args.singularity,
+        sectors=args.sectors,
+        pieces=args.pieces,
         screenshot=args.screenshot,
         reference_triangles=args.reference_triangles,
         **convergence_options(args),

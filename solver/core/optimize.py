@@ -51,6 +51,7 @@ import scipy.sparse as sp
 from solver.core.curves import SegmentSet
 from solver.core.energies import (
     BoundaryCurve,
+    EdgeSpacing,
     Equilibrium,
     FacePlanarity,
     Fairness,
@@ -298,6 +299,14 @@ class Assembly:
                         lay, curves, on_curve, vs[on_curve], hard=bool(problem.boundary_hard)
                     ),
                     w.boundary,
+                )
+            )
+        if problem.min_spacing > 0:
+            length = np.linalg.norm(vs[mesh.edges[:, 1]] - vs[mesh.edges[:, 0]], axis=1)
+            terms.append(
+                (
+                    EdgeSpacing(lay, mesh.edges, problem.min_spacing * length),
+                    w.pq if w.pq > 0 else 1.0,
                 )
             )
         if problem.handles is not None and len(np.atleast_1d(problem.handles)) and w.handle > 0:

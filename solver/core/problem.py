@@ -214,6 +214,9 @@ class Problem:
         ``("orth",)`` for the soft orthogonality of Fig. 18(e).
     boundary_hard : the ``boundary_vertices`` must end on the ``boundary_curves`` (a hard
         constraint, sliding along them; by default the ``boundary`` weight only pulls them).
+    min_spacing : when above 0, no edge may end shorter than this fraction of its length in
+        ``mesh`` (a hard constraint, weighted like the planar faces): vertices do not run
+        together where the conjugate curves bunch up.
     """
 
     mesh: QuadMesh
@@ -236,6 +239,7 @@ class Problem:
     boundary_vertices: np.ndarray | Sequence[int] | None = None
     uneven: np.ndarray | Sequence[int] | None = None
     boundary_hard: bool = False
+    min_spacing: float = 0.0
 
     @classmethod
     def create(cls, mesh: QuadMesh, **options) -> "Problem":
@@ -263,6 +267,8 @@ class Problem:
             raise InputError(
                 f"soft: {sorted(unknown_soft)[0]!r} is not a constraint (pp, pq, orth, static)"
             )
+        if not (np.isfinite(self.min_spacing) and 0.0 <= self.min_spacing < 1.0):
+            raise InputError(f"min_spacing must lie in [0, 1), got {self.min_spacing!r}")
         if self.force_sign not in (None, "compression", "tension"):
             raise InputError(
                 f"force_sign must be None, 'compression' or 'tension', got {self.force_sign!r}"

@@ -57,6 +57,7 @@ from solver.pq.field import ConjugateField, guide_field, plane_parameter
 from solver.pq.outline import Outline, OutlineError, design_outline
 from solver.pq.plane_choice import (
     FamilyWarning,
+    NoFamilyError,
     auto_vertical_family,
     check_family,
     interpolate_vertical,
@@ -72,6 +73,16 @@ from solver.pq.report import (
     mesh_figures,
     midline_report,
     pq_report,
+)
+from solver.pq.sectors import (
+    MIN_QUALITY_DEG,
+    QUANTILE,
+    SectorLayout,
+    SectorSpec,
+    fan_mesh,
+    piece_constraints,
+    rank_layouts,
+    sector_report,
 )
 from solver.pq.trim import TrimResult, trim_to_outline
 
@@ -131,6 +142,12 @@ EXTENSION_MARGIN = 2.5
 EXTENSION_SPACING = 0.5
 EXTENSION_STRIPS = 1.25
 BOUNDARY_WEIGHT = 10.0
+SECTOR_MIN_SPACING = 0.2  # of an edge's starting length (solver.core.energies.spacing)
+# layouts optimised in turn until one is usable within the targets: the best of each kind
+# (valence, or the pencil), best first.  On a bumpy roof whose every direction meets
+# asymptotic ones here and there (the lilium example), which valence works is not told by
+# the layouts' figures: measured, 6 sectors did and 3 and 5 folded a face
+SECTOR_TRIES = 4
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,6 +216,11 @@ class RationalizeOptions:
     # wall cannot be balanced)
     merge_slivers: bool = True
     faces: str = "planar"  # one of FACE_KINDS: P+PQ or P+90°
+    # piecewise-planar P+PQ in sectors around a singular vertex (solver.pq.sectors): always
+    # when given; with automatic planes also when no single family avoids the asymptotic
+    # directions (``sector_fallback``)
+    sectors: SectorSpec | None = None
+    sector_fallback: bool = True
 
     def __post_init__(self):
         if self.faces not in FACE_KINDS:
@@ -220,6 +242,13 @@ class RationalizeOptions:
             np.isfinite(self.edge_length) and self.edge_length > 0
         ):
             raise InputError(f"the edge length must be a positive number, got {self.edge_length!r}")
+        if self.sectors is not None and (
+            self.faces != "planar" or self.planes is None or self.planes.auto is None
+        ):
+            raise InputError(
+                "sectors around a singularity go with automatic planes (--auto K) of a P+PQ "
+                "mesh: each sector's planes are chosen for it"
+            )
         self.solve_options()  # checks iterations, damping and tolerance
 
     def solve_options(self) -> SolveOptions:
@@ -285,6 +314,19 @@ class Trimmed:
     @property
     def mesh(self) -> QuadMesh:
         return self.result.mesh
+
+
+@dataclass(frozen=True, eq=False)
+class Sectored:
+    """The sectors of a surface that no single family of planes fits (Sec. 2.2.2, Fig. 8) and
+    the grid made on them; ``reason`` says why the route was taken (the single family's
+    refusal), empty when the sectors were asked for."""
+
+    layout: SectorLayout
+    mesh: QuadMesh
+    stride: int
+    edge_length: float
+    reason: str = ""
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -494,20 +536,31 @@ def iter_rationalize(
         yield analysis
 
     info: dict = {}
+    trimmed = given.trimmed
+    trim_note = ""
     if mesh is None and family is None:
         assert opts.planes is not None
         t = time.perf_counter()
         spec = opts.planes
-        yield Stage(
-            "planes",
-            f"Choosing {spec.auto} vertical planes automatically"
-            if spec.auto is not None
-            else "Choosing the plane family",
-        )
-        family, note, info = choose_family(surface, analysis, spec, opts, h)
-        times["planes"] = time.perf_counter() - t
-        if spec.auto is not None:
-            yield FamilyChosen(family, note, info)
+        reason = ""
+        if opts.sectors is None:
+            yield Stage(
+                "planes",
+                f"Choosing {spec.auto} vertical planes automatically"
+                if spec.auto is not None
+                else "Choosing the plane family",
+            )
+            try:
+                family, note, info = choose_family(surface, analysis, spec, opts, h)
+            except NoFamilyError as exc:
+                if not (spec.auto is not None and opts.sector_fallback):
+                    raise
+                reason = str(exc)
+            times["planes"] = time.perf_counter() - t
+            if family is not None and spec.auto is not None:
+                yield FamilyChosen(family, note, info)
+        if family is None:
+            return (yield from _iter_sectors(surface, analysis, opts, given, reason, times))
     warnings: tuple[FamilyWarning, ...] = ()
     orthogonal = opts.faces == "orthogonal"
     if family is not None:
@@ -522,8 +575,6 @@ def iter_rationalize(
         )
 
     remeshed = None
-    trimmed = given.trimmed
-    trim_note = ""
     if mesh is None:
         assert family is not None
         t = time.perf_counter()
@@ -599,8 +650,48 @@ def iter_rationalize(
     if not planes:
         planes = plane_constraints_of(mesh, opts.plane_mode)
     planes = tuple(dataclasses.replace(p, orientation=opts.plane_mode) for p in planes)
-
     t = time.perf_counter()
+    result, trimmed = yield from _solve(surface, mesh, planes, trimmed, opts, given)
+    times["optimize"] = time.perf_counter() - t
+
+    report = pq_report(
+        surface,
+        result,
+        remeshed=None if remeshed is None else remeshed.remesh,
+        family=family,
+        warnings=warnings,
+        seconds=times,
+        edge_length=h,
+        trimmed=trimmed,
+        trim_note=trim_note,
+        face_kind=opts.faces,
+    )
+    report.update(info)
+    return RationalizeResult(
+        surface=surface,
+        analysis=analysis,
+        family=family,
+        warnings=warnings,
+        remeshed=remeshed,
+        optimized=result,
+        planes=planes,
+        report=report,
+        trimmed=trimmed,
+    )
+
+
+def _solve(
+    surface: TriangleSurface,
+    mesh: QuadMesh,
+    planes: tuple[PlaneConstraint, ...],
+    trimmed: Trimmed | None,
+    opts: RationalizeOptions,
+    given: Given,
+    *,
+    min_spacing: float = 0.0,
+) -> Generator[Any, None, tuple[Result, Trimmed | None]]:
+    """The optimisation of Section 5 on ``mesh``: its result and the trimming it kept the
+    boundary of (None when the mesh is not that trimming's)."""
     yield Stage(
         "optimize", f"Optimising {mesh.n_vertices:,} vertices, {len(planes)} planar polylines"
     )
@@ -628,37 +719,168 @@ def iter_rationalize(
         handles=handles,
         handle_targets=given.handle_targets if handles is not None else None,
         # P+90° faces are twisted: planar faces, if asked for at all, only as far as they go
-        soft=("pq",) if orthogonal and weights.pq > 0 else (),
+        soft=("pq",) if opts.faces == "orthogonal" and weights.pq > 0 else (),
+        min_spacing=min_spacing,
         **rim,
     )
     result = yield from iter_solve(problem, options=opts.solve_options())
-    times["optimize"] = time.perf_counter() - t
     if result.status == "diverged":
         raise SolverError(result.message)
+    return result, trimmed
 
-    report = pq_report(
-        surface,
-        result,
-        remeshed=None if remeshed is None else remeshed.remesh,
-        family=family,
-        warnings=warnings,
-        seconds=times,
-        edge_length=h,
-        trimmed=trimmed,
-        trim_note=trim_note,
-        face_kind=opts.faces,
+
+def _iter_sectors(
+    surface: TriangleSurface,
+    analysis: Analysis,
+    opts: RationalizeOptions,
+    given: Given,
+    reason: str,
+    times: dict[str, float],
+) -> Generator[Any, None, RationalizeResult]:
+    """The sector route (:mod:`solver.pq.sectors`): the layouts ranked, and for the best few
+    in turn (:data:`SECTOR_TRIES`) the grid, made on the design extended past its boundary
+    and cut back to it as the single family's is, and optimised; the first result that is a
+    usable mesh within the targets is kept, else the best of them."""
+    t = time.perf_counter()
+    spec = opts.sectors or SectorSpec()
+    assert opts.planes is not None and opts.planes.auto is not None
+    k = opts.planes.auto
+    v = surface.vertices
+    f = surface.faces
+    e1, e2 = v[f[:, 1], :2] - v[f[:, 0], :2], v[f[:, 2], :2] - v[f[:, 0], :2]
+    plan_area = 0.5 * float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum())
+    # K edges across the design (its diameter as that of a disc of its plan's area)
+    h = opts.edge_length if opts.edge_length is not None else 2.0 * np.sqrt(plan_area / np.pi) / k
+    yield Stage(
+        "sectors",
+        "No single family of planes fits: choosing sectors around a singular vertex"
+        if reason
+        else "Choosing sectors around a singular vertex",
     )
-    report.update(info)
-    return RationalizeResult(
-        surface=surface,
-        analysis=analysis,
-        family=family,
-        warnings=warnings,
-        remeshed=remeshed,
-        optimized=result,
-        planes=planes,
-        report=report,
-        trimmed=trimmed,
+    layouts = rank_layouts(surface, analysis.curvature, spec, edge_length=h)
+    floor = np.radians(MIN_QUALITY_DEG)
+    usable: list[SectorLayout] = []
+    for lay in layouts:
+        kind = (lay.kind, lay.valence)
+        if lay.worst_alpha.min() >= floor and all((u.kind, u.valence) != kind for u in usable):
+            usable.append(lay)
+    usable = usable[:SECTOR_TRIES]
+    if not usable:
+        best = layouts[0]
+        s = int(np.argmin(best.worst_alpha))
+        x, y, z = best.worst_location[s]
+        raise InputError(
+            f"no layout of sectors keeps the angle between conjugate directions above "
+            f"{MIN_QUALITY_DEG:g}° over {100 * (1 - QUANTILE):g} % of every sector either: the "
+            f"best, {best.describe()}, has planes within "
+            f"{np.degrees(best.worst_alpha.min()):.2f}° of an asymptotic direction "
+            f"{'' if best.kind == 'pencil' else f'in sector {s} '}at "
+            f"({x:.4g}, {y:.4g}, {z:.4g}); give the singularity "
+            "(--singularity X Y) or the number of sectors (--sectors N)"
+        )
+    outline = None
+    trim_note = ""
+    if opts.trim:
+        try:
+            outline = design_outline(surface, edge_length=h)
+        except OutlineError as exc:
+            trim_note = str(exc)
+    target = surface
+    if outline is not None:
+        for lay in usable:
+            if not outline.inside(np.r_[lay.centre, 0.0][None])[0]:
+                c = lay.centre
+                raise InputError(
+                    f"the singularity ({c[0]:.4g}, {c[1]:.4g}) is not inside the design's outline"
+                )
+        yield Stage("extend", "Extending the design past its boundary and over its holes")
+        target = extend_surface(
+            surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h
+        )
+    times["sectors"] = time.perf_counter() - t
+    tried: list[dict] = []
+    best_result: RationalizeResult | None = None
+    for attempt, layout in enumerate(usable):
+        t = time.perf_counter()
+        yield Stage(
+            "remesh",
+            f"A grid on {layout.describe()} (edge length {h:.3g} m)"
+            + (f", layout {attempt + 1} of {len(usable)}" if attempt else ""),
+        )
+        reach = float(np.linalg.norm(target.vertices[:, :2] - layout.centre, axis=1).max()) + h
+        mesh, stride = fan_mesh(layout, h, target, reach=reach)
+        sectored = Sectored(layout=layout, mesh=mesh, stride=stride, edge_length=h, reason=reason)
+        yield sectored
+        trimmed = None
+        if outline is not None:
+            yield Stage("trim", "Cutting the mesh back to the design's boundary")
+            cut = trim_to_outline(
+                mesh,
+                outline,
+                edge_length=h,
+                **({} if opts.merge_slivers else {"sliver": 0.0, "thin": 0.0}),
+            )
+            mesh = cut.mesh
+            trimmed = Trimmed(
+                outline=outline,
+                result=cut,
+                planes=piece_constraints(mesh, layout, stride, orientation=opts.plane_mode),
+            )
+            yield trimmed
+        planes = piece_constraints(
+            mesh, layout, stride, pieces=spec.pieces, orientation=opts.plane_mode
+        )
+        times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
+        t = time.perf_counter()
+        result, kept = yield from _solve(
+            surface, mesh, planes, trimmed, opts, given, min_spacing=SECTOR_MIN_SPACING
+        )
+        times["optimize"] = times.get("optimize", 0.0) + time.perf_counter() - t
+        report = pq_report(
+            surface,
+            result,
+            seconds=dict(times),
+            edge_length=h,
+            trimmed=kept,
+            trim_note=trim_note,
+        )
+        broken = broken_mesh_message(report)
+        tried.append(
+            {
+                "layout": layout.describe(),
+                "status": result.status,
+                "usable": broken is None,
+                "meets_tolerances": bool(report["meets_tolerances"]),
+                **({"failure": broken} if broken else {}),
+            }
+        )
+        report["sectors"] = sector_report(layout, stride, result, reason=reason)
+        report["sectors"]["tried"] = tried
+        candidate = RationalizeResult(
+            surface=surface,
+            analysis=analysis,
+            family=None,
+            warnings=(),
+            remeshed=None,
+            optimized=result,
+            planes=planes,
+            report=report,
+            trimmed=kept,
+        )
+        if best_result is None or _rank(report) < _rank(best_result.report):
+            best_result = candidate
+        if broken is None and report["meets_tolerances"]:
+            break
+    assert best_result is not None
+    return best_result
+
+
+def _rank(report: dict) -> tuple:
+    """Usable before broken, within the targets before not, then the closer to the design."""
+    return (
+        broken_mesh_message(report) is not None,
+        not report["meets_tolerances"],
+        report["distance_mean_over_diagonal"],
     )
 
 

@@ -28,6 +28,7 @@ from solver.pq.quality import QualityMap, alpha_for_planes, face_alpha
 __all__ = [
     "AutoFamilyReport",
     "FamilyWarning",
+    "NoFamilyError",
     "auto_vertical_family",
     "check_family",
     "interpolate_vertical",
@@ -373,6 +374,11 @@ def check_family(
 
 
 # ---------------------------------------------------------------------------- automatic choice
+class NoFamilyError(InputError):
+    """No family of parallel (or slowly turning) vertical planes avoids the asymptotic
+    directions: the surface needs sectors around a singularity (:mod:`solver.pq.sectors`)."""
+
+
 @dataclass(frozen=True, eq=False)
 class AutoFamilyReport:
     """What :func:`auto_vertical_family` chose and how good it is.
@@ -594,7 +600,7 @@ def auto_vertical_family(
     location = np.asarray(surface.barycenters)[face].copy()
     if not worst >= np.radians(min_alpha_deg):
         gauss = float(np.asarray(curvature.gaussian)[face])
-        raise InputError(
+        raise NoFamilyError(
             f"no family of vertical planes keeps the angle between conjugate directions above "
             f"{float(min_alpha_deg):g}°: the best direction, theta = {np.degrees(theta_star):.1f}°, "
             f"comes within {np.degrees(worst):.2f}° of an asymptotic direction at "

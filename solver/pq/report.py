@@ -128,6 +128,8 @@ def pq_report(
         },
         "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
         "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
+        # two vertices run together (a strip closed between two planes)
+        "collapsed_edges": int(np.sum(mesh.edge_lengths(v) < 1e-3 * h)),
         "planar_polylines": len(result.planes),
         "area_covered": (
             mesh_area / float(surface.area)
@@ -280,6 +282,8 @@ def broken_mesh_message(report: dict) -> str | None:
         bad.append(f"{report['flipped_faces']} flipped faces")
     if report["degenerate_faces"]:
         bad.append(f"{report['degenerate_faces']} degenerate faces")
+    if report.get("collapsed_edges"):
+        bad.append(f"{report['collapsed_edges']} edges collapsed to less than 1e-3 of an edge")
     if not bad:
         return None
     why = (

@@ -12,6 +12,7 @@ proximity                 E_prox, E_prox_tan           (14)–(15)
 handles                   handle targets (editing)     —
 boundary                  boundary vertices on the     —
                           design's boundary curves
+spacing                   edges kept past a floor      —
 ========================  ===========================  =========
 """
 
@@ -24,9 +25,11 @@ from solver.core.energies.handles import Handles
 from solver.core.energies.orthogonality import Orthogonality
 from solver.core.energies.polyline_planarity import PolylinePlanarity
 from solver.core.energies.proximity import Proximity, ReferenceSurface, TangentProximity
+from solver.core.energies.spacing import EdgeSpacing
 
 __all__ = [
     "BoundaryCurve",
+    "EdgeSpacing",
     "Equilibrium",
     "FacePlanarity",
     "Fairness",
