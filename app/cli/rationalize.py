@@ -270,6 +270,8 @@ def _rationalize(
         write_json(out / "report.json", report)
         raise FailedRun(broken)
     if not quiet:  # after the refusal above, so that a refused run ends with one line on stderr
+        if report.get("sectors", {}).get("warning"):
+            print(f"planarlines: warning: {report['sectors']['warning']}", file=sys.stderr)
         for wmsg in res.warnings[:5]:
             print(f"planarlines: warning: {wmsg.message}", file=sys.stderr)
         if len(res.warnings) > 5:
@@ -343,6 +345,21 @@ def _rationalize(
             if orthogonal
             else f"delta_f max {report['delta_f_max']:.1e}"
         )
+        if "sectors" in report:
+            sec = report["sectors"]
+            where = ", ".join(
+                f"valence {x['valence']} at ({x['position'][0]:.4g}, {x['position'][1]:.4g})"
+                for x in sec["singularities"]
+                if x["valence"] == sec["valence"] or sec["kind"] == "sectors"
+            )
+            print(
+                f"rationalize: no single family of planes fits, so the planes are "
+                f"{'a pencil of ' + str(sec['meridian_planes']) + ' meridian planes' if sec['kind'] == 'pencil' else str(sec['valence']) + ' sectors of parallel planes'} "
+                f"around a singular vertex ({where}), {sec['planar_pieces']} planar pieces"
+                if sec["reason"] != "asked for"
+                else f"rationalize: {sec['planar_pieces']} planar pieces around a singular "
+                f"vertex ({where})"
+            )
         print(
             f"rationalize{' (P+90°)' if orthogonal else ''}: {mesh.n_vertices} vertices, "
             f"{faces}{reach}; {shape}, "

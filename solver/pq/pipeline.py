@@ -765,19 +765,24 @@ def _iter_sectors(
         if lay.worst_alpha.min() >= floor and all((u.kind, u.valence) != kind for u in usable):
             usable.append(lay)
     usable = usable[:SECTOR_TRIES]
+    warning = ""
     if not usable:
         best = layouts[0]
         s = int(np.argmin(best.worst_alpha))
         x, y, z = best.worst_location[s]
-        raise InputError(
+        warning = (
             f"no layout of sectors keeps the angle between conjugate directions above "
-            f"{MIN_QUALITY_DEG:g}° over {100 * (1 - QUANTILE):g} % of every sector either: the "
+            f"{MIN_QUALITY_DEG:g}° over {100 * (1 - QUANTILE):g} % of every sector: the "
             f"best, {best.describe()}, has planes within "
             f"{np.degrees(best.worst_alpha.min()):.2f}° of an asymptotic direction "
-            f"{'' if best.kind == 'pencil' else f'in sector {s} '}at "
-            f"({x:.4g}, {y:.4g}, {z:.4g}); give the singularity "
-            "(--singularity X Y) or the number of sectors (--sectors N)"
+            f"{'' if best.kind == 'pencil' else f'in sector {s} '}at ({x:.4g}, {y:.4g}, {z:.4g})"
         )
+        if spec.centre is None and spec.sectors is None and spec.kind == "auto":
+            raise InputError(
+                f"{warning}; give the singularity (--singularity X Y) or the number of sectors "
+                "(--sectors N)"
+            )
+        usable = [best]  # the designer's own choice: made, and the report says where it is poor
     outline = None
     trim_note = ""
     if opts.trim:
@@ -856,6 +861,8 @@ def _iter_sectors(
         )
         report["sectors"] = sector_report(layout, stride, result, reason=reason)
         report["sectors"]["tried"] = tried
+        if warning:
+            report["sectors"]["warning"] = warning
         candidate = RationalizeResult(
             surface=surface,
             analysis=analysis,

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from app.io.results import read_quad_mesh
+from app.io.surfaces import load_surface
 from app.main import main
 from resources import example_path
+from solver.core.metrics import distance_to_reference, face_planarity, polygon_planarity
 
 
 def test_rationalize_with_picked_planes_writes_everything(tmp_path):
@@ -108,12 +110,33 @@ def test_bad_planes_files(tmp_path, planes_text, needle):
     assert needle in last and "Traceback" not in res.stderr
 
 
-def test_no_good_family_is_refused_with_the_reason(tmp_path):
-    res = _run(
-        "rationalize", str(example_path("lilium")), "--auto", "12", "--out", str(tmp_path / "o")
-    )
-    assert res.returncode == 2
-    assert "asymptotic direction" in res.stderr.strip().splitlines()[-1]
+def test_no_single_family_goes_to_sectors_around_a_singularity(tmp_path):
+    """The lilium roof has no family of vertical planes running boundary to boundary; with
+    --auto K the command says so and makes the mesh in sectors around a singular vertex
+    (the paper's Fig. 8), within the targets, recomputed here from the written files."""
+    out = tmp_path / "o"
+    res = _run("rationalize", str(example_path("lilium")), "--auto", "12", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / "report.json").read_text())
+    sectors = report["sectors"]
+    assert "asymptotic direction" in sectors["reason"]
+    assert [s["valence"] for s in sectors["singularities"]] == [sectors["valence"]]
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
+    assert mesh.n_faces > 100
+    v = mesh.vertices
+    assert face_planarity(v, mesh.faces).max() <= 1e-3
+    assert polygon_planarity(v, mesh.polygons).max() <= 1e-3
+    doc = json.loads((out / "polylines.json").read_text())
+    planar = [p for p in doc["families"][0]["polylines"] if p.get("plane")]
+    assert len(planar) == report["planar_polylines"]
+    for p in planar:  # every piece lies in its vertical plane
+        n, o = np.asarray(p["plane"]["normal"]), p["plane"]["offset"]
+        assert abs(n[2]) < 1e-12
+        assert np.abs(v[p["vertices"]] @ n - o).max() <= 1e-3 * report["edge_length_target"]
+    surface = load_surface(example_path("lilium"))
+    d = distance_to_reference(v, surface.vertices, surface.faces)
+    assert d.mean() <= 5e-3 * surface.bbox_diagonal
+    assert abs(report["boundary"]["area_ratio"] - 1.0) <= 0.05
 
 
 @pytest.mark.parametrize(
@@ -320,3 +343,50 @@ def test_orthogonal_without_its_weight_is_one_line_and_exit_2(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "orth" in lines[0]
+
+
+def _monkey_obj(tmp_path):
+    from resources.make_examples import write_obj
+    from tests.solver.pq.test_sectors import R, monkey
+    from tests.solver.surfaces import height_field_surface
+
+    path = tmp_path / "monkey.obj"
+    write_obj(path, height_field_surface(monkey, half=(R, R), n=51, name="monkey"))
+    return path
+
+
+def test_singularity_and_sectors_from_the_command_line(tmp_path):
+    surface = _monkey_obj(tmp_path)
+    out = tmp_path / "o"
+    res = _run(
+        "rationalize", str(surface), "--auto", "12", "--singularity", "0.5", "0",
+        "--sectors", "6", "--out", str(out),
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "planar pieces around a singular vertex (valence 6" in res.stdout
+    sectors = json.loads((out / "report.json").read_text())["sectors"]
+    assert sectors["reason"] == "asked for"
+    assert sectors["centre"] == [0.5, 0.0] and sectors["valence"] == 6
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (
+            ["--auto", "12", "--singularity", "0", "0", "--singularity", "1", "1"],
+            "one singular vertex",
+        ),
+        (["--auto", "12", "--sectors", "13"], "--sectors"),
+        (["--auto", "12", "--singularity", "99", "0"], "not inside the design"),
+        (["--planes", "PLANES", "--sectors", "6"], "go with --auto K"),
+    ],
+)
+def test_bad_singularity_options(tmp_path, extra, needle):
+    surface = _monkey_obj(tmp_path)
+    planes = tmp_path / "planes.json"
+    planes.write_text(json.dumps([{"d": 0, "theta": 0.3}]))
+    extra = [str(planes) if a == "PLANES" else a for a in extra]
+    res = _run("rationalize", str(surface), *extra, "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert needle in lines[-1] and "Traceback" not in res.stderr

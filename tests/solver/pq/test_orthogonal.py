@@ -95,7 +95,7 @@ def test_p90_works_where_p_pq_has_no_family_and_differs_from_it():
 
     lilium = load_surface(example_path("lilium"))
     with pytest.raises(InputError, match="asymptotic"):
-        rationalize(lilium, RationalizeOptions(planes=PlaneSpec(auto=12)))
+        rationalize(lilium, RationalizeOptions(planes=PlaneSpec(auto=12), sector_fallback=False))
     _check_targets(_p90(lilium, PlaneSpec(auto=12)).report)
 
     saddle = load_surface(example_path("saddle"))

@@ -75,9 +75,10 @@ def test_stages_are_reported_in_order():
 
 
 def test_complicated_asymptotic_curves_get_a_clear_message():
+    # without the sectors around a singular vertex to fall back on (solver.pq.sectors)
     surface = load_surface(example_path("lilium"))
     with pytest.raises(InputError, match="asymptotic direction"):
-        rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=12)))
+        rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=12), sector_fallback=False))
 
 
 @pytest.mark.parametrize(
