@@ -144,3 +144,29 @@ def funicular_designs() -> dict:
         "l_plan": funicular_vault(L_PLAN, name="L vault"),
         "courtyard": funicular_vault(*COURTYARD, name="courtyard vault"),
     }
+
+
+SINGULAR_RADIUS = 15.0
+
+
+def monkey_height(x, y):
+    """A monkey saddle over a disc of radius 15 m, 6 m high at its centre: z = 6 + 6 (s³ −
+    3 s t²) with s, t the plan over the radius.  It is flat at the centre and every horizontal
+    direction is asymptotic somewhere (along the rays at 30° + k 60° it is a straight line)."""
+    s, t = x / SINGULAR_RADIUS, y / SINGULAR_RADIUS
+    return 6.0 + 6.0 * (s**3 - 3 * s * t * t)
+
+
+def hill_height(x, y):
+    """A gaussian hill 8 m high: a dome on top, saddle-shaped flanks around it."""
+    return 8.0 * np.exp(-(x * x + y * y) / (2 * 6.0**2))
+
+
+def singular_designs() -> dict:
+    """Roofs that no single family of vertical planes fits (solver.pq.sectors), on irregular
+    Delaunay triangulations of a disc: the monkey saddle and the gaussian hill."""
+    disc = ellipse(SINGULAR_RADIUS, SINGULAR_RADIUS)
+    return {
+        "monkey": delaunay_design(disc, height=monkey_height, spacing=0.6, name="monkey"),
+        "hill": delaunay_design(disc, height=hill_height, spacing=0.6, name="hill"),
+    }

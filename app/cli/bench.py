@@ -90,6 +90,12 @@ PIPELINE_CASES = {
         "~2,000 vertices; PP+F and P+PQ+F of the vaults on their walls (--auto 12) and at "
         "larger sizes",
     ),
+    "singular": (
+        0,
+        "P+PQ around a singular vertex, --auto 12 and 16: the lilium example, a monkey saddle "
+        "and a gaussian hill (targets: delta_f, delta_P 1e-3, mean distance 0.5 %, area within "
+        "5 %, > 100 quads, < 60 s)",
+    ),
     "formfind201": (
         201,
         "formfind --kind vault --grid 201 201 (the grid, loads and one force density solve) "
@@ -160,6 +166,10 @@ def run_pipeline_case(name: str) -> dict:
         return _boundary_case(desc)
     if name == "table3":
         return _table3_case(desc)
+    if name == "singular":
+        from app.cli.bench_singular import singular_case
+
+        return singular_case(desc)
     if name == "topology90k":
         return _topology_case(n, desc)
     if name == "formfind201":
@@ -725,6 +735,11 @@ def _print_row(r: dict) -> None:
                 )
                 + f", {d['status']}"
             )
+        return
+    if r.get("name") == "singular":
+        from app.cli.bench_singular import print_singular
+
+        print_singular(r)
         return
     if r.get("name") == "table3":
         print(f"{r['name']:>8}: {r['description']}  peak {r['peak_rss_mib']:.0f} MiB")

@@ -350,7 +350,7 @@ def _rationalize(
             where = ", ".join(
                 f"valence {x['valence']} at ({x['position'][0]:.4g}, {x['position'][1]:.4g})"
                 for x in sec["singularities"]
-                if x["valence"] == sec["valence"] or sec["kind"] == "sectors"
+                if x["centre"]
             )
             print(
                 f"rationalize: no single family of planes fits, so the planes are "

@@ -142,7 +142,11 @@ EXTENSION_MARGIN = 2.5
 EXTENSION_SPACING = 0.5
 EXTENSION_STRIPS = 1.25
 BOUNDARY_WEIGHT = 10.0
-SECTOR_MIN_SPACING = 0.2  # of an edge's starting length (solver.core.energies.spacing)
+# no edge ends shorter than this fraction of its length in the remeshed grid (a hard
+# constraint, solver.core.energies.spacing): where the planes meet nearly asymptotic directions
+# the conjugate curves bunch up, and without it the optimiser met planar faces by running two
+# vertices together (seen on a holed saddle at 3 planes and on the lilium roof in sectors)
+MIN_SPACING = 0.2
 # layouts optimised in turn until one is usable within the targets: the best of each kind
 # (valence, or the pencil), best first.  On a bumpy roof whose every direction meets
 # asymptotic ones here and there (the lilium example), which valence works is not told by
@@ -688,7 +692,7 @@ def _solve(
     opts: RationalizeOptions,
     given: Given,
     *,
-    min_spacing: float = 0.0,
+    min_spacing: float = MIN_SPACING,
 ) -> Generator[Any, None, tuple[Result, Trimmed | None]]:
     """The optimisation of Section 5 on ``mesh``: its result and the trimming it kept the
     boundary of (None when the mesh is not that trimming's)."""
@@ -837,9 +841,7 @@ def _iter_sectors(
         )
         times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
-        result, kept = yield from _solve(
-            surface, mesh, planes, trimmed, opts, given, min_spacing=SECTOR_MIN_SPACING
-        )
+        result, kept = yield from _solve(surface, mesh, planes, trimmed, opts, given)
         times["optimize"] = times.get("optimize", 0.0) + time.perf_counter() - t
         report = pq_report(
             surface,

@@ -402,9 +402,11 @@ def rank_layouts(
     if spec.kind != "pencil":
         counts = (spec.sectors,) if spec.sectors is not None else SECTOR_COUNTS
         out += [_best_sectors(table, surface, curvature, c, n, h) for c in centres for n in counts]
-    return sorted(
-        out, key=cmp_to_key(lambda a, b: -1 if _better(a, b) else (1 if _better(b, a) else 0))
-    )
+    return sorted(out, key=cmp_to_key(_order))
+
+
+def _order(a: SectorLayout, b: SectorLayout) -> int:
+    return -1 if _better(a, b) else (1 if _better(b, a) else 0)
 
 
 def choose_layout(
@@ -722,9 +724,10 @@ def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = ""
     for poly in mesh.polygons:
         skip[np.asarray(poly, np.int64)] = True
     singular = np.flatnonzero((valence != 4) & ~skip)
-    if layout.kind == "pencil":  # the pole: valence n / 2 (or 4 with 8 rays)
-        pole = int(np.argmin(np.linalg.norm(v[:, :2] - layout.centre, axis=1)))
-        singular = np.union1d(singular, [pole])
+    # the singular vertex is vertex 0 of the grid (fan_mesh), which a trimming renumbers: the
+    # vertex nearest the centre (a pencil's pole may have valence 4, with 8 rays)
+    centre = int(np.argmin(np.linalg.norm(v[:, :2] - layout.centre, axis=1)))
+    singular = np.union1d(singular, [centre])
     out = layout.as_dict()
     if layout.kind == "sectors":
         pieces = np.zeros(layout.valence, np.int64)
@@ -735,8 +738,15 @@ def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = ""
     out.update(
         {
             "reason": reason or "asked for",
+            # the layout's own singular vertex is marked "centre" (a pencil's pole has valence
+            # n / 2; the vertices where its other rays start, valence 3, are listed too)
             "singularities": [
-                {"vertex": int(i), "position": v[i].tolist(), "valence": int(valence[i])}
+                {
+                    "vertex": int(i),
+                    "position": v[i].tolist(),
+                    "valence": int(valence[i]),
+                    "centre": bool(i == centre),
+                }
                 for i in singular
             ],
             "planar_pieces": len(result.planes),

@@ -120,7 +120,7 @@ def test_no_single_family_goes_to_sectors_around_a_singularity(tmp_path):
     report = json.loads((out / "report.json").read_text())
     sectors = report["sectors"]
     assert "asymptotic direction" in sectors["reason"]
-    assert [s["valence"] for s in sectors["singularities"]] == [sectors["valence"]]
+    assert [s["valence"] for s in sectors["singularities"] if s["centre"]] == [sectors["valence"]]
     mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
     assert mesh.n_faces > 100
     v = mesh.vertices
@@ -346,12 +346,11 @@ def test_orthogonal_without_its_weight_is_one_line_and_exit_2(tmp_path):
 
 
 def _monkey_obj(tmp_path):
+    from resources.designs import singular_designs
     from resources.make_examples import write_obj
-    from tests.solver.pq.test_sectors import R, monkey
-    from tests.solver.surfaces import height_field_surface
 
     path = tmp_path / "monkey.obj"
-    write_obj(path, height_field_surface(monkey, half=(R, R), n=51, name="monkey"))
+    write_obj(path, singular_designs()["monkey"])
     return path
 
 

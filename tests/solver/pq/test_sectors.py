@@ -5,6 +5,7 @@ pipeline's sector route on surfaces no single family of planes fits."""
 import numpy as np
 import pytest
 
+from resources.designs import singular_designs
 from solver.core.energies import EdgeSpacing, Layout
 from solver.core.errors import InputError
 from solver.core.metrics import distance_to_reference, face_planarity, polygon_planarity
@@ -20,29 +21,18 @@ from solver.pq.sectors import (
 )
 from tests.solver.surfaces import height_field_surface
 
-R = 15.0
-
-
-def monkey(x, y):
-    """z = 6 + 6 (s³ − 3 s t²), s = x/R, t = y/R: flat at the origin, and every horizontal
-    direction is asymptotic somewhere (along the rays at 30° + k 60° it is a straight line)."""
-    s, t = x / R, y / R
-    return 6.0 + 6.0 * (s**3 - 3 * s * t * t)
-
-
-def hill(x, y):
-    """A gaussian hill: a dome on top, saddle-shaped flanks around it."""
-    return 8.0 * np.exp(-(x * x + y * y) / (2 * 6.0**2))
-
 
 @pytest.fixture(scope="module")
 def monkey_surface():
-    return height_field_surface(monkey, half=(R, R), n=61, name="monkey")
+    return singular_designs()["monkey"]
 
 
 @pytest.fixture(scope="module")
 def hill_surface():
-    return height_field_surface(hill, half=(R, R), n=61, name="hill")
+    return singular_designs()["hill"]
+
+
+R = 15.0
 
 
 def _flat_disc():
@@ -101,7 +91,7 @@ def test_pencil_grid_is_quads_with_the_pole_of_valence_half_the_rays():
 
 
 def test_monkey_saddle_layout_figures_match_the_closed_form(monkey_surface):
-    """For z = c (s³ − 3 s t²) the second form at polar angle φ is ∝ [[cos φ, −sin φ],
+    """For z = c (s³ − 3 s t²) (resources.designs.monkey_height) the second form at polar angle φ is ∝ [[cos φ, −sin φ],
     [−sin φ, −cos φ]] (small slopes), so plan directions α and β are conjugate where
     φ + α + β = 90° (mod 180°), and a direction β is asymptotic where φ + 2β = 90°.  With six
     rays at 0°, 60°, ..., each sector's planes (along its second ray) stay ≥ 30° from the
@@ -145,11 +135,12 @@ def test_edge_spacing_jacobian_and_violation():
     v = rng.normal(size=(6, 3))
     edges = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5]])
     length = np.linalg.norm(v[edges[:, 1]] - v[edges[:, 0]], axis=1)
-    floor = length * np.array([1.5, 0.5, 2.0, 0.9, 1.2])  # edges 0, 2, 4 are short
+    floor = length * np.array([1.5, 0.5, 2.0, 0.95, 1.2])  # edges 0, 2, 4 are short
     term = EdgeSpacing(Layout(n_vertices=6), edges, floor)
     x = v.ravel()
     r, vals = term.evaluate(x)
-    assert (r[[1, 3]] == 0).all() and (r[[0, 2, 4]] > 0).all()
+    # edge 3 is above its floor but within the slack: pushed on, with no violation
+    assert r[1] == 0 and (r[[0, 2, 3, 4]] > 0).all()
     jac = np.zeros((term.n_residuals, x.size))
     np.add.at(jac, (term.rows, term.cols), vals)
     eps = 1e-7
@@ -190,7 +181,11 @@ def test_monkey_saddle_gets_six_sectors_around_its_flat_point(monkey_surface):
     assert sectors["kind"] == "sectors" and sectors["valence"] == 6
     assert "asymptotic" in sectors["reason"]
     (singular,) = sectors["singularities"]
-    assert singular["valence"] == 6 and np.linalg.norm(singular["position"][:2]) < 0.5
+    assert (
+        singular["centre"]
+        and singular["valence"] == 6
+        and np.linalg.norm(singular["position"][:2]) < 0.5
+    )
     _check(report, monkey_surface, res)
     # every piece is in its own vertical plane
     for n, o, pc in zip(
@@ -204,8 +199,9 @@ def test_hill_gets_a_pencil_of_meridian_planes(hill_surface):
     res = rationalize(hill_surface, RationalizeOptions(planes=PlaneSpec(auto=12)))
     sectors = res.report["sectors"]
     assert sectors["kind"] == "pencil"
-    pole = [s for s in sectors["singularities"] if s["valence"] == sectors["valence"] // 2]
+    pole = [s for s in sectors["singularities"] if s["centre"]]
     assert len(pole) == 1 and np.linalg.norm(pole[0]["position"][:2]) < 0.5
+    assert pole[0]["valence"] == sectors["valence"] // 2
     _check(res.report, hill_surface, res)
 
 
