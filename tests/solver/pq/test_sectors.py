@@ -135,11 +135,11 @@ def test_edge_spacing_jacobian_and_violation():
     v = rng.normal(size=(6, 3))
     edges = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 5]])
     length = np.linalg.norm(v[edges[:, 1]] - v[edges[:, 0]], axis=1)
-    floor = length * np.array([1.5, 0.5, 2.0, 0.95, 1.2])  # edges 0, 2, 4 are short
+    floor = length * np.array([1.5, 0.5, 2.0, 1.0005, 1.2])  # edges 0, 2, 4 are short
     term = EdgeSpacing(Layout(n_vertices=6), edges, floor)
     x = v.ravel()
     r, vals = term.evaluate(x)
-    # edge 3 is above its floor but within the slack: pushed on, with no violation
+    # edge 3 is short of its floor by less than the band: pushed on, with no violation
     assert r[1] == 0 and (r[[0, 2, 3, 4]] > 0).all()
     jac = np.zeros((term.n_residuals, x.size))
     np.add.at(jac, (term.rows, term.cols), vals)
@@ -150,7 +150,8 @@ def test_edge_spacing_jacobian_and_violation():
         fd = (term.evaluate(x + dx)[0] - term.evaluate(x - dx)[0]) / (2 * eps)
         assert np.allclose(jac[:, j], fd, atol=1e-6)
     short, where = term.violation(x)
-    assert np.allclose(short, np.maximum(floor - length, 0) / floor)
+    assert np.allclose(short, np.maximum((1 - 1e-3) * floor - length, 0) / floor)
+    assert short[3] == 0 and (short[[0, 2, 4]] > 0).all()
     assert (where == edges[:, 0]).all()
 
 
