@@ -26,7 +26,7 @@ from scipy.sparse.csgraph import connected_components
 
 from solver.core.errors import InputError
 
-__all__ = ["TriangleSurface", "fan_triangulate", "fan_triangulate_flat"]
+__all__ = ["TriangleSurface", "fan_triangulate", "fan_triangulate_flat", "triangle_barycentric"]
 
 # A triangle whose area is below this fraction of its longest edge squared is degenerate
 # (a needle with aspect ratio ~1e12 has no usable normal).
@@ -39,6 +39,23 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- triangulation
+def triangle_barycentric(tri: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(k, 3) barycentric coordinates of ``points`` (k, d), projected into the triangles ``tri``
+    (k, 3, d) (any dimension d; a degenerate triangle gives non-finite ones)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    v0, v1, v2 = b - a, c - a, points - a
+    d00 = (v0 * v0).sum(1)
+    d01 = (v0 * v1).sum(1)
+    d11 = (v1 * v1).sum(1)
+    d20 = (v2 * v0).sum(1)
+    d21 = (v2 * v1).sum(1)
+    den = d00 * d11 - d01 * d01
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lv = (d11 * d20 - d01 * d21) / den
+        lw = (d00 * d21 - d01 * d20) / den
+    return np.stack([1.0 - lv - lw, lv, lw], axis=1)
+
+
 def fan_triangulate_flat(connectivity, offsets) -> tuple[np.ndarray, np.ndarray]:
     """Fan-triangulate polygons given in flat (CSR) form, vectorised.
 
@@ -542,17 +559,4 @@ class TriangleSurface:
         """(k, 3) barycentric coordinates of points (projected) in the given faces."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         fi = np.asarray(face_index, dtype=np.int64).ravel()
-        tri = self.vertices[self.faces[fi]]
-        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-        v0 = b - a
-        v1 = c - a
-        v2 = p - a
-        d00 = (v0 * v0).sum(1)
-        d01 = (v0 * v1).sum(1)
-        d11 = (v1 * v1).sum(1)
-        d20 = (v2 * v0).sum(1)
-        d21 = (v2 * v1).sum(1)
-        den = d00 * d11 - d01 * d01
-        lv = (d11 * d20 - d01 * d21) / den
-        lw = (d00 * d21 - d01 * d20) / den
-        return np.stack([1.0 - lv - lw, lv, lw], axis=1)
+        return triangle_barycentric(self.vertices[self.faces[fi]], p)

@@ -74,16 +74,7 @@ from solver.pq.report import (
     midline_report,
     pq_report,
 )
-from solver.pq.sectors import (
-    MIN_QUALITY_DEG,
-    QUANTILE,
-    SectorLayout,
-    SectorSpec,
-    fan_mesh,
-    piece_constraints,
-    rank_layouts,
-    sector_report,
-)
+from solver.pq.sectors import SectorSpec
 from solver.pq.trim import TrimResult, trim_to_outline
 
 __all__ = [
@@ -147,11 +138,6 @@ BOUNDARY_WEIGHT = 10.0
 # the conjugate curves bunch up, and without it the optimiser met planar faces by running two
 # vertices together (seen on a holed saddle at 3 planes and on the lilium roof in sectors)
 MIN_SPACING = 0.2
-# layouts optimised in turn until one is usable within the targets: the best of each kind
-# (valence, or the pencil), best first.  On a bumpy roof whose every direction meets
-# asymptotic ones here and there (the lilium example), which valence works is not told by
-# the layouts' figures: measured, 6 sectors did and 3 and 5 folded a face
-SECTOR_TRIES = 4
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -318,19 +304,6 @@ class Trimmed:
     @property
     def mesh(self) -> QuadMesh:
         return self.result.mesh
-
-
-@dataclass(frozen=True, eq=False)
-class Sectored:
-    """The sectors of a surface that no single family of planes fits (Sec. 2.2.2, Fig. 8) and
-    the grid made on them; ``reason`` says why the route was taken (the single family's
-    refusal), empty when the sectors were asked for."""
-
-    layout: SectorLayout
-    mesh: QuadMesh
-    stride: int
-    edge_length: float
-    reason: str = ""
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -564,7 +537,9 @@ def iter_rationalize(
             if family is not None and spec.auto is not None:
                 yield FamilyChosen(family, note, info)
         if family is None:
-            return (yield from _iter_sectors(surface, analysis, opts, given, reason, times))
+            from solver.pq.sector_route import iter_sectors  # it builds on this module
+
+            return (yield from iter_sectors(surface, analysis, opts, given, reason, times))
     warnings: tuple[FamilyWarning, ...] = ()
     orthogonal = opts.faces == "orthogonal"
     if family is not None:
@@ -627,12 +602,7 @@ def iter_rationalize(
         if outline is not None:
             t = time.perf_counter()
             yield Stage("trim", "Cutting the mesh back to the design's boundary")
-            cut = trim_to_outline(
-                mesh,
-                outline,
-                edge_length=h,
-                **({} if opts.merge_slivers else {"sliver": 0.0, "thin": 0.0}),
-            )
+            cut = trim_grid(mesh, outline, h, opts)
             mesh = cut.mesh
             planes = plane_constraints_of(
                 mesh, opts.plane_mode, family=target_family, plane_index=rem.plane_index
@@ -655,7 +625,7 @@ def iter_rationalize(
         planes = plane_constraints_of(mesh, opts.plane_mode)
     planes = tuple(dataclasses.replace(p, orientation=opts.plane_mode) for p in planes)
     t = time.perf_counter()
-    result, trimmed = yield from _solve(surface, mesh, planes, trimmed, opts, given)
+    result, trimmed = yield from solve_mesh(surface, mesh, planes, trimmed, opts, given)
     times["optimize"] = time.perf_counter() - t
 
     report = pq_report(
@@ -684,7 +654,14 @@ def iter_rationalize(
     )
 
 
-def _solve(
+def trim_grid(mesh: QuadMesh, outline: Outline, h: float, opts: RationalizeOptions) -> TrimResult:
+    """The grid cut back to the design's outline (merging slivers unless the options keep them)."""
+    return trim_to_outline(
+        mesh, outline, edge_length=h, **({} if opts.merge_slivers else {"sliver": 0.0, "thin": 0.0})
+    )
+
+
+def solve_mesh(
     surface: TriangleSurface,
     mesh: QuadMesh,
     planes: tuple[PlaneConstraint, ...],
@@ -731,166 +708,6 @@ def _solve(
     if result.status == "diverged":
         raise SolverError(result.message)
     return result, trimmed
-
-
-def _iter_sectors(
-    surface: TriangleSurface,
-    analysis: Analysis,
-    opts: RationalizeOptions,
-    given: Given,
-    reason: str,
-    times: dict[str, float],
-) -> Generator[Any, None, RationalizeResult]:
-    """The sector route (:mod:`solver.pq.sectors`): the layouts ranked, and for the best few
-    in turn (:data:`SECTOR_TRIES`) the grid, made on the design extended past its boundary
-    and cut back to it as the single family's is, and optimised; the first result that is a
-    usable mesh within the targets is kept, else the best of them."""
-    t = time.perf_counter()
-    spec = opts.sectors or SectorSpec()
-    assert opts.planes is not None and opts.planes.auto is not None
-    k = opts.planes.auto
-    v = surface.vertices
-    f = surface.faces
-    e1, e2 = v[f[:, 1], :2] - v[f[:, 0], :2], v[f[:, 2], :2] - v[f[:, 0], :2]
-    plan_area = 0.5 * float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum())
-    # K edges across the design (its diameter as that of a disc of its plan's area)
-    h = opts.edge_length if opts.edge_length is not None else 2.0 * np.sqrt(plan_area / np.pi) / k
-    yield Stage(
-        "sectors",
-        "No single family of planes fits: choosing sectors around a singular vertex"
-        if reason
-        else "Choosing sectors around a singular vertex",
-    )
-    layouts = rank_layouts(surface, analysis.curvature, spec, edge_length=h)
-    floor = np.radians(MIN_QUALITY_DEG)
-    usable: list[SectorLayout] = []
-    for lay in layouts:
-        kind = (lay.kind, lay.valence)
-        if lay.worst_alpha.min() >= floor and all((u.kind, u.valence) != kind for u in usable):
-            usable.append(lay)
-    usable = usable[:SECTOR_TRIES]
-    warning = ""
-    if not usable:
-        best = layouts[0]
-        s = int(np.argmin(best.worst_alpha))
-        x, y, z = best.worst_location[s]
-        warning = (
-            f"no layout of sectors keeps the angle between conjugate directions above "
-            f"{MIN_QUALITY_DEG:g}° over {100 * (1 - QUANTILE):g} % of every sector: the "
-            f"best, {best.describe()}, has planes within "
-            f"{np.degrees(best.worst_alpha.min()):.2f}° of an asymptotic direction "
-            f"{'' if best.kind == 'pencil' else f'in sector {s} '}at ({x:.4g}, {y:.4g}, {z:.4g})"
-        )
-        if spec.centre is None and spec.sectors is None and spec.kind == "auto":
-            raise InputError(
-                f"{warning}; give the singularity (--singularity X Y) or the number of sectors "
-                "(--sectors N)"
-            )
-        usable = [best]  # the designer's own choice: made, and the report says where it is poor
-    outline = None
-    trim_note = ""
-    if opts.trim:
-        try:
-            outline = design_outline(surface, edge_length=h)
-        except OutlineError as exc:
-            trim_note = str(exc)
-    target = surface
-    if outline is not None:
-        for lay in usable:
-            if not outline.inside(np.r_[lay.centre, 0.0][None])[0]:
-                c = lay.centre
-                raise InputError(
-                    f"the singularity ({c[0]:.4g}, {c[1]:.4g}) is not inside the design's outline"
-                )
-        yield Stage("extend", "Extending the design past its boundary and over its holes")
-        target = extend_surface(
-            surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h
-        )
-    times["sectors"] = time.perf_counter() - t
-    tried: list[dict] = []
-    best_result: RationalizeResult | None = None
-    for attempt, layout in enumerate(usable):
-        t = time.perf_counter()
-        yield Stage(
-            "remesh",
-            f"A grid on {layout.describe()} (edge length {h:.3g} m)"
-            + (f", layout {attempt + 1} of {len(usable)}" if attempt else ""),
-        )
-        reach = float(np.linalg.norm(target.vertices[:, :2] - layout.centre, axis=1).max()) + h
-        mesh, stride = fan_mesh(layout, h, target, reach=reach)
-        sectored = Sectored(layout=layout, mesh=mesh, stride=stride, edge_length=h, reason=reason)
-        yield sectored
-        trimmed = None
-        if outline is not None:
-            yield Stage("trim", "Cutting the mesh back to the design's boundary")
-            cut = trim_to_outline(
-                mesh,
-                outline,
-                edge_length=h,
-                **({} if opts.merge_slivers else {"sliver": 0.0, "thin": 0.0}),
-            )
-            mesh = cut.mesh
-            trimmed = Trimmed(
-                outline=outline,
-                result=cut,
-                planes=piece_constraints(mesh, layout, stride, orientation=opts.plane_mode),
-            )
-            yield trimmed
-        planes = piece_constraints(
-            mesh, layout, stride, pieces=spec.pieces, orientation=opts.plane_mode
-        )
-        times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
-        t = time.perf_counter()
-        result, kept = yield from _solve(surface, mesh, planes, trimmed, opts, given)
-        times["optimize"] = times.get("optimize", 0.0) + time.perf_counter() - t
-        report = pq_report(
-            surface,
-            result,
-            seconds=dict(times),
-            edge_length=h,
-            trimmed=kept,
-            trim_note=trim_note,
-        )
-        broken = broken_mesh_message(report)
-        tried.append(
-            {
-                "layout": layout.describe(),
-                "status": result.status,
-                "usable": broken is None,
-                "meets_tolerances": bool(report["meets_tolerances"]),
-                **({"failure": broken} if broken else {}),
-            }
-        )
-        report["sectors"] = sector_report(layout, stride, result, reason=reason)
-        report["sectors"]["tried"] = tried
-        if warning:
-            report["sectors"]["warning"] = warning
-        candidate = RationalizeResult(
-            surface=surface,
-            analysis=analysis,
-            family=None,
-            warnings=(),
-            remeshed=None,
-            optimized=result,
-            planes=planes,
-            report=report,
-            trimmed=kept,
-        )
-        if best_result is None or _rank(report) < _rank(best_result.report):
-            best_result = candidate
-        if broken is None and report["meets_tolerances"]:
-            break
-    assert best_result is not None
-    return best_result
-
-
-def _rank(report: dict) -> tuple:
-    """Usable before broken, within the targets before not, then the closer to the design."""
-    return (
-        broken_mesh_message(report) is not None,
-        not report["meets_tolerances"],
-        report["distance_mean_over_diagonal"],
-    )
 
 
 def rationalize(

@@ -40,7 +40,7 @@ from solver.core.errors import InputError
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.core.planes import vertical_normal
 from solver.core.problem import PlaneConstraint
-from solver.core.surface import TriangleSurface
+from solver.core.surface import TriangleSurface, triangle_barycentric
 from solver.pq.conjugate import conjugate_directions
 from solver.pq.curvature import SurfaceCurvature
 from solver.pq.quality import face_alpha
@@ -485,22 +485,9 @@ def _plan_heights(surface: TriangleSurface, xy: np.ndarray) -> np.ndarray:
     q = np.ascontiguousarray(np.column_stack([xy, np.zeros(xy.shape[0])]))
     _, face, closest = igl.point_mesh_squared_distance(q, flat, f)
     face = np.asarray(face, dtype=np.int64)
-    tri = flat[f[face]]
-    p = np.asarray(closest)
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    v0, v1, v2 = b - a, c - a, p - a
-    d00 = (v0 * v0).sum(1)
-    d01 = (v0 * v1).sum(1)
-    d11 = (v1 * v1).sum(1)
-    d20 = (v2 * v0).sum(1)
-    d21 = (v2 * v1).sum(1)
-    den = d00 * d11 - d01 * d01
-    den = np.where(np.abs(den) > 0, den, 1.0)
-    wb = (d11 * d20 - d01 * d21) / den
-    wc = (d00 * d21 - d01 * d20) / den
-    wa = 1.0 - wb - wc
-    z = v[f[face], 2]
-    return wa * z[:, 0] + wb * z[:, 1] + wc * z[:, 2]
+    w = triangle_barycentric(flat[f[face], :2], np.asarray(closest)[:, :2])
+    w = np.where(np.isfinite(w), w, 1.0 / 3.0)  # a degenerate triangle in plan: its mean
+    return (w * v[f[face], 2]).sum(axis=1)
 
 
 def _finish(
