@@ -344,6 +344,10 @@ def iter_pf_remesh(
             # slivers merged left 13 free vertices of valence 3, equilibrium 2.2e-3 of the mean
             # load; kept, 1.5e-7)
             merge_slivers=False,
+            # the Airy grid keeps its measured path: with the floor on edge lengths of P+PQ
+            # the elliptical vault of the tests, cut to its walls, stalled at delta_P 2.1e-3
+            # (4.5e-8 of the mean load and converged without it)
+            min_spacing=0.0,
         )
         try:
             rat = yield from passing(iter_rationalize(phi_surf, opts), Stage, Progress)

@@ -211,6 +211,7 @@ class RationalizeOptions:
     # directions (``sector_fallback``)
     sectors: SectorSpec | None = None
     sector_fallback: bool = True
+    min_spacing: float = MIN_SPACING  # no edge ends shorter than this part of its start
 
     def __post_init__(self):
         if self.faces not in FACE_KINDS:
@@ -239,6 +240,8 @@ class RationalizeOptions:
                 "sectors around a singularity go with automatic planes (--auto K) of a P+PQ "
                 "mesh: each sector's planes are chosen for it"
             )
+        if not (np.isfinite(self.min_spacing) and 0.0 <= self.min_spacing < 1.0):
+            raise InputError(f"min_spacing must lie in [0, 1), got {self.min_spacing!r}")
         self.solve_options()  # checks iterations, damping and tolerance
 
     def solve_options(self) -> SolveOptions:
@@ -669,7 +672,7 @@ def solve_mesh(
     opts: RationalizeOptions,
     given: Given,
     *,
-    min_spacing: float = MIN_SPACING,
+    min_spacing: float | None = None,
 ) -> Generator[Any, None, tuple[Result, Trimmed | None]]:
     """The optimisation of Section 5 on ``mesh``: its result and the trimming it kept the
     boundary of (None when the mesh is not that trimming's)."""
@@ -701,7 +704,7 @@ def solve_mesh(
         handle_targets=given.handle_targets if handles is not None else None,
         # P+90° faces are twisted: planar faces, if asked for at all, only as far as they go
         soft=("pq",) if opts.faces == "orthogonal" and weights.pq > 0 else (),
-        min_spacing=min_spacing,
+        min_spacing=opts.min_spacing if min_spacing is None else min_spacing,
         **rim,
     )
     result = yield from iter_solve(problem, options=opts.solve_options())

@@ -711,9 +711,16 @@ def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = ""
     for poly in mesh.polygons:
         skip[np.asarray(poly, np.int64)] = True
     singular = np.flatnonzero((valence != 4) & ~skip)
-    # the singular vertex is vertex 0 of the grid (fan_mesh), which a trimming renumbers: the
-    # vertex nearest the centre (a pencil's pole may have valence 4, with 8 rays)
-    centre = int(np.argmin(np.linalg.norm(v[:, :2] - layout.centre, axis=1)))
+    # the layout's singular vertex (vertex 0 of the grid, which a trimming renumbers and the
+    # optimiser moves): of the valence it was made with, the nearest to the centre (a
+    # pencil's pole has valence n / 2, which is 4 with 8 rays)
+    expected = layout.valence // 2 if layout.kind == "pencil" else layout.valence
+    near = np.linalg.norm(v[:, :2] - layout.centre, axis=1)
+    candidates = np.flatnonzero((valence == expected) & ~mesh.boundary_vertex_mask)
+    if expected != 4:
+        candidates = np.intersect1d(candidates, singular)
+    pick = candidates if candidates.size else np.arange(mesh.n_vertices)
+    centre = int(pick[np.argmin(near[pick])])
     singular = np.union1d(singular, [centre])
     out = layout.as_dict()
     if layout.kind == "sectors":
