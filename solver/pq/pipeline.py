@@ -628,7 +628,18 @@ def iter_rationalize(
         planes = plane_constraints_of(mesh, opts.plane_mode)
     planes = tuple(dataclasses.replace(p, orientation=opts.plane_mode) for p in planes)
     t = time.perf_counter()
-    result, trimmed = yield from solve_mesh(surface, mesh, planes, trimmed, opts, given)
+    # the floor on edge lengths is for a grid made here: a given mesh (an edit with fixed
+    # vertices and handles) keeps its own path (with the floor a 1 m handle pull on the wave
+    # example moved its vertex 0.3 m instead of most of the way)
+    result, trimmed = yield from solve_mesh(
+        surface,
+        mesh,
+        planes,
+        trimmed,
+        opts,
+        given,
+        min_spacing=0.0 if given.mesh is not None else None,
+    )
     times["optimize"] = time.perf_counter() - t
 
     report = pq_report(
