@@ -23,7 +23,7 @@ import numpy as np
 
 from solver.core.errors import InputError, SolverError
 from solver.core.planes import PlaneFamily
-from solver.core.surface import TriangleSurface
+from solver.core.surface import TriangleSurface, triangle_barycentric
 from solver.pq.outline import Outline, points_inside
 
 __all__ = [
@@ -31,25 +31,44 @@ __all__ = [
     "extend_family",
     "extend_surface",
     "plan_distance",
+    "plan_heights",
+    "signed_plan_areas",
 ]
 
 # the collar's plan grid has at most this many nodes (its spacing grows to fit)
 MAX_COLLAR_POINTS = 400_000
 
 
-def plan_distance(surface: TriangleSurface, xy: np.ndarray) -> np.ndarray:
-    """The distance in plan from points to the design's top view."""
+def _plan_query(surface: TriangleSurface, xy: np.ndarray):
+    """libigl's closest points of plan points on the design's top view: (squared distances,
+    faces, closest points, the top view's vertices)."""
     import igl
 
     v = np.asarray(surface.vertices)
     f = np.ascontiguousarray(surface.faces, dtype=np.int64)
     flat = np.ascontiguousarray(np.column_stack([v[:, :2], np.zeros(v.shape[0])]))
     q = np.ascontiguousarray(np.column_stack([xy, np.zeros(xy.shape[0])]))
-    sq, _, _ = igl.point_mesh_squared_distance(q, flat, f)
-    return np.sqrt(np.asarray(sq))
+    sq, face, closest = igl.point_mesh_squared_distance(q, flat, f)
+    return np.asarray(sq), np.asarray(face, dtype=np.int64), np.asarray(closest), flat
 
 
-def _plan_area_xy(xy: np.ndarray, f: np.ndarray) -> np.ndarray:
+def plan_distance(surface: TriangleSurface, xy: np.ndarray) -> np.ndarray:
+    """The distance in plan from points to the design's top view."""
+    return np.sqrt(_plan_query(surface, xy)[0])
+
+
+def plan_heights(surface: TriangleSurface, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For plan points: their distance in plan to the design's top view, and the design's
+    height (a height field) over them, from the triangle they fall in or the nearest one."""
+    sq, face, closest, flat = _plan_query(surface, xy)
+    tri = np.asarray(surface.faces)[face]
+    w = triangle_barycentric(flat[tri, :2], closest[:, :2])
+    w = np.where(np.isfinite(w), w, 1.0 / 3.0)  # a degenerate triangle in plan: its mean
+    return np.sqrt(sq), (w * np.asarray(surface.vertices)[tri, 2]).sum(axis=1)
+
+
+def signed_plan_areas(xy: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The triangles' areas in plan, positive counter-clockwise."""
     e1 = xy[f[:, 1]] - xy[f[:, 0]]
     e2 = xy[f[:, 2]] - xy[f[:, 0]]
     return 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
@@ -146,14 +165,14 @@ def extend_surface(
     centre = v2[f2].mean(axis=1)
     near = points_inside(centre, outer) | (plan_distance(surface, centre) <= margin + spacing)
     # (the convex hull's collinear grid points leave needle triangles: not part of the collar)
-    fat = np.abs(_plan_area_xy(v2, f2)) > 1e-6 * spacing * spacing
+    fat = np.abs(signed_plan_areas(v2, f2)) > 1e-6 * spacing * spacing
     collar = f2[~outline.inside(centre) & near & fat]
     to_ext = np.concatenate([rim, n + np.arange(extra.shape[0])])
     collar = to_ext[collar]
     all_xy = np.concatenate([v[:, :2], extra])
     # the design's orientation: counter-clockwise in plan when its normals point up
-    up = 1.0 if _plan_area_xy(v[:, :2], f).sum() >= 0 else -1.0
-    flip = np.sign(_plan_area_xy(all_xy, collar)) != up
+    up = 1.0 if signed_plan_areas(v[:, :2], f).sum() >= 0 else -1.0
+    flip = np.sign(signed_plan_areas(all_xy, collar)) != up
     collar[flip] = collar[flip][:, ::-1]
     faces = _collar_cleanup(np.concatenate([f, collar]), f.shape[0], all_xy.shape[0])
     used = np.unique(faces[f.shape[0] :])

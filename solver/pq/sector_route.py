@@ -17,7 +17,7 @@ from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
-from solver.pq.extension import extend_surface
+from solver.pq.extension import extend_surface, signed_plan_areas
 from solver.pq.outline import OutlineError, design_outline
 from solver.pq.pipeline import (
     EXTENSION_MARGIN,
@@ -80,10 +80,7 @@ def iter_sectors(
     spec = opts.sectors or SectorSpec()
     assert opts.planes is not None and opts.planes.auto is not None
     k = opts.planes.auto
-    v = surface.vertices
-    f = surface.faces
-    e1, e2 = v[f[:, 1], :2] - v[f[:, 0], :2], v[f[:, 2], :2] - v[f[:, 0], :2]
-    plan_area = 0.5 * float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum())
+    plan_area = float(np.abs(signed_plan_areas(surface.vertices[:, :2], surface.faces)).sum())
     # K edges across the design (its diameter as that of a disc of its plan's area)
     h = opts.edge_length if opts.edge_length is not None else 2.0 * np.sqrt(plan_area / np.pi) / k
     yield Stage(
@@ -140,6 +137,7 @@ def iter_sectors(
     times["sectors"] = time.perf_counter() - t
     tried: list[dict] = []
     best_result: RationalizeResult | None = None
+    best_rank: tuple = ()
     for attempt, layout in enumerate(usable):
         t = time.perf_counter()
         yield Stage(
@@ -151,20 +149,18 @@ def iter_sectors(
         mesh, stride = fan_mesh(layout, h, target, reach=reach)
         sectored = Sectored(layout=layout, mesh=mesh, stride=stride, edge_length=h, reason=reason)
         yield sectored
-        trimmed = None
+        cut = None
         if outline is not None:
             yield Stage("trim", "Cutting the mesh back to the design's boundary")
             cut = trim_grid(mesh, outline, h, opts)
             mesh = cut.mesh
-            trimmed = Trimmed(
-                outline=outline,
-                result=cut,
-                planes=piece_constraints(mesh, layout, stride, orientation=opts.plane_mode),
-            )
-            yield trimmed
         planes = piece_constraints(
             mesh, layout, stride, pieces=spec.pieces, orientation=opts.plane_mode
         )
+        trimmed = None
+        if outline is not None and cut is not None:
+            trimmed = Trimmed(outline=outline, result=cut, planes=planes)
+            yield trimmed
         times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
         result, kept = yield from solve_mesh(surface, mesh, planes, trimmed, opts, given)
@@ -202,18 +198,15 @@ def iter_sectors(
             report=report,
             trimmed=kept,
         )
-        if best_result is None or _rank(report) < _rank(best_result.report):
-            best_result = candidate
+        # usable before broken, within the targets before not, then the closer to the design
+        rank = (
+            broken is not None,
+            not report["meets_tolerances"],
+            report["distance_mean_over_diagonal"],
+        )
+        if best_result is None or rank < best_rank:
+            best_result, best_rank = candidate, rank
         if broken is None and report["meets_tolerances"]:
             break
     assert best_result is not None
     return best_result
-
-
-def _rank(report: dict) -> tuple:
-    """Usable before broken, within the targets before not, then the closer to the design."""
-    return (
-        broken_mesh_message(report) is not None,
-        not report["meets_tolerances"],
-        report["distance_mean_over_diagonal"],
-    )

@@ -20,12 +20,17 @@ changes sector there: it is a free piece in sector ``k-1`` and a planar piece in
 (so half of every polyline is planar, as in Fig. 8(b)), and the rays are the planar polylines
 through the singular vertex (Fig. 21(b)).
 
-**The choice.**  A sector works when its planar direction ``e_{k+1}`` stays away from the
-asymptotic directions over the whole sector: its quality is the smallest angle between the
-plane section and its conjugate direction over the sector's faces, the quality ``f(U)`` of
-Sec. 2.2.1.  :func:`choose_layout` tries centres (the plan's centroid and the interior's most
-umbilic or flat point), valences and rotations, and then moves each ray on its own, keeping
-the layout whose worst sector is best.
+**The pencil.**  Or the meridian planes through the vertical axis at ``c``, with the rings
+free (on a surface of revolution its principal curves); every other meridian reaches the
+pole, so the faces there are quads and the pole has valence n/2.
+
+**The choice.**  A sector works when its planes stay away from the asymptotic directions over
+it: its quality α_q is the angle between the planes' sections and their conjugate directions
+(the quality ``f(U)`` of Sec. 2.2.1) that all but :data:`QUANTILE` of its area keeps, and its
+mismatch how far the free family must bend from its starting direction.
+:func:`rank_layouts` tries centres (the plan's centroid and the interior's most umbilic or
+flat point), valences and rotations, moves each ray on its own, adds the pencils, and ranks
+them by :func:`_better`; :mod:`solver.pq.sector_route` optimises the best in turn.
 """
 
 from __future__ import annotations
@@ -40,34 +45,34 @@ from solver.core.errors import InputError
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.core.planes import vertical_normal
 from solver.core.problem import PlaneConstraint
-from solver.core.surface import TriangleSurface, triangle_barycentric
+from solver.core.surface import TriangleSurface
 from solver.pq.conjugate import conjugate_directions
 from solver.pq.curvature import SurfaceCurvature
 from solver.pq.quality import face_alpha
 
 __all__ = [
+    "LAYOUT_KINDS",
     "SECTOR_COUNTS",
     "SectorLayout",
     "SectorSpec",
-    "choose_layout",
     "fan_mesh",
     "layout_quality",
     "pencil_quality",
-    "rank_layouts",
     "piece_constraints",
+    "rank_layouts",
     "sector_report",
 ]
 
+LAYOUT_KINDS = ("auto", "sectors", "pencil")
 SECTOR_COUNTS = (3, 5, 6, 7, 8)  # valences tried by default (4 is no singularity)
 MAX_SECTORS = 12
 MIN_QUALITY_DEG = 3.0  # below this α_q a sector's planes run along asymptotic directions
 QUANTILE = 0.02  # the share of a sector's area whose α does not count in its quality
 # a sector's grid is of rhombi with its angle: narrower or wider sectors make them too thin
 MIN_SECTOR_DEG = 40.0
+MAX_SECTOR_DEG = 130.0
 MAX_GRID_POINTS = 4_000_000
 MAX_PENCIL_RAYS = 96
-LAYOUT_KINDS = ("auto", "sectors", "pencil")
-MAX_SECTOR_DEG = 130.0
 _DIRECTIONS = 180  # directions of vertical planes tabulated, one per degree
 _ROTATION_STEP_DEG = 1.0
 
@@ -77,7 +82,7 @@ class SectorSpec:
     """What the user fixes of a sector layout: the singular vertex's place in plan, the number
     of sectors, how many planar pieces each sector's polylines are cut into, and whether the
     planes are sectors of parallel planes or a pencil through the vertical axis at the
-    singularity (all optional; the rest is chosen by :func:`choose_layout`)."""
+    singularity (all optional; the rest is chosen by :func:`rank_layouts`)."""
 
     centre: tuple[float, float] | None = None
     sectors: int | None = None
@@ -115,8 +120,8 @@ class SectorLayout:
 
     ``worst_alpha`` is each sector's quality α_q (radians): the angle between its planes'
     sections and their conjugate directions that all but :data:`QUANTILE` of its area keeps,
-    reached at ``worst_location``; ``smallest_alpha`` the smallest over it; ``faces`` counts
-    the surface's faces in each sector.
+    reached at ``worst_location``; ``smallest_alpha`` the smallest over it; ``mismatch`` the
+    mean angle the free family must turn from its starting direction to be conjugate.
     """
 
     centre: np.ndarray  # (2,)
@@ -125,7 +130,6 @@ class SectorLayout:
     smallest_alpha: np.ndarray  # (n,)
     mismatch: np.ndarray  # (n,) radians
     worst_location: np.ndarray  # (n, 3)
-    faces: np.ndarray  # (n,)
     # "sectors": parallel planes in each sector; "pencil": the meridian planes through the
     # vertical axis at the centre (one quality for all of them, arrays of length 1)
     kind: str = "sectors"
@@ -143,13 +147,17 @@ class SectorLayout:
         """The plan direction of sector ``k``'s planes (that of ray ``k+1``), radians."""
         return float(self.angles[(k + 1) % self.valence])
 
+    def sector_of_piece(self, index: int, stride: int) -> int:
+        """The sector of the planar piece with U index ``index`` of the grid (:func:`fan_mesh`
+        numbers sector k's pieces from k · stride)."""
+        return min(int(index) // max(int(stride), 1), self.valence - 1)
+
     def piece_angle(self, index: int, stride: int) -> float:
-        """The plan direction of the planar piece with U index ``index`` of the grid
-        (:func:`fan_mesh`): in sector ``index // stride``, or the meridian ``index`` of a
-        pencil."""
+        """The plan direction of the planar piece with U index ``index`` of the grid: that of
+        its sector's planes, or of the meridian ``index`` of a pencil."""
         if self.kind == "pencil":
             return float(self.angles[index % self.valence])
-        return self.planar_angle(min(index // max(int(stride), 1), self.valence - 1))
+        return self.planar_angle(self.sector_of_piece(index, stride))
 
     def describe(self) -> str:
         c = self.centre
@@ -298,7 +306,6 @@ def layout_quality(
         smallest_alpha=smallest,
         mismatch=mismatch,
         worst_location=table.points[where],
-        faces=np.bincount(sector, minlength=a.size),
     )
 
 
@@ -335,18 +342,17 @@ def pencil_quality(
         smallest_alpha=np.array([alpha[order[0]]]),
         mismatch=np.array([float((w * turn).sum() / w.sum())]),
         worst_location=table.points[rows[order[j]]][None],
-        faces=np.array([rows.size]),
         kind="pencil",
     )
 
 
 def _centre_candidates(surface: TriangleSurface, curvature: SurfaceCurvature) -> list[np.ndarray]:
     """The plan's area centroid and the interior's most umbilic (or flat) point."""
-    xy = table_points = np.asarray(curvature.points)[:, :2]
+    xy = np.asarray(curvature.points)[:, :2]
     w = np.asarray(surface.face_areas)
     centroid = (xy * w[:, None]).sum(axis=0) / w.sum()
     radius = np.sqrt(w.sum() / np.pi)
-    interior = np.linalg.norm(table_points - centroid, axis=1) < 0.35 * radius
+    interior = np.linalg.norm(xy - centroid, axis=1) < 0.35 * radius
     out = [centroid]
     if interior.any():
         k1, k2 = np.asarray(curvature.k1), np.asarray(curvature.k2)
@@ -409,17 +415,6 @@ def _order(a: SectorLayout, b: SectorLayout) -> int:
     return -1 if _better(a, b) else (1 if _better(b, a) else 0)
 
 
-def choose_layout(
-    surface: TriangleSurface,
-    curvature: SurfaceCurvature,
-    spec: SectorSpec | None = None,
-    *,
-    edge_length: float,
-) -> SectorLayout:
-    """The best of :func:`rank_layouts`."""
-    return rank_layouts(surface, curvature, spec, edge_length=edge_length)[0]
-
-
 def _pencil_rays(surface: TriangleSurface, centre: np.ndarray, h: float) -> int:
     radius = float(np.linalg.norm(surface.vertices[:, :2] - centre, axis=1).max())
     n = 4 * int(np.ceil(2 * np.pi * 0.6 * radius / h / 4))
@@ -474,22 +469,6 @@ def _best_sectors(table, surface, curvature, c, n: int, h: float) -> SectorLayou
 # -------------------------------------------------------------------------------- the mesh
 
 
-def _plan_heights(surface: TriangleSurface, xy: np.ndarray) -> np.ndarray:
-    """Heights of the surface (a height field) over plan points, from the triangle they fall
-    in, or the nearest one outside the plan."""
-    import igl
-
-    v = np.asarray(surface.vertices, dtype=np.float64)
-    f = np.ascontiguousarray(surface.faces, dtype=np.int64)
-    flat = np.ascontiguousarray(np.column_stack([v[:, :2], np.zeros(v.shape[0])]))
-    q = np.ascontiguousarray(np.column_stack([xy, np.zeros(xy.shape[0])]))
-    _, face, closest = igl.point_mesh_squared_distance(q, flat, f)
-    face = np.asarray(face, dtype=np.int64)
-    w = triangle_barycentric(flat[f[face], :2], np.asarray(closest)[:, :2])
-    w = np.where(np.isfinite(w), w, 1.0 / 3.0)  # a degenerate triangle in plan: its mean
-    return (w * v[f[face], 2]).sum(axis=1)
-
-
 def _finish(
     xy: np.ndarray,
     quads: np.ndarray,
@@ -507,10 +486,11 @@ def _finish(
     number, so they share the plane); ``free``: (vertices, number, closed) of the others.
     Vertex 0 is the singular vertex.
     """
-    from solver.pq.extension import plan_distance
+    from solver.pq.extension import plan_heights
 
+    distance, heights = plan_heights(surface, xy)
     keep_v = np.linalg.norm(xy - centre, axis=1) <= reach
-    keep_v &= plan_distance(surface, xy) <= 1e-9 * max(1.0, float(surface.bbox_diagonal))
+    keep_v &= distance <= 1e-9 * max(1.0, float(surface.bbox_diagonal))
     quads = quads[keep_v[quads].all(axis=1)]
     if quads.shape[0] == 0:
         raise InputError("no quad of the sector grid lies on the surface: the edge is too long")
@@ -521,7 +501,7 @@ def _finish(
     remap = -np.ones(xy.shape[0], np.int64)
     nv = int(used.sum())
     remap[used] = np.arange(nv)
-    quads, xy = remap[quads], xy[used]
+    quads, xy, z = remap[quads], xy[used], heights[used]
     e_all = np.concatenate([quads[:, [0, 1]], quads[:, [1, 2]], quads[:, [2, 3]], quads[:, [3, 0]]])
     edge_keys = np.unique(
         np.minimum(e_all[:, 0], e_all[:, 1]) * nv + np.maximum(e_all[:, 0], e_all[:, 1])
@@ -549,7 +529,6 @@ def _finish(
     for line, number, closed in free:
         pieces, whole = runs(line, closed)
         v += [Polyline(r, whole, number) for r in pieces]
-    z = _plan_heights(surface, xy)
     return QuadMesh(
         np.column_stack([xy, z]),
         quads,
@@ -657,17 +636,12 @@ def piece_constraints(
     stride: int,
     *,
     pieces: int = 1,
-    orientation: str = "fixed",
+    orientation: str = "vertical",
 ) -> tuple[PlaneConstraint, ...]:
-    """The plane constraints of the U pieces of a :func:`fan_mesh` (perhaps trimmed): those
-    with one index (a piece cut apart by a hole) share a plane; with ``pieces`` > 1 each run
-    is cut into that many planar pieces of about equal length, sharing their joint vertices.
-
-    By default (``"fixed"``) each keeps its sector's direction and only moves across it: a
-    sector's planes stay parallel, so two of them never meet over the design (the envelope
-    condition of Sec. 2.1.1; let them turn and two neighbours were seen to close a strip to
-    an edge of zero length).
-    """
+    """The plane constraints of the U pieces of a :func:`fan_mesh` (perhaps trimmed), each
+    starting as the vertical plane of its sector's direction through its vertices: those with
+    one index (a piece cut apart by a hole) share a plane; with ``pieces`` > 1 each run is cut
+    into that many planar pieces of about equal length, sharing their joint vertices."""
     groups: dict[int, list[np.ndarray]] = {}
     for pl in mesh.families[0].polylines:
         groups.setdefault(int(pl.index), []).append(np.asarray(pl.vertices, np.int64))
@@ -704,12 +678,12 @@ def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = ""
     valence other than 4: position and valence), and the planar pieces of each sector."""
     mesh = result.mesh
     v = result.vertices
-    valence = np.bincount(mesh.edges.ravel(), minlength=mesh.n_vertices)
+    valence = mesh.valence
     # the grid's singularities: interior vertices of quads only (a merged sliver along the
     # boundary leaves a vertex of valence 3 in a polygon, which is no singularity of the grid)
     skip = mesh.boundary_vertex_mask.copy()
-    for poly in mesh.polygons:
-        skip[np.asarray(poly, np.int64)] = True
+    if mesh.polygons:
+        skip[np.concatenate([np.asarray(p, np.int64) for p in mesh.polygons])] = True
     singular = np.flatnonzero((valence != 4) & ~skip)
     # the layout's singular vertex (vertex 0 of the grid, which a trimming renumbers and the
     # optimiser moves): of the valence it was made with, the nearest to the centre (a
@@ -726,7 +700,7 @@ def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = ""
     if layout.kind == "sectors":
         pieces = np.zeros(layout.valence, np.int64)
         for pc in result.planes:
-            pieces[min(int(pc.index) // max(int(stride), 1), layout.valence - 1)] += 1
+            pieces[layout.sector_of_piece(pc.index, stride)] += 1
         for k, entry in enumerate(out["sectors"]):
             entry["planar_pieces"] = int(pieces[k])
     out.update(
