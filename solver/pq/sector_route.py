@@ -32,6 +32,7 @@ from solver.pq.pipeline import (
 )
 from solver.pq.report import broken_mesh_message, pq_report
 from solver.pq.sectors import (
+    CENTRE_CLEARANCE,
     MIN_QUALITY_DEG,
     QUANTILE,
     SectorLayout,
@@ -89,7 +90,38 @@ def iter_sectors(
         if reason
         else "Choosing sectors around a singular vertex",
     )
+    outline = None
+    trim_note = ""
+    if opts.trim:
+        try:
+            outline = design_outline(surface, edge_length=h)
+        except OutlineError as exc:
+            trim_note = str(exc)
     layouts = rank_layouts(surface, analysis.curvature, spec, edge_length=h)
+    no_centre = (
+        "no centre for the singular vertex is inside the design's outline by "
+        f"{CENTRE_CLEARANCE:g} edge lengths (the plan's centroid and its most umbilic point "
+        "were tried): give one (--singularity X Y)"
+    )
+    if not layouts:
+        raise InputError(no_centre)
+    if outline is not None:
+        # the singular vertex must lie on the roof, clear of its boundary (a centre chosen
+        # here may fall outside a concave plan, in a courtyard or at its edge, where the cut
+        # folds the faces around it)
+        centres = np.array([np.r_[lay.centre, 0.0] for lay in layouts])
+        clear = np.asarray(outline.inside(centres), bool) & (
+            outline.segment_set(max_length=h, plan=True).closest(centres)[0] >= CENTRE_CLEARANCE * h
+        )
+        if spec.centre is not None and not clear.any():
+            c = spec.centre
+            raise InputError(
+                f"the singularity ({c[0]:.4g}, {c[1]:.4g}) is not inside the design's outline "
+                f"by {CENTRE_CLEARANCE:g} edge lengths ({CENTRE_CLEARANCE * h:.3g} m) at least"
+            )
+        if not clear.any():
+            raise InputError(no_centre)
+        layouts = [lay for lay, ok in zip(layouts, clear, strict=True) if ok]
     floor = np.radians(MIN_QUALITY_DEG)
     usable: list[SectorLayout] = []
     for lay in layouts:
@@ -115,21 +147,8 @@ def iter_sectors(
                 "(--sectors N)"
             )
         usable = [best]  # the designer's own choice: made, and the report says where it is poor
-    outline = None
-    trim_note = ""
-    if opts.trim:
-        try:
-            outline = design_outline(surface, edge_length=h)
-        except OutlineError as exc:
-            trim_note = str(exc)
     target = surface
     if outline is not None:
-        for lay in usable:
-            if not outline.inside(np.r_[lay.centre, 0.0][None])[0]:
-                c = lay.centre
-                raise InputError(
-                    f"the singularity ({c[0]:.4g}, {c[1]:.4g}) is not inside the design's outline"
-                )
         yield Stage("extend", "Extending the design past its boundary and over its holes")
         target = extend_surface(
             surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h

@@ -51,6 +51,7 @@ from solver.pq.curvature import SurfaceCurvature
 from solver.pq.quality import face_alpha
 
 __all__ = [
+    "CENTRE_CLEARANCE",
     "LAYOUT_KINDS",
     "SECTOR_COUNTS",
     "SectorLayout",
@@ -73,6 +74,7 @@ MIN_SECTOR_DEG = 40.0
 MAX_SECTOR_DEG = 130.0
 MAX_GRID_POINTS = 4_000_000
 MAX_PENCIL_RAYS = 96
+CENTRE_CLEARANCE = 1.5  # edge lengths from the singular vertex to the design's boundary
 _DIRECTIONS = 180  # directions of vertical planes tabulated, one per degree
 _ROTATION_STEP_DEG = 1.0
 
@@ -346,19 +348,36 @@ def pencil_quality(
     )
 
 
-def _centre_candidates(surface: TriangleSurface, curvature: SurfaceCurvature) -> list[np.ndarray]:
-    """The plan's area centroid and the interior's most umbilic (or flat) point."""
+def _centre_candidates(
+    surface: TriangleSurface, curvature: SurfaceCurvature, h: float
+) -> list[np.ndarray]:
+    """The plan's area centroid and the interior's most umbilic (or flat) point, those at least
+    :data:`CENTRE_CLEARANCE` edge lengths ``h`` from the design's boundary (in plan)."""
+    from solver.core.curves import SegmentSet
+
     xy = np.asarray(curvature.points)[:, :2]
     w = np.asarray(surface.face_areas)
     centroid = (xy * w[:, None]).sum(axis=0) / w.sum()
     radius = np.sqrt(w.sum() / np.pi)
-    interior = np.linalg.norm(xy - centroid, axis=1) < 0.35 * radius
-    out = [centroid]
+    v = surface.vertices
+    loops = surface.boundary_loops
+    a = np.concatenate([v[lp] for lp in loops]) if loops else np.zeros((0, 3))
+    b = np.concatenate([v[np.roll(lp, -1)] for lp in loops]) if loops else np.zeros((0, 3))
+    rim = SegmentSet(a, b, max_length=h, plan=True) if a.size else None
+
+    def clear(p: np.ndarray) -> np.ndarray:
+        p3 = np.column_stack([p, np.zeros(p.shape[0])])
+        return (
+            np.ones(p.shape[0], bool) if rim is None else rim.closest(p3)[0] >= CENTRE_CLEARANCE * h
+        )
+
+    out = [centroid] if clear(centroid[None])[0] else []
+    interior = (np.linalg.norm(xy - centroid, axis=1) < 0.35 * radius) & clear(xy)
     if interior.any():
         k1, k2 = np.asarray(curvature.k1), np.asarray(curvature.k2)
         spread = np.abs(k1 - k2) / max(float(np.abs(np.r_[k1, k2]).max()), 1e-300)
         i = np.flatnonzero(interior)[np.argmin(spread[interior])]
-        if np.linalg.norm(xy[i] - centroid) > 1e-6 * radius:
+        if not out or np.linalg.norm(xy[i] - centroid) > 1e-6 * radius:
             out.append(xy[i].copy())
     return out
 
@@ -394,7 +413,7 @@ def rank_layouts(
     centres = (
         [np.asarray(spec.centre, dtype=np.float64)]
         if spec.centre is not None
-        else _centre_candidates(surface, curvature)
+        else _centre_candidates(surface, curvature, float(edge_length))
     )
     h = float(edge_length)
     out: list[SectorLayout] = []

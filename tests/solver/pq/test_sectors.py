@@ -242,3 +242,26 @@ def test_a_singularity_off_the_design_is_refused(monkey_surface):
     spec = SectorSpec(centre=(40.0, 0.0))
     with pytest.raises(InputError, match="not inside the design"):
         rationalize(monkey_surface, RationalizeOptions(planes=PlaneSpec(auto=12), sectors=spec))
+
+
+def test_a_centre_in_a_courtyard_is_not_taken():
+    """The courtyard roof's centroid lies in its courtyard, and its interior near the centroid
+    is the courtyard's edge: no centre is chosen there (the cut folded the faces around one
+    at the edge), the refusal says to give one, and one given on the roof is taken."""
+    from resources.designs import COURTYARD, delaunay_design
+    from solver.pq.outline import design_outline
+
+    surface = delaunay_design(*COURTYARD, name="courtyard")
+    with pytest.raises(InputError, match=r"no centre .* give one \(--singularity X Y\)"):
+        rationalize(
+            surface, RationalizeOptions(planes=PlaneSpec(auto=12), sectors=SectorSpec(sectors=6))
+        )
+    spec = SectorSpec(centre=(0.0, 6.0), sectors=6)
+    res = rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=12), sectors=spec))
+    sectors = res.report["sectors"]
+    assert sectors["centre"] == [0.0, 6.0] and sectors["valence"] == 6
+    outline = design_outline(surface, edge_length=res.report["edge_length_target"])
+    # the mesh is on the roof: every quad's centre inside the outline, none over the courtyard
+    mesh, v = res.optimized.mesh, res.optimized.vertices
+    assert outline.inside(v[mesh.faces].mean(axis=1)).all()
+    assert abs(res.report["boundary"]["area_ratio"] - 1.0) <= 0.05
