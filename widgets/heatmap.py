@@ -35,6 +35,8 @@ __all__ = ["QualityHeatmap", "colormap_table", "format_number", "nice_ticks"]
 MINUS = "\u2212"
 PICK_COLOR = QColor("#ff5a1f")
 FAMILY_COLOR = QColor("#ffffff")
+# the planes of a mesh in sectors, one colour per sector (Okabe-Ito, colour-blind safe)
+SECTOR_COLORS = ("#e69f00", "#56b4e9", "#009e73", "#f0e442", "#d55e00", "#cc79a7", "#ffffff")
 MISS_COLOR = QColor("#d4d4d4")
 MISS_HATCH = QColor("#8c8c8c")
 HINT = "Click to add a plane · drag to move it · right-click or Delete to remove it"
@@ -119,6 +121,7 @@ class QualityHeatmap(QWidget):
         self._extent = (-1.0, 1.0, 0.0, math.pi)  # d_lo, d_hi, theta_lo, theta_hi
         self._picks: list[tuple[float, float]] = []
         self._family: tuple[np.ndarray, np.ndarray] | None = None
+        self._sectors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._selected = -1
         self._drag: int | None = None
         self._drag_moved = False
@@ -233,6 +236,28 @@ class QualityHeatmap(QWidget):
                 raise ValueError(f"family d and theta differ in length ({d.size} and {theta.size})")
             self._family = _fold(d, theta) if d.size else None
         self.update()
+
+    def set_sectors(self, d=None, theta=None, groups=None) -> None:
+        """Draw the planes of a mesh in sectors: plane ``k`` at ``(d_k, theta_k)`` belongs to
+        sector ``groups[k]`` (each sector a column of points in its own colour, numbered);
+        ``None`` clears them."""
+        if d is None or theta is None or groups is None:
+            self._sectors = None
+        else:
+            d = np.asarray(d, dtype=np.float64).reshape(-1)
+            theta = np.asarray(theta, dtype=np.float64).reshape(-1)
+            groups = np.asarray(groups, dtype=np.int64).reshape(-1)
+            if not d.shape == theta.shape == groups.shape:
+                raise ValueError(
+                    f"sector planes: d, theta and groups differ in length "
+                    f"({d.size}, {theta.size}, {groups.size})"
+                )
+            self._sectors = (*_fold(d, theta), groups) if d.size else None
+        self.update()
+
+    def sectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The sector planes as drawn (θ folded into [0, π)) and their sectors, or None."""
+        return None if self._sectors is None else tuple(a.copy() for a in self._sectors)
 
     def family(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The family as drawn (θ folded into [0, π)), or None."""
@@ -465,6 +490,7 @@ class QualityHeatmap(QWidget):
 
         painter.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         self._paint_family(painter, rect)
+        self._paint_sectors(painter, rect)
         painter.save()
         margin = self.PICK_RADIUS + 6.0
         painter.setClipRect(rect.adjusted(-margin, -margin, margin, margin))
@@ -596,6 +622,34 @@ class QualityHeatmap(QWidget):
         painter.setBrush(FAMILY_COLOR)
         for p in points:
             painter.drawEllipse(p, 2.6, 2.6)
+        painter.restore()
+
+    def _paint_sectors(self, painter: QPainter, rect: QRectF) -> None:
+        if self._sectors is None:
+            return
+        painter.save()
+        painter.setClipRect(rect)
+        d, theta, groups = self._sectors
+        shadow = QColor(0, 0, 0, 160)
+        for n, g in enumerate(np.unique(groups)):
+            colour = QColor(SECTOR_COLORS[n % len(SECTOR_COLORS)])
+            pick = np.flatnonzero(groups == g)
+            points = [self.data_to_pixel(d[k], theta[k]) for k in pick]
+            painter.setPen(QPen(shadow, 1.0))
+            painter.setBrush(colour)
+            for p in points:
+                painter.drawEllipse(p, 3.0, 3.0)
+            if len(np.unique(groups)) > 1:
+                # the sector's number beside its highest point
+                top = min(points, key=lambda q: q.y())
+                pos = QPointF(top.x() + 5.0, top.y() - 4.0)
+                outline = QPainterPath()
+                outline.addText(pos, painter.font(), str(n + 1))
+                painter.setPen(QPen(shadow, 2.5))
+                painter.setBrush(Qt.BrushStyle.NoBrush)
+                painter.drawPath(outline)
+                painter.setPen(colour)
+                painter.drawText(pos, str(n + 1))
         painter.restore()
 
     def _paint_picks(self, painter: QPainter) -> None:

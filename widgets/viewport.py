@@ -32,6 +32,7 @@ from PySide6.QtWidgets import (
 )
 
 from widgets.plotting import add_layer, layer_visible, remove_layer, set_layer_visible
+from widgets.scale_bar import ScaleBar
 
 __all__ = [
     "Viewport",
@@ -50,89 +51,6 @@ SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 
 HOVER_LAYER = "_hover"  # the vertex under the pointer while picking (no check box)
 HOVER_COLOUR = "#ff8c00"
-
-
-def nice_length(limit: float) -> float:
-    """The largest 1, 2 or 5 × 10^k not above ``limit`` (> 0)."""
-    decade = 10.0 ** np.floor(np.log10(limit))  # <= limit: the 1 always fits
-    return float(next(m * decade for m in (5.0, 2.0, 1.0) if m * decade <= limit * (1 + 1e-12)))
-
-
-def length_text(length: float) -> str:
-    """``5 m``, ``0.2 m``, ``20 mm``: model units are metres."""
-    if length < 0.1:
-        return f"{length * 1000:g} mm"
-    return f"{length:g} m"
-
-
-class ScaleBar:
-    """A bar of a round length (1, 2 or 5 × 10^k m) at the bottom of a view, measured at the
-    depth of the camera's focal point and redrawn before every render."""
-
-    FRACTION = 0.16  # at most this share of the view's width
-    MARGIN = 16  # pixels above the bottom edge
-    RIGHT = 0.84  # its right end, as a share of the view's width (the triad is right of it)
-
-    def __init__(self, renderer):
-        import vtk
-
-        self._renderer = renderer
-        self._points = vtk.vtkPoints()
-        self._points.SetNumberOfPoints(6)
-        lines = vtk.vtkCellArray()
-        for a, b in ((0, 1), (2, 3), (4, 5)):  # the bar and its end ticks
-            lines.InsertNextCell(2)
-            lines.InsertCellPoint(a)
-            lines.InsertCellPoint(b)
-        poly = vtk.vtkPolyData()
-        poly.SetPoints(self._points)
-        poly.SetLines(lines)
-        mapper = vtk.vtkPolyDataMapper2D()
-        mapper.SetInputData(poly)
-        self.actor = vtk.vtkActor2D()
-        self.actor.SetMapper(mapper)
-        self.actor.GetProperty().SetColor(0.2, 0.2, 0.2)
-        self.actor.GetProperty().SetLineWidth(2)
-        self.text = vtk.vtkTextActor()
-        prop = self.text.GetTextProperty()
-        prop.SetFontSize(13)
-        prop.SetColor(0.2, 0.2, 0.2)
-        prop.SetJustificationToCentered()
-        renderer.AddViewProp(self.actor)
-        renderer.AddViewProp(self.text)
-        self.length = 0.0
-        renderer.AddObserver("StartEvent", self._on_start)
-
-    def world_per_pixel(self) -> float | None:
-        w, h = self._renderer.GetSize()
-        if h <= 0 or w <= 0:
-            return None
-        cam = self._renderer.GetActiveCamera()
-        if cam.GetParallelProjection():
-            height = 2.0 * cam.GetParallelScale()
-        else:
-            height = 2.0 * cam.GetDistance() * np.tan(np.radians(cam.GetViewAngle()) / 2.0)
-        return float(height / h) if height > 0 else None
-
-    def _on_start(self, *_args) -> None:
-        per_px = self.world_per_pixel()
-        visible = per_px is not None and bool(np.isfinite(per_px))
-        self.actor.SetVisibility(visible)
-        self.text.SetVisibility(visible)
-        if not visible:
-            return
-        w, _h = self._renderer.GetSize()
-        self.length = nice_length(self.FRACTION * w * per_px)
-        px = self.length / per_px
-        # in the lower right, left of the axes triad (the colour bars hold the bottom middle)
-        x1 = self.RIGHT * w
-        x0, y = x1 - px, float(self.MARGIN)
-        for i, (x, yy) in enumerate(((x0, y), (x1, y), (x0, y - 4), (x0, y + 4), (x1, y - 4))):
-            self._points.SetPoint(i, x, yy, 0.0)
-        self._points.SetPoint(5, x1, y + 4, 0.0)
-        self._points.Modified()
-        self.text.SetInput(length_text(self.length))
-        self.text.SetPosition(0.5 * (x0 + x1), y + 6)
 
 
 def _economy_style(style: dict) -> dict:
@@ -286,6 +204,9 @@ class Viewport(QWidget):
         ``(vertex index, (3,) float64 position)`` live while a handle sphere is dragged.
     handleReleased(int, object)
         The same once the drag ends.
+    singularityMoved(object), singularityReleased(object)
+        ``(3,) float64 position`` of the singular vertex's sphere while it is dragged, and
+        once the drag ends.
     """
 
     layerToggled = Signal(str, bool)
@@ -294,6 +215,8 @@ class Viewport(QWidget):
     pickMissed = Signal(str)
     handleMoved = Signal(int, object)
     handleReleased = Signal(int, object)
+    singularityMoved = Signal(object)
+    singularityReleased = Signal(object)
 
     CLICK_SLOP = 4.0
     PICK_TOLERANCE = 12.0
@@ -318,6 +241,7 @@ class Viewport(QWidget):
         self._hovered = -1
         self._closed = False
         self._handle_widgets: dict[int, Any] = {}
+        self._singularity_widget: Any = None
         self._economy = False  # the software-OpenGL profile (decided after the first render)
         self._live = False
         self._gl_checked = False
@@ -593,45 +517,89 @@ class Viewport(QWidget):
         :attr:`handleReleased` at the end (Figs. 19-20: the solver follows the handle).
         ``radius`` defaults to 1.5 % of the scene's diagonal.  ``None`` or ``{}`` removes them.
         """
-        import vtk
-
         for widget in self._handle_widgets.values():
             widget.Off()
             widget.RemoveAllObservers()
         self._handle_widgets = {}
         if handles:
-            if radius is None:
-                bounds = np.asarray(
-                    self._plotter.renderer.ComputeVisiblePropBounds(), dtype=np.float64
-                )
-                diagonal = (
-                    float(np.linalg.norm(bounds[1::2] - bounds[::2]))
-                    if np.isfinite(bounds).all()
-                    else 0.0
-                )
-                radius = 0.015 * diagonal if diagonal > 0 else 0.05
+            radius = self._sphere_radius(radius)
             for index, position in handles.items():
-                widget = vtk.vtkSphereWidget()
-                widget.SetInteractor(self._plotter.iren.interactor)
-                widget.SetCurrentRenderer(self._plotter.renderer)
-                widget.SetRepresentationToSurface()
-                widget.GetSphereProperty().SetColor(1.0, 0.83, 0.0)
-                widget.GetSelectedSphereProperty().SetColor(1.0, 0.55, 0.0)
-                widget.SetThetaResolution(20)
-                widget.SetPhiResolution(14)
-                widget.SetRadius(float(radius))
-                widget.SetCenter(*np.asarray(position, dtype=np.float64).reshape(3))
-                widget.ScaleOff()  # the right button zooms the view, not the handle
-                widget.AddObserver(
-                    "InteractionEvent", lambda obj, _e, i=int(index): self._on_handle_moved(i, obj)
-                )
-                widget.AddObserver(
-                    "EndInteractionEvent",
+                widget = self._sphere_widget(
+                    position,
+                    radius,
+                    (1.0, 0.83, 0.0),
+                    lambda obj, _e, i=int(index): self._on_handle_moved(i, obj),
                     lambda obj, _e, i=int(index): self._on_handle_released(i, obj),
                 )
-                widget.On()
                 self._handle_widgets[int(index)] = widget
         self._plotter.render()
+
+    def _sphere_radius(self, radius: float | None) -> float:
+        """``radius``, or 1.5 % of the scene's diagonal."""
+        if radius is not None:
+            return float(radius)
+        bounds = np.asarray(self._plotter.renderer.ComputeVisiblePropBounds(), dtype=np.float64)
+        diagonal = (
+            float(np.linalg.norm(bounds[1::2] - bounds[::2])) if np.isfinite(bounds).all() else 0.0
+        )
+        return 0.015 * diagonal if diagonal > 0 else 0.05
+
+    def _sphere_widget(self, position, radius: float, colour, on_move, on_release):
+        """A draggable sphere at ``position`` (left button), calling back while and after."""
+        import vtk
+
+        widget = vtk.vtkSphereWidget()
+        widget.SetInteractor(self._plotter.iren.interactor)
+        widget.SetCurrentRenderer(self._plotter.renderer)
+        widget.SetRepresentationToSurface()
+        widget.GetSphereProperty().SetColor(*colour)
+        widget.GetSelectedSphereProperty().SetColor(1.0, 0.55, 0.0)
+        widget.SetThetaResolution(20)
+        widget.SetPhiResolution(14)
+        widget.SetRadius(float(radius))
+        widget.SetCenter(*np.asarray(position, dtype=np.float64).reshape(3))
+        widget.ScaleOff()  # the right button zooms the view, not the sphere
+        widget.AddObserver("InteractionEvent", on_move)
+        widget.AddObserver("EndInteractionEvent", on_release)
+        widget.On()
+        return widget
+
+    def set_singularity(self, position, *, radius: float | None = None) -> None:
+        """Show the singular vertex of a mesh in sectors as a draggable orange sphere at
+        ``position`` (``(3,)``); dragging it emits :attr:`singularityMoved` live and
+        :attr:`singularityReleased` at the end.  ``None`` removes it."""
+        w = self._singularity_widget
+        if w is not None and position is not None:
+            # the sphere moves (it is not made again: this may run from its own drag's end)
+            w.SetCenter(*np.asarray(position, dtype=np.float64).reshape(3))
+            if radius is not None:
+                w.SetRadius(1.4 * float(radius))
+        elif w is not None:
+            w.Off()
+            w.RemoveAllObservers()
+            self._singularity_widget = None
+        elif position is not None:
+
+            def released(obj, _e) -> None:
+                # after VTK's handler returns: a slot may remove the sphere
+                p = np.array(obj.GetCenter(), dtype=np.float64)
+                QTimer.singleShot(0, lambda: self.singularityReleased.emit(p))
+
+            self._singularity_widget = self._sphere_widget(
+                position,
+                1.4 * self._sphere_radius(radius),
+                (1.0, 0.5, 0.05),
+                lambda obj, _e: self.singularityMoved.emit(
+                    np.array(obj.GetCenter(), dtype=np.float64)
+                ),
+                released,
+            )
+        self._plotter.render()
+
+    def singularity_position(self) -> np.ndarray | None:
+        """Where the singular vertex's sphere is now (None when it is not shown)."""
+        w = self._singularity_widget
+        return None if w is None else np.array(w.GetCenter(), dtype=np.float64)
 
     def handle_positions(self) -> dict[int, np.ndarray]:
         """Where the handle spheres are now."""
@@ -754,10 +722,12 @@ class Viewport(QWidget):
         """Release the render window (idempotent; also done on close)."""
         if not self._closed:
             self._closed = True
-            for widget in self._handle_widgets.values():
-                widget.Off()
-                widget.RemoveAllObservers()
+            for widget in [*self._handle_widgets.values(), self._singularity_widget]:
+                if widget is not None:
+                    widget.Off()
+                    widget.RemoveAllObservers()
             self._handle_widgets = {}
+            self._singularity_widget = None
             self._plotter.interactor.removeEventFilter(self._click_filter)
             self._plotter.close()
 

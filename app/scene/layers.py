@@ -26,6 +26,7 @@ __all__ = [
     "Layer",
     "asymptotic_layer",
     "field_layer",
+    "sectors_layer",
     "field_segments",
     "fixed_layer",
     "plane_patches",
@@ -47,6 +48,7 @@ LAYER_ORDER: dict[str, str] = {
     "planes": "Planes",
     "sections": "Plane sections",
     "field": "Conjugate field",
+    "sectors": "Sectors",
     "quad_mesh": "Quad mesh (δ_f)",
     "polylines": "Planar polylines",
     "fixed": "Fixed vertices",
@@ -62,6 +64,8 @@ LAYER_TIPS: dict[str, str] = {
     "planes": "The chosen planes U_j (translucent)",
     "sections": "Intersection curves of the planes with the reference surface",
     "field": "Conjugate directions t1 (along the planes) and t2 (Eq. 1)",
+    "sectors": "The rays that split the plan into sectors around the singular vertex (Fig. 8): "
+    "drag the orange sphere to move the vertex",
     "quad_mesh": "The quad mesh, each face coloured by its planarity δ_f (log scale)",
     "polylines": "The planar parameter polylines (one colour per plane)",
     "fixed": "Fixed vertices (pink): click vertices in Fix mode",
@@ -477,6 +481,21 @@ def polylines_layer(vertices, polylines: Sequence[np.ndarray], *, plane_of: Sequ
         "pickable": False,
     }
     return Layer("polylines", poly, style)
+
+
+def sectors_layer(rays: Sequence[np.ndarray]):
+    """The rays of a sector layout on the design, from its singular vertex; None without."""
+    curves = [np.asarray(r, dtype=np.float64).reshape(-1, 3) for r in rays if len(r) >= 2]
+    if not curves:
+        return None
+    poly = _lines_polydata(curves)
+    style = {
+        "color": "#ff7f0e",
+        "line_width": 4.0,
+        "render_lines_as_tubes": True,
+        "pickable": False,
+    }
+    return Layer("sectors", poly, style)
 
 
 def fixed_layer(points):

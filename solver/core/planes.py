@@ -33,6 +33,7 @@ __all__ = [
     "family_from_planes",
     "family_parallel_to_directions",
     "surface_d_span",
+    "vertical_d_theta",
     "vertical_normal",
 ]
 
@@ -236,12 +237,7 @@ class PlaneFamily:
         """
         if not self.vertical:
             raise InputError("only a family of vertical planes has (d, theta) coordinates")
-        c = np.asarray(centroid, dtype=np.float64).reshape(3)
-        theta = np.arctan2(-self.normals[:, 0], self.normals[:, 1])
-        d = self.offsets - self.normals @ c
-        half_turns = np.floor(theta / np.pi)
-        theta = theta - half_turns * np.pi
-        return np.where(np.mod(half_turns, 2.0) == 1.0, -d, d), theta
+        return vertical_d_theta(self.normals, self.offsets, centroid)
 
     def fractional_index(self, points) -> np.ndarray:
         """The plane parameter φ of points: φ = j on plane j, linear in between (NOTES.md).
@@ -291,6 +287,19 @@ class PlaneFamily:
             return vertical_normal(t)
         v = (1.0 - w) * self.normals[j] + w * self.normals[j + 1]
         return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def vertical_d_theta(normals, offsets, centroid) -> tuple[np.ndarray, np.ndarray]:
+    """(d, θ) of vertical planes ``n · x = offset`` about ``centroid``, θ in [0, π): the
+    signed distance of the plane from the centroid and the angle of its trace with the x axis
+    (the quality map's coordinates, Sec. 2.2.1)."""
+    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    c = np.asarray(centroid, dtype=np.float64).reshape(3)
+    theta = np.arctan2(-n[:, 0], n[:, 1])
+    d = np.asarray(offsets, dtype=np.float64).reshape(-1) - n @ c
+    half_turns = np.floor(theta / np.pi)
+    theta = theta - half_turns * np.pi
+    return np.where(np.mod(half_turns, 2.0) == 1.0, -d, d), theta
 
 
 def _reference_orientation(normals: np.ndarray) -> np.ndarray:

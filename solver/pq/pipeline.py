@@ -179,10 +179,11 @@ class PlaneSpec:
 class RationalizeOptions:
     """The options of a P+PQ run, the same record for the command and the window.
 
-    ``planes`` is None when the run is given its family (:class:`Given`).  With
-    ``best_effort_auto`` automatic planes never refuse: when every direction comes close to an
-    asymptotic direction somewhere, the best family is taken anyway and the warnings say
-    where (the window's way); without it that is an :class:`InputError` (the command's).
+    ``planes`` is None when the run is given its family (:class:`Given`).  When every
+    direction of automatic planes comes close to an asymptotic direction somewhere, the run
+    takes sectors around a singular vertex (``sector_fallback``); where the sectors refuse
+    too, ``best_effort_auto`` takes the best single family anyway and its warnings say where
+    (the window's way); without it that is an :class:`InputError` (the command's).
     """
 
     planes: PlaneSpec | None = None
@@ -433,7 +434,9 @@ def choose_family(
                 min_alpha_deg=options.min_alpha_deg,
             )
         except InputError as exc:
-            if not options.best_effort_auto:
+            if not options.best_effort_auto or (
+                isinstance(exc, NoFamilyError) and options.sector_fallback
+            ):
                 raise
             note = str(exc)
             family, rep = auto_vertical_family(
@@ -542,7 +545,16 @@ def iter_rationalize(
         if family is None:
             from solver.pq.sector_route import iter_sectors  # it builds on this module
 
-            return (yield from iter_sectors(surface, analysis, opts, given, reason, times))
+            try:
+                return (yield from iter_sectors(surface, analysis, opts, given, reason, times))
+            except InputError as exc:
+                if not (reason and opts.best_effort_auto):
+                    raise
+                # the window's way: the best single family, and the note says why
+                family, note, info = choose_family(
+                    surface, analysis, spec, dataclasses.replace(opts, sector_fallback=False), h
+                )
+                yield FamilyChosen(family, f"{note}; no sectors either: {exc}", info)
     warnings: tuple[FamilyWarning, ...] = ()
     orthogonal = opts.faces == "orthogonal"
     if family is not None:

@@ -6,6 +6,7 @@ of :func:`solver.pq.pipeline.iter_rationalize` that takes it."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Generator
 from dataclasses import dataclass
@@ -157,6 +158,7 @@ def iter_sectors(
     tried: list[dict] = []
     best_result: RationalizeResult | None = None
     best_rank: tuple = ()
+    best_items: tuple = ()  # the Sectored and Trimmed items of the best result
     for attempt, layout in enumerate(usable):
         t = time.perf_counter()
         yield Stage(
@@ -182,7 +184,15 @@ def iter_sectors(
             yield trimmed
         times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
-        result, kept = yield from solve_mesh(surface, mesh, planes, trimmed, opts, given)
+        run_given = given
+        if spec.centre is not None:
+            # the designer's singular vertex stays where it was put (free, the optimiser
+            # moved it an edge length on the lilium roof)
+            at = int(np.argmin(np.linalg.norm(mesh.vertices[:, :2] - layout.centre, axis=1)))
+            run_given = dataclasses.replace(
+                given, fixed=np.union1d(given.fixed, [at]).astype(np.int64)
+            )
+        result, kept = yield from solve_mesh(surface, mesh, planes, trimmed, opts, run_given)
         times["optimize"] = times.get("optimize", 0.0) + time.perf_counter() - t
         report = pq_report(
             surface,
@@ -223,9 +233,14 @@ def iter_sectors(
             not report["meets_tolerances"],
             report["distance_mean_over_diagonal"],
         )
+        items = (sectored,) if trimmed is None else (sectored, trimmed)
         if best_result is None or rank < best_rank:
-            best_result, best_rank = candidate, rank
+            best_result, best_rank, best_items = candidate, rank, items
         if broken is None and report["meets_tolerances"]:
             break
     assert best_result is not None
+    if best_items != items:
+        # a later layout was tried and is not kept: the grid of the result once more, so that
+        # the last grid the stream showed is the result's (the window keeps it)
+        yield from best_items
     return best_result

@@ -61,6 +61,7 @@ __all__ = [
     "pencil_quality",
     "piece_constraints",
     "rank_layouts",
+    "ray_polylines",
     "sector_report",
 ]
 
@@ -135,6 +136,26 @@ class SectorLayout:
     # "sectors": parallel planes in each sector; "pencil": the meridian planes through the
     # vertical axis at the centre (one quality for all of them, arrays of length 1)
     kind: str = "sectors"
+
+    @classmethod
+    def of_rays(cls, centre, angles, kind: str = "sectors") -> SectorLayout:
+        """A layout from its centre, rays and kind alone (as a project saves it), its
+        quality unknown (NaN): enough for its grid's plane constraints and its picture."""
+        c = np.asarray(centre, dtype=np.float64).reshape(-1)
+        a = np.asarray(angles, dtype=np.float64).reshape(-1)
+        if c.shape != (2,) or not np.isfinite(c).all():
+            raise InputError("a sector layout's centre must be one finite point X Y in plan")
+        if kind not in LAYOUT_KINDS[1:]:
+            raise InputError(f"a sector layout is 'sectors' or 'pencil', not {kind!r}")
+        if not (3 <= a.size <= MAX_PENCIL_RAYS and np.isfinite(a).all()):
+            raise InputError(
+                f"a sector layout has 3 to {MAX_PENCIL_RAYS} finite ray angles, got {a.size}"
+            )
+        if not (np.all(np.diff(a) > 0) and a[-1] - a[0] < 2.0 * np.pi):
+            raise InputError("a sector layout's ray angles must increase within one turn")
+        m = 1 if kind == "pencil" else a.size
+        nan = np.full(m, np.nan)
+        return cls(c, a, nan, nan.copy(), nan.copy(), np.full((m, 3), np.nan), kind=kind)
 
     @property
     def valence(self) -> int:
@@ -690,6 +711,32 @@ def piece_constraints(
                 if p1 - p0 >= 2:
                     out.append(constraint(run[p0 : p1 + 1].copy(), key))
     return tuple(out)
+
+
+def ray_polylines(
+    surface: TriangleSurface, layout: SectorLayout, *, samples: int = 80
+) -> list[np.ndarray]:
+    """The layout's rays drawn on the design: for each ray, the points of the design over it
+    from the centre to where its plan leaves the design's top view (``(k, 3)`` arrays)."""
+    from solver.pq.extension import plan_heights
+
+    xy = np.asarray(surface.vertices, dtype=np.float64)[:, :2]
+    c = layout.centre
+    reach = float(np.linalg.norm(xy - c, axis=1).max())
+    t = np.linspace(0.0, reach, samples)
+    pts = c + t[None, :, None] * layout.directions[:, None, :]  # (n, samples, 2)
+    gap, z = plan_heights(surface, pts.reshape(-1, 2))
+    tol = 1e-3 * max(reach, 1e-12)
+    inside = (gap <= tol).reshape(pts.shape[:2])
+    z = z.reshape(pts.shape[:2])
+    out = []
+    for k in range(layout.valence):
+        # from the centre to the first sample off the design
+        off = np.flatnonzero(~inside[k])
+        stop = int(off[0]) if off.size else samples
+        if stop >= 2:
+            out.append(np.column_stack([pts[k, :stop], z[k, :stop]]))
+    return out
 
 
 def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = "") -> dict:

@@ -207,6 +207,28 @@ def test_family_is_drawn_folded_into_theta_range(heatmap):
     assert heatmap.family() is None
 
 
+def test_sector_planes_are_drawn_in_one_colour_per_sector(heatmap):
+    from PySide6.QtGui import QColor
+
+    from widgets.heatmap import SECTOR_COLORS
+
+    d = [-2.0, 0.0, 2.0, -1.0, 1.0]
+    theta = [0.5, 0.5, 0.5, 2.0, math.pi + 2.5]
+    heatmap.set_sectors(d, theta, [0, 0, 0, 1, 1])
+    got_d, got_theta, groups = heatmap.sectors()
+    assert got_theta[-1] == pytest.approx(2.5) and got_d[-1] == pytest.approx(-1.0)
+    assert groups.tolist() == [0, 0, 0, 1, 1]
+    image = grab_array(heatmap)
+    for k, g in [(0, 0), (2, 0), (3, 1), (4, 1)]:
+        c = QColor(SECTOR_COLORS[g])
+        px = pixel(image, heatmap.data_to_pixel(got_d[k], got_theta[k]))
+        assert np.abs(px - [c.red(), c.green(), c.blue()]).max() <= 12, (k, px)
+    with pytest.raises(ValueError, match="differ in length"):
+        heatmap.set_sectors([0.0], [0.5], [0, 1])
+    heatmap.set_sectors(None)
+    assert heatmap.sectors() is None
+
+
 def test_set_picks_and_set_map_do_not_emit(heatmap, qtbot, rng):
     with (
         qtbot.assertNotEmitted(heatmap.picksChanged),

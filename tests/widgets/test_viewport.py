@@ -206,6 +206,37 @@ def test_dragging_a_handle_reports_its_position(viewport, qtbot):
     assert viewport.handle_positions() == {}
 
 
+def test_dragging_the_singular_vertex_reports_its_position(viewport, qtbot):
+    from tests.widgets.conftest import send_mouse_move
+
+    vertices, quads = sheet(6)
+    viewport.add_layer("mesh", (vertices, quads), color="#c8b88a")
+    _top_view(viewport, vertices)
+    viewport.set_singularity(vertices[14], radius=0.3)
+    viewport.render()
+    live, released = [], []
+    viewport.singularityMoved.connect(live.append)
+    viewport.singularityReleased.connect(released.append)
+    interactor = viewport.plotter.interactor
+    start = viewport.point_to_widget(vertices[14])
+    end = viewport.point_to_widget(vertices[14] + [-1.0, 0.5, 0.0])
+    qtbot.mousePress(interactor, Qt.MouseButton.LeftButton, pos=start.toPoint())
+    for k in range(1, 5):
+        send_mouse_move(
+            interactor, start + (end - start) * (k / 4), buttons=Qt.MouseButton.LeftButton
+        )
+    qtbot.mouseRelease(interactor, Qt.MouseButton.LeftButton, pos=end.toPoint())
+    qtbot.waitUntil(lambda: len(released) == 1)  # (emitted once VTK's handler has returned)
+    assert live
+    moved = released[0]
+    assert moved[0] - vertices[14][0] == pytest.approx(-1.0, abs=0.1)
+    assert moved[1] - vertices[14][1] == pytest.approx(0.5, abs=0.1)
+    assert np.allclose(viewport.singularity_position(), moved)
+    assert viewport.handle_positions() == {}  # it is no vertex handle
+    viewport.set_singularity(None)
+    assert viewport.singularity_position() is None
+
+
 def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
     vertices, quads = sheet(5)
     viewport.add_layer(
@@ -234,7 +265,7 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
 
 
 def test_round_lengths_and_their_labels():
-    from widgets.viewport import length_text, nice_length
+    from widgets.scale_bar import length_text, nice_length
 
     assert [nice_length(x) for x in (1.0, 1.9, 2.0, 4.99, 5.0, 9.9, 0.031, 1234.0)] == [
         1.0,

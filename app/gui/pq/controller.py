@@ -41,12 +41,13 @@ from app.gui.pq.edits import TERMS, PQEdits, planes_record, terms_for
 from app.gui.worker import Failure
 from app.jobs.pq import PQJob, Solved
 from app.project.meshes import mesh_arrays, quad_mesh
+from app.project.sectors import layout_of_record, sector_record
 from app.project.state import WEIGHT_TERMS, MeshArrays
 from solver.core.angles import midline_angles
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity, polygon_planarity
-from solver.core.planes import PlaneFamily
+from solver.core.planes import PlaneFamily, vertical_d_theta
 from solver.core.problem import PlaneConstraint, Progress, Weights
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
@@ -64,6 +65,8 @@ from solver.pq.pipeline import (
     plane_constraints_of,
 )
 from solver.pq.plane_choice import FamilyWarning
+from solver.pq.sector_route import Sectored
+from solver.pq.sectors import SectorSpec, piece_constraints, ray_polylines
 from solver.pq.trim import TrimResult
 
 __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
@@ -379,8 +382,9 @@ class PQController(PQEdits, ModeController):
             return False
         return True
 
-    def run(self, *, auto: bool = False, remesh: bool = False) -> bool:
-        """Run what the project needs: planes (auto when none), remesh when stale, optimise."""
+    def run(self, *, auto: bool = False, remesh: bool = False, step: str | None = None) -> bool:
+        """Run what the project needs: planes (auto when none), remesh when stale, optimise;
+        ``step`` names the undoable step (an edit that runs)."""
         if not self._can_run():
             return False
         problem = self._weights_problem(self.state.weights)
@@ -394,7 +398,7 @@ class PQController(PQEdits, ModeController):
             return False
         if self.family is None and remesh:
             auto = True  # no planes picked: choose them automatically (the --auto of the CLI)
-        self.session.begin("Remesh and optimise" if remesh else "Optimise")
+        self.session.begin(step or ("Remesh and optimise" if remesh else "Optimise"))
         return self._start_run("run", remesh=remesh, auto=auto)
 
     def remesh(self) -> bool:
@@ -406,7 +410,16 @@ class PQController(PQEdits, ModeController):
         s = self.state.options
         terms = terms_for(self._faces())
         w = {k: (float(weights.get(k, 0.0)) if k in terms else 0.0) for k in WEIGHT_TERMS}
+        record = s.get("sectors")
+        sectors = None
+        if auto and record is not None and record.get("moved") and self._faces() == "planar":
+            # the designer placed the singular vertex: the sectors are chosen around it
+            sectors = SectorSpec(
+                centre=(float(record["centre"][0]), float(record["centre"][1])),
+                pieces=int(record.get("pieces", 1)),
+            )
         return RationalizeOptions(
+            sectors=sectors,
             planes=PlaneSpec(auto=int(s.get("n_planes", 12))) if auto else None,
             edge_length=s.get("edge_length"),
             weights=Weights.from_dict(w),
@@ -458,9 +471,30 @@ class PQController(PQEdits, ModeController):
         )
         return Trimmed(outline=self.outline, result=cut, planes=())
 
+    def _sectors_of_state(self):
+        """The project's sector layout, its stride and pieces (None without one)."""
+        record = self.state.options.get("sectors")
+        if record is None:
+            return None
+        try:
+            return layout_of_record(record)
+        except InputError:
+            return None
+
     def _job_planes_for_state(self) -> tuple[PlaneConstraint, ...]:
         if self._quad is None:
             return ()
+        sectors = self._sectors_of_state()
+        if sectors is not None:
+            # a mesh made in sectors: its planar pieces, one plane each (Fig. 8(b))
+            layout, stride, pieces = sectors
+            return piece_constraints(
+                self._quad,
+                layout,
+                stride,
+                pieces=pieces,
+                orientation=str(self.state.options.get("plane_mode", "vertical")),
+            )
         if (
             self.remeshed is not None
             and self.remeshed.mesh.n_faces == self._quad.n_faces
@@ -531,6 +565,7 @@ class PQController(PQEdits, ModeController):
         elif isinstance(item, Analysis):
             self._apply_analysis(item)
         elif isinstance(item, FamilyChosen):
+            self._drop_sectors()
             self.family = item.family
             self.state.picks = list(picks_of_family(item.family, self.surface.centroid))
             self.state.plane_family = planes_record(item.family)
@@ -538,25 +573,33 @@ class PQController(PQEdits, ModeController):
             if item.note:
                 self.view.show_status("Automatic planes: " + item.note)
         elif isinstance(item, Remeshed):
+            self._drop_sectors()
             self.remeshed = item
             if item.surface is None or item.surface.n_faces == self.surface.n_faces:
                 self.field = item.field  # (a field on the extended design stays with the job)
-            self.stale = False
-            self.state.options = {**self.state.options, MESH_INPUTS: self._mesh_inputs()}
-            self.state.mesh = MeshArrays(
-                item.mesh.vertices, item.mesh.faces, grid_ij=item.mesh.grid_ij
+            self._new_grid(item.mesh)
+        elif isinstance(item, Sectored):
+            # no single family fits: a grid in sectors around a singular vertex (Fig. 8)
+            old = self.state.options.get("sectors") or {}
+            moved = bool(old.get("moved"))
+            record = sector_record(
+                item.layout, item.stride, pieces=int(old.get("pieces", 1)), moved=moved
             )
-            self._quad = item.mesh
-            self._job_mesh = item.mesh
-            had_edits = len(self.state.fixed) > 0 or bool(self.state.handles)
-            self.state.fixed = np.zeros(0, np.int64)  # their indices belonged to the old grid
-            self.state.handles = {}
-            self.report = None
-            self._show_mesh()
-            self.view.show_outdated(None)  # the new grid follows the inputs (its run goes on)
-            if had_edits:
-                self._show_fixed()
-                self.view.show_handles({})
+            self.family = None
+            self.warnings = ()
+            self.remeshed = None
+            self.state.picks = []
+            self.state.plane_family = None
+            self.state.options = {**self.state.options, "sectors": record}
+            self._new_grid(item.mesh)
+            self._show_family()
+            self.view.show_picks([])
+            self.view.show_warnings(self._warning_list())
+            self.view.show_status(
+                ("No single family of planes fits: " if item.reason else "")
+                + f"{item.layout.describe()}"
+                + (" (placed by you)" if moved else "")
+            )
         elif isinstance(item, Trimmed):
             cut = item.result
             self.state.mesh = mesh_arrays(
@@ -568,6 +611,29 @@ class PQController(PQEdits, ModeController):
             self._quad = cut.mesh
             self._job_mesh = cut.mesh
             self._show_mesh()
+
+    def _new_grid(self, mesh: QuadMesh) -> None:
+        """A run made a new grid: it is the project's mesh (its run goes on)."""
+        self.stale = False
+        self.state.options = {**self.state.options, MESH_INPUTS: self._mesh_inputs()}
+        self.state.mesh = MeshArrays(mesh.vertices, mesh.faces, grid_ij=mesh.grid_ij)
+        self._quad = mesh
+        self._job_mesh = mesh
+        had_edits = len(self.state.fixed) > 0 or bool(self.state.handles)
+        self.state.fixed = np.zeros(0, np.int64)  # their indices belonged to the old grid
+        self.state.handles = {}
+        self.report = None
+        self._show_mesh()
+        self.view.show_outdated(None)  # the new grid follows the inputs
+        if had_edits:
+            self._show_fixed()
+            self.view.show_handles({})
+
+    def _drop_sectors(self) -> None:
+        """A grid of one family replaces a grid in sectors: the layout goes with it."""
+        if "sectors" in self.state.options:
+            self.state.options = {k: v for k, v in self.state.options.items() if k != "sectors"}
+            self.view.clear_sectors()
 
     def _apply_analysis(self, analysis: Analysis) -> None:
         self.analysis = analysis
@@ -642,6 +708,8 @@ class PQController(PQEdits, ModeController):
         self.view.show_handles(dict(self.state.handles))
         self._show_report()
         self.view.show_warnings(self._warning_list())
+        if self.family is None:
+            self._show_sectors()  # the pieces of the mesh as cut and solved
 
     @Slot(str, object)
     def _on_runner_error(self, kind: str, failure: Failure) -> None:
@@ -741,11 +809,37 @@ class PQController(PQEdits, ModeController):
         family = self.family
         if family is None or self.surface is None:
             self.view.clear_family()
+            self._show_sectors()
             return
+        self.view.clear_sectors()
         d = theta = None
         if family.vertical:
             d, theta = family.d_theta(self.surface.centroid)
         self.view.show_family(family.normals, family.offsets, d=d, theta=theta)
+
+    def _show_sectors(self) -> None:
+        """The sector layout: its singular vertex and rays on the design, and each sector's
+        planes on the quality map (a column of points at its direction)."""
+        sectors = self._sectors_of_state()
+        if sectors is None or self.surface is None:
+            self.view.clear_sectors()
+            return
+        layout, stride, _ = sectors
+        rays = ray_polylines(self.surface, layout)
+        planes = self._job_planes_for_state()
+        if planes:
+            normals = np.array([pc.normal for pc in planes], np.float64)
+            offsets = np.array([pc.offset for pc in planes], np.float64)
+            d, theta = vertical_d_theta(normals, offsets, self.surface.centroid)
+            group = np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
+            if layout.kind == "pencil":
+                group = np.zeros(len(planes), np.int64)
+        else:
+            d = theta = group = np.zeros(0)
+        centre = rays[0][0] if rays else np.r_[layout.centre, float(self.surface.centroid[2])]
+        self.view.show_sectors(
+            centre, rays, d=d, theta=theta, groups=group, describe=layout.describe()
+        )
 
     def _show_mesh(self, *, vertices=None, mesh: QuadMesh | None = None, live: bool = False):
         mesh = mesh if mesh is not None else self._quad

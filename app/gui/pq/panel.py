@@ -78,6 +78,13 @@ def _scrolled(widget: QWidget, min_width: int) -> QScrollArea:
     return scroll
 
 
+HEATMAP_TIP = (
+    "Quality f(U) of vertical planes (d, θ): bright where planes give well-shaped planar "
+    "quads, dark near asymptotic directions, hatched where a plane misses the surface.\n"
+    "Click to add a plane, drag to move it, right-click or Delete to remove it."
+)
+
+
 class PQPanel(QObject, PQView):
     """The P+PQ view: its docks' widgets and the layers of its 3D ``viewport``.
 
@@ -162,6 +169,8 @@ class PQPanel(QObject, PQView):
         self.viewport.vertexPicked.connect(self._on_viewport_vertexPicked)
         self.viewport.handleMoved.connect(self._on_viewport_handleMoved)
         self.viewport.handleReleased.connect(self._on_viewport_handleReleased)
+        self.viewport.singularityMoved.connect(self._on_viewport_singularityMoved)
+        self.viewport.singularityReleased.connect(self._on_viewport_singularityReleased)
         assert c is self.controller
 
     # ------------------------------------------------------------------- building
@@ -169,11 +178,7 @@ class PQPanel(QObject, PQView):
     def _build_planes(self) -> None:
         self.heatmap = QualityHeatmap()
         self.heatmap.setObjectName("heatmap")
-        self.heatmap.setToolTip(
-            "Quality f(U) of vertical planes (d, θ): bright where planes give well-shaped planar "
-            "quads, dark near asymptotic directions, hatched where a plane misses the surface.\n"
-            "Click to add a plane, drag to move it, right-click or Delete to remove it."
-        )
+        self.heatmap.setToolTip(HEATMAP_TIP)
         self.table = PlaneTable()
         self.table.setObjectName("planeTable")
         self.n_planes_box = QSpinBox()
@@ -349,6 +354,19 @@ class PQPanel(QObject, PQView):
     def clear_family(self) -> None:
         self.heatmap.set_family(None)
         self.scene.clear_family()
+
+    def show_sectors(self, centre, rays, *, d, theta, groups, describe: str) -> None:
+        self.heatmap.set_sectors(d, theta, groups)
+        self.heatmap.setToolTip(
+            f"{HEATMAP_TIP}\n\nThe mesh is made in {describe}: each sector's planes are a "
+            "column of points at its direction, numbered by sector"
+        )
+        self.scene.show_sectors(centre, rays)
+
+    def clear_sectors(self) -> None:
+        self.heatmap.set_sectors(None)
+        self.heatmap.setToolTip(HEATMAP_TIP)
+        self.scene.clear_sectors()
 
     def show_field(self, centres, t1, t2, *, length: float) -> None:
         self.scene.show_field(centres, t1, t2, length=length)
@@ -693,6 +711,18 @@ class PQPanel(QObject, PQView):
     @Slot(int, object)
     def _on_viewport_handleReleased(self, index: int, position) -> None:  # noqa: N802
         self.controller.release_handle(index, position)
+
+    @Slot(object)
+    def _on_viewport_singularityMoved(self, position) -> None:  # noqa: N802
+        self.statusMessage.emit(
+            f"Singular vertex at ({position[0]:.4g}, {position[1]:.4g}): release to remesh "
+            "around it",
+            5_000,
+        )
+
+    @Slot(object)
+    def _on_viewport_singularityReleased(self, position) -> None:  # noqa: N802
+        self.controller.move_singularity(position)
 
     @Slot(int)
     def _on_colour_currentIndexChanged(self, index: int) -> None:  # noqa: N802

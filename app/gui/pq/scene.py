@@ -82,6 +82,17 @@ class PQScene(QObject):
             layer.style["visible"] = False  # glyphs on request: they crowd the view
         self.show_layers([layer])
 
+    def show_sectors(self, centre, rays) -> None:
+        """The rays of a sector layout and its singular vertex (a draggable sphere)."""
+        layer = scene_layers.sectors_layer(rays)
+        self.show_layers([layer], remove=() if layer else ("sectors",))
+        self.viewport.set_singularity(np.asarray(centre, np.float64).reshape(3))
+
+    def clear_sectors(self) -> None:
+        self.show_layers([], remove=("sectors",))
+        if self.viewport.singularity_position() is not None:
+            self.viewport.set_singularity(None)
+
     def show_warning_points(self, points) -> None:
         layer = scene_layers.warnings_layer(points)
         remove = ("warning_focus",) + (() if layer else ("warnings",))

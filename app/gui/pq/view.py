@@ -41,6 +41,16 @@ class PQView(ModeView):
     def clear_family(self) -> None:
         raise NotImplementedError
 
+    def show_sectors(self, centre, rays, *, d, theta, groups, describe: str) -> None:
+        """A mesh in sectors around a singular vertex (Fig. 8): the vertex at ``centre``
+        (draggable), the ``rays`` ((k, 3) polylines on the design), and each planar piece's
+        plane ``(d, theta)`` on the quality map with its sector ``groups``; ``describe`` in
+        words."""
+        raise NotImplementedError
+
+    def clear_sectors(self) -> None:
+        raise NotImplementedError
+
     def show_field(self, centres, t1, t2, *, length: float) -> None:
         raise NotImplementedError
 

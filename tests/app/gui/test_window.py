@@ -510,3 +510,57 @@ def test_export_3d_view_asks_the_image_size_and_writes_it(qtbot, window, tmp_pat
     monkeypatch.setattr(window, "show_error", lambda title, text: shown.append((title, text)))
     assert not window.export_view(tmp_path / "missing" / "view.png", scale=1)
     assert shown and shown[0][0] == "Cannot save the 3D view" and "missing" in shown[0][1]
+
+
+def test_automatic_planes_on_lilium_show_sectors_and_the_vertex_drags(qtbot, window, no_dialogs):
+    """No single family fits the lilium roof: Automatic planes makes it in sectors, shows the
+    singular vertex as an orange sphere over its rays and the sectors' planes on the map; a
+    drag of the sphere remeshes around where it is dropped."""
+    from PySide6.QtCore import QPointF
+    from PySide6.QtGui import QMouseEvent
+
+    open_example(qtbot, window, "lilium")
+    view = pq_view(window)
+    with qtbot.waitSignal(window.pq.solved, timeout=4 * TIMEOUT):
+        qtbot.mouseClick(view.auto_button, Qt.MouseButton.LeftButton)
+    record = window.session.state.options["sectors"]
+    assert "sectors" in window.viewport.layer_names()
+    d, theta, groups = view.heatmap.sectors()
+    assert len(np.unique(groups)) == len(record["angles"]) and len(d) > 20
+    sphere = window.viewport.singularity_position()
+    assert np.allclose(sphere[:2], record["centre"])
+    assert not no_dialogs
+    # drag the sphere 1.5 m along +x in a top view
+    window.viewport.view_top()
+    window.viewport.render()
+    interactor = window.viewport.plotter.interactor
+    start = window.viewport.point_to_widget(sphere)
+    end = window.viewport.point_to_widget(sphere + [1.5, 0.0, 0.0])
+
+    def send(kind, pos, buttons):
+        button = (
+            Qt.MouseButton.LeftButton if kind != QEvent.Type.MouseMove else Qt.MouseButton.NoButton
+        )
+        event = QMouseEvent(
+            kind,
+            QPointF(pos),
+            interactor.mapToGlobal(pos.toPoint()).toPointF(),
+            button,
+            buttons,
+            Qt.KeyboardModifier.NoModifier,
+        )
+        QApplication.sendEvent(interactor, event)
+
+    held = Qt.MouseButton.LeftButton
+    with qtbot.waitSignal(window.pq.solved, timeout=4 * TIMEOUT) as solved:
+        send(QEvent.Type.MouseButtonPress, start, held)
+        for k in range(1, 6):
+            send(QEvent.Type.MouseMove, start + (end - start) * (k / 5), held)
+        send(QEvent.Type.MouseButtonRelease, end, Qt.MouseButton.NoButton)
+    moved = window.session.state.options["sectors"]
+    assert moved["moved"]
+    assert moved["centre"][0] - record["centre"][0] == pytest.approx(1.5, abs=0.3)
+    assert moved["centre"][1] == pytest.approx(record["centre"][1], abs=0.3)
+    assert solved.args[0]["delta_f_max"] <= 1e-3 and not no_dialogs
+    assert np.allclose(window.viewport.singularity_position()[:2], moved["centre"], atol=1e-6)
+    assert window.session.undo_stack.undoText() == "Move the singular vertex"

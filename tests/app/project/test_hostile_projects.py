@@ -377,6 +377,44 @@ def test_numbers_out_of_range_give_project_errors(good, tmp_path, edit, expected
     assert len(message) <= 400  # a message quoting a huge value is cut short
 
 
+SECTORS = {
+    "kind": "sectors",
+    "centre": [1.0, 2.0],
+    "angles": [0.0, 2.0, 4.0],
+    "stride": 10,
+    "pieces": 1,
+    "moved": False,
+}
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"kind": "spiral"}, "'sectors' or 'pencil', not 'spiral'"),
+        ({"centre": [1.0]}, "one finite point X Y"),
+        ({"centre": "here"}, "options.sectors.centre must be a list of numbers"),
+        ({"angles": [0.0, 1.0]}, "3 to 96 finite ray angles, got 2"),
+        ({"angles": [0.0, 3.0, 2.0]}, "must increase within one turn"),
+        ({"angles": [0.0, 3.0, 7.0]}, "must increase within one turn"),
+        ({"stride": 0}, "options.sectors.stride must be a whole number from 1"),
+        ({"pieces": 2.5}, "options.sectors.pieces must be a whole number"),
+        ({"moved": "yes"}, "options.sectors.moved must be true or false"),
+    ],
+)
+def test_a_bad_sector_layout_gives_a_project_error(good, tmp_path, change, expected):
+    document = _document(good)
+    document["options"]["sectors"] = {**SECTORS, **change}
+    path = _with_json(good, tmp_path / "sectors.plproj", json.dumps(document))
+    _refused(path, expected)
+
+
+def test_a_sector_layout_loads(good, tmp_path):
+    document = _document(good)
+    document["options"]["sectors"] = SECTORS
+    path = _with_json(good, tmp_path / "sectors.plproj", json.dumps(document))
+    assert load_project(path).options["sectors"] == SECTORS
+
+
 def test_an_integer_longer_than_python_converts_is_refused(good, tmp_path):
     text = json.dumps(_document(good))[:-1] + ', "n": ' + "9" * 100_000 + "}"
     path = _with_json(good, tmp_path / "digits.plproj", text)

@@ -1,0 +1,80 @@
+"""A project's sector layout (paper Sec. 2.2.2, Fig. 8): the singular vertex and the rays of a
+P+PQ mesh made in sectors (:mod:`solver.pq.sectors`), as the plain record kept in
+``options["sectors"]`` and saved in ``project.json``.
+
+The record holds what the mesh's planar pieces are made from — the centre in plan, the ray
+angles (radians), the kind (sectors of parallel planes or a pencil of meridian planes), the
+grid's stride (sector ``k``'s pieces are numbered from ``k · stride``) and the pieces per
+polyline — and ``moved``, whether the designer placed the singular vertex (a remesh keeps
+it there instead of choosing again).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from solver.core.errors import InputError
+from solver.pq.sectors import SectorLayout
+
+__all__ = ["check_sector_record", "layout_of_record", "sector_record"]
+
+MAX_STRIDE = 1_000_000
+
+
+def sector_record(
+    layout: SectorLayout, stride: int, *, pieces: int = 1, moved: bool = False
+) -> dict[str, Any]:
+    """The project's record of ``layout`` (see the module notes)."""
+    return {
+        "kind": layout.kind,
+        "centre": [float(x) for x in layout.centre],
+        "angles": [float(a) for a in layout.angles],
+        "stride": int(stride),
+        "pieces": int(pieces),
+        "moved": bool(moved),
+    }
+
+
+def _whole(value, what: str, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ValueError(f"options.sectors.{what} must be a whole number from {low} to {high:,}")
+    return value
+
+
+def check_sector_record(record) -> dict[str, Any]:
+    """``record`` when it is a sector layout's record, else ValueError naming what is wrong."""
+    if not isinstance(record, Mapping):
+        raise ValueError(f"options.sectors must be an object, got {type(record).__name__}")
+    for key in ("kind", "centre", "angles", "stride"):
+        if key not in record:
+            raise ValueError(f"options.sectors has no '{key}'")
+    numbers = []
+    for key in ("centre", "angles"):
+        value = record[key]
+        if not isinstance(value, list) or not all(
+            isinstance(x, int | float) and not isinstance(x, bool) for x in value
+        ):
+            raise ValueError(f"options.sectors.{key} must be a list of numbers")
+        numbers.append(value)
+    _whole(record["stride"], "stride", 1, MAX_STRIDE)
+    _whole(record.get("pieces", 1), "pieces", 1, 50)
+    if not isinstance(record.get("moved", False), bool):
+        raise ValueError("options.sectors.moved must be true or false")
+    try:
+        SectorLayout.of_rays(numbers[0], numbers[1], str(record["kind"]))
+    except InputError as exc:
+        raise ValueError(f"options.sectors: {exc}") from None
+    return dict(record)
+
+
+def layout_of_record(record: Mapping) -> tuple[SectorLayout, int, int]:
+    """The layout, the stride and the pieces per polyline of a checked record."""
+    layout = SectorLayout.of_rays(
+        np.asarray(record["centre"], np.float64),
+        np.asarray(record["angles"], np.float64),
+        str(record["kind"]),
+    )
+    return layout, int(record["stride"]), int(record.get("pieces", 1))

@@ -1,0 +1,123 @@
+"""The window's P+PQ in sectors around a singular vertex (paper Sec. 2.2.2, Fig. 8): Automatic
+planes on the lilium roof, the sectors shown, the singular vertex moved, the project saved.
+
+The controller runs with a ``MagicMock(spec=PQView)`` for its panel and its jobs in the
+worker's child process (as in test_pq_controller.py); the figures are the run's own."""
+
+from __future__ import annotations
+
+from unittest.mock import MagicMock
+
+import numpy as np
+import pytest
+
+from app.gui.pq.view import PQView
+from app.project.files import load_project
+from tests.app.gui.test_pq_controller import TIMEOUT, make_pq
+
+RUN_TIMEOUT = 240_000  # a lilium run tries up to four layouts (20-30 s each on 2 cores)
+
+
+@pytest.fixture
+def view():
+    return MagicMock(spec=PQView)
+
+
+@pytest.fixture
+def lilium(qtbot, view):
+    """The lilium example after Automatic planes: a mesh in sectors."""
+    c = make_pq(view)
+    with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+        assert c.session.open_example("lilium")
+    with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
+        c.auto_planes()
+    c.first_report = blocker.args[0]
+    yield c
+    c.session.close()
+
+
+def _pieces_per_sector(view) -> np.ndarray:
+    kwargs = view.show_sectors.call_args.kwargs
+    return np.bincount(np.asarray(kwargs["groups"]))
+
+
+def test_automatic_planes_on_the_lilium_roof_make_a_mesh_in_sectors(lilium, view):
+    c, report = lilium, lilium.first_report
+    assert not view.show_error.called
+    record = c.state.options["sectors"]
+    assert record["kind"] in ("sectors", "pencil") and not record["moved"]
+    assert c.family is None and c.state.picks == [] and c.state.plane_family is None
+    # the run is the command's: exact planarity, close to the design, covering it
+    assert report["delta_f_max"] <= 1e-3 and report["delta_P_constrained_max"] <= 1e-3
+    assert report["distance_mean_over_diagonal"] <= 5e-3
+    assert report["quads"] > 100 and report["flipped_faces"] == 0
+    assert report["sectors"]["valence"] == len(record["angles"])
+    # the sectors shown: the vertex and its rays on the design, each sector's planes on the map
+    centre, rays = view.show_sectors.call_args.args
+    kwargs = view.show_sectors.call_args.kwargs
+    assert np.allclose(centre[:2], record["centre"])
+    assert len(rays) == len(record["angles"]) and all(r.shape[1] == 3 for r in rays)
+    planes = c._job_planes_for_state()
+    assert len(planes) == len(report["planes"]) == len(kwargs["d"])
+    if record["kind"] == "sectors":
+        theta = np.asarray(kwargs["theta"])
+        groups = np.asarray(kwargs["groups"])
+        # every sector has planes, all of one direction
+        assert (_pieces_per_sector(view) > 0).sum() == len(record["angles"])
+        for g in np.unique(groups):
+            assert np.ptp(theta[groups == g]) < 1e-9
+    # the polylines document: one polyline per planar piece, with its plane
+    doc = c._polylines_document()
+    with_plane = [e for f in doc["families"] for e in f["polylines"] if "plane" in e]
+    assert len(with_plane) == len(planes)
+    assert sorted(len(e["vertices"]) for e in with_plane) == sorted(len(p.vertices) for p in planes)
+
+
+def test_moving_the_singular_vertex_remeshes_around_it_and_undo_takes_it_back(qtbot, lilium, view):
+    c = lilium
+    before = dict(c.state.options["sectors"])
+    mesh_before = c.state.mesh.vertices.copy()
+    target = np.array([before["centre"][0] + 1.0, before["centre"][1] - 0.5, 0.0])
+    with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
+        assert c.move_singularity(target)
+    report = blocker.args[0]
+    record = c.state.options["sectors"]
+    assert record["moved"] and np.allclose(record["centre"], target[:2])
+    assert np.allclose(report["sectors"]["centre"], target[:2])
+    # the grid's singular vertex sits near where it was put (the optimiser moves it a little)
+    singular = [s for s in report["sectors"]["singularities"] if s["centre"]]
+    assert singular and np.linalg.norm(np.asarray(singular[0]["position"][:2]) - target[:2]) < 1.0
+    assert report["delta_f_max"] <= 1e-3 and report["quads"] > 100
+    c.session.undo()
+    assert c.state.options["sectors"] == before
+    assert np.array_equal(c.state.mesh.vertices, mesh_before)
+
+
+def test_a_project_in_sectors_saves_and_reopens_with_its_pieces(qtbot, lilium, view, tmp_path):
+    c = lilium
+    planes = c._job_planes_for_state()
+    path = tmp_path / "lilium.plproj"
+    assert c.session.save(path)
+    saved = c.state.copy()
+    with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+        assert c.session.open_project(path)
+    assert c.state == saved and load_project(path) == saved and not c.stale
+    again = c._job_planes_for_state()
+    assert [p.index for p in again] == [p.index for p in planes]
+    assert all(np.array_equal(a.vertices, b.vertices) for a, b in zip(again, planes, strict=True))
+    assert view.show_sectors.called
+    # a re-optimisation of the reopened mesh keeps its pieces (not whole polylines)
+    with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
+        assert c.run()
+    report = blocker.args[0]
+    assert len(report["planes"]) == len(planes) and report["delta_f_max"] <= 1e-3
+
+
+def test_a_single_family_grid_drops_the_sector_layout(qtbot, lilium, view):
+    c = lilium
+    d, theta = -5.0, np.radians(60.0)
+    assert c.set_picks([(d, theta), (5.0, theta)])
+    with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT):
+        assert c.run()
+    assert "sectors" not in c.state.options and c.family is not None
+    assert view.clear_sectors.called
