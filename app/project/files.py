@@ -48,7 +48,7 @@ from app.io.atomic import atomic_write
 from app.project.archive import ArchiveError, open_archive, read_arrays, read_json
 from app.project.migrations import FIXED_ARRAYS, FORMAT, SCHEMA_VERSION, migrate, schema_of
 from app.project.mode_states import check_mode_state
-from app.project.sectors import check_sector_record
+from app.project.sectors import check_sector_options, check_sector_record
 from app.project.state import (
     MODES,
     PANEL_MODES,
@@ -467,6 +467,7 @@ def _check_options(options) -> dict[str, Any]:
         raise ValueError(f"options.mode must be one of {', '.join(MODES)}, got {options['mode']!r}")
     if options.get("sectors") is not None:
         options["sectors"] = check_sector_record(options["sectors"])
+    check_sector_options(options)
     return options
 
 

@@ -17,11 +17,22 @@ from typing import Any
 import numpy as np
 
 from solver.core.errors import InputError
-from solver.pq.sectors import SectorLayout
+from solver.pq.sectors import SectorLayout, SectorSpec
 
-__all__ = ["check_sector_record", "layout_of_record", "sector_record"]
+__all__ = [
+    "SECTOR_LAYOUTS",
+    "check_sector_options",
+    "check_sector_record",
+    "layout_of_record",
+    "sector_record",
+    "sector_spec",
+]
 
 MAX_STRIDE = 1_000_000
+MAX_PIECES = 50
+# what the designer asks of automatic planes (``options["sector_layout"]``): sectors only where
+# no single family fits, sectors always (the valence chosen, or 3 to 12), or a pencil
+SECTOR_LAYOUTS: tuple[str, ...] = ("auto", "sectors", *(str(n) for n in range(3, 13)), "pencil")
 
 
 def sector_record(
@@ -38,9 +49,9 @@ def sector_record(
     }
 
 
-def _whole(value, what: str, low: int, high: int) -> int:
+def _whole(value, what: str, low: int, high: int, *, where: str = "options.sectors") -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"options.sectors.{what} must be a whole number from {low} to {high:,}")
+        raise ValueError(f"{where}.{what} must be a whole number from {low} to {high:,}")
     return value
 
 
@@ -60,7 +71,7 @@ def check_sector_record(record) -> dict[str, Any]:
             raise ValueError(f"options.sectors.{key} must be a list of numbers")
         numbers.append(value)
     _whole(record["stride"], "stride", 1, MAX_STRIDE)
-    _whole(record.get("pieces", 1), "pieces", 1, 50)
+    _whole(record.get("pieces", 1), "pieces", 1, MAX_PIECES)
     if not isinstance(record.get("moved", False), bool):
         raise ValueError("options.sectors.moved must be true or false")
     try:
@@ -68,6 +79,41 @@ def check_sector_record(record) -> dict[str, Any]:
     except InputError as exc:
         raise ValueError(f"options.sectors: {exc}") from None
     return dict(record)
+
+
+def check_sector_options(options: Mapping) -> None:
+    """ValueError when ``options["sector_layout"]`` or ``options["pieces"]`` is not one the
+    window offers."""
+    layout = options.get("sector_layout", "auto")
+    if layout not in SECTOR_LAYOUTS:
+        raise ValueError(
+            f"options.sector_layout must be one of {', '.join(SECTOR_LAYOUTS)}, got {layout!r}"
+        )
+    _whole(options.get("pieces", 1), "pieces", 1, MAX_PIECES, where="options")
+
+
+def sector_spec(options: Mapping, *, auto: bool) -> SectorSpec | None:
+    """The sector layout a run with automatic planes asks for, from the project's options:
+    the designer's singular vertex (``options["sectors"]`` when moved), the layout asked for
+    and the pieces per polyline; None when nothing is asked beyond the defaults."""
+    if not auto or options.get("faces", "planar") != "planar":
+        return None
+    layout = str(options.get("sector_layout", "auto"))
+    pieces = int(options.get("pieces", 1))
+    record = options.get("sectors")
+    centre = None
+    if record is not None and record.get("moved"):
+        centre = (float(record["centre"][0]), float(record["centre"][1]))
+    if centre is None and layout == "auto" and pieces == 1:
+        return None
+    return SectorSpec(
+        centre=centre,
+        sectors=int(layout) if layout.isdigit() else None,
+        kind="pencil" if layout == "pencil" else "sectors" if layout.isdigit() else "auto",
+        pieces=pieces,
+        # only where no single family fits, unless the designer placed the vertex or asked
+        only_if_needed=centre is None and layout == "auto",
+    )
 
 
 def layout_of_record(record: Mapping) -> tuple[SectorLayout, int, int]:

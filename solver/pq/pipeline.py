@@ -526,7 +526,7 @@ def iter_rationalize(
         t = time.perf_counter()
         spec = opts.planes
         reason = ""
-        if opts.sectors is None:
+        if opts.sectors is None or opts.sectors.only_if_needed:
             yield Stage(
                 "planes",
                 f"Choosing {spec.auto} vertical planes automatically"

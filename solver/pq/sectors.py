@@ -85,12 +85,15 @@ class SectorSpec:
     """What the user fixes of a sector layout: the singular vertex's place in plan, the number
     of sectors, how many planar pieces each sector's polylines are cut into, and whether the
     planes are sectors of parallel planes or a pencil through the vertical axis at the
-    singularity (all optional; the rest is chosen by :func:`rank_layouts`)."""
+    singularity (all optional; the rest is chosen by :func:`rank_layouts`).  With
+    ``only_if_needed`` a run takes the sectors only where no single family of planes fits."""
 
     centre: tuple[float, float] | None = None
     sectors: int | None = None
     pieces: int = 1
     kind: str = "auto"  # one of LAYOUT_KINDS: sectors of parallel planes, or a pencil
+    # the sectors only where no single family fits (the spec then says how to make them)
+    only_if_needed: bool = False
 
     def __post_init__(self):
         if self.kind not in LAYOUT_KINDS:
@@ -100,6 +103,13 @@ class SectorSpec:
         if self.kind == "pencil" and self.sectors is not None:
             raise InputError(
                 "a pencil of meridian planes has no sectors to count: give one or the other"
+            )
+        if self.only_if_needed and (
+            self.centre is not None or self.sectors is not None or self.kind != "auto"
+        ):
+            raise InputError(
+                "a singular vertex, a number of sectors or a pencil asks for sectors: they "
+                "cannot be taken only where no single family fits"
             )
         if self.centre is not None:
             c = np.asarray(self.centre, dtype=np.float64)
@@ -681,7 +691,8 @@ def piece_constraints(
     """The plane constraints of the U pieces of a :func:`fan_mesh` (perhaps trimmed), each
     starting as the vertical plane of its sector's direction through its vertices: those with
     one index (a piece cut apart by a hole) share a plane; with ``pieces`` > 1 each run is cut
-    into that many planar pieces of about equal length, sharing their joint vertices."""
+    into that many planar pieces of about equal length (fewer where it is short: each piece
+    has 3 vertices at least), sharing their joint vertices."""
     groups: dict[int, list[np.ndarray]] = {}
     for pl in mesh.families[0].polylines:
         groups.setdefault(int(pl.index), []).append(np.asarray(pl.vertices, np.int64))
@@ -706,10 +717,14 @@ def piece_constraints(
                 out.append(constraint(verts, key))
             continue
         for run in runs:
-            b = np.unique(np.round(np.linspace(0, run.size - 1, pieces + 1)).astype(int))
+            if run.size < 3:
+                continue
+            # pieces of 3 vertices at least (fewer on a short run: a piece of two is no
+            # constraint, and the run's vertical plane would be lost)
+            k = max(1, min(pieces, (run.size - 1) // 2))
+            b = np.round(np.linspace(0, run.size - 1, k + 1)).astype(int)
             for p0, p1 in zip(b[:-1], b[1:], strict=True):
-                if p1 - p0 >= 2:
-                    out.append(constraint(run[p0 : p1 + 1].copy(), key))
+                out.append(constraint(run[p0 : p1 + 1].copy(), key))
     return tuple(out)
 
 

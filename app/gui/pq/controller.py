@@ -41,7 +41,7 @@ from app.gui.pq.edits import TERMS, PQEdits, planes_record, terms_for
 from app.gui.worker import Failure
 from app.jobs.pq import PQJob, Solved
 from app.project.meshes import mesh_arrays, quad_mesh
-from app.project.sectors import layout_of_record, sector_record
+from app.project.sectors import layout_of_record, sector_record, sector_spec
 from app.project.state import WEIGHT_TERMS, MeshArrays
 from solver.core.angles import midline_angles
 from solver.core.errors import InputError
@@ -66,7 +66,7 @@ from solver.pq.pipeline import (
 )
 from solver.pq.plane_choice import FamilyWarning
 from solver.pq.sector_route import Sectored
-from solver.pq.sectors import SectorSpec, piece_constraints, ray_polylines
+from solver.pq.sectors import piece_constraints, ray_polylines
 from solver.pq.trim import TrimResult
 
 __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
@@ -239,11 +239,14 @@ class PQController(PQEdits, ModeController):
         state, o = self.state, self.state.options
         family = state.plane_family
         faces = self._faces()
+        sectors = (str(o.get("sector_layout", "auto")), int(o.get("pieces", 1)))
         return inputs_digest(
             [(float(d), float(t)) for d, t in state.picks],
             (o.get("n_planes"), o.get("edge_length"), o.get("plane_mode")),
-            # (planar faces add nothing, so the digests saved before P+90° still match)
+            # (planar faces add nothing, so the digests saved before P+90° still match; nor
+            # do the default sector layout and pieces)
             *(() if faces == "planar" else (faces,)),
+            *(() if sectors == ("auto", 1) else sectors),
             *(() if family is None else (np.asarray(family.normals), np.asarray(family.offsets))),
         )
 
@@ -273,7 +276,8 @@ class PQController(PQEdits, ModeController):
         self.view.show_report(self.report)
         outdated = self.stale and self._quad is not None
         self.view.show_outdated(
-            "the planes, the edge length or the faces changed since this mesh was made"
+            "the planes, the singular vertex, the edge length or the faces changed since this "
+            "mesh was made"
             if outdated
             else None
         )
@@ -410,14 +414,7 @@ class PQController(PQEdits, ModeController):
         s = self.state.options
         terms = terms_for(self._faces())
         w = {k: (float(weights.get(k, 0.0)) if k in terms else 0.0) for k in WEIGHT_TERMS}
-        record = s.get("sectors")
-        sectors = None
-        if auto and record is not None and record.get("moved") and self._faces() == "planar":
-            # the designer placed the singular vertex: the sectors are chosen around it
-            sectors = SectorSpec(
-                centre=(float(record["centre"][0]), float(record["centre"][1])),
-                pieces=int(record.get("pieces", 1)),
-            )
+        sectors = sector_spec(s, auto=auto)
         return RationalizeOptions(
             sectors=sectors,
             planes=PlaneSpec(auto=int(s.get("n_planes", 12))) if auto else None,
@@ -582,9 +579,8 @@ class PQController(PQEdits, ModeController):
             # no single family fits: a grid in sectors around a singular vertex (Fig. 8)
             old = self.state.options.get("sectors") or {}
             moved = bool(old.get("moved"))
-            record = sector_record(
-                item.layout, item.stride, pieces=int(old.get("pieces", 1)), moved=moved
-            )
+            pieces = int(self.state.options.get("pieces", 1))
+            record = sector_record(item.layout, item.stride, pieces=pieces, moved=moved)
             self.family = None
             self.warnings = ()
             self.remeshed = None

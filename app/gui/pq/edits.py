@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from app.cli.limits import MAX_PICKS, window_grid_problem
+from app.project.sectors import check_sector_options
 from app.project.state import Planes
 from solver.core.errors import InputError
 from solver.core.planes import PlaneFamily, surface_d_span
@@ -359,6 +360,7 @@ class PQEdits:
                 raise InputError("a plane family needs at least 2 planes")
             if new.get("edge_length") is not None and not float(new["edge_length"]) > 0:
                 raise InputError("the edge length must be positive")
+            check_sector_options(new)
             too_large = self.grid_problem(new)
             if too_large:
                 raise InputError(f"The mesh would be too large: {too_large}")
@@ -371,9 +373,15 @@ class PQEdits:
         self.session.begin("Change options")
         planes_changed = new["n_planes"] != self.state.options["n_planes"]
         faces_changed = new.get("faces", "planar") != self.state.options.get("faces", "planar")
+        # the sector layout and pieces change what automatic planes make (no picks)
+        sectors_changed = self.family is None and any(
+            new.get(k, d) != self.state.options.get(k, d)
+            for k, d in (("sector_layout", "auto"), ("pieces", 1))
+        )
         remesh_changed = (
             planes_changed
             or faces_changed
+            or sectors_changed
             or new.get("edge_length") != self.state.options.get("edge_length")
         )
         self.state.options = new

@@ -51,6 +51,7 @@ from app.gui.panels import (
 )
 from app.gui.pq.scene import PQScene
 from app.gui.pq.view import PQView
+from app.project.sectors import MAX_PIECES, SECTOR_LAYOUTS
 from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.heatmap import QualityHeatmap
@@ -78,6 +79,11 @@ def _scrolled(widget: QWidget, min_width: int) -> QScrollArea:
     return scroll
 
 
+SECTOR_LABELS = {
+    "auto": "Sectors where no family fits",
+    "sectors": "Sectors around a singular vertex",
+    "pencil": "Pencil of meridian planes",
+}
 HEATMAP_TIP = (
     "Quality f(U) of vertical planes (d, θ): bright where planes give well-shaped planar "
     "quads, dark near asymptotic directions, hatched where a plane misses the surface.\n"
@@ -159,6 +165,8 @@ class PQPanel(QObject, PQView):
         self.n_planes_box.valueChanged.connect(self._on_n_planes_valueChanged)
         self.edge_box.valueChanged.connect(self._on_edge_valueChanged)
         self.faces_box.currentIndexChanged.connect(self._on_faces_currentIndexChanged)
+        self.sector_box.currentIndexChanged.connect(self._on_sector_box_currentIndexChanged)
+        self.pieces_box.valueChanged.connect(self._on_pieces_valueChanged)
         self.fit_button.clicked.connect(self._on_fit_clicked)
         self.auto_button.clicked.connect(self._on_auto_clicked)
         self.clear_planes_button.clicked.connect(self._on_clear_planes_clicked)
@@ -198,6 +206,24 @@ class PQPanel(QObject, PQView):
             "Choose the planes automatically (the best direction of "
             "parallel planes, varied where that helps) and run"
         )
+        self.sector_box = QComboBox()
+        self.sector_box.setObjectName("sector_layout")
+        for key in SECTOR_LAYOUTS:
+            self.sector_box.addItem(SECTOR_LABELS.get(key, f"{key} sectors"), key)
+        self.sector_box.setToolTip(
+            "What Automatic planes make where one family of parallel planes meets asymptotic "
+            "directions (Sec. 2.2.2, Fig. 8): a mesh in sectors around a singular vertex, "
+            "each sector with its own parallel planes, or a pencil of meridian planes through "
+            "it. Drag the orange sphere in the 3D view to place the vertex."
+        )
+        self.pieces_box = QSpinBox()
+        self.pieces_box.setObjectName("pieces")
+        self.pieces_box.setRange(1, MAX_PIECES)
+        self.pieces_box.setKeyboardTracking(False)
+        self.pieces_box.setToolTip(
+            "Cut each sector's planar polylines into this many planar pieces (each its own "
+            "plane): more freedom to follow the surface, more joints to build"
+        )
         self.clear_planes_button = QPushButton("Clear")
         self.clear_planes_button.setToolTip("Remove all picked planes")
         row = QHBoxLayout()
@@ -209,6 +235,10 @@ class PQPanel(QObject, PQView):
         row2.addWidget(self.auto_button)
         row2.addStretch(1)
         row2.addWidget(self.clear_planes_button)
+        row3 = QHBoxLayout()
+        row3.addWidget(self.sector_box, 1)
+        row3.addWidget(QLabel("Pieces"))
+        row3.addWidget(self.pieces_box)
         splitter = QSplitter(Qt.Orientation.Vertical)
         splitter.addWidget(self.heatmap)
         splitter.addWidget(self.table)
@@ -221,6 +251,7 @@ class PQPanel(QObject, PQView):
         layout.addWidget(splitter, 1)
         layout.addLayout(row)
         layout.addLayout(row2)
+        layout.addLayout(row3)
         box.setMinimumWidth(340)
         self.planes_widget = box
 
@@ -452,11 +483,16 @@ class PQPanel(QObject, PQView):
             blocked = box.blockSignals(True)
             box.setValue(value)
             box.blockSignals(blocked)
-        blocked = self.faces_box.blockSignals(True)
-        self.faces_box.setCurrentIndex(
-            max(self.faces_box.findData(str(options.get("faces", "planar"))), 0)
-        )
-        self.faces_box.blockSignals(blocked)
+        for combo, value in (
+            (self.faces_box, str(options.get("faces", "planar"))),
+            (self.sector_box, str(options.get("sector_layout", "auto"))),
+        ):
+            blocked = combo.blockSignals(True)
+            combo.setCurrentIndex(max(combo.findData(value), 0))
+            combo.blockSignals(blocked)
+        blocked = self.pieces_box.blockSignals(True)
+        self.pieces_box.setValue(int(options.get("pieces", 1)))
+        self.pieces_box.blockSignals(blocked)
 
     def show_terms(self, terms) -> None:
         for term in self.sliders.terms():
@@ -676,6 +712,14 @@ class PQPanel(QObject, PQView):
     @Slot(int)
     def _on_faces_currentIndexChanged(self, index: int) -> None:  # noqa: N802
         self.controller.set_options({"faces": str(self.faces_box.itemData(index))})
+
+    @Slot(int)
+    def _on_sector_box_currentIndexChanged(self, index: int) -> None:  # noqa: N802
+        self.controller.set_options({"sector_layout": str(self.sector_box.itemData(index))})
+
+    @Slot(int)
+    def _on_pieces_valueChanged(self, value: int) -> None:  # noqa: N802
+        self.controller.set_options({"pieces": int(value)})
 
     @Slot()
     def _on_fit_clicked(self) -> None:

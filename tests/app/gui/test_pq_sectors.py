@@ -121,3 +121,71 @@ def test_a_single_family_grid_drops_the_sector_layout(qtbot, lilium, view):
         assert c.run()
     assert "sectors" not in c.state.options and c.family is not None
     assert view.clear_sectors.called
+
+
+def test_the_sector_options_say_what_automatic_planes_ask_for():
+    from app.project.sectors import sector_spec
+
+    assert sector_spec({}, auto=True) is None  # the defaults: one family where it fits
+    assert sector_spec({"sector_layout": "6"}, auto=False) is None  # picked planes
+    spec = sector_spec({"sector_layout": "6", "pieces": 2}, auto=True)
+    assert (spec.sectors, spec.kind, spec.pieces, spec.only_if_needed) == (6, "sectors", 2, False)
+    spec = sector_spec({"pieces": 3}, auto=True)
+    assert spec.only_if_needed and spec.pieces == 3 and spec.sectors is None
+    assert sector_spec({"sector_layout": "pencil"}, auto=True).kind == "pencil"
+    spec = sector_spec({"sector_layout": "sectors"}, auto=True)
+    assert spec.kind == "auto" and spec.sectors is None and not spec.only_if_needed
+    moved = {"centre": [1.0, 2.0], "moved": True}
+    spec = sector_spec({"sectors": moved}, auto=True)
+    assert spec.centre == (1.0, 2.0) and not spec.only_if_needed
+    assert sector_spec({"sectors": {**moved, "moved": False}}, auto=True) is None
+    assert sector_spec({"sector_layout": "6", "faces": "orthogonal"}, auto=True) is None
+
+
+def test_five_sectors_asked_for_on_a_dome_that_one_family_fits(qtbot, view):
+    c = make_pq(view)
+    try:
+        with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+            assert c.session.open_example("dome")
+        assert c.set_options({"sector_layout": "5"})
+        with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
+            c.auto_planes()
+        report = blocker.args[0]
+        record = c.state.options["sectors"]
+        assert len(record["angles"]) == 5 and report["sectors"]["valence"] == 5
+        assert report["sectors"]["reason"] == "asked for"
+        assert report["delta_f_max"] <= 1e-3 and report["quads"] > 100
+        assert not view.show_error.called
+    finally:
+        c.session.close()
+
+
+def test_pieces_cut_each_sectors_polylines(qtbot, view, tmp_path):
+    """Two pieces per polyline on the monkey saddle (on the lilium roof the runs with two
+    pieces ended at δ_f 8e-3: that roof is at the edge of what the sectors do)."""
+    from resources.designs import singular_designs
+    from resources.make_examples import write_obj
+
+    path = tmp_path / "monkey.obj"
+    write_obj(path, singular_designs()["monkey"])
+    c = make_pq(view)
+    try:
+        with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+            assert c.session.open_surface(path)
+        with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT):
+            c.auto_planes()
+        whole = len(c._job_planes_for_state())
+        assert c.set_options({"pieces": 2}) and c.stale  # automatic planes make another mesh
+        with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
+            assert c.run()
+        report = blocker.args[0]
+        assert c.state.options["sectors"]["pieces"] == 2
+        assert report["delta_f_max"] <= 1e-3 and report["delta_P_constrained_max"] <= 1e-3
+        planes = c._job_planes_for_state()
+        assert len(planes) == len(report["planes"]) > whole
+        # a run long enough for two pieces of 3 vertices has two, sharing the joint vertex
+        runs = [pl for pl in c._quad.families[0].polylines if len(pl.vertices) >= 3]
+        expected = sum(max(1, min(2, (len(pl.vertices) - 1) // 2)) for pl in runs)
+        assert len(planes) == expected
+    finally:
+        c.session.close()

@@ -564,3 +564,19 @@ def test_automatic_planes_on_lilium_show_sectors_and_the_vertex_drags(qtbot, win
     assert solved.args[0]["delta_f_max"] <= 1e-3 and not no_dialogs
     assert np.allclose(window.viewport.singularity_position()[:2], moved["centre"], atol=1e-6)
     assert window.session.undo_stack.undoText() == "Move the singular vertex"
+
+
+def test_the_sector_layout_and_pieces_are_options_of_the_project(qtbot, window):
+    open_example(qtbot, window, "wave")
+    view = pq_view(window)
+    box = view.sector_box
+    qtbot.mouseClick(box, Qt.MouseButton.LeftButton)
+    box.setCurrentIndex(box.findData("pencil"))
+    box.hidePopup()
+    view.pieces_box.setValue(3)
+    options = window.session.state.options
+    assert options["sector_layout"] == "pencil" and options["pieces"] == 3
+    window.session.undo()
+    window.session.undo()
+    assert window.session.state.options.get("sector_layout", "auto") == "auto"
+    assert box.currentData() == "auto" and view.pieces_box.value() == 1

@@ -218,6 +218,27 @@ def test_user_choices_are_kept(monkey_surface):
     assert max(per_line.values()) == 2
 
 
+def test_pieces_have_three_vertices_at_least_and_short_runs_keep_their_plane(monkey_surface):
+    from solver.pq.sectors import SectorLayout, fan_mesh, piece_constraints
+
+    layout = SectorLayout.of_rays((0.0, 0.0), np.radians([0.0, 72.0, 144.0, 216.0, 288.0]))
+    mesh, stride = fan_mesh(layout, 1.2, monkey_surface, reach=20.0)
+    whole = piece_constraints(mesh, layout, stride, pieces=1)
+    cut = piece_constraints(mesh, layout, stride, pieces=3)
+    assert all(len(p.vertices) >= 3 for p in cut)
+    # each run of n vertices in min(3, (n - 1) // 2) pieces (one at least), sharing joints
+    runs = [pl for pl in mesh.families[0].polylines if len(pl.vertices) >= 3]
+    expected = sum(max(1, min(3, (len(pl.vertices) - 1) // 2)) for pl in runs)
+    assert len(cut) == expected > len(whole)
+    covered = {int(v) for p in cut for v in p.vertices}
+    assert covered == {int(v) for pl in runs for v in pl.vertices}
+    # each piece starts in the vertical plane of its sector's direction
+    from solver.core.planes import vertical_normal
+
+    for p in cut:
+        assert np.allclose(p.normal, vertical_normal(layout.piece_angle(p.index, stride)))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
