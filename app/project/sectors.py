@@ -5,12 +5,14 @@ P+PQ mesh made in sectors (:mod:`solver.pq.sectors`), as the plain record kept i
 The record holds what the mesh's planar pieces are made from — the centre in plan, the ray
 angles (radians), the kind (sectors of parallel planes or a pencil of meridian planes), the
 grid's stride (sector ``k``'s pieces are numbered from ``k · stride``) and the pieces per
-polyline — and ``moved``, whether the designer placed the singular vertex (a remesh keeps
-it there instead of choosing again).
+polyline.  The singular vertex the designer placed is ``options["singularity"]``, ``[x, y]``
+in plan (absent: the program chooses it), kept apart from the mesh's layout: a remesh makes
+the sectors around it.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -35,9 +37,7 @@ MAX_PIECES = 50
 SECTOR_LAYOUTS: tuple[str, ...] = ("auto", "sectors", *(str(n) for n in range(3, 13)), "pencil")
 
 
-def sector_record(
-    layout: SectorLayout, stride: int, *, pieces: int = 1, moved: bool = False
-) -> dict[str, Any]:
+def sector_record(layout: SectorLayout, stride: int, *, pieces: int = 1) -> dict[str, Any]:
     """The project's record of ``layout`` (see the module notes)."""
     return {
         "kind": layout.kind,
@@ -45,7 +45,6 @@ def sector_record(
         "angles": [float(a) for a in layout.angles],
         "stride": int(stride),
         "pieces": int(pieces),
-        "moved": bool(moved),
     }
 
 
@@ -72,8 +71,6 @@ def check_sector_record(record) -> dict[str, Any]:
         numbers.append(value)
     _whole(record["stride"], "stride", 1, MAX_STRIDE)
     _whole(record.get("pieces", 1), "pieces", 1, MAX_PIECES)
-    if not isinstance(record.get("moved", False), bool):
-        raise ValueError("options.sectors.moved must be true or false")
     try:
         SectorLayout.of_rays(numbers[0], numbers[1], str(record["kind"]))
     except InputError as exc:
@@ -82,28 +79,36 @@ def check_sector_record(record) -> dict[str, Any]:
 
 
 def check_sector_options(options: Mapping) -> None:
-    """ValueError when ``options["sector_layout"]`` or ``options["pieces"]`` is not one the
-    window offers."""
+    """ValueError when ``options["sector_layout"]``, ``options["pieces"]`` or
+    ``options["singularity"]`` is not one the window offers."""
     layout = options.get("sector_layout", "auto")
     if layout not in SECTOR_LAYOUTS:
         raise ValueError(
             f"options.sector_layout must be one of {', '.join(SECTOR_LAYOUTS)}, got {layout!r}"
         )
     _whole(options.get("pieces", 1), "pieces", 1, MAX_PIECES, where="options")
+    point = options.get("singularity")
+    if point is not None and not (
+        isinstance(point, list)
+        and len(point) == 2
+        and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in point
+        )
+    ):
+        raise ValueError("options.singularity must be one finite point [x, y] in plan")
 
 
 def sector_spec(options: Mapping, *, auto: bool) -> SectorSpec | None:
     """The sector layout a run with automatic planes asks for, from the project's options:
-    the designer's singular vertex (``options["sectors"]`` when moved), the layout asked for
-    and the pieces per polyline; None when nothing is asked beyond the defaults."""
+    the designer's singular vertex (``options["singularity"]``), the layout asked for and
+    the pieces per polyline; None when nothing is asked beyond the defaults."""
     if not auto or options.get("faces", "planar") != "planar":
         return None
     layout = str(options.get("sector_layout", "auto"))
     pieces = int(options.get("pieces", 1))
-    record = options.get("sectors")
-    centre = None
-    if record is not None and record.get("moved"):
-        centre = (float(record["centre"][0]), float(record["centre"][1]))
+    point = options.get("singularity")
+    centre = None if point is None else (float(point[0]), float(point[1]))
     if centre is None and layout == "auto" and pieces == 1:
         return None
     return SectorSpec(

@@ -170,10 +170,19 @@ def iter_sectors(
         mesh, stride = fan_mesh(layout, h, target, reach=reach)
         sectored = Sectored(layout=layout, mesh=mesh, stride=stride, edge_length=h, reason=reason)
         yield sectored
+        shown: tuple = (sectored,)  # the grid the stream showed last
         cut = None
         if outline is not None:
             yield Stage("trim", "Cutting the mesh back to the design's boundary")
-            cut = trim_grid(mesh, outline, h, opts)
+            try:
+                cut = trim_grid(mesh, outline, h, opts)
+            except InputError as exc:
+                # the cut folded the grid (seen beside a courtyard, where snapping the rim
+                # turned a face over): this layout gives no mesh, the next may
+                tried.append(
+                    {"layout": layout.describe(), "usable": False, "failure": f"the cut: {exc}"}
+                )
+                continue
             mesh = cut.mesh
         planes = piece_constraints(
             mesh, layout, stride, pieces=spec.pieces, orientation=opts.plane_mode
@@ -182,6 +191,7 @@ def iter_sectors(
         if outline is not None and cut is not None:
             trimmed = Trimmed(outline=outline, result=cut, planes=planes)
             yield trimmed
+            shown = (sectored, trimmed)
         times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
         run_given = given
@@ -233,13 +243,17 @@ def iter_sectors(
             not report["meets_tolerances"],
             report["distance_mean_over_diagonal"],
         )
-        items = (sectored,) if trimmed is None else (sectored, trimmed)
         if best_result is None or rank < best_rank:
-            best_result, best_rank, best_items = candidate, rank, items
+            best_result, best_rank, best_items = candidate, rank, shown
         if broken is None and report["meets_tolerances"]:
             break
-    assert best_result is not None
-    if best_items != items:
+    if best_result is None:
+        place = usable[0].centre
+        raise InputError(
+            f"the grid in sectors around ({place[0]:.4g}, {place[1]:.4g}) folded where it was cut to the "
+            f"design's boundary ({tried[-1]['failure']}): place the singular vertex elsewhere"
+        )
+    if best_items != shown:
         # a later layout was tried and is not kept: the grid of the result once more, so that
         # the last grid the stream showed is the result's (the window keeps it)
         yield from best_items

@@ -60,6 +60,7 @@ __all__ = [
     "layout_quality",
     "pencil_quality",
     "piece_constraints",
+    "design_point",
     "rank_layouts",
     "ray_polylines",
     "sector_report",
@@ -726,6 +727,20 @@ def piece_constraints(
             for p0, p1 in zip(b[:-1], b[1:], strict=True):
                 out.append(constraint(run[p0 : p1 + 1].copy(), key))
     return tuple(out)
+
+
+def design_point(surface: TriangleSurface, xy=None) -> np.ndarray:
+    """The design's point (``(3,)``) over the plan point ``xy`` (default: the mean of the
+    design's vertices in plan); where that is over no part of the design, the design's vertex
+    nearest to it in plan."""
+    from solver.pq.extension import plan_heights
+
+    v = np.asarray(surface.vertices, dtype=np.float64)
+    p = v[:, :2].mean(axis=0) if xy is None else np.asarray(xy, np.float64).reshape(2)
+    gap, z = plan_heights(surface, p[None])
+    if gap[0] <= 1e-9 * max(1.0, float(surface.bbox_diagonal)):
+        return np.r_[p, z[0]]
+    return v[int(np.argmin(np.linalg.norm(v[:, :2] - p, axis=1)))].copy()
 
 
 def ray_polylines(

@@ -66,7 +66,7 @@ from solver.pq.pipeline import (
 )
 from solver.pq.plane_choice import FamilyWarning
 from solver.pq.sector_route import Sectored
-from solver.pq.sectors import piece_constraints, ray_polylines
+from solver.pq.sectors import design_point, piece_constraints, ray_polylines
 from solver.pq.trim import TrimResult
 
 __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
@@ -100,6 +100,22 @@ def picks_of_family(family: PlaneFamily, centroid) -> tuple[tuple[float, float],
     else:
         index = list(range(len(d)))
     return tuple((float(d[i]), float(theta[i])) for i in index)
+
+
+# the command's options named in the solver's messages, and what the window offers instead
+WINDOW_WORDS = {
+    "give one (--singularity X Y)": "place it: choose 'Sectors around a singular vertex' beside "
+    "Automatic planes and drag the orange sphere",
+    "give the singularity (--singularity X Y) or the number of sectors (--sectors N)": "drag "
+    "the orange sphere to place the singular vertex, or choose the number of sectors",
+}
+
+
+def window_words(message: str) -> str:
+    """A solver message with the command's options replaced by the window's controls."""
+    for cli, window in WINDOW_WORDS.items():
+        message = message.replace(cli, window)
+    return message
 
 
 def report_line(report: Mapping) -> str:
@@ -568,7 +584,7 @@ class PQController(PQEdits, ModeController):
             self.state.plane_family = planes_record(item.family)
             self._planes_changed()
             if item.note:
-                self.view.show_status("Automatic planes: " + item.note)
+                self.view.show_status("Automatic planes: " + window_words(item.note))
         elif isinstance(item, Remeshed):
             self._drop_sectors()
             self.remeshed = item
@@ -577,10 +593,9 @@ class PQController(PQEdits, ModeController):
             self._new_grid(item.mesh)
         elif isinstance(item, Sectored):
             # no single family fits: a grid in sectors around a singular vertex (Fig. 8)
-            old = self.state.options.get("sectors") or {}
-            moved = bool(old.get("moved"))
+            placed = self.state.options.get("singularity") is not None
             pieces = int(self.state.options.get("pieces", 1))
-            record = sector_record(item.layout, item.stride, pieces=pieces, moved=moved)
+            record = sector_record(item.layout, item.stride, pieces=pieces)
             self.family = None
             self.warnings = ()
             self.remeshed = None
@@ -594,7 +609,7 @@ class PQController(PQEdits, ModeController):
             self.view.show_status(
                 ("No single family of planes fits: " if item.reason else "")
                 + f"{item.layout.describe()}"
-                + (" (placed by you)" if moved else "")
+                + (" (placed by you)" if placed else "")
             )
         elif isinstance(item, Trimmed):
             cut = item.result
@@ -629,7 +644,7 @@ class PQController(PQEdits, ModeController):
         """A grid of one family replaces a grid in sectors: the layout goes with it."""
         if "sectors" in self.state.options:
             self.state.options = {k: v for k, v in self.state.options.items() if k != "sectors"}
-            self.view.clear_sectors()
+            self._show_sectors()
 
     def _apply_analysis(self, analysis: Analysis) -> None:
         self.analysis = analysis
@@ -712,6 +727,7 @@ class PQController(PQEdits, ModeController):
         if kind == "analysis":
             self._analysis_failed = True  # do not retry it after every job
         title, message = failure_message(failure)
+        message = window_words(message)
         if title == "Internal error":
             log.error("internal error in the %s job:\n%s", kind, failure.traceback)
         self._show_mesh()
@@ -807,35 +823,49 @@ class PQController(PQEdits, ModeController):
             self.view.clear_family()
             self._show_sectors()
             return
-        self.view.clear_sectors()
+        self._show_sectors()  # (the vertex to place, where sectors are asked for)
         d = theta = None
         if family.vertical:
             d, theta = family.d_theta(self.surface.centroid)
         self.view.show_family(family.normals, family.offsets, d=d, theta=theta)
 
     def _show_sectors(self) -> None:
-        """The sector layout: its singular vertex and rays on the design, and each sector's
-        planes on the quality map (a column of points at its direction)."""
+        """The singular vertex, a sphere to drag, where the mesh is made in sectors, where
+        the designer placed it or where sectors are asked for; with a mesh in sectors also
+        its rays on the design and each sector's planes on the quality map (a column of
+        points at its direction)."""
+        o = self.state.options
         sectors = self._sectors_of_state()
-        if sectors is None or self.surface is None:
+        placed = o.get("singularity")
+        asked = o.get("sector_layout", "auto") != "auto"
+        if (
+            self.surface is None
+            or self._faces() != "planar"
+            or (sectors is None and placed is None and not asked)
+        ):
             self.view.clear_sectors()
             return
-        layout, stride, _ = sectors
-        rays = ray_polylines(self.surface, layout)
-        planes = self._job_planes_for_state()
-        if planes:
-            normals = np.array([pc.normal for pc in planes], np.float64)
-            offsets = np.array([pc.offset for pc in planes], np.float64)
-            d, theta = vertical_d_theta(normals, offsets, self.surface.centroid)
-            group = np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
-            if layout.kind == "pencil":
-                group = np.zeros(len(planes), np.int64)
-        else:
-            d = theta = group = np.zeros(0)
-        centre = rays[0][0] if rays else np.r_[layout.centre, float(self.surface.centroid[2])]
-        self.view.show_sectors(
-            centre, rays, d=d, theta=theta, groups=group, describe=layout.describe()
-        )
+        rays: list[np.ndarray] = []
+        d = theta = group = np.zeros(0)
+        describe = "sectors around a singular vertex: drag it to place it"
+        xy = None
+        if sectors is not None:
+            layout, stride, _ = sectors
+            rays = ray_polylines(self.surface, layout)
+            describe = layout.describe()
+            xy = layout.centre
+            planes = self._job_planes_for_state()
+            if planes:
+                normals = np.array([pc.normal for pc in planes], np.float64)
+                offsets = np.array([pc.offset for pc in planes], np.float64)
+                d, theta = vertical_d_theta(normals, offsets, self.surface.centroid)
+                group = np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
+                if layout.kind == "pencil":
+                    group = np.zeros(len(planes), np.int64)
+        if placed is not None:
+            xy = np.asarray(placed, np.float64)
+        centre = design_point(self.surface, xy)
+        self.view.show_sectors(centre, rays, d=d, theta=theta, groups=group, describe=describe)
 
     def _show_mesh(self, *, vertices=None, mesh: QuadMesh | None = None, live: bool = False):
         mesh = mesh if mesh is not None else self._quad

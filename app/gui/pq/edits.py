@@ -215,10 +215,9 @@ class PQEdits:
         self.state.picks = []
         self.state.plane_family = None
         self.family = None
-        record = self.state.options.get("sectors")
-        if record is not None and record.get("moved"):
+        if "singularity" in self.state.options:
             # automatic: the singular vertex, if one is needed, is chosen again
-            self.state.options = {**self.state.options, "sectors": {**record, "moved": False}}
+            self.state.options = {k: v for k, v in self.state.options.items() if k != "singularity"}
         self._planes_changed()
         if not self.run(auto=True, step="Automatic planes"):
             self.session.end()  # the edit stays, as one step
@@ -226,9 +225,8 @@ class PQEdits:
     def move_singularity(self, point) -> bool:
         """Place the singular vertex of a mesh in sectors at ``point``'s plan position, and
         remesh and solve around it (the sectors and their planes are chosen for it)."""
-        record = self.state.options.get("sectors")
         p = np.asarray(point, dtype=np.float64).reshape(-1)
-        if record is None or p.size < 2 or not np.isfinite(p[:2]).all():
+        if p.size < 2 or not np.isfinite(p[:2]).all():
             return False
         if not self._can_run():
             return False
@@ -246,10 +244,7 @@ class PQEdits:
         self.state.plane_family = None
         self.family = None
         centre = [float(p[0]), float(p[1])]
-        self.state.options = {
-            **self.state.options,
-            "sectors": {**record, "centre": centre, "moved": True},
-        }
+        self.state.options = {**self.state.options, "singularity": centre}
         self._planes_changed()
         self.view.show_status(
             f"Singular vertex at ({centre[0]:.4g}, {centre[1]:.4g}): choosing sectors around it"
@@ -384,9 +379,12 @@ class PQEdits:
             or sectors_changed
             or new.get("edge_length") != self.state.options.get("edge_length")
         )
+        layout_changed = new.get("sector_layout") != self.state.options.get("sector_layout")
         self.state.options = new
         if faces_changed:
             self._faces_changed()
+        if layout_changed or faces_changed:
+            self._show_family()  # the singular vertex to place, or not
         if planes_changed and self.state.picks:
             self._stop_for_edit()
             try:

@@ -36,6 +36,35 @@ def lilium(qtbot, view):
     c.session.close()
 
 
+def _opened_and_run(qtbot, view, tmp_path, surface):
+    """A controller on ``surface`` (written as an OBJ and opened) after Automatic planes."""
+    from resources.make_examples import write_obj
+
+    path = tmp_path / f"{surface.name.replace(' ', '_')}.obj"
+    write_obj(path, surface)
+    c = make_pq(view)
+    with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+        assert c.session.open_surface(path)
+    with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT):
+        c.auto_planes()
+    return c
+
+
+def _ran(qtbot, c, point):
+    """The report of the run that moving the singular vertex to ``point`` starts, or the
+    message it failed with."""
+    out: list = []
+    c.solved.connect(out.append)
+    c.runFailed.connect(out.append)
+    try:
+        assert c.move_singularity(point)
+        qtbot.waitUntil(lambda: bool(out), timeout=RUN_TIMEOUT)
+    finally:
+        c.solved.disconnect(out.append)
+        c.runFailed.disconnect(out.append)
+    return out[0]
+
+
 def _pieces_per_sector(view) -> np.ndarray:
     kwargs = view.show_sectors.call_args.kwargs
     return np.bincount(np.asarray(kwargs["groups"]))
@@ -45,7 +74,7 @@ def test_automatic_planes_on_the_lilium_roof_make_a_mesh_in_sectors(lilium, view
     c, report = lilium, lilium.first_report
     assert not view.show_error.called
     record = c.state.options["sectors"]
-    assert record["kind"] in ("sectors", "pencil") and not record["moved"]
+    assert record["kind"] in ("sectors", "pencil") and "singularity" not in c.state.options
     assert c.family is None and c.state.picks == [] and c.state.plane_family is None
     # the run is the command's: exact planarity, close to the design, covering it
     assert report["delta_f_max"] <= 1e-3 and report["delta_P_constrained_max"] <= 1e-3
@@ -81,15 +110,15 @@ def test_moving_the_singular_vertex_remeshes_around_it_and_undo_takes_it_back(qt
     with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
         assert c.move_singularity(target)
     report = blocker.args[0]
-    record = c.state.options["sectors"]
-    assert record["moved"] and np.allclose(record["centre"], target[:2])
+    assert c.state.options["singularity"] == [target[0], target[1]]
+    assert np.allclose(c.state.options["sectors"]["centre"], target[:2])
     assert np.allclose(report["sectors"]["centre"], target[:2])
     # the grid's singular vertex sits near where it was put (the optimiser moves it a little)
     singular = [s for s in report["sectors"]["singularities"] if s["centre"]]
     assert singular and np.linalg.norm(np.asarray(singular[0]["position"][:2]) - target[:2]) < 1.0
     assert report["delta_f_max"] <= 1e-3 and report["quads"] > 100
     c.session.undo()
-    assert c.state.options["sectors"] == before
+    assert c.state.options["sectors"] == before and "singularity" not in c.state.options
     assert np.array_equal(c.state.mesh.vertices, mesh_before)
 
 
@@ -135,10 +164,10 @@ def test_the_sector_options_say_what_automatic_planes_ask_for():
     assert sector_spec({"sector_layout": "pencil"}, auto=True).kind == "pencil"
     spec = sector_spec({"sector_layout": "sectors"}, auto=True)
     assert spec.kind == "auto" and spec.sectors is None and not spec.only_if_needed
-    moved = {"centre": [1.0, 2.0], "moved": True}
-    spec = sector_spec({"sectors": moved}, auto=True)
+    spec = sector_spec({"singularity": [1.0, 2.0]}, auto=True)
     assert spec.centre == (1.0, 2.0) and not spec.only_if_needed
-    assert sector_spec({"sectors": {**moved, "moved": False}}, auto=True) is None
+    # the mesh's own layout asks for nothing: a remesh chooses again
+    assert sector_spec({"sectors": {"centre": [1.0, 2.0]}}, auto=True) is None
     assert sector_spec({"sector_layout": "6", "faces": "orthogonal"}, auto=True) is None
 
 
@@ -164,16 +193,9 @@ def test_pieces_cut_each_sectors_polylines(qtbot, view, tmp_path):
     """Two pieces per polyline on the monkey saddle (on the lilium roof the runs with two
     pieces ended at δ_f 8e-3: that roof is at the edge of what the sectors do)."""
     from resources.designs import singular_designs
-    from resources.make_examples import write_obj
 
-    path = tmp_path / "monkey.obj"
-    write_obj(path, singular_designs()["monkey"])
-    c = make_pq(view)
+    c = _opened_and_run(qtbot, view, tmp_path, singular_designs()["monkey"])
     try:
-        with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
-            assert c.session.open_surface(path)
-        with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT):
-            c.auto_planes()
         whole = len(c._job_planes_for_state())
         assert c.set_options({"pieces": 2}) and c.stale  # automatic planes make another mesh
         with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
@@ -187,5 +209,52 @@ def test_pieces_cut_each_sectors_polylines(qtbot, view, tmp_path):
         runs = [pl for pl in c._quad.families[0].polylines if len(pl.vertices) >= 3]
         expected = sum(max(1, min(2, (len(pl.vertices) - 1) // 2)) for pl in runs)
         assert len(planes) == expected
+    finally:
+        c.session.close()
+
+
+def test_where_no_centre_is_found_the_designer_places_the_vertex(qtbot, view, tmp_path):
+    """A monkey saddle around a courtyard: no single family fits and the program finds no
+    place for the singular vertex (its centre is in the courtyard), so Automatic planes take
+    the best single family and say how to place the vertex; asking for sectors shows the
+    vertex to drag, and dropped on the roof it makes the mesh in sectors around it."""
+    from resources.designs import (
+        SINGULAR_RADIUS,
+        delaunay_design,
+        ellipse,
+        monkey_height,
+        rectangle,
+    )
+
+    surface = delaunay_design(
+        ellipse(SINGULAR_RADIUS, SINGULAR_RADIUS),
+        [rectangle(-4, 4, -3, 3)[::-1]],
+        height=monkey_height,
+        spacing=0.6,
+        name="holed monkey",
+    )
+    c = _opened_and_run(qtbot, view, tmp_path, surface)
+    try:
+        assert c.family is not None and "sectors" not in c.state.options
+        said = " ".join(str(call.args[0]) for call in view.show_status.call_args_list)
+        assert "no sectors either" in said and "drag the orange sphere" in said
+        assert "--singularity" not in said
+        assert c.set_options({"sector_layout": "sectors"})
+        centre, rays = view.show_sectors.call_args.args
+        assert rays == [] and centre.shape == (3,)  # the vertex to place, no layout yet
+        # too near the courtyard (1.5 edge lengths, 3.6 m, are asked): refused, and said so
+        near = np.array([7.0, 0.5, 0.0])
+        assert "not inside the design's outline by 1.5 edge lengths" in _ran(qtbot, c, near)
+        assert view.show_error.called
+        view.show_error.reset_mock()
+        # on the roof, clear of the courtyard and the rim (at (9.5, 0.5), (0, ±7.5) and
+        # (-9, 0) the runs ended at δ_f 1.2e-3 to 6.8e-2: a place to look for, as a designer)
+        target = np.array([7.0, 6.0, 0.0])
+        report = _ran(qtbot, c, target)
+        assert np.allclose(report["sectors"]["centre"], target[:2])
+        assert report["delta_f_max"] <= 1e-3 and report["quads"] > 100
+        assert report["flipped_faces"] == 0
+        assert c.family is None and "sectors" in c.state.options
+        assert not view.show_error.called
     finally:
         c.session.close()

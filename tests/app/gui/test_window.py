@@ -86,6 +86,23 @@ def run_and_wait(qtbot, window):
     return solved.args[0]
 
 
+def send_mouse(widget, kind, pos, buttons) -> None:
+    """A mouse event of ``kind`` at ``pos`` (the left button's press, move or release)."""
+    from PySide6.QtCore import QPointF
+    from PySide6.QtGui import QMouseEvent
+
+    button = Qt.MouseButton.LeftButton if kind != QEvent.Type.MouseMove else Qt.MouseButton.NoButton
+    event = QMouseEvent(
+        kind,
+        QPointF(pos),
+        widget.mapToGlobal(pos.toPoint()).toPointF(),
+        button,
+        buttons,
+        Qt.KeyboardModifier.NoModifier,
+    )
+    QApplication.sendEvent(widget, event)
+
+
 def test_pick_planes_with_clicks_and_solve_on_the_worker(qtbot, window, no_dialogs):
     open_example(qtbot, window)
     assert pq_view(window).heatmap.has_map()
@@ -448,7 +465,6 @@ def test_press_and_drag_on_a_vertex_in_handles_makes_a_handle_and_moves_it(qtbot
     """Handles: one press on a vertex and a drag (no click first) creates the handle and
     pulls the vertex; the camera does not orbit meanwhile."""
     from PySide6.QtCore import QPointF
-    from PySide6.QtGui import QMouseEvent
 
     vertices, target = _dome_mesh_from_above(qtbot, window)
     start = window.viewport.point_to_widget(vertices[target])
@@ -457,18 +473,7 @@ def test_press_and_drag_on_a_vertex_in_handles_makes_a_handle_and_moves_it(qtbot
     camera = window.viewport.camera()
 
     def send(kind, pos, buttons):
-        button = (
-            Qt.MouseButton.LeftButton if kind != QEvent.Type.MouseMove else Qt.MouseButton.NoButton
-        )
-        event = QMouseEvent(
-            kind,
-            QPointF(pos),
-            interactor.mapToGlobal(pos.toPoint()).toPointF(),
-            button,
-            buttons,
-            Qt.KeyboardModifier.NoModifier,
-        )
-        QApplication.sendEvent(interactor, event)
+        send_mouse(interactor, kind, pos, buttons)
 
     held = Qt.MouseButton.LeftButton
     send(QEvent.Type.MouseButtonPress, start, held)
@@ -516,8 +521,6 @@ def test_automatic_planes_on_lilium_show_sectors_and_the_vertex_drags(qtbot, win
     """No single family fits the lilium roof: Automatic planes makes it in sectors, shows the
     singular vertex as an orange sphere over its rays and the sectors' planes on the map; a
     drag of the sphere remeshes around where it is dropped."""
-    from PySide6.QtCore import QPointF
-    from PySide6.QtGui import QMouseEvent
 
     open_example(qtbot, window, "lilium")
     view = pq_view(window)
@@ -538,18 +541,7 @@ def test_automatic_planes_on_lilium_show_sectors_and_the_vertex_drags(qtbot, win
     end = window.viewport.point_to_widget(sphere + [1.5, 0.0, 0.0])
 
     def send(kind, pos, buttons):
-        button = (
-            Qt.MouseButton.LeftButton if kind != QEvent.Type.MouseMove else Qt.MouseButton.NoButton
-        )
-        event = QMouseEvent(
-            kind,
-            QPointF(pos),
-            interactor.mapToGlobal(pos.toPoint()).toPointF(),
-            button,
-            buttons,
-            Qt.KeyboardModifier.NoModifier,
-        )
-        QApplication.sendEvent(interactor, event)
+        send_mouse(interactor, kind, pos, buttons)
 
     held = Qt.MouseButton.LeftButton
     with qtbot.waitSignal(window.pq.solved, timeout=4 * TIMEOUT) as solved:
@@ -557,12 +549,12 @@ def test_automatic_planes_on_lilium_show_sectors_and_the_vertex_drags(qtbot, win
         for k in range(1, 6):
             send(QEvent.Type.MouseMove, start + (end - start) * (k / 5), held)
         send(QEvent.Type.MouseButtonRelease, end, Qt.MouseButton.NoButton)
-    moved = window.session.state.options["sectors"]
-    assert moved["moved"]
-    assert moved["centre"][0] - record["centre"][0] == pytest.approx(1.5, abs=0.3)
-    assert moved["centre"][1] == pytest.approx(record["centre"][1], abs=0.3)
+    moved = window.session.state.options["singularity"]
+    assert moved[0] - record["centre"][0] == pytest.approx(1.5, abs=0.3)
+    assert moved[1] == pytest.approx(record["centre"][1], abs=0.3)
+    assert np.allclose(window.session.state.options["sectors"]["centre"], moved)
     assert solved.args[0]["delta_f_max"] <= 1e-3 and not no_dialogs
-    assert np.allclose(window.viewport.singularity_position()[:2], moved["centre"], atol=1e-6)
+    assert np.allclose(window.viewport.singularity_position()[:2], moved, atol=1e-6)
     assert window.session.undo_stack.undoText() == "Move the singular vertex"
 
 

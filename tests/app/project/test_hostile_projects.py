@@ -383,7 +383,6 @@ SECTORS = {
     "angles": [0.0, 2.0, 4.0],
     "stride": 10,
     "pieces": 1,
-    "moved": False,
 }
 
 
@@ -398,12 +397,27 @@ SECTORS = {
         ({"angles": [0.0, 3.0, 7.0]}, "must increase within one turn"),
         ({"stride": 0}, "options.sectors.stride must be a whole number from 1"),
         ({"pieces": 2.5}, "options.sectors.pieces must be a whole number"),
-        ({"moved": "yes"}, "options.sectors.moved must be true or false"),
     ],
 )
 def test_a_bad_sector_layout_gives_a_project_error(good, tmp_path, change, expected):
     document = _document(good)
     document["options"]["sectors"] = {**SECTORS, **change}
+    path = _with_json(good, tmp_path / "sectors.plproj", json.dumps(document))
+    _refused(path, expected)
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"singularity": [1.0]}, "options.singularity must be one finite point [x, y]"),
+        ({"singularity": "centre"}, "options.singularity must be one finite point [x, y]"),
+        ({"sector_layout": "13"}, "options.sector_layout must be one of auto, sectors, 3,"),
+        ({"pieces": 0}, "options.pieces must be a whole number from 1 to 50"),
+    ],
+)
+def test_bad_sector_options_give_a_project_error(good, tmp_path, change, expected):
+    document = _document(good)
+    document["options"].update(change)
     path = _with_json(good, tmp_path / "sectors.plproj", json.dumps(document))
     _refused(path, expected)
 

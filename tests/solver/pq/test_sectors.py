@@ -239,6 +239,33 @@ def test_pieces_have_three_vertices_at_least_and_short_runs_keep_their_plane(mon
         assert np.allclose(p.normal, vertical_normal(layout.piece_angle(p.index, stride)))
 
 
+def test_a_layout_whose_cut_folds_gives_way_to_the_next(monkey_surface, monkeypatch):
+    import solver.pq.sector_route as route
+    from solver.core.errors import InputError
+
+    real = route.trim_grid
+    calls = []
+
+    def folding_first(mesh, outline, h, opts):
+        calls.append(mesh.n_vertices)
+        if len(calls) == 1:
+            raise InputError("faces are not consistently oriented across the edge 1-2")
+        return real(mesh, outline, h, opts)
+
+    monkeypatch.setattr(route, "trim_grid", folding_first)
+    spec = SectorSpec(centre=(1.0, 0.5))
+    res = rationalize(monkey_surface, RationalizeOptions(planes=PlaneSpec(auto=12), sectors=spec))
+    tried = res.report["sectors"]["tried"]
+    assert len(calls) >= 2 and tried[0]["failure"].startswith("the cut: faces are not")
+    # the next layout made the mesh, cut to the design
+    assert len(tried) >= 2 and tried[1]["layout"] != tried[0]["layout"] and "status" in tried[1]
+    assert res.trimmed is not None and res.report["sectors"]["centre"] == [1.0, 0.5]
+
+    monkeypatch.setattr(route, "trim_grid", lambda *a: (_ for _ in ()).throw(InputError("folded")))
+    with pytest.raises(InputError, match=r"folded where it was cut .*place the singular vertex"):
+        rationalize(monkey_surface, RationalizeOptions(planes=PlaneSpec(auto=12), sectors=spec))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
