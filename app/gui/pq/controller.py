@@ -38,16 +38,17 @@ from PySide6.QtCore import Signal, Slot
 from app.gui.modes import ModeController, failure_message, inputs_digest
 from app.gui.panels import convergence_text
 from app.gui.pq.edits import TERMS, PQEdits, planes_record, terms_for
+from app.gui.pq.sectors import PQSectors, window_words
 from app.gui.worker import Failure
 from app.jobs.pq import PQJob, Solved
 from app.project.meshes import mesh_arrays, quad_mesh
-from app.project.sectors import layout_of_record, sector_record, sector_spec
+from app.project.sectors import sector_record, sector_spec
 from app.project.state import WEIGHT_TERMS, MeshArrays
 from solver.core.angles import midline_angles
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity, polygon_planarity
-from solver.core.planes import PlaneFamily, vertical_d_theta
+from solver.core.planes import PlaneFamily
 from solver.core.problem import PlaneConstraint, Progress, Weights
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
@@ -66,7 +67,7 @@ from solver.pq.pipeline import (
 )
 from solver.pq.plane_choice import FamilyWarning
 from solver.pq.sector_route import Sectored
-from solver.pq.sectors import design_point, piece_constraints, ray_polylines
+from solver.pq.sectors import piece_constraints
 from solver.pq.trim import TrimResult
 
 __all__ = ["TERMS", "PQController", "picks_of_family", "report_line"]
@@ -100,22 +101,6 @@ def picks_of_family(family: PlaneFamily, centroid) -> tuple[tuple[float, float],
     else:
         index = list(range(len(d)))
     return tuple((float(d[i]), float(theta[i])) for i in index)
-
-
-# the command's options named in the solver's messages, and what the window offers instead
-WINDOW_WORDS = {
-    "give one (--singularity X Y)": "place it: choose 'Sectors around a singular vertex' beside "
-    "Automatic planes and drag the orange sphere",
-    "give the singularity (--singularity X Y) or the number of sectors (--sectors N)": "drag "
-    "the orange sphere to place the singular vertex, or choose the number of sectors",
-}
-
-
-def window_words(message: str) -> str:
-    """A solver message with the command's options replaced by the window's controls."""
-    for cli, window in WINDOW_WORDS.items():
-        message = message.replace(cli, window)
-    return message
 
 
 def report_line(report: Mapping) -> str:
@@ -173,7 +158,7 @@ def _arrays_like(mesh: QuadMesh, vertices, like: MeshArrays | None) -> MeshArray
     return mesh_arrays(mesh, vertices, boundary=trim.boundary, corners=trim.corners, cuts=trim.cuts)
 
 
-class PQController(PQEdits, ModeController):
+class PQController(PQSectors, PQEdits, ModeController):
     """P+PQ: see the module docstring.
 
     Signals
@@ -484,16 +469,6 @@ class PQController(PQEdits, ModeController):
         )
         return Trimmed(outline=self.outline, result=cut, planes=())
 
-    def _sectors_of_state(self):
-        """The project's sector layout, its stride and pieces (None without one)."""
-        record = self.state.options.get("sectors")
-        if record is None:
-            return None
-        try:
-            return layout_of_record(record)
-        except InputError:
-            return None
-
     def _job_planes_for_state(self) -> tuple[PlaneConstraint, ...]:
         if self._quad is None:
             return ()
@@ -639,12 +614,6 @@ class PQController(PQEdits, ModeController):
         if had_edits:
             self._show_fixed()
             self.view.show_handles({})
-
-    def _drop_sectors(self) -> None:
-        """A grid of one family replaces a grid in sectors: the layout goes with it."""
-        if "sectors" in self.state.options:
-            self.state.options = {k: v for k, v in self.state.options.items() if k != "sectors"}
-            self._show_sectors()
 
     def _apply_analysis(self, analysis: Analysis) -> None:
         self.analysis = analysis
@@ -828,44 +797,6 @@ class PQController(PQEdits, ModeController):
         if family.vertical:
             d, theta = family.d_theta(self.surface.centroid)
         self.view.show_family(family.normals, family.offsets, d=d, theta=theta)
-
-    def _show_sectors(self) -> None:
-        """The singular vertex, a sphere to drag, where the mesh is made in sectors, where
-        the designer placed it or where sectors are asked for; with a mesh in sectors also
-        its rays on the design and each sector's planes on the quality map (a column of
-        points at its direction)."""
-        o = self.state.options
-        sectors = self._sectors_of_state()
-        placed = o.get("singularity")
-        asked = o.get("sector_layout", "auto") != "auto"
-        if (
-            self.surface is None
-            or self._faces() != "planar"
-            or (sectors is None and placed is None and not asked)
-        ):
-            self.view.clear_sectors()
-            return
-        rays: list[np.ndarray] = []
-        d = theta = group = np.zeros(0)
-        describe = "sectors around a singular vertex: drag it to place it"
-        xy = None
-        if sectors is not None:
-            layout, stride, _ = sectors
-            rays = ray_polylines(self.surface, layout)
-            describe = layout.describe()
-            xy = layout.centre
-            planes = self._job_planes_for_state()
-            if planes:
-                normals = np.array([pc.normal for pc in planes], np.float64)
-                offsets = np.array([pc.offset for pc in planes], np.float64)
-                d, theta = vertical_d_theta(normals, offsets, self.surface.centroid)
-                group = np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
-                if layout.kind == "pencil":
-                    group = np.zeros(len(planes), np.int64)
-        if placed is not None:
-            xy = np.asarray(placed, np.float64)
-        centre = design_point(self.surface, xy)
-        self.view.show_sectors(centre, rays, d=d, theta=theta, groups=group, describe=describe)
 
     def _show_mesh(self, *, vertices=None, mesh: QuadMesh | None = None, live: bool = False):
         mesh = mesh if mesh is not None else self._quad

@@ -222,38 +222,6 @@ class PQEdits:
         if not self.run(auto=True, step="Automatic planes"):
             self.session.end()  # the edit stays, as one step
 
-    def move_singularity(self, point) -> bool:
-        """Place the singular vertex of a mesh in sectors at ``point``'s plan position, and
-        remesh and solve around it (the sectors and their planes are chosen for it)."""
-        p = np.asarray(point, dtype=np.float64).reshape(-1)
-        if p.size < 2 or not np.isfinite(p[:2]).all():
-            return False
-        if not self._can_run():
-            return False
-        if self._faces() != "planar":
-            self.view.show_error(
-                "Sectors are for planar faces",
-                "A mesh in sectors around a singular vertex is a P+PQ mesh: switch the faces "
-                "to planar first.",
-            )
-            self._show_family()
-            return False
-        self.session.begin("Move the singular vertex")
-        self._stop_for_edit()
-        self.state.picks = []
-        self.state.plane_family = None
-        self.family = None
-        centre = [float(p[0]), float(p[1])]
-        self.state.options = {**self.state.options, "singularity": centre}
-        self._planes_changed()
-        self.view.show_status(
-            f"Singular vertex at ({centre[0]:.4g}, {centre[1]:.4g}): choosing sectors around it"
-        )
-        if not self.run(auto=True, remesh=True, step="Move the singular vertex"):
-            self.session.end()  # the edit stays, as one step
-            return False
-        return True
-
     def _planes_changed(self) -> None:
         """The family changed: new warnings and field; the mesh is stale."""
         self.stale = True
