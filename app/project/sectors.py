@@ -12,12 +12,12 @@ the sectors around it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from app.project.state import finite_number
 from solver.core.errors import InputError
 from solver.pq.sectors import SectorLayout, SectorSpec
 
@@ -88,15 +88,11 @@ def check_sector_options(options: Mapping) -> None:
         )
     _whole(options.get("pieces", 1), "pieces", 1, MAX_PIECES, where="options")
     point = options.get("singularity")
-    if point is not None and not (
-        isinstance(point, list)
-        and len(point) == 2
-        and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-            for x in point
-        )
-    ):
-        raise ValueError("options.singularity must be one finite point [x, y] in plan")
+    if point is not None:
+        if not (isinstance(point, list) and len(point) == 2):
+            raise ValueError("options.singularity must be one finite point [x, y] in plan")
+        for k, x in enumerate(point):
+            finite_number(x, f"options.singularity[{k}]")
 
 
 def sector_spec(options: Mapping, *, auto: bool) -> SectorSpec | None:

@@ -788,11 +788,10 @@ class PQController(PQSectors, PQEdits, ModeController):
 
     def _show_family(self) -> None:
         family = self.family
+        self._show_sectors()  # (also the vertex to place, where sectors are asked for)
         if family is None or self.surface is None:
             self.view.clear_family()
-            self._show_sectors()
             return
-        self._show_sectors()  # (the vertex to place, where sectors are asked for)
         d = theta = None
         if family.vertical:
             d, theta = family.d_theta(self.surface.centroid)

@@ -83,9 +83,11 @@ class PQSectors:
                 normals = np.array([pc.normal for pc in planes], np.float64)
                 offsets = np.array([pc.offset for pc in planes], np.float64)
                 d, theta = vertical_d_theta(normals, offsets, self.surface.centroid)
-                group = np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
-                if layout.kind == "pencil":
-                    group = np.zeros(len(planes), np.int64)
+                group = (
+                    np.zeros(len(planes), np.int64)  # a pencil: one family through the axis
+                    if layout.kind == "pencil"
+                    else np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
+                )
         if placed is not None:
             xy = np.asarray(placed, np.float64)
         centre = design_point(self.surface, xy)
