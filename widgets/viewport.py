@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -45,17 +46,27 @@ __all__ = [
 # view renders in an economy profile, measured on the 6,000-vertex P+PQ scene at 663 x 924
 # pixels: 4x multisampling doubled the cost of a render (FXAA smooths the edges instead), the
 # five lights of pyvista's light kit cost about 8 ms over a headlight and a fill light, and
-# polylines drawn as tubes about 12 ms over flat wide lines; together 65 ms against 38 ms.
+# polylines drawn as tubes about 12 ms over flat wide lines; together 65 ms against 38 ms.  Measured
+# again on 24 December 2026 (a slower day), each render of that scene: FXAA 96 ms over none
+# (202 against 110 ms), the gradient background 9 ms over a plain one.  The profile renders
+# neither; pictures (:meth:`Viewport.smooth`) have both.
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swiftshader", "software rasterizer")
 
 
+BACKGROUND = ("#f4f4f2", "#d9dee4")  # bottom and top of the 3D views' gradient
 HOVER_LAYER = "_hover"  # the vertex under the pointer while picking (no check box)
 HOVER_COLOUR = "#ff8c00"
 
 
+ECONOMY_LINE_WIDTH = 3.0  # wider lines cost more: the polylines at 5 px took 22 ms, at 3 px 14 ms
+
+
 def _economy_style(style: dict) -> dict:
-    """A translucent surface with edges (the planes) as its opaque edges: blending it cost
-    50 of the 96 ms of a render of the 6,000-vertex P+PQ scene under llvmpipe."""
+    """Lines at most :data:`ECONOMY_LINE_WIDTH` wide; a translucent surface with edges (the
+    planes) as its opaque edges: blending it cost 50 of the 96 ms of a render of the
+    6,000-vertex P+PQ scene under llvmpipe."""
+    if float(style.get("line_width", 1.0)) > ECONOMY_LINE_WIDTH:
+        style = {**style, "line_width": ECONOMY_LINE_WIDTH}
     if float(style.get("opacity", 1.0)) >= 1.0 or not style.get("show_edges"):
         return style
     out = dict(style)
@@ -232,7 +243,13 @@ class Viewport(QWidget):
         self._last_miss = ""  # why the last pick found no vertex
         self._drags_handles = False
         self._plotter = QtInteractor(self, auto_update=False)
-        self._plotter.set_background("#f4f4f2", top="#d9dee4")
+        # A native window of its own: without one, a QOpenGLWidget makes Qt compose the whole
+        # top-level window through OpenGL on every repaint of any widget in it (a status bar
+        # message, a progress bar step).  Measured under Xvfb with Mesa's llvmpipe on the
+        # 2-core machines at 1600 x 1000: a status bar message cost 50-70 ms so, 0.3-1 ms with
+        # the view native (a bare QOpenGLWidget beside a label: 71 against 0.3 ms).
+        self._plotter.interactor.setAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+        self._plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
         self._checks: dict[str, QCheckBox] = {}
         self._pick_points: np.ndarray | None = None
         self._pick_layer: str | None = None
@@ -243,7 +260,6 @@ class Viewport(QWidget):
         self._handle_widgets: dict[int, Any] = {}
         self._singularity_widget: Any = None
         self._economy = False  # the software-OpenGL profile (decided after the first render)
-        self._live = False
         self._gl_checked = False
         self.renderer_name = ""  # the OpenGL renderer string, after the first render
         self._gl_observer = self._plotter.ren_win.AddObserver("EndEvent", self._on_first_render)
@@ -681,12 +697,13 @@ class Viewport(QWidget):
         return self._economy
 
     def set_economy(self, on: bool) -> None:
-        """Render cheaply: no multisampling (FXAA instead), two lights, flat wide lines, and
-        translucent layers blended without order-independent transparency.
+        """Render cheaply: no multisampling and no FXAA, a plain background, two lights, flat
+        wide lines, and translucent layers blended without order-independent transparency.
 
         Switched on by itself after the first render when the OpenGL is a software
         rasteriser (:data:`SOFTWARE_GL`): every render runs on the GUI thread, and these
-        halve its cost there.  Layers added later follow the profile.
+        cut its cost there by more than half.  Layers added later follow the profile.
+        Pictures of the view are smoothed all the same (:meth:`smooth`).
         """
         import pyvista as pv
 
@@ -705,18 +722,32 @@ class Viewport(QWidget):
                 prop = actor.GetProperty() if hasattr(actor, "GetProperty") else None
                 if prop is not None and hasattr(prop, "SetRenderLinesAsTubes"):
                     prop.SetRenderLinesAsTubes(False)
+                    prop.SetLineWidth(min(prop.GetLineWidth(), ECONOMY_LINE_WIDTH))
+            plotter.set_background(BACKGROUND[0])
         else:
             plotter.remove_all_lights()
             plotter.enable_lightkit()
-        renderer.SetUseFXAA(bool(on) and not self._live)
+            plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
+        renderer.SetUseFXAA(False)
         # translucent layers (the planes) blend unsorted: the sorting pass cost 10 ms a render
         renderer.SetUseOIT(not on)
 
-    def set_live(self, live: bool) -> None:
-        """While a solver streams updates, drop the FXAA pass of the economy profile."""
-        self._live = bool(live)
-        if self._economy:
-            self._plotter.renderer.SetUseFXAA(not self._live)
+    @contextmanager
+    def smooth(self):
+        """For a picture of the view: in the economy profile, FXAA and the gradient
+        background while the block runs (a grab of the window renders the view again)."""
+        if not self._economy or self._closed:
+            yield
+            return
+        plotter = self._plotter
+        plotter.renderer.SetUseFXAA(True)
+        plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
+        try:
+            yield
+        finally:
+            if not self._closed:
+                plotter.renderer.SetUseFXAA(False)
+                plotter.set_background(BACKGROUND[0])
 
     def shutdown(self) -> None:
         """Release the render window (idempotent; also done on close)."""

@@ -202,10 +202,7 @@ class _ScreenshotRun:
     def grab(self) -> None:
         if self.error is not None:
             return
-        for host in self.window.hosts.values():
-            host.viewport.render()
-        self.app.processEvents()
-        if not self.window.grab().save(str(self.path), "PNG"):
+        if not self.window.save_picture(self.path):
             self.error = InputError(f"{self.path}: the image could not be written")
             self.app.exit(2)
             return

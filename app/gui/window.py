@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import sys
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -661,9 +662,10 @@ class MainWindow(QMainWindow, SessionView):
     def export_view(self, path, *, scale: int = 1) -> bool:
         """The 3D view shown as a PNG of ``scale`` times its size in pixels."""
         view = self.current_view()
-        view.render()
         try:
-            view.plotter.screenshot(str(path), scale=int(scale))
+            with view.smooth():
+                view.render()
+                view.plotter.screenshot(str(path), scale=int(scale))
         except (OSError, RuntimeError, ValueError) as exc:
             self.show_error("Cannot save the 3D view", f"{path}: {exc}")
             return False
@@ -714,12 +716,18 @@ class MainWindow(QMainWindow, SessionView):
 
     # ---------------------------------------------------------------- the window
 
+    def save_picture(self, path) -> bool:
+        """A grab of the whole window (3D views included, smoothed) saved as PNG."""
+        with ExitStack() as stack:
+            for host in self.hosts.values():
+                stack.enter_context(host.viewport.smooth())
+                host.viewport.render()
+            QApplication.processEvents()
+            return bool(self.grab().save(str(path), "PNG"))
+
     def save_screenshot(self, path) -> bool:
         """Save a grab of the whole window (3D views included) as PNG."""
-        for host in self.hosts.values():
-            host.viewport.render()
-        QApplication.processEvents()
-        ok = self.grab().save(str(path), "PNG")
+        ok = self.save_picture(path)
         if ok:
             self.show_status(f"Saved {path}")
         else:

@@ -249,19 +249,20 @@ def test_a_software_opengl_switches_to_the_economy_profile(viewport, qtbot):
         return
     qtbot.waitUntil(viewport.economy, timeout=2000)
     plotter = viewport.plotter
-    assert plotter.ren_win.GetMultiSamples() == 0 and plotter.renderer.GetUseFXAA()
+    assert plotter.ren_win.GetMultiSamples() == 0 and not plotter.renderer.GetUseFXAA()
+    assert not plotter.renderer.GetGradientBackground()  # a plain background
     assert plotter.renderer.GetLights().GetNumberOfItems() == 2  # headlight and fill
     assert not plotter.actors["lines"].GetProperty().GetRenderLinesAsTubes()
+    assert plotter.actors["lines"].GetProperty().GetLineWidth() == 3.0  # 4 px, capped
     assert not plotter.renderer.GetUseOIT()
     later = viewport.add_layer("later", (vertices, quads), render_lines_as_tubes=True)
     assert not later.GetProperty().GetRenderLinesAsTubes()
-    viewport.set_live(True)  # no FXAA while a solver streams updates
-    assert not plotter.renderer.GetUseFXAA()
-    viewport.set_live(False)
-    assert plotter.renderer.GetUseFXAA()
+    with viewport.smooth():  # a picture: smoothed, on the gradient
+        assert plotter.renderer.GetUseFXAA() and plotter.renderer.GetGradientBackground()
+    assert not plotter.renderer.GetUseFXAA() and not plotter.renderer.GetGradientBackground()
     viewport.set_economy(False)
     assert plotter.renderer.GetLights().GetNumberOfItems() > 2  # the light kit again
-    assert plotter.renderer.GetUseOIT()
+    assert plotter.renderer.GetUseOIT() and plotter.renderer.GetGradientBackground()
 
 
 def test_round_lengths_and_their_labels():

@@ -632,7 +632,6 @@ class PQPanel(QObject, PQView):
     def set_running(self, running: bool) -> None:
         if running != self._running:
             self._running = running
-            self.scene.set_live(running)
         self.run_button.setEnabled(not running)
         self.stop_button.setEnabled(running)
         if not running:

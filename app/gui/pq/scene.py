@@ -170,10 +170,15 @@ class PQScene(QObject):
                 self.viewport, layers, remove=("polylines",) if layers[1] is None else ()
             )
             if first:
-                # the quad mesh answers the question now: the planes' sheets step back
-                for name in ("planes", "field"):
+                # the quad mesh answers the question now: the planes' sheets, the field, the
+                # sections (the polylines lie in the planes) and the design under the mesh
+                # step back (their check boxes bring them again).  Each costs a share of every
+                # render: on a software OpenGL the design 17 ms and the sections 10 ms of the
+                # 110 ms of a 6,000-vertex scene.
+                for name in ("planes", "field", "sections", "reference"):
                     if name in self.viewport.layer_names():
                         self.viewport.set_layer_visible(name, False)
+                        self._show_bars(name, False)
             self._fade_mesh()
         self._render_soon()  # after this turn of the event loop (see above)
 
@@ -283,18 +288,6 @@ class PQScene(QObject):
     def set_pickable(self, points) -> None:
         self.viewport.set_pickable_points(points, layer="quad_mesh")
 
-    def set_live(self, live: bool) -> None:
-        """While the solver runs, the 3D view renders without FXAA (on a software OpenGL).
-
-        Every live update renders on the GUI thread; when the run ends the smoothed view
-        comes back with one more render.
-        """
-        if self.viewport.plotter is None:
-            return
-        self.viewport.set_live(live)
-        if not live and self.viewport.economy():
-            self.request_render()
-
     def warm_up(self) -> None:
         """Draw each kind of layer once, tiny and out of sight, before the first result.
 
@@ -335,6 +328,11 @@ class PQScene(QObject):
     @Slot(str, bool)
     def _on_viewport_layerToggled(self, name: str, on: bool) -> None:  # noqa: N802
         """A layer's check box: its colour bar goes with it."""
+        self._show_bars(name, on)
+        self.viewport.render()
+
+    def _show_bars(self, name: str, on: bool) -> None:
+        """Show or hide the colour bars of layer ``name``."""
         titles = {
             "quad_mesh": scene_layers.DELTA_F_TITLE,
             "reference": (scene_layers.CURVATURE_TITLE, scene_layers.ALPHA_TITLE),
@@ -344,4 +342,3 @@ class PQScene(QObject):
         for title in titles:
             if title in bars.keys():
                 bars[title].SetVisibility(bool(on))
-        self.viewport.render()

@@ -297,18 +297,31 @@ def test_click_a_vertex_in_fix_mode_to_fix_it(qtbot, window):
     assert "No vertex within 12 px" in window.statusBar().currentMessage()
 
 
-def test_a_software_opengl_trades_multisampling_for_fxaa_off_while_running(qtbot, window):
+def test_a_software_opengl_renders_plain_and_its_pictures_smoothed(
+    qtbot, window, tmp_path, monkeypatch
+):
     renderer = window.viewport.plotter.renderer
     ren_win = window.viewport.plotter.ren_win
     caps = ren_win.ReportCapabilities().lower()
     if not any(name in caps for name in ("llvmpipe", "softpipe", "swiftshader")):
         pytest.skip("a hardware OpenGL keeps its multisampling")
     qtbot.waitUntil(window.viewport.economy, timeout=5000)
-    assert ren_win.GetMultiSamples() == 0 and renderer.GetUseFXAA()
-    pq_view(window).set_running(True)
-    assert not renderer.GetUseFXAA()  # the live updates render plain
-    pq_view(window).set_running(False)
-    assert renderer.GetUseFXAA()
+    # every render on the GUI thread: no multisampling, no FXAA, no gradient
+    assert ren_win.GetMultiSamples() == 0 and not renderer.GetUseFXAA()
+    assert not renderer.GetGradientBackground()
+    seen = []
+    grab = window.grab
+
+    def grab_and_look(*args):
+        seen.append((renderer.GetUseFXAA(), renderer.GetGradientBackground()))
+        return grab(*args)
+
+    monkeypatch.setattr(window, "grab", grab_and_look)
+    picture = tmp_path / "window.png"
+    assert window.save_picture(picture)
+    assert seen == [(True, True)]  # the picture is smoothed, on the gradient
+    assert picture.stat().st_size > 10_000
+    assert not renderer.GetUseFXAA() and not renderer.GetGradientBackground()
 
 
 def test_dragging_a_plane_on_the_map_previews_then_commits(qtbot, window):
