@@ -8,7 +8,8 @@ dark near the asymptotic directions.  Planes that miss the surface are hatched g
 
 The designer picks planes by clicking on the map; the family interpolated through the picks
 is drawn over it.  Angles are radians in the API and degrees on screen; a pick ``(d, θ)`` and
-``(-d, θ + π)`` are the same plane, and the family is drawn folded into ``θ ∈ [0, π)``.
+``(-d, θ + π)`` are the same plane, and picks and family are drawn folded into the θ range
+shown: half a turn, [0°, 180°) until a family near its edge re-centres it (``centre_on``).
 """
 
 from __future__ import annotations
@@ -79,10 +80,15 @@ def format_number(value: float, step: float) -> str:
     return text.replace("-", MINUS)
 
 
-def _fold(d: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The same planes with θ in [0, π): (d, θ + kπ) is (±d, θ), the sign flipping with k."""
-    k = np.floor(theta / math.pi)
+def _fold(d, theta, lo: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The same planes with θ in [lo, lo + π): (d, θ + kπ) is (±d, θ), the sign flipping
+    with k."""
+    d, theta = np.asarray(d, dtype=np.float64), np.asarray(theta, dtype=np.float64)
+    k = np.floor((theta - lo) / math.pi)
     return np.where(k % 2 == 0, d, -d), theta - k * math.pi
+
+
+BORDER_MARGIN = math.radians(8.0)  # a pick nearer the map's top or bottom edge re-centres it
 
 
 class QualityHeatmap(QWidget):
@@ -119,6 +125,7 @@ class QualityHeatmap(QWidget):
         self._image: QImage | None = None
         self._colorbar = self._colorbar_image()
         self._extent = (-1.0, 1.0, 0.0, math.pi)  # d_lo, d_hi, theta_lo, theta_hi
+        self._shift = 0  # map rows the θ axis is rolled by (see centre_on)
         self._picks: list[tuple[float, float]] = []
         self._family: tuple[np.ndarray, np.ndarray] | None = None
         self._sectors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -174,15 +181,83 @@ class QualityHeatmap(QWidget):
                 f"values must have shape (n_theta, n_d) = {(theta.size, d.size)}, got {values.shape}"
             )
         self._d, self._theta, self._values = d.copy(), theta.copy(), values.copy()
-        half_d, half_t = 0.5 * (d[1] - d[0]), 0.5 * (theta[1] - theta[0])
-        self._extent = (d[0] - half_d, d[-1] + half_d, theta[0] - half_t, theta[-1] + half_t)
-        self._image = self._map_image(values)
+        self._shift = 0
+        self._show_rows()
+
+    def _periodic(self) -> bool:
+        """True when the map's θ rows cover half a turn and its d axis is symmetric: then
+        its θ axis can start anywhere (the row θ + π is the row θ with d reversed)."""
+        if self._theta is None or self._d is None:
+            return False
+        step = self._theta[1] - self._theta[0]
+        span = self._d[-1] - self._d[0]
+        return (
+            abs(self._theta.size * step - math.pi) <= 1e-6
+            and abs(self._d[0] + self._d[-1]) <= 1e-9 * span
+        )
+
+    def _show_rows(self) -> None:
+        """The image and extent of the map with its θ axis rolled by ``_shift`` rows."""
+        d, theta, values = self._d, self._theta, self._values
+        n, step = theta.size, theta[1] - theta[0]
+        rows = self._shift + np.arange(n)
+        src, turns = rows % n, rows // n
+        shown = values[src].copy()
+        flip = turns % 2 == 1
+        shown[flip] = shown[flip][:, ::-1]  # the row θ + π is the row θ seen from the back
+        half_d, half_t = 0.5 * (d[1] - d[0]), 0.5 * step
+        t0, t1 = theta[0] + step * rows[0], theta[0] + step * rows[-1]
+        self._extent = (d[0] - half_d, d[-1] + half_d, t0 - half_t, t1 + half_t)
+        self._image = self._map_image(shown)
+        self._fold_drawn()
         self.update()
+
+    def _fold_drawn(self) -> None:
+        """Picks, family and sectors folded into the θ range shown."""
+        lo = self._extent[2]
+        if self._picks:
+            dd, tt = _fold([p[0] for p in self._picks], [p[1] for p in self._picks], lo)
+            self._picks = [(float(a), float(b)) for a, b in zip(dd, tt, strict=True)]
+        if self._family is not None:
+            self._family = _fold(*self._family, lo)
+        if self._sectors is not None:
+            self._sectors = (*_fold(self._sectors[0], self._sectors[1], lo), self._sectors[2])
+
+    def theta_range(self) -> tuple[float, float]:
+        """The θ range shown [rad], bottom to top (half a turn)."""
+        return self._extent[2], self._extent[3]
+
+    def centre_on(self, theta) -> bool:
+        """Roll the θ axis so that directions ``theta`` [rad] sit in the middle of the map,
+        when any of them lies within :data:`BORDER_MARGIN` of its top or bottom edge (a
+        family at θ = 2° was drawn on the bottom edge, half of it wrapped to the top).
+        Returns whether the axis moved.  A map whose rows do not cover half a turn, or whose
+        d axis is not symmetric, keeps its axis."""
+        theta = np.asarray(theta, dtype=np.float64).reshape(-1)
+        theta = theta[np.isfinite(theta)]
+        if theta.size == 0 or not self._periodic() or self._drag is not None:
+            return False
+        lo, hi = self.theta_range()
+        folded = _fold(np.zeros_like(theta), theta, lo)[1]
+        if ((folded - lo > BORDER_MARGIN) & (hi - folded > BORDER_MARGIN)).all():
+            return False
+        z = np.exp(2j * theta).sum()
+        if abs(z) <= 1e-9 * theta.size:
+            return False  # spread over every direction: no middle
+        middle = 0.5 * float(np.angle(z))
+        step = self._theta[1] - self._theta[0]
+        shift = int(round((middle - 0.5 * math.pi - self._theta[0]) / step))
+        if shift == self._shift:
+            return False
+        self._shift = shift
+        self._show_rows()
+        return True
 
     def clear_map(self) -> None:
         """Forget the map (the picks stay)."""
         self._d = self._theta = self._values = None
         self._image = None
+        self._shift = 0
         self.update()
 
     def has_map(self) -> bool:
@@ -192,6 +267,10 @@ class QualityHeatmap(QWidget):
         """f(U) [rad] of the map sample nearest to ``(d, theta)`` (theta in radians); NaN if none."""
         if self._values is None:
             return math.nan
+        if self._periodic():  # the row θ + π is the row θ with d reversed
+            step = self._theta[1] - self._theta[0]
+            dd, tt = _fold([d], [theta], float(self._theta[0]) - 0.5 * step)
+            d, theta = float(dd[0]), float(tt[0])
         i = int(
             np.clip(
                 round((theta - self._theta[0]) / (self._theta[1] - self._theta[0])),
@@ -209,6 +288,8 @@ class QualityHeatmap(QWidget):
             raise ValueError("picks must be finite (d, theta) pairs")
         self._picks = new
         self._drag = None
+        if self._values is not None:
+            self._fold_drawn()
         if self._selected >= len(self._picks):
             self._set_selected(-1, emit=False)
         self.update()
@@ -234,7 +315,7 @@ class QualityHeatmap(QWidget):
             theta = np.asarray(theta, dtype=np.float64).reshape(-1)
             if d.shape != theta.shape:
                 raise ValueError(f"family d and theta differ in length ({d.size} and {theta.size})")
-            self._family = _fold(d, theta) if d.size else None
+            self._family = _fold(d, theta, self._extent[2]) if d.size else None
         self.update()
 
     def set_sectors(self, d=None, theta=None, groups=None) -> None:
@@ -252,15 +333,16 @@ class QualityHeatmap(QWidget):
                     f"sector planes: d, theta and groups differ in length "
                     f"({d.size}, {theta.size}, {groups.size})"
                 )
-            self._sectors = (*_fold(d, theta), groups) if d.size else None
+            self._sectors = (*_fold(d, theta, self._extent[2]), groups) if d.size else None
         self.update()
 
     def sectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """The sector planes as drawn (θ folded into [0, π)) and their sectors, or None."""
+        """The sector planes as drawn (θ folded into :meth:`theta_range`) and their sectors,
+        or None."""
         return None if self._sectors is None else tuple(a.copy() for a in self._sectors)
 
     def family(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """The family as drawn (θ folded into [0, π)), or None."""
+        """The family as drawn (θ folded into :meth:`theta_range`), or None."""
         return None if self._family is None else (self._family[0].copy(), self._family[1].copy())
 
     def readout_text(self) -> str:

@@ -58,7 +58,7 @@ HOVER_LAYER = "_hover"  # the vertex under the pointer while picking (no check b
 HOVER_COLOUR = "#ff8c00"
 
 
-ECONOMY_LINE_WIDTH = 3.0  # wider lines cost more: the polylines at 5 px took 22 ms, at 3 px 14 ms
+ECONOMY_LINE_WIDTH = 3.0  # wider cost more: a 6,962-vertex mesh's polylines 32 ms at 5 px, 25 at 3
 
 
 def _economy_style(style: dict) -> dict:

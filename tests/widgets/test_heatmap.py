@@ -274,3 +274,62 @@ def test_nice_ticks_and_labels():
     ticks, step = nice_ticks(0.0, 1.0, 4)
     assert step == 0.25 and format_number(0.25, step) == "0.25"
     assert format_number(-2.0, 2.0) == "\u22122" and format_number(-0.0, 1.0) == "0"
+
+
+def symmetric_map():
+    """A map over d ∈ [−5, 5] and θ ∈ [0, π) whose rows are known: f = θ/2 + d/40, so a row
+    θ + π is the row θ with d reversed only where the map says so."""
+    d = np.linspace(-5.0, 5.0, 51)
+    theta = np.linspace(0.0, math.pi, 90, endpoint=False)
+    values = 0.5 * theta[:, None] + d[None, :] / 40.0 + 0.1
+    return d, theta, values
+
+
+def test_a_family_on_the_edge_of_the_map_re_centres_its_theta_axis(heatmap):
+    d, theta, values = symmetric_map()
+    heatmap.set_map(d, theta, values)
+    assert heatmap.theta_range() == pytest.approx(
+        (-0.5 * math.pi / 90, math.pi - 0.5 * math.pi / 90)
+    )
+    middle = heatmap.theta_range()
+    assert not heatmap.centre_on([math.radians(90.0)])  # well inside: the axis stays
+    assert heatmap.theta_range() == middle
+    # "Automatic planes" at θ = 2.4° and 3°: on the bottom edge; the axis rolls to centre them
+    assert heatmap.centre_on([math.radians(2.4), math.radians(3.0)])
+    lo, hi = heatmap.theta_range()
+    assert hi - lo == pytest.approx(math.pi)
+    assert math.degrees(lo) == pytest.approx(2.7 - 90.0, abs=2.0)
+    heatmap.set_picks([(1.0, math.radians(2.4)), (3.0, math.radians(178.0))])
+    # the second pick is the same plane as (−3, −2°): drawn there, inside the range
+    (d0, t0), (d1, t1) = heatmap.picks()
+    assert (d0, math.degrees(t0)) == pytest.approx((1.0, 2.4))
+    assert (d1, math.degrees(t1)) == pytest.approx((-3.0, -2.0))
+    rect = heatmap.plot_rect()
+    for dd, tt in heatmap.picks():
+        y = heatmap.data_to_pixel(dd, tt).y()
+        assert rect.top() + 0.3 * rect.height() < y < rect.bottom() - 0.3 * rect.height()
+    # the rolled rows are the map's own: a row below 0° is the row θ + π with d reversed
+    for dd, tt in [(2.0, math.radians(-10.0)), (-4.0, math.radians(-45.0)), (1.0, 0.5)]:
+        k = int(round((tt % math.pi) / (math.pi / 90))) % 90
+        j = int(round((dd * (1 if tt >= 0 else -1) + 5.0) / 0.2))
+        assert heatmap.value_at(dd, tt) == pytest.approx(values[k, j])
+    # and the image shows them: the colour under a pick at −10° is the map's at (−2, 170°)
+    img = grab_array(heatmap)
+    p = heatmap.data_to_pixel(2.0, math.radians(-10.0))
+    q_expected = heatmap.value_at(-2.0, math.radians(170.0))
+    table = colormap_table("viridis")
+    want = table[int(round(math.degrees(q_expected) / 90.0 * 255.0))][:3]
+    got = pixel(img, p)[:3]
+    assert np.abs(np.asarray(got, int) - np.asarray(want, int)).max() <= 6
+    # a family crossing 0° is drawn in one piece, inside the range
+    heatmap.set_family([0.0, 1.0, 2.0], [math.radians(178.0), math.radians(1.0), math.radians(4.0)])
+    fd, ft = heatmap.family()
+    assert ((ft >= lo) & (ft < hi)).all() and np.abs(np.diff(ft)).max() < math.radians(10.0)
+    assert fd[0] == pytest.approx(-0.0)
+
+
+def test_a_map_that_is_not_half_a_turn_keeps_its_theta_axis(heatmap):
+    assert not heatmap.centre_on([math.radians(1.0)])  # the fixture's d axis is not symmetric
+    d, theta, values = symmetric_map()
+    heatmap.set_map(d, theta[:60], values[:60])  # two thirds of a half turn
+    assert not heatmap.centre_on([math.radians(1.0)])

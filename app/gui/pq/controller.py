@@ -557,6 +557,7 @@ class PQController(PQSectors, PQEdits, ModeController):
             self.family = item.family
             self.state.picks = list(picks_of_family(item.family, self.surface.centroid))
             self.state.plane_family = planes_record(item.family)
+            self.view.centre_map_on([t for _, t in self.state.picks])
             self._planes_changed()
             if item.note:
                 self.view.show_status("Automatic planes: " + window_words(item.note))
@@ -762,6 +763,7 @@ class PQController(PQSectors, PQEdits, ModeController):
         if self.analysis is not None:
             q = self.analysis.quality
             self.view.show_quality_map(q.d, q.theta, q.values)
+            self.view.centre_map_on([t for _, t in self.state.picks])
         self.view.show_picks(list(self.state.picks))
         self._show_family()
         self.view.show_warnings(self._warning_list())

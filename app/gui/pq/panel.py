@@ -378,6 +378,9 @@ class PQPanel(QObject, PQView):
         self.heatmap.set_picks(picks)
         self.table.set_picks(picks)
 
+    def centre_map_on(self, theta) -> None:
+        self.heatmap.centre_on(theta)
+
     def show_family(self, normals, offsets, *, d=None, theta=None, live: bool = False) -> None:
         self.heatmap.set_family(d, theta)
         self.scene.show_family(normals, offsets, live=live)

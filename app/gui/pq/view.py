@@ -35,6 +35,11 @@ class PQView(ModeView):
     def show_picks(self, picks: list[tuple[float, float]]) -> None:
         raise NotImplementedError
 
+    def centre_map_on(self, theta: Sequence[float]) -> None:
+        """Directions [rad] the program chose (automatic planes, a project opened): the
+        quality map keeps them off its edges."""
+        raise NotImplementedError
+
     def show_family(self, normals, offsets, *, d=None, theta=None, live: bool = False) -> None:
         raise NotImplementedError
 
