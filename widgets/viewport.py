@@ -243,12 +243,11 @@ class Viewport(QWidget):
         self._last_miss = ""  # why the last pick found no vertex
         self._drags_handles = False
         self._plotter = QtInteractor(self, auto_update=False)
-        # A native window of its own: without one, a QOpenGLWidget makes Qt compose the whole
-        # top-level window through OpenGL on every repaint of any widget in it (a status bar
-        # message, a progress bar step).  Measured under Xvfb with Mesa's llvmpipe on the
-        # 2-core machines at 1600 x 1000: a status bar message cost 50-70 ms so, 0.3-1 ms with
-        # the view native (a bare QOpenGLWidget beside a label: 71 against 0.3 ms).
-        self._plotter.interactor.setAttribute(Qt.WidgetAttribute.WA_NativeWindow)
+        # Not a native window of its own, though that would be cheaper: a QOpenGLWidget makes
+        # Qt compose the whole top-level window through OpenGL on every repaint of any widget
+        # in it (measured under Xvfb and llvmpipe at 1600 x 1000: a status bar message 50-70
+        # ms, 0.5-1 ms with WA_NativeWindow on the interactor), but with a native GL child
+        # every dialog the window opens (Qt 6.12, Xvfb) was drawn black.
         self._plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
         self._checks: dict[str, QCheckBox] = {}
         self._pick_points: np.ndarray | None = None
