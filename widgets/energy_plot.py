@@ -294,13 +294,6 @@ class EnergyPlot(QWidget):
             target_color.setAlpha(150)
             painter.setPen(QPen(target_color, 1.0, Qt.PenStyle.DashLine))
             painter.drawLine(QPointF(rect.left(), y), QPointF(rect.right(), y))
-            exponent = math.log10(self._target)
-            label = (
-                f"target {_decade(round(exponent))}"
-                if exponent.is_integer()
-                else f"target {self._target:g}"
-            )
-            painter.drawText(QPointF(rect.left() + 6, y - 3), label)
         if self._phase_start is not None and x_lo <= self._phase_start <= x_hi:
             px = to_pixel(self._phase_start, 10.0**lo).x()
             shade = QColor(PHASE_COLOR)
@@ -347,12 +340,46 @@ class EnergyPlot(QWidget):
                 painter.setPen(QPen(base, 1.0))
                 for p in dots:
                     painter.drawEllipse(p, 2.8, 2.8)
+        if self._target is not None and self._target > 0:
+            self._paint_target_label(painter, fm, text)
         painter.restore()
         painter.setRenderHint(QPainter.RenderHint.Antialiasing, False)
         painter.setPen(QPen(text, 1))
         painter.setBrush(Qt.BrushStyle.NoBrush)
         painter.drawRect(rect)
         self._paint_legend(painter, rect, fm, text)
+
+    def target_label_rect(self) -> QRectF | None:
+        """Where the target line's label is drawn (None without a target or energies)."""
+        ranges = self._ranges()
+        if ranges is None or self._target is None or self._target <= 0:
+            return None
+        fm = QFontMetricsF(self._small_font())
+        rect = self.plot_rect()
+        y = _mapper(rect, ranges)(ranges[0], self._target).y()
+        width = fm.horizontalAdvance(self._target_text()) + 6.0
+        # above the line, or below it when the line runs along the top of the plot
+        top = y - fm.height() - 3.0 if y - fm.height() - 3.0 >= rect.top() else y + 2.0
+        return QRectF(rect.left() + 4.0, top, width, fm.height())
+
+    def _target_text(self) -> str:
+        exponent = math.log10(self._target or 1.0)
+        if exponent.is_integer():
+            return f"target {_decade(round(exponent))}"
+        return f"target {self._target:g}"
+
+    def _paint_target_label(self, painter: QPainter, fm: QFontMetricsF, text: QColor) -> None:
+        """The target's label drawn over the curves on a patch of the plot's background, at
+        the left end of its line (where the run starts, not where it ends), so that no curve
+        hides it."""
+        box = self.target_label_rect()
+        if box is None:
+            return
+        patch = QColor(self.palette().color(self.palette().ColorRole.Base))
+        patch.setAlpha(225)
+        painter.fillRect(box, patch)
+        painter.setPen(QPen(text, 1))
+        painter.drawText(QPointF(box.left() + 3.0, box.top() + fm.ascent()), self._target_text())
 
     def _paint_legend(
         self, painter: QPainter, rect: QRectF, fm: QFontMetricsF, text: QColor

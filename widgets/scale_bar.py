@@ -1,10 +1,14 @@
-"""The 3D view's scale bar: a bar of a round length at the bottom of a view."""
+"""The 3D view's scale bar: a bar of a round length at the bottom of a view.
+
+The bar measures model units: metres in the 3D views, kilonewtons in a force diagram (whose
+edges are as long as the horizontal forces they stand for, Section 3.2.1).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ScaleBar", "length_text", "nice_length"]
+__all__ = ["ScaleBar", "force_text", "length_text", "nice_length"]
 
 
 def nice_length(limit: float) -> float:
@@ -20,17 +24,28 @@ def length_text(length: float) -> str:
     return f"{length:g} m"
 
 
+def force_text(force: float) -> str:
+    """``5 kN``, ``0.2 kN``, ``20 N``: a force diagram's lengths are kilonewtons."""
+    if force < 0.1:
+        return f"{force * 1000:g} N"
+    return f"{force:g} kN"
+
+
 class ScaleBar:
     """A bar of a round length (1, 2 or 5 × 10^k m) at the bottom of a view, measured at the
-    depth of the camera's focal point and redrawn before every render."""
+    depth of the camera's focal point and redrawn before every render.  ``text`` writes a
+    length in model units (:func:`length_text`: metres; :func:`force_text` for a force
+    diagram)."""
 
     FRACTION = 0.16  # at most this share of the view's width
     MARGIN = 16  # pixels above the bottom edge
     RIGHT = 0.84  # its right end, as a share of the view's width (the triad is right of it)
 
-    def __init__(self, renderer):
+    def __init__(self, renderer, text=length_text):
         import vtk
 
+        self.write_length = text
+        self.shown = True
         self._renderer = renderer
         self._points = vtk.vtkPoints()
         self._points.SetNumberOfPoints(6)
@@ -71,7 +86,7 @@ class ScaleBar:
 
     def _on_start(self, *_args) -> None:
         per_px = self.world_per_pixel()
-        visible = per_px is not None and bool(np.isfinite(per_px))
+        visible = self.shown and per_px is not None and bool(np.isfinite(per_px))
         self.actor.SetVisibility(visible)
         self.text.SetVisibility(visible)
         if not visible:
@@ -86,5 +101,5 @@ class ScaleBar:
             self._points.SetPoint(i, x, yy, 0.0)
         self._points.SetPoint(5, x1, y + 4, 0.0)
         self._points.Modified()
-        self.text.SetInput(length_text(self.length))
+        self.text.SetInput(self.write_length(self.length))
         self.text.SetPosition(0.5 * (x0 + x1), y + 6)

@@ -263,6 +263,7 @@ class Viewport(QWidget):
         self.renderer_name = ""  # the OpenGL renderer string, after the first render
         self._gl_observer = self._plotter.ren_win.AddObserver("EndEvent", self._on_first_render)
         self.guides = guides
+        self.scale_bar: ScaleBar | None = None
         if guides:
             # the triad in the lower right (the legend text holds the lower left); the scale
             # bar is measured at the focal point's depth, as a drawing's scale
@@ -376,6 +377,18 @@ class Viewport(QWidget):
         for name in names:
             if name in actors:
                 actors[name].GetProperty().SetOpacity(float(opacity))
+
+    def show_scale_bar(self, text=None, *, shown: bool = True) -> None:
+        """Show the scale bar (made on first use, also in a view without guides), its lengths
+        written by ``text`` (metres by default; :func:`widgets.scale_bar.force_text` for a
+        force diagram), or hide it with ``shown=False``.  Not rendering."""
+        if self.scale_bar is None:
+            if not shown:
+                return
+            self.scale_bar = ScaleBar(self._plotter.renderer)
+        if text is not None:
+            self.scale_bar.write_length = text
+        self.scale_bar.shown = bool(shown)
 
     def set_legend(self, text: str | None) -> None:
         """A legend in the view's lower left corner (units, what sizes and colours mean);

@@ -88,6 +88,26 @@ class FunicularOutcome:
         polygons = self.trim.polygons() if self.trim is not None else []
         return [np.asarray(f, np.int64) for f in self.faces] + polygons
 
+    def unbalanced(self, tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """The free vertices out of balance: ``(indices, residuals)``, the worst first, where
+        ‖Σ_j w_ij (v_i − v_j) − (0, 0, p_i)‖ (Eq. 3) exceeds ``tol`` times the mean load of
+        the free vertices (the report's ``equilibrium_max_over_mean_load`` measure)."""
+        from solver.core.equilibrium import equilibrium_residual
+
+        v = np.asarray(self.vertices, np.float64)
+        loads = np.asarray(self.loads, np.float64).reshape(-1)
+        free = np.ones(v.shape[0], bool)
+        free[np.asarray(self.supports, np.int64)] = False
+        if not free.any():
+            return np.zeros(0, np.int64), np.zeros(0)
+        res = equilibrium_residual(v, self.edges, self.forces, self.supports, loads)
+        mean_load = float(np.abs(loads[free]).mean())
+        rel = np.linalg.norm(res, axis=1) / (mean_load if mean_load > 0 else 1.0)
+        rel[~free] = 0.0
+        bad = np.flatnonzero(rel > tol)
+        bad = bad[np.argsort(-rel[bad], kind="stable")]
+        return bad, rel[bad]
+
     def quad_mesh(self):
         """The result as a :class:`~solver.core.mesh.QuadMesh` (its polylines kept)."""
         return quad_mesh(MeshArrays(self.vertices, self.faces, trim=self.trim))

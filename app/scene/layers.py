@@ -24,7 +24,9 @@ import numpy as np
 __all__ = [
     "LAYER_ORDER",
     "Layer",
+    "AIRY_TITLE",
     "asymptotic_layer",
+    "colour_bar",
     "field_layer",
     "sectors_layer",
     "field_segments",
@@ -107,6 +109,17 @@ _BAR = {
     "label_font_size": 12,
     "color": "#202020",
 }
+# the funicular mode's Airy surface: its heights φ have gradients in kN (the force diagram's
+# vertices, Sec. 3.2.1), so φ is in kN·m
+AIRY_TITLE = "Airy stress function φ  [kN·m]"
+
+
+def colour_bar(title: str, *, fmt: str = "%.3g", n_labels: int = 4) -> dict:
+    """``scalar_bar_args`` for a layer's horizontal colour bar at the bottom left of a view
+    (the style of the mesh's δ_f bar)."""
+    return {"title": title, **_BAR, "position_y": 0.025, "fmt": fmt, "n_labels": n_labels}
+
+
 # The colour bars each layer may show (a layer re-coloured drops the bar it had).
 BAR_TITLES: dict[str, tuple[str, ...]] = {
     "reference": (CURVATURE_TITLE, ALPHA_TITLE),

@@ -23,7 +23,13 @@ from app.scene.layers import (
 )
 from widgets.plotting import add_layer, remove_layer
 
-__all__ = ["apply_layers", "deferred_render", "render_result_png", "scalar_bar_title"]
+__all__ = [
+    "apply_layers",
+    "deferred_render",
+    "render_result_png",
+    "scalar_bar_title",
+    "show_colour_bar",
+]
 
 
 def _font_file() -> str | None:
@@ -35,7 +41,14 @@ def _font_file() -> str | None:
 def _style_scalar_bar(plotter, layer: Layer, visible: bool) -> None:
     """Show or hide a layer's colour bar; give it a font with Greek letters and subscripts."""
     title = layer.style.get("scalar_bar_args", {}).get("title")
-    if not title or title not in plotter.scalar_bars.keys():
+    if title:
+        show_colour_bar(plotter, title, visible)
+
+
+def show_colour_bar(plotter, title: str, visible: bool) -> None:
+    """Show or hide the colour bar ``title`` (if the plotter has it), in a font with Greek
+    letters and subscripts."""
+    if title not in plotter.scalar_bars.keys():
         return
     bar = plotter.scalar_bars[title]
     bar.SetVisibility(bool(visible))

@@ -108,3 +108,21 @@ def test_a_dashed_term_shows_over_an_equal_one(qtbot):
     ]
     near = lambda c: sum(np.abs(s - c).max() <= 50 for s in samples)  # noqa: E731
     assert near(orange) >= 10 and near(blue) >= 5
+
+
+def test_the_target_label_stays_readable_where_a_curve_runs_through_it(plot):
+    """The dashed target line's label is drawn over the curves on a patch of background: a
+    term running along the label's place does not hide it."""
+    for k in range(10):
+        plot.add_iteration({"pp": 1.4e-3, "pq": 10.0 * 0.3**k})
+    box = plot.target_label_rect()
+    assert box is not None and plot.plot_rect().contains(box)
+    y = plot.data_to_pixel(0.5, 1.4e-3).y()  # the pp line passes through the label's box
+    assert box.top() + 2 <= y <= box.bottom() - 2
+    image = grab_array(plot)
+    region = image[int(box.top()) + 1 : int(box.bottom()), int(box.left()) + 1 : int(box.right())]
+    blue = np.array([0, 114, 178])
+    assert not (np.abs(region[..., :3].astype(int) - blue).max(axis=-1) <= 40).any()
+    assert (region[..., :3].max(axis=-1) < 110).sum() > 10  # the label's dark text
+    # outside the box the line is drawn in its colour
+    assert np.abs(pixel(image, plot.data_to_pixel(8.0, 1.4e-3)) - blue).max() <= 40

@@ -44,7 +44,14 @@ from app.gui.panels import (
 )
 from app.jobs.funicular import REFERENCE_LOAD
 from app.project import mode_states
-from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
+from app.scene.layers import (
+    AIRY_TITLE,
+    DASHED_ENERGIES,
+    ENERGY_COLORS,
+    ENERGY_LABELS,
+    colour_bar,
+)
+from app.scene.render import show_colour_bar
 from app.scene.structures import (
     airy_display,
     arrow_glyphs,
@@ -55,6 +62,7 @@ from app.scene.structures import (
 )
 from widgets.energy_plot import EnergyPlot
 from widgets.plotting import to_polydata
+from widgets.scale_bar import force_text
 from widgets.weights import WeightSliders
 
 __all__ = ["DESIGNS", "FunicularPanel", "load_to_slider", "slider_to_load"]
@@ -68,9 +76,11 @@ DESIGNS = (
 COMPRESSION_COLOUR = "#2166ac"
 TENSION_COLOUR = "#d6604d"
 LOAD_COLOUR = "#2e7d32"
+UNBALANCED_COLOUR = "#ff8c00"  # free vertices out of balance (not the tension red)
 LOAD_STEPS = 100  # the load slider: 0.1 ... 10 kN/m² on a log scale
 LOAD_RANGE = mode_states.LOAD_RANGE
-LAYERS = ("fun_design", "fun_supports", "fun_compression", "fun_tension", "fun_loads")
+OUTCOME_LAYERS = ("fun_compression", "fun_tension", "fun_loads", "fun_unbalanced")
+LAYERS = ("fun_design", "fun_supports", *OUTCOME_LAYERS)
 
 
 def load_to_slider(load: float) -> int:
@@ -84,9 +94,10 @@ def slider_to_load(position: int) -> float:
     return float(10.0 ** (lo + position / LOAD_STEPS * (hi - lo)))
 
 
-def force_legend(outcome) -> str:
+def force_legend(outcome, unbalanced=None, tol: float = 1e-3) -> str:
     """What the funicular result's tubes and arrows mean, in kN (force densities in kN/m
-    times lengths in m; loads in kN)."""
+    times lengths in m; loads in kN), and the vertices marked out of balance
+    (``unbalanced``: indices and residuals over the mean load, the worst first)."""
     v = np.asarray(outcome.vertices, np.float64)
     e = np.asarray(outcome.edges, np.int64).reshape(-1, 2)
     w = np.asarray(outcome.forces, np.float64).reshape(-1)
@@ -100,6 +111,12 @@ def force_legend(outcome) -> str:
     if loads.size and np.abs(loads).max() > 0:
         lines.append(
             f"Loads (green arrows, as long as the load): up to {np.abs(loads).max():.3g} kN a vertex"
+        )
+    if unbalanced is not None and len(unbalanced[0]):
+        bad, rel = unbalanced
+        lines.append(
+            f"Out of balance (orange dots): {len(bad)} vertices over {tol:g} of the mean load, "
+            f"worst {rel[0]:.2g} at vertex {int(bad[0])}"
         )
     return "\n".join(lines)
 
@@ -441,9 +458,32 @@ class FunicularPanel(QWidget, FunicularView):
             )
         elif "fun_loads" in self.viewport.layer_names():
             self.viewport.remove_layer("fun_loads")
-        self.viewport.set_legend(force_legend(out))
+        tol = float(out.report.get("tolerance", 1e-3))
+        unbalanced = out.unbalanced(tol)
+        self._show_unbalanced(out.vertices[unbalanced[0]], tol)
+        self.viewport.set_legend(force_legend(out, unbalanced, tol))
         self._show_diagram()
         self._fade_outcome()
+
+    def _show_unbalanced(self, points: np.ndarray, tol: float) -> None:
+        """Mark the free vertices whose residual (Eq. 3) is over the tolerance."""
+        import pyvista as pv
+
+        if points.shape[0] == 0:
+            if "fun_unbalanced" in self.viewport.layer_names():
+                self.viewport.remove_layer("fun_unbalanced")
+            return
+        self.viewport.add_layer(
+            "fun_unbalanced",
+            pv.PolyData(np.asarray(points, np.float64)),
+            label="Out of balance",
+            tooltip=f"Free vertices whose forces and load do not balance within {tol:g} of "
+            "the mean load (Eq. 3)",
+            color=UNBALANCED_COLOUR,
+            point_size=16.0,
+            render_points_as_spheres=True,
+            pickable=False,
+        )
 
     def show_outdated(self, reason: str | None) -> None:
         outdated = self.outdated_label.show_reason(
@@ -456,7 +496,7 @@ class FunicularPanel(QWidget, FunicularView):
     def _fade_outcome(self) -> None:
         """The force tubes and loads faded while the result does not follow the inputs."""
         self.viewport.set_layers_opacity(
-            ("fun_compression", "fun_tension", "fun_loads"),
+            OUTCOME_LAYERS,
             OUTDATED_OPACITY if self._outdated else 1.0,
         )
         self.viewport.render()
@@ -464,7 +504,7 @@ class FunicularPanel(QWidget, FunicularView):
     def clear_outcome(self) -> None:
         self._outcome = None
         self.viewport.set_legend(None)
-        for name in ("fun_compression", "fun_tension", "fun_loads"):
+        for name in OUTCOME_LAYERS:
             if name in self.viewport.layer_names():
                 self.viewport.remove_layer(name)
         if self.diagram_view is not None:
@@ -480,6 +520,9 @@ class FunicularPanel(QWidget, FunicularView):
             self.diagram_view.setObjectName("fun_diagram_view")
             self.diagram_view.setMinimumHeight(200)
             self._diagram_box.addWidget(self.diagram_view)
+            # a widget put into a shown layout stays hidden until shown: the first result's
+            # diagram was not drawn until the dock was hidden and shown again
+            self.diagram_view.show()
         return self.diagram_view
 
     def _show_diagram(self) -> None:
@@ -505,9 +548,13 @@ class FunicularPanel(QWidget, FunicularView):
             cmap="viridis",
             show_edges=True,
             edge_color="#404040",
-            show_scalar_bar=False,
+            scalar_bar_args=colour_bar(AIRY_TITLE),
             visible=self.airy_radio.isChecked(),
         )
+        # the force diagram's edges are as long as the horizontal forces (Sec. 3.2.1): its
+        # scale bar is in kN; the Airy surface's height is scaled, so it has its colour bar
+        show_colour_bar(view.plotter, AIRY_TITLE, self.airy_radio.isChecked())
+        view.show_scale_bar(force_text, shown=self.reciprocal_radio.isChecked())
         if self.reciprocal_radio.isChecked():
             view.view_top()
         else:

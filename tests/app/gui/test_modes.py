@@ -153,18 +153,75 @@ def test_funicular_run_shows_forces_diagram_and_airy(qtbot, window):
     assert seg.shape[0] == int(np.sum(out.forces > 0))
     force = np.abs(out.forces[out.forces > 0]) * np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1)
     assert np.all(np.diff(rad[np.argsort(force)]) >= -1e-15)
-    # the second view holds the force diagram and the Airy surface, one shown at a time
+    # the second view holds the force diagram and the Airy surface, one shown at a time; it
+    # is on screen after the first run
     dv = panel.diagram_view
     assert dv is not None and {"reciprocal", "airy"} <= set(dv.layer_names())
+    assert dv.isVisible() and dv.height() >= 150
     assert dv.is_layer_visible("reciprocal") and not dv.is_layer_visible("airy")
+    # the force diagram has a scale bar in kN (its edges are the horizontal forces)
+    from app.scene.layers import AIRY_TITLE
+
+    dv.render()
+    assert dv.scale_bar is not None and dv.scale_bar.actor.GetVisibility()
+    assert dv.scale_bar.text.GetInput().endswith("N")
+    assert not dv.plotter.scalar_bars[AIRY_TITLE].GetVisibility()
     panel.airy_radio.setChecked(True)
     assert dv.is_layer_visible("airy") and not dv.is_layer_visible("reciprocal")
+    # the Airy surface: a colour bar of φ in kN·m instead (its drawn height is scaled)
+    dv.render()
+    bar = dv.plotter.scalar_bars[AIRY_TITLE]
+    assert bar.GetVisibility() and "kN·m" in bar.GetTitle()
+    lo, hi = bar.GetLookupTable().GetRange()
+    assert (lo, hi) == pytest.approx((out.airy[:, 2].min(), out.airy[:, 2].max()))
+    assert not dv.scale_bar.actor.GetVisibility()
+    # in equilibrium: no vertex is marked out of balance
+    assert "fun_unbalanced" not in view.layer_names() and "Out of balance" not in legend
     # Airy surface: same top view as the mesh (Section 3.2.1)
     assert np.allclose(out.airy[:, :2], out.vertices[:, :2])
     # the energies of the run are plotted, with the static term
     assert panel.energy_plot.iteration_count() > 0
     assert "static" in panel.energy_plot.history()
     assert "equilibrium" in panel.result_label.text()
+
+
+def test_vertices_out_of_balance_are_marked_in_the_view_and_named_in_the_legend(qtbot, window):
+    """A result whose forces miss the balance at some vertices marks those vertices (orange
+    dots) and names how many and the worst in the legend; a balanced one marks none."""
+    import dataclasses
+
+    window.set_mode("funicular")
+    host = window.mode("funicular")
+    ctl, panel, view = host.controller, host.view, host.viewport
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT):
+        assert ctl.run()
+    out = ctl.outcome
+    tol = float(out.report.get("tolerance", 1e-3))  # the result panel's mark uses it too
+    assert out.unbalanced(tol)[0].size == 0
+    # one edge between two free vertices carries half again its force: its two ends are out
+    free = np.ones(out.vertices.shape[0], bool)
+    free[out.supports] = False
+    edge = int(np.flatnonzero(free[out.edges[:, 0]] & free[out.edges[:, 1]])[0])
+    forces = out.forces.copy()
+    forces[edge] *= 1.5
+    wrong = dataclasses.replace(out, forces=forces)
+    bad, rel = wrong.unbalanced(tol)
+    i, j = out.edges[edge]
+    assert set(bad.tolist()) == {int(i), int(j)}
+    mean_load = np.abs(out.loads[free]).mean()
+    extra = 0.5 * out.forces[edge] * np.linalg.norm(out.vertices[i] - out.vertices[j])
+    assert rel == pytest.approx(abs(extra) / mean_load, rel=1e-3)  # it was balanced to tol
+    panel.show_outcome(wrong)
+    assert "fun_unbalanced" in view.layer_names()
+    marked = view.plotter.actors["fun_unbalanced"].GetMapper().GetInput().GetPoints()
+    got = np.array([marked.GetPoint(k) for k in range(marked.GetNumberOfPoints())])
+    assert np.allclose(np.sort(got, axis=0), np.sort(out.vertices[[i, j]], axis=0))
+    assert (
+        f"Out of balance (orange dots): 2 vertices over {tol:g} of the mean load" in view.legend()
+    )
+    panel.show_outcome(out)  # balanced again: the marks go
+    assert "fun_unbalanced" not in view.layer_names()
+    assert "Out of balance" not in view.legend()
 
 
 def _grid_is_clean(out) -> None:
