@@ -978,3 +978,27 @@ def test_every_mode_lists_its_layers_in_the_one_layers_menu(window):
             assert not view.is_layer_visible("fun_design")
             action.trigger()
             assert view.is_layer_visible("fun_design")
+
+
+@pytest.mark.parametrize("mode", ["funicular", "pp90"])
+def test_isometric_and_top_frame_the_model_in_the_view(window, mode):
+    """View › Isometric and Top fill the view with the model (once shrank to a speck in the
+    PP+90° mode): the projected box of what is shown spans most of the view and stays in it."""
+    from itertools import product
+
+    window.set_mode(mode)
+    QApplication.processEvents()
+    view = window.mode(mode).viewport
+    for action in (window.view_iso_action, window.view_top_action, window.view_iso_action):
+        action.trigger()
+        QApplication.processEvents()
+        view.render()
+        b = view.plotter.renderer.bounds
+        corners = [
+            view.point_to_widget(c) for c in product((b[0], b[1]), (b[2], b[3]), (b[4], b[5]))
+        ]
+        xs = np.array([p.x() for p in corners])
+        ys = np.array([p.y() for p in corners])
+        w, h = view.plotter.interactor.width(), view.plotter.interactor.height()
+        assert xs.min() >= -2 and xs.max() <= w + 2 and ys.min() >= -2 and ys.max() <= h + 2
+        assert max(np.ptp(xs) / w, np.ptp(ys) / h) > 0.5
