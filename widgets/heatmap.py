@@ -408,6 +408,8 @@ class QualityHeatmap(QWidget):
     def mousePressEvent(self, event):  # noqa: N802 - Qt override
         pos = event.position()
         self.setFocus(Qt.FocusReason.MouseFocusReason)
+        if self._values is None:  # no axes yet: nothing to pick on (picks wait, not drawn)
+            return super().mousePressEvent(event)
         hit = self._hit_pick(pos)
         if event.button() == Qt.MouseButton.LeftButton:
             if hit >= 0:
@@ -562,13 +564,22 @@ class QualityHeatmap(QWidget):
             painter.fillRect(rect, QBrush(MISS_HATCH, Qt.BrushStyle.BDiagPattern))
             painter.drawImage(rect, self._image)
         else:
+            # no axes yet: the picks, the family and the sectors wait for the map (drawn on a
+            # placeholder axis they would sit in the wrong places)
             painter.fillRect(rect, palette.color(palette.ColorRole.Base))
             painter.setPen(text_color)
+            waiting = (
+                f"\n{len(self._picks)} plane picks kept: shown with the map" if self._picks else ""
+            )
             painter.drawText(
                 rect,
                 Qt.AlignmentFlag.AlignCenter,
-                "No quality map yet\nload a surface to compute f(U)",
+                "No quality map yet\nload a surface to compute f(U)" + waiting,
             )
+            painter.setPen(QPen(text_color, 1))
+            painter.drawRect(rect)
+            self._paint_colorbar(painter, rect, fm, text_color)
+            return
 
         painter.setRenderHint(QPainter.RenderHint.Antialiasing, True)
         self._paint_family(painter, rect)

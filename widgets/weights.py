@@ -2,7 +2,9 @@
 
 Each weight spans several decades (Table 2 uses 0.02 … 5, the damping is 1e-6), so the
 sliders are logarithmic and each has a numeric box for an exact value and a check box that
-switches the term off (λ = 0).  While a slider is dragged :attr:`WeightSliders.weightsEditing`
+switches the term off (λ = 0).  Seven decades are a short slider: dragged with Shift held
+(:class:`FineSlider`) its handle moves a tenth as fast, and the arrow keys step by a tenth of a
+decade.  While a slider is dragged :attr:`WeightSliders.weightsEditing`
 reports the values live (for a live solve); :attr:`WeightSliders.weightsChanged` fires once the
 value is settled (slider released, box edited, term switched), and only when it changed.
 """
@@ -28,11 +30,19 @@ from PySide6.QtWidgets import (
     QSizePolicy,
     QSlider,
     QSpinBox,
+    QStyle,
     QVBoxLayout,
     QWidget,
 )
 
-__all__ = ["DEFAULT_TERMS", "PLANE_MODES", "LogSpinBox", "WeightSliders", "WeightTerm"]
+__all__ = [
+    "DEFAULT_TERMS",
+    "PLANE_MODES",
+    "FineSlider",
+    "LogSpinBox",
+    "WeightSliders",
+    "WeightTerm",
+]
 
 
 @dataclass(frozen=True)
@@ -154,6 +164,45 @@ class LogSpinBox(QDoubleSpinBox):
         return hint
 
 
+class FineSlider(QSlider):
+    """A slider whose handle follows a drag with Shift held a tenth as fast (fine control of
+    a weight spanning seven decades in a narrow dock); without Shift it is a plain slider."""
+
+    FINE = 0.1
+
+    def __init__(self, orientation=Qt.Orientation.Horizontal, parent: QWidget | None = None):
+        super().__init__(orientation, parent)
+        self._anchor: tuple[float, int] | None = None  # (pointer x, position) of a fine drag
+
+    def _groove_pixels(self) -> float:
+        length = self.style().pixelMetric(QStyle.PixelMetric.PM_SliderLength, None, self)
+        return max(float(self.width() - length), 1.0)
+
+    def mousePressEvent(self, event) -> None:  # noqa: N802 - Qt override
+        super().mousePressEvent(event)
+        # a fine drag counts from the press (or from where Shift was pressed during a drag)
+        self._anchor = (float(event.position().x()), self.sliderPosition())
+
+    def mouseMoveEvent(self, event) -> None:  # noqa: N802 - Qt override
+        fine = bool(event.modifiers() & Qt.KeyboardModifier.ShiftModifier)
+        x = float(event.position().x())
+        if not (self.isSliderDown() and fine):
+            super().mouseMoveEvent(event)
+            self._anchor = (x, self.sliderPosition())
+            return
+        if self._anchor is None:
+            self._anchor = (x, self.sliderPosition())
+        x0, p0 = self._anchor
+        per_pixel = (self.maximum() - self.minimum()) / self._groove_pixels()
+        step = round((x - x0) * per_pixel * self.FINE)
+        self.setSliderPosition(min(max(p0 + step, self.minimum()), self.maximum()))
+        event.accept()
+
+    def mouseReleaseEvent(self, event) -> None:  # noqa: N802 - Qt override
+        self._anchor = None
+        super().mouseReleaseEvent(event)
+
+
 class _WeightRow:
     """The widgets of one term: a check box (on/off), a log slider and a numeric box."""
 
@@ -161,7 +210,7 @@ class _WeightRow:
         self.term = term
         self.check = QCheckBox(term.label)
         self.check.setChecked(True)
-        self.slider = QSlider(Qt.Orientation.Horizontal)
+        self.slider = FineSlider(Qt.Orientation.Horizontal)
         self.slider.setRange(0, owner.slider_steps)
         self.slider.setSingleStep(owner.STEPS_PER_DECADE // 10)
         self.slider.setPageStep(owner.STEPS_PER_DECADE)
@@ -171,6 +220,8 @@ class _WeightRow:
         self.box = LogSpinBox(minimum=owner.minimum, maximum=owner.maximum)
         for widget in (self.check, self.slider, self.box):
             widget.setToolTip(term.tooltip)
+        fine = "Drag with Shift held for fine control; arrow keys step by a tenth of a decade"
+        self.slider.setToolTip(f"{term.tooltip}\n{fine}" if term.tooltip else fine)
         self.check.setObjectName(f"weight_{term.key}_on")
         self.slider.setObjectName(f"weight_{term.key}_slider")
         self.box.setObjectName(f"weight_{term.key}_box")

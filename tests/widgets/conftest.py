@@ -60,7 +60,13 @@ def pixel(array: np.ndarray, point) -> np.ndarray:
     return array[int(round(y)), int(round(x))].astype(int)
 
 
-def send_mouse_move(widget: QWidget, pos, *, buttons=Qt.MouseButton.NoButton) -> None:
+def send_mouse_move(
+    widget: QWidget,
+    pos,
+    *,
+    buttons=Qt.MouseButton.NoButton,
+    modifiers=Qt.KeyboardModifier.NoModifier,
+) -> None:
     """A mouse move with buttons held (QTest's mouseMove carries no buttons in Qt 6)."""
     local = QPointF(pos)
     event = QMouseEvent(
@@ -69,6 +75,6 @@ def send_mouse_move(widget: QWidget, pos, *, buttons=Qt.MouseButton.NoButton) ->
         QPointF(widget.mapToGlobal(local)),
         Qt.MouseButton.NoButton,
         buttons,
-        Qt.KeyboardModifier.NoModifier,
+        modifiers,
     )
     QApplication.sendEvent(widget, event)

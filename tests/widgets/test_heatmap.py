@@ -11,6 +11,8 @@ from PySide6.QtCore import QPoint, QPointF, Qt
 from tests.widgets.conftest import grab_array, pixel, send_mouse_move
 from widgets.heatmap import QualityHeatmap, colormap_table, format_number, nice_ticks
 
+PICK_RGB = np.array([0xFF, 0x5A, 0x1F])  # widgets.heatmap.PICK_COLOR
+
 N_D, N_THETA = 60, 45
 
 
@@ -253,7 +255,9 @@ def test_bad_maps_are_refused(heatmap):
         heatmap.set_picks([(math.nan, 0.0)])
 
 
-def test_without_a_map_the_widget_still_draws_and_picks(qtbot):
+def test_without_a_map_picks_wait_for_it_and_a_click_adds_none(qtbot):
+    """Before the map is computed (a project reopening) the axes are not known: the picks
+    are kept but not drawn on a placeholder axis, and a click adds no plane."""
     widget = QualityHeatmap()
     qtbot.addWidget(widget)
     widget.resize(400, 300)
@@ -261,11 +265,21 @@ def test_without_a_map_the_widget_still_draws_and_picks(qtbot):
     qtbot.waitExposed(widget)
     assert not widget.has_map() and math.isnan(widget.value_at(0.0, 1.0))
     image = grab_array(widget)
-    assert image.std() > 5  # axes, text, placeholder
+    assert image.std() > 5  # the frame, the message and the colour bar
+    widget.set_picks([(0.5, 1.0)])
+    image = grab_array(widget)
+    assert not (np.abs(image[..., :3].astype(int) - PICK_RGB).max(axis=-1) <= 30).any()
     qtbot.mouseClick(
         widget, Qt.MouseButton.LeftButton, pos=widget.data_to_pixel(0.0, 1.0).toPoint()
     )
-    assert len(widget.picks()) == 1
+    assert widget.picks() == [(0.5, 1.0)]
+    # the map comes: the pick is drawn where it belongs on its axes
+    d = np.linspace(-10.0, 10.0, 41)
+    theta = np.linspace(0.0, np.pi, 37)[:-1]
+    widget.set_map(d, theta, np.full((theta.size, d.size), 0.5))
+    image = grab_array(widget)
+    at = pixel(image, widget.data_to_pixel(0.5, 1.0))
+    assert np.abs(at - PICK_RGB).max() <= 30
 
 
 def test_nice_ticks_and_labels():

@@ -91,6 +91,41 @@ def test_dragging_reports_live_and_settles_on_release(sliders, qtbot):
     assert r.slider.value() == sliders.value_to_slider(final)
 
 
+def _drag(slider, qtbot, dx: int, modifiers=Qt.KeyboardModifier.NoModifier) -> int:
+    """Press the handle, move it ``dx`` pixels in steps, release; the slider's travel."""
+    start_value = slider.value()
+    start = _handle_center(slider)
+    qtbot.mousePress(slider, Qt.MouseButton.LeftButton, pos=start)
+    for k in range(1, 5):
+        send_mouse_move(
+            slider,
+            QPointF(start.x() + dx * k / 4, start.y()),
+            buttons=Qt.MouseButton.LeftButton,
+            modifiers=modifiers,
+        )
+    qtbot.mouseRelease(slider, Qt.MouseButton.LeftButton, pos=QPoint(start.x() + dx, start.y()))
+    return slider.value() - start_value
+
+
+def test_a_drag_with_shift_held_moves_the_weight_a_tenth_as_fast(sliders, qtbot):
+    """Seven decades in a narrow slider: 40 px of drag are over two decades, with Shift a
+    tenth of that, and the fine drag reports live and settles once like a plain one."""
+    r = row(sliders, "fair")
+    r.slider.resize(150, r.slider.height())
+    coarse = _drag(r.slider, qtbot, 40)
+    assert coarse > 150  # 1.5 decades and more: the complaint
+    sliders.set_weights({**sliders.weights(), "fair": 0.1})
+    live, settled = [], []
+    sliders.weightsEditing.connect(live.append)
+    sliders.weightsChanged.connect(settled.append)
+    fine = _drag(r.slider, qtbot, 40, Qt.KeyboardModifier.ShiftModifier)
+    assert fine == pytest.approx(coarse / 10, abs=3)
+    assert len(live) >= 2 and len(settled) == 1
+    assert settled[0]["fair"] == sliders.slider_to_value(r.slider.value())
+    assert settled[0]["fair"] == pytest.approx(0.1 * 10 ** (fine / 100), rel=3e-3)
+    assert r.box.value() == settled[0]["fair"]
+
+
 def test_typing_in_the_box_moves_the_slider(sliders, qtbot):
     r = row(sliders, "prox")
     r.box.setFocus()
@@ -179,7 +214,9 @@ def test_log_spin_box_steps_by_tenths_of_a_decade(qtbot):
 
 def test_every_row_has_its_tooltip_and_the_widget_is_drawn(sliders):
     for term in DEFAULT_TERMS:
-        assert row(sliders, term.key).slider.toolTip() == term.tooltip != ""
+        assert row(sliders, term.key).check.toolTip() == term.tooltip != ""
+        assert row(sliders, term.key).slider.toolTip().startswith(term.tooltip)
+        assert "Shift" in row(sliders, term.key).slider.toolTip()
     image = grab_array(sliders)
     assert image.shape[0] > 200 and image.shape[1] > 300
     # text and controls: many distinct grey levels, not a flat fill
