@@ -28,6 +28,7 @@ __all__ = [
     "MENUS",
     "TOOLBAR",
     "TOOL_ACTIONS",
+    "TOOL_MODES",
     "ActionSpec",
     "build_actions",
     "build_menus",
@@ -53,6 +54,10 @@ class ActionSpec:
     checkable: bool = False
     modes: tuple[str, ...] = ()  # shown in these modes only (every mode when empty)
 
+
+# the modes whose 3D view has the toolbar's tools: Orbit, and Fix Vertices and Handles (P+PQ,
+# PP+90°) or Pick Supports (funicular)
+TOOL_MODES = ("pq", "pp90", "funicular")
 
 ACTIONS: tuple[ActionSpec, ...] = (
     ActionSpec("new", "&New", "_on_new_triggered", Key.New, "A new, empty project", "SP_FileIcon"),
@@ -182,7 +187,7 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "O",
         "Rotate, pan and zoom the 3D view",
         checkable=True,
-        modes=("pq",),
+        modes=TOOL_MODES,
     ),
     ActionSpec(
         "fix",
@@ -191,7 +196,7 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "F",
         "Click a vertex to fix it (pink) or free it",
         checkable=True,
-        modes=("pq",),
+        modes=("pq", "pp90"),
     ),
     ActionSpec(
         "handle",
@@ -200,7 +205,16 @@ ACTIONS: tuple[ActionSpec, ...] = (
         "H",
         "Click a vertex to add or remove a handle (yellow); drag a handle and the mesh follows",
         checkable=True,
-        modes=("pq",),
+        modes=("pq", "pp90"),
+    ),
+    ActionSpec(
+        "supports",
+        "Pick Supports",
+        "_on_tool_triggered",
+        "S",
+        "Click a vertex of the design to make it a support or free it",
+        checkable=True,
+        modes=("funicular",),
     ),
     ActionSpec("view_top", "Top", "_on_view_top_triggered", "Ctrl+1"),
     ActionSpec("view_front", "Front", "_on_view_front_triggered", "Ctrl+2"),
@@ -210,7 +224,7 @@ ACTIONS: tuple[ActionSpec, ...] = (
     ActionSpec("about", "About planarlines", "_on_about_triggered"),
 )
 
-TOOL_ACTIONS = ("orbit", "fix", "handle")
+TOOL_ACTIONS = ("orbit", "fix", "handle", "supports")
 
 MENUS: tuple[tuple[str, tuple], ...] = (
     (
@@ -293,6 +307,8 @@ def build_actions(window) -> None:
         action.triggered.connect(getattr(window, spec.slot))
         setattr(window, f"{spec.name}_action", action)
     window.tool_group = QActionGroup(window)
+    # none is checked while the PP+90° mode draws its base curve
+    window.tool_group.setExclusionPolicy(QActionGroup.ExclusionPolicy.ExclusiveOptional)
     for name in TOOL_ACTIONS:
         window.tool_group.addAction(getattr(window, f"{name}_action"))
     window.orbit_action.setChecked(True)

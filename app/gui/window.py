@@ -38,6 +38,7 @@ from app.gui import recovery
 from app.gui.actions import (
     ACTIONS,
     TOOL_ACTIONS,
+    TOOL_MODES,
     build_actions,
     build_menus,
     build_toolbar,
@@ -68,6 +69,15 @@ from app.project.state import MODE_INFO, MODES, Camera
 from widgets.viewport import Viewport
 
 __all__ = ["MODE_CLASSES", "MainWindow", "ModeHost"]
+
+# the 3D tool as the status bar names it
+TOOL_LABELS = {
+    "orbit": "Orbit",
+    "fix": "Fix vertices",
+    "handle": "Handles",
+    "draw": "Draw the base curve",
+    "supports": "Pick supports",
+}
 
 log = logging.getLogger(__name__)
 
@@ -203,6 +213,8 @@ class MainWindow(QMainWindow, SessionView):
         panel.errorRaised.connect(self._on_panel_errorRaised)
         viewport.pickMissed.connect(self.show_status)  # a click in Fix or Handles that missed
         viewport.vertexHovered.connect(self._on_viewport_vertexHovered)
+        if hasattr(panel, "toolChanged"):  # a tool chosen in the panel (PP+90°'s Draw)
+            panel.toolChanged.connect(self._on_panel_toolChanged)
         controller = controller_class(self.session, panel, parent=self)
         panel.bind(controller)
         controller.runner.busyChanged.connect(self._on_runner_busyChanged)
@@ -275,7 +287,8 @@ class MainWindow(QMainWindow, SessionView):
         for spec in ACTIONS:
             if spec.modes:
                 getattr(self, f"{spec.name}_action").setVisible(key in spec.modes)
-        self.tools_label_action.setVisible(key == "pq")
+        self.tools_label_action.setVisible(key in TOOL_MODES)
+        self._show_tool(getattr(host.view, "tool", "orbit"))
         self.colour_action.setVisible(key == "pq")
         self._show_busy(host.controller.runner.is_busy())
         host.controller.activate()
@@ -504,18 +517,35 @@ class MainWindow(QMainWindow, SessionView):
         self.redo_action.setIconText("Redo")
         self.redo_action.setToolTip(f"Redo {text}" if text else "Redo")
 
+    def _show_tool(self, tool: str) -> None:
+        """Check the toolbar's action of the 3D tool (none while drawing a PP+90° curve) and
+        name the tool in the status bar."""
+        for name in TOOL_ACTIONS:
+            getattr(self, f"{name}_action").setChecked(name == tool)
+        self.mode_label.setText(TOOL_LABELS.get(tool, "Orbit"))
+
+    @Slot(str)
+    def _on_panel_toolChanged(self, tool: str) -> None:  # noqa: N802
+        if self.sender() is self.mode(self._current).view:
+            self._show_tool(tool)
+
     @Slot()
     def _on_tool_triggered(self) -> None:
-        tool = next(name for name in TOOL_ACTIONS if getattr(self, f"{name}_action").isChecked())
-        self.mode("pq").view.set_tool(tool)
-        self.mode_label.setText(
-            {"orbit": "Orbit", "fix": "Fix vertices", "handle": "Handles"}[tool]
+        tool = next(
+            (name for name in TOOL_ACTIONS if getattr(self, f"{name}_action").isChecked()),
+            "orbit",  # the checked tool clicked again: it stays
         )
+        view = self.mode(self._current).view
+        if hasattr(view, "set_tool"):
+            view.set_tool(tool)
+        self._show_tool(tool)
         hints = {
             "orbit": "Orbit: drag to rotate, right-drag or wheel to zoom, middle-drag to pan",
             "fix": "Fix vertices: click a vertex of the quad mesh to fix it (pink) or free it",
             "handle": "Handles: click a vertex to add or remove a handle; drag the yellow sphere "
             "and the mesh follows",
+            "supports": "Pick supports: click a vertex of the design to make it a support or "
+            "free it",
         }
         self.statusBar().showMessage(hints[tool], 15_000)
 

@@ -132,6 +132,7 @@ class FunicularPanel(QWidget, FunicularView):
 
     statusMessage = Signal(str, int)
     errorRaised = Signal(str, str)
+    toolChanged = Signal(str)  # "supports" or "orbit", chosen with the panel's check box
 
     def __init__(self, viewport, parent: QWidget | None = None):
         super().__init__(parent)
@@ -658,6 +659,21 @@ class FunicularPanel(QWidget, FunicularView):
     @Slot(bool)
     def _on_pick_toggled(self, on: bool) -> None:
         self.viewport.set_picking_enabled(on)
+        self.toolChanged.emit(self.tool)
+
+    @property
+    def tool(self) -> str:
+        """The 3D tool: ``"supports"`` (a click makes a vertex a support) or ``"orbit"``."""
+        return "supports" if self.pick_check.isChecked() else "orbit"
+
+    def set_tool(self, tool: str) -> None:
+        """The toolbar's tool: Pick Supports (the panel's check box) or Orbit."""
+        if tool not in ("orbit", "supports"):
+            raise ValueError(f"unknown tool {tool!r} (known: orbit, supports)")
+        blocked = self.pick_check.blockSignals(True)
+        self.pick_check.setChecked(tool == "supports")
+        self.pick_check.blockSignals(blocked)
+        self.viewport.set_picking_enabled(tool == "supports")
 
     @Slot(int)
     def _on_load_valueChanged(self, value: int) -> None:  # noqa: N802

@@ -2,8 +2,9 @@
 
 The panel (docked on the left) holds the base curve c in z = 0 (a table, or clicks on the
 ground plane in *Draw*), the origin of ζ ↦ √ζ and (a0, a1) of Eq. (6) on sliders, the samples,
-the 3D tool (orbit, fix vertices, handles), the edit options, the λ sliders, Run, Stop and the
-edit's progress.  Its side widget (docked on the right) holds the result: δ_P per family, the
+the edit options, the λ sliders, Run, Stop and the
+edit's progress.  The 3D tool (orbit, fix vertices, handles) is the window's toolbar's, as in
+the P+PQ mode (:meth:`PP90Panel.set_tool`); *Draw* on the base curve is a tool of its own.  Its side widget (docked on the right) holds the result: δ_P per family, the
 midline-angle deviation and its histogram (Fig. 18(f)), and the energies per iteration.  In the
 mode's 3D view the plane families are drawn as the supporting structure (Fig. 24(c,d)): every
 polyline a planar beam, a strip in its own plane along the surface normal.
@@ -17,7 +18,6 @@ import numpy as np
 from PySide6.QtCore import Qt, Signal, Slot
 from PySide6.QtWidgets import (
     QAbstractItemView,
-    QButtonGroup,
     QCheckBox,
     QComboBox,
     QDoubleSpinBox,
@@ -28,7 +28,6 @@ from PySide6.QtWidgets import (
     QLabel,
     QProgressBar,
     QPushButton,
-    QRadioButton,
     QSlider,
     QSpinBox,
     QTableWidget,
@@ -53,13 +52,14 @@ from widgets.energy_plot import EnergyPlot
 from widgets.plotting import to_polydata
 from widgets.weights import WeightSliders
 
-__all__ = ["DRAW_TOOL", "PP90Panel", "histogram_text"]
+__all__ = ["DRAW_TOOL", "PP90Panel", "TOOLS", "histogram_text"]
 
 SLIDER_STEPS = 200
 U_COLOUR = "#d55e00"
 V_COLOUR = "#0072b2"
 LAYERS = ("pp_mesh", "pp_u_beams", "pp_v_beams", "pp_fixed")
 FIX_TOOL, HANDLE_TOOL, DRAW_TOOL = 1, 2, 3  # the tool ids (0: orbit)
+TOOLS = {"orbit": 0, "fix": FIX_TOOL, "handle": HANDLE_TOOL, "draw": DRAW_TOOL}
 
 
 def _coordinate_text(value: float) -> str:
@@ -91,13 +91,18 @@ class PP90Panel(QWidget, PP90View):
     -------
     statusMessage(str, int)
     errorRaised(str, str)
+    toolChanged(str)
+        The 3D tool changed from the panel (*Draw* ticked or unticked, *New curve*): the
+        window's toolbar follows.
     """
 
     statusMessage = Signal(str, int)
     errorRaised = Signal(str, str)
+    toolChanged = Signal(str)
 
     def __init__(self, viewport, parent: QWidget | None = None):
         super().__init__(parent)
+        self._tool = 0  # an id of TOOLS
         self.setObjectName("pp90Panel")
         self.viewport = viewport
         self.controller = None
@@ -125,7 +130,7 @@ class PP90Panel(QWidget, PP90View):
             box.valueChanged.connect(self._on_parameter_changed)
         self.closed_check.toggled.connect(self._on_parameter_changed)
         self.curve_table.itemChanged.connect(self._on_curve_itemChanged)
-        self.tool_group.idToggled.connect(self._on_tool_toggled)
+        self.draw_check.toggled.connect(self._on_draw_check_toggled)
         self.add_point_button.clicked.connect(self._on_add_point_clicked)
         self.new_curve_button.clicked.connect(self._on_new_curve_clicked)
         self.remove_point_button.clicked.connect(self._on_remove_point_clicked)
@@ -256,26 +261,17 @@ class PP90Panel(QWidget, PP90View):
         sf.addRow("Samples m × n", samples)
         sf.addRow(self.parameter_label)
 
-        self.tool_group = QButtonGroup(self)
-        self.orbit_radio = QRadioButton("Orbit")
-        self.fix_radio = QRadioButton("Fix")
-        self.handle_radio = QRadioButton("Handle")
-        self.orbit_radio.setChecked(True)
-        tools = QHBoxLayout()
-        for k, r in enumerate((self.orbit_radio, self.fix_radio, self.handle_radio)):
-            self.tool_group.addButton(r, k)
-            tools.addWidget(r)
-        self.draw_radio = QRadioButton("Draw: click the ground plane to add points")
-        self.draw_radio.setObjectName("pp_draw")
-        self.draw_radio.setToolTip(
-            "Each click on the ground plane z = 0 in the 3D view appends a base-curve point "
-            f"(snapped to a {GROUND_STEPS}-step grid over the curve's surroundings)"
+        self.draw_check = QCheckBox("Draw: click the ground plane to add points")
+        self.draw_check.setObjectName("pp_draw")
+        self.draw_check.setToolTip(
+            "Each click on the ground plane z = 0 in the 3D view goes into the base curve "
+            f"(snapped to a {GROUND_STEPS}-step grid over the curve's surroundings); the "
+            "toolbar's Orbit, Fix Vertices and Handles end drawing"
         )
-        self.tool_group.addButton(self.draw_radio, DRAW_TOOL)
         self.new_curve_button = QPushButton("New curve")
         self.new_curve_button.setToolTip("Remove all points and draw a new base curve")
         draw = QHBoxLayout()
-        draw.addWidget(self.draw_radio, 1)
+        draw.addWidget(self.draw_check, 1)
         draw.addWidget(self.new_curve_button)
         cl.addLayout(draw)
         self.fix_bottom_button = QPushButton("Fix bottom boundary")
@@ -310,8 +306,8 @@ class PP90Panel(QWidget, PP90View):
         self.edit_label = QLabel("")
         self.edit_label.setWordWrap(True)
         edit = QGroupBox("Edit: both families stay planar and at right angles")
+        edit.setToolTip("Fix vertices and drag handles with the toolbar's Fix Vertices and Handles")
         ef = QFormLayout(edit)
-        ef.addRow("3D tool", tools)
         brow = QHBoxLayout()
         brow.addWidget(self.fix_bottom_button)
         brow.addWidget(self.clear_button)
@@ -493,7 +489,7 @@ class PP90Panel(QWidget, PP90View):
                 pickable=False,
             )
         self._shown_vertices = v
-        if self.tool_group.checkedId() != DRAW_TOOL:
+        if self._tool != DRAW_TOOL:
             self.viewport.set_pickable_points(v, layer="pp_mesh")
 
     def show_edits(self, fixed_points, handles) -> None:
@@ -583,7 +579,7 @@ class PP90Panel(QWidget, PP90View):
     def frame(self) -> None:
         self.viewport.view_isometric()
         self.viewport.reset_camera()
-        self._on_tool_toggled(self.tool_group.checkedId(), True)
+        self._apply_tool()
 
     # ------------------------------------------------------------------------ slots
 
@@ -609,7 +605,7 @@ class PP90Panel(QWidget, PP90View):
 
     @Slot(int)
     def _on_viewport_vertexPicked(self, index: int) -> None:  # noqa: N802
-        tool = self.tool_group.checkedId()
+        tool = self._tool
         if tool == FIX_TOOL:
             self.controller.toggle_fixed(index)
         elif tool == HANDLE_TOOL:
@@ -643,7 +639,7 @@ class PP90Panel(QWidget, PP90View):
     @Slot()
     def _on_new_curve_clicked(self) -> None:
         self.controller.new_curve()
-        self.draw_radio.setChecked(True)
+        self.set_tool("draw", announce=True)
 
     @Slot()
     def _on_remove_point_clicked(self) -> None:
@@ -668,18 +664,40 @@ class PP90Panel(QWidget, PP90View):
     def _on_stop_clicked(self) -> None:
         self.controller.stop()
 
-    @Slot(int, bool)
-    def _on_tool_toggled(self, tool: int, on: bool) -> None:
-        if on:
-            self.viewport.set_picking_enabled(tool in (FIX_TOOL, HANDLE_TOOL, DRAW_TOOL))
-            self.viewport.set_drags_handles(tool == HANDLE_TOOL)
-            self._update_pickable()
+    @property
+    def tool(self) -> str:
+        """The 3D tool: ``"orbit"``, ``"fix"``, ``"handle"`` or ``"draw"``."""
+        return next(name for name, ident in TOOLS.items() if ident == self._tool)
+
+    def set_tool(self, tool: str, *, announce: bool = False) -> None:
+        """Choose the 3D tool (the toolbar's Orbit, Fix Vertices and Handles, or *Draw*);
+        ``announce`` emits :attr:`toolChanged` (a choice made in the panel)."""
+        if tool not in TOOLS:
+            raise ValueError(f"unknown tool {tool!r} (known: {', '.join(TOOLS)})")
+        blocked = self.draw_check.blockSignals(True)
+        self.draw_check.setChecked(tool == "draw")
+        self.draw_check.blockSignals(blocked)
+        if TOOLS[tool] != self._tool:
+            self._tool = TOOLS[tool]
+            self._apply_tool()
+        if announce:
+            self.toolChanged.emit(tool)
+
+    def _apply_tool(self) -> None:
+        tool = self._tool
+        self.viewport.set_picking_enabled(tool in (FIX_TOOL, HANDLE_TOOL, DRAW_TOOL))
+        self.viewport.set_drags_handles(tool == HANDLE_TOOL)
+        self._update_pickable()
+
+    @Slot(bool)
+    def _on_draw_check_toggled(self, on: bool) -> None:
+        self.set_tool("draw" if on else "orbit", announce=True)
 
     def _update_pickable(self) -> None:
         """Mesh vertices for Fix / Handle; the ground grid while drawing the curve."""
         import pyvista as pv
 
-        drawing = self.tool_group.checkedId() == DRAW_TOOL
+        drawing = self._tool == DRAW_TOOL
         if drawing:
             self._ground = self.controller.ground_grid()
             lo, hi = self._ground.min(axis=0), self._ground.max(axis=0)
@@ -715,7 +733,7 @@ class PP90Panel(QWidget, PP90View):
         import pyvista as pv
 
         pts = self._points
-        if self.tool_group.checkedId() != DRAW_TOOL or pts.shape[0] == 0:
+        if self._tool != DRAW_TOOL or pts.shape[0] == 0:
             if "pp_curve_points" in self.viewport.layer_names():
                 self.viewport.remove_layer("pp_curve_points")
             return

@@ -61,15 +61,20 @@ def test_mode_box_switches_views_and_back(window):
     window.set_mode("pp90")
     assert isinstance(window.mode("pp90").view, PP90Panel)
     assert not dock.isVisible()
-    # the toolbar's camera buttons act on the view shown, and the P+PQ tools are hidden
+    # the toolbar's camera buttons act on the view shown; the 3D tools are those of PP+90°
     pp_view = window.mode("pp90").viewport
     assert window.current_view() is pp_view
     window.view_top_action.trigger()
     position, focal, _up = (np.asarray(x) for x in pp_view.camera())
     direction = (position - focal) / np.linalg.norm(position - focal)
     assert direction == pytest.approx([0.0, 0.0, 1.0], abs=1e-6)
-    assert not window.fix_action.isVisible() and not window.remesh_action.isVisible()
+    assert window.fix_action.isVisible() and not window.remesh_action.isVisible()
     assert window.run_action.isVisible()  # Run and Stop act on the mode shown
+    window.set_mode("funicular")
+    assert not window.fix_action.isVisible()  # its tool is the supports' pick
+    assert window.supports_action.isVisible() and window.orbit_action.isVisible()
+    window.set_mode("pp90")
+    assert not window.supports_action.isVisible()
     window.show_status("Optimised (done, 3 iterations)")
     window.set_mode("pq")
     assert window.statusBar().currentMessage() == ""  # no stale message of the other mode
@@ -94,8 +99,11 @@ def test_supports_buttons_and_clicks(qtbot, window):
     assert np.array_equal(ctl.supports, boundary)
     panel.clear_supports_button.click()
     assert ctl.supports.size == 0
-    # a click on a vertex in the 3D view makes it a support (picking on), again frees it
-    panel.pick_check.setChecked(True)
+    # a click on a vertex in the 3D view makes it a support (picking on), again frees it;
+    # the toolbar's Pick Supports and the panel's check box are one tool
+    window.supports_action.trigger()
+    assert panel.pick_check.isChecked() and view.picking_enabled()
+    assert window.mode_label.text() == "Pick supports"
     view.view_top()
     view.reset_camera()
     target = int(np.argmax(v[:, 2]))  # the crown: visible from above
@@ -103,6 +111,12 @@ def test_supports_buttons_and_clicks(qtbot, window):
     assert ctl.supports.tolist() == [target]
     _click_vertex(qtbot, view, v[target])
     assert ctl.supports.size == 0
+    panel.pick_check.click()  # unticked in the panel: the toolbar follows
+    assert window.orbit_action.isChecked() and not view.picking_enabled()
+    panel.pick_check.click()
+    assert window.supports_action.isChecked() and view.picking_enabled()
+    window.orbit_action.trigger()
+    assert not panel.pick_check.isChecked() and not view.picking_enabled()
 
 
 def test_load_slider_is_logarithmic(window):
@@ -422,6 +436,8 @@ def test_pp90_edit_keeps_planarity_and_right_angles(qtbot, window):
 
 
 def test_pp90_clicks_fix_and_handle(qtbot, window):
+    """The PP+90° mode's 3D tools are the toolbar's, as in P+PQ (the same place in every
+    mode), each mode keeping its own tool."""
     window.set_mode("pp90")
     host = window.mode("pp90")
     ctl, panel, view = host.controller, host.view, host.viewport
@@ -429,16 +445,25 @@ def test_pp90_clicks_fix_and_handle(qtbot, window):
     view.view_top()
     view.reset_camera()
     target = int(np.argmax(v[:, 2]))
-    panel.fix_radio.setChecked(True)
-    assert view.picking_enabled()
+    assert window.fix_action.isVisible() and window.orbit_action.isChecked()
+    window.fix_action.trigger()
+    assert panel.tool == "fix" and view.picking_enabled()
+    assert window.mode_label.text() == "Fix vertices"
     _click_vertex(qtbot, view, v[target])
     assert ctl.fixed.tolist() == [target]
-    panel.handle_radio.setChecked(True)
+    window.handle_action.trigger()
     _click_vertex(qtbot, view, v[target])
     assert ctl.fixed.size == 0 and list(ctl.handles) == [target]
     assert list(view.handle_positions()) == [target]
-    panel.orbit_radio.setChecked(True)
-    assert not view.picking_enabled()
+    # another mode has its own tool: P+PQ is still orbiting, and back here Handles is on
+    window.set_mode("pq")
+    assert window.orbit_action.isChecked() and window.mode("pq").view.tool == "orbit"
+    window.set_mode("pp90")
+    assert window.handle_action.isChecked() and window.mode_label.text() == "Handles"
+    window.orbit_action.trigger()
+    assert panel.tool == "orbit" and not view.picking_enabled()
+    window.orbit_action.trigger()  # the checked tool clicked again stays checked
+    assert window.orbit_action.isChecked() and panel.tool == "orbit"
 
 
 def test_funicular_pq_checkbox_runs_p_pq_f(qtbot, window):
@@ -516,8 +541,11 @@ def test_pp90_draw_base_curve_by_clicking_the_ground(qtbot, window):
     host = window.mode("pp90")
     ctl, panel, view = host.controller, host.view, host.viewport
     panel.new_curve_button.click()
-    assert panel.curve_table.rowCount() == 0 and panel.draw_radio.isChecked()
+    assert panel.curve_table.rowCount() == 0 and panel.draw_check.isChecked()
     assert view.picking_enabled() and "pp_ground" in view.layer_names()
+    # drawing is a tool of its own: no toolbar tool is checked, the status bar names it
+    assert not any(a.isChecked() for a in window.tool_group.actions())
+    assert window.mode_label.text() == "Draw the base curve"
     view.view_top()
     view.reset_camera()
     grid = ctl.ground_grid()
@@ -532,7 +560,13 @@ def test_pp90_draw_base_curve_by_clicking_the_ground(qtbot, window):
     # three points make a spline: the preview follows the drawn curve
     assert np.allclose(ctl.wunderlich.grid[0, 0, :2], pts[0])
     assert np.allclose(ctl.wunderlich.grid[0, -1, :2], pts[-1])
-    panel.orbit_radio.setChecked(True)
+    window.fix_action.trigger()  # a toolbar tool ends drawing
+    assert not panel.draw_check.isChecked() and panel.tool == "fix"
+    assert "pp_ground" not in view.layer_names() and view.picking_enabled()
+    panel.draw_check.click()
+    assert panel.tool == "draw" and not window.fix_action.isChecked()
+    panel.draw_check.click()  # unticked: orbit
+    assert panel.tool == "orbit" and window.orbit_action.isChecked()
     assert "pp_ground" not in view.layer_names() and not view.picking_enabled()
 
 
