@@ -98,6 +98,14 @@ def add_rationalize(sub) -> None:
         "planar polygons along them)",
     )
     p.add_argument(
+        "--no-conforming",
+        dest="conforming",
+        action="store_false",
+        help="cut the mesh to the outline even where the plan is four-sided with two opposite "
+        "walls in planes of the family (by default such a plan gets a grid whose first and "
+        "last planar polylines are those walls, every face a quad)",
+    )
+    p.add_argument(
         "--reference-triangles",
         type=whole_number_arg(0, MAX_TRIANGLES),
         default=MAX_REFERENCE_TRIANGLES,
@@ -142,6 +150,7 @@ def _rationalize(
     tolerance=1e-6,
     exact=True,
     trim=True,
+    conforming=True,
     orthogonal=False,
     singularity=None,
     sectors=None,
@@ -225,6 +234,7 @@ def _rationalize(
         tolerance=tolerance,
         exact=exact,
         trim=trim,
+        conforming=conforming,
         faces="orthogonal" if orthogonal else "planar",
         sectors=sector_spec,
     )
@@ -382,6 +392,7 @@ def cmd_rationalize(args) -> int:
         weights=args.weights,
         plane_mode=args.plane_mode,
         trim=args.trim,
+        conforming=args.conforming,
         orthogonal=args.orthogonal,
         singularity=args.singularity,
         sectors=args.sectors,

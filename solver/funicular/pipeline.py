@@ -52,7 +52,7 @@ each pass still gains, up to ``max_iterations`` (10 × ``iterations`` by default
 
 Free edges (Section 3.1, Fig. 9): a design supported at exactly four boundary corners, with
 planes chosen automatically (``auto``), is remeshed boundary-conforming
-(:func:`solver.funicular.routes.remesh_airy_conforming`, :mod:`solver.funicular.patch`): the U-planes are a pencil through the
+(:func:`solver.funicular.routes.remesh_airy_conforming`, :mod:`solver.pq.patch`): the U-planes are a pencil through the
 best-fit planes of two opposite free edges, the V-lines follow the conjugate direction on Φ',
 and the grid's boundary rows and columns are the four free edges, so every free boundary vertex
 sits on a force-carrying boundary polyline and the corners are the supports.  Given planes keep

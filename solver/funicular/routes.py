@@ -8,7 +8,7 @@ maps the grid back onto the design.  This module holds the ways it remeshes Φ':
   preferred while it is within 5 % of the best;
 - non-vertical planes (Fig. 11(d), :func:`remesh_airy_general`): the planar sections of the
   design carried to Φ' by the shared top view and the conjugate field computed there;
-- boundary-conforming grids (:func:`remesh_airy_conforming`, :mod:`solver.funicular.patch`): a design on
+- boundary-conforming grids (:func:`remesh_airy_conforming`, :mod:`solver.pq.patch`): a design on
   four corner supports (free edges, Sec. 3.1 / Fig. 9: the planes a pencil through the best-fit
   planes of two opposite free edges, :func:`corner_patch_sides`) or supported along a
   four-sided boundary (:func:`supported_patch_sides`), so the grid's boundary rows are its sides;
@@ -29,16 +29,15 @@ from solver.core.planes import PlaneFamily, surface_d_span, vertical_normal
 from solver.core.problem import PlaneConstraint, Problem, Weights
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
-from solver.funicular.patch import (
-    arc_length_levels,
-    boundary_sides,
-    dirichlet_field,
-    grid_in_coordinates,
-)
 from solver.funicular.projection import check_top_view
+from solver.pq.conforming import conforming_grid, corner_vertices
 from solver.pq.conjugate import conjugate_angle
 from solver.pq.curvature import jet_fit_curvature
 from solver.pq.field import ConjugateField, conjugate_field, plane_parameter
+from solver.pq.patch import (
+    boundary_sides,
+    grid_in_coordinates,
+)
 from solver.pq.pipeline import PlaneSpec
 from solver.pq.quality import face_alpha
 from solver.pq.remesh import remesh, solve_psi
@@ -60,8 +59,6 @@ __all__ = [
 # the PQ remeshing of the Airy surface for non-vertical planes: no planar polylines on Φ
 _AIRY_PQ_WEIGHTS = Weights(pp=0.0, pq=5.0, fair=0.1, prox=0.02, prox_tan=0.3)
 
-_ALIGN = 100.0
-
 # vertical planes along a plan axis are preferred while they keep sin α within 5 % of the best
 # direction's (measured on the form-found 12 x 8 vault: worst α 78° along the sides, 82° at 45°,
 # the difference being the jet fit's noise at the corners of Φ, a paraboloid on which every
@@ -70,27 +67,6 @@ _AXIS_SINE_RATIO = 0.95
 
 
 # ---------------------------------------------------------------------------------- supports
-def corner_vertices(surface: TriangleSurface, *, min_turn_deg: float = 40.0) -> np.ndarray:
-    """Boundary vertices where the top view of the boundary turns by at least ``min_turn_deg``."""
-    out = []
-    v = surface.vertices[:, :2]
-    for loop in surface.boundary_loops:
-        prev = v[loop] - v[np.roll(loop, 1)]
-        nxt = v[np.roll(loop, -1)] - v[loop]
-        cos = np.einsum("ij,ij->i", prev, nxt) / np.maximum(
-            np.linalg.norm(prev, axis=1) * np.linalg.norm(nxt, axis=1), 1e-300
-        )
-        turn = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-        out.append(loop[turn >= min_turn_deg])
-    corners = np.unique(np.concatenate(out)) if out else np.zeros(0, np.int64)
-    if corners.size == 0:
-        raise InputError(
-            f"the boundary of {surface.name} has no corners (no turn of "
-            f"{min_turn_deg:g}° or more); give the supports as a file"
-        )
-    return corners
-
-
 # ---------------------------------------------------------------------------------- auto planes
 def plan_axes(design: TriangleSurface) -> tuple[np.ndarray, float]:
     """The principal plan directions of the design's boundary: (angles (2,) in [0, π), coherence).
@@ -260,22 +236,6 @@ def corner_patch_sides(design: TriangleSurface, supports) -> tuple[np.ndarray, .
     return sides
 
 
-def _side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, float]:
-    """Best-fit plane n · x = o of a side, oriented so that ``inside`` lies on its positive side."""
-    c = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - c)
-    n = vt[-1]
-    if (inside - c) @ n < 0:
-        n = -n
-    return n, float(n @ c)
-
-
-def _arc_fraction(points: np.ndarray) -> np.ndarray:
-    """Arc length along a polyline from 0 at its first point to 1 at its last."""
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-    return s / s[-1]
-
-
 def supported_patch_sides(
     design: TriangleSurface, supports, theta: float
 ) -> tuple[np.ndarray, ...] | None:
@@ -310,17 +270,6 @@ def supported_patch_sides(
     return sides
 
 
-def _vertical_side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, float]:
-    """The vertical plane n · x = o (n horizontal) best fitting a side's top view, ``inside``
-    on its positive side."""
-    c = points[:, :2].mean(axis=0)
-    _, _, vt = np.linalg.svd(points[:, :2] - c)
-    n = np.array([vt[-1, 0], vt[-1, 1], 0.0])
-    if (inside[:2] - c) @ n[:2] < 0:
-        n = -n
-    return n, float(n[:2] @ c)
-
-
 def remesh_airy_conforming(
     design: TriangleSurface,
     phi_surf: TriangleSurface,
@@ -351,85 +300,16 @@ def remesh_airy_conforming(
     the pencil is of the vertical planes through the top views of sides 0 and 2 (parallel
     planes for a rectangle), and the U-planes are kept vertical.
     """
-    v = design.vertices
-    s0, s1, s2, s3 = sides
-    side_plane = _vertical_side_plane if vertical else _side_plane
-    n0, o0 = side_plane(v[s0], v[s2].mean(axis=0))
-    n2, o2 = side_plane(v[s2], v[s0].mean(axis=0))
-    f0 = v @ n0 - o0
-    f2 = v @ n2 - o2
-    den = f0 + f2
-    if not (den > 1e-9 * design.bbox_diagonal).all():
-        raise InputError(
-            "the planes of two opposite free edges cross inside the design; "
-            "give the planes or the supports as files"
-        )
-    t_pencil = f0 / den
     yield Stage(
         "remesh", "boundary-conforming coordinates: a pencil of planes through the free edges"
     )
-    edge_fix = np.concatenate([s0, s2])
-    t = t_pencil + dirichlet_field(
-        design, edge_fix, np.concatenate([-t_pencil[s0], 1.0 - t_pencil[s2]])
-    )
     yield Stage("curvature", f"jet fitting on the Airy surface ({phi_surf.n_faces} triangles)")
     curv = jet_fit_curvature(phi_surf)
-    cfield = conjugate_field(phi_surf, curv, t)
-    # s is fixed on all four sides (by arc length along sides 0 and 2): harmonic-like
-    # coordinates grow like r^(π / 2θ) from a corner of angle θ < 90°, which would crowd the
-    # V-lines at the free edges' ends
-    fixed_s = np.concatenate([s1, s3, s0, s2])
-    vals_s = np.concatenate(
-        [
-            np.zeros(s1.size),
-            np.ones(s3.size),
-            _arc_fraction(v[s0[::-1]])[::-1],
-            _arc_fraction(v[s2]),
-        ]
+    mesh, plane_list, info = conforming_grid(
+        phi_surf, curv, sides, n_planes, h, vertical=vertical, design=design
     )
-    fixed_s, first = np.unique(fixed_s, return_index=True)
-    s = dirichlet_field(
-        phi_surf,
-        fixed_s,
-        vals_s[first],
-        directions=cfield.t2,
-        weights=_ALIGN * np.sin(cfield.alpha) ** 2,
-    )
-    k_count = max(3, int(n_planes))
-    lengths = [float(np.linalg.norm(np.diff(v[sd], axis=0), axis=1).sum()) for sd in (s0, s2)]
-    l_count = max(3, int(round(0.5 * sum(lengths) / h)) + 1)
-    t_levels = arc_length_levels(v, s1, s3[::-1], t, k_count)
-    s_levels = np.linspace(0.0, 1.0, l_count)
-    grid = grid_in_coordinates(phi_surf, s, t, s_levels, t_levels)
-    pts = grid.points(phi_surf.vertices, phi_surf.faces)
-    # the corners are where two sides meet; s and t are only near 0 or 1 along a whole side
-    # there, so the lookup may slide along it: pin them to the supports
-    pv = phi_surf.vertices
-    pts[0, 0], pts[0, -1], pts[-1, 0], pts[-1, -1] = pv[s0[-1]], pv[s1[-1]], pv[s0[0]], pv[s2[-1]]
-    a = pts[1, 0, :2] - pts[0, 0, :2]
-    b = pts[0, 1, :2] - pts[0, 0, :2]
-    if a[0] * b[1] - a[1] * b[0] < 0:
-        pts = pts[::-1]
-    mesh = QuadMesh.from_grid(pts)
     check_top_view(mesh.vertices, mesh.triangulated(), what="the boundary-conforming grid")
-    plane_list = [
-        PlaneConstraint(
-            vertices=pl.vertices,
-            orientation="vertical" if vertical else "free",
-            family="U",
-            index=int(pl.index),
-        )
-        for pl in mesh.families[0].polylines
-        if len(pl.vertices) >= 3
-    ]
-    info = {
-        "U_lines": int(pts.shape[1]),
-        "V_lines": int(pts.shape[0]),
-        "grid_miss": grid.miss,
-        "supported_boundary": bool(vertical),
-        "side_planarity": [float(x) for x in polyline_planarity(v, [s0, s1, s2, s3])],
-        "pencil_normals": [n0.tolist(), n2.tolist()],
-    }
+    info = {**info, "supported_boundary": bool(vertical)}
     return mesh, plane_list, info
 
 
@@ -503,7 +383,7 @@ def remesh_common_net(design: TriangleSurface, phi_surf: TriangleSurface, n_plan
     and oriented along their mean directions; each family's lines are the level sets of a
     coordinate with unit growth across them (:func:`solver.pq.remesh.solve_psi` with the roles of
     t1 and t2 set by the family).  The grid points are looked up in the (p_V, p_U) image of the
-    design (:func:`solver.funicular.patch.grid_in_coordinates`); targets outside it are dropped.  The
+    design (:func:`solver.pq.patch.grid_in_coordinates`); targets outside it are dropped.  The
     U-lines get free planes fitted to them (the P constraint), the faces become planar in the
     optimisation (PQ on M and, by the net's conjugacy on Φ', balanced).
     """

@@ -202,6 +202,10 @@ class RationalizeOptions:
     asymptotic: bool = False  # trace the asymptotic net in the analysis (the window shows it)
     best_effort_auto: bool = False
     trim: bool = True  # extend, remesh and cut back to the design's outline (height fields)
+    # a four-sided plan whose two opposite sides lie in planes of the family gets a grid whose
+    # first and last U-lines are those sides (solver.pq.conforming) instead of a cut one; a run
+    # of it that misses the targets is made again cut
+    conforming: bool = True
     # merge the cut faces that are slivers into their neighbours (a merge drops the edge they
     # share: the funicular route keeps them, since a free vertex that loses its edge to the
     # wall cannot be balanced)
@@ -578,6 +582,29 @@ def iter_rationalize(
                 outline = design_outline(surface, edge_length=h)
             except OutlineError as exc:
                 trim_note = str(exc)
+        if outline is not None and opts.conforming and not orthogonal and not given.fixed.size:
+            from solver.pq.conforming_route import (
+                conforming_sides,
+                iter_conforming,
+            )  # builds on this
+
+            sides = conforming_sides(surface, analysis, family, opts)
+            if sides is not None:
+                return (
+                    yield from iter_conforming(
+                        surface,
+                        analysis,
+                        opts,
+                        given,
+                        family,
+                        warnings,
+                        outline,
+                        sides,
+                        h,
+                        times,
+                        info,
+                    )
+                )
         target, target_family, target_curvature = surface, family, analysis.curvature
         before = 0
         if outline is not None:

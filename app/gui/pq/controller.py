@@ -589,6 +589,10 @@ class PQController(PQSectors, PQEdits, ModeController):
             )
         elif isinstance(item, Trimmed):
             cut = item.result
+            if cut.stats.get("conforming"):  # a grid from wall to wall: no remesh came first
+                self._drop_sectors()
+                self.remeshed = None
+                self._new_grid(cut.mesh)
             self.state.mesh = mesh_arrays(
                 cut.mesh,
                 boundary=cut.boundary_vertices,

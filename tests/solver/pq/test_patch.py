@@ -1,4 +1,4 @@
-"""Four-sided patch grids (solver.funicular.patch) against closed forms on a flat square."""
+"""Four-sided patch grids (solver.pq.patch) against closed forms on a flat square."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import pytest
 from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface
 from solver.funicular.formfind import rectangular_grid
-from solver.funicular.patch import boundary_sides, dirichlet_field, grid_in_coordinates
+from solver.pq.patch import boundary_sides, dirichlet_field, grid_in_coordinates
 
 
 @pytest.fixture
