@@ -80,9 +80,11 @@ PIPELINE_CASES = {
     ),
     "boundary": (
         0,
-        "rationalize --auto 12 of six designer-style roofs (Delaunay ellipse, L, courtyard, "
-        "3 mm noisy dome, rectangle, the ellipse in mm), cut to their boundary, and P+F of "
-        "vaults on their walls (ellipse, L, courtyard)",
+        "rationalize --auto 12 of eight designer-style roofs (Delaunay ellipse, L, courtyard, "
+        "3 mm noisy dome, rectangle, the ellipse in mm, a 3 mm noisy dome on a rectangle, a "
+        "trapezoid), cut to their boundary or, on four-sided plans whose walls follow the "
+        "families, a grid from wall to wall, and P+F of vaults on their walls (ellipse, L, "
+        "courtyard)",
     ),
     "table3": (
         0,
@@ -378,7 +380,13 @@ def _boundary_case(desc: str) -> dict:
     """The boundary-true figures of the designer-style roofs (targets: area within 2 %,
     boundary deviation and polyline ends within 0.5 % of the diagonal) and of vaults on their
     walls (equilibrium within 1e-3 of the mean load)."""
-    from resources.designs import designs, funicular_designs
+    from resources.designs import (
+        delaunay_design,
+        designs,
+        dome_height,
+        funicular_designs,
+        rectangle,
+    )
     from solver.funicular.pipeline import FunicularOptions, pf_remesh
     from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
 
@@ -390,6 +398,10 @@ def _boundary_case(desc: str) -> dict:
             "triangles": surface.n_faces,
             "seconds": seconds,
             "trimmed": bool(b["trimmed"]),
+            # a four-sided plan's grid from wall to wall, or cut to the outline
+            "grid": "wall to wall"
+            if "conforming" in b
+            else ("cut" if b["trimmed"] else "whole quads"),
             "area_ratio": b.get("area_ratio", rep.get("area_covered", float("nan"))),
             "boundary_deviation": max(dev["design_to_mesh"], dev["mesh_to_design"])
             if dev
@@ -400,7 +412,16 @@ def _boundary_case(desc: str) -> dict:
         }
 
     rows = []
-    for key, surface in designs().items():
+    roofs = dict(designs())
+    # four-sided plans: a dome (walls turned to: the map's best planes are ~10° off them) and
+    # a trapezoid (its slanted walls do not follow the families: cut after all)
+    roofs["rect_dome"] = delaunay_design(
+        rectangle(-10, 10, -7, 7), height=dome_height, noise=0.003, name="rect_dome"
+    )
+    roofs["trapezoid"] = delaunay_design(
+        np.array([[-12, -9], [12, -9], [8, 9], [-8, 9]], float), name="trapezoid"
+    )
+    for key, surface in roofs.items():
         t = time.perf_counter()
         rep = rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=12))).report
         delta_f = max(rep["delta_f_max"], rep["delta_f_polygons_max"])
@@ -734,6 +755,7 @@ def _print_row(r: dict) -> None:
                     else f"delta_f {d['delta_f_max']:.1e}"
                 )
                 + f", {d['status']}"
+                + (f", {d['grid']}" if "grid" in d else "")
             )
         return
     if r.get("name") == "singular":

@@ -100,10 +100,14 @@ def iter_conforming(
         warnings = tuple(
             check_family(surface, analysis.curvature, grid_family, min_alpha_deg=opts.min_alpha_deg)
         )
+    # automatic planes: the planes the grid follows are the run's choice (from wall to wall,
+    # where the map's choice stopped half a spacing inside), so the window's map shows them
+    announced = opts.planes is not None and opts.planes.auto is not None
+    if announced:
         yield FamilyChosen(
             grid_family,
-            f"the planes turned {turn:.1f}° to run from wall to wall (a boundary-conforming "
-            "grid, every face a quad)",
+            (f"the planes turned {turn:.1f}° to the walls; " if turned else "")
+            + "a grid from wall to wall, every face a quad",
             info,
         )
     planes = plane_constraints_of(
@@ -155,7 +159,7 @@ def iter_conforming(
     why = conforming_miss(report)
     if why:
         yield Stage("remesh", f"The boundary-conforming grid missed the targets ({why}): cut")
-        if turned:  # back to the planes chosen first
+        if announced:  # back to the planes chosen first
             yield FamilyChosen(family, f"a grid from wall to wall missed the targets ({why})", info)
         again = yield from iter_rationalize(
             surface,

@@ -453,3 +453,29 @@ def test_the_window_and_the_command_run_one_pipeline_to_the_same_mesh(qtbot, con
     assert report["iterations"] == solved.args[0]["iterations"]
     assert report["iterations"] - report["constraint_phase_iterations"] == 6
     assert report["delta_f_max"] == pytest.approx(solved.args[0]["delta_f_max"], rel=1e-9)
+
+
+def test_automatic_planes_on_a_four_sided_roof_make_a_grid_from_wall_to_wall(qtbot, wave, view):
+    """The wave example's plan is a rectangle and its best planes run along two walls: the
+    window's Automatic planes build the grid from wall to wall (no polygon, the first and last
+    planes on the walls x = ±16), the project holds it as the mesh, current, and Undo takes it
+    back."""
+    c = wave
+    assert c.set_options({"n_planes": 16, "iterations": 6})
+    with qtbot.waitSignal(c.solved, timeout=TIMEOUT) as solved:
+        c.auto_planes()
+    report = solved.args[0]
+    assert "conforming" in report["boundary"] and report["boundary"]["polygons"] == 0
+    mesh = c.state.mesh
+    assert mesh.trim is not None and len(mesh.trim.polygons()) == 0
+    assert mesh.faces.shape[0] == report["quads"] == report["F"]
+    x = mesh.vertices[:, 0]
+    assert x.min() == pytest.approx(-16.0, abs=1e-2) and x.max() == pytest.approx(16.0, abs=1e-2)
+    assert not c.stale
+    # the family the map shows is the grid's: its end planes are the walls
+    fam = c.family
+    assert fam is not None and len(fam) == 16
+    ends = np.abs(fam.offsets[[0, -1]])
+    assert ends == pytest.approx([16.0, 16.0], abs=1e-2)
+    c.session.undo_stack.undo()
+    assert c.state.mesh is None or c.state.mesh.vertices.shape != mesh.vertices.shape
