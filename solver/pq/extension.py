@@ -28,6 +28,7 @@ from solver.pq.outline import Outline, points_inside
 
 __all__ = [
     "MAX_COLLAR_POINTS",
+    "PAST",
     "extend_family",
     "extend_surface",
     "plan_distance",
@@ -190,6 +191,13 @@ def extend_surface(
     )
 
 
+# the plane continued past the design's farthest point lies this part of the margin past it:
+# where the end plane runs at an angle to the wall beyond it, the plane is farther from the
+# wall elsewhere (half the margin left a trapezoid's last strip outside the extension along
+# a third of its wall, an uncovered wedge 2 % of the diagonal deep)
+PAST = 0.25
+
+
 def extend_family(
     family: PlaneFamily, points, *, margin: float, max_extra: int = 12
 ) -> tuple[PlaneFamily, int]:
@@ -218,7 +226,7 @@ def extend_family(
         while spacing * (j - 1) < beyond and j <= max_extra:
             # planes through the design at the family's spacing, then one past it that the
             # extension still holds (closer than the spacing where the margin is narrower)
-            d = min(spacing * j, beyond + 0.5 * margin) if spacing * j >= beyond else spacing * j
+            d = min(spacing * j, beyond + PAST * margin) if spacing * j >= beyond else spacing * j
             out.append((n_end, o_end + outward * d))
             j += 1
         return out

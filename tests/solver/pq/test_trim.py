@@ -97,10 +97,10 @@ def test_the_family_is_continued_past_both_ends_at_its_spacing():
     fam = PlaneFamily.parallel([1.0, 0.0, 0.0], np.arange(-4.0, 5.0, 2.0))  # x = -4 .. 4
     points = np.column_stack([np.linspace(-7.5, 8.5, 50), np.zeros(50), np.zeros(50)])
     ext, first = extend_family(fam, points, margin=1.0)
-    # before: -6 (in the points' reach), -8 (past it); after: 6, 8 in reach, then one plane
-    # past the last point (8.5) within half the margin, closer than the spacing
+    # before: -6 (in the points' reach), then one past the first point (-7.5) by a quarter of
+    # the margin, closer than the spacing; after: 6, 8 in reach, then one past the last (8.5)
     assert first == 2
-    assert np.allclose(ext.offsets, [-8, -6, -4, -2, 0, 2, 4, 6, 8, 9])
+    assert np.allclose(ext.offsets, [-7.75, -6, -4, -2, 0, 2, 4, 6, 8, 8.75])
 
 
 # ---------------------------------------------------------------------------------- cut
@@ -282,10 +282,28 @@ def test_planes_oblique_to_the_boundary_still_reach_it(k):
     # staircase across them; the extension reaches far enough for that (94 % covered with
     # 8 planes when it reached 2.5 edge lengths only)
     dome = height_field(lambda x, y: 0.02 * (x**2 + y**2), n=10, half=5.0)
-    rep = rationalize(dome, RationalizeOptions(planes=PlaneSpec(auto=k))).report
+    # (cut: on this square plan a grid from wall to wall would turn the planes to the walls)
+    rep = rationalize(dome, RationalizeOptions(planes=PlaneSpec(auto=k), conforming=False)).report
     b = rep["boundary"]
     assert rep["status"] == "converged" and rep["flipped_faces"] == 0
     assert abs(b["area_ratio"] - 1.0) <= 0.02
     dev = b["boundary_deviation_over_diagonal"]
     assert max(dev["design_to_mesh"], dev["mesh_to_design"]) <= TARGET
     assert not [w for w in b["warnings"] if w["kind"] == "narrow"]  # a plain square
+
+
+def test_a_last_strip_at_an_angle_to_its_wall_stays_on_the_extension():
+    """A trapezoid whose planes run at 2° to its long walls: the plane continued past the
+    design lies a quarter of the margin past its farthest point, so along the whole wall the
+    last strip stays on the extension (half the margin left a third of the wall uncovered, a
+    wedge 2 % of the diagonal deep)."""
+    trapezoid = delaunay_design(
+        np.array([[-12, -9], [12, -9], [8, 9], [-8, 9]], float), name="trapezoid"
+    )
+    rep = rationalize(
+        trapezoid, RationalizeOptions(planes=PlaneSpec(auto=8), conforming=False)
+    ).report
+    b = rep["boundary"]
+    assert abs(b["area_ratio"] - 1.0) <= 0.02
+    dev = b["boundary_deviation_over_diagonal"]
+    assert max(dev["design_to_mesh"], dev["mesh_to_design"]) <= TARGET
