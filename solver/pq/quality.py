@@ -439,11 +439,30 @@ def alpha_for_planes(surface, curvature, normals, offsets) -> tuple[np.ndarray, 
         meets = (np.minimum(np.minimum(s0, s1), s2) <= 0.0) & (
             np.maximum(np.maximum(s0, s1), s2) >= 0.0
         )
-        alpha = _face_alpha(coefficients, n[sl], scale)
-        alpha = np.where(meets, alpha, np.inf)
-        best = np.argmin(alpha, axis=1)
-        val = alpha[np.arange(best.size), best]
-        hit = meets.any(axis=1)
-        alpha_out[sl] = np.where(hit & np.isfinite(val), val, np.nan)
-        face_out[sl] = np.where(hit, best, -1)
+        # α only on the faces each plane meets (a plane section crosses a thin band of the
+        # faces: the whole (plane, face) table took 60 ms of the window's GUI thread at 68
+        # planes on a 6,000-face roof)
+        k_hit, f_hit = np.nonzero(meets)
+        alpha = np.full(k_hit.size, np.inf)
+        if k_hit.size:
+            alpha = _pair_alpha(coefficients[:, :, f_hit], n[sl][k_hit], scale)
+        # the smallest α per plane, the first face of it in face order (as an argmin would)
+        order = np.lexsort((f_hit, alpha, k_hit))
+        k_sorted = k_hit[order]
+        first = np.r_[True, k_sorted[1:] != k_sorted[:-1]] if k_sorted.size else k_sorted
+        planes = sl.start + k_sorted[first]
+        val = alpha[order][first]
+        face_out[planes] = f_hit[order][first]
+        alpha_out[planes] = np.where(np.isfinite(val), val, np.nan)
     return alpha_out, face_out
+
+
+def _pair_alpha(coefficients: np.ndarray, plane_normals: np.ndarray, scale: float) -> np.ndarray:
+    """α for the pairs (``plane_normals[p]``, the face of ``coefficients[:, :, p]``): (P,);
+    +inf where undefined (as :func:`_face_alpha`, one pair per column)."""
+    mono = _monomials(plane_normals)  # (P, 6)
+    a, c, g = (np.einsum("pj,jp->p", mono, coefficients[q]) for q in range(3))
+    alpha = np.arctan2(np.abs(a), np.abs(c))
+    alpha[np.hypot(a, c) <= _FLAT_TOL * scale * g] = 0.5 * np.pi
+    alpha[(g <= _PARALLEL_SINE**2) | np.isnan(alpha)] = np.inf
+    return alpha

@@ -105,6 +105,30 @@ def test_map_equals_direct_min_over_faces_met(rng):
     assert np.all(face[~ok] == -1)
 
 
+def test_planes_in_any_direction_take_the_smallest_alpha_of_the_faces_they_meet(rng):
+    """α only on the faces each plane meets equals the whole (plane, face) table masked to
+    them: the same minimum, at the first face that carries it; NaN and -1 for a miss."""
+    surface, curv = dome(n=15)
+    normals = rng.normal(size=(40, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    centre = surface.vertices.mean(axis=0)
+    offsets = normals @ centre + rng.uniform(-3.0, 3.0, size=40)
+    offsets[:3] = normals[:3] @ centre + 1e3  # far away: misses
+    alpha, face = alpha_for_planes(surface, curv, normals, offsets)
+    sd = surface.vertices @ normals.T - offsets
+    corners = sd[surface.faces]  # (m, 3, k)
+    meets = (corners.min(axis=1) <= 0) & (corners.max(axis=1) >= 0)  # (m, k)
+    table = np.where(meets.T, face_alpha(curv, normals), np.inf)
+    best = np.argmin(table, axis=1)
+    value = table[np.arange(40), best]
+    hit = meets.any(axis=0)
+    assert not hit[:3].any() and np.isnan(alpha[:3]).all() and (face[:3] == -1).all()
+    finite = hit & np.isfinite(value)
+    np.testing.assert_allclose(alpha[finite], value[finite], rtol=0, atol=1e-12)
+    assert np.array_equal(face[finite], best[finite])
+    assert np.isnan(alpha[~finite]).all()
+
+
 def test_elliptic_paraboloid_stays_well_above_zero():
     a = 3.0
     surface, curv = dome(a=a)
