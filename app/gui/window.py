@@ -288,7 +288,7 @@ class MainWindow(QMainWindow, SessionView):
             if spec.modes:
                 getattr(self, f"{spec.name}_action").setVisible(key in spec.modes)
         self.tools_label_action.setVisible(key in TOOL_MODES)
-        self._show_tool(getattr(host.view, "tool", "orbit"))
+        self._show_tool(host.view.tool)
         self.colour_action.setVisible(key == "pq")
         self._show_busy(host.controller.runner.is_busy())
         host.controller.activate()
@@ -535,9 +535,7 @@ class MainWindow(QMainWindow, SessionView):
             (name for name in TOOL_ACTIONS if getattr(self, f"{name}_action").isChecked()),
             "orbit",  # the checked tool clicked again: it stays
         )
-        view = self.mode(self._current).view
-        if hasattr(view, "set_tool"):
-            view.set_tool(tool)
+        self.mode(self._current).view.set_tool(tool)  # every mode's view has its tools
         self._show_tool(tool)
         hints = {
             "orbit": "Orbit: drag to rotate, right-drag or wheel to zoom, middle-drag to pan",

@@ -42,6 +42,7 @@ __all__ = [
     "corner_vertices",
     "fitted_family",
     "side_plane",
+    "side_planes",
     "vertical_side_plane",
 ]
 
@@ -102,6 +103,17 @@ def vertical_side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndar
     return n, float(n[:2] @ c)
 
 
+def side_planes(v: np.ndarray, sides, *, vertical: bool = True):
+    """The planes ``(n, o)`` of sides 0 and 2 (vertical planes through their top views, or
+    their best-fit planes), each with the opposite side on its positive side: the pencil a
+    boundary-conforming grid's U-planes belong to."""
+    plane_of = vertical_side_plane if vertical else side_plane
+    return (
+        plane_of(v[sides[0]], v[sides[2]].mean(axis=0)),
+        plane_of(v[sides[2]], v[sides[0]].mean(axis=0)),
+    )
+
+
 def arc_fraction(points: np.ndarray) -> np.ndarray:
     """Arc length along a polyline from 0 at its first point to 1 at its last."""
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
@@ -155,9 +167,7 @@ def side_pairs(
 def side_family(surface: TriangleSurface, sides, count: int) -> PlaneFamily:
     """``count`` vertical planes from side 0 to side 2: the pencil of their planes (parallel
     planes for parallel sides), at even steps of its parameter."""
-    v = surface.vertices
-    n0, o0 = vertical_side_plane(v[sides[0]], v[sides[2]].mean(axis=0))
-    n2, o2 = vertical_side_plane(v[sides[2]], v[sides[0]].mean(axis=0))
+    (n0, o0), (n2, o2) = side_planes(surface.vertices, sides)
     a = np.linspace(0.0, 1.0, max(2, int(count)))[:, None]
     # t = f0 / (f0 + f2) = a  <=>  ((1 - a) n0 - a n2) · x = (1 - a) o0 - a o2
     normals = (1.0 - a) * n0 - a * n2
@@ -188,9 +198,7 @@ def conforming_grid(
     design = surface if design is None else design
     v = design.vertices
     s0, s1, s2, s3 = sides
-    plane_of = vertical_side_plane if vertical else side_plane
-    n0, o0 = plane_of(v[s0], v[s2].mean(axis=0))
-    n2, o2 = plane_of(v[s2], v[s0].mean(axis=0))
+    (n0, o0), (n2, o2) = side_planes(v, sides, vertical=vertical)
     f0 = v @ n0 - o0
     f2 = v @ n2 - o2
     den = f0 + f2

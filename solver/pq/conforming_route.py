@@ -33,10 +33,11 @@ from solver.pq.pipeline import (
     Trimmed,
     iter_rationalize,
     plane_constraints_of,
+    rationalize_result,
     solve_mesh,
 )
 from solver.pq.plane_choice import check_family
-from solver.pq.report import broken_mesh_message, pq_report
+from solver.pq.report import broken_mesh_message
 from solver.pq.trim import TrimResult
 
 __all__ = ["END_TOLERANCE", "conforming_miss", "conforming_sides", "iter_conforming"]
@@ -53,8 +54,8 @@ def conforming_sides(surface, analysis, family, opts) -> tuple[np.ndarray, ...] 
     no asymptotic direction (Eq. 1)."""
     auto = opts.planes is not None and opts.planes.auto is not None
     for sides, angle in side_pairs(surface, family):
-        along = side_family(surface, sides, len(family))
         if not auto:
+            along = side_family(surface, sides, len(family))
             spacing = float(np.ptp(family.offsets)) / max(len(family) - 1, 1)
             ends = family.normals[[0, -1]] @ along.normals[[0, -1]].T
             shift = np.abs(
@@ -69,7 +70,10 @@ def conforming_sides(surface, analysis, family, opts) -> tuple[np.ndarray, ...] 
                 return sides
             continue
         if angle <= SIDE_ANGLE_DEG or not check_family(
-            surface, analysis.curvature, along, min_alpha_deg=opts.min_alpha_deg
+            surface,
+            analysis.curvature,
+            side_family(surface, sides, len(family)),
+            min_alpha_deg=opts.min_alpha_deg,
         ):
             return sides
     return None
@@ -133,18 +137,20 @@ def iter_conforming(
     # the deviation check below sends that plan to the cut route
     result, kept = yield from solve_mesh(surface, mesh, planes, trimmed, opts, given)
     times["optimize"] = time.perf_counter() - t
-    report = pq_report(
+    res = rationalize_result(
         surface,
-        result,
-        remeshed=None,
+        analysis,
+        opts,
         family=grid_family,
         warnings=warnings,
-        seconds=times,
-        edge_length=h,
+        result=result,
+        planes=planes,
+        h=h,
+        times=times,
+        info=info,
         trimmed=kept,
-        face_kind=opts.faces,
     )
-    report.update(info)
+    report = res.report
     rim = result.vertices[cut.boundary_vertices]
     _, on_wall, _, _ = outline.segment_set(max_length=outline.diagonal / 200, plan=False).closest(
         rim
@@ -168,17 +174,7 @@ def iter_conforming(
         )
         again.report["boundary"]["conforming_tried"] = why
         return again
-    return RationalizeResult(
-        surface=surface,
-        analysis=analysis,
-        family=grid_family,
-        warnings=warnings,
-        remeshed=None,
-        optimized=result,
-        planes=planes,
-        report=report,
-        trimmed=kept,
-    )
+    return res
 
 
 def conforming_miss(report: dict) -> str:

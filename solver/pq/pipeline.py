@@ -96,6 +96,7 @@ __all__ = [
     "analyse",
     "boundary_report",
     "broken_mesh_message",
+    "rationalize_result",
     "choose_family",
     "extension_margin",
     "family_spacing",
@@ -680,7 +681,41 @@ def iter_rationalize(
         min_spacing=0.0 if given.mesh is not None else None,
     )
     times["optimize"] = time.perf_counter() - t
+    return rationalize_result(
+        surface,
+        analysis,
+        opts,
+        family=family,
+        warnings=warnings,
+        result=result,
+        planes=planes,
+        h=h,
+        times=times,
+        info=info,
+        remeshed=remeshed,
+        trimmed=trimmed,
+        trim_note=trim_note,
+    )
 
+
+def rationalize_result(
+    surface: TriangleSurface,
+    analysis: Analysis,
+    opts: RationalizeOptions,
+    *,
+    family: PlaneFamily | None,
+    warnings: tuple[FamilyWarning, ...],
+    result: Result,
+    planes: tuple[PlaneConstraint, ...],
+    h: float,
+    times: dict[str, float],
+    info: dict,
+    remeshed: Remeshed | None = None,
+    trimmed: Trimmed | None = None,
+    trim_note: str = "",
+) -> RationalizeResult:
+    """A run's result with its report (Sec. 5.2, :func:`solver.pq.report.pq_report`), the
+    family choice's ``info`` merged in."""
     report = pq_report(
         surface,
         result,

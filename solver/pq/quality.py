@@ -257,6 +257,12 @@ def _face_alpha(coefficients: np.ndarray, plane_normals: np.ndarray, scale: floa
     """
     mono = _monomials(plane_normals)
     a, c, g = (_outer_sum(mono, coefficients[q]) for q in range(3))
+    return _alpha_of(a, c, g, scale)
+
+
+def _alpha_of(a: np.ndarray, c: np.ndarray, g: np.ndarray, scale: float) -> np.ndarray:
+    """α = atan2(|a|, |c|) from the quadratic forms of :func:`_angle_coefficients`: π/2 where
+    the face is flat along the section, +inf where it is undefined."""
     alpha = np.arctan2(np.abs(a), np.abs(c))
     alpha[np.hypot(a, c) <= _FLAT_TOL * scale * g] = 0.5 * np.pi
     alpha[(g <= _PARALLEL_SINE**2) | np.isnan(alpha)] = np.inf
@@ -462,7 +468,4 @@ def _pair_alpha(coefficients: np.ndarray, plane_normals: np.ndarray, scale: floa
     +inf where undefined (as :func:`_face_alpha`, one pair per column)."""
     mono = _monomials(plane_normals)  # (P, 6)
     a, c, g = (np.einsum("pj,jp->p", mono, coefficients[q]) for q in range(3))
-    alpha = np.arctan2(np.abs(a), np.abs(c))
-    alpha[np.hypot(a, c) <= _FLAT_TOL * scale * g] = 0.5 * np.pi
-    alpha[(g <= _PARALLEL_SINE**2) | np.isnan(alpha)] = np.inf
-    return alpha
+    return _alpha_of(a, c, g, scale)

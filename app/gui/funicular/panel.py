@@ -411,23 +411,9 @@ class FunicularPanel(QWidget, FunicularView):
                 self.viewport.remove_layer(name)
 
     def show_supports(self, points) -> None:
-        import pyvista as pv
-
         points = np.asarray(points, np.float64).reshape(-1, 3)
         self.supports_label.setText(f"{points.shape[0]} supports")
-        if points.shape[0] == 0:
-            if "fun_supports" in self.viewport.layer_names():
-                self.viewport.remove_layer("fun_supports")
-            return
-        self.viewport.add_layer(
-            "fun_supports",
-            pv.PolyData(points),
-            label="Supports",
-            color="#1b1b1b",
-            point_size=13.0,
-            render_points_as_spheres=True,
-            pickable=False,
-        )
+        self._show_points("fun_supports", points, label="Supports", color="#1b1b1b", size=13.0)
 
     def show_outcome(self, outcome) -> None:
         self._outcome = outcome
@@ -461,29 +447,36 @@ class FunicularPanel(QWidget, FunicularView):
             self.viewport.remove_layer("fun_loads")
         tol = float(out.report.get("tolerance", 1e-3))
         unbalanced = out.unbalanced(tol)
-        self._show_unbalanced(out.vertices[unbalanced[0]], tol)
-        self.viewport.set_legend(force_legend(out, unbalanced, tol))
-        self._show_diagram()
-        self._fade_outcome()
-
-    def _show_unbalanced(self, points: np.ndarray, tol: float) -> None:
-        """Mark the free vertices whose residual (Eq. 3) is over the tolerance."""
-        import pyvista as pv
-
-        if points.shape[0] == 0:
-            if "fun_unbalanced" in self.viewport.layer_names():
-                self.viewport.remove_layer("fun_unbalanced")
-            return
-        self.viewport.add_layer(
+        # the free vertices whose residual (Eq. 3) is over the tolerance
+        self._show_points(
             "fun_unbalanced",
-            pv.PolyData(np.asarray(points, np.float64)),
+            out.vertices[unbalanced[0]],
             label="Out of balance",
             tooltip=f"Free vertices whose forces and load do not balance within {tol:g} of "
             "the mean load (Eq. 3)",
             color=UNBALANCED_COLOUR,
-            point_size=16.0,
+            size=16.0,
+        )
+        self.viewport.set_legend(force_legend(out, unbalanced, tol))
+        self._show_diagram()
+        self._fade_outcome()
+
+    def _show_points(self, name: str, points: np.ndarray, *, size: float, **style) -> None:
+        """Points drawn as spheres in layer ``name``; no points remove the layer."""
+        import pyvista as pv
+
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        if points.shape[0] == 0:
+            if name in self.viewport.layer_names():
+                self.viewport.remove_layer(name)
+            return
+        self.viewport.add_layer(
+            name,
+            pv.PolyData(points),
+            point_size=size,
             render_points_as_spheres=True,
             pickable=False,
+            **style,
         )
 
     def show_outdated(self, reason: str | None) -> None:
