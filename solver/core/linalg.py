@@ -20,8 +20,14 @@ Two reductions on top (measured on the 2-core machines):
   size (1.33 against 1.48 s);
 * from 150,000 unknowns a factorisation is reused as the preconditioner of conjugate
   gradients on the next matrices (:meth:`SPDSolver.solve`): at 100,000 vertices (300,516
-  unknowns after the elimination) a factorisation takes 10–16 s, a preconditioned iteration
-  0.23 s, and 10–20 of them solve a later step.
+  unknowns after the elimination) a factorisation takes 7–16 s, a preconditioned iteration
+  0.2 s, and 6–12 of them solve a later step to the relative residual ``_PCG_RTOL`` = 1e-5.
+
+  That residual is an inexact Gauss–Newton step's forcing term: the step is exact to 1e-5 of
+  its size, far below what a Gauss–Newton iteration gains.  On ``bench --case pq100k`` the ten
+  iterations' totals agree to seven digits with those of 1e-8 (24 December 2026: 3.3 against
+  5.3 s an iteration, median of ten), and a small problem solved both ways takes the same path
+  (tests/solver/core/test_linalg.py).
 """
 
 from __future__ import annotations
@@ -329,7 +335,7 @@ class _BlockElimination:
 
 
 _REUSE = 150_000  # unknowns of the factorised system: from here a factor is reused (PCG)
-_PCG_RTOL = 1e-8  # relative residual of a step solved with an earlier factor
+_PCG_RTOL = 1e-5  # relative residual of a step solved with an earlier factor
 _PCG_MAX = 40  # iterations before a fresh factorisation is cheaper
 
 
