@@ -236,13 +236,14 @@ class Viewport(QWidget):
         self, parent: QWidget | None = None, *, show_layer_panel: bool = True, guides: bool = True
     ):
         super().__init__(parent)
-        from pyvistaqt import QtInteractor  # needs a display: imported only here
+        from widgets.interactor import interactor_class  # pyvistaqt needs a display
 
         self._frame_when_shown = False  # reset_camera was asked while hidden
         self._legend = ""
         self._last_miss = ""  # why the last pick found no vertex
         self._drags_handles = False
-        self._plotter = QtInteractor(self, auto_update=False)
+        # frames shown a turn of the event loop after their render (widgets/interactor.py)
+        self._plotter = interactor_class()(self, auto_update=False)
         # Not a native window of its own, though that would be cheaper: a QOpenGLWidget makes
         # Qt compose the whole top-level window through OpenGL on every repaint of any widget
         # in it (measured under Xvfb and llvmpipe at 1600 x 1000: a status bar message 50-70
@@ -339,10 +340,7 @@ class Viewport(QWidget):
         """
         if name in self._checks:
             style.setdefault("visible", self._checks[name].isChecked())
-        if self._economy:
-            style["render_lines_as_tubes"] = False
-            style = _economy_style(style)
-        actor = add_layer(self._plotter, name, data, **style)
+        actor = add_layer(self._plotter, name, data, **self.profile_style(style))
         check = self._checks.get(name)
         if check is None:
             check = QCheckBox(label or name)
@@ -359,6 +357,12 @@ class Viewport(QWidget):
         check.blockSignals(blocked)
         self._plotter.render()
         return actor
+
+    def profile_style(self, style: dict) -> dict:
+        """A layer's style as this view draws it (the economy profile's lines)."""
+        if not self._economy:
+            return style
+        return _economy_style({**style, "render_lines_as_tubes": False})
 
     def remove_layer(self, name: str) -> None:
         remove_layer(self._plotter, name)

@@ -23,6 +23,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from widgets.native import own_window
+
 __all__ = [
     "ACTIONS",
     "MENUS",
@@ -391,6 +393,7 @@ def build_toolbar(window) -> None:
             bar.addAction(getattr(window, f"{entry}_action"))
     window.addToolBar(bar)
     window.toolbar = bar
+    own_window(bar)
 
 
 def fill_layers_menu(menu: QMenu, view, on_toggled) -> None:

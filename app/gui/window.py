@@ -66,6 +66,7 @@ from app.gui.structure import build_structure_dock
 from app.project.autosave import scan_recovery
 from app.project.files import PROJECT_SUFFIX
 from app.project.state import MODE_INFO, MODES, Camera
+from widgets.native import own_window
 from widgets.viewport import Viewport
 
 __all__ = ["MODE_CLASSES", "MainWindow", "ModeHost"]
@@ -224,7 +225,7 @@ class MainWindow(QMainWindow, SessionView):
         for spec in panel.docks:
             dock = QDockWidget(spec.title, self)
             dock.setObjectName(spec.name)
-            dock.setWidget(spec.widget)
+            dock.setWidget(own_window(spec.widget))
             dock.setFeatures(
                 QDockWidget.DockWidgetFeature.DockWidgetMovable
                 | QDockWidget.DockWidgetFeature.DockWidgetFloatable
@@ -300,6 +301,7 @@ class MainWindow(QMainWindow, SessionView):
         self.mode_label = QLabel("Orbit")
         self.mode_label.setToolTip("The 3D tool: Orbit, Fix vertices or Handles")
         self.statusBar().addPermanentWidget(self.mode_label)
+        own_window(self.statusBar())
         self.statusBar().showMessage("Open a surface, a project or an example to begin")
 
     def _build_mode_box(self) -> None:

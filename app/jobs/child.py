@@ -51,7 +51,10 @@ def run_in_child(job: Job, conn, cancel) -> None:
 
 
 _CONTEXT = None
-CHILD_NICENESS = 10
+# the lowest priority: the window's renders and compositions win the cores whenever they run
+# (gui6k on 24 December 2026: the worst gap 30-40 ms at 19 against 45-49 ms at 10); a solve
+# alone is not slowed, the priority only counts while the two compete
+CHILD_NICENESS = 19
 
 
 def process_context():

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QPoint, Qt
+from PySide6.QtCore import QPoint, Qt, QTimer
 
 from tests.widgets.conftest import grab_array, pixel
 
@@ -333,6 +333,40 @@ def test_the_vertex_a_click_would_pick_is_marked_under_the_pointer(viewport, qtb
         qtbot.mouseMove(interactor, pos=((a + b) / 2).toPoint())
     assert blocker.args == [-1] and HOVER_LAYER not in viewport.plotter.actors
     qtbot.mouseMove(interactor, pos=target)
-    assert viewport.hovered_vertex() == 14
+    # (the move is delivered on a turn of the event loop: a frame may be waiting for its paint)
+    qtbot.waitUntil(lambda: viewport.hovered_vertex() == 14, timeout=2000)
     viewport.set_picking_enabled(False)
     assert viewport.hovered_vertex() == -1 and HOVER_LAYER not in viewport.plotter.actors
+
+
+def test_a_frame_is_shown_after_the_timers_waiting_since_before_its_render(viewport, qtbot):
+    from widgets.interactor import interactor_class
+
+    plotter = viewport.plotter
+    if not getattr(interactor_class(), "deferred_frames", False):
+        return  # this pyvistaqt has no frame callback: frames are shown at once
+    vertices, quads = sheet(8)
+    viewport.add_layer("mesh", (vertices, quads), color="#c8b88a", show_edges=True)
+    qtbot.wait(300)
+    order: list[str] = []
+    renders: list[int] = []
+    tag = plotter.ren_win.AddObserver("StartEvent", lambda *_: renders.append(1))
+    original = plotter.paintGL
+
+    def paint():
+        order.append("paint")
+        original()
+
+    plotter.paintGL = paint  # Qt calls the Python override through the instance
+    try:
+        QTimer.singleShot(0, lambda: order.append("timer"))  # due before the render ends
+        viewport.render()
+        assert plotter.frame_pending()  # not shown inside the render
+        qtbot.waitUntil(lambda: "paint" in order, timeout=2000)
+    finally:
+        plotter.paintGL = original
+        plotter.ren_win.RemoveObserver(tag)
+    assert order.index("timer") < order.index("paint")
+    assert len(renders) == 1  # the paint showed the rendered frame, it did not render again
+    image = viewport.grab().toImage()
+    assert image.width() > 0 and np.isfinite(image.width())

@@ -26,7 +26,6 @@ from PySide6.QtWidgets import (
     QHBoxLayout,
     QHeaderView,
     QLabel,
-    QProgressBar,
     QPushButton,
     QSlider,
     QSpinBox,
@@ -50,6 +49,7 @@ from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
 from solver.fabrication.beams import PolylineSpec, build_beams
 from widgets.energy_plot import EnergyPlot
 from widgets.plotting import to_polydata
+from widgets.progress import StageProgressBar
 from widgets.weights import WeightSliders
 
 __all__ = ["DRAW_TOOL", "PP90Panel", "TOOLS", "histogram_text"]
@@ -300,7 +300,7 @@ class PP90Panel(QWidget, PP90View):
         self.stop_button = QPushButton("Stop")
         self.stop_button.setObjectName("pp_stop")
         self.stop_button.setToolTip("Stop the edit after the iteration in progress")
-        self.progress = QProgressBar()
+        self.progress = StageProgressBar()
         self.progress.setObjectName("pp_progress")
         self.progress.setFormat("")
         self.edit_label = QLabel("")
@@ -570,7 +570,7 @@ class PP90Panel(QWidget, PP90View):
         self.run_button.setEnabled(not running)
         self.stop_button.setEnabled(running)
         if running:
-            self.progress.setRange(0, 0)  # busy until the first iteration
+            self.progress.set_busy()  # until the first iteration (widgets/progress.py)
         else:
             self.progress.setRange(0, 1)
             self.progress.setValue(0)

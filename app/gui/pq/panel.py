@@ -30,7 +30,6 @@ from PySide6.QtWidgets import (
     QLabel,
     QListWidget,
     QListWidgetItem,
-    QProgressBar,
     QPushButton,
     QRadioButton,
     QScrollArea,
@@ -55,6 +54,7 @@ from app.project.sectors import MAX_PIECES, SECTOR_LAYOUTS
 from app.scene.layers import DASHED_ENERGIES, ENERGY_COLORS, ENERGY_LABELS
 from widgets.energy_plot import EnergyPlot
 from widgets.heatmap import QualityHeatmap
+from widgets.progress import StageProgressBar
 from widgets.tables import PlaneTable
 from widgets.weights import WeightSliders
 
@@ -285,7 +285,7 @@ class PQPanel(QObject, PQView):
         self.run_button.setObjectName("run")
         self.stop_button = QPushButton("Stop")
         self.stop_button.setObjectName("stop")
-        self.progress = QProgressBar()
+        self.progress = StageProgressBar()
         self.progress.setObjectName("progress")
         self.progress.setTextVisible(True)
         self.progress.setFormat("")
@@ -505,7 +505,7 @@ class PQPanel(QObject, PQView):
         self.stage_label.setText(message)
         self.statusMessage.emit(message, 0)
         if not message.startswith("Optimising"):
-            self.progress.setRange(0, 0)  # busy
+            self.progress.set_busy()  # still, not animated: widgets/progress.py
         else:
             self.progress.setRange(0, max(self.sliders.options()["iterations"], 1))
             self.progress.setValue(0)
@@ -638,7 +638,7 @@ class PQPanel(QObject, PQView):
         self.run_button.setEnabled(not running)
         self.stop_button.setEnabled(running)
         if not running:
-            if self.progress.maximum() == 0:
+            if self.progress.is_busy():
                 self.progress.setRange(0, 1)
                 self.progress.setValue(0)
                 self.progress.setFormat("")

@@ -22,6 +22,7 @@ from app.scene import render as scene_render
 __all__ = ["LIVE_RENDER_MS", "PQScene"]
 
 LIVE_RENDER_MS = 250  # live solver updates redraw the 3D view at most this often
+YIELD_LATE_MS = 8.0  # a render due this much earlier waits one more turn of the event loop
 # (on a software OpenGL the 3D views render in an economy profile: widgets.viewport)
 
 
@@ -39,6 +40,8 @@ class PQScene(QObject):
         self._mesh_polygons = 0
         self._handles_shown: dict = {}
         self._last_render = 0.0
+        self._render_due = 0.0
+        self._render_yielded = False
         self._closing = False
         self._outdated = False  # the mesh shown was made from other inputs: drawn faded
         self._render_timer = QTimer(self)
@@ -231,7 +234,7 @@ class PQScene(QObject):
         if render_now:
             # the next turn of the event loop: a live render may just have run, and two
             # renders back to back would hold the window twice as long
-            self._render_timer.start(0)
+            self._arm_render(0)
         else:
             self.request_render()
         return True
@@ -246,18 +249,32 @@ class PQScene(QObject):
     def _render_soon(self) -> None:
         """Render after this turn of the event loop (requests in the same turn merge)."""
         if not self._render_timer.isActive() or self._render_timer.remainingTime() > 0:
-            self._render_timer.start(0)
+            self._arm_render(0)
 
     def request_render(self) -> None:
         """Render soon, at most every LIVE_RENDER_MS (renders of the live updates merge)."""
         if not self._render_timer.isActive():
             wait = LIVE_RENDER_MS - (time.monotonic() - self._last_render) * 1000.0
-            self._render_timer.start(max(0, int(wait)))
+            self._arm_render(max(0, int(wait)))
+
+    def _arm_render(self, ms: int) -> None:
+        self._render_due = time.monotonic() + ms / 1000.0
+        self._render_yielded = False
+        self._render_timer.start(ms)
 
     @Slot()
     def _on_render_timer_timeout(self) -> None:  # noqa: N802
         if self._closing:
             return
+        late_ms = (time.monotonic() - self._render_due) * 1000.0
+        if late_ms > YIELD_LATE_MS and not self._render_yielded:
+            # the event loop was busy past the render's time (a composition of the window,
+            # the previous render): let the input and timers that waited through it go
+            # first, one turn of the loop, so the window is not deaf for both pieces at once
+            self._render_yielded = True
+            self._render_timer.start(0)
+            return
+        self._render_yielded = False
         self._last_render = time.monotonic()
         self.viewport.render()
 
@@ -311,7 +328,7 @@ class PQScene(QObject):
             style = {k: v for k, v in layer.style.items() if k != "scalar_bar_args"}
             style["show_scalar_bar"] = False
             name = f"_warm_up_{k}"
-            add_layer(plotter, name, layer.data, **style)
+            add_layer(plotter, name, layer.data, **self.viewport.profile_style(style))
             names.append(name)
         try:
             self.viewport.render()  # (after it, the view picks its render profile)
