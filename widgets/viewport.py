@@ -246,9 +246,10 @@ class Viewport(QWidget):
         self._plotter = interactor_class()(self, auto_update=False)
         # Not a native window of its own, though that would be cheaper: a QOpenGLWidget makes
         # Qt compose the whole top-level window through OpenGL on every repaint of any widget
-        # in it (measured under Xvfb and llvmpipe at 1600 x 1000: a status bar message 50-70
-        # ms, 0.5-1 ms with WA_NativeWindow on the interactor), but with a native GL child
-        # every dialog the window opens (Qt 6.12, Xvfb) was drawn black.
+        # that shares its window (under Xvfb and llvmpipe at 1600 x 1000, about 18 ms), but
+        # with a native GL child every dialog the window opens (Qt 6.12, Xvfb) was drawn
+        # black.  The window gives the widgets that repaint often native windows instead
+        # (widgets/native.py).
         self._plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
         self._checks: dict[str, QCheckBox] = {}
         self._pick_points: np.ndarray | None = None

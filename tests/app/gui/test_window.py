@@ -585,3 +585,39 @@ def test_the_sector_layout_and_pieces_are_options_of_the_project(qtbot, window):
     window.session.undo()
     assert window.session.state.options.get("sector_layout", "auto") == "auto"
     assert box.currentData() == "auto" and view.pieces_box.value() == 1
+
+
+def test_a_repaint_in_a_dock_or_the_status_bar_leaves_the_3d_views_window_alone(qtbot, window):
+    """Beside the 3D view's OpenGL, a repaint of the shared window is a composition of the
+    whole window (18 ms under llvmpipe at 1600 x 1000): the widgets that repaint at every
+    solver iteration are drawn in windows of their own, so the main window paints nothing."""
+    from PySide6.QtCore import QEvent, QObject
+
+    class Paints(QObject):
+        def __init__(self):
+            super().__init__()
+            self.seen: list[str] = []
+
+        def eventFilter(self, obj, event):  # noqa: N802
+            if event.type() == QEvent.Type.Paint:
+                self.seen.append(type(obj).__name__)
+            return False
+
+    panel = pq_view(window)
+    qtbot.wait(300)
+    paints = Paints()
+    window.installEventFilter(paints)
+    try:
+        for k in range(3):
+            panel.energy_plot.add_iteration({"pp": 10.0**-k, "pq": 10.0 ** (-k - 1)}, iteration=k)
+            panel.progress.setRange(0, 10)
+            panel.progress.setValue(k + 1)
+            window.statusBar().showMessage(f"iteration {k + 1}")
+            qtbot.wait(50)
+    finally:
+        window.removeEventFilter(paints)
+    assert panel.energy_plot.isVisible() and panel.progress.isVisible()
+    assert paints.seen == []  # (before: the main window under the plot and the status bar)
+    for widget in (panel.energy_plot, panel.progress, window.statusBar(), window.toolbar):
+        own = widget if widget.internalWinId() else widget.nativeParentWidget()
+        assert widget.window() is window and own is not window  # its own window, in this one
