@@ -27,8 +27,8 @@ Two reductions on top (measured on the 2-core machines):
   its size, far below what a Gauss–Newton iteration gains.  On ``bench --case pq100k`` the ten
   iterations' totals agree to seven digits with those of 1e-8 (24 December 2026: 3.3 against
   5.3 s an iteration, median of ten), and a small problem solved both ways takes the same path
-  (tests/solver/core/test_linalg.py).  The gradients start from the last step, scaled: 6–12
-  iterations instead of 6–12 plus 1–3.
+  (tests/solver/core/test_linalg.py).  The gradients start from the last step, scaled, which
+  saves 1–3 of those iterations in the later steps.
 """
 
 from __future__ import annotations
