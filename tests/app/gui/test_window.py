@@ -621,3 +621,55 @@ def test_a_repaint_in_a_dock_or_the_status_bar_leaves_the_3d_views_window_alone(
     for widget in (panel.energy_plot, panel.progress, window.statusBar(), window.toolbar):
         own = widget if widget.internalWinId() else widget.nativeParentWidget()
         assert widget.window() is window and own is not window  # its own window, in this one
+
+
+def test_the_3d_view_stays_drawn_behind_the_open_dialog(qtbot, window, monkeypatch):
+    """File › Open's dialog (Qt's own, modal) over a shown mesh: the part of the view it
+    leaves uncovered shows the mesh while it is open, and the whole view after it closes."""
+    from PySide6.QtCore import QRect, QTimer
+
+    from tests.widgets.conftest import image_array
+
+    monkeypatch.undo()  # a real file dialog (the autouse fixture forbids them) ...
+    monkeypatch.setattr(QMessageBox, "open", lambda box: None)  # ... but no message box
+    monkeypatch.setattr(QMessageBox, "exec", lambda box: QMessageBox.StandardButton.Discard)
+    open_example(qtbot, window)
+    run_and_wait(qtbot, window)
+    qtbot.wait(800)
+    view = window.viewport.plotter
+    screen = window.screen()
+    area = QRect(view.mapToGlobal(view.rect().topLeft()), view.size())
+
+    def shot():
+        return image_array(
+            screen.grabWindow(0, area.x(), area.y(), area.width(), area.height()).toImage()
+        )
+
+    before = shot()
+    seen: dict = {}
+
+    def while_open():
+        dialog = QApplication.activeModalWidget()
+        seen["dialog"] = dialog is not None
+        if dialog is None:
+            return
+        qtbot.wait(600)
+        image = shot()
+        g = dialog.frameGeometry().intersected(area).translated(-area.x(), -area.y())
+        free = np.ones(image.shape[:2], bool)
+        free[max(g.top(), 0) : g.bottom() + 1, max(g.left(), 0) : g.right() + 1] = False
+        seen["free"] = float(free.mean())
+        drawn = free & ((before.max(axis=2).astype(int) - before.min(axis=2)) > 60)  # the mesh
+        seen["mesh"] = int(drawn.sum())
+        seen["same"] = float(np.mean(np.abs(image.astype(int) - before)[drawn].max(axis=1) <= 8))
+        dialog.reject()
+
+    QTimer.singleShot(500, while_open)
+    window.open_action.trigger()  # blocks in the dialog until while_open rejects it
+    qtbot.wait(600)
+    after = shot()
+    assert seen.get("dialog"), "File › Open showed no dialog"
+    assert seen["free"] > 0.2 and seen["mesh"] > 500  # the dialog leaves part of the mesh
+    assert seen["same"] > 0.95  # ... and that part is drawn, unchanged
+    assert np.mean(np.abs(after.astype(int) - before).max(axis=2) <= 8) > 0.98
+    assert np.mean((before.max(axis=2).astype(int) - before.min(axis=2)) > 60) > 0.02  # a mesh
