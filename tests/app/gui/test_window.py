@@ -673,3 +673,39 @@ def test_the_3d_view_stays_drawn_behind_the_open_dialog(qtbot, window, monkeypat
     assert seen["same"] > 0.95  # ... and that part is drawn, unchanged
     assert np.mean(np.abs(after.astype(int) - before).max(axis=2) <= 8) > 0.98
     assert np.mean((before.max(axis=2).astype(int) - before.min(axis=2)) > 60) > 0.02  # a mesh
+
+
+def test_a_modes_docks_stay_open_across_mode_switches_projects_and_restarts(qtbot, tmp_path):
+    """Issue 16's vanishing panels, as the designer met them: a project saved in PP+90° mode,
+    the window started again and the project opened, then a switch to P+PQ: its planes,
+    warnings and result docks are shown, and stay so after another start."""
+
+    def pq_docks(w):
+        return {name: not dock.isHidden() for name, dock in w.mode("pq").docks.items()}
+
+    first = make_window(qtbot)
+    assert all(pq_docks(first).values()), pq_docks(first)
+    first.set_mode("pp90")
+    qtbot.wait(200)
+    path = tmp_path / "saved_in_pp90.plproj"
+    assert first.session.save(path)
+    first.force_close()
+    first.close()
+
+    second = make_window(qtbot)
+    assert second.session.open_project(path)
+    qtbot.waitUntil(lambda: second.mode_box.currentData() == "pp90", timeout=5000)
+    second.set_mode("pq")
+    qtbot.wait(200)
+    shown = pq_docks(second)
+    assert shown and all(shown.values()), shown
+    for name, dock in second.mode("pq").docks.items():
+        assert dock.toggleViewAction().isChecked(), name  # ticked in View
+        assert dock.widget().isVisible() and dock.widget().height() > 20, name
+    second.close()
+
+    third = make_window(qtbot)  # the settings the second start left
+    third.set_mode("pq")
+    qtbot.wait(200)
+    assert all(pq_docks(third).values()), pq_docks(third)
+    third.force_close()
