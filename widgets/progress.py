@@ -43,6 +43,12 @@ class StageProgressBar(QProgressBar):
         if restart:
             self._timer.start()
 
+    def reset(self) -> None:
+        """Empty and idle: no range, no text (no run, or a run that ended before a step)."""
+        self.setRange(0, 1)
+        super().setValue(0)
+        self.setFormat("")
+
     def is_busy(self) -> bool:
         return self._busy_text is not None
 

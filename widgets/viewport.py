@@ -341,7 +341,7 @@ class Viewport(QWidget):
         """
         if name in self._checks:
             style.setdefault("visible", self._checks[name].isChecked())
-        actor = add_layer(self._plotter, name, data, **self.profile_style(style))
+        actor = self.draw_actor(name, data, **style)
         check = self._checks.get(name)
         if check is None:
             check = QCheckBox(label or name)
@@ -359,11 +359,13 @@ class Viewport(QWidget):
         self._plotter.render()
         return actor
 
-    def profile_style(self, style: dict) -> dict:
-        """A layer's style as this view draws it (the economy profile's lines)."""
-        if not self._economy:
-            return style
-        return _economy_style({**style, "render_lines_as_tubes": False})
+    def draw_actor(self, name: str, data, **style: Any):
+        """Add or replace the actor ``name`` in this view's render profile (the economy
+        profile's lines), with no check box and no render; returns it.  Every actor of a
+        layer goes through here, so a replaced layer keeps the profile as a new one does."""
+        if self._economy:
+            style = _economy_style({**style, "render_lines_as_tubes": False})
+        return add_layer(self._plotter, name, data, **style)
 
     def remove_layer(self, name: str) -> None:
         remove_layer(self._plotter, name)

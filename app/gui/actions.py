@@ -23,8 +23,6 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from widgets.native import own_window
-
 __all__ = [
     "ACTIONS",
     "MENUS",
@@ -393,7 +391,6 @@ def build_toolbar(window) -> None:
             bar.addAction(getattr(window, f"{entry}_action"))
     window.addToolBar(bar)
     window.toolbar = bar
-    own_window(bar)
 
 
 def fill_layers_menu(menu: QMenu, view, on_toggled) -> None:

@@ -158,6 +158,7 @@ class MainWindow(QMainWindow, SessionView):
         self._build_mode_box()
         build_menus(self)
         build_toolbar(self)
+        own_window(self.toolbar)  # (widgets/native.py: as the docks and the status bar)
         self.structure = build_structure_dock(self, lambda: self.hosts.get(self._current))
         self.structure.panel.exportRequested.connect(self._on_export_fabrication_triggered)
         self.mode("pq")  # P+PQ is there from the start

@@ -140,8 +140,9 @@ def _apply(target, plotter, is_viewport: bool, layers, remove) -> bool:
         else:
             if is_viewport:  # replace the actor without a render per layer; keep the choice
                 style["visible"] = target.layer_check(layer.name).isChecked()
-                style = target.profile_style(style)
-            actor = add_layer(plotter, layer.name, layer.data, **style)
+                actor = target.draw_actor(layer.name, layer.data, **style)
+            else:
+                actor = add_layer(plotter, layer.name, layer.data, **style)
         if layer.offset_back:
             mapper = actor.GetMapper()
             mapper.SetResolveCoincidentTopologyToPolygonOffset()

@@ -22,7 +22,7 @@ import numpy as np
 
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import polyline_planarity
+from solver.core.metrics import best_fit_plane, polyline_planarity
 from solver.core.planes import PlaneFamily
 from solver.core.problem import PlaneConstraint
 from solver.core.surface import TriangleSurface
@@ -84,23 +84,24 @@ def corner_vertices(surface: TriangleSurface, *, min_turn_deg: float = 40.0) -> 
 
 def side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, float]:
     """Best-fit plane n · x = o of a side, oriented so that ``inside`` lies on its positive side."""
-    c = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - c)
-    n = vt[-1]
-    if (inside - c) @ n < 0:
-        n = -n
-    return n, float(n @ c)
+    n, o, _ = best_fit_plane(points)
+    return (-n, -o) if inside @ n < o else (n, o)
+
+
+def _vertical_fit(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The vertical plane n · x = o (n horizontal, either way round) best fitting the top view
+    of ``points``."""
+    c = points[:, :2].mean(axis=0)
+    _, _, vt = np.linalg.svd(points[:, :2] - c)
+    n = np.array([vt[-1, 0], vt[-1, 1], 0.0])
+    return n, float(n[:2] @ c)
 
 
 def vertical_side_plane(points: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, float]:
     """The vertical plane n · x = o (n horizontal) best fitting a side's top view, ``inside``
     on its positive side."""
-    c = points[:, :2].mean(axis=0)
-    _, _, vt = np.linalg.svd(points[:, :2] - c)
-    n = np.array([vt[-1, 0], vt[-1, 1], 0.0])
-    if (inside[:2] - c) @ n[:2] < 0:
-        n = -n
-    return n, float(n[:2] @ c)
+    n, o = _vertical_fit(points)
+    return (-n, -o) if inside[:2] @ n[:2] < o else (n, o)
 
 
 def side_planes(v: np.ndarray, sides, *, vertical: bool = True):
@@ -275,16 +276,9 @@ def fitted_family(mesh: QuadMesh) -> PlaneFamily:
     lines = sorted(mesh.families[0].polylines, key=lambda pl: int(pl.index))
     if len(lines) < 2:
         raise SolverError("the boundary-conforming grid has fewer than two U-lines")
-    normals, offsets = [], []
-    for pl in lines:
-        xy = mesh.vertices[pl.vertices, :2]
-        c = xy.mean(axis=0)
-        _, _, vt = np.linalg.svd(xy - c)
-        n = np.array([vt[-1, 0], vt[-1, 1], 0.0])
-        normals.append(n)
-        offsets.append(float(n[:2] @ c))
-    nrm = np.array(normals)
-    off = np.array(offsets)
+    fits = [_vertical_fit(mesh.vertices[pl.vertices]) for pl in lines]
+    nrm = np.array([n for n, _ in fits])
+    off = np.array([o for _, o in fits])
     # one orientation: along the family, from the first line to the last
     step = mesh.vertices[lines[-1].vertices, :2].mean(axis=0) - mesh.vertices[
         lines[0].vertices, :2

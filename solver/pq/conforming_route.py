@@ -46,15 +46,22 @@ __all__ = ["END_TOLERANCE", "conforming_miss", "conforming_sides", "iter_conform
 END_TOLERANCE = 0.1
 
 
+def _automatic(opts) -> bool:
+    """The planes are chosen by the run (``--auto``), not given by the designer."""
+    return opts.planes is not None and opts.planes.auto is not None
+
+
 def conforming_sides(surface, analysis, family, opts) -> tuple[np.ndarray, ...] | None:
     """The sides of a four-sided plan the grid can conform to (sides 0 and 2 straight and in
     planes of the family), or None.  Planes the designer chose must already run along those
     walls, their first and last on them (within :data:`END_TOLERANCE` of a spacing: the grid
     keeps the designer's planes); automatic planes turn to them where planes along them meet
     no asymptotic direction (Eq. 1)."""
-    auto = opts.planes is not None and opts.planes.auto is not None
+    auto = _automatic(opts)
     for sides, angle in side_pairs(surface, family):
         if not auto:
+            if angle > SIDE_ANGLE_DEG:
+                continue
             along = side_family(surface, sides, len(family))
             spacing = float(np.ptp(family.offsets)) / max(len(family) - 1, 1)
             ends = family.normals[[0, -1]] @ along.normals[[0, -1]].T
@@ -66,7 +73,7 @@ def conforming_sides(surface, analysis, family, opts) -> tuple[np.ndarray, ...] 
                     ]
                 )
             )
-            if angle <= SIDE_ANGLE_DEG and shift.max() <= END_TOLERANCE * spacing:
+            if shift.max() <= END_TOLERANCE * spacing:
                 return sides
             continue
         if angle <= SIDE_ANGLE_DEG or not check_family(
@@ -106,7 +113,7 @@ def iter_conforming(
         )
     # automatic planes: the planes the grid follows are the run's choice (from wall to wall,
     # where the map's choice stopped half a spacing inside), so the window's map shows them
-    announced = opts.planes is not None and opts.planes.auto is not None
+    announced = _automatic(opts)
     if announced:
         yield FamilyChosen(
             grid_family,

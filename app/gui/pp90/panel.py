@@ -572,9 +572,7 @@ class PP90Panel(QWidget, PP90View):
         if running:
             self.progress.set_busy()  # until the first iteration (widgets/progress.py)
         else:
-            self.progress.setRange(0, 1)
-            self.progress.setValue(0)
-            self.progress.setFormat("")
+            self.progress.reset()
 
     def frame(self) -> None:
         self.viewport.view_isometric()

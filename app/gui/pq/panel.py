@@ -528,9 +528,7 @@ class PQPanel(QObject, PQView):
 
     def clear_progress(self) -> None:
         self.energy_plot.clear()
-        self.progress.setRange(0, 1)
-        self.progress.setValue(0)
-        self.progress.setFormat("")
+        self.progress.reset()
 
     def show_history(self, history, *, phase_start: int | None = None) -> None:
         self.energy_plot.clear()
@@ -639,9 +637,7 @@ class PQPanel(QObject, PQView):
         self.stop_button.setEnabled(running)
         if not running:
             if self.progress.is_busy():
-                self.progress.setRange(0, 1)
-                self.progress.setValue(0)
-                self.progress.setFormat("")
+                self.progress.reset()
             elif self.progress.value() > 0:
                 self.progress.setFormat("%v iterations")  # the run is over: how many it took
             self.stage_label.setText("")

@@ -314,7 +314,7 @@ class PQScene(QObject):
         """
         if self._closing or self.viewport.plotter is None:
             return
-        from widgets.plotting import add_layer, remove_layer
+        from widgets.plotting import remove_layer
 
         square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
         samples = [
@@ -328,7 +328,7 @@ class PQScene(QObject):
             style = {k: v for k, v in layer.style.items() if k != "scalar_bar_args"}
             style["show_scalar_bar"] = False
             name = f"_warm_up_{k}"
-            add_layer(plotter, name, layer.data, **self.viewport.profile_style(style))
+            self.viewport.draw_actor(name, layer.data, **style)
             names.append(name)
         try:
             self.viewport.render()  # (after it, the view picks its render profile)
