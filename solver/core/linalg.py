@@ -62,6 +62,30 @@ def available_backends() -> list[str]:
 
 
 _ONE_THREAD = 10_000  # unknowns: below, one PARDISO thread
+_OPENBLAS_QUIET = False  # OpenBLAS is down to one thread in this process
+
+
+def _quiet_openblas() -> None:
+    """One OpenBLAS thread in this process, once it factorises with PARDISO.
+
+    numpy and scipy each bring an OpenBLAS whose threads, after a call, wait busily for the
+    next one, on the cores PARDISO's OpenMP threads factorise on.  Every Gauss–Newton
+    iteration makes such calls between two factorisations.  Measured on the 2-core machines
+    (24 December 2026, Fig. 22 size, alternating runs): a factorisation took 0.10–0.16 s inside
+    the optimiser against 0.07 s on its own, and with one OpenBLAS thread 0.07–0.08 s; an
+    iteration 0.17–0.21 against 0.11–0.13 s.  The optimiser's dense work is batches of small
+    matrices, which OpenBLAS does not split across threads anyway.  Without ``threadpoolctl``
+    nothing changes.
+    """
+    global _OPENBLAS_QUIET
+    if _OPENBLAS_QUIET or os.environ.get("PLANARLINES_OPENBLAS_THREADS") == "keep":
+        return
+    _OPENBLAS_QUIET = True
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # pragma: no cover - an optional speed-up
+        return
+    ThreadpoolController().select(internal_api="openblas").limit(limits=1)
 
 
 class _Pardiso:
@@ -72,6 +96,7 @@ class _Pardiso:
     def __init__(self, upper: sp.csr_matrix):
         cls = _pardiso_class()
         self._s = cls(mtype=2)
+        _quiet_openblas()
         # our own iparm (zeros are PARDISO's defaults): minimum-degree ordering instead of the
         # default nested dissection.  Measured on the 2-core machines, the numeric factorisation
         # then takes half the time: 6 against 12 ms at Fig. 8(b) size, 16 against 28 ms at

@@ -148,3 +148,27 @@ def test_the_optimiser_with_reused_factors_takes_the_same_path(monkeypatch):
     assert reused.iterations == direct.iterations
     scale = np.abs(direct.vertices).max()
     assert np.abs(reused.vertices - direct.vertices).max() < 1e-6 * scale
+
+
+@pytest.mark.skipif("pardiso" not in available_backends(), reason="PARDISO is not installed")
+def test_a_pardiso_solver_leaves_openblas_one_thread(monkeypatch):
+    """OpenBLAS's waiting threads would take the cores PARDISO factorises on."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from solver.core import linalg
+
+    ctl = threadpoolctl.ThreadpoolController()
+    openblas = ctl.select(internal_api="openblas")
+    if not openblas.lib_controllers:
+        pytest.skip("no OpenBLAS loaded")
+    with ctl.limit(limits=2, user_api="blas"):  # as a fresh process on these machines has it
+        monkeypatch.setattr(linalg, "_OPENBLAS_QUIET", False)
+        rng = np.random.default_rng(0)
+        a, _ = _structured(rng)
+        upper = sp.csr_matrix(np.triu(a))
+        upper.sort_indices()
+        s = SPDSolver(upper, backend="pardiso")
+        x = s.solve(upper.data, np.ones(a.shape[0]))
+        s.close()
+        assert np.allclose(a @ x, 1.0)
+        info = ctl.select(internal_api="openblas").info()
+        assert info and all(lib["num_threads"] == 1 for lib in info)
