@@ -36,8 +36,9 @@ from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import polyline_planarity
 from solver.core.optimize import iter_solve
-from solver.core.problem import PlaneConstraint, Problem, SolveOptions, Weights
+from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, Weights
 from solver.core.stages import Stage
+from solver.funicular.arches import ArchGrid, straight_arches
 from solver.funicular.report import FunicularResult, funicular_report
 
 __all__ = [
@@ -96,6 +97,25 @@ def beam_constraints(
     return tuple(out)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Run:
+    """What one PP+F run works from (its P+F result, planes, supports and load)."""
+
+    pf: FunicularResult
+    weights: Weights
+    u_planes: tuple[PlaneConstraint, ...]
+    beams: tuple[PlaneConstraint, ...]
+    supports: np.ndarray
+    sign: str | None
+    curves: tuple[np.ndarray, ...]
+    area_load: float
+    plan_load: bool
+    walls: bool
+    v_planes: str
+    before: np.ndarray
+    t0: float
+
+
 def _iter_pp_f_once(
     pf: FunicularResult,
     *,
@@ -142,6 +162,83 @@ def _iter_pp_f_once(
         f"{len(u_planes)} U planes, in equilibrium",
     )
     before = polyline_planarity(mesh.vertices, [b.vertices for b in beams])
+    run = _Run(
+        pf=pf,
+        weights=wts,
+        u_planes=u_planes,
+        beams=beams,
+        supports=supports,
+        sign=sign,
+        curves=curves,
+        area_load=float(area_load),
+        plan_load=bool(plan_load),
+        walls=bool(walls),
+        v_planes=v_planes,
+        before=before,
+        t0=t0,
+    )
+    arches: ArchGrid | str | None = None
+    if v_planes == "vertical" and walls:
+        u_rows = [k for k, p in enumerate(pf.planes) if p.family != "V"]
+        arches = straight_arches(
+            mesh,
+            pf.forces,
+            supports,
+            u_planes,
+            np.asarray(pf.plane_normals)[u_rows],
+            np.asarray(pf.plane_offsets)[u_rows],
+            beams,
+            walls=curves,
+            area_load=float(area_load),
+            plan_load=bool(plan_load),
+        )
+    if isinstance(arches, ArchGrid):
+        yield Stage("pp", "PP+F: solved directly as a grid of straight arches")
+        result = _arch_result(arches, wts, time.perf_counter() - t0)
+    else:
+        result = yield from _optimise(run, iterations, tolerance, exact)
+    return _pp_result(run, result, arches)
+
+
+def _arch_result(arches: ArchGrid, weights: Weights, seconds: float) -> Result:
+    """The optimiser's result record for a grid of straight arches (no iteration ran)."""
+    mesh = arches.mesh
+    return Result(
+        mesh=mesh,
+        vertices=mesh.vertices,
+        face_normals=None,
+        plane_normals=arches.normals,
+        plane_offsets=arches.offsets,
+        planes=arches.planes,
+        forces=arches.forces,
+        loads=arches.loads,
+        energies={},
+        history=(),
+        iterations=0,
+        status="converged",
+        message=(
+            "solved directly as a grid of straight arches: both families in vertical planes "
+            f"and the heights from the vertical equilibrium ({arches.load_iterations} load "
+            "updates), no optimisation"
+        ),
+        backend="scipy",
+        seconds=seconds,
+        n_variables=int(mesh.n_vertices + arches.thrusts.size),
+        n_constraints=0,
+        weighted_energies=None,
+    )
+
+
+def _optimise(
+    run: _Run, iterations: int, tolerance: float, exact: bool
+) -> Generator[Any, None, Result]:
+    """The PP+F optimisation (the route where straight arches do not exist)."""
+    pf, wts, supports, walls, curves = run.pf, run.weights, run.supports, run.walls, run.curves
+    u_planes, beams, sign = run.u_planes, run.beams, run.sign
+    area_load, plan_load = run.area_load, run.plan_load
+    design = pf.design
+    assert design is not None
+    mesh = pf.mesh
     problem = Problem(
         mesh=mesh,
         weights=wts,
@@ -172,6 +269,18 @@ def _iter_pp_f_once(
         raise SolverError(f"the PP+F optimisation failed: {result.message}")
     if result.forces is None:
         raise SolverError("the optimiser returned no forces")
+    return result
+
+
+def _pp_result(run: _Run, result: Result, arches: ArchGrid | str | None) -> FunicularResult:
+    """The PP+F result and its report from the solved mesh (either route)."""
+    pf, wts, supports, walls, curves = run.pf, run.weights, run.supports, run.walls, run.curves
+    u_planes, beams, sign, before = run.u_planes, run.beams, run.sign, run.before
+    area_load, plan_load, v_planes, t0 = run.area_load, run.plan_load, run.v_planes, run.t0
+    design = pf.design
+    assert design is not None
+    mesh = pf.mesh
+    assert result.forces is not None
     new = result.mesh
     loads = area_load * new.vertex_areas(plan=plan_load)
     figures = funicular_report(
@@ -226,6 +335,9 @@ def _iter_pp_f_once(
         **result.summary(),
         "pp": {
             "v_planes": v_planes,
+            # straight arches (solved directly) or the optimiser, and why not the former
+            "route": "straight arches" if isinstance(arches, ArchGrid) else "optimised",
+            "straight_arches": None if isinstance(arches, ArchGrid) else arches,
             "v_beams": len(beams),
             "u_planes": len(u_planes),
             "delta_P_max": fam,
@@ -301,15 +413,19 @@ def iter_pp_f(
     """
     check_v_planes(v_planes)
     chosen: FunicularResult | None = None
+    refused = None  # why the vertical run found no straight arches
     for mode in ("vertical", "free") if v_planes == "auto" else (v_planes,):
         if chosen is not None:
             yield Stage(
                 "pp", "PP+F missed its targets with vertical V planes: again with free ones"
             )
         run = yield from _iter_pp_f_once(pf, v_planes=mode, **options)
+        refused = run.report["pp"]["straight_arches"] or refused
         if chosen is None or _rank(run.report) < _rank(chosen.report):
             chosen = run
         if run.report["pp"]["meets_targets"]:
             break
     assert chosen is not None
+    if chosen.report["pp"]["route"] != "straight arches":
+        chosen.report["pp"]["straight_arches"] = refused
     return chosen

@@ -1,0 +1,155 @@
+"""PP+F solved as a grid of straight arches: against the closed form of a paraboloid vault,
+on the vaults of the designer-style plans, and where it does not exist."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from resources.designs import funicular_designs
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.mesh import QuadMesh
+from solver.core.metrics import polyline_planarity
+from solver.core.problem import PlaneConstraint
+from solver.funicular.arches import ArchGrid, straight_arches
+from solver.funicular.pipeline import FunicularOptions, pf_remesh
+from solver.funicular.pp import beam_constraints
+from solver.pq.pipeline import PlaneSpec
+
+
+def _paraboloid_case(n=9, a=0.5, thrust=2.0, load=3.0, wiggle=0.2, seed=1):
+    """A square grid whose free vertices are moved along their U lines; the supports (its
+    boundary) at the heights of the paraboloid that balances ``thrust`` on every line."""
+    rng = np.random.default_rng(seed)
+    x, y = np.meshgrid(np.arange(n) * a, np.arange(n) * a, indexing="ij")
+    # Σ_j w (z_i − z_j) = p a²: with w = H / a the second differences of z = −α x² − β y²
+    # give 2 α H a + 2 β H a = p a², so α + β = p a / (2 H)
+    alpha = beta = load * a / (4.0 * thrust)
+    z = -alpha * (x - x.mean()) ** 2 - beta * (y - y.mean()) ** 2
+    grid = np.c_[x.ravel(), y.ravel(), z.ravel()]
+    idx = np.arange(n * n).reshape(n, n)
+    faces = np.array(
+        [
+            [idx[i, j], idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]]
+            for i in range(n - 1)
+            for j in range(n - 1)
+        ]
+    )
+    boundary = np.unique(np.r_[idx[0], idx[-1], idx[:, 0], idx[:, -1]])
+    start = grid.copy()
+    free = np.setdiff1d(np.arange(n * n), boundary)
+    mesh0 = QuadMesh(grid, faces)
+    lines = [np.asarray(p.vertices, np.int64) for p in mesh0.families[0].polylines]
+    # the families' lines are x = const or y = const: move the free vertices along their U line
+    u_dir = np.array([[1.0, 0.0], [0.0, 1.0]])[int(np.ptp(grid[lines[0], 0]) < 1e-9)]
+    start[free, :2] += rng.uniform(-wiggle, wiggle, (free.size, 1)) * a * u_dir
+    start[free, 2] = 0.0  # the heights are solved, not taken from the start
+    mesh = QuadMesh(start, faces)
+    u_planes, normals, offsets = [], [], []
+    for pl in mesh.families[0].polylines:
+        vs = np.asarray(pl.vertices, np.int64)
+        nrm = np.r_[-u_dir[1], u_dir[0], 0.0]
+        u_planes.append(PlaneConstraint(vertices=vs, orientation="vertical", family="U"))
+        normals.append(nrm)
+        offsets.append(float(nrm @ start[vs[0]]))
+    ell = np.linalg.norm(start[mesh.edges[:, 0], :2] - start[mesh.edges[:, 1], :2], axis=1)
+    forces = thrust / ell
+    walls = (
+        np.array(
+            [[0, 0, 0], [(n - 1) * a, 0, 0], [(n - 1) * a, (n - 1) * a, 0], [0, (n - 1) * a, 0]],
+            float,
+        ),
+    )
+    return (
+        mesh,
+        forces,
+        boundary,
+        tuple(u_planes),
+        np.array(normals),
+        np.array(offsets),
+        walls,
+        grid,
+    )
+
+
+def test_straight_arches_give_the_balanced_paraboloid():
+    """Every line carries the same thrust: the heights are the paraboloid exactly, the plan
+    the square grid, whatever the P+F plan positions along the U lines were."""
+    mesh, forces, supports, u_planes, un, uo, walls, grid = _paraboloid_case()
+    beams = beam_constraints(mesh, supports)
+    out = straight_arches(
+        mesh, forces, supports, u_planes, un, uo, beams, walls=walls, area_load=3.0, plan_load=True
+    )
+    assert isinstance(out, ArchGrid), out
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    scale = np.abs(grid[:, 2]).max()
+    assert np.abs(out.mesh.vertices[:, :2] - grid[:, :2]).max() < 1e-12
+    assert np.abs(out.mesh.vertices[free, 2] - grid[free, 2]).max() < 1e-10 * scale
+    # the lines between supports carry 2 each; the two boundary U lines are supports only
+    carried = out.thrusts[out.thrusts != 0]
+    assert carried.size == 2 * (9 - 2) and np.allclose(carried, 2.0)
+    # the balance measured from the outputs, the loads from the mesh's own plan areas
+    loads = 3.0 * out.mesh.vertex_areas(plan=True)
+    r = equilibrium_residual(out.mesh.vertices, out.mesh.edges, out.forces, supports, loads)
+    assert np.linalg.norm(r[free], axis=1).max() < 1e-10 * loads[free].mean()
+
+
+def test_a_bent_line_has_no_straight_arches_and_says_where():
+    """A free vertex moved off its U line's order (past its neighbour) cannot be straightened
+    into a valid net: the answer names the place."""
+    mesh, forces, supports, u_planes, un, uo, walls, _ = _paraboloid_case(wiggle=0.0)
+    beams = beam_constraints(mesh, supports)
+    v = mesh.vertices.copy()
+    # one beam's end support moved along the wall by two spacings: its line crosses others
+    end = int(beams[0].vertices[-1])
+    other = int(beams[1].vertices[-1])
+    v[[end, other]] = v[[other, end]]
+    bent = mesh.with_vertices(v)
+    out = straight_arches(
+        bent, forces, supports, u_planes, un, uo, beams, walls=walls, area_load=1.0, plan_load=True
+    )
+    assert isinstance(out, str)
+    assert "at [" in out
+
+
+def _pp(name, planes):
+    surface, w, walls, loads = funicular_designs()[name]
+    return surface, pf_remesh(
+        surface,
+        w,
+        walls,
+        loads=loads,
+        options=FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=planes), pp=True),
+    )
+
+
+@pytest.mark.parametrize("name, planes", [("ellipse", 12), ("l_plan", 36)])
+def test_pp_f_vaults_on_walls_are_straight_arches(name, planes):
+    """The L-plan at 36 planes (848 vertices) needed free V planes and 27 s of optimisation;
+    as straight arches it is exact, in vertical planes, and balanced to rounding."""
+    surface, res = _pp(name, planes)
+    pp = res.report["pp"]
+    assert pp["route"] == "straight arches", pp["straight_arches"]
+    assert pp["meets_targets"] and pp["v_planes"] == "vertical"
+    v = res.mesh.vertices
+    for fam in ("U", "V"):
+        pcs = [p.vertices for p in res.planes if p.family == fam]
+        assert polyline_planarity(v, pcs).max() < 1e-9
+    free = np.setdiff1d(np.arange(res.mesh.n_vertices), res.supports)
+    # the load of 1 per unit area (of the plan, as these designs say), from the returned mesh
+    loads = res.mesh.vertex_areas(plan=res.report["plan_load"])
+    r = equilibrium_residual(v, res.mesh.edges, res.forces, res.supports, loads)
+    # to rounding and the P+F supports' distance to their U planes (1e-7 of the load)
+    assert np.linalg.norm(r[free], axis=1).max() < 1e-6 * loads[free].mean()
+    assert (res.forces > 0).all()
+    assert pp["supports_off_walls_max_over_diagonal"] < 1e-9
+    assert res.report["distance_mean_over_diagonal"] < 0.01
+
+
+def test_pp_f_takes_the_optimiser_where_straight_arches_fail():
+    """The ellipse at 30 planes: its P+F V polylines bend too much to be straightened; the
+    report says why, and the optimiser's route is what ran."""
+    _, res = _pp("ellipse", 30)
+    pp = res.report["pp"]
+    assert pp["route"] == "optimised"
+    assert "straightened" in pp["straight_arches"] and "at [" in pp["straight_arches"]
