@@ -507,6 +507,7 @@ def _table3_case(desc: str) -> dict:
                 "delta_f_max": None if pp else rep["delta_f_max"],
                 "distance_mean": rep["distance_mean_over_diagonal"],
                 "v_planes": pp["v_planes"] if pp else None,
+                "pp_route": pp["route"] if pp else None,
                 "closeness_scale": rep.get("closeness_scale"),
                 # the project's targets (1e-3; P+PQ+F within 2 % of the design)
                 "meets": pp["meets_targets"]
@@ -775,7 +776,7 @@ def _print_row(r: dict) -> None:
                 fig = f"equilibrium {d['equilibrium']:.1e}, delta_P {d['delta_P_max']:.1e}" + (
                     f", delta_f {d['delta_f_max']:.1e}, closeness x{d['closeness_scale']:g}"
                     if d["delta_f_max"] is not None
-                    else f", V planes {d['v_planes']}"
+                    else f", V planes {d['v_planes']}, {d.get('pp_route')}"
                 )
             print(
                 f"          {d['route']:>6} {d['design']:>24}: V={d['V']}, {d['seconds']:.1f} s "
