@@ -347,10 +347,12 @@ def _funicular(
     }
     if pq:
         targets["delta_f"] = max(report["delta_f_max"], report["delta_f_polygons_max"]) < TARGET
+    # every edge with a free end (an edge between two supports carries nothing)
+    wrong = report.get("zero_edges_active", 0)
     if report["force_sign"] == "compression":
-        targets["compression_only"] = bool(np.all(res.forces > 0))
+        targets["compression_only"] = report["tension_edges_active"] + wrong == 0
     elif report["force_sign"] == "tension":
-        targets["tension_only"] = bool(np.all(res.forces < 0))
+        targets["tension_only"] = report["compression_edges_active"] + wrong == 0
     report.update(
         {
             "command": "funicular",

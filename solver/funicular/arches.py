@@ -32,6 +32,7 @@ mesh bends strongly in plan or runs within a sliver of a straight wall; then
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -235,35 +236,10 @@ def straight_arches(
     w = np.where(active & (line >= 0), thrusts[np.maximum(line, 0)], 0.0)
     w = np.divide(w, ell, out=np.zeros_like(w), where=ell > 0)
     w[~active] = w0[~active]  # between two supports: carries nothing to a free vertex, kept
-    # vertical equilibrium: Σ_j w_ij (z_i − z_j) = p_i at the free vertices
-    rows = np.r_[edges[:, 0], edges[:, 1]]
-    cols = np.r_[edges[:, 1], edges[:, 0]]
-    wa = np.where(active, w, 0.0)
-    lap = sp.coo_matrix((np.r_[wa, wa], (rows, cols)), shape=(n, n)).tocsr()
-    lap = (sp.diags(np.asarray(lap.sum(axis=1)).ravel()) - lap).tocsr()
-    held = np.flatnonzero(support)
-    k_ff = lap[free][:, free].tocsc()
-    k_fs = lap[free][:, held]
-    try:
-        lu = spla.splu(k_ff)
-    except RuntimeError:
-        return "the vertical equilibrium of the straightened net is singular"
-    z = v[:, 2].copy()
-    new = mesh.with_vertices(np.c_[plan, z])
-    loads = area_load * new.vertex_areas(plan=plan_load)
-    done = 0
-    while done < LOAD_ITERATIONS:
-        done += 1
-        z_f = lu.solve(loads[free] - k_fs @ z[held])
-        step = float(np.abs(z_f - z[free]).max(initial=0.0))
-        z[free] = z_f
-        new = mesh.with_vertices(np.c_[plan, z])
-        loads = area_load * new.vertex_areas(plan=plan_load)
-        if plan_load or step <= 1e-12 * diag:
-            break
-    z_f = lu.solve(loads[free] - k_fs @ z[held])  # balanced under the final loads exactly
-    z[free] = z_f
-    new = mesh.with_vertices(np.c_[plan, z])
+    solved = _heights(mesh, np.c_[plan, v[:, 2]], w, active, support, area_load, plan_load)
+    if isinstance(solved, str):
+        return solved
+    new, loads, done = solved
     normals = np.zeros((n_lines, 3))
     normals[:nu, :2] = un2
     normals[nu:, :2] = vn2
@@ -282,3 +258,303 @@ def straight_arches(
         thrusts=thrusts,
         load_iterations=done,
     )
+
+
+def _heights(mesh: QuadMesh, start, w, active, support, area_load: float, plan_load: bool):
+    """(mesh, loads, load updates) with the free vertices' heights in vertical equilibrium,
+    Σ_j w_ij (z_i − z_j) = p_i, the plan of ``start`` kept, the supports' heights kept and the
+    area load following the heights; or why not."""
+    v = np.asarray(start, np.float64)
+    n = v.shape[0]
+    edges = np.asarray(mesh.edges, np.int64)
+    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    free = np.flatnonzero(~support)
+    held = np.flatnonzero(support)
+    rows = np.r_[edges[:, 0], edges[:, 1]]
+    cols = np.r_[edges[:, 1], edges[:, 0]]
+    wa = np.where(active, w, 0.0)
+    lap = sp.coo_matrix((np.r_[wa, wa], (rows, cols)), shape=(n, n)).tocsr()
+    lap = (sp.diags(np.asarray(lap.sum(axis=1)).ravel()) - lap).tocsr()
+    k_ff = lap[free][:, free].tocsc()
+    k_fs = lap[free][:, held]
+    try:
+        lu = spla.splu(k_ff)
+    except RuntimeError:
+        return "the vertical equilibrium of the straightened net is singular"
+    z = v[:, 2].copy()
+    new = mesh.with_vertices(v)
+    loads = area_load * new.vertex_areas(plan=plan_load)
+    done = 0
+    while done < LOAD_ITERATIONS:
+        done += 1
+        z_f = lu.solve(loads[free] - k_fs @ z[held])
+        step = float(np.abs(z_f - z[free]).max(initial=0.0))
+        z[free] = z_f
+        new = mesh.with_vertices(np.c_[v[:, :2], z])
+        loads = area_load * new.vertex_areas(plan=plan_load)
+        if plan_load or step <= 1e-12 * diag:
+            break
+    z[free] = lu.solve(loads[free] - k_fs @ z[held])  # balanced under the final loads exactly
+    return mesh.with_vertices(np.c_[v[:, :2], z]), loads, done
+
+
+# thrust fitting to the design: Gauss–Newton steps on the logarithms of the thrusts
+FIT_ITERATIONS = 12
+# V line offsets tried (fractions of a spacing) for the one whose nodes keep off the walls
+SHIFTS = 16
+
+
+def _line_grid(u_normals, u_offsets, h_v: float, outline, shift: float):
+    """The plan grid of the U lines n_i·x = o_i (unit plan normals, nearly parallel) and the V
+    lines at right angles to their mean (spacing ``h_v``, offset ``shift`` of a spacing), one
+    line past the outline on every side: (points (nu, nv, 2), U normals (nu, 2), U offsets,
+    V offsets, V normal)."""
+    un = np.asarray(u_normals, np.float64)
+    uo = np.asarray(u_offsets, np.float64)
+    order = np.argsort(uo)
+    un, uo = un[order], uo[order]
+    mean = un.mean(axis=0)
+    mean /= np.linalg.norm(mean)
+    n_v = np.array([-mean[1], mean[0]])
+    pts = np.concatenate(outline.loops)[:, :2]
+    sv = pts @ n_v
+    gap_lo = uo[1] - uo[0] if uo.size > 1 else h_v
+    gap_hi = uo[-1] - uo[-2] if uo.size > 1 else h_v
+    # further U lines past the outline, parallel to the end ones
+    lo_n = int(max(0.0, np.ceil(((pts @ un[0]).min() - uo[0]) / -gap_lo + 1e-12))) + 1
+    hi_n = int(max(0.0, np.ceil(((pts @ un[-1]).max() - uo[-1]) / gap_hi + 1e-12))) + 1
+    lo = uo[0] - gap_lo * np.arange(lo_n, 0, -1)
+    hi = uo[-1] + gap_hi * np.arange(1, hi_n + 1)
+    un = np.r_[np.repeat(un[:1], lo_n, 0), un, np.repeat(un[-1:], hi_n, 0)]
+    uo = np.r_[lo, uo, hi]
+    first = (np.floor(sv.min() / h_v) - 1.0 + shift) * h_v
+    vo = first + h_v * np.arange(int(np.ceil((sv.max() - first) / h_v)) + 2)
+    # node (i, j): n_i · p = o_i and n_v · p = vo_j
+    a = np.stack([un, np.repeat(n_v[None], un.shape[0], 0)], axis=1)  # (nu, 2, 2)
+    inv = np.linalg.inv(a)
+    rhs = np.stack(np.broadcast_arrays(uo[:, None], vo[None, :]), axis=-1)  # (nu, nv, 2)
+    grid = np.einsum("iab,ijb->ija", inv, rhs)
+    return grid, un, uo, vo, n_v
+
+
+def cut_arches(
+    design,
+    outline,
+    u_normals,
+    u_offsets,
+    *,
+    spacing: float,
+    thrust: float,
+    area_load: float,
+    plan_load: bool = False,
+    fit: bool = True,
+):
+    """A grid of straight arches cut to the walls: the U lines n_i·x = o_i (unit plan normals),
+    V lines at right angles to their mean ``spacing`` apart (placed so that their nodes keep off the walls), the grid
+    cut to ``outline`` (:func:`solver.pq.trim.trim_to_outline`: planar polygons along the walls,
+    every rim vertex on them and a support), one thrust per line piece, fitted to the design's
+    heights, and the heights in vertical equilibrium.  Returns (:class:`ArchGrid`, supports) or
+    why there is none."""
+    from solver.pq.extension import plan_heights
+    from solver.pq.trim import trim_to_outline
+
+    h = float(spacing)
+    best = None
+    for k in range(SHIFTS):
+        grid, _, _, _, _ = _line_grid(u_normals, u_offsets, h, outline, k / SHIFTS)
+        flat = grid.reshape(-1, 2)
+        inside = outline.inside(flat)
+        if not inside.any():
+            continue
+        a, b, _, _ = outline.segments
+        gap = _segment_distance(flat[inside], a[:, :2], b[:, :2]).min() / h
+        if best is None or gap > best[0]:
+            best = (gap, k / SHIFTS)
+    if best is None:
+        return "the lines do not meet the design"
+    grid, gun, guo, vo, n_v = _line_grid(u_normals, u_offsets, h, outline, best[1])
+    nu, nv = grid.shape[:2]
+    flat = grid.reshape(-1, 2)
+    _, z0 = plan_heights(design, flat)
+    idx = np.arange(nu * nv).reshape(nu, nv)
+    faces = np.stack(
+        [idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()],
+        axis=1,
+    )
+    ij = np.stack(np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij"), -1).reshape(-1, 2)
+    full = QuadMesh(np.c_[flat, z0], faces, grid_ij=ij)
+    cut = trim_to_outline(
+        full,
+        outline,
+        edge_length=h,
+        snap=0.0,
+        sliver=0.0,
+        thin=0.0,
+    )
+    mesh = cut.mesh
+    v = mesh.vertices.copy()
+    n = v.shape[0]
+    mean_u = np.array([n_v[1], -n_v[0]])
+    support = np.zeros(n, bool)
+    support[np.asarray(cut.boundary_vertices, np.int64)] = True
+    # each polyline piece: its family by its direction, its line by its offset
+    pieces: list[tuple[str, np.ndarray, float, np.ndarray]] = []
+    uline = -np.ones(n, np.int64)
+    vline = -np.ones(n, np.int64)
+    for fam in mesh.families:
+        for pl in fam.polylines:
+            vs = np.asarray(pl.vertices, np.int64)
+            if vs.size < 2:
+                continue
+            d = v[vs[-1], :2] - v[vs[0], :2]
+            is_u = abs(float(d @ mean_u)) < abs(float(d @ n_v))
+            if is_u:  # the grid's U line the piece lies on
+                k = int(np.argmin(np.abs(v[vs, :2] @ gun.T - guo).max(axis=0)))
+                nrm, off = gun[k], float(guo[k])
+            else:
+                nrm, off = n_v, float(np.median(v[vs, :2] @ n_v))
+            lines = uline if is_u else vline
+            if np.any(lines[vs] >= 0):
+                return "a vertex lies on two pieces of one family after the cut"
+            lines[vs] = len(pieces)
+            pieces.append(("U" if is_u else "V", nrm, off, vs))
+    free = np.flatnonzero(~support)
+    if free.size == 0:
+        return "the cut grid has no free vertex"
+    lost = free[(uline[free] < 0) | (vline[free] < 0)]
+    if lost.size:
+        return (
+            f"{lost.size} free vertices of the cut grid are not on a U and a V line (one at "
+            f"{np.round(v[lost[0], :2], 2).tolist()})"
+        )
+    normals2 = np.array([nrm for _, nrm, _, _ in pieces])
+    offsets = np.array([o for _, _, o, _ in pieces])
+    # every vertex exactly on its lines: a free vertex where its two lines cross, a rim vertex
+    # on one line where that line meets the wall
+    a2 = np.stack([normals2[uline[free]], normals2[vline[free]]], axis=1)
+    r2 = np.stack([offsets[uline[free]], offsets[vline[free]]], axis=1)
+    v[free, :2] = np.linalg.solve(a2, r2[..., None])[..., 0]
+    rim = np.flatnonzero(support)
+    one = rim[(uline[rim] >= 0) ^ (vline[rim] >= 0)]
+    line_of = np.where(uline[one] >= 0, uline[one], vline[one])
+    pn = np.c_[normals2[line_of], np.zeros(one.size)]
+    v[one] = outline.onto(v[one], normals=pn, offsets=offsets[line_of], reach=h)
+    both = rim[(uline[rim] >= 0) & (vline[rim] >= 0)]
+    if both.size:
+        off_wall = _segment_distance(v[both, :2], *[x[:, :2] for x in outline.segments[:2]])
+        if off_wall.max() > 1e-9 * outline.diagonal:
+            i = both[int(np.argmax(off_wall))]
+            return f"a rim vertex at {np.round(v[i, :2], 2).tolist()} is on two lines off the wall"
+    _, z_rim = plan_heights(design, v[rim, :2])
+    v[rim, 2] = z_rim
+    edges = np.asarray(mesh.edges, np.int64)
+    on_u = (uline[edges[:, 0]] == uline[edges[:, 1]]) & (uline[edges[:, 0]] >= 0)
+    on_v = (vline[edges[:, 0]] == vline[edges[:, 1]]) & (vline[edges[:, 0]] >= 0)
+    line = np.where(on_u, uline[edges[:, 0]], np.where(on_v, vline[edges[:, 0]], -1))
+    active = ~(support[edges[:, 0]] & support[edges[:, 1]])
+    if np.any(active & (line < 0)):
+        i = edges[np.flatnonzero(active & (line < 0))[0], 0]
+        return f"an edge at {np.round(v[i, :2], 2).tolist()} is on no line"
+    ell = np.linalg.norm(v[edges[:, 0], :2] - v[edges[:, 1], :2], axis=1)
+    if np.any(active & (ell <= 1e-9 * h)):
+        return "an edge of the cut grid has no length"
+    thrusts = np.full(len(pieces), float(thrust))
+    _, z_design = plan_heights(design, v[free, :2])
+
+    def solve(th):
+        w = np.where(active, th[np.maximum(line, 0)] / np.where(ell > 0, ell, 1.0), 0.0)
+        return w, _heights(mesh, v, w, active, support, area_load, plan_load)
+
+    w, solved = solve(thrusts)
+    if isinstance(solved, str):
+        return solved
+    if fit:
+        thrusts, w, solved = _fit_thrusts(
+            thrusts, solve, solved, z_design, free, edges, line, active, ell
+        )
+    new, loads, done = solved
+    normals = np.c_[normals2, np.zeros(len(pieces))]
+    planes = tuple(
+        PlaneConstraint(
+            vertices=vs,
+            orientation="vertical",
+            normal=normals[k],
+            offset=float(o),
+            family=f,
+            index=k,
+        )
+        for k, (f, _, o, vs) in enumerate(pieces)
+    )
+    grid_out = ArchGrid(
+        mesh=new,
+        forces=w,
+        loads=loads,
+        planes=planes,
+        normals=normals,
+        offsets=offsets,
+        thrusts=thrusts,
+        load_iterations=done,
+    )
+    return grid_out, rim
+
+
+def _segment_distance(p, a, b) -> np.ndarray:
+    """Plan distance of points ``p`` to the nearest of the segments ``a``–``b``."""
+    ab = b - a
+    t = np.clip(
+        np.einsum("psk,sk->ps", p[:, None, :] - a[None], ab) / np.maximum((ab * ab).sum(1), 1e-300),
+        0.0,
+        1.0,
+    )
+    q = a[None] + t[..., None] * ab[None]
+    return np.sqrt(((p[:, None, :] - q) ** 2).sum(-1)).min(axis=1)
+
+
+def _fit_thrusts(thrusts, solve, solved, z_design, free, edges, line, active, ell):
+    """Gauss–Newton on log-thrusts for the free vertices' heights nearest the design's (the
+    loads held at each step): ∂z/∂H_k = −K_ff⁻¹ g_k with g_k the line's (z_i − z_j)/ℓ."""
+    best: tuple[Any, ...] = (np.inf, thrusts, *solve(thrusts))
+    mu = 1e-3
+    for _ in range(FIT_ITERATIONS):
+        th = best[1]
+        w, mesh = best[2], best[3][0]
+        z = mesh.vertices[:, 2]
+        r = z[free] - z_design
+        cost = float(r @ r)
+        if cost < best[0]:
+            best = (cost, th, w, best[3])
+        n = z.size
+        fpos = -np.ones(n, np.int64)
+        fpos[free] = np.arange(free.size)
+        sel = np.flatnonzero(active & (line >= 0))
+        e0, e1 = edges[sel, 0], edges[sel, 1]
+        g_val = (z[e0] - z[e1]) / ell[sel]
+        rows = np.r_[fpos[e0], fpos[e1]]
+        vals = np.r_[g_val, -g_val]
+        cols = np.r_[line[sel], line[sel]]
+        keep = rows >= 0
+        g = sp.coo_matrix(
+            (vals[keep], (rows[keep], cols[keep])), shape=(free.size, th.size)
+        ).toarray()
+        wa = np.where(active, w, 0.0)
+        lap = sp.coo_matrix(
+            (np.r_[wa, wa], (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
+            shape=(n, n),
+        ).tocsr()
+        lap = (sp.diags(np.asarray(lap.sum(axis=1)).ravel()) - lap).tocsr()
+        jac = -spla.splu(lap[free][:, free].tocsc()).solve(g) * th[None, :]  # ∂z/∂log H
+        jtj = jac.T @ jac
+        step = np.linalg.solve(jtj + mu * np.trace(jtj) / th.size * np.eye(th.size), -jac.T @ r)
+        trial = th * np.exp(np.clip(step, -1.0, 1.0))
+        w_t, solved_t = solve(trial)
+        if isinstance(solved_t, str):
+            break
+        r_t = solved_t[0].vertices[free, 2] - z_design
+        if float(r_t @ r_t) < cost:
+            best = (float(r_t @ r_t), trial, w_t, solved_t)
+            mu = max(mu / 3.0, 1e-9)
+        else:
+            mu *= 10.0
+        if abs(cost - float(r_t @ r_t)) <= 1e-10 * max(cost, 1e-300):
+            break
+    return best[1], best[2], best[3]

@@ -34,11 +34,11 @@ import numpy as np
 
 from solver.core.errors import InputError, SolverError
 from solver.core.mesh import QuadMesh
-from solver.core.metrics import polyline_planarity
+from solver.core.metrics import distance_to_reference, polyline_planarity
 from solver.core.optimize import iter_solve
 from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, Weights
 from solver.core.stages import Stage
-from solver.funicular.arches import ArchGrid, straight_arches
+from solver.funicular.arches import ArchGrid, cut_arches, straight_arches
 from solver.funicular.report import FunicularResult, funicular_report
 
 __all__ = [
@@ -192,15 +192,72 @@ def _iter_pp_f_once(
             area_load=float(area_load),
             plan_load=bool(plan_load),
         )
+    new_supports = supports
+    route = "optimised"
+    refused: str | None = None  # why the P+F net itself does not straighten
     if isinstance(arches, ArchGrid):
-        yield Stage("pp", "PP+F: solved directly as a grid of straight arches")
-        result = _arch_result(arches, wts, time.perf_counter() - t0)
+        route = "straight arches"
+    elif arches is not None:
+        # the P+F net does not straighten: a grid of straight arches cut to the walls
+        cut = _cut_grid(pf, u_planes, area_load, plan_load)
+        refused = arches
+        if isinstance(cut, str):
+            arches = f"{arches}; cut to the walls: {cut}"
+        else:
+            arches, new_supports = cut
+            route = "arches cut to the walls"
+    if isinstance(arches, ArchGrid):
+        yield Stage("pp", f"PP+F: solved directly as {route}")
+        result = _arch_result(arches, wts, time.perf_counter() - t0, route)
     else:
         result = yield from _optimise(run, iterations, tolerance, exact)
-    return _pp_result(run, result, arches)
+    why = arches if isinstance(arches, str) else refused
+    return _pp_result(run, result, why, route, new_supports)
 
 
-def _arch_result(arches: ArchGrid, weights: Weights, seconds: float) -> Result:
+def _cut_grid(pf: FunicularResult, u_planes, area_load: float, plan_load: bool):
+    """:func:`cut_arches` on the P+F U planes: their spacing, and the median thrust of the
+    P+F edges; (grid, supports) or why not."""
+    from solver.pq.outline import OutlineError, design_outline
+
+    design = pf.design
+    assert design is not None
+    rows = [k for k, p in enumerate(pf.planes) if p.family != "V"]
+    normals = np.asarray(pf.plane_normals, np.float64)[rows]
+    offsets = np.asarray(pf.plane_offsets, np.float64)[rows]
+    if normals.shape[0] < 2:
+        return "fewer than two U planes"
+    scale = np.linalg.norm(normals[:, :2], axis=1)
+    unit = normals[:, :2] / scale[:, None]
+    signs = np.sign(unit @ unit[0])
+    unit, offsets = unit * signs[:, None], signs * offsets / scale
+    # nearly parallel (the P+F run turns its planes a little): within 5° of each other
+    if np.any(np.abs(normals[:, 2]) > 1e-9) or np.any(unit @ unit[0] < np.cos(np.radians(5.0))):
+        return "the U planes are not nearly parallel and vertical"
+    spacing = float(np.median(np.diff(np.sort(offsets))))
+    mesh = pf.mesh
+    edges = mesh.edges
+    ell = np.linalg.norm(mesh.vertices[edges[:, 0], :2] - mesh.vertices[edges[:, 1], :2], axis=1)
+    thrust = float(np.median(np.asarray(pf.forces) * ell))
+    if not spacing > 0 or not thrust > 0:
+        return "the P+F planes or thrusts give no spacing or no compression"
+    try:
+        outline = design_outline(design, edge_length=spacing)
+    except OutlineError as exc:
+        return str(exc)
+    return cut_arches(
+        design,
+        outline,
+        unit,
+        offsets,
+        spacing=spacing,
+        thrust=thrust,
+        area_load=area_load,
+        plan_load=plan_load,
+    )
+
+
+def _arch_result(arches: ArchGrid, weights: Weights, seconds: float, route: str) -> Result:
     """The optimiser's result record for a grid of straight arches (no iteration ran)."""
     mesh = arches.mesh
     return Result(
@@ -217,7 +274,7 @@ def _arch_result(arches: ArchGrid, weights: Weights, seconds: float) -> Result:
         iterations=0,
         status="converged",
         message=(
-            "solved directly as a grid of straight arches: both families in vertical planes "
+            f"solved directly as {route}: both families in vertical planes "
             f"and the heights from the vertical equilibrium ({arches.load_iterations} load "
             "updates), no optimisation"
         ),
@@ -272,10 +329,13 @@ def _optimise(
     return result
 
 
-def _pp_result(run: _Run, result: Result, arches: ArchGrid | str | None) -> FunicularResult:
-    """The PP+F result and its report from the solved mesh (either route)."""
-    pf, wts, supports, walls, curves = run.pf, run.weights, run.supports, run.walls, run.curves
-    u_planes, beams, sign, before = run.u_planes, run.beams, run.sign, run.before
+def _pp_result(
+    run: _Run, result: Result, refused: str | None, route: str, supports: np.ndarray
+) -> FunicularResult:
+    """The PP+F result and its report from the solved mesh (any route; ``supports`` are the
+    new mesh's; ``refused`` why the P+F net itself has no straight arches)."""
+    pf, wts, walls, curves = run.pf, run.weights, run.walls, run.curves
+    sign, before = run.sign, run.before
     area_load, plan_load, v_planes, t0 = run.area_load, run.plan_load, run.v_planes, run.t0
     design = pf.design
     assert design is not None
@@ -292,7 +352,10 @@ def _pp_result(run: _Run, result: Result, arches: ArchGrid | str | None) -> Funi
         reference=(design.vertices, design.faces),
     )
     diag = float(design.bbox_diagonal)
-    moved = np.linalg.norm(new.vertices - mesh.vertices, axis=1)
+    if new.n_vertices == mesh.n_vertices:
+        moved = np.linalg.norm(new.vertices - mesh.vertices, axis=1)
+    else:  # a new grid: how far from the P+F mesh
+        moved = distance_to_reference(new.vertices, mesh.vertices, mesh.triangulated())
     fam = {
         name: float(
             polyline_planarity(
@@ -309,7 +372,12 @@ def _pp_result(run: _Run, result: Result, arches: ArchGrid | str | None) -> Funi
         b = np.concatenate([np.roll(c, -1, axis=0) for c in curves])
         dist, _, _, _ = SegmentSet(a, b, max_length=diag / 50).closest(new.vertices[supports])
         off_walls = float(dist.max() / diag) if dist.size else 0.0
-    compression_only = bool(np.all(result.forces > 0)) if sign == "compression" else None
+    # every edge with a free end in compression (an edge between two supports carries nothing)
+    compression_only = (
+        figures["tension_edges_active"] == 0 and figures["zero_edges_active"] == 0
+        if sign == "compression"
+        else None
+    )
     meets = bool(
         max(fam.values()) <= PPF_TARGETS["delta_P"]
         and figures["equilibrium_max_over_mean_load"] <= PPF_TARGETS["equilibrium"]
@@ -336,10 +404,10 @@ def _pp_result(run: _Run, result: Result, arches: ArchGrid | str | None) -> Funi
         "pp": {
             "v_planes": v_planes,
             # straight arches (solved directly) or the optimiser, and why not the former
-            "route": "straight arches" if isinstance(arches, ArchGrid) else "optimised",
-            "straight_arches": None if isinstance(arches, ArchGrid) else arches,
-            "v_beams": len(beams),
-            "u_planes": len(u_planes),
+            "route": route,
+            "straight_arches": refused,
+            "v_beams": sum(p.family == "V" for p in result.planes),
+            "u_planes": sum(p.family != "V" for p in result.planes),
             "delta_P_max": fam,
             "supports": "slide along the walls" if walls else "fixed",
             "supports_off_walls_max_over_diagonal": off_walls,
@@ -367,6 +435,7 @@ def _pp_result(run: _Run, result: Result, arches: ArchGrid | str | None) -> Funi
     return dataclasses.replace(
         pf,
         mesh=new,
+        supports=np.asarray(supports, np.int64),
         forces=result.forces,
         loads=loads,
         planes=result.planes,
@@ -426,6 +495,6 @@ def iter_pp_f(
         if run.report["pp"]["meets_targets"]:
             break
     assert chosen is not None
-    if chosen.report["pp"]["route"] != "straight arches":
+    if chosen.report["pp"]["route"] == "optimised":
         chosen.report["pp"]["straight_arches"] = refused
     return chosen

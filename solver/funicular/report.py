@@ -115,6 +115,7 @@ def funicular_report(
         "zero_edges": int((w == 0).sum()),
         "compression_edges_active": int(((w > 0) & ~inactive).sum()),
         "tension_edges_active": int(((w < 0) & ~inactive).sum()),
+        "zero_edges_active": int(((w == 0) & ~inactive).sum()),
         "edges_between_supports": int(inactive.sum()),
         "force_density_range": [float(w.min()), float(w.max())],
     }

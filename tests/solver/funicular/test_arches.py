@@ -14,6 +14,7 @@ from solver.core.problem import PlaneConstraint
 from solver.funicular.arches import ArchGrid, straight_arches
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.funicular.pp import beam_constraints
+from solver.pq.extension import signed_plan_areas
 from solver.pq.pipeline import PlaneSpec
 
 
@@ -146,10 +147,44 @@ def test_pp_f_vaults_on_walls_are_straight_arches(name, planes):
     assert res.report["distance_mean_over_diagonal"] < 0.01
 
 
-def test_pp_f_takes_the_optimiser_where_straight_arches_fail():
-    """The ellipse at 30 planes: its P+F V polylines bend too much to be straightened; the
-    report says why, and the optimiser's route is what ran."""
-    _, res = _pp("ellipse", 30)
+@pytest.mark.parametrize("name, planes", [("ellipse", 30), ("courtyard", 24)])
+def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, planes):
+    """The P+F V polylines of the ellipse at 30 planes bend too much to be straightened, and
+    the courtyard's at 24 run within a sliver of a wall (the optimiser stalled at 5e-2 and
+    1.3e-3 of the mean load).  A grid of straight arches on the P+F U planes, cut to the walls,
+    is exact; the report keeps why the P+F net itself was not used."""
+    surface, res = _pp(name, planes)
     pp = res.report["pp"]
-    assert pp["route"] == "optimised"
+    assert pp["route"] == "arches cut to the walls"
     assert "straightened" in pp["straight_arches"] and "at [" in pp["straight_arches"]
+    assert pp["meets_targets"]
+    mesh, v = res.mesh, res.mesh.vertices
+    for fam in ("U", "V"):
+        pcs = [p.vertices for p in res.planes if p.family == fam]
+        assert len(pcs) >= 10 and polyline_planarity(v, pcs).max() < 1e-9
+    # every planar piece runs from a wall to a wall: its ends are supports
+    supported = np.zeros(mesh.n_vertices, bool)
+    supported[res.supports] = True
+    assert all(supported[p.vertices[0]] and supported[p.vertices[-1]] for p in res.planes)
+    # the supports are the mesh's rim, on the design's boundary
+    rim = np.unique(np.concatenate(mesh.boundary_loops()))
+    assert np.array_equal(rim, np.sort(res.supports))
+    a = np.concatenate([surface.vertices[lp] for lp in surface.boundary_loops])[:, :2]
+    b = np.concatenate([np.roll(surface.vertices[lp], -1, 0) for lp in surface.boundary_loops])
+    ab = b[:, :2] - a
+    p = v[res.supports, :2]
+    t = np.clip(np.einsum("psk,sk->ps", p[:, None] - a, ab) / (ab * ab).sum(1), 0, 1)
+    off = np.sqrt(((p[:, None] - (a + t[..., None] * ab)) ** 2).sum(-1)).min(1)
+    assert off.max() < 1e-9 * surface.bbox_diagonal
+    # the plan is covered: the mesh's top view has the design's area (holes left open)
+    design_plan = np.abs(signed_plan_areas(surface.vertices[:, :2], surface.faces)).sum()
+    flat = np.c_[v[:, :2], np.zeros(mesh.n_vertices)]
+    mesh_plan = mesh.face_areas(flat).sum() + np.sum(mesh.polygon_areas(flat))
+    assert mesh_plan == pytest.approx(design_plan, rel=2e-3)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    loads = mesh.vertex_areas(plan=res.report["plan_load"])
+    r = equilibrium_residual(v, mesh.edges, res.forces, res.supports, loads)
+    assert np.linalg.norm(r[free], axis=1).max() < 1e-8 * loads[free].mean()
+    between = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
+    assert (res.forces[~between] > 0).all()
+    assert res.report["distance_mean_over_diagonal"] < 0.005
