@@ -414,9 +414,11 @@ def cut_arches(
             else:
                 nrm, off = n_v, float(np.median(v[vs, :2] @ n_v))
             lines = uline if is_u else vline
-            if np.any(lines[vs] >= 0):
-                return "a vertex lies on two pieces of one family after the cut"
-            lines[vs] = len(pieces)
+            taken = lines[vs] >= 0
+            if np.any(taken & ~support[vs]):
+                return "a free vertex lies on two pieces of one family after the cut"
+            # a rim vertex may end two pieces of one line (a line through a corner of the plan)
+            lines[vs[~taken]] = len(pieces)
             pieces.append(("U" if is_u else "V", nrm, off, vs))
     free = np.flatnonzero(~support)
     if free.size == 0:
@@ -448,9 +450,14 @@ def cut_arches(
     _, z_rim = plan_heights(design, v[rim, :2])
     v[rim, 2] = z_rim
     edges = np.asarray(mesh.edges, np.int64)
-    on_u = (uline[edges[:, 0]] == uline[edges[:, 1]]) & (uline[edges[:, 0]] >= 0)
-    on_v = (vline[edges[:, 0]] == vline[edges[:, 1]]) & (vline[edges[:, 0]] >= 0)
-    line = np.where(on_u, uline[edges[:, 0]], np.where(on_v, vline[edges[:, 0]], -1))
+    # each edge's line: the piece it joins two consecutive vertices of
+    key = np.minimum(edges[:, 0], edges[:, 1]) * n + np.maximum(edges[:, 0], edges[:, 1])
+    pair_keys = [np.minimum(vs[:-1], vs[1:]) * n + np.maximum(vs[:-1], vs[1:]) for *_, vs in pieces]
+    owner = np.repeat(np.arange(len(pieces)), [k.size for k in pair_keys])
+    all_keys = np.concatenate(pair_keys)
+    order = np.argsort(all_keys)
+    pos = np.clip(np.searchsorted(all_keys[order], key), 0, max(all_keys.size - 1, 0))
+    line = np.where(all_keys[order][pos] == key, owner[order][pos], -1)
     active = ~(support[edges[:, 0]] & support[edges[:, 1]])
     if np.any(active & (line < 0)):
         i = edges[np.flatnonzero(active & (line < 0))[0], 0]

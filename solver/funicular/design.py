@@ -78,9 +78,16 @@ def _sign_constrained(
         [-sp.identity(ne, format="csr"), sp.csr_matrix(np.ones((ne, 1)))], format="csr"
     )
     bounds = [(0.0, None)] * ne + [(0.0, tau_max)]
-    lp = scipy.optimize.linprog(
-        c, A_ub=a_ub, b_ub=np.zeros(ne), A_eq=a_eq, b_eq=b, bounds=bounds, method="highs"
-    )
+    # infeasibility first, by the interior point method: on the L-shaped vault of the tests
+    # under a plan load (971 vertices, no compression-only balance) it proves it in 0.2 s,
+    # where HiGHS's default dual simplex ran 45–63 s and then gave up (status 4).  Its
+    # solutions are less exact than the simplex's, so a feasible problem is solved again by the
+    # default method.
+    args = {"A_ub": a_ub, "b_ub": np.zeros(ne), "A_eq": a_eq, "b_eq": b, "bounds": bounds}
+    probe = scipy.optimize.linprog(c, method="highs-ipm", **args)
+    if probe.status == 2:
+        return None
+    lp = scipy.optimize.linprog(c, method="highs", **args)
     if lp.status != 0 or lp.x is None:
         return None
     w_int = sign * lp.x[:ne]
