@@ -234,6 +234,15 @@ def _cut_grid(pf: FunicularResult, u_planes, area_load: float, plan_load: bool):
     # nearly parallel (the P+F run turns its planes a little): within 5° of each other
     if np.any(np.abs(normals[:, 2]) > 1e-9) or np.any(unit @ unit[0] < np.cos(np.radians(5.0))):
         return "the U planes are not nearly parallel and vertical"
+    # one parallel family: the mean direction, through each plane's point nearest the plan's
+    # centre (the P+F run turned its planes by up to 2.7° on the L vault at 60 planes, and
+    # lines that far apart in angle cross within the plan)
+    mean = unit.mean(axis=0)
+    mean /= np.linalg.norm(mean)
+    centre = np.asarray(design.vertices, np.float64)[:, :2].mean(axis=0)
+    foot = centre - (unit @ centre - offsets)[:, None] * unit
+    offsets = foot @ mean
+    unit = np.repeat(mean[None], offsets.size, 0)
     spacing = float(np.median(np.diff(np.sort(offsets))))
     mesh = pf.mesh
     edges = mesh.edges
