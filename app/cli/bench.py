@@ -485,6 +485,9 @@ def _table3_case(desc: str) -> dict:
     for route, key, planes in (
         *(("PP+F", k, 12) for k in vaults),
         ("PP+F", "l_plan", 36),
+        ("PP+F", "courtyard", 24),
+        ("PP+F", "ellipse", 50),
+        ("PP+F", "l_plan", 60),
         *(("P+PQ+F", k, 12) for k in vaults),
         ("P+PQ+F", "l_plan", 24),
     ):

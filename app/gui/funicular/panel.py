@@ -581,6 +581,12 @@ class FunicularPanel(QWidget, FunicularView):
             dv = pp["delta_P_max"]["V"]
             moved = pp["shape_moved"]
             lines.append(f"{ok(dv <= tol)} PP+F: V beams δ_P max {dv:.1e} ({pp['v_beams']} beams)")
+            route = pp.get("route")
+            if route in ("straight arches", "arches cut to the walls"):
+                lines.append(
+                    f"solved directly as {route}: both families in vertical planes, the "
+                    "heights from the equilibrium (no optimisation)"
+                )
             lines.append(
                 f"the shape moved {100 * moved['from_pf_mean_over_diagonal']:.2f} % of the "
                 f"diagonal on average (max {100 * moved['from_pf_max_over_diagonal']:.2f} %); "
