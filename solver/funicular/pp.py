@@ -215,6 +215,31 @@ def _iter_pp_f_once(
     return _pp_result(run, result, why, route, new_supports)
 
 
+# a family within this angle of a straight wall is turned to run along it: a line that
+# grazes a wall cuts a long wedge of thin faces beside it
+WALL_SNAP_DEG = 3.0
+
+
+def _along_a_wall(normal: np.ndarray, design) -> np.ndarray:
+    """The plan normal of a family of lines, turned to run along the walls' longest straight
+    direction within :data:`WALL_SNAP_DEG` of the lines (unchanged if there is none)."""
+    xy = np.asarray(design.vertices, np.float64)[:, :2]
+    seg = np.concatenate([np.roll(xy[lp], -1, axis=0) - xy[lp] for lp in design.boundary_loops])
+    length = np.linalg.norm(seg, axis=1)
+    t = seg[length > 0] / length[length > 0, None]
+    length = length[length > 0]
+    along = np.abs(t @ normal) < np.sin(np.radians(WALL_SNAP_DEG))  # nearly parallel to the lines
+    if not along.any():
+        return normal
+    angle = np.degrees(np.arctan2(t[:, 1], t[:, 0])) % 180.0
+    first = int(np.flatnonzero(along)[np.argmax(length[along])])
+    same = along & (np.abs((angle - angle[first] + 90.0) % 180.0 - 90.0) < 0.5)
+    d = (t[same] * np.sign(t[same] @ t[first])[:, None] * length[same, None]).sum(axis=0)
+    d /= np.linalg.norm(d)
+    out = np.array([-d[1], d[0]])
+    return out * np.sign(out @ normal)
+
+
 def _cut_grid(pf: FunicularResult, u_planes, area_load: float, plan_load: bool):
     """:func:`cut_arches` on the P+F U planes: their spacing, and the median thrust of the
     P+F edges; (grid, supports) or why not."""
@@ -239,6 +264,7 @@ def _cut_grid(pf: FunicularResult, u_planes, area_load: float, plan_load: bool):
     # lines that far apart in angle cross within the plan)
     mean = unit.mean(axis=0)
     mean /= np.linalg.norm(mean)
+    mean = _along_a_wall(mean, design)
     centre = np.asarray(design.vertices, np.float64)[:, :2].mean(axis=0)
     foot = centre - (unit @ centre - offsets)[:, None] * unit
     offsets = foot @ mean

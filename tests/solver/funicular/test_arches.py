@@ -188,3 +188,15 @@ def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, pl
     between = supported[mesh.edges[:, 0]] & supported[mesh.edges[:, 1]]
     assert (res.forces[~between] > 0).all()
     assert res.report["distance_mean_over_diagonal"] < 0.005
+
+
+def test_a_family_nearly_along_a_wall_is_turned_to_run_along_it():
+    """Lines 2° off a straight wall cut a long wedge of thin faces beside it: they are turned
+    to follow the wall; 10° off, they are left as they are."""
+    from solver.funicular.pp import _along_a_wall
+
+    surface, *_ = funicular_designs()["l_plan"]  # its walls run along x and y
+    for deg, expect in ((2.0, 0.0), (-2.5, 0.0), (10.0, 10.0)):
+        a = np.radians(deg)
+        out = _along_a_wall(np.array([-np.sin(a), np.cos(a)]), surface)
+        assert np.degrees(np.arctan2(-out[0], out[1])) == pytest.approx(expect, abs=1e-6)
