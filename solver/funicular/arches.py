@@ -198,13 +198,9 @@ def straight_arches(
     line = -np.ones(edges.shape[0], np.int64)
     same_u = (uline[edges[:, 0]] == uline[edges[:, 1]]) & (uline[edges[:, 0]] >= 0)
     line[same_u] = uline[edges[same_u, 0]]
-    key = np.minimum(edges[:, 0], edges[:, 1]) * n + np.maximum(edges[:, 0], edges[:, 1])
     nu = len(u_planes)
-    for k, b in enumerate(beams):
-        idx = np.asarray(b.vertices, np.int64)
-        bk = np.minimum(idx[:-1], idx[1:]) * n + np.maximum(idx[:-1], idx[1:])
-        hit = np.isin(key, bk) & (line < 0)
-        line[hit] = nu + k
+    on_beam = _run_edges(edges, n, [b.vertices for b in beams], first=nu)
+    line = np.where(line < 0, on_beam, line)
     active = ~(support[edges[:, 0]] & support[edges[:, 1]])
     if np.any(active & (line < 0)):
         i = edges[np.flatnonzero(active & (line < 0))[0], 0]
@@ -260,6 +256,29 @@ def straight_arches(
     )
 
 
+def _laplacian(n: int, edges: np.ndarray, w: np.ndarray) -> sp.csr_matrix:
+    """The weighted graph Laplacian L z = Σ_j w_ij (z_i − z_j)."""
+    rows = np.r_[edges[:, 0], edges[:, 1]]
+    cols = np.r_[edges[:, 1], edges[:, 0]]
+    adj = sp.coo_matrix((np.r_[w, w], (rows, cols)), shape=(n, n)).tocsr()
+    return (sp.diags(np.asarray(adj.sum(axis=1)).ravel()) - adj).tocsr()
+
+
+def _run_edges(edges: np.ndarray, n: int, runs, first: int = 0) -> np.ndarray:
+    """For each edge, the index (from ``first``) of the run of vertices it joins two
+    consecutive vertices of, or −1."""
+    key = np.minimum(edges[:, 0], edges[:, 1]) * n + np.maximum(edges[:, 0], edges[:, 1])
+    runs = [np.asarray(r, np.int64) for r in runs]
+    pair = [np.minimum(r[:-1], r[1:]) * n + np.maximum(r[:-1], r[1:]) for r in runs]
+    if not pair or not sum(p.size for p in pair):
+        return -np.ones(edges.shape[0], np.int64)
+    owner = np.repeat(np.arange(len(pair)) + first, [p.size for p in pair])
+    keys = np.concatenate(pair)
+    order = np.argsort(keys)
+    pos = np.clip(np.searchsorted(keys[order], key), 0, keys.size - 1)
+    return np.where(keys[order][pos] == key, owner[order][pos], -1)
+
+
 def _heights(mesh: QuadMesh, start, w, active, support, area_load: float, plan_load: bool):
     """(mesh, loads, load updates) with the free vertices' heights in vertical equilibrium,
     Σ_j w_ij (z_i − z_j) = p_i, the plan of ``start`` kept, the supports' heights kept and the
@@ -270,17 +289,13 @@ def _heights(mesh: QuadMesh, start, w, active, support, area_load: float, plan_l
     diag = float(np.linalg.norm(np.ptp(v, axis=0)))
     free = np.flatnonzero(~support)
     held = np.flatnonzero(support)
-    rows = np.r_[edges[:, 0], edges[:, 1]]
-    cols = np.r_[edges[:, 1], edges[:, 0]]
-    wa = np.where(active, w, 0.0)
-    lap = sp.coo_matrix((np.r_[wa, wa], (rows, cols)), shape=(n, n)).tocsr()
-    lap = (sp.diags(np.asarray(lap.sum(axis=1)).ravel()) - lap).tocsr()
+    lap = _laplacian(n, edges, np.where(active, w, 0.0))
     k_ff = lap[free][:, free].tocsc()
     k_fs = lap[free][:, held]
     try:
         lu = spla.splu(k_ff)
     except RuntimeError:
-        return "the vertical equilibrium of the straightened net is singular"
+        return "the vertical equilibrium of the net of arches is singular"
     z = v[:, 2].copy()
     new = mesh.with_vertices(v)
     loads = area_load * new.vertex_areas(plan=plan_load)
@@ -450,14 +465,7 @@ def cut_arches(
     _, z_rim = plan_heights(design, v[rim, :2])
     v[rim, 2] = z_rim
     edges = np.asarray(mesh.edges, np.int64)
-    # each edge's line: the piece it joins two consecutive vertices of
-    key = np.minimum(edges[:, 0], edges[:, 1]) * n + np.maximum(edges[:, 0], edges[:, 1])
-    pair_keys = [np.minimum(vs[:-1], vs[1:]) * n + np.maximum(vs[:-1], vs[1:]) for *_, vs in pieces]
-    owner = np.repeat(np.arange(len(pieces)), [k.size for k in pair_keys])
-    all_keys = np.concatenate(pair_keys)
-    order = np.argsort(all_keys)
-    pos = np.clip(np.searchsorted(all_keys[order], key), 0, max(all_keys.size - 1, 0))
-    line = np.where(all_keys[order][pos] == key, owner[order][pos], -1)
+    line = _run_edges(edges, n, [vs for *_, vs in pieces])  # each edge's piece
     active = ~(support[edges[:, 0]] & support[edges[:, 1]])
     if np.any(active & (line < 0)):
         i = edges[np.flatnonzero(active & (line < 0))[0], 0]
@@ -543,12 +551,7 @@ def _fit_thrusts(thrusts, solve, solved, z_design, free, edges, line, active, el
         g = sp.coo_matrix(
             (vals[keep], (rows[keep], cols[keep])), shape=(free.size, th.size)
         ).toarray()
-        wa = np.where(active, w, 0.0)
-        lap = sp.coo_matrix(
-            (np.r_[wa, wa], (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-            shape=(n, n),
-        ).tocsr()
-        lap = (sp.diags(np.asarray(lap.sum(axis=1)).ravel()) - lap).tocsr()
+        lap = _laplacian(n, edges, np.where(active, w, 0.0))
         jac = -spla.splu(lap[free][:, free].tocsc()).solve(g) * th[None, :]  # ∂z/∂log H
         jtj = jac.T @ jac
         step = np.linalg.solve(jtj + mu * np.trace(jtj) / th.size * np.eye(th.size), -jac.T @ r)
