@@ -97,6 +97,12 @@ class _Pardiso:
         cls = _pardiso_class()
         self._s = cls(mtype=2)
         _quiet_openblas()
+        # pypardiso looks for MKL by globbing site-packages at every solver it makes (0.3–0.4 s
+        # each, 2 s of a P+PQ+F run at 1,552 vertices): the library it found is named for the
+        # next ones (its own environment variable)
+        name = getattr(self._s.libmkl, "_name", None)
+        if name and "PYPARDISO_MKL_RT" not in os.environ:
+            os.environ["PYPARDISO_MKL_RT"] = name
         # our own iparm (zeros are PARDISO's defaults): minimum-degree ordering instead of the
         # default nested dissection.  Measured on the 2-core machines, the numeric factorisation
         # then takes half the time: 6 against 12 ms at Fig. 8(b) size, 16 against 28 ms at
