@@ -107,11 +107,13 @@ def straight_arches(
     walls: tuple[np.ndarray, ...],
     area_load: float,
     plan_load: bool = False,
+    design=None,
 ) -> ArchGrid | str:
     """The PP+F mesh of a P+F result on its walls as a grid of straight arches, or why there
     is none (a sentence naming the place).  ``forces`` are the P+F force densities per
     ``mesh.edges``; ``beams`` the V beams (:func:`solver.funicular.pp.beam_constraints`);
-    ``walls`` the design's boundary loops (3D points, their plan is used)."""
+    ``walls`` the design's boundary loops (3D points, their plan is used).  With ``design``
+    (its surface) the thrusts start from the P+F medians and are fitted to its heights."""
     v = np.asarray(mesh.vertices, np.float64)
     n = v.shape[0]
     plan = v[:, :2].copy()
@@ -229,12 +231,26 @@ def straight_arches(
     sign = np.sign(np.median(thrusts[used]))
     if sign == 0 or np.any(np.sign(thrusts[used]) != sign):
         return "the P+F thrusts change sign along the lines (not all compression or tension)"
-    w = np.where(active & (line >= 0), thrusts[np.maximum(line, 0)], 0.0)
-    w = np.divide(w, ell, out=np.zeros_like(w), where=ell > 0)
-    w[~active] = w0[~active]  # between two supports: carries nothing to a free vertex, kept
-    solved = _heights(mesh, np.c_[plan, v[:, 2]], w, active, support, area_load, plan_load)
-    if isinstance(solved, str):
-        return solved
+    start = np.c_[plan, v[:, 2]]
+
+    def solve(th):
+        w = np.where(active & (line >= 0), th[np.maximum(line, 0)], 0.0)
+        w = np.divide(w, ell, out=np.zeros_like(w), where=ell > 0)
+        w[~active] = w0[~active]  # between two supports: carries nothing to a free vertex, kept
+        return w, _heights(mesh, start, w, active, support, area_load, plan_load)
+
+    if design is not None:  # the thrusts fitted to the design's heights
+        from solver.pq.extension import plan_heights
+
+        _, z_design = plan_heights(design, plan[free])
+        fitted = _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell)
+        if isinstance(fitted, str):
+            return fitted
+        thrusts, w, solved = fitted
+    else:
+        w, solved = solve(thrusts)
+        if isinstance(solved, str):
+            return solved
     new, loads, done = solved
     normals = np.zeros((n_lines, 3))
     normals[:nu, :2] = un2
@@ -480,13 +496,15 @@ def cut_arches(
         w = np.where(active, th[np.maximum(line, 0)] / np.where(ell > 0, ell, 1.0), 0.0)
         return w, _heights(mesh, v, w, active, support, area_load, plan_load)
 
-    w, solved = solve(thrusts)
-    if isinstance(solved, str):
-        return solved
     if fit:
-        thrusts, w, solved = _fit_thrusts(
-            thrusts, solve, solved, z_design, free, edges, line, active, ell
-        )
+        fitted = _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell)
+        if isinstance(fitted, str):
+            return fitted
+        thrusts, w, solved = fitted
+    else:
+        w, solved = solve(thrusts)
+        if isinstance(solved, str):
+            return solved
     new, loads, done = solved
     normals = np.c_[normals2, np.zeros(len(pieces))]
     planes = tuple(
@@ -525,10 +543,15 @@ def _segment_distance(p, a, b) -> np.ndarray:
     return np.sqrt(((p[:, None, :] - q) ** 2).sum(-1)).min(axis=1)
 
 
-def _fit_thrusts(thrusts, solve, solved, z_design, free, edges, line, active, ell):
+def _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell):
     """Gauss–Newton on log-thrusts for the free vertices' heights nearest the design's (the
-    loads held at each step): ∂z/∂H_k = −K_ff⁻¹ g_k with g_k the line's (z_i − z_j)/ℓ."""
-    best: tuple[Any, ...] = (np.inf, thrusts, *solve(thrusts))
+    loads held at each step): ∂z/∂H_k = −K_ff⁻¹ g_k with g_k the line's (z_i − z_j)/ℓ.
+    ``solve(thrusts)`` gives (force densities, :func:`_heights`); returns the best
+    (thrusts, force densities, heights) or :func:`_heights`' reason."""
+    first = solve(thrusts)
+    if isinstance(first[1], str):
+        return first[1]
+    best: tuple[Any, ...] = (np.inf, thrusts, *first)
     mu = 1e-3
     for _ in range(FIT_ITERATIONS):
         th = best[1]

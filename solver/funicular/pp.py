@@ -191,6 +191,7 @@ def _iter_pp_f_once(
             walls=curves,
             area_load=float(area_load),
             plan_load=bool(plan_load),
+            design=pf.design,
         )
     new_supports = supports
     route = "optimised"
