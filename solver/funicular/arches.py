@@ -67,6 +67,7 @@ class ArchGrid:
     offsets: np.ndarray
     thrusts: np.ndarray
     load_iterations: int
+    trimming: dict | None = None  # the cut's counts (arches cut to the walls)
 
 
 def _plan_areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -527,6 +528,7 @@ def cut_arches(
         offsets=offsets,
         thrusts=thrusts,
         load_iterations=done,
+        trimming=dict(cut.stats),
     )
     return grid_out, rim
 

@@ -213,7 +213,8 @@ def _iter_pp_f_once(
     else:
         result = yield from _optimise(run, iterations, tolerance, exact)
     why = arches if isinstance(arches, str) else refused
-    return _pp_result(run, result, why, route, new_supports)
+    trimming = arches.trimming if isinstance(arches, ArchGrid) else None
+    return _pp_result(run, result, why, route, new_supports, trimming)
 
 
 # a family within this angle of a straight wall is turned to run along it: a line that
@@ -365,8 +366,37 @@ def _optimise(
     return result
 
 
+def _boundary_figures(boundary: dict, mesh: QuadMesh, design, planes, h, trimming) -> dict:
+    """The P+F report's boundary figures measured again on the PP+F mesh (its coverage and
+    distance to the walls; with a new cut, its counts)."""
+    from solver.pq.coverage import coverage_figures
+    from solver.pq.outline import OutlineError, design_outline
+
+    try:
+        outline = design_outline(design, edge_length=float(h or design.bbox_diagonal / 30.0))
+    except OutlineError:
+        return boundary
+    figures = coverage_figures(
+        mesh,
+        mesh.vertices,
+        outline,
+        design_area=float(design.area),
+        planar_polylines=[p.vertices for p in planes if p.family != "V"],
+    )
+    out = {**boundary, **figures}
+    if trimming is not None:
+        out["trimming"] = dict(trimming)
+        out["on_boundary"] = int(np.unique(np.concatenate(mesh.boundary_loops())).size)
+    return out
+
+
 def _pp_result(
-    run: _Run, result: Result, refused: str | None, route: str, supports: np.ndarray
+    run: _Run,
+    result: Result,
+    refused: str | None,
+    route: str,
+    supports: np.ndarray,
+    trimming: dict | None = None,
 ) -> FunicularResult:
     """The PP+F result and its report from the solved mesh (any route; ``supports`` are the
     new mesh's; ``refused`` why the P+F net itself has no straight arches)."""
@@ -468,6 +498,11 @@ def _pp_result(
         "energies": result.energies,
     }
     report["seconds"] = {**pf.report.get("seconds", {}), "pp": report["pp"]["seconds"]}
+    boundary = pf.report.get("boundary")
+    if isinstance(boundary, dict) and boundary.get("trimmed"):
+        report["boundary"] = _boundary_figures(
+            boundary, new, design, result.planes, pf.report.get("edge_length_target"), trimming
+        )
     return dataclasses.replace(
         pf,
         mesh=new,

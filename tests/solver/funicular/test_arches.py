@@ -181,6 +181,13 @@ def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, pl
     flat = np.c_[v[:, :2], np.zeros(mesh.n_vertices)]
     mesh_plan = mesh.face_areas(flat).sum() + np.sum(mesh.polygon_areas(flat))
     assert mesh_plan == pytest.approx(design_plan, rel=2e-3)
+    # and the report says so of this mesh (not of the P+F mesh it started from)
+    b = res.report["boundary"]
+    assert b["trimming"]["quads"] == mesh.n_faces
+    assert (
+        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
+        < 1e-6
+    )
     free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
     loads = mesh.vertex_areas(plan=res.report["plan_load"])
     r = equilibrium_residual(v, mesh.edges, res.forces, res.supports, loads)
