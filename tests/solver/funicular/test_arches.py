@@ -181,7 +181,8 @@ def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, pl
     flat = np.c_[v[:, :2], np.zeros(mesh.n_vertices)]
     mesh_plan = mesh.face_areas(flat).sum() + np.sum(mesh.polygon_areas(flat))
     assert mesh_plan == pytest.approx(design_plan, rel=2e-3)
-    # and the report says so of this mesh (not of the P+F mesh it started from)
+    # and the report says so of this mesh (not of the P+F mesh it started from): its rim
+    # within the chords of a curved wall (issue 11's bound, 0.5 % of the diagonal)
     b = res.report["boundary"]
     assert b["trimming"]["quads"] == mesh.n_faces
     assert (
