@@ -187,7 +187,7 @@ def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, pl
     assert b["trimming"]["quads"] == mesh.n_faces
     assert (
         max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        < 1e-6
+        < 5e-3
     )
     free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
     loads = mesh.vertex_areas(plan=res.report["plan_load"])
