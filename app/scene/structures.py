@@ -13,7 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["airy_display", "arrow_glyphs", "edge_force_style", "edge_lines", "load_arrows", "tubes"]
+__all__ = [
+    "MAX_LOAD_ARROWS",
+    "airy_display",
+    "arrow_glyphs",
+    "edge_force_style",
+    "edge_lines",
+    "load_arrows",
+    "tubes",
+]
 
 
 def edge_force_style(vertices, edges, forces, *, diagonal: float):
@@ -36,17 +44,34 @@ def edge_force_style(vertices, edges, forces, *, diagonal: float):
     return out
 
 
+MAX_LOAD_ARROWS = 600  # more free vertices than this: an even sample of them gets arrows
+
+
 def load_arrows(vertices, supports, loads, *, diagonal: float) -> np.ndarray:
     """Segments (k, 2, 3) of the loads: one per free vertex, from the vertex upwards (where the
     load is applied from, downward for p > 0), its length ∝ p_i, the largest 8 % of the
-    bounding-box diagonal; vertices with p_i = 0 get none."""
+    bounding-box diagonal; vertices with p_i = 0 get none.
+
+    Past :data:`MAX_LOAD_ARROWS` free vertices, one vertex per cell of a plan grid of about
+    that many cells gets its arrow, and the longest is at most four cells long (3,442 arrows
+    of 2.6 m on the L vault's fine grid hid the shell).  The lengths stay ∝ p_i."""
     v = np.asarray(vertices, np.float64)
     p = np.asarray(loads, np.float64).reshape(-1)
     free = np.setdiff1d(np.arange(v.shape[0]), np.asarray(supports, np.int64))
     free = free[p[free] != 0]
     top = float(np.abs(p[free]).max()) if free.size else 1.0
+    longest = 0.08 * diagonal
+    if free.size > MAX_LOAD_ARROWS:
+        xy = v[free, :2]
+        lo, span = xy.min(axis=0), np.maximum(np.ptp(xy, axis=0), 1e-300)
+        cell = float(np.sqrt(span[0] * span[1] / MAX_LOAD_ARROWS)) or float(span.max())
+        cells = np.maximum(np.floor(span / cell), 1).astype(np.int64)  # at most the maximum
+        key = np.minimum(np.floor((xy - lo) / span * cells).astype(np.int64), cells - 1)
+        _, first = np.unique(key[:, 0] * cells[1] + key[:, 1], return_index=True)
+        free = free[np.sort(first)]
+        longest = min(longest, 4.0 * cell)
     tail = v[free].copy()
-    tail[:, 2] += 0.08 * diagonal * p[free] / top
+    tail[:, 2] += longest * p[free] / top
     return np.stack([tail, v[free]], axis=1)
 
 

@@ -53,6 +53,7 @@ from app.scene.layers import (
 )
 from app.scene.render import show_colour_bar
 from app.scene.structures import (
+    MAX_LOAD_ARROWS,
     airy_display,
     arrow_glyphs,
     edge_force_style,
@@ -109,8 +110,10 @@ def force_legend(outcome, unbalanced=None, tol: float = 1e-3) -> str:
             lines.append(f"  {label}: {int(mask.sum())} edges, {a.min():.3g} to {a.max():.3g} kN")
     loads = np.asarray(outcome.loads, np.float64).reshape(-1)
     if loads.size and np.abs(loads).max() > 0:
+        sample = " (an even sample of the vertices)" if loads.size > MAX_LOAD_ARROWS else ""
         lines.append(
-            f"Loads (green arrows, as long as the load): up to {np.abs(loads).max():.3g} kN a vertex"
+            f"Loads (green arrows, as long as the load{sample}): up to "
+            f"{np.abs(loads).max():.3g} kN a vertex"
         )
     if unbalanced is not None and len(unbalanced[0]):
         bad, rel = unbalanced

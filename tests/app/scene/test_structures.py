@@ -32,3 +32,28 @@ def test_airy_display_scales_phi_uniformly():
 
 
 # ------------------------------------------------------- the modes in the project (undo, files)
+
+
+def test_load_arrows_of_a_fine_mesh_are_an_even_sample():
+    """3,600 free vertices: at most MAX_LOAD_ARROWS arrows, spread over the whole plan, their
+    lengths still ∝ the loads and at most four sample cells long."""
+    from app.scene.structures import MAX_LOAD_ARROWS, load_arrows
+
+    x, y = np.meshgrid(np.linspace(0, 30, 62), np.linspace(0, 20, 62))
+    v = np.c_[x.ravel(), y.ravel(), np.zeros(x.size)]
+    edge = np.flatnonzero(
+        (x.ravel() == 0) | (x.ravel() == 30) | (y.ravel() == 0) | (y.ravel() == 20)
+    )
+    loads = 1.0 + v[:, 0] / 30.0  # heavier to the east
+    arrows = load_arrows(v, edge, loads, diagonal=float(np.hypot(30, 20)))
+    assert 0.5 * MAX_LOAD_ARROWS < arrows.shape[0] <= MAX_LOAD_ARROWS
+    base = arrows[:, 1]
+    assert np.ptp(base[:, 0]) > 0.9 * 30 and np.ptp(base[:, 1]) > 0.9 * 20
+    # each arrow's base is a free vertex and its length is ∝ that vertex's load
+    index = {tuple(p): k for k, p in enumerate(v)}
+    ids = np.array([index[tuple(p)] for p in base])
+    assert not np.isin(ids, edge).any()
+    length = arrows[:, 0, 2] - arrows[:, 1, 2]
+    assert np.allclose(length / loads[ids], length[0] / loads[ids[0]])
+    cell = np.sqrt(30 * 20 / MAX_LOAD_ARROWS)
+    assert length.max() <= 4.0 * cell + 1e-9
