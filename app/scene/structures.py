@@ -53,7 +53,7 @@ def load_arrows(vertices, supports, loads, *, diagonal: float) -> np.ndarray:
     bounding-box diagonal; vertices with p_i = 0 get none.
 
     Past :data:`MAX_LOAD_ARROWS` free vertices, one vertex per cell of a plan grid of about
-    that many cells gets its arrow, and the longest is at most four cells long (3,442 arrows
+    that many cells gets its arrow, and the longest is at most two cells long (3,442 arrows
     of 2.6 m on the L vault's fine grid hid the shell).  The lengths stay ∝ p_i."""
     v = np.asarray(vertices, np.float64)
     p = np.asarray(loads, np.float64).reshape(-1)
@@ -69,7 +69,7 @@ def load_arrows(vertices, supports, loads, *, diagonal: float) -> np.ndarray:
         key = np.minimum(np.floor((xy - lo) / span * cells).astype(np.int64), cells - 1)
         _, first = np.unique(key[:, 0] * cells[1] + key[:, 1], return_index=True)
         free = free[np.sort(first)]
-        longest = min(longest, 4.0 * cell)
+        longest = min(longest, 2.0 * cell)
     tail = v[free].copy()
     tail[:, 2] += longest * p[free] / top
     return np.stack([tail, v[free]], axis=1)

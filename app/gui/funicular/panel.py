@@ -110,7 +110,7 @@ def force_legend(outcome, unbalanced=None, tol: float = 1e-3) -> str:
             lines.append(f"  {label}: {int(mask.sum())} edges, {a.min():.3g} to {a.max():.3g} kN")
     loads = np.asarray(outcome.loads, np.float64).reshape(-1)
     if loads.size and np.abs(loads).max() > 0:
-        sample = " (an even sample of the vertices)" if loads.size > MAX_LOAD_ARROWS else ""
+        sample = "; an even sample of the vertices" if loads.size > MAX_LOAD_ARROWS else ""
         lines.append(
             f"Loads (green arrows, as long as the load{sample}): up to "
             f"{np.abs(loads).max():.3g} kN a vertex"

@@ -36,7 +36,7 @@ def test_airy_display_scales_phi_uniformly():
 
 def test_load_arrows_of_a_fine_mesh_are_an_even_sample():
     """3,600 free vertices: at most MAX_LOAD_ARROWS arrows, spread over the whole plan, their
-    lengths still ∝ the loads and at most four sample cells long."""
+    lengths still ∝ the loads and at most two sample cells long."""
     from app.scene.structures import MAX_LOAD_ARROWS, load_arrows
 
     x, y = np.meshgrid(np.linspace(0, 30, 62), np.linspace(0, 20, 62))
@@ -56,4 +56,4 @@ def test_load_arrows_of_a_fine_mesh_are_an_even_sample():
     length = arrows[:, 0, 2] - arrows[:, 1, 2]
     assert np.allclose(length / loads[ids], length[0] / loads[ids[0]])
     cell = np.sqrt(30 * 20 / MAX_LOAD_ARROWS)
-    assert length.max() <= 4.0 * cell + 1e-9
+    assert length.max() <= 2.0 * cell + 1e-9
