@@ -143,3 +143,38 @@ def test_a_graded_vault_from_compas_fd_gets_a_p_pq_f_mesh(tmp_path):
     assert report["delta_P_max"] <= 1e-3
     assert report["distance_mean_over_diagonal"] <= 0.02
     assert report["tension_edges"] == 0
+
+
+def test_a_graded_vault_from_compas_fd_gets_an_exact_pp_f_mesh(tmp_path):
+    """PP+F of the same vault at 24 planes: both families in vertical planes, solved directly
+    as straight arches, balanced and all in compression, recomputed from the written files."""
+    surface, forces = _compas_vault(tmp_path)
+    out = tmp_path / "ppf"
+    argv = ["funicular", str(surface), "--forces", str(forces), "--load", "1", "--auto", "24"]
+    assert main([*argv, "--pp", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["targets_met"] and report["pp"]["route"] == "straight arches"
+    assert report["tension_edges_active"] == 0 and report["zero_edges_active"] == 0
+    # recomputed from the written files: the balance of every free vertex under the written
+    # loads, and every polyline piece in its vertical plane
+    from app.io.results import read_quad_mesh
+
+    v = read_quad_mesh(out / "mesh.obj").vertices
+    doc = json.loads((out / "forces.json").read_text())
+    e = np.array([[a, b] for a, b, _ in doc["edges"]], np.int64)
+    w = np.array([x for *_, x in doc["edges"]])
+    loads = dict((int(i), p) for i, p in doc["loads"])
+    free = np.setdiff1d(np.arange(len(v)), doc["supports"])
+    acc = np.zeros_like(v)
+    np.add.at(acc, e[:, 0], w[:, None] * (v[e[:, 0]] - v[e[:, 1]]))
+    np.add.at(acc, e[:, 1], -w[:, None] * (v[e[:, 0]] - v[e[:, 1]]))
+    p = np.array([loads.get(int(i), 0.0) for i in free])
+    acc = acc[free]
+    acc[:, 2] -= p
+    assert np.linalg.norm(acc, axis=1).max() < 1e-6 * p.mean()
+    fams = json.loads((out / "polylines.json").read_text())["families"]
+    pieces = [pl for fam in fams for pl in fam["polylines"] if "plane" in pl]
+    assert len(pieces) > 30
+    for pl in pieces:
+        n, o = np.array(pl["plane"]["normal"]), pl["plane"]["offset"]
+        assert abs(n[2]) < 1e-9 and np.abs(v[pl["vertices"]] @ n - o).max() < 1e-6
