@@ -90,6 +90,7 @@ class EnergyPlot(QWidget):
         self._dashed = frozenset(dashed)
         self._colors = {k: QColor(v) for k, v in (colors or {}).items()}
         self._iterations: list[float] = []
+        self._empty_text: str | None = None  # said while there is no iteration (None: the default)
         self._series: dict[str, list[float]] = {}
         self._target: float | None = 1e-3
         self._phase_start: float | None = None
@@ -114,11 +115,21 @@ class EnergyPlot(QWidget):
         self.update()
 
     def clear(self) -> None:
-        """Forget all iterations and the phase mark (a new run)."""
+        """Forget all iterations, the phase mark and the empty plot's text (a new run)."""
         self._iterations.clear()
         self._series.clear()
         self._phase_start = None
+        self._empty_text = None
         self.update()
+
+    def set_empty_text(self, text: str | None) -> None:
+        """What the plot says while it has no iteration (a result solved without any);
+        None for the default."""
+        self._empty_text = text
+        self.update()
+
+    def empty_text(self) -> str:
+        return self._empty_text or "Energies appear here while the solver runs"
 
     def mark_phase(self, iteration: float | None) -> None:
         """Mark where the constraint phase starts (after ``iteration``); None removes it.
@@ -237,11 +248,7 @@ class EnergyPlot(QWidget):
         if ranges is None:
             painter.setPen(QPen(text, 1))
             painter.drawRect(rect)
-            message = (
-                "Energies appear here while the solver runs"
-                if not self._iterations
-                else "All energies are zero"
-            )
+            message = self.empty_text() if not self._iterations else "All energies are zero"
             painter.drawText(rect, Qt.AlignmentFlag.AlignCenter, message)
             return
         x_lo, x_hi, lo, hi = ranges

@@ -126,3 +126,15 @@ def test_the_target_label_stays_readable_where_a_curve_runs_through_it(plot):
     assert (region[..., :3].max(axis=-1) < 110).sum() > 10  # the label's dark text
     # outside the box the line is drawn in its colour
     assert np.abs(pixel(image, plot.data_to_pixel(8.0, 1.4e-3)) - blue).max() <= 40
+
+
+def test_an_empty_plot_says_what_it_was_told_until_the_next_run(plot):
+    """A result solved without iterations says so; the next run's clear() forgets it, and
+    the drawn plot changes with the text."""
+    blank = grab_array(plot)
+    plot.set_empty_text("Solved directly as straight arches: no iterations")
+    assert plot.empty_text().startswith("Solved directly")
+    told = grab_array(plot)
+    assert np.any(told != blank)
+    plot.clear()
+    assert plot.empty_text() == "Energies appear here while the solver runs"

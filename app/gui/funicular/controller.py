@@ -442,7 +442,9 @@ class FunicularController(StateModeController):
         self.view.show_weights(self.weights)
         self.view.show_stage("")
         self.view.show_history(
-            result.history, phase_start=result.report.get("constraint_phase_start")
+            result.history,
+            phase_start=result.report.get("constraint_phase_start"),
+            direct=_direct_route(result.report),
         )
         self.view.show_report(result.report)
         if self.active:
@@ -577,6 +579,7 @@ class FunicularController(StateModeController):
             self.view.show_history(
                 self.outcome.history,
                 phase_start=self.outcome.report.get("constraint_phase_start"),
+                direct=_direct_route(self.outcome.report),
             )
             self.view.show_report(self.outcome.report)
         else:
@@ -594,3 +597,9 @@ class FunicularController(StateModeController):
     def _show_supports(self) -> None:
         points = np.zeros((0, 3)) if self.design is None else self.design[0][self.supports]
         self.view.show_supports(points)
+
+
+def _direct_route(report) -> str | None:
+    """The route of a PP+F result solved directly (no iterations), or None."""
+    route = (report.get("pp") or {}).get("route") if report else None
+    return route if route and route != "optimised" else None

@@ -608,11 +608,16 @@ class FunicularPanel(QWidget, FunicularView):
         )
         self.result_label.setText("<br>".join(lines))
 
-    def show_history(self, history, *, phase_start: int | None = None) -> None:
+    def show_history(
+        self, history, *, phase_start: int | None = None, direct: str | None = None
+    ) -> None:
+        """The run's energies; ``direct``: the route of a result solved without iterations."""
         self.energy_plot.clear()
         for energies in history:
             self.energy_plot.add_iteration(shown_energies(energies))
         self.energy_plot.mark_phase(phase_start)
+        if direct and not len(history):
+            self.energy_plot.set_empty_text(f"Solved directly as {direct}: no iterations")
 
     def show_progress(self, energies, *, phase: str = "weighted") -> None:
         if phase == "constraints" and self.energy_plot.phase_start() is None:

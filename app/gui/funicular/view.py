@@ -55,10 +55,15 @@ class FunicularView(ModeView):
         raise NotImplementedError
 
     def show_history(
-        self, history: Sequence[Mapping[str, float]], *, phase_start: int | None = None
+        self,
+        history: Sequence[Mapping[str, float]],
+        *,
+        phase_start: int | None = None,
+        direct: str | None = None,
     ) -> None:
         """The energies of every iteration of the run shown; the constraint phase follows
-        entry ``phase_start``."""
+        entry ``phase_start``; ``direct`` names the route of a result solved without any
+        iteration (a PP+F grid of arches)."""
         raise NotImplementedError
 
     def show_progress(self, energies: Mapping[str, float], *, phase: str) -> None:

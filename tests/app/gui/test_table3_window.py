@@ -103,6 +103,7 @@ def test_funicular_pp_f_checkbox_runs_pp_f(qtbot, window):
     assert "PP+F: V beams" in text and "the shape moved" in text
     # the vault on its walls is solved directly, and the panel says so
     assert pp["route"] == "straight arches" and "solved directly as straight arches" in text
+    assert panel.energy_plot.empty_text() == "Solved directly as straight arches: no iterations"
     assert ctl.outdated_reason() is None
     # unticking PP+F marks the result out of date, naming it
     qtbot.waitUntil(panel.run_button.isEnabled, timeout=TIMEOUT)
