@@ -498,6 +498,23 @@ def _pp_result(
         "energies": result.energies,
     }
     report["seconds"] = {**pf.report.get("seconds", {}), "pp": report["pp"]["seconds"]}
+    if route == "arches cut to the walls":
+        # the grid's U lines are one parallel family: say how far they turned from P+F's
+        before_u = np.asarray(pf.plane_normals, np.float64)[
+            [k for k, p in enumerate(pf.planes) if p.family != "V"]
+        ][:, :2]
+        after_u = np.asarray(result.plane_normals, np.float64)[
+            [k for k, p in enumerate(result.planes) if p.family != "V"]
+        ][:1, :2]
+        cos = np.abs(before_u @ after_u[0]) / np.linalg.norm(before_u, axis=1)
+        turned = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).max(initial=0.0))
+        report["pp"]["u_planes_turned_deg_max"] = turned
+        report["notes"] = [
+            *pf.report.get("notes", []),
+            "PP+F: the P+F mesh did not straighten into arches, so a grid of straight arches "
+            "was cut to the walls; its U planes are one parallel family, turned by up to "
+            f"{turned:.2g}° from the P+F planes, and its V planes run at right angles to them",
+        ]
     boundary = pf.report.get("boundary")
     if isinstance(boundary, dict) and boundary.get("trimmed"):
         report["boundary"] = _boundary_figures(

@@ -156,6 +156,9 @@ def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, pl
     surface, res = _pp(name, planes)
     pp = res.report["pp"]
     assert pp["route"] == "arches cut to the walls"
+    # the U planes became one parallel family: how far they turned is reported
+    assert 0.0 <= pp["u_planes_turned_deg_max"] <= 5.0
+    assert any("turned by up to" in note for note in res.report["notes"])
     assert "straightened" in pp["straight_arches"] and "at [" in pp["straight_arches"]
     assert pp["meets_targets"]
     mesh, v = res.mesh, res.mesh.vertices
