@@ -235,6 +235,7 @@ def _funicular(
     from solver.funicular.airy import airy_from_forces
     from solver.funicular.pipeline import FunicularOptions, iter_pf_remesh
     from solver.funicular.reciprocal import reciprocal_diagram
+    from solver.funicular.report import one_sign
     from solver.pq.pipeline import PlaneSpec
 
     t0 = time.perf_counter()
@@ -347,12 +348,9 @@ def _funicular(
     }
     if pq:
         targets["delta_f"] = max(report["delta_f_max"], report["delta_f_polygons_max"]) < TARGET
-    # every edge with a free end (an edge between two supports carries nothing)
-    wrong = report.get("zero_edges_active", 0)
-    if report["force_sign"] == "compression":
-        targets["compression_only"] = report["tension_edges_active"] + wrong == 0
-    elif report["force_sign"] == "tension":
-        targets["tension_only"] = report["compression_edges_active"] + wrong == 0
+    if report["force_sign"] in ("compression", "tension"):
+        sign = report["force_sign"]
+        targets[f"{sign}_only"] = one_sign(report, sign)
     report.update(
         {
             "command": "funicular",

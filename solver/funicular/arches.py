@@ -41,7 +41,7 @@ import scipy.sparse.linalg as spla
 from solver.core.mesh import QuadMesh
 from solver.core.problem import PlaneConstraint
 
-__all__ = ["ArchGrid", "straight_arches"]
+__all__ = ["ArchGrid", "cut_arches", "straight_arches"]
 
 # a face of the straightened plan must keep this share of its P+F plan area (and its sign)
 MIN_AREA_RATIO = 0.2
@@ -77,25 +77,6 @@ def _plan_areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     )
 
 
-def _line_wall_hit(point, normal, offset, walls: tuple[np.ndarray, ...]):
-    """Where the plan line n · x = o meets the walls nearest ``point`` (None if nowhere)."""
-    best, best_d = None, np.inf
-    for loop in walls:
-        a = loop[:, :2]
-        b = np.roll(a, -1, axis=0)
-        sa, sb = a @ normal - offset, b @ normal - offset
-        hit = (sa * sb <= 0) & (sa != sb)
-        if not hit.any():
-            continue
-        t = sa[hit] / (sa[hit] - sb[hit])
-        x = a[hit] + t[:, None] * (b[hit] - a[hit])
-        d = np.linalg.norm(x - point, axis=1)
-        k = int(np.argmin(d))
-        if d[k] < best_d:
-            best, best_d = x[k], d[k]
-    return best
-
-
 def straight_arches(
     mesh: QuadMesh,
     forces,
@@ -105,7 +86,7 @@ def straight_arches(
     u_offsets,
     beams: tuple[PlaneConstraint, ...],
     *,
-    walls: tuple[np.ndarray, ...],
+    outline,
     area_load: float,
     plan_load: bool = False,
     design=None,
@@ -113,7 +94,8 @@ def straight_arches(
     """The PP+F mesh of a P+F result on its walls as a grid of straight arches, or why there
     is none (a sentence naming the place).  ``forces`` are the P+F force densities per
     ``mesh.edges``; ``beams`` the V beams (:func:`solver.funicular.pp.beam_constraints`);
-    ``walls`` the design's boundary loops (3D points, their plan is used).  With ``design``
+    ``outline`` the design's walls (:class:`solver.pq.outline.Outline`, None: no walls).  With
+    ``design``
     (its surface) the thrusts start from the P+F medians and are fitted to its heights."""
     v = np.asarray(mesh.vertices, np.float64)
     n = v.shape[0]
@@ -126,8 +108,8 @@ def straight_arches(
     uo = np.asarray(u_offsets, np.float64).reshape(-1)
     if un.shape[0] != len(u_planes) or np.any(np.abs(un[:, 2]) > 1e-9):
         return "the U planes are not all vertical"
-    if not walls:
-        return "the design is not supported along its walls"
+    if outline is None:
+        return "the design is not supported along walls with an outline in plan"
     scale = np.linalg.norm(un[:, :2], axis=1)
     un2, uo2 = un[:, :2] / scale[:, None], uo / scale
     uline = -np.ones(n, np.int64)
@@ -151,7 +133,7 @@ def straight_arches(
     # the beams' lines
     vn2 = np.zeros((len(beams), 2))
     vo2 = np.zeros(len(beams))
-    slide: dict[int, tuple[int, int]] = {}  # end support on no U plane -> (beam, end)
+    slide: dict[int, int] = {}  # an end support on no U plane -> its beam
     for k, b in enumerate(beams):
         idx = np.asarray(b.vertices, np.int64)
         ends = [i for i in (idx[0], idx[-1]) if support[i] and uline[i] >= 0]
@@ -168,16 +150,27 @@ def straight_arches(
             return f"the V beam at {np.round(origin, 2).tolist()} starts and ends at one point"
         nrm = np.array([-d[1], d[0]]) / length
         vn2[k], vo2[k] = nrm, float(nrm @ origin)
-        for end, i in ((0, idx[0]), (1, idx[-1])):
+        for i in (idx[0], idx[-1]):
             if support[i] and uline[i] < 0:
                 if int(i) in slide:
                     return "a support ends two V beams on no U plane"
-                slide[int(i)] = (k, end)
-    for i, (k, _) in slide.items():
-        hit = _line_wall_hit(plan[i], vn2[k], vo2[k], walls)
-        if hit is None or np.linalg.norm(hit - plan[i]) > 0.1 * diag:
+                slide[int(i)] = k
+    if slide:
+        slid = np.fromiter(slide, np.int64)
+        beam = np.fromiter(slide.values(), np.int64)
+        on = outline.onto(
+            v[slid],
+            normals=np.c_[vn2[beam], np.zeros(beam.size)],
+            offsets=vo2[beam],
+            reach=0.1 * diag,
+        )
+        off = np.abs(np.einsum("ij,ij->i", on[:, :2], vn2[beam]) - vo2[beam])
+        if np.any(off > 1e-9 * diag):
+            i = slid[int(np.argmax(off))]
             return f"the V beam ending at {np.round(plan[i], 2).tolist()} does not meet the wall"
-        plan[i] = hit
+        plan[slid] = on[:, :2]
+        v = v.copy()
+        v[slid, 2] = on[:, 2]  # a support that slides along the wall takes its height there
     a = np.stack([un2[uline[free]], vn2[vline[free]]], axis=1)
     rhs = np.stack([uo2[uline[free]], vo2[vline[free]]], axis=1)
     det = np.linalg.det(a)
@@ -240,19 +233,15 @@ def straight_arches(
         w[~active] = w0[~active]  # between two supports: carries nothing to a free vertex, kept
         return w, _heights(mesh, start, w, active, support, area_load, plan_load)
 
+    z_design = None
     if design is not None:  # the thrusts fitted to the design's heights
         from solver.pq.extension import plan_heights
 
         _, z_design = plan_heights(design, plan[free])
-        fitted = _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell)
-        if isinstance(fitted, str):
-            return fitted
-        thrusts, w, solved = fitted
-    else:
-        w, solved = solve(thrusts)
-        if isinstance(solved, str):
-            return solved
-    new, loads, done = solved
+    fitted = _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell)
+    if isinstance(fitted, str):
+        return fitted
+    thrusts, w, (new, loads, done) = fitted
     normals = np.zeros((n_lines, 3))
     normals[:nu, :2] = un2
     normals[nu:, :2] = vn2
@@ -391,6 +380,7 @@ def cut_arches(
     from solver.pq.trim import trim_to_outline
 
     h = float(spacing)
+    walls = outline.segment_set(max_length=0.5 * h, plan=True)
     best = None
     for k in range(SHIFTS):
         grid, _, _, _, _ = _line_grid(u_normals, u_offsets, h, outline, k / SHIFTS)
@@ -398,8 +388,7 @@ def cut_arches(
         inside = outline.inside(flat)
         if not inside.any():
             continue
-        a, b, _, _ = outline.segments
-        gap = _segment_distance(flat[inside], a[:, :2], b[:, :2]).min() / h
+        gap = walls.closest(np.c_[flat[inside], np.zeros(int(inside.sum()))])[0].min() / h
         if best is None or gap > best[0]:
             best = (gap, k / SHIFTS)
     if best is None:
@@ -475,7 +464,7 @@ def cut_arches(
     v[one] = outline.onto(v[one], normals=pn, offsets=offsets[line_of], reach=h)
     both = rim[(uline[rim] >= 0) & (vline[rim] >= 0)]
     if both.size:
-        off_wall = _segment_distance(v[both, :2], *[x[:, :2] for x in outline.segments[:2]])
+        off_wall = walls.closest(v[both])[0]
         if off_wall.max() > 1e-9 * outline.diagonal:
             i = both[int(np.argmax(off_wall))]
             return f"a rim vertex at {np.round(v[i, :2], 2).tolist()} is on two lines off the wall"
@@ -491,22 +480,16 @@ def cut_arches(
     if np.any(active & (ell <= 1e-9 * h)):
         return "an edge of the cut grid has no length"
     thrusts = np.full(len(pieces), float(thrust))
-    _, z_design = plan_heights(design, v[free, :2])
+    z_design = plan_heights(design, v[free, :2])[1] if fit else None
 
     def solve(th):
         w = np.where(active, th[np.maximum(line, 0)] / np.where(ell > 0, ell, 1.0), 0.0)
         return w, _heights(mesh, v, w, active, support, area_load, plan_load)
 
-    if fit:
-        fitted = _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell)
-        if isinstance(fitted, str):
-            return fitted
-        thrusts, w, solved = fitted
-    else:
-        w, solved = solve(thrusts)
-        if isinstance(solved, str):
-            return solved
-    new, loads, done = solved
+    fitted = _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell)
+    if isinstance(fitted, str):
+        return fitted
+    thrusts, w, (new, loads, done) = fitted
     normals = np.c_[normals2, np.zeros(len(pieces))]
     planes = tuple(
         PlaneConstraint(
@@ -533,26 +516,17 @@ def cut_arches(
     return grid_out, rim
 
 
-def _segment_distance(p, a, b) -> np.ndarray:
-    """Plan distance of points ``p`` to the nearest of the segments ``a``–``b``."""
-    ab = b - a
-    t = np.clip(
-        np.einsum("psk,sk->ps", p[:, None, :] - a[None], ab) / np.maximum((ab * ab).sum(1), 1e-300),
-        0.0,
-        1.0,
-    )
-    q = a[None] + t[..., None] * ab[None]
-    return np.sqrt(((p[:, None, :] - q) ** 2).sum(-1)).min(axis=1)
-
-
 def _fit_thrusts(thrusts, solve, z_design, free, edges, line, active, ell):
-    """Gauss–Newton on log-thrusts for the free vertices' heights nearest the design's (the
-    loads held at each step): ∂z/∂H_k = −K_ff⁻¹ g_k with g_k the line's (z_i − z_j)/ℓ.
-    ``solve(thrusts)`` gives (force densities, :func:`_heights`); returns the best
-    (thrusts, force densities, heights) or :func:`_heights`' reason."""
+    """Gauss–Newton on log-thrusts for the free vertices' heights nearest the design's
+    ``z_design`` (the loads held at each step): ∂z/∂H_k = −K_ff⁻¹ g_k with g_k the line's
+    (z_i − z_j)/ℓ; with ``z_design`` None the thrusts as they are.  ``solve(thrusts)`` gives
+    (force densities, :func:`_heights`); returns the best (thrusts, force densities, heights)
+    or :func:`_heights`' reason."""
     first = solve(thrusts)
     if isinstance(first[1], str):
         return first[1]
+    if z_design is None:
+        return (thrusts, *first)
     best: tuple[Any, ...] = (np.inf, thrusts, *first)
     mu = 1e-3
     for _ in range(FIT_ITERATIONS):

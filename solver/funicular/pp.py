@@ -39,7 +39,8 @@ from solver.core.optimize import iter_solve
 from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, Weights
 from solver.core.stages import Stage
 from solver.funicular.arches import ArchGrid, cut_arches, straight_arches
-from solver.funicular.report import FunicularResult, funicular_report
+from solver.funicular.report import FunicularResult, funicular_report, one_sign
+from solver.pq.outline import OutlineError, design_outline
 
 __all__ = [
     "PPF_TARGETS",
@@ -108,6 +109,9 @@ class _Run:
     supports: np.ndarray
     sign: str | None
     curves: tuple[np.ndarray, ...]
+    outline: Any  # the walls' Outline (None: no walls, or none in plan)
+    u_normals: np.ndarray  # the P+F U planes, as ``pf.planes`` lists them
+    u_offsets: np.ndarray
     area_load: float
     plan_load: bool
     walls: bool
@@ -154,8 +158,15 @@ def _iter_pp_f_once(
     sign = pf.report.get("force_sign")
     sign = sign if sign in ("compression", "tension") else None
     curves: tuple[np.ndarray, ...] = ()
+    outline = None
     if walls:
         curves = tuple(np.asarray(design.vertices[lp], np.float64) for lp in design.boundary_loops)
+        h = float(pf.report.get("edge_length_target") or design.bbox_diagonal / 30.0)
+        try:
+            outline = design_outline(design, edge_length=h)
+        except OutlineError:
+            outline = None
+    u_rows = [k for k, p in enumerate(pf.planes) if p.family != "V"]
     yield Stage(
         "pp",
         f"PP+F: making {len(beams)} V beams planar ({v_planes} planes) beside the "
@@ -170,6 +181,9 @@ def _iter_pp_f_once(
         supports=supports,
         sign=sign,
         curves=curves,
+        outline=outline,
+        u_normals=np.asarray(pf.plane_normals, np.float64)[u_rows],
+        u_offsets=np.asarray(pf.plane_offsets, np.float64)[u_rows],
         area_load=float(area_load),
         plan_load=bool(plan_load),
         walls=bool(walls),
@@ -179,16 +193,15 @@ def _iter_pp_f_once(
     )
     arches: ArchGrid | str | None = None
     if v_planes == "vertical" and walls:
-        u_rows = [k for k, p in enumerate(pf.planes) if p.family != "V"]
         arches = straight_arches(
             mesh,
             pf.forces,
             supports,
             u_planes,
-            np.asarray(pf.plane_normals)[u_rows],
-            np.asarray(pf.plane_offsets)[u_rows],
+            run.u_normals,
+            run.u_offsets,
             beams,
-            walls=curves,
+            outline=outline,
             area_load=float(area_load),
             plan_load=bool(plan_load),
             design=pf.design,
@@ -200,7 +213,7 @@ def _iter_pp_f_once(
         route = "straight arches"
     elif arches is not None:
         # the P+F net does not straighten: a grid of straight arches cut to the walls
-        cut = _cut_grid(pf, u_planes, area_load, plan_load)
+        cut = _cut_grid(run)
         refused = arches
         if isinstance(cut, str):
             arches = f"{arches}; cut to the walls: {cut}"
@@ -209,7 +222,7 @@ def _iter_pp_f_once(
             route = "arches cut to the walls"
     if isinstance(arches, ArchGrid):
         yield Stage("pp", f"PP+F: solved directly as {route}")
-        result = _arch_result(arches, wts, time.perf_counter() - t0, route)
+        result = _arch_result(arches, time.perf_counter() - t0, route)
     else:
         result = yield from _optimise(run, iterations, tolerance, exact)
     why = arches if isinstance(arches, str) else refused
@@ -242,16 +255,14 @@ def _along_a_wall(normal: np.ndarray, design) -> np.ndarray:
     return out * np.sign(out @ normal)
 
 
-def _cut_grid(pf: FunicularResult, u_planes, area_load: float, plan_load: bool):
+def _cut_grid(run: _Run):
     """:func:`cut_arches` on the P+F U planes: their spacing, and the median thrust of the
     P+F edges; (grid, supports) or why not."""
-    from solver.pq.outline import OutlineError, design_outline
-
-    design = pf.design
+    pf, design = run.pf, run.pf.design
     assert design is not None
-    rows = [k for k, p in enumerate(pf.planes) if p.family != "V"]
-    normals = np.asarray(pf.plane_normals, np.float64)[rows]
-    offsets = np.asarray(pf.plane_offsets, np.float64)[rows]
+    if run.outline is None:
+        return "the design has no outline in plan"
+    normals, offsets = run.u_normals, run.u_offsets
     if normals.shape[0] < 2:
         return "fewer than two U planes"
     scale = np.linalg.norm(normals[:, :2], axis=1)
@@ -278,23 +289,19 @@ def _cut_grid(pf: FunicularResult, u_planes, area_load: float, plan_load: bool):
     thrust = float(np.median(np.asarray(pf.forces) * ell))
     if not spacing > 0 or not thrust > 0:
         return "the P+F planes or thrusts give no spacing or no compression"
-    try:
-        outline = design_outline(design, edge_length=spacing)
-    except OutlineError as exc:
-        return str(exc)
     return cut_arches(
         design,
-        outline,
+        run.outline,
         unit,
         offsets,
         spacing=spacing,
         thrust=thrust,
-        area_load=area_load,
-        plan_load=plan_load,
+        area_load=run.area_load,
+        plan_load=run.plan_load,
     )
 
 
-def _arch_result(arches: ArchGrid, weights: Weights, seconds: float, route: str) -> Result:
+def _arch_result(arches: ArchGrid, seconds: float, route: str) -> Result:
     """The optimiser's result record for a grid of straight arches (no iteration ran)."""
     mesh = arches.mesh
     return Result(
@@ -366,15 +373,12 @@ def _optimise(
     return result
 
 
-def _boundary_figures(boundary: dict, mesh: QuadMesh, design, planes, h, trimming) -> dict:
+def _boundary_figures(boundary: dict, mesh: QuadMesh, design, planes, outline, trimming) -> dict:
     """The P+F report's boundary figures measured again on the PP+F mesh (its coverage and
     distance to the walls; with a new cut, its counts)."""
     from solver.pq.coverage import coverage_figures
-    from solver.pq.outline import OutlineError, design_outline
 
-    try:
-        outline = design_outline(design, edge_length=float(h or design.bbox_diagonal / 30.0))
-    except OutlineError:
+    if outline is None:
         return boundary
     figures = coverage_figures(
         mesh,
@@ -438,12 +442,7 @@ def _pp_result(
         b = np.concatenate([np.roll(c, -1, axis=0) for c in curves])
         dist, _, _, _ = SegmentSet(a, b, max_length=diag / 50).closest(new.vertices[supports])
         off_walls = float(dist.max() / diag) if dist.size else 0.0
-    # every edge with a free end in compression (an edge between two supports carries nothing)
-    compression_only = (
-        figures["tension_edges_active"] == 0 and figures["zero_edges_active"] == 0
-        if sign == "compression"
-        else None
-    )
+    compression_only = one_sign(figures, "compression") if sign == "compression" else None
     meets = bool(
         max(fam.values()) <= PPF_TARGETS["delta_P"]
         and figures["equilibrium_max_over_mean_load"] <= PPF_TARGETS["equilibrium"]
@@ -500,9 +499,7 @@ def _pp_result(
     report["seconds"] = {**pf.report.get("seconds", {}), "pp": report["pp"]["seconds"]}
     if route == "arches cut to the walls":
         # the grid's U lines are one parallel family: say how far they turned from P+F's
-        before_u = np.asarray(pf.plane_normals, np.float64)[
-            [k for k, p in enumerate(pf.planes) if p.family != "V"]
-        ][:, :2]
+        before_u = run.u_normals[:, :2]
         after_u = np.asarray(result.plane_normals, np.float64)[
             [k for k, p in enumerate(result.planes) if p.family != "V"]
         ][:1, :2]
@@ -518,7 +515,7 @@ def _pp_result(
     boundary = pf.report.get("boundary")
     if isinstance(boundary, dict) and boundary.get("trimmed"):
         report["boundary"] = _boundary_figures(
-            boundary, new, design, result.planes, pf.report.get("edge_length_target"), trimming
+            boundary, new, design, result.planes, run.outline, trimming
         )
     return dataclasses.replace(
         pf,

@@ -20,7 +20,7 @@ from solver.funicular.airy import AirySurface
 from solver.funicular.forces import ForceResult
 from solver.pq.pipeline import RationalizeResult
 
-__all__ = ["FunicularResult", "funicular_report", "target_ratio"]
+__all__ = ["FunicularResult", "funicular_report", "one_sign", "target_ratio"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +127,14 @@ def funicular_report(
         rep["distance_mean_over_diagonal"] = float(d.mean() / diag)
         rep["distance_max_over_diagonal"] = float(d.max() / diag)
     return rep
+
+
+def one_sign(figures: dict, sign: str) -> bool:
+    """Whether every edge with a free end carries force of ``sign`` ("compression" or
+    "tension") in :func:`funicular_report`'s ``figures`` (an edge between two supports carries
+    nothing to a free vertex and is not counted)."""
+    other = "tension" if sign == "compression" else "compression"
+    return figures[f"{other}_edges_active"] + figures.get("zero_edges_active", 0) == 0
 
 
 def target_ratio(

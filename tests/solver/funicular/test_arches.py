@@ -11,10 +11,12 @@ from solver.core.equilibrium import equilibrium_residual
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import polyline_planarity
 from solver.core.problem import PlaneConstraint
+from solver.core.surface import TriangleSurface
 from solver.funicular.arches import ArchGrid, straight_arches
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.funicular.pp import beam_constraints
 from solver.pq.extension import signed_plan_areas
+from solver.pq.outline import design_outline
 from solver.pq.pipeline import PlaneSpec
 
 
@@ -55,12 +57,9 @@ def _paraboloid_case(n=9, a=0.5, thrust=2.0, load=3.0, wiggle=0.2, seed=1):
         offsets.append(float(nrm @ start[vs[0]]))
     ell = np.linalg.norm(start[mesh.edges[:, 0], :2] - start[mesh.edges[:, 1], :2], axis=1)
     forces = thrust / ell
-    walls = (
-        np.array(
-            [[0, 0, 0], [(n - 1) * a, 0, 0], [(n - 1) * a, (n - 1) * a, 0], [0, (n - 1) * a, 0]],
-            float,
-        ),
-    )
+    # the walls: the square's outline in plan (the design, a flat triangulated square)
+    square = TriangleSurface(grid * [1.0, 1.0, 0.0], QuadMesh(grid, faces).triangulated())
+    walls = design_outline(square, edge_length=a)
     return (
         mesh,
         forces,
@@ -73,14 +72,28 @@ def _paraboloid_case(n=9, a=0.5, thrust=2.0, load=3.0, wiggle=0.2, seed=1):
     )
 
 
+def _straighten(mesh, forces, supports, u_planes, un, uo, walls, *, area_load):
+    """:func:`straight_arches` of a test case under a plan load."""
+    beams = beam_constraints(mesh, supports)
+    return straight_arches(
+        mesh,
+        forces,
+        supports,
+        u_planes,
+        un,
+        uo,
+        beams,
+        outline=walls,
+        area_load=area_load,
+        plan_load=True,
+    )
+
+
 def test_straight_arches_give_the_balanced_paraboloid():
     """Every line carries the same thrust: the heights are the paraboloid exactly, the plan
     the square grid, whatever the P+F plan positions along the U lines were."""
     mesh, forces, supports, u_planes, un, uo, walls, grid = _paraboloid_case()
-    beams = beam_constraints(mesh, supports)
-    out = straight_arches(
-        mesh, forces, supports, u_planes, un, uo, beams, walls=walls, area_load=3.0, plan_load=True
-    )
+    out = _straighten(mesh, forces, supports, u_planes, un, uo, walls, area_load=3.0)
     assert isinstance(out, ArchGrid), out
     free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
     scale = np.abs(grid[:, 2]).max()
@@ -106,9 +119,7 @@ def test_a_bent_line_has_no_straight_arches_and_says_where():
     other = int(beams[1].vertices[-1])
     v[[end, other]] = v[[other, end]]
     bent = mesh.with_vertices(v)
-    out = straight_arches(
-        bent, forces, supports, u_planes, un, uo, beams, walls=walls, area_load=1.0, plan_load=True
-    )
+    out = _straighten(bent, forces, supports, u_planes, un, uo, walls, area_load=1.0)
     assert isinstance(out, str)
     assert "at [" in out
 
