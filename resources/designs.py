@@ -170,3 +170,46 @@ def singular_designs() -> dict:
         "monkey": delaunay_design(disc, height=monkey_height, spacing=0.6, name="monkey"),
         "hill": delaunay_design(disc, height=hill_height, spacing=0.6, name="hill"),
     }
+
+
+def _bump(x, y, cx, sigma):
+    return np.exp(-((x - cx) ** 2 + y * y) / (2 * sigma * sigma))
+
+
+def twin_saddles_height(x, y):
+    """Two monkey-saddle twists 22 m apart on a long roof, 6 m high: each a monkey saddle
+    (flat at its centre, every direction asymptotic around it) faded out by a gaussian of 7 m.
+    One singular vertex between them leaves the planes of some sector along asymptotic
+    directions or folds a face: the roof wants one at each twist (solver.pq.chain)."""
+    z = np.full(np.shape(x), 6.0)
+    for c in TWIN_CENTRES:
+        s, t = (x - c[0]) / 10.0, y / 10.0
+        z = z + 6.0 * _bump(x, y, c[0], 7.0) * (s**3 - 3 * s * t * t)
+    return z
+
+
+def twin_hills_height(x, y):
+    """Two gaussian hills 5 m high and 22 m apart on a shallow dome: around each hill top its
+    meridian planes fit (as on the single hill), so a pencil about each joined by a strip."""
+    return (
+        5.0 * _bump(x, y, TWIN_CENTRES[0][0], 6.0)
+        + 5.0 * _bump(x, y, TWIN_CENTRES[1][0], 6.0)
+        - 0.004 * (x * x + 2.0 * y * y)
+    )
+
+
+TWIN_CENTRES = ((-11.0, 0.0), (11.0, 0.0))
+
+
+def twin_designs() -> dict:
+    """Long roofs with two singular places, on irregular Delaunay triangulations of ellipses
+    (52 x 26 m and 52 x 28 m): two monkey-saddle twists, and two hills (with
+    :data:`TWIN_CENTRES` given as their singular vertices)."""
+    return {
+        "twin saddles": delaunay_design(
+            ellipse(26.0, 13.0), height=twin_saddles_height, spacing=0.7, name="twin saddles"
+        ),
+        "twin hills": delaunay_design(
+            ellipse(26.0, 14.0), height=twin_hills_height, spacing=0.7, name="twin hills"
+        ),
+    }

@@ -215,9 +215,9 @@ class Viewport(QWidget):
         ``(vertex index, (3,) float64 position)`` live while a handle sphere is dragged.
     handleReleased(int, object)
         The same once the drag ends.
-    singularityMoved(object), singularityReleased(object)
-        ``(3,) float64 position`` of the singular vertex's sphere while it is dragged, and
-        once the drag ends.
+    singularityMoved(int, object), singularityReleased(int, object)
+        ``(sphere index, (3,) float64 position)`` of a singular vertex's sphere while it is
+        dragged, and once the drag ends.
     """
 
     layerToggled = Signal(str, bool)
@@ -226,8 +226,8 @@ class Viewport(QWidget):
     pickMissed = Signal(str)
     handleMoved = Signal(int, object)
     handleReleased = Signal(int, object)
-    singularityMoved = Signal(object)
-    singularityReleased = Signal(object)
+    singularityMoved = Signal(int, object)
+    singularityReleased = Signal(int, object)
 
     CLICK_SLOP = 4.0
     PICK_TOLERANCE = 12.0
@@ -259,7 +259,7 @@ class Viewport(QWidget):
         self._hovered = -1
         self._closed = False
         self._handle_widgets: dict[int, Any] = {}
-        self._singularity_widget: Any = None
+        self._singularity_widgets: list[Any] = []
         self._economy = False  # the software-OpenGL profile (decided after the first render)
         self._gl_checked = False
         self.renderer_name = ""  # the OpenGL renderer string, after the first render
@@ -601,40 +601,58 @@ class Viewport(QWidget):
 
     def set_singularity(self, position, *, radius: float | None = None) -> None:
         """Show the singular vertex of a mesh in sectors as a draggable orange sphere at
-        ``position`` (``(3,)``); dragging it emits :attr:`singularityMoved` live and
-        :attr:`singularityReleased` at the end.  ``None`` removes it."""
-        w = self._singularity_widget
-        if w is not None and position is not None:
-            # the sphere moves (it is not made again: this may run from its own drag's end)
-            w.SetCenter(*np.asarray(position, dtype=np.float64).reshape(3))
-            if radius is not None:
-                w.SetRadius(1.4 * float(radius))
-        elif w is not None:
+        ``position`` (``(3,)``); ``None`` removes it (see :meth:`set_singularities`)."""
+        self.set_singularities(
+            None if position is None else np.asarray(position, np.float64).reshape(1, 3),
+            radius=radius,
+        )
+
+    def set_singularities(self, positions, *, radius: float | None = None) -> None:
+        """Show the singular vertices of a mesh in sectors as draggable orange spheres at
+        ``positions`` (``(k, 3)``); dragging sphere ``i`` emits :attr:`singularityMoved`
+        live and :attr:`singularityReleased` at the end, with ``i``.  ``None`` removes them."""
+        p = np.zeros((0, 3)) if positions is None else np.asarray(positions, np.float64)
+        p = p.reshape(-1, 3)
+        widgets = self._singularity_widgets
+        # spheres kept move (they are not made again: this may run from a drag's own end)
+        for w in widgets[p.shape[0] :]:
             w.Off()
             w.RemoveAllObservers()
-            self._singularity_widget = None
-        elif position is not None:
+        del widgets[p.shape[0] :]
+        for i, w in enumerate(widgets):
+            w.SetCenter(*p[i])
+            if radius is not None:
+                w.SetRadius(1.4 * float(radius))
+        for i in range(len(widgets), p.shape[0]):
 
-            def released(obj, _e) -> None:
+            def released(obj, _e, i=i) -> None:
                 # after VTK's handler returns: a slot may remove the sphere
-                p = np.array(obj.GetCenter(), dtype=np.float64)
-                QTimer.singleShot(0, lambda: self.singularityReleased.emit(p))
+                q = np.array(obj.GetCenter(), dtype=np.float64)
+                QTimer.singleShot(0, lambda: self.singularityReleased.emit(i, q))
 
-            self._singularity_widget = self._sphere_widget(
-                position,
-                1.4 * self._sphere_radius(radius),
-                (1.0, 0.5, 0.05),
-                lambda obj, _e: self.singularityMoved.emit(
-                    np.array(obj.GetCenter(), dtype=np.float64)
-                ),
-                released,
+            widgets.append(
+                self._sphere_widget(
+                    p[i],
+                    1.4 * self._sphere_radius(radius),
+                    (1.0, 0.5, 0.05),
+                    lambda obj, _e, i=i: self.singularityMoved.emit(
+                        i, np.array(obj.GetCenter(), dtype=np.float64)
+                    ),
+                    released,
+                )
             )
         self._plotter.render()
 
     def singularity_position(self) -> np.ndarray | None:
-        """Where the singular vertex's sphere is now (None when it is not shown)."""
-        w = self._singularity_widget
-        return None if w is None else np.array(w.GetCenter(), dtype=np.float64)
+        """Where the (first) singular vertex's sphere is now (None when none is shown)."""
+        w = self._singularity_widgets
+        return None if not w else np.array(w[0].GetCenter(), dtype=np.float64)
+
+    def singularity_positions(self) -> np.ndarray:
+        """Where the singular vertices' spheres are now, ``(k, 3)``."""
+        return np.array(
+            [w.GetCenter() for w in self._singularity_widgets], dtype=np.float64
+        ).reshape(-1, 3)
 
     def handle_positions(self) -> dict[int, np.ndarray]:
         """Where the handle spheres are now."""
@@ -772,12 +790,12 @@ class Viewport(QWidget):
         """Release the render window (idempotent; also done on close)."""
         if not self._closed:
             self._closed = True
-            for widget in [*self._handle_widgets.values(), self._singularity_widget]:
+            for widget in [*self._handle_widgets.values(), *self._singularity_widgets]:
                 if widget is not None:
                     widget.Off()
                     widget.RemoveAllObservers()
             self._handle_widgets = {}
-            self._singularity_widget = None
+            self._singularity_widgets = []
             self._plotter.interactor.removeEventFilter(self._click_filter)
             self._plotter.close()
 

@@ -213,13 +213,10 @@ def _rationalize(
     if singularity or sectors is not None or pieces is not None:
         if auto is None:
             raise InputError("--singularity, --sectors and --pieces go with --auto K")
-        if singularity and len(singularity) > 1:
-            raise InputError(
-                f"{len(singularity)} singularities were given; one singular vertex is supported "
-                "(give one --singularity X Y)"
-            )
+        several = bool(singularity) and len(singularity) > 1
         sector_spec = SectorSpec(
-            centre=tuple(singularity[0]) if singularity else None,
+            centre=tuple(singularity[0]) if singularity and not several else None,
+            centres=tuple(tuple(p) for p in singularity) if several else None,
             sectors=sectors,
             pieces=pieces or 1,
         )
@@ -362,13 +359,22 @@ def _rationalize(
                 for x in sec["singularities"]
                 if x["centre"]
             )
+            if sec["kind"] == "pencil":
+                layout = f"a pencil of {sec['meridian_planes']} meridian planes"
+            elif sec["kind"] == "chain":
+                layout = f"{len(sec['regions'])} regions of parallel or meridian planes"
+            else:
+                layout = f"{sec['valence']} sectors of parallel planes"
+            around = (
+                f"around {len(sec['centres'])} singular vertices"
+                if sec["kind"] == "chain"
+                else "around a singular vertex"
+            )
             print(
-                f"rationalize: no single family of planes fits, so the planes are "
-                f"{'a pencil of ' + str(sec['meridian_planes']) + ' meridian planes' if sec['kind'] == 'pencil' else str(sec['valence']) + ' sectors of parallel planes'} "
-                f"around a singular vertex ({where}), {sec['planar_pieces']} planar pieces"
+                f"rationalize: no single family of planes fits, so the planes are {layout} "
+                f"{around} ({where}), {sec['planar_pieces']} planar pieces"
                 if sec["reason"] != "asked for"
-                else f"rationalize: {sec['planar_pieces']} planar pieces around a singular "
-                f"vertex ({where})"
+                else f"rationalize: {sec['planar_pieces']} planar pieces {around} ({where})"
             )
         print(
             f"rationalize{' (P+90°)' if orthogonal else ''}: {mesh.n_vertices} vertices, "

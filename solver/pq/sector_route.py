@@ -18,6 +18,7 @@ from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
+from solver.pq.chain import ChainLayout, chain_mesh, chain_report, rank_chains
 from solver.pq.extension import extend_surface, signed_plan_areas
 from solver.pq.outline import OutlineError, design_outline
 from solver.pq.pipeline import (
@@ -44,13 +45,14 @@ from solver.pq.sectors import (
     sector_report,
 )
 
-__all__ = ["SECTOR_TRIES", "Sectored", "iter_sectors"]
+__all__ = ["CHAIN_TRIES", "SECTOR_TRIES", "Sectored", "iter_sectors"]
 
 # layouts optimised in turn until one is usable within the targets: the best of each kind
 # (valence, or the pencil), best first.  On a bumpy roof whose every direction meets
 # asymptotic ones here and there (the lilium example), which valence works is not told by
 # the layouts' figures: measured, 6 sectors did and 3 and 5 folded a face
 SECTOR_TRIES = 4
+CHAIN_TRIES = 2  # chains of singular vertices optimised in turn, best first
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,7 +61,7 @@ class Sectored:
     the grid made on them; ``reason`` says why the route was taken (the single family's
     refusal), empty when the sectors were asked for."""
 
-    layout: SectorLayout
+    layout: SectorLayout | ChainLayout
     mesh: QuadMesh
     stride: int
     edge_length: float
@@ -98,22 +100,21 @@ def iter_sectors(
             outline = design_outline(surface, edge_length=h)
         except OutlineError as exc:
             trim_note = str(exc)
-    layouts = rank_layouts(surface, analysis.curvature, spec, edge_length=h)
+    chained = spec.centres is not None or spec.kind == "chain"
+    layouts = [] if chained else rank_layouts(surface, analysis.curvature, spec, edge_length=h)
     no_centre = (
         "no centre for the singular vertex is inside the design's outline by "
         f"{CENTRE_CLEARANCE:g} edge lengths (the plan's centroid and its most umbilic point "
         "were tried): give one (--singularity X Y)"
     )
-    if not layouts:
+    if not layouts and not chained:
         raise InputError(no_centre)
-    if outline is not None:
+    clear_of = _clearance(outline, h)
+    if layouts and outline is not None:
         # the singular vertex must lie on the roof, clear of its boundary (a centre chosen
         # here may fall outside a concave plan, in a courtyard or at its edge, where the cut
         # folds the faces around it)
-        centres = np.array([np.r_[lay.centre, 0.0] for lay in layouts])
-        clear = np.asarray(outline.inside(centres), bool) & (
-            outline.segment_set(max_length=h, plan=True).closest(centres)[0] >= CENTRE_CLEARANCE * h
-        )
+        clear = clear_of(np.array([lay.centre for lay in layouts]))
         if spec.centre is not None and not clear.any():
             c = spec.centre
             raise InputError(
@@ -124,14 +125,19 @@ def iter_sectors(
             raise InputError(no_centre)
         layouts = [lay for lay, ok in zip(layouts, clear, strict=True) if ok]
     floor = np.radians(MIN_QUALITY_DEG)
-    usable: list[SectorLayout] = []
+    usable: list[Any] = []
     for lay in layouts:
         kind = (lay.kind, lay.valence)
         if lay.worst_alpha.min() >= floor and all((u.kind, u.valence) != kind for u in usable):
             usable.append(lay)
     usable = usable[:SECTOR_TRIES]
+    # a chain of two singular vertices (solver.pq.chain): asked for, or where the sectors
+    # around one give no mesh within the targets and the program chooses
+    chains_allowed = chained or (
+        spec.centre is None and spec.sectors is None and spec.kind == "auto"
+    )
     warning = ""
-    if not usable:
+    if layouts and not usable:
         best = layouts[0]
         s = int(np.argmin(best.worst_alpha))
         x, y, z = best.worst_location[s]
@@ -142,12 +148,8 @@ def iter_sectors(
             f"{np.degrees(best.worst_alpha.min()):.2f}° of an asymptotic direction "
             f"{'' if best.kind == 'pencil' else f'in sector {s} '}at ({x:.4g}, {y:.4g}, {z:.4g})"
         )
-        if spec.centre is None and spec.sectors is None and spec.kind == "auto":
-            raise InputError(
-                f"{warning}; give the singularity (--singularity X Y) or the number of sectors "
-                "(--sectors N)"
-            )
-        usable = [best]  # the designer's own choice: made, and the report says where it is poor
+        if not chains_allowed:
+            usable = [best]  # the designer's own choice: made, and the report says where it is poor
     target = surface
     if outline is not None:
         yield Stage("extend", "Extending the design past its boundary and over its holes")
@@ -155,22 +157,106 @@ def iter_sectors(
             surface, outline, margin=EXTENSION_MARGIN * h, spacing=EXTENSION_SPACING * h
         )
     times["sectors"] = time.perf_counter() - t
-    tried: list[dict] = []
-    best_result: RationalizeResult | None = None
-    best_rank: tuple = ()
-    best_items: tuple = ()  # the Sectored and Trimmed items of the best result
+    run = _Attempts(surface, analysis, opts, given, reason, times, spec, target, outline, h)
+    run.trim_note = trim_note
     for attempt, layout in enumerate(usable):
+        if (yield from run.attempt(layout, attempt, len(usable))):
+            return (yield from run.finish(warning))
+    if chains_allowed:
         t = time.perf_counter()
+        yield Stage(
+            "sectors",
+            "Choosing a chain of singular vertices"
+            if chained
+            else "Sectors around one singular vertex gave no mesh within the targets: "
+            "choosing sectors around two",
+        )
+        chains = rank_chains(surface, analysis.curvature, edge_length=h, centres=spec.centres)
+        if outline is not None:
+            ok = [bool(clear_of(lay.centres).all()) for lay in chains]
+            if chained and not any(ok):
+                raise InputError(
+                    "a singularity is not inside the design's outline by "
+                    f"{CENTRE_CLEARANCE:g} edge lengths ({CENTRE_CLEARANCE * h:.3g} m) at least"
+                )
+            chains = [lay for lay, good in zip(chains, ok, strict=True) if good]
+        if chained and not chains:
+            raise InputError(
+                "the singularities given make no chain of sectors: their strips and sectors "
+                "would cross or be slivers; place them farther apart"
+            )
+        good = [lay for lay in chains if lay.worst_alpha.min() >= floor]
+        if chained and not good:
+            good = chains[:1]  # the designer's own choice: made, the report says where it is poor
+        good = good[:CHAIN_TRIES]
+        times["sectors"] += time.perf_counter() - t
+        for attempt, layout in enumerate(good):
+            if (yield from run.attempt(layout, attempt, len(good))):
+                return (yield from run.finish(""))
+    if run.best_result is None and layouts and not usable:
+        raise InputError(
+            f"{warning}; give the singularity (--singularity X Y) or the number of sectors "
+            "(--sectors N)"
+        )
+    return (yield from run.finish(warning))
+
+
+def _clearance(outline, h: float):
+    """Which plan points lie inside ``outline`` by :data:`CENTRE_CLEARANCE` edges (all, with
+    no outline)."""
+
+    def clear(points) -> np.ndarray:
+        p = np.asarray(points, np.float64).reshape(-1, 2)
+        if outline is None:
+            return np.ones(p.shape[0], bool)
+        p3 = np.column_stack([p, np.zeros(p.shape[0])])
+        return np.asarray(outline.inside(p3), bool) & (
+            outline.segment_set(max_length=h, plan=True).closest(p3)[0] >= CENTRE_CLEARANCE * h
+        )
+
+    return clear
+
+
+class _Attempts:
+    """The layouts of one run optimised in turn: the best result so far and what the stream
+    showed of it."""
+
+    def __init__(self, surface, analysis, opts, given, reason, times, spec, target, outline, h):
+        self.surface, self.analysis, self.opts, self.given = surface, analysis, opts, given
+        self.reason, self.times, self.spec, self.target = reason, times, spec, target
+        self.outline, self.h = outline, h
+        self.trim_note = ""
+        self.tried: list[dict] = []
+        self.best_result: RationalizeResult | None = None
+        self.best_rank: tuple = ()
+        self.best_items: tuple = ()  # the Sectored and Trimmed items of the best result
+        self.shown: tuple = ()  # the grid the stream showed last
+        self.first_centre = None
+
+    def attempt(self, layout, attempt: int, count: int):
+        """Optimise ``layout``'s grid; True when it is usable within the targets."""
+        t = time.perf_counter()
+        h, opts, spec, target, outline = self.h, self.opts, self.spec, self.target, self.outline
+        times = self.times
+        if self.first_centre is None:
+            self.first_centre = layout.centre
         yield Stage(
             "remesh",
             f"A grid on {layout.describe()} (edge length {h:.3g} m)"
-            + (f", layout {attempt + 1} of {len(usable)}" if attempt else ""),
+            + (f", layout {attempt + 1} of {count}" if attempt else ""),
         )
+        chain = layout.kind == "chain"
+        # every lattice reaches over the whole (extended) design from its centre
         reach = float(np.linalg.norm(target.vertices[:, :2] - layout.centre, axis=1).max()) + h
-        mesh, stride = fan_mesh(layout, h, target, reach=reach)
-        sectored = Sectored(layout=layout, mesh=mesh, stride=stride, edge_length=h, reason=reason)
+        if chain:
+            mesh, stride = chain_mesh(layout, target, reach=reach)
+        else:
+            mesh, stride = fan_mesh(layout, h, target, reach=reach)
+        sectored = Sectored(
+            layout=layout, mesh=mesh, stride=stride, edge_length=h, reason=self.reason
+        )
         yield sectored
-        shown: tuple = (sectored,)  # the grid the stream showed last
+        self.shown = (sectored,)
         cut = None
         if outline is not None:
             yield Stage("trim", "Cutting the mesh back to the design's boundary")
@@ -179,10 +265,10 @@ def iter_sectors(
             except InputError as exc:
                 # the cut folded the grid (seen beside a courtyard, where snapping the rim
                 # turned a face over): this layout gives no mesh, the next may
-                tried.append(
+                self.tried.append(
                     {"layout": layout.describe(), "usable": False, "failure": f"the cut: {exc}"}
                 )
-                continue
+                return False
             mesh = cut.mesh
         planes = piece_constraints(
             mesh, layout, stride, pieces=spec.pieces, orientation=opts.plane_mode
@@ -191,29 +277,33 @@ def iter_sectors(
         if outline is not None and cut is not None:
             trimmed = Trimmed(outline=outline, result=cut, planes=planes)
             yield trimmed
-            shown = (sectored, trimmed)
+            self.shown = (sectored, trimmed)
         times["remesh"] = times.get("remesh", 0.0) + time.perf_counter() - t
         t = time.perf_counter()
-        run_given = given
-        if spec.centre is not None:
-            # the designer's singular vertex stays where it was put (free, the optimiser
-            # moved it an edge length on the lilium roof)
-            at = int(np.argmin(np.linalg.norm(mesh.vertices[:, :2] - layout.centre, axis=1)))
+        run_given = self.given
+        placed = [spec.centre] if spec.centre is not None else list(spec.centres or ())
+        if placed:
+            # the designer's singular vertices stay where they were put (free, the optimiser
+            # moved one an edge length on the lilium roof)
+            at = [
+                int(np.argmin(np.linalg.norm(mesh.vertices[:, :2] - c, axis=1)))
+                for c in (layout.centres if chain else layout.centre[None])
+            ]
             run_given = dataclasses.replace(
-                given, fixed=np.union1d(given.fixed, [at]).astype(np.int64)
+                run_given, fixed=np.union1d(run_given.fixed, at).astype(np.int64)
             )
-        result, kept = yield from solve_mesh(surface, mesh, planes, trimmed, opts, run_given)
+        result, kept = yield from solve_mesh(self.surface, mesh, planes, trimmed, opts, run_given)
         times["optimize"] = times.get("optimize", 0.0) + time.perf_counter() - t
         report = pq_report(
-            surface,
+            self.surface,
             result,
             seconds=dict(times),
             edge_length=h,
             trimmed=kept,
-            trim_note=trim_note,
+            trim_note=self.trim_note,
         )
         broken = broken_mesh_message(report)
-        tried.append(
+        self.tried.append(
             {
                 "layout": layout.describe(),
                 "status": result.status,
@@ -222,13 +312,15 @@ def iter_sectors(
                 **({"failure": broken} if broken else {}),
             }
         )
-        report["sectors"] = sector_report(layout, stride, result, reason=reason)
-        report["sectors"]["tried"] = tried
-        if warning:
-            report["sectors"]["warning"] = warning
+        report["sectors"] = (
+            chain_report(layout, stride, result, reason=self.reason)
+            if chain
+            else sector_report(layout, stride, result, reason=self.reason)
+        )
+        report["sectors"]["tried"] = self.tried
         candidate = RationalizeResult(
-            surface=surface,
-            analysis=analysis,
+            surface=self.surface,
+            analysis=self.analysis,
             family=None,
             warnings=(),
             remeshed=None,
@@ -243,18 +335,24 @@ def iter_sectors(
             not report["meets_tolerances"],
             report["distance_mean_over_diagonal"],
         )
-        if best_result is None or rank < best_rank:
-            best_result, best_rank, best_items = candidate, rank, shown
-        if broken is None and report["meets_tolerances"]:
-            break
-    if best_result is None:
-        place = usable[0].centre
-        raise InputError(
-            f"the grid in sectors around ({place[0]:.4g}, {place[1]:.4g}) folded where it was cut to the "
-            f"design's boundary ({tried[-1]['failure']}): place the singular vertex elsewhere"
-        )
-    if best_items != shown:
-        # a later layout was tried and is not kept: the grid of the result once more, so that
-        # the last grid the stream showed is the result's (the window keeps it)
-        yield from best_items
-    return best_result
+        if self.best_result is None or rank < self.best_rank:
+            self.best_result, self.best_rank, self.best_items = candidate, rank, self.shown
+        return broken is None and bool(report["meets_tolerances"])
+
+    def finish(self, warning: str):
+        """The best result (the last grid shown is its own)."""
+        if self.best_result is None:
+            place = self.first_centre if self.first_centre is not None else (np.nan, np.nan)
+            failure = self.tried[-1]["failure"] if self.tried else "no layout was usable"
+            raise InputError(
+                f"the grid in sectors around ({place[0]:.4g}, {place[1]:.4g}) folded where it "
+                f"was cut to the design's boundary ({failure}): place the singular vertex "
+                "elsewhere"
+            )
+        if warning:
+            self.best_result.report["sectors"]["warning"] = warning
+        if self.best_items != self.shown:
+            # a later layout was tried and is not kept: the grid of the result once more, so
+            # that the last grid the stream showed is the result's (the window keeps it)
+            yield from self.best_items
+        return self.best_result

@@ -66,7 +66,8 @@ __all__ = [
     "sector_report",
 ]
 
-LAYOUT_KINDS = ("auto", "sectors", "pencil")
+# "chain": sectors around two or more singular vertices (solver.pq.chain), chosen or given
+LAYOUT_KINDS = ("auto", "sectors", "pencil", "chain")
 SECTOR_COUNTS = (3, 5, 6, 7, 8)  # valences tried by default (4 is no singularity)
 MAX_SECTORS = 12
 MIN_QUALITY_DEG = 3.0  # below this α_q a sector's planes run along asymptotic directions
@@ -90,6 +91,8 @@ class SectorSpec:
     ``only_if_needed`` a run takes the sectors only where no single family of planes fits."""
 
     centre: tuple[float, float] | None = None
+    # two or more singular vertices, joined in this order (solver.pq.chain); not with centre
+    centres: tuple[tuple[float, float], ...] | None = None
     sectors: int | None = None
     pieces: int = 1
     kind: str = "auto"  # one of LAYOUT_KINDS: sectors of parallel planes, or a pencil
@@ -105,13 +108,36 @@ class SectorSpec:
             raise InputError(
                 "a pencil of meridian planes has no sectors to count: give one or the other"
             )
+        if self.kind == "chain" and (self.sectors is not None or self.centre is not None):
+            raise InputError(
+                "sectors around several singular vertices are chosen for each: a number of "
+                "sectors or one singularity goes with one singular vertex"
+            )
         if self.only_if_needed and (
-            self.centre is not None or self.sectors is not None or self.kind != "auto"
+            self.centre is not None
+            or self.centres is not None
+            or self.sectors is not None
+            or self.kind != "auto"
         ):
             raise InputError(
                 "a singular vertex, a number of sectors or a pencil asks for sectors: they "
                 "cannot be taken only where no single family fits"
             )
+        if self.centres is not None:
+            cs = np.asarray(self.centres, dtype=np.float64)
+            if cs.ndim != 2 or cs.shape[1] != 2 or cs.shape[0] < 2 or not np.isfinite(cs).all():
+                raise InputError("several singularities must be two or more finite points X Y")
+            if cs.shape[0] > 6:
+                raise InputError(f"at most 6 singularities, got {cs.shape[0]}")
+            if self.centre is not None:
+                raise InputError("give one singularity or a chain of them, not both")
+            if self.sectors is not None or self.kind not in ("auto", "chain"):
+                raise InputError(
+                    "with several singularities the sectors around each are chosen: --sectors "
+                    "and a pencil go with one singularity"
+                )
+            if (np.linalg.norm(np.diff(cs, axis=0), axis=1) <= 0).any():
+                raise InputError("two singularities in a row are at one point")
         if self.centre is not None:
             c = np.asarray(self.centre, dtype=np.float64)
             if c.shape != (2,) or not np.isfinite(c).all():
@@ -156,7 +182,7 @@ class SectorLayout:
         a = np.asarray(angles, dtype=np.float64).reshape(-1)
         if c.shape != (2,) or not np.isfinite(c).all():
             raise InputError("a sector layout's centre must be one finite point X Y in plan")
-        if kind not in LAYOUT_KINDS[1:]:
+        if kind not in ("sectors", "pencil"):
             raise InputError(f"a sector layout is 'sectors' or 'pencil', not {kind!r}")
         if not (3 <= a.size <= MAX_PENCIL_RAYS and np.isfinite(a).all()):
             raise InputError(
@@ -277,18 +303,32 @@ def _sector_of(points_xy: np.ndarray, centre: np.ndarray, angles: np.ndarray) ->
     return np.searchsorted(np.mod(angles - angles[0], 2 * np.pi), phi, side="right") - 1
 
 
-def _score(table: _AlphaTable, sector: np.ndarray, angles: np.ndarray, near: np.ndarray):
+def _score(
+    table: _AlphaTable,
+    sector: np.ndarray,
+    planes: np.ndarray,
+    free: np.ndarray,
+    near: np.ndarray,
+    *,
+    count: int | None = None,
+):
     """Per sector: its quality α_q (radians), the angle that all but :data:`QUANTILE` of the
     sector's area keeps (spots of a small bump, whose parabolic rim turns through every
     direction, do not decide a sector); the face where α_q is reached; its smallest α; and its
-    mismatch, the mean angle in plan between its grid's second direction (ray k) and the
-    direction conjugate to its planes, which the optimiser must bend the grid through.  Faces
-    ``near`` the centre, where every sector meets, do not count."""
-    n = angles.size
-    cols = table.column(np.roll(angles, -1))  # sector k's planes: ray k+1
+    mismatch, the mean angle in plan between its grid's second direction ``free`` and the
+    direction conjugate to its planes (plan direction ``planes``), which the optimiser must
+    bend the grid through.  Faces ``near`` a centre, where sectors meet, do not count; a face
+    with ``sector`` −1 lies in none.  With ``count`` (the number of sectors), ``planes`` and
+    ``free`` are given per face instead (a pencil's planes turn across its sector)."""
+    n = planes.size if count is None else int(count)
+    inside = sector >= 0
+    sector = np.where(inside, sector, 0)
+    near = near | ~inside
     rows = np.arange(sector.size)
-    alpha = table.table[rows, cols[sector]]
-    turn = np.mod(table.conjugate[rows, cols[sector]] - angles[sector], np.pi)
+    face_cols = table.column(planes)[sector] if count is None else table.column(planes)
+    face_free = free[sector] if count is None else free
+    alpha = table.table[rows, face_cols]
+    turn = np.mod(table.conjugate[rows, face_cols] - face_free, np.pi)
     turn = np.minimum(turn, np.pi - turn)
     keep = ~near
     alpha, sec, idx, turn = alpha[keep], sector[keep], np.flatnonzero(keep), turn[keep]
@@ -332,7 +372,7 @@ def layout_quality(
     a = a[0] + np.mod(a[order] - a[0], 2 * np.pi)
     sector = _sector_of(table.points[:, :2], c, a)
     near = np.linalg.norm(table.points[:, :2] - c, axis=1) < skip_radius
-    quality, where, smallest, mismatch = _score(table, sector, a, near)
+    quality, where, smallest, mismatch = _score(table, sector, np.roll(a, -1), a, near)
     return SectorLayout(
         centre=c,
         angles=a,
@@ -414,9 +454,10 @@ def _centre_candidates(
     return out
 
 
-def _better(a: SectorLayout, b: SectorLayout | None) -> bool:
+def _better(a, b) -> bool:
     """Layouts whose sectors all keep α_q above :data:`MIN_QUALITY_DEG` first, then the one
-    whose worst sector needs the grid bent least."""
+    whose worst sector needs the grid bent least (a :class:`SectorLayout`, or any layout with
+    its ``worst_alpha`` and ``mismatch`` per region; ``b`` may be None)."""
     if b is None:
         return True
     floor = np.radians(MIN_QUALITY_DEG)
@@ -527,28 +568,29 @@ def _finish(
     free: list[tuple[np.ndarray, int, bool]],
     surface: TriangleSurface,
     *,
-    centre: np.ndarray,
-    reach: float,
+    near: np.ndarray,
+    singular=(0,),
 ) -> QuadMesh:
-    """The faces of a layout's grid whose corners lie within ``reach`` of the centre and over
-    ``surface``'s plan, lifted onto it, with its lines cut to runs along the kept edges.
+    """The faces of a layout's grid whose corners are ``near`` (a mask: within reach of the
+    centres) and over ``surface``'s plan, lifted onto it, with its lines cut to runs along the
+    kept edges.
 
     ``planar``: (vertices, number) of the lines in planes (the runs of one line keep its
     number, so they share the plane); ``free``: (vertices, number, closed) of the others.
-    Vertex 0 is the singular vertex.
+    ``singular``: the singular vertices, which must be kept.
     """
     from solver.pq.extension import plan_heights
 
     distance, heights = plan_heights(surface, xy)
-    keep_v = np.linalg.norm(xy - centre, axis=1) <= reach
+    keep_v = np.asarray(near, bool).copy()
     keep_v &= distance <= 1e-9 * max(1.0, float(surface.bbox_diagonal))
     quads = quads[keep_v[quads].all(axis=1)]
     if quads.shape[0] == 0:
         raise InputError("no quad of the sector grid lies on the surface: the edge is too long")
     used = np.zeros(xy.shape[0], bool)
     used[quads] = True
-    if not used[0]:
-        raise InputError("the singular vertex is not on the surface")
+    if not used[np.asarray(singular, np.int64)].all():
+        raise InputError("a singular vertex is not on the surface")
     remap = -np.ones(xy.shape[0], np.int64)
     nv = int(used.sum())
     remap[used] = np.arange(nv)
@@ -645,7 +687,7 @@ def fan_mesh(
     # j >= 1 are the free lines along e_k
     planar = [(ids[k, i], k * (m + 1) + i) for k in range(n) for i in range(m + 1)]
     free = [(ids[k, :, j], k * m + j, False) for k in range(n) for j in range(1, m + 1)]
-    mesh = _finish(xy, quads, planar, free, surface, centre=c, reach=reach)
+    mesh = _finish(xy, quads, planar, free, surface, near=np.linalg.norm(xy - c, axis=1) <= reach)
     return mesh, m + 1
 
 
@@ -678,7 +720,8 @@ def _polar_mesh(
     # an odd meridian has no edge to the pole: _finish cuts it there into two pieces
     planar = [(np.r_[ids[::-1, k + half], 0, ids[:, k]], k) for k in range(half)]
     free = [(ids[i], i, True) for i in range(m)]
-    return _finish(xy, np.concatenate([pole, rings]), planar, free, surface, centre=c, reach=reach)
+    near = np.linalg.norm(xy - c, axis=1) <= reach
+    return _finish(xy, np.concatenate([pole, rings]), planar, free, surface, near=near)
 
 
 def piece_constraints(

@@ -215,8 +215,8 @@ def test_dragging_the_singular_vertex_reports_its_position(viewport, qtbot):
     viewport.set_singularity(vertices[14], radius=0.3)
     viewport.render()
     live, released = [], []
-    viewport.singularityMoved.connect(live.append)
-    viewport.singularityReleased.connect(released.append)
+    viewport.singularityMoved.connect(lambda i, p: live.append((i, p)))
+    viewport.singularityReleased.connect(lambda i, p: released.append((i, p)))
     interactor = viewport.plotter.interactor
     start = viewport.point_to_widget(vertices[14])
     end = viewport.point_to_widget(vertices[14] + [-1.0, 0.5, 0.0])
@@ -228,7 +228,8 @@ def test_dragging_the_singular_vertex_reports_its_position(viewport, qtbot):
     qtbot.mouseRelease(interactor, Qt.MouseButton.LeftButton, pos=end.toPoint())
     qtbot.waitUntil(lambda: len(released) == 1)  # (emitted once VTK's handler has returned)
     assert live
-    moved = released[0]
+    index, moved = released[0]
+    assert index == 0
     assert moved[0] - vertices[14][0] == pytest.approx(-1.0, abs=0.1)
     assert moved[1] - vertices[14][1] == pytest.approx(0.5, abs=0.1)
     assert np.allclose(viewport.singularity_position(), moved)

@@ -83,6 +83,7 @@ SECTOR_LABELS = {
     "auto": "Sectors where no family fits",
     "sectors": "Sectors around a singular vertex",
     "pencil": "Pencil of meridian planes",
+    "chain": "Sectors around two singular vertices",
 }
 HEATMAP_TIP = (
     "Quality f(U) of vertical planes (d, θ): bright where planes give well-shaped planar "
@@ -214,7 +215,8 @@ class PQPanel(QObject, PQView):
             "What Automatic planes make where one family of parallel planes meets asymptotic "
             "directions (Sec. 2.2.2, Fig. 8): a mesh in sectors around a singular vertex, "
             "each sector with its own parallel planes, or a pencil of meridian planes through "
-            "it. Drag the orange sphere in the 3D view to place the vertex."
+            "it, or sectors around two singular vertices joined by strips of parallel planes. "
+            "Drag the orange spheres in the 3D view to place the vertices."
         )
         self.pieces_box = QSpinBox()
         self.pieces_box.setObjectName("pieces")
@@ -754,17 +756,17 @@ class PQPanel(QObject, PQView):
     def _on_viewport_handleReleased(self, index: int, position) -> None:  # noqa: N802
         self.controller.release_handle(index, position)
 
-    @Slot(object)
-    def _on_viewport_singularityMoved(self, position) -> None:  # noqa: N802
+    @Slot(int, object)
+    def _on_viewport_singularityMoved(self, index: int, position) -> None:  # noqa: N802
         self.statusMessage.emit(
             f"Singular vertex at ({position[0]:.4g}, {position[1]:.4g}): release to remesh "
             "around it",
             5_000,
         )
 
-    @Slot(object)
-    def _on_viewport_singularityReleased(self, position) -> None:  # noqa: N802
-        self.controller.move_singularity(position)
+    @Slot(int, object)
+    def _on_viewport_singularityReleased(self, index: int, position) -> None:  # noqa: N802
+        self.controller.move_singularity(position, index=index)
 
     @Slot(int)
     def _on_colour_currentIndexChanged(self, index: int) -> None:  # noqa: N802

@@ -86,15 +86,16 @@ class PQScene(QObject):
         self.show_layers([layer])
 
     def show_sectors(self, centre, rays) -> None:
-        """The rays of a sector layout and its singular vertex (a draggable sphere)."""
+        """The rays of a sector layout and its singular vertices (draggable spheres at
+        ``centre``, one point ``(3,)`` or several ``(k, 3)``)."""
         layer = scene_layers.sectors_layer(rays)
         self.show_layers([layer], remove=() if layer else ("sectors",))
-        self.viewport.set_singularity(np.asarray(centre, np.float64).reshape(3))
+        self.viewport.set_singularities(np.asarray(centre, np.float64).reshape(-1, 3))
 
     def clear_sectors(self) -> None:
         self.show_layers([], remove=("sectors",))
         if self.viewport.singularity_position() is not None:
-            self.viewport.set_singularity(None)
+            self.viewport.set_singularities(None)
 
     def show_warning_points(self, points) -> None:
         layer = scene_layers.warnings_layer(points)

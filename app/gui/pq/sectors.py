@@ -14,6 +14,7 @@ import numpy as np
 from app.project.sectors import layout_of_record
 from solver.core.errors import InputError
 from solver.core.planes import vertical_d_theta
+from solver.pq.chain import chain_rays
 from solver.pq.sectors import design_point, ray_polylines
 
 __all__ = ["WINDOW_WORDS", "PQSectors", "window_words"]
@@ -32,6 +33,11 @@ def window_words(message: str) -> str:
     for cli, window in WINDOW_WORDS.items():
         message = message.replace(cli, window)
     return message
+
+
+def _points(value) -> np.ndarray:
+    """The designer's singular vertices: ``[x, y]`` or a list of such, as ``(k, 2)``."""
+    return np.asarray(value, np.float64).reshape(-1, 2)
 
 
 class PQSectors:
@@ -75,9 +81,12 @@ class PQSectors:
         xy = None
         if sectors is not None:
             layout, stride, _ = sectors
-            rays = ray_polylines(self.surface, layout)
+            chain = layout.kind == "chain"
+            rays = (
+                chain_rays(self.surface, layout) if chain else ray_polylines(self.surface, layout)
+            )
             describe = layout.describe()
-            xy = layout.centre
+            xy = layout.centres if chain else layout.centre[None]
             planes = self._job_planes_for_state()
             if planes:
                 normals = np.array([pc.normal for pc in planes], np.float64)
@@ -89,13 +98,44 @@ class PQSectors:
                     else np.array([layout.sector_of_piece(pc.index, stride) for pc in planes])
                 )
         if placed is not None:
-            xy = np.asarray(placed, np.float64)
-        centre = design_point(self.surface, xy)
-        self.view.show_sectors(centre, rays, d=d, theta=theta, groups=group, describe=describe)
+            xy = _points(placed)
+        elif xy is None and o.get("sector_layout") == "chain":
+            describe = "sectors around two singular vertices: drag them to place them"
+            xy = self._chain_start()
+        centres = (
+            design_point(self.surface)[None]
+            if xy is None
+            else np.array([design_point(self.surface, p) for p in xy])
+        )
+        self.view.show_sectors(centres, rays, d=d, theta=theta, groups=group, describe=describe)
 
-    def move_singularity(self, point) -> bool:
-        """Place the singular vertex of a mesh in sectors at ``point``'s plan position, and
-        remesh and solve around it (the sectors and their planes are chosen for it)."""
+    def _chain_start(self) -> np.ndarray:
+        """Two points to start a chain from, before a run chose them: a quarter of the plan's
+        long axis either side of its middle."""
+        xy = np.asarray(self.surface.vertices, np.float64)[:, :2]
+        mid = xy.mean(axis=0)
+        d = xy - mid
+        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
+        extent = float(np.abs(d @ axis).max())
+        return np.array([mid - 0.5 * extent * axis, mid + 0.5 * extent * axis])
+
+    def _placed_centres(self) -> np.ndarray | None:
+        """The singular vertices as the view shows them now: the designer's, or the layout's."""
+        o = self.state.options
+        if o.get("singularity") is not None:
+            return _points(o["singularity"])
+        sectors = self._sectors_of_state()
+        if sectors is not None:
+            lay = sectors[0]
+            return lay.centres.copy() if lay.kind == "chain" else lay.centre[None].copy()
+        if o.get("sector_layout") == "chain":
+            return self._chain_start()
+        return None
+
+    def move_singularity(self, point, index: int = 0) -> bool:
+        """Place singular vertex ``index`` of a mesh in sectors at ``point``'s plan position
+        (the others stay), and remesh and solve around them (the sectors and their planes
+        are chosen for them)."""
         p = np.asarray(point, dtype=np.float64).reshape(-1)
         if p.size < 2 or not np.isfinite(p[:2]).all():
             return False
@@ -109,16 +149,25 @@ class PQSectors:
             )
             self._show_family()
             return False
+        centre = [float(p[0]), float(p[1])]
+        current = self._placed_centres()
+        if current is not None and current.shape[0] >= 2 and 0 <= int(index) < current.shape[0]:
+            # one of a chain's vertices moves; the others stay where they are
+            points = [[float(x), float(y)] for x, y in current[:, :2]]
+            points[int(index)] = centre
+            value: list = points
+        else:
+            value = centre
         self.session.begin("Move the singular vertex")
         self._stop_for_edit()
         self.state.picks = []
         self.state.plane_family = None
         self.family = None
-        centre = [float(p[0]), float(p[1])]
-        self.state.options = {**self.state.options, "singularity": centre}
+        self.state.options = {**self.state.options, "singularity": value}
         self._planes_changed()
         self.view.show_status(
-            f"Singular vertex at ({centre[0]:.4g}, {centre[1]:.4g}): choosing sectors around it"
+            f"Singular vertex at ({centre[0]:.4g}, {centre[1]:.4g}): choosing sectors around "
+            + ("the vertices" if value is not centre else "it")
         )
         if not self.run(auto=True, remesh=True, step="Move the singular vertex"):
             self.session.end()  # the edit stays, as one step
