@@ -410,7 +410,12 @@ def chain_layout(
     for p in centres[1:]:
         d = np.asarray(p, np.float64) - c[-1]
         theta = float(np.arctan2(d[1], d[0]))
-        m = max(1, int(round(np.linalg.norm(d) / h)))
+        m = int(round(np.linalg.norm(d) / h))
+        if m < 1:
+            raise InputError(
+                f"singular vertices {len(c)} and {len(c) + 1} are less than an edge "
+                f"({h:.3g} m) apart"
+            )
         c.append(c[-1] + m * h * _unit(theta))
         thetas.append(theta)
     n = len(c)

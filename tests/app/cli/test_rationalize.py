@@ -372,8 +372,23 @@ def test_singularity_and_sectors_from_the_command_line(tmp_path):
     ("extra", "needle"),
     [
         (
-            ["--auto", "12", "--singularity", "0", "0", "--singularity", "1", "1"],
-            "one singular vertex",
+            [
+                "--auto",
+                "12",
+                "--singularity",
+                "-6",
+                "0",
+                "--singularity",
+                "6",
+                "0",
+                "--sectors",
+                "5",
+            ],
+            "with several singularities",
+        ),
+        (
+            ["--auto", "12", "--singularity", "-6", "0", "--singularity", "99", "0"],
+            "not inside the design",
         ),
         (["--auto", "12", "--sectors", "13"], "--sectors"),
         (["--auto", "12", "--singularity", "99", "0"], "not inside the design"),
@@ -389,3 +404,37 @@ def test_bad_singularity_options(tmp_path, extra, needle):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert needle in lines[-1] and "Traceback" not in res.stderr
+
+
+def test_two_singularities_from_the_command_line(tmp_path):
+    """Two --singularity X Y: the twin hills meshed around both (a chain of two singular
+    vertices, solver.pq.chain), each planar piece its own polyline with its plane."""
+    from resources.designs import TWIN_CENTRES, twin_designs
+    from resources.make_examples import write_obj
+
+    surface = tmp_path / "twin_hills.obj"
+    write_obj(surface, twin_designs()["twin hills"])
+    out = tmp_path / "o"
+    (a, b), (c, d) = TWIN_CENTRES
+    res = _run(
+        "rationalize", str(surface), "--auto", "16", "--singularity", str(a), str(b),
+        "--singularity", str(c), str(d), "--out", str(out),
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert "planar pieces around 2 singular vertices" in res.stdout
+    report = json.loads((out / "report.json").read_text())
+    sectors = report["sectors"]
+    assert sectors["kind"] == "chain" and sectors["reason"] == "asked for"
+    centres = [s for s in sectors["singularities"] if s["centre"]]
+    assert len(centres) == 2 and all(s["valence"] != 4 for s in centres)
+    # the designer's vertices stay where they were put (the second on the first's lattice)
+    assert np.allclose(centres[0]["position"][:2], TWIN_CENTRES[0], atol=1e-9)
+    assert (
+        np.linalg.norm(np.subtract(centres[1]["position"][:2], TWIN_CENTRES[1]))
+        < 0.5 * (report["edge_length_target"])
+    )
+    assert report["delta_f_max"] <= 1e-3 and report["delta_P_constrained_max"] <= 1e-3
+    assert report["distance_mean_over_diagonal"] <= 5e-3 and report["quads"] > 100
+    doc = json.loads((out / "polylines.json").read_text())
+    with_plane = [e for f in doc["families"] for e in f["polylines"] if "plane" in e]
+    assert len(with_plane) == sectors["planar_pieces"] == len(report["planes"])
