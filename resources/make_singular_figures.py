@@ -3,7 +3,12 @@ example, the monkey saddle and the gaussian hill of resources.designs, `rational
 as the command runs it, shown from above (the design's outline in red, each planar piece in a
 colour of its plane, the singular vertex black) beside the 3D view of ``--screenshot``.
 
-Run: ``python -m resources.make_singular_figures`` (writes resources/docs/singular_*.png).
+The two roofs with two singular places (solver.pq.chain) follow: the twin saddles as
+`--auto 16` runs them, the twin hills with their two vertices given (`--singularity` twice).
+
+Run: ``python -m resources.make_singular_figures [NAME ...]`` (writes
+resources/docs/singular_*.png, all of them or those named: lilium, monkey, hill, twin_saddles,
+twin_hills).
 """
 
 from __future__ import annotations
@@ -16,7 +21,9 @@ import numpy as np
 HERE = pathlib.Path(__file__).parent / "docs"
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    import sys
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -25,13 +32,20 @@ def main() -> None:
     from app.io.surfaces import load_surface
     from app.scene.render import render_result_png
     from resources import example_path
-    from resources.designs import singular_designs
+    from resources.designs import TWIN_CENTRES, singular_designs, twin_designs
     from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
+    from solver.pq.sectors import SectorSpec
 
     HERE.mkdir(exist_ok=True)
     designs = {"lilium": load_surface(example_path("lilium")), **singular_designs()}
-    for name, surface in designs.items():
-        res = rationalize(surface, RationalizeOptions(planes=PlaneSpec(auto=16)))
+    designs.update({k.replace(" ", "_"): v for k, v in twin_designs().items()})
+    given = {"twin_hills": SectorSpec(centres=TWIN_CENTRES)}
+    names = list(argv if argv is not None else sys.argv[1:]) or list(designs)
+    for name in names:
+        surface = designs[name]
+        res = rationalize(
+            surface, RationalizeOptions(planes=PlaneSpec(auto=16), sectors=given.get(name))
+        )
         rep, sec = res.report, res.report["sectors"]
         mesh, v = res.optimized.mesh, res.optimized.vertices
         fig, (top, view) = plt.subplots(1, 2, figsize=(13, 5.6), width_ratios=[1, 1.45])
@@ -58,11 +72,13 @@ def main() -> None:
         top.set_aspect("equal")
         top.set_xlabel("x [m]")
         top.set_ylabel("y [m]")
-        kind = (
-            f"pencil of {sec['meridian_planes']} meridian planes"
-            if sec["kind"] == "pencil"
-            else f"{sec['valence']} sectors"
-        )
+        if sec["kind"] == "pencil":
+            kind = f"pencil of {sec['meridian_planes']} meridian planes"
+        elif sec["kind"] == "chain":
+            vals = "/".join(str(x) for x in sec["valences"])
+            kind = f"{len(sec['regions'])} regions around 2 vertices (valence {vals})"
+        else:
+            kind = f"{sec['valence']} sectors"
         top.set_title(f"{name}: {kind}, top view", fontsize=11)
         with tempfile.TemporaryDirectory() as tmp:
             shot = pathlib.Path(tmp) / "shot.png"

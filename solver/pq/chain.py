@@ -45,7 +45,6 @@ from solver.pq.sectors import (
     _AlphaTable,
     _better,
     _finish,
-    _pencil_rays,
     _score,
 )
 
@@ -396,14 +395,15 @@ def _unknown(n: int):
 
 
 def chain_layout(
-    centres, edge_length: float, strips, wedges, *, pencil=None, pencil_step: float = np.pi / 12
+    centres, edge_length: float, strips, wedges, *, pencil=None, pencil_step=np.pi / 12
 ) -> ChainLayout:
     """The rays of a chain: ``strips[j] = (top, bottom)``, the angles (radians) between segment
     ``j`` and its top and bottom rays; ``wedges[i]``, the number of sectors around centre ``i``
     in each angle its segments and strips leave (one count per such gap, counter-clockwise from
     its first segment's top ray), split evenly.  Where ``pencil[i]``, centre ``i``'s gaps are
     parts of a pencil of meridian planes instead, an even number of meridian gaps each at most
-    ``pencil_step`` wide.  The later centres move onto the lattice."""
+    ``pencil_step`` wide (one for all, or one per centre).  The later centres move onto the
+    lattice."""
     h = float(edge_length)
     c = [np.asarray(centres[0], np.float64)]
     thetas = []
@@ -448,7 +448,8 @@ def chain_layout(
         counts = list(counts) + [None] * (len(gaps) - len(counts))
         for (a0, a1), cnt in zip(gaps, counts, strict=True):
             if pen:
-                cnt = 2 * max(1, int(np.ceil((a1 - a0) / pencil_step / 2 - 1e-9)))
+                step = float(np.broadcast_to(np.asarray(pencil_step, float), (n,))[i])
+                cnt = 2 * max(1, int(np.ceil((a1 - a0) / step / 2 - 1e-9)))
             elif cnt is None:
                 cnt = max(1, int(np.ceil((a1 - a0) / np.radians(MAX_SECTOR_DEG))))
             rays += list(a0 + (a1 - a0) * np.arange(1, int(cnt)) / int(cnt))
@@ -740,11 +741,7 @@ def rank_chains(
         if centres is not None
         else _chain_candidates(surface, curvature, h)
     )
-    out = [
-        best
-        for best in (_Search(surface, curvature, table, cs, h).best() for cs in sets)
-        if best is not None
-    ]
+    out = [lay for cs in sets for lay in _Search(surface, curvature, table, cs, h).best()]
 
     def order(a, b):
         return -1 if _better(a, b) else (1 if _better(b, a) else 0)
@@ -756,19 +753,17 @@ class _Search:
     """The best chain through given centres: every strip angle (the same along the chain) on
     a :data:`_STRIP_STEP_DEG` grid, with sectors (every number around each centre that keeps
     them within bounds) or pencils about the centres, then the best's strip angles refined
-    by 3° with its sectors kept.  A centre of valence 4 is no singular vertex: such layouts
-    are not taken."""
+    by 3° with its sectors kept: the best of each way of making the ends (sectors about
+    every centre, pencils about every one, a pencil at one end), as one may fold a face
+    where the next does not.  A centre of valence 4 is no singular vertex: such layouts are
+    not taken."""
 
     def __init__(self, surface, curvature, table, centres, h: float):
         self.surface, self.curvature, self.table = surface, curvature, table
         self.cs, self.h = centres, h
-        # a pencil's meridians about an edge apart at 0.6 of the design's radius about it
-        self.step = min(
-            _TWO_PI / _pencil_rays(surface, np.asarray(c, np.float64), h) for c in centres
-        )
-        self.lay: ChainLayout | None = None
-        self.wedges = None
-        self.pencils = None
+        self.step = _pencil_steps(surface, centres, h)
+        # per way of making the ends: the best layout, its sectors' numbers
+        self.found: dict[tuple, tuple[ChainLayout, list]] = {}
 
     def consider(self, strips, counts=None, pencils=None) -> None:
         cs = self.cs
@@ -789,27 +784,46 @@ class _Search:
                     lay = chain_quality(self.surface, self.curvature, made, table=self.table)
                 except InputError:
                     continue
-                if lay is not None and _better(lay, self.lay):  # None: its rays cross
-                    self.lay, self.wedges, self.pencils = lay, wedges, pen
+                old = self.found.get(pen)
+                if lay is not None and _better(lay, old[0] if old else None):  # None: crossed
+                    self.found[pen] = (lay, wedges)
 
-    def best(self) -> ChainLayout | None:
+    def best(self) -> list[ChainLayout]:
         lo, hi = np.radians(MIN_SECTOR_DEG + 10.0), np.radians(170.0 - MIN_SECTOR_DEG)
         nseg = len(self.cs) - 1
         grid = np.arange(lo, hi + 1e-9, np.radians(_STRIP_STEP_DEG))
         for top in grid:
             for bottom in grid:
                 self.consider([(top, bottom)] * nseg)
-        if self.lay is None:
-            return None
-        t0, b0 = _strip_angles(self.lay)
         steps = np.radians(np.arange(-6.0, 7.0, 3.0))
-        wedges, pencils = self.wedges, self.pencils
-        for dt in steps:
-            for db in steps:
-                t, b = t0 + dt, b0 + db
-                if lo - 1e-9 <= min(t, b) and max(t, b) <= hi + 1e-9:
-                    self.consider([(t, b)] * nseg, [wedges], pencils)
-        return self.lay
+        for pen, (lay, wedges) in list(self.found.items()):
+            t0, b0 = _strip_angles(lay)
+            for dt in steps:
+                for db in steps:
+                    t, b = t0 + dt, b0 + db
+                    if lo - 1e-9 <= min(t, b) and max(t, b) <= hi + 1e-9:
+                        self.consider([(t, b)] * nseg, [wedges], pen)
+        return [lay for lay, _ in self.found.values()]
+
+
+def _pencil_steps(surface: TriangleSurface, centres, h: float) -> np.ndarray:
+    """Per centre, the angle between a pencil's meridians there: about an edge apart at 0.6
+    of the design's reach beyond it (its vertices on the far side from the next centre; the
+    whole design's reach made the meridians at the twin hills' ends 6° apart, and the thin
+    faces about the pole turned over)."""
+    c = np.asarray(centres, np.float64)
+    v = np.asarray(surface.vertices, np.float64)[:, :2]
+    out = np.zeros(c.shape[0])
+    for i in range(c.shape[0]):
+        d = v - c[i]
+        away = np.ones(v.shape[0], bool)
+        for j in (i - 1, i + 1):
+            if 0 <= j < c.shape[0]:
+                away &= d @ (c[i] - c[j]) >= 0
+        reach = float(np.linalg.norm(d[away], axis=1).max()) if away.any() else h
+        n = 4 * int(np.ceil(2 * np.pi * 0.6 * reach / h / 4))
+        out[i] = _TWO_PI / int(np.clip(n, 8, MAX_PENCIL_RAYS))
+    return out
 
 
 def _pencil_choices(n: int):

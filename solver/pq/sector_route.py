@@ -45,14 +45,16 @@ from solver.pq.sectors import (
     sector_report,
 )
 
-__all__ = ["CHAIN_TRIES", "SECTOR_TRIES", "Sectored", "iter_sectors"]
+__all__ = ["CHAIN_RESCALE", "CHAIN_TRIES", "SECTOR_TRIES", "Sectored", "iter_sectors"]
 
 # layouts optimised in turn until one is usable within the targets: the best of each kind
 # (valence, or the pencil), best first.  On a bumpy roof whose every direction meets
 # asymptotic ones here and there (the lilium example), which valence works is not told by
 # the layouts' figures: measured, 6 sectors did and 3 and 5 folded a face
 SECTOR_TRIES = 4
-CHAIN_TRIES = 2  # chains of singular vertices optimised in turn, best first
+CHAIN_TRIES = 3  # chains of singular vertices optimised in turn, best first
+# a chain whose result folds a face: its edge once more at these multiples, while it folds
+CHAIN_RESCALE = (0.96, 1.04)
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,9 +236,35 @@ class _Attempts:
         self.first_centre = None
 
     def attempt(self, layout, attempt: int, count: int):
-        """Optimise ``layout``'s grid; True when it is usable within the targets."""
+        """Optimise ``layout``'s grid; True when it is usable within the targets.  A chain
+        whose result folds a face is tried again with its edge :data:`CHAIN_RESCALE` times
+        as long, while it folds (its grid then meets the boundary elsewhere: measured on the
+        twin hills at --auto 16, a thin row of quads under the boundary turned over at
+        2.38 m and not at 2.28 m or 2.2 m)."""
+        ok = yield from self._attempt(layout, attempt, count, self.h)
+        if layout.kind != "chain":
+            return ok
+        # the designer's vertices, or the layout's (its later ones on the first's lattice)
+        asked = np.asarray(self.spec.centres if self.spec.centres else layout.centres, float)
+        for scale in CHAIN_RESCALE:
+            if ok or not self.tried[-1].get("folded"):
+                return ok
+            h = scale * self.h
+            centres = [layout.centres[0]]
+            for j in range(layout.centres.shape[0] - 1):
+                theta, _ = layout.segment(j)
+                d = float(np.linalg.norm(asked[j + 1] - asked[j]))
+                step = max(1, round(d / h)) * h
+                centres.append(centres[-1] + step * np.r_[np.cos(theta), np.sin(theta)])
+            again = ChainLayout.of_rays(
+                np.asarray(centres), layout.angles, layout.across, h, pencil=layout.pencil
+            )
+            ok = yield from self._attempt(again, attempt, count, h)
+        return ok
+
+    def _attempt(self, layout, attempt: int, count: int, h: float):
         t = time.perf_counter()
-        h, opts, spec, target, outline = self.h, self.opts, self.spec, self.target, self.outline
+        opts, spec, target, outline = self.opts, self.spec, self.target, self.outline
         times = self.times
         if self.first_centre is None:
             self.first_centre = layout.centre
@@ -306,10 +334,12 @@ class _Attempts:
         self.tried.append(
             {
                 "layout": layout.describe(),
+                "edge_length": float(h),
                 "status": result.status,
                 "usable": broken is None,
                 "meets_tolerances": bool(report["meets_tolerances"]),
                 **({"failure": broken} if broken else {}),
+                **({"folded": True} if report["flipped_faces"] else {}),
             }
         )
         report["sectors"] = (

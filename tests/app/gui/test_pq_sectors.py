@@ -258,3 +258,65 @@ def test_where_no_centre_is_found_the_designer_places_the_vertex(qtbot, view, tm
         assert not view.show_error.called
     finally:
         c.session.close()
+
+
+def test_two_singular_vertices_placed_by_dragging_each_and_saved(qtbot, view, tmp_path):
+    """'Sectors around two singular vertices': two spheres to drag before any run; dragging
+    each onto a hill top remeshes around both (a chain, solver.pq.chain); undo takes the last
+    move back; the project keeps the chain."""
+    from resources.designs import TWIN_CENTRES, twin_designs
+    from resources.make_examples import write_obj
+
+    path = tmp_path / "twin_hills.obj"
+    write_obj(path, twin_designs()["twin hills"])
+    c = make_pq(view)
+    try:
+        with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+            assert c.session.open_surface(path)
+        assert c.set_options({"sector_layout": "chain", "edge_length": 2.4})
+        centres = view.show_sectors.call_args.args[0]
+        assert np.asarray(centres).shape == (2, 3)  # two spheres, on the design
+        first = (TWIN_CENTRES[0][0], TWIN_CENTRES[0][1], 0.0)
+        report = _ran(qtbot, c, first)  # the left sphere (index 0) onto the left hill
+        assert isinstance(report, dict), report
+        placed = c.state.options["singularity"]
+        assert placed[0] == list(TWIN_CENTRES[0]) and len(placed) == 2
+        first_record = dict(c.state.options["sectors"])
+        out: list = []
+        c.solved.connect(out.append)
+        c.runFailed.connect(out.append)
+        assert c.move_singularity((TWIN_CENTRES[1][0], TWIN_CENTRES[1][1], 0.0), index=1)
+        qtbot.waitUntil(lambda: bool(out), timeout=RUN_TIMEOUT)
+        report = out[0]
+        assert isinstance(report, dict), report
+        assert c.state.options["singularity"] == [list(p) for p in TWIN_CENTRES]
+        record = c.state.options["sectors"]
+        assert record["kind"] == "chain" and np.allclose(record["centres"][0], TWIN_CENTRES[0])
+        sectors = report["sectors"]
+        assert (
+            sectors["kind"] == "chain"
+            and len([s for s in sectors["singularities"] if s["centre"]]) == 2
+        )
+        assert report["delta_f_max"] <= 1e-3 and report["delta_P_constrained_max"] <= 1e-3
+        assert report["quads"] > 100 and report["flipped_faces"] == 0
+        centres, rays = view.show_sectors.call_args.args
+        assert np.asarray(centres).shape == (2, 3) and len(rays) > 4
+        groups = np.asarray(view.show_sectors.call_args.kwargs["groups"])
+        assert len(np.unique(groups)) == len(sectors["regions"])
+        # undo takes the second move back, to the first one's chain
+        c.session.undo()
+        assert c.state.options["singularity"] == placed
+        assert c.state.options["sectors"] == first_record
+        # saved and reopened with its chain and its pieces
+        planes = c._job_planes_for_state()
+        saved_path = tmp_path / "twin.plproj"
+        assert c.session.save(saved_path)
+        saved = c.state.copy()
+        with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
+            assert c.session.open_project(saved_path)
+        assert c.state == saved and c.state.options["sectors"]["kind"] == "chain"
+        again = c._job_planes_for_state()
+        assert [p.index for p in again] == [p.index for p in planes]
+        assert np.asarray(view.show_sectors.call_args.args[0]).shape == (2, 3)
+    finally:
+        c.session.close()
