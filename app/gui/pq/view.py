@@ -47,8 +47,8 @@ class PQView(ModeView):
         raise NotImplementedError
 
     def show_sectors(self, centre, rays, *, d, theta, groups, describe: str) -> None:
-        """A mesh in sectors around a singular vertex (Fig. 8): the vertex at ``centre``
-        (draggable), the ``rays`` ((k, 3) polylines on the design), and each planar piece's
+        """A mesh in sectors around singular vertices (Fig. 8): the vertices at ``centre``
+        (``(k, 3)``, each draggable), the ``rays`` ((m, 3) polylines on the design), and each planar piece's
         plane ``(d, theta)`` on the quality map with its sector ``groups``; ``describe`` in
         words."""
         raise NotImplementedError

@@ -82,9 +82,9 @@ def test_automatic_planes_on_the_lilium_roof_make_a_mesh_in_sectors(lilium, view
     assert report["quads"] > 100 and report["flipped_faces"] == 0
     assert report["sectors"]["valence"] == len(record["angles"])
     # the sectors shown: the vertex and its rays on the design, each sector's planes on the map
-    centre, rays = view.show_sectors.call_args.args
+    centres, rays = view.show_sectors.call_args.args
     kwargs = view.show_sectors.call_args.kwargs
-    assert np.allclose(centre[:2], record["centre"])
+    assert centres.shape == (1, 3) and np.allclose(centres[0, :2], record["centre"])
     assert len(rays) == len(record["angles"]) and all(r.shape[1] == 3 for r in rays)
     planes = c._job_planes_for_state()
     assert len(planes) == len(report["planes"]) == len(kwargs["d"])
@@ -241,7 +241,7 @@ def test_where_no_centre_is_found_the_designer_places_the_vertex(qtbot, view, tm
         assert "--singularity" not in said
         assert c.set_options({"sector_layout": "sectors"})
         centre, rays = view.show_sectors.call_args.args
-        assert rays == [] and centre.shape == (3,)  # the vertex to place, no layout yet
+        assert rays == [] and centre.shape == (1, 3)  # the vertex to place, no layout yet
         # too near the courtyard (1.5 edge lengths, 3.6 m, are asked): refused, and said so
         near = np.array([7.0, 0.5, 0.0])
         assert "not inside the design's outline by 1.5 edge lengths" in _ran(qtbot, c, near)
