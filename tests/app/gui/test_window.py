@@ -571,6 +571,44 @@ def test_automatic_planes_on_lilium_show_sectors_and_the_vertex_drags(qtbot, win
     assert window.session.undo_stack.undoText() == "Move the singular vertex"
 
 
+def test_two_singular_vertices_show_two_spheres_and_each_drags(qtbot, window, tmp_path, no_dialogs):
+    """'Sectors around two singular vertices' on the twin hills: two orange spheres; one
+    dragged onto its hill top (a real press, moves and release in a top view) remeshes around
+    both, the other staying where it was."""
+    from resources.designs import twin_designs
+    from resources.make_examples import write_obj
+
+    path = tmp_path / "twin_hills.obj"
+    write_obj(path, twin_designs()["twin hills"])
+    with qtbot.waitSignal(window.pq.analysed, timeout=TIMEOUT):
+        assert window.session.open_surface(path)
+    view = pq_view(window)
+    box = view.sector_box
+    box.setCurrentIndex(box.findData("chain"))
+    spheres = window.viewport.singularity_positions()
+    assert spheres.shape == (2, 3) and spheres[:, 0].min() < 0 < spheres[:, 0].max()
+    left = int(np.argmin(spheres[:, 0]))
+    window.viewport.view_top()
+    window.viewport.render()
+    interactor = window.viewport.plotter.interactor
+    start = window.viewport.point_to_widget(spheres[left])
+    target = np.array([-11.0, 0.0, spheres[left, 2]])
+    end = window.viewport.point_to_widget(target)
+    held = Qt.MouseButton.LeftButton
+    with qtbot.waitSignal(window.pq.solved, timeout=4 * TIMEOUT) as solved:
+        send_mouse(interactor, QEvent.Type.MouseButtonPress, start, held)
+        for k in range(1, 6):
+            send_mouse(interactor, QEvent.Type.MouseMove, start + (end - start) * (k / 5), held)
+        send_mouse(interactor, QEvent.Type.MouseButtonRelease, end, Qt.MouseButton.NoButton)
+    placed = window.session.state.options["singularity"]
+    assert len(placed) == 2 and placed[left][0] == pytest.approx(-11.0, abs=0.3)
+    assert np.allclose(placed[1 - left], spheres[1 - left, :2], atol=1e-9)  # the other stayed
+    report = solved.args[0]
+    assert report["sectors"]["kind"] == "chain" and report["delta_f_max"] <= 1e-3
+    assert window.viewport.singularity_positions().shape == (2, 3) and not no_dialogs
+    assert window.session.undo_stack.undoText() == "Move the singular vertex"
+
+
 def test_the_sector_layout_and_pieces_are_options_of_the_project(qtbot, window):
     open_example(qtbot, window, "wave")
     view = pq_view(window)
