@@ -75,7 +75,9 @@ def add_rationalize(sub) -> None:
         metavar=("X", "Y"),
         help="make the mesh in sectors around a singular vertex at (X, Y) in plan, each with its "
         "own family of vertical planes (Sec. 2.2.2, Fig. 8); with --auto K, also taken on its own "
-        "when no single family of planes avoids the asymptotic directions",
+        "when no single family of planes avoids the asymptotic directions. Give it two or three "
+        "times for a chain of singular vertices joined, in that order, by strips of parallel "
+        "planes",
     )
     p.add_argument(
         "--sectors",

@@ -58,7 +58,7 @@ __all__ = [
     "rank_chains",
 ]
 
-MAX_CENTRES = 6
+MAX_CENTRES = 3  # the search tries every strip angle of each segment: 3 centres, 16^2 pairs
 _STRIP_STEP_DEG = 10.0
 _TWO_PI = 2.0 * np.pi
 
@@ -399,8 +399,9 @@ def chain_layout(
 ) -> ChainLayout:
     """The rays of a chain: ``strips[j] = (top, bottom)``, the angles (radians) between segment
     ``j`` and its top and bottom rays; ``wedges[i]``, the number of sectors around centre ``i``
-    in each angle its segments and strips leave (one count per such gap, counter-clockwise from
-    its first segment's top ray), split evenly.  Where ``pencil[i]``, centre ``i``'s gaps are
+    in each angle its segments and strips leave (one count per such gap, in the order of their
+    angles from 0; a gap without one gets as few as keep its sectors within bounds), split
+    evenly.  Where ``pencil[i]``, centre ``i``'s gaps are
     parts of a pencil of meridian planes instead, an even number of meridian gaps each at most
     ``pencil_step`` wide (one for all, or one per centre).  The later centres move onto the
     lattice."""
@@ -445,7 +446,7 @@ def chain_layout(
             gaps.append((a0, a1))
         pen = pencil is not None and bool(pencil[i])
         counts = () if pen else (wedges[i] if i < len(wedges) else ())
-        counts = list(counts) + [None] * (len(gaps) - len(counts))
+        counts = list(counts)[: len(gaps)] + [None] * max(0, len(gaps) - len(counts))
         for (a0, a1), cnt in zip(gaps, counts, strict=True):
             if pen:
                 step = float(np.broadcast_to(np.asarray(pencil_step, float), (n,))[i])
@@ -789,12 +790,26 @@ class _Search:
                     self.found[pen] = (lay, wedges)
 
     def best(self) -> list[ChainLayout]:
+        import itertools
+
         lo, hi = np.radians(MIN_SECTOR_DEG + 10.0), np.radians(170.0 - MIN_SECTOR_DEG)
         nseg = len(self.cs) - 1
-        grid = np.arange(lo, hi + 1e-9, np.radians(_STRIP_STEP_DEG))
-        for top in grid:
-            for bottom in grid:
-                self.consider([(top, bottom)] * nseg)
+        if nseg == 1:
+            grid = np.arange(lo, hi + 1e-9, np.radians(_STRIP_STEP_DEG))
+            for top in grid:
+                for bottom in grid:
+                    self.consider([(top, bottom)])
+        else:
+            # each segment its own angles (equal ones leave a middle vertex of valence 4), on
+            # a coarse grid, the ends sectors or pencils, the fewest sectors and one more
+            grid = np.radians([60.0, 90.0, 120.0])
+            pairs = list(itertools.product(grid, grid))
+            ends = [(False,) * (nseg + 1), (True,) + (False,) * (nseg - 1) + (True,)]
+            for strips in itertools.product(pairs, repeat=nseg):
+                for pen in ends:
+                    counts = None if all(pen) else list(_wedge_counts(self.cs, strips, few=2))
+                    self.consider(list(strips), counts, pen)
+            return [lay for lay, _ in self.found.values()]
         steps = np.radians(np.arange(-6.0, 7.0, 3.0))
         for pen, (lay, wedges) in list(self.found.items()):
             t0, b0 = _strip_angles(lay)
@@ -841,9 +856,10 @@ def _strip_angles(lay: ChainLayout) -> tuple[float, float]:
     return float(np.mod(top.b - theta, _TWO_PI)), float(np.mod(theta - bottom.b, _TWO_PI))
 
 
-def _wedge_counts(centres, strips):
+def _wedge_counts(centres, strips, few: int | None = None):
     """The numbers of sectors in each gap around each centre that keep the sectors within
-    :data:`MIN_SECTOR_DEG` and :data:`MAX_SECTOR_DEG` (ends of a straight chain: one gap)."""
+    :data:`MIN_SECTOR_DEG` and :data:`MAX_SECTOR_DEG` (ends of a straight chain: one gap); with
+    ``few``, only the ``few`` smallest numbers of each gap."""
     import itertools
 
     n = len(centres)
@@ -881,7 +897,7 @@ def _wedge_counts(centres, strips):
                 continue
             low = int(np.ceil(g / np.radians(MAX_SECTOR_DEG) - 1e-9))
             high = int(np.floor(g / np.radians(MIN_SECTOR_DEG) + 1e-9))
-            per.append(list(range(max(low, 1), high + 1)))
+            per.append(list(range(max(low, 1), high + 1))[:few])
         options.append([tuple(x) for x in itertools.product(*per)])
     for combo in itertools.product(*options):
         yield [tuple(c for c in x if c) for x in combo]

@@ -127,8 +127,8 @@ class SectorSpec:
             cs = np.asarray(self.centres, dtype=np.float64)
             if cs.ndim != 2 or cs.shape[1] != 2 or cs.shape[0] < 2 or not np.isfinite(cs).all():
                 raise InputError("several singularities must be two or more finite points X Y")
-            if cs.shape[0] > 6:
-                raise InputError(f"at most 6 singularities, got {cs.shape[0]}")
+            if cs.shape[0] > 3:
+                raise InputError(f"at most 3 singularities, got {cs.shape[0]}")
             if self.centre is not None:
                 raise InputError("give one singularity or a chain of them, not both")
             if self.sectors is not None or self.kind not in ("auto", "chain"):

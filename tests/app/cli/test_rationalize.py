@@ -428,11 +428,9 @@ def test_two_singularities_from_the_command_line(tmp_path):
     centres = [s for s in sectors["singularities"] if s["centre"]]
     assert len(centres) == 2 and all(s["valence"] != 4 for s in centres)
     # the designer's vertices stay where they were put (the second on the first's lattice)
-    assert np.allclose(centres[0]["position"][:2], TWIN_CENTRES[0], atol=1e-9)
-    assert (
-        np.linalg.norm(np.subtract(centres[1]["position"][:2], TWIN_CENTRES[1]))
-        < 0.5 * (report["edge_length_target"])
-    )
+    at = np.array([s["position"][:2] for s in centres])
+    gap = np.linalg.norm(at[:, None, :] - np.asarray(TWIN_CENTRES)[None], axis=2).min(axis=0)
+    assert gap[0] < 1e-9 and gap[1] < 0.5 * report["edge_length_target"]
     assert report["delta_f_max"] <= 1e-3 and report["delta_P_constrained_max"] <= 1e-3
     assert report["distance_mean_over_diagonal"] <= 5e-3 and report["quads"] > 100
     doc = json.loads((out / "polylines.json").read_text())

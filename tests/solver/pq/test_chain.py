@@ -228,3 +228,20 @@ def test_the_search_keeps_every_centre_singular(twins):
     best = chains[0]
     again = chain_quality(surface, curvature, best, choose_strips=False)
     assert again is not None and np.allclose(again.worst_alpha, best.worst_alpha)
+
+
+def test_three_singular_vertices_in_a_row(twins):
+    """Three given vertices: each segment has its own strips, so the middle one is singular
+    too; the mesh is within the targets."""
+    spec = SectorSpec(centres=((-14.0, 0.0), (0.0, 0.0), (14.0, 0.0)))
+    res = rationalize(
+        twins["twin hills"], RationalizeOptions(planes=PlaneSpec(auto=16), sectors=spec)
+    )
+    sectors = res.report["sectors"]
+    centres = [s for s in sectors["singularities"] if s["centre"]]
+    assert len(centres) == 3 and all(s["valence"] != 4 for s in centres)
+    at = np.array([s["position"][:2] for s in centres])
+    assert np.linalg.norm(at - (-14.0, 0.0), axis=1).min() < 1e-9  # the first stays put
+    _check(res.report)
+    with pytest.raises(InputError, match="at most 3"):
+        SectorSpec(centres=((-14.0, 0.0), (0.0, 0.0), (7.0, 0.0), (14.0, 0.0)))
