@@ -182,10 +182,16 @@ def iter_sectors(
                     f"{CENTRE_CLEARANCE:g} edge lengths ({CENTRE_CLEARANCE * h:.3g} m) at least"
                 )
             chains = [lay for lay, good in zip(chains, ok, strict=True) if good]
-        if chained and not chains:
+        if chained and not chains and spec.centres is not None:
             raise InputError(
                 "the singularities given make no chain of sectors: their strips and sectors "
                 "would cross or be slivers; place them farther apart"
+            )
+        if chained and not chains:
+            raise InputError(
+                "no two places for singular vertices were found inside the design's outline "
+                f"by {CENTRE_CLEARANCE:g} edge lengths with a chain of sectors between them: "
+                "give them (--singularity X Y, twice)"
             )
         good = [lay for lay in chains if lay.worst_alpha.min() >= floor]
         if chained and not good:

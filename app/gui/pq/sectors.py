@@ -25,6 +25,7 @@ WINDOW_WORDS = {
     "Automatic planes and drag the orange sphere",
     "give the singularity (--singularity X Y) or the number of sectors (--sectors N)": "drag "
     "the orange sphere to place the singular vertex, or choose the number of sectors",
+    "give them (--singularity X Y, twice)": "drag the two orange spheres to place them",
 }
 
 
