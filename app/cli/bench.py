@@ -95,7 +95,8 @@ PIPELINE_CASES = {
     "singular": (
         0,
         "P+PQ around a singular vertex, --auto 12 and 16: the lilium example, a monkey saddle "
-        "and a gaussian hill (targets: delta_f, delta_P 1e-3, mean distance 0.5 %, area within "
+        "and a gaussian hill; around two: the twin saddles (found, --auto 16) and the twin "
+        "hills (given) (targets: delta_f, delta_P 1e-3, mean distance 0.5 %, area within "
         "5 %, > 100 quads, < 60 s)",
     ),
     "formfind201": (
