@@ -245,3 +245,25 @@ def test_three_singular_vertices_in_a_row(twins):
     _check(res.report)
     with pytest.raises(InputError, match="at most 3"):
         SectorSpec(centres=((-14.0, 0.0), (0.0, 0.0), (7.0, 0.0), (14.0, 0.0)))
+
+
+def test_the_windows_options_for_several_vertices():
+    from app.project.sectors import check_sector_options, sector_spec
+
+    points = [[-11.0, 0.0], [11.0, 0.0]]
+    check_sector_options({"singularity": points, "sector_layout": "chain"})
+    spec = sector_spec({"singularity": points, "pieces": 2}, auto=True)
+    assert spec.kind == "chain" and spec.centres == ((-11.0, 0.0), (11.0, 0.0))
+    assert spec.pieces == 2 and not spec.only_if_needed
+    spec = sector_spec({"sector_layout": "chain"}, auto=True)
+    assert spec.kind == "chain" and spec.centres is None
+    for bad, message in (
+        ([[0.0, 0.0]] * 4, "2 to 3"),
+        ([[0.0, 0.0], [1.0]], r"singularity\[1\] must be one point"),
+        ([[0.0, 0.0], [1.0, float("nan")]], r"singularity\[1\]\[1\]"),
+        ({"x": 1}, "one finite point"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            check_sector_options({"singularity": bad})
+    with pytest.raises(ValueError, match="sector_layout"):
+        check_sector_options({"sector_layout": "two"})
