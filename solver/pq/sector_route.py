@@ -18,7 +18,8 @@ from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.stages import Stage
 from solver.core.surface import TriangleSurface
-from solver.pq.chain import ChainLayout, chain_mesh, chain_report, rank_chains
+from solver.pq.chain import ChainLayout, chain_mesh
+from solver.pq.chain_search import chain_report, rank_chains
 from solver.pq.extension import extend_surface, signed_plan_areas
 from solver.pq.outline import OutlineError, design_outline
 from solver.pq.pipeline import (

@@ -30,7 +30,7 @@ it: its quality α_q is the angle between the planes' sections and their conjuga
 mismatch how far the free family must bend from its starting direction.
 :func:`rank_layouts` tries centres (the plan's centroid and the interior's most umbilic or
 flat point), valences and rotations, moves each ray on its own, adds the pencils, and ranks
-them by :func:`_better`; :mod:`solver.pq.sector_route` optimises the best in turn.
+them by :func:`better_layout`; :mod:`solver.pq.sector_route` optimises the best in turn.
 """
 
 from __future__ import annotations
@@ -52,6 +52,10 @@ from solver.pq.quality import face_alpha
 
 __all__ = [
     "CENTRE_CLEARANCE",
+    "AlphaTable",
+    "better_layout",
+    "finish_grid",
+    "score_regions",
     "LAYOUT_KINDS",
     "SECTOR_COUNTS",
     "SectorLayout",
@@ -265,7 +269,7 @@ def _widths(angles: np.ndarray) -> np.ndarray:
     return np.diff(np.r_[angles, angles[0] + 2 * np.pi])
 
 
-class _AlphaTable:
+class AlphaTable:
     """Per face of the surface, the conjugate angle α of the vertical plane section of every
     direction (one per degree): the data behind every layout's quality."""
 
@@ -303,8 +307,8 @@ def _sector_of(points_xy: np.ndarray, centre: np.ndarray, angles: np.ndarray) ->
     return np.searchsorted(np.mod(angles - angles[0], 2 * np.pi), phi, side="right") - 1
 
 
-def _score(
-    table: _AlphaTable,
+def score_regions(
+    table: AlphaTable,
     sector: np.ndarray,
     planes: np.ndarray,
     free: np.ndarray,
@@ -361,18 +365,18 @@ def layout_quality(
     centre,
     angles,
     *,
-    table: _AlphaTable | None = None,
+    table: AlphaTable | None = None,
     skip_radius: float = 0.0,
 ) -> SectorLayout:
     """The :class:`SectorLayout` of given rays about ``centre`` with each sector's quality."""
-    table = table if table is not None else _AlphaTable(surface, curvature)
+    table = table if table is not None else AlphaTable(surface, curvature)
     c = np.asarray(centre, dtype=np.float64)
     a = np.asarray(angles, dtype=np.float64)
     order = np.argsort(np.mod(a - a[0], 2 * np.pi))
     a = a[0] + np.mod(a[order] - a[0], 2 * np.pi)
     sector = _sector_of(table.points[:, :2], c, a)
     near = np.linalg.norm(table.points[:, :2] - c, axis=1) < skip_radius
-    quality, where, smallest, mismatch = _score(table, sector, np.roll(a, -1), a, near)
+    quality, where, smallest, mismatch = score_regions(table, sector, np.roll(a, -1), a, near)
     return SectorLayout(
         centre=c,
         angles=a,
@@ -389,13 +393,13 @@ def pencil_quality(
     centre,
     rays: int,
     *,
-    table: _AlphaTable | None = None,
+    table: AlphaTable | None = None,
     skip_radius: float = 0.0,
 ) -> SectorLayout:
     """The pencil of ``rays`` // 2 meridian planes through the vertical axis at ``centre``
     (paper Fig. 5(b)), judged as a sector is: the plane through each face is the radial one,
     and its second direction is the ring's."""
-    table = table if table is not None else _AlphaTable(surface, curvature)
+    table = table if table is not None else AlphaTable(surface, curvature)
     c = np.asarray(centre, dtype=np.float64)
     d = table.points[:, :2] - c
     beta = np.arctan2(d[:, 1], d[:, 0])
@@ -454,7 +458,7 @@ def _centre_candidates(
     return out
 
 
-def _better(a, b) -> bool:
+def better_layout(a, b) -> bool:
     """Layouts whose sectors all keep α_q above :data:`MIN_QUALITY_DEG` first, then the one
     whose worst sector needs the grid bent least (a :class:`SectorLayout`, or any layout with
     its ``worst_alpha`` and ``mismatch`` per region; ``b`` may be None)."""
@@ -476,13 +480,13 @@ def rank_layouts(
     *,
     edge_length: float,
 ) -> list[SectorLayout]:
-    """The layouts the spec allows, best first (by :func:`_better`): for each centre and
+    """The layouts the spec allows, best first (by :func:`better_layout`): for each centre and
     valence the best rotation of uniform rays, then each ray moved on its own (within a third
     of its sectors) while the layout improves; and the pencil of meridian planes about each
     centre, whose rays are about ``edge_length`` apart at 0.6 of the design's radius.  Faces
     within an edge of the centre do not count."""
     spec = spec if spec is not None else SectorSpec()
-    table = _AlphaTable(surface, curvature)
+    table = AlphaTable(surface, curvature)
     centres = (
         [np.asarray(spec.centre, dtype=np.float64)]
         if spec.centre is not None
@@ -504,7 +508,7 @@ def rank_layouts(
 
 
 def _order(a: SectorLayout, b: SectorLayout) -> int:
-    return -1 if _better(a, b) else (1 if _better(b, a) else 0)
+    return -1 if better_layout(a, b) else (1 if better_layout(b, a) else 0)
 
 
 def _pencil_rays(surface: TriangleSurface, centre: np.ndarray, h: float) -> int:
@@ -526,7 +530,7 @@ def _best_sectors(table, surface, curvature, c, n: int, h: float) -> SectorLayou
             table=table,
             skip_radius=skip_radius,
         )
-        if _better(lay, best):
+        if better_layout(lay, best):
             best = lay
     assert best is not None
     for _ in range(3):  # each ray on its own
@@ -551,7 +555,7 @@ def _best_sectors(table, surface, curvature, c, n: int, h: float) -> SectorLayou
                 lay = layout_quality(
                     surface, curvature, best.centre, a, table=table, skip_radius=skip_radius
                 )
-                if _better(lay, best):
+                if better_layout(lay, best):
                     best, moved = lay, True
         if not moved:
             break
@@ -561,7 +565,7 @@ def _best_sectors(table, surface, curvature, c, n: int, h: float) -> SectorLayou
 # -------------------------------------------------------------------------------- the mesh
 
 
-def _finish(
+def finish_grid(
     xy: np.ndarray,
     quads: np.ndarray,
     planar: list[tuple[np.ndarray, int]],
@@ -687,7 +691,9 @@ def fan_mesh(
     # j >= 1 are the free lines along e_k
     planar = [(ids[k, i], k * (m + 1) + i) for k in range(n) for i in range(m + 1)]
     free = [(ids[k, :, j], k * m + j, False) for k in range(n) for j in range(1, m + 1)]
-    mesh = _finish(xy, quads, planar, free, surface, near=np.linalg.norm(xy - c, axis=1) <= reach)
+    mesh = finish_grid(
+        xy, quads, planar, free, surface, near=np.linalg.norm(xy - c, axis=1) <= reach
+    )
     return mesh, m + 1
 
 
@@ -717,11 +723,11 @@ def _polar_mesh(
     )
     rings = np.stack([ids[:-1], ids[1:], ids[1:, nxt], ids[:-1, nxt]], axis=-1).reshape(-1, 4)
     half = n // 2
-    # an odd meridian has no edge to the pole: _finish cuts it there into two pieces
+    # an odd meridian has no edge to the pole: finish_grid cuts it there into two pieces
     planar = [(np.r_[ids[::-1, k + half], 0, ids[:, k]], k) for k in range(half)]
     free = [(ids[i], i, True) for i in range(m)]
     near = np.linalg.norm(xy - c, axis=1) <= reach
-    return _finish(xy, np.concatenate([pole, rings]), planar, free, surface, near=near)
+    return finish_grid(xy, np.concatenate([pole, rings]), planar, free, surface, near=near)
 
 
 def piece_constraints(

@@ -8,7 +8,8 @@ import pytest
 
 from resources.designs import TWIN_CENTRES, twin_designs
 from solver.core.errors import InputError
-from solver.pq.chain import ChainLayout, chain_layout, chain_mesh, chain_quality, rank_chains
+from solver.pq.chain import ChainLayout, chain_layout, chain_mesh
+from solver.pq.chain_search import chain_quality, rank_chains
 from solver.pq.curvature import jet_fit_curvature
 from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
 from solver.pq.sectors import SectorSpec, piece_constraints

@@ -12,8 +12,8 @@ from solver.core.metrics import distance_to_reference, face_planarity, polygon_p
 from solver.pq.curvature import jet_fit_curvature
 from solver.pq.pipeline import PlaneSpec, RationalizeOptions, rationalize
 from solver.pq.sectors import (
+    AlphaTable,
     SectorSpec,
-    _AlphaTable,
     fan_mesh,
     layout_quality,
     pencil_quality,
@@ -99,7 +99,7 @@ def test_monkey_saddle_layout_figures_match_the_closed_form(monkey_surface):
     middle and 30° off at its borders: a mean mismatch of 15°.  Rotated by 30°, the rays are
     the surface's straight lines (asymptotic)."""
     curvature = jet_fit_curvature(monkey_surface)
-    table = _AlphaTable(monkey_surface, curvature)
+    table = AlphaTable(monkey_surface, curvature)
     good = layout_quality(
         monkey_surface,
         curvature,
