@@ -94,10 +94,6 @@ class Region:
     def planes(self) -> float:
         return self.b if self.across else self.a
 
-    @property
-    def free(self) -> float:
-        return self.a if self.across else self.b
-
 
 @dataclass(frozen=True, eq=False)
 class ChainLayout:
@@ -168,10 +164,6 @@ class ChainLayout:
             if reg.polar:
                 out[reg.centre] -= (reg.meridians.size - 1) // 2
         return tuple(out)
-
-    @property
-    def valence(self) -> tuple[int, ...]:
-        return self.valences
 
     def segment(self, j: int) -> tuple[float, int]:
         """Segment ``j``'s direction (radians) and length in edges."""
@@ -300,15 +292,6 @@ class ChainLayout:
                 )
             )
         return out
-
-    def region_of(self, xy: np.ndarray, *, tol: float = 0.0) -> np.ndarray:
-        """The region of each plan point (the first that holds it, −1 for none); ``tol``
-        (in edges) widens every region."""
-        return self.classify(xy, tol=tol)[0]
-
-    def overlaps(self, xy: np.ndarray) -> np.ndarray:
-        """Plan points inside two regions at once (the layout's rays cross: no grid)."""
-        return self.classify(xy)[1]
 
     def classify(self, xy: np.ndarray, *, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
         """Per plan point: its region (the first that holds it within ``tol`` edges, −1 for

@@ -21,14 +21,17 @@ from solver.pq.sectors import (
     CENTRE_CLEARANCE,
     MAX_PENCIL_RAYS,
     MAX_SECTOR_DEG,
-    MIN_QUALITY_DEG,
     MIN_SECTOR_DEG,
     AlphaTable,
     better_layout,
+    grid_singularities,
+    rim_gap,
     score_regions,
+    singularity_records,
+    umbilic_spread,
 )
 
-__all__ = ["chain_quality", "chain_report", "rank_chains"]
+__all__ = ["chain_quality", "chain_report", "long_axis_pair", "rank_chains"]
 
 _STRIP_STEP_DEG = 10.0
 TWO_PI = 2.0 * np.pi
@@ -96,58 +99,57 @@ def chain_quality(
 
 
 def _region_better(a, b) -> bool:
-    floor = np.radians(MIN_QUALITY_DEG)
-    oka, okb = a[0] >= floor, b[0] >= floor
-    if oka != okb:
-        return bool(oka)
-    if not oka:
-        return bool(a[0] > b[0])
-    return bool(a[1] < b[1] - 1e-12)
+    """One region's (quality, mismatch) against another's, as layouts are compared."""
+    return better_layout(_Figures(a), _Figures(b))
+
+
+class _Figures:
+    """A region's figures in the shape :func:`~solver.pq.sectors.better_layout` reads."""
+
+    def __init__(self, figures):
+        self.worst_alpha = np.array([figures[0]])
+        self.mismatch = np.array([figures[1]])
+
+
+def long_axis_pair(surface: TriangleSurface) -> np.ndarray:
+    """Two plan points ``(2, 2)`` on the plan's long axis (the principal axis of its faces'
+    barycentres weighted by area), a quarter of its length either side of its centroid."""
+    v = np.asarray(surface.vertices, np.float64)
+    xy = v[surface.faces].mean(axis=1)[:, :2]
+    w = np.asarray(surface.face_areas)
+    centroid = (xy * w[:, None]).sum(axis=0) / w.sum()
+    d = xy - centroid
+    axis = np.linalg.eigh((d * w[:, None]).T @ d / w.sum())[1][:, -1]
+    extent = float(np.abs(d @ axis).max())
+    return np.array([centroid - 0.5 * extent * axis, centroid + 0.5 * extent * axis])
 
 
 def _chain_candidates(surface: TriangleSurface, curvature: SurfaceCurvature, h: float):
     """Pairs of centres: the two most umbilic (or flat) points of the interior at least a
-    quarter of the plan's diameter apart, and two points on the plan's long axis a quarter of
-    its length either side of the centroid; each clear of the boundary by
-    :data:`~solver.pq.sectors.CENTRE_CLEARANCE` edges."""
-    from solver.core.curves import SegmentSet
-
-    xy = np.asarray(curvature.points)[:, :2]
-    w = np.asarray(surface.face_areas)
-    centroid = (xy * w[:, None]).sum(axis=0) / w.sum()
-    v = surface.vertices
-    loops = surface.boundary_loops
-    if not loops:
+    quarter of the plan's length apart, and :func:`long_axis_pair`; each clear of the boundary
+    by :data:`~solver.pq.sectors.CENTRE_CLEARANCE` edges (two at least)."""
+    if not surface.boundary_loops:
         return []
-    a = np.concatenate([v[lp] for lp in loops])
-    b = np.concatenate([v[np.roll(lp, -1)] for lp in loops])
-    rim = SegmentSet(a, b, max_length=h, plan=True)
+    xy = np.asarray(curvature.points)[:, :2]
+    gap = rim_gap(surface, h)
 
     def clear(p):
-        p = np.asarray(p, np.float64).reshape(-1, 2)
-        return (
-            rim.closest(np.column_stack([p, np.zeros(len(p))]))[0] >= max(CENTRE_CLEARANCE, 2.0) * h
-        )
+        return gap(p) >= max(CENTRE_CLEARANCE, 2.0) * h
 
-    d = xy - centroid
-    cov = (d * w[:, None]).T @ d / w.sum()
-    evals, evecs = np.linalg.eigh(cov)
-    axis = evecs[:, -1]
-    extent = float(np.abs(d @ axis).max())
+    pair = long_axis_pair(surface)
+    quarter = 0.5 * float(np.linalg.norm(pair[1] - pair[0]))
     out = []
     ok = clear(xy)
     if ok.sum() >= 2:
-        k1, k2 = np.asarray(curvature.k1), np.asarray(curvature.k2)
-        spread = np.abs(k1 - k2) / max(float(np.abs(np.r_[k1, k2]).max()), 1e-300)
+        spread = umbilic_spread(curvature)
         idx = np.flatnonzero(ok)
         i = idx[np.argmin(spread[idx])]
-        far = idx[np.linalg.norm(xy[idx] - xy[i], axis=1) >= max(0.5 * extent, 4 * h)]
+        far = idx[np.linalg.norm(xy[idx] - xy[i], axis=1) >= max(quarter, 4 * h)]
         if far.size:
             j = far[np.argmin(spread[far])]
             out.append((xy[i].copy(), xy[j].copy()))
-    pair = (centroid - 0.5 * extent * axis, centroid + 0.5 * extent * axis)
-    if clear(np.array(pair)).all():
-        out.append(pair)
+    if clear(pair).all():
+        out.append((pair[0], pair[1]))
     return out
 
 
@@ -157,6 +159,7 @@ def rank_chains(
     *,
     edge_length: float,
     centres=None,
+    table: AlphaTable | None = None,
 ) -> list[ChainLayout]:
     """Chain layouts, best first (by :func:`solver.pq.sectors.better_layout`): for the given
     ``centres`` (two or more, in chain order) or for each candidate pair, the best of
@@ -164,7 +167,7 @@ def rank_chains(
     from functools import cmp_to_key
 
     h = float(edge_length)
-    table = AlphaTable(surface, curvature)
+    table = table if table is not None else AlphaTable(surface, curvature)
     sets = (
         [tuple(np.asarray(c, np.float64) for c in centres)]
         if centres is not None
@@ -331,21 +334,8 @@ def chain_report(layout: ChainLayout, stride: int, result, *, reason: str = "") 
     """The report's ``sectors`` entry for a chain: the layout, its singular vertices (interior
     vertices of valence other than 4; each centre's own marked ``centre``) and the planar pieces
     of each region."""
-    mesh = result.mesh
-    v = result.vertices
-    valence = mesh.valence
-    skip = mesh.boundary_vertex_mask.copy()
-    if mesh.polygons:
-        skip[np.concatenate([np.asarray(p, np.int64) for p in mesh.polygons])] = True
-    singular = np.flatnonzero((valence != 4) & ~skip)
-    centres = []
-    for c, n in zip(layout.centres, layout.valences, strict=True):
-        pick = np.flatnonzero((valence == n) & ~mesh.boundary_vertex_mask)
-        if n != 4:
-            pick = np.intersect1d(pick, singular)
-        pick = pick if pick.size else np.arange(mesh.n_vertices)
-        centres.append(int(pick[np.argmin(np.linalg.norm(v[pick, :2] - c, axis=1))]))
-    singular = np.union1d(singular, centres)
+    wanted = list(zip(layout.centres, layout.valences, strict=True))
+    singular, centres = grid_singularities(result, wanted)
     out = layout.as_dict()
     pieces = np.zeros(len(layout.regions), np.int64)
     for pc in result.planes:
@@ -355,15 +345,7 @@ def chain_report(layout: ChainLayout, stride: int, result, *, reason: str = "") 
     out.update(
         {
             "reason": reason or "asked for",
-            "singularities": [
-                {
-                    "vertex": int(i),
-                    "position": v[i].tolist(),
-                    "valence": int(valence[i]),
-                    "centre": bool(i in centres),
-                }
-                for i in singular
-            ],
+            "singularities": singularity_records(result, singular, centres),
             "planar_pieces": len(result.planes),
         }
     )

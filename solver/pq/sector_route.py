@@ -38,6 +38,7 @@ from solver.pq.sectors import (
     CENTRE_CLEARANCE,
     MIN_QUALITY_DEG,
     QUANTILE,
+    AlphaTable,
     SectorLayout,
     SectorSpec,
     fan_mesh,
@@ -104,7 +105,13 @@ def iter_sectors(
         except OutlineError as exc:
             trim_note = str(exc)
     chained = spec.centres is not None or spec.kind == "chain"
-    layouts = [] if chained else rank_layouts(surface, analysis.curvature, spec, edge_length=h)
+    # the conjugate angles of every direction of planes, for the sectors and any chain
+    table = AlphaTable(surface, analysis.curvature)
+    layouts = (
+        []
+        if chained
+        else rank_layouts(surface, analysis.curvature, spec, edge_length=h, table=table)
+    )
     no_centre = (
         "no centre for the singular vertex is inside the design's outline by "
         f"{CENTRE_CLEARANCE:g} edge lengths (the plan's centroid and its most umbilic point "
@@ -174,7 +181,9 @@ def iter_sectors(
             else "Sectors around one singular vertex gave no mesh within the targets: "
             "choosing sectors around two",
         )
-        chains = rank_chains(surface, analysis.curvature, edge_length=h, centres=spec.centres)
+        chains = rank_chains(
+            surface, analysis.curvature, edge_length=h, centres=spec.centres, table=table
+        )
         if outline is not None:
             ok = [bool(clear_of(lay.centres).all()) for lay in chains]
             if chained and not any(ok):

@@ -55,7 +55,11 @@ __all__ = [
     "AlphaTable",
     "better_layout",
     "finish_grid",
+    "grid_singularities",
+    "rim_gap",
     "score_regions",
+    "singularity_records",
+    "umbilic_spread",
     "LAYOUT_KINDS",
     "SECTOR_COUNTS",
     "SectorLayout",
@@ -424,34 +428,50 @@ def pencil_quality(
     )
 
 
+def rim_gap(surface: TriangleSurface, h: float):
+    """A function of plan points ``(k, 2)``: their distance in plan from the design's boundary
+    curves (infinite where it has none), its segments split at ``h``."""
+    from solver.core.curves import SegmentSet
+
+    v = surface.vertices
+    loops = surface.boundary_loops
+    if not loops:
+        return lambda p: np.full(np.asarray(p).reshape(-1, 2).shape[0], np.inf)
+    a = np.concatenate([v[lp] for lp in loops])
+    b = np.concatenate([v[np.roll(lp, -1)] for lp in loops])
+    rim = SegmentSet(a, b, max_length=h, plan=True)
+
+    def gap(p) -> np.ndarray:
+        p = np.asarray(p, np.float64).reshape(-1, 2)
+        return rim.closest(np.column_stack([p, np.zeros(p.shape[0])]))[0]
+
+    return gap
+
+
+def umbilic_spread(curvature: SurfaceCurvature) -> np.ndarray:
+    """Per face, how far from umbilic (or flat) it is: |k1 − k2| over the largest |k|."""
+    k1, k2 = np.asarray(curvature.k1), np.asarray(curvature.k2)
+    return np.abs(k1 - k2) / max(float(np.abs(np.r_[k1, k2]).max()), 1e-300)
+
+
 def _centre_candidates(
     surface: TriangleSurface, curvature: SurfaceCurvature, h: float
 ) -> list[np.ndarray]:
     """The plan's area centroid and the interior's most umbilic (or flat) point, those at least
     :data:`CENTRE_CLEARANCE` edge lengths ``h`` from the design's boundary (in plan)."""
-    from solver.core.curves import SegmentSet
-
     xy = np.asarray(curvature.points)[:, :2]
     w = np.asarray(surface.face_areas)
     centroid = (xy * w[:, None]).sum(axis=0) / w.sum()
     radius = np.sqrt(w.sum() / np.pi)
-    v = surface.vertices
-    loops = surface.boundary_loops
-    a = np.concatenate([v[lp] for lp in loops]) if loops else np.zeros((0, 3))
-    b = np.concatenate([v[np.roll(lp, -1)] for lp in loops]) if loops else np.zeros((0, 3))
-    rim = SegmentSet(a, b, max_length=h, plan=True) if a.size else None
+    gap = rim_gap(surface, h)
 
     def clear(p: np.ndarray) -> np.ndarray:
-        p3 = np.column_stack([p, np.zeros(p.shape[0])])
-        return (
-            np.ones(p.shape[0], bool) if rim is None else rim.closest(p3)[0] >= CENTRE_CLEARANCE * h
-        )
+        return gap(p) >= CENTRE_CLEARANCE * h
 
     out = [centroid] if clear(centroid[None])[0] else []
     interior = (np.linalg.norm(xy - centroid, axis=1) < 0.35 * radius) & clear(xy)
     if interior.any():
-        k1, k2 = np.asarray(curvature.k1), np.asarray(curvature.k2)
-        spread = np.abs(k1 - k2) / max(float(np.abs(np.r_[k1, k2]).max()), 1e-300)
+        spread = umbilic_spread(curvature)
         i = np.flatnonzero(interior)[np.argmin(spread[interior])]
         if not out or np.linalg.norm(xy[i] - centroid) > 1e-6 * radius:
             out.append(xy[i].copy())
@@ -479,6 +499,7 @@ def rank_layouts(
     spec: SectorSpec | None = None,
     *,
     edge_length: float,
+    table: AlphaTable | None = None,
 ) -> list[SectorLayout]:
     """The layouts the spec allows, best first (by :func:`better_layout`): for each centre and
     valence the best rotation of uniform rays, then each ray moved on its own (within a third
@@ -486,7 +507,7 @@ def rank_layouts(
     centre, whose rays are about ``edge_length`` apart at 0.6 of the design's radius.  Faces
     within an edge of the centre do not count."""
     spec = spec if spec is not None else SectorSpec()
-    table = AlphaTable(surface, curvature)
+    table = table if table is not None else AlphaTable(surface, curvature)
     centres = (
         [np.asarray(spec.centre, dtype=np.float64)]
         if spec.centre is not None
@@ -818,29 +839,51 @@ def ray_polylines(
     return out
 
 
-def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = "") -> dict:
-    """The report's ``sectors`` entry: the layout, its singular vertices (interior vertices of
-    valence other than 4: position and valence), and the planar pieces of each sector."""
+def grid_singularities(result, wanted) -> tuple[np.ndarray, list[int]]:
+    """The singular vertices of a layout's optimised grid — interior vertices of quads only
+    whose valence is not 4 (a merged sliver along the boundary leaves a vertex of valence 3 in
+    a polygon, which is no singularity of the grid) — and, for each ``(centre, valence)`` the
+    layout was made with, its own vertex: of that valence the nearest to the centre in plan
+    (a trimming renumbers the grid and the optimiser moves it)."""
     mesh = result.mesh
     v = result.vertices
     valence = mesh.valence
-    # the grid's singularities: interior vertices of quads only (a merged sliver along the
-    # boundary leaves a vertex of valence 3 in a polygon, which is no singularity of the grid)
     skip = mesh.boundary_vertex_mask.copy()
     if mesh.polygons:
         skip[np.concatenate([np.asarray(p, np.int64) for p in mesh.polygons])] = True
     singular = np.flatnonzero((valence != 4) & ~skip)
-    # the layout's singular vertex (vertex 0 of the grid, which a trimming renumbers and the
-    # optimiser moves): of the valence it was made with, the nearest to the centre (a
-    # pencil's pole has valence n / 2, which is 4 with 8 rays)
+    centres = []
+    for c, n in wanted:
+        pick = np.flatnonzero((valence == n) & ~mesh.boundary_vertex_mask)
+        if n != 4:
+            pick = np.intersect1d(pick, singular)
+        pick = pick if pick.size else np.arange(mesh.n_vertices)
+        centres.append(int(pick[np.argmin(np.linalg.norm(v[pick, :2] - c, axis=1))]))
+    return np.union1d(singular, centres), centres
+
+
+def singularity_records(result, singular, centres) -> list[dict]:
+    """The report's ``singularities``: position and valence of each, the layout's own ones
+    marked ``centre``."""
+    v, valence = result.vertices, result.mesh.valence
+    return [
+        {
+            "vertex": int(i),
+            "position": v[i].tolist(),
+            "valence": int(valence[i]),
+            "centre": bool(i in centres),
+        }
+        for i in singular
+    ]
+
+
+def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = "") -> dict:
+    """The report's ``sectors`` entry: the layout, its singular vertices (interior vertices of
+    valence other than 4: position and valence), and the planar pieces of each sector."""
+    # a pencil's pole has valence n / 2 (4 with 8 rays; the vertices where its other rays
+    # start, valence 3, are listed too)
     expected = layout.valence // 2 if layout.kind == "pencil" else layout.valence
-    near = np.linalg.norm(v[:, :2] - layout.centre, axis=1)
-    candidates = np.flatnonzero((valence == expected) & ~mesh.boundary_vertex_mask)
-    if expected != 4:
-        candidates = np.intersect1d(candidates, singular)
-    pick = candidates if candidates.size else np.arange(mesh.n_vertices)
-    centre = int(pick[np.argmin(near[pick])])
-    singular = np.union1d(singular, [centre])
+    singular, centres = grid_singularities(result, [(layout.centre, expected)])
     out = layout.as_dict()
     if layout.kind == "sectors":
         pieces = np.zeros(layout.valence, np.int64)
@@ -851,17 +894,7 @@ def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = ""
     out.update(
         {
             "reason": reason or "asked for",
-            # the layout's own singular vertex is marked "centre" (a pencil's pole has valence
-            # n / 2; the vertices where its other rays start, valence 3, are listed too)
-            "singularities": [
-                {
-                    "vertex": int(i),
-                    "position": v[i].tolist(),
-                    "valence": int(valence[i]),
-                    "centre": bool(i == centre),
-                }
-                for i in singular
-            ],
+            "singularities": singularity_records(result, singular, centres),
             "planar_pieces": len(result.planes),
         }
     )

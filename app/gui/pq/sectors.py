@@ -15,6 +15,7 @@ from app.project.sectors import layout_of_record
 from solver.core.errors import InputError
 from solver.core.planes import vertical_d_theta
 from solver.pq.chain import chain_rays
+from solver.pq.chain_search import long_axis_pair
 from solver.pq.sectors import design_point, ray_polylines
 
 __all__ = ["WINDOW_WORDS", "PQSectors", "window_words"]
@@ -112,13 +113,8 @@ class PQSectors:
 
     def _chain_start(self) -> np.ndarray:
         """Two points to start a chain from, before a run chose them: a quarter of the plan's
-        long axis either side of its middle."""
-        xy = np.asarray(self.surface.vertices, np.float64)[:, :2]
-        mid = xy.mean(axis=0)
-        d = xy - mid
-        axis = np.linalg.eigh(d.T @ d)[1][:, -1]
-        extent = float(np.abs(d @ axis).max())
-        return np.array([mid - 0.5 * extent * axis, mid + 0.5 * extent * axis])
+        long axis either side of its middle (those the command also tries)."""
+        return long_axis_pair(self.surface)
 
     def _placed_centres(self) -> np.ndarray | None:
         """The singular vertices as the view shows them now: the designer's, or the layout's."""

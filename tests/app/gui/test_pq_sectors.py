@@ -122,10 +122,10 @@ def test_moving_the_singular_vertex_remeshes_around_it_and_undo_takes_it_back(qt
     assert np.array_equal(c.state.mesh.vertices, mesh_before)
 
 
-def test_a_project_in_sectors_saves_and_reopens_with_its_pieces(qtbot, lilium, view, tmp_path):
-    c = lilium
+def _saved_and_reopened(qtbot, c, path):
+    """Save the project at ``path`` and open it again: it comes back as it was saved, with
+    the same planar pieces; returns those pieces."""
     planes = c._job_planes_for_state()
-    path = tmp_path / "lilium.plproj"
     assert c.session.save(path)
     saved = c.state.copy()
     with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
@@ -134,6 +134,12 @@ def test_a_project_in_sectors_saves_and_reopens_with_its_pieces(qtbot, lilium, v
     again = c._job_planes_for_state()
     assert [p.index for p in again] == [p.index for p in planes]
     assert all(np.array_equal(a.vertices, b.vertices) for a, b in zip(again, planes, strict=True))
+    return planes
+
+
+def test_a_project_in_sectors_saves_and_reopens_with_its_pieces(qtbot, lilium, view, tmp_path):
+    c = lilium
+    planes = _saved_and_reopened(qtbot, c, tmp_path / "lilium.plproj")
     assert view.show_sectors.called
     # a re-optimisation of the reopened mesh keeps its pieces (not whole polylines)
     with qtbot.waitSignal(c.solved, timeout=RUN_TIMEOUT) as blocker:
@@ -308,15 +314,8 @@ def test_two_singular_vertices_placed_by_dragging_each_and_saved(qtbot, view, tm
         assert c.state.options["singularity"] == placed
         assert c.state.options["sectors"] == first_record
         # saved and reopened with its chain and its pieces
-        planes = c._job_planes_for_state()
-        saved_path = tmp_path / "twin.plproj"
-        assert c.session.save(saved_path)
-        saved = c.state.copy()
-        with qtbot.waitSignal(c.analysed, timeout=TIMEOUT):
-            assert c.session.open_project(saved_path)
-        assert c.state == saved and c.state.options["sectors"]["kind"] == "chain"
-        again = c._job_planes_for_state()
-        assert [p.index for p in again] == [p.index for p in planes]
+        _saved_and_reopened(qtbot, c, tmp_path / "twin.plproj")
+        assert c.state.options["sectors"]["kind"] == "chain"
         assert np.asarray(view.show_sectors.call_args.args[0]).shape == (2, 3)
     finally:
         c.session.close()
