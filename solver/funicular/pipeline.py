@@ -111,9 +111,11 @@ from solver.funicular.routes import (
     supported_patch_sides,
     vertical_plane_choice,
 )
+from solver.funicular.wall_faces import split_wall_faces
 from solver.funicular.weights import default_weights
 from solver.pq.outline import design_outline
 from solver.pq.pipeline import (
+    BOUNDARY_WEIGHT,
     DEFAULT_WEIGHTS,
     PlaneSpec,
     RationalizeOptions,
@@ -334,12 +336,12 @@ def iter_pf_remesh(
             iterations=airy_iterations,
             # a design on walls: the Airy mesh is cut to the outline (the design's and Φ's
             # plan is one), its rim vertices on the walls become the supports; otherwise the
-            # grid of whole quads (a free edge must be a force-carrying polyline, Sec. 3.1)
-            # (P+PQ+F keeps whole quads: cut to the walls, its faces along them were not made
-            # planar and balanced together — measured on the ellipse vault of the tests,
-            # delta_f 5.2e-3 with the supports fixed on the walls, or the rim 1.9 % of the
-            # diagonal off them when it slid there held by the boundary term)
-            trim=walls and o.trim and not pq,
+            # grid of whole quads (a free edge must be a force-carrying polyline, Sec. 3.1).
+            # P+PQ+F is cut too; its rim then slides along the walls (a hard constraint) and
+            # its faces at the walls become triangles (below): with the supports fixed on the
+            # walls the ellipse vault of the tests stalled at delta_f 5.2e-3, and held there
+            # by the boundary term alone its rim ended 1.9 % of the diagonal off them
+            trim=walls and o.trim,
             # (measured: the vault on a rectangle cut to its walls with planes at 30°, 13
             # slivers merged left 13 free vertices of valence 3, equilibrium 2.2e-3 of the mean
             # load; kept, 1.5e-7)
@@ -378,6 +380,12 @@ def iter_pf_remesh(
         )
         times["airy_remesh"] = time.perf_counter() - t
     plane_tuple = tuple(plane_list)
+    wall_struts = 0
+    if pq and rat is not None and rat.trimmed is not None:
+        # P+PQ+F cut to the walls: the panels at the walls are triangles (their planarity
+        # and the walls conflict otherwise, solver.funicular.wall_faces)
+        q_mesh, struts = split_wall_faces(q_mesh, q_mesh.boundary_vertex_mask)
+        wall_struts = int(struts.size)
 
     t = time.perf_counter()
     yield Stage("project", f"vertical projection of {q_mesh.n_vertices} vertices onto the design")
@@ -407,9 +415,18 @@ def iter_pf_remesh(
             m1v[rim[back]] = before[back]
     m1 = q_mesh.with_vertices(m1v)
     supp1, support_offsets = map_supports(design, fr.supports, m1)
+    wall_lines = 0
     if trimmed is not None:
         # the cut mesh's rim lies on the walls: all of it is supported
         supp1 = np.union1d(supp1, np.flatnonzero(m1.boundary_vertex_mask))
+        # a polyline cut down to wall points only (a plane grazing the wall) is part of the
+        # wall, no beam: it carries nothing, and three points of a curved wall are on no
+        # vertical plane (measured: the ellipse vault at 12 planes, P+PQ+F with its rim
+        # sliding along the walls stalled at 1e-2 on its two end planes)
+        on_wall = m1.boundary_vertex_mask
+        kept = tuple(pc for pc in plane_tuple if not on_wall[np.asarray(pc.vertices)].all())
+        wall_lines = len(plane_tuple) - len(kept)
+        plane_tuple = kept
     loads0 = area_load * m1.vertex_areas(plan=plan_load)
     w0 = _initial_forces(m1, w_airy, supp1, loads0)
     sign = _final_sign(force_sign, fr.w)
@@ -454,18 +471,31 @@ def iter_pf_remesh(
     )
     # the polylines' last segments at the walls are cut short: fairness with uneven spacing
     uneven = trimmed.result.cut_vertices if trimmed is not None else None
+    rim_terms: dict = {}
+    fixed1 = supp1 if fix_supports else None
+    if trimmed is not None and not fix_supports:
+        # the cut rim slides along the walls (a hard constraint), the plan's corners held
+        rim_terms = {
+            "boundary_curves": walls_outline.loops,
+            "boundary_vertices": np.flatnonzero(m1.boundary_vertex_mask),
+            "boundary_hard": True,
+        }
+        fixed1 = trimmed.result.corner_vertices if trimmed.result.corner_vertices.size else None
+        if wts.boundary == 0:
+            wts = Weights(**{**wts.as_dict(), "boundary": BOUNDARY_WEIGHT})
     problem = Problem(
         mesh=m1,
         weights=wts,
         planes=plane_tuple,
         reference=(design.vertices, design.faces),
-        fixed=supp1 if fix_supports else None,
+        fixed=fixed1,
         supports=supp1,
         area_load=float(area_load),
         plan_load=plan_load,
         forces=w0,
         force_sign=sign,
         uneven=uneven,
+        **rim_terms,
     )
     # continuation: fairness and proximity pull the mesh off the balanced planar state they
     # compete with; on the boundary-conforming and curved grids a pass with a tenth of them
@@ -509,13 +539,14 @@ def iter_pf_remesh(
             weights=Weights(**soft),
             planes=result.planes,
             reference=(design.vertices, design.faces),
-            fixed=supp1 if fix_supports else None,
+            fixed=fixed1,
             supports=supp1,
             area_load=float(area_load),
             plan_load=plan_load,
             forces=result.forces,
             force_sign=sign,
             uneven=uneven,
+            **rim_terms,
         )
 
     while (
@@ -594,8 +625,14 @@ def iter_pf_remesh(
     if trimmed is not None:
         notes.append(
             "the design is supported along its whole boundary: the mesh was cut to the walls "
-            "(planar polylines from wall to wall, the faces along the walls polygons), every "
-            "vertex on the walls is a support"
+            "(planar polylines from wall to wall, the faces along the walls "
+            + (
+                "triangles, whose edges into the mesh are struts in neither family; the rim "
+                "slides along the walls while optimised"
+                if pq
+                else "polygons"
+            )
+            + "), every vertex on the walls is a support"
         )
     if supported:
         notes.append(
@@ -626,6 +663,10 @@ def iter_pf_remesh(
         assert walls_outline is not None
         cut = Trimmed(outline=walls_outline, result=trimmed.result, planes=())
         boundary = boundary_report(design, mesh.vertices, mesh, cut, "")
+        # P+PQ+F: the wall panels made triangles (new edges from the walls into the mesh), and
+        # the polylines grazing a wall that are part of it (no plane constraint, no beam)
+        boundary["wall_struts"] = wall_struts
+        boundary["wall_polylines"] = wall_lines
     elif conforming:
         boundary = {
             "trimmed": False,
@@ -636,10 +677,13 @@ def iter_pf_remesh(
             "trimmed": False,
             "reason": "the design is not supported along its whole boundary (walls)",
         }
-    elif pq:
+    elif pq and curved:
         boundary = {
             "trimmed": False,
-            "reason": "P+PQ+F is not cut to the walls yet: a grid of whole quads",
+            "reason": (
+                "P+PQ+F along the curved common conjugate net: a grid of whole quads, not cut "
+                "to the walls (the net is not continued past them)"
+            ),
         }
     else:
         boundary = {

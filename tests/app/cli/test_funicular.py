@@ -567,7 +567,11 @@ def test_funicular_pq_on_a_surface_that_is_not_self_airy(tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert report["airy"]["fit_rms_over_diagonal"] > 0.005  # not self-Airy
     assert report["common_conjugate"]["used"]
-    mesh = read_quad_mesh(out / "mesh.obj")
+    # on its walls: cut to them, the panels there triangles (mesh.obj holds polygons)
+    mesh = read_quad_mesh(out / "mesh.obj", polygons=True)
+    assert report["boundary"]["trimmed"] and report["boundary"]["wall_struts"] > 0
+    assert mesh.n_polygons > 0 and all(len(p) == 3 for p in mesh.polygons)
+    assert abs(report["boundary"]["area_ratio"] - 1.0) <= 0.02
     e, w1, supp1, loads1 = _forces(json.loads((out / "forces.json").read_text()))
     assert _residual(mesh.vertices, e, w1, supp1, loads1).max() < TARGET
     assert report["delta_f_max"] < TARGET and report["delta_P_max"] < TARGET

@@ -6,6 +6,7 @@ Convention: Σ_j w_ij (v_i − v_j) = (0, 0, p_i) at free vertices, p > 0 down, 
 import numpy as np
 import pytest
 
+from solver.core.curves import SegmentSet
 from solver.core.errors import InputError
 from solver.core.metrics import face_planarity, polygon_planarity, polyline_planarity
 from solver.core.surface import TriangleSurface
@@ -372,9 +373,10 @@ def test_elliptic_paraboloid_is_balanced_and_not_self_airy(elliptic):
 
 def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
     """Fig. 13: with --auto and pq the vertical planes follow the common conjugate net of M and Φ;
-    planes that are conjugate on Φ only (60°) leave non-planar faces."""
+    planes that are conjugate on Φ only (60°) leave non-planar faces.  The grid of whole quads
+    (``trim=False``) is exact; the grid cut to the walls is in the next test."""
     p = elliptic
-    kw = dict(area_load=p["q"], loads=p["loads"], pq=True, edge_length=0.7)
+    kw = dict(area_load=p["q"], loads=p["loads"], pq=True, edge_length=0.7, trim=False)
     res = pf_remesh(p["design"], p["w"], p["supports"], planes=PlaneSpec(auto=13), **kw)
     rep = res.report
     mesh = res.mesh
@@ -401,6 +403,57 @@ def test_p_pq_f_on_a_surface_that_is_not_self_airy(elliptic):
     assert ro["distance_mean_over_diagonal"] > 10 * rep["distance_mean_over_diagonal"]
     holds = max(ro["delta_f_max"], ro["delta_P_max"], ro["equilibrium_max_over_mean_load"]) <= 1e-6
     assert ro["converged"] == (holds and ro["distance_mean_over_diagonal"] <= 2e-3)
+
+
+def test_p_pq_f_cut_to_the_walls_of_a_surface_that_is_not_self_airy(elliptic):
+    """The same vault cut to its walls: the rim slides along them (its corners held), every
+    polyline ends on them, the faces along them are planar polygons, and the mesh covers the
+    plan.  The cut's wall points must lie on the walls, in their faces' planes and on their
+    polyline's vertical plane at once, which a grid on a curved surface meets only to O(h²):
+    the constraint phase stops there, within the project's targets (measured: equilibrium
+    8.6e-5 of the mean load, δ_f 1e-4)."""
+    p = elliptic
+    res = pf_remesh(
+        p["design"],
+        p["w"],
+        p["supports"],
+        planes=PlaneSpec(auto=13),
+        area_load=p["q"],
+        loads=p["loads"],
+        pq=True,
+        edge_length=0.7,
+    )
+    rep, mesh = res.report, res.mesh
+    b = rep["boundary"]
+    assert b["trimmed"] and mesh.n_polygons > 0
+    assert abs(b["area_ratio"] - 1.0) <= 0.02
+    deviation = b["boundary_deviation_over_diagonal"]
+    assert max(deviation["design_to_mesh"], deviation["mesh_to_design"]) <= 5e-3
+    assert b["polyline_end_distance_max_over_diagonal"] <= 5e-3
+    # measured here: balance at the free vertices, planar quads and polygons, planar polylines
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    residual = _residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
+    assert residual[free].max() <= TARGET
+    assert face_planarity(mesh.vertices, mesh.faces).max() <= TARGET
+    assert polygon_planarity(mesh.vertices, mesh.polygons).max() <= TARGET
+    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() <= TARGET
+    # the faces at the walls are triangles; the rim lies on the walls (the design's boundary,
+    # a turned rectangle) to 1e-6 of the diagonal in space, one rim vertex on each corner
+    assert all(len(f) == 3 for f in mesh.polygons) and b["wall_struts"] > 0
+    design = p["design"]
+    rim = mesh.vertices[mesh.boundary_vertex_mask]
+    loop = design.vertices[design.boundary_loops[0]]
+    segments = SegmentSet(loop, np.roll(loop, -1, axis=0), max_length=design.bbox_diagonal / 500)
+    d, _, _, _ = segments.closest(rim)
+    assert d.max() <= 1e-6 * design.bbox_diagonal
+    ahead, back = np.roll(loop, -1, axis=0) - loop, np.roll(loop, 1, axis=0) - loop
+    cos = (ahead * back).sum(1) / np.linalg.norm(ahead, axis=1) / np.linalg.norm(back, axis=1)
+    corners = loop[cos > -0.5]  # where the outline turns by more than 60°
+    assert len(corners) == 4
+    assert all(np.linalg.norm(rim - c, axis=1).min() <= 1e-9 for c in corners)
+    assert np.isin(np.flatnonzero(mesh.boundary_vertex_mask), res.supports).all()
+    assert (res.forces > 0).all()
+    assert rep["distance_mean_over_diagonal"] < 0.002
 
 
 # ---------------------------------------------------------------------------------- free edges

@@ -8,6 +8,7 @@ import pytest
 from resources.designs import funicular_designs
 from solver.core.curves import SegmentSet
 from solver.core.equilibrium import equilibrium_residual
+from solver.core.metrics import face_planarity, polyline_planarity
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.pq.outline import design_outline
 from solver.pq.pipeline import PlaneSpec
@@ -57,3 +58,32 @@ def test_a_vault_on_its_walls_is_cut_to_them_and_balanced(name):
 def test_no_trim_keeps_whole_quads_inside_the_walls():
     _, res = _run("ellipse", trim=False)
     assert res.mesh.n_polygons == 0 and not res.report["boundary"]["trimmed"]
+
+
+def test_p_pq_f_on_the_ellipse_vault_is_cut_to_its_walls():
+    """P+PQ+F on the irregular triangulation of an elliptical vault: cut to the walls, its rim
+    on them, its wall panels triangles, every target met and (measured) converged to 1e-6."""
+    design, res = _run("ellipse", pq=True)
+    rep, mesh = res.report, res.mesh
+    b = rep["boundary"]
+    assert b["trimmed"] and b["wall_struts"] > 0 and b["wall_polylines"] >= 0
+    assert mesh.n_polygons > 0 and all(len(p) == 3 for p in mesh.polygons)
+    assert abs(b["area_ratio"] - 1.0) <= 0.02
+    assert (
+        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
+        <= 5e-3
+    )
+    assert b["polyline_end_distance_max_over_diagonal"] <= 5e-3
+    assert rep["converged"], rep["message"]
+    res_v = equilibrium_residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    assert np.linalg.norm(res_v[free], axis=1).max() <= 1e-6 * np.abs(res.loads[free]).mean()
+    assert face_planarity(mesh.vertices, mesh.faces).max() <= 1e-6
+    assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() <= 1e-6
+    rim = np.flatnonzero(mesh.boundary_vertex_mask)
+    assert np.isin(rim, res.supports).all()
+    outline = design_outline(design, edge_length=design.bbox_diagonal / 30)
+    a, bb, _, _ = outline.segments
+    d, _, _, _ = SegmentSet(a, bb, max_length=outline.diagonal / 500).closest(mesh.vertices[rim])
+    assert d.max() <= 1e-6 * design.bbox_diagonal
+    assert (res.forces > 0).all() and rep["distance_mean_over_diagonal"] <= 0.005
