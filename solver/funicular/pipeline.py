@@ -473,7 +473,7 @@ def iter_pf_remesh(
     uneven = trimmed.result.cut_vertices if trimmed is not None else None
     rim_terms: dict = {}
     fixed1 = supp1 if fix_supports else None
-    if trimmed is not None and not fix_supports:
+    if trimmed is not None and walls_outline is not None and not fix_supports:
         # the cut rim slides along the walls (a hard constraint), the plan's corners held
         rim_terms = {
             "boundary_curves": walls_outline.loops,
