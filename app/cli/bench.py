@@ -513,6 +513,8 @@ def _table3_case(desc: str) -> dict:
                 "v_planes": pp["v_planes"] if pp else None,
                 "pp_route": pp["route"] if pp else None,
                 "closeness_scale": rep.get("closeness_scale"),
+                # cut to the walls or whole quads inside them (P+PQ+F on the curved net)
+                "area_ratio": rep["boundary"].get("area_ratio"),
                 # the project's targets (1e-3; P+PQ+F within 2 % of the design)
                 "meets": pp["meets_targets"]
                 if pp
@@ -779,6 +781,11 @@ def _print_row(r: dict) -> None:
             else:
                 fig = f"equilibrium {d['equilibrium']:.1e}, delta_P {d['delta_P_max']:.1e}" + (
                     f", delta_f {d['delta_f_max']:.1e}, closeness x{d['closeness_scale']:g}"
+                    + (
+                        f", cut to the walls ({100 * d['area_ratio']:.1f} % of the area)"
+                        if d.get("area_ratio") is not None
+                        else ", whole quads inside the walls"
+                    )
                     if d["delta_f_max"] is not None
                     else f", V planes {d['v_planes']}, {d.get('pp_route')}"
                 )
