@@ -367,6 +367,13 @@ def _funicular(
     write_json(out / "report.json", report)
     if not report["converged"]:
         print(f"planarlines: warning: {report['message']}", file=sys.stderr)
+    covered = report.get("boundary", {}).get("area_ratio")
+    if covered is not None and covered < 0.98:
+        print(
+            f"planarlines: warning: the mesh covers {100 * covered:.0f} % of the design's area "
+            "(see report.json, notes)",
+            file=sys.stderr,
+        )
     for name, ok in targets.items():
         if not ok:
             print(

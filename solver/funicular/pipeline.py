@@ -678,13 +678,21 @@ def iter_pf_remesh(
             "reason": "the design is not supported along its whole boundary (walls)",
         }
     elif pq and curved:
+        covered = float(mesh.vertex_areas().sum() / design.face_areas.sum())
         boundary = {
             "trimmed": False,
             "reason": (
                 "P+PQ+F along the curved common conjugate net: a grid of whole quads, not cut "
                 "to the walls (the net is not continued past them)"
             ),
+            "area_ratio": covered,
         }
+        if covered < 0.98:
+            notes.append(
+                f"P+PQ+F: the mesh covers {100 * covered:.0f} % of the design's area: the "
+                "common conjugate net of the design and its Airy surface turns into the "
+                "plan's corners, and its cells that fold in plan were left out (Sec. 3.2.2)"
+            )
     else:
         boundary = {
             "trimmed": False,

@@ -34,6 +34,17 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     assert rep["distance_mean_over_diagonal"] <= 0.02
     assert (res.forces > 0).all()
     assert res.mesh.n_faces > 50
+    # the curved net keeps whole quads inside the walls, and the report says how little of
+    # the L they cover (measured 57 %), recomputed here from the faces' areas
+    b = rep["boundary"]
+    assert not b["trimmed"] and "curved" in b["reason"]
+    v, f = res.mesh.vertices, res.mesh.faces
+    quad_area = (
+        0.5
+        * np.linalg.norm(np.cross(v[f[:, 2]] - v[f[:, 0]], v[f[:, 3]] - v[f[:, 1]]), axis=1).sum()
+    )
+    assert abs(b["area_ratio"] - quad_area / surface.face_areas.sum()) < 1e-6
+    assert b["area_ratio"] < 0.98 and any("covers" in note for note in rep["notes"])
 
 
 def test_p_pq_f_on_a_self_airy_like_vault_is_not_relaxed():
