@@ -956,6 +956,44 @@ def test_funicular_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_pa
     assert again.trim is not None and again.trim == out.trim  # polygons and polylines
 
 
+def test_funicular_pq_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_path):
+    """P+PQ+F in the window on the same vault: cut to the walls, the panels along them
+    triangles, planar and balanced within the targets, shown and exported with them."""
+    from app.io.results import read_quad_mesh
+    from app.io.surfaces import save_surface
+    from resources.designs import ellipse, funicular_vault
+    from solver.core.metrics import face_planarity
+
+    design, _, _, _ = funicular_vault(ellipse(), name="ellipse vault")
+    surface = tmp_path / "vault.obj"
+    save_surface(surface, design)
+    window = _new_window(qtbot)
+    window.set_mode("funicular")
+    assert window.open_path(str(surface))
+    host = window.mode("funicular")
+    ctl, panel = host.controller, host.view
+    panel.design_box.setCurrentIndex(panel.design_box.findData("surface"))
+    assert ctl.make_design()
+    ctl.set_supports("boundary")
+    ctl.set_pq(True)
+    with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
+        assert ctl.run()
+    report = blocker.args[0]
+    b = report["boundary"]
+    assert b["trimmed"] and abs(b["area_ratio"] - 1) < 0.02 and b["wall_struts"] > 0
+    assert report["equilibrium_max_over_mean_load"] < 1e-3
+    mesh = ctl.outcome.quad_mesh()
+    assert mesh.n_polygons > 0 and all(len(p) == 3 for p in mesh.polygons)
+    assert face_planarity(mesh.vertices, mesh.faces).max() < 1e-3
+    assert np.isin(np.flatnonzero(mesh.boundary_vertex_mask), ctl.outcome.supports).all()
+    qtbot.wait(200)
+    window.grab().save(str(tmp_path / "window_pq_walls.png"))
+    assert ctl.export("mesh", tmp_path / "pqf.obj")
+    back = read_quad_mesh(tmp_path / "pqf.obj", polygons=True)
+    assert back.n_polygons == mesh.n_polygons and np.allclose(back.vertices, mesh.vertices)
+    window.force_close()
+
+
 def test_a_funicular_result_is_marked_out_of_date_when_the_load_changes(qtbot, window, tmp_path):
     from PySide6.QtCore import Qt
 
