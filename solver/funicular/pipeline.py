@@ -101,7 +101,7 @@ from solver.funicular.forces import equilibrium_matrix, force_densities, vertex_
 from solver.funicular.options import FunicularOptions
 from solver.funicular.pp import iter_pp_f
 from solver.funicular.projection import map_supports, project_vertically
-from solver.funicular.report import FunicularResult, funicular_report, target_ratio
+from solver.funicular.report import FunicularResult, funicular_report, route_record, target_ratio
 from solver.funicular.routes import (
     common_conjugate_plane_angle,
     corner_patch_sides,
@@ -111,7 +111,7 @@ from solver.funicular.routes import (
     supported_patch_sides,
     vertical_plane_choice,
 )
-from solver.funicular.wall_faces import split_wall_faces
+from solver.funicular.walls import off_the_walls, rim_onto_walls, split_wall_faces
 from solver.funicular.weights import default_weights
 from solver.pq.outline import design_outline
 from solver.pq.pipeline import (
@@ -120,7 +120,6 @@ from solver.pq.pipeline import (
     PlaneSpec,
     RationalizeOptions,
     Trimmed,
-    boundary_report,
     iter_rationalize,
 )
 
@@ -383,7 +382,7 @@ def iter_pf_remesh(
     wall_struts = 0
     if pq and rat is not None and rat.trimmed is not None:
         # P+PQ+F cut to the walls: the panels at the walls are triangles (their planarity
-        # and the walls conflict otherwise, solver.funicular.wall_faces)
+        # and the walls conflict otherwise, solver.funicular.walls)
         q_mesh, struts = split_wall_faces(q_mesh, q_mesh.boundary_vertex_mask)
         wall_struts = int(struts.size)
 
@@ -395,38 +394,16 @@ def iter_pf_remesh(
     trimmed = rat.trimmed if rat is not None else None
     walls_outline = design_outline(design, edge_length=h) if trimmed is not None else None
     if walls_outline is not None:
-        # the cut mesh's rim: onto the walls exactly (the Airy run held it there by a penalty),
-        # each polyline's end along the wall to its plane's crossing with it
-        rim = np.flatnonzero(q_mesh.boundary_vertex_mask)
-        normals = np.full((q_mesh.n_vertices, 3), np.nan)
-        offsets = np.zeros(q_mesh.n_vertices)
-        for pc in plane_list:
-            if pc.normal is not None and len(pc.vertices) >= 2:
-                tips = np.asarray(pc.vertices)[[0, -1]]  # a polyline's tips on the walls
-                normals[tips] = pc.normal
-                offsets[tips] = pc.offset
-        before = m1v[rim].copy()
-        m1v[rim] = walls_outline.onto(m1v[rim], normals=normals[rim], offsets=offsets[rim], reach=h)
-        # two rim vertices never land on one point (they keep the Airy run's places then)
-        be = q_mesh.edges[q_mesh.boundary_edge_mask]
-        short = np.linalg.norm(m1v[be[:, 0]] - m1v[be[:, 1]], axis=1) <= 1e-6 * h
-        if short.any():
-            back = np.isin(rim, be[short].ravel())
-            m1v[rim[back]] = before[back]
+        # the cut mesh's rim onto the walls exactly (the Airy run held it there by a penalty)
+        m1v = rim_onto_walls(m1v, q_mesh, plane_list, walls_outline, h)
     m1 = q_mesh.with_vertices(m1v)
     supp1, support_offsets = map_supports(design, fr.supports, m1)
     wall_lines = 0
     if trimmed is not None:
         # the cut mesh's rim lies on the walls: all of it is supported
         supp1 = np.union1d(supp1, np.flatnonzero(m1.boundary_vertex_mask))
-        # a polyline cut down to wall points only (a plane grazing the wall) is part of the
-        # wall, no beam: it carries nothing, and three points of a curved wall are on no
-        # vertical plane (measured: the ellipse vault at 12 planes, P+PQ+F with its rim
-        # sliding along the walls stalled at 1e-2 on its two end planes)
-        on_wall = m1.boundary_vertex_mask
-        kept = tuple(pc for pc in plane_tuple if not on_wall[np.asarray(pc.vertices)].all())
-        wall_lines = len(plane_tuple) - len(kept)
-        plane_tuple = kept
+        # a polyline cut down to wall points alone is part of the wall: no plane
+        plane_tuple, wall_lines = off_the_walls(plane_tuple, m1.boundary_vertex_mask)
     loads0 = area_load * m1.vertex_areas(plan=plan_load)
     w0 = _initial_forces(m1, w_airy, supp1, loads0)
     sign = _final_sign(force_sign, fr.w)
@@ -621,83 +598,22 @@ def iter_pf_remesh(
         reference=(design.vertices, design.faces),
         pq=pq,
     )
-    notes = []
-    if trimmed is not None:
-        notes.append(
-            "the design is supported along its whole boundary: the mesh was cut to the walls "
-            "(planar polylines from wall to wall, the faces along the walls "
-            + (
-                "triangles, whose edges into the mesh are struts in neither family; the rim "
-                "slides along the walls while optimised"
-                if pq
-                else "polygons"
-            )
-            + "), every vertex on the walls is a support"
-        )
-    if supported:
-        notes.append(
-            "the design is supported along its whole boundary, a four-sided plan: the quad mesh was "
-            "built boundary-conforming, its boundary rows on the supported sides, with vertical "
-            "planes parallel to (in a pencil through) two opposite sides — the plan's axis that keeps "
-            "the conjugate angle on the Airy surface as large as the best direction's"
-        )
-    elif conforming:
-        notes.append(
-            "the design is supported at four corners with free edges between them: the quad mesh was "
-            "built boundary-conforming, its boundary rows run along the free edges (U-lines in a "
-            "pencil of planes through the best-fit planes of two opposite free edges, V-lines "
-            "conjugate on the Airy surface), so every free boundary vertex lies on a force-carrying "
-            "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)"
-        )
-    elif not walls:
-        notes.append(
-            "the design has unsupported boundary vertices and the given planes do not follow its "
-            "free edges: a V-line that ends at a free vertex carries no force there (its only V-edge "
-            "must have no component across the U-plane), and a U-line that ends at a free vertex "
-            "needs V-edges with force; a remeshed boundary that follows neither family (a staircase) "
-            "therefore cannot be in equilibrium exactly (Sec. 3.1: a free edge must be a "
-            "force-carrying mesh polyline, its ends supported).  For a design supported at four "
-            "corners, --auto K (planes not given) builds a boundary-conforming remesh instead"
-        )
-    if trimmed is not None:
-        assert walls_outline is not None
-        cut = Trimmed(outline=walls_outline, result=trimmed.result, planes=())
-        boundary = boundary_report(design, mesh.vertices, mesh, cut, "")
-        # P+PQ+F: the wall panels made triangles (new edges from the walls into the mesh), and
-        # the polylines grazing a wall that are part of it (no plane constraint, no beam)
-        boundary["wall_struts"] = wall_struts
-        boundary["wall_polylines"] = wall_lines
-    elif conforming:
-        boundary = {
-            "trimmed": False,
-            "reason": "boundary-conforming: the grid's boundary rows follow the design's",
-        }
-    elif not walls:
-        boundary = {
-            "trimmed": False,
-            "reason": "the design is not supported along its whole boundary (walls)",
-        }
-    elif pq and curved:
-        covered = float(mesh.vertex_areas().sum() / design.face_areas.sum())
-        boundary = {
-            "trimmed": False,
-            "reason": (
-                "P+PQ+F along the curved common conjugate net: a grid of whole quads, not cut "
-                "to the walls (the net is not continued past them)"
-            ),
-            "area_ratio": covered,
-        }
-        if covered < 0.98:
-            notes.append(
-                f"P+PQ+F: the mesh covers {100 * covered:.0f} % of the design's area: the "
-                "common conjugate net of the design and its Airy surface turns into the "
-                "plan's corners, and its cells that fold in plan were left out (Sec. 3.2.2)"
-            )
-    else:
-        boundary = {
-            "trimmed": False,
-            "reason": "not cut (--no-trim), or the route keeps a grid of whole quads",
-        }
+    notes, boundary = route_record(
+        design,
+        mesh,
+        pq=pq,
+        walls=walls,
+        conforming=bool(conforming),
+        supported=supported,
+        curved=curved,
+        cut=(
+            Trimmed(outline=walls_outline, result=trimmed.result, planes=())
+            if trimmed is not None and walls_outline is not None
+            else None
+        ),
+        wall_struts=wall_struts,
+        wall_lines=wall_lines,
+    )
     report.update(
         {
             "notes": notes,

@@ -18,9 +18,9 @@ from solver.core.problem import PlaneConstraint, Result
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import AirySurface
 from solver.funicular.forces import ForceResult
-from solver.pq.pipeline import RationalizeResult
+from solver.pq.pipeline import RationalizeResult, Trimmed, boundary_report
 
-__all__ = ["FunicularResult", "funicular_report", "one_sign", "target_ratio"]
+__all__ = ["FunicularResult", "funicular_report", "one_sign", "route_record", "target_ratio"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,3 +158,98 @@ def target_ratio(
         if mesh.n_polygons:
             ratios.append(float(polygon_planarity(mesh.vertices, mesh.polygons).max()) / 1e-3)
     return max(ratios)
+
+
+def route_record(
+    design: TriangleSurface,
+    mesh: QuadMesh,
+    *,
+    pq: bool,
+    walls: bool,
+    conforming: bool,
+    supported: bool,
+    curved: bool,
+    cut: Trimmed | None,
+    wall_struts: int,
+    wall_lines: int,
+) -> tuple[list[str], dict]:
+    """The notes on the route a P+F run took and the ``boundary`` record of its mesh: cut to
+    the walls (``cut``, with the wall struts and wall polylines of P+PQ+F), boundary-conforming
+    (``supported``: on a four-sided supported plan; otherwise free edges), or whole quads and
+    why (``curved``: P+PQ+F along the curved common conjugate net)."""
+    notes = []
+    if cut is not None:
+        notes.append(
+            "the design is supported along its whole boundary: the mesh was cut to the walls "
+            "(planar polylines from wall to wall, the faces along the walls "
+            + (
+                "triangles, whose edges into the mesh are struts in neither family; the rim "
+                "slides along the walls while optimised"
+                if pq
+                else "polygons"
+            )
+            + "), every vertex on the walls is a support"
+        )
+    if supported:
+        notes.append(
+            "the design is supported along its whole boundary, a four-sided plan: the quad mesh was "
+            "built boundary-conforming, its boundary rows on the supported sides, with vertical "
+            "planes parallel to (in a pencil through) two opposite sides — the plan's axis that keeps "
+            "the conjugate angle on the Airy surface as large as the best direction's"
+        )
+    elif conforming:
+        notes.append(
+            "the design is supported at four corners with free edges between them: the quad mesh was "
+            "built boundary-conforming, its boundary rows run along the free edges (U-lines in a "
+            "pencil of planes through the best-fit planes of two opposite free edges, V-lines "
+            "conjugate on the Airy surface), so every free boundary vertex lies on a force-carrying "
+            "boundary polyline and the corners are the supports (paper Sec. 3.1, Fig. 9)"
+        )
+    elif not walls:
+        notes.append(
+            "the design has unsupported boundary vertices and the given planes do not follow its "
+            "free edges: a V-line that ends at a free vertex carries no force there (its only V-edge "
+            "must have no component across the U-plane), and a U-line that ends at a free vertex "
+            "needs V-edges with force; a remeshed boundary that follows neither family (a staircase) "
+            "therefore cannot be in equilibrium exactly (Sec. 3.1: a free edge must be a "
+            "force-carrying mesh polyline, its ends supported).  For a design supported at four "
+            "corners, --auto K (planes not given) builds a boundary-conforming remesh instead"
+        )
+    if cut is not None:
+        boundary = boundary_report(design, mesh.vertices, mesh, cut, "")
+        # P+PQ+F: the wall panels made triangles (new edges from the walls into the mesh), and
+        # the polylines grazing a wall that are part of it (no plane constraint, no beam)
+        boundary["wall_struts"] = wall_struts
+        boundary["wall_polylines"] = wall_lines
+    elif conforming:
+        boundary = {
+            "trimmed": False,
+            "reason": "boundary-conforming: the grid's boundary rows follow the design's",
+        }
+    elif not walls:
+        boundary = {
+            "trimmed": False,
+            "reason": "the design is not supported along its whole boundary (walls)",
+        }
+    elif pq and curved:
+        covered = float(mesh.vertex_areas().sum() / design.face_areas.sum())
+        boundary = {
+            "trimmed": False,
+            "reason": (
+                "P+PQ+F along the curved common conjugate net: a grid of whole quads, not cut "
+                "to the walls (the net is not continued past them)"
+            ),
+            "area_ratio": covered,
+        }
+        if covered < 0.98:
+            notes.append(
+                f"P+PQ+F: the mesh covers {100 * covered:.0f} % of the design's area: the "
+                "common conjugate net of the design and its Airy surface turns into the "
+                "plan's corners, and its cells that fold in plan were left out (Sec. 3.2.2)"
+            )
+    else:
+        boundary = {
+            "trimmed": False,
+            "reason": "not cut (--no-trim), or the route keeps a grid of whole quads",
+        }
+    return notes, boundary

@@ -1,9 +1,9 @@
-"""The wall panels of a P+PQ+F mesh cut to its walls made triangles (solver.funicular.wall_faces)."""
+"""The wall panels of a P+PQ+F mesh cut to its walls made triangles (solver.funicular.walls)."""
 
 import numpy as np
 
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
-from solver.funicular.wall_faces import split_wall_faces
+from solver.funicular.walls import split_wall_faces
 
 
 def _strip():

@@ -1,4 +1,13 @@
-"""The faces of a P+PQ+F mesh cut to its walls, made triangles.
+"""A funicular mesh cut to its walls: its rim put on them, the polylines that are part of them,
+and the faces of a P+PQ+F mesh along them made triangles.
+
+:func:`rim_onto_walls` moves the rim of the cut Airy grid's projection onto the walls exactly,
+each polyline's end along the wall to its plane's crossing with it.
+
+:func:`off_the_walls` drops the plane constraints of polylines cut down to wall points alone
+(a plane grazing a wall): they are part of the wall and carry nothing, and three points of a
+curved wall lie on no vertical plane (measured: the ellipse vault at 12 planes, P+PQ+F with its
+rim sliding along the walls, stalled at δ_P 1e-2 on its two end planes).
 
 A mesh cut back to the walls (:mod:`solver.pq.trim`) has points on the walls where its edges
 crossed them.  Such a wall point slides along its wall, one degree of freedom, and with planar
@@ -22,11 +31,15 @@ each carrying a force like any edge.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from solver.core.mesh import QuadMesh
+from solver.core.problem import PlaneConstraint
+from solver.pq.outline import Outline
 
-__all__ = ["split_wall_faces"]
+__all__ = ["off_the_walls", "rim_onto_walls", "split_wall_faces"]
 
 
 def _split(face: list[int], on_wall: np.ndarray, xy: np.ndarray) -> list[list[int]]:
@@ -100,3 +113,41 @@ def split_wall_faces(mesh: QuadMesh, on_wall: np.ndarray) -> tuple[QuadMesh, np.
     old = {(int(a), int(b)) for a, b in np.sort(mesh.edges, axis=1)}
     new = [k for k, (a, b) in enumerate(np.sort(out.edges, axis=1)) if (int(a), int(b)) not in old]
     return out, np.asarray(new, np.int64)
+
+
+def rim_onto_walls(
+    vertices: np.ndarray,
+    mesh: QuadMesh,
+    planes: Sequence[PlaneConstraint],
+    outline: Outline,
+    h: float,
+) -> np.ndarray:
+    """``vertices`` (of ``mesh``, the cut grid projected onto the design) with the rim on the
+    walls (``outline``): each polyline's end along the wall to its plane's crossing with it.
+    Two rim vertices never land on one point: they keep their places then."""
+    v = np.array(vertices, np.float64, copy=True)
+    rim = np.flatnonzero(mesh.boundary_vertex_mask)
+    normals = np.full((mesh.n_vertices, 3), np.nan)
+    offsets = np.zeros(mesh.n_vertices)
+    for pc in planes:
+        if pc.normal is not None and len(pc.vertices) >= 2:
+            tips = np.asarray(pc.vertices)[[0, -1]]  # a polyline's tips on the walls
+            normals[tips] = pc.normal
+            offsets[tips] = pc.offset
+    before = v[rim].copy()
+    v[rim] = outline.onto(v[rim], normals=normals[rim], offsets=offsets[rim], reach=h)
+    be = mesh.edges[mesh.boundary_edge_mask]
+    short = np.linalg.norm(v[be[:, 0]] - v[be[:, 1]], axis=1) <= 1e-6 * h
+    if short.any():
+        back = np.isin(rim, be[short].ravel())
+        v[rim[back]] = before[back]
+    return v
+
+
+def off_the_walls(
+    planes: Sequence[PlaneConstraint], on_wall: np.ndarray
+) -> tuple[tuple[PlaneConstraint, ...], int]:
+    """The plane constraints of ``planes`` whose polylines leave the walls (``on_wall``, a
+    vertex mask), and how many were dropped (see the module notes)."""
+    kept = tuple(pc for pc in planes if not on_wall[np.asarray(pc.vertices)].all())
+    return kept, len(planes) - len(kept)
