@@ -514,6 +514,7 @@ def _table3_case(desc: str) -> dict:
                 "pp_route": pp["route"] if pp else None,
                 "closeness_scale": rep.get("closeness_scale"),
                 # cut to the walls or whole quads inside them (P+PQ+F on the curved net)
+                "trimmed": bool(rep["boundary"].get("trimmed")),
                 "area_ratio": rep["boundary"].get("area_ratio"),
                 # the project's targets (1e-3; P+PQ+F within 2 % of the design)
                 "meets": pp["meets_targets"]
@@ -522,6 +523,8 @@ def _table3_case(desc: str) -> dict:
                     max(rep["equilibrium_max_over_mean_load"], rep["delta_P_max"]) <= 1e-3
                     and max(rep["delta_f_max"], rep["delta_f_polygons_max"]) <= 1e-3
                     and rep["distance_mean_over_diagonal"] <= 0.02
+                    # the mesh covers the design (issue 11's area target)
+                    and abs(rep["boundary"].get("area_ratio", 1.0) - 1.0) <= 0.02
                 ),
             }
         )
@@ -782,9 +785,16 @@ def _print_row(r: dict) -> None:
                 fig = f"equilibrium {d['equilibrium']:.1e}, delta_P {d['delta_P_max']:.1e}" + (
                     f", delta_f {d['delta_f_max']:.1e}, closeness x{d['closeness_scale']:g}"
                     + (
-                        f", cut to the walls ({100 * d['area_ratio']:.1f} % of the area)"
-                        if d.get("area_ratio") is not None
-                        else ", whole quads inside the walls"
+                        (
+                            ", cut to the walls"
+                            if d.get("trimmed")
+                            else ", whole quads inside the walls"
+                        )
+                        + (
+                            f" ({100 * d['area_ratio']:.1f} % of the area)"
+                            if d.get("area_ratio") is not None
+                            else ""
+                        )
                     )
                     if d["delta_f_max"] is not None
                     else f", V planes {d['v_planes']}, {d.get('pp_route')}"
