@@ -455,7 +455,8 @@ class Assembly:
         out["face_normals"] = None
         if lay.n_face_normals:
             fn = lay.face_normals(x).copy()
-            out["face_normals"] = fn / np.linalg.norm(fn, axis=1, keepdims=True)
+            # (a face whose normal variable went to zero, a degenerate face, keeps a zero one)
+            out["face_normals"] = fn / np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
         pn = lay.plane_normals(x).copy()
         nn = np.linalg.norm(pn, axis=1, keepdims=True) if pn.size else np.ones((0, 1))
         out["plane_normals"] = pn / np.maximum(nn, 1e-300)

@@ -82,10 +82,16 @@ class FunicularOptions:
         direction is remeshed boundary-conforming on its supported sides (vertical planes,
         :data:`FUNICULAR_GRID_WEIGHTS`); ``conforming=False`` keeps the field-aligned remesh.
     trim : bool
-        A design supported along its whole boundary (its walls) on a vertical-plane route
-        without ``pq``: cut the mesh to the walls (planar polylines from wall to wall, polygons
-        along them, every vertex on the walls a support) instead of keeping the grid of whole
-        quads inside.
+        A design supported along its whole boundary (its walls) on a vertical-plane route:
+        cut the mesh to the walls (planar polylines from wall to wall, polygons along them,
+        with ``pq`` triangles, every vertex on the walls a support) instead of keeping the
+        grid of whole quads inside.
+    pq_net : "auto", "vertical" or "curved"
+        With ``pq`` and ``auto`` planes: parallel vertical planes along the more coherent
+        common conjugate family, the grid along the curved common net, or (auto) vertical
+        planes where the family's plan lines are nearly parallel and the curved net
+        otherwise, tried again with vertical planes cut to the walls where its whole quads
+        cover less than 98 % of a design on walls.
     pp : bool
         PP+F (Table 3): after P+F, optimise the mesh and its forces until the V beams are
         planar too (:func:`solver.funicular.pp.iter_pp_f`); not with ``pq``.
@@ -117,6 +123,7 @@ class FunicularOptions:
     pp: bool = False
     v_planes: str = "auto"
     closeness_scale: float = 1.0
+    pq_net: str = "auto"
 
     def __post_init__(self):
         if self.pp and self.pq:
@@ -127,6 +134,10 @@ class FunicularOptions:
         if not (np.isfinite(self.closeness_scale) and 0 < self.closeness_scale <= 1):
             raise InputError(f"the closeness scale must be in (0, 1], got {self.closeness_scale!r}")
         check_v_planes(self.v_planes)
+        if self.pq_net not in ("auto", "vertical", "curved"):
+            raise InputError(
+                f"the P+PQ+F net must be auto, vertical or curved, got {self.pq_net!r}"
+            )
         if self.force_sign not in FORCE_SIGNS:
             raise InputError(
                 f"force sign must be one of {', '.join(FORCE_SIGNS)}, got {self.force_sign!r}"

@@ -140,6 +140,9 @@ _SIGNED_BOUND = 0.1
 PQ_RELAX_FLOOR = 1e-2
 PQ_RELAX_CLOSENESS = 0.02
 PQ_RELAX_MARGIN = 0.1
+# a P+PQ+F mesh of whole quads on walls that covers less of the design than this is tried
+# again with parallel vertical planes cut to the walls (issue 11's area target: within 2 %)
+PQ_MIN_COVER = 0.98
 
 
 def _worst_ratio(report: dict) -> float:
@@ -283,7 +286,11 @@ def iter_pf_remesh(
         # otherwise the grid follows the curved net.  Where H_M ∝ H_Φ everywhere (self-Airy)
         # every Φ-conjugate net is M-conjugate and the usual remeshing of Φ applies.
         common_info["used"] = bool(
-            np.isfinite(theta) and max(common_info["coherence"]) >= _MIN_COHERENCE
+            np.isfinite(theta)
+            and (
+                o.pq_net == "vertical"
+                or (o.pq_net == "auto" and max(common_info["coherence"]) >= _MIN_COHERENCE)
+            )
         )
         if not np.isfinite(theta):
             common_info["route"] = "self-Airy: the Airy remeshing"
@@ -725,6 +732,53 @@ def iter_pf_remesh(
         )
         if _worst_ratio(again.report) < _worst_ratio(out.report):
             out = again
+    covered = out.report["boundary"].get("area_ratio", 1.0)
+    if (
+        pq
+        and curved
+        and walls
+        and o.trim
+        and o.pq_net == "auto"
+        and o.closeness_scale == 1.0
+        and covered < PQ_MIN_COVER
+    ):
+        # on walls the curved net's whole quads may cover little of the plan (the L vault at
+        # 12 planes: 57 %); parallel vertical planes cut to the walls are tried too and kept
+        # when they meet the targets (measured on the L at 12: equilibrium 3.9e-4, δ_f 8.5e-4,
+        # 99.9 % of the area; at 16 and 20 they miss, δ_f 2.4e-3 and 4e-3)
+        yield Stage(
+            "remesh",
+            f"the curved net covers {100 * covered:.0f} % of the design: parallel vertical "
+            "planes cut to the walls instead",
+        )
+        # one run, at the most relaxed closeness (the L at 12 planes gets there only so), its
+        # passes capped: a failed attempt costs one run, not the whole continuation
+        cut = yield from iter_pf_remesh(
+            design,
+            forces,
+            supports,
+            dataclasses.replace(
+                o,
+                pq_net="vertical",
+                pp=False,
+                closeness_scale=PQ_RELAX_FLOOR,
+                max_iterations=3 * int(o.iterations),
+            ),
+            loads=loads,
+        )
+        if _worst_ratio(cut.report) <= 1.0 and cut.report["boundary"].get("trimmed"):
+            cut.report.setdefault("notes", []).append(
+                f"P+PQ+F: the curved common conjugate net covered {100 * covered:.0f} % of the "
+                "design with whole quads; parallel vertical planes cut to the walls met the "
+                "targets and were kept"
+            )
+            out = cut
+        else:
+            out.report.setdefault("notes", []).append(
+                "P+PQ+F: parallel vertical planes cut to the walls were tried too and missed "
+                f"the targets (worst {_worst_ratio(cut.report):.2g} of a target); the curved "
+                "net's whole quads were kept"
+            )
     if pq and o.closeness_scale == 1.0 and _worst_ratio(out.report) > 1.0:
         # (the outermost run only) why no P+PQ+F mesh was found near the design
         worst = out.report.get("worst_constraint") or {}

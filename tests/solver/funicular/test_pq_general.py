@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from resources.designs import funicular_designs
-from solver.core.metrics import face_planarity
+from solver.core.equilibrium import equilibrium_residual
+from solver.core.metrics import face_planarity, polyline_planarity
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.pq.pipeline import PlaneSpec
 
@@ -14,8 +15,10 @@ from solver.pq.pipeline import PlaneSpec
 def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     """The Poisson vault of an L-shaped plan (one force density on every edge of an irregular
     triangulation) is no quadric, so no net is exactly conjugate on it and on its Airy
-    surface: with the route's closeness the run stalls at δ_f 3.8e-3 (measured); relaxed, it
-    meets every constraint and moves the shape a tenth of a percent of the diagonal."""
+    surface.  The curved common net's whole quads cover 57 % of it (measured); parallel
+    vertical planes cut to the walls, at a hundredth of the route's closeness, cover it and
+    meet every target (not the 1e-6 tolerance: the walls' heights over-determine a cut P+PQ+F
+    mesh), and are kept."""
     surface, w, walls, loads = funicular_designs()["l_plan"]
     res = pf_remesh(
         surface,
@@ -25,26 +28,48 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
         options=FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True),
     )
     rep = res.report
-    assert rep["converged"], rep["message"]
     assert rep["closeness_scale"] < 1.0  # the relaxed run was kept
-    assert rep["equilibrium_max_over_mean_load"] <= 1e-3
-    assert rep["delta_P_max"] <= 1e-3
-    v = res.mesh.vertices
-    assert face_planarity(v, res.mesh.faces).max() <= 1e-3  # measured here, not read back
+    assert rep["common_conjugate"]["route"] == "vertical planes"
+    b = rep["boundary"]
+    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
+    assert any("covered 57 %" in note for note in rep["notes"])
+    mesh = res.mesh
+    v = mesh.vertices
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    residual = equilibrium_residual(v, mesh.edges, res.forces, res.supports, res.loads)
+    assert np.linalg.norm(residual[free], axis=1).max() <= 1e-3 * np.abs(res.loads[free]).mean()
+    assert face_planarity(v, mesh.faces).max() <= 1e-3  # measured here, not read back
+    assert all(len(p) == 3 for p in mesh.polygons)
+    assert polyline_planarity(v, [pc.vertices for pc in res.planes]).max() <= 1e-3
     assert rep["distance_mean_over_diagonal"] <= 0.02
     assert (res.forces > 0).all()
-    assert res.mesh.n_faces > 50
-    # the curved net keeps whole quads inside the walls, and the report says how little of
-    # the L they cover (measured 57 %), recomputed here from the faces' areas
+    assert mesh.n_faces + mesh.n_polygons > 100  # 46 quads and the triangles at the walls
+
+
+def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it_covers():
+    """On the courtyard vault the vertical planes cut to the walls miss the targets (measured:
+    equilibrium 0.13 of the mean load), so the curved net's whole quads are kept, and the
+    report says how little of the plan they cover (measured 49 %), recomputed here."""
+    surface, w, walls, loads = funicular_designs()["courtyard"]
+    res = pf_remesh(
+        surface,
+        w,
+        walls,
+        loads=loads,
+        options=FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True),
+    )
+    rep = res.report
+    assert rep["converged"] and rep["common_conjugate"]["route"] == "curved"
     b = rep["boundary"]
     assert not b["trimmed"] and "curved" in b["reason"]
     v, f = res.mesh.vertices, res.mesh.faces
-    quad_area = (
-        0.5
-        * np.linalg.norm(np.cross(v[f[:, 2]] - v[f[:, 0]], v[f[:, 3]] - v[f[:, 1]]), axis=1).sum()
-    )
+    quad_area = 0.5 * np.linalg.norm(
+        np.cross(v[f[:, 2]] - v[f[:, 0]], v[f[:, 3]] - v[f[:, 1]]), axis=1
+    ).sum()
     assert abs(b["area_ratio"] - quad_area / surface.face_areas.sum()) < 1e-6
-    assert b["area_ratio"] < 0.98 and any("covers" in note for note in rep["notes"])
+    assert b["area_ratio"] < 0.98
+    assert any("covers" in note for note in rep["notes"])
+    assert any("were tried too and missed" in note for note in rep["notes"])
 
 
 def test_p_pq_f_on_a_self_airy_like_vault_is_not_relaxed():
