@@ -63,9 +63,10 @@ def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it
     b = rep["boundary"]
     assert not b["trimmed"] and "curved" in b["reason"]
     v, f = res.mesh.vertices, res.mesh.faces
-    quad_area = 0.5 * np.linalg.norm(
-        np.cross(v[f[:, 2]] - v[f[:, 0]], v[f[:, 3]] - v[f[:, 1]]), axis=1
-    ).sum()
+    quad_area = (
+        0.5
+        * np.linalg.norm(np.cross(v[f[:, 2]] - v[f[:, 0]], v[f[:, 3]] - v[f[:, 1]]), axis=1).sum()
+    )
     assert abs(b["area_ratio"] - quad_area / surface.face_areas.sum()) < 1e-6
     assert b["area_ratio"] < 0.98
     assert any("covers" in note for note in rep["notes"])
