@@ -100,6 +100,7 @@ from solver.funicular.design import design_forces
 from solver.funicular.forces import equilibrium_matrix, force_densities, vertex_loads
 from solver.funicular.options import FunicularOptions
 from solver.funicular.pp import iter_pp_f
+from solver.funicular.pq_retries import PQ_RELAX_CLOSENESS, iter_pq_retries
 from solver.funicular.projection import map_supports, project_vertically
 from solver.funicular.report import FunicularResult, funicular_report, route_record, target_ratio
 from solver.funicular.routes import (
@@ -134,25 +135,6 @@ _SIGNED_BOUND = 0.1
 
 
 # ---------------------------------------------------------------------------------- forces
-# P+PQ+F's continuation on the closeness (see the end of iter_pf_remesh): the smallest factor
-# on the route's fairness and closeness, and the mean distance to the design (over its
-# diagonal) a relaxed run may end at and still be converged (the project's P+PQ+F target)
-PQ_RELAX_FLOOR = 1e-2
-PQ_RELAX_CLOSENESS = 0.02
-PQ_RELAX_MARGIN = 0.1
-# a P+PQ+F mesh of whole quads on walls that covers less of the design than this is tried
-# again with parallel vertical planes cut to the walls (issue 11's area target: within 2 %)
-PQ_MIN_COVER = 0.98
-
-
-def _worst_ratio(report: dict) -> float:
-    """A run's worst target over its bound (converged runs first)."""
-    ratios = report.get("target_ratio_per_pass") or [float("inf")]
-    return (
-        0.0 if report.get("converged") else float(ratios[min(report["kept_pass"], len(ratios)) - 1])
-    )
-
-
 def _initial_forces(
     mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray
 ) -> np.ndarray:
@@ -698,103 +680,15 @@ def iter_pf_remesh(
         rationalized=rat,
         report=report,
     )
-    if (
-        pq
-        and not result.converged
-        # not within a tenth of the targets (1e-3): a run that ends stalled just under them
-        # (measured: a graded compas_fd vault at 9.3e-4 of the mean load) is made again too,
-        # one that only misses the 1e-6 tolerance by little is not (that costs a whole run)
-        and _worst_ratio(out.report) > PQ_RELAX_MARGIN
-        and weights is None
-        and o.max_iterations is None  # a cap bounds the whole run
-        and o.closeness_scale * 0.1 >= PQ_RELAX_FLOOR * (1 - 1e-9)
-    ):
-        # P+PQ+F on a vault that is not self-Airy: planar faces, planar U-lines and
-        # equilibrium meet only on a net conjugate for both the design and its Airy surface,
-        # which the planes follow only approximately.  The run is made again from the start
-        # with a tenth of the fairness and closeness (down to PQ_RELAX_FLOOR), so that the
-        # shape moves as far as the constraints need; the better run is kept (measured on the
-        # L-shaped vault, 12 planes: stalled at δ_f 3.8e-3 with the route's weights, converged
-        # with a tenth, the mean distance 0.1 % of the diagonal).  Relaxing the weights in
-        # further passes of the stalled run instead did not get there (δ_f 1.9e-3 after 286
-        # iterations): its mesh had settled where the constraints cannot be met.
-        yield Stage(
-            "optimize",
-            f"P+PQ+F not met ({result.message}): again with {o.closeness_scale * 0.1:g} of "
-            "the fairness and closeness, letting the shape move",
-        )
-        again = yield from iter_pf_remesh(
-            design,
-            forces,
-            supports,
-            dataclasses.replace(o, closeness_scale=o.closeness_scale * 0.1, pp=False),
-            loads=loads,
-        )
-        if _worst_ratio(again.report) < _worst_ratio(out.report):
-            out = again
-    covered = out.report["boundary"].get("area_ratio", 1.0)
-    if (
-        pq
-        and curved
-        and walls
-        and o.trim
-        and o.pq_net == "auto"
-        and o.closeness_scale == 1.0
-        and covered < PQ_MIN_COVER
-    ):
-        # on walls the curved net's whole quads may cover little of the plan (the L vault at
-        # 12 planes: 57 %); parallel vertical planes cut to the walls are tried too and kept
-        # when they meet the targets (measured on the L at 12: equilibrium 3.9e-4, δ_f 8.5e-4,
-        # 99.9 % of the area; at 16 and 20 they miss, δ_f 2.4e-3 and 4e-3)
-        yield Stage(
-            "remesh",
-            f"the curved net covers {100 * covered:.0f} % of the design: parallel vertical "
-            "planes cut to the walls instead",
-        )
-        # one run, at the most relaxed closeness (the L at 12 planes gets there only so), its
-        # passes capped: a failed attempt costs one run, not the whole continuation
-        cut = yield from iter_pf_remesh(
-            design,
-            forces,
-            supports,
-            dataclasses.replace(
-                o,
-                pq_net="vertical",
-                pp=False,
-                closeness_scale=PQ_RELAX_FLOOR,
-                max_iterations=3 * int(o.iterations),
-            ),
-            loads=loads,
-        )
-        if _worst_ratio(cut.report) <= 1.0 and cut.report["boundary"].get("trimmed"):
-            cut.report.setdefault("notes", []).append(
-                f"P+PQ+F: the curved common conjugate net covered {100 * covered:.0f} % of the "
-                "design with whole quads; parallel vertical planes cut to the walls met the "
-                "targets and were kept"
-            )
-            out = cut
-        else:
-            out.report.setdefault("notes", []).append(
-                "P+PQ+F: parallel vertical planes cut to the walls were tried too and missed "
-                f"the targets (worst {_worst_ratio(cut.report):.2g} of a target); the curved "
-                "net's whole quads were kept"
-            )
-    if pq and o.closeness_scale == 1.0 and _worst_ratio(out.report) > 1.0:
-        # (the outermost run only) why no P+PQ+F mesh was found near the design
-        worst = out.report.get("worst_constraint") or {}
-        where = worst.get("position")
-        out.report.setdefault("notes", []).append(
-            "P+PQ+F: the targets (1e-3) were not met, not even with the fairness and closeness "
-            f"relaxed to {PQ_RELAX_FLOOR:g} of the route's"
-            + (
-                f"; the worst is {worst['measure']} {worst['max']:.1e} near "
-                f"({where[0]:.3g}, {where[1]:.3g}, {where[2]:.3g})"
-                if where
-                else ""
-            )
-            + ": planar faces, planar polylines and equilibrium meet only on a net conjugate on "
-            "both the design and its Airy surface (Sec. 3.2.2), and these planes do not follow "
-            "one closely enough there — try other planes, more planes, or P+F"
+    if pq:
+        out = yield from iter_pq_retries(
+            out,
+            lambda again: iter_pf_remesh(design, forces, supports, again, loads=loads),
+            o,
+            result=result,
+            weights_given=weights is not None,
+            curved=curved,
+            walls=walls,
         )
     if o.pp:
         out = yield from iter_pp_f(
