@@ -523,7 +523,7 @@ def _table3_case(desc: str) -> dict:
                     max(rep["equilibrium_max_over_mean_load"], rep["delta_P_max"]) <= 1e-3
                     and max(rep["delta_f_max"], rep["delta_f_polygons_max"]) <= 1e-3
                     and rep["distance_mean_over_diagonal"] <= 0.02
-                    # the mesh covers the design (issue 11's area target)
+                    # the mesh covers the design (its area within 2 %, as for P+PQ and P+F)
                     and abs(rep["boundary"].get("area_ratio", 1.0) - 1.0) <= 0.02
                 ),
             }

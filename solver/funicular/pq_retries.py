@@ -42,7 +42,7 @@ PQ_RELAX_FLOOR = 1e-2
 PQ_RELAX_CLOSENESS = 0.02
 PQ_RELAX_MARGIN = 0.1
 # a P+PQ+F mesh of whole quads on walls that covers less of the design than this is tried
-# again with parallel vertical planes cut to the walls (issue 11's area target: within 2 %)
+# again with parallel vertical planes cut to the walls (the project's area target: within 2 %)
 PQ_MIN_COVER = 0.98
 
 

@@ -17,6 +17,7 @@ from solver.core.errors import InputError
 from solver.core.surface import TriangleSurface
 from solver.pq.chain import ChainLayout, chain_layout
 from solver.pq.curvature import SurfaceCurvature
+from solver.pq.layout_report import layout_report
 from solver.pq.sectors import (
     CENTRE_CLEARANCE,
     MAX_PENCIL_RAYS,
@@ -24,10 +25,8 @@ from solver.pq.sectors import (
     MIN_SECTOR_DEG,
     AlphaTable,
     better_layout,
-    grid_singularities,
     rim_gap,
     score_regions,
-    singularity_records,
     umbilic_spread,
 )
 
@@ -334,19 +333,12 @@ def chain_report(layout: ChainLayout, stride: int, result, *, reason: str = "") 
     """The report's ``sectors`` entry for a chain: the layout, its singular vertices (interior
     vertices of valence other than 4; each centre's own marked ``centre``) and the planar pieces
     of each region."""
-    wanted = list(zip(layout.centres, layout.valences, strict=True))
-    singular, centres = grid_singularities(result, wanted)
     out = layout.as_dict()
-    pieces = np.zeros(len(layout.regions), np.int64)
-    for pc in result.planes:
-        pieces[layout.sector_of_piece(pc.index, stride)] += 1
-    for r, entry in enumerate(out["regions"]):
-        entry["planar_pieces"] = int(pieces[r])
-    out.update(
-        {
-            "reason": reason or "asked for",
-            "singularities": singularity_records(result, singular, centres),
-            "planar_pieces": len(result.planes),
-        }
+    return layout_report(
+        out,
+        result,
+        list(zip(layout.centres, layout.valences, strict=True)),
+        reason=reason,
+        entries=out["regions"],
+        region_of=lambda j: layout.sector_of_piece(j, stride),
     )
-    return out

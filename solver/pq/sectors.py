@@ -48,6 +48,7 @@ from solver.core.problem import PlaneConstraint
 from solver.core.surface import TriangleSurface
 from solver.pq.conjugate import conjugate_directions
 from solver.pq.curvature import SurfaceCurvature
+from solver.pq.layout_report import layout_report
 from solver.pq.quality import face_alpha
 
 __all__ = [
@@ -55,10 +56,8 @@ __all__ = [
     "AlphaTable",
     "better_layout",
     "finish_grid",
-    "grid_singularities",
     "rim_gap",
     "score_regions",
-    "singularity_records",
     "umbilic_spread",
     "LAYOUT_KINDS",
     "SECTOR_COUNTS",
@@ -839,63 +838,18 @@ def ray_polylines(
     return out
 
 
-def grid_singularities(result, wanted) -> tuple[np.ndarray, list[int]]:
-    """The singular vertices of a layout's optimised grid — interior vertices of quads only
-    whose valence is not 4 (a merged sliver along the boundary leaves a vertex of valence 3 in
-    a polygon, which is no singularity of the grid) — and, for each ``(centre, valence)`` the
-    layout was made with, its own vertex: of that valence the nearest to the centre in plan
-    (a trimming renumbers the grid and the optimiser moves it)."""
-    mesh = result.mesh
-    v = result.vertices
-    valence = mesh.valence
-    skip = mesh.boundary_vertex_mask.copy()
-    if mesh.polygons:
-        skip[np.concatenate([np.asarray(p, np.int64) for p in mesh.polygons])] = True
-    singular = np.flatnonzero((valence != 4) & ~skip)
-    centres = []
-    for c, n in wanted:
-        pick = np.flatnonzero((valence == n) & ~mesh.boundary_vertex_mask)
-        if n != 4:
-            pick = np.intersect1d(pick, singular)
-        pick = pick if pick.size else np.arange(mesh.n_vertices)
-        centres.append(int(pick[np.argmin(np.linalg.norm(v[pick, :2] - c, axis=1))]))
-    return np.union1d(singular, centres), centres
-
-
-def singularity_records(result, singular, centres) -> list[dict]:
-    """The report's ``singularities``: position and valence of each, the layout's own ones
-    marked ``centre``."""
-    v, valence = result.vertices, result.mesh.valence
-    return [
-        {
-            "vertex": int(i),
-            "position": v[i].tolist(),
-            "valence": int(valence[i]),
-            "centre": bool(i in centres),
-        }
-        for i in singular
-    ]
-
-
 def sector_report(layout: SectorLayout, stride: int, result, *, reason: str = "") -> dict:
     """The report's ``sectors`` entry: the layout, its singular vertices (interior vertices of
     valence other than 4: position and valence), and the planar pieces of each sector."""
     # a pencil's pole has valence n / 2 (4 with 8 rays; the vertices where its other rays
     # start, valence 3, are listed too)
     expected = layout.valence // 2 if layout.kind == "pencil" else layout.valence
-    singular, centres = grid_singularities(result, [(layout.centre, expected)])
     out = layout.as_dict()
-    if layout.kind == "sectors":
-        pieces = np.zeros(layout.valence, np.int64)
-        for pc in result.planes:
-            pieces[layout.sector_of_piece(pc.index, stride)] += 1
-        for k, entry in enumerate(out["sectors"]):
-            entry["planar_pieces"] = int(pieces[k])
-    out.update(
-        {
-            "reason": reason or "asked for",
-            "singularities": singularity_records(result, singular, centres),
-            "planar_pieces": len(result.planes),
-        }
+    return layout_report(
+        out,
+        result,
+        [(layout.centre, expected)],
+        reason=reason,
+        entries=out["sectors"] if layout.kind == "sectors" else None,
+        region_of=lambda j: layout.sector_of_piece(j, stride),
     )
-    return out

@@ -910,25 +910,34 @@ def test_pp90_edit_shows_progress_and_stop_ends_it(qtbot, window):
     assert window.session.undo_stack.undoText() == "Run the edit"
 
 
-def test_funicular_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_path):
-    """A designer's vault on an elliptical plan, supported along its walls: the window's P+F
-    mesh reaches the walls (polygons along them, every vertex on them a support), exports
-    them and keeps them through save and reopen."""
-    from app.io.results import read_quad_mesh
+def _vault_on_walls(qtbot, tmp_path):
+    """A new window in funicular mode on a designer's vault on an elliptical plan (saved as an
+    OBJ and opened), supported along its walls: (window, mode host)."""
     from app.io.surfaces import save_surface
     from resources.designs import ellipse, funicular_vault
 
     design, _, _, _ = funicular_vault(ellipse(), name="ellipse vault")
     surface = tmp_path / "vault.obj"
     save_surface(surface, design)
-    first = _new_window(qtbot)
-    first.set_mode("funicular")
-    assert first.open_path(str(surface))
-    host = first.mode("funicular")
-    ctl, panel = host.controller, host.view
+    window = _new_window(qtbot)
+    window.set_mode("funicular")
+    assert window.open_path(str(surface))
+    host = window.mode("funicular")
+    panel = host.view
     panel.design_box.setCurrentIndex(panel.design_box.findData("surface"))
-    assert ctl.make_design()
-    ctl.set_supports("boundary")
+    assert host.controller.make_design()
+    host.controller.set_supports("boundary")
+    return window, host
+
+
+def test_funicular_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp_path):
+    """A designer's vault on an elliptical plan, supported along its walls: the window's P+F
+    mesh reaches the walls (polygons along them, every vertex on them a support), exports
+    them and keeps them through save and reopen."""
+    from app.io.results import read_quad_mesh
+
+    first, host = _vault_on_walls(qtbot, tmp_path)
+    ctl, panel = host.controller, host.view
     with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
         assert ctl.run()
     report = blocker.args[0]
@@ -960,21 +969,10 @@ def test_funicular_pq_vault_on_its_walls_is_cut_to_them_in_the_window(qtbot, tmp
     """P+PQ+F in the window on the same vault: cut to the walls, the panels along them
     triangles, planar and balanced within the targets, shown and exported with them."""
     from app.io.results import read_quad_mesh
-    from app.io.surfaces import save_surface
-    from resources.designs import ellipse, funicular_vault
     from solver.core.metrics import face_planarity
 
-    design, _, _, _ = funicular_vault(ellipse(), name="ellipse vault")
-    surface = tmp_path / "vault.obj"
-    save_surface(surface, design)
-    window = _new_window(qtbot)
-    window.set_mode("funicular")
-    assert window.open_path(str(surface))
-    host = window.mode("funicular")
-    ctl, panel = host.controller, host.view
-    panel.design_box.setCurrentIndex(panel.design_box.findData("surface"))
-    assert ctl.make_design()
-    ctl.set_supports("boundary")
+    window, host = _vault_on_walls(qtbot, tmp_path)
+    ctl = host.controller
     ctl.set_pq(True)
     with qtbot.waitSignal(ctl.solved, timeout=TIMEOUT) as blocker:
         assert ctl.run()

@@ -12,6 +12,13 @@ from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.pq.pipeline import PlaneSpec
 
 
+def _pq_run(name: str):
+    """P+PQ+F of a vault of :func:`funicular_designs` at 12 automatic planes."""
+    surface, w, walls, loads = funicular_designs()[name]
+    options = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True)
+    return surface, pf_remesh(surface, w, walls, loads=loads, options=options)
+
+
 def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     """The Poisson vault of an L-shaped plan (one force density on every edge of an irregular
     triangulation) is no quadric, so no net is exactly conjugate on it and on its Airy
@@ -19,14 +26,7 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     vertical planes cut to the walls, at a hundredth of the route's closeness, cover it and
     meet every target (not the 1e-6 tolerance: the walls' heights over-determine a cut P+PQ+F
     mesh), and are kept."""
-    surface, w, walls, loads = funicular_designs()["l_plan"]
-    res = pf_remesh(
-        surface,
-        w,
-        walls,
-        loads=loads,
-        options=FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True),
-    )
+    surface, res = _pq_run("l_plan")
     rep = res.report
     assert rep["closeness_scale"] < 1.0  # the relaxed run was kept
     assert rep["common_conjugate"]["route"] == "vertical planes"
@@ -50,14 +50,7 @@ def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it
     """On the courtyard vault the vertical planes cut to the walls miss the targets (measured:
     equilibrium 0.13 of the mean load), so the curved net's whole quads are kept, and the
     report says how little of the plan they cover (measured 49 %), recomputed here."""
-    surface, w, walls, loads = funicular_designs()["courtyard"]
-    res = pf_remesh(
-        surface,
-        w,
-        walls,
-        loads=loads,
-        options=FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True),
-    )
+    surface, res = _pq_run("courtyard")
     rep = res.report
     assert rep["converged"] and rep["common_conjugate"]["route"] == "curved"
     b = rep["boundary"]
@@ -75,13 +68,6 @@ def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it
 
 def test_p_pq_f_on_a_self_airy_like_vault_is_not_relaxed():
     """The elliptical vault converges with the route's own closeness: nothing is relaxed."""
-    surface, w, walls, loads = funicular_designs()["ellipse"]
-    res = pf_remesh(
-        surface,
-        w,
-        walls,
-        loads=loads,
-        options=FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True),
-    )
+    surface, res = _pq_run("ellipse")
     assert res.report["converged"] and res.report["closeness_scale"] == 1.0
     assert np.isfinite(res.report["distance_mean_over_diagonal"])

@@ -22,6 +22,27 @@ def _run(name, **kw):
     return design, pf_remesh(design, w, walls, loads=loads, options=opts)
 
 
+def _balanced(res, tol):
+    """The residual at the free vertices, recomputed, within ``tol`` of the mean load."""
+    mesh = res.mesh
+    res_v = equilibrium_residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    assert np.linalg.norm(res_v[free], axis=1).max() <= tol * np.abs(res.loads[free]).mean()
+
+
+def _rim_on_the_walls(design, res):
+    """Every rim vertex a support on the design's outline in plan (to 1e-6 of the diagonal);
+    returns the rim."""
+    mesh = res.mesh
+    rim = np.flatnonzero(mesh.boundary_vertex_mask)
+    assert np.isin(rim, res.supports).all()
+    outline = design_outline(design, edge_length=design.bbox_diagonal / 30)
+    a, bb, _, _ = outline.segments
+    d, _, _, _ = SegmentSet(a, bb, max_length=outline.diagonal / 500).closest(mesh.vertices[rim])
+    assert d.max() <= 1e-6 * design.bbox_diagonal
+    return rim
+
+
 @pytest.mark.parametrize("name", sorted(DESIGNS))
 def test_a_vault_on_its_walls_is_cut_to_them_and_balanced(name):
     design, res = _run(name)
@@ -40,15 +61,8 @@ def test_a_vault_on_its_walls_is_cut_to_them_and_balanced(name):
     assert rep["delta_P_max"] <= 1e-3
     # recomputed here: the residual at the free vertices, and every rim vertex a support on
     # the design's outline in plan
-    res_v = equilibrium_residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
-    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
-    assert np.linalg.norm(res_v[free], axis=1).max() <= 1e-3 * np.abs(res.loads[free]).mean()
-    rim = np.flatnonzero(mesh.boundary_vertex_mask)
-    assert np.isin(rim, res.supports).all()
-    outline = design_outline(design, edge_length=design.bbox_diagonal / 30)
-    a, bb, _, _ = outline.segments
-    d, _, _, _ = SegmentSet(a, bb, max_length=outline.diagonal / 500).closest(mesh.vertices[rim])
-    assert d.max() <= 1e-6 * design.bbox_diagonal
+    _balanced(res, 1e-3)
+    rim = _rim_on_the_walls(design, res)
     # (the walls stand at z = 0: that is a distance in space too)
     assert np.abs(mesh.vertices[rim, 2]).max() <= 1e-6 * design.bbox_diagonal
     # compression only, as the design
@@ -75,15 +89,8 @@ def test_p_pq_f_on_the_ellipse_vault_is_cut_to_its_walls():
     )
     assert b["polyline_end_distance_max_over_diagonal"] <= 5e-3
     assert rep["converged"], rep["message"]
-    res_v = equilibrium_residual(mesh.vertices, mesh.edges, res.forces, res.supports, res.loads)
-    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
-    assert np.linalg.norm(res_v[free], axis=1).max() <= 1e-6 * np.abs(res.loads[free]).mean()
+    _balanced(res, 1e-6)
     assert face_planarity(mesh.vertices, mesh.faces).max() <= 1e-6
     assert polyline_planarity(mesh.vertices, [pc.vertices for pc in res.planes]).max() <= 1e-6
-    rim = np.flatnonzero(mesh.boundary_vertex_mask)
-    assert np.isin(rim, res.supports).all()
-    outline = design_outline(design, edge_length=design.bbox_diagonal / 30)
-    a, bb, _, _ = outline.segments
-    d, _, _, _ = SegmentSet(a, bb, max_length=outline.diagonal / 500).closest(mesh.vertices[rim])
-    assert d.max() <= 1e-6 * design.bbox_diagonal
+    _rim_on_the_walls(design, res)
     assert (res.forces > 0).all() and rep["distance_mean_over_diagonal"] <= 0.005
