@@ -452,14 +452,36 @@ class QuadMesh:
         """Every face as a list of vertex indices: the quads, then the polygons."""
         return self.faces.tolist() + [p.tolist() for p in self.polygons]
 
+    def polygon_corners(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The polygons' corners in order, flattened: (vertex, previous vertex, next vertex,
+        polygon) of each (computed once; a mesh from :meth:`with_vertices` shares it)."""
+        cached = self.__dict__.get("_polygon_corners")
+        if cached is None:
+            sizes = np.array([p.size for p in self.polygons], np.int64)
+            if sizes.size:
+                flat = np.concatenate(self.polygons)
+                pid = np.repeat(np.arange(sizes.size), sizes)
+                start = np.repeat(np.cumsum(sizes) - sizes, sizes)
+                k = np.arange(flat.size) - start
+                nxt = flat[start + (k + 1) % sizes[pid]]
+                prv = flat[start + (k - 1) % sizes[pid]]
+            else:
+                flat = prv = nxt = pid = np.zeros(0, np.int64)
+            cached = (flat, prv, nxt, pid)
+            self.__dict__["_polygon_corners"] = cached
+        return cached
+
+    def polygon_vector_areas(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        """Twice the vector area of each polygon, ``Σ p_k × p_{k+1}``, ``(n_polygons, 3)``."""
+        v = self.vertices if vertices is None else vertices
+        flat, _, nxt, pid = self.polygon_corners()
+        c = np.cross(v[flat], v[nxt])
+        n = self.n_polygons
+        return np.stack([np.bincount(pid, weights=c[:, i], minlength=n) for i in range(3)], 1)
+
     def polygon_areas(self, vertices: np.ndarray | None = None) -> np.ndarray:
         """Area of each polygon: half the norm of its vector area (exact for planar ones)."""
-        v = self.vertices if vertices is None else vertices
-        out = np.zeros(len(self.polygons))
-        for k, poly in enumerate(self.polygons):
-            p = v[poly]
-            out[k] = 0.5 * np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0))
-        return out
+        return 0.5 * np.linalg.norm(self.polygon_vector_areas(vertices), axis=1)
 
     def area(self, vertices: np.ndarray | None = None) -> float:
         """The total area of the quads and the polygons."""
@@ -502,8 +524,10 @@ class QuadMesh:
         out = np.bincount(
             self.faces.ravel(), weights=np.repeat(a / 4.0, 4), minlength=self.n_vertices
         )
-        for poly, pa in zip(self.polygons, self.polygon_areas(v), strict=True):
-            np.add.at(out, poly, pa / poly.size)
+        if self.polygons:
+            flat, _, _, pid = self.polygon_corners()
+            share = self.polygon_areas(v) / np.bincount(pid)
+            out += np.bincount(flat, weights=share[pid], minlength=self.n_vertices)
         return out
 
     def triangulated(self) -> np.ndarray:

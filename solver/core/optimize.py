@@ -528,11 +528,22 @@ class _Stepper:
         return r, energies, jv, float(r @ r)
 
     def step(self, x, r, jv, total, mu, *, line_search: bool = False):
-        """(accepted, x_new, delta, total_new at these weights, damping used).
+        """(accepted, x_new, delta, total_new at these weights, damping used, the damping for
+        the next step).
 
         A rejected step raises the damping tenfold and is solved again; with ``line_search``
         shorter steps along the same direction are tried first (the constraint phase: its
         Gauss–Newton direction is good where the full step overshoots a curved constraint).
+
+        The next damping (``SolveOptions.damping_rule``): "relax", a tenth of the one used;
+        "gain", by the accepted step's gain ratio ρ, its decrease of the total over the
+        decrease its linear model predicts (Nielsen's rule: μ · max(1/3, 1 − (2ρ − 1)³), four
+        times μ for ρ ≤ 0).  Relaxing tenfold after every accepted step had most steps of a
+        P+PQ+F run on walls rejected once (the ellipse vault cut to its walls, 30 planes: 557
+        factorisations for 283 weighted steps; by the gain ratio 187 for 158, and the whole
+        run in 17 s instead of 44 s).  On P+PQ in sectors the gain rule's smaller steps ended
+        the weighted phase early and the faces missed planarity (the lilium roof, δ_f 7e-2),
+        so it is not the default.
         """
         g = self.asm.normal.gradient(jv, r)
         fractions = (1.0, 0.5, 0.25) if line_search else (1.0,)
@@ -540,15 +551,23 @@ class _Stepper:
             a_data = self.asm.normal.normal_matrix(jv, mu)
             delta = self.solver.solve(a_data, -g)
             if np.all(np.isfinite(delta)):
+                gd, dd = float(g @ delta), float(delta @ delta)
                 for a in fractions:
                     x_new = x.copy()
                     x_new[self.asm.free_idx] += a * delta
                     r_new, _, _ = self.asm.evaluate(x_new, jacobian=False)
                     t_new = float(r_new @ r_new)
                     if np.isfinite(t_new) and t_new <= total * (1 + 1e-10) + 1e-300:
-                        return True, x_new, a * delta, t_new, mu
+                        if self.options.damping_rule == "relax":
+                            return True, x_new, a * delta, t_new, mu, mu / 10.0
+                        # the model's decrease for the step a·δ: (JᵀJ + μI)δ = −g gives
+                        # ‖r‖² − ‖r + aJδ‖² = −(2a − a²) g·δ + a² μ ‖δ‖²
+                        predicted = -(2 * a - a * a) * gd + a * a * mu * dd
+                        rho = (total - t_new) / predicted if predicted > 0 else 0.0
+                        nxt = mu * max(1 / 3, 1 - (2 * rho - 1) ** 3) if rho > 0 else 4.0 * mu
+                        return True, x_new, a * delta, t_new, mu, nxt
             mu *= 10.0
-        return False, x, None, total, mu / 10.0
+        return False, x, None, total, mu / 10.0, mu / 10.0
 
 
 def iter_solve(
@@ -595,7 +614,7 @@ def iter_solve(
         stopped_falling = False
         while it < options.iterations:
             t0 = time.perf_counter()
-            ok, x_new, delta, t_new, mu = stepper.step(x, r, jv, total, mu_next)
+            ok, x_new, delta, t_new, mu, mu_next = stepper.step(x, r, jv, total, mu_next)
             if not ok:
                 status = "diverged"
                 message = (
@@ -605,8 +624,8 @@ def iter_solve(
                 break
             it += 1
             # Marquardt's rule: after a rejected step the damping rose tenfold; after an accepted
-            # one it relaxes tenfold toward the base value for the next iteration
-            mu_next = max(options.damping, mu / 10.0)
+            # one it follows the step's gain ratio, not below the base value
+            mu_next = max(options.damping, mu_next)
             decrease = (total - t_new) / max(total, 1e-300)  # both at this iteration's weights
             x = x_new
             # the next iteration's fairness weight (continuation) before the one evaluation
@@ -646,7 +665,7 @@ def iter_solve(
                 best, slow = total, 0
                 while True:
                     t0 = time.perf_counter()
-                    ok, x_new, delta, _, mu_used = stepper.step(
+                    ok, x_new, delta, _, mu_used, mu = stepper.step(
                         x, r, jv, total, mu, line_search=True
                     )
                     if not ok:
@@ -655,7 +674,7 @@ def iter_solve(
                     x = x_new
                     it += 1
                     phase_its += 1
-                    mu = max(options.projection_damping, mu_used / 10.0)
+                    mu = max(options.projection_damping, mu)
                     kappa *= 0.01
                     asm.set_phase_weights(kappa)
                     solver.invalidate()  # weights changed a hundredfold: factorise

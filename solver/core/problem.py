@@ -360,6 +360,11 @@ class SolveOptions:
     closeness: float | None = 2e-3
     backend: str = "auto"
     max_retries: int = 12  # a rejected step is retried with 10x the damping, up to 1e6 x
+    # the damping after an accepted step: "relax" tenfold toward ``damping`` each time, or
+    # "gain": by the step's gain ratio (Nielsen's rule), which rejects fewer steps where the
+    # linear model holds only at a larger damping (P+PQ+F on walls) but, with the weighted
+    # phase's stop on a small decrease, may end it earlier (see ``_Stepper.step``)
+    damping_rule: str = "relax"
     # Continuation on the soft fairness term: its weight is multiplied by
     # max(fair_floor, fair_decay ** k) in iteration k, so that fairness shapes the first steps
     # and the penalty balance then leaves the constraints close to their tolerance.
@@ -376,6 +381,8 @@ class SolveOptions:
                 raise InputError(f"{name} must be a positive number")
         if not (np.isfinite(self.tolerance) and self.tolerance > 0):
             raise InputError(f"the tolerance must be a positive number, got {self.tolerance!r}")
+        if self.damping_rule not in ("relax", "gain"):
+            raise InputError(f"damping_rule must be 'relax' or 'gain', got {self.damping_rule!r}")
         if not (np.isfinite(self.decrease) and self.decrease >= 0):
             raise InputError(f"decrease must be a number >= 0, got {self.decrease!r}")
         if not (np.isfinite(self.projection_soft) and self.projection_soft >= 0):

@@ -130,6 +130,23 @@ def straight_arches(
         where = np.round(v[lost[0], :2], 2).tolist()
         return f"{lost.size} free vertices are not on one U line and one V beam (one at {where})"
     diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    # a support that ends a U line goes onto its plane exactly, along its wall: P+F leaves it
+    # off the plane by its tolerance (measured: δ_P 4e-9 on the L vault at 36 planes)
+    ends_u = np.flatnonzero(support & (uline >= 0))
+    if ends_u.size:
+        k_u = uline[ends_u]
+        on = outline.onto(
+            v[ends_u],
+            normals=np.c_[un2[k_u], np.zeros(k_u.size)],
+            offsets=uo2[k_u],
+            reach=0.1 * diag,
+        )
+        meets = (np.abs(np.einsum("ij,ij->i", on[:, :2], un2[k_u]) - uo2[k_u]) <= 1e-9 * diag) & (
+            np.linalg.norm(on - v[ends_u], axis=1) <= 1e-3 * diag
+        )
+        v = v.copy()
+        plan[ends_u[meets]] = on[meets, :2]
+        v[ends_u[meets]] = on[meets]
     # the beams' lines
     vn2 = np.zeros((len(beams), 2))
     vo2 = np.zeros(len(beams))

@@ -478,6 +478,10 @@ def iter_pf_remesh(
         tolerance=o.tolerance,
         exact=o.exact,
         closeness=PQ_RELAX_CLOSENESS if o.closeness_scale < 1.0 else SolveOptions.closeness,
+        # P+PQ+F: the damping by the steps' gain ratio (measured on the ellipse vault cut to
+        # its walls: 30 planes in 17 s instead of 44 s, 40 planes in 43 s instead of 60 s,
+        # both within the targets)
+        damping_rule="gain" if pq else "relax",
     )
     result = yield from iter_solve(
         problem,

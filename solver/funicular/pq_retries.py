@@ -115,14 +115,20 @@ def iter_pq_retries(
             "planes cut to the walls instead",
         )
         # one run, at the most relaxed closeness (the L at 12 planes gets there only so), its
-        # passes capped: a failed attempt costs one run, not the whole continuation
+        # passes capped (and within the caller's cap): a failed attempt costs one run, not the
+        # whole continuation
         cut = yield from run(
             dataclasses.replace(
                 o,
                 pq_net="vertical",
                 pp=False,
                 closeness_scale=PQ_RELAX_FLOOR,
-                max_iterations=3 * int(o.iterations),
+                max_iterations=min(
+                    3 * int(o.iterations),
+                    int(o.max_iterations)
+                    if o.max_iterations is not None
+                    else 3 * int(o.iterations),
+                ),
             )
         )
         if worst_ratio(cut.report) <= 1.0 and cut.report["boundary"].get("trimmed"):

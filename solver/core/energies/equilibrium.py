@@ -10,8 +10,8 @@ With a sign constraint the variable is u_ij and w_ij = ±u_ij² (compression-onl
 −), which keeps the constraint quadratic in the spirit of Tang et al. 2014.
 
 Loads come from an area load times the barycentric vertex area (a quarter of each incident
-quad, of its surface or of its top view), as functions of the current vertices whose derivative
-is part of the Jacobian, or are given per vertex.  The violation at a free vertex is the length
+quad, a polygon's area over its corners; of the surface or of its top view), as functions of
+the current vertices whose derivative is part of the Jacobian, or are given per vertex.  The violation at a free vertex is the length
 of its force residual over the mean load (the residuals are in units of the mean load).
 """
 
@@ -78,6 +78,19 @@ class Equilibrium(Term):
             cc = 3 * f[self.load_face][:, :, None] + np.arange(3)  # (k, 4 corners, 3)
             self.rows = np.concatenate([self.rows, np.repeat(rr, 12)])
             self.cols = np.concatenate([self.cols, cc.reshape(-1)])
+            # the polygons' loads too: (loaded corner a, any corner b) of each polygon
+            flat, _, _, pid = mesh.polygon_corners()
+            sizes = np.bincount(pid, minlength=mesh.n_polygons)
+            start = (np.cumsum(sizes) - sizes)[pid]  # each corner's polygon's first corner
+            per = sizes[pid]
+            pa = np.repeat(np.arange(flat.size), per)
+            pb = start[pa] + np.arange(pa.size) - np.repeat(np.cumsum(per) - per, per)
+            keep = self.row_of[flat[pa]] >= 0
+            self.poly_a, self.poly_b = pa[keep], pb[keep]
+            rr = 3 * self.row_of[flat[self.poly_a]] + 2
+            cc = 3 * flat[self.poly_b][:, None] + np.arange(3)
+            self.rows = np.concatenate([self.rows, np.repeat(rr, 3)])
+            self.cols = np.concatenate([self.cols, cc.reshape(-1)])
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         u = self.layout.force(x)
@@ -109,7 +122,31 @@ class Equilibrium(Term):
         vals = [np.repeat(we, 3), np.repeat(-we, 3), (dwdu[:, None] * d).ravel()]
         if self.area_load is not None:
             vals.append(-self._load_gradient(v).reshape(-1))
+            vals.append(-self._polygon_load_gradient(v).reshape(-1))
         return res.ravel(), np.concatenate(vals)
+
+    def _polygon_load_gradient(self, v: np.ndarray) -> np.ndarray:
+        """d p_a / d (corner b) for the (loaded corner a, corner b) pairs of the polygons,
+        shape (k, 3), in scaled units: p_a = load · A / (corners), A = |n| / 2 with
+        n = Σ v_k × v_{k+1}, so dA/dv_b = n̂ × (v_{b−1} − v_{b+1}) / 2."""
+        if self.poly_a.size == 0:
+            return np.zeros((0, 3))
+        flat, prv, nxt, pid = self.mesh.polygon_corners()
+        if self.plan_area:
+            v = v.copy()
+            v[:, 2] = 0.0
+        n = self.mesh.polygon_vector_areas(v)
+        if self.plan_area:
+            nhat = np.zeros_like(n)
+            nhat[:, 2] = np.sign(n[:, 2])
+        else:
+            nhat = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        b = self.poly_b
+        g = 0.5 * np.cross(nhat[pid[b]], v[prv[b]] - v[nxt[b]])
+        sizes = np.bincount(pid, minlength=self.mesh.n_polygons)
+        assert self.area_load is not None  # only called with area loads
+        factor = self.area_load * self.length_scale**2 / self.load_scale
+        return (factor / sizes[pid[b]])[:, None] * g
 
     def _load_gradient(self, v: np.ndarray) -> np.ndarray:
         """d p_i / d (corners of each incident face), shape (k, 4, 3), in scaled units."""

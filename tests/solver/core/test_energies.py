@@ -189,6 +189,27 @@ def test_face_planarity_jacobian_with_polygons(rng):
     assert values.size == 6 and values[4] > 0 and values[5] == 0.0  # a triangle is planar
 
 
+@pytest.mark.parametrize("plan", [False, True])
+def test_equilibrium_area_loads_differentiate_the_polygons_too(rng, plan):
+    m = _trimmed_mesh()
+    lay = Layout(n_vertices=m.n_vertices, n_force=m.edges.shape[0])
+    term = Equilibrium(lay, m, np.arange(1, m.n_vertices), area_load=1.5, plan_area=plan)
+    x = _random_x(lay, m, rng)
+    term.update(x)
+    v = lay.vertices(x).copy()
+    if plan:
+        v[:, 2] = 0.0
+    # a polygon's area shared equally by its corners, a quad's by its four (recomputed here)
+    expect = np.zeros(m.n_vertices)
+    for face in [*m.faces, *m.polygons]:
+        p = v[face]
+        area = 0.5 * np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0))
+        expect[face] += area / len(face)
+    assert np.allclose(term.loads, 1.5 * expect)
+    assert np.isclose(m.vertex_areas(v).sum(), m.area(v))
+    _check(term, x)
+
+
 def test_boundary_curve_jacobian_and_sliding(rng):
     from solver.core.curves import SegmentSet
     from solver.core.energies import BoundaryCurve

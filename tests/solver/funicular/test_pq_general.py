@@ -3,12 +3,15 @@ closeness is made again with a tenth of it, and the better run is kept."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from resources.designs import funicular_designs
 from solver.core.equilibrium import equilibrium_residual
 from solver.core.metrics import face_planarity, polyline_planarity
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
+from solver.funicular.pq_retries import PQ_MIN_COVER
 from solver.pq.pipeline import PlaneSpec
 
 
@@ -22,7 +25,7 @@ def _pq_run(name: str):
 def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     """The Poisson vault of an L-shaped plan (one force density on every edge of an irregular
     triangulation) is no quadric, so no net is exactly conjugate on it and on its Airy
-    surface.  The curved common net's whole quads cover 57 % of it (measured); parallel
+    surface.  The curved common net's whole quads cover 56–57 % of it (measured); parallel
     vertical planes cut to the walls, at a hundredth of the route's closeness, cover it and
     meet every target (not the 1e-6 tolerance: the walls' heights over-determine a cut P+PQ+F
     mesh), and are kept."""
@@ -32,7 +35,9 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     assert rep["common_conjugate"]["route"] == "vertical planes"
     b = rep["boundary"]
     assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
-    assert any("covered 57 %" in note for note in rep["notes"])
+    # the note gives the curved net's coverage, the reason the vertical planes were tried
+    covered = [re.search(r"net covered (\d+) %", note) for note in rep["notes"]]
+    assert [int(m.group(1)) < 100 * PQ_MIN_COVER for m in covered if m] == [True]
     mesh = res.mesh
     v = mesh.vertices
     free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
