@@ -66,6 +66,8 @@ PPF_TARGETS = {"delta_P": 1e-3, "equilibrium": 1e-3, "distance_mean": 0.05}
 # equilibrium needs more (measured: the courtyard vault at 24 planes stopped at 3.4e-3 of the
 # mean load after 20)
 PROJECTION_ITERATIONS = 60
+# continuation passes of the PP+F optimisation after its first run (see ``_optimise``)
+PP_PASSES = 4
 # the V beams' planes: vertical (a grid of arches in plan) or free to tilt
 V_PLANE_MODES = ("vertical", "free")
 
@@ -370,7 +372,40 @@ def _optimise(
         raise SolverError(f"the PP+F optimisation failed: {result.message}")
     if result.forces is None:
         raise SolverError("the optimiser returned no forces")
-    return result
+    # continuation: fairness and closeness hold the run at their penalty balance short of the
+    # constraints; passes from the last mesh with a tenth of them each time reach them
+    # (measured on shells form-found on four corners, 10 x 10 and 12 x 8, 11–20 planes: the
+    # one run met the targets on 2 of 8, with the passes 7 of 8 did, the worst at 1.3e-3 of
+    # the mean load; the mesh lies 0.24–0.93 % of the diagonal from the design on average)
+    best, soft = result, wts
+    for _ in range(PP_PASSES):
+        if result.converged or not exact:
+            break
+        soft = Weights(
+            **{
+                **soft.as_dict(),
+                **{k: getattr(soft, k) * 0.1 for k in ("fair", "prox", "prox_tan")},
+            }
+        )
+        yield Stage("pp", "PP+F: continuation with a tenth of the fairness and closeness")
+        again = yield from iter_solve(
+            dataclasses.replace(
+                problem, mesh=result.mesh, weights=soft, forces=result.forces, planes=result.planes
+            ),
+            options=options,
+        )
+        if again.status == "diverged" or again.forces is None:
+            break
+        # every pass runs (the worst measure may rise in one while the residuals fall)
+        result = again
+        if _worst(result) < _worst(best):
+            best = result
+    return best
+
+
+def _worst(result: Result) -> float:
+    """A run's worst constraint measure (0 converged)."""
+    return 0.0 if result.converged else float((result.worst or {}).get("max", np.inf))
 
 
 def _boundary_figures(boundary: dict, mesh: QuadMesh, design, planes, outline, trimming) -> dict:

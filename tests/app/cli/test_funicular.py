@@ -181,6 +181,45 @@ def test_funicular_on_a_form_found_vault_meets_the_targets(vault_dir, tmp_path):
     assert np.allclose(lengths, np.sort((w * plan)[interior]), rtol=0, atol=1e-2 * (w * plan).max())
 
 
+def test_pp_f_of_a_shell_on_four_corners_meets_the_targets(corners_dir, tmp_path):
+    """PP+F of a shell on four corners with free edges: no straight arches there, the
+    optimiser makes both families planar and balanced.  One run stopped at its penalty
+    balance (measured at 13 planes: δ_P 1.4e-3 on the V beams, equilibrium 9.4e-4); passes
+    with a tenth of the fairness and closeness meet the targets.  Checked from the files."""
+    out = tmp_path / "pp"
+    args = ["funicular", str(corners_dir / "surface.obj"), "--forces"]
+    args += [str(corners_dir / "forces.json"), "--supports", "corners", "--load", "1"]
+    assert main([*args, "--auto", "13", "--pp", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["pp"]["route"] == "optimised" and report["pp"]["meets_targets"]
+    mesh = read_quad_mesh(out / "mesh.obj")
+    v = mesh.vertices
+    e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
+    assert supports.size == 4 and (w > 0).all()  # all compression
+    assert _residual(v, e, w, supports, loads).max() <= 1e-3
+    # every polyline of both families lies in its written plane (δ_P over its extent)
+    fams = {
+        f["name"]: f["polylines"]
+        for f in json.loads((out / "polylines.json").read_text())["families"]
+    }
+    for name in ("U", "V"):
+        planar = [pl for pl in fams[name] if "plane" in pl]
+        assert len(planar) >= 10
+        for pl in planar:
+            n, o = np.array(pl["plane"]["normal"]), pl["plane"]["offset"]
+            p = v[pl["vertices"]]
+            assert np.abs(p @ n - o).max() <= 1e-3 * np.linalg.norm(p.max(0) - p.min(0))
+    # form-finding: the shape moves, within 5 % of the diagonal on average
+    design = load_surface(corners_dir / "surface.obj")
+    assert report["pp"]["shape_moved"]["distance_to_design_mean_over_diagonal"] <= 0.05
+    assert np.allclose(
+        np.sort(v[supports], 0),
+        np.sort(
+            design.vertices[json.loads((corners_dir / "forces.json").read_text())["supports"]], 0
+        ),
+    )
+
+
 def test_formfind_shell_on_corners_and_funicular(corners_dir, tmp_path):
     surface = load_surface(corners_dir / "surface.obj")
     e, w, supports, loads = _forces(json.loads((corners_dir / "forces.json").read_text()))
