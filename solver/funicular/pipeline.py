@@ -100,7 +100,13 @@ from solver.funicular.design import design_forces
 from solver.funicular.forces import equilibrium_matrix, force_densities, vertex_loads
 from solver.funicular.options import FunicularOptions
 from solver.funicular.pp import iter_pp_f
-from solver.funicular.pq_retries import PQ_RELAX_CLOSENESS, iter_pq_retries
+from solver.funicular.pq_retries import (
+    PQ_PASS_DECAY,
+    PQ_PASS_FLOOR,
+    PQ_RELAX_CLOSENESS,
+    PQ_RELAX_MARGIN,
+    iter_pq_retries,
+)
 from solver.funicular.projection import map_supports, project_vertically
 from solver.funicular.report import FunicularResult, funicular_report, route_record, target_ratio
 from solver.funicular.routes import (
@@ -490,7 +496,9 @@ def iter_pf_remesh(
         ),
     )
     soft = {**wts.as_dict()}
+    relaxed = 1.0  # the passes' factor on fairness and closeness
     if conforming or curved:
+        relaxed = 0.1
         for key in ("fair", "prox", "prox_tan"):
             soft[key] *= 0.1
     used, passes = result.iterations - result.phase_iterations, 1
@@ -528,7 +536,11 @@ def iter_pf_remesh(
     ):
         # a pass that gains less than 3 % on the worst target stops the passes (a design
         # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
-        if not pending and len(ratios) >= 2 and ratios[-1] > 0.97 * ratios[-2]:
+        # P+PQ+F within a tenth of the targets: a pass that gains less than 30 % stops them (the
+        # cut mesh does not reach the 1e-6 tolerance past 12 planes, and its passes then gain
+        # 3–10 % each: the ellipse vault at 30 planes took 36 passes from 1.5e-5 to 4e-6)
+        slow = 0.7 if pq and ratios[-1] <= PQ_RELAX_MARGIN else 0.97
+        if not pending and len(ratios) >= 2 and ratios[-1] > slow * ratios[-2]:
             break
         yield Stage(
             "optimize",
@@ -536,6 +548,11 @@ def iter_pf_remesh(
             if conforming or curved
             else "continuation: the constraints are not met yet",
         )
+        if pq and not pending and relaxed * PQ_PASS_DECAY >= PQ_PASS_FLOOR * (1 - 1e-9):
+            # P+PQ+F: each further pass with a tenth of the last one's fairness and closeness
+            relaxed *= PQ_PASS_DECAY
+            for key in ("fair", "prox", "prox_tan"):
+                soft[key] *= PQ_PASS_DECAY
         second = yield from iter_solve(
             polish(result),
             options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),

@@ -505,6 +505,46 @@ def test_shell_on_corners_is_remeshed_boundary_conforming():
     assert given.report["boundary_conforming"] is None and "staircase" in given.report["notes"][0]
 
 
+def test_p_pq_f_on_the_form_found_vault_is_cut_to_its_walls_by_default(vault):
+    """The same vault with the default net: the curved net's whole quads cover about 63 % of
+    the plan (measured), so parallel vertical planes cut to the walls are tried, with passes
+    relaxing the fairness and closeness, and kept: the mesh covers the plan to its walls and
+    meets every target (recomputed here)."""
+    model, design = vault
+    res = pf_remesh(
+        design,
+        _forces_on(design, model),
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        planes=PlaneSpec(auto=12),
+        pq=True,
+    )
+    rep = res.report
+    assert rep["common_conjugate"]["route"] == "vertical planes"
+    assert any(
+        "parallel vertical planes cut to the walls met the targets" in n for n in rep["notes"]
+    )
+    b = rep["boundary"]
+    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
+    assert (
+        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
+        <= 5e-3
+    )
+    mesh = res.mesh
+    v = mesh.vertices
+    assert _residual(v, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET
+    assert polyline_planarity(v, [pc.vertices for pc in res.planes]).max() < TARGET
+    assert face_planarity(v, mesh.faces).max() < TARGET
+    assert rep["distance_mean_over_diagonal"] < 0.02 and (res.forces > 0).all()
+    # every vertex on the rim is a support on the walls (the rectangle's sides)
+    rim = np.flatnonzero(mesh.boundary_vertex_mask)
+    assert np.isin(rim, res.supports).all()
+    lo, hi = design.vertices[:, :2].min(0), design.vertices[:, :2].max(0)
+    side = np.minimum(np.abs(v[rim, :2] - lo), np.abs(v[rim, :2] - hi)).min(axis=1)
+    assert side.max() <= 1e-6 * np.linalg.norm(hi - lo)
+
+
 def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
     """Fig. 13 on a surface that is not self-Airy and whose common conjugate net turns by 45°
     into the corners (coherence well below 1), so no parallel vertical planes follow it: the grid
@@ -523,6 +563,7 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
         loads=model.loads,
         planes=PlaneSpec(auto=12),
         pq=True,
+        pq_net="curved",  # on walls the default tries vertical planes cut to them too (below)
     )
     rep = res.report
     # the default 20 iterations per pass stopped at equilibrium 1.0e-3 and δ_f 3.2e-3 after the
