@@ -160,11 +160,21 @@ def iter_pq_retries(
                 ),
             )
         )
-        if worst_ratio(cut.report) <= 1.0 and on_the_walls(cut.report["boundary"]):
+        cut_ratio, net_ratio = worst_ratio(cut.report), worst_ratio(out.report)
+        # kept when it meets the targets, or when neither does and it comes closer (it covers
+        # the design, the whole quads do not: the L vault at 30 planes, 1.3 against 2.9)
+        if on_the_walls(cut.report["boundary"]) and (
+            cut_ratio <= 1.0 or (net_ratio > 1.0 and cut_ratio < net_ratio)
+        ):
             cut.report.setdefault("notes", []).append(
                 f"P+PQ+F: the curved common conjugate net covered {100 * covered:.0f} % of the "
-                "design with whole quads; parallel vertical planes cut to the walls met the "
-                "targets and were kept"
+                "design with whole quads; parallel vertical planes cut to the walls "
+                + (
+                    "met the targets and were kept"
+                    if cut_ratio <= 1.0
+                    else f"came closer to the targets ({cut_ratio:.2g} of a target against "
+                    f"{net_ratio:.2g}) and were kept"
+                )
             )
             out = cut
         else:

@@ -4,14 +4,16 @@ closeness is made again with a tenth of it, and the better run is kept."""
 from __future__ import annotations
 
 import re
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from resources.designs import funicular_designs
 from solver.core.equilibrium import equilibrium_residual
 from solver.core.metrics import face_planarity, polyline_planarity
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
-from solver.funicular.pq_retries import PQ_MIN_COVER
+from solver.funicular.pq_retries import PQ_MIN_COVER, PQ_RELAX_FLOOR, iter_pq_retries
 from solver.pq.pipeline import PlaneSpec
 
 
@@ -76,3 +78,49 @@ def test_p_pq_f_on_a_self_airy_like_vault_is_not_relaxed():
     surface, res = _pq_run("ellipse")
     assert res.report["converged"] and res.report["closeness_scale"] == 1.0
     assert np.isfinite(res.report["distance_mean_over_diagonal"])
+
+
+def _fake(ratio: float, boundary: dict):
+    report = {"converged": False, "target_ratio_per_pass": [ratio], "kept_pass": 1}
+    return SimpleNamespace(report={**report, "boundary": boundary, "notes": []})
+
+
+@pytest.mark.parametrize(
+    "cut_ratio, area, kept",
+    [(0.5, 1.004, True), (1.3, 1.006, True), (3.5, 1.006, False), (0.5, 1.08, False)],
+)
+def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, area, kept):
+    """The choice after the curved net's whole quads (60 % covered, 2.9 of a target): the
+    vertical planes cut to the walls are kept when they meet the targets, or come closer to
+    them than the whole quads do, and only when they lie on the walls (area within 2 %)."""
+    net = _fake(2.9, {"trimmed": False, "area_ratio": 0.6})
+    walls = {"design_to_mesh": 1e-5, "mesh_to_design": 1e-5}
+    cut = _fake(
+        cut_ratio, {"trimmed": True, "area_ratio": area, "boundary_deviation_over_diagonal": walls}
+    )
+    asked = []
+
+    def run(options):
+        asked.append(options)
+        return cut
+        yield  # a generator, as the pipeline's run is
+
+    o = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True)
+    stalled = SimpleNamespace(converged=False, message="stalled")
+    gen = iter_pq_retries(net, run, o, result=stalled, weights_given=True, curved=True, walls=True)
+    stages = []
+    try:
+        while True:
+            stages.append(next(gen))
+    except StopIteration as stop:
+        out = stop.value
+    assert [a.pq_net for a in asked] == ["vertical"] and asked[0].closeness_scale == PQ_RELAX_FLOOR
+    assert (out is cut) == kept
+    notes = " ".join(out.report["notes"])
+    if kept:
+        assert ("met the targets" if cut_ratio <= 1 else "came closer") in notes
+    else:
+        assert "tried too and missed" in notes and f"area {100 * area:.1f} %" in notes
+    # a result that misses its targets says so
+    missed = not kept or cut_ratio > 1
+    assert ("the targets (1e-3) were not met" in notes) == missed
