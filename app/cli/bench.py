@@ -527,7 +527,10 @@ def _table3_case(desc: str) -> dict:
                     and rep["distance_mean_over_diagonal"] <= 0.02
                     # the mesh covers the design (its area within 2 %, as for P+PQ and P+F)
                     and abs(rep["boundary"].get("area_ratio", 1.0) - 1.0) <= 0.02
+                    # and no panel folds back in plan
+                    and rep["boundary"].get("flipped_faces", 0) == 0
                 ),
+                "flipped_faces": rep["boundary"].get("flipped_faces", 0),
             }
         )
     return {
@@ -797,6 +800,7 @@ def _print_row(r: dict) -> None:
                             if d.get("area_ratio") is not None
                             else ""
                         )
+                        + f", {d.get('flipped_faces', 0)} turned over"
                     )
                     if d["delta_f_max"] is not None
                     else f", V planes {d['v_planes']}, {d.get('pp_route')}"

@@ -118,7 +118,13 @@ from solver.funicular.routes import (
     supported_patch_sides,
     vertical_plane_choice,
 )
-from solver.funicular.walls import off_the_walls, rim_onto_walls, split_wall_faces
+from solver.funicular.walls import (
+    off_the_walls,
+    rim_onto_walls,
+    split_wall_faces,
+    turned_over,
+    unfold_rim,
+)
 from solver.funicular.weights import default_weights
 from solver.pq.outline import design_outline
 from solver.pq.pipeline import (
@@ -572,6 +578,33 @@ def iter_pf_remesh(
     kept_pass = len(ratios)
     if best is not result and not result.converged:
         result, kept_pass = best, best_pass + 1
+    if rim_terms and used < cap and turned_over(result.mesh)[0] and result.forces is not None:
+        # wall points that slid past each other fold a wall triangle back: each goes back
+        # between its neighbours on the rim, and one more pass runs from there; it is kept
+        # when it folds less and still meets the targets (or misses them by no more)
+        moved = unfold_rim(result.mesh, walls_outline, fixed1)
+        if moved is not None:
+            yield Stage("optimize", "wall points that slid past each other put back in order")
+            again = yield from iter_solve(
+                dataclasses.replace(polish(result), mesh=result.mesh.with_vertices(moved)),
+                options=dataclasses.replace(
+                    solve_opts, iterations=max(0, min(iterations, cap - used))
+                ),
+            )
+            ratio = target_ratio(again, supp1, area_load, plan_load, pq, equilibrium_tol)
+            if (
+                again.status != "diverged"
+                and again.forces is not None
+                and turned_over(again.mesh)[0] < turned_over(result.mesh)[0]
+                and ratio <= max(1.0, ratios[kept_pass - 1])
+            ):
+                if again.phase_start is not None:
+                    phase_start = len(history) - 1 + again.phase_start
+                phase_total += again.phase_iterations
+                history = history + tuple(again.history[1:])
+                passes += 1
+                ratios.append(ratio)
+                result, kept_pass = again, len(ratios)
     if (
         o.exact
         and result.phase_start is None

@@ -73,10 +73,12 @@ def worst_ratio(report: dict) -> float:
 
 def on_the_walls(boundary: dict) -> bool:
     """A mesh cut to the walls that covers the design (its area within 2 %, its boundary
-    within 0.5 % of the diagonal of the walls both ways: the project's targets)."""
+    within 0.5 % of the diagonal of the walls both ways: the project's targets), no face
+    turned over in plan."""
     dev = boundary.get("boundary_deviation_over_diagonal") or {}
     return (
         bool(boundary.get("trimmed"))
+        and boundary.get("flipped_faces", 0) == 0
         and abs(boundary.get("area_ratio", 0.0) - 1.0) <= 1.0 - PQ_MIN_COVER
         and max(dev.get("design_to_mesh", np.inf), dev.get("mesh_to_design", np.inf))
         <= WALL_DEVIATION
@@ -185,8 +187,9 @@ def iter_pq_retries(
                 "P+PQ+F: parallel vertical planes cut to the walls were tried too and missed "
                 f"the targets (worst {worst_ratio(cut.report):.2g} of a target; area "
                 f"{100 * b.get('area_ratio', float('nan')):.1f} % of the design's, boundary "
-                f"{100 * off:.2g} % of the diagonal off the walls); the curved net's whole "
-                "quads were kept"
+                f"{100 * off:.2g} % of the diagonal off the walls, "
+                f"{b.get('flipped_faces', 0)} face(s) turned over in plan); the curved net's "
+                "whole quads were kept"
             )
     if o.closeness_scale == 1.0 and worst_ratio(out.report) > 1.0:
         # (the outermost run only) why no P+PQ+F mesh was found near the design

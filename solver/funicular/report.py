@@ -18,9 +18,16 @@ from solver.core.problem import PlaneConstraint, Result
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import AirySurface
 from solver.funicular.forces import ForceResult
+from solver.funicular.walls import turned_over
 from solver.pq.pipeline import RationalizeResult, Trimmed, boundary_report
 
-__all__ = ["FunicularResult", "funicular_report", "one_sign", "route_record", "target_ratio"]
+__all__ = [
+    "FunicularResult",
+    "funicular_report",
+    "one_sign",
+    "route_record",
+    "target_ratio",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,4 +259,14 @@ def route_record(
             "trimmed": False,
             "reason": "not cut (--no-trim), or the route keeps a grid of whole quads",
         }
+    flipped, where, worst = turned_over(mesh)
+    boundary["flipped_faces"] = int(flipped)
+    if flipped:
+        boundary["flipped_where"] = where
+        notes.append(
+            f"{flipped} face(s) of the mesh turn over in plan (the largest, {worst:.2g} m², at "
+            f"({where[0]:.3g}, {where[1]:.3g})): a panel there folds back over its neighbour, "
+            "mostly a triangle at a wall whose wall points slid past each other; it cannot be "
+            "built as it is"
+        )
     return notes, boundary

@@ -39,7 +39,15 @@ from solver.core.mesh import QuadMesh
 from solver.core.problem import PlaneConstraint
 from solver.pq.outline import Outline
 
-__all__ = ["off_the_walls", "rim_onto_walls", "split_wall_faces"]
+__all__ = [
+    "TURNED_OVER",
+    "off_the_walls",
+    "plan_areas",
+    "rim_onto_walls",
+    "split_wall_faces",
+    "turned_over",
+    "unfold_rim",
+]
 
 
 def _split(face: list[int], on_wall: np.ndarray, xy: np.ndarray) -> list[list[int]]:
@@ -151,3 +159,70 @@ def off_the_walls(
     vertex mask), and how many were dropped (see the module notes)."""
     kept = tuple(pc for pc in planes if not on_wall[np.asarray(pc.vertices)].all())
     return kept, len(planes) - len(kept)
+
+
+# a face turned over by less than this part of the median face's area in plan is a sliver
+TURNED_OVER = 1e-4
+
+
+def turned_over(mesh: QuadMesh) -> tuple[int, list[float], float]:
+    """The faces (quads and polygons) whose top view turns the other way than most do: their
+    number, the centroid of the largest and its area in plan (a funicular mesh is a height
+    field over its plan, so every face keeps the plan's orientation)."""
+    v = mesh.vertices
+    f = mesh.faces
+    signed = plan_areas(mesh)
+    bad = _turned(signed)
+    if bad.size == 0:
+        return 0, [], 0.0
+    k = int(bad[np.argmax(np.abs(signed[bad]))])
+    face = f[k] if k < mesh.n_faces else mesh.polygons[k - mesh.n_faces]
+    return int(bad.size), [float(c) for c in v[face].mean(axis=0)], float(abs(signed[k]))
+
+
+def plan_areas(mesh: QuadMesh) -> np.ndarray:
+    """The signed areas of the faces' top views, the quads then the polygons."""
+    v = mesh.vertices
+    f = mesh.faces
+    d1, d2 = v[f[:, 2], :2] - v[f[:, 0], :2], v[f[:, 3], :2] - v[f[:, 1], :2]
+    quads = 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    flat = v.copy()
+    flat[:, 2] = 0.0
+    polys = 0.5 * mesh.polygon_vector_areas(flat)[:, 2] if mesh.n_polygons else np.zeros(0)
+    return np.concatenate([quads, polys])
+
+
+def _turned(signed: np.ndarray) -> np.ndarray:
+    """The faces whose signed area is against the total's; a sliver of no area whose sign is
+    rounding is not counted (a cut face at a wall: 3e-7 of the median face's area, measured)."""
+    if signed.size == 0:
+        return np.zeros(0, np.int64)
+    total = float(signed.sum())
+    return np.flatnonzero(signed * np.sign(total) < -TURNED_OVER * float(np.median(np.abs(signed))))
+
+
+def unfold_rim(mesh: QuadMesh, outline: Outline, fixed: np.ndarray | None) -> np.ndarray | None:
+    """The vertices with every rim point of a face turned over in plan (a wall triangle whose
+    wall points slid past each other along the wall) put back on the wall halfway between its
+    two neighbours on the rim, in the rim's order; None when there is nothing to move (no such
+    face, or only held points)."""
+    bad = _turned(plan_areas(mesh))
+    if bad.size == 0:
+        return None
+    faces = mesh.face_lists()
+    rim = mesh.boundary_vertex_mask
+    held = np.zeros(mesh.n_vertices, bool)
+    if fixed is not None:
+        held[np.asarray(fixed, np.int64)] = True
+    move = {i for k in bad for i in faces[int(k)] if rim[i] and not held[i]}
+    if not move:
+        return None
+    v = mesh.vertices.copy()
+    for loop in mesh.boundary_loops():
+        n = loop.size
+        for k in range(n):
+            i = int(loop[k])
+            if i in move:
+                mid = 0.5 * (v[loop[k - 1]] + v[loop[(k + 1) % n]])
+                v[i] = outline.onto(mid[None], reach=outline.diagonal)[0]
+    return v if np.any(v != mesh.vertices) else None

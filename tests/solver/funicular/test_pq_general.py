@@ -86,17 +86,30 @@ def _fake(ratio: float, boundary: dict):
 
 
 @pytest.mark.parametrize(
-    "cut_ratio, area, kept",
-    [(0.5, 1.004, True), (1.3, 1.006, True), (3.5, 1.006, False), (0.5, 1.08, False)],
+    "cut_ratio, area, flipped, kept",
+    [
+        (0.5, 1.004, 0, True),
+        (1.3, 1.006, 0, True),
+        (3.5, 1.006, 0, False),
+        (0.5, 1.08, 0, False),
+        (0.5, 1.004, 2, False),
+    ],
 )
-def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, area, kept):
+def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, area, flipped, kept):
     """The choice after the curved net's whole quads (60 % covered, 2.9 of a target): the
     vertical planes cut to the walls are kept when they meet the targets, or come closer to
-    them than the whole quads do, and only when they lie on the walls (area within 2 %)."""
+    them than the whole quads do, and only when they lie on the walls (area within 2 %) with
+    no face turned over in plan."""
     net = _fake(2.9, {"trimmed": False, "area_ratio": 0.6})
     walls = {"design_to_mesh": 1e-5, "mesh_to_design": 1e-5}
     cut = _fake(
-        cut_ratio, {"trimmed": True, "area_ratio": area, "boundary_deviation_over_diagonal": walls}
+        cut_ratio,
+        {
+            "trimmed": True,
+            "area_ratio": area,
+            "boundary_deviation_over_diagonal": walls,
+            "flipped_faces": flipped,
+        },
     )
     asked = []
 
@@ -121,6 +134,7 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, a
         assert ("met the targets" if cut_ratio <= 1 else "came closer") in notes
     else:
         assert "tried too and missed" in notes and f"area {100 * area:.1f} %" in notes
+        assert f"{flipped} face(s) turned over" in notes
     # a result that misses its targets says so
     missed = not kept or cut_ratio > 1
     assert ("the targets (1e-3) were not met" in notes) == missed

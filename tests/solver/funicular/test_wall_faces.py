@@ -1,9 +1,13 @@
 """The wall panels of a P+PQ+F mesh cut to its walls made triangles (solver.funicular.walls)."""
 
 import numpy as np
+import pytest
 
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
-from solver.funicular.walls import split_wall_faces
+from solver.core.surface import TriangleSurface
+from solver.funicular.walls import split_wall_faces, turned_over, unfold_rim
+from solver.pq.outline import design_outline
+from tests.solver.meshes import grid
 
 
 def _strip():
@@ -71,3 +75,42 @@ def test_faces_off_the_walls_are_kept():
     mesh, _ = _strip()
     out, struts = split_wall_faces(mesh, np.zeros(mesh.n_vertices, bool))
     assert out is mesh and struts.size == 0
+
+
+def test_a_panel_that_folds_back_in_plan_is_found():
+    """``turned_over`` counts the faces whose top view turns against the others' (a wall
+    triangle whose wall points slid past each other), quads and polygons, and says where."""
+    flat = grid(4, 3)
+    assert turned_over(flat)[0] == 0
+    v = flat.vertices.copy()
+    v[4, :2] = [-1.5, 1.0]  # an interior vertex pushed past the boundary: two quads fold
+    n, where, area = turned_over(flat.with_vertices(v))
+    assert (n, area) == (2, 0.25) and where[0] < 0.5
+    mesh, wall = _strip()
+    out, _ = split_wall_faces(mesh, wall)
+    assert turned_over(out)[0] == 0
+    w = out.vertices.copy()
+    w[8, 0] = 1.5  # the wall point at x = 2.6 slid past its neighbour at x = 2
+    n, where, area = turned_over(out.with_vertices(w))
+    assert n == 1 and area == pytest.approx(0.25) and 1.5 < where[0] < 2.0
+
+
+def test_wall_points_that_slid_past_each_other_are_put_back_in_order():
+    """A wall point slid along the wall past its neighbour folds a wall triangle back;
+    ``unfold_rim`` puts it back on the walls halfway between its rim neighbours, and nothing
+    is turned over then.  A held point is not moved."""
+    mesh, wall = _strip()
+    out, _ = split_wall_faces(mesh, wall)
+    design = TriangleSurface(out.vertices, out.triangulated())  # its outline: the walls
+    outline = design_outline(design, edge_length=0.1)
+    v = out.vertices.copy()
+    v[8, 0] = 1.5  # the wall point at (2.6, 1) slid past its neighbour at (2, 1)
+    folded = out.with_vertices(v)
+    assert turned_over(folded)[0] == 1
+    back = unfold_rim(folded, outline, fixed=None)
+    assert back is not None and turned_over(folded.with_vertices(back))[0] == 0
+    # between its rim neighbours (2, 1) and (3, 0.6), on a wall (here the top one, y = 1)
+    assert 2.0 < back[8, 0] < 3.0 and back[8, 1] == pytest.approx(1.0)
+    moved = np.flatnonzero(np.any(back != v, axis=1))
+    assert set(moved.tolist()) <= {2, 6, 8}  # the folded triangle's rim points only
+    assert unfold_rim(folded, outline, fixed=np.flatnonzero(out.boundary_vertex_mask)) is None
