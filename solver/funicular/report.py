@@ -266,7 +266,7 @@ def route_record(
         notes.append(
             f"{flipped} face(s) of the mesh turn over in plan (the largest, {worst:.2g} m², at "
             f"({where[0]:.3g}, {where[1]:.3g})): a panel there folds back over its neighbour, "
-            "mostly a triangle at a wall whose wall points slid past each other; it cannot be "
-            "built as it is"
+            "it cannot be built as it is (on a mesh cut to its walls mostly a wall triangle "
+            "whose wall points slid past each other)"
         )
     return notes, boundary
