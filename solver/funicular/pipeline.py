@@ -578,7 +578,13 @@ def iter_pf_remesh(
     kept_pass = len(ratios)
     if best is not result and not result.converged:
         result, kept_pass = best, best_pass + 1
-    if rim_terms and used < cap and turned_over(result.mesh)[0] and result.forces is not None:
+    if (
+        rim_terms
+        and walls_outline is not None
+        and used < cap
+        and result.forces is not None
+        and turned_over(result.mesh)[0]
+    ):
         # wall points that slid past each other fold a wall triangle back: each goes back
         # between its neighbours on the rim, and one more pass runs from there; it is kept
         # when it folds less and still meets the targets (or misses them by no more)
