@@ -236,7 +236,6 @@ def _funicular(
     from solver.funicular.pipeline import FunicularOptions, iter_pf_remesh
     from solver.funicular.reciprocal import reciprocal_diagram
     from solver.funicular.report import one_sign
-    from solver.funicular.walls import turned_over
     from solver.pq.pipeline import PlaneSpec
 
     t0 = time.perf_counter()
@@ -349,12 +348,9 @@ def _funicular(
     }
     if pq:
         targets["delta_f"] = max(report["delta_f_max"], report["delta_f_polygons_max"]) < TARGET
-    # no panel folds back in plan (counted on the mesh written, PP+F's too)
-    flipped, where, _ = turned_over(res.mesh)
-    report["boundary"] = {**report.get("boundary", {}), "flipped_faces": flipped}
-    if flipped:
-        report["boundary"]["flipped_where"] = where
-    targets["faces_not_turned_over"] = flipped == 0
+    # no panel folds back in plan (the report counts them on its mesh, PP+F's too)
+    folds = report["boundary"]
+    targets["faces_not_turned_over"] = folds["flipped_faces"] == 0
     if report["force_sign"] in ("compression", "tension"):
         sign = report["force_sign"]
         targets[f"{sign}_only"] = one_sign(report, sign)
@@ -381,10 +377,11 @@ def _funicular(
             "(see report.json, notes)",
             file=sys.stderr,
         )
-    if flipped:
+    if folds["flipped_faces"]:
+        where = folds["flipped_where"]
         print(
-            f"planarlines: warning: {flipped} face(s) turn over in plan, the largest at "
-            f"({where[0]:.3g}, {where[1]:.3g}) (see report.json, boundary)",
+            f"planarlines: warning: {folds['flipped_faces']} face(s) turn over in plan, the "
+            f"largest at ({where[0]:.3g}, {where[1]:.3g}) (see report.json, boundary)",
             file=sys.stderr,
         )
     for name, ok in targets.items():

@@ -75,6 +75,13 @@ class Weights:
     def as_dict(self) -> dict[str, float]:
         return dataclasses.asdict(self)
 
+    def relaxed(self, factor: float) -> "Weights":
+        """These weights with fairness and closeness (``fair``, ``prox``, ``prox_tan``) times
+        ``factor``: the continuations that let the constraints pull the mesh further."""
+        return dataclasses.replace(
+            self, fair=self.fair * factor, prox=self.prox * factor, prox_tan=self.prox_tan * factor
+        )
+
 
 @dataclass(frozen=True, kw_only=True)
 class PlaneConstraint:

@@ -40,6 +40,7 @@ import scipy.sparse.linalg as spla
 
 from solver.core.mesh import QuadMesh
 from solver.core.problem import PlaneConstraint
+from solver.funicular.walls import plan_areas
 
 __all__ = ["ArchGrid", "cut_arches", "straight_arches"]
 
@@ -68,13 +69,6 @@ class ArchGrid:
     thrusts: np.ndarray
     load_iterations: int
     trimming: dict | None = None  # the cut's counts (arches cut to the walls)
-
-
-def _plan_areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    q = points[faces]
-    return 0.5 * np.sum(
-        q[..., 0] * np.roll(q[..., 1], -1, 1) - np.roll(q[..., 0], -1, 1) * q[..., 1], 1
-    )
 
 
 def straight_arches(
@@ -196,7 +190,7 @@ def straight_arches(
         return f"a V beam runs along its U line at {np.round(v[i, :2], 2).tolist()}"
     plan[free] = np.linalg.solve(a, rhs[..., None])[..., 0]
     faces = np.asarray(mesh.faces, np.int64)
-    a0, a1 = _plan_areas(v[:, :2], faces), _plan_areas(plan, faces)
+    a0, a1 = plan_areas(mesh, v[:, :2])[: mesh.n_faces], plan_areas(mesh, plan)[: mesh.n_faces]
     ratio = np.divide(a1, a0, out=np.zeros_like(a1), where=np.abs(a0) > 0)
     bad = np.flatnonzero(ratio < MIN_AREA_RATIO)
     if bad.size:

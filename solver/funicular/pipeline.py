@@ -435,12 +435,7 @@ def iter_pf_remesh(
     if wts.static == 0:
         raise InputError("the static weight must be positive for a funicular mesh")
     if o.closeness_scale != 1.0:  # P+PQ+F's continuation (see the end of this function)
-        wts = Weights(
-            **{
-                **wts.as_dict(),
-                **{k: getattr(wts, k) * o.closeness_scale for k in ("fair", "prox", "prox_tan")},
-            }
-        )
+        wts = wts.relaxed(o.closeness_scale)
     yield Stage(
         "optimize",
         f"optimising {m1.n_vertices} vertices: E_static + P"
@@ -501,12 +496,8 @@ def iter_pf_remesh(
             solve_opts, iterations=min(iterations, cap), exact=o.exact and not pending
         ),
     )
-    soft = {**wts.as_dict()}
-    relaxed = 1.0  # the passes' factor on fairness and closeness
-    if conforming or curved:
-        relaxed = 0.1
-        for key in ("fair", "prox", "prox_tan"):
-            soft[key] *= 0.1
+    # the passes' factor on fairness and closeness
+    relaxed = 0.1 if conforming or curved else 1.0
     used, passes = result.iterations - result.phase_iterations, 1
     phase_total = result.phase_iterations
     history = tuple(result.history)
@@ -517,10 +508,18 @@ def iter_pf_remesh(
     # fourth): the best one is kept
     best, best_pass = result, 0
 
+    def absorb(second: Result) -> None:
+        """A further pass's history and constraint phase joined to the run's."""
+        nonlocal history, phase_start, phase_total
+        if second.phase_start is not None:
+            phase_start = len(history) - 1 + second.phase_start
+        phase_total += second.phase_iterations
+        history = history + tuple(second.history[1:])
+
     def polish(result: Result) -> Problem:
         return Problem(
             mesh=result.mesh,
-            weights=Weights(**soft),
+            weights=wts.relaxed(relaxed),
             planes=result.planes,
             reference=(design.vertices, design.faces),
             fixed=fixed1,
@@ -557,20 +556,15 @@ def iter_pf_remesh(
         if pq and not pending and relaxed * PQ_PASS_DECAY >= PQ_PASS_FLOOR * (1 - 1e-9):
             # P+PQ+F: each further pass with a tenth of the last one's fairness and closeness
             relaxed *= PQ_PASS_DECAY
-            for key in ("fair", "prox", "prox_tan"):
-                soft[key] *= PQ_PASS_DECAY
         second = yield from iter_solve(
             polish(result),
             options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),
         )
         if second.status == "diverged" or second.forces is None:
             break
-        if second.phase_start is not None:
-            phase_start = len(history) - 1 + second.phase_start
+        absorb(second)
         used += second.iterations - second.phase_iterations
-        phase_total += second.phase_iterations
         passes, pending = passes + 1, False
-        history = history + tuple(second.history[1:])
         result = second
         ratios.append(target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
         if ratios[-1] < ratios[best_pass]:
@@ -578,39 +572,31 @@ def iter_pf_remesh(
     kept_pass = len(ratios)
     if best is not result and not result.converged:
         result, kept_pass = best, best_pass + 1
-    if (
-        rim_terms
-        and walls_outline is not None
-        and used < cap
-        and result.forces is not None
-        and turned_over(result.mesh)[0]
-    ):
-        # wall points that slid past each other fold a wall triangle back: each goes back
-        # between its neighbours on the rim, and one more pass runs from there; it is kept
-        # when it folds less and still meets the targets (or misses them by no more)
-        moved = unfold_rim(result.mesh, walls_outline, fixed1)
-        if moved is not None:
-            yield Stage("optimize", "wall points that slid past each other put back in order")
-            again = yield from iter_solve(
-                dataclasses.replace(polish(result), mesh=result.mesh.with_vertices(moved)),
-                options=dataclasses.replace(
-                    solve_opts, iterations=max(0, min(iterations, cap - used))
-                ),
-            )
-            ratio = target_ratio(again, supp1, area_load, plan_load, pq, equilibrium_tol)
-            if (
-                again.status != "diverged"
-                and again.forces is not None
-                and turned_over(again.mesh)[0] < turned_over(result.mesh)[0]
-                and ratio <= max(1.0, ratios[kept_pass - 1])
-            ):
-                if again.phase_start is not None:
-                    phase_start = len(history) - 1 + again.phase_start
-                phase_total += again.phase_iterations
-                history = history + tuple(again.history[1:])
-                passes += 1
-                ratios.append(ratio)
-                result, kept_pass = again, len(ratios)
+    # wall points that slid past each other fold a wall triangle back: each goes back between
+    # its neighbours on the rim, and one more pass runs from there; it is kept when it folds
+    # less and still meets the targets (or misses them by no more)
+    moved = (
+        unfold_rim(result.mesh, walls_outline, fixed1)
+        if rim_terms and walls_outline is not None and used < cap and result.forces is not None
+        else None
+    )
+    if moved is not None:
+        yield Stage("optimize", "wall points that slid past each other put back in order")
+        again = yield from iter_solve(
+            dataclasses.replace(polish(result), mesh=result.mesh.with_vertices(moved)),
+            options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),
+        )
+        ratio = target_ratio(again, supp1, area_load, plan_load, pq, equilibrium_tol)
+        if (
+            again.status != "diverged"
+            and again.forces is not None
+            and turned_over(again.mesh)[0] < turned_over(result.mesh)[0]
+            and ratio <= max(1.0, ratios[kept_pass - 1])
+        ):
+            absorb(again)
+            passes += 1
+            ratios.append(ratio)
+            result, kept_pass = again, len(ratios)
     if (
         o.exact
         and result.phase_start is None
@@ -624,10 +610,7 @@ def iter_pf_remesh(
             polish(result), options=dataclasses.replace(solve_opts, iterations=0)
         )
         if second.status != "diverged" and second.forces is not None:
-            if second.phase_start is not None:
-                phase_start = len(history) - 1 + second.phase_start
-            phase_total += second.phase_iterations
-            history = history + tuple(second.history[1:])
+            absorb(second)
             result = second
     result = dataclasses.replace(result, history=history, phase_start=phase_start)
     times["optimize"] = time.perf_counter() - t

@@ -40,6 +40,7 @@ from solver.core.problem import PlaneConstraint, Problem, Result, SolveOptions, 
 from solver.core.stages import Stage
 from solver.funicular.arches import ArchGrid, cut_arches, straight_arches
 from solver.funicular.report import FunicularResult, funicular_report, one_sign
+from solver.funicular.walls import folds_record
 from solver.pq.outline import OutlineError, design_outline
 
 __all__ = [
@@ -377,20 +378,18 @@ def _optimise(
     # (measured on shells form-found on four corners, 10 x 10 and 12 x 8, 11–20 planes: the
     # one run met the targets on 2 of 8, with the passes 7 of 8 did, the worst at 1.3e-3 of
     # the mean load; the mesh lies 0.24–0.93 % of the diagonal from the design on average)
-    best, soft = result, wts
-    for _ in range(PP_PASSES):
+    best = result
+    for k in range(1, PP_PASSES + 1):
         if result.converged or not exact:
             break
-        soft = Weights(
-            **{
-                **soft.as_dict(),
-                **{k: getattr(soft, k) * 0.1 for k in ("fair", "prox", "prox_tan")},
-            }
-        )
         yield Stage("pp", "PP+F: continuation with a tenth of the fairness and closeness")
         again = yield from iter_solve(
             dataclasses.replace(
-                problem, mesh=result.mesh, weights=soft, forces=result.forces, planes=result.planes
+                problem,
+                mesh=result.mesh,
+                weights=wts.relaxed(0.1**k),
+                forces=result.forces,
+                planes=result.planes,
             ),
             options=options,
         )
@@ -552,6 +551,12 @@ def _pp_result(
         report["boundary"] = _boundary_figures(
             boundary, new, design, result.planes, run.outline, trimming
         )
+    # the faces turned over in plan, counted on the PP+F mesh (not the P+F one's count)
+    stale = ("flipped_faces", "flipped_where", "flipped_area_max")
+    report["boundary"] = {
+        **{k: x for k, x in (report.get("boundary") or {}).items() if k not in stale},
+        **folds_record(new),
+    }
     return dataclasses.replace(
         pf,
         mesh=new,

@@ -18,7 +18,7 @@ from solver.core.problem import PlaneConstraint, Result
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import AirySurface
 from solver.funicular.forces import ForceResult
-from solver.funicular.walls import turned_over
+from solver.funicular.walls import folds_record
 from solver.pq.pipeline import RationalizeResult, Trimmed, boundary_report
 
 __all__ = [
@@ -259,13 +259,13 @@ def route_record(
             "trimmed": False,
             "reason": "not cut (--no-trim), or the route keeps a grid of whole quads",
         }
-    flipped, where, worst = turned_over(mesh)
-    boundary["flipped_faces"] = int(flipped)
-    if flipped:
-        boundary["flipped_where"] = where
+    boundary.update(folds_record(mesh))
+    if boundary["flipped_faces"]:
+        where = boundary["flipped_where"]
         notes.append(
-            f"{flipped} face(s) of the mesh turn over in plan (the largest, {worst:.2g} m², at "
-            f"({where[0]:.3g}, {where[1]:.3g})): a panel there folds back over its neighbour, "
+            f"{boundary['flipped_faces']} face(s) of the mesh turn over in plan (the largest, "
+            f"{boundary['flipped_area_max']:.2g} m², at ({where[0]:.3g}, {where[1]:.3g})): a "
+            "panel there folds back over its neighbour, "
             "it cannot be built as it is (on a mesh cut to its walls mostly a wall triangle "
             "whose wall points slid past each other)"
         )

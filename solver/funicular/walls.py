@@ -41,6 +41,7 @@ from solver.pq.outline import Outline
 
 __all__ = [
     "TURNED_OVER",
+    "folds_record",
     "off_the_walls",
     "plan_areas",
     "rim_onto_walls",
@@ -180,16 +181,25 @@ def turned_over(mesh: QuadMesh) -> tuple[int, list[float], float]:
     return int(bad.size), [float(c) for c in v[face].mean(axis=0)], float(abs(signed[k]))
 
 
-def plan_areas(mesh: QuadMesh) -> np.ndarray:
-    """The signed areas of the faces' top views, the quads then the polygons."""
-    v = mesh.vertices
+def plan_areas(mesh: QuadMesh, plan: np.ndarray | None = None) -> np.ndarray:
+    """The signed areas of the faces' top views, the quads then the polygons (``plan``: other
+    positions in plan, ``(n, 2)``, for the mesh's vertices)."""
+    xy = mesh.vertices[:, :2] if plan is None else np.asarray(plan, np.float64)
     f = mesh.faces
-    d1, d2 = v[f[:, 2], :2] - v[f[:, 0], :2], v[f[:, 3], :2] - v[f[:, 1], :2]
+    d1, d2 = xy[f[:, 2]] - xy[f[:, 0]], xy[f[:, 3]] - xy[f[:, 1]]
     quads = 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-    flat = v.copy()
-    flat[:, 2] = 0.0
-    polys = 0.5 * mesh.polygon_vector_areas(flat)[:, 2] if mesh.n_polygons else np.zeros(0)
+    if not mesh.n_polygons:
+        return quads
+    polys = 0.5 * mesh.polygon_vector_areas(np.c_[xy, np.zeros(len(xy))])[:, 2]
     return np.concatenate([quads, polys])
+
+
+def folds_record(mesh: QuadMesh) -> dict:
+    """The ``boundary`` record's count of faces turned over in plan, and where the largest is
+    and its area in plan."""
+    flipped, where, area = turned_over(mesh)
+    more = {"flipped_where": where, "flipped_area_max": area} if flipped else {}
+    return {"flipped_faces": flipped, **more}
 
 
 def _turned(signed: np.ndarray) -> np.ndarray:

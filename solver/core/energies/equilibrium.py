@@ -11,8 +11,9 @@ With a sign constraint the variable is u_ij and w_ij = ±u_ij² (compression-onl
 
 Loads come from an area load times the barycentric vertex area (a quarter of each incident
 quad, a polygon's area over its corners; of the surface or of its top view), as functions of
-the current vertices whose derivative is part of the Jacobian, or are given per vertex.  The violation at a free vertex is the length
-of its force residual over the mean load (the residuals are in units of the mean load).
+the current vertices whose derivative is part of the Jacobian, or are given per vertex.  The
+violation at a free vertex is the length of its force residual over the mean load (the
+residuals are in units of the mean load).
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ class Equilibrium(Term):
             pb = start[pa] + np.arange(pa.size) - np.repeat(np.cumsum(per) - per, per)
             keep = self.row_of[flat[pa]] >= 0
             self.poly_a, self.poly_b = pa[keep], pb[keep]
+            self.poly_share = 1.0 / per[self.poly_b]  # a polygon's area over its corners
             rr = 3 * self.row_of[flat[self.poly_a]] + 2
             cc = 3 * flat[self.poly_b][:, None] + np.arange(3)
             self.rows = np.concatenate([self.rows, np.repeat(rr, 3)])
@@ -143,10 +145,9 @@ class Equilibrium(Term):
             nhat = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
         b = self.poly_b
         g = 0.5 * np.cross(nhat[pid[b]], v[prv[b]] - v[nxt[b]])
-        sizes = np.bincount(pid, minlength=self.mesh.n_polygons)
         assert self.area_load is not None  # only called with area loads
         factor = self.area_load * self.length_scale**2 / self.load_scale
-        return (factor / sizes[pid[b]])[:, None] * g
+        return (factor * self.poly_share)[:, None] * g
 
     def _load_gradient(self, v: np.ndarray) -> np.ndarray:
         """d p_i / d (corners of each incident face), shape (k, 4, 3), in scaled units."""

@@ -53,6 +53,19 @@ def _forces_on(design, model):
     return np.where(idx >= 0, model.w[np.maximum(idx, 0)], 0.0)
 
 
+def _remesh_model(model, design, **options):
+    """``pf_remesh`` of a form-found model's triangulated design with its own forces, supports
+    and loads, and an area load of 1."""
+    return pf_remesh(
+        design,
+        _forces_on(design, model),
+        model.supports,
+        area_load=1.0,
+        loads=model.loads,
+        **options,
+    )
+
+
 @pytest.fixture(scope="module")
 def vault():
     model = vault_on_rectangle(18, 12, 12.0, 8.0, rise=3.0)
@@ -465,12 +478,9 @@ def test_shell_on_corners_is_remeshed_boundary_conforming():
     assert sides is not None and all(
         s[0] in model.supports and s[-1] in model.supports for s in sides
     )
-    res = pf_remesh(
+    res = _remesh_model(
+        model,
         design,
-        _forces_on(design, model),
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(auto=11),
     )
     mesh = res.mesh
@@ -493,12 +503,9 @@ def test_shell_on_corners_is_remeshed_boundary_conforming():
     gap = np.linalg.norm(bnd[:, None] - a[None] - t[..., None] * (b - a)[None], axis=2).min(axis=1)
     assert gap.max() < 0.3 * design.bbox_diagonal / 30
     # given vertical planes on the same design keep the staircase and say why
-    given = pf_remesh(
+    given = _remesh_model(
+        model,
         design,
-        _forces_on(design, model),
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(picks=((0.0, np.pi / 2),), n_planes=11),
         iterations=3,
     )
@@ -511,12 +518,9 @@ def test_p_pq_f_on_the_form_found_vault_is_cut_to_its_walls_by_default(vault):
     relaxing the fairness and closeness, and kept: the mesh covers the plan to its walls and
     meets every target (recomputed here)."""
     model, design = vault
-    res = pf_remesh(
+    res = _remesh_model(
+        model,
         design,
-        _forces_on(design, model),
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(auto=12),
         pq=True,
     )
@@ -555,12 +559,9 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
     w = _forces_on(design, model)
     airy = airy_surface(design, w)
     assert airy.fit_rms > 0.1 * np.ptp(design.vertices[:, 2])  # not self-Airy
-    res = pf_remesh(
+    res = _remesh_model(
+        model,
         design,
-        w,
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(auto=12),
         pq=True,
         pq_net="curved",  # on walls the default tries vertical planes cut to them too (below)
@@ -586,13 +587,9 @@ def test_p_pq_f_on_the_form_found_vault_follows_the_curved_common_net(vault):
 
 def test_pf_remesh_stops_at_max_iterations(vault):
     model, design = vault
-    w = _forces_on(design, model)
-    res = pf_remesh(
+    res = _remesh_model(
+        model,
         design,
-        w,
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(auto=12),
         pq=True,
         iterations=20,
@@ -637,12 +634,9 @@ def test_auto_planes_on_a_vault_follow_its_sides(vault, angle):
     c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
     rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
     design = TriangleSurface(design.vertices @ rot, design.faces, name="design")
-    res = pf_remesh(
+    res = _remesh_model(
+        model,
         design,
-        _forces_on(design, model),
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(auto=10),
     )
     rep = res.report
@@ -746,12 +740,9 @@ def test_weight_overrides_replace_only_their_terms_of_the_routes_defaults(monkey
     monkeypatch.setattr(fun, "Problem", recording_problem)
     model = shell_on_corners(8, 8, 8.0, 8.0, rise=2.0)
     design = _triangulated(model)
-    pf_remesh(
+    _remesh_model(
+        model,
         design,
-        _forces_on(design, model),
-        model.supports,
-        area_load=1.0,
-        loads=model.loads,
         planes=PlaneSpec(auto=7),
         iterations=1,
         max_iterations=1,

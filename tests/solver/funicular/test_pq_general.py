@@ -12,6 +12,7 @@ import pytest
 from resources.designs import funicular_designs
 from solver.core.equilibrium import equilibrium_residual
 from solver.core.metrics import face_planarity, polyline_planarity
+from solver.core.stages import drain
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.funicular.pq_retries import PQ_MIN_COVER, PQ_RELAX_FLOOR, iter_pq_retries
 from solver.pq.pipeline import PlaneSpec
@@ -120,13 +121,9 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, a
 
     o = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True)
     stalled = SimpleNamespace(converged=False, message="stalled")
-    gen = iter_pq_retries(net, run, o, result=stalled, weights_given=True, curved=True, walls=True)
-    stages = []
-    try:
-        while True:
-            stages.append(next(gen))
-    except StopIteration as stop:
-        out = stop.value
+    out = drain(
+        iter_pq_retries(net, run, o, result=stalled, weights_given=True, curved=True, walls=True)
+    )
     assert [a.pq_net for a in asked] == ["vertical"] and asked[0].closeness_scale == PQ_RELAX_FLOOR
     assert (out is cut) == kept
     notes = " ".join(out.report["notes"])
