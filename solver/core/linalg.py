@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import zlib
 from typing import Any
 
 import numpy as np
@@ -61,7 +62,15 @@ def available_backends() -> list[str]:
     return out
 
 
-_ONE_THREAD = 10_000  # unknowns: below, one PARDISO thread
+_ONE_THREAD = 1_000  # unknowns: below, one PARDISO thread
+# METIS's ordering is used when its factorisation needs less than this part of minimum
+# degree's work (METIS's factor costs more per Mflop: at 5,631 unknowns 0.28 against 0.25
+# GFlop took 44 against 33 ms)
+_METIS_GAIN = 0.8
+# above this many unknowns minimum degree is used untried (an analysis of the 100,000-quad
+# problem's 300,516 unknowns costs seconds, and its planes defeat nested dissection)
+_ORDERING_TRIAL = 200_000
+_ORDERINGS: dict[tuple[int, int, int], int] = {}  # the ordering chosen per sparsity pattern
 _OPENBLAS_QUIET = False  # OpenBLAS is down to one thread in this process
 
 
@@ -103,31 +112,37 @@ class _Pardiso:
         name = getattr(self._s.libmkl, "_name", None)
         if name and "PYPARDISO_MKL_RT" not in os.environ:
             os.environ["PYPARDISO_MKL_RT"] = name
-        # our own iparm (zeros are PARDISO's defaults): minimum-degree ordering instead of the
-        # default nested dissection.  Measured on the 2-core machines, the numeric factorisation
-        # then takes half the time: 6 against 12 ms at Fig. 8(b) size, 16 against 28 ms at
-        # Fig. 23 size, 0.11 against 0.18 s at Fig. 22 size.  At 4 × Fig. 22 size with its 158
-        # planes METIS needs twice the work (41.7 against 20.1 GFlop, 2.8 against 1.4 s): every
-        # plane's unknowns couple to a whole row of vertices, which no small separator cuts.
-        # Without planes METIS needs less (12.8 against 20.4 GFlop).
+        # our own iparm (zeros are PARDISO's defaults).  The fill-reducing ordering is chosen
+        # by the work the analysis predicts for each (:meth:`_analyse`).  Minimum degree
+        # against METIS's nested dissection, measured on the 2-core machines: 6 against
+        # 12 ms at Fig. 8(b) size, 16 against 28 ms at Fig. 23 size, 0.11 against 0.18 s at
+        # Fig. 22 size; at 4 × Fig. 22 size with its 158 planes METIS needs twice the work
+        # (41.7 against 20.1 GFlop, 2.8 against 1.4 s): every plane's unknowns couple to a
+        # whole row of vertices, which no small separator cuts.  But P+PQ+F's matrix (force
+        # densities on every edge, coupled through the equilibrium of every vertex) is the
+        # other way: at 1,836 vertices, 9,386 unknowns, minimum degree needs 1.0 GFlop and
+        # 71 ms, METIS 0.62 GFlop and 54 ms.
         iparm = self._s.iparm
         iparm[:] = 0
         iparm[0] = 1  # the values below are ours
-        # 0 minimum degree, 2 METIS nested dissection
-        iparm[1] = int(os.environ.get("PLANARLINES_PARDISO_ORDERING", "0"))
         iparm[17] = -1  # report the number of non-zeros of the factor
         self.n = upper.shape[0]
+        self.ordering_work: dict[int, int] = {}  # Mflop per ordering, from the analysis
         self._ia = (upper.indptr + 1).astype(np.int32)
         self._ja = (upper.indices + 1).astype(np.int32)
         self._analysed = False
 
     def _set_threads(self) -> None:
-        """One PARDISO thread below 10,000 unknowns (MKL's thread-local setting).
+        """One PARDISO thread below :data:`_ONE_THREAD` unknowns (MKL's thread-local setting).
 
-        Measured on the 2-core machines: 31 ms against 66 ms per iteration at Fig. 8(b) size,
-        44 against 69 ms at Fig. 23 size; at Fig. 22 size (18,960 unknowns once the face
-        normals are eliminated) two threads factorise in 0.16 against 0.29 s.
-        ``PLANARLINES_PARDISO_THREADS`` overrides it (0 = MKL's default).
+        Measured on the 2-core machines before numpy's OpenBLAS was held to one thread
+        (:func:`_quiet_openblas`), one thread was faster up to 10,000 unknowns: 31 against
+        66 ms per iteration at Fig. 8(b) size, 44 against 69 ms at Fig. 23 size.  With OpenBLAS
+        quiet two threads are not slower there and faster above (25 December 2026, bench
+        medians of 5: Fig. 8(b) 19–27 against 26 ms per iteration, Fig. 23 28 against 35 ms;
+        P+PQ+F's factorisations on their own: 1,518 unknowns 3.5 against 4.6 ms, 9,386
+        unknowns 42 against 54 ms; the ellipse vault cut to its walls at 40 planes, 33–38
+        against 39–43 s).  ``PLANARLINES_PARDISO_THREADS`` overrides it (0 = MKL's default).
         """
         env = os.environ.get("PLANARLINES_PARDISO_THREADS")
         threads = int(env) if env else (1 if self.n < _ONE_THREAD else 0)
@@ -172,9 +187,44 @@ class _Pardiso:
         b = np.zeros(self.n)
         self._set_threads()  # thread-local in MKL: set it in the thread that solves
         if not self._analysed:
-            self._call(11, self._data, b)
+            self._analyse(b)
             self._analysed = True
         self._call(22, self._data, b)
+
+    def _analyse(self, b: np.ndarray) -> None:
+        """The symbolic analysis (phase 11) with the ordering of least predicted work.
+
+        METIS (iparm 2 = 2) and minimum degree (0) are both analysed; METIS is kept when its
+        factorisation needs under :data:`_METIS_GAIN` of minimum degree's floating point
+        operations (iparm 19, reported by the analysis), and then analysed again.  The choice
+        is remembered for the sparsity pattern (a run's passes make solvers of one pattern
+        each time).  Above :data:`_ORDERING_TRIAL` unknowns minimum degree is used untried.
+        ``PLANARLINES_PARDISO_ORDERING`` (0 or 2) sets the ordering instead.
+        """
+        iparm = self._s.iparm
+        given = os.environ.get("PLANARLINES_PARDISO_ORDERING")
+        if given is not None or self.n > _ORDERING_TRIAL:
+            iparm[1] = int(given) if given is not None else 0
+            self._call(11, self._data, b)
+            return
+        key = (self.n, zlib.crc32(self._ia.tobytes()), zlib.crc32(self._ja.tobytes()))
+        if key in _ORDERINGS:  # the same pattern as a solver before (the optimiser's passes)
+            iparm[1] = _ORDERINGS[key]
+            self._call(11, self._data, b)
+            return
+        work = {}
+        for ordering in (2, 0):  # minimum degree last: it is kept more often
+            iparm[1] = ordering
+            iparm[18] = -1  # report the factorisation's Mflop
+            self._call(11, self._data, b)
+            work[ordering] = int(iparm[18])
+        self.ordering_work = work
+        if work[2] < _METIS_GAIN * work[0]:
+            iparm[1] = 2
+            self._call(11, self._data, b)
+        if len(_ORDERINGS) >= 64:
+            _ORDERINGS.clear()
+        _ORDERINGS[key] = int(iparm[1])
 
     def apply(self, b: np.ndarray) -> np.ndarray:
         """Solve with the last factor (forward and back substitution)."""

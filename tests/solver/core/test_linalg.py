@@ -172,3 +172,47 @@ def test_a_pardiso_solver_leaves_openblas_one_thread(monkeypatch):
         assert np.allclose(a @ x, 1.0)
         info = ctl.select(internal_api="openblas").info()
         assert info and all(lib["num_threads"] == 1 for lib in info)
+
+
+@pytest.mark.skipif("pardiso" not in available_backends(), reason="needs PARDISO")
+@pytest.mark.parametrize(
+    "work, analysed, kept",
+    [
+        ({2: 600, 0: 1000}, [2, 0, 2], 2),  # METIS needs 0.6 of the work: analysed again
+        ({2: 900, 0: 1000}, [2, 0], 0),  # 0.9: not enough, minimum degree (analysed last)
+    ],
+)
+def test_pardiso_orders_by_the_work_its_analysis_predicts(monkeypatch, work, analysed, kept):
+    from solver.core import linalg
+
+    monkeypatch.delenv("PLANARLINES_PARDISO_ORDERING", raising=False)
+    monkeypatch.setattr(linalg, "_ORDERINGS", {})
+    calls: list[int] = []
+    real = linalg._Pardiso._call
+
+    def call(self, phase, data, b):
+        out = real(self, phase, data, b)
+        if phase == 11:  # the real analysis, with the work it reports replaced
+            calls.append(int(self._s.iparm[1]))
+            self._s.iparm[18] = work[int(self._s.iparm[1])]
+        return out
+
+    monkeypatch.setattr(linalg._Pardiso, "_call", call)
+    a, _ = _structured(np.random.default_rng(3))
+    upper = sp.csr_matrix(np.triu(a))
+    upper.sort_indices()
+    for expected in (analysed, [kept]):  # a second solver of the same pattern: one analysis
+        calls.clear()
+        s = linalg._Pardiso(upper)
+        s.factor(upper.data)
+        x = s.apply(np.ones(a.shape[0]))
+        s.free()
+        assert calls == expected
+        assert int(s._s.iparm[1]) == kept
+        np.testing.assert_allclose(a @ x, 1.0, atol=1e-9)
+    monkeypatch.setenv("PLANARLINES_PARDISO_ORDERING", str(2 - kept))  # the user's choice
+    calls.clear()
+    s = linalg._Pardiso(upper)
+    s.factor(upper.data)
+    s.free()
+    assert calls == [2 - kept]
