@@ -59,7 +59,7 @@ def table3_case(desc: str) -> dict:
         *(("P+PQ+F", k, 12) for k in vaults),
         ("P+PQ+F", "l_plan", 24),
         ("P+PQ+F", "courtyard", 20),
-        ("P+PQ+F", "ellipse", 40),  # 1,836 vertices: the 60 s target at 2k
+        ("P+PQ+F", "ellipse", 42),  # 2,006 vertices: the 60 s target at 2k
     ):
         surface, w, walls, loads = vaults[key]
         opts = FunicularOptions(

@@ -68,7 +68,7 @@ PPF_TARGETS = {"delta_P": 1e-3, "equilibrium": 1e-3, "distance_mean": 0.05}
 # mean load after 20)
 PROJECTION_ITERATIONS = 60
 # continuation passes of the PP+F optimisation after its first run (see ``_optimise``)
-PP_PASSES = 4
+PP_PASSES = 6
 # the V beams' planes: vertical (a grid of arches in plan) or free to tilt
 V_PLANE_MODES = ("vertical", "free")
 
@@ -377,7 +377,11 @@ def _optimise(
     # constraints; passes from the last mesh with a tenth of them each time reach them
     # (measured on shells form-found on four corners, 10 x 10 and 12 x 8, 11–20 planes: the
     # one run met the targets on 2 of 8, with the passes 7 of 8 did, the worst at 1.3e-3 of
-    # the mean load; the mesh lies 0.24–0.93 % of the diagonal from the design on average)
+    # the mean load; the mesh lies 0.24–0.93 % of the diagonal from the design on average).
+    # Four passes (down to 1e-4 of the weights) met them on 14 of 16 corner shells (8 x 8 and
+    # 12 x 8 m, 2–3 m and 14 m rise, 9–20 planes; the worst δ_P 1.3e-3 and equilibrium
+    # 1.1e-3), six passes on 16 of 16 (the worst 5.1e-4, 18 s at most, the mean distance
+    # 0.15–3.9 % of the diagonal), eight too but farther from the design (up to 4.9 %)
     best = result
     for k in range(1, PP_PASSES + 1):
         if result.converged or not exact:
