@@ -181,15 +181,32 @@ def test_funicular_on_a_form_found_vault_meets_the_targets(vault_dir, tmp_path):
     assert np.allclose(lengths, np.sort((w * plan)[interior]), rtol=0, atol=1e-2 * (w * plan).max())
 
 
-def test_pp_f_of_a_shell_on_four_corners_meets_the_targets(corners_dir, tmp_path):
+@pytest.fixture(scope="module")
+def wide_corners_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("corners_12x8")
+    args = ["formfind", "--kind", "corners", "--size", "12", "8", "--grid", "14", "10"]
+    assert main([*args, "--rise", "3", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.parametrize(
+    "shell, planes",
+    [
+        ("corners_dir", 13),
+        # four passes ended at equilibrium 1.1e-3 of the mean load here, six meet it
+        ("wide_corners_dir", 20),
+    ],
+)
+def test_pp_f_of_a_shell_on_four_corners_meets_the_targets(shell, planes, request, tmp_path):
     """PP+F of a shell on four corners with free edges: no straight arches there, the
     optimiser makes both families planar and balanced.  One run stopped at its penalty
     balance (measured at 13 planes: δ_P 1.4e-3 on the V beams, equilibrium 9.4e-4); passes
     with a tenth of the fairness and closeness meet the targets.  Checked from the files."""
+    corners_dir = request.getfixturevalue(shell)
     out = tmp_path / "pp"
     args = ["funicular", str(corners_dir / "surface.obj"), "--forces"]
     args += [str(corners_dir / "forces.json"), "--supports", "corners", "--load", "1"]
-    assert main([*args, "--auto", "13", "--pp", "--out", str(out)]) == 0
+    assert main([*args, "--auto", str(planes), "--pp", "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
     assert report["pp"]["route"] == "optimised" and report["pp"]["meets_targets"]
     mesh = read_quad_mesh(out / "mesh.obj")
