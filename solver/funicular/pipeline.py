@@ -119,6 +119,7 @@ from solver.funicular.routes import (
     vertical_plane_choice,
 )
 from solver.funicular.walls import (
+    merge_folded_rim,
     off_the_walls,
     rim_onto_walls,
     split_wall_faces,
@@ -597,6 +598,80 @@ def iter_pf_remesh(
             passes += 1
             ratios.append(ratio)
             result, kept_pass = again, len(ratios)
+    # folds left: a wall triangle whose two wall points want to end together (two V lines
+    # landing on one support, measured on the L vault at 24 planes: put back in order they
+    # slid past each other again).  They are merged into one, and passes run from there as
+    # above; kept when they fold less and still meet the targets (or miss them by no more).
+    merged = (
+        merge_folded_rim(result.mesh, result.planes, result.forces, walls_outline, fixed1)
+        if rim_terms
+        and walls_outline is not None
+        and trimmed is not None
+        and used < cap
+        and result.forces is not None
+        and turned_over(result.mesh)[0] > 0
+        else None
+    )
+    if merged is not None and trimmed is not None:
+        yield Stage(
+            "optimize",
+            f"{merged.merged} wall point(s) of folded wall triangles merged with their neighbours",
+        )
+        before = (result, supp1, fixed1, uneven, rim_terms)
+        supp1 = merged.remap(supp1)
+        fixed1 = merged.remap(fixed1) if fixed1 is not None else None
+        uneven = merged.remap(uneven) if uneven is not None else None
+        rim_terms = {
+            **rim_terms,
+            "boundary_vertices": merged.remap(rim_terms["boundary_vertices"]),
+        }
+        trial = dataclasses.replace(
+            result, mesh=merged.mesh, planes=merged.planes, forces=merged.forces
+        )
+        tried: list[tuple[Result, float]] = []
+        while used < cap:
+            second = yield from iter_solve(
+                polish(trial),
+                options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),
+            )
+            if second.status == "diverged" or second.forces is None:
+                break
+            used += second.iterations - second.phase_iterations
+            trial = second
+            tried.append(
+                (second, target_ratio(second, supp1, area_load, plan_load, pq, equilibrium_tol))
+            )
+            slow = 0.7 if pq and tried[-1][1] <= PQ_RELAX_MARGIN else 0.97
+            if second.converged or (len(tried) >= 2 and tried[-1][1] > slow * tried[-2][1]):
+                break
+        pick = min(range(len(tried)), key=lambda k: tried[k][1]) if tried else None
+        if (
+            pick is not None
+            and turned_over(tried[pick][0].mesh)[0] < turned_over(result.mesh)[0]
+            and tried[pick][1] <= max(1.0, ratios[kept_pass - 1])
+        ):
+            for second, ratio in tried[: pick + 1]:
+                absorb(second)
+                ratios.append(ratio)
+            passes += pick + 1
+            result, kept_pass = tried[pick][0], len(ratios)
+            cut = trimmed.result
+            trimmed = dataclasses.replace(
+                trimmed,
+                result=dataclasses.replace(
+                    cut,
+                    mesh=merged.mesh,
+                    boundary_vertices=merged.remap(cut.boundary_vertices),
+                    corner_vertices=merged.remap(cut.corner_vertices),
+                    cut_vertices=merged.remap(cut.cut_vertices),
+                    stats={**cut.stats, "merged_wall_points": merged.merged},
+                ),
+            )
+            # each merge takes a wall triangle's edge into the mesh (a strut) into the
+            # polyline's last edge beside it
+            wall_struts -= merged.merged
+        else:
+            result, supp1, fixed1, uneven, rim_terms = before
     if (
         o.exact
         and result.phase_start is None

@@ -147,7 +147,9 @@ def iter_pq_retries(
         )
         # one run, at the most relaxed closeness (the L at 12 planes gets there only so), its
         # passes capped (and within the caller's cap): a failed attempt costs one run, not the
-        # whole continuation
+        # whole continuation.  Five times the iterations: the passes after folded wall points
+        # are merged need their share (the L at 24 planes, cut: 3 times left them none, and
+        # its whole quads covering 58 % were kept)
         cut = yield from run(
             dataclasses.replace(
                 o,
@@ -155,10 +157,10 @@ def iter_pq_retries(
                 pp=False,
                 closeness_scale=PQ_RELAX_FLOOR,
                 max_iterations=min(
-                    3 * int(o.iterations),
+                    5 * int(o.iterations),
                     int(o.max_iterations)
                     if o.max_iterations is not None
-                    else 3 * int(o.iterations),
+                    else 5 * int(o.iterations),
                 ),
             )
         )

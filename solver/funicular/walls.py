@@ -31,16 +31,20 @@ each carrying a force like any edge.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from solver.core.mesh import QuadMesh
+from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.core.problem import PlaneConstraint
 from solver.pq.outline import Outline
 
 __all__ = [
     "TURNED_OVER",
+    "Merged",
+    "merge_folded_rim",
     "folds_record",
     "off_the_walls",
     "plan_areas",
@@ -236,3 +240,120 @@ def unfold_rim(mesh: QuadMesh, outline: Outline, fixed: np.ndarray | None) -> np
                 mid = 0.5 * (v[loop[k - 1]] + v[loop[(k + 1) % n]])
                 v[i] = outline.onto(mid[None], reach=outline.diagonal)[0]
     return v if np.any(v != mesh.vertices) else None
+
+
+@dataclass(frozen=True)
+class Merged:
+    """A mesh with the wall points of folded wall triangles merged (:func:`merge_folded_rim`):
+    ``index`` maps every old vertex to its new one, ``planes`` are the plane constraints on
+    the new vertices, ``forces`` the force densities on the new edges (``mesh.edges`` order;
+    an edge made of two sums theirs), ``merged`` how many wall points went."""
+
+    mesh: QuadMesh
+    index: np.ndarray
+    planes: tuple[PlaneConstraint, ...]
+    forces: np.ndarray
+    merged: int
+
+    def remap(self, vertices) -> np.ndarray:
+        """Old vertex ids as new ones."""
+        return np.unique(self.index[np.asarray(vertices, np.int64)])
+
+
+def merge_folded_rim(
+    mesh: QuadMesh,
+    planes: Sequence[PlaneConstraint],
+    forces: np.ndarray,
+    outline: Outline,
+    fixed: np.ndarray | None,
+) -> Merged | None:
+    """The two wall points of every wall triangle turned over in plan merged into one.
+
+    Such a triangle has two wall points next to each other on the rim and one vertex inside;
+    its wall points slid past each other along the wall (two V polylines' ends, measured on
+    the L vault at 24 planes: 0.44 m), and putting them back in order (:func:`unfold_rim`)
+    does not hold: the faces and the equilibrium beside them want the two polylines to end
+    together.  They then end at one wall point (a support two beams land on): the point
+    halfway between, on the wall, or the held one of the two; the triangle and its edge into
+    the mesh go, the faces beside it keep their other vertices.  None when there is no such
+    triangle."""
+    bad = _turned(plan_areas(mesh))
+    faces = mesh.face_lists()
+    rim = mesh.boundary_vertex_mask
+    held = np.zeros(mesh.n_vertices, bool)
+    if fixed is not None:
+        held[np.asarray(fixed, np.int64)] = True
+    nxt = {
+        int(a): int(b)
+        for lp in mesh.boundary_loops()
+        for a, b in zip(lp, np.roll(lp, -1), strict=True)
+    }
+    root = np.arange(mesh.n_vertices)
+    v = mesh.vertices.copy()
+    merged = 0
+    for k in bad:
+        f = faces[int(k)]
+        pair = [int(i) for i in f if rim[i]]
+        if len(f) != 3 or len(pair) != 2 or (root[pair] != pair).any():
+            continue
+        a, b = pair
+        if nxt.get(a) != b and nxt.get(b) != a:
+            continue  # not neighbours on the rim
+        if held[a] and held[b]:
+            continue
+        keep, drop = (b, a) if held[b] else (a, b)
+        if not held[keep]:
+            mid = 0.5 * (v[a] + v[b])
+            v[keep] = outline.onto(mid[None], reach=outline.diagonal)[0]
+        root[drop] = keep
+        merged += 1
+    if not merged:
+        return None
+    alive = np.unique(root)
+    new = -np.ones(mesh.n_vertices, np.int64)
+    new[alive] = np.arange(alive.size)
+    index = new[root]
+
+    def chain(ids, closed: bool) -> np.ndarray:
+        g = index[np.asarray(ids, np.int64)]
+        g = g[np.r_[True, g[1:] != g[:-1]]] if g.size else g
+        if closed and g.size > 1 and g[0] == g[-1]:
+            g = g[:-1]
+        return g
+
+    quads: list[np.ndarray] = []
+    polys: list[np.ndarray] = []
+    for f in faces:
+        g = chain(f, True)
+        if g.size >= 3 and np.unique(g).size == g.size:
+            (quads if g.size == 4 else polys).append(g)
+    families = tuple(
+        PolylineFamily(
+            fam.name,
+            tuple(
+                Polyline(chain(pl.vertices, pl.closed), closed=pl.closed, index=pl.index)
+                for pl in fam.polylines
+                if chain(pl.vertices, pl.closed).size >= 2
+            ),
+        )
+        for fam in mesh.families
+    )
+    out = QuadMesh(
+        v[alive], np.asarray(quads, np.int64).reshape(-1, 4), polygons=polys, families=families
+    )
+    new_planes = tuple(
+        dataclasses.replace(pc, vertices=chain(pc.vertices, False))
+        for pc in planes
+        if np.unique(index[np.asarray(pc.vertices, np.int64)]).size >= 3
+    )
+    # the old edges' force densities onto the new edges (two made one: their sum)
+    e_old = index[mesh.edges]
+    lo, hi = e_old.min(axis=1), e_old.max(axis=1)
+    key_new = out.edges.min(axis=1) * out.n_vertices + out.edges.max(axis=1)
+    order = np.argsort(key_new)
+    pos = np.searchsorted(key_new[order], lo * out.n_vertices + hi)
+    w = np.zeros(out.edges.shape[0])
+    ok = (lo != hi) & (pos < order.size)
+    ok[ok] &= key_new[order[pos[ok]]] == (lo * out.n_vertices + hi)[ok]
+    np.add.at(w, order[pos[ok]], np.asarray(forces, np.float64)[ok])
+    return Merged(out, index, new_planes, w, merged)

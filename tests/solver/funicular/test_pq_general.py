@@ -15,24 +15,28 @@ from solver.core.metrics import face_planarity, polyline_planarity
 from solver.core.stages import drain
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.funicular.pq_retries import PQ_MIN_COVER, PQ_RELAX_FLOOR, iter_pq_retries
+from solver.funicular.walls import plan_areas
 from solver.pq.pipeline import PlaneSpec
 
 
-def _pq_run(name: str):
-    """P+PQ+F of a vault of :func:`funicular_designs` at 12 automatic planes."""
+def _pq_run(name: str, planes: int = 12):
+    """P+PQ+F of a vault of :func:`funicular_designs` at ``planes`` automatic planes."""
     surface, w, walls, loads = funicular_designs()[name]
-    options = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True)
+    options = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=planes), pq=True)
     return surface, pf_remesh(surface, w, walls, loads=loads, options=options)
 
 
-def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
+@pytest.mark.parametrize("planes", [12, 24])
+def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     """The Poisson vault of an L-shaped plan (one force density on every edge of an irregular
     triangulation) is no quadric, so no net is exactly conjugate on it and on its Airy
     surface.  The curved common net's whole quads cover 56–57 % of it (measured); parallel
     vertical planes cut to the walls, at a hundredth of the route's closeness, cover it and
     meet every target (not the 1e-6 tolerance: the walls' heights over-determine a cut P+PQ+F
-    mesh), and are kept."""
-    surface, res = _pq_run("l_plan")
+    mesh), and are kept.  At 24 planes two pairs of wall points slide past each other and
+    fold their wall triangles; each pair is merged into one wall point, and the mesh then has
+    no face turned over in plan."""
+    surface, res = _pq_run("l_plan", planes)
     rep = res.report
     assert rep["closeness_scale"] < 1.0  # the relaxed run was kept
     assert rep["common_conjugate"]["route"] == "vertical planes"
@@ -52,6 +56,11 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets():
     assert rep["distance_mean_over_diagonal"] <= 0.02
     assert (res.forces > 0).all()
     assert mesh.n_faces + mesh.n_polygons > 100  # 46 quads and the triangles at the walls
+    signed = plan_areas(mesh)  # every face's top view turns the plan's way (none folds)
+    assert (signed > 0).all() or (signed < 0).all()
+    assert b["flipped_faces"] == 0
+    if planes == 24:  # before the merge a 0.25 m² wall triangle was folded
+        assert b["trimming"]["merged_wall_points"] >= 1
 
 
 def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it_covers():

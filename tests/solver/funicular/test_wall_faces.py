@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
+from solver.core.problem import PlaneConstraint
 from solver.core.surface import TriangleSurface
-from solver.funicular.walls import split_wall_faces, turned_over, unfold_rim
+from solver.funicular.walls import merge_folded_rim, split_wall_faces, turned_over, unfold_rim
 from solver.pq.outline import design_outline
 from tests.solver.meshes import grid
 
@@ -114,3 +115,44 @@ def test_wall_points_that_slid_past_each_other_are_put_back_in_order():
     moved = np.flatnonzero(np.any(back != v, axis=1))
     assert set(moved.tolist()) <= {2, 6, 8}  # the folded triangle's rim points only
     assert unfold_rim(folded, outline, fixed=np.flatnonzero(out.boundary_vertex_mask)) is None
+
+
+def test_wall_points_of_a_folded_wall_triangle_are_merged():
+    """Two wall points that slid past each other (the triangle between them and a vertex
+    inside turned over) become one: halfway between them on the wall, or where the held one
+    is.  The triangle goes, the polylines and planes follow the new numbering, and the two
+    edges into the mesh that became one carry the sum of their force densities."""
+    mesh = grid(5, 4)  # 4 x 3 cells, its whole outline the walls
+    out, _ = split_wall_faces(mesh, mesh.boundary_vertex_mask)
+    design = TriangleSurface(out.vertices, out.triangulated())
+    outline = design_outline(design, edge_length=0.1)
+    assert any(sorted(p.tolist()) == [4, 8, 9] for p in out.polygons)  # (1,0) (2,0) | (2,1)
+    v = out.vertices.copy()
+    v[8, 0] = 0.7  # the wall point at (2, 0) slid past its neighbour at (1, 0)
+    folded = out.with_vertices(v)
+    assert turned_over(folded)[0] == 1
+    forces = np.arange(1.0, folded.edges.shape[0] + 1.0)
+    plane = PlaneConstraint(vertices=np.array([0, 4, 8, 12, 16]), orientation="vertical")
+    m = merge_folded_rim(folded, (plane,), forces, outline, fixed=None)
+    assert m is not None and m.merged == 1
+    assert m.mesh.n_vertices == folded.n_vertices - 1
+    assert m.index[4] == m.index[8] and np.unique(m.index).size == m.mesh.n_vertices
+    assert turned_over(m.mesh)[0] == 0
+    assert len(m.mesh.polygons) == len(folded.polygons) - 1
+    np.testing.assert_allclose(m.mesh.vertices[m.index[4]], [0.85, 0.0, 0.0], atol=1e-12)
+    # the V line that ended at the slid point now starts at the merged one
+    v_lines = [pl.vertices.tolist() for pl in m.mesh.families[1].polylines]
+    assert m.index[[8, 9, 10, 11]].tolist() in v_lines
+    assert m.planes[0].vertices.tolist() == m.index[[0, 4, 12, 16]].tolist()
+    # the edge from (2, 1) to the merged point carries both old edges' force densities
+    e = {tuple(sorted(p)): k for k, p in enumerate(folded.edges.tolist())}
+    e_new = {tuple(sorted(p)): k for k, p in enumerate(m.mesh.edges.tolist())}
+    merged_edge = e_new[tuple(sorted((int(m.index[4]), int(m.index[9]))))]
+    assert m.forces[merged_edge] == forces[e[(4, 9)]] + forces[e[(8, 9)]]
+    assert m.forces.sum() == forces.sum() - forces[e[(4, 8)]]  # the rim edge between them went
+    # a held point stays where it is and the other one goes to it
+    held = merge_folded_rim(folded, (plane,), forces, outline, fixed=np.array([8]))
+    assert held is not None
+    np.testing.assert_allclose(held.mesh.vertices[held.index[8]], v[8])
+    # nothing folded: nothing to merge
+    assert merge_folded_rim(out, (plane,), forces, outline, fixed=None) is None
