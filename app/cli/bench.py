@@ -13,13 +13,13 @@ import io
 import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import time
 
 import numpy as np
 
+from app.cli.bench_common import peak_mib
 from solver.core.errors import InputError
 
 # name: (grid ni, nj, description, weights, plane options)
@@ -230,7 +230,7 @@ def run_pipeline_case(name: str) -> dict:
         out["stages"] = rep["seconds"]
         out["V"] = rep["V"]
         out["delta_f_max"] = rep["delta_f_max"]
-    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    out["peak_rss_mib"] = peak_mib()
     return out
 
 
@@ -251,12 +251,8 @@ def _topology_case(n: int, desc: str, repeats: int = 3) -> dict:
         "V": mesh.n_vertices,
         "seconds": float(np.median(ts)),
         "polylines": len(mesh.families[0].polylines) + len(mesh.families[1].polylines),
-        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mib": peak_mib(),
     }
-
-
-def _peak_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _formfind_case(n: int, desc: str, repeats: int = 3) -> dict:
@@ -303,7 +299,7 @@ def _formfind_case(n: int, desc: str, repeats: int = 3) -> dict:
         out["compas_fd"] = float(np.median(theirs))
         out["ratio"] = out["seconds"] / out["compas_fd"]
         out["max_difference"] = float(np.abs(xyz - m.vertices).max())
-    out["peak_rss_mib"] = _peak_mib()
+    out["peak_rss_mib"] = peak_mib()
     return out
 
 
@@ -324,7 +320,7 @@ def _pq100k_case(
     stages: dict[str, dict] = {}
 
     def mark(key: str, t0: float, **extra) -> None:
-        stages[key] = {"seconds": time.perf_counter() - t0, "peak_mib": _peak_mib(), **extra}
+        stages[key] = {"seconds": time.perf_counter() - t0, "peak_mib": peak_mib(), **extra}
 
     x, y = np.meshgrid(np.arange(float(grid_side)), np.arange(float(grid_side)), indexing="ij")
     t = time.perf_counter()
@@ -375,7 +371,7 @@ def _pq100k_case(
         "V": int(mesh.n_vertices),
         "F": int(mesh.n_faces),
         "stages": stages,
-        "peak_rss_mib": _peak_mib(),
+        "peak_rss_mib": peak_mib(),
     }
 
 
@@ -439,7 +435,7 @@ def _boundary_case(desc: str) -> dict:
         "name": "boundary",
         "description": desc,
         "designs": rows,
-        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mib": peak_mib(),
     }
 
 
@@ -487,7 +483,7 @@ def _fabricate_case(desc: str, repeats: int = 3) -> dict:
         "beams": frep["counts"]["beams"],
         "nodes": frep["counts"]["nodes"],
         "light_fraction": [float(x) for x in srep["light_fraction"]],
-        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mib": peak_mib(),
     }
 
 
@@ -568,7 +564,7 @@ def run_case(name: str, iterations: int = 5, baseline: bool = False) -> dict:
         out["baseline_sec_per_iter"] = _baseline(prob)
         if out["sec_per_iter"]:
             out["speedup_vs_baseline"] = out["baseline_sec_per_iter"] / out["sec_per_iter"]
-    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    out["peak_rss_mib"] = peak_mib()
     return out
 
 

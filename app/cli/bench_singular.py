@@ -8,10 +8,11 @@ under 60 s each."""
 
 from __future__ import annotations
 
-import resource
 import time
 
 import numpy as np
+
+from app.cli.bench_common import runs_record
 
 
 def singular_case(desc: str) -> dict:
@@ -67,12 +68,7 @@ def singular_case(desc: str) -> dict:
                 ),
             }
         )
-    return {
-        "name": "singular",
-        "description": desc,
-        "runs": rows,
-        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-    }
+    return runs_record("singular", desc, rows)
 
 
 def print_singular(r: dict) -> None:

@@ -4,8 +4,9 @@ their walls, each route with its own figures and the project's targets."""
 
 from __future__ import annotations
 
-import resource
 import time
+
+from app.cli.bench_common import runs_record
 
 
 def table3_case(desc: str) -> dict:
@@ -100,12 +101,7 @@ def table3_case(desc: str) -> dict:
                 "flipped_faces": rep["boundary"].get("flipped_faces", 0),
             }
         )
-    return {
-        "name": "table3",
-        "description": desc,
-        "runs": rows,
-        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-    }
+    return runs_record("table3", desc, rows)
 
 
 def print_table3(r: dict) -> None:

@@ -187,6 +187,19 @@ def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
     return None
 
 
+def _passes_stall(ratios: list[float], pq: bool) -> bool:
+    """Whether the last of the passes' worst targets (over their bounds) gained too little on
+    the one before to go on.  Less than 3 % stops them (a design that cannot be balanced on the
+    grid, a staircase boundary, does not run to the cap); P+PQ+F within a tenth of the targets
+    less than 30 % (the cut mesh does not reach the 1e-6 tolerance past 12 planes, and its
+    passes then gain 3–10 % each: the ellipse vault at 30 planes took 36 passes from 1.5e-5 to
+    4e-6)."""
+    if len(ratios) < 2:
+        return False
+    slow = 0.7 if pq and ratios[-1] <= PQ_RELAX_MARGIN else 0.97
+    return ratios[-1] > slow * ratios[-2]
+
+
 def iter_pf_remesh(
     design: TriangleSurface, forces, supports, options: FunicularOptions, *, loads=None
 ) -> Generator[Stage | Progress, None, FunicularResult]:
@@ -497,13 +510,28 @@ def iter_pf_remesh(
             solve_opts, iterations=min(iterations, cap), exact=o.exact and not pending
         ),
     )
+
+    def ratio_of(run: Result) -> float:
+        """A pass's worst target over its bound (with the supports of the mesh it ran on)."""
+        return target_ratio(run, supp1, area_load, plan_load, pq, equilibrium_tol)
+
+    def unfolds(run: Result, ratio: float) -> bool:
+        """A pass after wall points were moved or merged: kept when it folds less than the
+        kept one and meets the targets, or misses them by no more."""
+        return (
+            run.status != "diverged"
+            and run.forces is not None
+            and turned_over(run.mesh)[0] < turned_over(result.mesh)[0]
+            and ratio <= max(1.0, ratios[kept_pass - 1])
+        )
+
     # the passes' factor on fairness and closeness
     relaxed = 0.1 if conforming or curved else 1.0
     used, passes = result.iterations - result.phase_iterations, 1
     phase_total = result.phase_iterations
     history = tuple(result.history)
     phase_start = result.phase_start
-    ratios = [target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol)]
+    ratios = [ratio_of(result)]
     # a pass may end worse than the one before (measured: the form-found vault on an ellipse
     # cut to its walls, 12 planes, equilibrium 1.7e-4 after the third pass, 9e-4 after the
     # fourth): the best one is kept
@@ -540,13 +568,7 @@ def iter_pf_remesh(
         and used < cap
         and (pending or not result.converged)
     ):
-        # a pass that gains less than 3 % on the worst target stops the passes (a design
-        # that cannot be balanced on the grid, a staircase boundary, does not run to the cap)
-        # P+PQ+F within a tenth of the targets: a pass that gains less than 30 % stops them (the
-        # cut mesh does not reach the 1e-6 tolerance past 12 planes, and its passes then gain
-        # 3–10 % each: the ellipse vault at 30 planes took 36 passes from 1.5e-5 to 4e-6)
-        slow = 0.7 if pq and ratios[-1] <= PQ_RELAX_MARGIN else 0.97
-        if not pending and len(ratios) >= 2 and ratios[-1] > slow * ratios[-2]:
+        if not pending and _passes_stall(ratios, pq):
             break
         yield Stage(
             "optimize",
@@ -567,7 +589,7 @@ def iter_pf_remesh(
         used += second.iterations - second.phase_iterations
         passes, pending = passes + 1, False
         result = second
-        ratios.append(target_ratio(result, supp1, area_load, plan_load, pq, equilibrium_tol))
+        ratios.append(ratio_of(result))
         if ratios[-1] < ratios[best_pass]:
             best, best_pass = result, len(ratios) - 1
     kept_pass = len(ratios)
@@ -587,13 +609,8 @@ def iter_pf_remesh(
             dataclasses.replace(polish(result), mesh=result.mesh.with_vertices(moved)),
             options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),
         )
-        ratio = target_ratio(again, supp1, area_load, plan_load, pq, equilibrium_tol)
-        if (
-            again.status != "diverged"
-            and again.forces is not None
-            and turned_over(again.mesh)[0] < turned_over(result.mesh)[0]
-            and ratio <= max(1.0, ratios[kept_pass - 1])
-        ):
+        ratio = ratio_of(again)
+        if unfolds(again, ratio):
             absorb(again)
             passes += 1
             ratios.append(ratio)
@@ -606,7 +623,6 @@ def iter_pf_remesh(
         merge_folded_rim(result.mesh, result.planes, result.forces, walls_outline, fixed1)
         if rim_terms
         and walls_outline is not None
-        and trimmed is not None
         and used < cap
         and result.forces is not None
         and turned_over(result.mesh)[0] > 0
@@ -638,18 +654,11 @@ def iter_pf_remesh(
                 break
             used += second.iterations - second.phase_iterations
             trial = second
-            tried.append(
-                (second, target_ratio(second, supp1, area_load, plan_load, pq, equilibrium_tol))
-            )
-            slow = 0.7 if pq and tried[-1][1] <= PQ_RELAX_MARGIN else 0.97
-            if second.converged or (len(tried) >= 2 and tried[-1][1] > slow * tried[-2][1]):
+            tried.append((second, ratio_of(second)))
+            if second.converged or _passes_stall([r for _, r in tried], pq):
                 break
         pick = min(range(len(tried)), key=lambda k: tried[k][1]) if tried else None
-        if (
-            pick is not None
-            and turned_over(tried[pick][0].mesh)[0] < turned_over(result.mesh)[0]
-            and tried[pick][1] <= max(1.0, ratios[kept_pass - 1])
-        ):
+        if pick is not None and unfolds(*tried[pick]):
             for second, ratio in tried[: pick + 1]:
                 absorb(second)
                 ratios.append(ratio)

@@ -380,8 +380,9 @@ def _optimise(
     # the mean load; the mesh lies 0.24–0.93 % of the diagonal from the design on average).
     # Four passes (down to 1e-4 of the weights) met them on 14 of 16 corner shells (8 x 8 m
     # with 2 m rise, 12 x 8 m with 3 m, 10 x 10 and 12 x 8 m with 14 m; 9–20 planes; the worst
-    # δ_P 1.3e-3 and equilibrium 1.1e-3), six passes on 16 of 16 (the worst 5.1e-4, 18 s at most, the mean distance
-    # 0.15–3.9 % of the diagonal), eight too but farther from the design (up to 4.9 %)
+    # δ_P 1.3e-3 and equilibrium 1.1e-3), six passes on 16 of 16 (the worst 5.1e-4, 18 s at
+    # most, the mean distance 0.15–3.9 % of the diagonal), eight too but farther from the
+    # design (up to 4.9 %)
     best = result
     for k in range(1, PP_PASSES + 1):
         if result.converged or not exact:

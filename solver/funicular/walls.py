@@ -39,6 +39,7 @@ import numpy as np
 
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.core.problem import PlaneConstraint
+from solver.funicular.forces import edge_lookup
 from solver.pq.outline import Outline
 
 __all__ = [
@@ -331,9 +332,9 @@ def merge_folded_rim(
         PolylineFamily(
             fam.name,
             tuple(
-                Polyline(chain(pl.vertices, pl.closed), closed=pl.closed, index=pl.index)
+                Polyline(g, closed=pl.closed, index=pl.index)
                 for pl in fam.polylines
-                if chain(pl.vertices, pl.closed).size >= 2
+                if (g := chain(pl.vertices, pl.closed)).size >= 2
             ),
         )
         for fam in mesh.families
@@ -342,18 +343,14 @@ def merge_folded_rim(
         v[alive], np.asarray(quads, np.int64).reshape(-1, 4), polygons=polys, families=families
     )
     new_planes = tuple(
-        dataclasses.replace(pc, vertices=chain(pc.vertices, False))
+        dataclasses.replace(pc, vertices=g)
         for pc in planes
-        if np.unique(index[np.asarray(pc.vertices, np.int64)]).size >= 3
+        if np.unique(g := chain(pc.vertices, False)).size >= 3
     )
     # the old edges' force densities onto the new edges (two made one: their sum)
     e_old = index[mesh.edges]
-    lo, hi = e_old.min(axis=1), e_old.max(axis=1)
-    key_new = out.edges.min(axis=1) * out.n_vertices + out.edges.max(axis=1)
-    order = np.argsort(key_new)
-    pos = np.searchsorted(key_new[order], lo * out.n_vertices + hi)
+    at = edge_lookup(out.edges, e_old[:, 0], e_old[:, 1], out.n_vertices)
+    ok = (e_old[:, 0] != e_old[:, 1]) & (at >= 0)
     w = np.zeros(out.edges.shape[0])
-    ok = (lo != hi) & (pos < order.size)
-    ok[ok] &= key_new[order[pos[ok]]] == (lo * out.n_vertices + hi)[ok]
-    np.add.at(w, order[pos[ok]], np.asarray(forces, np.float64)[ok])
+    np.add.at(w, at[ok], np.asarray(forces, np.float64)[ok])
     return Merged(out, index, new_planes, w, merged)

@@ -518,12 +518,7 @@ def test_p_pq_f_on_the_form_found_vault_is_cut_to_its_walls_by_default(vault):
     relaxing the fairness and closeness, and kept: the mesh covers the plan to its walls and
     meets every target (recomputed here)."""
     model, design = vault
-    res = _remesh_model(
-        model,
-        design,
-        planes=PlaneSpec(auto=12),
-        pq=True,
-    )
+    res = _remesh_model(model, design, planes=PlaneSpec(auto=12), pq=True)
     rep = res.report
     assert rep["common_conjugate"]["route"] == "vertical planes"
     assert any(
