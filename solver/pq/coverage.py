@@ -4,6 +4,8 @@
 * the boundary deviation both ways, as a fraction of the design's bounding-box diagonal: the
   farthest point of the design's boundary from the mesh's boundary, and the farthest point of
   the mesh's boundary from the design's (both sampled along the curves);
+* the mesh's holes that the design does not have: boundary loops of the mesh that keep off
+  the design's boundary (every vertex farther than :data:`HOLE_OFF` of the diagonal);
 * the distance of the planar polylines' ends from the design's boundary;
 * the planarity of the faces that are not quads (:func:`solver.core.metrics.polygon_planarity`).
 """
@@ -17,7 +19,11 @@ from solver.core.mesh import QuadMesh
 from solver.core.metrics import polygon_planarity
 from solver.pq.outline import Outline
 
-__all__ = ["coverage_figures"]
+__all__ = ["HOLE_OFF", "coverage_figures"]
+
+# a boundary loop of the mesh with every vertex farther than this part of the diagonal from the
+# design's boundary is a hole in the mesh (ten times the boundary target)
+HOLE_OFF = 5e-2
 
 
 def _samples(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
@@ -57,6 +63,10 @@ def coverage_figures(
             "worst_place": _samples(a_d, b_d, step)[worst].tolist(),
         }
         del where
+        off = [lp for lp in loops if design_curve.closest(v[lp])[0].min() > HOLE_OFF * diag]
+        figures["holes_in_the_mesh"] = len(off)
+        if off:
+            figures["hole_place"] = v[off[0]].mean(axis=0).tolist()
     ends = [np.asarray(p)[[0, -1]] for p in planar_polylines if len(p) >= 2]
     if ends:
         pts = v[np.concatenate(ends)]

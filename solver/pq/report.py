@@ -126,7 +126,8 @@ def pq_report(
         "delta_P_max": {
             name: float(dp[name].max()) if dp[name].size else 0.0 for name in ("U", "V")
         },
-        "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0)),
+        "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0))
+        + _flipped_polygons(surface, v, mesh.polygons),
         "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
         # two vertices run together (a strip closed between two planes)
         "collapsed_edges": int(np.sum(mesh.edge_lengths(v) < 1e-3 * h)),
@@ -237,6 +238,23 @@ def _area_covered(surface: TriangleSurface, mesh_area: float, family: PlaneFamil
     return mesh_area / design if design > 0 else 1.0
 
 
+def _flipped_polygons(surface: TriangleSurface, v: np.ndarray, polygons) -> int:
+    """The polygons (faces that are not quads) whose normal (Newell's) turns away from the
+    design's at their centre."""
+    if not polygons:
+        return 0
+    sizes = np.array([p.size for p in polygons])
+    ids = np.concatenate(polygons)
+    nxt = np.concatenate([np.roll(p, -1) for p in polygons])
+    owner = np.repeat(np.arange(sizes.size), sizes)
+    normal = np.zeros((sizes.size, 3))
+    np.add.at(normal, owner, np.cross(v[ids], v[nxt]))
+    centre = np.zeros((sizes.size, 3))
+    np.add.at(centre, owner, v[ids])
+    _, _, ref = surface.closest_points(centre / sizes[:, None])
+    return int(np.sum(np.einsum("ij,ij->i", normal, ref) <= 0))
+
+
 def broken_mesh_message(report: dict) -> str | None:
     """Why a result is not a usable mesh, naming the cause, or None.
 
@@ -280,6 +298,13 @@ def broken_mesh_message(report: dict) -> str | None:
             )
     if report["flipped_faces"]:
         bad.append(f"{report['flipped_faces']} flipped faces")
+    holes = report.get("boundary", {}).get("holes_in_the_mesh", 0)
+    if holes:
+        p = report["boundary"]["hole_place"]
+        bad.append(
+            f"{holes} hole(s) where the design has none (one near "
+            f"({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g}): the remeshed grid has no faces there)"
+        )
     if report["degenerate_faces"]:
         bad.append(f"{report['degenerate_faces']} degenerate faces")
     if report.get("collapsed_edges"):

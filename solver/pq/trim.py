@@ -15,7 +15,12 @@ on the design's boundary.  In plan (the top view), where vertical planes act:
 4. boundary edges shorter than ``snap`` edge lengths are collapsed (a corner next to a cut
    point), and faces smaller than ``sliver`` edge lengths squared are merged into their
    neighbour across their longest edge (the report counts them);
-5. the U- and V-lines are clipped the same way: each piece inside the outline runs from the
+5. where the mesh stops short of the outline (its own rim runs inside the design: a corner the
+   remeshed extension does not reach, a notch where the grid has no points), the gap between
+   that rim and the outline, with the plan's corners on it, is filled with triangles (planar
+   by construction), so that every rim vertex lies on the boundary and every corner of the
+   plan is a vertex; the report counts the gaps and their triangles;
+6. the U- and V-lines are clipped the same way: each piece inside the outline runs from the
    boundary to the boundary, and the pieces of one grid line keep its index (so the pieces of a
    plane section interrupted by a hole share the plane U_j).
 
@@ -189,12 +194,14 @@ def trim_to_outline(
     arc_loop = -np.ones(n, np.int64)
     arc_pos = np.zeros(n)
     tree = cKDTree(v[:, :2])
+    corner_of = -np.ones(n, np.int64)  # the corner a vertex was snapped onto
     for k in range(corner_pts.shape[0]):
         d, i = tree.query(corner_pts[k, :2])
         if d < snap * h and not is_corner[i]:
             v[i] = corner_pts[k]
             status[i] = ON
             is_corner[i] = True
+            corner_of[i] = k
             arc_loop[i], arc_pos[i] = corner_loop[k], corner_arc[k]
     dist, cp, seg, t = pieces.set.closest(v)
     near = (dist < snap * h) & ~is_corner
@@ -443,6 +450,15 @@ def trim_to_outline(
         return i
 
     rank = np.where(corner, 2, np.where(kind == 0, 1, 0))
+    which = -np.ones(used.size, np.int64)  # the plan corner a vertex is
+    which[vv] = corner_of[used[vv]]
+    which[kk] = used[kk] - c_base
+    # a corner inserted by a face's walk that a vertex was also snapped onto (the face that held
+    # the corner before the snap does not have that vertex) is that vertex
+    snapped_to = -np.ones(corner_pts.shape[0], np.int64)
+    snapped_to[which[vv][which[vv] >= 0]] = np.flatnonzero(vv)[which[vv] >= 0]
+    twin = snapped_to[which[kk]] if kk.any() else np.zeros(0, np.int64)
+    parent[np.flatnonzero(kk)[twin >= 0]] = twin[twin >= 0]
     collapsed = 0
     for fc in faces_new:
         for a_, b_ in zip(fc, np.roll(fc, -1), strict=True):
@@ -473,6 +489,27 @@ def trim_to_outline(
     )
     stats["merged_slivers"] = n_slivers
     stats["dropped_slivers"] = n_dropped
+
+    # 5. the gaps between the mesh's own rim and the outline
+    arc_l = -np.ones(used.size, np.int64)
+    arc_p = np.zeros(used.size)
+    arc_l[vv], arc_p[vv] = arc_loop[used[vv]], arc_pos[used[vv]]
+    arc_l[cc], arc_p[cc] = cross_loop[ed], cross_arc[ed]
+    arc_l[kk], arc_p[kk] = corner_loop[which[kk]], corner_arc[which[kk]]
+    rim = _Rim(pos, on_rim, arc_l, arc_p, which)
+    merged_faces, added, n_gaps, n_fill = _fill_gaps(
+        merged_faces, rim, corner_pts, corner_loop, corner_arc, loop_total, ccw
+    )
+    stats["filled_gaps"] = n_gaps
+    stats["fill_triangles"] = n_fill
+    if added.size:
+        extra = used.size + np.arange(added.size)
+        pos = np.vstack([pos, corner_pts[added]])
+        on_rim = np.r_[on_rim, np.ones(added.size, bool)]
+        corner = np.r_[corner, np.ones(added.size, bool)]
+        kind = np.r_[kind, np.full(added.size, 2, np.int64)]
+        root = np.r_[root, extra]
+        used = np.r_[used, c_base + added]
 
     # compact: only vertices that a face uses
     if not merged_faces:
@@ -513,6 +550,163 @@ def trim_to_outline(
         warnings=tuple(warnings),
         stats=stats,
     )
+
+
+@dataclass(frozen=True)
+class _Rim:
+    """Per vertex of the cut mesh: plan position, on the outline, where along it (loop, arc
+    length; -1 off it) and which plan corner it is (-1 none)."""
+
+    pos: np.ndarray
+    on: np.ndarray
+    loop: np.ndarray
+    arc: np.ndarray
+    corner: np.ndarray
+
+
+def _boundary_loops(faces: list[np.ndarray]) -> list[list[int]]:
+    """The mesh's boundary loops, each along its half-edges (the faces on the same side)."""
+    half = {(int(a), int(b)) for f in faces for a, b in zip(f, np.roll(f, -1), strict=True)}
+    nxt: dict[int, int] = {}
+    pinched = set()
+    for a, b in half:
+        if (b, a) not in half:
+            if a in nxt:
+                pinched.add(a)
+            nxt[a] = b
+    loops: list[list[int]] = []
+    seen: set[int] = set()
+    for start in nxt:
+        if start in seen:
+            continue
+        loop, x = [], start
+        while x not in seen and x in nxt and len(loop) <= len(nxt):
+            seen.add(x)
+            loop.append(x)
+            x = nxt[x]
+        if x == start and not pinched.intersection(loop):
+            loops.append(loop)
+    return loops
+
+
+def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
+    """Triangles of a simple plan polygon ``p`` (m, 2) turning the way ``sign`` says, each
+    time the ear with the largest smallest angle; None when the polygon is not simple."""
+    idx = list(range(p.shape[0]))
+    tris: list[tuple[int, int, int]] = []
+
+    def cross(o, a, b) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    while len(idx) > 3:
+        best, best_q = -1, -1.0
+        m = len(idx)
+        for k in range(m):
+            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
+            a, b, c = p[i0], p[i1], p[i2]
+            area = sign * cross(a, b, c)
+            if area <= 1e-12 * max(float(np.ptp(p, axis=0).max()) ** 2, 1e-300):
+                continue
+            others = [j for j in idx if j not in (i0, i1, i2)]
+            if others:
+                q = p[others]
+                inside = (
+                    (
+                        sign * ((b[0] - a[0]) * (q[:, 1] - a[1]) - (b[1] - a[1]) * (q[:, 0] - a[0]))
+                        >= 0
+                    )
+                    & (
+                        sign * ((c[0] - b[0]) * (q[:, 1] - b[1]) - (c[1] - b[1]) * (q[:, 0] - b[0]))
+                        >= 0
+                    )
+                    & (
+                        sign * ((a[0] - c[0]) * (q[:, 1] - c[1]) - (a[1] - c[1]) * (q[:, 0] - c[0]))
+                        >= 0
+                    )
+                )
+                if inside.any():
+                    continue
+            sides = np.linalg.norm(np.array([b - a, c - b, a - c]), axis=1)
+            # the smallest angle's sine, from the area and the two longest sides
+            s2 = np.sort(sides)
+            quality = 2.0 * area / max(s2[1] * s2[2], 1e-300)
+            if quality > best_q:
+                best, best_q = k, quality
+        if best < 0:
+            return None
+        tris.append((idx[best - 1], idx[best], idx[(best + 1) % m]))
+        idx.pop(best)
+    a, b, c = (p[i] for i in idx)
+    if sign * cross(a, b, c) <= 0:
+        return None
+    tris.append((idx[0], idx[1], idx[2]))
+    return tris
+
+
+def _fill_gaps(faces, rim: _Rim, corner_pts, corner_loop, corner_arc, loop_total, ccw: bool):
+    """Step 5 of the module notes: (faces with the fill triangles, the plan corners added as
+    new vertices (numbered after ``rim``'s), gaps filled, triangles added)."""
+    n0 = rim.pos.shape[0]
+    if not faces:
+        return faces, np.zeros(0, np.int64), 0, 0
+    alive = np.zeros(n0, bool)
+    alive[np.concatenate(faces)] = True
+    have = set(rim.corner[alive & (rim.corner >= 0)].tolist())
+    sign = 1.0 if ccw else -1.0
+    added: list[int] = []
+    new_faces: list[np.ndarray] = []
+    gaps = 0
+    on_alive = alive & rim.on & (rim.loop >= 0)
+
+    def between(loop: int, s_from: float, s_to: float, ids: np.ndarray) -> np.ndarray:
+        """Which of the arc positions ``ids`` lie strictly inside the arc from s_from to s_to
+        taken the way the mesh runs along the outline (forward if ccw)."""
+        total = loop_total[loop]
+        span = ((s_to - s_from) if ccw else (s_from - s_to)) % total
+        rel = ((ids - s_from) if ccw else (s_from - ids)) % total
+        tol = 1e-9 * max(total, 1.0)
+        return (rel > tol) & (rel < span - tol)
+
+    for loop in _boundary_loops(faces):
+        lp = np.asarray(loop, np.int64)
+        on = on_alive[lp]
+        if on.sum() < 1 or on.all() and len(have) == corner_pts.shape[0]:
+            continue
+        start = int(np.flatnonzero(on)[0])
+        lp = np.roll(lp, -start)
+        on = np.roll(on, -start)
+        heads = np.flatnonzero(on)
+        for h_i, k in enumerate(heads):
+            k_next = heads[(h_i + 1) % heads.size]
+            a, b = int(lp[k]), int(lp[k_next])
+            chain = lp[k + 1 : k_next] if k_next > k else lp[k + 1 :]
+            la, lb = int(rim.loop[a]), int(rim.loop[b])
+            if la != lb or a == b:
+                continue
+            ks = np.flatnonzero(corner_loop == la)
+            ks = ks[between(la, rim.arc[a], rim.arc[b], corner_arc[ks])]
+            ks = np.array([c for c in ks if c not in have], np.int64)
+            if chain.size == 0 and ks.size == 0:
+                continue
+            # no other vertex of the mesh on the outline between a and b
+            others = np.flatnonzero(on_alive & (rim.loop == la))
+            others = others[(others != a) & (others != b)]
+            if between(la, rim.arc[a], rim.arc[b], rim.arc[others]).any():
+                continue
+            rel = (
+                (corner_arc[ks] - rim.arc[a]) if ccw else (rim.arc[a] - corner_arc[ks])
+            ) % loop_total[la]
+            ks = ks[np.argsort(rel)]
+            ring = np.r_[a, n0 + len(added) + np.arange(ks.size), b, chain[::-1]].astype(np.int64)
+            p = np.vstack([rim.pos[[a]], corner_pts[ks], rim.pos[[b]], rim.pos[chain[::-1]]])[:, :2]
+            tris = _ear_clip(p, sign)
+            if tris is None:
+                continue
+            added.extend(int(c) for c in ks)
+            have.update(int(c) for c in ks)
+            new_faces.extend(ring[list(t)] for t in tris)
+            gaps += 1
+    return faces + new_faces, np.asarray(added, np.int64), gaps, len(new_faces)
 
 
 def _polygon_area(p: np.ndarray) -> float:

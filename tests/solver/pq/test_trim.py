@@ -139,6 +139,40 @@ def test_a_plane_grid_cut_by_a_circle_gives_planar_polygons_on_the_circle():
         assert np.abs(np.hypot(ends[:, 0], ends[:, 1]) - r).max() < 1e-3
 
 
+def test_where_the_mesh_stops_short_of_the_outline_the_gap_is_filled_to_it():
+    # a grid over a square, but without the faces near one corner (the remeshed extension
+    # did not reach it) and without a notch running in from the bottom side
+    grid = _flat_grid()  # 0.5 apart over [-3, 3]^2
+    c = grid.vertices[grid.faces].mean(axis=1)
+    gone = ((c[:, 0] > 1.2) & (c[:, 1] > 1.2)) | ((np.abs(c[:, 0]) < 0.5) & (c[:, 1] < -1.0))
+    faces = grid.faces[~gone]
+    used = np.unique(faces)
+    renum = -np.ones(grid.n_vertices, np.int64)
+    renum[used] = np.arange(used.size)
+    mesh = QuadMesh(grid.vertices[used], renum[faces])
+    square = rectangle(-2.2, 2.2, -2.2, 2.2)
+    design = delaunay_design(square, height=lambda x, y: 0.1 * x + 0.05 * y, spacing=0.2)
+    o = design_outline(design, edge_length=0.5)
+    cut = trim_to_outline(mesh, o, edge_length=0.5)
+    m = cut.mesh
+    assert cut.stats["filled_gaps"] == 2 and cut.stats["fill_triangles"] >= 4
+    # every corner of the square is a vertex, held as a corner
+    corners = m.vertices[cut.corner_vertices, :2]
+    assert corners.shape == (4, 2)
+    assert np.abs(np.abs(corners) - 2.2).max() < 1e-12
+    # the mesh's rim is on the square and nowhere else
+    loops = m.boundary_loops()
+    assert len(loops) == 1 and set(loops[0].tolist()) == set(cut.boundary_vertices.tolist())
+    rim = m.vertices[loops[0], :2]
+    assert np.abs(np.abs(rim).max(axis=1) - 2.2).max() < 1e-9
+    # no gap, no overlap: the plane's area over the square, every face turning the same way
+    assert m.area() == pytest.approx(4.4**2 * np.sqrt(1 + 0.1**2 + 0.05**2), rel=1e-9)
+    for f in [*m.faces, *m.polygons]:
+        p = m.vertices[f, :2]
+        assert np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]) > 0
+    assert polygon_planarity(m.vertices, m.polygons).max() < 1e-12
+
+
 def test_a_slit_narrower_than_an_edge_is_named():
     mesh = _flat_grid(n=9)
     # a square outline with a slit 0.1 wide running in from the middle of its right side
