@@ -579,7 +579,8 @@ def _boundary_loops(faces: list[np.ndarray]) -> list[list[int]]:
     for start in nxt:
         if start in seen:
             continue
-        loop, x = [], start
+        loop: list[int] = []
+        x = start
         while x not in seen and x in nxt and len(loop) <= len(nxt):
             seen.add(x)
             loop.append(x)
