@@ -119,6 +119,7 @@ from solver.funicular.routes import (
     vertical_plane_choice,
 )
 from solver.funicular.walls import (
+    merge_collapsed_rim,
     merge_folded_rim,
     off_the_walls,
     rim_onto_walls,
@@ -145,6 +146,9 @@ __all__ = [
 
 _MIN_COHERENCE = 0.9
 _SIGNED_BOUND = 0.1
+# neighbouring wall points closer than this part of the edge length are one (as the P+PQ
+# report counts an edge collapsed)
+COLLAPSED = 1e-3
 
 
 # ---------------------------------------------------------------------------------- forces
@@ -664,21 +668,50 @@ def iter_pf_remesh(
                 ratios.append(ratio)
             passes += pick + 1
             result, kept_pass = tried[pick][0], len(ratios)
-            cut = trimmed.result
             trimmed = dataclasses.replace(
-                trimmed,
-                result=dataclasses.replace(
-                    cut,
-                    mesh=merged.mesh,
-                    boundary_vertices=merged.remap(cut.boundary_vertices),
-                    corner_vertices=merged.remap(cut.corner_vertices),
-                    cut_vertices=merged.remap(cut.cut_vertices),
-                    stats={**cut.stats, "merged_wall_points": merged.merged},
-                ),
+                trimmed, result=merged.cut(trimmed.result, "merged_wall_points")
             )
             # each merge takes a wall triangle's edge into the mesh (a strut) into the
             # polyline's last edge beside it
             wall_struts -= merged.merged
+        else:
+            result, supp1, fixed1, uneven, rim_terms = before
+    # a wall point that slid onto its neighbour or onto a corner of the plan: the two are one
+    # (their wall triangle has no area); the constraint phase runs again on the merged mesh
+    collapsed = (
+        merge_collapsed_rim(
+            result.mesh, result.planes, result.forces, walls_outline, fixed1, COLLAPSED * h
+        )
+        if rim_terms and walls_outline is not None and result.forces is not None
+        else None
+    )
+    if collapsed is not None and trimmed is not None:
+        yield Stage("optimize", f"{collapsed.merged} wall point(s) on a neighbour merged")
+        before = (result, supp1, fixed1, uneven, rim_terms)
+        supp1 = collapsed.remap(supp1)
+        fixed1 = collapsed.remap(fixed1) if fixed1 is not None else None
+        uneven = collapsed.remap(uneven) if uneven is not None else None
+        rim_terms = {
+            **rim_terms,
+            "boundary_vertices": collapsed.remap(rim_terms["boundary_vertices"]),
+        }
+        trial = dataclasses.replace(
+            result, mesh=collapsed.mesh, planes=collapsed.planes, forces=collapsed.forces
+        )
+        second = yield from iter_solve(
+            polish(trial), options=dataclasses.replace(solve_opts, iterations=0)
+        )
+        if (
+            second.status != "diverged"
+            and second.forces is not None
+            and (ratio_of(second) <= max(1.0, ratios[kept_pass - 1]))
+        ):
+            absorb(second)
+            result = second
+            trimmed = dataclasses.replace(
+                trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
+            )
+            wall_struts -= collapsed.merged
         else:
             result, supp1, fixed1, uneven, rim_terms = before
     if (

@@ -164,12 +164,16 @@ def iter_pq_retries(
                 ),
             )
         )
-        cut_ratio, net_ratio = worst_ratio(cut.report), worst_ratio(out.report)
-        # kept when it meets the targets, or when neither does and it comes closer (it covers
-        # the design, the whole quads do not: the L vault at 30 planes, 1.3 against 2.9)
-        if on_the_walls(cut.report["boundary"]) and (
-            cut_ratio <= 1.0 or (net_ratio > 1.0 and cut_ratio < net_ratio)
-        ):
+        cut_ratio = worst_ratio(cut.report)
+        # the whole quads miss the area target too (within 2 % of the design's): 60 % covered
+        # is 20 of that target
+        net_ratio = max(worst_ratio(out.report), (1.0 - covered) / (1.0 - PQ_MIN_COVER))
+        net_folds = int(out.report["boundary"].get("flipped_faces", 0) or 0)
+        # kept when it meets the targets, or when it comes closer to them (it covers the
+        # design, the whole quads do not: the courtyard at 24 planes, 1.4 of a target against
+        # 22), or when the whole quads fold in plan and cannot be built as they are
+        closer = cut_ratio <= 1.0 or cut_ratio < net_ratio
+        if on_the_walls(cut.report["boundary"]) and (closer or net_folds):
             cut.report.setdefault("notes", []).append(
                 f"P+PQ+F: the curved common conjugate net covered {100 * covered:.0f} % of the "
                 "design with whole quads; parallel vertical planes cut to the walls "
@@ -178,6 +182,10 @@ def iter_pq_retries(
                     if cut_ratio <= 1.0
                     else f"came closer to the targets ({cut_ratio:.2g} of a target against "
                     f"{net_ratio:.2g}) and were kept"
+                    if closer
+                    else f"miss the targets ({cut_ratio:.2g} of a target) but no face of them "
+                    f"turns over in plan, where {net_folds} of the whole quads do: they were "
+                    "kept"
                 )
             )
             out = cut

@@ -27,6 +27,10 @@ wall points (the two wall points and the face's vertex next to one of them, by t
 edge) and fans what is left from its one wall point.  A triangle is always planar.  The new
 edges run from the walls into the mesh: panel joints and struts, in neither polyline family,
 each carrying a force like any edge.
+
+Wall points slide along the walls while optimised; those that fold their wall triangle are put
+back in order (:func:`unfold_rim`) or merged (:func:`merge_folded_rim`), and those that run
+onto a neighbour or a corner of the plan are merged with it (:func:`merge_collapsed_rim`).
 """
 
 from __future__ import annotations
@@ -41,10 +45,12 @@ from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.core.problem import PlaneConstraint
 from solver.funicular.forces import edge_lookup
 from solver.pq.outline import Outline
+from solver.pq.trim import TrimResult
 
 __all__ = [
     "TURNED_OVER",
     "Merged",
+    "merge_collapsed_rim",
     "merge_folded_rim",
     "folds_record",
     "off_the_walls",
@@ -260,6 +266,17 @@ class Merged:
         """Old vertex ids as new ones."""
         return np.unique(self.index[np.asarray(vertices, np.int64)])
 
+    def cut(self, cut: TrimResult, count: str) -> TrimResult:
+        """The trim record on the merged mesh, the merged wall points added to ``count``."""
+        return dataclasses.replace(
+            cut,
+            mesh=self.mesh,
+            boundary_vertices=self.remap(cut.boundary_vertices),
+            corner_vertices=self.remap(cut.corner_vertices),
+            cut_vertices=self.remap(cut.cut_vertices),
+            stats={**cut.stats, count: int(cut.stats.get(count, 0)) + self.merged},
+        )
+
 
 def merge_folded_rim(
     mesh: QuadMesh,
@@ -278,9 +295,44 @@ def merge_folded_rim(
     halfway between, on the wall, or the held one of the two; the triangle and its edge into
     the mesh go, the faces beside it keep their other vertices.  None when there is no such
     triangle."""
-    bad = _turned(plan_areas(mesh))
     faces = mesh.face_lists()
     rim = mesh.boundary_vertex_mask
+    pairs = []
+    for k in _turned(plan_areas(mesh)):
+        f = faces[int(k)]
+        pair = [int(i) for i in f if rim[i]]
+        if len(f) == 3 and len(pair) == 2:
+            pairs.append((pair[0], pair[1]))
+    return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
+
+
+def merge_collapsed_rim(
+    mesh: QuadMesh,
+    planes: Sequence[PlaneConstraint],
+    forces: np.ndarray,
+    outline: Outline,
+    fixed: np.ndarray | None,
+    length: float,
+) -> Merged | None:
+    """Neighbouring wall points closer than ``length`` merged into one, as
+    :func:`merge_folded_rim` does: a wall point that slid along its wall onto the next one, or
+    onto a corner of the plan (measured: the courtyard vault at 12 planes, a wall point 6e-7 m
+    from the courtyard's corner, its wall triangle of no area).  None when there is none."""
+    v = mesh.vertices
+    pairs = [
+        (int(a), int(b))
+        for lp in mesh.boundary_loops()
+        for a, b in zip(lp, np.roll(lp, -1), strict=True)
+        if np.linalg.norm(v[a] - v[b]) < length
+    ]
+    return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
+
+
+def _merge_rim_pairs(mesh, planes, forces, outline: Outline, fixed, pairs) -> Merged | None:
+    """Each pair of neighbouring wall points made one (see :func:`merge_folded_rim`)."""
+    if not pairs:
+        return None
+    faces = mesh.face_lists()
     held = np.zeros(mesh.n_vertices, bool)
     if fixed is not None:
         held[np.asarray(fixed, np.int64)] = True
@@ -292,12 +344,9 @@ def merge_folded_rim(
     root = np.arange(mesh.n_vertices)
     v = mesh.vertices.copy()
     merged = 0
-    for k in bad:
-        f = faces[int(k)]
-        pair = [int(i) for i in f if rim[i]]
-        if len(f) != 3 or len(pair) != 2 or (root[pair] != pair).any():
+    for a, b in pairs:
+        if root[a] != a or root[b] != b:
             continue
-        a, b = pair
         if nxt.get(a) != b and nxt.get(b) != a:
             continue  # not neighbours on the rim
         if held[a] and held[b]:

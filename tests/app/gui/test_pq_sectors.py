@@ -254,8 +254,9 @@ def test_where_no_centre_is_found_the_designer_places_the_vertex(qtbot, view, tm
         assert view.show_error.called
         view.show_error.reset_mock()
         # on the roof, clear of the courtyard and the rim (at (9.5, 0.5), (0, ±7.5) and
-        # (-9, 0) the runs ended at δ_f 1.2e-3 to 6.8e-2: a place to look for, as a designer)
-        target = np.array([7.0, 6.0, 0.0])
+        # (-9, 0) the runs ended at δ_f 1.2e-3 to 6.8e-2; at (7, ±6), (-7, ±6), (0, 8) and
+        # (8, 3) a polygon by the courtyard turns over: a place to look for, as a designer)
+        target = np.array([5.0, -8.0, 0.0])
         report = _ran(qtbot, c, target)
         assert np.allclose(report["sectors"]["centre"], target[:2])
         assert report["delta_f_max"] <= 1e-3 and report["quads"] > 100

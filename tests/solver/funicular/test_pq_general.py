@@ -63,13 +63,55 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
         assert b["trimming"]["merged_wall_points"] >= 1
 
 
-def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it_covers():
-    """On the courtyard vault the vertical planes cut to the walls miss the targets (measured:
-    equilibrium 0.13 of the mean load), so the curved net's whole quads are kept, and the
-    report says how little of the plan they cover (measured 49 %), recomputed here."""
+def test_p_pq_f_on_the_courtyard_vault_is_cut_to_its_walls_and_its_courtyard():
+    """The courtyard vault at 12 planes: the vertical planes cut to the outer walls and to the
+    courtyard's meet the targets and are kept (the curved net's whole quads cover 49 %).  Two
+    corners of the courtyard were made twice by the cut (a vertex snapped onto the corner, and
+    the corner put into the face that held it before the snap), the rim slid past them and a
+    face turned over; each corner is now one vertex, and a wall point that slides onto a
+    corner is merged with it."""
     surface, res = _pq_run("courtyard")
     rep = res.report
-    assert rep["converged"] and rep["common_conjugate"]["route"] == "curved"
+    assert rep["common_conjugate"]["route"] == "vertical planes"
+    b = rep["boundary"]
+    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
+    assert (
+        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
+        <= 5e-3
+    )
+    mesh = res.mesh
+    v = mesh.vertices
+    # the eight corners of the plan (outer walls and courtyard), each exactly one vertex
+    want = [(x, y) for x in (-12, 12) for y in (-9, 9)] + [(x, y) for x in (-4, 4) for y in (-3, 3)]
+    for c in want:
+        assert np.sum(np.linalg.norm(v[:, :2] - c, axis=1) < 1e-6) == 1, c
+    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
+    residual = equilibrium_residual(v, mesh.edges, res.forces, res.supports, res.loads)
+    assert np.linalg.norm(residual[free], axis=1).max() <= 1e-3 * np.abs(res.loads[free]).mean()
+    assert face_planarity(v, mesh.faces).max() <= 1e-3
+    assert polyline_planarity(v, [pc.vertices for pc in res.planes]).max() <= 1e-3
+    assert rep["distance_mean_over_diagonal"] <= 0.02
+    # no face turns over in plan; one wall triangle at the courtyard's corner (-4, -3) stands
+    # vertically, no more: a U line runs 5 mm beside the courtyard's wall x = -4 there, the cut
+    # face has a sliver between them, and its only triangulation keeps it
+    signed = plan_areas(mesh)
+    sign = np.sign(np.median(signed))
+    flat = np.abs(signed) <= 1e-3 * np.median(np.abs(signed))
+    assert (sign * signed[~flat] > 0).all() and flat.sum() <= 1
+    covered = [re.search(r"net covered (\d+) %", note) for note in rep["notes"]]
+    assert [int(m.group(1)) < 100 * PQ_MIN_COVER for m in covered if m] == [True]
+
+
+def test_p_pq_f_keeps_the_curved_net_where_the_cut_folds_and_says_how_much_it_covers():
+    """The L vault as a user hands it over, without its force densities (the plan load and the
+    command's own): at 24 planes the vertical planes cut to the walls fold faces in plan
+    (measured: 6), so the curved net's whole quads are kept, and the report says how little of
+    the plan they cover (measured 57 %), recomputed here."""
+    surface, _, walls, _ = funicular_designs()["l_plan"]
+    options = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=24), pq=True, plan_load=True)
+    res = pf_remesh(surface, None, walls, options=options)
+    rep = res.report
+    assert rep["common_conjugate"]["route"] == "curved"
     b = rep["boundary"]
     assert not b["trimmed"] and "curved" in b["reason"]
     v, f = res.mesh.vertices, res.mesh.faces
@@ -80,7 +122,8 @@ def test_p_pq_f_on_the_courtyard_vault_keeps_the_curved_net_and_says_how_much_it
     assert abs(b["area_ratio"] - quad_area / surface.face_areas.sum()) < 1e-6
     assert b["area_ratio"] < 0.98
     assert any("covers" in note for note in rep["notes"])
-    assert any("were tried too and missed" in note for note in rep["notes"])
+    tried = [n for n in rep["notes"] if "were tried too and missed" in n]
+    assert tried and re.search(r"[1-9]\d* face\(s\) turned over", tried[0])
 
 
 def test_p_pq_f_on_a_self_airy_like_vault_is_not_relaxed():
@@ -96,21 +139,28 @@ def _fake(ratio: float, boundary: dict):
 
 
 @pytest.mark.parametrize(
-    "cut_ratio, area, flipped, kept",
+    "cut_ratio, area, flipped, net_ratio, net_flipped, kept",
     [
-        (0.5, 1.004, 0, True),
-        (1.3, 1.006, 0, True),
-        (3.5, 1.006, 0, False),
-        (0.5, 1.08, 0, False),
-        (0.5, 1.004, 2, False),
+        (0.5, 1.004, 0, 2.9, 0, True),
+        (1.3, 1.006, 0, 2.9, 0, True),
+        (3.5, 1.006, 0, 2.9, 0, True),  # the whole quads' 60 % is 20 of the area target
+        (25.0, 1.006, 0, 2.9, 0, False),
+        (25.0, 1.006, 0, 30.0, 0, True),
+        (0.5, 1.08, 0, 2.9, 0, False),
+        (0.5, 1.004, 2, 2.9, 0, False),
+        (25.0, 1.007, 0, 0.8, 1, True),
+        (1.4, 1.007, 1, 0.8, 1, False),
     ],
 )
-def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, area, flipped, kept):
-    """The choice after the curved net's whole quads (60 % covered, 2.9 of a target): the
-    vertical planes cut to the walls are kept when they meet the targets, or come closer to
-    them than the whole quads do, and only when they lie on the walls (area within 2 %) with
-    no face turned over in plan."""
-    net = _fake(2.9, {"trimmed": False, "area_ratio": 0.6})
+def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(
+    cut_ratio, area, flipped, net_ratio, net_flipped, kept
+):
+    """The choice after the curved net's whole quads (60 % covered, 20 of the area target):
+    the vertical planes cut to the walls are kept when they meet the targets, or come closer
+    to them than the whole quads do (the whole quads' area counted), or when the whole quads
+    fold in plan, and only when they lie on the walls (area within 2 %) with no face turned
+    over in plan."""
+    net = _fake(net_ratio, {"trimmed": False, "area_ratio": 0.6, "flipped_faces": net_flipped})
     walls = {"design_to_mesh": 1e-5, "mesh_to_design": 1e-5}
     cut = _fake(
         cut_ratio,
@@ -137,10 +187,13 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(cut_ratio, a
     assert (out is cut) == kept
     notes = " ".join(out.report["notes"])
     if kept:
-        assert ("met the targets" if cut_ratio <= 1 else "came closer") in notes
+        said = "met the targets" if cut_ratio <= 1 else "came closer"
+        if cut_ratio > 1 and cut_ratio >= max(net_ratio, 20.0):
+            said = f"where {net_flipped} of the whole quads do"
+        assert said in notes
     else:
         assert "tried too and missed" in notes and f"area {100 * area:.1f} %" in notes
         assert f"{flipped} face(s) turned over" in notes
     # a result that misses its targets says so
-    missed = not kept or cut_ratio > 1
+    missed = cut_ratio > 1 if kept else net_ratio > 1
     assert ("the targets (1e-3) were not met" in notes) == missed
