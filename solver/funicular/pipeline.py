@@ -119,6 +119,7 @@ from solver.funicular.routes import (
     vertical_plane_choice,
 )
 from solver.funicular.walls import (
+    Merged,
     merge_collapsed_rim,
     merge_folded_rim,
     off_the_walls,
@@ -599,6 +600,17 @@ def iter_pf_remesh(
     kept_pass = len(ratios)
     if best is not result and not result.converged:
         result, kept_pass = best, best_pass + 1
+
+    def on_merged(m: Merged) -> tuple:
+        """The supports, the held vertices, the uneven ones and the rim terms on the vertices
+        of a mesh whose wall points were merged."""
+        return (
+            m.remap(supp1),
+            m.remap(fixed1) if fixed1 is not None else None,
+            m.remap(uneven) if uneven is not None else None,
+            {**rim_terms, "boundary_vertices": m.remap(rim_terms["boundary_vertices"])},
+        )
+
     # wall points that slid past each other fold a wall triangle back: each goes back between
     # its neighbours on the rim, and one more pass runs from there; it is kept when it folds
     # less and still meets the targets (or misses them by no more)
@@ -638,13 +650,7 @@ def iter_pf_remesh(
             f"{merged.merged} wall point(s) of folded wall triangles merged with their neighbours",
         )
         before = (result, supp1, fixed1, uneven, rim_terms)
-        supp1 = merged.remap(supp1)
-        fixed1 = merged.remap(fixed1) if fixed1 is not None else None
-        uneven = merged.remap(uneven) if uneven is not None else None
-        rim_terms = {
-            **rim_terms,
-            "boundary_vertices": merged.remap(rim_terms["boundary_vertices"]),
-        }
+        supp1, fixed1, uneven, rim_terms = on_merged(merged)
         trial = dataclasses.replace(
             result, mesh=merged.mesh, planes=merged.planes, forces=merged.forces
         )
@@ -688,13 +694,7 @@ def iter_pf_remesh(
     if collapsed is not None and trimmed is not None:
         yield Stage("optimize", f"{collapsed.merged} wall point(s) on a neighbour merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
-        supp1 = collapsed.remap(supp1)
-        fixed1 = collapsed.remap(fixed1) if fixed1 is not None else None
-        uneven = collapsed.remap(uneven) if uneven is not None else None
-        rim_terms = {
-            **rim_terms,
-            "boundary_vertices": collapsed.remap(rim_terms["boundary_vertices"]),
-        }
+        supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
         trial = dataclasses.replace(
             result, mesh=collapsed.mesh, planes=collapsed.planes, forces=collapsed.forces
         )

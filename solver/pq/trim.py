@@ -596,8 +596,9 @@ def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
     idx = list(range(p.shape[0]))
     tris: list[tuple[int, int, int]] = []
 
-    def cross(o, a, b) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    def turn(o, a, q: np.ndarray) -> np.ndarray:
+        """``sign`` times the turn from o -> a to o -> q, for each point of ``q`` (k, 2)."""
+        return sign * ((a[0] - o[0]) * (q[:, 1] - o[1]) - (a[1] - o[1]) * (q[:, 0] - o[0]))
 
     while len(idx) > 3:
         best, best_q = -1, -1.0
@@ -605,32 +606,18 @@ def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
         for k in range(m):
             i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
             a, b, c = p[i0], p[i1], p[i2]
-            area = sign * cross(a, b, c)
-            if area <= 1e-12 * max(float(np.ptp(p, axis=0).max()) ** 2, 1e-300):
+            twice = float(turn(a, b, c[None])[0])  # twice the triangle's area
+            if twice <= 1e-12 * max(float(np.ptp(p, axis=0).max()) ** 2, 1e-300):
                 continue
-            others = [j for j in idx if j not in (i0, i1, i2)]
-            if others:
-                q = p[others]
-                inside = (
-                    (
-                        sign * ((b[0] - a[0]) * (q[:, 1] - a[1]) - (b[1] - a[1]) * (q[:, 0] - a[0]))
-                        >= 0
-                    )
-                    & (
-                        sign * ((c[0] - b[0]) * (q[:, 1] - b[1]) - (c[1] - b[1]) * (q[:, 0] - b[0]))
-                        >= 0
-                    )
-                    & (
-                        sign * ((a[0] - c[0]) * (q[:, 1] - c[1]) - (a[1] - c[1]) * (q[:, 0] - c[0]))
-                        >= 0
-                    )
-                )
-                if inside.any():
-                    continue
-            sides = np.linalg.norm(np.array([b - a, c - b, a - c]), axis=1)
-            # the smallest angle's sine, from the area and the two longest sides
-            s2 = np.sort(sides)
-            quality = 2.0 * area / max(s2[1] * s2[2], 1e-300)
+            q = p[[j for j in idx if j not in (i0, i1, i2)]]
+            if (
+                q.size
+                and ((turn(a, b, q) >= 0) & (turn(b, c, q) >= 0) & (turn(c, a, q) >= 0)).any()
+            ):
+                continue  # another vertex of the polygon in the ear
+            # the smallest angle's sine: twice the area over the two longest sides
+            s2 = np.sort(np.linalg.norm(np.array([b - a, c - b, a - c]), axis=1))
+            quality = twice / max(s2[1] * s2[2], 1e-300)
             if quality > best_q:
                 best, best_q = k, quality
         if best < 0:
@@ -638,7 +625,7 @@ def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
         tris.append((idx[best - 1], idx[best], idx[(best + 1) % m]))
         idx.pop(best)
     a, b, c = (p[i] for i in idx)
-    if sign * cross(a, b, c) <= 0:
+    if turn(a, b, c[None])[0] <= 0:
         return None
     tris.append((idx[0], idx[1], idx[2]))
     return tris
