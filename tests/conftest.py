@@ -3,6 +3,9 @@ import os
 import numpy as np
 import pytest
 
+# the shared checks' asserts say what failed, as the tests' own do
+pytest.register_assert_rewrite("tests.solver.funicular.checks")
+
 # Keep tests away from the user's real settings.
 os.environ.setdefault("PLANARLINES_CONFIG_DIR", "")
 # Mesa's llvmpipe (the software OpenGL of the test machines) rasterises in the rendering thread:

@@ -602,9 +602,11 @@ def iter_pf_remesh(
         result, kept_pass = best, best_pass + 1
 
     def on_merged(m: Merged) -> tuple:
-        """The supports, the held vertices, the uneven ones and the rim terms on the vertices
-        of a mesh whose wall points were merged."""
+        """The kept result on a mesh whose wall points were merged (its mesh, planes and
+        forces), and the supports, the held vertices, the uneven ones and the rim terms on its
+        vertices."""
         return (
+            dataclasses.replace(result, mesh=m.mesh, planes=m.planes, forces=m.forces),
             m.remap(supp1),
             m.remap(fixed1) if fixed1 is not None else None,
             m.remap(uneven) if uneven is not None else None,
@@ -650,10 +652,7 @@ def iter_pf_remesh(
             f"{merged.merged} wall point(s) of folded wall triangles merged with their neighbours",
         )
         before = (result, supp1, fixed1, uneven, rim_terms)
-        supp1, fixed1, uneven, rim_terms = on_merged(merged)
-        trial = dataclasses.replace(
-            result, mesh=merged.mesh, planes=merged.planes, forces=merged.forces
-        )
+        trial, supp1, fixed1, uneven, rim_terms = on_merged(merged)
         tried: list[tuple[Result, float]] = []
         while used < cap:
             second = yield from iter_solve(
@@ -694,10 +693,7 @@ def iter_pf_remesh(
     if collapsed is not None and trimmed is not None:
         yield Stage("optimize", f"{collapsed.merged} wall point(s) on a neighbour merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
-        supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
-        trial = dataclasses.replace(
-            result, mesh=collapsed.mesh, planes=collapsed.planes, forces=collapsed.forces
-        )
+        trial, supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
         second = yield from iter_solve(
             polish(trial), options=dataclasses.replace(solve_opts, iterations=0)
         )

@@ -156,12 +156,9 @@ def iter_pq_retries(
                 pq_net="vertical",
                 pp=False,
                 closeness_scale=PQ_RELAX_FLOOR,
-                max_iterations=min(
-                    5 * int(o.iterations),
-                    int(o.max_iterations)
-                    if o.max_iterations is not None
-                    else 5 * int(o.iterations),
-                ),
+                max_iterations=5 * int(o.iterations)
+                if o.max_iterations is None
+                else min(5 * int(o.iterations), int(o.max_iterations)),
             )
         )
         cut_ratio = worst_ratio(cut.report)

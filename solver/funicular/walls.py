@@ -251,7 +251,8 @@ def unfold_rim(mesh: QuadMesh, outline: Outline, fixed: np.ndarray | None) -> np
 
 @dataclass(frozen=True)
 class Merged:
-    """A mesh with the wall points of folded wall triangles merged (:func:`merge_folded_rim`):
+    """A mesh with pairs of wall points merged (:func:`merge_folded_rim`,
+    :func:`merge_collapsed_rim`):
     ``index`` maps every old vertex to its new one, ``planes`` are the plane constraints on
     the new vertices, ``forces`` the force densities on the new edges (``mesh.edges`` order;
     an edge made of two sums theirs), ``merged`` how many wall points went."""
@@ -297,13 +298,25 @@ def merge_folded_rim(
     triangle."""
     faces = mesh.face_lists()
     rim = mesh.boundary_vertex_mask
+    nxt = _rim_next(mesh)
     pairs = []
     for k in _turned(plan_areas(mesh)):
         f = faces[int(k)]
         pair = [int(i) for i in f if rim[i]]
         if len(f) == 3 and len(pair) == 2:
-            pairs.append((pair[0], pair[1]))
+            a, b = pair
+            if nxt.get(a) == b or nxt.get(b) == a:  # neighbours on the rim
+                pairs.append((a, b))
     return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
+
+
+def _rim_next(mesh: QuadMesh) -> dict[int, int]:
+    """Each rim vertex's next one along its boundary loop."""
+    return {
+        int(a): int(b)
+        for lp in mesh.boundary_loops()
+        for a, b in zip(lp, np.roll(lp, -1), strict=True)
+    }
 
 
 def merge_collapsed_rim(
@@ -319,36 +332,25 @@ def merge_collapsed_rim(
     onto a corner of the plan (measured: the courtyard vault at 12 planes, a wall point 6e-7 m
     from the courtyard's corner, its wall triangle of no area).  None when there is none."""
     v = mesh.vertices
-    pairs = [
-        (int(a), int(b))
-        for lp in mesh.boundary_loops()
-        for a, b in zip(lp, np.roll(lp, -1), strict=True)
-        if np.linalg.norm(v[a] - v[b]) < length
-    ]
+    pairs = [(a, b) for a, b in _rim_next(mesh).items() if np.linalg.norm(v[a] - v[b]) < length]
     return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
 
 
 def _merge_rim_pairs(mesh, planes, forces, outline: Outline, fixed, pairs) -> Merged | None:
-    """Each pair of neighbouring wall points made one (see :func:`merge_folded_rim`)."""
+    """Each pair of wall points, neighbours on the rim, made one (see
+    :func:`merge_folded_rim`)."""
     if not pairs:
         return None
     faces = mesh.face_lists()
     held = np.zeros(mesh.n_vertices, bool)
     if fixed is not None:
         held[np.asarray(fixed, np.int64)] = True
-    nxt = {
-        int(a): int(b)
-        for lp in mesh.boundary_loops()
-        for a, b in zip(lp, np.roll(lp, -1), strict=True)
-    }
     root = np.arange(mesh.n_vertices)
     v = mesh.vertices.copy()
     merged = 0
     for a, b in pairs:
         if root[a] != a or root[b] != b:
             continue
-        if nxt.get(a) != b and nxt.get(b) != a:
-            continue  # not neighbours on the rim
         if held[a] and held[b]:
             continue
         keep, drop = (b, a) if held[b] else (a, b)

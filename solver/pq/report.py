@@ -127,7 +127,7 @@ def pq_report(
             name: float(dp[name].max()) if dp[name].size else 0.0 for name in ("U", "V")
         },
         "flipped_faces": int(np.sum(np.einsum("ij,ij->i", cross, ref_normals) <= 0))
-        + _flipped_polygons(surface, v, mesh.polygons),
+        + _flipped_polygons(surface, v, mesh),
         "degenerate_faces": int(np.sum(area < 1e-6 * h * h)),
         # two vertices run together (a strip closed between two planes)
         "collapsed_edges": int(np.sum(mesh.edge_lengths(v) < 1e-3 * h)),
@@ -238,20 +238,16 @@ def _area_covered(surface: TriangleSurface, mesh_area: float, family: PlaneFamil
     return mesh_area / design if design > 0 else 1.0
 
 
-def _flipped_polygons(surface: TriangleSurface, v: np.ndarray, polygons) -> int:
-    """The polygons (faces that are not quads) whose normal (Newell's) turns away from the
-    design's at their centre."""
-    if not polygons:
+def _flipped_polygons(surface: TriangleSurface, v: np.ndarray, mesh: QuadMesh) -> int:
+    """The polygons (faces that are not quads) whose normal (their vector area) turns away
+    from the design's at their centre."""
+    if not mesh.polygons:
         return 0
-    sizes = np.array([p.size for p in polygons])
-    ids = np.concatenate(polygons)
-    nxt = np.concatenate([np.roll(p, -1) for p in polygons])
-    owner = np.repeat(np.arange(sizes.size), sizes)
-    normal = np.zeros((sizes.size, 3))
-    np.add.at(normal, owner, np.cross(v[ids], v[nxt]))
-    centre = np.zeros((sizes.size, 3))
-    np.add.at(centre, owner, v[ids])
-    _, _, ref = surface.closest_points(centre / sizes[:, None])
+    flat, _, _, pid = mesh.polygon_corners()
+    count = np.bincount(pid)
+    centre = np.stack([np.bincount(pid, weights=v[flat, k]) for k in range(3)], 1)
+    _, _, ref = surface.closest_points(centre / count[:, None])
+    normal = mesh.polygon_vector_areas(v)
     return int(np.sum(np.einsum("ij,ij->i", normal, ref) <= 0))
 
 

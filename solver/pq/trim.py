@@ -646,14 +646,19 @@ def _fill_gaps(faces, rim: _Rim, corner_pts, corner_loop, corner_arc, loop_total
     gaps = 0
     on_alive = alive & rim.on & (rim.loop >= 0)
 
+    def along(loop: int, s_from: float, s) -> np.ndarray:
+        """How far along the outline arc positions ``s`` lie from ``s_from``, the way the
+        mesh runs along it (forward if ccw)."""
+        return ((np.asarray(s) - s_from) * sign) % loop_total[loop]
+
     def between(loop: int, s_from: float, s_to: float, ids: np.ndarray) -> np.ndarray:
-        """Which of the arc positions ``ids`` lie strictly inside the arc from s_from to s_to
-        taken the way the mesh runs along the outline (forward if ccw)."""
-        total = loop_total[loop]
-        span = ((s_to - s_from) if ccw else (s_from - s_to)) % total
-        rel = ((ids - s_from) if ccw else (s_from - ids)) % total
-        tol = 1e-9 * max(total, 1.0)
-        return (rel > tol) & (rel < span - tol)
+        """Which of the arc positions ``ids`` lie strictly inside the arc from s_from to s_to."""
+        tol = 1e-9 * max(loop_total[loop], 1.0)
+        rel = along(loop, s_from, ids)
+        return (rel > tol) & (rel < along(loop, s_from, s_to) - tol)
+
+    # the vertices on each loop of the outline
+    on_loop = {int(k): np.flatnonzero(on_alive & (rim.loop == k)) for k in np.unique(rim.loop)}
 
     for loop in _boundary_loops(faces):
         lp = np.asarray(loop, np.int64)
@@ -677,14 +682,10 @@ def _fill_gaps(faces, rim: _Rim, corner_pts, corner_loop, corner_arc, loop_total
             if chain.size == 0 and ks.size == 0:
                 continue
             # no other vertex of the mesh on the outline between a and b
-            others = np.flatnonzero(on_alive & (rim.loop == la))
-            others = others[(others != a) & (others != b)]
+            others = on_loop[la][(on_loop[la] != a) & (on_loop[la] != b)]
             if between(la, rim.arc[a], rim.arc[b], rim.arc[others]).any():
                 continue
-            rel = (
-                (corner_arc[ks] - rim.arc[a]) if ccw else (rim.arc[a] - corner_arc[ks])
-            ) % loop_total[la]
-            ks = ks[np.argsort(rel)]
+            ks = ks[np.argsort(along(la, rim.arc[a], corner_arc[ks]))]
             ring = np.r_[a, n0 + len(added) + np.arange(ks.size), b, chain[::-1]].astype(np.int64)
             p = np.vstack([rim.pos[[a]], corner_pts[ks], rim.pos[[b]], rim.pos[chain[::-1]]])[:, :2]
             tris = _ear_clip(p, sign)

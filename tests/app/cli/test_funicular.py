@@ -10,6 +10,7 @@ from app.io.surfaces import load_surface
 from app.main import main
 from solver.funicular.airy import isotropic_angles
 from solver.funicular.formfind import rectangular_grid
+from tests.solver.funicular.checks import assert_on_the_walls
 
 TARGET = 1e-3
 
@@ -747,11 +748,7 @@ def test_funicular_on_an_elliptical_vault_is_cut_to_its_walls(tmp_path):
     assert mesh.n_polygons > 0
     report = json.loads((out / "report.json").read_text())
     b = report["boundary"]
-    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
-    assert (
-        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        <= 5e-3
-    )
+    assert_on_the_walls(b)
     assert report["targets_met"] and report["polygons"] == mesh.n_polygons
     e, w, supports, loads = _forces(json.loads((out / "forces.json").read_text()))
     assert np.array_equal(e, mesh.edges)

@@ -18,6 +18,7 @@ from solver.funicular.pp import beam_constraints
 from solver.pq.extension import signed_plan_areas
 from solver.pq.outline import design_outline
 from solver.pq.pipeline import PlaneSpec
+from tests.solver.funicular.checks import wall_deviation
 
 
 def _paraboloid_case(n=9, a=0.5, thrust=2.0, load=3.0, wiggle=0.2, seed=1):
@@ -199,10 +200,7 @@ def test_pp_f_cuts_a_grid_of_arches_to_the_walls_where_the_pf_net_bends(name, pl
     # within the chords of a curved wall (issue 11's bound, 0.5 % of the diagonal)
     b = res.report["boundary"]
     assert b["trimming"]["quads"] == mesh.n_faces
-    assert (
-        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        < 5e-3
-    )
+    assert wall_deviation(b) < 5e-3
     free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
     loads = mesh.vertex_areas(plan=res.report["plan_load"])
     r = equilibrium_residual(v, mesh.edges, res.forces, res.supports, loads)

@@ -26,6 +26,7 @@ from solver.funicular.routes import (
 )
 from solver.funicular.weights import FUNICULAR_FREE_EDGE_WEIGHTS
 from solver.pq.pipeline import PlaneSpec
+from tests.solver.funicular.checks import assert_on_the_walls
 
 TARGET = 1e-3
 
@@ -525,11 +526,7 @@ def test_p_pq_f_on_the_form_found_vault_is_cut_to_its_walls_by_default(vault):
         "parallel vertical planes cut to the walls met the targets" in n for n in rep["notes"]
     )
     b = rep["boundary"]
-    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
-    assert (
-        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        <= 5e-3
-    )
+    assert_on_the_walls(b)
     mesh = res.mesh
     v = mesh.vertices
     assert _residual(v, mesh.edges, res.forces, res.supports, res.loads).max() < TARGET

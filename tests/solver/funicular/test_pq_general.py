@@ -17,6 +17,7 @@ from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.funicular.pq_retries import PQ_MIN_COVER, PQ_RELAX_FLOOR, iter_pq_retries
 from solver.funicular.walls import plan_areas
 from solver.pq.pipeline import PlaneSpec
+from tests.solver.funicular.checks import assert_on_the_walls
 
 
 def _pq_run(name: str, planes: int = 12):
@@ -41,7 +42,7 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     assert rep["closeness_scale"] < 1.0  # the relaxed run was kept
     assert rep["common_conjugate"]["route"] == "vertical planes"
     b = rep["boundary"]
-    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
+    assert_on_the_walls(b)
     # the note gives the curved net's coverage, the reason the vertical planes were tried
     covered = [re.search(r"net covered (\d+) %", note) for note in rep["notes"]]
     assert [int(m.group(1)) < 100 * PQ_MIN_COVER for m in covered if m] == [True]
@@ -74,11 +75,7 @@ def test_p_pq_f_on_the_courtyard_vault_is_cut_to_its_walls_and_its_courtyard():
     rep = res.report
     assert rep["common_conjugate"]["route"] == "vertical planes"
     b = rep["boundary"]
-    assert b["trimmed"] and abs(b["area_ratio"] - 1.0) <= 0.02
-    assert (
-        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        <= 5e-3
-    )
+    assert_on_the_walls(b)
     mesh = res.mesh
     v = mesh.vertices
     # the eight corners of the plan (outer walls and courtyard), each exactly one vertex

@@ -12,6 +12,7 @@ from solver.core.metrics import face_planarity, polyline_planarity
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
 from solver.pq.outline import design_outline
 from solver.pq.pipeline import PlaneSpec
+from tests.solver.funicular.checks import assert_on_the_walls
 
 DESIGNS = funicular_designs()
 
@@ -51,11 +52,7 @@ def test_a_vault_on_its_walls_is_cut_to_them_and_balanced(name):
     assert b["trimmed"] and mesh.n_polygons > 0
     # the targets of the boundary-true issue: area within 2 %, boundaries within 0.5 % of the
     # diagonal both ways, polyline ends on the walls, equilibrium within 1e-3 of the mean load
-    assert abs(b["area_ratio"] - 1.0) <= 0.02
-    assert (
-        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        <= 5e-3
-    )
+    assert_on_the_walls(b)
     assert b["polyline_end_distance_max_over_diagonal"] <= 5e-3
     assert rep["equilibrium_max_over_mean_load"] <= 1e-3
     assert rep["delta_P_max"] <= 1e-3
@@ -82,11 +79,7 @@ def test_p_pq_f_on_the_ellipse_vault_is_cut_to_its_walls():
     b = rep["boundary"]
     assert b["trimmed"] and b["wall_struts"] > 0 and b["wall_polylines"] >= 0
     assert mesh.n_polygons > 0 and all(len(p) == 3 for p in mesh.polygons)
-    assert abs(b["area_ratio"] - 1.0) <= 0.02
-    assert (
-        max(b["boundary_deviation_over_diagonal"][k] for k in ("design_to_mesh", "mesh_to_design"))
-        <= 5e-3
-    )
+    assert_on_the_walls(b)
     assert b["polyline_end_distance_max_over_diagonal"] <= 5e-3
     assert rep["converged"], rep["message"]
     _balanced(res, 1e-6)
