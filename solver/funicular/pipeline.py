@@ -697,13 +697,12 @@ def iter_pf_remesh(
         second = yield from iter_solve(
             polish(trial), options=dataclasses.replace(solve_opts, iterations=0)
         )
-        if (
-            second.status != "diverged"
-            and second.forces is not None
-            and (ratio_of(second) <= max(1.0, ratios[kept_pass - 1]))
-        ):
+        ratio = ratio_of(second) if second.forces is not None else float("inf")
+        if second.status != "diverged" and ratio <= max(1.0, ratios[kept_pass - 1]):
             absorb(second)
-            result = second
+            passes += 1
+            ratios.append(ratio)
+            result, kept_pass = second, len(ratios)
             trimmed = dataclasses.replace(
                 trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
             )

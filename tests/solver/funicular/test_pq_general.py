@@ -62,6 +62,12 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     assert b["flipped_faces"] == 0
     if planes == 24:  # before the merge a 0.25 m² wall triangle was folded
         assert b["trimming"]["merged_wall_points"] >= 1
+        # a wall point that ran onto its neighbour is merged too, and the pass after it is
+        # the kept one: its ratio is the final mesh's worst target (here δ_f)
+        assert b["trimming"]["collapsed_wall_points"] >= 1
+        kept = rep["target_ratio_per_pass"][rep["kept_pass"] - 1]
+        worst = max(rep["delta_f_max"], rep["equilibrium_max_over_mean_load"], rep["delta_P_max"])
+        assert kept == pytest.approx(worst / 1e-3, rel=1e-6)
 
 
 def test_p_pq_f_on_the_courtyard_vault_is_cut_to_its_walls_and_its_courtyard():
