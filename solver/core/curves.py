@@ -21,6 +21,7 @@ class SegmentSet:
         a = np.asarray(a, np.float64).reshape(-1, 3)
         b = np.asarray(b, np.float64).reshape(-1, 3)
         self.plan = plan
+        self.max_length = float(max_length)
         length = np.linalg.norm((b - a)[:, :2] if plan else (b - a), axis=1)
         pieces = np.maximum(1, np.ceil(length / max(max_length, 1e-300)).astype(np.int64))
         seg = np.repeat(np.arange(a.shape[0]), pieces)

@@ -63,6 +63,7 @@ from solver.core.energies import (
     ReferenceSurface,
     TangentProximity,
     Term,
+    curve_sides,
 )
 from solver.core.errors import InputError
 from solver.core.linalg import SPDSolver
@@ -296,7 +297,14 @@ class Assembly:
             terms.append(
                 (
                     BoundaryCurve(
-                        lay, curves, on_curve, vs[on_curve], hard=bool(problem.boundary_hard)
+                        lay,
+                        curves,
+                        on_curve,
+                        vs[on_curve],
+                        hard=bool(problem.boundary_hard),
+                        sides=curve_sides(
+                            [len(c) for c in problem.boundary_curves], problem.boundary_corners
+                        ),
                     ),
                     w.boundary,
                 )

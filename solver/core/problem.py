@@ -215,6 +215,9 @@ class Problem:
     fair_boundary : second differences along boundary polylines too.
     boundary_curves, boundary_vertices : closed polylines ``(k, 3)`` (the design's boundary)
         and the vertices held on them by the ``boundary`` weight, sliding along them.
+    boundary_corners : per boundary curve, the indices of its corners (points of the curve):
+        a vertex slides along the side of its curve it started on, between two corners, and
+        never round a corner onto the next side (the plan's corners stay corners).
     uneven : vertices whose polyline spacing is uneven by design (a trimmed mesh's cut
         points): the second differences that reach them are weighted by the spacing.
     soft : hard-constraint terms kept as penalties only (not driven to the tolerance), e.g.
@@ -244,6 +247,7 @@ class Problem:
     soft: tuple[str, ...] = ()
     boundary_curves: tuple[np.ndarray, ...] = ()
     boundary_vertices: np.ndarray | Sequence[int] | None = None
+    boundary_corners: tuple[np.ndarray, ...] = ()
     uneven: np.ndarray | Sequence[int] | None = None
     boundary_hard: bool = False
     min_spacing: float = 0.0
@@ -294,6 +298,13 @@ class Problem:
             c = np.asarray(curve, float)
             if c.ndim != 2 or c.shape[1] != 3 or c.shape[0] < 2 or not np.isfinite(c).all():
                 raise InputError(f"boundary curve {k} must be at least 2 finite points (x, y, z)")
+        if self.boundary_corners and len(self.boundary_corners) != len(self.boundary_curves):
+            raise InputError(
+                f"{len(self.boundary_corners)} lists of boundary corners for "
+                f"{len(self.boundary_curves)} boundary curves"
+            )
+        for k, corners in enumerate(self.boundary_corners):
+            checked_indices(corners, f"corners of boundary curve {k}", len(self.boundary_curves[k]))
         for name in ("fixed", "ground", "handles", "supports", "boundary_vertices", "uneven"):
             checked_indices(getattr(self, name), name, n)
         if self.handles is not None and len(np.atleast_1d(self.handles)):

@@ -150,6 +150,7 @@ _SIGNED_BOUND = 0.1
 # neighbouring wall points closer than this part of the edge length are one (as the P+PQ
 # report counts an edge collapsed)
 COLLAPSED = 1e-3
+COLLAPSE_ROUNDS = 3
 
 
 # ---------------------------------------------------------------------------------- forces
@@ -469,6 +470,7 @@ def iter_pf_remesh(
         # the cut rim slides along the walls (a hard constraint), the plan's corners held
         rim_terms = {
             "boundary_curves": walls_outline.loops,
+            "boundary_corners": walls_outline.corners,
             "boundary_vertices": np.flatnonzero(m1.boundary_vertex_mask),
             "boundary_hard": True,
         }
@@ -682,15 +684,19 @@ def iter_pf_remesh(
         else:
             result, supp1, fixed1, uneven, rim_terms = before
     # a wall point that slid onto its neighbour or onto a corner of the plan: the two are one
-    # (their wall triangle has no area); the constraint phase runs again on the merged mesh
-    collapsed = (
-        merge_collapsed_rim(
-            result.mesh, result.planes, result.forces, walls_outline, fixed1, COLLAPSED * h
+    # (their wall triangle has no area); the constraint phase runs again on the merged mesh, and
+    # points that run together in it are merged in a further round (the courtyard handed over
+    # without its forces, 20 planes: two ended 0.25 mm apart after the first)
+    for _ in range(COLLAPSE_ROUNDS):
+        collapsed = (
+            merge_collapsed_rim(
+                result.mesh, result.planes, result.forces, walls_outline, fixed1, COLLAPSED * h
+            )
+            if rim_terms and walls_outline is not None and result.forces is not None
+            else None
         )
-        if rim_terms and walls_outline is not None and result.forces is not None
-        else None
-    )
-    if collapsed is not None and trimmed is not None:
+        if collapsed is None or trimmed is None:
+            break
         yield Stage("optimize", f"{collapsed.merged} wall point(s) on a neighbour merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
         trial, supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
@@ -698,17 +704,17 @@ def iter_pf_remesh(
             polish(trial), options=dataclasses.replace(solve_opts, iterations=0)
         )
         ratio = ratio_of(second) if second.forces is not None else float("inf")
-        if second.status != "diverged" and ratio <= max(1.0, ratios[kept_pass - 1]):
-            absorb(second)
-            passes += 1
-            ratios.append(ratio)
-            result, kept_pass = second, len(ratios)
-            trimmed = dataclasses.replace(
-                trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
-            )
-            wall_struts -= collapsed.merged
-        else:
+        if second.status == "diverged" or ratio > max(1.0, ratios[kept_pass - 1]):
             result, supp1, fixed1, uneven, rim_terms = before
+            break
+        absorb(second)
+        passes += 1
+        ratios.append(ratio)
+        result, kept_pass = second, len(ratios)
+        trimmed = dataclasses.replace(
+            trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
+        )
+        wall_struts -= collapsed.merged
     if (
         o.exact
         and result.phase_start is None

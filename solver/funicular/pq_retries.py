@@ -35,6 +35,7 @@ __all__ = [
     "PQ_RELAX_CLOSENESS",
     "PQ_RELAX_FLOOR",
     "PQ_RELAX_MARGIN",
+    "PQ_VERTICAL_FLOOR",
     "WALL_DEVIATION",
     "iter_pq_retries",
     "on_the_walls",
@@ -47,6 +48,9 @@ __all__ = [
 PQ_RELAX_FLOOR = 1e-2
 PQ_RELAX_CLOSENESS = 0.02
 PQ_RELAX_MARGIN = 0.1
+# ... and the vertical planes cut to the walls, when they miss the targets at PQ_RELAX_FLOOR,
+# once more at this factor (their mean distance is still within the project's 2 % there)
+PQ_VERTICAL_FLOOR = 1e-3
 # P+PQ+F's passes (solver.funicular.pipeline): each pass after the first (after the
 # continuation pass on the boundary-conforming and curved grids) has a tenth of the last one's
 # fairness and closeness, down to PQ_PASS_FLOOR of the run's.  With the same weights in every
@@ -150,18 +154,33 @@ def iter_pq_retries(
         # whole continuation.  Five times the iterations: the passes after folded wall points
         # are merged need their share (the L at 24 planes, cut: 3 times left them none, and
         # its whole quads covering 58 % were kept)
-        cut = yield from run(
-            dataclasses.replace(
-                o,
-                pq_net="vertical",
-                pp=False,
-                closeness_scale=PQ_RELAX_FLOOR,
-                max_iterations=5 * int(o.iterations)
-                if o.max_iterations is None
-                else min(5 * int(o.iterations), int(o.max_iterations)),
-            )
+        vertical = dataclasses.replace(
+            o,
+            pq_net="vertical",
+            pp=False,
+            closeness_scale=PQ_RELAX_FLOOR,
+            max_iterations=5 * int(o.iterations)
+            if o.max_iterations is None
+            else min(5 * int(o.iterations), int(o.max_iterations)),
         )
+        cut = yield from run(vertical)
         cut_ratio = worst_ratio(cut.report)
+        if cut_ratio > 1.0 and on_the_walls(cut.report["boundary"]):
+            # cut to the walls but short of the targets: once more with a tenth of that
+            # closeness (PQ_VERTICAL_FLOOR), kept when it comes closer and still lies on the
+            # walls (measured: the courtyard vault at 24 planes δ_f 1.4e-3 -> 3.3e-4, at 30
+            # 1.3e-3 -> 5.7e-4, the mean distance 0.25 % and 0.3 % of the diagonal)
+            yield Stage(
+                "optimize",
+                f"the cut misses the targets ({cut_ratio:.2g} of a target): again with "
+                f"{PQ_VERTICAL_FLOOR:g} of the fairness and closeness",
+            )
+            closer_cut = yield from run(
+                dataclasses.replace(vertical, closeness_scale=PQ_VERTICAL_FLOOR)
+            )
+            closer_ratio = worst_ratio(closer_cut.report)
+            if closer_ratio < cut_ratio and on_the_walls(closer_cut.report["boundary"]):
+                cut, cut_ratio = closer_cut, closer_ratio
         # the whole quads miss the area target too (within 2 % of the design's): 60 % covered
         # is 20 of that target
         net_ratio = max(worst_ratio(out.report), (1.0 - covered) / (1.0 - PQ_MIN_COVER))

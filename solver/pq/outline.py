@@ -26,6 +26,7 @@ __all__ = [
     "SegmentSet",
     "design_outline",
     "points_inside",
+    "signed_area",
 ]
 
 # a boundary that turns by more than this within a quarter of an edge length is a corner of the
@@ -40,7 +41,8 @@ class OutlineError(InputError):
     """The design has no usable outline in plan (not a height field over its plan)."""
 
 
-def _signed_area(xy: np.ndarray) -> float:
+def signed_area(xy: np.ndarray) -> float:
+    """The signed area of a closed plan polygon ``xy`` (k, 2): positive counter-clockwise."""
     x, y = xy[:, 0], xy[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
@@ -205,7 +207,7 @@ def design_outline(
         if sign < 0:
             pts = pts[::-1]
         loops.append(np.ascontiguousarray(pts))
-    areas = np.array([_signed_area(lp[:, :2]) for lp in loops])
+    areas = np.array([signed_area(lp[:, :2]) for lp in loops])
     outer = int(np.argmax(areas))
     # the turn is measured over a quarter of an edge length, or two boundary segments where the
     # design's own boundary is coarser (a staircase of triangles is not a row of corners)

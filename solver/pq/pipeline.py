@@ -774,6 +774,7 @@ def solve_mesh(
             weights = dataclasses.replace(weights, boundary=BOUNDARY_WEIGHT)
         rim = {
             "boundary_curves": trimmed.outline.loops,
+            "boundary_corners": trimmed.outline.corners,
             "boundary_vertices": trimmed.result.boundary_vertices,
             "uneven": trimmed.result.cut_vertices,
         }

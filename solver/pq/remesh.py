@@ -16,7 +16,10 @@ parameters for free, so the parametrisation is built directly:
    unit per unit of length along ``t1``, i.e. along the U-lines.  (The ideal gradient has
    length ``1 / sin(alpha)``, so ``sin(alpha) (grad psi . t2)`` is the angle between the
    iso-line and ``t2``: the first term weighs that angle, not the raw product, which would
-   overrule the spacing wherever the planes come close to an asymptotic direction.)
+   overrule the spacing wherever the planes come close to an asymptotic direction.)  Where
+   ``t2`` turns so that no family of lines follows it, the two terms conflict and a large
+   ``w`` spreads the V-lines apart; ``w`` is then lowered until they are within twice the
+   step on nine tenths of the area (the optimiser makes the faces planar again).
 3. Grid vertex ``(i, j)`` is where ``psi = psi_0 + i h`` on the section of plane ``j``.  A face
    ``(i, j)`` is kept when its four corners exist and each of its edges runs *through the
    surface* -- a U-edge along its piece of the plane section, a V-edge along its level of
@@ -41,11 +44,16 @@ from solver.core.metrics import face_planarity
 from solver.core.surface import TriangleSurface
 from solver.pq.field import ConjugateField, checked_phi, face_gradients, plane_arrays
 
-__all__ = ["RemeshResult", "RemeshStats", "remesh", "solve_psi"]
+__all__ = ["RemeshResult", "RemeshStats", "remesh", "solve_psi", "stretched_share"]
 
 # slack in the closed (phi, psi) boxes of triangles, in units of a plane spacing / a grid step;
 # it only makes the connectivity test of grid edges more generous, never stricter
 _BOX_TOL = 1e-7
+# the psi solve's alignment weight is lowered (by sqrt(10) at a time, down to ALIGNMENT_FLOOR)
+# while more than STRETCHED_MAX of the area has its V-lines over twice the step apart (see
+# remesh); the designer-style roofs of the tests have none such, at w = 100
+STRETCHED_MAX = 0.1
+ALIGNMENT_FLOOR = 1.0
 
 
 @dataclass(frozen=True)
@@ -56,7 +64,9 @@ class RemeshStats:
     ``v_edges`` are ``(min, mean, max)`` lengths of the U-line (``j`` constant) and V-line (``i``
     constant) edges; ``planarity_max`` / ``planarity_mean`` are ``delta_f`` (distance between
     the diagonals over their mean length); ``alignment_rms`` is the area-weighted RMS of
-    ``sin`` of the angle between the iso-lines of ``psi`` and ``t2`` on the reference surface.
+    ``sin`` of the angle between the iso-lines of ``psi`` and ``t2`` on the reference surface;
+    ``alignment_weight`` is the ``w`` the grid was made with and ``stretched`` the share of the
+    surface's area where its V-lines are more than twice the step apart (see :func:`remesh`).
     The ``dropped_*`` counts say what the trimming removed: grid vertices whose level ``psi``
     meets one section twice (ambiguous), faces with all four corners but an edge that does not
     run through the surface (disconnected), faces that are flipped, non-convex or degenerate
@@ -76,6 +86,8 @@ class RemeshStats:
     planarity_max: float
     planarity_mean: float
     alignment_rms: float
+    alignment_weight: float
+    stretched: float
     dropped_ambiguous_vertices: int
     dropped_disconnected_faces: int
     dropped_flipped_faces: int
@@ -174,6 +186,15 @@ def solve_psi(
     sin = np.abs((gp * field.t2).sum(1)) / np.maximum(gl, 1e-300)
     rms = float(np.sqrt((area * sin * sin).sum() / area.sum()))
     return psi, rms
+
+
+def stretched_share(surface: TriangleSurface, field: ConjugateField, psi: np.ndarray) -> float:
+    """The share of the surface's area where ``psi`` grows along ``t1`` by less than half a
+    unit per unit of length: its V-lines are more than twice the step apart there."""
+    grads = face_gradients(surface)
+    growth = np.einsum("fc,fcd,fd->f", psi[surface.faces], grads, field.t1)
+    area = surface.face_areas
+    return float(area[growth < 0.5].sum() / area.sum())
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -361,7 +382,9 @@ def remesh(
         Instead of ``edge_length``: the number of V-lines across the range of ``psi``.  Without
         either, ``h`` is the median plane spacing ``1 / |grad phi|``.
     alignment_weight : float, keyword-only
-        ``w`` in the ``psi`` energy (see :func:`solve_psi`).
+        ``w`` in the ``psi`` energy (see :func:`solve_psi`) to start from: it is lowered while
+        the V-lines are more than twice the step apart on over a tenth of the area
+        (:func:`stretched_share`); the stats say which was used.
 
     Returns
     -------
@@ -387,7 +410,18 @@ def remesh(
     if n_planes < 2:
         raise InputError("the surface meets fewer than two planes of the family: no grid")
 
-    psi, alignment_rms = solve_psi(surface, field, alignment_weight=alignment_weight)
+    # where t2 is not the direction of any family of lines (its field turns), following it
+    # exactly and spacing the lines by the step conflict, and a large w spreads the V-lines
+    # apart: by up to 10 times on the courtyard vault handed over without its forces (vertical
+    # planes, its plan load), whose grid then missed 10 % of the plan.  The weight is lowered
+    # until at most STRETCHED_MAX of the area has its lines more than twice the step apart.
+    weight = float(alignment_weight)
+    while True:
+        psi, alignment_rms = solve_psi(surface, field, alignment_weight=weight)
+        stretched = stretched_share(surface, field, psi)
+        if stretched <= STRETCHED_MAX or weight <= ALIGNMENT_FLOOR * (1 + 1e-9):
+            break
+        weight = max(weight / np.sqrt(10.0), ALIGNMENT_FLOOR)
 
     # ---- sections: (triangle, plane) pairs with a sign change of the plane's signed distance
     fp = p[f]
@@ -600,6 +634,8 @@ def remesh(
         planarity_max=float(delta.max()),
         planarity_mean=float(delta.mean()),
         alignment_rms=alignment_rms,
+        alignment_weight=weight,
+        stretched=stretched,
         dropped_ambiguous_vertices=ambiguous,
         dropped_disconnected_faces=dropped_disconnected,
         dropped_flipped_faces=dropped_flipped,

@@ -164,6 +164,8 @@ def pq_report(
         report["remesh"] = {
             "delta_f_max_before": float(remeshed.stats.planarity_max),
             "alignment_rms": float(remeshed.stats.alignment_rms),
+            "alignment_weight": float(remeshed.stats.alignment_weight),
+            "stretched_share": float(remeshed.stats.stretched),
         }
     report["boundary"] = boundary_report(surface, v, mesh, trimmed, trim_note)
     report["faces"] = face_kind

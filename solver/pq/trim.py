@@ -11,10 +11,13 @@ on the design's boundary.  In plan (the top view), where vertical planes act:
    ``snap`` of the boundary onto the boundary (no sliver between a vertex and the boundary);
 2. every edge from inside to outside gets the point where the boundary crosses it;
 3. each face is walked around; where it leaves the outline and comes back, the boundary's
-   corners in between (along the boundary) are inserted;
+   corners in between (along the boundary) are inserted (also where an edge between two
+   boundary vertices runs outside the design, across a hole's corner);
 4. boundary edges shorter than ``snap`` edge lengths are collapsed (a corner next to a cut
    point), and faces smaller than ``sliver`` edge lengths squared are merged into their
-   neighbour across their longest edge (the report counts them);
+   neighbour across their longest edge (the report counts them); a face with every vertex on
+   the boundary that turns over in plan outside the design (a grid point in a hole snapped
+   onto its wall by the hole's corner) is dropped (``dropped_outside_faces``);
 5. where the mesh stops short of the outline (its own rim runs inside the design: a corner the
    remeshed extension does not reach, a notch where the grid has no points), the gap between
    that rim and the outline, with the plan's corners on it, is filled with triangles (planar
@@ -38,7 +41,7 @@ from scipy.spatial import cKDTree
 
 from solver.core.errors import SolverError
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
-from solver.pq.outline import Outline
+from solver.pq.outline import Outline, signed_area
 
 __all__ = [
     "TrimResult",
@@ -290,8 +293,18 @@ def trim_to_outline(
     n_e = e.shape[0]
     c_base = n + n_e
     face_edges = mesh.face_edges
+    # an edge between two boundary vertices that runs outside the design (two vertices snapped
+    # onto the two walls of a hole's corner: the edge cuts across the corner) leaves it at one
+    # end and comes back at the other, and the corners in between are inserted as for a cut
+    both_on = np.flatnonzero((status[e[:, 0]] == ON) & (status[e[:, 1]] == ON))
+    mid = 0.5 * (v[e[both_on, 0]] + v[e[both_on, 1]])
+    off = pieces.set.closest(mid)[0] > 1e-3 * h
+    leaves = np.zeros(e.shape[0], bool)
+    leaves[both_on[off & ~outline.inside(mid)]] = True
     cut = np.flatnonzero(
-        (status[faces] == OUT).any(axis=1) | (~np.isnan(cross_u[face_edges])).any(axis=1)
+        (status[faces] == OUT).any(axis=1)
+        | (~np.isnan(cross_u[face_edges])).any(axis=1)
+        | leaves[face_edges].any(axis=1)
     )
     keep_whole = np.ones(faces.shape[0], bool)
     keep_whole[cut] = False
@@ -312,6 +325,9 @@ def trim_to_outline(
         f = faces[fi]
         fe = face_edges[fi]
         order4 = range(4) if ccw else range(3, -1, -1)
+        # (a face of the hole beyond such an edge is cut as before: what is left of it turns
+        # over in plan outside the design, and is dropped below)
+        inside_face = not (status[f] == OUT).any()
         items: list[list] = []  # [ref, tag] with tag 0 none, 1 exit, 2 entry
         for k in order4:
             a = int(f[k])
@@ -330,6 +346,9 @@ def trim_to_outline(
                 items[-1][1] |= 1
             elif sa == OUT and sb == ON:
                 items.append([b, 2])  # the ON vertex b opens the next side; tagged here
+            elif leaves[ed] and inside_face:
+                items[-1][1] |= 1
+                items.append([b, 2])
         # drop the duplicate ON entries (b was appended twice: here and as the next a)
         dedup: list[list] = []
         for it in items:
@@ -386,6 +405,13 @@ def trim_to_outline(
             rel = (corner_arc[ks] - sa_) % total
             tol = 1e-9 * max(total, 1.0)
             inner = ks[(rel > tol) & (rel < span - tol)]
+            if inside_face and inner.size and ref < n and nxt[0] < n:
+                # an edge across a hole's corner: the corner carves the hole out of the face
+                # (it lies on the face's side of the edge); where the outline only bulges
+                # out past the edge (a ragged one), the face beyond it has that part
+                side = _turn(v[ref, :2], v[nxt[0], :2], corner_pts[inner, :2], 1.0 if ccw else -1.0)
+                if not (side > 0).all():
+                    continue
             for k in inner[np.argsort(((corner_arc[inner] - sa_) % total))]:
                 poly.append(c_base + int(k))
         if not ccw:
@@ -484,6 +510,14 @@ def trim_to_outline(
             merged_faces.append(g)
             merged_widths.append(width)
     stats["collapsed_rim_edges"] = collapsed
+    # a face with every vertex on the boundary that turns the other way in plan lies outside
+    # the design: a grid point in a hole snapped onto its wall beside the hole's corner (seen
+    # at a courtyard's corner, a triangle of the corner, a wall point and the snapped point);
+    # it goes before the slivers are merged (merged, it would turn its neighbour over)
+    stays = _not_turned_over_outside(merged_faces, pos, on_rim, outline, ccw)
+    merged_faces = [fc for fc, k in zip(merged_faces, stays, strict=True) if k]
+    merged_widths = [w for w, k in zip(merged_widths, stays, strict=True) if k]
+    stats["dropped_outside_faces"] = len(stays) - int(sum(stays))
     merged_faces, n_slivers, n_dropped = merge_slivers(
         merged_faces, pos, sliver * h * h, widths=np.asarray(merged_widths), thin=thin
     )
@@ -590,6 +624,11 @@ def _boundary_loops(faces: list[np.ndarray]) -> list[list[int]]:
     return loops
 
 
+def _turn(o, a, q: np.ndarray, sign: float) -> np.ndarray:
+    """``sign`` times the turn from o -> a to o -> q in plan, for each point of ``q`` (k, 2)."""
+    return sign * ((a[0] - o[0]) * (q[:, 1] - o[1]) - (a[1] - o[1]) * (q[:, 0] - o[0]))
+
+
 def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
     """Triangles of a simple plan polygon ``p`` (m, 2) turning the way ``sign`` says, each
     time the ear with the largest smallest angle; None when the polygon is not simple."""
@@ -597,8 +636,7 @@ def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
     tris: list[tuple[int, int, int]] = []
 
     def turn(o, a, q: np.ndarray) -> np.ndarray:
-        """``sign`` times the turn from o -> a to o -> q, for each point of ``q`` (k, 2)."""
-        return sign * ((a[0] - o[0]) * (q[:, 1] - o[1]) - (a[1] - o[1]) * (q[:, 0] - o[0]))
+        return _turn(o, a, q, sign)
 
     while len(idx) > 3:
         best, best_q = -1, -1.0
@@ -696,6 +734,23 @@ def _fill_gaps(faces, rim: _Rim, corner_pts, corner_loop, corner_arc, loop_total
             new_faces.extend(ring[list(t)] for t in tris)
             gaps += 1
     return faces + new_faces, np.asarray(added, np.int64), gaps, len(new_faces)
+
+
+def _not_turned_over_outside(faces, pos, on_rim, outline: Outline, ccw: bool) -> list[bool]:
+    """Per face, False where its vertices all lie on the rim, its top view turns against the
+    mesh's (``ccw``) and its middle lies outside the design."""
+    sign = 1.0 if ccw else -1.0
+    keep = []
+    for fc in faces:
+        p = pos[fc, :2]
+        keep.append(
+            not (
+                on_rim[fc].all()
+                and sign * signed_area(p) < 0
+                and not outline.inside(p.mean(0)[None])[0]
+            )
+        )
+    return keep
 
 
 def _polygon_area(p: np.ndarray) -> float:

@@ -17,7 +17,7 @@ spacing                   edges kept past a floor      —
 """
 
 from solver.core.energies.base import Layout, Term
-from solver.core.energies.boundary import BoundaryCurve
+from solver.core.energies.boundary import BoundaryCurve, curve_sides
 from solver.core.energies.equilibrium import Equilibrium
 from solver.core.energies.face_planarity import FacePlanarity
 from solver.core.energies.fairness import Fairness
@@ -29,6 +29,7 @@ from solver.core.energies.spacing import EdgeSpacing
 
 __all__ = [
     "BoundaryCurve",
+    "curve_sides",
     "EdgeSpacing",
     "Equilibrium",
     "FacePlanarity",

@@ -253,10 +253,11 @@ def test_where_no_centre_is_found_the_designer_places_the_vertex(qtbot, view, tm
         assert "not inside the design's outline by 1.5 edge lengths" in _ran(qtbot, c, near)
         assert view.show_error.called
         view.show_error.reset_mock()
-        # on the roof, clear of the courtyard and the rim (at (9.5, 0.5), (0, ±7.5) and
-        # (-9, 0) the runs ended at δ_f 1.2e-3 to 6.8e-2; at (7, ±6), (-7, ±6), (0, 8) and
-        # (8, 3) a polygon by the courtyard turns over: a place to look for, as a designer)
-        target = np.array([5.0, -8.0, 0.0])
+        # on the roof, clear of the courtyard and the rim: a place to look for, as a designer
+        # (measured with the rim kept to its side of the walls: at (0, -8), (4, -8) and
+        # (5, -7) no face turns over and δ_f ends below 1e-7; at (5, -8), (5, -9), (6, -8),
+        # (±5, 8) and (-5, -8) one to four polygons by the courtyard or the rim turn over)
+        target = np.array([0.0, -8.0, 0.0])
         report = _ran(qtbot, c, target)
         assert np.allclose(report["sectors"]["centre"], target[:2])
         assert report["delta_f_max"] <= 1e-3 and report["quads"] > 100

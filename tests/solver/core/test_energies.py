@@ -240,6 +240,51 @@ def test_boundary_curve_jacobian_and_sliding(rng):
     assert np.abs(term.evaluate(x2)[0][:3]).max() > 0.05
 
 
+def test_curve_sides_run_from_corner_to_corner():
+    from solver.core.energies import curve_sides
+
+    # a square (corners at its 4 points) and a hexagon without corners
+    sides = curve_sides([4, 6], [np.array([0, 1, 2, 3]), np.array([], np.int64)])
+    np.testing.assert_array_equal(sides, [0, 1, 2, 3, 4, 4, 4, 4, 4, 4])
+    # corners at points 2 and 5 of a 7-point loop: segments 0, 1 and 5, 6 are one side
+    np.testing.assert_array_equal(curve_sides([7], [np.array([5, 2])]), [1, 1, 0, 0, 0, 1, 1])
+    assert curve_sides([4], [np.array([], np.int64)]) is None
+
+
+def test_a_boundary_vertex_does_not_slide_round_a_corner_onto_the_next_side(rng):
+    """A courtyard's wall x = 4 (from (4, 3) down to (4, -3)) and its wall y = 3: a vertex
+    that started on the first and slid round the corner to (3.7, 3.0), onto the wall y = 3, is
+    pulled back to the first wall (its closest point there is the corner); without the sides
+    it would be on the boundary there."""
+    from solver.core.curves import SegmentSet
+    from solver.core.energies import BoundaryCurve, curve_sides
+
+    hole = np.array([[-4, -3, 0], [-4, 3, 0], [4, 3, 0], [4, -3, 0]], float)  # clockwise
+    curves = SegmentSet(hole, np.roll(hole, -1, axis=0), max_length=0.5)
+    m = grid(3, 3)
+    lay = Layout(n_vertices=m.n_vertices)
+    start = np.array([[4.0, 1.0, 0.0]])
+    x = np.zeros(3 * m.n_vertices)
+    x[:3] = [3.7, 3.0, 0.0]
+    free = BoundaryCurve(lay, curves, np.array([0]), start, hard=True)
+    sided = BoundaryCurve(
+        lay, curves, np.array([0]), start, hard=True, sides=curve_sides([4], [np.arange(4)])
+    )
+    d_free, _ = free.violation(x)
+    d_sided, _ = sided.violation(x)
+    assert d_free[0] < 1e-12  # on the wall y = 3
+    assert d_sided[0] == pytest.approx(0.3)  # off its own wall, whose closest point is the corner
+    sided.update(x)
+    np.testing.assert_allclose(sided.closest[0], [4.0, 3.0, 0.0], atol=1e-12)
+    # on the wall's line past its end, at (4, 3.2): the whole offset from the corner is
+    # pulled back (the part across the line, all the term saw before, is 0 there)
+    x[:3] = [4.0, 3.2, 0.0]
+    sided.update(x)
+    r = sided.evaluate(x)[0][:3]
+    np.testing.assert_allclose(r, [0.0, 0.2, 0.0], atol=1e-12)
+    _check(sided, _random_x(lay, m, rng))
+
+
 def test_uneven_fairness_vanishes_on_a_straight_run_however_spaced():
     from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 

@@ -289,6 +289,14 @@ def test_a_divergent_step_is_rejected_and_reported(monkeypatch):
         ({"fixed": [999]}, "vertex indices"),
         ({"force_sign": "both"}, "force_sign"),
         ({"loads": np.ones(3)}, "one per vertex"),
+        (
+            {"boundary_curves": (np.eye(3),), "boundary_corners": (np.array([0]),) * 2},
+            "2 lists of boundary corners for 1 boundary curves",
+        ),
+        (
+            {"boundary_curves": (np.eye(3),), "boundary_corners": (np.array([3]),)},
+            "corners of boundary curve 0",
+        ),
     ],
 )
 def test_bad_options_are_refused(options, message):

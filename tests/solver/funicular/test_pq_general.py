@@ -10,14 +10,17 @@ import numpy as np
 import pytest
 
 from resources.designs import funicular_designs
-from solver.core.equilibrium import equilibrium_residual
-from solver.core.metrics import face_planarity, polyline_planarity
 from solver.core.stages import drain
 from solver.funicular.pipeline import FunicularOptions, pf_remesh
-from solver.funicular.pq_retries import PQ_MIN_COVER, PQ_RELAX_FLOOR, iter_pq_retries
+from solver.funicular.pq_retries import (
+    PQ_MIN_COVER,
+    PQ_RELAX_FLOOR,
+    PQ_VERTICAL_FLOOR,
+    iter_pq_retries,
+)
 from solver.funicular.walls import plan_areas
 from solver.pq.pipeline import PlaneSpec
-from tests.solver.funicular.checks import assert_on_the_walls
+from tests.solver.funicular.checks import assert_on_the_walls, assert_p_pq_f_targets, flat_in_plan
 
 
 def _pq_run(name: str, planes: int = 12):
@@ -47,14 +50,8 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     covered = [re.search(r"net covered (\d+) %", note) for note in rep["notes"]]
     assert [int(m.group(1)) < 100 * PQ_MIN_COVER for m in covered if m] == [True]
     mesh = res.mesh
-    v = mesh.vertices
-    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
-    residual = equilibrium_residual(v, mesh.edges, res.forces, res.supports, res.loads)
-    assert np.linalg.norm(residual[free], axis=1).max() <= 1e-3 * np.abs(res.loads[free]).mean()
-    assert face_planarity(v, mesh.faces).max() <= 1e-3  # measured here, not read back
+    assert_p_pq_f_targets(res)  # measured here, not read back
     assert all(len(p) == 3 for p in mesh.polygons)
-    assert polyline_planarity(v, [pc.vertices for pc in res.planes]).max() <= 1e-3
-    assert rep["distance_mean_over_diagonal"] <= 0.02
     assert (res.forces > 0).all()
     assert mesh.n_faces + mesh.n_polygons > 100  # 46 quads and the triangles at the walls
     signed = plan_areas(mesh)  # every face's top view turns the plan's way (none folds)
@@ -88,27 +85,61 @@ def test_p_pq_f_on_the_courtyard_vault_is_cut_to_its_walls_and_its_courtyard():
     want = [(x, y) for x in (-12, 12) for y in (-9, 9)] + [(x, y) for x in (-4, 4) for y in (-3, 3)]
     for c in want:
         assert np.sum(np.linalg.norm(v[:, :2] - c, axis=1) < 1e-6) == 1, c
-    free = np.setdiff1d(np.arange(mesh.n_vertices), res.supports)
-    residual = equilibrium_residual(v, mesh.edges, res.forces, res.supports, res.loads)
-    assert np.linalg.norm(residual[free], axis=1).max() <= 1e-3 * np.abs(res.loads[free]).mean()
-    assert face_planarity(v, mesh.faces).max() <= 1e-3
-    assert polyline_planarity(v, [pc.vertices for pc in res.planes]).max() <= 1e-3
-    assert rep["distance_mean_over_diagonal"] <= 0.02
+    assert_p_pq_f_targets(res)
     # no face turns over in plan; one wall triangle at the courtyard's corner (-4, -3) stands
     # vertically, no more: a U line runs 5 mm beside the courtyard's wall x = -4 there, the cut
     # face has a sliver between them, and its only triangulation keeps it
-    signed = plan_areas(mesh)
-    sign = np.sign(np.median(signed))
-    flat = np.abs(signed) <= 1e-3 * np.median(np.abs(signed))
-    assert (sign * signed[~flat] > 0).all() and flat.sum() <= 1
+    assert flat_in_plan(mesh).sum() <= 1
     covered = [re.search(r"net covered (\d+) %", note) for note in rep["notes"]]
     assert [int(m.group(1)) < 100 * PQ_MIN_COVER for m in covered if m] == [True]
+
+
+@pytest.mark.parametrize("planes", [12, 20])
+def test_p_pq_f_on_the_courtyard_vault_handed_over_without_its_forces_is_cut_to_its_walls(
+    planes,
+):
+    """The courtyard vault as a user hands it over (the plan load and the command's own
+    forces).  At 12 planes the conjugate field of the vertical planes turns so that no family
+    of lines follows it, and the grid of the extension had its V-lines up to 10 times the step
+    apart: its cut missed 10 % of the plan and the curved net's whole quads (59 %) were kept.
+    With the psi weight lowered the grid keeps its step.  At 20 planes a grid edge snapped onto
+    the courtyard's two walls cut across its corner (-4, 3), and the cut face left in the
+    courtyard turned over in plan, so the whole quads (44 %, two of them turned over) were
+    kept.  Now the cut covers the plan, lies on the walls and the courtyard, and meets the
+    targets (recomputed here)."""
+    surface, _, walls, _ = funicular_designs()["courtyard"]
+    options = FunicularOptions(
+        area_load=1.0, planes=PlaneSpec(auto=planes), pq=True, plan_load=True
+    )
+    res = pf_remesh(surface, None, walls, options=options)
+    rep = res.report
+    assert rep["common_conjugate"]["route"] == "vertical planes"
+    assert any("cut to the walls met the targets" in n for n in rep["notes"])
+    assert_on_the_walls(rep["boundary"])
+    mesh = res.mesh
+    v = mesh.vertices
+    assert_p_pq_f_targets(res)
+    # no face turns over in plan.  Where a U line runs along a wall of the courtyard (a plane
+    # of the family on the wall's line: x = -4 at 12 planes, x = 4 at 20), the wall triangles
+    # beside it stand vertically (no area in plan; 3 at 12 planes, 1 at 20, as on the
+    # courtyard with its forces at (-4, -3)): allowed there, on those lines, and nowhere else.
+    # (At 20 planes two wall points on the wall x = -12 ran together again, 0.25 mm apart,
+    # after a first round of merging such points; a further round merges them.)
+    flat = flat_in_plan(mesh)
+    assert flat.sum() <= 3
+    for f in np.flatnonzero(flat):
+        xy = v[mesh.face_lists()[f], :2]
+        assert any(np.abs(xy[:, 0] - x).max() < 1e-3 for x in (-4, 4)) or any(
+            np.abs(xy[:, 1] - y).max() < 1e-3 for y in (-3, 3)
+        ), xy
+    # the plan's own area
+    assert abs(np.abs(plan_areas(mesh)).sum() / (24 * 18 - 8 * 6) - 1) < 0.02
 
 
 def test_p_pq_f_keeps_the_curved_net_where_the_cut_folds_and_says_how_much_it_covers():
     """The L vault as a user hands it over, without its force densities (the plan load and the
     command's own): at 24 planes the vertical planes cut to the walls fold faces in plan
-    (measured: 6), so the curved net's whole quads are kept, and the report says how little of
+    (measured: 7), so the curved net's whole quads are kept, and the report says how little of
     the plan they cover (measured 57 %), recomputed here."""
     surface, _, walls, _ = funicular_designs()["l_plan"]
     options = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=24), pq=True, plan_load=True)
@@ -186,7 +217,10 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(
     out = drain(
         iter_pq_retries(net, run, o, result=stalled, weights_given=True, curved=True, walls=True)
     )
-    assert [a.pq_net for a in asked] == ["vertical"] and asked[0].closeness_scale == PQ_RELAX_FLOOR
+    # a cut on the walls that misses the targets is made once more, at a tenth of the closeness
+    again = cut_ratio > 1 and abs(area - 1) <= 0.02 and flipped == 0
+    assert [a.pq_net for a in asked] == ["vertical"] * (1 + again)
+    assert [a.closeness_scale for a in asked] == [PQ_RELAX_FLOOR, PQ_VERTICAL_FLOOR][: 1 + again]
     assert (out is cut) == kept
     notes = " ".join(out.report["notes"])
     if kept:
@@ -200,3 +234,51 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(
     # a result that misses its targets says so
     missed = cut_ratio > 1 if kept else net_ratio > 1
     assert ("the targets (1e-3) were not met" in notes) == missed
+
+
+@pytest.mark.parametrize(
+    "second_ratio, second_area, kept_second",
+    [
+        (0.4, 1.011, True),  # meets the targets on the walls
+        (1.1, 1.010, True),  # closer, on the walls
+        (0.5, 1.033, False),  # the vault rose: 3.3 % more area, off the area target
+        (1.6, 1.004, False),  # no closer
+    ],
+)
+def test_a_cut_that_misses_is_made_again_at_a_tenth_of_the_closeness(
+    second_ratio, second_area, kept_second
+):
+    """The vertical planes cut to the walls at PQ_RELAX_FLOOR of the closeness miss the
+    targets (1.4 of one): they are made once more at PQ_VERTICAL_FLOOR, and that run is kept
+    when it comes closer and still lies on the walls."""
+    net = _fake(2.9, {"trimmed": False, "area_ratio": 0.6, "flipped_faces": 0})
+    walls = {"design_to_mesh": 1e-5, "mesh_to_design": 1e-5}
+
+    def cut_with(ratio, area):
+        return _fake(
+            ratio,
+            {
+                "trimmed": True,
+                "area_ratio": area,
+                "boundary_deviation_over_diagonal": walls,
+                "flipped_faces": 0,
+            },
+        )
+
+    first, second = cut_with(1.4, 1.006), cut_with(second_ratio, second_area)
+    asked = []
+
+    def run(options):
+        asked.append(options.closeness_scale)
+        return first if len(asked) == 1 else second
+        yield  # a generator, as the pipeline's run is
+
+    o = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True)
+    stalled = SimpleNamespace(converged=False, message="stalled")
+    out = drain(
+        iter_pq_retries(net, run, o, result=stalled, weights_given=True, curved=True, walls=True)
+    )
+    assert asked == [PQ_RELAX_FLOOR, PQ_VERTICAL_FLOOR]
+    assert out is (second if kept_second else first)
+    notes = " ".join(out.report["notes"])
+    assert ("met the targets and were kept" in notes) == (kept_second and second_ratio <= 1)

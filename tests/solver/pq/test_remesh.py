@@ -1,15 +1,18 @@
 """Field-aligned remeshing into a grid whose U-lines lie in the planes (paper Section 2.2.1)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from solver.core.errors import InputError
 from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity
+from solver.pq import remesh as remesh_module
 from solver.pq.curvature import SurfaceCurvature, height_field_curvature, jet_fit_curvature
 from solver.pq.field import conjugate_field, plane_parameter
 from solver.pq.plane_choice import interpolate_vertical
-from solver.pq.remesh import RemeshResult, remesh, solve_psi
+from solver.pq.remesh import STRETCHED_MAX, RemeshResult, remesh, solve_psi, stretched_share
 from tests.solver.surfaces import grid_surface
 
 
@@ -378,3 +381,62 @@ def test_without_planes_the_iso_lines_of_phi_are_used():
     assert exact.stats.exact_sections and not approx.stats.exact_sections
     np.testing.assert_array_equal(exact.mesh.faces, approx.mesh.faces)
     np.testing.assert_allclose(exact.mesh.vertices, approx.mesh.vertices, atol=1e-12)
+
+
+def _turned_field(surface, field, beta):
+    """``field`` with t2 turned to the angle ``beta`` (per face) from the x axis in plan,
+    projected to the faces' planes: a direction no family of unit-spaced lines follows."""
+    n = np.cross(field.t1, field.t2)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    t2 = np.stack([np.cos(beta), np.sin(beta), np.zeros_like(beta)], 1)
+    t2 -= (t2 * n).sum(1, keepdims=True) * n
+    t2 /= np.linalg.norm(t2, axis=1, keepdims=True)
+    t2 *= np.sign((np.cross(field.t1, t2) * n).sum(1))[:, None]
+    alpha = np.arccos(np.clip(np.abs((field.t1 * t2).sum(1)), 0.0, 1.0))
+    return dataclasses.replace(field, t2=t2, alpha=alpha)
+
+
+def test_a_turning_field_lowers_the_alignment_weight_so_the_v_lines_keep_their_step(
+    monkeypatch,
+):
+    """t2 turning with y (0.5 y rad from the x axis) cannot be followed by lines one step apart
+    along the planes: with w = 100 the levels of psi spread apart on a third of the dome (the
+    grid's U-edges up to 3.5 steps long).  The weight is lowered until at most a tenth of the
+    area is stretched over twice the step, and the grid then has edges within about twice the
+    step and more faces."""
+    surface = grid_surface(lambda x, y: 0.15 * (x**2 + y**2), 41)
+    b = surface.barycenters
+    one = np.ones(len(b))
+    curvature = height_field_curvature(
+        b, 0.3 * b[:, 0], 0.3 * b[:, 1], 0.3 * one, 0 * one, 0.3 * one
+    )
+    planes = vertical_family(90.0, -np.linspace(-1.9, 1.9, 12))
+    phi = plane_parameter(surface, *planes)
+    field = _turned_field(surface, conjugate_field(surface, curvature, phi), 0.5 * b[:, 1])
+    psi, _ = solve_psi(surface, field, alignment_weight=100.0)
+    assert stretched_share(surface, field, psi) > 0.3
+
+    result = remesh(surface, field, phi, planes=planes)
+    h = result.stats.edge_length
+    assert result.stats.alignment_weight < 100.0
+    assert result.stats.stretched <= STRETCHED_MAX
+    u_edges, _ = edges_by_family(result.mesh)
+    assert u_edges.max() < 2.2 * h, (u_edges.max(), h)
+    planar = face_planarity(result.mesh.vertices, result.mesh.faces)
+    assert planar.max() < 0.05  # the optimiser's start: a few per cent
+
+    monkeypatch.setattr(remesh_module, "STRETCHED_MAX", 1.0)  # the weight held at 100
+    held = remesh(surface, field, phi, planes=planes)
+    assert held.stats.alignment_weight == 100.0
+    held_u, _ = edges_by_family(held.mesh)
+    assert held_u.max() > 3.0 * h
+    assert result.mesh.n_faces > 1.15 * held.mesh.n_faces
+
+
+def test_a_field_that_lines_follow_keeps_the_alignment_weight():
+    """On the translational surface the conjugate field is a net of lines: w stays at 100."""
+    surface = grid_surface(translational, 41)
+    planes = vertical_family(90.0, -np.linspace(-1.9, 1.9, 12))
+    result, _ = run(surface, translational_curvature(surface), planes)
+    assert result.stats.alignment_weight == 100.0
+    assert result.stats.stretched == 0.0

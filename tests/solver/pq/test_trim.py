@@ -173,6 +173,41 @@ def test_where_the_mesh_stops_short_of_the_outline_the_gap_is_filled_to_it():
     assert polygon_planarity(m.vertices, m.polygons).max() < 1e-12
 
 
+@pytest.mark.parametrize("merge", [True, False])
+def test_an_edge_snapped_across_a_holes_corner_keeps_the_corner(merge):
+    """A sheared grid over a square with a square hole: beside the hole's corner (-1, 1) one
+    vertex lies 4 cm outside its wall x = -1 and the next one along its grid line 5 cm inside
+    the hole below its wall y = 1.  Both snap onto the walls, and the edge between them cuts
+    across the corner: the corner is put into that face, what was left of the hole's face
+    there (turned over in plan) goes, and the mesh covers the plan exactly; with the slivers
+    merged (the default) and without (before, the merge had mended it only by chance, when
+    the turned-over remnant was a sliver and was merged across that edge)."""
+    i, k = np.meshgrid(np.arange(13), np.arange(-9, 5), indexing="ij")
+    x = -3.04 + 0.5 * i
+    y = 1.058 + 0.5 * k + 0.2 * x  # through (-1.04, 0.85) and (-0.54, 0.95)
+    mesh = QuadMesh.from_grid(np.stack([x, y, 0.1 * x + 0.05 * y], -1))
+    hole = rectangle(-1, 1, -1, 1)[::-1]
+    design = delaunay_design(
+        rectangle(-2.2, 2.2, -2.2, 2.2), [hole], height=lambda x, y: 0.1 * x + 0.05 * y
+    )
+    o = design_outline(design, edge_length=0.5)
+    cut = trim_to_outline(
+        mesh, o, edge_length=0.5, **({} if merge else {"sliver": 0.0, "thin": 0.0})
+    )
+    m = cut.mesh
+    want = [(a, b) for a in (-2.2, 2.2) for b in (-2.2, 2.2)] + [
+        (a, b) for a in (-1, 1) for b in (-1, 1)
+    ]
+    for c in want:
+        assert np.sum(np.linalg.norm(m.vertices[:, :2] - c, axis=1) < 1e-9) == 1, c
+    for f in [*m.faces, *m.polygons]:
+        p = m.vertices[f, :2]
+        assert np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]) > 0
+    plane = np.sqrt(1 + 0.1**2 + 0.05**2)
+    assert m.area() == pytest.approx((4.4**2 - 2**2) * plane, rel=1e-9)
+    assert not cut.warnings
+
+
 def test_a_slit_narrower_than_an_edge_is_named():
     mesh = _flat_grid(n=9)
     # a square outline with a slit 0.1 wide running in from the middle of its right side
