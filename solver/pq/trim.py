@@ -42,6 +42,8 @@ from scipy.spatial import cKDTree
 from solver.core.errors import SolverError
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.pq.outline import Outline, signed_area
+from solver.pq.slivers import merge_slivers, quad_widths
+from solver.pq.wall_runs import wall_runs
 
 __all__ = [
     "TrimResult",
@@ -216,10 +218,51 @@ def trim_to_outline(
         a, b = e[close, 0], e[close, 1]
         far = np.where(dist[a] >= dist[b], a, b)
         near[far] = False
+    was_inside = status == IN  # (a vertex snapped onto a corner is never left)
     v[near] = cp[near]
     status[near] = ON
     arc_loop[near] = seg_loop[seg[near]]
     arc_pos[near] = seg_start[seg[near]] + t[near] * seg_len[seg[near]]
+    stats["left_beside_walls"] = stats["moved_onto_corners"] = 0
+    if snap > 0.0 and corner_pts.size:
+        # a U line (the family held in planes) snapped onto a straight side at two vertices is
+        # held in the side's plane: where it leaves the side again it keeps one of them there,
+        # and where it is the side's own line its next vertex past a courtyard's corner takes
+        # that corner
+        corner_d = np.linalg.norm(mesh.vertices[:, :2] - v[:, :2], axis=1)
+        taken = np.zeros(corner_pts.shape[0], bool)
+        taken[corner_of[corner_of >= 0]] = True
+        runs = wall_runs(
+            mesh.families[0].polylines if mesh.families else (),
+            outline,
+            h,
+            xy=mesh.vertices[:, :2],
+            snapped=near | is_corner,
+            snap_distance=np.where(is_corner, corner_d, dist),
+            is_corner=is_corner,
+            corner_taken=taken,
+            arc_loop=arc_loop,
+            arc_pos=arc_pos,
+            was_inside=was_inside,
+            near_loop=seg_loop[seg],
+            near_arc=seg_start[seg] + t * seg_len[seg],
+            margin=snap * h,
+        )
+        leave = runs.leave
+        v[leave] = mesh.vertices[leave]
+        status[leave] = IN
+        near[leave] = False
+        is_corner[leave] = False
+        corner_of[leave] = -1
+        arc_loop[leave] = -1
+        moved, onto = runs.to_corner, runs.corner
+        v[moved] = corner_pts[onto]
+        status[moved] = ON
+        is_corner[moved] = True
+        corner_of[moved] = onto
+        arc_loop[moved], arc_pos[moved] = corner_loop[onto], corner_arc[onto]
+        stats["left_beside_walls"] = int(leave.size)
+        stats["moved_onto_corners"] = int(moved.size)
     stats["snapped_vertices"] = int(near.sum() + is_corner.sum())
 
     # 2. crossings of inside-outside edges (and the check of the others)
@@ -310,7 +353,7 @@ def trim_to_outline(
     keep_whole[cut] = False
     out_faces: list[list[int]] = [f.tolist() for f in faces[keep_whole]]
     # each face's width before the cut (a cut face much narrower than it is a sliver)
-    widths = _width(v, faces)
+    widths = quad_widths(v, faces)
     out_widths: list[float] = widths[keep_whole].tolist()
 
     def arc_of(ref: int) -> tuple[int, float]:
@@ -751,85 +794,6 @@ def _not_turned_over_outside(faces, pos, on_rim, outline: Outline, ccw: bool) ->
             )
         )
     return keep
-
-
-def _polygon_area(p: np.ndarray) -> float:
-    return 0.5 * float(np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)))
-
-
-def _polygon_width(p: np.ndarray) -> float:
-    """Twice the area over the perimeter: about the short side of a long face."""
-    perimeter = float(np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1).sum())
-    return 2.0 * _polygon_area(p) / max(perimeter, 1e-300)
-
-
-def _width(v: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """:func:`_polygon_width` of every quad."""
-    p = v[faces]
-    area = 0.5 * np.linalg.norm(np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), axis=1)
-    perimeter = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2).sum(axis=1)
-    return 2.0 * area / np.maximum(perimeter, 1e-300)
-
-
-def merge_slivers(
-    faces: list[np.ndarray],
-    pos: np.ndarray,
-    min_area: float,
-    *,
-    widths: np.ndarray | None = None,
-    thin: float = 0.3,
-):
-    """Merge slivers into the neighbour across their longest shared edge: faces below
-    ``min_area``, or narrower than ``thin`` times their width before the cut (``widths``)."""
-    faces = [np.asarray(f, np.int64) for f in faces]
-    alive = [True] * len(faces)
-    merged = dropped = 0
-    edge_face: dict[tuple[int, int], int] = {}
-    for k, f in enumerate(faces):
-        for a, b in zip(f, np.roll(f, -1), strict=True):
-            edge_face[(int(a), int(b))] = k
-    areas = [_polygon_area(pos[f]) for f in faces]
-    # how much of a sliver each face is: below 1 it is one (the smallest merge first)
-    ratio = np.array(areas) / max(min_area, 1e-300)
-    if widths is not None:
-        narrow = np.array([_polygon_width(pos[f]) for f in faces]) / np.maximum(
-            thin * np.asarray(widths, float), 1e-300
-        )
-        ratio = np.minimum(ratio, narrow)
-    for k in np.argsort(ratio):
-        if ratio[k] >= 1.0:
-            break
-        if not alive[k]:
-            continue
-        f = faces[k]
-        best, best_len = -1, -1.0
-        best_edge: tuple[int, int] | None = None
-        for a, b in zip(f, np.roll(f, -1), strict=True):
-            g = edge_face.get((int(b), int(a)), -1)
-            if g < 0 or not alive[g] or g == k:
-                continue
-            length = float(np.linalg.norm(pos[a] - pos[b]))
-            if length > best_len:
-                best, best_len, best_edge = g, length, (int(a), int(b))
-        alive[k] = False
-        if best < 0 or best_edge is None:
-            dropped += 1
-            continue
-        a, b = best_edge  # a -> b in the sliver, b -> a in the neighbour
-        nb = faces[best]
-        nb = np.roll(nb, -int(np.flatnonzero(nb == a)[0]))  # a, ..., b (b -> a closes it)
-        s = faces[k]
-        s = np.roll(s, -int(np.flatnonzero(s == b)[0]))  # b, ..., a (a -> b closes it)
-        union = np.concatenate([nb, s[1:-1]])
-        if np.unique(union).size != union.size:
-            dropped += 1
-            continue
-        faces[best] = union
-        for c, d in zip(union, np.roll(union, -1), strict=True):
-            edge_face[(int(c), int(d))] = best
-        areas[best] = _polygon_area(pos[union])
-        merged += 1
-    return [f for f, ok in zip(faces, alive, strict=True) if ok], merged, dropped
 
 
 def _clip_families(mesh: QuadMesh, status, cross_u, ref_final, n: int, edges) -> tuple:

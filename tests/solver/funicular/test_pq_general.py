@@ -59,9 +59,9 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     assert b["flipped_faces"] == 0
     if planes == 24:  # before the merge a 0.25 m² wall triangle was folded
         assert b["trimming"]["merged_wall_points"] >= 1
-        # a wall point that ran onto its neighbour is merged too, and the pass after it is
-        # the kept one: its ratio is the final mesh's worst target (here δ_f)
-        assert b["trimming"]["collapsed_wall_points"] >= 1
+        # a U line along a wall of the L steps past its inner corner (0, 0) and takes it; the
+        # kept pass's ratio is the final mesh's worst target (here δ_f)
+        assert b["trimming"]["moved_onto_corners"] >= 1
         kept = rep["target_ratio_per_pass"][rep["kept_pass"] - 1]
         worst = max(rep["delta_f_max"], rep["equilibrium_max_over_mean_load"], rep["delta_P_max"])
         assert kept == pytest.approx(worst / 1e-3, rel=1e-6)
@@ -86,10 +86,12 @@ def test_p_pq_f_on_the_courtyard_vault_is_cut_to_its_walls_and_its_courtyard():
     for c in want:
         assert np.sum(np.linalg.norm(v[:, :2] - c, axis=1) < 1e-6) == 1, c
     assert_p_pq_f_targets(res)
-    # no face turns over in plan; one wall triangle at the courtyard's corner (-4, -3) stands
-    # vertically, no more: a U line runs 5 mm beside the courtyard's wall x = -4 there, the cut
-    # face has a sliver between them, and its only triangulation keeps it
-    assert flat_in_plan(mesh).sum() <= 1
+    # no face turns over in plan and none stands vertically: the U line along the courtyard's
+    # wall x = -4 (its vertices within 4 cm of it, snapped onto it) stepped past the corner
+    # (-4, -3) to a vertex 0.37 m from it, its edge 4 cm beside the corner, and the wall
+    # triangle between them stood vertically once optimised, until that vertex was moved onto
+    # the corner
+    assert flat_in_plan(mesh).sum() == 0
     covered = [re.search(r"net covered (\d+) %", note) for note in rep["notes"]]
     assert [int(m.group(1)) < 100 * PQ_MIN_COVER for m in covered if m] == [True]
 
@@ -117,21 +119,16 @@ def test_p_pq_f_on_the_courtyard_vault_handed_over_without_its_forces_is_cut_to_
     assert any("cut to the walls met the targets" in n for n in rep["notes"])
     assert_on_the_walls(rep["boundary"])
     mesh = res.mesh
-    v = mesh.vertices
     assert_p_pq_f_targets(res)
-    # no face turns over in plan.  Where a U line runs along a wall of the courtyard (a plane
-    # of the family on the wall's line: x = -4 at 12 planes, x = 4 at 20), the wall triangles
-    # beside it stand vertically (no area in plan; 3 at 12 planes, 1 at 20, as on the
-    # courtyard with its forces at (-4, -3)): allowed there, on those lines, and nowhere else.
-    # (At 20 planes two wall points on the wall x = -12 ran together again, 0.25 mm apart,
-    # after a first round of merging such points; a further round merges them.)
-    flat = flat_in_plan(mesh)
-    assert flat.sum() <= 3
-    for f in np.flatnonzero(flat):
-        xy = v[mesh.face_lists()[f], :2]
-        assert any(np.abs(xy[:, 0] - x).max() < 1e-3 for x in (-4, 4)) or any(
-            np.abs(xy[:, 1] - y).max() < 1e-3 for y in (-3, 3)
-        ), xy
+    # no face turns over in plan and none stands vertically.  A U line that touched a wall of
+    # the courtyard at two vertices (at 12 planes its corner (-4, -3) and 7 cm from the wall
+    # x = -4 one step on) had both snapped onto the wall, its plane was held in the wall's and
+    # the wall triangles beside it stood vertically (3 at 12 planes, 1 at 20); it now keeps
+    # one vertex there.  (At 20 planes two wall points on the wall x = -12 ran together again,
+    # 0.25 mm apart, after a first round of merging such points; a further round merges them.)
+    assert flat_in_plan(mesh).sum() == 0
+    if planes == 20:  # wall points that ran onto their neighbours were merged
+        assert rep["boundary"]["trimming"]["collapsed_wall_points"] >= 1
     # the plan's own area
     assert abs(np.abs(plan_areas(mesh)).sum() / (24 * 18 - 8 * 6) - 1) < 0.02
 

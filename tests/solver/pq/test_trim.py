@@ -208,6 +208,72 @@ def test_an_edge_snapped_across_a_holes_corner_keeps_the_corner(merge):
     assert not cut.warnings
 
 
+def _holed_square_cut(x_of, y0: float):
+    """A grid with spacing 0.5 over the square [-2.2, 2.2]² with the hole [-1, 1]², its U lines
+    (constant k) at x = x_of(k, y), its V lines at y = y0 + 0.5 i, cut to the outline; the
+    roof is the plane z = 0.1 x + 0.05 y."""
+    i, k = np.meshgrid(np.arange(14), np.arange(13), indexing="ij")
+    y = y0 + 0.5 * i
+    x = x_of(k, y)
+    mesh = QuadMesh.from_grid(np.stack([x, y, 0.1 * x + 0.05 * y], -1))
+    hole = rectangle(-1, 1, -1, 1)[::-1]
+    design = delaunay_design(
+        rectangle(-2.2, 2.2, -2.2, 2.2), [hole], height=lambda x, y: 0.1 * x + 0.05 * y
+    )
+    o = design_outline(design, edge_length=0.5)
+    return trim_to_outline(mesh, o, edge_length=0.5)
+
+
+def _u_line_through(cut, point) -> np.ndarray:
+    m = cut.mesh
+    at = int(np.argmin(np.linalg.norm(m.vertices[:, :2] - point, axis=1)))
+    assert np.linalg.norm(m.vertices[at, :2] - point) < 1e-9
+    (line,) = [p for p in m.families[0].polylines if at in p.vertices]
+    return m.vertices[line.vertices, :2]
+
+
+def _covers_the_plan(cut) -> None:
+    """Every face turns the same way in plan (none turned over, none without area) and the
+    faces' area is the design's."""
+    m = cut.mesh
+    signed = []
+    for f in [*m.faces, *m.polygons]:
+        p = m.vertices[f, :2]
+        signed.append(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+    signed = np.array(signed) * np.sign(np.median(signed))
+    assert signed.min() > 1e-6
+    plane = np.sqrt(1 + 0.1**2 + 0.05**2)
+    assert m.area() == pytest.approx((4.4**2 - 2**2) * plane, rel=1e-9)
+
+
+def test_a_u_line_that_touches_a_straight_wall_and_leaves_it_keeps_one_point_on_it():
+    """A U line passes 4 mm from the hole's corner (-1, -1) at 7° to its wall x = -1: 6.4 cm
+    from the wall one step on (within the snapping distance) and 12.4 cm the next.  Both first
+    vertices used to snap onto the wall, which held the line's plane in the wall's: every
+    other vertex of the line was pulled onto the wall's line and the faces between stood
+    vertically.  Now the line keeps the corner and leaves the second vertex where it was; the
+    cut still covers the plan."""
+    cut = _holed_square_cut(lambda k, y: -3.004 + 0.5 * k - 0.12 * (y + 1), -3.0)
+    assert cut.stats["left_beside_walls"] == 1
+    line = _u_line_through(cut, (-1.0, -1.0))
+    on_wall = (np.abs(line[:, 0] + 1) < 1e-9) & (np.abs(line[:, 1]) <= 1)
+    assert on_wall.sum() == 1  # the corner only
+    assert np.min(np.linalg.norm(line - (-1.064, -0.5), axis=1)) < 1e-9  # left where it was
+    _covers_the_plan(cut)
+
+
+def test_the_walls_own_u_line_takes_the_courtyards_corner_it_steps_past():
+    """A U line 3 mm beside the hole's wall x = -1 along its whole length is the wall's own
+    line (its vertices snap onto it).  Its next vertex below, 15 cm past the hole's corner
+    (-1, -1) and beyond the snapping distance, moves onto that corner: else the line's edge
+    passes 3 mm from the corner and the triangle between them stands vertically."""
+    cut = _holed_square_cut(lambda k, y: -3.003 + 0.5 * k + 0.0 * y, -3.15)
+    assert cut.stats["moved_onto_corners"] >= 1
+    line = _u_line_through(cut, (-1.0, -1.0))
+    assert (np.abs(line[:, 0] + 1) < 1e-9).sum() >= 4  # corner and the wall's own points
+    _covers_the_plan(cut)
+
+
 def test_a_slit_narrower_than_an_edge_is_named():
     mesh = _flat_grid(n=9)
     # a square outline with a slit 0.1 wide running in from the middle of its right side
