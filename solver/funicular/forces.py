@@ -32,12 +32,14 @@ from solver.core.equilibrium import (
     support_mask,
 )
 from solver.core.errors import InputError, SolverError
+from solver.core.mesh import QuadMesh
 
 __all__ = [
     "ForceResult",
     "Halfedges",
     "StarPlanarity",
     "boundary_is_asymptotic",
+    "corrected_forces",
     "edge_lookup",
     "equilibrium_matrix",
     "force_densities",
@@ -256,6 +258,28 @@ def equilibrium_matrix(v: np.ndarray, edges: np.ndarray, free: np.ndarray) -> sp
     cols = np.repeat(ee, 3)
     data = (v[vi] - v[vj]).ravel()
     return sp.csr_matrix((data, (rows, cols)), shape=(3 * free.size, ne))
+
+
+def corrected_forces(
+    mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray
+) -> np.ndarray:
+    """w0 plus the damped least-squares correction min ‖A(w0 + δ) − b‖² + μ²‖δ‖² (Eq. 3).
+
+    The Airy forces w0 leave the free boundary edges at zero (Φ does not see them) and the
+    vertical equilibrium of the projected mesh open; the correction fixes both as far as a small
+    change allows, so the optimiser starts near equilibrium.
+    """
+    v = mesh.vertices
+    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
+    A = equilibrium_matrix(v, mesh.edges, free)
+    b = np.zeros(A.shape[0])
+    b[2::3] = loads[free]
+    col = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
+    scale = np.where(col > 0, 1.0 / np.maximum(col, 1e-300), 0.0)
+    As = A @ sp.diags(scale)
+    r = b - A @ w0
+    y = spla.lsqr(As, r, damp=0.05, atol=1e-12, btol=1e-12, iter_lim=20 * A.shape[1] + 100)[0]
+    return w0 + y * scale
 
 
 def _least_squares(

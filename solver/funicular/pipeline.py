@@ -77,11 +77,8 @@ import time
 from collections.abc import Generator
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from solver.core.errors import InputError, SolverError
-from solver.core.mesh import QuadMesh
 from solver.core.metrics import face_planarity
 from solver.core.optimize import iter_solve
 from solver.core.planes import surface_d_span
@@ -97,7 +94,7 @@ from solver.core.stages import Stage, drain, passing
 from solver.core.surface import TriangleSurface
 from solver.funicular.airy import airy_surface, forces_from_airy
 from solver.funicular.design import design_forces
-from solver.funicular.forces import equilibrium_matrix, force_densities, vertex_loads
+from solver.funicular.forces import corrected_forces, force_densities, vertex_loads
 from solver.funicular.options import FunicularOptions
 from solver.funicular.pp import iter_pp_f
 from solver.funicular.pq_retries import (
@@ -151,29 +148,6 @@ _SIGNED_BOUND = 0.1
 # report counts an edge collapsed)
 COLLAPSED = 1e-3
 COLLAPSE_ROUNDS = 3
-
-
-# ---------------------------------------------------------------------------------- forces
-def _initial_forces(
-    mesh: QuadMesh, w0: np.ndarray, supports: np.ndarray, loads: np.ndarray
-) -> np.ndarray:
-    """w0 plus the damped least-squares correction min ‖A(w0 + δ) − b‖² + μ²‖δ‖² (Eq. 3).
-
-    The Airy forces w0 leave the free boundary edges at zero (Φ does not see them) and the
-    vertical equilibrium of the projected mesh open; the correction fixes both as far as a small
-    change allows, so the optimiser starts near equilibrium.
-    """
-    v = mesh.vertices
-    free = np.setdiff1d(np.arange(mesh.n_vertices), supports)
-    A = equilibrium_matrix(v, mesh.edges, free)
-    b = np.zeros(A.shape[0])
-    b[2::3] = loads[free]
-    col = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
-    scale = np.where(col > 0, 1.0 / np.maximum(col, 1e-300), 0.0)
-    As = A @ sp.diags(scale)
-    r = b - A @ w0
-    y = spla.lsqr(As, r, damp=0.05, atol=1e-12, btol=1e-12, iter_lim=20 * A.shape[1] + 100)[0]
-    return w0 + y * scale
 
 
 # ---------------------------------------------------------------------------------- P+F pipeline
@@ -426,7 +400,7 @@ def iter_pf_remesh(
         # a polyline cut down to wall points alone is part of the wall: no plane
         plane_tuple, wall_lines = off_the_walls(plane_tuple, m1.boundary_vertex_mask)
     loads0 = area_load * m1.vertex_areas(plan=plan_load)
-    w0 = _initial_forces(m1, w_airy, supp1, loads0)
+    w0 = corrected_forces(m1, w_airy, supp1, loads0)
     sign = _final_sign(force_sign, fr.w)
     if free_edges and sign is not None:
         # the optimiser keeps the sign by w = ±u², which cannot leave u ≈ 0: start from the

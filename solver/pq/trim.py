@@ -179,6 +179,7 @@ def trim_to_outline(
 
     # 1. classify and snap, corners first
     status = np.where(outline.inside(v), IN, OUT)
+    was_inside = status == IN
     corner_pts = outline.corner_points()
     corner_loop = (
         np.concatenate([np.full(c.size, k, np.int64) for k, c in enumerate(outline.corners)])
@@ -218,7 +219,6 @@ def trim_to_outline(
         a, b = e[close, 0], e[close, 1]
         far = np.where(dist[a] >= dist[b], a, b)
         near[far] = False
-    was_inside = status == IN  # (a vertex snapped onto a corner is never left)
     v[near] = cp[near]
     status[near] = ON
     arc_loop[near] = seg_loop[seg[near]]
@@ -250,7 +250,7 @@ def trim_to_outline(
         )
         leave = runs.leave
         v[leave] = mesh.vertices[leave]
-        status[leave] = IN
+        status[leave] = np.where(was_inside[leave], IN, OUT)
         near[leave] = False
         is_corner[leave] = False
         corner_of[leave] = -1

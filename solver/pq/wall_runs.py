@@ -6,10 +6,11 @@ then hold the side's line, and every other vertex of the line is pulled onto tha
 plan, so the faces between the line and the wall stand vertically once optimised (no area in
 plan) unless the line is the wall's own, from one end of the side to the other:
 
-- a line that leaves the side into the design before the side ends (it touched the wall or
-  grazed it, over at most :data:`LONGEST_RUN` vertices) keeps one of those vertices on the
-  wall and the others where they were (seen on a courtyard whose wall a U line passed within
-  7 mm of at the courtyard's corner and 7 cm of further along);
+- a line that leaves the side into the design before the side ends (it touched, grazed or
+  crossed the wall, over at most :data:`LONGEST_RUN` vertices) keeps one of those vertices
+  on the wall, its vertex inside the design closest to the wall, and the others where they
+  were, inside or outside (seen on a courtyard whose wall a U line passed within 7 mm of at
+  the courtyard's corner and 7 cm of further along);
 - a line that is the wall's own but whose next vertex, past a corner of the plan that turns
   into the design (a courtyard's corner), steps past that corner takes the corner: that
   vertex moves onto it (else the line's edge passes the corner and the triangle between
@@ -97,10 +98,12 @@ def wall_runs(
     """Runs of two or more consecutive vertices of one grid line snapped onto one straight
     side (see the module notes).  Where the line's vertex next to a run lies beside the side
     inside the design (its closest boundary point more than ``margin`` from the side's ends,
-    not snapped), the run keeps the vertex closest to the side; only vertices that were
-    inside the design are left.  (A line that crosses the side into a hole at a small angle
-    keeps its run: left beside the wall, its vertices made slivers that turned over in plan
-    once optimised, on a courtyard at 20 planes.)  Where it lies past the side's end within half an edge of a corner
+    not snapped), the run keeps, of its vertices that were inside the design, the one closest
+    to the side (and its corners); the others go back where they were, inside (beside the
+    wall) or outside (cut off: the line crosses the wall at a small angle there, and its one
+    point on the wall is its first vertex inside; keeping the one closest to the wall, outside,
+    left the next one 0.1 m beside it and stalled a rectangle's vault at 1e-4, which converges
+    so).  ``was_inside`` is where each vertex was before any was snapped.  Where it lies past the side's end within half an edge of a corner
     no vertex was snapped onto (``corner_taken``, per corner point), inside the design, it
     moves onto that corner.  ``is_corner`` marks the vertices snapped onto a corner (on both
     its sides), ``arc_loop``/``arc_pos`` where a snapped vertex lies on the outline,
@@ -153,9 +156,10 @@ def wall_runs(
                 run = vs[a:b]
                 ends = [j for j in (a - 1, b) if 0 <= j < vs.size]
                 off = [int(vs[j]) for j in ends if beside(int(vs[j]), side)]
-                if any(was_inside[j] for j in off) and run.size <= LONGEST_RUN:
-                    keep = run[int(np.argmin(snap_distance[run]))]
-                    leave.extend(int(i) for i in run if i != keep and was_inside[i])
+                inner = run[was_inside[run]]
+                if run.size <= LONGEST_RUN and inner.size and any(was_inside[j] for j in off):
+                    keep = inner[int(np.argmin(snap_distance[inner]))]
+                    leave.extend(int(i) for i in run if i != keep and not is_corner[i])
                     continue
                 for j in ends:
                     i = int(vs[j])

@@ -254,11 +254,25 @@ def test_a_u_line_that_touches_a_straight_wall_and_leaves_it_keeps_one_point_on_
     vertically.  Now the line keeps the corner and leaves the second vertex where it was; the
     cut still covers the plan."""
     cut = _holed_square_cut(lambda k, y: -3.004 + 0.5 * k - 0.12 * (y + 1), -3.0)
-    assert cut.stats["left_beside_walls"] == 1
+    assert cut.stats["left_beside_walls"] >= 1
     line = _u_line_through(cut, (-1.0, -1.0))
     on_wall = (np.abs(line[:, 0] + 1) < 1e-9) & (np.abs(line[:, 1]) <= 1)
     assert on_wall.sum() == 1  # the corner only
     assert np.min(np.linalg.norm(line - (-1.064, -0.5), axis=1)) < 1e-9  # left where it was
+    _covers_the_plan(cut)
+
+
+def test_a_u_line_crossing_a_straight_wall_at_a_small_angle_meets_it_once():
+    """A U line crosses the outer wall x = 2.2 at 7°: one vertex 3 cm outside the wall, the
+    next 3 cm inside, both within the snapping distance.  Both used to snap onto the wall
+    (the line's plane held in the wall's); now its first vertex inside is its one point on
+    the wall and the one outside is cut off with the rest of the line there."""
+    cut = _holed_square_cut(lambda k, y: -3.71 + 0.5 * k - 0.12 * y, -3.0)
+    assert cut.stats["left_beside_walls"] >= 1
+    line = _u_line_through(cut, (2.2, 1.0))
+    on_wall = (np.abs(line[:, 0] - 2.2) < 1e-9) & (np.abs(line[:, 1]) < 2.2)
+    assert on_wall.sum() == 1
+    assert (line[:, 0] <= 2.2 + 1e-9).all()  # nothing of it outside
     _covers_the_plan(cut)
 
 
