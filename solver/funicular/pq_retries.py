@@ -209,11 +209,17 @@ def iter_pq_retries(
             b = cut.report["boundary"]
             dev = b.get("boundary_deviation_over_diagonal") or {}
             off = max(dev.get("design_to_mesh", np.nan), dev.get("mesh_to_design", np.nan))
+            ratio = worst_ratio(cut.report)
             out.report.setdefault("notes", []).append(
-                "P+PQ+F: parallel vertical planes cut to the walls were tried too and missed "
-                f"the targets (worst {worst_ratio(cut.report):.2g} of a target; area "
-                f"{100 * b.get('area_ratio', float('nan')):.1f} % of the design's, boundary "
-                f"{100 * off:.2g} % of the diagonal off the walls, "
+                "P+PQ+F: parallel vertical planes cut to the walls were tried too and "
+                + (
+                    f"missed the targets (worst {ratio:.2g} of a target; "
+                    if ratio > 1.0
+                    else f"met the targets ({ratio:.2g} of a target) but do not lie on the "
+                    "walls as a built roof must ("
+                )
+                + f"area {100 * b.get('area_ratio', float('nan')):.1f} % of the design's, "
+                f"boundary {100 * off:.2g} % of the diagonal off the walls, "
                 f"{b.get('flipped_faces', 0)} face(s) turned over in plan); the curved net's "
                 "whole quads were kept"
             )

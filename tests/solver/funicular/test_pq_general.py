@@ -153,7 +153,7 @@ def test_p_pq_f_keeps_the_curved_net_where_the_cut_folds_and_says_how_much_it_co
     assert abs(b["area_ratio"] - quad_area / surface.face_areas.sum()) < 1e-6
     assert b["area_ratio"] < 0.98
     assert any("covers" in note for note in rep["notes"])
-    tried = [n for n in rep["notes"] if "were tried too and missed" in n]
+    tried = [n for n in rep["notes"] if "were tried too and" in n]
     assert tried and re.search(r"[1-9]\d* face\(s\) turned over", tried[0])
 
 
@@ -226,7 +226,9 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(
             said = f"where {net_flipped} of the whole quads do"
         assert said in notes
     else:
-        assert "tried too and missed" in notes and f"area {100 * area:.1f} %" in notes
+        # what refused it: the targets missed, or met off the walls (area, folds)
+        said = "tried too and missed" if cut_ratio > 1 else "but do not lie on the walls"
+        assert said in notes and f"area {100 * area:.1f} %" in notes
         assert f"{flipped} face(s) turned over" in notes
     # a result that misses its targets says so
     missed = cut_ratio > 1 if kept else net_ratio > 1
