@@ -96,19 +96,23 @@ def wall_runs(
     margin: float,
 ) -> WallRuns:
     """Runs of two or more consecutive vertices of one grid line snapped onto one straight
-    side (see the module notes).  Where the line's vertex next to a run lies beside the side
-    inside the design (its closest boundary point more than ``margin`` from the side's ends,
-    not snapped), the run keeps, of its vertices that were inside the design, the one closest
-    to the side (and its corners); the others go back where they were, inside (beside the
-    wall) or outside (cut off: the line crosses the wall at a small angle there, and its one
-    point on the wall is its first vertex inside; keeping the one closest to the wall, outside,
-    left the next one 0.1 m beside it and stalled a rectangle's vault at 1e-4, which converges
-    so).  ``was_inside`` is where each vertex was before any was snapped.  Where it lies past the side's end within half an edge of a corner
-    no vertex was snapped onto (``corner_taken``, per corner point), inside the design, it
-    moves onto that corner.  ``is_corner`` marks the vertices snapped onto a corner (on both
-    its sides), ``arc_loop``/``arc_pos`` where a snapped vertex lies on the outline,
-    ``near_loop``/``near_arc`` where every vertex's closest boundary point lies; ``xy`` the
-    vertices in plan before any was snapped."""
+    side (see the module notes).
+
+    Where the line's vertex next to a run lies beside the side inside the design (its closest
+    boundary point more than ``margin`` from the side's ends, not snapped), the run keeps, of
+    its vertices that were inside the design, the one closest to the side (and its corners);
+    the others go back where they were, inside (beside the wall) or outside (cut off: the
+    line crosses the wall at a small angle there, and its one point on the wall is its first
+    vertex inside; keeping the one closest to the wall, outside, left the next one 0.1 m
+    beside it and stalled a rectangle's vault at 1e-4, which converges so).  Otherwise, where
+    that vertex lies inside the design within half an edge of one of the side's corners that
+    no vertex was snapped onto (``corner_taken``, per corner point), it moves onto that
+    corner.
+
+    ``xy`` are the vertices in plan and ``was_inside`` where they were before any was
+    snapped; ``is_corner`` marks the vertices snapped onto a corner (on both its sides),
+    ``arc_loop``/``arc_pos`` where a snapped vertex lies on the outline,
+    ``near_loop``/``near_arc`` where every vertex's closest boundary point lies."""
     arcs, straight, totals = plan_sides(outline, h)
     corner_pts = outline.corner_points()[:, :2]
     first = np.cumsum([0] + [len(c) for c in outline.corners])
