@@ -209,13 +209,12 @@ def iter_pq_retries(
             b = cut.report["boundary"]
             dev = b.get("boundary_deviation_over_diagonal") or {}
             off = max(dev.get("design_to_mesh", np.nan), dev.get("mesh_to_design", np.nan))
-            ratio = worst_ratio(cut.report)
             out.report.setdefault("notes", []).append(
                 "P+PQ+F: parallel vertical planes cut to the walls were tried too and "
                 + (
-                    f"missed the targets (worst {ratio:.2g} of a target; "
-                    if ratio > 1.0
-                    else f"met the targets ({ratio:.2g} of a target) but do not lie on the "
+                    f"missed the targets (worst {cut_ratio:.2g} of a target; "
+                    if cut_ratio > 1.0
+                    else f"met the targets ({cut_ratio:.2g} of a target) but do not lie on the "
                     "walls as a built roof must ("
                 )
                 + f"area {100 * b.get('area_ratio', float('nan')):.1f} % of the design's, "

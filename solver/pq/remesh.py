@@ -127,7 +127,11 @@ class RemeshResult:
 
 # ---------------------------------------------------------------------------- the psi solve
 def solve_psi(
-    surface: TriangleSurface, field: ConjugateField, *, alignment_weight: float = 100.0
+    surface: TriangleSurface,
+    field: ConjugateField,
+    *,
+    alignment_weight: float = 100.0,
+    grads: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """The second coordinate ``psi``: iso-lines along ``t2``, unit growth along ``t1``.
 
@@ -137,7 +141,8 @@ def solve_psi(
     iso-lines and ``t2``, see the module notes).  The normal equations
     ``(D2^T A W D2 + D1^T A D1 + eps M) psi = D1^T A 1`` are sparse SPD; the
     tiny mass term ``eps M`` only pins the free constant of each connected component, which is
-    then set so that the area-weighted mean of ``psi`` is zero there.
+    then set so that the area-weighted mean of ``psi`` is zero there.  ``grads`` are the
+    surface's :func:`~solver.pq.field.face_gradients`, when the caller has them.
 
     Returns
     -------
@@ -151,7 +156,8 @@ def solve_psi(
     n = surface.n_vertices
     if len(field) != m:
         raise InputError(f"the field has {len(field)} faces but the surface {m}")
-    grads = face_gradients(surface)  # (m, 3, 3)
+    if grads is None:
+        grads = face_gradients(surface)  # (m, 3, 3)
     g1 = np.einsum("fcd,fd->fc", grads, field.t1)
     g2 = np.einsum("fcd,fd->fc", grads, field.t2)
     area = surface.face_areas
@@ -188,10 +194,18 @@ def solve_psi(
     return psi, rms
 
 
-def stretched_share(surface: TriangleSurface, field: ConjugateField, psi: np.ndarray) -> float:
+def stretched_share(
+    surface: TriangleSurface,
+    field: ConjugateField,
+    psi: np.ndarray,
+    *,
+    grads: np.ndarray | None = None,
+) -> float:
     """The share of the surface's area where ``psi`` grows along ``t1`` by less than half a
-    unit per unit of length: its V-lines are more than twice the step apart there."""
-    grads = face_gradients(surface)
+    unit per unit of length: its V-lines are more than twice the step apart there
+    (``grads`` as for :func:`solve_psi`)."""
+    if grads is None:
+        grads = face_gradients(surface)
     growth = np.einsum("fc,fcd,fd->f", psi[surface.faces], grads, field.t1)
     area = surface.face_areas
     return float(area[growth < 0.5].sum() / area.sum())
@@ -416,9 +430,10 @@ def remesh(
     # planes, its plan load), whose grid then missed 10 % of the plan.  The weight is lowered
     # until at most STRETCHED_MAX of the area has its lines more than twice the step apart.
     weight = float(alignment_weight)
+    grads = face_gradients(surface)
     while True:
-        psi, alignment_rms = solve_psi(surface, field, alignment_weight=weight)
-        stretched = stretched_share(surface, field, psi)
+        psi, alignment_rms = solve_psi(surface, field, alignment_weight=weight, grads=grads)
+        stretched = stretched_share(surface, field, psi, grads=grads)
         if stretched <= STRETCHED_MAX or weight <= ALIGNMENT_FLOOR * (1 + 1e-9):
             break
         weight = max(weight / np.sqrt(10.0), ALIGNMENT_FLOOR)

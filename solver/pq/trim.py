@@ -678,22 +678,23 @@ def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
     idx = list(range(p.shape[0]))
     tris: list[tuple[int, int, int]] = []
 
-    def turn(o, a, q: np.ndarray) -> np.ndarray:
-        return _turn(o, a, q, sign)
-
     while len(idx) > 3:
         best, best_q = -1, -1.0
         m = len(idx)
         for k in range(m):
             i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
             a, b, c = p[i0], p[i1], p[i2]
-            twice = float(turn(a, b, c[None])[0])  # twice the triangle's area
+            twice = float(_turn(a, b, c[None], sign)[0])  # twice the triangle's area
             if twice <= 1e-12 * max(float(np.ptp(p, axis=0).max()) ** 2, 1e-300):
                 continue
             q = p[[j for j in idx if j not in (i0, i1, i2)]]
             if (
                 q.size
-                and ((turn(a, b, q) >= 0) & (turn(b, c, q) >= 0) & (turn(c, a, q) >= 0)).any()
+                and (
+                    (_turn(a, b, q, sign) >= 0)
+                    & (_turn(b, c, q, sign) >= 0)
+                    & (_turn(c, a, q, sign) >= 0)
+                ).any()
             ):
                 continue  # another vertex of the polygon in the ear
             # the smallest angle's sine: twice the area over the two longest sides
@@ -706,7 +707,7 @@ def _ear_clip(p: np.ndarray, sign: float) -> list[tuple[int, int, int]] | None:
         tris.append((idx[best - 1], idx[best], idx[(best + 1) % m]))
         idx.pop(best)
     a, b, c = (p[i] for i in idx)
-    if turn(a, b, c[None])[0] <= 0:
+    if _turn(a, b, c[None], sign)[0] <= 0:
         return None
     tris.append((idx[0], idx[1], idx[2]))
     return tris

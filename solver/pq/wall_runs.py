@@ -36,16 +36,24 @@ STRAIGHT = 0.01  # a side bowing less than this many edge lengths off its chord 
 LONGEST_RUN = 3
 
 
-def plan_sides(outline: Outline, h: float) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
-    """Per loop of ``outline``: the plan arc positions of its corners (sorted), which sides
-    (corner k to corner k + 1) are straight within ``STRAIGHT`` edge lengths ``h``, and the
-    loops' plan lengths."""
-    arcs, straight, totals = [], [], []
+def plan_sides(
+    outline: Outline, h: float
+) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], np.ndarray]:
+    """Per loop of ``outline``: its corners in their order along the loop (indices into
+    ``outline.corner_points()``) and their plan arc positions, which sides (corner k to corner
+    k + 1 in that order) are straight within ``STRAIGHT`` edge lengths ``h``, and the loops'
+    plan lengths."""
+    order, arcs, straight, totals = [], [], [], []
+    first = 0
     for lp, c in zip(outline.loops, outline.corners, strict=True):
         xy = lp[:, :2]
         s = np.cumsum(np.r_[0.0, np.linalg.norm(np.diff(xy, axis=0), axis=1)])
         totals.append(s[-1] + float(np.linalg.norm(xy[0] - xy[-1])))
-        c = np.sort(np.asarray(c, np.int64))
+        c = np.asarray(c, np.int64)
+        along = np.argsort(c, kind="stable")
+        order.append(first + along)
+        first += c.size
+        c = c[along]
         arcs.append(s[c])
         ok = np.zeros(c.size, bool)
         for k in range(c.size):
@@ -59,7 +67,7 @@ def plan_sides(outline: Outline, h: float) -> tuple[list[np.ndarray], list[np.nd
             off = np.abs((xy[idx] - p) @ np.array([-d[1], d[0]])) / length
             ok[k] = bool(off.max() <= STRAIGHT * h)
         straight.append(ok)
-    return arcs, straight, np.array(totals)
+    return order, arcs, straight, np.array(totals)
 
 
 def _side(arcs: np.ndarray, s: float) -> int:
@@ -113,9 +121,8 @@ def wall_runs(
     snapped; ``is_corner`` marks the vertices snapped onto a corner (on both its sides),
     ``arc_loop``/``arc_pos`` where a snapped vertex lies on the outline,
     ``near_loop``/``near_arc`` where every vertex's closest boundary point lies."""
-    arcs, straight, totals = plan_sides(outline, h)
+    order, arcs, straight, totals = plan_sides(outline, h)
     corner_pts = outline.corner_points()[:, :2]
-    first = np.cumsum([0] + [len(c) for c in outline.corners])
     taken = corner_taken.copy()
 
     def sides_of(i: int) -> set[tuple[int, int]]:
@@ -136,14 +143,6 @@ def wall_runs(
         along = (s - lo) % total
         length = (hi - lo) % total or total
         return margin < along < length - margin
-
-    def end_corners(side: tuple[int, int]) -> list[int]:
-        """The side's two corners as indices into the corner points."""
-        k, j = side
-        arc_k = np.sort(np.asarray(outline.corners[k], np.int64))
-        ends = (arc_k[j], arc_k[(j + 1) % arc_k.size])
-        ids = list(np.asarray(outline.corners[k], np.int64))
-        return [int(first[k] + ids.index(int(e))) for e in ends]
 
     leave: list[int] = []
     moved: list[int] = []
@@ -169,9 +168,10 @@ def wall_runs(
                     i = int(vs[j])
                     if snapped[i] or not was_inside[i] or i in moved:
                         continue
-                    c = end_corners(side)
+                    loop, first = side  # the side's two corners
+                    c = order[loop][[first, (first + 1) % order[loop].size]]
                     d = np.linalg.norm(corner_pts[c] - xy[i], axis=1)
-                    q = c[int(np.argmin(d))]
+                    q = int(c[int(np.argmin(d))])
                     if d.min() < 0.5 * h and not taken[q]:
                         taken[q] = True
                         moved.append(i)
