@@ -576,6 +576,7 @@ def iter_pf_remesh(
     kept_pass = len(ratios)
     if best is not result and not result.converged:
         result, kept_pass = best, best_pass + 1
+    repaired_from = kept_pass  # the passes after it are on wall points moved or merged
 
     def on_merged(m: Merged) -> tuple:
         """The kept result on a mesh whose wall points were merged (its mesh, planes and
@@ -689,6 +690,28 @@ def iter_pf_remesh(
             trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
         )
         wall_struts -= collapsed.merged
+    if (
+        kept_pass > repaired_from
+        and ratios[kept_pass - 1] > ratios[repaired_from - 1]
+        and not result.converged
+        and used < cap
+    ):
+        # wall points moved or merged, and the mesh left farther from the targets than before:
+        # the collapse merges' constraint phases end where it stood (the ellipse vault at 42
+        # planes: 0.2 of the targets before, 0.3-0.5 after), so one more pass runs from there,
+        # kept when it comes closer (0.12–0.16)
+        yield Stage("optimize", "one more pass on the merged wall points")
+        second = yield from iter_solve(
+            polish(result),
+            options=dataclasses.replace(solve_opts, iterations=min(iterations, cap - used)),
+        )
+        used += second.iterations - second.phase_iterations
+        ratio = ratio_of(second) if second.forces is not None else float("inf")
+        if second.status != "diverged" and ratio < ratios[kept_pass - 1]:
+            absorb(second)
+            passes += 1
+            ratios.append(ratio)
+            result, kept_pass = second, len(ratios)
     if (
         o.exact
         and result.phase_start is None

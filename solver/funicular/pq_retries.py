@@ -44,10 +44,16 @@ __all__ = [
 
 # P+PQ+F's continuation on the closeness (:func:`iter_pq_retries`): the smallest factor
 # on the route's fairness and closeness, and the mean distance to the design (over its
-# diagonal) a relaxed run may end at and still be converged (the project's P+PQ+F target)
+# diagonal) a relaxed run may end at and still be converged (the project's P+PQ+F target),
+# and the share of its targets a run that stalls must reach not to be made again (nor its
+# passes to go on gaining little: :func:`solver.funicular.pipeline._passes_stall`).  A tenth
+# made the ellipse vault at 42 planes (2,004 vertices) run three times: its run at a tenth of
+# the closeness met the targets after 4 passes (0.30 of them) and took 9 more towards the
+# 1e-6 tolerance, and then a run at a hundredth that came no closer (78 s in all, 2 cores;
+# with half: 2 runs)
 PQ_RELAX_FLOOR = 1e-2
 PQ_RELAX_CLOSENESS = 0.02
-PQ_RELAX_MARGIN = 0.1
+PQ_RELAX_MARGIN = 0.5
 # ... and the vertical planes cut to the walls, when they miss the targets at PQ_RELAX_FLOOR,
 # once more at this factor (their mean distance is still within the project's 2 % there)
 PQ_VERTICAL_FLOOR = 1e-3
@@ -104,9 +110,10 @@ def iter_pq_retries(
     curved common net, ``walls``: its design stands on walls."""
     if (
         not result.converged
-        # not within a tenth of the targets (1e-3): a run that ends stalled just under them
+        # not within half the targets (1e-3): a run that ends stalled just under them
         # (measured: a graded compas_fd vault at 9.3e-4 of the mean load) is made again too,
-        # one that only misses the 1e-6 tolerance by little is not (that costs a whole run)
+        # one well within them that only misses the 1e-6 tolerance is not (that costs a whole
+        # run)
         and worst_ratio(out.report) > PQ_RELAX_MARGIN
         and not weights_given
         and o.max_iterations is None  # a cap bounds the whole run
