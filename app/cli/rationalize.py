@@ -368,15 +368,18 @@ def _rationalize(
             else:
                 layout = f"{sec['valence']} sectors of parallel planes"
             around = (
-                f"around {len(sec['centres'])} singular vertices"
+                f"around {len(sec['centres'])} singular vertices ({where})"
                 if sec["kind"] == "chain"
-                else "around a singular vertex"
+                else f"around a singular vertex ({where})"
+                if where
+                # its centre in a courtyard: the cut took the singular vertex away
+                else "around ({:.4g}, {:.4g}), in a courtyard".format(*sec["centre"])
             )
             print(
                 f"rationalize: no single family of planes fits, so the planes are {layout} "
-                f"{around} ({where}), {sec['planar_pieces']} planar pieces"
+                f"{around}, {sec['planar_pieces']} planar pieces"
                 if sec["reason"] != "asked for"
-                else f"rationalize: {sec['planar_pieces']} planar pieces {around} ({where})"
+                else f"rationalize: {sec['planar_pieces']} planar pieces {around}"
             )
         print(
             f"rationalize{' (P+90°)' if orthogonal else ''}: {mesh.n_vertices} vertices, "

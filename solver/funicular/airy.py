@@ -166,7 +166,16 @@ def face_planes(vertices, faces, heights) -> np.ndarray:
     centre = np.zeros((m, 2))
     np.add.at(centre, he.face, v[he.tail, :2])
     centre /= he.face_sizes[:, None]
-    p = np.concatenate([v[he.tail, :2] - centre[he.face], np.ones((he.tail.size, 1))], axis=1)
+    d = v[he.tail, :2] - centre[he.face]
+    # each face's plan offsets over its own size (the root mean square distance from its
+    # centre), so that the test of a degenerate top view does not depend on the units: in
+    # millimetres the unscaled matrix (entries of size², size and 1) flagged slender but
+    # sound cut triangles of a vault (measured: the courtyard vault in mm)
+    size = np.zeros(m)
+    np.add.at(size, he.face, np.einsum("ij,ij->i", d, d))
+    size = np.sqrt(size / he.face_sizes)
+    size = np.where(size > 0, size, 1.0)
+    p = np.concatenate([d / size[he.face, None], np.ones((he.tail.size, 1))], axis=1)
     normal = np.zeros((m, 3, 3))
     np.add.at(normal, he.face, p[:, :, None] * p[:, None, :])
     rhs = np.zeros((m, 3))
@@ -177,6 +186,7 @@ def face_planes(vertices, faces, heights) -> np.ndarray:
         k = int(np.flatnonzero(degenerate)[0])
         raise InputError(f"face {k} has a degenerate top view (its vertices are collinear in plan)")
     sol = np.linalg.solve(normal, rhs[:, :, None])[:, :, 0]
+    sol[:, :2] /= size[:, None]
     c = sol[:, 2] - np.einsum("ij,ij->i", sol[:, :2], centre)
     return np.concatenate([sol[:, :2], c[:, None]], axis=1)
 

@@ -117,6 +117,7 @@ from solver.funicular.routes import (
 )
 from solver.funicular.walls import (
     Merged,
+    merge_coincident,
     merge_collapsed_rim,
     merge_folded_rim,
     off_the_walls,
@@ -374,8 +375,16 @@ def iter_pf_remesh(
         )
         times["airy_remesh"] = time.perf_counter() - t
     plane_tuple = tuple(plane_list)
+    trimmed = rat.trimmed if rat is not None else None
+    walls_outline = design_outline(design, edge_length=h) if trimmed is not None else None
+    if trimmed is not None and walls_outline is not None:
+        # a vertex the Airy run carried onto a wall point (2 mm of noise on the courtyard
+        # vault): the two are one, else their wall triangle has no top view to balance
+        if joined := merge_coincident(q_mesh, plane_tuple, walls_outline, COLLAPSED * h):
+            q_mesh, plane_tuple = joined.mesh, joined.planes
+            trimmed = dataclasses.replace(trimmed, result=joined.cut(trimmed.result, "joined"))
     wall_struts = 0
-    if pq and rat is not None and rat.trimmed is not None:
+    if pq and trimmed is not None:
         # P+PQ+F cut to the walls: the panels at the walls are triangles (their planarity
         # and the walls conflict otherwise, solver.funicular.walls)
         q_mesh, struts = split_wall_faces(q_mesh, q_mesh.boundary_vertex_mask)
@@ -386,11 +395,9 @@ def iter_pf_remesh(
     qv = q_mesh.vertices
     w_airy = forces_from_airy(qv, q_mesh.face_lists(), qv[:, 2], edges=q_mesh.edges) / s
     m1v, _ = project_vertically(qv, design)
-    trimmed = rat.trimmed if rat is not None else None
-    walls_outline = design_outline(design, edge_length=h) if trimmed is not None else None
     if walls_outline is not None:
         # the cut mesh's rim onto the walls exactly (the Airy run held it there by a penalty)
-        m1v = rim_onto_walls(m1v, q_mesh, plane_list, walls_outline, h)
+        m1v = rim_onto_walls(m1v, q_mesh, plane_tuple, walls_outline, h)
     m1 = q_mesh.with_vertices(m1v)
     supp1, support_offsets = map_supports(design, fr.supports, m1)
     wall_lines = 0

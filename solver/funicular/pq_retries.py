@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from solver.core.errors import InputError, SolverError
 from solver.core.problem import Result
 from solver.core.stages import Stage
 from solver.funicular.options import FunicularOptions
@@ -170,7 +171,17 @@ def iter_pq_retries(
             if o.max_iterations is None
             else min(5 * int(o.iterations), int(o.max_iterations)),
         )
-        cut = yield from run(vertical)
+        try:
+            cut = yield from run(vertical)
+        except (InputError, SolverError) as exc:
+            # a second route that fails does not take the first one's result with it
+            # (measured: the courtyard vault in millimetres with 2 mm of noise, two of the
+            # cut's vertices run together on the Airy surface)
+            out.report.setdefault("notes", []).append(
+                "P+PQ+F: parallel vertical planes cut to the walls were tried too and failed "
+                f"({exc}); the curved net's whole quads were kept"
+            )
+            return out
         cut_ratio = worst_ratio(cut.report)
         if cut_ratio > 1.0 and on_the_walls(cut.report["boundary"]):
             # cut to the walls but short of the targets: once more with a tenth of that
@@ -182,11 +193,18 @@ def iter_pq_retries(
                 f"the cut misses the targets ({cut_ratio:.2g} of a target): again with "
                 f"{PQ_VERTICAL_FLOOR:g} of the fairness and closeness",
             )
-            closer_cut = yield from run(
-                dataclasses.replace(vertical, closeness_scale=PQ_VERTICAL_FLOOR)
-            )
-            closer_ratio = worst_ratio(closer_cut.report)
-            if closer_ratio < cut_ratio and on_the_walls(closer_cut.report["boundary"]):
+            try:
+                closer_cut = yield from run(
+                    dataclasses.replace(vertical, closeness_scale=PQ_VERTICAL_FLOOR)
+                )
+            except (InputError, SolverError):
+                closer_cut = None
+            closer_ratio = worst_ratio(closer_cut.report) if closer_cut else float("inf")
+            if (
+                closer_cut
+                and closer_ratio < cut_ratio
+                and on_the_walls(closer_cut.report["boundary"])
+            ):
                 cut, cut_ratio = closer_cut, closer_ratio
         # the whole quads miss the area target too (within 2 % of the design's): 60 % covered
         # is 20 of that target

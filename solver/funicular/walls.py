@@ -336,11 +336,28 @@ def merge_collapsed_rim(
     return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
 
 
+def merge_coincident(
+    mesh: QuadMesh, planes: Sequence[PlaneConstraint], outline: Outline, length: float
+) -> Merged | None:
+    """The two ends of every edge shorter than ``length`` made one, as
+    :func:`merge_folded_rim` does: a vertex inside that ran onto a wall point keeps the wall
+    point's place on the wall (measured: the courtyard vault with 2 mm of noise, handed over
+    without forces, 12 planes: a vertex 8e-10 m from a wall point on the Airy surface, their
+    wall triangle of no top view).  The mesh has no forces yet (zeros).  None when there is no
+    such edge."""
+    rim = mesh.boundary_vertex_mask
+    short = mesh.edges[mesh.edge_lengths(mesh.vertices) < length]
+    pairs = [(int(a), int(b)) if rim[a] or not rim[b] else (int(b), int(a)) for a, b in short]
+    return _merge_rim_pairs(mesh, planes, np.zeros(mesh.edges.shape[0]), outline, None, pairs)
+
+
 def _merge_rim_pairs(mesh, planes, forces, outline: Outline, fixed, pairs) -> Merged | None:
-    """Each pair of wall points, neighbours on the rim, made one (see
-    :func:`merge_folded_rim`)."""
+    """Each pair of vertices made one (see :func:`merge_folded_rim`): the first of a pair is
+    kept (unless only the second is held), at their midpoint, on the walls when it is a wall
+    point."""
     if not pairs:
         return None
+    rim = mesh.boundary_vertex_mask
     faces = mesh.face_lists()
     held = np.zeros(mesh.n_vertices, bool)
     if fixed is not None:
@@ -356,7 +373,7 @@ def _merge_rim_pairs(mesh, planes, forces, outline: Outline, fixed, pairs) -> Me
         keep, drop = (b, a) if held[b] else (a, b)
         if not held[keep]:
             mid = 0.5 * (v[a] + v[b])
-            v[keep] = outline.onto(mid[None], reach=outline.diagonal)[0]
+            v[keep] = outline.onto(mid[None], reach=outline.diagonal)[0] if rim[keep] else mid
         root[drop] = keep
         merged += 1
     if not merged:

@@ -13,7 +13,8 @@ def grid_singularities(result, wanted) -> tuple[np.ndarray, list[int]]:
     whose valence is not 4 (a merged sliver along the boundary leaves a vertex of valence 3 in
     a polygon, which is no singularity of the grid) — and, for each ``(centre, valence)`` the
     layout was made with, its own vertex: of that valence the nearest to the centre in plan
-    (a trimming renumbers the grid and the optimiser moves it)."""
+    (a trimming renumbers the grid and the optimiser moves it); none for a centre the cut took
+    away with its faces (in a courtyard)."""
     mesh = result.mesh
     v = result.vertices
     valence = mesh.valence
@@ -26,6 +27,10 @@ def grid_singularities(result, wanted) -> tuple[np.ndarray, list[int]]:
         pick = np.flatnonzero((valence == n) & ~mesh.boundary_vertex_mask)
         if n != 4:
             pick = np.intersect1d(pick, singular)
+        if not pick.size and n != 4:
+            # no vertex of the centre's valence: the cut took it away (a centre in a
+            # courtyard), and the nearest rim vertex is no singularity
+            continue
         pick = pick if pick.size else np.arange(mesh.n_vertices)
         centres.append(int(pick[np.argmin(np.linalg.norm(v[pick, :2] - c, axis=1))]))
     return np.union1d(singular, centres), centres

@@ -21,7 +21,7 @@ from solver.core.surface import TriangleSurface
 from solver.pq.chain import ChainLayout, chain_mesh
 from solver.pq.chain_search import chain_report, rank_chains
 from solver.pq.extension import extend_surface, signed_plan_areas
-from solver.pq.outline import OutlineError, design_outline
+from solver.pq.outline import OutlineError, design_outline, points_inside
 from solver.pq.pipeline import (
     EXTENSION_MARGIN,
     EXTENSION_SPACING,
@@ -122,14 +122,22 @@ def iter_sectors(
     clear_of = _clearance(outline, h)
     if layouts and outline is not None:
         # the singular vertex must lie on the roof, clear of its boundary (a centre chosen
-        # here may fall outside a concave plan, in a courtyard or at its edge, where the cut
-        # folds the faces around it)
-        clear = clear_of(np.array([lay.centre for lay in layouts]))
+        # here may fall outside a concave plan or at the edge of a courtyard, where the cut
+        # folds the faces around it), or, for a pencil of meridian planes, deep in a
+        # courtyard: the cut takes it and the faces around it away, and the planes radiate
+        # from the courtyard to the outer walls (measured at 12 planes: the courtyard roof
+        # converged, its boundary within 0.43 % of the diagonal; the courtyard vault, for
+        # which no centre was found before, 0.6 %).  Sectors of parallel planes around a
+        # centre there leave the walls (0.8 % and 4–5 %, faces turned over on the vault).
+        centres = np.array([lay.centre for lay in layouts])
+        pencil = np.array([lay.kind == "pencil" for lay in layouts])
+        clear = clear_of(centres) | (pencil & clear_of(centres, holes=True))
         if spec.centre is not None and not clear.any():
             c = spec.centre
             raise InputError(
                 f"the singularity ({c[0]:.4g}, {c[1]:.4g}) is not inside the design's outline "
                 f"by {CENTRE_CLEARANCE:g} edge lengths ({CENTRE_CLEARANCE * h:.3g} m) at least"
+                + (", nor that deep in a courtyard for a pencil of planes" if pencil.any() else "")
             )
         if not clear.any():
             raise InputError(no_centre)
@@ -221,14 +229,17 @@ def iter_sectors(
 
 def _clearance(outline, h: float):
     """Which plan points lie inside ``outline`` by :data:`CENTRE_CLEARANCE` edges (all, with
-    no outline)."""
+    no outline); with ``holes`` also those that deep inside one of its holes."""
 
-    def clear(points) -> np.ndarray:
+    def clear(points, holes: bool = False) -> np.ndarray:
         p = np.asarray(points, np.float64).reshape(-1, 2)
         if outline is None:
             return np.ones(p.shape[0], bool)
         p3 = np.column_stack([p, np.zeros(p.shape[0])])
-        return np.asarray(outline.inside(p3), bool) & (
+        where = np.asarray(outline.inside(p3), bool)
+        if holes:  # inside the outer loop: on the roof or in a courtyard
+            where |= np.asarray(points_inside(p, (outline.loops[outline.outer],)), bool)
+        return where & (
             outline.segment_set(max_length=h, plan=True).closest(p3)[0] >= CENTRE_CLEARANCE * h
         )
 

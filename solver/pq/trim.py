@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from solver.core.errors import SolverError
+from solver.core.errors import InputError, SolverError
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.pq.outline import Outline, signed_area
 from solver.pq.slivers import merge_slivers, quad_widths
@@ -601,12 +601,20 @@ def trim_to_outline(
     ref_final = -np.ones(c_base + corner_pts.shape[0], np.int64)
     ref_final[used] = final[root]
     families = _clip_families(mesh, status, cross_u, ref_final, n, e)
-    tmesh = QuadMesh(
-        pos[alive],
-        np.asarray(quads, np.int64).reshape(-1, 4),
-        polygons=polys,
-        families=families,
-    )
+    try:
+        tmesh = QuadMesh(
+            pos[alive],
+            np.asarray(quads, np.int64).reshape(-1, 4),
+            polygons=polys,
+            families=families,
+        )
+    except InputError as exc:
+        # the cut's own faces, not the user's input (seen once: a courtyard's Airy surface
+        # with 2 mm of noise, two cut faces walking round a corner of the courtyard both ways)
+        raise SolverError(
+            f"cutting the mesh to the design's boundary made overlapping faces ({exc}); "
+            "try another number of planes or --no-trim"
+        ) from None
     bverts = np.flatnonzero(on_rim[alive])
     sizes = np.bincount([p.size for p in polys], minlength=9) if polys else np.zeros(9, np.int64)
     stats.update(

@@ -368,6 +368,24 @@ def test_singularity_and_sectors_from_the_command_line(tmp_path):
     assert sectors["centre"] == [0.5, 0.0] and sectors["valence"] == 6
 
 
+def test_a_vault_around_a_courtyard_from_the_command_line(tmp_path):
+    """The courtyard vault, --auto 12: a pencil of planes radiating from the courtyard (the
+    command failed before: no centre on the roof), said as such, not "around a singular
+    vertex ()"."""
+    from resources.designs import funicular_designs
+    from resources.make_examples import write_obj
+
+    surface = tmp_path / "courtyard_vault.obj"
+    write_obj(surface, funicular_designs()["courtyard"][0])
+    out = tmp_path / "o"
+    res = _run("rationalize", str(surface), "--auto", "12", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "a pencil of 16 meridian planes around (" in res.stdout
+    assert "in a courtyard, 16 planar pieces" in res.stdout and "vertex ()" not in res.stdout
+    report = json.loads((out / "report.json").read_text())
+    assert abs(report["boundary"]["area_ratio"] - 1.0) <= 0.02
+
+
 @pytest.mark.parametrize(
     ("extra", "needle"),
     [

@@ -128,6 +128,28 @@ def test_face_planes_recover_affine_heights(rng):
     np.testing.assert_allclose(isotropic_angles(v, g.faces, phi), 0.0, atol=1e-12)
 
 
+def test_face_planes_do_not_depend_on_the_units(rng):
+    """The same faces in millimetres give the same slopes (heights in mm too) and the same
+    offsets in mm; a slender but sound triangle (1 m long, 0.2 mm high) is not taken for a
+    degenerate one in either unit, a collinear one is in both."""
+    g = rectangular_grid(4, 3, 4.0, 3.0)
+    v = g.vertices + np.column_stack(
+        [rng.normal(scale=0.1, size=(g.n_vertices, 2)), np.zeros(g.n_vertices)]
+    )
+    phi = 0.3 * v[:, 0] - 1.7 * v[:, 1] + 0.25 + rng.normal(scale=0.01, size=g.n_vertices)
+    metres = face_planes(v, g.faces, phi)
+    millimetres = face_planes(1000.0 * v, g.faces, 1000.0 * phi)
+    np.testing.assert_allclose(millimetres[:, :2], metres[:, :2], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(millimetres[:, 2], 1000.0 * metres[:, 2], rtol=1e-9)
+    thin = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 2e-4, 0.0]])
+    for scale in (1.0, 1000.0):
+        planes = face_planes(scale * thin, [[0, 1, 2]], scale * np.array([0.0, 0.5, 0.3]))
+        np.testing.assert_allclose(planes[0, 0], 0.5, rtol=1e-9)
+        line = scale * np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 0.0, 0.0]])
+        with pytest.raises(InputError, match="degenerate top view"):
+            face_planes(line, [[0, 1, 2]], np.zeros(3))
+
+
 def test_airy_needs_a_face_for_every_vertex():
     g = rectangular_grid(2, 2, 2.0, 2.0)
     v = np.vstack([g.vertices, [[5.0, 5.0, 0.0]]])

@@ -133,6 +133,28 @@ def test_p_pq_f_on_the_courtyard_vault_handed_over_without_its_forces_is_cut_to_
     assert abs(np.abs(plan_areas(mesh)).sum() / (24 * 18 - 8 * 6) - 1) < 0.02
 
 
+def test_p_pq_f_on_the_courtyard_vault_with_scan_noise_is_cut_to_its_walls():
+    """The courtyard vault handed over with 2 mm of noise on its vertices: on the Airy surface
+    a vertex of the cut ran onto a wall point (8e-10 m apart), their wall triangle had no top
+    view, and the vertical planes' run failed with "degenerate top view" — which took the
+    whole command with it.  The two are now one vertex, and the cut meets the targets on the
+    walls (recomputed here); one of its wall triangles stands vertically, a fold left open."""
+    surface, _, walls, _ = funicular_designs()["courtyard"]
+    # 2 mm drawn in millimetres (with the same draw scaled to 2e-3 at once the cut also
+    # joins a vertex onto a wall point, but turns two faces over and is not kept)
+    noise = np.random.default_rng(3).normal(scale=2.0, size=surface.vertices.shape) / 1000.0
+    noisy = type(surface)(surface.vertices + noise, surface.faces)
+    options = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True, plan_load=True)
+    res = pf_remesh(noisy, None, walls, options=options)
+    rep = res.report
+    assert any("cut to the walls met the targets" in n for n in rep["notes"]), rep["notes"]
+    assert rep["boundary"]["trimming"]["joined"] >= 1
+    assert_on_the_walls(rep["boundary"])
+    assert_p_pq_f_targets(res)
+    # one wall triangle stands vertically (measured; none without the noise)
+    assert flat_in_plan(res.mesh).sum() <= 1
+
+
 def test_p_pq_f_keeps_the_curved_net_where_the_cut_folds_and_says_how_much_it_covers():
     """The L vault as a user hands it over, without its force densities (the plan load and the
     command's own): at 24 planes the vertical planes cut to the walls fold faces in plan

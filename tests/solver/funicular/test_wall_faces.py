@@ -6,7 +6,13 @@ import pytest
 from solver.core.mesh import Polyline, PolylineFamily, QuadMesh
 from solver.core.problem import PlaneConstraint
 from solver.core.surface import TriangleSurface
-from solver.funicular.walls import merge_folded_rim, split_wall_faces, turned_over, unfold_rim
+from solver.funicular.walls import (
+    merge_coincident,
+    merge_folded_rim,
+    split_wall_faces,
+    turned_over,
+    unfold_rim,
+)
 from solver.pq.outline import design_outline
 from tests.solver.meshes import grid
 
@@ -156,3 +162,35 @@ def test_wall_points_of_a_folded_wall_triangle_are_merged():
     np.testing.assert_allclose(held.mesh.vertices[held.index[8]], v[8])
     # nothing folded: nothing to merge
     assert merge_folded_rim(out, (plane,), forces, outline, fixed=None) is None
+
+
+def test_a_vertex_that_ran_onto_a_wall_point_is_merged_into_it():
+    """A vertex inside carried within a hair of a wall point (their edge 1e-9 long) is made
+    one with it: the wall point keeps its place on the wall, the quad between them becomes a
+    triangle, the polylines and planes follow; vertices inside that run together meet halfway;
+    nothing short, nothing merged."""
+    mesh = grid(5, 4)  # 4 x 3 cells of 1 m, its whole outline the walls
+    design = TriangleSurface(mesh.vertices, mesh.triangulated())
+    outline = design_outline(design, edge_length=0.1)
+    plane = PlaneConstraint(vertices=np.array([4, 5, 6, 7]), orientation="vertical")
+    v = mesh.vertices.copy()
+    inner, wall = 5, 4  # (1, 1) and (1, 0)
+    v[inner] = v[wall] + [1e-9, 1e-9, 0.0]
+    ran = mesh.with_vertices(v)
+    m = merge_coincident(ran, (plane,), outline, 1e-3)
+    assert m is not None and m.merged == 1 and m.index[inner] == m.index[wall]
+    assert m.mesh.n_vertices == mesh.n_vertices - 1
+    np.testing.assert_allclose(m.mesh.vertices[m.index[wall]], mesh.vertices[wall], atol=1e-12)
+    assert m.mesh.boundary_vertex_mask[m.index[wall]]
+    # the two quads with both become triangles; the others are whole
+    assert len(m.mesh.polygons) == 2 and all(len(p) == 3 for p in m.mesh.polygons)
+    assert len(m.mesh.face_lists()) == len(mesh.face_lists())
+    assert m.planes[0].vertices.tolist() == m.index[[4, 6, 7]].tolist()
+    assert np.all(m.mesh.edge_lengths(m.mesh.vertices) > 0.5)
+    # two vertices inside: halfway, not onto a wall
+    v2 = mesh.vertices.copy()
+    v2[6] = v2[5] + [2e-4, 0.0, 0.0]  # (1, 2) onto (1, 1)
+    both = merge_coincident(mesh.with_vertices(v2), (plane,), outline, 1e-3)
+    assert both is not None and both.index[5] == both.index[6]
+    np.testing.assert_allclose(both.mesh.vertices[both.index[5]], [1.0001, 1.0, 0.0], atol=1e-12)
+    assert merge_coincident(mesh, (plane,), outline, 1e-3) is None
