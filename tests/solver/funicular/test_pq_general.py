@@ -257,6 +257,32 @@ def test_the_vertical_cut_is_kept_on_the_walls_when_it_comes_closer(
     assert ("the targets (1e-3) were not met" in notes) == missed
 
 
+def test_a_vertical_cut_that_fails_leaves_the_whole_quads_and_says_why():
+    """The vertical planes' run raising (seen: the trim of a noisy courtyard's Airy surface
+    made overlapping faces) does not take the curved net's result with it: that is returned,
+    with a note naming the failure."""
+    from solver.core.errors import SolverError
+
+    net = _fake(0.5, {"trimmed": False, "area_ratio": 0.66, "flipped_faces": 0})
+    asked = []
+
+    def run(options):
+        asked.append(options.pq_net)
+        raise SolverError("cutting the mesh to the design's boundary made overlapping faces")
+        yield  # a generator, as the pipeline's run is
+
+    o = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), pq=True)
+    stalled = SimpleNamespace(converged=False, message="stalled")
+    out = drain(
+        iter_pq_retries(net, run, o, result=stalled, weights_given=True, curved=True, walls=True)
+    )
+    assert asked == ["vertical"] and out is net
+    assert any(
+        "tried too and failed (cutting the mesh" in n and "whole quads were kept" in n
+        for n in out.report["notes"]
+    )
+
+
 @pytest.mark.parametrize(
     "second_ratio, second_area, kept_second",
     [
