@@ -101,8 +101,8 @@ from solver.funicular.pq_retries import (
     PQ_PASS_DECAY,
     PQ_PASS_FLOOR,
     PQ_RELAX_CLOSENESS,
-    PQ_RELAX_MARGIN,
     iter_pq_retries,
+    passes_stall,
 )
 from solver.funicular.projection import map_supports, project_vertically
 from solver.funicular.report import FunicularResult, funicular_report, route_record, target_ratio
@@ -166,19 +166,6 @@ def _final_sign(force_sign: str, w: np.ndarray) -> str | None:
     if (w <= 0).all() and (w < 0).any():
         return "tension"
     return None
-
-
-def _passes_stall(ratios: list[float], pq: bool) -> bool:
-    """Whether the last of the passes' worst targets (over their bounds) gained too little on
-    the one before to go on.  Less than 3 % stops them (a design that cannot be balanced on the
-    grid, a staircase boundary, does not run to the cap); P+PQ+F within a tenth of the targets
-    less than 30 % (the cut mesh does not reach the 1e-6 tolerance past 12 planes, and its
-    passes then gain 3–10 % each: the ellipse vault at 30 planes took 36 passes from 1.5e-5 to
-    4e-6)."""
-    if len(ratios) < 2:
-        return False
-    slow = 0.7 if pq and ratios[-1] <= PQ_RELAX_MARGIN else 0.97
-    return ratios[-1] > slow * ratios[-2]
 
 
 def iter_pf_remesh(
@@ -329,6 +316,10 @@ def iter_pf_remesh(
             weights=DEFAULT_WEIGHTS,
             plane_mode="vertical",
             iterations=airy_iterations,
+            # one family of vertical planes, the best even near an asymptotic direction of Φ'
+            # (its warnings say where): no sectors (the courtyard vault failed with them)
+            sector_fallback=False,
+            best_effort_auto=True,
             # a design on walls: the Airy mesh is cut to the outline (the design's and Φ's
             # plan is one), its rim vertices on the walls become the supports; otherwise the
             # grid of whole quads (a free edge must be a force-carrying polyline, Sec. 3.1).
@@ -556,7 +547,7 @@ def iter_pf_remesh(
         and used < cap
         and (pending or not result.converged)
     ):
-        if not pending and _passes_stall(ratios, pq):
+        if not pending and passes_stall(ratios, pq):
             break
         yield Stage(
             "optimize",
@@ -648,7 +639,7 @@ def iter_pf_remesh(
             used += second.iterations - second.phase_iterations
             trial = second
             tried.append((second, ratio_of(second)))
-            if second.converged or _passes_stall([r for _, r in tried], pq):
+            if second.converged or passes_stall([r for _, r in tried], pq):
                 break
         pick = min(range(len(tried)), key=lambda k: tried[k][1]) if tried else None
         if pick is not None and unfolds(*tried[pick]):
@@ -703,10 +694,9 @@ def iter_pf_remesh(
         and not result.converged
         and used < cap
     ):
-        # wall points moved or merged, and the mesh left farther from the targets than before:
-        # the collapse merges' constraint phases end where it stood (the ellipse vault at 42
-        # planes: 0.2 of the targets before, 0.3-0.5 after), so one more pass runs from there,
-        # kept when it comes closer (0.12–0.16)
+        # wall points moved or merged left it farther from the targets (the collapse merge
+        # runs a constraint phase only; the ellipse vault at 42 planes: 0.2 of the targets
+        # before, 0.3-0.5 after): one more pass, kept when closer (0.12-0.16)
         yield Stage("optimize", "one more pass on the merged wall points")
         second = yield from iter_solve(
             polish(result),

@@ -39,6 +39,7 @@ __all__ = [
     "PQ_VERTICAL_FLOOR",
     "WALL_DEVIATION",
     "iter_pq_retries",
+    "passes_stall",
     "on_the_walls",
     "worst_ratio",
 ]
@@ -47,7 +48,7 @@ __all__ = [
 # on the route's fairness and closeness, and the mean distance to the design (over its
 # diagonal) a relaxed run may end at and still be converged (the project's P+PQ+F target),
 # and the share of its targets a run that stalls must reach not to be made again (nor its
-# passes to go on gaining little: :func:`solver.funicular.pipeline._passes_stall`).  A tenth
+# passes to go on gaining little: :func:`passes_stall`).  A tenth
 # made the ellipse vault at 42 planes (2,004 vertices) run three times: its run at a tenth of
 # the closeness met the targets after 4 passes (0.30 of them) and took 9 more towards the
 # 1e-6 tolerance, and then a run at a hundredth that came no closer (78 s in all, 2 cores;
@@ -72,6 +73,19 @@ PQ_MIN_COVER = 0.98
 # ... and a cut mesh whose boundary is farther from the walls than this (over the diagonal)
 # is not kept (the project's boundary target)
 WALL_DEVIATION = 0.005
+
+
+def passes_stall(ratios: list[float], pq: bool) -> bool:
+    """Whether the last of the passes' worst targets (over their bounds) gained too little on
+    the one before to go on.  Less than 3 % stops them (a design that cannot be balanced on the
+    grid, a staircase boundary, does not run to the cap); P+PQ+F within half the targets
+    (:data:`PQ_RELAX_MARGIN`) less than 30 % (the cut mesh does not reach the 1e-6 tolerance
+    past 12 planes, and its passes then gain 3–10 % each: the ellipse vault at 30 planes took
+    36 passes from 1.5e-5 to 4e-6, at 42 planes 9 passes from 0.30 of the targets to 0.08)."""
+    if len(ratios) < 2:
+        return False
+    slow = 0.7 if pq and ratios[-1] <= PQ_RELAX_MARGIN else 0.97
+    return ratios[-1] > slow * ratios[-2]
 
 
 def worst_ratio(report: dict) -> float:

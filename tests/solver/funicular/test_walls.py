@@ -66,6 +66,26 @@ def test_a_vault_on_its_walls_is_cut_to_them_and_balanced(name):
     assert (res.forces > 0).all()
 
 
+def test_p_f_of_the_courtyard_vault_handed_over_takes_one_family_of_planes():
+    """P+F of the courtyard vault as a user hands it over (no forces, the plan load): no
+    single family of vertical planes keeps away from the Airy surface's asymptotic directions,
+    and its P+PQ remeshing went to sectors around a singular vertex — which found no centre,
+    so the command failed, and with a centre in the courtyard a KeyError.  The route takes the
+    best single family instead, says where it nears an asymptotic direction, and the mesh is
+    cut to the walls and balanced (δ_P 3.5e-3 there, measured: the target is missed, and the
+    report says so)."""
+    design, _, walls, _ = DESIGNS["courtyard"]
+    opts = FunicularOptions(area_load=1.0, planes=PlaneSpec(auto=12), plan_load=True)
+    res = pf_remesh(design, None, walls, options=opts)
+    rep = res.report
+    airy = rep["airy_remesh"]
+    assert airy["family"] is not None
+    assert any(w["kind"] == "asymptotic" for w in airy["warnings"])
+    assert rep["boundary"]["trimmed"] and abs(rep["boundary"]["area_ratio"] - 1.0) <= 0.02
+    _balanced(res, 1e-6)
+    _rim_on_the_walls(design, res)
+
+
 def test_no_trim_keeps_whole_quads_inside_the_walls():
     _, res = _run("ellipse", trim=False)
     assert res.mesh.n_polygons == 0 and not res.report["boundary"]["trimmed"]
