@@ -292,8 +292,11 @@ def trim_to_outline(
         span = np.abs(np.diff(arcs)) % total[1:]
         span = np.minimum(span, total[1:] - span)
         chord = np.abs(np.diff(u[here])) * reach[crossed]
-        on_hole = np.any(loops != outline.outer) or np.any(loops[1:] != loops[:-1])
-        if not on_hole and not np.any(span > 2.0 * chord):
+        # a hole within the edge (its loop no longer than 4 edges), or two loops crossed (a
+        # strip between them narrower than the edge); an edge along a courtyard's wall that
+        # crosses its few millimetres of scan noise twice is neither (it was named a slit)
+        small_hole = np.any((loops != outline.outer) & (total <= 4.0 * reach[crossed]))
+        if not (small_hole or np.any(loops[1:] != loops[:-1]) or np.any(span > 2.0 * chord)):
             continue
         p = 0.5 * (v[e[crossed, 0]] + v[e[crossed, 1]])
         warnings.append(

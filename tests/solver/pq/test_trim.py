@@ -311,6 +311,44 @@ def test_a_slit_narrower_than_an_edge_is_named():
     assert 0.1 < narrow[0].location[0] < 3.0 and abs(narrow[0].location[1]) < 0.8
 
 
+def test_a_hole_narrower_than_an_edge_is_named_and_a_courtyards_corner_is_not():
+    """An edge across a hole smaller than it (0.2 m square under a 0.75 m edge) is named; an
+    edge that cuts across a corner of a courtyard, both its ends on the roof, is not (it was:
+    every edge crossing a hole twice counted, and on the courtyard vault with 2 mm of noise a
+    P+90° run warned of a slit at its courtyard's corner)."""
+    mesh = _flat_grid(n=9)  # 0.75 m edges, a vertex at (0, 0) and (0.75, 0)
+    outer = rectangle(-2.2, 2.2, -2.2, 2.2)
+    pit = rectangle(0.275, 0.475, -0.1, 0.1)[::-1]
+    design = delaunay_design(outer, [pit], height=lambda x, y: 0.1 * x + 0.05 * y, spacing=0.04)
+    o = design_outline(design, edge_length=0.75)
+    narrow = [w for w in trim_to_outline(mesh, o, edge_length=0.75).warnings if w.kind == "narrow"]
+    assert narrow and np.linalg.norm(narrow[0].location[:2] - [0.375, 0.0]) < 0.5
+    # a grid at 45 degrees over a courtyard: edges with both ends on the roof cut across the
+    # courtyard's corners
+    # (placed so that one such edge has both ends clear of the walls: it was named, measured)
+    x, y = np.meshgrid(np.linspace(-4, 4, 15) + 0.33, np.linspace(-4, 4, 15) + 0.1, indexing="ij")
+    c, s_ = np.cos(np.pi / 4), np.sin(np.pi / 4)
+    xy = np.column_stack([x.ravel(), y.ravel()]) @ np.array([[c, s_], [-s_, c]])
+    grid = QuadMesh.from_grid(
+        np.column_stack([xy, 0.1 * xy[:, 0] + 0.05 * xy[:, 1]]).reshape(15, 15, 3)
+    )
+    court = rectangle(-1.2, 1.2, -1.2, 1.2)[::-1]
+    design = delaunay_design(
+        rectangle(-3.0, 3.0, -3.0, 3.0), [court], height=lambda x, y: 0.1 * x + 0.05 * y,
+        spacing=0.2,
+    )  # fmt: skip
+    roof = points_inside(grid.vertices[:, :2], [rectangle(-3.0, 3.0, -3.0, 3.0), court])
+    e = grid.edges[roof[grid.edges[:, 0]] & roof[grid.edges[:, 1]]]
+    p0, p1 = grid.vertices[e[:, 0], :2], grid.vertices[e[:, 1], :2]
+    in_court = [
+        points_inside(p0 + t * (p1 - p0), [court[::-1]]) for t in np.linspace(0.02, 0.98, 49)
+    ]
+    assert np.any(in_court)  # some edge with both ends on the roof crosses a corner
+    o = design_outline(design, edge_length=0.6)
+    cut = trim_to_outline(grid, o, edge_length=0.6)
+    assert [w.message for w in cut.warnings if w.kind == "narrow"] == []
+
+
 def test_an_edge_across_a_convex_corner_is_no_slit():
     # a grid at 45 degrees over a square: some edges have both ends outside and cut across a
     # corner of the square (its arc between the crossings is about as long as the chord);
