@@ -576,6 +576,14 @@ def iter_pf_remesh(
         result, kept_pass = best, best_pass + 1
     repaired_from = kept_pass  # the passes after it are on wall points moved or merged
 
+    def keep(second: Result, ratio: float) -> None:
+        """A further pass kept: joined to the run, its ratio recorded, the run's result."""
+        nonlocal passes, result, kept_pass
+        absorb(second)
+        passes += 1
+        ratios.append(ratio)
+        result, kept_pass = second, len(ratios)
+
     def on_merged(m: Merged) -> tuple:
         """The kept result on a mesh whose wall points were merged (its mesh, planes and
         forces), and the supports, the held vertices, the uneven ones and the rim terms on its
@@ -604,10 +612,7 @@ def iter_pf_remesh(
         )
         ratio = ratio_of(again)
         if unfolds(again, ratio):
-            absorb(again)
-            passes += 1
-            ratios.append(ratio)
-            result, kept_pass = again, len(ratios)
+            keep(again, ratio)
     # folds left: a wall triangle whose two wall points want to end together (two V lines
     # landing on one support, measured on the L vault at 24 planes: put back in order they
     # slid past each other again).  They are merged into one, and passes run from there as
@@ -680,10 +685,7 @@ def iter_pf_remesh(
         if second.status == "diverged" or ratio > max(1.0, ratios[kept_pass - 1]):
             result, supp1, fixed1, uneven, rim_terms = before
             break
-        absorb(second)
-        passes += 1
-        ratios.append(ratio)
-        result, kept_pass = second, len(ratios)
+        keep(second, ratio)
         trimmed = dataclasses.replace(
             trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
         )
@@ -705,10 +707,7 @@ def iter_pf_remesh(
         used += second.iterations - second.phase_iterations
         ratio = ratio_of(second) if second.forces is not None else float("inf")
         if second.status != "diverged" and ratio < ratios[kept_pass - 1]:
-            absorb(second)
-            passes += 1
-            ratios.append(ratio)
-            result, kept_pass = second, len(ratios)
+            keep(second, ratio)
     if (
         o.exact
         and result.phase_start is None

@@ -39,8 +39,8 @@ __all__ = [
     "PQ_VERTICAL_FLOOR",
     "WALL_DEVIATION",
     "iter_pq_retries",
-    "passes_stall",
     "on_the_walls",
+    "passes_stall",
     "worst_ratio",
 ]
 
@@ -108,6 +108,18 @@ def on_the_walls(boundary: dict) -> bool:
         and max(dev.get("design_to_mesh", np.inf), dev.get("mesh_to_design", np.inf))
         <= WALL_DEVIATION
     )
+
+
+def _attempt(
+    run: Callable[[FunicularOptions], Generator[Any, None, FunicularResult]],
+    options: FunicularOptions,
+) -> Generator[Any, None, tuple[FunicularResult | None, Exception | None]]:
+    """A further route's run: its result, or None and the input or solver error it ended
+    with."""
+    try:
+        return (yield from run(options)), None
+    except (InputError, SolverError) as exc:
+        return None, exc
 
 
 def iter_pq_retries(
@@ -185,15 +197,14 @@ def iter_pq_retries(
             if o.max_iterations is None
             else min(5 * int(o.iterations), int(o.max_iterations)),
         )
-        try:
-            cut = yield from run(vertical)
-        except (InputError, SolverError) as exc:
-            # a second route that fails does not take the first one's result with it
-            # (measured: the courtyard vault in millimetres with 2 mm of noise, two of the
-            # cut's vertices run together on the Airy surface)
+        cut, failed = yield from _attempt(run, vertical)
+        if cut is None:
+            # a second route that fails does not take the first one's result with it (seen:
+            # the courtyard vault with 2 mm of noise, whose Airy surface's cut made two faces
+            # that overlap at a corner of the courtyard)
             out.report.setdefault("notes", []).append(
                 "P+PQ+F: parallel vertical planes cut to the walls were tried too and failed "
-                f"({exc}); the curved net's whole quads were kept"
+                f"({failed}); the curved net's whole quads were kept"
             )
             return out
         cut_ratio = worst_ratio(cut.report)
@@ -207,12 +218,9 @@ def iter_pq_retries(
                 f"the cut misses the targets ({cut_ratio:.2g} of a target): again with "
                 f"{PQ_VERTICAL_FLOOR:g} of the fairness and closeness",
             )
-            try:
-                closer_cut = yield from run(
-                    dataclasses.replace(vertical, closeness_scale=PQ_VERTICAL_FLOOR)
-                )
-            except (InputError, SolverError):
-                closer_cut = None
+            closer_cut, _ = yield from _attempt(
+                run, dataclasses.replace(vertical, closeness_scale=PQ_VERTICAL_FLOOR)
+            )
             closer_ratio = worst_ratio(closer_cut.report) if closer_cut else float("inf")
             if (
                 closer_cut

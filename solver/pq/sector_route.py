@@ -231,17 +231,18 @@ def _clearance(outline, h: float):
     """Which plan points lie inside ``outline`` by :data:`CENTRE_CLEARANCE` edges (all, with
     no outline); with ``holes`` also those that deep inside one of its holes."""
 
+    # the outline's segments, made once for every point asked about
+    segments = None if outline is None else outline.segment_set(max_length=h, plan=True)
+
     def clear(points, holes: bool = False) -> np.ndarray:
         p = np.asarray(points, np.float64).reshape(-1, 2)
-        if outline is None:
+        if outline is None or segments is None:
             return np.ones(p.shape[0], bool)
         p3 = np.column_stack([p, np.zeros(p.shape[0])])
         where = np.asarray(outline.inside(p3), bool)
         if holes:  # inside the outer loop: on the roof or in a courtyard
             where |= np.asarray(points_inside(p, (outline.loops[outline.outer],)), bool)
-        return where & (
-            outline.segment_set(max_length=h, plan=True).closest(p3)[0] >= CENTRE_CLEARANCE * h
-        )
+        return where & (segments.closest(p3)[0] >= CENTRE_CLEARANCE * h)
 
     return clear
 

@@ -293,8 +293,9 @@ def trim_to_outline(
         span = np.minimum(span, total[1:] - span)
         chord = np.abs(np.diff(u[here])) * reach[crossed]
         # a hole within the edge (its loop no longer than 4 edges), or two loops crossed (a
-        # strip between them narrower than the edge); an edge along a courtyard's wall that
-        # crosses its few millimetres of scan noise twice is neither (it was named a slit)
+        # strip between them narrower than the edge); an edge from the roof to the roof across
+        # a courtyard's corner is neither (it was named a slit: the courtyard vault, 2 mm of
+        # noise, P+90°)
         small_hole = np.any((loops != outline.outer) & (total <= 4.0 * reach[crossed]))
         if not (small_hole or np.any(loops[1:] != loops[:-1]) or np.any(span > 2.0 * chord)):
             continue
