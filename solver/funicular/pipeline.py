@@ -116,6 +116,9 @@ from solver.funicular.routes import (
     vertical_plane_choice,
 )
 from solver.funicular.walls import (
+    COLLAPSE_ROUNDS,
+    COLLAPSED,
+    SHORT_EDGE,
     Merged,
     merge_coincident,
     merge_collapsed_rim,
@@ -145,10 +148,6 @@ __all__ = [
 
 _MIN_COHERENCE = 0.9
 _SIGNED_BOUND = 0.1
-# neighbouring wall points closer than this part of the edge length are one (as the P+PQ
-# report counts an edge collapsed)
-COLLAPSED = 1e-3
-COLLAPSE_ROUNDS = 3
 
 
 # ---------------------------------------------------------------------------------- P+F pipeline
@@ -388,7 +387,8 @@ def iter_pf_remesh(
     m1v, _ = project_vertically(qv, design)
     if walls_outline is not None:
         # the cut mesh's rim onto the walls exactly (the Airy run held it there by a penalty)
-        m1v = rim_onto_walls(m1v, q_mesh, plane_tuple, walls_outline, h)
+        corners = trimmed.result.corner_vertices if trimmed is not None else None
+        m1v = rim_onto_walls(m1v, q_mesh, plane_tuple, walls_outline, h, held=corners)
     m1 = q_mesh.with_vertices(m1v)
     supp1, support_offsets = map_supports(design, fr.supports, m1)
     wall_lines = 0
@@ -661,44 +661,56 @@ def iter_pf_remesh(
             wall_struts -= merged.merged
         else:
             result, supp1, fixed1, uneven, rim_terms = before
-    # a wall point that slid onto its neighbour or onto a corner of the plan: the two are one
-    # (their wall triangle has no area); the constraint phase runs again on the merged mesh, and
-    # points that run together in it are merged in a further round (the courtyard handed over
-    # without its forces, 20 planes: two ended 0.25 mm apart after the first)
+    # a wall point that slid onto its neighbour or a corner of the plan (their wall triangle has
+    # no area), two V polylines together: merged; points that run together then merge in a
+    # further round (the courtyard handed over, 20 planes: two 0.25 mm apart after the first)
     for _ in range(COLLAPSE_ROUNDS):
         collapsed = (
             merge_collapsed_rim(
-                result.mesh, result.planes, result.forces, walls_outline, fixed1, COLLAPSED * h
+                result.mesh,
+                result.planes,
+                result.forces,
+                walls_outline,
+                fixed1,
+                COLLAPSED * h,
+                inner=SHORT_EDGE * h if pq else 0.0,
             )
             if rim_terms and walls_outline is not None and result.forces is not None
             else None
         )
         if collapsed is None or trimmed is None:
             break
-        yield Stage("optimize", f"{collapsed.merged} wall point(s) on a neighbour merged")
+        yield Stage("optimize", f"{collapsed.merged} vertices on a neighbour merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
         trial, supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
-        second = yield from iter_solve(
-            polish(trial), options=dataclasses.replace(solve_opts, iterations=0)
-        )
-        ratio = ratio_of(second) if second.forces is not None else float("inf")
-        if second.status == "diverged" or ratio > max(1.0, ratios[kept_pass - 1]):
+        # the constraint phase, and a whole pass where that ends farther from the targets (the
+        # L vault with its forces, 20 planes, 7 vertices inside merged: 1.5e-3 of the load)
+        for its in (0, min(iterations, cap - used)):
+            second = yield from iter_solve(
+                polish(trial), options=dataclasses.replace(solve_opts, iterations=its)
+            )
+            used += second.iterations - second.phase_iterations
+            ratio = ratio_of(second) if second.forces is not None else float("inf")
+            ok = second.status != "diverged" and ratio <= max(1.0, ratios[kept_pass - 1])
+            # ... and no more faces turned over (the L with its forces, 30 planes: 1 more)
+            if ok := ok and turned_over(second.mesh)[0] <= turned_over(result.mesh)[0]:
+                break
+        if not ok:
             result, supp1, fixed1, uneven, rim_terms = before
             break
         keep(second, ratio)
         trimmed = dataclasses.replace(
             trimmed, result=collapsed.cut(trimmed.result, "collapsed_wall_points")
         )
-        wall_struts -= collapsed.merged
+        wall_struts -= collapsed.merged - collapsed.inner
     if (
         kept_pass > repaired_from
         and ratios[kept_pass - 1] > ratios[repaired_from - 1]
         and not result.converged
         and used < cap
     ):
-        # wall points moved or merged left it farther from the targets (the collapse merge
-        # runs a constraint phase only; the ellipse vault at 42 planes: 0.2 of the targets
-        # before, 0.3-0.5 after): one more pass, kept when closer (0.12-0.16)
+        # wall points moved or merged left it farther from the targets (the ellipse vault at
+        # 42 planes: 0.2 of the targets before, 0.3-0.5 after): one more pass, kept if closer
         yield Stage("optimize", "one more pass on the merged wall points")
         second = yield from iter_solve(
             polish(result),

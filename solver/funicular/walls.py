@@ -48,6 +48,9 @@ from solver.pq.outline import Outline
 from solver.pq.trim import TrimResult
 
 __all__ = [
+    "COLLAPSED",
+    "COLLAPSE_ROUNDS",
+    "SHORT_EDGE",
     "TURNED_OVER",
     "Merged",
     "merge_collapsed_rim",
@@ -60,6 +63,13 @@ __all__ = [
     "turned_over",
     "unfold_rim",
 ]
+
+# neighbouring wall points closer than this part of the edge length are one (as the P+PQ
+# report counts an edge collapsed), in up to so many rounds (merge_collapsed_rim) ...
+COLLAPSED = 1e-3
+COLLAPSE_ROUNDS = 3
+# ... and the ends of an edge inside shorter than this part of it (two V polylines together)
+SHORT_EDGE = 1e-2
 
 
 def _split(face: list[int], on_wall: np.ndarray, xy: np.ndarray) -> list[list[int]]:
@@ -141,12 +151,19 @@ def rim_onto_walls(
     planes: Sequence[PlaneConstraint],
     outline: Outline,
     h: float,
+    held: np.ndarray | None = None,
 ) -> np.ndarray:
     """``vertices`` (of ``mesh``, the cut grid projected onto the design) with the rim on the
     walls (``outline``): each polyline's end along the wall to its plane's crossing with it.
-    Two rim vertices never land on one point: they keep their places then."""
+    Two rim vertices never land on one point: they keep their places then; nor do ``held``
+    ones (the plan's corners: a plane through a corner nearly along one of its walls crosses
+    that wall anywhere, measured on the courtyard vault with 2 mm of noise: 0.87 m from the
+    corner, which the solver then held there)."""
     v = np.array(vertices, np.float64, copy=True)
-    rim = np.flatnonzero(mesh.boundary_vertex_mask)
+    mask = mesh.boundary_vertex_mask.copy()
+    if held is not None:
+        mask[np.asarray(held, np.int64)] = False
+    rim = np.flatnonzero(mask)
     normals = np.full((mesh.n_vertices, 3), np.nan)
     offsets = np.zeros(mesh.n_vertices)
     for pc in planes:
@@ -262,20 +279,25 @@ class Merged:
     planes: tuple[PlaneConstraint, ...]
     forces: np.ndarray
     merged: int
+    inner: int = 0  # of them, vertices inside merged along an edge (merge_collapsed_rim)
 
     def remap(self, vertices) -> np.ndarray:
         """Old vertex ids as new ones."""
         return np.unique(self.index[np.asarray(vertices, np.int64)])
 
     def cut(self, cut: TrimResult, count: str) -> TrimResult:
-        """The trim record on the merged mesh, the merged wall points added to ``count``."""
+        """The trim record on the merged mesh, the merged wall points added to ``count`` (and
+        the vertices inside merged to ``merged_short_edges``)."""
+        stats = {**cut.stats, count: int(cut.stats.get(count, 0)) + self.merged - self.inner}
+        if self.inner:
+            stats["merged_short_edges"] = int(cut.stats.get("merged_short_edges", 0)) + self.inner
         return dataclasses.replace(
             cut,
             mesh=self.mesh,
             boundary_vertices=self.remap(cut.boundary_vertices),
             corner_vertices=self.remap(cut.corner_vertices),
             cut_vertices=self.remap(cut.cut_vertices),
-            stats={**cut.stats, count: int(cut.stats.get(count, 0)) + self.merged},
+            stats=stats,
         )
 
 
@@ -326,14 +348,32 @@ def merge_collapsed_rim(
     outline: Outline,
     fixed: np.ndarray | None,
     length: float,
+    inner: float = 0.0,
 ) -> Merged | None:
     """Neighbouring wall points closer than ``length`` merged into one, as
     :func:`merge_folded_rim` does: a wall point that slid along its wall onto the next one, or
     onto a corner of the plan (measured: the courtyard vault at 12 planes, a wall point 6e-7 m
-    from the courtyard's corner, its wall triangle of no area).  None when there is none."""
+    from the courtyard's corner, its wall triangle of no area); and the ends of the other
+    edges shorter than ``inner``: two V polylines that ran together on a U polyline (the L
+    vault with its forces, 20 planes: a U edge 0.3 % of the median edge long, its two quads
+    triangles with a corner split in two, whose face planarity over so short a side read
+    1.1e-3).  None when there is none."""
     v = mesh.vertices
     pairs = [(a, b) for a, b in _rim_next(mesh).items() if np.linalg.norm(v[a] - v[b]) < length]
-    return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
+    n_rim = len(pairs)
+    if inner > 0.0:
+        rim = mesh.boundary_vertex_mask
+        taken = {i for pair in pairs for i in pair}
+        for a, b in mesh.edges[mesh.edge_lengths(v) < inner]:
+            a, b = (int(a), int(b)) if rim[a] or not rim[b] else (int(b), int(a))
+            if not (rim[a] and rim[b]) and a not in taken and b not in taken:
+                pairs.append((a, b))
+                taken |= {a, b}
+    merged = _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
+    if merged is None:
+        return None
+    rim_merged = sum(1 for a, b in pairs[:n_rim] if merged.index[a] == merged.index[b])
+    return dataclasses.replace(merged, inner=merged.merged - rim_merged)
 
 
 def merge_coincident(

@@ -393,7 +393,7 @@ def trim_to_outline(
                 items[-1][1] |= 1
             elif sa == OUT and sb == ON:
                 items.append([b, 2])  # the ON vertex b opens the next side; tagged here
-            elif leaves[ed] and inside_face:
+            elif leaves[ed]:
                 items[-1][1] |= 1
                 items.append([b, 2])
         # drop the duplicate ON entries (b was appended twice: here and as the next a)
@@ -406,6 +406,12 @@ def trim_to_outline(
         if len(dedup) > 1 and dedup[0][0] == dedup[-1][0]:
             dedup[0][1] |= dedup[-1][1]
             dedup.pop()
+        # a boundary vertex where the face comes in from outside and leaves again at once only
+        # touches the design there (both its edges run outside: a grid point in a courtyard
+        # snapped onto one wall, its face reaching the other wall past the corner); kept, the
+        # face would run along the boundary from it and back (two faces round the corner both
+        # ways: the courtyard's Airy surface with 2 mm of noise)
+        dedup = [it for it in dedup if not (it[1] == 3 and it[0] < n and not is_corner[it[0]])]
         if not dedup:
             continue
         poly: list[int] = []

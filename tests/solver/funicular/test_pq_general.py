@@ -329,3 +329,51 @@ def test_a_cut_that_misses_is_made_again_at_a_tenth_of_the_closeness(
     assert out is (second if kept_second else first)
     notes = " ".join(out.report["notes"])
     assert ("met the targets and were kept" in notes) == (kept_second and second_ratio <= 1)
+
+
+def _noisy_courtyard(seed: int):
+    surface, _, walls, _ = funicular_designs()["courtyard"]
+    noise = np.random.default_rng(seed).normal(scale=2e-3, size=surface.vertices.shape)
+    return type(surface)(surface.vertices + noise, surface.faces), walls
+
+
+def test_p_pq_f_cut_of_a_noisy_courtyard_keeps_the_plan_corners():
+    """The courtyard vault with 2 mm of noise (draw 5), vertical planes: a plane through the
+    courtyard's corner (4, -3) nearly along its wall x = 4 crossed that wall 0.87 m from the
+    corner, and putting the rim onto the walls moved the corner there (the solver then held
+    it): the roof cut the corner off, 2.6 % of the diagonal off the walls.  The plan's corners
+    now keep their places; each is a vertex of the result, and the cut meets the targets."""
+    noisy, walls = _noisy_courtyard(5)
+    options = FunicularOptions(
+        area_load=1.0, planes=PlaneSpec(auto=12), pq=True, plan_load=True, pq_net="vertical"
+    )
+    res = pf_remesh(noisy, None, walls, options=options)
+    corners = np.array(
+        [[s * 12, t * 9] for s in (-1, 1) for t in (-1, 1)]
+        + [[s * 4, t * 3] for s in (-1, 1) for t in (-1, 1)],
+        float,
+    )
+    xy = res.mesh.vertices[:, :2]
+    gap = np.linalg.norm(xy[None, :, :] - corners[:, None, :], axis=2).min(axis=1)
+    assert gap.max() < 0.02, gap  # the noise moves the corners by millimetres
+    assert_on_the_walls(res.report["boundary"])
+    assert flat_in_plan(res.mesh).sum() == 0
+    assert_p_pq_f_targets(res)
+
+
+def test_p_pq_f_cut_of_a_noisy_courtyard_has_no_face_round_a_corner_both_ways():
+    """The courtyard vault with 2 mm of noise (draw 1), vertical planes: a grid point in the
+    courtyard snapped onto its wall y = -3, the quad above it reaching the wall x = -4 past the
+    courtyard's corner; that quad's cut ran from the point round the corner and back (the
+    boundary vertex only touches it there), overlapping the quad beside it, and the run failed
+    ("overlapping faces").  The point now leaves that face; the cut covers the design."""
+    noisy, walls = _noisy_courtyard(1)
+    options = FunicularOptions(
+        area_load=1.0, planes=PlaneSpec(auto=12), pq=True, plan_load=True, pq_net="vertical"
+    )
+    res = pf_remesh(noisy, None, walls, options=options)
+    assert_on_the_walls(res.report["boundary"])
+    plan = np.abs(plan_areas(res.mesh)).sum()
+    assert abs(plan / (24 * 18 - 8 * 6) - 1) < 0.02
+    assert flat_in_plan(res.mesh).sum() == 0
+    assert_p_pq_f_targets(res)
