@@ -30,7 +30,7 @@ def _pq_run(name: str, planes: int = 12):
     return surface, pf_remesh(surface, w, walls, loads=loads, options=options)
 
 
-@pytest.mark.parametrize("planes", [12, 24])
+@pytest.mark.parametrize("planes", [12, 20, 24])
 def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     """The Poisson vault of an L-shaped plan (one force density on every edge of an irregular
     triangulation) is no quadric, so no net is exactly conjugate on it and on its Airy
@@ -39,7 +39,9 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     meet every target (not the 1e-6 tolerance: the walls' heights over-determine a cut P+PQ+F
     mesh), and are kept.  At 24 planes two pairs of wall points slide past each other and
     fold their wall triangles; each pair is merged into one wall point, and the mesh then has
-    no face turned over in plan."""
+    no face turned over in plan.  At 20 pairs of V polylines run together on U polylines (an
+    edge 0.3 % of the median one): the two ends of each such edge are merged, and the mesh
+    meets the targets (before: δ_f 1.14e-3, in a quad with a side that short)."""
     surface, res = _pq_run("l_plan", planes)
     rep = res.report
     assert rep["closeness_scale"] < 1.0  # the relaxed run was kept
@@ -57,6 +59,8 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     signed = plan_areas(mesh)  # every face's top view turns the plan's way (none folds)
     assert (signed > 0).all() or (signed < 0).all()
     assert b["flipped_faces"] == 0
+    if planes == 20:
+        assert b["trimming"]["merged_short_edges"] >= 1
     if planes == 24:  # before the merge a 0.25 m² wall triangle was folded
         assert b["trimming"]["merged_wall_points"] >= 1
         # a U line along a wall of the L steps past its inner corner (0, 0) and takes it; the
