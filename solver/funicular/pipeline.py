@@ -664,27 +664,21 @@ def iter_pf_remesh(
     # a wall point that slid onto its neighbour or a corner of the plan (their wall triangle has
     # no area), two V polylines together: merged; points that run together then merge in a
     # further round (the courtyard handed over, 20 planes: two 0.25 mm apart after the first)
-    for _ in range(COLLAPSE_ROUNDS):
-        collapsed = (
-            merge_collapsed_rim(
-                result.mesh,
-                result.planes,
-                result.forces,
-                walls_outline,
-                fixed1,
-                COLLAPSED * h,
-                inner=SHORT_EDGE * h if pq else 0.0,
+    for _ in range(COLLAPSE_ROUNDS + 1):
+        collapsed = None
+        if rim_terms and walls_outline is not None and result.forces is not None:
+            at = (result.mesh, result.planes, result.forces, walls_outline, fixed1, COLLAPSED * h)
+            # the wall points first; then (P+PQ+F) two V polylines together inside too
+            collapsed = merge_collapsed_rim(*at) or (
+                merge_collapsed_rim(*at, inner=SHORT_EDGE * h) if pq else None
             )
-            if rim_terms and walls_outline is not None and result.forces is not None
-            else None
-        )
         if collapsed is None or trimmed is None:
             break
         yield Stage("optimize", f"{collapsed.merged} vertices on a neighbour merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
         trial, supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
-        # the constraint phase, and a whole pass where that ends farther from the targets (the
-        # L vault with its forces, 20 planes, 7 vertices inside merged: 1.5e-3 of the load)
+        # the constraint phase, a whole pass where it ends farther from the targets (the L with
+        # its forces, 20 planes: 1.5e-3), kept if it turns no more faces over (at 30: 1 more)
         for its in (0, min(iterations, cap - used)):
             second = yield from iter_solve(
                 polish(trial), options=dataclasses.replace(solve_opts, iterations=its)
@@ -692,7 +686,6 @@ def iter_pf_remesh(
             used += second.iterations - second.phase_iterations
             ratio = ratio_of(second) if second.forces is not None else float("inf")
             ok = second.status != "diverged" and ratio <= max(1.0, ratios[kept_pass - 1])
-            # ... and no more faces turned over (the L with its forces, 30 planes: 1 more)
             if ok := ok and turned_over(second.mesh)[0] <= turned_over(result.mesh)[0]:
                 break
         if not ok:
@@ -718,7 +711,8 @@ def iter_pf_remesh(
         )
         used += second.iterations - second.phase_iterations
         ratio = ratio_of(second) if second.forces is not None else float("inf")
-        if second.status != "diverged" and ratio < ratios[kept_pass - 1]:
+        folds = turned_over(second.mesh)[0] - turned_over(result.mesh)[0]  # none more
+        if second.status != "diverged" and ratio < ratios[kept_pass - 1] and folds <= 0:
             keep(second, ratio)
     if (
         o.exact
