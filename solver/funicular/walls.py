@@ -316,8 +316,10 @@ def merge_folded_rim(
     does not hold: the faces and the equilibrium beside them want the two polylines to end
     together.  They then end at one wall point (a support two beams land on): the point
     halfway between, on the wall, or the held one of the two; the triangle and its edge into
-    the mesh go, the faces beside it keep their other vertices.  None when there is no such
-    triangle."""
+    the mesh go, the faces beside it keep their other vertices.  A wall triangle turned over
+    with one wall point and two vertices inside (two polylines that crossed before the wall:
+    the L vault handed over, 20 planes, 0.95 m apart) has those two merged, halfway between
+    them.  None when there is no such triangle."""
     faces = mesh.face_lists()
     rim = mesh.boundary_vertex_mask
     nxt = _rim_next(mesh)
@@ -329,6 +331,9 @@ def merge_folded_rim(
             a, b = pair
             if nxt.get(a) == b or nxt.get(b) == a:  # neighbours on the rim
                 pairs.append((a, b))
+        elif len(f) == 3 and len(pair) == 1:
+            a, b = (int(i) for i in f if not rim[i])
+            pairs.append((a, b))
     return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
 
 

@@ -381,3 +381,31 @@ def test_p_pq_f_cut_of_a_noisy_courtyard_has_no_face_round_a_corner_both_ways():
     assert abs(plan / (24 * 18 - 8 * 6) - 1) < 0.02
     assert flat_in_plan(res.mesh).sum() == 0
     assert_p_pq_f_targets(res)
+
+
+@pytest.mark.parametrize(
+    "name, planes, seed", [("l_plan", 20, None), ("courtyard", 12, 7), ("courtyard", 12, 10)]
+)
+def test_p_pq_f_merges_two_polylines_that_crossed_before_the_wall(name, planes, seed):
+    """A wall triangle with one wall point and two vertices inside turned over in plan: the two
+    polylines through those vertices crossed before they reached the wall (the L vault handed
+    over at 20 planes, 0.95 m apart; the courtyard with 2 mm of noise, draws 7 and 10).  The cut
+    was refused for the fold and the curved net's whole quads (53 %, 66 %, 51 %) were kept.
+    The two vertices are now merged (the polylines meet at one node before the wall), and the
+    cut is kept: on the walls, covering the plan, no face turned over, the targets met."""
+    if seed is None:
+        surface, _, walls, _ = funicular_designs()[name]
+    else:
+        surface, walls = _noisy_courtyard(seed)
+    options = FunicularOptions(
+        area_load=1.0, planes=PlaneSpec(auto=planes), pq=True, plan_load=True
+    )
+    res = pf_remesh(surface, None, walls, options=options)
+    b = res.report["boundary"]
+    assert_on_the_walls(b)
+    assert b["trimming"]["merged_wall_points"] >= 1
+    assert flat_in_plan(res.mesh).sum() == 0
+    plan = np.abs(plan_areas(res.mesh)).sum()
+    full = 24 * 18 - (12 * 9 if name == "l_plan" else 8 * 6)
+    assert abs(plan / full - 1) < 0.02
+    assert_p_pq_f_targets(res)
