@@ -614,23 +614,25 @@ def iter_pf_remesh(
         if unfolds(again, ratio):
             keep(again, ratio)
     # folds left: a wall triangle whose two wall points want to end together (two V lines
-    # landing on one support, measured on the L vault at 24 planes: put back in order they
-    # slid past each other again).  They are merged into one, and passes run from there as
-    # above; kept when they fold less and still meet the targets (or miss them by no more).
-    merged = (
-        merge_folded_rim(result.mesh, result.planes, result.forces, walls_outline, fixed1)
-        if rim_terms
-        and walls_outline is not None
-        and used < cap
-        and result.forces is not None
-        and turned_over(result.mesh)[0] > 0
-        else None
-    )
-    if merged is not None and trimmed is not None:
-        yield Stage(
-            "optimize",
-            f"{merged.merged} wall point(s) of folded wall triangles merged with their neighbours",
+    # landing on one support, the L vault at 24 planes: put back in order they slid past each
+    # other again) has them merged, and passes run from there as above (kept when they fold
+    # less and meet the targets or miss them by no more); then, folds left, also one whose two
+    # vertices inside do (two polylines that crossed before the wall)
+    for inner in (False, True):
+        merged = (
+            merge_folded_rim(
+                result.mesh, result.planes, result.forces, walls_outline, fixed1, inner=inner
+            )
+            if rim_terms
+            and walls_outline is not None
+            and used < cap
+            and result.forces is not None
+            and turned_over(result.mesh)[0] > 0
+            else None
         )
+        if merged is None or trimmed is None:
+            continue
+        yield Stage("optimize", f"{merged.merged} pair(s) of folded wall triangles merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
         trial, supp1, fixed1, uneven, rim_terms = on_merged(merged)
         tried: list[tuple[Result, float]] = []

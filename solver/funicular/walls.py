@@ -307,6 +307,7 @@ def merge_folded_rim(
     forces: np.ndarray,
     outline: Outline,
     fixed: np.ndarray | None,
+    inner: bool = False,
 ) -> Merged | None:
     """The two wall points of every wall triangle turned over in plan merged into one.
 
@@ -319,7 +320,9 @@ def merge_folded_rim(
     the mesh go, the faces beside it keep their other vertices.  A wall triangle turned over
     with one wall point and two vertices inside (two polylines that crossed before the wall:
     the L vault handed over, 20 planes, 0.95 m apart) has those two merged, halfway between
-    them.  None when there is no such triangle."""
+    them, when ``inner`` (tried after the wall points alone: the courtyard vault with 2 mm of
+    noise, draw 3, folded 3 faces with both at once, none with the wall points alone).  None
+    when there is no such triangle."""
     faces = mesh.face_lists()
     rim = mesh.boundary_vertex_mask
     nxt = _rim_next(mesh)
@@ -331,7 +334,7 @@ def merge_folded_rim(
             a, b = pair
             if nxt.get(a) == b or nxt.get(b) == a:  # neighbours on the rim
                 pairs.append((a, b))
-        elif len(f) == 3 and len(pair) == 1:
+        elif inner and len(f) == 3 and len(pair) == 1:
             a, b = (int(i) for i in f if not rim[i])
             pairs.append((a, b))
     return _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
