@@ -70,6 +70,8 @@ COLLAPSED = 1e-3
 COLLAPSE_ROUNDS = 3
 # ... and the ends of an edge inside shorter than this part of it (two V polylines together)
 SHORT_EDGE = 1e-2
+# a face with less area in plan than this part of the median face's stands vertically
+FLAT = 1e-3
 
 
 def _split(face: list[int], on_wall: np.ndarray, xy: np.ndarray) -> list[list[int]]:
@@ -365,13 +367,29 @@ def merge_collapsed_rim(
     edges shorter than ``inner``: two V polylines that ran together on a U polyline (the L
     vault with its forces, 20 planes: a U edge 0.3 % of the median edge long, its two quads
     triangles with a corner split in two, whose face planarity over so short a side read
-    1.1e-3).  None when there is none."""
+    1.1e-3), and with them a vertex inside that ran onto the wall beside a wall point (their
+    wall triangle of no area in plan: the two are one).  None when there is none."""
     v = mesh.vertices
     pairs = [(a, b) for a, b in _rim_next(mesh).items() if np.linalg.norm(v[a] - v[b]) < length]
+    rim = mesh.boundary_vertex_mask
+    taken = {i for pair in pairs for i in pair}
+    if inner > 0.0:
+        # a vertex inside that ran onto the wall beside a wall point: their wall triangle stands
+        # vertically (no area in plan); it is that wall point (the L vault with its forces, 20
+        # planes, after the merge below: 3 such triangles, 8 cm from their wall points)
+        plan = plan_areas(mesh)
+        flat = np.abs(plan) <= FLAT * np.median(np.abs(plan))
+        for f in (f for f, k in zip(mesh.face_lists(), flat, strict=True) if k and len(f) == 3):
+            if int(rim[f].sum()) == 2:
+                i = next(int(x) for x in f if not rim[x])
+                w = min((int(x) for x in f if rim[x]), key=lambda x: np.linalg.norm(v[x] - v[i]))
+                # (within a tenth of an edge, 10 x inner: merging farther ones too, the courtyard
+                # vault with its forces at 24 planes ended at 102.5 % of the area, not kept)
+                if i not in taken and w not in taken and np.linalg.norm(v[w] - v[i]) < 10 * inner:
+                    pairs.append((w, i))
+                    taken |= {i, w}
     n_rim = len(pairs)
     if inner > 0.0:
-        rim = mesh.boundary_vertex_mask
-        taken = {i for pair in pairs for i in pair}
         for a, b in mesh.edges[mesh.edge_lengths(v) < inner]:
             a, b = (int(a), int(b)) if rim[a] or not rim[b] else (int(b), int(a))
             if not (rim[a] and rim[b]) and a not in taken and b not in taken:

@@ -61,6 +61,9 @@ def test_p_pq_f_on_an_l_shaped_vault_meets_the_targets(planes):
     assert b["flipped_faces"] == 0
     if planes == 20:
         assert b["trimming"]["merged_short_edges"] >= 1
+        # after that merge two vertices inside ran onto the wall x = -12 beside wall points,
+        # their wall triangles standing vertically (3); each is made one with its wall point
+        assert flat_in_plan(mesh).sum() <= 1
     if planes == 24:  # before the merge a 0.25 m² wall triangle was folded
         assert b["trimming"]["merged_wall_points"] >= 1
         # a U line along a wall of the L steps past its inner corner (0, 0) and takes it; the
