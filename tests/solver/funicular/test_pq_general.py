@@ -145,7 +145,8 @@ def test_p_pq_f_on_the_courtyard_vault_with_scan_noise_is_cut_to_its_walls():
     a vertex of the cut ran onto a wall point (8e-10 m apart), their wall triangle had no top
     view, and the vertical planes' run failed with "degenerate top view" — which took the
     whole command with it.  The two are now one vertex, and the cut meets the targets on the
-    walls (recomputed here); one of its wall triangles stands vertically, a fold left open."""
+    walls (recomputed here).  One of its wall triangles stood vertically; since vertices inside
+    that run onto the wall beside a wall point are made one with it, none does."""
     surface, _, walls, _ = funicular_designs()["courtyard"]
     # 2 mm drawn in millimetres (with the same draw scaled to 2e-3 at once the cut also
     # joins a vertex onto a wall point, but turns two faces over and is not kept)
@@ -158,8 +159,7 @@ def test_p_pq_f_on_the_courtyard_vault_with_scan_noise_is_cut_to_its_walls():
     assert rep["boundary"]["trimming"]["joined"] >= 1
     assert_on_the_walls(rep["boundary"])
     assert_p_pq_f_targets(res)
-    # one wall triangle stands vertically (measured; none without the noise)
-    assert flat_in_plan(res.mesh).sum() <= 1
+    assert flat_in_plan(res.mesh).sum() == 0
 
 
 def test_p_pq_f_keeps_the_curved_net_where_the_cut_folds_and_says_how_much_it_covers():
