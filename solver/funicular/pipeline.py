@@ -618,6 +618,7 @@ def iter_pf_remesh(
     # other again) has them merged, and passes run from there as above (kept when they fold
     # less and meet the targets or miss them by no more); then, folds left, also one whose two
     # vertices inside do (two polylines that crossed before the wall)
+    refused = -1  # the merge of the wall points alone, when it was not kept
     for inner in (False, True):
         merged = (
             merge_folded_rim(
@@ -630,8 +631,8 @@ def iter_pf_remesh(
             and turned_over(result.mesh)[0] > 0
             else None
         )
-        if merged is None or trimmed is None:
-            continue
+        if merged is None or trimmed is None or merged.merged == refused:
+            continue  # (the same pairs as the merge refused: nothing inside to add)
         yield Stage("optimize", f"{merged.merged} pair(s) of folded wall triangles merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
         trial, supp1, fixed1, uneven, rim_terms = on_merged(merged)
@@ -663,6 +664,7 @@ def iter_pf_remesh(
             wall_struts -= merged.merged
         else:
             result, supp1, fixed1, uneven, rim_terms = before
+            refused = merged.merged
     # a wall point that slid onto its neighbour or a corner of the plan (their wall triangle has
     # no area), two V polylines together: merged; points that run together then merge in a
     # further round (the courtyard handed over, 20 planes: two 0.25 mm apart after the first)
@@ -681,6 +683,7 @@ def iter_pf_remesh(
         trial, supp1, fixed1, uneven, rim_terms = on_merged(collapsed)
         # the constraint phase, a whole pass where it ends farther from the targets (the L with
         # its forces, 20 planes: 1.5e-3), kept if it turns no more faces over (at 30: 1 more)
+        folds = turned_over(result.mesh)[0]
         for its in (0, min(iterations, cap - used)):
             second = yield from iter_solve(
                 polish(trial), options=dataclasses.replace(solve_opts, iterations=its)
@@ -688,7 +691,7 @@ def iter_pf_remesh(
             used += second.iterations - second.phase_iterations
             ratio = ratio_of(second) if second.forces is not None else float("inf")
             ok = second.status != "diverged" and ratio <= max(1.0, ratios[kept_pass - 1])
-            if ok := ok and turned_over(second.mesh)[0] <= turned_over(result.mesh)[0]:
+            if ok := ok and turned_over(second.mesh)[0] <= folds:
                 break
         if not ok:
             result, supp1, fixed1, uneven, rim_terms = before

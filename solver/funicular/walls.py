@@ -373,6 +373,7 @@ def merge_collapsed_rim(
     pairs = [(a, b) for a, b in _rim_next(mesh).items() if np.linalg.norm(v[a] - v[b]) < length]
     rim = mesh.boundary_vertex_mask
     taken = {i for pair in pairs for i in pair}
+    short: list[tuple[int, int]] = []  # the pairs inside, counted apart
     if inner > 0.0:
         # a vertex inside that ran onto the wall beside a wall point: their wall triangle stands
         # vertically (no area in plan); it is that wall point (the L vault with its forces, 20
@@ -388,17 +389,15 @@ def merge_collapsed_rim(
                 if i not in taken and w not in taken and np.linalg.norm(v[w] - v[i]) < 10 * inner:
                     pairs.append((w, i))
                     taken |= {i, w}
-    n_rim = len(pairs)
-    if inner > 0.0:
         for a, b in mesh.edges[mesh.edge_lengths(v) < inner]:
             a, b = (int(a), int(b)) if rim[a] or not rim[b] else (int(b), int(a))
             if not (rim[a] and rim[b]) and a not in taken and b not in taken:
-                pairs.append((a, b))
+                short.append((a, b))
                 taken |= {a, b}
-    merged = _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs)
+    merged = _merge_rim_pairs(mesh, planes, forces, outline, fixed, pairs + short)
     if merged is None:
         return None
-    rim_merged = sum(1 for a, b in pairs[:n_rim] if merged.index[a] == merged.index[b])
+    rim_merged = sum(1 for a, b in pairs if merged.index[a] == merged.index[b])
     return dataclasses.replace(merged, inner=merged.merged - rim_merged)
 
 

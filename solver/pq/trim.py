@@ -372,8 +372,8 @@ def trim_to_outline(
         f = faces[fi]
         fe = face_edges[fi]
         order4 = range(4) if ccw else range(3, -1, -1)
-        # (a face of the hole beyond such an edge is cut as before: what is left of it turns
-        # over in plan outside the design, and is dropped below)
+        # (only a face with no vertex outside has the corners an edge across a hole's corner
+        # carves out inserted, below; elsewhere such an edge is an exit and an entry)
         inside_face = not (status[f] == OUT).any()
         items: list[list] = []  # [ref, tag] with tag 0 none, 1 exit, 2 entry
         for k in order4:
