@@ -618,7 +618,6 @@ def iter_pf_remesh(
     # other again) has them merged, and passes run from there as above (kept when they fold
     # less and meet the targets or miss them by no more); then, folds left, also one whose two
     # vertices inside do (two polylines that crossed before the wall)
-    refused = -1  # the merge of the wall points alone, when it was not kept
     for inner in (False, True):
         merged = (
             merge_folded_rim(
@@ -631,8 +630,8 @@ def iter_pf_remesh(
             and turned_over(result.mesh)[0] > 0
             else None
         )
-        if merged is None or trimmed is None or merged.merged == refused:
-            continue  # (the same pairs as the merge refused: nothing inside to add)
+        if merged is None or trimmed is None:
+            continue
         yield Stage("optimize", f"{merged.merged} pair(s) of folded wall triangles merged")
         before = (result, supp1, fixed1, uneven, rim_terms)
         trial, supp1, fixed1, uneven, rim_terms = on_merged(merged)
@@ -664,7 +663,6 @@ def iter_pf_remesh(
             wall_struts -= merged.merged
         else:
             result, supp1, fixed1, uneven, rim_terms = before
-            refused = merged.merged
     # a wall point that slid onto its neighbour or a corner of the plan (their wall triangle has
     # no area), two V polylines together: merged; points that run together then merge in a
     # further round (the courtyard handed over, 20 planes: two 0.25 mm apart after the first)
